@@ -1,0 +1,39 @@
+"""Exception types raised by ti_encircle.
+
+Every error a user can cause carries a message that says what was wrong, where (a YAML path, a time
+step, an agent) and what to do. The CLI turns :class:`TiEncircleError` into exit code 2.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+
+class TiEncircleError(Exception):
+    """Base class of all errors ti_encircle raises on purpose."""
+
+
+class ConfigError(TiEncircleError, ValueError):
+    """An invalid scenario or experiment configuration.
+
+    Parameters
+    ----------
+    errors : iterable of str
+        One message per problem, each starting with the YAML path it concerns,
+        e.g. ``"topology.pinned[2]: follower 9 does not exist (4 followers)"``.
+    source : str, optional
+        Where the configuration came from (a file path, ``"<dict>"``).
+    """
+
+    def __init__(self, errors: Iterable[str] | str, source: str | None = None):
+        if isinstance(errors, str):
+            errors = [errors]
+        self.errors: list[str] = list(errors)
+        self.source = source
+        where = f" ({source})" if source else ""
+        lines = "\n".join(f"  - {e}" for e in self.errors)
+        super().__init__(f"invalid configuration{where}:\n{lines}")
+
+
+class SimulationError(TiEncircleError, RuntimeError):
+    """A run that cannot go on, e.g. a state that became non-finite."""
