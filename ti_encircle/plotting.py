@@ -1,0 +1,357 @@
+"""Figures of a run: the paper's Figures 2-4 and the formation errors.
+
+Every function returns a :class:`matplotlib.figure.Figure` built directly (no ``pyplot``), so no
+GUI backend is chosen or needed and importing this module never changes the caller's backend;
+:func:`save_figures` renders PNGs through Agg. Inputs are numpy arrays in the layout of a raw run
+(``target`` (T, 6), ``agents`` (T, N, 6), columns ``x, y, vx, vy, ax, ay``; agent 0 the leader,
+followers 1..M, N = M + 1). Large swarms are drawn subsampled or as envelopes, and the figure says
+so.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import warnings
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from .metrics import slot_angles
+
+__all__ = [
+    "LOG_FLOOR",
+    "plot_trajectories",
+    "plot_observer_errors",
+    "plot_formation_errors",
+    "save_figures",
+]
+
+#: Values below this are drawn at this value on log axes (exact zeros would vanish).
+LOG_FLOOR = 1e-16
+
+#: PNG resolution of :func:`save_figures`.
+DPI = 120
+
+# Followers drawn individually beside the max / median envelope when a plot is subsampled.
+_FEW_LINES = 5
+
+_TARGET_COLOUR = "black"
+_LEADER_COLOUR = "tab:red"
+
+
+def _even_choice(start: int, stop: int, k: int) -> np.ndarray:
+    """Up to k integers evenly spread over [start, stop] inclusive (both ends kept when k >= 2)."""
+    count = stop - start + 1
+    if count <= 0 or k <= 0:
+        return np.zeros(0, dtype=np.int64)
+    if k >= count:
+        return np.arange(start, stop + 1, dtype=np.int64)
+    return np.unique(np.round(np.linspace(start, stop, k)).astype(np.int64))
+
+
+def _follower_colours(n: int):
+    """n distinct colours for follower lines."""
+    from matplotlib import colormaps
+
+    cmap = colormaps["viridis"] if n > 10 else colormaps["tab10"]
+    if n > 10:
+        return [cmap(x) for x in np.linspace(0.0, 0.9, n)]
+    # tab10 without its red (index 3), which marks the leader
+    palette = [cmap(i) for i in range(10) if i != 3]
+    return [palette[i % len(palette)] for i in range(n)]
+
+
+def _nan_stat(fn, a: np.ndarray) -> np.ndarray:
+    """fn (a NaN-ignoring reduction) over axis 1; rows that are all NaN give NaN, silently."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return fn(a, axis=1)
+
+
+def _check_time_series(t, error, name: str) -> tuple[np.ndarray, np.ndarray]:
+    """t (T,) and a (T, M) or (T,) series -> float arrays with error 2-D."""
+    t = np.asarray(t, dtype=np.float64)
+    error = np.asarray(error, dtype=np.float64)
+    if error.ndim == 1:
+        error = error[:, None]
+    if t.ndim != 1 or error.ndim != 2 or error.shape[0] != t.shape[0] or t.size == 0:
+        raise ValueError(f"{name} must have shape (T, M) with T = len(t) >= 1; got t {t.shape}, "
+                         f"{name} {error.shape}")
+    return t, error
+
+
+def plot_trajectories(target, agents, l: float, theta0: float, max_followers: int = 50) -> Figure:
+    """Trajectories of the target, leader and followers in the plane (the paper's Figure 2).
+
+    Draws the target path, the leader path and the follower paths, a marker at every start
+    (circle) and final position (filled), and the final desired ring: the circle of radius ``l``
+    about the final target position with the slots ``theta0 + 2 pi i / N`` of the agents drawn
+    ((18)-(19), erratum 5). Equal aspect.
+
+    Parameters
+    ----------
+    target : array_like, shape (T, 6)
+        Target states (m, m/s, m/s^2).
+    agents : array_like, shape (T, N, 6)
+        Agent states; row 0 the leader.
+    l : float
+        Desired distance from the target (m).
+    theta0 : float
+        Leader's desired angle about the target (rad).
+    max_followers : int, default 50
+        At most this many followers are drawn, chosen evenly over 1..M (first and last kept);
+        the title and legend say so when fewer than M are drawn.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One axes.
+    """
+    target = np.asarray(target, dtype=np.float64)
+    agents = np.asarray(agents, dtype=np.float64)
+    if target.ndim != 2 or target.shape[1] < 2 or agents.ndim != 3 or agents.shape[2] < 2:
+        raise ValueError(f"expected target (T, 6) and agents (T, N, 6); got {target.shape}, "
+                         f"{agents.shape}")
+    if target.shape[0] != agents.shape[0] or target.shape[0] == 0 or agents.shape[1] == 0:
+        raise ValueError(f"target and agents must share T >= 1 samples; got {target.shape}, "
+                         f"{agents.shape}")
+    if max_followers < 0:
+        raise ValueError(f"max_followers must be >= 0, got {max_followers}")
+    n_agents = agents.shape[1]
+    n_followers = n_agents - 1
+    drawn = _even_choice(1, n_followers, int(max_followers))
+    subsampled = drawn.size < n_followers
+
+    fig = Figure(figsize=(7.0, 6.5))
+    ax = fig.add_subplot()
+    big = drawn.size > 10
+    colours = _follower_colours(drawn.size)
+    lw = 0.6 if big else 1.2
+    for c, i in zip(colours, drawn):
+        path = agents[:, i, 0:2]
+        label = None if big else f"follower {i}"
+        ax.plot(path[:, 0], path[:, 1], color=c, lw=lw, alpha=0.8 if big else 1.0, label=label)
+        ax.plot(path[0, 0], path[0, 1], "o", mfc="none", mec=c, ms=4 if big else 6)
+        ax.plot(path[-1, 0], path[-1, 1], "o", color=c, ms=3 if big else 6)
+    if big:  # one legend entry for the whole set
+        ax.plot([], [], color=colours[len(colours) // 2], lw=lw,
+                label=f"followers ({drawn.size} of {n_followers} drawn)" if subsampled
+                else f"followers 1..{n_followers}")
+    elif subsampled and drawn.size > 0:
+        ax.plot([], [], " ", label=f"({drawn.size} of {n_followers} followers drawn)")
+
+    ax.plot(agents[:, 0, 0], agents[:, 0, 1], color=_LEADER_COLOUR, lw=2.0, label="leader")
+    ax.plot(agents[0, 0, 0], agents[0, 0, 1], "o", mfc="none", mec=_LEADER_COLOUR, ms=8)
+    ax.plot(agents[-1, 0, 0], agents[-1, 0, 1], "o", color=_LEADER_COLOUR, ms=8)
+
+    ax.plot(target[:, 0], target[:, 1], color=_TARGET_COLOUR, lw=1.5, ls="--", label="target")
+    ax.plot(target[0, 0], target[0, 1], "s", mfc="none", mec=_TARGET_COLOUR, ms=8)
+    ax.plot(target[-1, 0], target[-1, 1], "s", color=_TARGET_COLOUR, ms=8)
+
+    # Final desired ring, (18)-(19): radius l about the final target, slots theta0 + 2 pi i / N.
+    centre = target[-1, 0:2]
+    phi = np.linspace(0.0, 2.0 * np.pi, 361)
+    ax.plot(centre[0] + l * np.cos(phi), centre[1] + l * np.sin(phi), color="0.45", lw=1.0,
+            ls=":", label=f"desired ring (l = {l:g} m) at t end")
+    shown = np.concatenate(([0], drawn))
+    slots = slot_angles(theta0, n_agents)[shown]
+    ax.plot(centre[0] + l * np.cos(slots), centre[1] + l * np.sin(slots), "x", color="0.25",
+            ms=7 if not big else 4, label="slots" + (" (of drawn agents)" if subsampled else ""))
+
+    ax.plot([], [], "o", mfc="none", mec="0.3", ls="none", label="start")
+    ax.plot([], [], "o", color="0.3", ls="none", label="end")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    title = f"Encirclement trajectories, N = {n_agents} agents"
+    if subsampled:
+        title += f" ({drawn.size} of {n_followers} followers drawn)"
+    ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize="small")
+    fig.tight_layout()
+    return fig
+
+
+def plot_observer_errors(t, error, title: str, tol: float | None = None,
+                         bound: float | None = None, max_lines: int = 20) -> Figure:
+    """Observer error per follower over time on a log axis (the paper's Figures 3 and 4).
+
+    Parameters
+    ----------
+    t : array_like, shape (T,)
+        Sample times (s).
+    error : array_like, shape (T, M) or (T,)
+        Observer error of each follower, e.g. ``target_obs_error`` (Fig. 3) or
+        ``leader_obs_error`` (Fig. 4) of a raw run (m; max over the levels p, v, a of the
+        2-norm). Values below ``LOG_FLOOR`` (zeros included) are drawn at ``LOG_FLOOR``.
+    title : str
+        Axes title.
+    tol : float, optional
+        Tolerance drawn as a horizontal line.
+    bound : float, optional
+        Fixed-time bound (s), (11)/(17): a vertical line when it lies within the time axis, else
+        a note that it lies beyond it.
+    max_lines : int, default 20
+        With M <= max_lines one line per follower; above, the max and median over followers
+        and a few evenly chosen followers, and the title says so.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One axes.
+    """
+    t, error = _check_time_series(t, error, "error")
+    n_followers = error.shape[1]
+    shown = np.clip(error, LOG_FLOOR, None)  # NaN stays NaN (a gap), zeros sit on the floor
+
+    fig = Figure(figsize=(7.0, 4.5))
+    ax = fig.add_subplot()
+    if n_followers <= max_lines:
+        for c, q in zip(_follower_colours(n_followers), range(n_followers)):
+            ax.plot(t, shown[:, q], color=c, lw=1.2, label=f"follower {q + 1}")
+        full_title = title
+    else:
+        few = _even_choice(0, n_followers - 1, _FEW_LINES)
+        for c, q in zip(_follower_colours(few.size), few):
+            ax.plot(t, shown[:, q], color=c, lw=0.7, alpha=0.7, label=f"follower {q + 1}")
+        ax.plot(t, _nan_stat(np.nanmax, shown), color="black", lw=1.8,
+                label="max over followers")
+        ax.plot(t, _nan_stat(np.nanmedian, shown), color="tab:blue", lw=1.5, ls="--",
+                label="median over followers")
+        full_title = f"{title} ({n_followers} followers: max, median and {few.size} drawn)"
+    ax.set_yscale("log")
+    if tol is not None:
+        ax.axhline(float(tol), color="tab:green", lw=1.0, ls="-.", label=f"tol = {tol:g}")
+    if bound is not None:
+        bound = float(bound)
+        if t[0] <= bound <= t[-1]:
+            ax.axvline(bound, color="tab:purple", lw=1.2, ls=":",
+                       label=f"fixed-time bound {bound:.3g} s")
+        else:
+            side = "beyond" if bound > t[-1] else "before"
+            ax.text(0.98, 0.97, f"fixed-time bound {bound:.3g} s ({side} the axis)",
+                    transform=ax.transAxes, ha="right", va="top", fontsize="small",
+                    color="tab:purple",
+                    bbox=dict(boxstyle="round", fc="white", ec="tab:purple", alpha=0.8))
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("observer error (m)")
+    ax.set_title(full_title, fontsize="medium")
+    ax.grid(True, which="both", alpha=0.25)
+    ax.legend(loc="lower left", fontsize="small", ncol=2 if n_followers > 6 else 1)
+    fig.tight_layout()
+    return fig
+
+
+def plot_formation_errors(t, distance_error, slot_angle_error, max_lines: int = 20) -> Figure:
+    """Formation errors over time: |distance error| (log) and slot angle error (deg).
+
+    Parameters
+    ----------
+    t : array_like, shape (T,)
+        Sample times (s).
+    distance_error : array_like, shape (T, N)
+        ``||p_i - p_T|| - l`` (m), column 0 the leader (see ``metrics.formation_errors``).
+    slot_angle_error : array_like, shape (T, N)
+        Slot angle error (rad), column 0 the leader; drawn in degrees.
+    max_lines : int, default 20
+        With N <= max_lines one line per agent; above, the leader, the max / median of
+        |error| over followers (top) and the min-max band and median over followers (bottom).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Two axes sharing the time axis.
+    """
+    t, dist = _check_time_series(t, distance_error, "distance_error")
+    _, ang = _check_time_series(t, slot_angle_error, "slot_angle_error")
+    if dist.shape != ang.shape:
+        raise ValueError(f"distance_error and slot_angle_error shapes differ: {dist.shape} vs "
+                         f"{ang.shape}")
+    n_agents = dist.shape[1]
+    dist_abs = np.clip(np.abs(dist), LOG_FLOOR, None)
+    ang_deg = np.degrees(ang)
+
+    fig = Figure(figsize=(7.5, 6.5))
+    ax_d, ax_a = fig.subplots(2, 1, sharex=True)
+    if n_agents <= max_lines:
+        colours = _follower_colours(max(n_agents - 1, 0))
+        for c, i in zip(colours, range(1, n_agents)):
+            ax_d.plot(t, dist_abs[:, i], color=c, lw=1.0, label=f"follower {i}")
+            ax_a.plot(t, ang_deg[:, i], color=c, lw=1.0)
+        suffix = ""
+    else:
+        f_d, f_a = dist_abs[:, 1:], ang_deg[:, 1:]
+        ax_d.plot(t, _nan_stat(np.nanmax, f_d), color="black", lw=1.5, label="followers: max")
+        ax_d.plot(t, _nan_stat(np.nanmedian, f_d), color="tab:blue", lw=1.2, ls="--",
+                  label="followers: median")
+        ax_a.fill_between(t, _nan_stat(np.nanmin, f_a), _nan_stat(np.nanmax, f_a),
+                          color="tab:blue", alpha=0.25, lw=0, label="followers: min-max")
+        ax_a.plot(t, _nan_stat(np.nanmedian, f_a), color="tab:blue", lw=1.2, ls="--",
+                  label="followers: median")
+        suffix = f" ({n_agents - 1} followers as envelope)"
+    ax_d.plot(t, dist_abs[:, 0], color=_LEADER_COLOUR, lw=2.2, label="leader")
+    ax_a.plot(t, ang_deg[:, 0], color=_LEADER_COLOUR, lw=2.2, label="leader")
+    ax_d.set_yscale("log")
+    ax_d.set_ylabel("| ||p_i - p_T|| - l | (m)")
+    ax_d.set_title(f"Formation errors, N = {n_agents} agents{suffix}", fontsize="medium")
+    ax_d.grid(True, which="both", alpha=0.25)
+    ax_d.legend(loc="upper right", fontsize="small", ncol=2 if n_agents > 6 else 1)
+    ax_a.axhline(0.0, color="0.5", lw=0.8)
+    ax_a.set_ylabel("slot angle error (deg)")
+    ax_a.set_xlabel("t (s)")
+    ax_a.grid(True, alpha=0.25)
+    ax_a.legend(loc="upper right", fontsize="small")
+    fig.tight_layout()
+    return fig
+
+
+def save_figures(figs: Mapping[str, Figure], out_dir: str | os.PathLike) -> list[Path]:
+    """Write figures as PNG files, each atomically.
+
+    Each figure is rendered (Agg, ``DPI`` = 120) to a temporary file in ``out_dir`` and moved to
+    ``out_dir / f"{name}.png"`` with :func:`os.replace`, so a reader never sees a half-written
+    PNG and an old file is replaced whole or not at all.
+
+    Parameters
+    ----------
+    figs : mapping of str to matplotlib.figure.Figure
+        File stem (no directory part; a trailing ``.png`` is allowed) to figure.
+    out_dir : str or os.PathLike
+        Directory, created if missing.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The written files, in the order of ``figs``.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    written: list[Path] = []
+    for name, fig in figs.items():
+        stem = str(name)
+        if stem.endswith(".png"):
+            stem = stem[:-4]
+        if not stem or stem in (".", "..") or "/" in stem or os.sep in stem or (
+                os.altsep and os.altsep in stem):
+            raise ValueError(f"figure name must be a plain file stem, got {name!r}")
+        if not isinstance(fig, Figure):
+            raise TypeError(f"figs[{name!r}] is {type(fig).__name__}, not a matplotlib Figure")
+        final = out / f"{stem}.png"
+        fd, tmp = tempfile.mkstemp(prefix=f".{stem}.", suffix=".png.tmp", dir=out)
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                fig.savefig(fh, format="png", dpi=DPI)
+            os.chmod(tmp, 0o644)  # mkstemp makes 0600; give the PNG ordinary file permissions
+            os.replace(tmp, final)
+        except BaseException:
+            try:
+                os.unlink(tmp)
+            except FileNotFoundError:
+                pass
+            raise
+        written.append(final)
+    return written
