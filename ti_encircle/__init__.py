@@ -1,3 +1,33 @@
-"""ti_encircle: distributed target encirclement of leader-follower quadrotor swarms on Taichi."""
+"""ti_encircle: distributed target encirclement of leader-follower quadrotor swarms on Taichi.
+
+The public API (imported lazily, so that ``import ti_encircle`` neither imports nor initialises
+Taichi):
+
+- :func:`load_config` -- read and validate a scenario (YAML file or dict, with overrides);
+- :func:`simulate` -- run it and return a :class:`SimulationResult`;
+- :class:`SimulationResult` -- named arrays, ``summary``, ``save(dir)``, ``plot()``.
+"""
 
 __version__ = "0.1.0"
+
+__all__ = ["load_config", "simulate", "SimulationResult", "ConfigError", "SimulationError", "__version__"]
+
+
+def __getattr__(name):
+    if name == "load_config":
+        from .config import load_config
+
+        return load_config
+    if name == "simulate":
+        from .simulation import simulate
+
+        return simulate
+    if name == "SimulationResult":
+        from .results import SimulationResult
+
+        return SimulationResult
+    if name in ("ConfigError", "SimulationError"):
+        from . import errors
+
+        return getattr(errors, name)
+    raise AttributeError(f"module 'ti_encircle' has no attribute {name!r}")

@@ -9,6 +9,8 @@ sizes with the kernels compiled once.
 
 from __future__ import annotations
 
+import contextlib
+import io
 import math
 import time
 from collections.abc import Callable
@@ -33,7 +35,8 @@ def ensure_taichi() -> None:
         return
     import taichi as ti
 
-    ti.init(arch=ti.cpu, default_fp=ti.f64, default_ip=ti.i32, fast_math=False, log_level=ti.WARN)
+    with contextlib.redirect_stdout(io.StringIO()):  # "[Taichi] Starting on arch=x64"
+        ti.init(arch=ti.cpu, default_fp=ti.f64, default_ip=ti.i32, fast_math=False, log_level=ti.WARN)
     _TI_STATE["initialised"] = True
 
 
@@ -181,8 +184,8 @@ class Engine:
         self.run_s = time.perf_counter() - t0
 
     def _run_per_step(self, pb: Problem, buf: _Buffers, progress) -> None:
-        src, dst = buf.state, np.empty_like(buf.state)
-        tsrc, tdst = buf.target, np.empty_like(buf.target)
+        src, dst = buf.state, buf.state.copy()  # the leader row's unused columns stay 0 in both
+        tsrc, tdst = buf.target, buf.target.copy()
         ctrl, stats = buf.ctrl, buf.stats
 
         def launch(a, b_, ta, tb):

@@ -19,9 +19,14 @@ Importing this module defines the kernels but compiles nothing and does not call
 """
 
 
-import taichi as ti
+import os
 
-from .problem import (
+# Taichi prints a banner on import; a CLI's output is ours (set before taichi is first imported).
+os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "False")
+
+import taichi as ti  # noqa: E402
+
+from .problem import (  # noqa: E402
     BETA,
     COS,
     INTEGRAL,

@@ -1,0 +1,261 @@
+"""``ti-encircle bench``: the Taichi engine and the NumPy reference timed side by side.
+
+Each case (a topology and a number of followers) is built once and run on both backends in the
+same process: compile (JIT) time apart from run time, the median over ``--repeat`` runs, µs per
+step, agent-steps per second, the Taichi/NumPy speed-up, the traced peak memory of the run, and the
+ratio of the Taichi step time to the machine's memory-bandwidth floor (the bytes one explicit step
+must move, ``BYTES_PER_AGENT_STEP`` per agent, over the copy bandwidth measured here). The exponent
+of time per step against N is fitted from 10^3 followers up.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import statistics
+import time
+import tracemalloc
+from pathlib import Path
+
+import numpy as np
+
+#: One explicit step reads and writes the 20 float64 state columns of every agent.
+BYTES_PER_AGENT_STEP = 2 * 20 * 8
+DEFAULT_SIZES = (4, 100, 1_000, 10_000, 100_000)
+LARGE_SIZE = 1_000_000
+
+
+def add_bench_arguments(p) -> None:
+    """Add the options of ``ti-encircle bench`` to an argparse parser."""
+    p.add_argument("--sizes", default=",".join(str(s) for s in DEFAULT_SIZES),
+                   help="follower counts M, comma-separated (default: %(default)s; 4 is the paper scenario)")
+    p.add_argument("--large", action="store_true", help=f"also M = {LARGE_SIZE:,}")
+    p.add_argument("--topologies", default="ring,random_geometric",
+                   help="topologies, comma-separated (default: %(default)s)")
+    p.add_argument("--repeat", type=int, default=3, help="runs per case; the median is reported (default 3)")
+    p.add_argument("--agent-steps", type=float, default=2e7,
+                   help="Taichi work per timed run, in agent-steps (default 2e7)")
+    p.add_argument("--numpy-seconds", type=float, default=3.0,
+                   help="target duration of one NumPy run (default 3 s)")
+    p.add_argument("--no-numpy", action="store_true", help="time the Taichi engine only")
+    p.add_argument("--out", default="bench", metavar="DIR", help="where bench.json and bench.md go")
+
+
+def machine_info() -> dict:
+    """Cores, CPU model and versions of the machine the bench runs on."""
+    model = platform.processor() or "unknown"
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    model = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    from .results import package_versions
+
+    return {"cpu": model, "cores": os.cpu_count(), "platform": platform.platform(), **package_versions()}
+
+
+def copy_bandwidth(n_bytes: int = 256 * 2**20, repeat: int = 5) -> float:
+    """Memory bandwidth of a large NumPy copy, bytes/s counted as read + write."""
+    a = np.ones(n_bytes // 8)
+    b = np.empty_like(a)
+    best = math.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        np.copyto(b, a)
+        best = min(best, time.perf_counter() - t0)
+    return 2 * n_bytes / best
+
+
+def bench_config(n_followers: int, kind: str, n_steps: int) -> dict:
+    """The scenario of one bench case: the paper scenario for M = 4 on a ring, else a random swarm.
+
+    Large swarms use uniform gains of 1 (the paper's alpha_i = i rule makes them stiff; NOTES.md)
+    and observers started at 0, followers uniform in a box that grows with sqrt(M).
+    """
+    dt = 1e-4
+    base = {
+        "target": {"p0": [0.0, 0.0], "v0": [0.5, 0.2]},
+        "leader": {"p0": [-3.0, 2.0]},
+        "integration": {"dt": dt, "t_final": n_steps * dt, "record_interval": max(1, n_steps)},
+        "output": {"dir": "bench"},
+    }
+    if n_followers == 4 and kind == "ring":
+        base["followers"] = {"count": 4, "p0": [[4, 1], [-2, -4], [1, 4.5], [-4.5, -1.5]]}
+        base["topology"] = {"kind": "ring", "pinned": [1]}
+        return base
+    half = 2.0 * math.sqrt(n_followers)
+    base["followers"] = {"count": n_followers,
+                         "init": {"distribution": "uniform_box", "box": [[-half, half], [-half, half]], "seed": 0}}
+    params = {}
+    if kind == "random_geometric":
+        params = {"radius": min(1.0, math.sqrt(3.0 * math.log(max(n_followers, 2)) / (math.pi * n_followers))), "seed": 0}
+    base["topology"] = {"kind": kind, "params": params,
+                        "pinned": {"evenly_spaced": max(1, int(math.sqrt(n_followers)))}}
+    base["observers"] = {"target": {"alpha": 1.0, "beta": 1.0}, "leader": {"gamma": 1.0, "kappa": 1.0}}
+    base["controller"] = {"l": max(2.0, n_followers / 10.0)}
+    return base
+
+
+def _time_runs(fn, repeat: int) -> tuple[list[float], int]:
+    """Wall times of ``repeat`` calls and the traced peak memory (bytes) of the first."""
+    times = []
+    peak = 0
+    for i in range(repeat):
+        if i == 0:
+            tracemalloc.start()
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+        if i == 0:
+            peak = tracemalloc.get_traced_memory()[1]
+            tracemalloc.stop()
+    return times, peak
+
+
+def bench_case(n_followers: int, kind: str, repeat: int, agent_steps: float, numpy_seconds: float,
+               with_numpy: bool, bandwidth: float) -> dict:
+    """Time one case on both backends. Returns one row of ``bench.json``."""
+    from .config import load_config
+    from .engine import Engine, choose_launch
+    from .problem import build_problem
+    from .topology import build_topology
+
+    n_agents = n_followers + 1
+    n_steps = int(max(20, min(300_000, agent_steps / n_agents)))
+    cfg = load_config(bench_config(n_followers, kind, n_steps))
+    t0 = time.perf_counter()
+    topo = build_topology(cfg)
+    problem = build_problem(cfg, topo)
+    setup_s = time.perf_counter() - t0
+
+    engine = Engine()
+    engine.run(_short(problem, 2))  # compiles the kernels this size uses
+    compile_s = engine.compile_s
+    times, peak = _time_runs(lambda: engine.run(problem), repeat)
+    ti_step = statistics.median(times) / n_steps
+    row = {
+        "topology": kind,
+        "n_followers": n_followers,
+        "n_agents": n_agents,
+        "launch": choose_launch(problem),
+        "setup_s": setup_s,
+        "taichi": {"steps": n_steps, "compile_s": compile_s, "run_s": times,
+                   "us_per_step": ti_step * 1e6, "agent_steps_per_s": n_agents / ti_step,
+                   "peak_traced_mb": peak / 2**20},
+        "bandwidth_floor_us_per_step": BYTES_PER_AGENT_STEP * n_agents / bandwidth * 1e6,
+    }
+    row["taichi_over_floor"] = row["taichi"]["us_per_step"] / row["bandwidth_floor_us_per_step"]
+    if with_numpy:
+        from .reference import run_reference
+
+        probe_steps = 20
+        t0 = time.perf_counter()
+        run_reference(_short(problem, probe_steps))
+        per = (time.perf_counter() - t0) / probe_steps
+        np_steps = int(max(20, min(n_steps, numpy_seconds / max(per, 1e-9))))
+        short = _short(problem, np_steps)
+        np_times, np_peak = _time_runs(lambda: run_reference(short), repeat)
+        np_step = statistics.median(np_times) / np_steps
+        row["numpy"] = {"steps": np_steps, "run_s": np_times, "us_per_step": np_step * 1e6,
+                        "agent_steps_per_s": n_agents / np_step, "peak_traced_mb": np_peak / 2**20}
+        row["speedup"] = np_step / ti_step
+    return row
+
+
+def _short(problem, n_steps: int):
+    """A copy of a problem cut to ``n_steps`` steps, recording only the first and last state."""
+    from dataclasses import replace
+
+    return replace(problem, n_steps=n_steps, record_steps=np.array([0, n_steps], dtype=np.int64))
+
+
+def fit_exponent(rows: list[dict], kind: str, min_followers: int = 1000) -> float | None:
+    """Least-squares slope of log(time per step) against log(N) for one topology, N >= min."""
+    pts = [(r["n_agents"], r["taichi"]["us_per_step"]) for r in rows
+           if r["topology"] == kind and r["n_followers"] >= min_followers]
+    if len(pts) < 2:
+        return None
+    x = np.log([p[0] for p in pts])
+    y = np.log([p[1] for p in pts])
+    return float(np.polyfit(x, y, 1)[0])
+
+
+def markdown_table(report: dict) -> str:
+    """The bench report as a Markdown table (the README shows the latest one)."""
+    m = report["machine"]
+    lines = [
+        f"Machine: {m['cpu']}, {m['cores']} cores; taichi {m['taichi']}, numpy {m['numpy']}, "
+        f"python {m['python']}. Copy bandwidth {report['copy_bandwidth_gb_s']:.1f} GB/s. "
+        f"Median of {report['repeat']} runs. Explicit scheme, dt = 1e-4.",
+        "",
+        "| topology | M | launch | Taichi µs/step | agent-steps/s | compile s | NumPy µs/step | speed-up | Taichi / bandwidth floor | peak MB (Taichi) |",
+        "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in report["cases"]:
+        ti = r["taichi"]
+        npy = r.get("numpy")
+        np_cells = f"{npy['us_per_step']:.3g} | {r['speedup']:.1f}x" if npy else "– | –"
+        lines.append(
+            f"| {r['topology']} | {r['n_followers']:,} | {r['launch']} | {ti['us_per_step']:.3g} | "
+            f"{ti['agent_steps_per_s']:.3g} | {ti['compile_s']:.2f} | {np_cells} | "
+            f"{r['taichi_over_floor']:.2f} | {ti['peak_traced_mb']:.1f} |"
+        )
+    exps = report.get("exponents", {})
+    if exps:
+        lines.append("")
+        lines.append("Exponent of time per step against N (M >= 1,000): " + ", ".join(
+            f"{k} {v:.2f}" for k, v in exps.items() if v is not None))
+    return "\n".join(lines) + "\n"
+
+
+def run_bench(sizes, topologies, repeat=3, agent_steps=2e7, numpy_seconds=3.0, with_numpy=True,
+              log=print) -> dict:
+    """Run every case and return the report (the content of ``bench.json``)."""
+    bw = copy_bandwidth()
+    report = {"machine": machine_info(), "copy_bandwidth_gb_s": bw / 1e9, "repeat": repeat, "cases": []}
+    for kind in topologies:
+        for m in sizes:
+            row = bench_case(m, kind, repeat, agent_steps, numpy_seconds, with_numpy, bw)
+            report["cases"].append(row)
+            sp = f", NumPy {row['numpy']['us_per_step']:.3g} µs/step, speed-up {row['speedup']:.1f}x" if "numpy" in row else ""
+            log(f"{kind:>16} M={m:<9,} Taichi {row['taichi']['us_per_step']:.3g} µs/step ({row['launch']}){sp}")
+    report["exponents"] = {k: fit_exponent(report["cases"], k) for k in topologies}
+    return report
+
+
+def run_bench_cli(args) -> int:
+    """``ti-encircle bench``: run, print the table, write bench.json and bench.md under --out."""
+    from .errors import ConfigError
+    from .results import _atomic_write_bytes
+
+    try:
+        sizes = [int(s) for s in str(args.sizes).split(",") if s.strip()]
+    except ValueError:
+        raise ConfigError([f"--sizes: '{args.sizes}' is not a comma-separated list of integers"]) from None
+    if any(s < 1 for s in sizes):
+        raise ConfigError([f"--sizes: follower counts must be >= 1, got {sizes}"])
+    if args.large and LARGE_SIZE not in sizes:
+        sizes.append(LARGE_SIZE)
+    kinds = [k.strip() for k in str(args.topologies).split(",") if k.strip()]
+    valid = ("ring", "path", "random_geometric", "watts_strogatz", "grid", "complete", "star",
+             "erdos_renyi", "barabasi_albert")
+    bad = [k for k in kinds if k not in valid]
+    if bad:
+        raise ConfigError([f"--topologies: unknown {bad}; valid: {', '.join(valid)}"])
+    if args.repeat < 1:
+        raise ConfigError(["--repeat: must be >= 1"])
+    report = run_bench(sizes, kinds, args.repeat, args.agent_steps, args.numpy_seconds, not args.no_numpy)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    table = markdown_table(report)
+    _atomic_write_bytes(out / "bench.json", (json.dumps(report, indent=2) + "\n").encode())
+    _atomic_write_bytes(out / "bench.md", table.encode())
+    print()
+    print(table)
+    print(f"wrote {out / 'bench.json'} and {out / 'bench.md'}")
+    return 0

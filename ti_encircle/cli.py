@@ -1,0 +1,147 @@
+"""The ``ti-encircle`` command line: ``run``, ``validate`` and ``bench``.
+
+``main(argv) -> int`` returns 0 on success and 2 on bad input (a configuration error, a missing
+file, a failed run), printing a message that says what was wrong and where, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from .errors import TiEncircleError
+
+
+def _fmt_time(value: float | None) -> str:
+    return "never (above tolerance at the end)" if value is None else f"{value:.4g} s"
+
+
+def format_summary(summary: dict, out_dir: Path | None = None, files=()) -> str:
+    """The short human summary ``ti-encircle run`` prints at the end of a run."""
+    cfg = summary["config"]
+    integ = cfg["integration"]
+    st = summary["settling_time"]
+    fin = summary["final"]
+    wt = summary["wall_time"]
+    lines = [
+        f"{summary['n_followers']} followers + leader, topology {summary['topology']['kind']} "
+        f"({summary['topology']['n_edges']} edges, pinned {summary['topology']['pinned'][:8]}"
+        f"{'...' if len(summary['topology']['pinned']) > 8 else ''}), "
+        f"{integ['scheme']} scheme on {summary['backend']}, dt = {integ['dt']:g} s, "
+        f"{summary['n_steps']} steps to t = {summary['final_time']:g} s",
+        f"  lambda_min(H) = {summary['lambda_min_H']:.4g}, lambda_max(H) = {summary['lambda_max_H']:.4g}",
+        f"  target observer (9) settled (< {summary['settle_tol']:g}) at {_fmt_time(st['target_observer'])}"
+        f"   bound T1max (11) = {summary['T1_max']:.4g} s",
+        f"  leader observer (16) settled (< {summary['settle_tol']:g}) at {_fmt_time(st['leader_observer'])}"
+        f"   bound T2max (17) = {summary['T2_max']:.4g} s",
+        f"  final: distance error {fin['distance_error_max']:.3g} m, slot angle error "
+        f"{fin['slot_angle_error_max_deg']:.3g} deg, leader angle {fin['leader_angle_deg']:.4f} deg, "
+        f"velocity error {fin['velocity_error_max']:.3g} m/s, acceleration error "
+        f"{fin['acceleration_error_max']:.3g} m/s^2",
+        f"  closest approach {summary['min_inter_agent_distance']:.3g} m "
+        f"(agents {summary['min_inter_agent_distance_at']['agents']} at t = "
+        f"{summary['min_inter_agent_distance_at']['t']:.3g} s), peak |u| = {summary['peak_abs_u']:.4g}, "
+        f"sub-steps max {summary['substeps']['max']}",
+        f"  wall time: compile {wt.get('compile_s', 0):.2f} s, run {wt.get('run_s', 0):.3f} s",
+    ]
+    if out_dir is not None:
+        lines.append(f"  wrote {out_dir}/: " + ", ".join(sorted(Path(f).name for f in files)))
+    return "\n".join(lines)
+
+
+def _cmd_run(args) -> int:
+    from .config import load_config
+    from .simulation import simulate
+
+    overrides = list(args.set or [])
+    if args.backend:
+        overrides.append(f"integration.backend={args.backend}")
+    cfg = load_config(args.config, overrides)
+    out_dir = Path(args.out) if args.out else Path(cfg.output.dir)
+    result = simulate(cfg, progress=not args.quiet)
+    written = result.save(out_dir, figures=not args.no_figures)
+    print(format_summary(result.summary, out_dir, written.values()))
+    return 0
+
+
+def _cmd_validate(args) -> int:
+    from .config import load_config
+    from .problem import fixed_time_bounds
+    from .topology import build_topology
+
+    cfg = load_config(args.config, list(args.set or []))
+    topo = build_topology(cfg)
+    t1, t2 = fixed_time_bounds(cfg, topo)
+    print(
+        f"{args.config}: valid. {cfg.followers.count} followers, topology {topo.kind} "
+        f"({topo.n_edges} edges, {len(topo.pinned)} pinned), lambda_min(H) = {topo.lambda_min_h:.4g}, "
+        f"T1max = {t1:.4g} s, T2max = {t2:.4g} s, "
+        f"{int(round(cfg.integration.t_final / cfg.integration.dt))} steps of {cfg.integration.dt:g} s"
+    )
+    return 0
+
+
+def _cmd_bench(args) -> int:
+    from .bench import run_bench_cli
+
+    return run_bench_cli(args)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``ti-encircle`` (all sub-commands)."""
+    p = argparse.ArgumentParser(
+        prog="ti-encircle",
+        description="Distributed target encirclement of leader-follower quadrotor swarms "
+        "(Song, Shi, Xing, Zhang 2022) on Taichi kernels.",
+    )
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    set_help = "override a config key, e.g. --set controller.sigma=2 (repeatable; value parsed as YAML)"
+    r = sub.add_parser("run", help="run a scenario YAML and write timeseries.npz, summary.json, figures")
+    r.add_argument("config", help="scenario YAML file")
+    r.add_argument("--set", action="append", metavar="KEY=VALUE", help=set_help)
+    r.add_argument("--out", metavar="DIR", help="output directory (default: the config's output.dir)")
+    r.add_argument("--backend", choices=["taichi", "numpy"], help="override integration.backend")
+    r.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.set_defaults(func=_cmd_run)
+
+    v = sub.add_parser("validate", help="check a scenario YAML without running it")
+    v.add_argument("config", help="scenario YAML file")
+    v.add_argument("--set", action="append", metavar="KEY=VALUE", help=set_help)
+    v.set_defaults(func=_cmd_validate)
+
+    from .bench import add_bench_arguments
+
+    b = sub.add_parser("bench", help="time the Taichi and NumPy backends side by side")
+    add_bench_arguments(b)
+    b.set_defaults(func=_cmd_bench)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``ti-encircle``. Returns the exit code (0 ok, 2 bad input or failed run)."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # argparse has printed its usage message
+        return int(exc.code or 0)
+    try:
+        return int(args.func(args))
+    except TiEncircleError as exc:
+        print(f"ti-encircle {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"ti-encircle {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+def main_exit() -> None:  # pragma: no cover - the console-script wrapper
+    """Console-script entry point: ``sys.exit(main())``."""
+    sys.exit(main())
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main_exit()

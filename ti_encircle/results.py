@@ -1,0 +1,238 @@
+"""The result of one simulation: named arrays, metrics, ``save()`` and ``plot()``."""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import tempfile
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__, metrics
+
+#: File names :meth:`SimulationResult.save` writes, figures included.
+FIGURE_NAMES = ("trajectories", "target_observer_errors", "leader_observer_errors", "formation_errors")
+
+
+def _atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary file in the same folder and a rename."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def write_json(path: str | os.PathLike, obj) -> Path:
+    """Write ``obj`` as indented JSON, atomically. Returns the path."""
+    path = Path(path)
+    _atomic_write_bytes(path, (json.dumps(obj, indent=2, allow_nan=False) + "\n").encode())
+    return path
+
+
+def package_versions() -> dict[str, str]:
+    """Versions of ti_encircle, Python and the numerical packages a result depends on."""
+    import importlib.metadata as md
+
+    out = {"ti_encircle": __version__, "python": platform.python_version()}
+    for name in ("taichi", "numpy", "scipy", "networkx"):
+        try:
+            out[name] = md.version(name)
+        except md.PackageNotFoundError:  # pragma: no cover - all are dependencies
+            out[name] = "not installed"
+    return out
+
+
+def settling_from_last_exceed(last: int, n_steps: int, dt: float) -> float | None:
+    """Settling time (s) from the last outer step whose error exceeded the tolerance.
+
+    ``last = -1`` (never above): 0. ``last = n_steps`` (above at the end): None (never settled).
+    Otherwise ``(last + 1) * dt``: the first step after which the error stays below.
+    """
+    if last < 0:
+        return 0.0
+    if last >= n_steps:
+        return None
+    return (last + 1) * dt
+
+
+@dataclass
+class SimulationResult:
+    """One run's recorded trajectories and metrics.
+
+    Arrays (R recorded samples, N = M + 1 agents, agent 0 the leader; columns x, y, vx, vy, ax, ay):
+
+    ``t`` (R,) s; ``target`` (R, 6); ``agents`` (R, N, 6); ``u`` (R, N, 2) the control (21);
+    ``s`` (R, N, 2) the sliding variable (20); ``target_obs_error`` (R, M) and
+    ``leader_obs_error`` (R, M): per follower, the largest error norm of observer (9) / (16) over
+    the p, v, a levels; ``final_state`` (N, 20) in the layout of :mod:`ti_encircle.problem`.
+
+    Attributes
+    ----------
+    config : ScenarioConfig
+        The resolved configuration.
+    topology : Topology
+    stats : dict
+        Per-step statistics from the backend (``last_exceed_target``, ``last_exceed_leader``,
+        ``peak_abs_u``, ``substeps_total``, ``substeps_max``).
+    t1_max, t2_max : float
+        The fixed-time bounds (11) and (17), s.
+    wall_time : dict
+        ``compile_s`` and ``run_s``.
+    """
+
+    config: object
+    topology: object
+    n_steps: int
+    dt: float
+    t: np.ndarray
+    target: np.ndarray
+    agents: np.ndarray
+    u: np.ndarray
+    s: np.ndarray
+    target_obs_error: np.ndarray
+    leader_obs_error: np.ndarray
+    final_state: np.ndarray
+    final_target: np.ndarray
+    stats: dict
+    t1_max: float
+    t2_max: float
+    wall_time: dict = field(default_factory=dict)
+
+    @property
+    def n_agents(self) -> int:
+        """N, leader included."""
+        return self.agents.shape[1]
+
+    @property
+    def n_followers(self) -> int:
+        """M."""
+        return self.agents.shape[1] - 1
+
+    @cached_property
+    def formation(self) -> dict[str, np.ndarray]:
+        """Time series of the formation errors (see :func:`ti_encircle.metrics.formation_errors`)."""
+        c = self.config.controller
+        return metrics.formation_errors(self.target, self.agents, c.l, c.theta0)
+
+    @property
+    def settling_time(self) -> dict[str, float | None]:
+        """Observer settling times (s), exact to the step: ``target_observer``, ``leader_observer``."""
+        st = self.stats
+        return {
+            "target_observer": settling_from_last_exceed(st["last_exceed_target"], self.n_steps, self.dt),
+            "leader_observer": settling_from_last_exceed(st["last_exceed_leader"], self.n_steps, self.dt),
+        }
+
+    @cached_property
+    def summary(self) -> dict:
+        """Everything ``summary.json`` holds (JSON-able)."""
+        c = self.config.controller
+        topo = self.topology
+        dmin, k_min, pair = metrics.min_inter_agent_distance(self.agents)
+        return {
+            "n_followers": self.n_followers,
+            "n_agents": self.n_agents,
+            "backend": self.config.integration.backend,
+            "scheme": self.config.integration.scheme,
+            "topology": {
+                "kind": topo.kind,
+                "n_edges": int(topo.n_edges),
+                "max_degree": int(topo.max_degree),
+                "pinned": [int(p) for p in topo.pinned],
+            },
+            "lambda_min_H": float(topo.lambda_min_h),
+            "lambda_max_H": float(topo.lambda_max_h),
+            "T1_max": float(self.t1_max),
+            "T2_max": float(self.t2_max),
+            "bounds_note": "T1_max (11) and T2_max (17) as printed, with N = all agents (NOTES.md erratum 4)",
+            "settle_tol": float(self.config.metrics.settle_tol),
+            "settling_time": self.settling_time,
+            "final": metrics.final_metrics(self.target, self.agents, c.l, c.theta0),
+            "final_time": float(self.t[-1]),
+            "min_inter_agent_distance": float(dmin),
+            "min_inter_agent_distance_at": {
+                "t": float(self.t[k_min]),
+                "agents": [int(pair[0]), int(pair[1])],
+            },
+            "peak_abs_u": float(self.stats["peak_abs_u"]),
+            "substeps": {"total": int(self.stats["substeps_total"]), "max": int(self.stats["substeps_max"])},
+            "n_steps": int(self.n_steps),
+            "wall_time": {k: float(v) for k, v in self.wall_time.items()},
+            "config": self.config.to_dict(),
+            "versions": package_versions(),
+        }
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The named arrays written to ``timeseries.npz``."""
+        return {
+            "t": self.t,
+            "target": self.target,
+            "agents": self.agents,
+            "u": self.u,
+            "s": self.s,
+            "target_obs_error": self.target_obs_error,
+            "leader_obs_error": self.leader_obs_error,
+            "final_state": self.final_state,
+            "final_target": self.final_target,
+        }
+
+    def plot(self) -> dict:
+        """The four figures (matplotlib ``Figure`` objects) keyed by :data:`FIGURE_NAMES`.
+
+        trajectories (the paper's Fig. 2), target_observer_errors (Fig. 3),
+        leader_observer_errors (Fig. 4) and formation_errors (distance and slot-angle errors).
+        """
+        from . import plotting
+
+        c = self.config.controller
+        tol = self.config.metrics.settle_tol
+        f = self.formation
+        return {
+            "trajectories": plotting.plot_trajectories(self.target, self.agents, c.l, c.theta0),
+            "target_observer_errors": plotting.plot_observer_errors(
+                self.t, self.target_obs_error, "Target observer (9): max over p, v, a of the error norm",
+                tol=tol, bound=self.t1_max),
+            "leader_observer_errors": plotting.plot_observer_errors(
+                self.t, self.leader_obs_error, "Leader observer (16): max over p, v, a of the error norm",
+                tol=tol, bound=self.t2_max),
+            "formation_errors": plotting.plot_formation_errors(
+                self.t, f["distance_error"], f["slot_angle_error"]),
+        }
+
+    def save(self, out_dir: str | os.PathLike, figures: bool = True) -> dict[str, Path]:
+        """Write ``timeseries.npz``, ``summary.json`` and (optionally) the PNG figures.
+
+        Every file is written to a temporary name and renamed, so an interrupted save leaves the
+        previous files whole. Returns the written paths by name.
+        """
+        from . import plotting
+
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        written: dict[str, Path] = {}
+        fd, tmp = tempfile.mkstemp(dir=out, prefix=".timeseries.", suffix=".npz")
+        os.close(fd)
+        try:
+            np.savez_compressed(tmp, **self.arrays())
+            os.chmod(tmp, 0o644)
+            os.replace(tmp, out / "timeseries.npz")
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+        written["timeseries"] = out / "timeseries.npz"
+        written["summary"] = write_json(out / "summary.json", self.summary)
+        if figures:
+            figs = self.plot()
+            paths = plotting.save_figures(figs, out)
+            written.update({p.stem: p for p in paths})
+        return written

@@ -1,0 +1,126 @@
+"""``simulate``: configuration -> topology -> problem -> backend -> :class:`SimulationResult`."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+from .config import ScenarioConfig, load_config
+from .errors import ConfigError
+from .problem import build_problem, fixed_time_bounds
+from .results import SimulationResult
+from .topology import build_topology
+
+#: Largest recording a run may allocate before it is refused (bytes).
+MAX_RECORD_BYTES = 8 * 2**30
+
+
+def _check_record_size(problem) -> None:
+    n_rec = len(problem.record_steps)
+    per_sample = problem.batch * (problem.n_agents * 10 + problem.n_followers * 2 + 6) * 8
+    need = n_rec * per_sample
+    if need > MAX_RECORD_BYTES:
+        suggest = int(problem.record_steps[1] * need / MAX_RECORD_BYTES) + 1 if n_rec > 1 else 1
+        raise ConfigError([
+            f"integration.record_interval: recording {problem.n_agents} agents at {n_rec} samples "
+            f"needs {need / 2**30:.1f} GiB (limit {MAX_RECORD_BYTES / 2**30:.0f} GiB); "
+            f"use a record_interval of at least {suggest} steps or a shorter t_final"
+        ])
+
+
+def simulate(
+    config: ScenarioConfig | str | os.PathLike | Mapping[str, Any],
+    overrides: Sequence[str] | Mapping[str, Any] = (),
+    progress: bool = False,
+) -> SimulationResult:
+    """Run one scenario.
+
+    Parameters
+    ----------
+    config : ScenarioConfig, path or dict
+        A validated configuration, a YAML file, or a dict in the YAML's form.
+    overrides : sequence of "key=value" or mapping
+        Applied before validation (as ``--set`` on the command line); only when ``config`` is not
+        already a :class:`ScenarioConfig`.
+    progress : bool
+        Show a progress bar (it appears only if the run lasts more than two seconds).
+
+    Returns
+    -------
+    SimulationResult
+
+    Raises
+    ------
+    ConfigError
+        Invalid configuration.
+    SimulationError
+        The run failed (non-finite state, sub-step limit).
+
+    Examples
+    --------
+    >>> import ti_encircle
+    >>> res = ti_encircle.simulate("configs/paper.yaml", overrides=["integration.t_final=1"])
+    >>> res.summary["settling_time"]["target_observer"]  # doctest: +SKIP
+    0.4548
+    """
+    if isinstance(config, ScenarioConfig):
+        if overrides:
+            config = load_config(config.to_dict(), overrides)
+        cfg = config
+    else:
+        cfg = load_config(config, overrides)
+    topology = build_topology(cfg)
+    problem = build_problem(cfg, topology)
+    _check_record_size(problem)
+    t1, t2 = fixed_time_bounds(cfg, topology)
+
+    bar = None
+    callback = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=problem.n_steps, unit="step", unit_scale=True, delay=2.0, leave=False,
+                   desc=f"{cfg.integration.backend} M={problem.n_followers}")
+
+        def callback(done: int) -> None:
+            bar.update(done - bar.n)
+
+    try:
+        if cfg.integration.backend == "numpy":
+            import time
+
+            from .reference import run_reference
+
+            t0 = time.perf_counter()
+            raw = run_reference(problem, progress=callback)
+            wall = {"compile_s": 0.0, "run_s": time.perf_counter() - t0}
+        else:
+            from .engine import Engine
+
+            engine = Engine(launch=cfg.integration.launch)
+            raw = engine.run(problem, progress=callback)
+            wall = {"compile_s": engine.compile_s, "run_s": engine.run_s}
+    finally:
+        if bar is not None:
+            bar.close()
+
+    return SimulationResult(
+        config=cfg,
+        topology=topology,
+        n_steps=problem.n_steps,
+        dt=problem.dt,
+        t=raw["t"],
+        target=raw["target"],
+        agents=raw["agents"],
+        u=raw["u"],
+        s=raw["s"],
+        target_obs_error=raw["target_obs_error"],
+        leader_obs_error=raw["leader_obs_error"],
+        final_state=raw["final_state"],
+        final_target=raw["final_target"],
+        stats=raw["stats"],
+        t1_max=t1,
+        t2_max=t2,
+        wall_time=wall,
+    )
