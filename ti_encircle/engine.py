@@ -27,6 +27,8 @@ _TI_STATE: dict = {"initialised": False, "compiled": set()}
 FUSED_CHUNK_AGENT_STEPS = 10_000_000
 #: With one member, swarms of at least this many agents use one parallel launch per step.
 PER_STEP_MIN_AGENTS = 4096
+#: Agents per parallel task of the per-step kernel (one atomic merge per block).
+PER_STEP_BLOCK = 512
 
 
 def ensure_taichi() -> None:
@@ -54,12 +56,14 @@ def choose_launch(problem: Problem, launch: str = "auto") -> str:
 
 
 class _Buffers:
-    """The arrays of one run (all NumPy, float64 unless stated)."""
+    """The arrays of one run (all NumPy, float64 unless stated); the state is double-buffered."""
 
     def __init__(self, pb: Problem):
         b, n, m, r = pb.batch, pb.n_agents, pb.n_followers, len(pb.record_steps)
-        self.state = np.ascontiguousarray(pb.state0, dtype=np.float64).copy()
-        self.target = np.ascontiguousarray(pb.target0, dtype=np.float64).copy()
+        self.state_a = np.ascontiguousarray(pb.state0, dtype=np.float64).copy()
+        self.state_b = self.state_a.copy()  # the leader row's unused columns stay 0 in both
+        self.target_a = np.ascontiguousarray(pb.target0, dtype=np.float64).copy()
+        self.target_b = self.target_a.copy()
         self.params = np.ascontiguousarray(pb.params, dtype=np.float64)
         self.leader_offset = np.ascontiguousarray(pb.leader_offset, dtype=np.float64)
         self.indptr = np.ascontiguousarray(pb.indptr, dtype=np.int32)
@@ -78,20 +82,29 @@ class _Buffers:
         self.ctrl[K.C_N_STEPS] = pb.n_steps
         self.ctrl[K.C_REC_INTERVAL] = int(pb.record_steps[1] if len(pb.record_steps) > 1 else 1)
         self.ctrl[K.C_MAX_SUB] = pb.max_substeps
+        self.ctrl[K.C_BLOCK] = PER_STEP_BLOCK
         self.stats = np.zeros((b, K.N_STATS))
         self.stats[:, K.ST_LAST_T] = -1.0
         self.stats[:, K.ST_LAST_L] = -1.0
-        self.stats[:, K.ST_FAIL_KEY] = K.KEY_NONE
+        self.stats[:, K.ST_N_GUESS] = 1.0
         self.rec_target = np.zeros((b, r, 6))
         self.rec_agents = np.zeros((b, r, n, 6))
         self.rec_u = np.zeros((b, r, n, 2))
         self.rec_s = np.zeros((b, r, n, 2))
         self.rec_terr = np.zeros((b, r, max(m, 1)))
         self.rec_lerr = np.zeros((b, r, max(m, 1)))
-        self.zbuf = np.zeros((b, max(m, 1), 12))
 
-    def records(self):
-        return (self.rec_target, self.rec_agents, self.rec_u, self.rec_s, self.rec_terr, self.rec_lerr)
+    def args(self, src, dst, tsrc, tdst) -> tuple:
+        """Kernel arguments, in the order both kernels take them."""
+        return (src, dst, tsrc, tdst, self.params, self.leader_offset, self.indptr, self.indices,
+                self.a0, self.scal, self.ctrl, self.stats, self.rec_target, self.rec_agents,
+                self.rec_u, self.rec_s, self.rec_terr, self.rec_lerr)
+
+    def member_state(self, b: int, which: int) -> tuple[np.ndarray, np.ndarray]:
+        """(state (N, 20), target (6,)) of member b in buffer ``which`` (0: a, 1: b)."""
+        if which == 0:
+            return self.state_a[b], self.target_a[b]
+        return self.state_b[b], self.target_b[b]
 
 
 class Engine:
@@ -116,12 +129,13 @@ class Engine:
         self.run_s = 0.0
         ensure_taichi()
 
-    def _compile(self, name: str, kernel, args) -> float:
-        """Compile ``kernel`` by a launch that runs no step; returns the seconds it took."""
+    @staticmethod
+    def _compile(name: str, launch_once) -> float:
+        """Compile a kernel by a launch that changes nothing; returns the seconds it took."""
         if name in _TI_STATE["compiled"]:
             return 0.0
         t0 = time.perf_counter()
-        kernel(*args)
+        launch_once()
         _TI_STATE["compiled"].add(name)
         return time.perf_counter() - t0
 
@@ -140,7 +154,7 @@ class Engine:
             The raw run: ``t`` (R,), ``target`` (R, 6), ``agents`` (R, N, 6), ``u`` (R, N, 2),
             ``s`` (R, N, 2), ``target_obs_error`` (R, M), ``leader_obs_error`` (R, M),
             ``final_state`` (N, 20), ``final_target`` (6,) and ``stats``; with a leading batch
-            axis B on every array (and per-member lists in ``stats``) when ``problem.batch > 1``.
+            axis B on every array (and per-member arrays in ``stats``) when ``problem.batch > 1``.
 
         Raises
         ------
@@ -149,25 +163,19 @@ class Engine:
             ``max_substeps`` sub-steps.
         """
         buf = _Buffers(problem)
-        launch = choose_launch(problem, self.launch)
-        if launch == "fused_loop":
-            self._run_fused(problem, buf, progress)
+        if choose_launch(problem, self.launch) == "fused_loop":
+            final = self._run_fused(problem, buf, progress)
         else:
-            self._run_per_step(problem, buf, progress)
-        _raise_on_failure(problem, buf.stats)
-        return _raw_output(problem, buf)
+            final = self._run_per_step(problem, buf, progress)
+        _raise_on_failure(problem, buf, final)
+        return _raw_output(problem, buf, final)
 
     # -- the two launch strategies ---------------------------------------------------------
-    def _fused_args(self, buf: _Buffers):
-        return (
-            buf.state, buf.target, buf.zbuf, buf.params, buf.leader_offset, buf.indptr,
-            buf.indices, buf.a0, buf.scal, buf.ctrl, buf.stats, *buf.records(),
-        )
-
-    def _run_fused(self, pb: Problem, buf: _Buffers, progress) -> None:
-        args = self._fused_args(buf)
+    def _run_fused(self, pb: Problem, buf: _Buffers, progress) -> list[int]:
+        """Many steps per launch. Returns, per member, the buffer that holds its state."""
+        args = buf.args(buf.state_a, buf.state_b, buf.target_a, buf.target_b)
         buf.ctrl[K.C_K_START] = buf.ctrl[K.C_K_END] = 0
-        self.compile_s = self._compile("fused", K.kernel_run_fused, args)
+        self.compile_s = self._compile("fused", lambda: K.kernel_run_fused(*args))
         chunk = max(1, FUSED_CHUNK_AGENT_STEPS // (pb.n_agents * pb.batch))
         t0 = time.perf_counter()
         k = 0
@@ -182,27 +190,36 @@ class Engine:
             if np.any(buf.stats[:, K.ST_FAIL] != 0.0):
                 break
         self.run_s = time.perf_counter() - t0
+        return [int(p) for p in buf.stats[:, K.ST_PARITY]]
 
-    def _run_per_step(self, pb: Problem, buf: _Buffers, progress) -> None:
-        src, dst = buf.state, buf.state.copy()  # the leader row's unused columns stay 0 in both
-        tsrc, tdst = buf.target, buf.target.copy()
+    def _run_per_step(self, pb: Problem, buf: _Buffers, progress) -> list[int]:
+        """One parallel launch per (sub-)step, the host choosing sub-steps; returns the buffers."""
         ctrl, stats = buf.ctrl, buf.stats
+        bufs = [(buf.state_a, buf.target_a), (buf.state_b, buf.target_b)]
+        cur = 0
 
-        def launch(a, b_, ta, tb):
-            K.kernel_step(a, b_, ta, tb, buf.params, buf.leader_offset, buf.indptr, buf.indices,
-                          buf.a0, buf.scal, ctrl, stats, *buf.records())
+        def launch(sub_n: int, first: int) -> None:
+            (src, tsrc), (dst, tdst) = bufs[cur], bufs[1 - cur]
+            ctrl[K.C_SUB_N] = sub_n
+            ctrl[K.C_FIRST] = first
+            stats[:, K.ST_RHO] = stats[:, K.ST_MAX_ET2] = stats[:, K.ST_MAX_EL2] = 0.0
+            stats[:, K.ST_BAD] = 0.0
+            K.kernel_step(*buf.args(src, dst, tsrc, tdst))
 
-        ctrl[K.C_SUB_N] = 0
-        ctrl[K.C_FIRST] = 0
+        def fail(code: float, k: int, sub: int = 0, rho: float = 0.0) -> None:
+            stats[:, K.ST_FAIL] = code
+            stats[:, K.ST_FAIL_STEP] = k
+            stats[:, K.ST_FAIL_SUB] = sub
+            stats[:, K.ST_FAIL_RHO] = rho
+
         ctrl[K.C_REC_INDEX] = -1
-        # compile on a copy of the state: the launch evaluates without advancing (h = 0)
-        self.compile_s = self._compile("step", lambda *a: launch(src, dst, tsrc, tdst), ())
+        self.compile_s = self._compile("step", lambda: launch(0, 0))  # h = 0: changes nothing
         stats[:, K.ST_PEAK_U] = 0.0
         rec_interval = int(ctrl[K.C_REC_INTERVAL])
         scale = pb.dt * pb.row_abs_sum_max / pb.substep_limit
+        tol2 = pb.settle_tol**2
         n_guess = 1
-        last_report = time.perf_counter()
-        t0 = last_report
+        last_report = t0 = time.perf_counter()
         for k in range(pb.n_steps + 1):
             ctrl[K.C_K_START] = k
             if k % rec_interval == 0:
@@ -211,34 +228,32 @@ class Engine:
                 ctrl[K.C_REC_INDEX] = k // rec_interval + 1
             else:
                 ctrl[K.C_REC_INDEX] = -1
-            ctrl[K.C_FIRST] = 1
-            stats[:, K.ST_RHO] = 0.0
-            if k == pb.n_steps:  # the final state: evaluate and record, do not advance
-                ctrl[K.C_SUB_N] = 0
-                launch(src, dst, tsrc, tdst)
-                break
-            ctrl[K.C_SUB_N] = n_guess
-            launch(src, dst, tsrc, tdst)
+            final = k == pb.n_steps
+            launch(0 if final else n_guess, 1)
             rho = float(stats[0, K.ST_RHO])
-            n_need = max(1.0, math.ceil(rho * scale)) if math.isfinite(rho) else math.inf
-            if n_need > pb.max_substeps:
-                K_fail(stats, K.FAIL_SUBSTEPS, k, rho * pb.row_abs_sum_max)
+            if not final:
+                n_need = max(1.0, math.ceil(rho * scale)) if math.isfinite(rho) else math.inf
+                if n_need > pb.max_substeps:
+                    fail(K.FAIL_SUBSTEPS, k, rho=rho * pb.row_abs_sum_max)
+                    break
+                n_need = int(n_need)
+                if n_need != n_guess:  # the guess was wrong: redo the step from the untouched src
+                    launch(n_need, 1)
+            if stats[0, K.ST_MAX_ET2] > tol2:
+                stats[:, K.ST_LAST_T] = k
+            if stats[0, K.ST_MAX_EL2] > tol2:
+                stats[:, K.ST_LAST_L] = k
+            if final:
                 break
-            n_need = int(n_need)
-            if n_need != n_guess:  # the guess was wrong: redo the step from the untouched src
-                stats[:, K.ST_FAIL] = 0.0
-                stats[:, K.ST_FAIL_KEY] = K.KEY_NONE
-                ctrl[K.C_SUB_N] = n_need
-                launch(src, dst, tsrc, tdst)
             stats[:, K.ST_SUB_TOTAL] += n_need
             stats[:, K.ST_SUB_MAX] = np.maximum(stats[:, K.ST_SUB_MAX], n_need)
-            src, dst, tsrc, tdst = dst, src, tdst, tsrc
-            ctrl[K.C_FIRST] = 0
-            for _ in range(n_need - 1):
-                if stats[0, K.ST_FAIL] != 0.0:
+            for sub in range(n_need):
+                if sub > 0:
+                    launch(n_need, 0)
+                if stats[0, K.ST_BAD] != 0.0:
+                    fail(K.FAIL_NONFINITE, k, sub)
                     break
-                launch(src, dst, tsrc, tdst)
-                src, dst, tsrc, tdst = dst, src, tdst, tsrc
+                cur = 1 - cur
             if stats[0, K.ST_FAIL] != 0.0:
                 break
             n_guess = n_need
@@ -247,28 +262,35 @@ class Engine:
                 last_report = time.perf_counter()
         if progress is not None:
             progress(pb.n_steps)
-        buf.state, buf.target = src, tsrc
         self.run_s = time.perf_counter() - t0
+        return [cur] * pb.batch
 
 
-def K_fail(stats: np.ndarray, code: float, k: int, rho: float) -> None:
-    """Host-side twin of ``kernels.func_fail`` for the sub-step limit of the per-step path."""
-    stats[:, K.ST_FAIL] = code
-    stats[:, K.ST_FAIL_STEP] = k
-    stats[:, K.ST_FAIL_RHO] = rho
+def first_bad_entry(state: np.ndarray, target: np.ndarray) -> str:
+    """Where a state is first non-finite (or beyond ``kernels.OVERFLOW``), agent by agent.
+
+    Parameters
+    ----------
+    state : ndarray, shape (N, 20)
+    target : ndarray, shape (6,)
+    """
+    def bad(a):
+        return ~(np.abs(a) <= K.OVERFLOW)
+
+    rows, cols = np.nonzero(bad(state))
+    if rows.size:
+        i, c = int(rows[0]), int(cols[0])
+        who = "leader" if i == 0 else f"follower {i}"
+        return f"{who} {STATE_COLUMNS[c]} = {state[i, c]!r}"
+    (cols,) = np.nonzero(bad(target))
+    if cols.size:
+        c = int(cols[0])
+        return f"target {('p', 'v', 'a')[c // 2]}[{'xy'[c % 2]}] = {target[c]!r}"
+    return "a sum of state entries overflowed"  # pragma: no cover - every entry was finite
 
 
-def describe_key(key: int) -> str:
-    """'leader agent v[x]' etc. for a failure key of the kernels (agent * 32 + column)."""
-    agent, col = divmod(int(key), K.KEY_STRIDE)
-    if agent == 0 and col >= 20:
-        q = col - 20
-        return f"target {('p', 'v', 'a')[q // 2]}[{'xy'[q % 2]}]"
-    who = "leader" if agent == 0 else f"follower {agent}"
-    return f"{who} {STATE_COLUMNS[col]}"
-
-
-def _raise_on_failure(pb: Problem, stats: np.ndarray) -> None:
+def _raise_on_failure(pb: Problem, buf: _Buffers, final: list[int]) -> None:
+    stats = buf.stats
     for b in range(stats.shape[0]):
         code = stats[b, K.ST_FAIL]
         if code == 0.0:
@@ -285,7 +307,8 @@ def _raise_on_failure(pb: Problem, stats: np.ndarray) -> None:
                 f"integration.max_substeps = {pb.max_substeps}. Use a smaller integration.dt, a "
                 "larger integration.max_substeps, or smaller initial observer errors or gains."
             )
-        where = describe_key(stats[b, K.ST_FAIL_KEY])
+        # the failing pass wrote into the buffer that does not hold the accepted state
+        where = first_bad_entry(*buf.member_state(b, 1 - final[b]))
         sub = int(stats[b, K.ST_FAIL_SUB])
         raise SimulationError(
             f"non-finite state at t = {t:.6g} s (step {k}, sub-step {sub}){member}: {where}. "
@@ -294,7 +317,7 @@ def _raise_on_failure(pb: Problem, stats: np.ndarray) -> None:
         )
 
 
-def _raw_output(pb: Problem, buf: _Buffers) -> dict:
+def _raw_output(pb: Problem, buf: _Buffers, final: list[int]) -> dict:
     m = pb.n_followers
     st = buf.stats
     stats = {
@@ -312,8 +335,8 @@ def _raw_output(pb: Problem, buf: _Buffers) -> dict:
         "s": buf.rec_s,
         "target_obs_error": buf.rec_terr[:, :, :m],
         "leader_obs_error": buf.rec_lerr[:, :, :m],
-        "final_state": buf.state,
-        "final_target": buf.target,
+        "final_state": np.stack([buf.member_state(b, w)[0] for b, w in enumerate(final)]),
+        "final_target": np.stack([buf.member_state(b, w)[1] for b, w in enumerate(final)]),
     }
     if pb.batch == 1:
         out = {k: (v if k == "t" else v[0]) for k, v in out.items()}

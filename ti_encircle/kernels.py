@@ -52,16 +52,17 @@ S_R, S_R_SIGN, S_DT, S_LIMIT, S_ROWSUM, S_TOL = 0, 1, 2, 3, 4, 5
 N_SCAL = 8
 # ``ctrl`` (int64): the step window and recording of one launch.
 C_K_START, C_K_END, C_N_STEPS, C_REC_INTERVAL, C_MAX_SUB = 0, 1, 2, 3, 4
-C_SUB_N, C_FIRST, C_REC_INDEX = 5, 6, 7  # used by kernel_step only
-N_CTRL = 8
+C_SUB_N, C_FIRST, C_REC_INDEX, C_BLOCK = 5, 6, 7, 8  # used by kernel_step only
+N_CTRL = 10
 # ``stats`` (B, N_STATS) float64, per ensemble member.
 ST_LAST_T, ST_LAST_L, ST_PEAK_U, ST_SUB_TOTAL, ST_SUB_MAX = 0, 1, 2, 3, 4
-ST_FAIL, ST_FAIL_STEP, ST_FAIL_KEY, ST_FAIL_SUB, ST_FAIL_RHO, ST_RHO = 5, 6, 7, 8, 9, 10
-N_STATS = 12
+ST_FAIL, ST_FAIL_STEP, ST_FAIL_SUB, ST_FAIL_RHO = 5, 6, 7, 8
+ST_RHO, ST_MAX_ET2, ST_MAX_EL2, ST_BAD = 9, 10, 11, 12  # results of one pass (kernel_step)
+ST_PARITY, ST_N_GUESS = 13, 14  # fused loop: which buffer holds the state, last sub-step count
+N_STATS = 16
 FAIL_NONFINITE, FAIL_SUBSTEPS = 1.0, 2.0
-#: ``ST_FAIL_KEY`` encodes agent * KEY_STRIDE + column (column 20..25: the target's 6 entries).
-KEY_STRIDE = 32
-KEY_NONE = 1.0e18
+#: Magnitude above which a state entry counts as overflowed (the finiteness check sums a row).
+OVERFLOW = 1.0e300
 
 
 @ti.func
@@ -71,19 +72,14 @@ def func_sign(x):
 
 
 @ti.func
-def func_is_bad(x) -> ti.i32:
-    """1 if x is NaN or infinite (written so that it survives without fast-math)."""
-    return ti.select(ti.abs(x) <= 1.7e308, 0, 1)
-
-
-@ti.func
-def func_neighbour_sums(state: ti.template(), target: ti.template(), indptr: ti.template(), indices: ti.template(), a0: ti.template(), b, i):
+def func_neighbour_sums(state: ti.template(), target: ti.template(), indptr: ti.template(),
+                        indices: ti.template(), a0: ti.template(), b, i):
     """The arguments of sig^2 and sign in (9) and (16) for follower ``i`` (1..M).
 
     Returns a 12-vector: (9)'s z for (phi_p, phi_v, phi_a), then (16)'s for (p_hat, v_hat, a_hat):
     z_i = sum_j a_ij (o_i - o_j) + a_i0 (o_i - ref), summed over the CSR row of follower i
     (NOTES.md erratum 1: the sum runs over the neighbours j). ref is the target's state for (9),
-    the leader's for (16) (their (10)).
+    the leader's for (16) (their (10)). A gather: no atomics, deterministic.
     """
     q = i - 1
     z = ti.Vector.zero(ti.f64, 12)
@@ -111,32 +107,33 @@ def func_stiffness(params: ti.template(), b, i, z):
 
 
 @ti.func
-def func_observer_errors(state: ti.template(), target: ti.template(), b, i):
-    """(max_l ||phi_l - x_T,l||, max_l ||hat_l - x_0,l||) of follower ``i`` over the levels p, v, a."""
+def func_observer_errors_sq(state: ti.template(), target: ti.template(), b, i):
+    """Squared (max_l ||phi_l - x_T,l||, max_l ||hat_l - x_0,l||) of follower ``i``, l = p, v, a."""
     et = 0.0
     el = 0.0
     for lvl in ti.static(range(3)):
         dx = state[b, i, PHI + 2 * lvl] - target[b, 2 * lvl]
         dy = state[b, i, PHI + 2 * lvl + 1] - target[b, 2 * lvl + 1]
-        et = ti.max(et, ti.sqrt(dx * dx + dy * dy))
+        et = ti.max(et, dx * dx + dy * dy)
         dx = state[b, i, PSI + 2 * lvl] - state[b, 0, 2 * lvl]
         dy = state[b, i, PSI + 2 * lvl + 1] - state[b, 0, 2 * lvl + 1]
-        el = ti.max(el, ti.sqrt(dx * dx + dy * dy))
+        el = ti.max(el, dx * dx + dy * dy)
     return et, el
 
 
 @ti.func
-def func_advance_agent(src: ti.template(), dst: ti.template(), target: ti.template(), params: ti.template(), leader_offset: ti.template(), scal: ti.template(), b, i, z, h):
+def func_advance_agent(src: ti.template(), dst: ti.template(), target: ti.template(),
+                       params: ti.template(), leader_offset: ti.template(), scal: ti.template(),
+                       b, i, z, h):
     """One explicit Euler (sub-)step of agent ``i``, reading ``src`` and writing ``dst``.
 
     Stages in the paper's order: observers (9), (16) (followers only), errors (18) (leader) or
     (19) (followers), sliding surface (20), control (21), dynamics (1), (3), (4). Every derivative
-    is taken from ``src``; ``src`` may be ``dst`` because agent ``i`` reads only its own row, the
-    leader's row 0 and the target (and the engine advances the target after all agents and has
-    computed ``z`` beforehand). Returns (u, s, bad) with u, s 2-vectors of (21), (20) at ``src``
-    and bad = the first non-finite column written, or -1.
+    is taken from ``src``. Returns (u, s, total) with u, s the 2-vectors of (21), (20) at ``src``
+    and total the sum of every value written (non-finite if any of them is).
     """
     r = scal[S_R]
+    total = 0.0
     e = ti.Vector.zero(ti.f64, 6)  # e_p, e_v, e_a, each (x, y)
     if i == 0:  # (18): the leader's offset from the target is its slot l (cos theta0, sin theta0)
         for c in ti.static(range(6)):
@@ -148,21 +145,17 @@ def func_advance_agent(src: ti.template(), dst: ti.template(), target: ti.templa
         # (NOTES.md erratum 5), with both taken from the follower's own observers.
         co = params[b, i, COS]
         si = params[b, i, SIN]
-        for lvl in ti.static(range(3)):
-            phx = src[b, i, PHI + 2 * lvl]
-            phy = src[b, i, PHI + 2 * lvl + 1]
-            dx = src[b, i, PSI + 2 * lvl] - phx
-            dy = src[b, i, PSI + 2 * lvl + 1] - phy
-            e[2 * lvl] = src[b, i, 2 * lvl] - phx - (co * dx - si * dy)
-            e[2 * lvl + 1] = src[b, i, 2 * lvl + 1] - phy - (si * dx + co * dy)
-    bad = -1
-    if i > 0:
-        # Observers (9) (obs = 0) and (16) (obs = 1). The acceleration level's drift is -r o_a;
-        # for (16) the paper prints +r (NOTES.md erratum 2): scal[S_R_SIGN] is -1 unless the
-        # printed form is asked for by name.
         o = ti.Vector.zero(ti.f64, 12)
         for c in ti.static(range(12)):
             o[c] = src[b, i, PHI + c]
+        for lvl in ti.static(range(3)):
+            dx = o[6 + 2 * lvl] - o[2 * lvl]
+            dy = o[6 + 2 * lvl + 1] - o[2 * lvl + 1]
+            e[2 * lvl] = src[b, i, 2 * lvl] - o[2 * lvl] - (co * dx - si * dy)
+            e[2 * lvl + 1] = src[b, i, 2 * lvl + 1] - o[2 * lvl + 1] - (si * dx + co * dy)
+        # Observers (9) (obs = 0) and (16) (obs = 1). The acceleration level's drift is -r o_a;
+        # for (16) the paper prints +r (NOTES.md erratum 2): scal[S_R_SIGN] is -1 unless the
+        # printed form is asked for by name.
         for obs in ti.static(range(2)):
             drift_a = -r
             if ti.static(obs == 1):
@@ -178,10 +171,10 @@ def func_advance_agent(src: ti.template(), dst: ti.template(), target: ti.templa
                         drift = o[col + 2]
                     else:
                         drift = drift_a * o[col]
+                    # sig^2(z) = |z|^2 sign(z) = z |z|
                     new = o[col] + h * (drift - g_sig * zc * ti.abs(zc) - g_sgn * func_sign(zc))
                     dst[b, i, PHI + col] = new
-                    if func_is_bad(new) and bad < 0:
-                        bad = PHI + col
+                    total += new
     k1 = params[b, i, K1]
     k2 = params[b, i, K2]
     k3 = params[b, i, K3]
@@ -190,7 +183,8 @@ def func_advance_agent(src: ti.template(), dst: ti.template(), target: ti.templa
     s = ti.Vector.zero(ti.f64, 2)
     for c in ti.static(range(2)):
         w = k3 * e[4 + c] + k2 * e[2 + c] + k1 * e[c]
-        s[c] = e[4 + c] + src[b, i, INTEGRAL + c]  # (20)
+        integral = src[b, i, INTEGRAL + c]
+        s[c] = e[4 + c] + integral  # (20)
         u[c] = e[4 + c] - w / r - sigma / r * func_sign(s[c])  # (21)
         p = src[b, i, c]
         v = src[b, i, 2 + c]
@@ -198,28 +192,20 @@ def func_advance_agent(src: ti.template(), dst: ti.template(), target: ti.templa
         new_p = p + h * v  # (1), (3), (4): x' = A x + B u
         new_v = v + h * a
         new_a = a + h * (-r * a + r * u[c])
-        new_i = src[b, i, INTEGRAL + c] + h * w  # d/dt of the integral in (20)
+        new_i = integral + h * w  # d/dt of the integral in (20)
         dst[b, i, c] = new_p
         dst[b, i, 2 + c] = new_v
         dst[b, i, 4 + c] = new_a
         dst[b, i, INTEGRAL + c] = new_i
-        if bad < 0:
-            if func_is_bad(new_p):
-                bad = c
-            elif func_is_bad(new_v):
-                bad = 2 + c
-            elif func_is_bad(new_a):
-                bad = 4 + c
-            elif func_is_bad(new_i):
-                bad = INTEGRAL + c
-    return u, s, bad
+        total += new_p + new_v + new_a + new_i
+    return u, s, total
 
 
 @ti.func
-def func_advance_target(src: ti.template(), dst: ti.template(), scal: ti.template(), b, h) -> ti.i32:
-    """One explicit Euler step of the target (2), which has no input. Returns the bad column or -1."""
+def func_advance_target(src: ti.template(), dst: ti.template(), scal: ti.template(), b, h):
+    """One explicit Euler step of the target (2), which has no input. Returns the sum written."""
     r = scal[S_R]
-    bad = -1
+    total = 0.0
     for c in ti.static(range(2)):
         p = src[b, c]
         v = src[b, 2 + c]
@@ -227,9 +213,8 @@ def func_advance_target(src: ti.template(), dst: ti.template(), scal: ti.templat
         dst[b, c] = p + h * v
         dst[b, 2 + c] = v + h * a
         dst[b, 4 + c] = a - h * r * a
-        if func_is_bad(dst[b, c]) or func_is_bad(dst[b, 2 + c]) or func_is_bad(dst[b, 4 + c]):
-            bad = c
-    return bad
+        total += dst[b, c] + dst[b, 2 + c] + dst[b, 4 + c]
+    return total
 
 
 @ti.func
@@ -244,200 +229,202 @@ def func_record_index(k, n_steps, rec_interval):
 
 
 @ti.func
-def func_store_record(
-    rec_agents: ti.template(), rec_u: ti.template(), rec_s: ti.template(), src: ti.template(),
-    b, j, i, u, s, with_state: ti.template(),
-):
-    """Record u and s of agent i at record index j, and its state from ``src`` if ``with_state``."""
-    if ti.static(with_state):
+def func_agent(src: ti.template(), dst: ti.template(), tsrc: ti.template(), tdst: ti.template(),
+               params: ti.template(), leader_offset: ti.template(), indptr: ti.template(),
+               indices: ti.template(), a0: ti.template(), scal: ti.template(),
+               rec_target: ti.template(), rec_agents: ti.template(), rec_u: ti.template(),
+               rec_s: ti.template(), rec_terr: ti.template(), rec_lerr: ti.template(),
+               b, i, h, first, j):
+    """Everything one (sub-)step does for agent ``i`` (the leader also advances the target).
+
+    Neighbour sums (9), (16) -> stiffness -> (first sub-step of a step) observer errors and the
+    record at index ``j`` (if ``j >= 0``) -> :func:`func_advance_agent`. Returns
+    (rho_i, et2_i, el2_i, |u_i|_inf, bad_i) with bad_i = 1 if a written value is non-finite or
+    beyond :data:`OVERFLOW`.
+    """
+    rho = 0.0
+    et2 = 0.0
+    el2 = 0.0
+    z = ti.Vector.zero(ti.f64, 12)
+    if i > 0:
+        z = func_neighbour_sums(src, tsrc, indptr, indices, a0, b, i)
+        rho = func_stiffness(params, b, i, z)
+        if first == 1:
+            et2, el2 = func_observer_errors_sq(src, tsrc, b, i)
+            if j >= 0:
+                rec_terr[b, j, i - 1] = ti.sqrt(et2)
+                rec_lerr[b, j, i - 1] = ti.sqrt(el2)
+    if first == 1 and j >= 0:
         for c in ti.static(range(6)):
             rec_agents[b, j, i, c] = src[b, i, c]
-    for c in ti.static(range(2)):
-        rec_u[b, j, i, c] = u[c]
-        rec_s[b, j, i, c] = s[c]
+    u, s, total = func_advance_agent(src, dst, tsrc, params, leader_offset, scal, b, i, z, h)
+    if first == 1 and j >= 0:
+        for c in ti.static(range(2)):
+            rec_u[b, j, i, c] = u[c]
+            rec_s[b, j, i, c] = s[c]
+    if i == 0:
+        if first == 1 and j >= 0:
+            for c in ti.static(range(6)):
+                rec_target[b, j, c] = tsrc[b, c]
+        total += func_advance_target(tsrc, tdst, scal, b, h)
+    bad = ti.select(ti.abs(total) <= OVERFLOW, 0, 1)  # NaN fails the comparison too
+    return rho, et2, el2, ti.max(ti.abs(u[0]), ti.abs(u[1])), bad
 
 
 @ti.func
-def func_fail(stats: ti.template(), b, code, k, key, sub, rho):
-    if stats[b, ST_FAIL] == 0.0:
-        stats[b, ST_FAIL] = code
-        stats[b, ST_FAIL_STEP] = ti.cast(k, ti.f64)
-        stats[b, ST_FAIL_SUB] = ti.cast(sub, ti.f64)
-        stats[b, ST_FAIL_RHO] = rho
-    ti.atomic_min(stats[b, ST_FAIL_KEY], key)
+def func_pass_serial(src: ti.template(), dst: ti.template(), tsrc: ti.template(),
+                     tdst: ti.template(), params: ti.template(), leader_offset: ti.template(),
+                     indptr: ti.template(), indices: ti.template(), a0: ti.template(),
+                     scal: ti.template(), rec_target: ti.template(), rec_agents: ti.template(),
+                     rec_u: ti.template(), rec_s: ti.template(), rec_terr: ti.template(),
+                     rec_lerr: ti.template(), b, h, first, j):
+    """One (sub-)step of every agent of member b in turn; returns the maxima over agents."""
+    rho = 0.0
+    et2 = 0.0
+    el2 = 0.0
+    umax = 0.0
+    bad = 0
+    for i in range(src.shape[1]):
+        r_i, et_i, el_i, u_i, bad_i = func_agent(
+            src, dst, tsrc, tdst, params, leader_offset, indptr, indices, a0, scal,
+            rec_target, rec_agents, rec_u, rec_s, rec_terr, rec_lerr, b, i, h, first, j)
+        rho = ti.max(rho, r_i)
+        et2 = ti.max(et2, et_i)
+        el2 = ti.max(el2, el_i)
+        umax = ti.max(umax, u_i)
+        bad = bad | bad_i
+    return rho, et2, el2, umax, bad
 
 
 @ti.kernel
 def kernel_run_fused(
-    state: f64_3,
-    target: f64_2,
-    zbuf: f64_3,
-    params: f64_3,
-    leader_offset: f64_2,
-    indptr: i32_1,
-    indices: i32_1,
-    a0: f64_1,
-    scal: f64_1,
-    ctrl: i64_1,
-    stats: f64_2,
-    rec_target: f64_3,
-    rec_agents: f64_4,
-    rec_u: f64_4,
-    rec_s: f64_4,
-    rec_terr: f64_3,
-    rec_lerr: f64_3,
+    state_a: f64_3, state_b: f64_3, target_a: f64_2, target_b: f64_2,
+    params: f64_3, leader_offset: f64_2, indptr: i32_1, indices: i32_1, a0: f64_1,
+    scal: f64_1, ctrl: i64_1, stats: f64_2,
+    rec_target: f64_3, rec_agents: f64_4, rec_u: f64_4, rec_s: f64_4, rec_terr: f64_3, rec_lerr: f64_3,
 ):
-    """Advance every member over outer steps ``ctrl[C_K_START] <= k < ctrl[C_K_END]``, in place.
+    """Advance every member over outer steps ``ctrl[C_K_START] <= k < ctrl[C_K_END]``.
 
-    The outer loop is parallel over members b; each member's time loop is serial. For each outer
-    step: the neighbour sums of (9), (16) of all followers go to ``zbuf`` (B, M, 12) together with
-    the stiffness rho; ``n_k = max(1, ceil(dt rho rowsum / limit))`` explicit sub-steps of
-    ``dt / n_k`` follow, each from freshly gathered sums. Step ``k = n_steps`` is evaluated with
-    h = 0 (recorded, not advanced). Records, settling and peak statistics as in the README.
+    The outer loop is parallel over members b; each member's time loop is serial. The state
+    alternates between the ``_a`` and ``_b`` buffers (``stats[b, ST_PARITY]`` says which holds
+    it; nothing is copied). Each outer step first runs a pass with the previous step's sub-step
+    count n; the pass also yields the stiffness rho of the state it started from, and if the rule
+    ``n_k = max(1, ceil(dt rho rowsum / limit))`` asks for another count the pass is redone from
+    the untouched buffer. n_k - 1 further sub-steps follow. Step ``k = n_steps`` is evaluated with
+    h = 0 (recorded, not advanced).
     """
-    n_b = state.shape[0]
-    n = state.shape[1]
     dt = scal[S_DT]
-    tol = scal[S_TOL]
-    rho_scale = scal[S_ROWSUM] / scal[S_LIMIT]
+    tol2 = scal[S_TOL] * scal[S_TOL]
+    rho_scale = dt * scal[S_ROWSUM] / scal[S_LIMIT]
     n_steps = ctrl[C_N_STEPS]
     rec_interval = ctrl[C_REC_INTERVAL]
-    max_sub = ctrl[C_MAX_SUB]
-    for b in range(n_b):
+    max_sub = ti.cast(ctrl[C_MAX_SUB], ti.f64)
+    for b in range(state_a.shape[0]):
+        par = ti.cast(stats[b, ST_PARITY], ti.i32)
+        n_sub = ti.cast(stats[b, ST_N_GUESS], ti.i64)
         for k in range(ti.cast(ctrl[C_K_START], ti.i32), ti.cast(ctrl[C_K_END], ti.i32)):
             if stats[b, ST_FAIL] == 0.0:
                 j = func_record_index(k, n_steps, rec_interval)
-                n_sub = ti.cast(1, ti.i64)
+                final = k == n_steps
                 sub = ti.cast(0, ti.i64)
                 while sub < n_sub:
+                    first = ti.select(sub == 0, 1, 0)
+                    h = dt / ti.cast(n_sub, ti.f64)
+                    if final:
+                        h = 0.0
                     rho = 0.0
-                    max_et = 0.0
-                    max_el = 0.0
-                    for i in range(1, n):
-                        z = func_neighbour_sums(state, target, indptr, indices, a0, b, i)
-                        for c in ti.static(range(12)):
-                            zbuf[b, i - 1, c] = z[c]
-                        rho = ti.max(rho, func_stiffness(params, b, i, z))
-                        if sub == 0:
-                            et, el = func_observer_errors(state, target, b, i)
-                            max_et = ti.max(max_et, et)
-                            max_el = ti.max(max_el, el)
-                            if j >= 0:
-                                rec_terr[b, j, i - 1] = et
-                                rec_lerr[b, j, i - 1] = el
-                    h = 0.0
-                    if sub == 0:
-                        stats[b, ST_RHO] = rho
-                        if max_et > tol:
+                    et2 = 0.0
+                    el2 = 0.0
+                    umax = 0.0
+                    bad = 0
+                    if par == 0:
+                        rho, et2, el2, umax, bad = func_pass_serial(
+                            state_a, state_b, target_a, target_b, params, leader_offset, indptr,
+                            indices, a0, scal, rec_target, rec_agents, rec_u, rec_s, rec_terr,
+                            rec_lerr, b, h, first, j)
+                    else:
+                        rho, et2, el2, umax, bad = func_pass_serial(
+                            state_b, state_a, target_b, target_a, params, leader_offset, indptr,
+                            indices, a0, scal, rec_target, rec_agents, rec_u, rec_s, rec_terr,
+                            rec_lerr, b, h, first, j)
+                    stats[b, ST_PEAK_U] = ti.max(stats[b, ST_PEAK_U], umax)
+                    redo = 0
+                    if first == 1:
+                        if et2 > tol2:
                             stats[b, ST_LAST_T] = ti.cast(k, ti.f64)
-                        if max_el > tol:
+                        if el2 > tol2:
                             stats[b, ST_LAST_L] = ti.cast(k, ti.f64)
-                        if j >= 0:
-                            for c in ti.static(range(6)):
-                                rec_target[b, j, c] = target[b, c]
-                        if k < n_steps:
-                            n_f = ti.max(1.0, ti.ceil(dt * rho * rho_scale))
-                            if not n_f <= ti.cast(max_sub, ti.f64):  # also catches a NaN rho
-                                func_fail(stats, b, FAIL_SUBSTEPS, k, KEY_NONE, 0, rho * scal[S_ROWSUM])
-                                n_sub = ti.cast(0, ti.i64)  # leaves the while loop
-                            else:
+                        if not final:
+                            n_f = ti.max(1.0, ti.ceil(rho * rho_scale))
+                            if not n_f <= max_sub:  # also catches a NaN rho
+                                stats[b, ST_FAIL] = FAIL_SUBSTEPS
+                                stats[b, ST_FAIL_STEP] = ti.cast(k, ti.f64)
+                                stats[b, ST_FAIL_RHO] = rho * scal[S_ROWSUM]
+                                redo = 2
+                            elif ti.cast(n_f, ti.i64) != n_sub:
                                 n_sub = ti.cast(n_f, ti.i64)
-                                stats[b, ST_SUB_TOTAL] += ti.cast(n_sub, ti.f64)
-                                stats[b, ST_SUB_MAX] = ti.max(stats[b, ST_SUB_MAX], ti.cast(n_sub, ti.f64))
-                    if n_sub > 0:
-                        if k < n_steps:
-                            h = dt / ti.cast(n_sub, ti.f64)
-                        peak = stats[b, ST_PEAK_U]
-                        bad_key = KEY_NONE
-                        for i in range(n):
-                            z = ti.Vector.zero(ti.f64, 12)
-                            if i > 0:
-                                for c in ti.static(range(12)):
-                                    z[c] = zbuf[b, i - 1, c]
-                            if sub == 0 and j >= 0:  # the state of step k, before it advances
-                                for c in ti.static(range(6)):
-                                    rec_agents[b, j, i, c] = state[b, i, c]
-                            u, s, bad = func_advance_agent(
-                                state, state, target, params, leader_offset, scal, b, i, z, h
-                            )
-                            peak = ti.max(peak, ti.max(ti.abs(u[0]), ti.abs(u[1])))
-                            if sub == 0 and j >= 0:
-                                func_store_record(rec_agents, rec_u, rec_s, state, b, j, i, u, s, False)
-                            if bad >= 0 and bad_key == KEY_NONE:
-                                bad_key = ti.cast(i * KEY_STRIDE + bad, ti.f64)
-                        bad_t = func_advance_target(target, target, scal, b, h)
-                        if bad_t >= 0 and bad_key == KEY_NONE:
-                            bad_key = ti.cast(20 + bad_t, ti.f64)
-                        stats[b, ST_PEAK_U] = peak
-                        if bad_key != KEY_NONE:
-                            func_fail(stats, b, FAIL_NONFINITE, k, bad_key, sub, 0.0)
-                            n_sub = ti.cast(0, ti.i64)
-                    sub += 1
+                                redo = 1
+                            else:
+                                stats[b, ST_SUB_TOTAL] += n_f
+                                stats[b, ST_SUB_MAX] = ti.max(stats[b, ST_SUB_MAX], n_f)
+                    if redo == 2:
+                        sub = n_sub  # leave the step
+                    elif redo == 0:
+                        if bad != 0:
+                            stats[b, ST_FAIL] = FAIL_NONFINITE
+                            stats[b, ST_FAIL_STEP] = ti.cast(k, ti.f64)
+                            stats[b, ST_FAIL_SUB] = ti.cast(sub, ti.f64)
+                            sub = n_sub  # the bad values stay in the buffer not selected by par
+                        elif final:
+                            sub = n_sub
+                        else:
+                            par = 1 - par
+                            sub += 1
+        stats[b, ST_PARITY] = ti.cast(par, ti.f64)
+        stats[b, ST_N_GUESS] = ti.cast(n_sub, ti.f64)
 
 
 @ti.kernel
 def kernel_step(
-    src: f64_3,
-    dst: f64_3,
-    tsrc: f64_2,
-    tdst: f64_2,
-    params: f64_3,
-    leader_offset: f64_2,
-    indptr: i32_1,
-    indices: i32_1,
-    a0: f64_1,
-    scal: f64_1,
-    ctrl: i64_1,
-    stats: f64_2,
-    rec_target: f64_3,
-    rec_agents: f64_4,
-    rec_u: f64_4,
-    rec_s: f64_4,
-    rec_terr: f64_3,
-    rec_lerr: f64_3,
+    src: f64_3, dst: f64_3, tsrc: f64_2, tdst: f64_2,
+    params: f64_3, leader_offset: f64_2, indptr: i32_1, indices: i32_1, a0: f64_1,
+    scal: f64_1, ctrl: i64_1, stats: f64_2,
+    rec_target: f64_3, rec_agents: f64_4, rec_u: f64_4, rec_s: f64_4, rec_terr: f64_3, rec_lerr: f64_3,
 ):
     """One explicit (sub-)step of h = dt / ctrl[C_SUB_N] from ``src`` to ``dst``, parallel over agents.
 
-    Step k = ctrl[C_K_START]. On the first sub-step of a step (ctrl[C_FIRST] = 1) it also records
-    (when ctrl[C_REC_INDEX] >= 0), updates the settling statistics and writes the stiffness rho of
-    ``src`` to stats[b, ST_RHO], from which the engine checks that the sub-step count it guessed
-    is the one the rule asks for (and redoes the step from the untouched ``src`` if not).
-    ``ctrl[C_SUB_N] = 0`` evaluates without advancing (the final step). Reductions are maxima
-    (atomic max is order-independent), so results do not depend on thread scheduling.
+    The parallel loop runs over blocks of ``ctrl[C_BLOCK]`` agents; each block reduces its
+    maxima locally and merges them with one atomic max per block (order-independent, so results
+    do not depend on thread scheduling). Writes the pass's rho, squared observer errors and bad
+    flag to stats[b, ST_RHO..ST_BAD] (zeroed by the engine), and on the first sub-step of a step
+    (ctrl[C_FIRST] = 1) records at ctrl[C_REC_INDEX] (if >= 0). ``ctrl[C_SUB_N] = 0`` evaluates
+    without advancing (the final step).
     """
-    n_b = src.shape[0]
     n = src.shape[1]
-    k = ctrl[C_K_START]
-    first = ctrl[C_FIRST]
+    first = ti.cast(ctrl[C_FIRST], ti.i32)
     j = ctrl[C_REC_INDEX]
     h = 0.0
     if ctrl[C_SUB_N] > 0:
         h = scal[S_DT] / ti.cast(ctrl[C_SUB_N], ti.f64)
-    tol = scal[S_TOL]
-    for b, i in ti.ndrange(n_b, n):
-        z = ti.Vector.zero(ti.f64, 12)
-        if i > 0:
-            z = func_neighbour_sums(src, tsrc, indptr, indices, a0, b, i)
-            if first == 1:
-                ti.atomic_max(stats[b, ST_RHO], func_stiffness(params, b, i, z))
-                et, el = func_observer_errors(src, tsrc, b, i)
-                if et > tol:
-                    ti.atomic_max(stats[b, ST_LAST_T], ti.cast(k, ti.f64))
-                if el > tol:
-                    ti.atomic_max(stats[b, ST_LAST_L], ti.cast(k, ti.f64))
-                if j >= 0:
-                    rec_terr[b, j, i - 1] = et
-                    rec_lerr[b, j, i - 1] = el
-        u, s, bad = func_advance_agent(src, dst, tsrc, params, leader_offset, scal, b, i, z, h)
-        ti.atomic_max(stats[b, ST_PEAK_U], ti.max(ti.abs(u[0]), ti.abs(u[1])))
-        if first == 1 and j >= 0:
-            func_store_record(rec_agents, rec_u, rec_s, src, b, j, i, u, s, True)
-        if bad >= 0:
-            func_fail(stats, b, FAIL_NONFINITE, k, ti.cast(i * KEY_STRIDE + bad, ti.f64), 0, 0.0)
-        if i == 0:
-            if first == 1 and j >= 0:
-                for c in ti.static(range(6)):
-                    rec_target[b, j, c] = tsrc[b, c]
-            bad_t = func_advance_target(tsrc, tdst, scal, b, h)
-            if bad_t >= 0:
-                func_fail(stats, b, FAIL_NONFINITE, k, ti.cast(20 + bad_t, ti.f64), 0, 0.0)
+    block = ti.cast(ctrl[C_BLOCK], ti.i32)
+    n_blocks = (n + block - 1) // block
+    for b, blk in ti.ndrange(src.shape[0], n_blocks):
+        rho = 0.0
+        et2 = 0.0
+        el2 = 0.0
+        umax = 0.0
+        bad = 0
+        for i in range(blk * block, ti.min(n, (blk + 1) * block)):
+            r_i, et_i, el_i, u_i, bad_i = func_agent(
+                src, dst, tsrc, tdst, params, leader_offset, indptr, indices, a0, scal,
+                rec_target, rec_agents, rec_u, rec_s, rec_terr, rec_lerr, b, i, h, first, j)
+            rho = ti.max(rho, r_i)
+            et2 = ti.max(et2, et_i)
+            el2 = ti.max(el2, el_i)
+            umax = ti.max(umax, u_i)
+            bad = bad | bad_i
+        ti.atomic_max(stats[b, ST_RHO], rho)
+        ti.atomic_max(stats[b, ST_MAX_ET2], et2)
+        ti.atomic_max(stats[b, ST_MAX_EL2], el2)
+        ti.atomic_max(stats[b, ST_PEAK_U], umax)
+        ti.atomic_max(stats[b, ST_BAD], ti.cast(bad, ti.f64))
