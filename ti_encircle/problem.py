@@ -70,6 +70,11 @@ class Problem:
         Sub-step rule: ``n_k = max(1, ceil(dt * rho / substep_limit))``, at most ``max_substeps``.
     settle_tol : float
         Observer settling tolerance, m (and m/s, m/s^2).
+    scheme : {"explicit", "implicit"}
+        The discrete scheme (README, "Numerical scheme").
+    implicit_tol, implicit_max_sweeps : float, int
+        Implicit scheme: the observer solve stops when no state changes by more than
+        ``implicit_tol`` over a sweep, or after ``implicit_max_sweeps`` sweeps.
     indptr, indices : ndarray of int32, shapes (M+1,), (nnz,)
         CSR rows of the follower adjacency a_ij, 0-based follower indices.
     a0 : ndarray of float64, shape (M,)
@@ -103,6 +108,9 @@ class Problem:
     target0: np.ndarray
     l: float = 2.0
     theta0: float = math.pi / 5
+    scheme: str = "explicit"
+    implicit_tol: float = 1e-12
+    implicit_max_sweeps: int = 1000
     extra: dict = field(default_factory=dict)
 
     @property
@@ -258,4 +266,7 @@ def build_problem(cfg, topology) -> Problem:
         target0=target0[None, :].copy(),
         l=float(ctl.l),
         theta0=float(ctl.theta0),
+        scheme=str(integ.scheme),
+        implicit_tol=float(getattr(integ, "implicit_tol", 1e-12)),
+        implicit_max_sweeps=int(getattr(integ, "implicit_max_sweeps", 1000)),
     )
