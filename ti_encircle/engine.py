@@ -18,7 +18,7 @@ from collections.abc import Callable
 import numpy as np
 
 from . import kernels as K
-from .errors import SimulationError
+from .errors import ConfigError, SimulationError
 from .problem import STATE_COLUMNS, Problem
 
 _TI_STATE: dict = {"initialised": False, "compiled": set()}
@@ -48,6 +48,11 @@ def choose_launch(problem: Problem, launch: str = "auto") -> str:
     Ensembles and swarms below :data:`PER_STEP_MIN_AGENTS` agents run many steps per launch; one
     huge swarm runs one launch per step, parallel over agents.
     """
+    if problem.scheme == "implicit":
+        if launch == "per_step":
+            raise ConfigError(["integration.launch: 'per_step' is available for the explicit scheme "
+                               "only; use 'auto' or 'fused_loop' with integration.scheme = implicit"])
+        return "fused_loop"
     if launch != "auto":
         return launch
     if problem.batch == 1 and problem.n_agents >= PER_STEP_MIN_AGENTS:
@@ -78,11 +83,13 @@ class _Buffers:
         self.scal[K.S_LIMIT] = pb.substep_limit
         self.scal[K.S_ROWSUM] = pb.row_abs_sum_max
         self.scal[K.S_TOL] = pb.settle_tol
+        self.scal[K.S_IMPLICIT_TOL] = pb.implicit_tol
         self.ctrl = np.zeros(K.N_CTRL, dtype=np.int64)
         self.ctrl[K.C_N_STEPS] = pb.n_steps
         self.ctrl[K.C_REC_INTERVAL] = int(pb.record_steps[1] if len(pb.record_steps) > 1 else 1)
         self.ctrl[K.C_MAX_SUB] = pb.max_substeps
         self.ctrl[K.C_BLOCK] = PER_STEP_BLOCK
+        self.ctrl[K.C_MAX_SWEEPS] = pb.implicit_max_sweeps
         self.stats = np.zeros((b, K.N_STATS))
         self.stats[:, K.ST_LAST_T] = -1.0
         self.stats[:, K.ST_LAST_L] = -1.0
@@ -175,7 +182,8 @@ class Engine:
         """Many steps per launch. Returns, per member, the buffer that holds its state."""
         args = buf.args(buf.state_a, buf.state_b, buf.target_a, buf.target_b)
         buf.ctrl[K.C_K_START] = buf.ctrl[K.C_K_END] = 0
-        self.compile_s = self._compile("fused", lambda: K.kernel_run_fused(*args))
+        kernel = K.kernel_run_fused_implicit if pb.scheme == "implicit" else K.kernel_run_fused
+        self.compile_s = self._compile(pb.scheme, lambda: kernel(*args))
         chunk = max(1, FUSED_CHUNK_AGENT_STEPS // (pb.n_agents * pb.batch))
         t0 = time.perf_counter()
         k = 0
@@ -183,7 +191,7 @@ class Engine:
             k_end = min(k + chunk, pb.n_steps + 1)
             buf.ctrl[K.C_K_START] = k
             buf.ctrl[K.C_K_END] = k_end
-            K.kernel_run_fused(*args)
+            kernel(*args)
             k = k_end
             if progress is not None:
                 progress(min(k, pb.n_steps))
@@ -327,6 +335,13 @@ def _raw_output(pb: Problem, buf: _Buffers, final: list[int]) -> dict:
         "substeps_total": st[:, K.ST_SUB_TOTAL].astype(np.int64),
         "substeps_max": st[:, K.ST_SUB_MAX].astype(np.int64),
     }
+    if pb.scheme == "implicit":
+        stats.update({
+            "sweeps_total": st[:, K.ST_SWEEPS_TOTAL].astype(np.int64),
+            "sweeps_max": st[:, K.ST_SWEEPS_MAX].astype(np.int64),
+            "unconverged_steps": st[:, K.ST_UNCONVERGED].astype(np.int64),
+            "unconverged_max_change": st[:, K.ST_UNCONVERGED_MAX].copy(),
+        })
     out = {
         "t": pb.record_steps * pb.dt,
         "target": buf.rec_target,
@@ -340,6 +355,6 @@ def _raw_output(pb: Problem, buf: _Buffers, final: list[int]) -> dict:
     }
     if pb.batch == 1:
         out = {k: (v if k == "t" else v[0]) for k, v in out.items()}
-        stats = {k: (float(v[0]) if k == "peak_abs_u" else int(v[0])) for k, v in stats.items()}
+        stats = {k: (float(v[0]) if v.dtype.kind == "f" else int(v[0])) for k, v in stats.items()}
     out["stats"] = stats
     return out
