@@ -84,6 +84,7 @@ class _Buffers:
         self.scal[K.S_ROWSUM] = pb.row_abs_sum_max
         self.scal[K.S_TOL] = pb.settle_tol
         self.scal[K.S_IMPLICIT_TOL] = pb.implicit_tol
+        self.scal[K.S_OMEGA] = pb.implicit_omega
         self.ctrl = np.zeros(K.N_CTRL, dtype=np.int64)
         self.ctrl[K.C_N_STEPS] = pb.n_steps
         self.ctrl[K.C_REC_INTERVAL] = int(pb.record_steps[1] if len(pb.record_steps) > 1 else 1)

@@ -52,7 +52,7 @@ i64_1 = ti.types.ndarray(dtype=ti.i64, ndim=1)
 
 # --- layout of the small per-run arrays ------------------------------------------------------
 # ``scal`` (float64): the run's constants.
-S_R, S_R_SIGN, S_DT, S_LIMIT, S_ROWSUM, S_TOL, S_IMPLICIT_TOL = 0, 1, 2, 3, 4, 5, 6
+S_R, S_R_SIGN, S_DT, S_LIMIT, S_ROWSUM, S_TOL, S_IMPLICIT_TOL, S_OMEGA = 0, 1, 2, 3, 4, 5, 6, 7
 N_SCAL = 8
 # ``ctrl`` (int64): the step window and recording of one launch.
 C_K_START, C_K_END, C_N_STEPS, C_REC_INTERVAL, C_MAX_SUB = 0, 1, 2, 3, 4
@@ -519,9 +519,9 @@ def func_observer_predictor(src: ti.template(), scal: ti.template(), b, i, col: 
 @ti.func
 def func_observer_sweep(src: ti.template(), dst: ti.template(), tdst: ti.template(),
                         params: ti.template(), indptr: ti.template(), indices: ti.template(),
-                        a0: ti.template(), scal: ti.template(), b, h):
-    """One Gauss-Seidel sweep, in follower order, of the implicit observer step; returns the
-    largest change.
+                        a0: ti.template(), scal: ti.template(), b, h, active):
+    """One Gauss-Seidel sweep (over-relaxed by omega = scal[S_OMEGA]), in follower order, of the
+    implicit observer step over the ``active`` columns; returns the largest change.
 
     For follower i with its neighbours held at their latest values, each column solves
     ``o + h (g1 sig^2(z) + g2 Sgn(z)) ∋ w``, ``z = d o - c`` with ``d = deg_i + a_i0 = H_ii``,
@@ -530,6 +530,7 @@ def func_observer_sweep(src: ti.template(), dst: ti.template(), tdst: ti.templat
     then ``o = (z + c) / d``. ref+ is the target's (9) or the leader's (16) new state.
     """
     change = 0.0
+    omega = scal[S_OMEGA]
     for i in range(1, dst.shape[1]):
         q_ = i - 1
         acc = ti.Vector.zero(ti.f64, 12)
@@ -542,6 +543,7 @@ def func_observer_sweep(src: ti.template(), dst: ti.template(), tdst: ti.templat
         pin = a0[q_]
         d = ti.cast(end - start, ti.f64) + pin
         for c in ti.static(range(12)):
+          if active[c] == 1:
             ref = 0.0
             if ti.static(c < 6):
                 ref = tdst[b, c]
@@ -558,8 +560,9 @@ def func_observer_sweep(src: ti.template(), dst: ti.template(), tdst: ti.templat
             z = 0.0
             if m > 0.0:
                 z = func_sign(q) * 2.0 * m / (1.0 + ti.sqrt(1.0 + 4.0 * d * h * g1 * m))
-            new = (z + cc) / d
-            change = ti.max(change, ti.abs(new - dst[b, i, PHI + c]))
+            old = dst[b, i, PHI + c]
+            new = old + omega * ((z + cc) / d - old)
+            change = ti.max(change, ti.abs(new - old))
             dst[b, i, PHI + c] = new
     return change
 
@@ -613,13 +616,41 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
             if warm_start == 1:
                 warm += (src[b, i, PHI + c] - dst[b, i, PHI + c]) - h * func_observer_predictor(dst, scal, b, i, c)
             dst[b, i, PHI + c] = warm
+    # A column whose consensus o = ref+ (for which z+ = 0 for every follower) satisfies every
+    # follower's inclusion, |ref+ - w_i| <= h g2_i, has that as its unique solution: no sweeps.
+    active = ti.Vector([1 for _ in ti.static(range(12))])
+    for i in range(1, n):
+        for c in ti.static(range(12)):
+            ref = 0.0
+            if ti.static(c < 6):
+                ref = tdst[b, c]
+            else:
+                ref = dst[b, 0, c - 6]
+            w = src[b, i, PHI + c] + h * func_observer_predictor(src, scal, b, i, c)
+            g2 = params[b, i, 6 * (c // 6) + BETA + (c % 6) // 2]
+            if ti.abs(ref - w) > h * g2:
+                active[c] = 2  # consensus fails somewhere: sweep this column
+    n_active = 0
+    for c in ti.static(range(12)):
+        if active[c] == 1:
+            active[c] = 0
+            ref = 0.0
+            if ti.static(c < 6):
+                ref = tdst[b, c]
+            else:
+                ref = dst[b, 0, c - 6]
+            for i in range(1, n):
+                dst[b, i, PHI + c] = ref
+        else:
+            active[c] = 1
+            n_active += 1
     sweeps = 0
     change = 0.0
     tol = scal[S_IMPLICIT_TOL]
     max_sweeps = ti.cast(ctrl[C_MAX_SWEEPS], ti.i32)
-    if n > 1:
+    if n > 1 and n_active > 0:
         while sweeps < max_sweeps:
-            change = func_observer_sweep(src, dst, tdst, params, indptr, indices, a0, scal, b, h)
+            change = func_observer_sweep(src, dst, tdst, params, indptr, indices, a0, scal, b, h, active)
             sweeps += 1
             if change <= tol:
                 break

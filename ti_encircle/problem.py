@@ -36,6 +36,8 @@ N_PARAMS = 18
 ALPHA, BETA, GAMMA, KAPPA = 0, 3, 6, 9
 K1, K2, K3, SIGMA, COS, SIN = 12, 13, 14, 15, 16, 17
 LEVELS = ("p", "v", "a")
+#: Largest automatic over-relaxation factor of the implicit observer sweeps.
+OMEGA_MAX = 1.95
 
 #: Names of the 20 state columns, used in error messages.
 STATE_COLUMNS = tuple(
@@ -111,6 +113,7 @@ class Problem:
     scheme: str = "explicit"
     implicit_tol: float = 1e-12
     implicit_max_sweeps: int = 1000
+    implicit_omega: float = 1.0
     extra: dict = field(default_factory=dict)
 
     @property
@@ -195,6 +198,20 @@ def _per_follower_vec(value, m: int) -> np.ndarray:
     return np.broadcast_to(np.asarray(value, dtype=np.float64), (m, 2)).copy()
 
 
+def sor_omega(topology) -> float:
+    """Over-relaxation factor of the implicit observer sweeps for a topology (``auto``).
+
+    The classical optimum for Gauss-Seidel on an SPD matrix, ``2 / (1 + sqrt(1 - rho^2))``, with
+    the Jacobi spectral radius estimated as ``rho = 1 - lambda_min(H) / max_i H_ii``: about 1.46
+    for the paper's ring, 1.94 for a ring of 100 followers pinned once (where plain Gauss-Seidel
+    needs tens of times more sweeps), capped at :data:`OMEGA_MAX`: on a ring of 500 followers
+    pinned once the formula gives 1.99, with which the sweeps took 12 times longer than at 1.95.
+    """
+    diag = float(np.max(np.diff(topology.indptr) + topology.a0))
+    rho = max(0.0, 1.0 - float(topology.lambda_min_h) / diag)
+    return min(OMEGA_MAX, 2.0 / (1.0 + math.sqrt(max(0.0, 1.0 - rho * rho))))
+
+
 def build_problem(cfg, topology) -> Problem:
     """Turn a validated configuration and its topology into a :class:`Problem` (B = 1).
 
@@ -269,4 +286,6 @@ def build_problem(cfg, topology) -> Problem:
         scheme=str(integ.scheme),
         implicit_tol=float(getattr(integ, "implicit_tol", 1e-12)),
         implicit_max_sweeps=int(getattr(integ, "implicit_max_sweeps", 1000)),
+        implicit_omega=sor_omega(topology) if getattr(integ, "implicit_omega", "auto") == "auto"
+        else float(integ.implicit_omega),
     )
