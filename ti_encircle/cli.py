@@ -46,6 +46,14 @@ def format_summary(summary: dict, out_dir: Path | None = None, files=()) -> str:
         f"sub-steps max {summary['substeps']['max']}",
         f"  wall time: compile {wt.get('compile_s', 0):.2f} s, run {wt.get('run_s', 0):.3f} s",
     ]
+    imp = summary.get("implicit")
+    if imp:
+        lines.insert(-1, f"  implicit observer solve: {imp['sweeps_mean']:.1f} sweeps per step on average, "
+                         f"at most {imp['sweeps_max']} (tolerance {imp['tol']:g})")
+        if imp["unconverged_steps"]:
+            lines.insert(-1, f"  WARNING: {imp['unconverged_steps']} steps stopped at "
+                             f"integration.implicit_max_sweeps before the tolerance (largest last change "
+                             f"{imp['unconverged_max_change']:.3g}); raise implicit_max_sweeps or the tolerance")
     if out_dir is not None:
         lines.append(f"  wrote {out_dir}/: " + ", ".join(sorted(Path(f).name for f in files)))
     return "\n".join(lines)

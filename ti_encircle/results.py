@@ -166,11 +166,25 @@ class SimulationResult:
             },
             "peak_abs_u": float(self.stats["peak_abs_u"]),
             "substeps": {"total": int(self.stats["substeps_total"]), "max": int(self.stats["substeps_max"])},
+            **self._implicit_summary(),
             "n_steps": int(self.n_steps),
             "wall_time": {k: float(v) for k, v in self.wall_time.items()},
             "config": self.config.to_dict(),
             "versions": package_versions(),
         }
+
+    def _implicit_summary(self) -> dict:
+        """Sweep statistics of the implicit scheme's observer solve (empty for explicit runs)."""
+        if "sweeps_total" not in self.stats:
+            return {}
+        st = self.stats
+        return {"implicit": {
+            "sweeps_mean": st["sweeps_total"] / max(1, self.n_steps),
+            "sweeps_max": int(st["sweeps_max"]),
+            "unconverged_steps": int(st["unconverged_steps"]),
+            "unconverged_max_change": float(st["unconverged_max_change"]),
+            "tol": float(self.config.integration.implicit_tol),
+        }}
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The named arrays written to ``timeseries.npz``."""

@@ -1,0 +1,769 @@
+"""Scenario configuration: typed schema, YAML loading, overrides and cross-field checks.
+
+Every model forbids unknown keys. :func:`load_config` gathers every problem it finds (schema errors
+from pydantic, reworded, and the cross-field checks: list lengths, Assumption 2.1, the Hurwitz
+condition of Theorem 4.1, ...) into one :class:`~ti_encircle.errors.ConfigError` whose ``errors``
+are ``"yaml.path: message"`` strings, e.g. ``"followers.p0[2]: expected a 2-vector [x, y], got 3
+values"``.
+"""
+
+from __future__ import annotations
+
+import copy
+import difflib
+import math
+import os
+import re
+import typing
+from collections.abc import Mapping, Sequence
+from typing import Annotated, Any, Literal, Optional, Union
+
+import yaml
+from pydantic import (AllowInfNan, BaseModel, BeforeValidator, ConfigDict, Discriminator, Field,
+                      PrivateAttr, Tag, ValidationError, model_validator)
+from pydantic_core import PydanticCustomError
+
+from . import topology as _topo
+from .errors import ConfigError
+from .theory import hurwitz_reason
+
+__all__ = ["ScenarioConfig", "load_config", "validate_config", "FollowerInit", "GainLevels"]
+
+
+# ----------------------------------------------------------------------------- field types
+def _no_bool(v):
+    if isinstance(v, bool):
+        raise PydanticCustomError("bool_not_number", "expected a number, got {value}",
+                                  {"value": str(v).lower()})
+    return v
+
+
+def _no_bool_int(v):
+    if isinstance(v, bool):
+        raise PydanticCustomError("bool_not_int", "expected a whole number, got {value}",
+                                  {"value": str(v).lower()})
+    return v
+
+
+Num = Annotated[float, BeforeValidator(_no_bool), AllowInfNan(False)]
+PosFloat = Annotated[Num, Field(gt=0)]
+NonNegFloat = Annotated[Num, Field(ge=0)]
+Int = Annotated[int, BeforeValidator(_no_bool_int)]
+PosInt = Annotated[Int, Field(ge=1)]
+NonNegInt = Annotated[Int, Field(ge=0)]
+Vec2 = Annotated[list[Num], Field(min_length=2, max_length=2)]
+Box = Annotated[list[Annotated[list[Num], Field(min_length=2, max_length=2)]],
+                Field(min_length=2, max_length=2)]
+
+
+def _tagger(**tests):
+    """Callable discriminator: the first tag whose test accepts the raw value (tags start '~')."""
+    def tag(v):
+        for name, test in tests.items():
+            if test(v):
+                return "~" + name
+        return None
+    return tag
+
+
+def _is_num(v):
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _is_list(v):
+    return isinstance(v, (list, tuple))
+
+
+def _is_map(v):
+    return isinstance(v, (Mapping, BaseModel))
+
+
+def _union(options: dict, tagger, what: str):
+    """Tagged union (no pydantic 'try every member' errors); ``what`` describes the valid forms."""
+    members = tuple(Annotated[t, Tag("~" + k)] for k, t in options.items())
+    return Annotated[Union[members], Discriminator(tagger, custom_error_type="bad_form",
+                                                   custom_error_message=f"expected {what}")]
+
+
+LevelGain = _union({"paper": Literal["paper"], "scalar": PosFloat, "list": list[PosFloat]},
+                   _tagger(paper=lambda v: isinstance(v, str), scalar=_is_num, list=_is_list),
+                   "'paper', a number > 0 or a list of one number > 0 per follower")
+AgentNum = _union({"scalar": Num, "list": list[Num]}, _tagger(scalar=_is_num, list=_is_list),
+                  "a number or a list of one number per agent (leader first)")
+AgentPos = _union({"scalar": PosFloat, "list": list[PosFloat]},
+                  _tagger(scalar=_is_num, list=_is_list),
+                  "a number > 0 or a list of one number > 0 per agent (leader first)")
+FollowerVec = _union({"one": Vec2, "each": list[Vec2]},
+                     _tagger(each=lambda v: _is_list(v) and len(v) > 0 and _is_list(v[0]),
+                             one=_is_list),
+                     "[x, y] for every follower or a list of one [x, y] per follower")
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class GainLevels(_Model):
+    """One gain per level of (9)/(16): p, v, a."""
+
+    p: LevelGain
+    v: LevelGain
+    a: LevelGain
+
+
+Gain = _union({"paper": Literal["paper"], "scalar": PosFloat, "list": list[PosFloat],
+               "levels": GainLevels},
+              _tagger(paper=lambda v: isinstance(v, str), scalar=_is_num, list=_is_list,
+                      levels=_is_map),
+              "'paper', a number > 0, a list of one number > 0 per follower, or {p:, v:, a:}")
+
+
+class PinRule(_Model):
+    """Rule-based pinning: exactly one of ``first``, ``evenly_spaced``, ``highest_degree``."""
+
+    first: Optional[NonNegInt] = None
+    evenly_spaced: Optional[NonNegInt] = None
+    highest_degree: Optional[NonNegInt] = None
+
+    @model_validator(mode="after")
+    def _exactly_one(self):
+        if sum(v is not None for v in (self.first, self.evenly_spaced, self.highest_degree)) != 1:
+            raise ValueError("give exactly one of first, evenly_spaced, highest_degree, "
+                             "e.g. {first: 1}")
+        return self
+
+
+Pinned = _union({"list": list[Int], "rule": PinRule}, _tagger(list=_is_list, rule=_is_map),
+                "a list of follower numbers or one of {first: k}, {evenly_spaced: k}, "
+                "{highest_degree: k}")
+
+
+# ----------------------------------------------------------------------------- sections
+class ModelSection(_Model):
+    """Quadrotor model (1): ``r`` of A and B."""
+
+    r: PosFloat = 5.6956
+
+
+class TargetConfig(_Model):
+    """Target initial state (2), m, m/s, m/s^2."""
+
+    p0: Vec2 = [0.0, 0.0]
+    v0: Vec2 = [0.0, 0.0]
+    a0: Vec2 = [0.0, 0.0]
+
+
+class LeaderConfig(_Model):
+    """Leader initial state (3)."""
+
+    p0: Vec2
+    v0: Vec2 = [0.0, 0.0]
+    a0: Vec2 = [0.0, 0.0]
+
+
+class FollowerInit(_Model):
+    """Seeded random initial follower positions."""
+
+    distribution: Literal["uniform_box", "uniform_disk", "normal"]
+    box: Box = [[-5.0, 5.0], [-5.0, 5.0]]
+    radius: PosFloat = 5.0
+    center: Vec2 = [0.0, 0.0]
+    seed: NonNegInt = 0
+
+
+class FollowersConfig(_Model):
+    """Followers (4): count M and initial states (exactly one of ``p0`` / ``init``)."""
+
+    count: PosInt
+    p0: Optional[list[Vec2]] = None
+    init: Optional[FollowerInit] = None
+    v0: FollowerVec = [0.0, 0.0]
+    a0: FollowerVec = [0.0, 0.0]
+
+
+class TopologyConfig(_Model):
+    """Follower graph a_ij and pinning a_i0 (Assumption 2.1)."""
+
+    kind: Literal[_topo.KINDS]  # type: ignore[valid-type]
+    params: dict[str, Any] = {}
+    edges: Optional[list[Annotated[list[Int], Field(min_length=2, max_length=2)]]] = None
+    pinned: Pinned = [1]
+    _built: Any = PrivateAttr(default=None)
+
+
+class TargetObserverConfig(_Model):
+    """Gains of the target observer (9); "paper": alpha_i = beta_i = i (section 5)."""
+
+    alpha: Gain = "paper"
+    beta: Gain = "paper"
+
+
+class LeaderObserverConfig(_Model):
+    """Gains of the leader observer (16); "paper": gamma_i = kappa_i = 0.5 i (section 5)."""
+
+    gamma: Gain = "paper"
+    kappa: Gain = "paper"
+    printed_plus_r: bool = False  # NOTES.md erratum 2: the printed "+ r a^_i" of (16)
+
+
+class ObserverInitError(_Model):
+    """Observer states start at the truth plus ``error`` times a vector uniform in the unit disk."""
+
+    error: NonNegFloat
+    seed: NonNegInt = 0
+
+
+class ObserversConfig(_Model):
+    target: TargetObserverConfig = Field(default_factory=TargetObserverConfig)
+    leader: LeaderObserverConfig = Field(default_factory=LeaderObserverConfig)
+    init: _union({"zero": Literal["zero"], "error": ObserverInitError},  # type: ignore[valid-type]
+                 _tagger(zero=lambda v: isinstance(v, str), error=_is_map),
+                 "'zero' or {error: E, seed: S}") = "zero"
+
+
+class ControllerConfig(_Model):
+    """Sliding-mode controller (18)-(21): radius l, leader angle theta0, gains k1..k3, sigma."""
+
+    l: PosFloat = 2.0
+    theta0: Num = math.pi / 5
+    k1: AgentNum = 2.0
+    k2: AgentNum = 3.0
+    k3: AgentNum = 5.0
+    sigma: AgentPos = 1.0
+
+
+class IntegrationConfig(_Model):
+    dt: PosFloat = 1e-4
+    t_final: PosFloat = 30.0
+    record_interval: PosInt = 100
+    scheme: Literal["explicit", "implicit"] = "explicit"
+    backend: Literal["taichi", "numpy"] = "taichi"
+    substep_limit: Annotated[Num, Field(gt=0, le=2)] = 0.5
+    max_substeps: PosInt = 100000
+    launch: Literal["auto", "fused_loop", "per_step"] = "auto"
+    implicit_tol: PosFloat = 1e-12
+    implicit_max_sweeps: PosInt = 1000
+    implicit_omega: Union[Literal["auto"], Annotated[Num, Field(gt=0, lt=2)]] = "auto"
+
+
+class MetricsConfig(_Model):
+    settle_tol: PosFloat = 1e-2
+
+
+class OutputConfig(_Model):
+    dir: str = "out"
+
+
+class ScenarioConfig(_Model):
+    """A whole scenario. Build it with :func:`load_config`, which also runs the cross checks."""
+
+    model: ModelSection = Field(default_factory=ModelSection)
+    target: TargetConfig = Field(default_factory=TargetConfig)
+    leader: LeaderConfig
+    followers: FollowersConfig
+    topology: TopologyConfig
+    observers: ObserversConfig = Field(default_factory=ObserversConfig)
+    controller: ControllerConfig = Field(default_factory=ControllerConfig)
+    integration: IntegrationConfig = Field(default_factory=IntegrationConfig)
+    metrics: MetricsConfig = Field(default_factory=MetricsConfig)
+    output: OutputConfig = Field(default_factory=OutputConfig)
+    _source: Optional[str] = PrivateAttr(default=None)
+
+    @property
+    def n_followers(self) -> int:
+        """M."""
+        return self.followers.count
+
+    @property
+    def n_agents(self) -> int:
+        """N = M + 1."""
+        return self.followers.count + 1
+
+    @property
+    def source(self) -> str | None:
+        """Where the configuration was read from (file path or ``"<dict>"``)."""
+        return self._source
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON-able dict, topology params resolved; ``load_config`` accepts it back.
+
+        Returns
+        -------
+        dict
+        """
+        return self.model_dump(mode="json", exclude_none=True)
+
+
+# per-kind generator parameters (validated after the schema; defaults from topology.default_params)
+class _NoParams(_Model):
+    pass
+
+
+class _GridParams(_Model):
+    rows: Optional[PosInt] = None
+    cols: Optional[PosInt] = None
+
+
+class _ErdosRenyiParams(_Model):
+    p: Optional[Annotated[Num, Field(gt=0, le=1)]] = None
+    seed: NonNegInt = 0
+
+
+class _WattsStrogatzParams(_Model):
+    k: Optional[Annotated[Int, Field(ge=2)]] = None
+    p: Optional[Annotated[Num, Field(ge=0, le=1)]] = None
+    seed: NonNegInt = 0
+
+
+class _BarabasiAlbertParams(_Model):
+    m: Optional[PosInt] = None
+    seed: NonNegInt = 0
+
+
+class _RandomGeometricParams(_Model):
+    radius: Optional[PosFloat] = None
+    seed: NonNegInt = 0
+
+
+_PARAMS = {"grid": _GridParams, "erdos_renyi": _ErdosRenyiParams,
+           "watts_strogatz": _WattsStrogatzParams, "barabasi_albert": _BarabasiAlbertParams,
+           "random_geometric": _RandomGeometricParams}
+
+
+# ----------------------------------------------------------------------------- error wording
+def _models_in(tp) -> list[type[BaseModel]]:
+    if isinstance(tp, type) and issubclass(tp, BaseModel):
+        return [tp]
+    return [m for a in typing.get_args(tp) for m in _models_in(a)]
+
+
+def _model_at(root: type[BaseModel], keys: Sequence[str]) -> type[BaseModel] | None:
+    cls = root
+    for k in keys:
+        nxt = [m for m in _models_in(cls.model_fields[k].annotation)] if k in cls.model_fields else []
+        if not nxt:
+            return None
+        cls = nxt[0]
+    return cls
+
+
+def _path(loc: Sequence, prefix: str = "") -> str:
+    out = prefix
+    for x in loc:
+        if isinstance(x, int):
+            out += f"[{x}]"
+        elif not str(x).startswith("~"):
+            out += ("." if out else "") + str(x)
+    return out or "<root>"
+
+
+def _show(v) -> str:
+    s = repr(v)
+    return s if len(s) <= 60 else s[:57] + "..."
+
+
+def _valid_keys(cls) -> str:
+    return ", ".join(cls.model_fields) if cls is not None and cls.model_fields else "none"
+
+
+_MISSING_HINT = {
+    "leader": "give the leader section with at least p0: [x, y]",
+    "leader.p0": "give the leader's initial position [x, y], m",
+    "followers": "give the followers section with count and p0 or init",
+    "followers.count": "give the number of followers M",
+    "topology": f"give the topology section with kind (one of {', '.join(_topo.KINDS)})",
+    "topology.kind": f"give one of {', '.join(_topo.KINDS)}",
+    "followers.init.distribution": "give uniform_box, uniform_disk or normal",
+}
+
+
+def _message(err: dict, root: type[BaseModel], prefix: str) -> str:
+    """Reword one pydantic error as 'path: what was wrong, what to do'."""
+    typ, loc, val, ctx = err["type"], tuple(err["loc"]), err.get("input"), err.get("ctx") or {}
+    keys = [x for x in loc if isinstance(x, str) and not x.startswith("~")]
+    path = _path(loc, prefix)
+    vec2 = bool({"p0", "v0", "a0", "center"} & set(keys[-1:])) and (
+        typ == "list_type" or 2 in (ctx.get("min_length"), ctx.get("max_length")))
+    if typ == "extra_forbidden":
+        cls = _model_at(root, keys[:-1])
+        msg = f"unknown key (valid keys: {_valid_keys(cls)})"
+        close = difflib.get_close_matches(keys[-1], list(cls.model_fields) if cls else [], n=1)
+        return f"{path}: {msg}" + (f"; did you mean {close[0]!r}?" if close else "")
+    if typ == "missing":
+        hint = _MISSING_HINT.get(_path(loc))
+        if _model_at(root, keys[:-1]) is GainLevels:
+            hint = "a per-level gain needs all of p, v and a"
+        return f"{path}: required key is missing" + (f"; {hint}" if hint else "")
+    if typ in ("bool_not_number", "bool_not_int"):
+        return f"{path}: {err['msg']}"
+    if typ in ("float_type", "float_parsing"):
+        return f"{path}: expected a number, got {_show(val)}"
+    if typ in ("int_type", "int_parsing", "int_from_float"):
+        return f"{path}: expected a whole number, got {_show(val)}"
+    if typ == "finite_number":
+        return f"{path}: must be a finite number, got {val}"
+    if typ in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
+        op, bound = {"greater_than": (">", "gt"), "greater_than_equal": (">=", "ge"),
+                     "less_than": ("<", "lt"), "less_than_equal": ("<=", "le")}[typ]
+        return f"{path}: must be {op} {ctx[bound]}, got {_show(val)}"
+    if typ == "literal_error":
+        choices = ", ".join(re.findall(r"'([^']*)'", str(ctx.get("expected", ""))))
+        if keys[-2:] == ["topology", "kind"] or keys == ["kind"]:
+            return f"{path}: unknown topology kind {_show(val)} (valid kinds: {choices})"
+        if "~paper" in loc:
+            return (f"{path}: unknown gain {_show(val)}; give 'paper', a number > 0, a list of one "
+                    "number > 0 per follower, or {p:, v:, a:}")
+        return f"{path}: invalid value {_show(val)} (valid values: {choices})"
+    if vec2:
+        n = ctx.get("actual_length")
+        got = f"{n} value{'s' * (n != 1)}" if n is not None else _show(val)
+        return f"{path}: expected a 2-vector [x, y], got {got}"
+    if typ in ("too_short", "too_long"):
+        n, want = ctx.get("actual_length"), ctx.get("min_length", ctx.get("max_length"))
+        return f"{path}: expected {want} items, got {n}"
+    if typ == "list_type":
+        return f"{path}: expected a list, got {_show(val)}"
+    if typ in ("model_type", "dict_type", "model_attributes_type"):
+        cls = _model_at(root, keys)
+        return f"{path}: expected a mapping with keys ({_valid_keys(cls)}), got {_show(val)}"
+    if typ in ("bool_type", "bool_parsing"):
+        return f"{path}: expected true or false, got {_show(val)}"
+    if typ == "string_type":
+        return f"{path}: expected a string, got {_show(val)}"
+    if typ == "bad_form":
+        return f"{path}: {err['msg']}, got {_show(val)}"
+    msg = re.sub(r"^(Value error|Assertion failed), ", "", err["msg"])
+    return f"{path}: {msg}"
+
+
+def _translate(exc: ValidationError, root: type[BaseModel], prefix: str = "") -> list[str]:
+    return [_message(e, root, prefix) for e in exc.errors(include_url=False)]
+
+
+# ----------------------------------------------------------------------------- cross checks
+def _gain_errors(path: str, gain, m: int) -> list[str]:
+    if isinstance(gain, GainLevels):
+        return [e for lv in ("p", "v", "a") for e in _gain_errors(f"{path}.{lv}", getattr(gain, lv), m)]
+    if isinstance(gain, list) and len(gain) != m:
+        return [f"{path}: {len(gain)} values given, need one per follower ({m}) or a single number"]
+    return []
+
+
+def _check_followers(f: FollowersConfig) -> list[str]:
+    errs, m = [], f.count
+    if f.p0 is not None and f.init is not None:
+        errs.append("followers: give either p0 (explicit positions) or init (a random layout), "
+                    "not both")
+    elif f.p0 is None and f.init is None:
+        errs.append("followers: give p0 (one [x, y] per follower) or init (a random layout, "
+                    "e.g. {distribution: uniform_box})")
+    if f.p0 is not None and len(f.p0) != m:
+        errs.append(f"followers.p0: {len(f.p0)} positions given for followers.count = {m}; "
+                    "give exactly one [x, y] per follower")
+    for name in ("v0", "a0"):
+        v = getattr(f, name)
+        if v and isinstance(v[0], list) and len(v) != m:
+            errs.append(f"followers.{name}: {len(v)} vectors given for followers.count = {m}; "
+                        "give one [x, y] for all or one per follower")
+    if f.init is not None:
+        ini, given = f.init, f.init.model_fields_set
+        for i, (lo, hi) in enumerate(ini.box):
+            if not lo < hi:
+                errs.append(f"followers.init.box[{i}]: needs min < max, got [{lo}, {hi}]")
+        if ini.distribution == "uniform_box" and given & {"radius", "center"}:
+            errs.append("followers.init: radius/center are not used by distribution uniform_box "
+                        "(it uses box); remove them")
+        if ini.distribution != "uniform_box" and "box" in given:
+            errs.append(f"followers.init.box: only used by distribution uniform_box (distribution "
+                        f"is {ini.distribution}); remove it or use radius and center")
+    return errs
+
+
+def _check_controller(c: ControllerConfig, n: int) -> list[str]:
+    errs = []
+    for name in ("k1", "k2", "k3", "sigma"):
+        v = getattr(c, name)
+        if isinstance(v, list) and len(v) != n:
+            errs.append(f"controller.{name}: {len(v)} values given, need one per agent "
+                        f"(N = {n}: leader first, then {n - 1} followers) or a single number")
+    if errs:
+        return errs
+    ks = [c.k1, c.k2, c.k3]
+    if not any(isinstance(k, list) for k in ks):
+        reason = hurwitz_reason(*ks)
+        return [f"controller: {reason}"] if reason else []
+    rows = [[k[i] if isinstance(k, list) else k for k in ks] for i in range(n)]
+    bad = [(i, r) for i, r in ((i, hurwitz_reason(*row)) for i, row in enumerate(rows)) if r]
+    errs = [f"controller: agent {i} ({'leader' if i == 0 else f'follower {i}'}): {r}"
+            for i, r in bad[:5]]
+    if len(bad) > 5:
+        errs.append(f"controller: ... and {len(bad) - 5} more agents with non-Hurwitz gains")
+    return errs
+
+
+def _check_topology(t: TopologyConfig, m: int) -> list[str]:
+    errs = []
+    if t.kind == "edges" and t.edges is None:
+        errs.append("topology.edges: required for kind 'edges'; give a list of [i, j] follower "
+                    "pairs, e.g. [[1, 2], [2, 3]]")
+    if t.kind != "edges" and t.edges is not None:
+        errs.append(f"topology.edges: only used by kind 'edges' (kind is {t.kind!r}); remove it or "
+                    "set kind: edges")
+    for n, (i, j) in enumerate(t.edges or []):
+        for x in (i, j):
+            if not 1 <= x <= m:
+                errs.append(f"topology.edges[{n}]: follower {x} does not exist ({m} followers)")
+        if i == j:
+            errs.append(f"topology.edges[{n}]: self loop [{i}, {j}]; the follower graph has no "
+                        "self loops (a_ii = 0)")
+    params = dict(t.params)
+    cls = _PARAMS.get(t.kind, _NoParams)
+    try:
+        given = cls.model_validate(params)
+    except ValidationError as exc:
+        for e in _translate(exc, cls, "topology.params"):
+            if "unknown key" in e:
+                e = e.replace("unknown key", f"unknown parameter for kind {t.kind!r}")
+                e = e.replace("valid keys", "valid parameters")
+            errs.append(e)
+        given = None
+    if given is not None:
+        p = {k: v for k, v in given.model_dump().items() if v is not None}
+        if t.kind == "grid":
+            r, c = p.get("rows"), p.get("cols")
+            if r is None and c is None:
+                r, c = _topo._square_factors(m)
+            elif r is None or c is None:
+                known = r or c
+                if m % known:
+                    errs.append(f"topology.params: grid with {'rows' if r else 'cols'} = {known} "
+                                f"does not divide followers.count = {m}")
+                r, c = (r, m // known) if r else (m // known, c)
+            elif r * c != m:
+                errs.append(f"topology.params: grid rows*cols = {r}*{c} = {r * c} must equal "
+                            f"followers.count = {m}")
+            p.update(rows=r, cols=c)
+        p = {**_topo.default_params(t.kind, m), **p}
+        if t.kind == "watts_strogatz" and not (p["k"] % 2 == 0 and 2 <= p["k"] < m):
+            errs.append(f"topology.params.k: watts_strogatz needs an even k with 2 <= k < M = {m}, "
+                        f"got {p['k']}")
+        if t.kind == "barabasi_albert" and not 1 <= p["m"] < m:
+            errs.append(f"topology.params.m: barabasi_albert needs 1 <= m < M = {m}, got {p['m']}")
+        t.params = p
+    errs += _topo.check_pinned(t.pinned, m)
+    if not errs:  # Assumption 2.1: connected follower graph (pinning checked above)
+        built = _topo.build_edges(t.kind, m, t.params, t.edges)
+        msg = _topo.connectivity_error(m, built[0], t.kind, t.params)
+        if msg:
+            errs.append(msg)
+        t._built = ((m, t.kind, repr(t.params), repr(t.edges)), built)
+    return errs
+
+
+def _check_integration(g: IntegrationConfig) -> list[str]:
+    errs = []
+    if g.dt > g.t_final:
+        errs.append(f"integration.dt: {g.dt} s exceeds t_final = {g.t_final} s")
+    elif abs(g.t_final / g.dt - round(g.t_final / g.dt)) > 1e-6 * max(1.0, g.t_final / g.dt):
+        errs.append(f"integration.t_final: {g.t_final} s is not a whole number of steps of "
+                    f"dt = {g.dt} s; choose t_final = k*dt")
+    if g.dt * g.record_interval > g.t_final:
+        errs.append(f"integration.record_interval: dt*record_interval = {g.dt * g.record_interval:g}"
+                    f" s exceeds t_final = {g.t_final} s; nothing would be recorded between the "
+                    "first and last step")
+    return errs
+
+
+def _cross_checks(sec: dict[str, Any]) -> list[str]:
+    errs = []
+    f = sec.get("followers")
+    if f is not None:
+        errs += _check_followers(f)
+        m = f.count
+        if "observers" in sec:
+            o = sec["observers"]
+            for path, g in (("observers.target.alpha", o.target.alpha),
+                            ("observers.target.beta", o.target.beta),
+                            ("observers.leader.gamma", o.leader.gamma),
+                            ("observers.leader.kappa", o.leader.kappa)):
+                errs += _gain_errors(path, g, m)
+        if "controller" in sec:
+            errs += _check_controller(sec["controller"], m + 1)
+        if "topology" in sec:
+            errs += _check_topology(sec["topology"], m)
+    if "integration" in sec:
+        errs += _check_integration(sec["integration"])
+    return errs
+
+
+# ----------------------------------------------------------------------------- loading
+class _StrictLoader(yaml.SafeLoader):
+    """SafeLoader that rejects duplicate keys instead of keeping the last one."""
+
+
+def _construct_mapping(loader, node, deep=False):
+    seen: dict = {}
+    for key_node, _ in node.value:
+        try:
+            key = loader.construct_object(key_node, deep=True)
+            first = seen.setdefault(key, key_node.start_mark.line)
+        except TypeError:
+            continue
+        if first != key_node.start_mark.line:
+            raise yaml.constructor.ConstructorError(
+                "while constructing a mapping", node.start_mark,
+                f"found duplicate key {key!r} (first given on line {first + 1})", key_node.start_mark)
+    return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
+
+
+_StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+
+
+def _read_yaml(path: str) -> Any:
+    try:
+        with open(path, encoding="utf-8") as fh:
+            text = fh.read()
+    except FileNotFoundError:
+        raise ConfigError([f"{path}: file not found"], source=path) from None
+    except OSError as exc:
+        raise ConfigError([f"{path}: cannot read the file ({exc.strerror or exc})"], source=path) from None
+    try:
+        return yaml.load(text, Loader=_StrictLoader)  # noqa: S506 (a SafeLoader subclass)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
+        problem = getattr(exc, "problem", None) or str(exc)
+        raise ConfigError([f"{path}: {where}YAML syntax error: {problem}; check the indentation, "
+                           "colons and brackets there"], source=path) from None
+
+
+_TOKEN = re.compile(r"([^.\[\]]+)|\[(\d+)\]")
+_KEY = re.compile(r"[A-Za-z_]\w*(\.[A-Za-z_]\w*|\[\d+\])*")
+
+
+def _apply_override(raw: dict, key: str, value: Any, text: str) -> str | None:
+    """Set ``raw[a][b][i]... = value``; returns an error message or None."""
+    tokens = [(m.group(1), m.group(2)) for m in _TOKEN.finditer(key)]
+    if not _KEY.fullmatch(key):
+        return f"{key or '<empty>'}: bad override path in {text!r}; use a.b.c=value or a.b[2]=value"
+    node: Any = raw
+    for depth, (name, idx) in enumerate(tokens):
+        last = depth == len(tokens) - 1
+        here = _path([n if n is not None else int(i) for n, i in tokens[: depth + 1]])
+        if name is not None:
+            if not isinstance(node, dict):
+                return f"{here}: override {text!r} sets a key inside a {type(node).__name__}"
+            if last:
+                node[name] = value
+            else:
+                node = node.setdefault(name, {} if tokens[depth + 1][0] is not None else [])
+        else:
+            i = int(idx)
+            if not isinstance(node, list) or i >= len(node):
+                return f"{here}: override {text!r}: no such list entry"
+            if last:
+                node[i] = value
+            else:
+                node = node[i]
+    return None
+
+
+def _parse_overrides(overrides) -> tuple[list[tuple[str, Any, str]], list[str]]:
+    items, errs = [], []
+    if isinstance(overrides, Mapping):
+        return [(k, v, f"{k}={v!r}") for k, v in overrides.items()], errs
+    if isinstance(overrides, str):
+        overrides = [overrides]
+    for text in overrides:
+        key, eq, val = str(text).partition("=")
+        if not eq:
+            errs.append(f"{key.strip() or '<override>'}: override {text!r} has no '='; use "
+                        "a.b.c=value")
+            continue
+        try:
+            items.append((key.strip(), yaml.safe_load(val) if val.strip() else None, text))
+        except yaml.YAMLError as exc:
+            errs.append(f"{key.strip()}: override {text!r}: the value is not valid YAML ({exc})")
+    return items, errs
+
+
+def load_config(source: str | os.PathLike | Mapping[str, Any],
+                overrides: Sequence[str] | Mapping[str, Any] = ()) -> ScenarioConfig:
+    """Load, override, validate and cross-check a scenario configuration.
+
+    Parameters
+    ----------
+    source : str, os.PathLike or mapping
+        A YAML file path, or the configuration as a dict (not modified).
+    overrides : sequence of str or mapping, optional
+        ``"a.b.c=value"`` strings (value parsed as YAML, list entries as ``a.b[2]=...``) or a
+        mapping ``{"a.b.c": value}``; applied before validation. Unknown keys are reported like any
+        other unknown key.
+
+    Returns
+    -------
+    ScenarioConfig
+        Validated; ``topology.params`` resolved to the values actually used.
+
+    Raises
+    ------
+    ConfigError
+        With every problem found, each ``"yaml.path: message"``.
+    """
+    if isinstance(source, Mapping):
+        src, raw = "<dict>", copy.deepcopy(dict(source))
+    else:
+        src = os.fspath(source)
+        raw = _read_yaml(src)
+        if raw is None:
+            raise ConfigError([f"{src}: the file is empty; a scenario needs at least leader, "
+                               "followers and topology"], source=src)
+    if not isinstance(raw, dict):
+        raise ConfigError([f"<root>: expected a mapping of sections, got {type(raw).__name__}"],
+                          source=src)
+    items, errs = _parse_overrides(overrides)
+    for key, value, text in items:
+        e = _apply_override(raw, key, value, text)
+        if e:
+            errs.append(e)
+    cfg = None
+    try:
+        cfg = ScenarioConfig.model_validate(raw)
+        sections = {name: getattr(cfg, name) for name in ScenarioConfig.model_fields}
+    except ValidationError as exc:
+        errs += _translate(exc, ScenarioConfig)
+        bad = {e["loc"][0] for e in exc.errors() if e["loc"]}
+        sections = {}
+        for name, info in ScenarioConfig.model_fields.items():
+            if name in bad or (name not in raw and info.is_required()):
+                continue
+            cls = _models_in(info.annotation)[0]
+            sections[name] = cls.model_validate(raw[name]) if name in raw else info.get_default(
+                call_default_factory=True)
+    errs += _cross_checks(sections)
+    if items:  # say which errors an override caused
+        keys = {_path([m.group(1) or int(m.group(2)) for m in _TOKEN.finditer(k)]): t
+                for k, _, t in items}
+        errs = [next((f"{e} (from override {t!r})" for k, t in keys.items()
+                      if "override" not in e and (e.startswith(k + ":") or e.startswith(k + ".") or e.startswith(k + "["))),
+                     e) for e in errs]
+    if errs:
+        raise ConfigError(errs, source=src)
+    cfg._source = src
+    return cfg
+
+
+def validate_config(source: str | os.PathLike | Mapping[str, Any],
+                    overrides: Sequence[str] | Mapping[str, Any] = ()) -> ScenarioConfig:
+    """Same as :func:`load_config` (used by ``ti-encircle validate``).
+
+    Parameters
+    ----------
+    source, overrides
+        See :func:`load_config`.
+
+    Returns
+    -------
+    ScenarioConfig
+    """
+    return load_config(source, overrides)
