@@ -81,3 +81,32 @@ def test_random_cases_agree(kind, m, error):
     ti_res, _ = assert_backends_agree(random_case(kind, m, error, seed=m))
     assert ti_res.stats["substeps_max"] > 1  # the observer errors exercised the sub-step rule
     assert ti_res.n_steps >= 2000
+
+
+@pytest.mark.parametrize("case", ["paper", "ring20", "rgg30"])
+def test_implicit_scheme_agrees(case, configs_dir):
+    """The implicit scheme: the Taichi kernel solves each step's observer inclusion by
+    over-relaxed Gauss-Seidel in follower order, the reference by Gauss-Seidel over colour
+    classes; both stop at a sweep change of 1e-12. The inclusion's solution is unique and the
+    projections are Lipschitz (no sign flips), so the trajectories agree to the solver tolerance
+    amplified by the graph: 1e-7 of the state's size is asserted."""
+    import yaml
+
+    if case == "paper":
+        cfg = yaml.safe_load((configs_dir / "paper.yaml").read_text())
+        cfg["integration"].update(scheme="implicit", dt=1e-3, t_final=3.0, record_interval=10)
+    else:
+        kind, m = ("ring", 20) if case == "ring20" else ("random_geometric", 30)
+        cfg = random_case(kind, m, 10.0, seed=3)
+        cfg["integration"].update(scheme="implicit", dt=1e-2, t_final=2.0, record_interval=5)
+    ti_res = simulate(cfg)
+    cfg["integration"]["backend"] = "numpy"
+    np_res = simulate(cfg)
+    assert ti_res.stats["unconverged_steps"] == 0 and np_res.stats["unconverged_steps"] == 0
+    for name in FIELDS:
+        a, b = getattr(ti_res, name), getattr(np_res, name)
+        scale = max(1.0, float(np.abs(b).max()))
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-7 * scale, err_msg=name)
+    for which in ("target_observer", "leader_observer"):
+        a, b = ti_res.settling_time[which], np_res.settling_time[which]
+        assert (a is None and b is None) or a == pytest.approx(b, abs=2 * cfg["integration"]["dt"]), which

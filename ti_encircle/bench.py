@@ -40,6 +40,10 @@ def add_bench_arguments(p) -> None:
     p.add_argument("--numpy-seconds", type=float, default=3.0,
                    help="target duration of one NumPy run (default 3 s)")
     p.add_argument("--no-numpy", action="store_true", help="time the Taichi engine only")
+    p.add_argument("--accuracy", type=float, default=None, metavar="TOL",
+                   help="instead: wall time to reach a target-observer error TOL, implicit vs explicit "
+                        "(ring of --accuracy-followers followers, uniform gains, 1 s)")
+    p.add_argument("--accuracy-followers", type=int, default=500, metavar="M")
     p.add_argument("--out", default="bench", metavar="DIR", help="where bench.json and bench.md go")
 
 
@@ -228,6 +232,48 @@ def run_bench(sizes, topologies, repeat=3, agent_steps=2e7, numpy_seconds=3.0, w
     return report
 
 
+def accuracy_config(n_followers: int, scheme: str, dt: float, t_final: float = 1.0) -> dict:
+    """The scenario of the accuracy bench: a ring of M followers, M/25 pinned, uniform gains."""
+    return {
+        "target": {"p0": [0.0, 0.0], "v0": [0.5, 0.2]},
+        "leader": {"p0": [-3.0, 2.0]},
+        "followers": {"count": n_followers,
+                      "init": {"distribution": "uniform_disk", "radius": 5.0, "seed": 1}},
+        "topology": {"kind": "ring", "pinned": {"evenly_spaced": max(1, n_followers // 25)}},
+        "observers": {"target": {"alpha": 1.0, "beta": 1.0}, "leader": {"gamma": 1.0, "kappa": 1.0}},
+        "integration": {"scheme": scheme, "dt": dt, "t_final": t_final,
+                        "record_interval": max(1, int(round(t_final / dt))), "implicit_max_sweeps": 20000},
+    }
+
+
+def run_accuracy_bench(n_followers: int, tol: float, log=print) -> dict:
+    """Wall time to simulate 1 s with the target-observer error at the end below ``tol``.
+
+    The implicit scheme runs at dt = 1e-2; the explicit scheme at dt = 1e-3, 1e-4, ... until its
+    chattering band falls below ``tol`` (or dt = 1e-7). Returns the rows and the ratio of the
+    explicit wall time at the first dt that reaches ``tol`` to the implicit one.
+    """
+    from .simulation import simulate
+
+    rows = []
+    for scheme, dts in (("implicit", [1e-2]), ("explicit", [1e-3, 1e-4, 1e-5, 1e-6, 1e-7])):
+        for dt in dts:
+            simulate(accuracy_config(n_followers, scheme, dt, t_final=dt * 2))  # compile
+            t0 = time.perf_counter()
+            res = simulate(accuracy_config(n_followers, scheme, dt))
+            wall = time.perf_counter() - t0
+            err = float(res.target_obs_error[-1].max())
+            rows.append({"scheme": scheme, "dt": dt, "wall_s": wall, "final_error": err,
+                         "sweeps_mean": res.summary.get("implicit", {}).get("sweeps_mean")})
+            log(f"{scheme:>9} dt={dt:g}: target-observer error at 1 s {err:.3g}, wall {wall:.2f} s")
+            if err <= tol:
+                break
+    imp = rows[0]
+    exp_ok = [r for r in rows[1:] if r["final_error"] <= tol]
+    ratio = exp_ok[0]["wall_s"] / imp["wall_s"] if exp_ok and imp["final_error"] <= tol else None
+    return {"n_followers": n_followers, "tol": tol, "rows": rows, "explicit_over_implicit": ratio}
+
+
 def run_bench_cli(args) -> int:
     """``ti-encircle bench``: run, print the table, write bench.json and bench.md under --out."""
     from .errors import ConfigError
@@ -249,8 +295,20 @@ def run_bench_cli(args) -> int:
         raise ConfigError([f"--topologies: unknown {bad}; valid: {', '.join(valid)}"])
     if args.repeat < 1:
         raise ConfigError(["--repeat: must be >= 1"])
-    report = run_bench(sizes, kinds, args.repeat, args.agent_steps, args.numpy_seconds, not args.no_numpy)
     out = Path(args.out)
+    if args.accuracy is not None:
+        if not 0 < args.accuracy < 1:
+            raise ConfigError([f"--accuracy: must be in (0, 1), got {args.accuracy}"])
+        rep = run_accuracy_bench(args.accuracy_followers, args.accuracy)
+        rep["machine"] = machine_info()
+        out.mkdir(parents=True, exist_ok=True)
+        _atomic_write_bytes(out / "accuracy.json", (json.dumps(rep, indent=2) + "\n").encode())
+        ratio = rep["explicit_over_implicit"]
+        print(f"explicit / implicit wall time to error <= {args.accuracy:g}: "
+              + (f"{ratio:.1f}x" if ratio else "explicit did not reach it down to dt = 1e-7"))
+        print(f"wrote {out / 'accuracy.json'}")
+        return 0
+    report = run_bench(sizes, kinds, args.repeat, args.agent_steps, args.numpy_seconds, not args.no_numpy)
     out.mkdir(parents=True, exist_ok=True)
     table = markdown_table(report)
     _atomic_write_bytes(out / "bench.json", (json.dumps(report, indent=2) + "\n").encode())

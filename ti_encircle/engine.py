@@ -25,8 +25,10 @@ _TI_STATE: dict = {"initialised": False, "compiled": set()}
 
 #: Agent-steps per launch of the fused kernel (about 0.2 s of work on one core).
 FUSED_CHUNK_AGENT_STEPS = 10_000_000
-#: With one member, swarms of at least this many agents use one parallel launch per step.
-PER_STEP_MIN_AGENTS = 4096
+#: With one member, swarms of at least this many agents use one parallel launch per step. On the
+#: 2-vCPU machines this was measured on, two threads gave about 1.1x the throughput of one, and
+#: a launch costs about 200 us, so the fused loop was as fast or faster up to 10^5 agents.
+PER_STEP_MIN_AGENTS = 200_000
 #: Agents per parallel task of the per-step kernel (one atomic merge per block).
 PER_STEP_BLOCK = 512
 

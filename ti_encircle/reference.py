@@ -23,6 +23,10 @@ The scheme (explicit), per outer step k of length ``dt``:
 Recording happens at the outer steps in ``problem.record_steps`` before step k is advanced; the
 final state (k = n_steps) is evaluated but not advanced.
 
+The implicit scheme (``problem.scheme = "implicit"``: backward Euler on the sign and sig^2 terms,
+no sub-steps) lives in :mod:`ti_encircle.reference_implicit`; :func:`run_reference` dispatches to
+it.
+
 Units: m, m/s, m/s^2, s.
 """
 
@@ -423,7 +427,9 @@ def _agent_name(row: int) -> str:
     return "leader" if row == 0 else f"follower {row}"
 
 
-def _check_finite(x: np.ndarray, target: np.ndarray, k: int, dt: float, j: int, n: int) -> None:
+def _check_finite(
+    x: np.ndarray, target: np.ndarray, k: int, dt: float, j: int, n: int, scheme: str = "explicit"
+) -> None:
     """Raise SimulationError naming the first non-finite entry (time, agent, quantity)."""
     # Fast path: the sum of a finite array is finite unless it overflows; confirm on failure.
     if math.isfinite(float(x.sum()) + float(target.sum())):
@@ -442,11 +448,18 @@ def _check_finite(x: np.ndarray, target: np.ndarray, k: int, dt: float, j: int, 
         what = f"target, {_TARGET_COLUMNS[col]} = {target[col]}"
         more = len(bad_t) - 1
     also = f" ({more} more non-finite entries)" if more > 0 else ""
-    raise SimulationError(
-        f"non-finite state at {when}: {what}{also}. The explicit scheme became unstable: use a "
-        "smaller dt, a smaller integration.substep_limit (<= 0.5), smaller initial observer "
-        "errors or smaller observer gains."
-    )
+    if scheme == "explicit":
+        remedy = (
+            "The explicit scheme became unstable: use a smaller dt, a smaller "
+            "integration.substep_limit (<= 0.5), smaller initial observer errors or smaller "
+            "observer gains."
+        )
+    else:
+        remedy = (
+            "The implicit scheme overflowed: check the initial state and the gains, or use a "
+            "smaller dt."
+        )
+    raise SimulationError(f"non-finite state at {when}: {what}{also}. {remedy}")
 
 
 def _substeps(rho: float, k: int, problem: Problem) -> int:
@@ -464,8 +477,15 @@ def _substeps(rho: float, k: int, problem: Problem) -> int:
     )
 
 
-def run_reference(problem: Problem, progress: Callable[[int], None] | None = None) -> dict:
-    """Run the explicit scheme on a single (B = 1) problem with NumPy/SciPy.
+def run_reference(
+    problem: Problem,
+    progress: Callable[[int], None] | None = None,
+    solver: str = "coloured",
+) -> dict:
+    """Run the scheme ``problem.scheme`` on a single (B = 1) problem with NumPy/SciPy.
+
+    ``"explicit"`` runs the scheme of this module; ``"implicit"`` runs
+    :func:`ti_encircle.reference_implicit.run_implicit`.
 
     Parameters
     ----------
@@ -473,6 +493,10 @@ def run_reference(problem: Problem, progress: Callable[[int], None] | None = Non
         ``batch`` must be 1; the leading batch axis of ``state0`` etc. is dropped in the output.
     progress : callable, optional
         ``progress(steps_done)`` every :data:`PROGRESS_EVERY` outer steps and at the end.
+    solver : {"coloured", "jacobi"}
+        Implicit scheme only: the observer solver, Gauss-Seidel by colour classes of a greedy
+        colouring, or Jacobi (see :class:`ti_encircle.reference_implicit.ObserverSolver`).
+        Ignored by the explicit scheme.
 
     Returns
     -------
@@ -485,14 +509,25 @@ def run_reference(problem: Problem, progress: Callable[[int], None] | None = Non
         0..n_steps whose max over followers of the observer error exceeds ``settle_tol``, -1 if
         none), ``peak_abs_u`` (float, max |u component| over every evaluation, sub-steps and the
         final state included), ``substeps_total`` (int, sum of n_k), ``substeps_max`` (int).
+        The implicit scheme adds ``sweeps_total``, ``sweeps_max`` (int, observer sweeps per
+        step), ``unconverged_steps`` (int, steps that stopped at ``implicit_max_sweeps`` without
+        reaching ``implicit_tol``) and ``unconverged_max_change`` (float, the largest final sweep
+        change of those, 0.0 if none); its ``substeps_total`` is n_steps, ``substeps_max`` 1.
 
     Raises
     ------
     SimulationError
         On a non-finite state, or when the sub-step rule needs more than ``max_substeps``.
     ValueError
-        If ``problem.batch != 1``.
+        If ``problem.batch != 1``, or the scheme or solver is unknown.
     """
+    scheme = getattr(problem, "scheme", "explicit")
+    if scheme == "implicit":
+        from .reference_implicit import run_implicit
+
+        return run_implicit(problem, progress=progress, solver=solver)
+    if scheme != "explicit":
+        raise ValueError(f"unknown scheme {scheme!r}: use 'explicit' or 'implicit'")
     if problem.batch != 1 or problem.state0.shape[0] != 1:
         raise ValueError(f"the NumPy reference runs batch 1 only (got batch {problem.batch})")
     co = _Coefficients(problem)
