@@ -128,6 +128,18 @@ def func_observer_errors_sq(state: ti.template(), target: ti.template(), b, i):
 
 
 @ti.func
+def func_leader_errors(src: ti.template(), target: ti.template(), leader_offset: ti.template(), b):
+    """The leader's errors (18), (e_p, e_v, e_a) as a 6-vector: its offset from the target less
+    its slot l (cos theta0, sin theta0)."""
+    e = ti.Vector.zero(ti.f64, 6)
+    for c in ti.static(range(6)):
+        e[c] = src[b, 0, c] - target[b, c]
+    e[0] -= leader_offset[b, 0]
+    e[1] -= leader_offset[b, 1]
+    return e
+
+
+@ti.func
 def func_advance_agent(src: ti.template(), dst: ti.template(), target: ti.template(),
                        params: ti.template(), leader_offset: ti.template(), scal: ti.template(),
                        b, i, z, h):
@@ -141,11 +153,8 @@ def func_advance_agent(src: ti.template(), dst: ti.template(), target: ti.templa
     r = scal[S_R]
     total = 0.0
     e = ti.Vector.zero(ti.f64, 6)  # e_p, e_v, e_a, each (x, y)
-    if i == 0:  # (18): the leader's offset from the target is its slot l (cos theta0, sin theta0)
-        for c in ti.static(range(6)):
-            e[c] = src[b, 0, c] - target[b, c]
-        e[0] -= leader_offset[b, 0]
-        e[1] -= leader_offset[b, 1]
+    if i == 0:
+        e = func_leader_errors(src, target, leader_offset, b)
     else:
         # (19): follower i's slot is the leader's offset from the target rotated by 2 pi i / N
         # (NOTES.md erratum 5), with both taken from the follower's own observers.
@@ -192,19 +201,25 @@ def func_advance_agent(src: ti.template(), dst: ti.template(), target: ti.templa
         integral = src[b, i, INTEGRAL + c]
         s[c] = e[4 + c] + integral  # (20)
         u[c] = e[4 + c] - w / r - sigma / r * func_sign(s[c])  # (21)
-        p = src[b, i, c]
-        v = src[b, i, 2 + c]
-        a = src[b, i, 4 + c]
-        new_p = p + h * v  # (1), (3), (4): x' = A x + B u
-        new_v = v + h * a
-        new_a = a + h * (-r * a + r * u[c])
-        new_i = integral + h * w  # d/dt of the integral in (20)
-        dst[b, i, c] = new_p
-        dst[b, i, 2 + c] = new_v
-        dst[b, i, 4 + c] = new_a
-        dst[b, i, INTEGRAL + c] = new_i
-        total += new_p + new_v + new_a + new_i
+        total += func_write_dynamics(src, dst, b, i, c, u[c], integral + h * w, r, h)
     return u, s, total
+
+
+@ti.func
+def func_write_dynamics(src: ti.template(), dst: ti.template(), b, i, c: ti.template(), u, new_i, r, h):
+    """Explicit Euler of (1), (3), (4), x' = A x + B u, for coordinate c of agent i, and the
+    sliding-surface integral's new value ``new_i``; returns the sum of the values written."""
+    p = src[b, i, c]
+    v = src[b, i, 2 + c]
+    a = src[b, i, 4 + c]
+    new_p = p + h * v
+    new_v = v + h * a
+    new_a = a + h * (-r * a + r * u)
+    dst[b, i, c] = new_p
+    dst[b, i, 2 + c] = new_v
+    dst[b, i, 4 + c] = new_a
+    dst[b, i, INTEGRAL + c] = new_i
+    return new_p + new_v + new_a + new_i
 
 
 @ti.func
@@ -474,14 +489,7 @@ def func_implicit_smc(src: ti.template(), dst: ti.template(), params: ti.templat
         s_pred = a + h * (-r * a + r * u_nom) - ea_next_offset[c] + new_i
         zeta = func_clip_unit(s_pred / (h * sigma))
         u[c] = u_nom - sigma / r * zeta  # (21), sign(s) -> zeta
-        new_p = src[b, i, c] + h * src[b, i, 2 + c]
-        new_v = src[b, i, 2 + c] + h * a
-        new_a = a + h * (-r * a + r * u[c])
-        dst[b, i, c] = new_p
-        dst[b, i, 2 + c] = new_v
-        dst[b, i, 4 + c] = new_a
-        dst[b, i, INTEGRAL + c] = new_i
-        total += new_p + new_v + new_a + new_i
+        total += func_write_dynamics(src, dst, b, i, c, u[c], new_i, r, h)
     return u, s, total
 
 
@@ -594,11 +602,7 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
     # 1. target (2), explicit
     total += func_advance_target(tsrc, tdst, scal, b, h)
     # 2. leader: errors (18) at k, implicit SMC against the target's new acceleration
-    e = ti.Vector.zero(ti.f64, 6)
-    for c in ti.static(range(6)):
-        e[c] = src[b, 0, c] - tsrc[b, c]
-    e[0] -= leader_offset[b, 0]
-    e[1] -= leader_offset[b, 1]
+    e = func_leader_errors(src, tsrc, leader_offset, b)
     u, s, tot = func_implicit_smc(src, dst, params, scal, b, 0, e,
                                   ti.Vector([tdst[b, 4], tdst[b, 5]]), h)
     total += tot
