@@ -185,3 +185,14 @@ def test_not_a_mapping(tmp_path):
     assert errors_of(empty)[0].startswith(f"{empty}: the file is empty")
     errs = errors_of(cfg_with(topology="ring"))
     assert errs[0].startswith("topology: expected a mapping with keys (kind, params, edges, pinned)")
+
+
+@pytest.mark.parametrize("init", [{"distribution": "uniform_box", "seed": 3},
+                                  {"distribution": "uniform_disk", "radius": 3.0},
+                                  {"distribution": "normal", "center": [1.0, 2.0]}])
+def test_to_dict_loads_back(init):
+    base = {"leader": {"p0": [0, 0]}, "followers": {"count": 5, "init": init}, "topology": {"kind": "ring"}}
+    cfg = load_config(base)
+    again = load_config(cfg.to_dict())
+    assert again.to_dict() == cfg.to_dict()
+    assert again.followers.init.distribution == init["distribution"]

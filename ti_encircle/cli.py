@@ -97,6 +97,12 @@ def _cmd_bench(args) -> int:
     return run_bench_cli(args)
 
 
+def _cmd_compare(args) -> int:
+    from .compare import run_compare_cli
+
+    return run_compare_cli(args)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``ti-encircle`` (all sub-commands)."""
     p = argparse.ArgumentParser(
@@ -126,6 +132,12 @@ def build_parser() -> argparse.ArgumentParser:
     b = sub.add_parser("bench", help="time the Taichi and NumPy backends side by side")
     add_bench_arguments(b)
     b.set_defaults(func=_cmd_bench)
+
+    from .compare import add_compare_arguments
+
+    c = sub.add_parser("compare", help="run one scenario on several topologies and compare them")
+    add_compare_arguments(c)
+    c.set_defaults(func=_cmd_compare)
     return p
 
 

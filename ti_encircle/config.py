@@ -291,7 +291,13 @@ class ScenarioConfig(_Model):
         -------
         dict
         """
-        return self.model_dump(mode="json", exclude_none=True)
+        out = self.model_dump(mode="json", exclude_none=True)
+        init = out.get("followers", {}).get("init")
+        if init is not None:  # keep only the fields the distribution uses, so it loads back
+            unused = ("radius", "center") if init["distribution"] == "uniform_box" else ("box",)
+            for key in unused:
+                init.pop(key, None)
+        return out
 
 
 # per-kind generator parameters (validated after the schema; defaults from topology.default_params)
