@@ -21,6 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .errors import TiEncircleError
+
 #: One explicit step reads and writes the 20 float64 state columns of every agent.
 BYTES_PER_AGENT_STEP = 2 * 20 * 8
 DEFAULT_SIZES = (4, 100, 1_000, 10_000, 100_000)
@@ -97,7 +99,10 @@ def bench_config(n_followers: int, kind: str, n_steps: int) -> dict:
                          "init": {"distribution": "uniform_box", "box": [[-half, half], [-half, half]], "seed": 0}}
     params = {}
     if kind == "random_geometric":
-        params = {"radius": min(1.0, math.sqrt(3.0 * math.log(max(n_followers, 2)) / (math.pi * n_followers))), "seed": 0}
+        # about 3 ln M expected neighbours: connected with high probability; small swarms get a
+        # radius above the unit square's diagonal (a complete graph), which is always connected
+        radius = math.sqrt(3.0 * math.log(max(n_followers, 2)) / (math.pi * n_followers))
+        params = {"radius": 1.5 if n_followers < 16 else min(1.0, radius), "seed": 0}
     base["topology"] = {"kind": kind, "params": params,
                         "pinned": {"evenly_spaced": max(1, int(math.sqrt(n_followers)))}}
     base["observers"] = {"target": {"alpha": 1.0, "beta": 1.0}, "leader": {"gamma": 1.0, "kappa": 1.0}}
@@ -224,7 +229,12 @@ def run_bench(sizes, topologies, repeat=3, agent_steps=2e7, numpy_seconds=3.0, w
     report = {"machine": machine_info(), "copy_bandwidth_gb_s": bw / 1e9, "repeat": repeat, "cases": []}
     for kind in topologies:
         for m in sizes:
-            row = bench_case(m, kind, repeat, agent_steps, numpy_seconds, with_numpy, bw)
+            try:
+                row = bench_case(m, kind, repeat, agent_steps, numpy_seconds, with_numpy, bw)
+            except TiEncircleError as exc:  # e.g. a random graph that came out disconnected
+                log(f"{kind:>16} M={m:<9,} skipped: {exc}")
+                report.setdefault("skipped", []).append({"topology": kind, "n_followers": m, "error": str(exc)})
+                continue
             report["cases"].append(row)
             sp = f", NumPy {row['numpy']['us_per_step']:.3g} µs/step, speed-up {row['speedup']:.1f}x" if "numpy" in row else ""
             log(f"{kind:>16} M={m:<9,} Taichi {row['taichi']['us_per_step']:.3g} µs/step ({row['launch']}){sp}")

@@ -110,6 +110,20 @@ def _nx_edges(g: nx.Graph, offset: int = 1) -> np.ndarray:
     return np.array(list(g.edges()), dtype=np.int64).reshape(-1, 2) + offset
 
 
+def _locality_order(pos: np.ndarray, radius: float) -> np.ndarray:
+    """The points re-numbered cell row by cell row (serpentine), cells of side ``radius``.
+
+    A relabelling of the same random graph, so that neighbours get nearby follower numbers: the
+    kernels' neighbour gathers then hit memory that is already in cache (measured: the random
+    numbering made a 10^5-follower random geometric graph several times slower per step).
+    """
+    n_cells = max(1, int(math.ceil(1.0 / max(radius, 1e-12))))
+    cell = np.minimum((pos / max(radius, 1e-12)).astype(np.int64), n_cells - 1)
+    row, col = cell[:, 1], cell[:, 0]
+    col = np.where(row % 2 == 0, col, n_cells - 1 - col)
+    return pos[np.lexsort((pos[:, 0], col, row))]
+
+
 def build_edges(kind: str, n_followers: int, params: Mapping[str, Any] | None = None,
                 edges=None) -> tuple[np.ndarray, np.ndarray | None]:
     """Edge list of the follower graph (a_ij = 1 on each edge, undirected).
@@ -121,7 +135,8 @@ def build_edges(kind: str, n_followers: int, params: Mapping[str, Any] | None = 
         grid: rows x cols lattice, follower ``r*cols + c + 1`` at row r, column c; erdos_renyi,
         watts_strogatz, barabasi_albert: the networkx generators (nodes 0..M-1 shifted to 1..M);
         random_geometric: M points uniform in the unit square (``numpy.random.default_rng(seed)``),
-        joined when their distance is <= radius (``scipy.spatial.cKDTree``); edges: ``edges``.
+        numbered along rows of cells of side ``radius`` (see :func:`_locality_order`) and joined
+        when their distance is <= radius (``scipy.spatial.cKDTree``); edges: ``edges``.
     n_followers : int
         M >= 1.
     params : mapping, optional
@@ -169,7 +184,7 @@ def build_edges(kind: str, n_followers: int, params: Mapping[str, Any] | None = 
     elif kind == "random_geometric":
         from scipy.spatial import cKDTree
 
-        pos = np.random.default_rng(int(p["seed"])).random((m, 2))
+        pos = _locality_order(np.random.default_rng(int(p["seed"])).random((m, 2)), float(p["radius"]))
         e = cKDTree(pos).query_pairs(float(p["radius"]), output_type="ndarray").astype(np.int64) + 1
     else:  # "edges"
         if edges is None:
