@@ -293,19 +293,19 @@ def func_agent(src: ti.template(), dst: ti.template(), tsrc: ti.template(), tdst
 
 
 @ti.func
-def func_pass_serial(src: ti.template(), dst: ti.template(), tsrc: ti.template(),
+def func_pass_range(src: ti.template(), dst: ti.template(), tsrc: ti.template(),
                      tdst: ti.template(), params: ti.template(), leader_offset: ti.template(),
                      indptr: ti.template(), indices: ti.template(), a0: ti.template(),
                      scal: ti.template(), rec_target: ti.template(), rec_agents: ti.template(),
                      rec_u: ti.template(), rec_s: ti.template(), rec_terr: ti.template(),
-                     rec_lerr: ti.template(), b, h, first, j):
-    """One (sub-)step of every agent of member b in turn; returns the maxima over agents."""
+                     rec_lerr: ti.template(), b, h, first, j, i0, i1):
+    """One (sub-)step of agents ``i0 <= i < i1`` of member b in turn; returns the maxima over them."""
     rho = 0.0
     et2 = 0.0
     el2 = 0.0
     umax = 0.0
     bad = 0
-    for i in range(src.shape[1]):
+    for i in range(i0, i1):
         r_i, et_i, el_i, u_i, bad_i = func_agent(
             src, dst, tsrc, tdst, params, leader_offset, indptr, indices, a0, scal,
             rec_target, rec_agents, rec_u, rec_s, rec_terr, rec_lerr, b, i, h, first, j)
@@ -359,15 +359,15 @@ def kernel_run_fused(
                     umax = 0.0
                     bad = 0
                     if par == 0:
-                        rho, et2, el2, umax, bad = func_pass_serial(
+                        rho, et2, el2, umax, bad = func_pass_range(
                             state_a, state_b, target_a, target_b, params, leader_offset, indptr,
                             indices, a0, scal, rec_target, rec_agents, rec_u, rec_s, rec_terr,
-                            rec_lerr, b, h, first, j)
+                            rec_lerr, b, h, first, j, 0, state_a.shape[1])
                     else:
-                        rho, et2, el2, umax, bad = func_pass_serial(
+                        rho, et2, el2, umax, bad = func_pass_range(
                             state_b, state_a, target_b, target_a, params, leader_offset, indptr,
                             indices, a0, scal, rec_target, rec_agents, rec_u, rec_s, rec_terr,
-                            rec_lerr, b, h, first, j)
+                            rec_lerr, b, h, first, j, 0, state_a.shape[1])
                     stats[b, ST_PEAK_U] = ti.max(stats[b, ST_PEAK_U], umax)
                     redo = 0
                     if first == 1:
@@ -430,20 +430,10 @@ def kernel_step(
     block = ti.cast(ctrl[C_BLOCK], ti.i32)
     n_blocks = (n + block - 1) // block
     for b, blk in ti.ndrange(src.shape[0], n_blocks):
-        rho = 0.0
-        et2 = 0.0
-        el2 = 0.0
-        umax = 0.0
-        bad = 0
-        for i in range(blk * block, ti.min(n, (blk + 1) * block)):
-            r_i, et_i, el_i, u_i, bad_i = func_agent(
-                src, dst, tsrc, tdst, params, leader_offset, indptr, indices, a0, scal,
-                rec_target, rec_agents, rec_u, rec_s, rec_terr, rec_lerr, b, i, h, first, j)
-            rho = ti.max(rho, r_i)
-            et2 = ti.max(et2, et_i)
-            el2 = ti.max(el2, el_i)
-            umax = ti.max(umax, u_i)
-            bad = bad | bad_i
+        rho, et2, el2, umax, bad = func_pass_range(
+            src, dst, tsrc, tdst, params, leader_offset, indptr, indices, a0, scal, rec_target,
+            rec_agents, rec_u, rec_s, rec_terr, rec_lerr, b, h, first, j, blk * block,
+            ti.min(n, (blk + 1) * block))
         ti.atomic_max(stats[b, ST_RHO], rho)
         ti.atomic_max(stats[b, ST_MAX_ET2], et2)
         ti.atomic_max(stats[b, ST_MAX_EL2], el2)
@@ -584,7 +574,7 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
                        rec_s: ti.template(), rec_terr: ti.template(), rec_lerr: ti.template(),
                        b, h, j, final, warm_start):
     """One implicit step of member b: target (2) -> leader SMC -> observers (9), (16) by sweeps
-    -> followers' SMC. Returns (et2, el2, umax, bad) as func_pass_serial. With ``final`` = 1 the
+    -> followers' SMC. Returns (et2, el2, umax, bad) as func_pass_range. With ``final`` = 1 the
     step is computed (for the control u recorded at the last state) but counts in no statistic
     (the engine does not take it)."""
     n = src.shape[1]
