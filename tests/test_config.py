@@ -196,3 +196,12 @@ def test_to_dict_loads_back(init):
     again = load_config(cfg.to_dict())
     assert again.to_dict() == cfg.to_dict()
     assert again.followers.init.distribution == init["distribution"]
+
+
+def test_every_shipped_config_validates():
+    from pathlib import Path
+
+    files = sorted((Path(__file__).resolve().parent.parent / "configs").glob("*.yaml"))
+    assert len(files) >= 3
+    for f in files:
+        assert load_config(f).followers.count >= 1, f
