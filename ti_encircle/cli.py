@@ -1,4 +1,4 @@
-"""The ``ti-encircle`` command line: ``run``, ``validate`` and ``bench``.
+"""The ``ti-encircle`` command line: ``run``, ``validate``, ``bench``, ``compare`` and ``sweep``.
 
 ``main(argv) -> int`` returns 0 on success and 2 on bad input (a configuration error, a missing
 file, a failed run), printing a message that says what was wrong and where, never a traceback.
@@ -70,7 +70,12 @@ def _cmd_run(args) -> int:
     out_dir = Path(args.out) if args.out else Path(cfg.output.dir)
     result = simulate(cfg, progress=not args.quiet)
     written = result.save(out_dir, figures=not args.no_figures)
-    print(format_summary(result.summary, out_dir, written.values()))
+    if cfg.ensemble is not None:
+        from .ensemble import format_ensemble_summary
+
+        print(format_ensemble_summary(result.summary, out_dir, written.values()))
+    else:
+        print(format_summary(result.summary, out_dir, written.values()))
     return 0
 
 
@@ -101,6 +106,12 @@ def _cmd_compare(args) -> int:
     from .compare import run_compare_cli
 
     return run_compare_cli(args)
+
+
+def _cmd_sweep(args) -> int:
+    from .sweep import run_sweep_cli
+
+    return run_sweep_cli(args)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -138,6 +149,12 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("compare", help="run one scenario on several topologies and compare them")
     add_compare_arguments(c)
     c.set_defaults(func=_cmd_compare)
+
+    from .sweep import add_sweep_arguments
+
+    w = sub.add_parser("sweep", help="run a parameter study from an experiment YAML (resumable)")
+    add_sweep_arguments(w)
+    w.set_defaults(func=_cmd_sweep)
     return p
 
 
