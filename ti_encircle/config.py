@@ -254,6 +254,21 @@ class OutputConfig(_Model):
     dir: str = "out"
 
 
+class EnsemblePerturb(_Model):
+    """How ensemble members differ (each member draws its own values)."""
+
+    observer_error: Optional[list[PosFloat]] = None  # [lo, hi] m: magnitude drawn log-uniformly
+    follower_offset: Optional[Annotated[Num, Field(ge=0)]] = None  # m: uniform disk around p0
+
+
+class EnsembleConfig(_Model):
+    """A batch of B members sharing the graph and gains, advanced together in one kernel."""
+
+    size: PosInt
+    seed: Int = 0
+    perturb: EnsemblePerturb = Field(default_factory=EnsemblePerturb)
+
+
 class ScenarioConfig(_Model):
     """A whole scenario. Build it with :func:`load_config`, which also runs the cross checks."""
 
@@ -267,6 +282,7 @@ class ScenarioConfig(_Model):
     integration: IntegrationConfig = Field(default_factory=IntegrationConfig)
     metrics: MetricsConfig = Field(default_factory=MetricsConfig)
     output: OutputConfig = Field(default_factory=OutputConfig)
+    ensemble: Optional[EnsembleConfig] = None
     _source: Optional[str] = PrivateAttr(default=None)
 
     @property
@@ -580,6 +596,16 @@ def _check_integration(g: IntegrationConfig) -> list[str]:
     return errs
 
 
+def _check_ensemble(e: EnsembleConfig | None) -> list[str]:
+    if e is None:
+        return []
+    errs = []
+    oe = e.perturb.observer_error
+    if oe is not None and (len(oe) != 2 or oe[0] > oe[1]):
+        errs.append(f"ensemble.perturb.observer_error: give [lo, hi] with 0 < lo <= hi (m), got {oe}")
+    return errs
+
+
 def _cross_checks(sec: dict[str, Any]) -> list[str]:
     errs = []
     f = sec.get("followers")
@@ -599,6 +625,7 @@ def _cross_checks(sec: dict[str, Any]) -> list[str]:
             errs += _check_topology(sec["topology"], m)
     if "integration" in sec:
         errs += _check_integration(sec["integration"])
+    errs += _check_ensemble(sec.get("ensemble"))
     return errs
 
 

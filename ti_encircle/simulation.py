@@ -6,6 +6,8 @@ import os
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+import numpy as np
+
 from .config import ScenarioConfig, load_config
 from .errors import ConfigError
 from .problem import build_problem, fixed_time_bounds
@@ -49,6 +51,8 @@ def simulate(
     Returns
     -------
     SimulationResult
+        Or an :class:`~ti_encircle.ensemble.EnsembleResult` when the scenario has an
+        ``ensemble`` section.
 
     Raises
     ------
@@ -72,6 +76,13 @@ def simulate(
         cfg = load_config(config, overrides)
     topology = build_topology(cfg)
     problem = build_problem(cfg, topology)
+    if cfg.ensemble is not None:
+        if cfg.integration.backend == "numpy":
+            raise ConfigError(["integration.backend: the numpy reference runs one member at a time; "
+                               "an ensemble needs backend taichi (or remove the ensemble section)"])
+        from .ensemble import batch_problem
+
+        problem = batch_problem(problem, cfg.ensemble)
     _check_record_size(problem)
     t1, t2 = fixed_time_bounds(cfg, topology)
 
@@ -105,6 +116,18 @@ def simulate(
         if bar is not None:
             bar.close()
 
+    if problem.batch > 1 or cfg.ensemble is not None:
+        from .ensemble import EnsembleResult
+
+        if problem.batch == 1:  # a 1-member ensemble: keep the batch axis
+            raw = {k: (v if k == "t" else (np.asarray(v)[None] if k != "stats" else
+                                         {kk: np.asarray([vv]) for kk, vv in v.items()}))
+                   for k, v in raw.items()}
+        return EnsembleResult(
+            config=cfg, topology=topology, problem=problem, t=raw["t"], target=raw["target"],
+            agents=raw["agents"], u=raw["u"], s=raw["s"], target_obs_error=raw["target_obs_error"],
+            leader_obs_error=raw["leader_obs_error"], final_state=raw["final_state"],
+            stats=raw["stats"], t1_max=t1, t2_max=t2, wall_time=wall)
     return SimulationResult(
         config=cfg,
         topology=topology,

@@ -1,0 +1,78 @@
+"""Batched ensembles: members advance together and each equals its own single run."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from ti_encircle import load_config, simulate
+from ti_encircle.cli import main
+from ti_encircle.engine import Engine
+from ti_encircle.ensemble import batch_problem
+from ti_encircle.problem import build_problem
+from ti_encircle.topology import build_topology
+
+ENSEMBLE = "ensemble={size: 6, seed: 2, perturb: {observer_error: [0.01, 1000.0], follower_offset: 0.5}}"
+SHORT = ["integration.t_final=2.0", "integration.dt=1e-3", "integration.record_interval=20"]
+#: the implicit scheme settles below the 1e-2 tolerance at dt = 1e-3 (explicit Euler's band does not)
+IMPLICIT = [*SHORT, "integration.scheme=implicit"]
+
+
+def test_each_member_equals_its_own_run(configs_dir):
+    cfg = load_config(configs_dir / "paper.yaml", [ENSEMBLE, *SHORT])
+    pb = batch_problem(build_problem(cfg, build_topology(cfg)), cfg.ensemble)
+    assert pb.batch == 6 and len(set(np.round(pb.extra["observer_error"], 9))) == 6
+    batch = Engine().run(pb)
+    assert batch["agents"].shape == (6, len(pb.record_steps), 5, 6)
+    for b in (0, 3, 5):
+        one = replace(pb, batch=1, state0=pb.state0[b:b + 1], target0=pb.target0[b:b + 1],
+                      params=pb.params[b:b + 1], leader_offset=pb.leader_offset[b:b + 1])
+        alone = Engine().run(one)
+        for key in ("agents", "u", "target_obs_error", "leader_obs_error", "final_state"):
+            np.testing.assert_array_equal(batch[key][b], alone[key], err_msg=f"{key}, member {b}")
+        assert int(batch["stats"]["substeps_max"][b]) == alone["stats"]["substeps_max"]
+    # the members really differ: 1000 m observer errors need sub-steps, 1 cm ones do not
+    assert batch["stats"]["substeps_max"].max() > 1
+
+
+def test_summary_aggregates_the_members(configs_dir):
+    res = simulate(configs_dir / "paper.yaml", overrides=[ENSEMBLE, *IMPLICIT])
+    s = res.summary
+    st = [m["settling_time"]["target_observer"] for m in s["members"]]
+    settled = [v for v in st if v is not None]
+    assert s["ensemble_size"] == 6 and len(s["members"]) == 6
+    assert s["settling_time"]["target_observer"]["settled_fraction"] == len(settled) / 6
+    assert s["settling_time"]["target_observer"]["max"] == max(settled)
+    assert s["worst_final_distance_error"] == max(m["final"]["distance_error_max"] for m in s["members"])
+    # the fixed-time property: errors spanning five decades settle within a few seconds
+    assert max(settled) < 2.0
+    assert set(res.plot()) == {"ensemble_observer_errors", "ensemble_settling"}
+
+
+def test_ensemble_from_the_command_line(tmp_path, configs_dir, capsys):
+    out = tmp_path / "ens"
+    argv = ["run", str(configs_dir / "paper.yaml"), "--out", str(out), "--quiet",
+            "--set", ENSEMBLE] + [a for kv in IMPLICIT for a in ("--set", kv)]
+    assert main(argv) == 0
+    assert "ensemble of 6 members" in capsys.readouterr().out
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["ensemble_size"] == 6
+    assert np.load(out / "timeseries.npz")["agents"].shape[0] == 6
+    assert (out / "ensemble_observer_errors.png").stat().st_size > 1000
+    assert main(argv + ["--backend", "numpy"]) == 2
+    assert "ensemble needs backend taichi" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("override,needle", [
+    ("ensemble={size: 0}", "ensemble.size"),
+    ("ensemble={size: 2, perturb: {observer_error: [5.0, 1.0]}}", "ensemble.perturb.observer_error"),
+    ("ensemble={size: 2, perturb: {observer_eror: [1, 2]}}", "ensemble.perturb.observer_eror"),
+])
+def test_bad_ensemble_sections(override, needle, configs_dir):
+    from ti_encircle.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=needle.replace(".", r"\.")):
+        load_config(configs_dir / "paper.yaml", [override])

@@ -1,0 +1,227 @@
+"""Batched ensembles: B members that share the graph and gains, advanced together in one kernel.
+
+``ensemble: {size: B, seed: S, perturb: {observer_error: [lo, hi], follower_offset: R}}`` in a
+scenario makes :func:`ti_encircle.simulate` build B members from the scenario's initial state:
+
+- ``observer_error``: every member's observers start at the truth plus an offset of magnitude
+  ``E_b`` (drawn log-uniformly in [lo, hi] m, once per member) in a uniformly drawn direction,
+  per follower, level and observer; this replaces ``observers.init``;
+- ``follower_offset``: every follower's initial position moves by a vector drawn uniformly in a
+  disk of radius R (m), per member.
+
+The fused kernel's outermost loop runs over members in parallel (each member's time loop serial),
+so the batch costs one launch per chunk of steps. Results are batch-first, ``(B, ...)``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from . import metrics
+from .problem import PHI, PSI, Problem
+from .results import _atomic_write_bytes, package_versions, settling_from_last_exceed, write_json
+
+#: Quantiles of the settling times reported in the summary.
+QUANTILES = (0.05, 0.5, 0.95)
+
+
+def batch_problem(problem: Problem, ensemble) -> Problem:
+    """B perturbed copies of a single-member problem (see the module docstring).
+
+    Parameters
+    ----------
+    problem : Problem
+        With ``batch == 1``.
+    ensemble : EnsembleConfig
+
+    Returns
+    -------
+    Problem
+        ``batch = ensemble.size``; ``state0`` (B, N, 20), ``params`` (B, N, 18),
+        ``leader_offset`` (B, 2), ``target0`` (B, 6); ``extra["observer_error"]`` (B,) the drawn
+        magnitudes (m) when observer errors are perturbed.
+    """
+    b = int(ensemble.size)
+    rng = np.random.default_rng(ensemble.seed)
+    m = problem.n_followers
+    state0 = np.repeat(problem.state0, b, axis=0)
+    target0 = np.repeat(problem.target0, b, axis=0)
+    extra = dict(problem.extra)
+    pert = ensemble.perturb
+    if pert.observer_error is not None:
+        lo, hi = (float(v) for v in pert.observer_error)
+        mag = np.exp(rng.uniform(math.log(lo), math.log(hi), size=b))
+        ang = rng.uniform(0.0, 2 * math.pi, size=(b, m, 2, 3))
+        offs = mag[:, None, None, None, None] * np.stack([np.cos(ang), np.sin(ang)], axis=-1)
+        state0[:, 1:, PHI:PSI] = target0[:, None, :] + offs[:, :, 0].reshape(b, m, 6)
+        state0[:, 1:, PSI:PSI + 6] = state0[:, :1, 0:6] + offs[:, :, 1].reshape(b, m, 6)
+        extra["observer_error"] = mag
+    if pert.follower_offset:
+        rad = pert.follower_offset * np.sqrt(rng.uniform(size=(b, m)))
+        ang = rng.uniform(0.0, 2 * math.pi, size=(b, m))
+        state0[:, 1:, 0] += rad * np.cos(ang)
+        state0[:, 1:, 1] += rad * np.sin(ang)
+    return replace(
+        problem, batch=b, state0=state0, target0=target0,
+        params=np.repeat(problem.params, b, axis=0),
+        leader_offset=np.repeat(problem.leader_offset, b, axis=0), extra=extra,
+    )
+
+
+def _stats_summary(values: list[float | None]) -> dict:
+    """mean, max and quantiles over the members that settled; how many did."""
+    ok = np.array([v for v in values if v is not None], dtype=np.float64)
+    out = {"settled_fraction": float(len(ok) / len(values)) if values else 0.0}
+    if ok.size:
+        out.update(mean=float(ok.mean()), max=float(ok.max()), min=float(ok.min()),
+                   **{f"q{int(q * 100):02d}": float(np.quantile(ok, q)) for q in QUANTILES})
+    return out
+
+
+@dataclass
+class EnsembleResult:
+    """The members of one ensemble run, batch-first.
+
+    Arrays: ``t`` (R,); ``target`` (B, R, 6); ``agents`` (B, R, N, 6); ``u``, ``s`` (B, R, N, 2);
+    ``target_obs_error``, ``leader_obs_error`` (B, R, M); ``final_state`` (B, N, 20). ``stats``
+    holds per-member arrays (B,) of the backend statistics.
+    """
+
+    config: object
+    topology: object
+    problem: Problem
+    t: np.ndarray
+    target: np.ndarray
+    agents: np.ndarray
+    u: np.ndarray
+    s: np.ndarray
+    target_obs_error: np.ndarray
+    leader_obs_error: np.ndarray
+    final_state: np.ndarray
+    stats: dict
+    t1_max: float
+    t2_max: float
+    wall_time: dict
+
+    @property
+    def size(self) -> int:
+        """B, the number of members."""
+        return self.agents.shape[0]
+
+    def member_settling(self, which: str) -> list[float | None]:
+        """Settling time (s) of every member for ``which`` = "target_observer" or "leader_observer"."""
+        key = "last_exceed_target" if which == "target_observer" else "last_exceed_leader"
+        return [settling_from_last_exceed(int(v), self.problem.n_steps, self.problem.dt)
+                for v in self.stats[key]]
+
+    def member_final(self) -> list[dict]:
+        """:func:`ti_encircle.metrics.final_metrics` of every member."""
+        c = self.config.controller
+        return [metrics.final_metrics(self.target[b], self.agents[b], c.l, c.theta0) for b in range(self.size)]
+
+    @property
+    def summary(self) -> dict:
+        """Per-member metrics and their aggregates (JSON-able)."""
+        fin = self.member_final()
+        st_t = self.member_settling("target_observer")
+        st_l = self.member_settling("leader_observer")
+        dist = [f["distance_error_max"] for f in fin]
+        members = [{"settling_time": {"target_observer": a, "leader_observer": b},
+                    "final": f, "peak_abs_u": float(self.stats["peak_abs_u"][i])}
+                   for i, (a, b, f) in enumerate(zip(st_t, st_l, fin))]
+        if "observer_error" in self.problem.extra:
+            for i, e in enumerate(self.problem.extra["observer_error"]):
+                members[i]["initial_observer_error"] = float(e)
+        converged = [a is not None and b is not None for a, b in zip(st_t, st_l)]
+        return {
+            "ensemble_size": self.size,
+            "n_followers": self.agents.shape[2] - 1,
+            "lambda_min_H": float(self.topology.lambda_min_h),
+            "lambda_max_H": float(self.topology.lambda_max_h),
+            "T1_max": float(self.t1_max),
+            "T2_max": float(self.t2_max),
+            "settle_tol": float(self.config.metrics.settle_tol),
+            "settling_time": {"target_observer": _stats_summary(st_t), "leader_observer": _stats_summary(st_l)},
+            "fraction_converged": float(np.mean(converged)),
+            "worst_final_distance_error": float(max(dist)),
+            "worst_member": int(np.argmax(dist)),
+            "members": members,
+            "wall_time": {k: float(v) for k, v in self.wall_time.items()},
+            "agent_steps_per_s": float(self.size * self.agents.shape[2] * self.problem.n_steps
+                                       / max(self.wall_time.get("run_s", 0.0), 1e-12)),
+            "config": self.config.to_dict(),
+            "versions": package_versions(),
+        }
+
+    def plot(self) -> dict:
+        """Figures of the spread over members: observer errors (median and min-max band of each
+        member's worst follower) and histograms of the settling times beside the bounds."""
+        from matplotlib.figure import Figure
+
+        figs = {}
+        fig = Figure(figsize=(8, 6), layout="constrained")
+        for k, (arr, name, bound) in enumerate(((self.target_obs_error, "target observer (9)", self.t1_max),
+                                                (self.leader_obs_error, "leader observer (16)", self.t2_max))):
+            ax = fig.add_subplot(2, 1, k + 1)
+            worst = np.clip(arr.max(axis=2), 1e-16, None)  # (B, R)
+            ax.fill_between(self.t, worst.min(axis=0), worst.max(axis=0), alpha=0.3, label="min-max over members")
+            ax.plot(self.t, np.median(worst, axis=0), label="median member")
+            ax.axhline(self.config.metrics.settle_tol, ls="-.", c="g", label="settle tol")
+            ax.set_yscale("log")
+            ax.set_ylabel("max error over followers")
+            ax.set_title(f"{name}, {self.size} members (fixed-time bound {bound:.3g} s)", fontsize=9)
+            ax.legend(fontsize=8)
+        ax.set_xlabel("t (s)")
+        figs["ensemble_observer_errors"] = fig
+        fig = Figure(figsize=(8, 3.5), layout="constrained")
+        for k, which in enumerate(("target_observer", "leader_observer")):
+            ax = fig.add_subplot(1, 2, k + 1)
+            vals = [v for v in self.member_settling(which) if v is not None]
+            if vals:
+                ax.hist(vals, bins=min(30, max(5, len(vals) // 10)))
+            ax.set_xlabel(f"{which.replace('_', ' ')} settling time (s)")
+            ax.set_title(f"{len(vals)}/{self.size} settled", fontsize=9)
+        figs["ensemble_settling"] = fig
+        return figs
+
+    def save(self, out_dir: str | os.PathLike, figures: bool = True) -> dict[str, Path]:
+        """Write ``timeseries.npz`` (batch-first arrays), ``summary.json`` and the figures."""
+        import io
+
+        from . import plotting
+
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        buf = io.BytesIO()
+        np.savez_compressed(buf, t=self.t, target=self.target, agents=self.agents, u=self.u, s=self.s,
+                            target_obs_error=self.target_obs_error, leader_obs_error=self.leader_obs_error,
+                            final_state=self.final_state)
+        _atomic_write_bytes(out / "timeseries.npz", buf.getvalue())
+        written = {"timeseries": out / "timeseries.npz", "summary": write_json(out / "summary.json", self.summary)}
+        if figures:
+            written.update({p.stem: p for p in plotting.save_figures(self.plot(), out)})
+        return written
+
+
+def format_ensemble_summary(summary: dict, out_dir: Path | None = None, files=()) -> str:
+    """The short human summary ``ti-encircle run`` prints for an ensemble."""
+    lines = [f"ensemble of {summary['ensemble_size']} members, {summary['n_followers']} followers each, "
+             f"{summary['agent_steps_per_s']:.3g} agent-steps/s"]
+    for which, bound in (("target_observer", "T1_max"), ("leader_observer", "T2_max")):
+        st = summary["settling_time"][which]
+        body = (f"median {st['q50']:.4g} s, 95% {st['q95']:.4g} s, max {st['max']:.4g} s"
+                if "q50" in st else "no member settled")
+        lines.append(f"  {which.replace('_', ' ')}: {st['settled_fraction']:.0%} settled; {body}; "
+                     f"bound {summary[bound]:.4g} s")
+    lines.append(f"  converged (both observers): {summary['fraction_converged']:.0%}; worst final distance "
+                 f"error {summary['worst_final_distance_error']:.3g} m (member {summary['worst_member']})")
+    wt = summary["wall_time"]
+    lines.append(f"  wall time: compile {wt.get('compile_s', 0):.2f} s, run {wt.get('run_s', 0):.3f} s")
+    if out_dir is not None:
+        lines.append(f"  wrote {out_dir}/: " + ", ".join(sorted(Path(f).name for f in files)))
+    return "\n".join(lines)
