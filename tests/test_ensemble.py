@@ -49,7 +49,7 @@ def test_summary_aggregates_the_members(configs_dir):
     assert s["worst_final_distance_error"] == max(m["final"]["distance_error_max"] for m in s["members"])
     # the fixed-time property: errors spanning five decades settle within a few seconds
     assert max(settled) < 2.0
-    assert set(res.plot()) == {"ensemble_observer_errors", "ensemble_settling"}
+    assert set(res.plot()) == {"ensemble_observer_errors", "ensemble_settling", "ensemble_settling_vs_error"}
 
 
 def test_ensemble_from_the_command_line(tmp_path, configs_dir, capsys):

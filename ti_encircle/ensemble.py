@@ -187,6 +187,22 @@ class EnsembleResult:
             ax.set_xlabel(f"{which.replace('_', ' ')} settling time (s)")
             ax.set_title(f"{len(vals)}/{self.size} settled", fontsize=9)
         figs["ensemble_settling"] = fig
+        if "observer_error" in self.problem.extra:  # the fixed-time property: settling vs error
+            err = self.problem.extra["observer_error"]
+            fig = Figure(figsize=(7, 4), layout="constrained")
+            ax = fig.add_subplot()
+            for which, bound, colour in (("target_observer", self.t1_max, "C0"),
+                                         ("leader_observer", self.t2_max, "C1")):
+                st = np.array([np.nan if v is None else v for v in self.member_settling(which)])
+                ax.scatter(err, st, s=6, c=colour, label=which.replace("_", " "))
+                ax.axhline(bound, c=colour, ls="--", lw=1, label=f"bound {bound:.3g} s")
+            ax.set_xscale("log")
+            ax.set_yscale("log")
+            ax.set_xlabel("initial observer error (m)")
+            ax.set_ylabel("settling time (s)")
+            ax.set_title(f"settling time against initial observer error, {self.size} members", fontsize=9)
+            ax.legend(fontsize=8)
+            figs["ensemble_settling_vs_error"] = fig
         return figs
 
     def save(self, out_dir: str | os.PathLike, figures: bool = True) -> dict[str, Path]:
