@@ -112,3 +112,23 @@ def test_bench_smoke(tmp_path, capsys):
     table = (out / "bench.md").read_text()
     assert "| ring | 30 |" in table and "cores" in table
     assert "speed-up" in capsys.readouterr().out  # the table is printed as well
+
+
+def test_bench_ensemble_and_accuracy_smoke(tmp_path, monkeypatch):
+    import ti_encircle.bench as bench
+
+    out = tmp_path / "b"
+    assert main(["bench", "--ensemble", "8", "--out", str(out)]) == 0
+    rep = json.loads((out / "ensemble.json").read_text())
+    assert rep["members"] == 8 and rep["batch_agent_steps_per_s"] > 0
+    assert rep["speedup_vs_engine"] == pytest.approx(rep["sequential_engine_s"] / rep["batch_s"])
+    assert main(["bench", "--ensemble", "0"]) == 2
+    # the accuracy bench on a short horizon (0.6 s): implicit reaches 1e-2; explicit needs a smaller dt
+    real = bench.accuracy_config
+    monkeypatch.setattr(bench, "accuracy_config",
+                        lambda m, scheme, dt, t_final=1.0: real(m, scheme, dt, t_final=min(t_final, 0.6)))
+    assert main(["bench", "--accuracy", "1e-2", "--accuracy-followers", "8", "--out", str(out)]) == 0
+    acc = json.loads((out / "accuracy.json").read_text())
+    assert acc["rows"][0]["scheme"] == "implicit" and acc["rows"][0]["final_error"] <= 1e-2
+    assert [r["dt"] for r in acc["rows"][1:]][:2] == [1e-3, 1e-4]
+    assert main(["bench", "--accuracy", "2"]) == 2

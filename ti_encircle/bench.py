@@ -46,6 +46,9 @@ def add_bench_arguments(p) -> None:
                    help="instead: wall time to reach a target-observer error TOL, implicit vs explicit "
                         "(ring of --accuracy-followers followers, uniform gains, 1 s)")
     p.add_argument("--accuracy-followers", type=int, default=500, metavar="M")
+    p.add_argument("--ensemble", type=int, default=None, metavar="B",
+                   help="instead: B members of the paper scenario (1 s, explicit) in one batch "
+                        "against the same members run one after another")
     p.add_argument("--out", default="bench", metavar="DIR", help="where bench.json and bench.md go")
 
 
@@ -284,6 +287,54 @@ def run_accuracy_bench(n_followers: int, tol: float, log=print) -> dict:
     return {"n_followers": n_followers, "tol": tol, "rows": rows, "explicit_over_implicit": ratio}
 
 
+def run_ensemble_bench(size: int, sequential_sample: int = 64, log=print) -> dict:
+    """Throughput of a batched ensemble of the paper scenario against sequential runs.
+
+    The batch (1 s at dt = 1e-4, observer errors 1 cm to 1 m, no sub-steps) runs in one fused
+    kernel parallel over members; the sequential figure times ``sequential_sample`` members
+    run one at a time (the engine alone, and the whole ``simulate`` call) and scales it to B.
+    """
+    from dataclasses import replace
+
+    from .config import load_config
+    from .engine import Engine
+    from .ensemble import batch_problem
+    from .problem import build_problem
+    from .simulation import simulate
+    from .topology import build_topology
+
+    over = [f"ensemble={{size: {size}, seed: 1, perturb: {{observer_error: [0.01, 1.0]}}}}",
+            "integration.t_final=1.0", "integration.record_interval=10000"]
+    base = bench_config(4, "ring", 10_000)
+    cfg = load_config(base, over)
+    pb = batch_problem(build_problem(cfg, build_topology(cfg)), cfg.ensemble)
+    engine = Engine()
+    engine.run(_short(pb, 2))
+    t0 = time.perf_counter()
+    engine.run(pb)
+    t_batch = time.perf_counter() - t0
+    n = min(size, sequential_sample)
+    t0 = time.perf_counter()
+    for b in range(n):
+        engine.run(replace(pb, batch=1, state0=pb.state0[b:b + 1], target0=pb.target0[b:b + 1],
+                           params=pb.params[b:b + 1], leader_offset=pb.leader_offset[b:b + 1]))
+    t_engine = (time.perf_counter() - t0) * size / n
+    single = load_config(base, over[1:])
+    t0 = time.perf_counter()
+    for _ in range(n):
+        simulate(single)
+    t_simulate = (time.perf_counter() - t0) * size / n
+    agent_steps = size * pb.n_agents * pb.n_steps
+    rep = {"members": size, "steps": pb.n_steps, "batch_s": t_batch,
+           "batch_agent_steps_per_s": agent_steps / t_batch,
+           "sequential_engine_s": t_engine, "sequential_simulate_s": t_simulate,
+           "speedup_vs_engine": t_engine / t_batch, "speedup_vs_simulate": t_simulate / t_batch}
+    log(f"batch of {size}: {t_batch:.2f} s ({rep['batch_agent_steps_per_s']:.3g} agent-steps/s); one after "
+        f"another: {t_engine:.2f} s engine only ({rep['speedup_vs_engine']:.1f}x), {t_simulate:.2f} s "
+        f"with simulate() ({rep['speedup_vs_simulate']:.1f}x)")
+    return rep
+
+
 def run_bench_cli(args) -> int:
     """``ti-encircle bench``: run, print the table, write bench.json and bench.md under --out."""
     from .errors import ConfigError
@@ -306,6 +357,15 @@ def run_bench_cli(args) -> int:
     if args.repeat < 1:
         raise ConfigError(["--repeat: must be >= 1"])
     out = Path(args.out)
+    if args.ensemble is not None:
+        if args.ensemble < 1:
+            raise ConfigError([f"--ensemble: the number of members must be >= 1, got {args.ensemble}"])
+        rep = run_ensemble_bench(args.ensemble)
+        rep["machine"] = machine_info()
+        out.mkdir(parents=True, exist_ok=True)
+        _atomic_write_bytes(out / "ensemble.json", (json.dumps(rep, indent=2) + "\n").encode())
+        print(f"wrote {out / 'ensemble.json'}")
+        return 0
     if args.accuracy is not None:
         if not 0 < args.accuracy < 1:
             raise ConfigError([f"--accuracy: must be in (0, 1), got {args.accuracy}"])
