@@ -18,6 +18,7 @@ from collections.abc import Callable
 import numpy as np
 
 from . import kernels as K
+from . import kernels_implicit as KI
 from .errors import ConfigError, SimulationError
 from .problem import STATE_COLUMNS, Problem
 
@@ -185,7 +186,7 @@ class Engine:
         """Many steps per launch. Returns, per member, the buffer that holds its state."""
         args = buf.args(buf.state_a, buf.state_b, buf.target_a, buf.target_b)
         buf.ctrl[K.C_K_START] = buf.ctrl[K.C_K_END] = 0
-        kernel = K.kernel_run_fused_implicit if pb.scheme == "implicit" else K.kernel_run_fused
+        kernel = KI.kernel_run_fused_implicit if pb.scheme == "implicit" else K.kernel_run_fused
         self.compile_s = self._compile(pb.scheme, lambda: kernel(*args))
         chunk = max(1, FUSED_CHUNK_AGENT_STEPS // (pb.n_agents * pb.batch))
         t0 = time.perf_counter()

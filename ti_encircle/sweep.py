@@ -550,7 +550,7 @@ def _settling_figure(rows, x_key, groups, categorical=False):
         ax.set_xlabel("followers M" if x_key == _COUNT_KEY else x_key)
         ax.set_title(f"{title}: settling time (solid) and bound (dashed)", fontsize="medium")
         ax.grid(True, which="both", alpha=0.25)
-    axes[0].set_ylabel(f"time (s); x: not settled by t_final (drawn there)")
+    axes[0].set_ylabel("time (s); x: not settled by t_final (drawn there)")
     axes[1].legend(loc="best", fontsize="x-small")
     fig.suptitle(f"Settling time (< {rows[0]['settle_tol']:g}) against "
                  f"{'M' if x_key == _COUNT_KEY else x_key}", fontsize="medium")

@@ -1,0 +1,341 @@
+"""Taichi kernel of the implicit scheme (``integration.scheme = "implicit"``).
+
+Backward Euler on the set-valued sign and the sig^2 terms, the smooth cascade terms explicit
+(README, "Numerical scheme"): the sliding modes of (20)-(21) by a closed-form projection, the
+observer levels of (9) and (16) by over-relaxed Gauss-Seidel sweeps of a closed-form per-follower
+update. Shares its helpers, array layouts and statistics with :mod:`ti_encircle.kernels`.
+"""
+
+import taichi as ti
+
+from .kernels import (
+    C_K_END,
+    C_K_START,
+    C_MAX_SWEEPS,
+    C_N_STEPS,
+    C_REC_INTERVAL,
+    FAIL_NONFINITE,
+    OVERFLOW,
+    S_DT,
+    S_IMPLICIT_TOL,
+    S_OMEGA,
+    S_R,
+    S_R_SIGN,
+    S_TOL,
+    ST_FAIL,
+    ST_FAIL_STEP,
+    ST_LAST_L,
+    ST_LAST_T,
+    ST_PEAK_U,
+    ST_SUB_MAX,
+    ST_SUB_TOTAL,
+    ST_SWEEPS_MAX,
+    ST_SWEEPS_TOTAL,
+    ST_UNCONVERGED,
+    ST_UNCONVERGED_MAX,
+    f64_1,
+    f64_2,
+    f64_3,
+    f64_4,
+    func_advance_target,
+    func_leader_errors,
+    func_observer_errors_sq,
+    func_record_index,
+    func_sign,
+    func_write_dynamics,
+    i32_1,
+    i64_1,
+)
+from .problem import BETA, COS, INTEGRAL, K1, K2, K3, PHI, PSI, SIGMA, SIN, STATE_WIDTH
+
+
+@ti.func
+def func_clip_unit(x):
+    return ti.min(1.0, ti.max(-1.0, x))
+
+
+@ti.func
+def func_implicit_smc(src: ti.template(), dst: ti.template(), params: ti.template(), scal: ti.template(),
+                      b, i, e, ea_next_offset, h):
+    """Implicit sliding-mode step of agent ``i`` (closed form), writing p, v, a, I of ``dst``.
+
+    With ``u_nom = e_a - w / r`` (21) without its switching term, the sliding variable (20) at
+    k+1 would be ``s~ = a+_nom - ea_next_offset + I+``; backward Euler on the set-valued sign
+    gives ``zeta = clip(s~ / (h sigma), -1, 1)`` (the projection of s~ onto [-h sigma, h sigma])
+    and ``u = u_nom - (sigma / r) zeta``, so that ``s+ = s~ - h sigma zeta`` (0 when
+    |s~| <= h sigma). ``ea_next_offset`` is what e_a+ subtracts from a+: the target's new
+    acceleration (18) or the new observers' ``phi_a + R (a_hat - phi_a)`` (19). Returns (u, s, total).
+    """
+    r = scal[S_R]
+    k1 = params[b, i, K1]
+    k2 = params[b, i, K2]
+    k3 = params[b, i, K3]
+    sigma = params[b, i, SIGMA]
+    u = ti.Vector.zero(ti.f64, 2)
+    s = ti.Vector.zero(ti.f64, 2)
+    total = 0.0
+    for c in ti.static(range(2)):
+        w = k3 * e[4 + c] + k2 * e[2 + c] + k1 * e[c]
+        integral = src[b, i, INTEGRAL + c]
+        s[c] = e[4 + c] + integral  # (20) at step k
+        u_nom = e[4 + c] - w / r
+        a = src[b, i, 4 + c]
+        new_i = integral + h * w
+        s_pred = a + h * (-r * a + r * u_nom) - ea_next_offset[c] + new_i
+        zeta = func_clip_unit(s_pred / (h * sigma))
+        u[c] = u_nom - sigma / r * zeta  # (21), sign(s) -> zeta
+        total += func_write_dynamics(src, dst, b, i, c, u[c], new_i, r, h)
+    return u, s, total
+
+
+@ti.func
+def func_follower_errors(src: ti.template(), params: ti.template(), b, i):
+    """The errors (19) of follower i at step k, (e_p, e_v, e_a) as a 6-vector."""
+    co = params[b, i, COS]
+    si = params[b, i, SIN]
+    e = ti.Vector.zero(ti.f64, 6)
+    for lvl in ti.static(range(3)):
+        phx = src[b, i, PHI + 2 * lvl]
+        phy = src[b, i, PHI + 2 * lvl + 1]
+        dx = src[b, i, PSI + 2 * lvl] - phx
+        dy = src[b, i, PSI + 2 * lvl + 1] - phy
+        e[2 * lvl] = src[b, i, 2 * lvl] - phx - (co * dx - si * dy)
+        e[2 * lvl + 1] = src[b, i, 2 * lvl + 1] - phy - (si * dx + co * dy)
+    return e
+
+
+@ti.func
+def func_observer_predictor(src: ti.template(), scal: ti.template(), b, i, col: ti.template()):
+    """drift(o) of observer column ``col`` (0..11) of follower i, so that w = o + h drift(o): the
+    explicit cascade terms of (9) and (16) (phi_v, phi_a, -r phi_a; the same for the leader
+    observer with scal[S_R_SIGN] r, NOTES.md erratum 2)."""
+    drift = 0.0
+    if ti.static((col % 6) // 2 < 2):
+        drift = src[b, i, PHI + col + 2]
+    elif ti.static(col < 6):
+        drift = -scal[S_R] * src[b, i, PHI + col]
+    else:
+        drift = scal[S_R_SIGN] * scal[S_R] * src[b, i, PHI + col]
+    return drift
+
+
+@ti.func
+def func_observer_sweep(src: ti.template(), dst: ti.template(), tdst: ti.template(),
+                        params: ti.template(), indptr: ti.template(), indices: ti.template(),
+                        a0: ti.template(), scal: ti.template(), b, h, active):
+    """One Gauss-Seidel sweep (over-relaxed by omega = scal[S_OMEGA]), in follower order, of the
+    implicit observer step over the ``active`` columns; returns the largest change.
+
+    For follower i with its neighbours held at their latest values, each column solves
+    ``o + h (g1 sig^2(z) + g2 Sgn(z)) ∋ w``, ``z = d o - c`` with ``d = deg_i + a_i0 = H_ii``,
+    ``c = sum_j o_j + a_i0 ref+``: with ``q = w - c / d`` and ``m = d (|q| - h g2)``, z = 0 if
+    m <= 0 (the dead zone of the sign), else ``z = sign(q) 2 m / (1 + sqrt(1 + 4 d h g1 m))``;
+    then ``o = (z + c) / d``. ref+ is the target's (9) or the leader's (16) new state.
+    """
+    change = 0.0
+    omega = scal[S_OMEGA]
+    for i in range(1, dst.shape[1]):
+        q_ = i - 1
+        acc = ti.Vector.zero(ti.f64, 12)
+        start = indptr[q_]
+        end = indptr[q_ + 1]
+        for e in range(start, end):
+            j = indices[e] + 1
+            for c in ti.static(range(12)):
+                acc[c] += dst[b, j, PHI + c]
+        pin = a0[q_]
+        d = ti.cast(end - start, ti.f64) + pin
+        for c in ti.static(range(12)):
+          if active[c] == 1:
+            ref = 0.0
+            if ti.static(c < 6):
+                ref = tdst[b, c]
+            else:
+                ref = dst[b, 0, c - 6]
+            cc = acc[c] + pin * ref
+            w = src[b, i, PHI + c] + h * func_observer_predictor(src, scal, b, i, c)
+            obs = c // 6
+            lvl = (c % 6) // 2
+            g1 = params[b, i, 6 * obs + lvl]
+            g2 = params[b, i, 6 * obs + BETA + lvl]
+            q = w - cc / d
+            m = d * (ti.abs(q) - h * g2)
+            z = 0.0
+            if m > 0.0:
+                z = func_sign(q) * 2.0 * m / (1.0 + ti.sqrt(1.0 + 4.0 * d * h * g1 * m))
+            old = dst[b, i, PHI + c]
+            new = old + omega * ((z + cc) / d - old)
+            change = ti.max(change, ti.abs(new - old))
+            dst[b, i, PHI + c] = new
+    return change
+
+
+@ti.func
+def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template(),
+                       tdst: ti.template(), params: ti.template(), leader_offset: ti.template(),
+                       indptr: ti.template(), indices: ti.template(), a0: ti.template(),
+                       scal: ti.template(), ctrl: ti.template(), stats: ti.template(),
+                       rec_target: ti.template(), rec_agents: ti.template(), rec_u: ti.template(),
+                       rec_s: ti.template(), rec_terr: ti.template(), rec_lerr: ti.template(),
+                       b, h, j, final, warm_start):
+    """One implicit step of member b: target (2) -> leader SMC -> observers (9), (16) by sweeps
+    -> followers' SMC. Returns (et2, el2, umax, bad) as func_pass_range. With ``final`` = 1 the
+    step is computed (for the control u recorded at the last state) but counts in no statistic
+    (the engine does not take it)."""
+    n = src.shape[1]
+    et2 = 0.0
+    el2 = 0.0
+    umax = 0.0
+    total = 0.0
+    # records of step k (before anything moves)
+    if j >= 0:
+        for c in ti.static(range(6)):
+            rec_target[b, j, c] = tsrc[b, c]
+        for i in range(n):
+            for c in ti.static(range(6)):
+                rec_agents[b, j, i, c] = src[b, i, c]
+    # 1. target (2), explicit
+    total += func_advance_target(tsrc, tdst, scal, b, h)
+    # 2. leader: errors (18) at k, implicit SMC against the target's new acceleration
+    e = func_leader_errors(src, tsrc, leader_offset, b)
+    u, s, tot = func_implicit_smc(src, dst, params, scal, b, 0, e,
+                                  ti.Vector([tdst[b, 4], tdst[b, 5]]), h)
+    total += tot
+    umax = ti.max(umax, ti.max(ti.abs(u[0]), ti.abs(u[1])))
+    if j >= 0:
+        for c in ti.static(range(2)):
+            rec_u[b, j, 0, c] = u[c]
+            rec_s[b, j, 0, c] = s[c]
+    # 3. observers: warm start, then Gauss-Seidel sweeps. The start is the explicit predictor w
+    # plus what the implicit terms did in the previous step (dst still holds the state of step
+    # k - 1): exact in steady tracking, and close while the leader's unknown input drives (16).
+    for i in range(1, n):
+        for c in ti.static(range(12)):
+            warm = src[b, i, PHI + c] + h * func_observer_predictor(src, scal, b, i, c)
+            if warm_start == 1:
+                warm += (src[b, i, PHI + c] - dst[b, i, PHI + c]) - h * func_observer_predictor(dst, scal, b, i, c)
+            dst[b, i, PHI + c] = warm
+    # A column whose consensus o = ref+ (for which z+ = 0 for every follower) satisfies every
+    # follower's inclusion, |ref+ - w_i| <= h g2_i, has that as its unique solution: no sweeps.
+    active = ti.Vector([1 for _ in ti.static(range(12))])
+    for i in range(1, n):
+        for c in ti.static(range(12)):
+            ref = 0.0
+            if ti.static(c < 6):
+                ref = tdst[b, c]
+            else:
+                ref = dst[b, 0, c - 6]
+            w = src[b, i, PHI + c] + h * func_observer_predictor(src, scal, b, i, c)
+            g2 = params[b, i, 6 * (c // 6) + BETA + (c % 6) // 2]
+            if ti.abs(ref - w) > h * g2:
+                active[c] = 2  # consensus fails somewhere: sweep this column
+    n_active = 0
+    for c in ti.static(range(12)):
+        if active[c] == 1:
+            active[c] = 0
+            ref = 0.0
+            if ti.static(c < 6):
+                ref = tdst[b, c]
+            else:
+                ref = dst[b, 0, c - 6]
+            for i in range(1, n):
+                dst[b, i, PHI + c] = ref
+        else:
+            active[c] = 1
+            n_active += 1
+    sweeps = 0
+    change = 0.0
+    tol = scal[S_IMPLICIT_TOL]
+    max_sweeps = ti.cast(ctrl[C_MAX_SWEEPS], ti.i32)
+    if n > 1 and n_active > 0:
+        while sweeps < max_sweeps:
+            change = func_observer_sweep(src, dst, tdst, params, indptr, indices, a0, scal, b, h, active)
+            sweeps += 1
+            if change <= tol:
+                break
+    if n > 1 and final == 0:
+        stats[b, ST_SWEEPS_TOTAL] += ti.cast(sweeps, ti.f64)
+        stats[b, ST_SWEEPS_MAX] = ti.max(stats[b, ST_SWEEPS_MAX], ti.cast(sweeps, ti.f64))
+        if not change <= tol:
+            stats[b, ST_UNCONVERGED] += 1.0
+            stats[b, ST_UNCONVERGED_MAX] = ti.max(stats[b, ST_UNCONVERGED_MAX], change)
+    # 4. followers: errors (19) at k, implicit SMC against the new observers
+    for i in range(1, n):
+        e_i = func_follower_errors(src, params, b, i)
+        co = params[b, i, COS]
+        si = params[b, i, SIN]
+        off = ti.Vector.zero(ti.f64, 2)  # phi_a+ + R (a_hat+ - phi_a+)
+        dx = dst[b, i, PSI + 4] - dst[b, i, PHI + 4]
+        dy = dst[b, i, PSI + 5] - dst[b, i, PHI + 5]
+        off[0] = dst[b, i, PHI + 4] + (co * dx - si * dy)
+        off[1] = dst[b, i, PHI + 5] + (si * dx + co * dy)
+        u_i, s_i, tot_i = func_implicit_smc(src, dst, params, scal, b, i, e_i, off, h)
+        for c in ti.static(range(12)):
+            total += dst[b, i, PHI + c]
+        total += tot_i
+        umax = ti.max(umax, ti.max(ti.abs(u_i[0]), ti.abs(u_i[1])))
+        et_i, el_i = func_observer_errors_sq(src, tsrc, b, i)
+        et2 = ti.max(et2, et_i)
+        el2 = ti.max(el2, el_i)
+        if j >= 0:
+            for c in ti.static(range(2)):
+                rec_u[b, j, i, c] = u_i[c]
+                rec_s[b, j, i, c] = s_i[c]
+            rec_terr[b, j, i - 1] = ti.sqrt(et_i)
+            rec_lerr[b, j, i - 1] = ti.sqrt(el_i)
+    bad = ti.select(ti.abs(total) <= OVERFLOW, 0, 1)
+    return et2, el2, umax, bad
+
+
+@ti.kernel
+def kernel_run_fused_implicit(
+    state_a: f64_3, state_b: f64_3, target_a: f64_2, target_b: f64_2,
+    params: f64_3, leader_offset: f64_2, indptr: i32_1, indices: i32_1, a0: f64_1,
+    scal: f64_1, ctrl: i64_1, stats: f64_2,
+    rec_target: f64_3, rec_agents: f64_4, rec_u: f64_4, rec_s: f64_4, rec_terr: f64_3, rec_lerr: f64_3,
+):
+    """The implicit scheme over outer steps ``ctrl[C_K_START] <= k < ctrl[C_K_END]``.
+
+    Parallel over members b, serial in time; the state is in ``state_a``, each step is computed
+    into ``state_b`` (which holds the previous step, for the warm start) and the two swapped. One implicit step per outer step (no sub-steps). Step ``k = n_steps`` is computed into the spare
+    buffer for the u it records, and not taken.
+    """
+    dt = scal[S_DT]
+    tol2 = scal[S_TOL] * scal[S_TOL]
+    n_steps = ctrl[C_N_STEPS]
+    rec_interval = ctrl[C_REC_INTERVAL]
+    for b in range(state_a.shape[0]):
+        for k in range(ti.cast(ctrl[C_K_START], ti.i32), ti.cast(ctrl[C_K_END], ti.i32)):
+            if stats[b, ST_FAIL] == 0.0:
+                j = func_record_index(k, n_steps, rec_interval)
+                final = ti.select(k == n_steps, 1, 0)
+                h = dt  # also for k = n_steps: that step is computed for its u, not taken
+                et2, el2, umax, bad = func_pass_implicit(
+                    state_a, state_b, target_a, target_b, params, leader_offset, indptr,
+                    indices, a0, scal, ctrl, stats, rec_target, rec_agents, rec_u, rec_s,
+                    rec_terr, rec_lerr, b, h, j, final, ti.select(k > 0, 1, 0))
+                stats[b, ST_PEAK_U] = ti.max(stats[b, ST_PEAK_U], umax)
+                if et2 > tol2:
+                    stats[b, ST_LAST_T] = ti.cast(k, ti.f64)
+                if el2 > tol2:
+                    stats[b, ST_LAST_L] = ti.cast(k, ti.f64)
+                if final == 1:
+                    pass
+                elif bad != 0:
+                    stats[b, ST_FAIL] = FAIL_NONFINITE
+                    stats[b, ST_FAIL_STEP] = ti.cast(k, ti.f64)
+                else:
+                    stats[b, ST_SUB_TOTAL] += 1.0
+                    stats[b, ST_SUB_MAX] = 1.0
+                    # take the step: swap the buffers' contents, so that state_b keeps step k
+                    # for the next warm start (cheap beside the sweeps; one call site of the
+                    # pass instead of two halves the compile time)
+                    for i in range(state_a.shape[1]):
+                        for c in ti.static(range(STATE_WIDTH)):
+                            tmp = state_a[b, i, c]
+                            state_a[b, i, c] = state_b[b, i, c]
+                            state_b[b, i, c] = tmp
+                    for c in ti.static(range(6)):
+                        tmp = target_a[b, c]
+                        target_a[b, c] = target_b[b, c]
+                        target_b[b, c] = tmp
