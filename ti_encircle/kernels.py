@@ -138,6 +138,15 @@ def func_leader_errors(src: ti.template(), target: ti.template(), leader_offset:
 
 
 @ti.func
+def func_sliding_surface(src: ti.template(), params: ti.template(), b, i, e, c: ti.template()):
+    """Coordinate c of the sliding surface (20) of agent i: (w, I, s) with the integrand
+    ``w = k3 e_a + k2 e_v + k1 e_p``, the integral I so far and ``s = e_a + I``."""
+    w = params[b, i, K3] * e[4 + c] + params[b, i, K2] * e[2 + c] + params[b, i, K1] * e[c]
+    integral = src[b, i, INTEGRAL + c]
+    return w, integral, e[4 + c] + integral
+
+
+@ti.func
 def func_advance_agent(src: ti.template(), dst: ti.template(), target: ti.template(),
                        params: ti.template(), leader_offset: ti.template(), scal: ti.template(),
                        b, i, z, h):
@@ -188,16 +197,11 @@ def func_advance_agent(src: ti.template(), dst: ti.template(), target: ti.templa
                     new = o[col] + h * (drift - g_sig * zc * ti.abs(zc) - g_sgn * func_sign(zc))
                     dst[b, i, PHI + col] = new
                     total += new
-    k1 = params[b, i, K1]
-    k2 = params[b, i, K2]
-    k3 = params[b, i, K3]
     sigma = params[b, i, SIGMA]
     u = ti.Vector.zero(ti.f64, 2)
     s = ti.Vector.zero(ti.f64, 2)
     for c in ti.static(range(2)):
-        w = k3 * e[4 + c] + k2 * e[2 + c] + k1 * e[c]
-        integral = src[b, i, INTEGRAL + c]
-        s[c] = e[4 + c] + integral  # (20)
+        w, integral, s[c] = func_sliding_surface(src, params, b, i, e, c)
         u[c] = e[4 + c] - w / r - sigma / r * func_sign(s[c])  # (21)
         total += func_write_dynamics(src, dst, b, i, c, u[c], integral + h * w, r, h)
     return u, s, total

@@ -42,11 +42,12 @@ from .kernels import (
     func_observer_errors_sq,
     func_record_index,
     func_sign,
+    func_sliding_surface,
     func_write_dynamics,
     i32_1,
     i64_1,
 )
-from .problem import BETA, COS, INTEGRAL, K1, K2, K3, PHI, PSI, SIGMA, SIN, STATE_WIDTH
+from .problem import BETA, COS, PHI, PSI, SIGMA, SIN, STATE_WIDTH
 
 
 @ti.func
@@ -67,17 +68,12 @@ def func_implicit_smc(src: ti.template(), dst: ti.template(), params: ti.templat
     acceleration (18) or the new observers' ``phi_a + R (a_hat - phi_a)`` (19). Returns (u, s, total).
     """
     r = scal[S_R]
-    k1 = params[b, i, K1]
-    k2 = params[b, i, K2]
-    k3 = params[b, i, K3]
     sigma = params[b, i, SIGMA]
     u = ti.Vector.zero(ti.f64, 2)
     s = ti.Vector.zero(ti.f64, 2)
     total = 0.0
     for c in ti.static(range(2)):
-        w = k3 * e[4 + c] + k2 * e[2 + c] + k1 * e[c]
-        integral = src[b, i, INTEGRAL + c]
-        s[c] = e[4 + c] + integral  # (20) at step k
+        w, integral, s[c] = func_sliding_surface(src, params, b, i, e, c)  # (20) at step k
         u_nom = e[4 + c] - w / r
         a = src[b, i, 4 + c]
         new_i = integral + h * w

@@ -477,6 +477,16 @@ def _substeps(rho: float, k: int, problem: Problem) -> int:
     )
 
 
+def finish_records(ri: int, record_steps: np.ndarray, n_steps: int, progress) -> None:
+    """End of a run: every record step must have been met; report the last progress."""
+    if ri != len(record_steps):
+        raise ValueError(
+            f"record_steps must be sorted and within 0..n_steps={n_steps}: {record_steps}"
+        )
+    if progress is not None:
+        progress(n_steps)
+
+
 def run_reference(
     problem: Problem,
     progress: Callable[[int], None] | None = None,
@@ -588,12 +598,7 @@ def run_reference(
                 _check_finite(x, target, k, dt, j, n)
             if progress is not None and (k + 1) % PROGRESS_EVERY == 0 and k + 1 < n_steps:
                 progress(k + 1)
-    if ri != n_rec:
-        raise ValueError(
-            f"record_steps must be sorted and within 0..n_steps={n_steps}: {record_steps}"
-        )
-    if progress is not None:
-        progress(n_steps)
+    finish_records(ri, record_steps, n_steps, progress)
 
     return {
         "t": record_steps.astype(np.float64) * dt,

@@ -39,6 +39,7 @@ from .reference import (
     PROGRESS_EVERY,
     _check_finite,
     _Coefficients,
+    finish_records,
     observer_errors,
     sliding_surface,
     target_derivative,
@@ -415,12 +416,7 @@ def run_implicit(problem: Problem, progress: Callable[[int], None] | None = None
             _check_finite(x, target, k, dt, 1, 1, scheme="implicit")
             if progress is not None and (k + 1) % PROGRESS_EVERY == 0 and k + 1 < n_steps:
                 progress(k + 1)
-    if ri != n_rec:
-        raise ValueError(
-            f"record_steps must be sorted and within 0..n_steps={n_steps}: {record_steps}"
-        )
-    if progress is not None:
-        progress(n_steps)
+    finish_records(ri, record_steps, n_steps, progress)
     out = {"t": record_steps.astype(np.float64) * dt, **rec,
            "final_state": x, "final_target": target}
     out["stats"] = {
