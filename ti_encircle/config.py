@@ -118,12 +118,18 @@ Gain = _union({"paper": Literal["paper"], "scalar": PosFloat, "list": list[PosFl
               "'paper', a number > 0, a list of one number > 0 per follower, or {p:, v:, a:}")
 
 
-class PinRule(_Model):
-    """Rule-based pinning: exactly one of ``first``, ``evenly_spaced``, ``highest_degree``."""
+PinCount = _union({"sqrt": Literal["sqrt"], "count": NonNegInt},
+                  _tagger(sqrt=lambda v: isinstance(v, str), count=lambda v: True),
+                  "a whole number >= 0 or sqrt (round(sqrt(M)))")
 
-    first: Optional[NonNegInt] = None
-    evenly_spaced: Optional[NonNegInt] = None
-    highest_degree: Optional[NonNegInt] = None
+
+class PinRule(_Model):
+    """Rule-based pinning: exactly one of ``first``, ``evenly_spaced``, ``highest_degree``; the
+    count k may be ``sqrt``: round(sqrt(M)) (for studies over M)."""
+
+    first: Optional[PinCount] = None
+    evenly_spaced: Optional[PinCount] = None
+    highest_degree: Optional[PinCount] = None
 
     @model_validator(mode="after")
     def _exactly_one(self):
@@ -135,7 +141,7 @@ class PinRule(_Model):
 
 Pinned = _union({"list": list[Int], "rule": PinRule}, _tagger(list=_is_list, rule=_is_map),
                 "a list of follower numbers or one of {first: k}, {evenly_spaced: k}, "
-                "{highest_degree: k}")
+                "{highest_degree: k} (k a count or sqrt)")
 
 
 # ----------------------------------------------------------------------------- sections
@@ -244,6 +250,7 @@ class IntegrationConfig(_Model):
     implicit_tol: PosFloat = 1e-12
     implicit_max_sweeps: PosInt = 1000
     implicit_omega: Union[Literal["auto"], Annotated[Num, Field(gt=0, lt=2)]] = "auto"
+    implicit_solver: Literal["newton_cg", "gauss_seidel"] = "newton_cg"
 
 
 class MetricsConfig(_Model):

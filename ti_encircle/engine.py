@@ -19,8 +19,9 @@ import numpy as np
 
 from . import kernels as K
 from . import kernels_implicit as KI
+from . import kernels_implicit_solve as KS
 from .errors import ConfigError, SimulationError
-from .problem import STATE_COLUMNS, Problem
+from .problem import NEWTON_AFTER, NEWTON_MAX, STATE_COLUMNS, Problem
 
 _TI_STATE: dict = {"initialised": False, "compiled": set()}
 
@@ -94,10 +95,17 @@ class _Buffers:
         self.ctrl[K.C_MAX_SUB] = pb.max_substeps
         self.ctrl[K.C_BLOCK] = PER_STEP_BLOCK
         self.ctrl[K.C_MAX_SWEEPS] = pb.implicit_max_sweeps
+        newton = pb.scheme == "implicit" and pb.implicit_solver == "newton_cg" and m > 1
+        self.ctrl[K.C_NEWTON_AFTER] = NEWTON_AFTER if newton else 0
+        self.ctrl[K.C_NEWTON_MAX] = NEWTON_MAX
+        self.ctrl[K.C_CG_MAX] = 4 * m + 100  # CG is exact after m steps in exact arithmetic
+        # Newton-CG work vectors (kernels_implicit_solve): allocated only where they are used
+        self.work = np.zeros((b, n, KS.N_WORK) if newton else (1, 1, KS.N_WORK))
         self.stats = np.zeros((b, K.N_STATS))
         self.stats[:, K.ST_LAST_T] = -1.0
         self.stats[:, K.ST_LAST_L] = -1.0
         self.stats[:, K.ST_N_GUESS] = 1.0
+        self.stats[:, K.ST_OMEGA] = pb.implicit_omega
         self.rec_target = np.zeros((b, r, 6))
         self.rec_agents = np.zeros((b, r, n, 6))
         self.rec_u = np.zeros((b, r, n, 2))
@@ -185,6 +193,8 @@ class Engine:
     def _run_fused(self, pb: Problem, buf: _Buffers, progress) -> list[int]:
         """Many steps per launch. Returns, per member, the buffer that holds its state."""
         args = buf.args(buf.state_a, buf.state_b, buf.target_a, buf.target_b)
+        if pb.scheme == "implicit":
+            args = args + (buf.work,)
         buf.ctrl[K.C_K_START] = buf.ctrl[K.C_K_END] = 0
         kernel = KI.kernel_run_fused_implicit if pb.scheme == "implicit" else K.kernel_run_fused
         self.compile_s = self._compile(pb.scheme, lambda: kernel(*args))
@@ -345,6 +355,11 @@ def _raw_output(pb: Problem, buf: _Buffers, final: list[int]) -> dict:
             "sweeps_max": st[:, K.ST_SWEEPS_MAX].astype(np.int64),
             "unconverged_steps": st[:, K.ST_UNCONVERGED].astype(np.int64),
             "unconverged_max_change": st[:, K.ST_UNCONVERGED_MAX].copy(),
+            "omega_final": st[:, K.ST_OMEGA].copy(),
+            "omega_cuts": st[:, K.ST_OMEGA_CUTS].astype(np.int64),
+            "newton_total": st[:, K.ST_NEWTON_TOTAL].astype(np.int64),
+            "cg_total": st[:, K.ST_CG_TOTAL].astype(np.int64),
+            "cg_max": st[:, K.ST_CG_MAX].astype(np.int64),
         })
     out = {
         "t": pb.record_steps * pb.dt,

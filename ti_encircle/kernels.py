@@ -55,15 +55,16 @@ N_SCAL = 8
 # ``ctrl`` (int64): the step window and recording of one launch.
 C_K_START, C_K_END, C_N_STEPS, C_REC_INTERVAL, C_MAX_SUB = 0, 1, 2, 3, 4
 C_SUB_N, C_FIRST, C_REC_INDEX, C_BLOCK = 5, 6, 7, 8  # used by kernel_step only
-C_MAX_SWEEPS = 9  # implicit scheme
-N_CTRL = 10
+C_MAX_SWEEPS, C_NEWTON_AFTER, C_NEWTON_MAX, C_CG_MAX = 9, 10, 11, 12  # implicit scheme
+N_CTRL = 13
 # ``stats`` (B, N_STATS) float64, per ensemble member.
 ST_LAST_T, ST_LAST_L, ST_PEAK_U, ST_SUB_TOTAL, ST_SUB_MAX = 0, 1, 2, 3, 4
 ST_FAIL, ST_FAIL_STEP, ST_FAIL_SUB, ST_FAIL_RHO = 5, 6, 7, 8
 ST_RHO, ST_MAX_ET2, ST_MAX_EL2, ST_BAD = 9, 10, 11, 12  # results of one pass (kernel_step)
 ST_PARITY, ST_N_GUESS = 13, 14  # fused loop: which buffer holds the state, last sub-step count
 ST_SWEEPS_TOTAL, ST_SWEEPS_MAX, ST_UNCONVERGED, ST_UNCONVERGED_MAX = 15, 16, 17, 18  # implicit
-N_STATS = 20
+ST_OMEGA, ST_OMEGA_CUTS, ST_NEWTON_TOTAL, ST_CG_TOTAL, ST_CG_MAX = 19, 20, 21, 22, 23  # implicit
+N_STATS = 24
 FAIL_NONFINITE, FAIL_SUBSTEPS = 1.0, 2.0
 #: Magnitude above which a state entry counts as overflowed (the finiteness check sums a row).
 OVERFLOW = 1.0e300

@@ -11,21 +11,28 @@ import taichi as ti
 from .kernels import (
     C_K_END,
     C_K_START,
+    C_CG_MAX,
     C_MAX_SWEEPS,
+    C_NEWTON_AFTER,
+    C_NEWTON_MAX,
     C_N_STEPS,
     C_REC_INTERVAL,
     FAIL_NONFINITE,
     OVERFLOW,
     S_DT,
     S_IMPLICIT_TOL,
-    S_OMEGA,
     S_R,
     S_R_SIGN,
     S_TOL,
     ST_FAIL,
     ST_FAIL_STEP,
     ST_LAST_L,
+    ST_CG_MAX,
+    ST_CG_TOTAL,
     ST_LAST_T,
+    ST_NEWTON_TOTAL,
+    ST_OMEGA,
+    ST_OMEGA_CUTS,
     ST_PEAK_U,
     ST_SUB_MAX,
     ST_SUB_TOTAL,
@@ -47,7 +54,13 @@ from .kernels import (
     i32_1,
     i64_1,
 )
+from .kernels_implicit_solve import func_newton_cg, func_observer_drift, func_observer_sweep
 from .problem import BETA, COS, PHI, PSI, SIGMA, SIN, STATE_WIDTH
+
+#: Sweeps between two checks that over-relaxation still shrinks the change.
+OMEGA_CHECK = 25
+#: Relaxation of the SSOR preconditioner of the Newton step's CG.
+SSOR_OMEGA = 1.0
 
 
 @ti.func
@@ -101,77 +114,11 @@ def func_follower_errors(src: ti.template(), params: ti.template(), b, i):
 
 
 @ti.func
-def func_observer_predictor(src: ti.template(), scal: ti.template(), b, i, col: ti.template()):
-    """drift(o) of observer column ``col`` (0..11) of follower i, so that w = o + h drift(o): the
-    explicit cascade terms of (9) and (16) (phi_v, phi_a, -r phi_a; the same for the leader
-    observer with scal[S_R_SIGN] r, NOTES.md erratum 2)."""
-    drift = 0.0
-    if ti.static((col % 6) // 2 < 2):
-        drift = src[b, i, PHI + col + 2]
-    elif ti.static(col < 6):
-        drift = -scal[S_R] * src[b, i, PHI + col]
-    else:
-        drift = scal[S_R_SIGN] * scal[S_R] * src[b, i, PHI + col]
-    return drift
-
-
-@ti.func
-def func_observer_sweep(src: ti.template(), dst: ti.template(), tdst: ti.template(),
-                        params: ti.template(), indptr: ti.template(), indices: ti.template(),
-                        a0: ti.template(), scal: ti.template(), b, h, active):
-    """One Gauss-Seidel sweep (over-relaxed by omega = scal[S_OMEGA]), in follower order, of the
-    implicit observer step over the ``active`` columns; returns the largest change.
-
-    For follower i with its neighbours held at their latest values, each column solves
-    ``o + h (g1 sig^2(z) + g2 Sgn(z)) ∋ w``, ``z = d o - c`` with ``d = deg_i + a_i0 = H_ii``,
-    ``c = sum_j o_j + a_i0 ref+``: with ``q = w - c / d`` and ``m = d (|q| - h g2)``, z = 0 if
-    m <= 0 (the dead zone of the sign), else ``z = sign(q) 2 m / (1 + sqrt(1 + 4 d h g1 m))``;
-    then ``o = (z + c) / d``. ref+ is the target's (9) or the leader's (16) new state.
-    """
-    change = 0.0
-    omega = scal[S_OMEGA]
-    for i in range(1, dst.shape[1]):
-        q_ = i - 1
-        acc = ti.Vector.zero(ti.f64, 12)
-        start = indptr[q_]
-        end = indptr[q_ + 1]
-        for e in range(start, end):
-            j = indices[e] + 1
-            for c in ti.static(range(12)):
-                acc[c] += dst[b, j, PHI + c]
-        pin = a0[q_]
-        d = ti.cast(end - start, ti.f64) + pin
-        for c in ti.static(range(12)):
-          if active[c] == 1:
-            ref = 0.0
-            if ti.static(c < 6):
-                ref = tdst[b, c]
-            else:
-                ref = dst[b, 0, c - 6]
-            cc = acc[c] + pin * ref
-            w = src[b, i, PHI + c] + h * func_observer_predictor(src, scal, b, i, c)
-            obs = c // 6
-            lvl = (c % 6) // 2
-            g1 = params[b, i, 6 * obs + lvl]
-            g2 = params[b, i, 6 * obs + BETA + lvl]
-            q = w - cc / d
-            m = d * (ti.abs(q) - h * g2)
-            z = 0.0
-            if m > 0.0:
-                z = func_sign(q) * 2.0 * m / (1.0 + ti.sqrt(1.0 + 4.0 * d * h * g1 * m))
-            old = dst[b, i, PHI + c]
-            new = old + omega * ((z + cc) / d - old)
-            change = ti.max(change, ti.abs(new - old))
-            dst[b, i, PHI + c] = new
-    return change
-
-
-@ti.func
 def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template(),
                        tdst: ti.template(), params: ti.template(), leader_offset: ti.template(),
                        indptr: ti.template(), indices: ti.template(), a0: ti.template(),
                        scal: ti.template(), ctrl: ti.template(), stats: ti.template(),
-                       rec_target: ti.template(), rec_agents: ti.template(), rec_u: ti.template(),
+                       work: ti.template(), rec_target: ti.template(), rec_agents: ti.template(), rec_u: ti.template(),
                        rec_s: ti.template(), rec_terr: ti.template(), rec_lerr: ti.template(),
                        b, h, j, final, warm_start):
     """One implicit step of member b: target (2) -> leader SMC -> observers (9), (16) by sweeps
@@ -207,9 +154,9 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
     # k - 1): exact in steady tracking, and close while the leader's unknown input drives (16).
     for i in range(1, n):
         for c in ti.static(range(12)):
-            warm = src[b, i, PHI + c] + h * func_observer_predictor(src, scal, b, i, c)
+            warm = src[b, i, PHI + c] + h * func_observer_drift(src, scal[S_R], scal[S_R_SIGN], b, i, c)
             if warm_start == 1:
-                warm += (src[b, i, PHI + c] - dst[b, i, PHI + c]) - h * func_observer_predictor(dst, scal, b, i, c)
+                warm += (src[b, i, PHI + c] - dst[b, i, PHI + c]) - h * func_observer_drift(dst, scal[S_R], scal[S_R_SIGN], b, i, c)
             dst[b, i, PHI + c] = warm
     # A column whose consensus o = ref+ (for which z+ = 0 for every follower) satisfies every
     # follower's inclusion, |ref+ - w_i| <= h g2_i, has that as its unique solution: no sweeps.
@@ -221,7 +168,7 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
                 ref = tdst[b, c]
             else:
                 ref = dst[b, 0, c - 6]
-            w = src[b, i, PHI + c] + h * func_observer_predictor(src, scal, b, i, c)
+            w = src[b, i, PHI + c] + h * func_observer_drift(src, scal[S_R], scal[S_R_SIGN], b, i, c)
             g2 = params[b, i, 6 * (c // 6) + BETA + (c % 6) // 2]
             if ti.abs(ref - w) > h * g2:
                 active[c] = 2  # consensus fails somewhere: sweep this column
@@ -240,18 +187,48 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
             active[c] = 1
             n_active += 1
     sweeps = 0
+    newton = 0
+    cg = 0
     change = 0.0
     tol = scal[S_IMPLICIT_TOL]
     max_sweeps = ti.cast(ctrl[C_MAX_SWEEPS], ti.i32)
+    newton_after = ti.cast(ctrl[C_NEWTON_AFTER], ti.i32)
+    newton_max = ti.cast(ctrl[C_NEWTON_MAX], ti.i32)
+    cg_max = ti.cast(ctrl[C_CG_MAX], ti.i32)
+    omega = stats[b, ST_OMEGA]
     if n > 1 and n_active > 0:
+        checked = 1.0e300  # the change at the last omega check
+        since = 0
         while sweeps < max_sweeps:
-            change = func_observer_sweep(src, dst, tdst, params, indptr, indices, a0, scal, b, h, active)
+            change = func_observer_sweep(src, dst, tdst, params, indptr, indices, a0,
+                                         scal[S_R], scal[S_R_SIGN], b, h, omega, active)
             sweeps += 1
             if change <= tol:
                 break
+            if newton_after > 0 and sweeps >= newton_after and newton < newton_max:
+                cg += func_newton_cg(src, dst, tdst, params, indptr, indices, a0, work,
+                                     scal[S_R], scal[S_R_SIGN], b, h, 0.1 * tol, cg_max,
+                                     SSOR_OMEGA, active)
+                newton += 1
+            else:
+                # over-relaxation can cycle on the non-smooth update: if 25 sweeps did not
+                # shrink the change, halve omega - 1 (for the rest of the run)
+                since += 1
+                if since == OMEGA_CHECK:
+                    if omega > 1.0 and change >= checked:
+                        omega = 1.0 + 0.5 * (omega - 1.0)
+                        if omega < 1.01:
+                            omega = 1.0
+                        stats[b, ST_OMEGA_CUTS] += 1.0
+                    checked = change
+                    since = 0
+    stats[b, ST_OMEGA] = omega
     if n > 1 and final == 0:
         stats[b, ST_SWEEPS_TOTAL] += ti.cast(sweeps, ti.f64)
         stats[b, ST_SWEEPS_MAX] = ti.max(stats[b, ST_SWEEPS_MAX], ti.cast(sweeps, ti.f64))
+        stats[b, ST_NEWTON_TOTAL] += ti.cast(newton, ti.f64)
+        stats[b, ST_CG_TOTAL] += ti.cast(cg, ti.f64)
+        stats[b, ST_CG_MAX] = ti.max(stats[b, ST_CG_MAX], ti.cast(cg, ti.f64))
         if not change <= tol:
             stats[b, ST_UNCONVERGED] += 1.0
             stats[b, ST_UNCONVERGED_MAX] = ti.max(stats[b, ST_UNCONVERGED_MAX], change)
@@ -289,6 +266,7 @@ def kernel_run_fused_implicit(
     params: f64_3, leader_offset: f64_2, indptr: i32_1, indices: i32_1, a0: f64_1,
     scal: f64_1, ctrl: i64_1, stats: f64_2,
     rec_target: f64_3, rec_agents: f64_4, rec_u: f64_4, rec_s: f64_4, rec_terr: f64_3, rec_lerr: f64_3,
+    work: f64_3,
 ):
     """The implicit scheme over outer steps ``ctrl[C_K_START] <= k < ctrl[C_K_END]``.
 
@@ -308,7 +286,7 @@ def kernel_run_fused_implicit(
                 h = dt  # also for k = n_steps: that step is computed for its u, not taken
                 et2, el2, umax, bad = func_pass_implicit(
                     state_a, state_b, target_a, target_b, params, leader_offset, indptr,
-                    indices, a0, scal, ctrl, stats, rec_target, rec_agents, rec_u, rec_s,
+                    indices, a0, scal, ctrl, stats, work, rec_target, rec_agents, rec_u, rec_s,
                     rec_terr, rec_lerr, b, h, j, final, ti.select(k > 0, 1, 0))
                 stats[b, ST_PEAK_U] = ti.max(stats[b, ST_PEAK_U], umax)
                 if et2 > tol2:

@@ -38,6 +38,10 @@ K1, K2, K3, SIGMA, COS, SIN = 12, 13, 14, 15, 16, 17
 LEVELS = ("p", "v", "a")
 #: Largest automatic over-relaxation factor of the implicit observer sweeps.
 OMEGA_MAX = 1.95
+#: Implicit scheme, ``newton_cg``: sweeps of a step before its first Newton step, and the most
+#: Newton steps in one step (the sweeps go on alone after that).
+NEWTON_AFTER = 8
+NEWTON_MAX = 100
 
 #: Names of the 20 state columns, used in error messages.
 STATE_COLUMNS = tuple(
@@ -77,6 +81,11 @@ class Problem:
     implicit_tol, implicit_max_sweeps : float, int
         Implicit scheme: the observer solve stops when no state changes by more than
         ``implicit_tol`` over a sweep, or after ``implicit_max_sweeps`` sweeps.
+    implicit_omega : float
+        Over-relaxation factor of the sweeps (the engine lowers it where it cycles).
+    implicit_solver : {"newton_cg", "gauss_seidel"}
+        Whether a semismooth Newton step (solved by CG) follows each sweep after the first
+        :data:`NEWTON_AFTER` sweeps of a step (:mod:`ti_encircle.kernels_implicit_solve`).
     indptr, indices : ndarray of int32, shapes (M+1,), (nnz,)
         CSR rows of the follower adjacency a_ij, 0-based follower indices.
     a0 : ndarray of float64, shape (M,)
@@ -114,6 +123,7 @@ class Problem:
     implicit_tol: float = 1e-12
     implicit_max_sweeps: int = 1000
     implicit_omega: float = 1.0
+    implicit_solver: str = "newton_cg"
     extra: dict = field(default_factory=dict)
 
     @property
@@ -288,4 +298,5 @@ def build_problem(cfg, topology) -> Problem:
         implicit_max_sweeps=int(getattr(integ, "implicit_max_sweeps", 1000)),
         implicit_omega=sor_omega(topology) if getattr(integ, "implicit_omega", "auto") == "auto"
         else float(integ.implicit_omega),
+        implicit_solver=str(getattr(integ, "implicit_solver", "newton_cg")),
     )

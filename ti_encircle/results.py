@@ -178,13 +178,23 @@ class SimulationResult:
         if "sweeps_total" not in self.stats:
             return {}
         st = self.stats
-        return {"implicit": {
+        out = {
+            "solver": self.config.integration.implicit_solver,
             "sweeps_mean": st["sweeps_total"] / max(1, self.n_steps),
             "sweeps_max": int(st["sweeps_max"]),
             "unconverged_steps": int(st["unconverged_steps"]),
             "unconverged_max_change": float(st["unconverged_max_change"]),
             "tol": float(self.config.integration.implicit_tol),
-        }}
+        }
+        if "newton_total" in st:  # the Taichi engine's solver (the NumPy reference has its own)
+            out.update({
+                "newton_steps_mean": st["newton_total"] / max(1, self.n_steps),
+                "cg_iterations_mean": st["cg_total"] / max(1, self.n_steps),
+                "cg_iterations_max": int(st["cg_max"]),
+                "omega_final": float(st["omega_final"]),
+                "omega_cuts": int(st["omega_cuts"]),
+            })
+        return {"implicit": out}
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The named arrays written to ``timeseries.npz``."""

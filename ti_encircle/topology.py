@@ -273,11 +273,13 @@ def _disconnected_message(m: int, adj: sp.csr_matrix, kind: str, params) -> str 
     return msg
 
 
-def _rule_items(rule) -> list[int] | dict[str, int]:
+def _rule_items(rule, m: int) -> list[int] | dict[str, int]:
+    """The rule as follower numbers or ``{name: k}``, a count ``sqrt`` made round(sqrt(M))."""
     if hasattr(rule, "model_dump"):
         rule = rule.model_dump()
     if isinstance(rule, Mapping):
-        return {k: v for k, v in rule.items() if v is not None}
+        return {k: (max(1, int(round(math.sqrt(m)))) if v == "sqrt" else v)
+                for k, v in rule.items() if v is not None}
     if isinstance(rule, (int, np.integer)):
         return [int(rule)]
     return [int(x) for x in rule]
@@ -289,7 +291,8 @@ def check_pinned(rule, n_followers: int) -> list[str]:
     Parameters
     ----------
     rule : list of int or mapping
-        Follower numbers, or one of ``{first: k}``, ``{evenly_spaced: k}``, ``{highest_degree: k}``.
+        Follower numbers, or one of ``{first: k}``, ``{evenly_spaced: k}``, ``{highest_degree: k}``
+        (k a count, or ``"sqrt"`` for round(sqrt(M))).
     n_followers : int
         M.
 
@@ -299,7 +302,7 @@ def check_pinned(rule, n_followers: int) -> list[str]:
         Empty when the rule is valid and pins at least one follower (Assumption 2.1).
     """
     m = int(n_followers)
-    items = _rule_items(rule)
+    items = _rule_items(rule, m)
     none = ("topology.pinned: no follower is pinned; Assumption 2.1 needs at least one follower "
             "that hears the leader (e.g. pinned: [1])")
     if isinstance(items, dict):
@@ -329,7 +332,8 @@ def resolve_pinned(rule, graph: nx.Graph | None = None, *, n_followers: int | No
     ----------
     rule : list of int or mapping
         Explicit numbers, ``{first: k}`` (1..k), ``{evenly_spaced: k}`` (``1 + floor(j*M/k)``,
-        j = 0..k-1) or ``{highest_degree: k}`` (the k largest degrees, ties to the lower number).
+        j = 0..k-1) or ``{highest_degree: k}`` (the k largest degrees, ties to the lower number);
+        k may be ``"sqrt"``: round(sqrt(M)).
     graph : networkx.Graph, optional
         Follower graph (nodes 1..M); gives M and the degrees.
     n_followers : int, optional
@@ -354,7 +358,7 @@ def resolve_pinned(rule, graph: nx.Graph | None = None, *, n_followers: int | No
     errs = check_pinned(rule, m)
     if errs:
         raise ConfigError(errs)
-    items = _rule_items(rule)
+    items = _rule_items(rule, m)
     if not isinstance(items, dict):
         return np.unique(np.asarray(items, dtype=np.int64))
     (name, k), = items.items()
