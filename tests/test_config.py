@@ -205,3 +205,13 @@ def test_every_shipped_config_validates():
     assert len(files) >= 3
     for f in files:
         assert load_config(f).followers.count >= 1, f
+
+
+def test_overrides_do_not_edit_the_values_they_are_given():
+    """A sweep passes the same axis value to many cases; a later, deeper override of a case
+    (topology.pinned after topology) must not write into that shared value."""
+    topo = {"kind": "ring"}
+    cfg = load_config(PAPER,
+                      overrides={"topology": topo, "topology.pinned": [2]})
+    assert topo == {"kind": "ring"}
+    assert cfg.topology.kind == "ring" and list(cfg.topology.pinned) == [2]

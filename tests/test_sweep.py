@@ -91,6 +91,27 @@ def test_axes_product_rows_csv_and_figures(tmp_path, capsys):
         assert (out / f"{stem}.png").stat().st_size > 1000
     text = capsys.readouterr()
     assert "ran 4, skipped 0" in text.out and "[4/4] case 3" in text.err
+    # results.md: a header, a rule and one line per run, in case order, with its numbers
+    md = (out / "results.md").read_text().splitlines()
+    assert md[0].startswith("| topology.kind | followers.count | λmin(H) |") and len(md) == 2 + 4
+    assert md[4].startswith("| path | 4 | ") and f"{rows[2]['lambda_min_H']:.3g}" in md[4]
+
+
+def test_whole_section_axis_values_get_short_labels(tmp_path):
+    """An axis over whole topology sections, then a deeper key: the rows keep the values as
+    given (no later override writes into them) and the legends name them by their leaves."""
+    exp = _write(tmp_path, "topo.yaml", {"axes": {
+        "topology": [{"kind": "ring"}, {"kind": "watts_strogatz", "params": {"seed": 1}}],
+        "topology.pinned": [[1], {"evenly_spaced": "sqrt"}], "followers.count": [4]}})
+    out = tmp_path / "out"
+    assert main(["sweep", str(exp), "--out", str(out), "--quiet"]) == 0
+    rows = _rows(out)
+    assert [r["topology"] for r in rows] == [{"kind": "ring"}] * 2 + [
+        {"kind": "watts_strogatz", "params": {"seed": 1}}] * 2
+    assert rows[1]["summary.topology.pinned"] == [1, 3]  # round(sqrt(4)) = 2 evenly spaced
+    labels = list(sweep._groups(rows, ["topology", "topology.pinned"]))
+    assert labels == ["ring, pinned=[1]", "ring, pinned=evenly_spaced=sqrt",
+                      "watts_strogatz seed=1, pinned=[1]", "watts_strogatz seed=1, pinned=evenly_spaced=sqrt"]
 
 
 def test_cases_list_with_seeds_and_quiet(tmp_path, capsys, counting):

@@ -49,7 +49,10 @@ def format_summary(summary: dict, out_dir: Path | None = None, files=()) -> str:
     imp = summary.get("implicit")
     if imp:
         lines.insert(-1, f"  implicit observer solve: {imp['sweeps_mean']:.1f} sweeps per step on average, "
-                         f"at most {imp['sweeps_max']} (tolerance {imp['tol']:g})")
+                         f"at most {imp['sweeps_max']} (tolerance {imp['tol']:g})"
+                         + (f"; {imp['newton_steps_mean']:.2f} Newton steps and "
+                            f"{imp['cg_iterations_mean']:.1f} CG iterations per step, final omega "
+                            f"{imp['omega_final']:.3g}" if "newton_steps_mean" in imp else ""))
         if imp["unconverged_steps"]:
             lines.insert(-1, f"  WARNING: {imp['unconverged_steps']} steps stopped at "
                              f"integration.implicit_max_sweeps before the tolerance (largest last change "

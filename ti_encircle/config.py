@@ -694,7 +694,7 @@ def _apply_override(raw: dict, key: str, value: Any, text: str) -> str | None:
             if not isinstance(node, dict):
                 return f"{here}: override {text!r} sets a key inside a {type(node).__name__}"
             if last:
-                node[name] = value
+                node[name] = copy.deepcopy(value)  # later overrides must not edit the caller's value
             else:
                 node = node.setdefault(name, {} if tokens[depth + 1][0] is not None else [])
         else:
@@ -702,7 +702,7 @@ def _apply_override(raw: dict, key: str, value: Any, text: str) -> str | None:
             if not isinstance(node, list) or i >= len(node):
                 return f"{here}: override {text!r}: no such list entry"
             if last:
-                node[i] = value
+                node[i] = copy.deepcopy(value)
             else:
                 node = node[i]
     return None

@@ -77,6 +77,7 @@ __all__ = [
 
 RESULTS_JSON = "results.json"
 RESULTS_CSV = "results.csv"
+RESULTS_MD = "results.md"
 MANIFEST = "sweep.json"
 FIGURE_STEMS = ("sweep_settling", "sweep_lambda_min", "sweep_distance_error", "sweep_wall_time")
 #: summary.json entries that are not metrics (kept out of the rows).
@@ -338,7 +339,7 @@ def _prepare_dir(out: Path, key: str, force: bool) -> list[dict]:
         raise ConfigError([f"--out: {out} exists and is not a directory"])
     entries = [p for p in out.iterdir() if not p.name.startswith(".")]
     manifest = _read_json(out / MANIFEST) if (out / MANIFEST).exists() else None
-    ours = {MANIFEST, RESULTS_JSON, RESULTS_CSV, *(f"{s}.png" for s in FIGURE_STEMS)}
+    ours = {MANIFEST, RESULTS_JSON, RESULTS_CSV, RESULTS_MD, *(f"{s}.png" for s in FIGURE_STEMS)}
     if force:
         for p in entries:
             if p.name in ours and p.is_file():
@@ -458,13 +459,44 @@ def run_sweep(exp: Experiment, exp_path, cases: Sequence[SweepCase], out_dir: st
     finally:
         bar.close()
     rows = sorted(by_key.values(), key=lambda r: r["case_index"])
-    written = [out / MANIFEST, out / RESULTS_JSON, out / RESULTS_CSV]
+    from .results import _atomic_write_bytes
+
+    _atomic_write_bytes(out / RESULTS_MD, markdown_table(rows, swept).encode())
+    written = [out / MANIFEST, out / RESULTS_JSON, out / RESULTS_CSV, out / RESULTS_MD]
     if figures and any(r["status"] == "ok" for r in rows):
         from .plotting import save_figures
 
         written += save_figures(sweep_figures(rows, swept), out)
     return {"rows": rows, "ran": len(todo), "skipped": len(cases) - len(todo), "failed": failed,
             "written": written}
+
+
+def markdown_table(rows: Sequence[Mapping], swept: Sequence[str]) -> str:
+    """``results.md``: one line per run, the swept values and the headline metrics.
+
+    Columns: the swept keys, the seed (if any), lambda_min(H), T1max (11) and the target
+    observer's settling time (9), T2max (17) and the leader observer's (16) (s; ``never``: not
+    settled by t_final), the final distance error (m), the implicit solve's unconverged steps
+    and the wall time (s).
+    """
+    seeded = any(r.get("seed") is not None for r in rows)
+    head = [*swept, *(["seed"] if seeded else []), "λmin(H)", "T1max (11)", "settled (9)",
+            "T2max (17)", "settled (16)", "final distance error", "unconverged steps", "wall s"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in rows:
+        cells = [_compact(r.get(k)) for k in swept] + ([str(r.get("seed"))] if seeded else [])
+        if r.get("status") != "ok":
+            cells += ["failed: " + str(r.get("error", "")).replace("|", "/").splitlines()[0]]
+            cells += [""] * (len(head) - len(cells))
+        else:
+            unconv = r.get("implicit.unconverged_steps")
+            cells += [f"{r['lambda_min_H']:.3g}", f"{r['T1_max']:.3g}",
+                      _fmt(r["settling_time.target_observer"], ""), f"{r['T2_max']:.3g}",
+                      _fmt(r["settling_time.leader_observer"], ""),
+                      f"{r['final.distance_error_max']:.3g}",
+                      "" if unconv is None else str(unconv), f"{r['wall_time.total_s']:.1f}"]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
 
 
 # ----------------------------------------------------------------------------- figures
@@ -474,11 +506,31 @@ def _swept_keys(exp: Experiment) -> list[str]:
     return list(dict.fromkeys(k for c in exp.cases for k in c))
 
 
+def _compact(v) -> str:
+    """A swept value for a legend: mappings as their leaves (``kind`` bare), e.g.
+    ``{kind: random_geometric, params: {seed: 1}}`` -> ``random_geometric seed=1``."""
+    if isinstance(v, Mapping):
+        parts = []
+        for k, x in v.items():
+            if isinstance(x, Mapping):
+                parts.append(_compact(x))
+            else:
+                parts.append(str(x) if k == "kind" else f"{k}={_show(x)}")
+        return " ".join(p for p in parts if p)
+    return _show(v)
+
+
 def _group_label(row: Mapping, keys: Sequence[str]) -> str:
     if not keys:
         return str(row.get("topology.kind", row.get("summary.topology.kind", "all")))
-    return ", ".join(f"{k.split('.')[-1] if k != 'topology.kind' else 'kind'}={_show(row.get(k))}"
-                     for k in keys)
+    parts = []
+    for k in keys:
+        v = row.get(k)
+        if isinstance(v, Mapping) and (k == "topology" or "kind" in v):
+            parts.append(_compact(v))  # a whole section: its leaves say what it is
+        else:
+            parts.append(f"{k.split('.')[-1] if k != 'topology.kind' else 'kind'}={_compact(v)}")
+    return ", ".join(parts)
 
 
 def _groups(rows, keys):
