@@ -573,7 +573,9 @@ def _colours(n):
 def _settling_figure(rows, x_key, groups, categorical=False):
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(11.0, 4.8))
+    ncol = 2 if len(groups) > 4 else max(1, len(groups))
+    legend_rows = -(-len(groups) // ncol)
+    fig = Figure(figsize=(11.0, 4.8 + 0.22 * legend_rows))
     axes = fig.subplots(1, 2, sharey=True)
     xs_all = sorted({_show(r.get(x_key)) for r in rows}) if categorical else None
 
@@ -589,8 +591,7 @@ def _settling_figure(rows, x_key, groups, categorical=False):
             never = [(xv(r), s) for r, (s, nv) in zip(grp, shown) if nv]
             if never:
                 ax.plot(*zip(*never), ls="none", marker="x", ms=8, color=colour)
-            _median_line(ax, [xv(r) for r in grp], [r[bound] for r in grp], colour,
-                         f"{bound.replace('_', '')} ({'11' if bound == 'T1_max' else '17'}), {label}",
+            _median_line(ax, [xv(r) for r in grp], [r[bound] for r in grp], colour, "_nolegend_",
                          marker="s")
             ax.lines[-1].set_linestyle("--")
             ax.lines[-1].set_alpha(0.6)
@@ -600,13 +601,15 @@ def _settling_figure(rows, x_key, groups, categorical=False):
         else:
             ax.set_xscale("log" if all(r[x_key] > 0 for r in rows) else "linear")
         ax.set_xlabel("followers M" if x_key == _COUNT_KEY else x_key)
-        ax.set_title(f"{title}: settling time (solid) and bound (dashed)", fontsize="medium")
+        ax.set_title(f"{title}: settling time (solid), {bound.replace('_', '')} "
+                     f"({'11' if bound == 'T1_max' else '17'}) (dashed)", fontsize="medium")
         ax.grid(True, which="both", alpha=0.25)
     axes[0].set_ylabel("time (s); x: not settled by t_final (drawn there)")
-    axes[1].legend(loc="best", fontsize="x-small")
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=ncol, fontsize="small", frameon=False)
     fig.suptitle(f"Settling time (< {rows[0]['settle_tol']:g}) against "
                  f"{'M' if x_key == _COUNT_KEY else x_key}", fontsize="medium")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.06 * legend_rows / (1 + 0.05 * legend_rows), 1, 1))
     return fig
 
 
