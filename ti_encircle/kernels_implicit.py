@@ -200,8 +200,12 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
         checked = 1.0e300  # the change at the last omega check
         since = 0
         while sweeps < max_sweeps:
+            # once Newton has started, the sweeps between its steps are plain Gauss-Seidel:
+            # over-relaxed ones undid its progress (measured: a path of 1,000 pinned once ran 8
+            # steps into the cap at omega = 1.475, none at omega = 1, in a quarter of the time)
             change = func_observer_sweep(src, dst, tdst, params, indptr, indices, a0,
-                                         scal[S_R], scal[S_R_SIGN], b, h, omega, active)
+                                         scal[S_R], scal[S_R_SIGN], b, h,
+                                         ti.select(newton > 0, 1.0, omega), active)
             sweeps += 1
             if change <= tol:
                 break
