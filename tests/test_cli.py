@@ -36,6 +36,10 @@ def test_run_writes_timeseries_summary_and_four_figures(tmp_path, configs_dir, c
     assert {"compile_s", "run_s"} <= set(summary["wall_time"])
     assert {"distance_error_max", "slot_angle_error_max_deg", "leader_angle_deg",
             "velocity_error_max", "acceleration_error_max"} <= set(summary["final"])
+    fo = summary["final_observer_error"]
+    assert fo["target_observer"] == pytest.approx(ts["target_obs_error"][-1].max(), rel=1e-12)
+    assert fo["leader_observer"] == pytest.approx(ts["leader_obs_error"][-1].max(), rel=1e-12)
+    assert fo["leader_observer"] > summary["config"]["metrics"]["settle_tol"]  # not settled yet
 
 
 def test_set_overrides_any_key(tmp_path, configs_dir):

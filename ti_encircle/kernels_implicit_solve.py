@@ -16,16 +16,21 @@ sweep that moves no value by more than ``tol``, so both stop at the same solutio
   which would cut that to O(M), can cycle on the non-smooth update (measured: a ring of 64 pinned
   once at omega = 1.84 never converged in some steps). The engine halves omega - 1 whenever 25
   sweeps fail to shrink the change.
-* :func:`func_newton_cg`, a semismooth Newton step. With each follower's local root z^_i (dead: 0),
-  the follower's row is linearised: a dead row keeps ``(H o)_i = c_i`` and a live row becomes
-  ``(H o - c)_i + D_i o_i = z^_i + D_i (w_i - h F(z^_i))``, ``D_i = 1 / (2 h g1 |z^_i|)``, so the
-  Newton system ``(H + D) o = rhs`` is symmetric positive definite and is solved by conjugate
-  gradients (Jacobi preconditioner) to below a tenth of ``tol``, all 12 columns in lockstep.
-  CG needs O(sqrt(kappa)) = O(M) iterations where the sweeps need O(M^2), and the active set of
-  dead rows settles within a few steps.
+* :func:`func_newton_cg`, a damped semismooth Newton step on the fixed-point equation o = T(o) of
+  those one-follower updates (T applied to all followers at once). With each follower's local
+  root z^_i (dead: 0), its row is linearised: a dead row keeps ``(H o)_i = c_i`` and a live row
+  becomes ``(H o - c)_i + D_i o_i = z^_i + D_i (w_i - h F(z^_i))``, ``D_i = 1 / (2 h g1 |z^_i|)``
+  (exactly the generalised Jacobian of T, rows scaled), so the Newton system ``(H + D) o = rhs``
+  is symmetric positive definite. Conjugate gradients with an SSOR preconditioner solve it to
+  below a tenth of ``tol``, the 12 columns in lockstep; a column whose fixed-point residual
+  max |T(o) - o| did not shrink takes half the step (up to :data:`MAX_HALVINGS` times). CG
+  needs O(sqrt(kappa)) = O(M) iterations where the sweeps need O(M^2), and the set of dead rows
+  settles within a few steps. The engine runs it after the first sweeps of a step, alternating
+  with plain (omega = 1) sweeps, which also test convergence.
 
 Work arrays: ``work[b, i, 12 q + c]`` holds, for column c, D (q = 0), the CG residual r (1), the
-search direction p (2) and A p (3); row 0 (the leader) is unused.
+search direction p (2), A p (3), the values before the step (4) and the preconditioned residual
+(5); row 0 (the leader's, unused otherwise) holds each column's CG flag and r.z.
 """
 
 import taichi as ti

@@ -158,6 +158,11 @@ class SimulationResult:
             "settle_tol": float(self.config.metrics.settle_tol),
             "settling_time": self.settling_time,
             "final": metrics.final_metrics(self.target, self.agents, c.l, c.theta0),
+            # the observers' largest error at t_final (m): explicit Euler's chattering band shows here
+            "final_observer_error": {
+                "target_observer": float(np.max(self.target_obs_error[-1])) if self.target_obs_error.size else 0.0,
+                "leader_observer": float(np.max(self.leader_obs_error[-1])) if self.leader_obs_error.size else 0.0,
+            },
             "final_time": float(self.t[-1]),
             "min_inter_agent_distance": float(dmin),
             "min_inter_agent_distance_at": {
