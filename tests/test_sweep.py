@@ -132,6 +132,11 @@ def test_cases_list_with_seeds_and_quiet(tmp_path, capsys, counting):
     assert all((out / f"{stem}.png").exists() for stem in sweep.FIGURE_STEMS)
     err = capsys.readouterr().err
     assert "case 0" not in err and "sweep:" not in err  # --quiet: no bar, no per-case lines
+    # with repeats, each group still draws its bound dashed beside its solid median line
+    fig = sweep.sweep_figures(rows, ["followers.count", "topology.kind"])["sweep_settling"]
+    for ax in fig.axes:
+        styles = [ln.get_linestyle() for ln in ax.lines if ln.get_marker() in ("o", "s")]
+        assert styles.count("--") == 2 and styles.count("-") == 2, styles
 
 
 def test_settling_figure_against_a_non_count_axis(tmp_path):

@@ -549,7 +549,8 @@ def _settle_shown(row, name):
     return (row["final_time"], True) if v is None else (max(v, _dt(row)), False)
 
 
-def _median_line(ax, xs, ys, colour, label, marker="o"):
+def _median_line(ax, xs, ys, colour, label, marker="o", ls="-", alpha=1.0):
+    """The median over repeats at each x, and (with several seeds) every run as a faint dot."""
     import statistics
 
     by_x: dict = {}
@@ -557,8 +558,8 @@ def _median_line(ax, xs, ys, colour, label, marker="o"):
         by_x.setdefault(x, []).append(y)
     ux = sorted(by_x)
     ax.plot(ux, [statistics.median(by_x[x]) for x in ux], marker=marker, color=colour, lw=1.3,
-            ms=4, label=label)
-    if any(len(v) > 1 for v in by_x.values()):  # several seeds: every run as a faint dot
+            ms=4, label=label, ls=ls, alpha=alpha)
+    if any(len(set(v)) > 1 for v in by_x.values()):  # runs that differ: each as a faint dot
         ax.plot(xs, ys, ls="none", marker=".", color=colour, alpha=0.35)
 
 
@@ -592,9 +593,7 @@ def _settling_figure(rows, x_key, groups, categorical=False):
             if never:
                 ax.plot(*zip(*never), ls="none", marker="x", ms=8, color=colour)
             _median_line(ax, [xv(r) for r in grp], [r[bound] for r in grp], colour, "_nolegend_",
-                         marker="s")
-            ax.lines[-1].set_linestyle("--")
-            ax.lines[-1].set_alpha(0.6)
+                         marker="s", ls="--", alpha=0.6)
         ax.set_yscale("log")
         if categorical:
             ax.set_xticks(range(len(xs_all)), xs_all, rotation=30, fontsize="small")
