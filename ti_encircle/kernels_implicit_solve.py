@@ -291,9 +291,7 @@ def func_newton_cg(src: ti.template(), dst: ti.template(), tdst: ti.template(),
     # 2. the Newton system by CG
     it = func_cg(dst, indptr, indices, a0, work, b, tol, max_iter, omega)
     # 3. damping: a column whose fixed-point residual did not shrink takes half the step, and so on
-    back = ti.Vector([0 for _ in ti.static(range(12))])
-    for c in ti.static(range(12)):
-        back[c] = active[c]
+    back = run  # a column that needed no CG step has nothing to damp
     for _ in range(MAX_HALVINGS):
         merit = func_fixed_point_residual(src, dst, tdst, params, indptr, indices, a0, r, r_sign,
                                           b, h, back)
