@@ -128,3 +128,20 @@ def test_six_hundred_scenarios_in_one_process():
     growth_mb = (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - rss0) / 1024
     assert growth_mb < 200, f"peak memory grew by {growth_mb:.0f} MB over 550 runs"
     assert len(set(finals)) > 100  # the runs really differ
+
+
+@pytest.mark.parametrize("shared", [False, True])
+def test_observer_init_error_per_follower_or_shared(shared):
+    from ti_encircle.problem import PHI, PSI
+
+    pb = problem_of(scenario(followers={"count": 30, "init": {"distribution": "uniform_box", "seed": 3}},
+                             topology={"kind": "ring", "pinned": [1]},
+                             observers={"init": {"error": 5.0, "seed": 7, "shared": shared}}))
+    truth = np.concatenate([pb.target0[0], pb.state0[0, 0, 0:6]])  # target, then leader (p, v, a)
+    offs = pb.state0[0, 1:, PHI:PSI + 6] - truth  # (M, 12)
+    norms = np.hypot(offs[:, 0::2], offs[:, 1::2])  # (M, 6): per observer level
+    assert norms.max() <= 5.0 and norms.max() > 1.0
+    if shared:  # one draw: every follower starts at the same estimate
+        assert np.all(offs == offs[0])
+    else:
+        assert len({tuple(np.round(o, 12)) for o in offs}) == 30

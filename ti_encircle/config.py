@@ -213,10 +213,13 @@ class LeaderObserverConfig(_Model):
 
 
 class ObserverInitError(_Model):
-    """Observer states start at the truth plus ``error`` times a vector uniform in the unit disk."""
+    """Observer states start at the truth plus ``error`` times a vector uniform in the unit disk,
+    drawn per follower, or (``shared: true``) once for all followers: then the followers start in
+    consensus with each other and all of the error is their common offset from the truth."""
 
     error: NonNegFloat
     seed: NonNegInt = 0
+    shared: bool = False
 
 
 class ObserversConfig(_Model):
@@ -224,7 +227,7 @@ class ObserversConfig(_Model):
     leader: LeaderObserverConfig = Field(default_factory=LeaderObserverConfig)
     init: _union({"zero": Literal["zero"], "error": ObserverInitError},  # type: ignore[valid-type]
                  _tagger(zero=lambda v: isinstance(v, str), error=_is_map),
-                 "'zero' or {error: E, seed: S}") = "zero"
+                 "'zero' or {error: E, seed: S, shared: false}") = "zero"
 
 
 class ControllerConfig(_Model):
