@@ -78,23 +78,29 @@ def test_bad_ensemble_sections(override, needle, configs_dir):
         load_config(configs_dir / "paper.yaml", [override])
 
 
-def test_implicit_members_with_newton_equal_their_own_runs():
+@pytest.mark.parametrize("solver", ["newton_cg", "gauss_seidel"])
+def test_implicit_members_equal_their_own_runs(solver):
     """Each member keeps its own Newton-CG work space and over-relaxation factor: a ring of 48
-    pinned once, where the Newton steps and the omega cuts engage and differ between members."""
+    pinned once, where the Newton steps (newton_cg) or the omega cuts (gauss_seidel, which
+    starts at 1.9) engage."""
     from test_implicit_solver import hard_ring
 
-    raw = hard_ring(48, 1.0, implicit_omega=1.9)
+    raw = hard_ring(48, 1.0, implicit_omega=1.9, implicit_solver=solver)
     raw["ensemble"] = {"size": 4, "seed": 3, "perturb": {"observer_error": [0.1, 50.0]}}
     cfg = load_config(raw)
     pb = batch_problem(build_problem(cfg, build_topology(cfg)), cfg.ensemble)
     batch = Engine().run(pb)
     st = batch["stats"]
-    assert st["newton_total"].max() > 0 and len(set(st["newton_total"].tolist())) > 1
+    if solver == "newton_cg":
+        assert st["newton_total"].max() > 0 and len(set(st["newton_total"].tolist())) > 1
+        assert st["omega_cuts"].max() == 0  # its sweeps after Newton starts run at omega = 1
+    else:
+        assert st["newton_total"].max() == 0 and st["omega_cuts"].max() >= 1
     for b in range(4):
         one = replace(pb, batch=1, state0=pb.state0[b:b + 1], target0=pb.target0[b:b + 1],
                       params=pb.params[b:b + 1], leader_offset=pb.leader_offset[b:b + 1])
         alone = Engine().run(one)
         for key in ("agents", "target_obs_error", "leader_obs_error", "final_state"):
             np.testing.assert_array_equal(batch[key][b], alone[key], err_msg=f"{key}, member {b}")
-        for key in ("newton_total", "cg_total", "omega_final", "sweeps_total"):
+        for key in ("newton_total", "cg_total", "omega_final", "omega_cuts", "sweeps_total"):
             assert st[key][b] == alone["stats"][key], (key, b)

@@ -3,7 +3,9 @@
 Backward Euler on the set-valued sign and the sig^2 terms, the smooth cascade terms explicit
 (README, "Numerical scheme"): the sliding modes of (20)-(21) by a closed-form projection, the
 observer levels of (9) and (16) by over-relaxed Gauss-Seidel sweeps of a closed-form per-follower
-update. Shares its helpers, array layouts and statistics with :mod:`ti_encircle.kernels`.
+update and, where those are slow, damped semismooth Newton steps solved by conjugate gradients
+(:mod:`ti_encircle.kernels_implicit_solve`). Shares its helpers, array layouts and statistics
+with :mod:`ti_encircle.kernels`.
 """
 
 import taichi as ti
@@ -122,7 +124,8 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
                        rec_s: ti.template(), rec_terr: ti.template(), rec_lerr: ti.template(),
                        b, h, j, final, warm_start):
     """One implicit step of member b: target (2) -> leader SMC -> observers (9), (16) by sweeps
-    -> followers' SMC. Returns (et2, el2, umax, bad) as func_pass_range. With ``final`` = 1 the
+    (and, with ``ctrl[C_NEWTON_AFTER] > 0``, Newton-CG steps after that many sweeps) ->
+    followers' SMC. Returns (et2, el2, umax, bad) as func_pass_range. With ``final`` = 1 the
     step is computed (for the control u recorded at the last state) but counts in no statistic
     (the engine does not take it)."""
     n = src.shape[1]
@@ -209,14 +212,18 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
             sweeps += 1
             if change <= tol:
                 break
-            if newton_after > 0 and sweeps >= newton_after and newton < newton_max:
-                cg += func_newton_cg(src, dst, tdst, params, indptr, indices, a0, work,
-                                     scal[S_R], scal[S_R_SIGN], b, h, 0.1 * tol, cg_max,
-                                     SSOR_OMEGA, active)
-                newton += 1
-            else:
+            if (newton_after > 0 and sweeps >= newton_after and newton < newton_max
+                    and sweeps < max_sweeps):  # a Newton step is always checked by a sweep
+                it = func_newton_cg(src, dst, tdst, params, indptr, indices, a0, work,
+                                    scal[S_R], scal[S_R_SIGN], b, h, 0.1 * tol, cg_max,
+                                    SSOR_OMEGA, active)
+                if it >= 0:  # -1: no column needed a Newton step
+                    cg += it
+                    newton += 1
+            elif newton == 0:
                 # over-relaxation can cycle on the non-smooth update: if 25 sweeps did not
-                # shrink the change, halve omega - 1 (for the rest of the run)
+                # shrink the change, halve omega - 1 (for the rest of the run). Not once Newton
+                # has started: its sweeps run at omega = 1.
                 since += 1
                 if since == OMEGA_CHECK:
                     if omega > 1.0 and change >= checked:

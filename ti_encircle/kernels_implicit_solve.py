@@ -5,7 +5,8 @@ observer (16), x and y) one implicit step is the inclusion, over the M followers
 
     o + h (g1 sig^2(z) + g2 Sgn(z)) ∋ w,   z = H o - c,
 
-with H = L + diag(a_i0), c = a_.0 ref+ and w the explicit predictor. It is strongly monotone and
+with H = L + diag(a_i0), c = a_.0 ref+ and w the explicit predictor (below, ``cc_i`` is the
+sum over follower i's neighbours plus its own pinning term, ``sum_j o_j + a_i0 ref+``). It is strongly monotone and
 has one solution (NOTES.md, "Numerics"). Two solvers share one convergence test, a Gauss-Seidel
 sweep that moves no value by more than ``tol``, so both stop at the same solution:
 
@@ -14,8 +15,10 @@ sweep that moves no value by more than ``tol``, so both stop at the same solutio
   heard by many followers. Its rate is about 1 - lambda_min(H) / max H_ii, so with one pinned
   follower on a long ring (lambda_min ~ 1 / M^2) it needs O(M^2) sweeps, and over-relaxation,
   which would cut that to O(M), can cycle on the non-smooth update (measured: a ring of 64 pinned
-  once at omega = 1.84 never converged in some steps). The engine halves omega - 1 whenever 25
-  sweeps fail to shrink the change.
+  once at omega = 1.84 never converged in some steps). Before a step's first Newton step, the
+  engine halves omega - 1 whenever 25 sweeps fail to shrink the change (in practice with
+  ``implicit_solver: gauss_seidel``; with ``newton_cg`` Newton starts after 8 sweeps and the
+  sweeps between its steps run at omega = 1).
 * :func:`func_newton_cg`, a damped semismooth Newton step on the fixed-point equation o = T(o) of
   those one-follower updates (T applied to all followers at once). With each follower's local
   root z^_i (dead: 0), its row is linearised: a dead row keeps ``(H o)_i = c_i`` and a live row
@@ -38,7 +41,8 @@ import taichi as ti
 from .kernels import func_sign
 from .problem import BETA, PHI
 
-#: The Newton step's D_i is capped here (a live row with a vanishing root is all but fixed).
+#: The Newton step's D_i is capped here. With a huge D_i the row's step is just its one-follower
+#: update, T_i - o_i: the follower moves to its own root, cut off from its neighbours' steps.
 D_MAX = 1.0e12
 W_D, W_R, W_P, W_AP, W_O, W_Z = 0, 12, 24, 36, 48, 60  # D, r, p, A p, o_old, M^-1 r in ``work``
 S_RUN, S_RZ = 0, 12  # per-column CG flags and r.z, in the leader's row (0) of ``work``
@@ -82,7 +86,7 @@ def func_row_terms(src: ti.template(), dst: ti.template(), tdst: ti.template(),
 
 @ti.func
 def func_local_root(q, d, h, g1, g2):
-    """z of one follower's inclusion with its neighbours held: with ``q = w - c_i / d`` and
+    """z of one follower's inclusion with its neighbours held: with ``q = w - cc_i / d`` and
     ``m = d (|q| - h g2)``, 0 if m <= 0 (the sign's dead zone), else
     ``sign(q) 2 m / (1 + sqrt(1 + 4 d h g1 m))``."""
     m = d * (ti.abs(q) - h * g2)
@@ -114,8 +118,8 @@ def func_observer_sweep(src: ti.template(), dst: ti.template(), tdst: ti.templat
     columns; returns the largest change.
 
     Follower i, its neighbours at their latest values, solves ``o + h (g1 sig^2(z) + g2 Sgn(z)) ∋
-    w``, ``z = d o - c`` with ``d = deg_i + a_i0 = H_ii`` and ``c = sum_j o_j + a_i0 ref+``: z from
-    :func:`func_local_root` with ``q = w - c / d``, then ``o = (z + c) / d``.
+    w``, ``z = d o - cc`` with ``d = deg_i + a_i0 = H_ii`` and ``cc = sum_j o_j + a_i0 ref+``: z from
+    :func:`func_local_root` with ``q = w - cc / d``, then ``o = (z + cc) / d``.
     """
     change = 0.0
     for i in range(1, dst.shape[1]):
@@ -258,7 +262,7 @@ def func_newton_cg(src: ti.template(), dst: ti.template(), tdst: ti.template(),
     """One damped semismooth Newton step on the ``active`` columns (see the module docstring):
     linearise, solve by :func:`func_cg`, then halve the step of a column while its fixed-point
     residual (:func:`func_fixed_point_residual`) does not shrink. Writes the new values into
-    ``dst``; returns the CG iterations taken."""
+    ``dst``; returns the CG iterations taken, or -1 where no column needed a step."""
     n = dst.shape[1]
     # 1. linearise at each follower's local root (held neighbours): D and the residual
     #    r = rhs - (H + D) o, which is z^_i - z_i + D_i (w_i - h F(z^_i) - o_i) for a live row.
@@ -286,27 +290,31 @@ def func_newton_cg(src: ti.template(), dst: ti.template(), tdst: ti.template(),
                 work[b, i, W_R + c] = res
                 if ti.abs(res / (d + dd)) > tol:
                     run[c] = 1
+    n_run = 0
     for c in ti.static(range(12)):
         work[b, 0, S_RUN + c] = ti.cast(run[c], ti.f64)
-    # 2. the Newton system by CG
-    it = func_cg(dst, indptr, indices, a0, work, b, tol, max_iter, omega)
-    # 3. damping: a column whose fixed-point residual did not shrink takes half the step, and so on
-    back = run  # a column that needed no CG step has nothing to damp
-    for _ in range(MAX_HALVINGS):
-        merit = func_fixed_point_residual(src, dst, tdst, params, indptr, indices, a0, r, r_sign,
-                                          b, h, back)
-        n_back = 0
-        for c in ti.static(range(12)):
-            if back[c] == 1:
-                if merit[c] < merit0[c]:
-                    back[c] = 0
-                else:
-                    n_back += 1
-        if n_back == 0:
-            break
-        for i in range(1, n):
+        n_run += run[c]
+    it = -1  # no column needs a step
+    if n_run > 0:
+        # 2. the Newton system by CG
+        it = func_cg(dst, indptr, indices, a0, work, b, tol, max_iter, omega)
+        # 3. damping: a column whose fixed-point residual did not shrink takes half the step, and so on
+        back = run  # a column that needed no CG step has nothing to damp
+        for _ in range(MAX_HALVINGS):
+            merit = func_fixed_point_residual(src, dst, tdst, params, indptr, indices, a0, r, r_sign,
+                                              b, h, back)
+            n_back = 0
             for c in ti.static(range(12)):
                 if back[c] == 1:
-                    old = work[b, i, W_O + c]
-                    dst[b, i, PHI + c] = old + 0.5 * (dst[b, i, PHI + c] - old)
+                    if merit[c] < merit0[c]:
+                        back[c] = 0
+                    else:
+                        n_back += 1
+            if n_back == 0:
+                break
+            for i in range(1, n):
+                for c in ti.static(range(12)):
+                    if back[c] == 1:
+                        old = work[b, i, W_O + c]
+                        dst[b, i, PHI + c] = old + 0.5 * (dst[b, i, PHI + c] - old)
     return it

@@ -269,8 +269,8 @@ def build_problem(cfg, topology) -> Problem:
         draws = 1 if getattr(init, "shared", False) else m  # shared: one offset for everybody
         rad = init.error * np.sqrt(rng.uniform(size=(draws, 2, 3)))
         ang = rng.uniform(0.0, 2 * math.pi, size=(draws, 2, 3))
-        offs = np.stack([rad * np.cos(ang), rad * np.sin(ang)], axis=-1)  # (M, obs, level, 2)
-        offs = np.broadcast_to(offs, (m, 2, 3, 2))
+        offs = np.stack([rad * np.cos(ang), rad * np.sin(ang)], axis=-1)  # (draws, obs, level, 2)
+        offs = np.broadcast_to(offs, (m, 2, 3, 2))  # (M, obs, level, 2)
         state0[0, 1:, PHI:PSI] = target0[None, :] + offs[:, 0].reshape(m, 6)
         state0[0, 1:, PSI:INTEGRAL] = leader0[None, :] + offs[:, 1].reshape(m, 6)
 

@@ -183,8 +183,10 @@ class SimulationResult:
         if "sweeps_total" not in self.stats:
             return {}
         st = self.stats
+        integ = self.config.integration
         out = {
-            "solver": self.config.integration.implicit_solver,
+            # the NumPy reference has its own solver (Jacobi or coloured Gauss-Seidel sweeps)
+            "solver": integ.implicit_solver if integ.backend == "taichi" else "numpy_reference",
             "sweeps_mean": st["sweeps_total"] / max(1, self.n_steps),
             "sweeps_max": int(st["sweeps_max"]),
             "unconverged_steps": int(st["unconverged_steps"]),
