@@ -67,24 +67,6 @@ def func_observer_drift(src: ti.template(), r, r_sign, b, i, col: ti.template())
 
 
 @ti.func
-def func_row_terms(src: ti.template(), dst: ti.template(), tdst: ti.template(),
-                   params: ti.template(), r, r_sign, b, i, c: ti.template(), h):
-    """(w, ref, g1, g2) of follower i's inclusion in column c: the predictor w, the reference's
-    new value ref+ (target (9) for c < 6, leader (16) otherwise) and the level's gains."""
-    ref = 0.0
-    if ti.static(c < 6):
-        ref = tdst[b, c]
-    else:
-        ref = dst[b, 0, c - 6]
-    w = src[b, i, PHI + c] + h * func_observer_drift(src, r, r_sign, b, i, c)
-    obs = c // 6
-    lvl = (c % 6) // 2
-    g1 = params[b, i, 6 * obs + lvl]
-    g2 = params[b, i, 6 * obs + BETA + lvl]
-    return w, ref, g1, g2
-
-
-@ti.func
 def func_local_root(q, d, h, g1, g2):
     """z of one follower's inclusion with its neighbours held: with ``q = w - cc_i / d`` and
     ``m = d (|q| - h g2)``, 0 if m <= 0 (the sign's dead zone), else
@@ -94,6 +76,27 @@ def func_local_root(q, d, h, g1, g2):
     if m > 0.0:
         z = func_sign(q) * 2.0 * m / (1.0 + ti.sqrt(1.0 + 4.0 * d * h * g1 * m))
     return z
+
+
+@ti.func
+def func_local_update(src: ti.template(), dst: ti.template(), tdst: ti.template(),
+                      params: ti.template(), r, r_sign, b, i, c: ti.template(), acc_c, pin, d, h):
+    """Follower i's one-follower update in column c, its neighbours held (their values sum to
+    ``acc_c``): returns (w, g1, g2, cc, z) with the predictor w, the level's gains g1 (sig^2)
+    and g2 (sign), ``cc = acc_c + a_i0 ref+`` (ref+ the target's (9) new value for c < 6, the
+    leader's (16) otherwise) and the local root z (:func:`func_local_root`); the update is
+    ``T_i = (z + cc) / d``."""
+    ref = 0.0
+    if ti.static(c < 6):
+        ref = tdst[b, c]
+    else:
+        ref = dst[b, 0, c - 6]
+    w = src[b, i, PHI + c] + h * func_observer_drift(src, r, r_sign, b, i, c)
+    g1 = params[b, i, 6 * (c // 6) + (c % 6) // 2]
+    g2 = params[b, i, 6 * (c // 6) + BETA + (c % 6) // 2]
+    cc = acc_c + pin * ref
+    z = func_local_root(w - cc / d, d, h, g1, g2)
+    return w, g1, g2, cc, z
 
 
 @ti.func
@@ -128,9 +131,8 @@ def func_observer_sweep(src: ti.template(), dst: ti.template(), tdst: ti.templat
         d = deg + pin
         for c in ti.static(range(12)):
             if active[c] == 1:
-                w, ref, g1, g2 = func_row_terms(src, dst, tdst, params, r, r_sign, b, i, c, h)
-                cc = acc[c] + pin * ref
-                z = func_local_root(w - cc / d, d, h, g1, g2)
+                _w, _g1, _g2, cc, z = func_local_update(src, dst, tdst, params, r, r_sign, b, i,
+                                                        c, acc[c], pin, d, h)
                 old = dst[b, i, PHI + c]
                 new = old + omega * ((z + cc) / d - old)
                 change = ti.max(change, ti.abs(new - old))
@@ -151,9 +153,8 @@ def func_fixed_point_residual(src: ti.template(), dst: ti.template(), tdst: ti.t
         d = deg + pin
         for c in ti.static(range(12)):
             if cols[c] == 1:
-                w, ref, g1, g2 = func_row_terms(src, dst, tdst, params, r, r_sign, b, i, c, h)
-                cc = acc[c] + pin * ref
-                z = func_local_root(w - cc / d, d, h, g1, g2)
+                _w, _g1, _g2, cc, z = func_local_update(src, dst, tdst, params, r, r_sign, b, i,
+                                                        c, acc[c], pin, d, h)
                 res[c] = ti.max(res[c], ti.abs((z + cc) / d - dst[b, i, PHI + c]))
     return res
 
@@ -274,10 +275,9 @@ def func_newton_cg(src: ti.template(), dst: ti.template(), tdst: ti.template(),
         d = deg + pin
         for c in ti.static(range(12)):
             if active[c] == 1:
-                w, ref, g1, g2 = func_row_terms(src, dst, tdst, params, r, r_sign, b, i, c, h)
-                cc = acc[c] + pin * ref
+                w, g1, g2, cc, zl = func_local_update(src, dst, tdst, params, r, r_sign, b, i, c,
+                                                      acc[c], pin, d, h)
                 o = dst[b, i, PHI + c]
-                zl = func_local_root(w - cc / d, d, h, g1, g2)
                 dd = 0.0
                 res = cc - d * o  # dead row: rhs - H o = c_i - (H o)_i
                 if zl != 0.0:
