@@ -76,3 +76,17 @@ def test_sqrt_pinning_rule():
         resolve_pinned({"evenly_spaced": 22}, n_followers=500).tolist()
     assert resolve_pinned({"first": "sqrt"}, n_followers=2).tolist() == [1]
     assert check_pinned({"highest_degree": "sqrt"}, 9) == []
+
+
+def test_shared_offset_settling_does_not_depend_on_the_ring_size():
+    """experiments/scaling/shared: with one offset shared by all followers and one pinned
+    follower, the target observer settles at the same step on rings of 32 and 64 (seed 1: 35.44
+    s), although lambda_min(H) differs 3.6-fold; independent offsets do not (8.46 s and 8.79 s)."""
+    times = {}
+    for m in (32, 64):
+        cfg = hard_ring(m, 40.0)
+        cfg["observers"]["init"] = {"error": 10.0, "seed": 1, "shared": True}
+        r = simulate(cfg)
+        assert r.stats["unconverged_steps"] == 0
+        times[m] = r.settling_time["target_observer"]
+    assert times[32] == times[64] == pytest.approx(35.44, abs=0.011)
