@@ -114,38 +114,19 @@ def func_neighbour_column_sums(dst: ti.template(), indptr: ti.template(), indice
 
 
 @ti.func
-def func_observer_sweep(src: ti.template(), dst: ti.template(), tdst: ti.template(),
-                        params: ti.template(), indptr: ti.template(), indices: ti.template(),
-                        a0: ti.template(), r, r_sign, b, h, omega, active):
-    """One Gauss-Seidel sweep over-relaxed by ``omega``, in follower order, over the ``active``
-    columns; returns the largest change.
+def func_observer_pass(src: ti.template(), dst: ti.template(), tdst: ti.template(),
+                       params: ti.template(), indptr: ti.template(), indices: ti.template(),
+                       a0: ti.template(), r, r_sign, b, h, omega, cols, write: ti.template()):
+    """One pass, in follower order, of the one-follower update T over the columns with
+    ``cols[c] == 1``; returns per column the largest change (0 elsewhere).
 
     Follower i, its neighbours at their latest values, solves ``o + h (g1 sig^2(z) + g2 Sgn(z)) ∋
     w``, ``z = d o - cc`` with ``d = deg_i + a_i0 = H_ii`` and ``cc = sum_j o_j + a_i0 ref+``: z from
-    :func:`func_local_root` with ``q = w - cc / d``, then ``o = (z + cc) / d``.
+    :func:`func_local_root` with ``q = w - cc / d``, then ``T_i = (z + cc) / d``. With ``write``
+    the pass is a Gauss-Seidel sweep over-relaxed by ``omega`` (``o_i += omega (T_i - o_i)``,
+    in place); without, it only measures the fixed-point residual ``max_i |T_i(o) - o_i|`` of
+    the current values (Jacobi: 0 at the solution).
     """
-    change = 0.0
-    for i in range(1, dst.shape[1]):
-        acc, deg = func_neighbour_column_sums(dst, indptr, indices, b, i, PHI, dst)
-        pin = a0[i - 1]
-        d = deg + pin
-        for c in ti.static(range(12)):
-            if active[c] == 1:
-                _w, _g1, _g2, cc, z = func_local_update(src, dst, tdst, params, r, r_sign, b, i,
-                                                        c, acc[c], pin, d, h)
-                old = dst[b, i, PHI + c]
-                new = old + omega * ((z + cc) / d - old)
-                change = ti.max(change, ti.abs(new - old))
-                dst[b, i, PHI + c] = new
-    return change
-
-
-@ti.func
-def func_fixed_point_residual(src: ti.template(), dst: ti.template(), tdst: ti.template(),
-                              params: ti.template(), indptr: ti.template(),
-                              indices: ti.template(), a0: ti.template(), r, r_sign, b, h, cols):
-    """max_i |T_i(o) - o_i| per column (0 where ``cols[c] == 0``), T the one-follower update of
-    :func:`func_observer_sweep` applied to all followers at once (Jacobi): 0 at the solution."""
     res = ti.Vector.zero(ti.f64, 12)
     for i in range(1, dst.shape[1]):
         acc, deg = func_neighbour_column_sums(dst, indptr, indices, b, i, PHI, dst)
@@ -155,8 +136,25 @@ def func_fixed_point_residual(src: ti.template(), dst: ti.template(), tdst: ti.t
             if cols[c] == 1:
                 _w, _g1, _g2, cc, z = func_local_update(src, dst, tdst, params, r, r_sign, b, i,
                                                         c, acc[c], pin, d, h)
-                res[c] = ti.max(res[c], ti.abs((z + cc) / d - dst[b, i, PHI + c]))
+                old = dst[b, i, PHI + c]
+                if ti.static(write):
+                    new = old + omega * ((z + cc) / d - old)
+                    res[c] = ti.max(res[c], ti.abs(new - old))
+                    dst[b, i, PHI + c] = new
+                else:
+                    res[c] = ti.max(res[c], ti.abs((z + cc) / d - old))
     return res
+
+
+@ti.func
+def func_observer_sweep(src: ti.template(), dst: ti.template(), tdst: ti.template(),
+                        params: ti.template(), indptr: ti.template(), indices: ti.template(),
+                        a0: ti.template(), r, r_sign, b, h, omega, active):
+    """One Gauss-Seidel sweep (:func:`func_observer_pass`) over the ``active`` columns; returns
+    the largest change."""
+    res = func_observer_pass(src, dst, tdst, params, indptr, indices, a0, r, r_sign, b, h, omega,
+                             active, True)
+    return res.max()
 
 
 @ti.func
@@ -262,7 +260,7 @@ def func_newton_cg(src: ti.template(), dst: ti.template(), tdst: ti.template(),
                    active):
     """One damped semismooth Newton step on the ``active`` columns (see the module docstring):
     linearise, solve by :func:`func_cg`, then halve the step of a column while its fixed-point
-    residual (:func:`func_fixed_point_residual`) does not shrink. Writes the new values into
+    residual (:func:`func_observer_pass` without writing) does not shrink. Writes the new values into
     ``dst``; returns the CG iterations taken, or -1 where no column needed a step."""
     n = dst.shape[1]
     # 1. linearise at each follower's local root (held neighbours): D and the residual
@@ -301,8 +299,8 @@ def func_newton_cg(src: ti.template(), dst: ti.template(), tdst: ti.template(),
         # 3. damping: a column whose fixed-point residual did not shrink takes half the step, and so on
         back = run  # a column that needed no CG step has nothing to damp
         for _ in range(MAX_HALVINGS):
-            merit = func_fixed_point_residual(src, dst, tdst, params, indptr, indices, a0, r, r_sign,
-                                              b, h, back)
+            merit = func_observer_pass(src, dst, tdst, params, indptr, indices, a0, r, r_sign,
+                                       b, h, 1.0, back, False)
             n_back = 0
             for c in ti.static(range(12)):
                 if back[c] == 1:
