@@ -76,6 +76,14 @@ def test_sqrt_pinning_rule():
         resolve_pinned({"evenly_spaced": 22}, n_followers=500).tolist()
     assert resolve_pinned({"first": "sqrt"}, n_followers=2).tolist() == [1]
     assert check_pinned({"highest_degree": "sqrt"}, 9) == []
+    from ti_encircle import load_config
+    from ti_encircle.errors import ConfigError
+
+    cfg = hard_ring(9, 1.0)
+    cfg["topology"]["pinned"] = {"evenly_spaced": "cube"}
+    with pytest.raises(ConfigError, match=r"topology.pinned.evenly_spaced: expected a whole number "
+                                          r">= 0 or sqrt"):
+        load_config(cfg)
 
 
 def test_shared_offset_settling_does_not_depend_on_the_ring_size():

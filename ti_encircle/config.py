@@ -119,7 +119,7 @@ Gain = _union({"paper": Literal["paper"], "scalar": PosFloat, "list": list[PosFl
 
 
 PinCount = _union({"sqrt": Literal["sqrt"], "count": NonNegInt},
-                  _tagger(sqrt=lambda v: isinstance(v, str), count=lambda v: True),
+                  _tagger(sqrt=lambda v: v == "sqrt", count=lambda v: not isinstance(v, str)),
                   "a whole number >= 0 or sqrt (round(sqrt(M)))")
 
 
