@@ -5,12 +5,16 @@ Taichi):
 
 - :func:`load_config` -- read and validate a scenario (YAML file or dict, with overrides);
 - :func:`simulate` -- run it and return a :class:`SimulationResult`;
-- :class:`SimulationResult` -- named arrays, ``summary``, ``save(dir)``, ``plot()``.
+- :class:`SimulationResult` -- named arrays, ``summary``, ``save(dir)``, ``plot()``,
+  ``animate()``, ``to_dataframe()``, ``to_xarray()``;
+- :func:`load` -- a saved run folder back as the result that was saved;
+- :mod:`studies` -- sweep results as tables (``studies.load_results(SWEEP_DIR)``).
 """
 
 __version__ = "0.1.0"
 
-__all__ = ["load_config", "simulate", "SimulationResult", "ConfigError", "SimulationError", "__version__"]
+__all__ = ["load_config", "simulate", "load", "SimulationResult", "ConfigError", "SimulationError",
+           "studies", "__version__"]
 
 
 def __getattr__(name):
@@ -22,6 +26,10 @@ def __getattr__(name):
         from .simulation import simulate
 
         return simulate
+    if name == "load":
+        from .results_io import load
+
+        return load
     if name == "SimulationResult":
         from .results import SimulationResult
 
@@ -30,4 +38,13 @@ def __getattr__(name):
         from . import errors
 
         return getattr(errors, name)
+    if name == "studies":
+        import importlib
+
+        return importlib.import_module(".studies", __name__)
     raise AttributeError(f"module 'ti_encircle' has no attribute {name!r}")
+
+
+def __dir__():
+    """The public names (for tab completion), beside the module's own attributes."""
+    return sorted(set(globals()) | set(__all__))

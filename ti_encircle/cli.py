@@ -1,4 +1,4 @@
-"""The ``ti-encircle`` command line: ``run``, ``validate``, ``bench``, ``compare`` and ``sweep``.
+"""The ``ti-encircle`` command line: ``run``, ``validate``, ``bench``, ``compare``, ``sweep``, ``animate``.
 
 ``main(argv) -> int`` returns 0 on success and 2 on bad input (a configuration error, a missing
 file, a failed run), printing a message that says what was wrong and where, never a traceback.
@@ -66,13 +66,16 @@ def _cmd_run(args) -> int:
     from .config import load_config
     from .simulation import simulate
 
+    from .style import figure_options
+
+    fig_opts = figure_options(args)  # checked before the run
     overrides = list(args.set or [])
     if args.backend:
         overrides.append(f"integration.backend={args.backend}")
     cfg = load_config(args.config, overrides)
     out_dir = Path(args.out) if args.out else Path(cfg.output.dir)
     result = simulate(cfg, progress=not args.quiet)
-    written = result.save(out_dir, figures=not args.no_figures)
+    written = result.save(out_dir, figures=not args.no_figures, **fig_opts)
     if cfg.ensemble is not None:
         from .ensemble import format_ensemble_summary
 
@@ -117,6 +120,12 @@ def _cmd_sweep(args) -> int:
     return run_sweep_cli(args)
 
 
+def _cmd_animate(args) -> int:
+    from .animation import run_animate_cli
+
+    return run_animate_cli(args)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``ti-encircle`` (all sub-commands)."""
     p = argparse.ArgumentParser(
@@ -132,8 +141,11 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--set", action="append", metavar="KEY=VALUE", help=set_help)
     r.add_argument("--out", metavar="DIR", help="output directory (default: the config's output.dir)")
     r.add_argument("--backend", choices=["taichi", "numpy"], help="override integration.backend")
-    r.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    r.add_argument("--no-figures", action="store_true", help="skip the figures")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
+    from .style import add_figure_arguments
+
+    add_figure_arguments(r)
     r.set_defaults(func=_cmd_run)
 
     v = sub.add_parser("validate", help="check a scenario YAML without running it")
@@ -158,6 +170,12 @@ def build_parser() -> argparse.ArgumentParser:
     w = sub.add_parser("sweep", help="run a parameter study from an experiment YAML (resumable)")
     add_sweep_arguments(w)
     w.set_defaults(func=_cmd_sweep)
+
+    from .animation import add_animate_arguments
+
+    a = sub.add_parser("animate", help="animate a saved run (GIF through Pillow, MP4 with ffmpeg)")
+    add_animate_arguments(a)
+    a.set_defaults(func=_cmd_animate)
     return p
 
 

@@ -732,8 +732,11 @@ def json_report(result: CompareResult) -> dict:
     }
 
 
-def write_outputs(result: CompareResult, out_dir: str | Path, figures: bool = True) -> list[Path]:
+def write_outputs(result: CompareResult, out_dir: str | Path, figures: bool = True,
+                  formats=("png",), dpi: float | None = None) -> list[Path]:
     """Write ``compare.csv``, ``compare.json`` and the two figures into ``out_dir`` (created).
+
+    ``formats`` and ``dpi`` as in :func:`ti_encircle.plotting.save_figures`.
 
     Every file goes to a temporary name in ``out_dir`` first and is renamed (``os.replace``).
     """
@@ -746,7 +749,8 @@ def write_outputs(result: CompareResult, out_dir: str | Path, figures: bool = Tr
     written = [out / "compare.csv", write_json(out / "compare.json", json_report(result))]
     if figures:
         written += save_figures({"compare_observer_errors": plot_observer_errors(result),
-                                 "compare_settling": plot_settling(result)}, out)
+                                 "compare_settling": plot_settling(result)}, out,
+                                formats=formats, dpi=dpi)
     return written
 
 
@@ -808,18 +812,24 @@ def add_compare_arguments(p) -> None:
                         "(repeatable; value parsed as YAML)")
     p.add_argument("--out", default="out/compare", metavar="DIR",
                    help="where compare.csv, compare.json and the figures go (default: %(default)s)")
-    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--no-figures", action="store_true", help="skip the figures")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    from .style import add_figure_arguments
+
+    add_figure_arguments(p)
 
 
 def run_compare_cli(args) -> int:
     """``ti-encircle compare``: validate every run, run them, print the table, write the files."""
+    from .style import figure_options
+
+    fig_opts = figure_options(args)
     specs = parse_topologies(args.topologies or [",".join(DEFAULT_TOPOLOGIES)])
     pinned = parse_pinned(args.pinned) if args.pinned is not None else None
     runs = build_runs(args.base, specs, args.followers, pinned, args.seeds, list(args.set or []))
     log = None if args.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
     result = run_compare(runs, log=log)
-    written = write_outputs(result, args.out, figures=not args.no_figures)
+    written = write_outputs(result, args.out, figures=not args.no_figures, **fig_opts)
     print(format_table(result))
     print(f"wrote {args.out}/: " + ", ".join(p.name for p in written))
     return 0

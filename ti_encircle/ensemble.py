@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass, replace
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -124,7 +125,21 @@ class EnsembleResult:
         c = self.config.controller
         return [metrics.final_metrics(self.target[b], self.agents[b], c.l, c.theta0) for b in range(self.size)]
 
-    @property
+    def __repr__(self) -> str:
+        st = self.summary["settling_time"]
+        med = {k: (f"{v['q50']:.4g} s" if "q50" in v else "none") for k, v in st.items()}
+        return (f"<EnsembleResult: {self.size} members x {self.agents.shape[2] - 1} followers, "
+                f"{self.topology.kind}, {self.config.integration.scheme}, {len(self.t)} samples to "
+                f"t={self.t[-1]:g} s; median settling: target observer {med['target_observer']}, "
+                f"leader observer {med['leader_observer']}; converged {self.summary['fraction_converged']:.0%}>")
+
+    def animate(self, member: int = 0, **kwargs):
+        """An HTML5/JS animation of one member; see :func:`ti_encircle.animation.html_animation`."""
+        from .animation import html_animation
+
+        return html_animation(self, member=member, **kwargs)
+
+    @cached_property
     def summary(self) -> dict:
         """Per-member metrics and their aggregates (JSON-able)."""
         fin = self.member_final()
@@ -138,7 +153,10 @@ class EnsembleResult:
             for i, e in enumerate(self.problem.extra["observer_error"]):
                 members[i]["initial_observer_error"] = float(e)
         converged = [a is not None and b is not None for a, b in zip(st_t, st_l)]
+        from .results_io import FORMAT_VERSION
+
         return {
+            "format_version": FORMAT_VERSION,  # of the saved files, checked by ti_encircle.load
             "ensemble_size": self.size,
             "n_followers": self.agents.shape[2] - 1,
             "lambda_min_H": float(self.topology.lambda_min_h),
@@ -205,22 +223,25 @@ class EnsembleResult:
             figs["ensemble_settling_vs_error"] = fig
         return figs
 
-    def save(self, out_dir: str | os.PathLike, figures: bool = True) -> dict[str, Path]:
+    def save(self, out_dir: str | os.PathLike, figures: bool = True, formats=("png",),
+             dpi: float | None = None) -> dict[str, Path]:
         """Write ``timeseries.npz`` (batch-first arrays), ``summary.json`` and the figures."""
         import io
 
         from . import plotting
+        from .results_io import stats_arrays
 
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         buf = io.BytesIO()
         np.savez_compressed(buf, t=self.t, target=self.target, agents=self.agents, u=self.u, s=self.s,
                             target_obs_error=self.target_obs_error, leader_obs_error=self.leader_obs_error,
-                            final_state=self.final_state)
+                            final_state=self.final_state, **stats_arrays(self.stats))
         _atomic_write_bytes(out / "timeseries.npz", buf.getvalue())
         written = {"timeseries": out / "timeseries.npz", "summary": write_json(out / "summary.json", self.summary)}
         if figures:
-            written.update({p.stem: p for p in plotting.save_figures(self.plot(), out)})
+            written.update({p.stem if p.suffix == ".png" else p.name: p
+                            for p in plotting.save_figures(self.plot(), out, formats=formats, dpi=dpi)})
         return written
 
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 import os
 import tempfile
 import warnings
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -32,8 +32,8 @@ __all__ = [
 #: Values below this are drawn at this value on log axes (exact zeros would vanish).
 LOG_FLOOR = 1e-16
 
-#: PNG resolution of :func:`save_figures`.
-DPI = 120
+#: PNG resolution of :func:`save_figures` (``--dpi`` changes it).
+DPI = 150
 
 # Followers drawn individually beside the max / median envelope when a plot is subsampled.
 _FEW_LINES = 5
@@ -309,12 +309,14 @@ def plot_formation_errors(t, distance_error, slot_angle_error, max_lines: int = 
     return fig
 
 
-def save_figures(figs: Mapping[str, Figure], out_dir: str | os.PathLike) -> list[Path]:
-    """Write figures as PNG files, each atomically.
+def save_figures(figs: Mapping[str, Figure], out_dir: str | os.PathLike,
+                 formats: Sequence[str] = ("png",), dpi: float | None = None) -> list[Path]:
+    """Write figures as PNG (and/or PDF, SVG) files, each atomically.
 
-    Each figure is rendered (Agg, ``DPI`` = 120) to a temporary file in ``out_dir`` and moved to
-    ``out_dir / f"{name}.png"`` with :func:`os.replace`, so a reader never sees a half-written
-    PNG and an old file is replaced whole or not at all.
+    Each figure is rendered (Agg for PNG) to a temporary file in ``out_dir`` and moved to
+    ``out_dir / f"{name}.{fmt}"`` with :func:`os.replace`, so a reader never sees a half-written
+    file and an old file is replaced whole or not at all. The bounding box is fitted to the
+    drawn artists (``bbox_inches="tight"``), so no title or label is cut off.
 
     Parameters
     ----------
@@ -322,12 +324,20 @@ def save_figures(figs: Mapping[str, Figure], out_dir: str | os.PathLike) -> list
         File stem (no directory part; a trailing ``.png`` is allowed) to figure.
     out_dir : str or os.PathLike
         Directory, created if missing.
+    formats : sequence of str, default ("png",)
+        Any of ``png``, ``pdf``, ``svg`` (:data:`ti_encircle.style.FORMATS`).
+    dpi : float, optional
+        Resolution (dots per inch) of PNGs; default ``DPI``.
 
     Returns
     -------
     list of pathlib.Path
-        The written files, in the order of ``figs``.
+        The written files, figure by figure in the order of ``figs``, formats in the given order.
     """
+    from .style import parse_formats
+
+    formats = parse_formats(formats)
+    dpi = DPI if dpi is None else float(dpi)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
@@ -340,18 +350,19 @@ def save_figures(figs: Mapping[str, Figure], out_dir: str | os.PathLike) -> list
             raise ValueError(f"figure name must be a plain file stem, got {name!r}")
         if not isinstance(fig, Figure):
             raise TypeError(f"figs[{name!r}] is {type(fig).__name__}, not a matplotlib Figure")
-        final = out / f"{stem}.png"
-        fd, tmp = tempfile.mkstemp(prefix=f".{stem}.", suffix=".png.tmp", dir=out)
-        try:
-            with os.fdopen(fd, "wb") as fh:
-                fig.savefig(fh, format="png", dpi=DPI)
-            os.chmod(tmp, 0o644)  # mkstemp makes 0600; give the PNG ordinary file permissions
-            os.replace(tmp, final)
-        except BaseException:
+        for fmt in formats:
+            final = out / f"{stem}.{fmt}"
+            fd, tmp = tempfile.mkstemp(prefix=f".{stem}.", suffix=f".{fmt}.tmp", dir=out)
             try:
-                os.unlink(tmp)
-            except FileNotFoundError:
-                pass
-            raise
-        written.append(final)
+                with os.fdopen(fd, "wb") as fh:
+                    fig.savefig(fh, format=fmt, dpi=dpi, bbox_inches="tight", pad_inches=0.04)
+                os.chmod(tmp, 0o644)  # mkstemp makes 0600; give the file ordinary permissions
+                os.replace(tmp, final)
+            except BaseException:
+                try:
+                    os.unlink(tmp)
+                except FileNotFoundError:
+                    pass
+                raise
+            written.append(final)
     return written

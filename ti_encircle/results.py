@@ -108,6 +108,43 @@ class SimulationResult:
     t2_max: float
     wall_time: dict = field(default_factory=dict)
 
+    def __repr__(self) -> str:
+        st = self.settling_time
+        integ = self.config.integration
+        fmt = lambda v: "never" if v is None else f"{v:.4g} s"  # noqa: E731
+        return (f"<SimulationResult: {self.n_followers} followers + leader, {self.topology.kind}, "
+                f"{integ.scheme} on {integ.backend}, dt={integ.dt:g} s, {len(self.t)} samples to "
+                f"t={self.t[-1]:g} s; settled: target observer {fmt(st['target_observer'])}, leader "
+                f"observer {fmt(st['leader_observer'])}>")
+
+    @classmethod
+    def load(cls, run_dir: str | os.PathLike) -> "SimulationResult":
+        """A run folder written by :meth:`save` loaded back (see :func:`ti_encircle.results_io.load`)."""
+        from .results_io import ResultsFormatError, load
+
+        res = load(run_dir)
+        if not isinstance(res, cls):
+            raise ResultsFormatError(f"{run_dir}: holds an ensemble; load it with ti_encircle.load")
+        return res
+
+    def to_dataframe(self, quantities=None):
+        """Long-form table (t, agent, quantity, value); see :func:`ti_encircle.tables.to_dataframe`."""
+        from .tables import to_dataframe
+
+        return to_dataframe(self, quantities)
+
+    def to_xarray(self):
+        """``xarray.Dataset`` (time x agent x component); see :func:`ti_encircle.tables.to_xarray`."""
+        from .tables import to_xarray
+
+        return to_xarray(self)
+
+    def animate(self, **kwargs):
+        """An HTML5/JS animation for notebooks; see :func:`ti_encircle.animation.html_animation`."""
+        from .animation import html_animation
+
+        return html_animation(self, **kwargs)
+
     @property
     def n_agents(self) -> int:
         """N, leader included."""
@@ -139,7 +176,10 @@ class SimulationResult:
         c = self.config.controller
         topo = self.topology
         dmin, k_min, pair = metrics.min_inter_agent_distance(self.agents)
+        from .results_io import FORMAT_VERSION
+
         return {
+            "format_version": FORMAT_VERSION,  # of the saved files, checked by ti_encircle.load
             "n_followers": self.n_followers,
             "n_agents": self.n_agents,
             "backend": self.config.integration.backend,
@@ -240,11 +280,17 @@ class SimulationResult:
                 self.t, f["distance_error"], f["slot_angle_error"]),
         }
 
-    def save(self, out_dir: str | os.PathLike, figures: bool = True) -> dict[str, Path]:
+    def save(self, out_dir: str | os.PathLike, figures: bool = True, formats=("png",),
+             dpi: float | None = None) -> dict[str, Path]:
         """Write ``timeseries.npz``, ``summary.json`` and (optionally) the PNG figures.
 
+        ``timeseries.npz`` holds :meth:`arrays` and the backend statistics (``stats.<name>``), so
+        :meth:`load` gives the run back.
+
         Every file is written to a temporary name and renamed, so an interrupted save leaves the
-        previous files whole. Returns the written paths by name.
+        previous files whole. ``formats`` and ``dpi``: of the figures
+        (:func:`ti_encircle.plotting.save_figures`). Returns the written paths by name (a figure
+        by its stem for PNG, by its file name for the other formats).
         """
         from . import plotting
 
@@ -254,7 +300,9 @@ class SimulationResult:
         fd, tmp = tempfile.mkstemp(dir=out, prefix=".timeseries.", suffix=".npz")
         os.close(fd)
         try:
-            np.savez_compressed(tmp, **self.arrays())
+            from .results_io import stats_arrays
+
+            np.savez_compressed(tmp, **self.arrays(), **stats_arrays(self.stats))
             os.chmod(tmp, 0o644)
             os.replace(tmp, out / "timeseries.npz")
         finally:
@@ -264,6 +312,6 @@ class SimulationResult:
         written["summary"] = write_json(out / "summary.json", self.summary)
         if figures:
             figs = self.plot()
-            paths = plotting.save_figures(figs, out)
-            written.update({p.stem: p for p in paths})
+            paths = plotting.save_figures(figs, out, formats=formats, dpi=dpi)
+            written.update({p.stem if p.suffix == ".png" else p.name: p for p in paths})
         return written

@@ -54,7 +54,7 @@ import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any, Literal, Optional
 
 from pydantic import Field, ValidationError
 
@@ -78,6 +78,8 @@ __all__ = [
 RESULTS_JSON = "results.json"
 RESULTS_CSV = "results.csv"
 RESULTS_MD = "results.md"
+#: Where ``keep: timeseries`` writes ``<case_key>.npz`` (see :func:`ti_encircle.results_io.write_timeseries`).
+TIMESERIES_DIR = "timeseries"
 MANIFEST = "sweep.json"
 FIGURE_STEMS = ("sweep_settling", "sweep_lambda_min", "sweep_distance_error", "sweep_wall_time")
 #: summary.json entries that are not metrics (kept out of the rows).
@@ -115,6 +117,13 @@ class Experiment(_Model):
     cases: Optional[list[dict[str, Any]]] = None
     repeat: Optional[RepeatSpec] = None
     output: OutputSpec = Field(default_factory=OutputSpec)
+    # keep: timeseries -- each case's arrays in timeseries/<case_key>.npz (off by default)
+    keep: Optional[Literal["timeseries"] | list[Literal["timeseries"]]] = None
+
+    @property
+    def keeps_timeseries(self) -> bool:
+        """Whether ``keep`` asks for every case's time series."""
+        return self.keep is not None and "timeseries" in ([self.keep] if isinstance(self.keep, str) else self.keep)
 
 
 @dataclass
@@ -339,11 +348,16 @@ def _prepare_dir(out: Path, key: str, force: bool) -> list[dict]:
         raise ConfigError([f"--out: {out} exists and is not a directory"])
     entries = [p for p in out.iterdir() if not p.name.startswith(".")]
     manifest = _read_json(out / MANIFEST) if (out / MANIFEST).exists() else None
-    ours = {MANIFEST, RESULTS_JSON, RESULTS_CSV, RESULTS_MD, *(f"{s}.png" for s in FIGURE_STEMS)}
+    ours = {MANIFEST, RESULTS_JSON, RESULTS_CSV, RESULTS_MD,
+            *(f"{s}.{ext}" for s in FIGURE_STEMS for ext in ("png", "pdf", "svg"))}
     if force:
         for p in entries:
             if p.name in ours and p.is_file():
                 p.unlink()
+        if (out / TIMESERIES_DIR).is_dir():  # the kept time series (keep: timeseries), ours alone
+            for p in (out / TIMESERIES_DIR).iterdir():
+                if p.is_file() and p.suffix in (".npz", ".tmp"):
+                    p.unlink()
         for p in out.iterdir():  # temporary files an interrupted write left behind
             if p.name.startswith(".") and p.name.endswith(".tmp") and p.is_file():
                 p.unlink()
@@ -393,8 +407,11 @@ def _fmt(v, unit=" s") -> str:
 
 
 def run_sweep(exp: Experiment, exp_path, cases: Sequence[SweepCase], out_dir: str | os.PathLike,
-              force: bool = False, quiet: bool = False, figures: bool = True) -> dict:
+              force: bool = False, quiet: bool = False, figures: bool = True,
+              formats=("png",), dpi: float | None = None) -> dict:
     """Run the cases not finished yet in ``out_dir``, persisting after each one.
+
+    ``formats`` and ``dpi``: of the figures (:func:`ti_encircle.plotting.save_figures`).
 
     Returns
     -------
@@ -422,6 +439,8 @@ def run_sweep(exp: Experiment, exp_path, cases: Sequence[SweepCase], out_dir: st
     by_key = {r.get("case_key"): r for r in kept if r.get("case_key") in known}
     # a case is finished when it has an ok row; failed rows are kept until the case reruns
     done = {k for k, r in by_key.items() if r.get("status") == "ok"}
+    if exp.keeps_timeseries:  # ... and, with keep: timeseries, its file
+        done = {k for k in done if (out / TIMESERIES_DIR / f"{k}.npz").is_file()}
     for k, r in by_key.items():
         r["case_index"] = known[k].index  # row order follows the experiment
     out.mkdir(parents=True, exist_ok=True)
@@ -439,6 +458,11 @@ def run_sweep(exp: Experiment, exp_path, cases: Sequence[SweepCase], out_dir: st
                 res = simulate(case.config)
                 summary = res.summary
                 row = _row(case, swept, summary, time.perf_counter() - t0)
+                if exp.keeps_timeseries:  # written (atomically) before the row that names it
+                    from .results_io import write_timeseries
+
+                    write_timeseries(out / TIMESERIES_DIR / f"{case.key}.npz", res)
+                    row["timeseries"] = f"{TIMESERIES_DIR}/{case.key}.npz"
             except (SimulationError, ConfigError) as exc:
                 row = _row(case, swept, None, time.perf_counter() - t0, error=str(exc))
                 failed.append(case.label)
@@ -466,7 +490,7 @@ def run_sweep(exp: Experiment, exp_path, cases: Sequence[SweepCase], out_dir: st
     if figures and any(r["status"] == "ok" for r in rows):
         from .plotting import save_figures
 
-        written += save_figures(sweep_figures(rows, swept), out)
+        written += save_figures(sweep_figures(rows, swept), out, formats=formats, dpi=dpi)
     return {"rows": rows, "ran": len(todo), "skipped": len(cases) - len(todo), "failed": failed,
             "written": written}
 
@@ -678,8 +702,11 @@ def add_sweep_arguments(p) -> None:
     p.add_argument("--force", action="store_true",
                    help="write into a directory that holds another experiment's results (or "
                         "other files), discarding the previous sweep files and starting over")
-    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--no-figures", action="store_true", help="skip the figures")
     p.add_argument("--quiet", action="store_true", help="no progress bar and no per-case lines")
+    from .style import add_figure_arguments
+
+    add_figure_arguments(p)
 
 
 def _sigterm_as_interrupt(signum, frame):  # pragma: no cover - exercised by a real kill
@@ -688,6 +715,9 @@ def _sigterm_as_interrupt(signum, frame):  # pragma: no cover - exercised by a r
 
 def run_sweep_cli(args) -> int:
     """``ti-encircle sweep``: validate every case, run the unfinished ones, write the files."""
+    from .style import figure_options
+
+    fig_opts = figure_options(args)
     exp = load_experiment(args.experiment)
     cases = build_cases(exp, args.experiment)
     stem = Path(args.experiment).stem
@@ -699,7 +729,7 @@ def run_sweep_cli(args) -> int:
         pass
     try:
         result = run_sweep(exp, args.experiment, cases, out, force=args.force, quiet=args.quiet,
-                           figures=not args.no_figures)
+                           figures=not args.no_figures, **fig_opts)
     except KeyboardInterrupt:
         done = _read_json(out / RESULTS_JSON) or {}
         print(f"ti-encircle sweep: interrupted; {done.get('n_rows', 0)} of {len(cases)} cases are "
