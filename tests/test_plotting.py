@@ -86,12 +86,14 @@ def test_plot_trajectories_small(tmp_path):
 def test_plot_trajectories_subsamples_large_swarm(tmp_path):
     _, target, agents = spiral_run(1001, n_samples=30)
     fig = plot_trajectories(target, agents, L, THETA0, max_followers=40)
-    ax = fig.axes[0]
-    assert len(fig.axes) == 1
-    assert "40 of 1000 followers drawn" in ax.get_title()
-    # per follower: path, start, end; plus leader (3), target (3), ring, slots, legend stubs
-    n_lines = len(ax.get_lines())
-    assert 3 * 40 <= n_lines <= 3 * 40 + 20
+    ax, cbar = fig.axes
+    # the drawn followers: one LineCollection coloured by index, with a labelled colour bar
+    assert cbar.get_ylabel() == "follower index (40 of 1000 drawn)"
+    (paths,) = [c for c in ax.collections if c.get_array() is not None and len(c.get_paths()) == 40]
+    np.testing.assert_array_equal(paths.get_array(), plotting._even_choice(1, 1000, 40))
+    # no line per follower: leader (3), target (3), ring, slots and legend stubs only
+    assert len(ax.get_lines()) <= 12
+    assert ax.get_xlabel() and ax.get_ylabel() and ax.get_title()
     (path,) = save_figures({"traj_big": fig}, tmp_path)
     assert_png(path)
 
@@ -104,7 +106,14 @@ def test_plot_observer_errors_few_followers(tmp_path):
     ax = fig.axes[0]
     assert ax.get_yscale() == "log"
     ymin, ymax = ax.get_ylim()
-    assert np.isfinite(ymin) and ymin > 0 and ymin <= plotting.LOG_FLOOR * 10
+    # the axis ends at the decade below the smallest positive value or tol / 100 (no empty
+    # decades down to LOG_FLOOR) ...
+    smallest = min(err[err > 0].min(), 1e-2 / 100)
+    assert smallest / 10 < ymin <= smallest and ymax >= err.max()
+    # ... and the exact zeros sit on that floor, which the axes say
+    follower_1 = next(line for line in ax.get_lines() if line.get_label() == "follower 1")
+    assert np.asarray(follower_1.get_ydata())[-1] == ymin
+    assert any("exact zeros drawn on the axis floor" in txt.get_text() for txt in ax.texts)
     labels = [line.get_label() for line in ax.get_lines()]
     assert [lab for lab in labels if lab.startswith("follower")] == [f"follower {i}" for i in
                                                                      range(1, 5)]
@@ -159,7 +168,7 @@ def test_plot_formation_errors(tmp_path, n_agents):
     assert isinstance(fig, Figure) and len(fig.axes) == 2
     ax_d, ax_a = fig.axes
     assert ax_d.get_yscale() == "log"
-    assert "deg" in ax_a.get_ylabel()
+    assert "deg" in ax_a.get_ylabel() and ax_d.get_ylabel() and ax_a.get_xlabel()
     leader = [line for line in ax_d.get_lines() if line.get_label() == "leader"]
     assert len(leader) == 1 and np.all(np.asarray(leader[0].get_ydata()) >= plotting.LOG_FLOOR)
     if n_agents > 20:
@@ -168,6 +177,34 @@ def test_plot_formation_errors(tmp_path, n_agents):
         assert len(ax_d.get_lines()) == n_agents
     (path,) = save_figures({f"formation_{n_agents}": fig}, tmp_path)
     assert_png(path)
+
+
+def test_slot_angle_is_unwrapped_backwards_from_the_end():
+    t = np.linspace(0.0, 1.0, 7)
+    wrapped = np.array([3.0, 3.1, -3.1, -3.0, -1.0, 0.0, 0.1])  # passes +-pi once
+    out = plotting.unwrap_from_end(wrapped)
+    np.testing.assert_allclose(out[-4:], wrapped[-4:])  # the end keeps its value
+    np.testing.assert_allclose(out[:2], wrapped[:2] - 2 * np.pi)  # continuous through -pi
+    assert np.max(np.abs(np.diff(out))) < 2.5
+    dist = np.full((7, 2), 0.5)
+    fig = plot_formation_errors(t, dist, np.stack([wrapped, wrapped], axis=1))
+    shown = np.asarray(fig.axes[1].get_lines()[0].get_ydata())
+    np.testing.assert_allclose(shown, np.degrees(out))
+
+
+def test_save_figures_pdf_svg_and_dpi(tmp_path):
+    fig = plot_observer_errors(np.arange(3.0), np.ones((3, 1)), "x")
+    paths = save_figures({"f": fig}, tmp_path, formats=("pdf", "svg", "png"), dpi=60)
+    assert [p.name for p in paths] == ["f.pdf", "f.svg", "f.png"]
+    assert (tmp_path / "f.pdf").read_bytes()[:4] == b"%PDF"
+    assert b"<svg" in (tmp_path / "f.svg").read_bytes()[:400]
+    from PIL import Image
+
+    w60 = Image.open(tmp_path / "f.png").size[0]
+    save_figures({"f": fig}, tmp_path, dpi=120)
+    assert Image.open(tmp_path / "f.png").size[0] == pytest.approx(2 * w60, rel=0.05)
+    with pytest.raises(ValueError, match="not a figure format"):
+        save_figures({"f": fig}, tmp_path, formats=("jpg",))
 
 
 def test_save_figures_atomic_replace_and_order(tmp_path):

@@ -627,25 +627,36 @@ def plot_observer_errors(result: CompareResult):
 
     With several seeds the line is the median over seeds and the band their min-max.
     """
-    from matplotlib import colormaps
+    from .style import context
+
+    with context():
+        return _plot_observer_errors(result)
+
+
+def _plot_observer_errors(result: CompareResult):
     from matplotlib.figure import Figure
 
     from .plotting import LOG_FLOOR
 
     labels = result.order
-    cmap = colormaps["tab10"] if len(labels) <= 10 else colormaps["viridis"]
-    colours = ([cmap(i) for i in range(len(labels))] if len(labels) <= 10
-               else [cmap(x) for x in np.linspace(0, 0.95, len(labels))])
+    from .style import line_colours
+
+    colours = line_colours(len(labels))
     fig = Figure(figsize=(9.0, 7.5))
     axes = fig.subplots(2, 1, sharex=True)
     tol = result.setup["settle_tol"]
     k = result.setup["n_seeds"]
+    from .style import log_limits
+
     for ax, which, title in (
             (axes[0], "target_error_max", "Target observer (9)"),
             (axes[1], "leader_error_max", "Leader observer (16)")):
+        lo, hi = log_limits(np.concatenate([_curves(result, lb, which)[1].ravel() for lb in labels]),
+                            LOG_FLOOR, extra=(tol, tol / 100.0))
+        ax.set_ylim(lo, hi)
         for colour, label in zip(colours, labels):
             t, data = _curves(result, label, which)
-            data = np.clip(data, LOG_FLOOR, None)
+            data = np.clip(data, lo, None)  # exact zeros drawn on the axis floor
             lmin = next(r for r in result.table if r["topology"] == label)["lambda_min_H"]["median"]
             ax.plot(t, np.median(data, axis=0), color=colour, lw=1.3,
                     label=f"{label} (lmin(H) = {lmin:.3g})")
@@ -670,6 +681,15 @@ def plot_settling(result: CompareResult):
     A settling time of "never" is drawn hatched up to t_final; 0 (never above the tolerance) at
     dt. With several seeds the bar is the median and the whisker the min-max.
     """
+    from .style import context, plain_ticks
+
+    with context():
+        fig = _plot_settling(result)
+    plain_ticks(fig.axes[0].yaxis)
+    return fig
+
+
+def _plot_settling(result: CompareResult):
     from matplotlib.figure import Figure
     from matplotlib.patches import Patch
 

@@ -179,19 +179,30 @@ class EnsembleResult:
     def plot(self) -> dict:
         """Figures of the spread over members: observer errors (median and min-max band of each
         member's worst follower) and histograms of the settling times beside the bounds."""
+        from .style import context
+
+        with context():
+            return self._plot()
+
+    def _plot(self) -> dict:
         from matplotlib.figure import Figure
+
+        from .style import TOL_COLOUR, log_limits
 
         figs = {}
         fig = Figure(figsize=(8, 6), layout="constrained")
         for k, (arr, name, bound) in enumerate(((self.target_obs_error, "target observer (9)", self.t1_max),
                                                 (self.leader_obs_error, "leader observer (16)", self.t2_max))):
             ax = fig.add_subplot(2, 1, k + 1)
-            worst = np.clip(arr.max(axis=2), 1e-16, None)  # (B, R)
+            tol = self.config.metrics.settle_tol
+            lo, hi = log_limits(arr.max(axis=2), extra=(tol, tol / 100.0))
+            worst = np.clip(arr.max(axis=2), lo, None)  # (B, R); zeros drawn on the axis floor
             ax.fill_between(self.t, worst.min(axis=0), worst.max(axis=0), alpha=0.3, label="min-max over members")
             ax.plot(self.t, np.median(worst, axis=0), label="median member")
-            ax.axhline(self.config.metrics.settle_tol, ls="-.", c="g", label="settle tol")
+            ax.axhline(tol, ls="-.", c=TOL_COLOUR, label=f"settle tol {tol:g}")
             ax.set_yscale("log")
-            ax.set_ylabel("max error over followers")
+            ax.set_ylim(lo, hi)
+            ax.set_ylabel("max error over\nfollowers (m)")
             ax.set_title(f"{name}, {self.size} members (fixed-time bound {bound:.3g} s)", fontsize=9)
             ax.legend(fontsize=8)
         ax.set_xlabel("t (s)")
@@ -202,7 +213,12 @@ class EnsembleResult:
             vals = [v for v in self.member_settling(which) if v is not None]
             if vals:
                 ax.hist(vals, bins=min(30, max(5, len(vals) // 10)))
+                bound = self.t1_max if which == "target_observer" else self.t2_max
+                if bound <= 1.5 * max(vals):  # the bound only where it does not squash the bars
+                    ax.axvline(bound, ls="--", c="0.3", label=f"bound {bound:.3g} s")
+                    ax.legend(fontsize=8)
             ax.set_xlabel(f"{which.replace('_', ' ')} settling time (s)")
+            ax.set_ylabel("members")
             ax.set_title(f"{len(vals)}/{self.size} settled", fontsize=9)
         figs["ensemble_settling"] = fig
         if "observer_error" in self.problem.extra:  # the fixed-time property: settling vs error

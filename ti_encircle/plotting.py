@@ -20,12 +20,15 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from .metrics import slot_angles
+from .style import (BOUND_COLOUR, LEADER_COLOUR, TARGET_COLOUR, TOL_COLOUR, figsize, follower_colour, label,
+                    log_limits, styled)
 
 __all__ = [
     "LOG_FLOOR",
     "plot_trajectories",
     "plot_observer_errors",
     "plot_formation_errors",
+    "unwrap_from_end",
     "save_figures",
 ]
 
@@ -38,8 +41,8 @@ DPI = 150
 # Followers drawn individually beside the max / median envelope when a plot is subsampled.
 _FEW_LINES = 5
 
-_TARGET_COLOUR = "black"
-_LEADER_COLOUR = "tab:red"
+_TARGET_COLOUR = TARGET_COLOUR
+_LEADER_COLOUR = LEADER_COLOUR
 
 
 def _even_choice(start: int, stop: int, k: int) -> np.ndarray:
@@ -53,15 +56,17 @@ def _even_choice(start: int, stop: int, k: int) -> np.ndarray:
 
 
 def _follower_colours(n: int):
-    """n distinct colours for follower lines."""
+    """n distinct colours for follower lines: the house palette up to 6, viridis above."""
+    return [_line_colour(i, n) for i in range(n)]
+
+
+def _line_colour(i: int, n: int):
+    """Colour of line i of n: the colour-blind-safe palette up to 6 lines, viridis above."""
     from matplotlib import colormaps
 
-    cmap = colormaps["viridis"] if n > 10 else colormaps["tab10"]
-    if n > 10:
-        return [cmap(x) for x in np.linspace(0.0, 0.9, n)]
-    # tab10 without its red (index 3), which marks the leader
-    palette = [cmap(i) for i in range(10) if i != 3]
-    return [palette[i % len(palette)] for i in range(n)]
+    if n <= 6:
+        return follower_colour(i)
+    return colormaps["viridis"](0.9 * i / max(1, n - 1))
 
 
 def _nan_stat(fn, a: np.ndarray) -> np.ndarray:
@@ -83,13 +88,16 @@ def _check_time_series(t, error, name: str) -> tuple[np.ndarray, np.ndarray]:
     return t, error
 
 
-def plot_trajectories(target, agents, l: float, theta0: float, max_followers: int = 50) -> Figure:
+@styled
+def plot_trajectories(target, agents, l: float, theta0: float, max_followers: int = 50,
+                      columns: int = 2) -> Figure:
     """Trajectories of the target, leader and followers in the plane (the paper's Figure 2).
 
     Draws the target path, the leader path and the follower paths, a marker at every start
     (circle) and final position (filled), and the final desired ring: the circle of radius ``l``
     about the final target position with the slots ``theta0 + 2 pi i / N`` of the agents drawn
-    ((18)-(19), erratum 5). Equal aspect.
+    ((18)-(19), erratum 5). Equal aspect. Up to 10 drawn followers get one colour and legend
+    entry each; more are coloured by index on viridis with a colour bar.
 
     Parameters
     ----------
@@ -103,13 +111,20 @@ def plot_trajectories(target, agents, l: float, theta0: float, max_followers: in
         Leader's desired angle about the target (rad).
     max_followers : int, default 50
         At most this many followers are drawn, chosen evenly over 1..M (first and last kept);
-        the title and legend say so when fewer than M are drawn.
+        the title and colour bar say so when fewer than M are drawn (see
+        :func:`ti_encircle.plotting_scale.plot_snapshots` for every agent at chosen times).
+    columns : {1, 2}
+        Width of a one- or two-column paper figure (:func:`ti_encircle.style.figsize`).
 
     Returns
     -------
     matplotlib.figure.Figure
-        One axes.
+        One axes (and a colour bar above 10 drawn followers).
     """
+    from matplotlib import colormaps
+    from matplotlib.collections import LineCollection
+    from matplotlib.colors import Normalize
+
     target = np.asarray(target, dtype=np.float64)
     agents = np.asarray(agents, dtype=np.float64)
     if target.ndim != 2 or target.shape[1] < 2 or agents.ndim != 3 or agents.shape[2] < 2:
@@ -125,23 +140,30 @@ def plot_trajectories(target, agents, l: float, theta0: float, max_followers: in
     drawn = _even_choice(1, n_followers, int(max_followers))
     subsampled = drawn.size < n_followers
 
-    fig = Figure(figsize=(7.0, 6.5))
+    fig = Figure(figsize=figsize(columns, 0.78), layout="constrained")
     ax = fig.add_subplot()
     big = drawn.size > 10
-    colours = _follower_colours(drawn.size)
-    lw = 0.6 if big else 1.2
-    for c, i in zip(colours, drawn):
-        path = agents[:, i, 0:2]
-        label = None if big else f"follower {i}"
-        ax.plot(path[:, 0], path[:, 1], color=c, lw=lw, alpha=0.8 if big else 1.0, label=label)
-        ax.plot(path[0, 0], path[0, 1], "o", mfc="none", mec=c, ms=4 if big else 6)
-        ax.plot(path[-1, 0], path[-1, 1], "o", color=c, ms=3 if big else 6)
-    if big:  # one legend entry for the whole set
-        ax.plot([], [], color=colours[len(colours) // 2], lw=lw,
-                label=f"followers ({drawn.size} of {n_followers} drawn)" if subsampled
-                else f"followers 1..{n_followers}")
-    elif subsampled and drawn.size > 0:
-        ax.plot([], [], " ", label=f"({drawn.size} of {n_followers} followers drawn)")
+    if big:  # one LineCollection coloured by follower index, with a colour bar
+        cmap = colormaps["viridis"]
+        norm = Normalize(1, max(n_followers, 2))
+        paths = agents[:, drawn, 0:2].transpose(1, 0, 2)
+        lc = LineCollection(list(paths), cmap=cmap, norm=norm, linewidths=0.6, alpha=0.75)
+        lc.set_array(drawn.astype(float))
+        ax.add_collection(lc)
+        cols = cmap(norm(drawn))
+        ax.scatter(paths[:, 0, 0], paths[:, 0, 1], s=10, facecolors="none", edgecolors=cols, lw=0.7)
+        ax.scatter(paths[:, -1, 0], paths[:, -1, 1], s=8, c=cols, zorder=3)
+        cb = fig.colorbar(lc, ax=ax, shrink=0.85, pad=0.01)
+        cb.set_label("follower index" + (f" ({drawn.size} of {n_followers} drawn)" if subsampled else ""))
+    else:
+        for q, i in enumerate(drawn):
+            c = follower_colour(q)
+            path = agents[:, i, 0:2]
+            ax.plot(path[:, 0], path[:, 1], color=c, lw=1.2, label=f"follower {i}")
+            ax.plot(path[0, 0], path[0, 1], "o", mfc="none", mec=c, ms=6)
+            ax.plot(path[-1, 0], path[-1, 1], "o", color=c, ms=6)
+        if subsampled and drawn.size > 0:
+            ax.plot([], [], " ", label=f"({drawn.size} of {n_followers} followers drawn)")
 
     ax.plot(agents[:, 0, 0], agents[:, 0, 1], color=_LEADER_COLOUR, lw=2.0, label="leader")
     ax.plot(agents[0, 0, 0], agents[0, 0, 1], "o", mfc="none", mec=_LEADER_COLOUR, ms=8)
@@ -155,29 +177,31 @@ def plot_trajectories(target, agents, l: float, theta0: float, max_followers: in
     centre = target[-1, 0:2]
     phi = np.linspace(0.0, 2.0 * np.pi, 361)
     ax.plot(centre[0] + l * np.cos(phi), centre[1] + l * np.sin(phi), color="0.45", lw=1.0,
-            ls=":", label=f"desired ring (l = {l:g} m) at t end")
+            ls=":", label=f"desired ring ($l$ = {l:g} m) at the end")
     shown = np.concatenate(([0], drawn))
     slots = slot_angles(theta0, n_agents)[shown]
     ax.plot(centre[0] + l * np.cos(slots), centre[1] + l * np.sin(slots), "x", color="0.25",
-            ms=7 if not big else 4, label="slots" + (" (of drawn agents)" if subsampled else ""))
+            ms=7 if not big else 4, ls="none",
+            label="slots (19)" + (" of the drawn agents" if subsampled else ""))
 
     ax.plot([], [], "o", mfc="none", mec="0.3", ls="none", label="start")
     ax.plot([], [], "o", color="0.3", ls="none", label="end")
     ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    title = f"Encirclement trajectories, N = {n_agents} agents"
-    if subsampled:
-        title += f" ({drawn.size} of {n_followers} followers drawn)"
-    ax.set_title(title)
+    ax.autoscale_view()
+    ax.set_xlabel(label("x", "m"))
+    ax.set_ylabel(label("y", "m"))
+    ax.set_title(f"Encirclement trajectories, N = {n_agents} agents")
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="best", fontsize="small")
-    fig.tight_layout()
+    if big:
+        fig.legend(loc="outside lower center", fontsize="small", ncol=4, frameon=False)
+    else:
+        ax.legend(loc="best", fontsize="small", framealpha=0.85)
     return fig
 
 
+@styled
 def plot_observer_errors(t, error, title: str, tol: float | None = None,
-                         bound: float | None = None, max_lines: int = 20) -> Figure:
+                         bound: float | None = None, max_lines: int = 20, columns: int = 2) -> Figure:
     """Observer error per follower over time on a log axis (the paper's Figures 3 and 4).
 
     Parameters
@@ -187,7 +211,9 @@ def plot_observer_errors(t, error, title: str, tol: float | None = None,
     error : array_like, shape (T, M) or (T,)
         Observer error of each follower, e.g. ``target_obs_error`` (Fig. 3) or
         ``leader_obs_error`` (Fig. 4) of a raw run (m; max over the levels p, v, a of the
-        2-norm). Values below ``LOG_FLOOR`` (zeros included) are drawn at ``LOG_FLOOR``.
+        2-norm). The log axis spans the data's meaningful range
+        (:func:`ti_encircle.style.log_limits`); values below its floor (zeros included) are drawn
+        on the floor, and the axes say so.
     title : str
         Axes title.
     tol : float, optional
@@ -198,6 +224,8 @@ def plot_observer_errors(t, error, title: str, tol: float | None = None,
     max_lines : int, default 20
         With M <= max_lines one line per follower; above, the max and median over followers
         and a few evenly chosen followers, and the title says so.
+    columns : {1, 2}
+        Width of a one- or two-column paper figure.
 
     Returns
     -------
@@ -206,48 +234,77 @@ def plot_observer_errors(t, error, title: str, tol: float | None = None,
     """
     t, error = _check_time_series(t, error, "error")
     n_followers = error.shape[1]
-    shown = np.clip(error, LOG_FLOOR, None)  # NaN stays NaN (a gap), zeros sit on the floor
+    few = _even_choice(0, n_followers - 1, _FEW_LINES)
+    drawn = error if n_followers <= max_lines else np.concatenate(
+        [error[:, few], _nan_stat(np.nanmax, error)[:, None], _nan_stat(np.nanmedian, error)[:, None]], axis=1)
+    # the floor: the smallest drawn value, or two decades below the tolerance if lower
+    lo, hi = log_limits(drawn, LOG_FLOOR, extra=(tol, None if tol is None else tol / 100.0))
+    finite = drawn[np.isfinite(drawn)]
+    below = finite[finite < lo]
+    shown = np.clip(error, lo, None)  # NaN stays NaN (a gap), zeros sit on the floor
 
-    fig = Figure(figsize=(7.0, 4.5))
+    fig = Figure(figsize=figsize(columns, 0.6), layout="constrained")
     ax = fig.add_subplot()
     if n_followers <= max_lines:
-        for c, q in zip(_follower_colours(n_followers), range(n_followers)):
-            ax.plot(t, shown[:, q], color=c, lw=1.2, label=f"follower {q + 1}")
+        for q in range(n_followers):
+            ax.plot(t, shown[:, q], color=_line_colour(q, n_followers), lw=1.2, label=f"follower {q + 1}")
         full_title = title
     else:
-        few = _even_choice(0, n_followers - 1, _FEW_LINES)
-        for c, q in zip(_follower_colours(few.size), few):
-            ax.plot(t, shown[:, q], color=c, lw=0.7, alpha=0.7, label=f"follower {q + 1}")
+        for k, q in enumerate(few):
+            ax.plot(t, shown[:, q], color=follower_colour(k), lw=0.7, alpha=0.7, label=f"follower {q + 1}")
         ax.plot(t, _nan_stat(np.nanmax, shown), color="black", lw=1.8,
                 label="max over followers")
-        ax.plot(t, _nan_stat(np.nanmedian, shown), color="tab:blue", lw=1.5, ls="--",
+        ax.plot(t, _nan_stat(np.nanmedian, shown), color=_LEADER_COLOUR, lw=1.5, ls="--",
                 label="median over followers")
-        full_title = f"{title} ({n_followers} followers: max, median and {few.size} drawn)"
+        full_title = f"{title}\n({n_followers} followers: max, median and {few.size} drawn)"
     ax.set_yscale("log")
+    ax.set_ylim(lo, hi)
     if tol is not None:
-        ax.axhline(float(tol), color="tab:green", lw=1.0, ls="-.", label=f"tol = {tol:g}")
+        ax.axhline(float(tol), color=TOL_COLOUR, lw=1.0, ls="-.", label=f"tol = {tol:g}")
     if bound is not None:
         bound = float(bound)
         if t[0] <= bound <= t[-1]:
-            ax.axvline(bound, color="tab:purple", lw=1.2, ls=":",
+            ax.axvline(bound, color=BOUND_COLOUR, lw=1.2, ls=":",
                        label=f"fixed-time bound {bound:.3g} s")
         else:
             side = "beyond" if bound > t[-1] else "before"
             ax.text(0.98, 0.97, f"fixed-time bound {bound:.3g} s ({side} the axis)",
                     transform=ax.transAxes, ha="right", va="top", fontsize="small",
-                    color="tab:purple",
-                    bbox=dict(boxstyle="round", fc="white", ec="tab:purple", alpha=0.8))
-    ax.set_xlabel("t (s)")
-    ax.set_ylabel("observer error (m)")
-    ax.set_title(full_title, fontsize="medium")
+                    color=BOUND_COLOUR,
+                    bbox=dict(boxstyle="round", fc="white", ec=BOUND_COLOUR, alpha=0.8))
+    if below.size:
+        what = "exact zeros" if not below.any() else f"values below {lo:.0e}"
+        ax.text(0.98, 0.03, f"{what} drawn on the axis floor", transform=ax.transAxes,
+                ha="right", va="bottom", fontsize="x-small", color="0.35")
+    ax.set_xlabel(label("t", "s"))
+    ax.set_ylabel(r"observer error $\max_{p,v,a}\,\|\hat{x} - x\|$ (m)")
+    ax.set_title(full_title)
     ax.grid(True, which="both", alpha=0.25)
-    ax.legend(loc="lower left", fontsize="small", ncol=2 if n_followers > 6 else 1)
-    fig.tight_layout()
+    fig.legend(loc="outside lower center", fontsize="small", ncol=4, frameon=False)
     return fig
 
 
-def plot_formation_errors(t, distance_error, slot_angle_error, max_lines: int = 20) -> Figure:
-    """Formation errors over time: |distance error| (log) and slot angle error (deg).
+def unwrap_from_end(angle) -> np.ndarray:
+    """Angles (rad), shape (T, K), unwrapped along time so that the last sample keeps its value.
+
+    A slot-angle error wrapped to (-pi, pi] jumps by 2 pi when an agent passes the far side of
+    its slot; unwrapped backwards from ``t_final``, the curve is continuous and still ends at the
+    final error (near 0 for an agent on its slot). Columns holding NaN are left as they are.
+    """
+    a = np.asarray(angle, dtype=np.float64)
+    if a.ndim == 1:
+        return unwrap_from_end(a[:, None])[:, 0]
+    out = a.copy()
+    ok = np.all(np.isfinite(a), axis=0)
+    if ok.any():
+        out[:, ok] = np.unwrap(a[::-1, ok], axis=0)[::-1]
+    return out
+
+
+@styled
+def plot_formation_errors(t, distance_error, slot_angle_error, max_lines: int = 20,
+                          columns: int = 2) -> Figure:
+    """Formation errors over time: |distance error| (log) and slot angle error (deg, unwrapped).
 
     Parameters
     ----------
@@ -256,10 +313,13 @@ def plot_formation_errors(t, distance_error, slot_angle_error, max_lines: int = 
     distance_error : array_like, shape (T, N)
         ``||p_i - p_T|| - l`` (m), column 0 the leader (see ``metrics.formation_errors``).
     slot_angle_error : array_like, shape (T, N)
-        Slot angle error (rad), column 0 the leader; drawn in degrees.
+        Slot angle error (rad), column 0 the leader; drawn in degrees, unwrapped backwards from
+        the end (:func:`unwrap_from_end`), so a curve does not jump by 360 deg.
     max_lines : int, default 20
         With N <= max_lines one line per agent; above, the leader, the max / median of
         |error| over followers (top) and the min-max band and median over followers (bottom).
+    columns : {1, 2}
+        Width of a one- or two-column paper figure.
 
     Returns
     -------
@@ -272,40 +332,43 @@ def plot_formation_errors(t, distance_error, slot_angle_error, max_lines: int = 
         raise ValueError(f"distance_error and slot_angle_error shapes differ: {dist.shape} vs "
                          f"{ang.shape}")
     n_agents = dist.shape[1]
-    dist_abs = np.clip(np.abs(dist), LOG_FLOOR, None)
-    ang_deg = np.degrees(ang)
+    d = np.abs(dist)
+    lo, hi = log_limits(d if n_agents <= max_lines else np.stack(
+        [d[:, 0], _nan_stat(np.nanmax, d[:, 1:]), _nan_stat(np.nanmedian, d[:, 1:])], axis=1), LOG_FLOOR)
+    dist_abs = np.clip(np.abs(dist), lo, None)
+    ang_deg = np.degrees(unwrap_from_end(ang))
 
-    fig = Figure(figsize=(7.5, 6.5))
+    fig = Figure(figsize=figsize(columns, 0.8), layout="constrained")
     ax_d, ax_a = fig.subplots(2, 1, sharex=True)
     if n_agents <= max_lines:
-        colours = _follower_colours(max(n_agents - 1, 0))
-        for c, i in zip(colours, range(1, n_agents)):
+        for i in range(1, n_agents):
+            c = _line_colour(i - 1, n_agents - 1)
             ax_d.plot(t, dist_abs[:, i], color=c, lw=1.0, label=f"follower {i}")
             ax_a.plot(t, ang_deg[:, i], color=c, lw=1.0)
         suffix = ""
     else:
         f_d, f_a = dist_abs[:, 1:], ang_deg[:, 1:]
         ax_d.plot(t, _nan_stat(np.nanmax, f_d), color="black", lw=1.5, label="followers: max")
-        ax_d.plot(t, _nan_stat(np.nanmedian, f_d), color="tab:blue", lw=1.2, ls="--",
+        ax_d.plot(t, _nan_stat(np.nanmedian, f_d), color=follower_colour(0), lw=1.2, ls="--",
                   label="followers: median")
         ax_a.fill_between(t, _nan_stat(np.nanmin, f_a), _nan_stat(np.nanmax, f_a),
-                          color="tab:blue", alpha=0.25, lw=0, label="followers: min-max")
-        ax_a.plot(t, _nan_stat(np.nanmedian, f_a), color="tab:blue", lw=1.2, ls="--",
+                          color=follower_colour(0), alpha=0.25, lw=0, label="followers: min-max")
+        ax_a.plot(t, _nan_stat(np.nanmedian, f_a), color=follower_colour(0), lw=1.2, ls="--",
                   label="followers: median")
         suffix = f" ({n_agents - 1} followers as envelope)"
     ax_d.plot(t, dist_abs[:, 0], color=_LEADER_COLOUR, lw=2.2, label="leader")
     ax_a.plot(t, ang_deg[:, 0], color=_LEADER_COLOUR, lw=2.2, label="leader")
     ax_d.set_yscale("log")
-    ax_d.set_ylabel("| ||p_i - p_T|| - l | (m)")
-    ax_d.set_title(f"Formation errors, N = {n_agents} agents{suffix}", fontsize="medium")
+    ax_d.set_ylim(lo, hi)
+    ax_d.set_ylabel(r"$|\,\|p_i - p_T\| - l\,|$ (m)")
+    ax_d.set_title(f"Formation errors, N = {n_agents} agents{suffix}")
     ax_d.grid(True, which="both", alpha=0.25)
-    ax_d.legend(loc="upper right", fontsize="small", ncol=2 if n_agents > 6 else 1)
+    ax_d.legend(loc="upper right", fontsize="small", ncol=2 if n_agents > 6 else 1, framealpha=0.85)
     ax_a.axhline(0.0, color="0.5", lw=0.8)
-    ax_a.set_ylabel("slot angle error (deg)")
-    ax_a.set_xlabel("t (s)")
+    ax_a.set_ylabel(r"slot angle error $\theta_i - \theta_i^*$ (deg)")
+    ax_a.set_xlabel(label("t", "s"))
     ax_a.grid(True, alpha=0.25)
-    ax_a.legend(loc="upper right", fontsize="small")
-    fig.tight_layout()
+    ax_a.legend(loc="upper right", fontsize="small", framealpha=0.85)
     return fig
 
 

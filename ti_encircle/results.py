@@ -257,11 +257,14 @@ class SimulationResult:
             "final_target": self.final_target,
         }
 
-    def plot(self) -> dict:
+    def plot(self, snapshots=None, density: bool = False) -> dict:
         """The four figures (matplotlib ``Figure`` objects) keyed by :data:`FIGURE_NAMES`.
 
         trajectories (the paper's Fig. 2), target_observer_errors (Fig. 3),
         leader_observer_errors (Fig. 4) and formation_errors (distance and slot-angle errors).
+        ``snapshots`` (times in s) adds ``snapshots``, every agent at those times, and
+        ``density=True`` adds ``density``, where the followers went
+        (:mod:`ti_encircle.plotting_scale`).
         """
         from . import plotting
 
@@ -278,7 +281,20 @@ class SimulationResult:
                 tol=tol, bound=self.t2_max),
             "formation_errors": plotting.plot_formation_errors(
                 self.t, f["distance_error"], f["slot_angle_error"]),
+            **self._scale_figures(snapshots, density),
         }
+
+    def _scale_figures(self, snapshots, density: bool) -> dict:
+        from . import plotting_scale
+
+        c = self.config.controller
+        out = {}
+        if snapshots is not None:
+            out["snapshots"] = plotting_scale.plot_snapshots(self.t, self.target, self.agents, c.l, c.theta0,
+                                                             snapshots)
+        if density:
+            out["density"] = plotting_scale.plot_density(self.target, self.agents)
+        return out
 
     def save(self, out_dir: str | os.PathLike, figures: bool = True, formats=("png",),
              dpi: float | None = None) -> dict[str, Path]:

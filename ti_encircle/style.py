@@ -33,8 +33,8 @@ TARGET_COLOUR = "#000000"
 #: Follower colours in order (orange, near the leader's vermillion, and yellow, faint on white, last).
 _FOLLOWERS = ("#0072B2", "#009E73", "#CC79A7", "#56B4E9", "#E69F00", "#F0E442")
 #: Reference lines: tolerance, bound, zero.
-TOL_COLOUR = "#009E73"
-BOUND_COLOUR = "#CC79A7"
+TOL_COLOUR = "0.15"
+BOUND_COLOUR = "0.4"
 
 #: Figure file formats ``--format`` accepts.
 FORMATS = ("png", "pdf", "svg")
@@ -135,3 +135,83 @@ def figure_options(args) -> dict:
     if not (10 <= dpi <= 2400):
         raise FigureOptionError(f"--dpi {args.dpi:g}: choose a resolution between 10 and 2400 dots per inch")
     return {"formats": formats, "dpi": dpi}
+
+
+def styled(fn):
+    """Decorator: the figure ``fn`` builds takes the house style (:func:`context`)."""
+    import functools
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        with context(kwargs.get("columns", 2) if isinstance(kwargs.get("columns", 2), int) else 2):
+            return fn(*args, **kwargs)
+
+    return wrapper
+
+
+def plain_ticks(axis, values=None) -> None:
+    """Tick labels of a (log) axis as plain numbers (``2``, ``0.05``, ``300``), not ``2x10^0``.
+
+    With ``values`` (e.g. the swept values, at most 12 of them), the ticks sit at those values.
+    Otherwise minor ticks are labelled (at 2 and 5 of each decade) only when the axis spans less
+    than two decades, where the major ticks alone would leave it nearly bare.
+    """
+    import math
+
+    from matplotlib import ticker
+
+    def fmt(v, _pos=None):
+        return f"{v:g}" if v != 0 else "0"
+
+    if values is not None and 0 < len(values) <= 12:
+        axis.set_major_locator(ticker.FixedLocator(sorted(values)))
+        axis.set_major_formatter(ticker.FuncFormatter(fmt))
+        axis.set_minor_formatter(ticker.NullFormatter())
+        return
+    axis.set_major_formatter(ticker.FuncFormatter(fmt))
+    if axis.get_scale() != "log":
+        return
+    lo, hi = sorted(axis.get_view_interval())
+    span = math.log10(hi / lo) if lo > 0 and hi > 0 else 10.0
+    if span < 2.0:
+        axis.set_minor_locator(ticker.LogLocator(base=10, subs=(2.0, 5.0)))
+        axis.set_minor_formatter(ticker.FuncFormatter(fmt))
+    else:
+        axis.set_minor_formatter(ticker.NullFormatter())
+
+
+def log_limits(values, floor: float = 1e-16, decades: float = 12.0, extra=()) -> tuple[float, float]:
+    """(lo, hi) of a log axis over the data's meaningful range.
+
+    ``hi`` is the largest finite value (and of ``extra``, e.g. a tolerance line), ``lo`` the
+    smallest finite value above ``floor`` but at most ``decades`` decades below ``hi``, each
+    widened to a round number. Values below ``lo`` (zeros included) are then drawn at ``lo``
+    (the axis floor) rather than leaving empty decades down to ``floor``.
+    """
+    import math
+
+    import numpy as np
+
+    v = np.asarray(values, dtype=np.float64).ravel()
+    v = v[np.isfinite(v)]
+    ex = [float(e) for e in extra if e is not None and np.isfinite(e) and e > 0]
+    pos = v[v > floor]
+    cands = ([float(pos.max())] if pos.size else []) + ex
+    hi = max(cands) if cands else 1.0
+    lo = float(pos.min()) if pos.size else hi * 1e-3
+    lo = min([lo, *ex])
+    lo = max(lo, hi * 10.0 ** (-decades), floor)
+    lo = 10.0 ** math.floor(math.log10(lo) + 1e-9)
+    hi = 10.0 ** math.ceil(math.log10(hi) - 1e-9)
+    return lo, hi
+
+
+def line_colours(n: int) -> list:
+    """n colours for lines of different groups: Okabe-Ito up to 7, viridis above."""
+    from matplotlib import colormaps
+    from matplotlib.colors import to_rgba
+
+    seven = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#000000", "#56B4E9", "#E69F00")
+    if n <= len(seven):
+        return [to_rgba(c) for c in seven[:n]]
+    return [colormaps["viridis"](0.95 * i / max(1, n - 1)) for i in range(n)]

@@ -588,11 +588,9 @@ def _median_line(ax, xs, ys, colour, label, marker="o", ls="-", alpha=1.0):
 
 
 def _colours(n):
-    from matplotlib import colormaps
+    from .style import line_colours
 
-    cmap = colormaps["tab10"] if n <= 10 else colormaps["viridis"]
-    return [cmap(i) for i in range(n)] if n <= 10 else [cmap(x) for x in
-                                                        [i / max(1, n - 1) * 0.95 for i in range(n)]]
+    return line_colours(n)
 
 
 def _settling_figure(rows, x_key, groups, categorical=False):
@@ -659,6 +657,29 @@ def _metric_figure(rows, groups, key, ylabel, title, logy=True):
 
 
 def sweep_figures(rows: Sequence[Mapping], swept: Sequence[str]) -> dict:
+    """See :func:`_sweep_figures`; built in the house style (:mod:`ti_encircle.style`)."""
+    import numpy as np
+    from matplotlib.ticker import FixedFormatter
+
+    from .style import context, plain_ticks
+
+    with context():
+        figs = _sweep_figures(rows, swept)
+    for fig in figs.values():  # tick labels as plain numbers (2, 50, 0.1), not 2x10^0
+        for ax in fig.axes:
+            plain_ticks(ax.yaxis)
+            if not isinstance(ax.xaxis.get_major_formatter(), FixedFormatter):  # not categories
+                xs = set()
+                for ln in ax.lines:
+                    try:
+                        xs |= {float(x) for x in np.asarray(ln.get_xdata(), dtype=float) if np.isfinite(x)}
+                    except (TypeError, ValueError):  # non-numeric x: leave the axis be
+                        xs = set(range(99))
+                plain_ticks(ax.xaxis, sorted(xs) if 0 < len(xs) <= 12 else None)
+    return figs
+
+
+def _sweep_figures(rows: Sequence[Mapping], swept: Sequence[str]) -> dict:
     """The sweep's figures (matplotlib ``Figure`` objects) from its finished rows.
 
     With ``followers.count`` swept: settling times against M with the bounds, λmin(H), the final
