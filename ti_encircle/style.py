@@ -203,6 +203,8 @@ def log_limits(values, floor: float = 1e-16, decades: float = 12.0, extra=()) ->
     lo = max(lo, hi * 10.0 ** (-decades), floor)
     lo = 10.0 ** math.floor(math.log10(lo) + 1e-9)
     hi = 10.0 ** math.ceil(math.log10(hi) - 1e-9)
+    if hi <= lo:  # constant data on a decade: one decade above it
+        hi = lo * 10.0
     return lo, hi
 
 
