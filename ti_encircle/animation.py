@@ -99,7 +99,7 @@ def frame_indices(n_samples: int, every: int) -> np.ndarray:
 class _Frames:
     """The figure and artists of an animation; :meth:`draw` sets them to one sample."""
 
-    def __init__(self, view: RunView, trail: float, collision_radius: float, size=(6.0, 5.2), dpi=80):
+    def __init__(self, view: RunView, trail: float, collision_radius: float, size=None, dpi=80):
         from matplotlib import colormaps
         from matplotlib.collections import LineCollection
         from matplotlib.colors import Normalize
@@ -113,17 +113,21 @@ class _Frames:
         self.radius = float(collision_radius)
         n = view.agents.shape[1]
         m = n - 1
-        self.fig = Figure(figsize=size, dpi=dpi, layout="constrained")
-        ax = self.ax = self.fig.add_subplot()
         pos = view.agents[:, :, :2]
         lo = np.minimum(np.nanmin(pos, axis=(0, 1)), np.nanmin(view.target[:, :2], axis=0)) - view.l * 0.3
         hi = np.maximum(np.nanmax(pos, axis=(0, 1)), np.nanmax(view.target[:, :2], axis=0)) + view.l * 0.3
+        if size is None:  # 6 in wide, as tall as the swept area needs (within 3.5 .. 7 in)
+            ratio = float((hi[1] - lo[1]) / max(hi[0] - lo[0], 1e-9))
+            size = (6.0, float(np.clip(4.6 * ratio + 1.5, 3.5, 7.0)) if m <= 10 else
+                    float(np.clip(4.0 * ratio + 1.5, 3.5, 7.0)))
+        self.fig = Figure(figsize=size, dpi=dpi, layout="constrained")
+        ax = self.ax = self.fig.add_subplot()
         ax.set_xlim(lo[0], hi[0])
         ax.set_ylim(lo[1], hi[1])
         ax.set_aspect("equal", adjustable="box")
         ax.set_xlabel(style.label("x", "m"))
         ax.set_ylabel(style.label("y", "m"))
-        ax.set_title(view.title, fontsize="medium")
+        self.fig.suptitle(view.title, fontsize="medium")
         ax.grid(True, alpha=0.3)
 
         big = m > 10
@@ -275,7 +279,7 @@ def write_animation(view: RunView, out: str | os.PathLike, fps: float = 20.0, ev
     collision_radius : float
         Circle agents closer than this to another (m); 0: off.
     dpi : int
-        Pixels per inch of the 6 x 5.2 in frames.
+        Pixels per inch of the frames (6 in wide, as tall as the area the agents cover needs).
 
     Returns
     -------
@@ -301,16 +305,15 @@ def write_animation(view: RunView, out: str | os.PathLike, fps: float = 20.0, ev
 
 
 def _write_gif(frames, path: str, fps: float) -> None:
-    """Frames -> one GIF, all frames on the first frame's adaptive palette (no dithering)."""
+    """Frames -> one GIF on one adaptive palette (255 colours from up to 8 evenly spaced frames,
+    so colours that appear late, e.g. collision markers, keep their hue; no dithering)."""
     from PIL import Image
 
-    images = []
-    palette = None
-    for rgb in frames:
-        im = Image.fromarray(rgb)
-        if palette is None:
-            palette = im.quantize(colors=128, method=Image.Quantize.MEDIANCUT)
-        images.append(im.quantize(palette=palette, dither=Image.Dither.NONE))
+    rgb = list(frames)
+    pick = np.unique(np.linspace(0, len(rgb) - 1, min(8, len(rgb))).round().astype(int))
+    mosaic = Image.fromarray(np.concatenate([rgb[i] for i in pick], axis=0))
+    palette = mosaic.quantize(colors=255, method=Image.Quantize.MEDIANCUT)
+    images = [Image.fromarray(f).quantize(palette=palette, dither=Image.Dither.NONE) for f in rgb]
     images[0].save(path, format="GIF", save_all=True, append_images=images[1:],
                    duration=max(20, int(round(1000.0 / fps))), loop=0, optimize=False, disposal=1)
 
@@ -385,7 +388,7 @@ def add_animate_arguments(p) -> None:
     p.add_argument("--member", type=int, metavar="B", help="the ensemble member to show (default 0)")
     p.add_argument("--collision-radius", type=float, default=0.0, metavar="R",
                    help="circle agents closer than R m to another (default 0: off)")
-    p.add_argument("--dpi", type=int, default=80, help="pixels per inch of the 6 x 5.2 in frames (default 80)")
+    p.add_argument("--dpi", type=int, default=80, help="pixels per inch of the 6 in wide frames (default 80)")
 
 
 def run_animate_cli(args) -> int:

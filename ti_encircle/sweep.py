@@ -13,6 +13,7 @@ An experiment file (YAML, every key checked, unknown keys rejected)::
       seeds: [0, 1, 2]
       keys: [followers.init.seed]        # the keys that receive the seed
     output: {dir: out/scaling}           # optional (--out wins; default out/sweep/<file stem>)
+    keep: timeseries                     # optional: each case's arrays in timeseries/<case_key>.npz
 
 Every case's configuration (the base, its overrides, the case's values, then the seed keys) is
 validated before anything runs; all problems are reported at once, each with the case it
@@ -33,7 +34,13 @@ those, and starts over). A run that fails (:class:`~ti_encircle.errors.Simulatio
 as a row with ``status: failed`` and its message, the sweep goes on, the command exits with 2, and a
 rerun tries that case again.
 
-Figures (PNG, written when every case has run): with ``followers.count`` among the swept keys,
+``keep: timeseries`` (off by default) writes each finished case's arrays and backend statistics
+to ``timeseries/<case_key>.npz`` (compressed, atomic, before the row that names it in the
+``timeseries`` column); a rerun counts a case as finished only when its file is there too, and
+``--force`` removes those files with the rest. :func:`ti_encircle.studies.load_results` reads the
+rows back as a DataFrame, :func:`ti_encircle.studies.load_case_timeseries` a case's arrays.
+
+Figures (PNG, or ``--format png,pdf,svg``, written when every case has run): with ``followers.count`` among the swept keys,
 ``sweep_settling.png`` (each observer's settling time against M beside its bound T1max (11) /
 T2max (17), log axes), ``sweep_lambda_min.png``, ``sweep_distance_error.png`` and
 ``sweep_wall_time.png``, one line per combination of the other swept values (e.g. per
