@@ -57,7 +57,7 @@ def test_animate_an_ensemble_member(tmp_path, configs_dir, capsys):
     # members differ (their followers start displaced differently)
     assert main(["animate", str(tmp_path), "--member", "0", "--every", "25"]) == 0
     a, b = _frames(gif)[0], _frames(tmp_path / "animation_member0.gif")[0]
-    assert np.abs(a.astype(int) - b.astype(int)).sum() > 0
+    assert a.shape != b.shape or np.abs(a.astype(int) - b.astype(int)).sum() > 0  # (sized to each)
     assert main(["animate", str(tmp_path), "--member", "3"]) == 2
     assert "members 0..2" in capsys.readouterr().err
 

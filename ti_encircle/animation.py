@@ -169,7 +169,9 @@ class _Frames:
         ax.plot([], [], "o", color=style.LEADER_RGBA, ls="none", label="leader")
         if not big and m:
             ax.plot([], [], "o", color=fcol[0], ls="none", label=f"followers 1..{m} (by colour)")
-        self.close, = ax.plot([], [], "o", mfc="none", mec="red", mew=1.5, ms=9, ls="none",
+        ring_ms = float(np.clip(1.8 * math.sqrt(self.sizes[-1]), 3.0, 12.0))  # a ring round a marker
+        self.close, = ax.plot([], [], "o", mfc="none", mec="red", mew=1.5 if n <= 1000 else 0.8,
+                              ms=ring_ms, ls="none",
                               label=f"closer than {self.radius:g} m" if self.radius > 0 else None, zorder=5)
         self.stamp = ax.text(0.02, 0.98, "", transform=ax.transAxes, ha="left", va="top",
                              family="monospace", bbox=dict(boxstyle="round", fc="white", ec="0.7", alpha=0.85))

@@ -659,7 +659,7 @@ def _plot_observer_errors(result: CompareResult):
             data = np.clip(data, lo, None)  # exact zeros drawn on the axis floor
             lmin = next(r for r in result.table if r["topology"] == label)["lambda_min_H"]["median"]
             ax.plot(t, np.median(data, axis=0), color=colour, lw=1.3,
-                    label=f"{label} (lmin(H) = {lmin:.3g})")
+                    label=f"{label} ($\\lambda_{{\\min}}(H)$ = {lmin:.3g})")
             if k > 1:
                 ax.fill_between(t, data.min(axis=0), data.max(axis=0), color=colour, alpha=0.15, lw=0)
         ax.axhline(tol, color="black", lw=0.9, ls="-.", label=f"tol = {tol:g}")
