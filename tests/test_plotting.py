@@ -230,3 +230,21 @@ def test_save_figures_rejects_bad_names_and_leaves_no_temp(tmp_path):
     with pytest.raises(TypeError):
         save_figures({"x": object()}, tmp_path)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_one_and_two_column_sizes_and_labelled_axes():
+    from ti_encircle import style
+
+    t, target, agents = spiral_run(5, n_samples=20)
+    err = formation_errors(target, agents, L, THETA0)
+    for columns, width in ((1, style.ONE_COLUMN_IN), (2, style.TWO_COLUMN_IN)):
+        figs = [plot_trajectories(target, agents, L, THETA0, columns=columns),
+                plot_observer_errors(t, obs_errors(t, 4), "x", tol=1e-2, columns=columns),
+                plot_formation_errors(t, err["distance_error"], err["slot_angle_error"], columns=columns)]
+        for fig in figs:
+            assert fig.get_size_inches()[0] == pytest.approx(width)
+            for ax in fig.axes:
+                assert ax.get_ylabel(), ax
+            assert fig.axes[-1].get_xlabel()
+    with pytest.raises(ValueError, match="columns must be 1 or 2"):
+        style.figsize(3)

@@ -141,6 +141,7 @@ def plot_trajectories(target, agents, l: float, theta0: float, max_followers: in
     subsampled = drawn.size < n_followers
 
     fig = Figure(figsize=figsize(columns, 0.78), layout="constrained")
+    k = 1.0 if columns == 2 else 0.6  # marker scale
     ax = fig.add_subplot()
     big = drawn.size > 10
     if big:  # one LineCollection coloured by follower index, with a colour bar
@@ -160,18 +161,18 @@ def plot_trajectories(target, agents, l: float, theta0: float, max_followers: in
             c = follower_colour(q)
             path = agents[:, i, 0:2]
             ax.plot(path[:, 0], path[:, 1], color=c, lw=1.2, label=f"follower {i}")
-            ax.plot(path[0, 0], path[0, 1], "o", mfc="none", mec=c, ms=6)
-            ax.plot(path[-1, 0], path[-1, 1], "o", color=c, ms=6)
+            ax.plot(path[0, 0], path[0, 1], "o", mfc="none", mec=c, ms=6 * k)
+            ax.plot(path[-1, 0], path[-1, 1], "o", color=c, ms=6 * k)
         if subsampled and drawn.size > 0:
             ax.plot([], [], " ", label=f"({drawn.size} of {n_followers} followers drawn)")
 
     ax.plot(agents[:, 0, 0], agents[:, 0, 1], color=_LEADER_COLOUR, lw=2.0, label="leader")
-    ax.plot(agents[0, 0, 0], agents[0, 0, 1], "o", mfc="none", mec=_LEADER_COLOUR, ms=8)
-    ax.plot(agents[-1, 0, 0], agents[-1, 0, 1], "o", color=_LEADER_COLOUR, ms=8)
+    ax.plot(agents[0, 0, 0], agents[0, 0, 1], "o", mfc="none", mec=_LEADER_COLOUR, ms=8 * k)
+    ax.plot(agents[-1, 0, 0], agents[-1, 0, 1], "o", color=_LEADER_COLOUR, ms=8 * k)
 
     ax.plot(target[:, 0], target[:, 1], color=_TARGET_COLOUR, lw=1.5, ls="--", label="target")
-    ax.plot(target[0, 0], target[0, 1], "s", mfc="none", mec=_TARGET_COLOUR, ms=8)
-    ax.plot(target[-1, 0], target[-1, 1], "s", color=_TARGET_COLOUR, ms=8)
+    ax.plot(target[0, 0], target[0, 1], "s", mfc="none", mec=_TARGET_COLOUR, ms=8 * k)
+    ax.plot(target[-1, 0], target[-1, 1], "s", color=_TARGET_COLOUR, ms=8 * k)
 
     # Final desired ring, (18)-(19): radius l about the final target, slots theta0 + 2 pi i / N.
     centre = target[-1, 0:2]
@@ -181,7 +182,7 @@ def plot_trajectories(target, agents, l: float, theta0: float, max_followers: in
     shown = np.concatenate(([0], drawn))
     slots = slot_angles(theta0, n_agents)[shown]
     ax.plot(centre[0] + l * np.cos(slots), centre[1] + l * np.sin(slots), "x", color="0.25",
-            ms=7 if not big else 4, ls="none",
+            ms=(7 if not big else 4) * k, ls="none",
             label="slots (19)" + (" of the drawn agents" if subsampled else ""))
 
     ax.plot([], [], "o", mfc="none", mec="0.3", ls="none", label="start")
@@ -192,8 +193,9 @@ def plot_trajectories(target, agents, l: float, theta0: float, max_followers: in
     ax.set_ylabel(label("y", "m"))
     ax.set_title(f"Encirclement trajectories, N = {n_agents} agents")
     ax.grid(True, alpha=0.3)
-    if big:
-        fig.legend(loc="outside lower center", fontsize="small", ncol=4, frameon=False)
+    if big or columns == 1:  # below the axes, where it hides no path
+        fig.legend(loc="outside lower center", fontsize="small", ncol=4 if columns == 2 else 3,
+                   frameon=False)
     else:
         ax.legend(loc="best", fontsize="small", framealpha=0.85)
     return fig
@@ -280,7 +282,9 @@ def plot_observer_errors(t, error, title: str, tol: float | None = None,
     ax.set_ylabel(r"observer error $\max_{p,v,a}\,\|\hat{x} - x\|$ (m)")
     ax.set_title(full_title)
     ax.grid(True, which="both", alpha=0.25)
-    fig.legend(loc="outside lower center", fontsize="small", ncol=4, frameon=False)
+    n_entries = len(ax.get_legend_handles_labels()[0])
+    fig.legend(loc="outside lower center", fontsize="small", frameon=False,
+               ncol=min(n_entries, 5 if columns == 2 else 3) if n_entries <= 10 else 4)
     return fig
 
 

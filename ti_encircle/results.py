@@ -257,14 +257,15 @@ class SimulationResult:
             "final_target": self.final_target,
         }
 
-    def plot(self, snapshots=None, density: bool = False) -> dict:
+    def plot(self, snapshots=None, density: bool = False, columns: int = 2) -> dict:
         """The four figures (matplotlib ``Figure`` objects) keyed by :data:`FIGURE_NAMES`.
 
         trajectories (the paper's Fig. 2), target_observer_errors (Fig. 3),
         leader_observer_errors (Fig. 4) and formation_errors (distance and slot-angle errors).
         ``snapshots`` (times in s) adds ``snapshots``, every agent at those times, and
         ``density=True`` adds ``density``, where the followers went
-        (:mod:`ti_encircle.plotting_scale`).
+        (:mod:`ti_encircle.plotting_scale`). ``columns=1`` sizes every figure for one column
+        of a two-column paper (3.5 in wide; default 2, the full 7.16 in width).
         """
         from . import plotting
 
@@ -272,28 +273,29 @@ class SimulationResult:
         tol = self.config.metrics.settle_tol
         f = self.formation
         return {
-            "trajectories": plotting.plot_trajectories(self.target, self.agents, c.l, c.theta0),
+            "trajectories": plotting.plot_trajectories(self.target, self.agents, c.l, c.theta0,
+                                                       columns=columns),
             "target_observer_errors": plotting.plot_observer_errors(
                 self.t, self.target_obs_error, "Target observer (9): max over p, v, a of the error norm",
-                tol=tol, bound=self.t1_max),
+                tol=tol, bound=self.t1_max, columns=columns),
             "leader_observer_errors": plotting.plot_observer_errors(
                 self.t, self.leader_obs_error, "Leader observer (16): max over p, v, a of the error norm",
-                tol=tol, bound=self.t2_max),
+                tol=tol, bound=self.t2_max, columns=columns),
             "formation_errors": plotting.plot_formation_errors(
-                self.t, f["distance_error"], f["slot_angle_error"]),
-            **self._scale_figures(snapshots, density),
+                self.t, f["distance_error"], f["slot_angle_error"], columns=columns),
+            **self._scale_figures(snapshots, density, columns),
         }
 
-    def _scale_figures(self, snapshots, density: bool) -> dict:
+    def _scale_figures(self, snapshots, density: bool, columns: int) -> dict:
         from . import plotting_scale
 
         c = self.config.controller
         out = {}
         if snapshots is not None:
             out["snapshots"] = plotting_scale.plot_snapshots(self.t, self.target, self.agents, c.l, c.theta0,
-                                                             snapshots)
+                                                             snapshots, columns=columns)
         if density:
-            out["density"] = plotting_scale.plot_density(self.target, self.agents)
+            out["density"] = plotting_scale.plot_density(self.target, self.agents, columns=columns)
         return out
 
     def save(self, out_dir: str | os.PathLike, figures: bool = True, formats=("png",),
