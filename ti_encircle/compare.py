@@ -627,28 +627,39 @@ def plot_observer_errors(result: CompareResult):
 
     With several seeds the line is the median over seeds and the band their min-max.
     """
-    from matplotlib import colormaps
+    from .style import context
+
+    with context():
+        return _plot_observer_errors(result)
+
+
+def _plot_observer_errors(result: CompareResult):
     from matplotlib.figure import Figure
 
     from .plotting import LOG_FLOOR
 
     labels = result.order
-    cmap = colormaps["tab10"] if len(labels) <= 10 else colormaps["viridis"]
-    colours = ([cmap(i) for i in range(len(labels))] if len(labels) <= 10
-               else [cmap(x) for x in np.linspace(0, 0.95, len(labels))])
+    from .style import line_colours
+
+    colours = line_colours(len(labels))
     fig = Figure(figsize=(9.0, 7.5))
     axes = fig.subplots(2, 1, sharex=True)
     tol = result.setup["settle_tol"]
     k = result.setup["n_seeds"]
+    from .style import log_limits
+
     for ax, which, title in (
             (axes[0], "target_error_max", "Target observer (9)"),
             (axes[1], "leader_error_max", "Leader observer (16)")):
+        lo, hi = log_limits(np.concatenate([_curves(result, lb, which)[1].ravel() for lb in labels]),
+                            LOG_FLOOR, extra=(tol, tol / 100.0))
+        ax.set_ylim(lo, hi)
         for colour, label in zip(colours, labels):
             t, data = _curves(result, label, which)
-            data = np.clip(data, LOG_FLOOR, None)
+            data = np.clip(data, lo, None)  # exact zeros drawn on the axis floor
             lmin = next(r for r in result.table if r["topology"] == label)["lambda_min_H"]["median"]
             ax.plot(t, np.median(data, axis=0), color=colour, lw=1.3,
-                    label=f"{label} (lmin(H) = {lmin:.3g})")
+                    label=f"{label} ($\\lambda_{{\\min}}(H)$ = {lmin:.3g})")
             if k > 1:
                 ax.fill_between(t, data.min(axis=0), data.max(axis=0), color=colour, alpha=0.15, lw=0)
         ax.axhline(tol, color="black", lw=0.9, ls="-.", label=f"tol = {tol:g}")
@@ -670,6 +681,15 @@ def plot_settling(result: CompareResult):
     A settling time of "never" is drawn hatched up to t_final; 0 (never above the tolerance) at
     dt. With several seeds the bar is the median and the whisker the min-max.
     """
+    from .style import context, plain_ticks
+
+    with context():
+        fig = _plot_settling(result)
+    plain_ticks(fig.axes[0].yaxis)
+    return fig
+
+
+def _plot_settling(result: CompareResult):
     from matplotlib.figure import Figure
     from matplotlib.patches import Patch
 
@@ -732,8 +752,11 @@ def json_report(result: CompareResult) -> dict:
     }
 
 
-def write_outputs(result: CompareResult, out_dir: str | Path, figures: bool = True) -> list[Path]:
+def write_outputs(result: CompareResult, out_dir: str | Path, figures: bool = True,
+                  formats=("png",), dpi: float | None = None) -> list[Path]:
     """Write ``compare.csv``, ``compare.json`` and the two figures into ``out_dir`` (created).
+
+    ``formats`` and ``dpi`` as in :func:`ti_encircle.plotting.save_figures`.
 
     Every file goes to a temporary name in ``out_dir`` first and is renamed (``os.replace``).
     """
@@ -746,7 +769,8 @@ def write_outputs(result: CompareResult, out_dir: str | Path, figures: bool = Tr
     written = [out / "compare.csv", write_json(out / "compare.json", json_report(result))]
     if figures:
         written += save_figures({"compare_observer_errors": plot_observer_errors(result),
-                                 "compare_settling": plot_settling(result)}, out)
+                                 "compare_settling": plot_settling(result)}, out,
+                                formats=formats, dpi=dpi)
     return written
 
 
@@ -808,18 +832,24 @@ def add_compare_arguments(p) -> None:
                         "(repeatable; value parsed as YAML)")
     p.add_argument("--out", default="out/compare", metavar="DIR",
                    help="where compare.csv, compare.json and the figures go (default: %(default)s)")
-    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--no-figures", action="store_true", help="skip the figures")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    from .style import add_figure_arguments
+
+    add_figure_arguments(p)
 
 
 def run_compare_cli(args) -> int:
     """``ti-encircle compare``: validate every run, run them, print the table, write the files."""
+    from .style import figure_options
+
+    fig_opts = figure_options(args)
     specs = parse_topologies(args.topologies or [",".join(DEFAULT_TOPOLOGIES)])
     pinned = parse_pinned(args.pinned) if args.pinned is not None else None
     runs = build_runs(args.base, specs, args.followers, pinned, args.seeds, list(args.set or []))
     log = None if args.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
     result = run_compare(runs, log=log)
-    written = write_outputs(result, args.out, figures=not args.no_figures)
+    written = write_outputs(result, args.out, figures=not args.no_figures, **fig_opts)
     print(format_table(result))
     print(f"wrote {args.out}/: " + ", ".join(p.name for p in written))
     return 0

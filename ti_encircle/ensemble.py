@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass, replace
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -124,7 +125,21 @@ class EnsembleResult:
         c = self.config.controller
         return [metrics.final_metrics(self.target[b], self.agents[b], c.l, c.theta0) for b in range(self.size)]
 
-    @property
+    def __repr__(self) -> str:
+        st = self.summary["settling_time"]
+        med = {k: (f"{v['q50']:.4g} s" if "q50" in v else "none") for k, v in st.items()}
+        return (f"<EnsembleResult: {self.size} members x {self.agents.shape[2] - 1} followers, "
+                f"{self.topology.kind}, {self.config.integration.scheme}, {len(self.t)} samples to "
+                f"t={self.t[-1]:g} s; median settling: target observer {med['target_observer']}, "
+                f"leader observer {med['leader_observer']}; converged {self.summary['fraction_converged']:.0%}>")
+
+    def animate(self, member: int = 0, **kwargs):
+        """An HTML5/JS animation of one member; see :func:`ti_encircle.animation.html_animation`."""
+        from .animation import html_animation
+
+        return html_animation(self, member=member, **kwargs)
+
+    @cached_property
     def summary(self) -> dict:
         """Per-member metrics and their aggregates (JSON-able)."""
         fin = self.member_final()
@@ -138,7 +153,10 @@ class EnsembleResult:
             for i, e in enumerate(self.problem.extra["observer_error"]):
                 members[i]["initial_observer_error"] = float(e)
         converged = [a is not None and b is not None for a, b in zip(st_t, st_l)]
+        from .results_io import FORMAT_VERSION
+
         return {
+            "format_version": FORMAT_VERSION,  # of the saved files, checked by ti_encircle.load
             "ensemble_size": self.size,
             "n_followers": self.agents.shape[2] - 1,
             "lambda_min_H": float(self.topology.lambda_min_h),
@@ -161,19 +179,30 @@ class EnsembleResult:
     def plot(self) -> dict:
         """Figures of the spread over members: observer errors (median and min-max band of each
         member's worst follower) and histograms of the settling times beside the bounds."""
+        from .style import context
+
+        with context():
+            return self._plot()
+
+    def _plot(self) -> dict:
         from matplotlib.figure import Figure
+
+        from .style import TOL_COLOUR, log_limits
 
         figs = {}
         fig = Figure(figsize=(8, 6), layout="constrained")
         for k, (arr, name, bound) in enumerate(((self.target_obs_error, "target observer (9)", self.t1_max),
                                                 (self.leader_obs_error, "leader observer (16)", self.t2_max))):
             ax = fig.add_subplot(2, 1, k + 1)
-            worst = np.clip(arr.max(axis=2), 1e-16, None)  # (B, R)
+            tol = self.config.metrics.settle_tol
+            lo, hi = log_limits(arr.max(axis=2), extra=(tol, tol / 100.0))
+            worst = np.clip(arr.max(axis=2), lo, None)  # (B, R); zeros drawn on the axis floor
             ax.fill_between(self.t, worst.min(axis=0), worst.max(axis=0), alpha=0.3, label="min-max over members")
             ax.plot(self.t, np.median(worst, axis=0), label="median member")
-            ax.axhline(self.config.metrics.settle_tol, ls="-.", c="g", label="settle tol")
+            ax.axhline(tol, ls="-.", c=TOL_COLOUR, label=f"settle tol {tol:g}")
             ax.set_yscale("log")
-            ax.set_ylabel("max error over followers")
+            ax.set_ylim(lo, hi)
+            ax.set_ylabel("max error over\nfollowers (m)")
             ax.set_title(f"{name}, {self.size} members (fixed-time bound {bound:.3g} s)", fontsize=9)
             ax.legend(fontsize=8)
         ax.set_xlabel("t (s)")
@@ -184,7 +213,12 @@ class EnsembleResult:
             vals = [v for v in self.member_settling(which) if v is not None]
             if vals:
                 ax.hist(vals, bins=min(30, max(5, len(vals) // 10)))
+                bound = self.t1_max if which == "target_observer" else self.t2_max
+                if bound <= 1.5 * max(vals):  # the bound only where it does not squash the bars
+                    ax.axvline(bound, ls="--", c="0.3", label=f"bound {bound:.3g} s")
+                    ax.legend(fontsize=8)
             ax.set_xlabel(f"{which.replace('_', ' ')} settling time (s)")
+            ax.set_ylabel("members")
             ax.set_title(f"{len(vals)}/{self.size} settled", fontsize=9)
         figs["ensemble_settling"] = fig
         if "observer_error" in self.problem.extra:  # the fixed-time property: settling vs error
@@ -205,22 +239,25 @@ class EnsembleResult:
             figs["ensemble_settling_vs_error"] = fig
         return figs
 
-    def save(self, out_dir: str | os.PathLike, figures: bool = True) -> dict[str, Path]:
+    def save(self, out_dir: str | os.PathLike, figures: bool = True, formats=("png",),
+             dpi: float | None = None) -> dict[str, Path]:
         """Write ``timeseries.npz`` (batch-first arrays), ``summary.json`` and the figures."""
         import io
 
         from . import plotting
+        from .results_io import stats_arrays
 
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         buf = io.BytesIO()
         np.savez_compressed(buf, t=self.t, target=self.target, agents=self.agents, u=self.u, s=self.s,
                             target_obs_error=self.target_obs_error, leader_obs_error=self.leader_obs_error,
-                            final_state=self.final_state)
+                            final_state=self.final_state, **stats_arrays(self.stats))
         _atomic_write_bytes(out / "timeseries.npz", buf.getvalue())
         written = {"timeseries": out / "timeseries.npz", "summary": write_json(out / "summary.json", self.summary)}
         if figures:
-            written.update({p.stem: p for p in plotting.save_figures(self.plot(), out)})
+            written.update({p.stem if p.suffix == ".png" else p.name: p
+                            for p in plotting.save_figures(self.plot(), out, formats=formats, dpi=dpi)})
         return written
 
 

@@ -108,6 +108,43 @@ class SimulationResult:
     t2_max: float
     wall_time: dict = field(default_factory=dict)
 
+    def __repr__(self) -> str:
+        st = self.settling_time
+        integ = self.config.integration
+        fmt = lambda v: "never" if v is None else f"{v:.4g} s"  # noqa: E731
+        return (f"<SimulationResult: {self.n_followers} followers + leader, {self.topology.kind}, "
+                f"{integ.scheme} on {integ.backend}, dt={integ.dt:g} s, {len(self.t)} samples to "
+                f"t={self.t[-1]:g} s; settled: target observer {fmt(st['target_observer'])}, leader "
+                f"observer {fmt(st['leader_observer'])}>")
+
+    @classmethod
+    def load(cls, run_dir: str | os.PathLike) -> "SimulationResult":
+        """A run folder written by :meth:`save` loaded back (see :func:`ti_encircle.results_io.load`)."""
+        from .results_io import ResultsFormatError, load
+
+        res = load(run_dir)
+        if not isinstance(res, cls):
+            raise ResultsFormatError(f"{run_dir}: holds an ensemble; load it with ti_encircle.load")
+        return res
+
+    def to_dataframe(self, quantities=None):
+        """Long-form table (t, agent, quantity, value); see :func:`ti_encircle.tables.to_dataframe`."""
+        from .tables import to_dataframe
+
+        return to_dataframe(self, quantities)
+
+    def to_xarray(self):
+        """``xarray.Dataset`` (time x agent x component); see :func:`ti_encircle.tables.to_xarray`."""
+        from .tables import to_xarray
+
+        return to_xarray(self)
+
+    def animate(self, **kwargs):
+        """An HTML5/JS animation for notebooks; see :func:`ti_encircle.animation.html_animation`."""
+        from .animation import html_animation
+
+        return html_animation(self, **kwargs)
+
     @property
     def n_agents(self) -> int:
         """N, leader included."""
@@ -139,7 +176,10 @@ class SimulationResult:
         c = self.config.controller
         topo = self.topology
         dmin, k_min, pair = metrics.min_inter_agent_distance(self.agents)
+        from .results_io import FORMAT_VERSION
+
         return {
+            "format_version": FORMAT_VERSION,  # of the saved files, checked by ti_encircle.load
             "n_followers": self.n_followers,
             "n_agents": self.n_agents,
             "backend": self.config.integration.backend,
@@ -217,11 +257,15 @@ class SimulationResult:
             "final_target": self.final_target,
         }
 
-    def plot(self) -> dict:
+    def plot(self, snapshots=None, density: bool = False, columns: int = 2) -> dict:
         """The four figures (matplotlib ``Figure`` objects) keyed by :data:`FIGURE_NAMES`.
 
         trajectories (the paper's Fig. 2), target_observer_errors (Fig. 3),
         leader_observer_errors (Fig. 4) and formation_errors (distance and slot-angle errors).
+        ``snapshots`` (times in s) adds ``snapshots``, every agent at those times, and
+        ``density=True`` adds ``density``, where the followers went
+        (:mod:`ti_encircle.plotting_scale`). ``columns=1`` sizes every figure for one column
+        of a two-column paper (3.5 in wide; default 2, the full 7.16 in width).
         """
         from . import plotting
 
@@ -229,22 +273,42 @@ class SimulationResult:
         tol = self.config.metrics.settle_tol
         f = self.formation
         return {
-            "trajectories": plotting.plot_trajectories(self.target, self.agents, c.l, c.theta0),
+            "trajectories": plotting.plot_trajectories(self.target, self.agents, c.l, c.theta0,
+                                                       columns=columns),
             "target_observer_errors": plotting.plot_observer_errors(
                 self.t, self.target_obs_error, "Target observer (9): max over p, v, a of the error norm",
-                tol=tol, bound=self.t1_max),
+                tol=tol, bound=self.t1_max, columns=columns),
             "leader_observer_errors": plotting.plot_observer_errors(
                 self.t, self.leader_obs_error, "Leader observer (16): max over p, v, a of the error norm",
-                tol=tol, bound=self.t2_max),
+                tol=tol, bound=self.t2_max, columns=columns),
             "formation_errors": plotting.plot_formation_errors(
-                self.t, f["distance_error"], f["slot_angle_error"]),
+                self.t, f["distance_error"], f["slot_angle_error"], columns=columns),
+            **self._scale_figures(snapshots, density, columns),
         }
 
-    def save(self, out_dir: str | os.PathLike, figures: bool = True) -> dict[str, Path]:
+    def _scale_figures(self, snapshots, density: bool, columns: int) -> dict:
+        from . import plotting_scale
+
+        c = self.config.controller
+        out = {}
+        if snapshots is not None:
+            out["snapshots"] = plotting_scale.plot_snapshots(self.t, self.target, self.agents, c.l, c.theta0,
+                                                             snapshots, columns=columns)
+        if density:
+            out["density"] = plotting_scale.plot_density(self.target, self.agents, columns=columns)
+        return out
+
+    def save(self, out_dir: str | os.PathLike, figures: bool = True, formats=("png",),
+             dpi: float | None = None) -> dict[str, Path]:
         """Write ``timeseries.npz``, ``summary.json`` and (optionally) the PNG figures.
 
+        ``timeseries.npz`` holds :meth:`arrays` and the backend statistics (``stats.<name>``), so
+        :meth:`load` gives the run back.
+
         Every file is written to a temporary name and renamed, so an interrupted save leaves the
-        previous files whole. Returns the written paths by name.
+        previous files whole. ``formats`` and ``dpi``: of the figures
+        (:func:`ti_encircle.plotting.save_figures`). Returns the written paths by name (a figure
+        by its stem for PNG, by its file name for the other formats).
         """
         from . import plotting
 
@@ -254,7 +318,9 @@ class SimulationResult:
         fd, tmp = tempfile.mkstemp(dir=out, prefix=".timeseries.", suffix=".npz")
         os.close(fd)
         try:
-            np.savez_compressed(tmp, **self.arrays())
+            from .results_io import stats_arrays
+
+            np.savez_compressed(tmp, **self.arrays(), **stats_arrays(self.stats))
             os.chmod(tmp, 0o644)
             os.replace(tmp, out / "timeseries.npz")
         finally:
@@ -264,6 +330,6 @@ class SimulationResult:
         written["summary"] = write_json(out / "summary.json", self.summary)
         if figures:
             figs = self.plot()
-            paths = plotting.save_figures(figs, out)
-            written.update({p.stem: p for p in paths})
+            paths = plotting.save_figures(figs, out, formats=formats, dpi=dpi)
+            written.update({p.stem if p.suffix == ".png" else p.name: p for p in paths})
         return written

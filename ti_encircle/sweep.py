@@ -13,6 +13,7 @@ An experiment file (YAML, every key checked, unknown keys rejected)::
       seeds: [0, 1, 2]
       keys: [followers.init.seed]        # the keys that receive the seed
     output: {dir: out/scaling}           # optional (--out wins; default out/sweep/<file stem>)
+    keep: timeseries                     # optional: each case's arrays in timeseries/<case_key>.npz
 
 Every case's configuration (the base, its overrides, the case's values, then the seed keys) is
 validated before anything runs; all problems are reported at once, each with the case it
@@ -33,7 +34,13 @@ those, and starts over). A run that fails (:class:`~ti_encircle.errors.Simulatio
 as a row with ``status: failed`` and its message, the sweep goes on, the command exits with 2, and a
 rerun tries that case again.
 
-Figures (PNG, written when every case has run): with ``followers.count`` among the swept keys,
+``keep: timeseries`` (off by default) writes each finished case's arrays and backend statistics
+to ``timeseries/<case_key>.npz`` (compressed, atomic, before the row that names it in the
+``timeseries`` column); a rerun counts a case as finished only when its file is there too, and
+``--force`` removes those files with the rest. :func:`ti_encircle.studies.load_results` reads the
+rows back as a DataFrame, :func:`ti_encircle.studies.load_case_timeseries` a case's arrays.
+
+Figures (PNG, or ``--format png,pdf,svg``, written when every case has run): with ``followers.count`` among the swept keys,
 ``sweep_settling.png`` (each observer's settling time against M beside its bound T1max (11) /
 T2max (17), log axes), ``sweep_lambda_min.png``, ``sweep_distance_error.png`` and
 ``sweep_wall_time.png``, one line per combination of the other swept values (e.g. per
@@ -54,7 +61,7 @@ import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any, Literal, Optional
 
 from pydantic import Field, ValidationError
 
@@ -78,6 +85,8 @@ __all__ = [
 RESULTS_JSON = "results.json"
 RESULTS_CSV = "results.csv"
 RESULTS_MD = "results.md"
+#: Where ``keep: timeseries`` writes ``<case_key>.npz`` (see :func:`ti_encircle.results_io.write_timeseries`).
+TIMESERIES_DIR = "timeseries"
 MANIFEST = "sweep.json"
 FIGURE_STEMS = ("sweep_settling", "sweep_lambda_min", "sweep_distance_error", "sweep_wall_time")
 #: summary.json entries that are not metrics (kept out of the rows).
@@ -115,6 +124,13 @@ class Experiment(_Model):
     cases: Optional[list[dict[str, Any]]] = None
     repeat: Optional[RepeatSpec] = None
     output: OutputSpec = Field(default_factory=OutputSpec)
+    # keep: timeseries -- each case's arrays in timeseries/<case_key>.npz (off by default)
+    keep: Optional[Literal["timeseries"] | list[Literal["timeseries"]]] = None
+
+    @property
+    def keeps_timeseries(self) -> bool:
+        """Whether ``keep`` asks for every case's time series."""
+        return self.keep is not None and "timeseries" in ([self.keep] if isinstance(self.keep, str) else self.keep)
 
 
 @dataclass
@@ -339,11 +355,16 @@ def _prepare_dir(out: Path, key: str, force: bool) -> list[dict]:
         raise ConfigError([f"--out: {out} exists and is not a directory"])
     entries = [p for p in out.iterdir() if not p.name.startswith(".")]
     manifest = _read_json(out / MANIFEST) if (out / MANIFEST).exists() else None
-    ours = {MANIFEST, RESULTS_JSON, RESULTS_CSV, RESULTS_MD, *(f"{s}.png" for s in FIGURE_STEMS)}
+    ours = {MANIFEST, RESULTS_JSON, RESULTS_CSV, RESULTS_MD,
+            *(f"{s}.{ext}" for s in FIGURE_STEMS for ext in ("png", "pdf", "svg"))}
     if force:
         for p in entries:
             if p.name in ours and p.is_file():
                 p.unlink()
+        if (out / TIMESERIES_DIR).is_dir():  # the kept time series (keep: timeseries), ours alone
+            for p in (out / TIMESERIES_DIR).iterdir():
+                if p.is_file() and p.suffix in (".npz", ".tmp"):
+                    p.unlink()
         for p in out.iterdir():  # temporary files an interrupted write left behind
             if p.name.startswith(".") and p.name.endswith(".tmp") and p.is_file():
                 p.unlink()
@@ -393,8 +414,11 @@ def _fmt(v, unit=" s") -> str:
 
 
 def run_sweep(exp: Experiment, exp_path, cases: Sequence[SweepCase], out_dir: str | os.PathLike,
-              force: bool = False, quiet: bool = False, figures: bool = True) -> dict:
+              force: bool = False, quiet: bool = False, figures: bool = True,
+              formats=("png",), dpi: float | None = None) -> dict:
     """Run the cases not finished yet in ``out_dir``, persisting after each one.
+
+    ``formats`` and ``dpi``: of the figures (:func:`ti_encircle.plotting.save_figures`).
 
     Returns
     -------
@@ -422,6 +446,8 @@ def run_sweep(exp: Experiment, exp_path, cases: Sequence[SweepCase], out_dir: st
     by_key = {r.get("case_key"): r for r in kept if r.get("case_key") in known}
     # a case is finished when it has an ok row; failed rows are kept until the case reruns
     done = {k for k, r in by_key.items() if r.get("status") == "ok"}
+    if exp.keeps_timeseries:  # ... and, with keep: timeseries, its file
+        done = {k for k in done if (out / TIMESERIES_DIR / f"{k}.npz").is_file()}
     for k, r in by_key.items():
         r["case_index"] = known[k].index  # row order follows the experiment
     out.mkdir(parents=True, exist_ok=True)
@@ -439,6 +465,11 @@ def run_sweep(exp: Experiment, exp_path, cases: Sequence[SweepCase], out_dir: st
                 res = simulate(case.config)
                 summary = res.summary
                 row = _row(case, swept, summary, time.perf_counter() - t0)
+                if exp.keeps_timeseries:  # written (atomically) before the row that names it
+                    from .results_io import write_timeseries
+
+                    write_timeseries(out / TIMESERIES_DIR / f"{case.key}.npz", res)
+                    row["timeseries"] = f"{TIMESERIES_DIR}/{case.key}.npz"
             except (SimulationError, ConfigError) as exc:
                 row = _row(case, swept, None, time.perf_counter() - t0, error=str(exc))
                 failed.append(case.label)
@@ -466,7 +497,7 @@ def run_sweep(exp: Experiment, exp_path, cases: Sequence[SweepCase], out_dir: st
     if figures and any(r["status"] == "ok" for r in rows):
         from .plotting import save_figures
 
-        written += save_figures(sweep_figures(rows, swept), out)
+        written += save_figures(sweep_figures(rows, swept), out, formats=formats, dpi=dpi)
     return {"rows": rows, "ran": len(todo), "skipped": len(cases) - len(todo), "failed": failed,
             "written": written}
 
@@ -564,11 +595,9 @@ def _median_line(ax, xs, ys, colour, label, marker="o", ls="-", alpha=1.0):
 
 
 def _colours(n):
-    from matplotlib import colormaps
+    from .style import line_colours
 
-    cmap = colormaps["tab10"] if n <= 10 else colormaps["viridis"]
-    return [cmap(i) for i in range(n)] if n <= 10 else [cmap(x) for x in
-                                                        [i / max(1, n - 1) * 0.95 for i in range(n)]]
+    return line_colours(n)
 
 
 def _settling_figure(rows, x_key, groups, categorical=False):
@@ -635,6 +664,29 @@ def _metric_figure(rows, groups, key, ylabel, title, logy=True):
 
 
 def sweep_figures(rows: Sequence[Mapping], swept: Sequence[str]) -> dict:
+    """See :func:`_sweep_figures`; built in the house style (:mod:`ti_encircle.style`)."""
+    import numpy as np
+    from matplotlib.ticker import FixedFormatter
+
+    from .style import context, plain_ticks
+
+    with context():
+        figs = _sweep_figures(rows, swept)
+    for fig in figs.values():  # tick labels as plain numbers (2, 50, 0.1), not 2x10^0
+        for ax in fig.axes:
+            plain_ticks(ax.yaxis)
+            if not isinstance(ax.xaxis.get_major_formatter(), FixedFormatter):  # not categories
+                xs = set()
+                for ln in ax.lines:
+                    try:
+                        xs |= {float(x) for x in np.asarray(ln.get_xdata(), dtype=float) if np.isfinite(x)}
+                    except (TypeError, ValueError):  # non-numeric x: leave the axis be
+                        xs = set(range(99))
+                plain_ticks(ax.xaxis, sorted(xs) if 0 < len(xs) <= 12 else None)
+    return figs
+
+
+def _sweep_figures(rows: Sequence[Mapping], swept: Sequence[str]) -> dict:
     """The sweep's figures (matplotlib ``Figure`` objects) from its finished rows.
 
     With ``followers.count`` swept: settling times against M with the bounds, λmin(H), the final
@@ -678,8 +730,11 @@ def add_sweep_arguments(p) -> None:
     p.add_argument("--force", action="store_true",
                    help="write into a directory that holds another experiment's results (or "
                         "other files), discarding the previous sweep files and starting over")
-    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--no-figures", action="store_true", help="skip the figures")
     p.add_argument("--quiet", action="store_true", help="no progress bar and no per-case lines")
+    from .style import add_figure_arguments
+
+    add_figure_arguments(p)
 
 
 def _sigterm_as_interrupt(signum, frame):  # pragma: no cover - exercised by a real kill
@@ -688,6 +743,9 @@ def _sigterm_as_interrupt(signum, frame):  # pragma: no cover - exercised by a r
 
 def run_sweep_cli(args) -> int:
     """``ti-encircle sweep``: validate every case, run the unfinished ones, write the files."""
+    from .style import figure_options
+
+    fig_opts = figure_options(args)
     exp = load_experiment(args.experiment)
     cases = build_cases(exp, args.experiment)
     stem = Path(args.experiment).stem
@@ -699,7 +757,7 @@ def run_sweep_cli(args) -> int:
         pass
     try:
         result = run_sweep(exp, args.experiment, cases, out, force=args.force, quiet=args.quiet,
-                           figures=not args.no_figures)
+                           figures=not args.no_figures, **fig_opts)
     except KeyboardInterrupt:
         done = _read_json(out / RESULTS_JSON) or {}
         print(f"ti-encircle sweep: interrupted; {done.get('n_rows', 0)} of {len(cases)} cases are "
