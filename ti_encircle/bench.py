@@ -356,7 +356,24 @@ def run_bench_cli(args) -> int:
         raise ConfigError([f"--topologies: unknown {bad}; valid: {', '.join(valid)}"])
     if args.repeat < 1:
         raise ConfigError(["--repeat: must be >= 1"])
-    out = Path(args.out)
+    import math
+
+    for name in ("agent_steps", "numpy_seconds"):
+        v = getattr(args, name)
+        if not (math.isfinite(v) and (v > 0 or (v == 0 and name == "numpy_seconds"))):
+            raise ConfigError([f"--{name.replace('_', '-')}: must be a finite number > 0, got {v:g}"])
+    from .outpaths import check_output_dir
+
+    out = check_output_dir(args.out, "--out", ("bench.json", "bench.md", "ensemble.json",
+                                               "accuracy.json"))
+    if args.ensemble is None and args.accuracy is None:
+        from .memory import estimate_memory, memory_error
+
+        for m in sizes:  # the largest case decides; refuse before the first run
+            for kind in kinds:
+                err = memory_error(estimate_memory(m, kind, n_steps=2, record_interval=1))
+                if err:
+                    raise ConfigError([f"--sizes: M = {m:,} on {kind}: " + err.split(": ", 1)[1]])
     if args.ensemble is not None:
         if args.ensemble < 1:
             raise ConfigError([f"--ensemble: the number of members must be >= 1, got {args.ensemble}"])

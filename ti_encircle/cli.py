@@ -70,7 +70,11 @@ def _cmd_run(args) -> int:
     if args.backend:
         overrides.append(f"integration.backend={args.backend}")
     cfg = load_config(args.config, overrides)
-    out_dir = Path(args.out) if args.out else Path(cfg.output.dir)
+    from .outpaths import check_output_dir
+    from .results import OUTPUT_FILES
+
+    out_dir = check_output_dir(args.out if args.out else cfg.output.dir,
+                               "--out" if args.out else "output.dir", OUTPUT_FILES)
     result = simulate(cfg, progress=not args.quiet)
     written = result.save(out_dir, figures=not args.no_figures)
     if cfg.ensemble is not None:
@@ -158,6 +162,10 @@ def build_parser() -> argparse.ArgumentParser:
     w = sub.add_parser("sweep", help="run a parameter study from an experiment YAML (resumable)")
     add_sweep_arguments(w)
     w.set_defaults(func=_cmd_sweep)
+    for sp in (r, v, b, c, w):
+        sp.add_argument("--max-memory", metavar="SIZE",
+                        help="let a run plan up to SIZE of memory, e.g. 16GiB or 500MB (default: "
+                             "90%% of the memory available; limits.max_memory in a config)")
     return p
 
 
@@ -168,10 +176,23 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse has printed its usage message
         return int(exc.code or 0)
+    from .memory import limit_override, parse_size
+
     try:
-        return int(args.func(args))
+        limit = parse_size(args.max_memory) if args.max_memory is not None else None
+    except ValueError as exc:
+        print(f"ti-encircle {args.command}: error: --max-memory: {exc}", file=sys.stderr)
+        return 2
+    try:
+        with limit_override(limit):
+            return int(args.func(args))
     except TiEncircleError as exc:
         print(f"ti-encircle {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print(f"ti-encircle {args.command}: error: out of memory (the estimate of "
+              "ti_encircle.memory fell short); use fewer followers, a smaller ensemble.size or a "
+              "larger integration.record_interval", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"ti-encircle {args.command}: interrupted", file=sys.stderr)

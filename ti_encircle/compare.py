@@ -33,7 +33,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from .errors import ConfigError
 from .topology import KINDS, RANDOM_KINDS, default_params
@@ -348,8 +347,9 @@ def build_runs(base: Mapping | str | None, specs: Sequence[TopologySpec], n_foll
         if isinstance(base, Mapping):
             raw_base = copy.deepcopy(dict(base))
         else:  # valid, so readable YAML without duplicate keys
-            with open(source, encoding="utf-8") as fh:
-                raw_base = yaml.safe_load(fh)
+            from .safe_yaml import read_yaml_file
+
+            raw_base = read_yaml_file(source)
     errs: list[str] = []
     if n_seeds < 1:
         errs.append(f"--seeds: must be >= 1, got {n_seeds}")
@@ -816,6 +816,10 @@ def run_compare_cli(args) -> int:
     """``ti-encircle compare``: validate every run, run them, print the table, write the files."""
     specs = parse_topologies(args.topologies or [",".join(DEFAULT_TOPOLOGIES)])
     pinned = parse_pinned(args.pinned) if args.pinned is not None else None
+    from .outpaths import check_output_dir
+
+    check_output_dir(args.out, "--out", ("compare.csv", "compare.json", "compare_observer_errors.png",
+                                         "compare_settling.png"))
     runs = build_runs(args.base, specs, args.followers, pinned, args.seeds, list(args.set or []))
     log = None if args.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
     result = run_compare(runs, log=log)

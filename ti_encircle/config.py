@@ -18,13 +18,14 @@ import typing
 from collections.abc import Mapping, Sequence
 from typing import Annotated, Any, Literal, Optional, Union
 
-import yaml
 from pydantic import (AllowInfNan, BaseModel, BeforeValidator, ConfigDict, Discriminator, Field,
                       PrivateAttr, Tag, ValidationError, model_validator)
 from pydantic_core import PydanticCustomError
 
 from . import topology as _topo
 from .errors import ConfigError
+from .messages import number, show
+from .safe_yaml import check_structure, load_yaml_text, read_yaml_file
 from .theory import hurwitz_reason
 
 __all__ = ["ScenarioConfig", "load_config", "validate_config", "FollowerInit", "GainLevels"]
@@ -38,11 +39,27 @@ def _no_bool(v):
     return v
 
 
+#: Whole numbers must fit the kernels' 64-bit integers.
+INT_LIMIT = 2**63 - 1
+
+
 def _no_bool_int(v):
     if isinstance(v, bool):
         raise PydanticCustomError("bool_not_int", "expected a whole number, got {value}",
                                   {"value": str(v).lower()})
+    if isinstance(v, str) and _NUM_STR.fullmatch(v.strip()):
+        try:  # "1e3" (a YAML 1.1 string) means 1000; int() and pydantic read only "1000"
+            f = float(v)
+            v = int(f) if f.is_integer() else f
+        except (ValueError, OverflowError):
+            pass
+    if isinstance(v, (int, float)) and not isinstance(v, bool) and abs(v) > INT_LIMIT:
+        raise PydanticCustomError("int_too_large", "{value} is out of range: whole numbers must be "
+                                  "at most 2^63 - 1 (9.2e+18) in size", {"value": number(v)})
     return v
+
+
+_NUM_STR = re.compile(r"[-+]?(\d[\d_]*\.?[\d_]*|\.\d[\d_]*)([eE][-+]?\d+)?")
 
 
 Num = Annotated[float, BeforeValidator(_no_bool), AllowInfNan(False)]
@@ -66,8 +83,17 @@ def _tagger(**tests):
     return tag
 
 
+def _num_str(v) -> bool:
+    """A string that spells a number ("1e-3": YAML 1.1 and JSON-ish sources hand these over)."""
+    return isinstance(v, str) and _NUM_STR.fullmatch(v.strip()) is not None
+
+
 def _is_num(v):
-    return isinstance(v, (int, float)) and not isinstance(v, bool)
+    return (isinstance(v, (int, float)) and not isinstance(v, bool)) or _num_str(v)
+
+
+def _is_word(v):
+    return isinstance(v, str) and not _num_str(v)
 
 
 def _is_list(v):
@@ -86,7 +112,7 @@ def _union(options: dict, tagger, what: str):
 
 
 LevelGain = _union({"paper": Literal["paper"], "scalar": PosFloat, "list": list[PosFloat]},
-                   _tagger(paper=lambda v: isinstance(v, str), scalar=_is_num, list=_is_list),
+                   _tagger(paper=_is_word, scalar=_is_num, list=_is_list),
                    "'paper', a number > 0 or a list of one number > 0 per follower")
 AgentNum = _union({"scalar": Num, "list": list[Num]}, _tagger(scalar=_is_num, list=_is_list),
                   "a number or a list of one number per agent (leader first)")
@@ -113,13 +139,13 @@ class GainLevels(_Model):
 
 Gain = _union({"paper": Literal["paper"], "scalar": PosFloat, "list": list[PosFloat],
                "levels": GainLevels},
-              _tagger(paper=lambda v: isinstance(v, str), scalar=_is_num, list=_is_list,
-                      levels=_is_map),
+              _tagger(paper=_is_word, scalar=_is_num, list=_is_list, levels=_is_map),
               "'paper', a number > 0, a list of one number > 0 per follower, or {p:, v:, a:}")
 
 
 PinCount = _union({"sqrt": Literal["sqrt"], "count": NonNegInt},
-                  _tagger(sqrt=lambda v: v == "sqrt", count=lambda v: not isinstance(v, str)),
+                  _tagger(sqrt=lambda v: v == "sqrt",
+                          count=lambda v: not isinstance(v, str) or _num_str(v)),
                   "a whole number >= 0 or sqrt (round(sqrt(M)))")
 
 
@@ -275,8 +301,24 @@ class EnsembleConfig(_Model):
     """A batch of B members sharing the graph and gains, advanced together in one kernel."""
 
     size: PosInt
-    seed: Int = 0
+    seed: NonNegInt = 0
     perturb: EnsemblePerturb = Field(default_factory=EnsemblePerturb)
+
+
+def _size(v):
+    from .memory import parse_size
+
+    try:
+        return parse_size(v)
+    except ValueError as exc:
+        raise PydanticCustomError("bad_size", str(exc)) from None
+
+
+class LimitsConfig(_Model):
+    """Resource limits: ``max_memory`` (e.g. ``16GiB``) is the most a run may plan to use
+    (default: 90% of the memory available when it is validated); see :mod:`ti_encircle.memory`."""
+
+    max_memory: Optional[Annotated[int, BeforeValidator(_size)]] = None
 
 
 class ScenarioConfig(_Model):
@@ -293,6 +335,7 @@ class ScenarioConfig(_Model):
     metrics: MetricsConfig = Field(default_factory=MetricsConfig)
     output: OutputConfig = Field(default_factory=OutputConfig)
     ensemble: Optional[EnsembleConfig] = None
+    limits: Optional[LimitsConfig] = None
     _source: Optional[str] = PrivateAttr(default=None)
 
     @property
@@ -390,8 +433,7 @@ def _path(loc: Sequence, prefix: str = "") -> str:
 
 
 def _show(v) -> str:
-    s = repr(v)
-    return s if len(s) <= 60 else s[:57] + "..."
+    return show(v, 60)
 
 
 def _valid_keys(cls) -> str:
@@ -533,7 +575,7 @@ def _check_controller(c: ControllerConfig, n: int) -> list[str]:
     return errs
 
 
-def _check_topology(t: TopologyConfig, m: int) -> list[str]:
+def _check_topology(t: TopologyConfig, m: int, build: bool = True) -> list[str]:
     errs = []
     if t.kind == "edges" and t.edges is None:
         errs.append("topology.edges: required for kind 'edges'; give a list of [i, j] follower "
@@ -559,6 +601,8 @@ def _check_topology(t: TopologyConfig, m: int) -> list[str]:
                 e = e.replace("valid keys", "valid parameters")
             errs.append(e)
         given = None
+    if not build:  # refused by the memory estimate: build nothing of M's size
+        return errs
     if given is not None:
         p = {k: v for k, v in given.model_dump().items() if v is not None}
         if t.kind == "grid":
@@ -592,16 +636,28 @@ def _check_topology(t: TopologyConfig, m: int) -> list[str]:
     return errs
 
 
+#: Most outer steps of a run: t_final / dt must stay below 2^53 (exact in float64).
+MAX_STEPS = 2**53
+
+
 def _check_integration(g: IntegrationConfig) -> list[str]:
     errs = []
+    ratio = g.t_final / g.dt
     if g.dt > g.t_final:
-        errs.append(f"integration.dt: {g.dt} s exceeds t_final = {g.t_final} s")
-    elif abs(g.t_final / g.dt - round(g.t_final / g.dt)) > 1e-6 * max(1.0, g.t_final / g.dt):
-        errs.append(f"integration.t_final: {g.t_final} s is not a whole number of steps of "
-                    f"dt = {g.dt} s; choose t_final = k*dt")
+        errs.append(f"integration.dt: {g.dt:g} s exceeds t_final = {g.t_final:g} s")
+    elif not ratio <= MAX_STEPS:
+        errs.append(f"integration.t_final: t_final/dt = {number(ratio)} steps (t_final = "
+                    f"{g.t_final:g} s, dt = {g.dt:g} s) is past the limit of {number(MAX_STEPS)} "
+                    "steps; use a shorter t_final or a larger dt")
+    # a whole number of steps, up to float64 rounding of t_final/dt (a few ulps of the ratio)
+    elif abs(ratio - round(ratio)) > max(1e-9, 64 * 2.0**-52 * ratio):
+        k = max(1, round(ratio))
+        errs.append(f"integration.t_final: {g.t_final:.12g} s is not a whole number of steps of "
+                    f"dt = {g.dt:g} s ({ratio:.6f} steps); choose t_final = k*dt, e.g. "
+                    f"{k * g.dt:.12g}")
     if g.dt * g.record_interval > g.t_final:
         errs.append(f"integration.record_interval: dt*record_interval = {g.dt * g.record_interval:g}"
-                    f" s exceeds t_final = {g.t_final} s; nothing would be recorded between the "
+                    f" s exceeds t_final = {g.t_final:g} s; nothing would be recorded between the "
                     "first and last step")
     return errs
 
@@ -616,7 +672,22 @@ def _check_ensemble(e: EnsembleConfig | None) -> list[str]:
     return errs
 
 
-def _cross_checks(sec: dict[str, Any]) -> list[str]:
+def _memory_check(sec: dict[str, Any]) -> str | None:
+    """The memory estimate's refusal (see :mod:`ti_encircle.memory`), before anything is built."""
+    from .memory import estimate_memory, memory_error
+
+    f, t, g = sec.get("followers"), sec.get("topology"), sec.get("integration")
+    if f is None or t is None or g is None or not g.t_final / g.dt <= MAX_STEPS:
+        return None
+    ens, lim = sec.get("ensemble"), sec.get("limits")
+    est = estimate_memory(f.count, t.kind, t.params, t.edges, n_steps=round(g.t_final / g.dt),
+                          record_interval=g.record_interval,
+                          batch=ens.size if ens is not None else 1, backend=g.backend,
+                          scheme=g.scheme, solver=g.implicit_solver)
+    return memory_error(est, lim.max_memory if lim is not None else None)
+
+
+def _cross_checks(sec: dict[str, Any], build: bool = True) -> list[str]:
     errs = []
     f = sec.get("followers")
     if f is not None:
@@ -632,7 +703,7 @@ def _cross_checks(sec: dict[str, Any]) -> list[str]:
         if "controller" in sec:
             errs += _check_controller(sec["controller"], m + 1)
         if "topology" in sec:
-            errs += _check_topology(sec["topology"], m)
+            errs += _check_topology(sec["topology"], m, build)
     if "integration" in sec:
         errs += _check_integration(sec["integration"])
     errs += _check_ensemble(sec.get("ensemble"))
@@ -640,44 +711,9 @@ def _cross_checks(sec: dict[str, Any]) -> list[str]:
 
 
 # ----------------------------------------------------------------------------- loading
-class _StrictLoader(yaml.SafeLoader):
-    """SafeLoader that rejects duplicate keys instead of keeping the last one."""
-
-
-def _construct_mapping(loader, node, deep=False):
-    seen: dict = {}
-    for key_node, _ in node.value:
-        try:
-            key = loader.construct_object(key_node, deep=True)
-            first = seen.setdefault(key, key_node.start_mark.line)
-        except TypeError:
-            continue
-        if first != key_node.start_mark.line:
-            raise yaml.constructor.ConstructorError(
-                "while constructing a mapping", node.start_mark,
-                f"found duplicate key {key!r} (first given on line {first + 1})", key_node.start_mark)
-    return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
-
-
-_StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
-
-
 def _read_yaml(path: str) -> Any:
-    try:
-        with open(path, encoding="utf-8") as fh:
-            text = fh.read()
-    except FileNotFoundError:
-        raise ConfigError([f"{path}: file not found"], source=path) from None
-    except OSError as exc:
-        raise ConfigError([f"{path}: cannot read the file ({exc.strerror or exc})"], source=path) from None
-    try:
-        return yaml.load(text, Loader=_StrictLoader)  # noqa: S506 (a SafeLoader subclass)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
-        problem = getattr(exc, "problem", None) or str(exc)
-        raise ConfigError([f"{path}: {where}YAML syntax error: {problem}; check the indentation, "
-                           "colons and brackets there"], source=path) from None
+    """A YAML file, read with the limits of :mod:`ti_encircle.safe_yaml`."""
+    return read_yaml_file(path)
 
 
 _TOKEN = re.compile(r"([^.\[\]]+)|\[(\d+)\]")
@@ -688,14 +724,15 @@ def _apply_override(raw: dict, key: str, value: Any, text: str) -> str | None:
     """Set ``raw[a][b][i]... = value``; returns an error message or None."""
     tokens = [(m.group(1), m.group(2)) for m in _TOKEN.finditer(key)]
     if not _KEY.fullmatch(key):
-        return f"{key or '<empty>'}: bad override path in {text!r}; use a.b.c=value or a.b[2]=value"
+        return (f"{show(key, 40) if key else '<empty>'}: bad override path in {show(text, 50)}; use "
+                "a.b.c=value or a.b[2]=value")
     node: Any = raw
     for depth, (name, idx) in enumerate(tokens):
         last = depth == len(tokens) - 1
         here = _path([n if n is not None else int(i) for n, i in tokens[: depth + 1]])
         if name is not None:
             if not isinstance(node, dict):
-                return f"{here}: override {text!r} sets a key inside a {type(node).__name__}"
+                return f"{here}: override {show(text, 50)} sets a key inside a {type(node).__name__}"
             if last:
                 node[name] = copy.deepcopy(value)  # later overrides must not edit the caller's value
             else:
@@ -703,7 +740,7 @@ def _apply_override(raw: dict, key: str, value: Any, text: str) -> str | None:
         else:
             i = int(idx)
             if not isinstance(node, list) or i >= len(node):
-                return f"{here}: override {text!r}: no such list entry"
+                return f"{here}: override {show(text, 50)}: no such list entry"
             if last:
                 node[i] = copy.deepcopy(value)
             else:
@@ -714,19 +751,21 @@ def _apply_override(raw: dict, key: str, value: Any, text: str) -> str | None:
 def _parse_overrides(overrides) -> tuple[list[tuple[str, Any, str]], list[str]]:
     items, errs = [], []
     if isinstance(overrides, Mapping):
-        return [(k, v, f"{k}={v!r}") for k, v in overrides.items()], errs
+        check_structure(dict(overrides), "overrides")
+        return [(k, v, f"{k}={show(v, 40)}") for k, v in overrides.items()], errs
     if isinstance(overrides, str):
         overrides = [overrides]
     for text in overrides:
         key, eq, val = str(text).partition("=")
         if not eq:
-            errs.append(f"{key.strip() or '<override>'}: override {text!r} has no '='; use "
+            errs.append(f"{key.strip()[:40] or '<override>'}: override {show(text, 50)} has no '='; use "
                         "a.b.c=value")
             continue
+        where = f"{key.strip()}: override {show(text, 50)}"
         try:
-            items.append((key.strip(), yaml.safe_load(val) if val.strip() else None, text))
-        except yaml.YAMLError as exc:
-            errs.append(f"{key.strip()}: override {text!r}: the value is not valid YAML ({exc})")
+            items.append((key.strip(), load_yaml_text(val, where) if val.strip() else None, text))
+        except ConfigError as exc:
+            errs += exc.errors
     return items, errs
 
 
@@ -754,6 +793,7 @@ def load_config(source: str | os.PathLike | Mapping[str, Any],
         With every problem found, each ``"yaml.path: message"``.
     """
     if isinstance(source, Mapping):
+        check_structure(source, "<dict>")
         src, raw = "<dict>", copy.deepcopy(dict(source))
     else:
         src = os.fspath(source)
@@ -783,11 +823,14 @@ def load_config(source: str | os.PathLike | Mapping[str, Any],
             cls = _models_in(info.annotation)[0]
             sections[name] = cls.model_validate(raw[name]) if name in raw else info.get_default(
                 call_default_factory=True)
-    errs += _cross_checks(sections)
+    mem = _memory_check(sections)
+    errs += _cross_checks(sections, build=mem is None)
+    if mem is not None:
+        errs.append(mem)
     if items:  # say which errors an override caused
         keys = {_path([m.group(1) or int(m.group(2)) for m in _TOKEN.finditer(k)]): t
                 for k, _, t in items}
-        errs = [next((f"{e} (from override {t!r})" for k, t in keys.items()
+        errs = [next((f"{e} (from override {show(t, 50)})" for k, t in keys.items()
                       if "override" not in e and (e.startswith(k + ":") or e.startswith(k + ".") or e.startswith(k + "["))),
                      e) for e in errs]
     if errs:

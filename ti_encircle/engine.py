@@ -289,26 +289,47 @@ class Engine:
 
 
 def first_bad_entry(state: np.ndarray, target: np.ndarray) -> str:
-    """Where a state is first non-finite (or beyond ``kernels.OVERFLOW``), agent by agent.
+    """Where a state first left the finite range (non-finite or beyond ``kernels.OVERFLOW``).
+
+    The kernels test each agent's sum of written values against ``kernels.OVERFLOW``, so an agent
+    may fail with every entry finite; then its largest entry is named.
 
     Parameters
     ----------
     state : ndarray, shape (N, 20)
     target : ndarray, shape (6,)
+
+    Returns
+    -------
+    str
+        ``"follower 3, target-observer phi_v[x] = 3.96e+300"`` and what was wrong with it.
     """
     def bad(a):
         return ~(np.abs(a) <= K.OVERFLOW)
 
+    def who(i):
+        return "leader" if i == 0 else f"follower {i}"
+
+    def what(v):
+        v = float(v)
+        return "non-finite" if not np.isfinite(v) else f"past the overflow guard |x| <= {K.OVERFLOW:g}"
+
     rows, cols = np.nonzero(bad(state))
     if rows.size:
         i, c = int(rows[0]), int(cols[0])
-        who = "leader" if i == 0 else f"follower {i}"
-        return f"{who} {STATE_COLUMNS[c]} = {state[i, c]!r}"
+        return f"{who(i)}, {STATE_COLUMNS[c]} = {float(state[i, c]):.4g} ({what(state[i, c])})"
     (cols,) = np.nonzero(bad(target))
     if cols.size:
         c = int(cols[0])
-        return f"target {('p', 'v', 'a')[c // 2]}[{'xy'[c % 2]}] = {target[c]!r}"
-    return "a sum of state entries overflowed"  # pragma: no cover - every entry was finite
+        return (f"target {('p', 'v', 'a')[c // 2]}[{'xy'[c % 2]}] = {float(target[c]):.4g} "
+                f"({what(target[c])})")
+    with np.errstate(over="ignore", invalid="ignore"):
+        sums = np.abs(state).sum(axis=1)
+    over = np.nonzero(bad(sums))[0]
+    i = int(over[0]) if over.size else int(np.argmax(np.abs(state).max(axis=1)))
+    c = int(np.argmax(np.abs(state[i])))
+    return (f"{who(i)}: its values sum past the overflow guard {K.OVERFLOW:g} (largest "
+            f"{STATE_COLUMNS[c]} = {float(state[i, c]):.4g})")
 
 
 def _raise_on_failure(pb: Problem, buf: _Buffers, final: list[int]) -> None:
@@ -333,7 +354,8 @@ def _raise_on_failure(pb: Problem, buf: _Buffers, final: list[int]) -> None:
         where = first_bad_entry(*buf.member_state(b, 1 - final[b]))
         sub = int(stats[b, K.ST_FAIL_SUB])
         raise SimulationError(
-            f"non-finite state at t = {t:.6g} s (step {k}, sub-step {sub}){member}: {where}. "
+            f"{'non-finite state' if '(non-finite)' in where else 'state out of range'} at "
+            f"t = {t:.6g} s (step {k}, sub-step {sub}){member}: {where}. "
             "The explicit scheme became unstable; use a smaller integration.dt or "
             "integration.substep_limit, or smaller gains or initial errors."
         )

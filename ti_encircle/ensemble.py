@@ -210,8 +210,10 @@ class EnsembleResult:
         import io
 
         from . import plotting
+        from .outpaths import check_output_dir
+        from .results import OUTPUT_FILES
 
-        out = Path(out_dir)
+        out = check_output_dir(out_dir, "save(out_dir)", OUTPUT_FILES)
         out.mkdir(parents=True, exist_ok=True)
         buf = io.BytesIO()
         np.savez_compressed(buf, t=self.t, target=self.target, agents=self.agents, u=self.u, s=self.s,

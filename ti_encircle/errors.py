@@ -37,3 +37,7 @@ class ConfigError(TiEncircleError, ValueError):
 
 class SimulationError(TiEncircleError, RuntimeError):
     """A run that cannot go on, e.g. a state that became non-finite."""
+
+
+class OutputError(TiEncircleError, ValueError):
+    """An output path that cannot be written (a file where a directory is needed, no permission)."""

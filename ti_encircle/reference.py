@@ -441,11 +441,11 @@ def _check_finite(
     when = f"t = {k * dt:.9g} s (outer step {k}, sub-step {j} of {n})"
     if bad_x.size:
         row, col = (int(v) for v in bad_x[0])
-        what = f"{_agent_name(row)}, {STATE_COLUMNS[col]} = {x[row, col]}"
+        what = f"{_agent_name(row)}, {STATE_COLUMNS[col]} = {float(x[row, col]):.4g}"
         more = len(bad_x) + len(bad_t) - 1
     else:
         col = int(bad_t[0])
-        what = f"target, {_TARGET_COLUMNS[col]} = {target[col]}"
+        what = f"target, {_TARGET_COLUMNS[col]} = {float(target[col]):.4g}"
         more = len(bad_t) - 1
     also = f" ({more} more non-finite entries)" if more > 0 else ""
     if scheme == "explicit":
@@ -468,7 +468,7 @@ def _substeps(rho: float, k: int, problem: Problem) -> int:
     q = dt * rho / c
     if math.isfinite(q) and q <= nmax:
         return max(1, math.ceil(q))
-    need = f"{math.ceil(q)}" if math.isfinite(q) else "an unbounded number of"
+    need = f"about {q:.3g}" if math.isfinite(q) else "an unbounded number of"
     raise SimulationError(
         f"sub-step rule at t = {k * dt:.9g} s (outer step {k}): {need} sub-steps needed "
         f"(stiffness rho = {rho:.6g} 1/s, dt = {dt:g} s, substep_limit = {c:g}) but "

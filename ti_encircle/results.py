@@ -16,6 +16,8 @@ from . import __version__, metrics
 
 #: File names :meth:`SimulationResult.save` writes, figures included.
 FIGURE_NAMES = ("trajectories", "target_observer_errors", "leader_observer_errors", "formation_errors")
+#: Every file name a run may write in its output directory.
+OUTPUT_FILES = ("timeseries.npz", "summary.json", *(f"{n}.png" for n in FIGURE_NAMES))
 
 
 def _atomic_write_bytes(path: Path, data: bytes) -> None:
@@ -247,8 +249,9 @@ class SimulationResult:
         previous files whole. Returns the written paths by name.
         """
         from . import plotting
+        from .outpaths import check_output_dir
 
-        out = Path(out_dir)
+        out = check_output_dir(out_dir, "save(out_dir)", OUTPUT_FILES)
         out.mkdir(parents=True, exist_ok=True)
         written: dict[str, Path] = {}
         fd, tmp = tempfile.mkstemp(dir=out, prefix=".timeseries.", suffix=".npz")

@@ -14,23 +14,6 @@ from .problem import build_problem, fixed_time_bounds
 from .results import SimulationResult
 from .topology import build_topology
 
-#: Largest recording a run may allocate before it is refused (bytes).
-MAX_RECORD_BYTES = 8 * 2**30
-
-
-def _check_record_size(problem) -> None:
-    n_rec = len(problem.record_steps)
-    per_sample = problem.batch * (problem.n_agents * 10 + problem.n_followers * 2 + 6) * 8
-    need = n_rec * per_sample
-    if need > MAX_RECORD_BYTES:
-        suggest = int(problem.record_steps[1] * need / MAX_RECORD_BYTES) + 1 if n_rec > 1 else 1
-        raise ConfigError([
-            f"integration.record_interval: recording {problem.n_agents} agents at {n_rec} samples "
-            f"needs {need / 2**30:.1f} GiB (limit {MAX_RECORD_BYTES / 2**30:.0f} GiB); "
-            f"use a record_interval of at least {suggest} steps or a shorter t_final"
-        ])
-
-
 def simulate(
     config: ScenarioConfig | str | os.PathLike | Mapping[str, Any],
     overrides: Sequence[str] | Mapping[str, Any] = (),
@@ -83,7 +66,6 @@ def simulate(
         from .ensemble import batch_problem
 
         problem = batch_problem(problem, cfg.ensemble)
-    _check_record_size(problem)
     t1, t2 = fixed_time_bounds(cfg, topology)
 
     bar = None

@@ -188,10 +188,12 @@ def _canonical(obj) -> bytes:
 def case_key(cfg: ScenarioConfig) -> str:
     """Hash of a resolved configuration: SHA-256 of ``to_dict()`` as canonical JSON (16 hex).
 
-    The ``output`` section is left out: it says where ``ti-encircle run`` writes, not what runs.
+    The ``output`` and ``limits`` sections are left out: they say where ``ti-encircle run`` writes
+    and how much memory it may plan, not what runs.
     """
     d = cfg.to_dict()
     d.pop("output", None)
+    d.pop("limits", None)
     return hashlib.sha256(_canonical(d)).hexdigest()[:16]
 
 
@@ -328,13 +330,14 @@ def _read_json(path: Path):
         return None
 
 
-def _prepare_dir(out: Path, key: str, force: bool) -> list[dict]:
-    """Check ``out`` for the experiment ``key``; return the finished rows to keep.
+def _prepare_dir(out: Path, key: str, force: bool) -> tuple[list, dict | None, list[str]]:
+    """Check ``out`` for the experiment ``key``; return the rows found, their digests and warnings
+    (see :mod:`ti_encircle.sweep_trust`; the rows are checked by the caller).
 
     Raises ConfigError where ``out`` holds another experiment or other files and not ``force``.
     """
     if not out.exists():
-        return []
+        return [], None, []
     if not out.is_dir():
         raise ConfigError([f"--out: {out} exists and is not a directory"])
     entries = [p for p in out.iterdir() if not p.name.startswith(".")]
@@ -347,9 +350,9 @@ def _prepare_dir(out: Path, key: str, force: bool) -> list[dict]:
         for p in out.iterdir():  # temporary files an interrupted write left behind
             if p.name.startswith(".") and p.name.endswith(".tmp") and p.is_file():
                 p.unlink()
-        return []
+        return [], None, []
     if not entries:
-        return []
+        return [], None, []
     if not isinstance(manifest, dict) or "experiment_key" not in manifest:
         raise ConfigError([f"--out: {out} is not empty and holds no sweep manifest ({MANIFEST}); "
                            "choose another directory, or add --force to write there (only the "
@@ -359,17 +362,20 @@ def _prepare_dir(out: Path, key: str, force: bool) -> list[dict]:
                            f"({manifest.get('experiment_file', '?')}, key "
                            f"{manifest['experiment_key']}; this one is {key}); choose another "
                            "directory, or add --force to discard those results and start over"])
-    data = _read_json(out / RESULTS_JSON) if (out / RESULTS_JSON).exists() else None
-    rows = data.get("rows", []) if isinstance(data, dict) else []
-    return [r for r in rows if isinstance(r, dict)]
+    from .sweep_trust import read_results
+
+    return read_results(out / RESULTS_JSON, manifest_found=True)
 
 
 def _persist(out: Path, key: str, rows: list[dict]) -> None:
     from .results import _atomic_write_bytes, write_json
 
     rows = sorted(rows, key=lambda r: r["case_index"])
+    from .sweep_trust import row_digests
+
     write_json(out / RESULTS_JSON, {"experiment_key": key, "n_rows": len(rows),
-                                    "columns": _columns(rows), "rows": rows})
+                                    "columns": _columns(rows), "rows": rows,
+                                    "row_digests": row_digests(rows)})
     _atomic_write_bytes(out / RESULTS_CSV, csv_text(rows).encode())
 
 
@@ -399,8 +405,8 @@ def run_sweep(exp: Experiment, exp_path, cases: Sequence[SweepCase], out_dir: st
     Returns
     -------
     dict
-        ``rows`` (every row, in case order), ``ran`` and ``skipped`` (counts), ``failed`` (labels)
-        and ``written`` (paths).
+        ``rows`` (every row, in case order), ``ran`` and ``skipped`` (counts), ``failed`` (labels),
+        ``written`` (paths) and ``warnings`` (rows of ``results.json`` not trusted, rerun).
 
     Raises
     ------
@@ -417,9 +423,15 @@ def run_sweep(exp: Experiment, exp_path, cases: Sequence[SweepCase], out_dir: st
     out = Path(out_dir)
     swept = _swept_keys(exp)
     key = experiment_key(cases)
-    kept = _prepare_dir(out, key, force)
+    found, digests, warns = _prepare_dir(out, key, force)
     known = {c.key: c for c in cases}
-    by_key = {r.get("case_key"): r for r in kept if r.get("case_key") in known}
+    from .sweep_trust import trusted_rows
+
+    kept, untrusted = trusted_rows(found, digests, known, swept)
+    warns = warns + untrusted
+    for w in warns:  # said even with --quiet: results are being discarded
+        print(f"ti-encircle sweep: warning: {w}", file=sys.stderr)
+    by_key = {r["case_key"]: r for r in kept}
     # a case is finished when it has an ok row; failed rows are kept until the case reruns
     done = {k for k, r in by_key.items() if r.get("status") == "ok"}
     for k, r in by_key.items():
@@ -468,7 +480,7 @@ def run_sweep(exp: Experiment, exp_path, cases: Sequence[SweepCase], out_dir: st
 
         written += save_figures(sweep_figures(rows, swept), out)
     return {"rows": rows, "ran": len(todo), "skipped": len(cases) - len(todo), "failed": failed,
-            "written": written}
+            "written": written, "warnings": warns}
 
 
 def markdown_table(rows: Sequence[Mapping], swept: Sequence[str]) -> str:
@@ -701,7 +713,8 @@ def run_sweep_cli(args) -> int:
         result = run_sweep(exp, args.experiment, cases, out, force=args.force, quiet=args.quiet,
                            figures=not args.no_figures)
     except KeyboardInterrupt:
-        done = _read_json(out / RESULTS_JSON) or {}
+        done = _read_json(out / RESULTS_JSON)
+        done = done if isinstance(done, dict) else {}
         print(f"ti-encircle sweep: interrupted; {done.get('n_rows', 0)} of {len(cases)} cases are "
               f"saved in {out}/; run the same command again to resume", file=sys.stderr)
         return 130

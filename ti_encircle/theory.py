@@ -104,7 +104,8 @@ def fixed_time_bound(lambda_min_h: float, n_agents: int, gains_a, gains_b) -> fl
     a = _levels(gains_a, "gains_a")
     b = _levels(gains_b, "gains_b")
     scale = math.pi * n_agents**0.25 / (2.0 * lambda_min_h)
-    return float(sum(scale / math.sqrt(a[l].min() * b[l].min()) for l in range(3)))
+    # sqrt of each gain apart: the product of two tiny gains (1e-200 each) underflows to 0
+    return float(sum(scale / (math.sqrt(a[l].min()) * math.sqrt(b[l].min())) for l in range(3)))
 
 
 def t1_max(lambda_min_h: float, n_agents: int, alpha, beta) -> float:
