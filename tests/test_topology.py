@@ -123,7 +123,8 @@ def test_sparse_matches_dense_above_threshold():
 
 def test_large_graphs_build():
     """100,000-follower graphs build from edge arrays (speed is the bench's business, not a test's)."""
-    base = dict(leader={"p0": [0, 0]}, followers={"count": 100_000, "init": {"distribution": "normal"}})
+    base = dict(leader={"p0": [0, 0]}, followers={"count": 100_000, "init": {"distribution": "normal"}},
+                integration={"record_interval": 30_000})  # 3,001 samples would need 34 GiB
     for kind in ("ring", "random_geometric"):
         cfg = load_config({**base, "topology": {"kind": kind}})
         t = topo.build_topology(cfg)

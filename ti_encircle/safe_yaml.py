@@ -158,8 +158,9 @@ def load_yaml_text(text: str, where: str) -> Any:
     ConfigError
         Bad syntax, a duplicate key, too deep, an alias bomb; the message names ``where``.
     """
-    loader = _Loader(text)
+    loader = None
     try:
+        loader = _Loader(text)  # its reader refuses control characters at once
         try:
             node = loader.get_single_node()
         except _TooDeep as exc:
@@ -182,12 +183,16 @@ def load_yaml_text(text: str, where: str) -> Any:
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         at = f"{_mark(mark)}: " if mark else ""
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        problem = getattr(exc, "problem", None) or getattr(exc, "reason", None) or str(exc).splitlines()[0]
+        if isinstance(exc, yaml.reader.ReaderError):
+            at = f"character {exc.position + 1}: "
+            problem = f"{problem} (#x{exc.character:04x})" if isinstance(exc.character, int) else problem
         hint = ("" if "duplicate key" in problem else
                 "; check the indentation, colons and brackets there")
         raise ConfigError([f"{where}: {at}YAML syntax error: {problem}{hint}"], source=where) from None
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
 
 
 def read_yaml_file(path: str | os.PathLike) -> Any:

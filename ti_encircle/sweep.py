@@ -424,6 +424,9 @@ def run_sweep(exp: Experiment, exp_path, cases: Sequence[SweepCase], out_dir: st
     swept = _swept_keys(exp)
     key = experiment_key(cases)
     found, digests, warns = _prepare_dir(out, key, force)
+    from .outpaths import check_output_dir
+
+    check_output_dir(out, "--out")  # a path below a file, no permission: before any run
     known = {c.key: c for c in cases}
     from .sweep_trust import trusted_rows
 
