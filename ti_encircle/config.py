@@ -380,7 +380,7 @@ class _GridParams(_Model):
 
 
 class _ErdosRenyiParams(_Model):
-    p: Optional[Annotated[Num, Field(gt=0, le=1)]] = None
+    p: Optional[Annotated[Num, Field(ge=1e-15, le=1)]] = None  # below, 1 - p rounds to 1
     seed: NonNegInt = 0
 
 
@@ -543,7 +543,10 @@ def _check_followers(f: FollowersConfig) -> list[str]:
         ini, given = f.init, f.init.model_fields_set
         for i, (lo, hi) in enumerate(ini.box):
             if not lo < hi:
-                errs.append(f"followers.init.box[{i}]: needs min < max, got [{lo}, {hi}]")
+                errs.append(f"followers.init.box[{i}]: needs min < max, got [{lo:g}, {hi:g}]")
+            elif not math.isfinite(hi - lo):
+                errs.append(f"followers.init.box[{i}]: the width max - min of [{lo:g}, {hi:g}] "
+                            "overflows; use a box within about +-1e307 m")
         if ini.distribution == "uniform_box" and given & {"radius", "center"}:
             errs.append("followers.init: radius/center are not used by distribution uniform_box "
                         "(it uses box); remove them")

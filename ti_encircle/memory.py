@@ -197,8 +197,9 @@ def estimate_memory(n_followers: float, kind: str, params=None, edges=None, *, n
     records = RECORD_FACTOR * b * n_rec * (6.0 + 10.0 * n + 2.0 * m) * 8.0
     process = PROCESS_BYTES + (TAICHI_BYTES if backend == "taichi" else 0)
     parts = {"process": float(process), "graph": graph, "state": state, "records": records}
-    keys = {"graph": "topology.kind" if kind in ("complete", "erdos_renyi", "random_geometric")
-            and n_edges > 10 * m else "followers.count",
+    dense = n_edges > 10 * m
+    keys = {"graph": "topology.kind" if dense and kind == "complete" else
+            "topology.params" if dense and params else "followers.count",
             "state": "ensemble.size" if b > 1 else "followers.count",
             "records": "ensemble.size" if b > 1 and records / b < 2**30 else
             "integration.record_interval",

@@ -183,7 +183,15 @@ def fixed_time_bounds(cfg, topology) -> tuple[float, float]:
     g = observer_gains(cfg)
     n = cfg.followers.count + 1
     lam = topology.lambda_min_h
-    return t1_max(lam, n, g["alpha"], g["beta"]), t2_max(lam, n, g["gamma"], g["kappa"])
+    t1, t2 = t1_max(lam, n, g["alpha"], g["beta"]), t2_max(lam, n, g["gamma"], g["kappa"])
+    for name, keys, t in (("T1max (11)", "observers.target.alpha/beta", t1),
+                          ("T2max (17)", "observers.leader.gamma/kappa", t2)):
+        if not math.isfinite(t):  # gains so small (1e-320) that 1/sqrt(gain product) overflows
+            from .errors import ConfigError
+
+            raise ConfigError([f"{keys}: the fixed-time bound {name} overflows with these gains "
+                               f"(lambda_min(H) = {lam:.3g}); use gains of at least about 1e-150"])
+    return t1, t2
 
 
 def follower_positions(cfg) -> np.ndarray:
