@@ -359,3 +359,15 @@ def test_shown_values_are_bounded():
         big = [big] * 10
     assert len(show(big)) <= 60
     assert show(np.float64(2.5)) == "2.5"
+
+
+def test_absurd_numbers_of_cases_and_seeds(work, capsys, monkeypatch):
+    monkeypatch.chdir(work)
+    (work / "big.yaml").write_text(yaml.safe_dump({"base": {"config": "p.yaml"}, "axes": {
+        "controller.sigma": list(range(1, 1001)), "controller.l": list(range(1, 1001))}}))
+    before = _snapshot(work)
+    rc = main(["sweep", "big.yaml", "--out", "s"])
+    _assert_refused(rc, capsys.readouterr().err, ("axes: 1,000,000 cases", "at most 100,000"))
+    rc = main(["compare", "--seeds", "1000000000", "--out", "c"])
+    _assert_refused(rc, capsys.readouterr().err, ("--seeds", "at most 10,000"))
+    assert _snapshot(work) == before

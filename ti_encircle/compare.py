@@ -351,8 +351,8 @@ def build_runs(base: Mapping | str | None, specs: Sequence[TopologySpec], n_foll
 
             raw_base = read_yaml_file(source)
     errs: list[str] = []
-    if n_seeds < 1:
-        errs.append(f"--seeds: must be >= 1, got {n_seeds}")
+    if n_seeds < 1 or n_seeds > 10_000:
+        errs.append(f"--seeds: must be >= 1 and at most 10,000, got {n_seeds}")
     m = n_followers if n_followers is not None else _dig(raw_base, "followers.count")
     if not isinstance(m, int) or isinstance(m, bool) or m < 2:
         errs.append(f"--followers: need a whole number of followers >= 2, got {m!r}")

@@ -47,6 +47,7 @@ import hashlib
 import io
 import itertools
 import json
+import math
 import os
 import signal
 import sys
@@ -60,6 +61,7 @@ from pydantic import Field, ValidationError
 
 from .config import NonNegInt, ScenarioConfig, _Model, _translate
 from .errors import ConfigError, SimulationError
+from .messages import number
 
 __all__ = [
     "Experiment",
@@ -76,6 +78,8 @@ __all__ = [
 ]
 
 RESULTS_JSON = "results.json"
+#: Most cases of one experiment (axes product times seeds).
+MAX_CASES = 100_000
 RESULTS_CSV = "results.csv"
 RESULTS_MD = "results.md"
 MANIFEST = "sweep.json"
@@ -168,6 +172,11 @@ def load_experiment(path: str | os.PathLike) -> Experiment:
             errs.append(f"axes.{key}: empty list of values")
     if exp.cases is not None and not exp.cases:
         errs.append("cases: empty list; give at least one case")
+    n_cases = (math.prod(len(v) for v in exp.axes.values()) if exp.axes else len(exp.cases or []))
+    n_cases *= len(exp.repeat.seeds) if exp.repeat is not None else 1
+    if n_cases > MAX_CASES:  # each case is validated before the first runs
+        errs.append(f"{'axes' if exp.axes else 'cases'}: {f'{n_cases:,}' if n_cases < 10**15 else number(n_cases)} cases (with the seeds); "
+                    f"a sweep runs at most {MAX_CASES:,}: split it into several experiments")
     if exp.repeat is not None:
         seeds = exp.repeat.seeds
         if len(set(seeds)) != len(seeds):
