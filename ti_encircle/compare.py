@@ -732,6 +732,10 @@ def json_report(result: CompareResult) -> dict:
     }
 
 
+#: The files ``compare`` writes.
+COMPARE_FILES = ("compare.csv", "compare.json", "compare_observer_errors.png", "compare_settling.png")
+
+
 def write_outputs(result: CompareResult, out_dir: str | Path, figures: bool = True) -> list[Path]:
     """Write ``compare.csv``, ``compare.json`` and the two figures into ``out_dir`` (created).
 
@@ -740,7 +744,9 @@ def write_outputs(result: CompareResult, out_dir: str | Path, figures: bool = Tr
     from .plotting import save_figures
     from .results import _atomic_write_bytes, write_json
 
-    out = Path(out_dir)
+    from .outpaths import check_output_dir
+
+    out = check_output_dir(out_dir, "out_dir", COMPARE_FILES)
     out.mkdir(parents=True, exist_ok=True)
     _atomic_write_bytes(out / "compare.csv", csv_text(result).encode())
     written = [out / "compare.csv", write_json(out / "compare.json", json_report(result))]
@@ -818,8 +824,7 @@ def run_compare_cli(args) -> int:
     pinned = parse_pinned(args.pinned) if args.pinned is not None else None
     from .outpaths import check_output_dir
 
-    check_output_dir(args.out, "--out", ("compare.csv", "compare.json", "compare_observer_errors.png",
-                                         "compare_settling.png"))
+    check_output_dir(args.out, "--out", COMPARE_FILES)
     runs = build_runs(args.base, specs, args.followers, pinned, args.seeds, list(args.set or []))
     log = None if args.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
     result = run_compare(runs, log=log)
