@@ -1,7 +1,7 @@
 """Hostile input and absurd sizes: exit 2 with one clear line, no traceback, nothing written.
 
 Each case runs the command line; the cases that would once have eaten the machine run in a child
-process whose peak resident memory (``ru_maxrss``) is checked to stay well under 1 GB. The Python
+process whose peak resident memory (``VmHWM``, else ``ru_maxrss``) is checked to stay well under 1 GB. The Python
 API raises the project's own errors for the same inputs.
 """
 
@@ -32,13 +32,23 @@ INIT = ["--set", "followers.p0=null", "--set", "followers.init={distribution: un
 _DRIVER = """
 import contextlib, io, json, os, resource, sys
 from ti_encircle.cli import main
+
+def peak_kb():
+    # VmHWM: the peak of this process image; ru_maxrss would carry the parent's peak across exec
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1])
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 out = []
 for argv in json.loads(sys.argv[1]):
     err = io.StringIO()
     with contextlib.redirect_stderr(err):
         rc = main(argv)
-    out.append({"rc": rc, "err": err.getvalue(),
-                "maxrss_kb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss})
+    out.append({"rc": rc, "err": err.getvalue(), "maxrss_kb": peak_kb()})
 with open(os.environ["TI_HOSTILE_OUT"], "w") as fh:
     json.dump(out, fh)
 """

@@ -1,6 +1,6 @@
 """The memory estimate: within 2x of the measured peak, and a refusal before anything is built.
 
-Peaks are the ``ru_maxrss`` of a child process that validates (or runs) one configuration; the
+Peaks are the ``VmHWM`` (peak resident set) of a child process that validates (or runs) one configuration; the
 estimate is :func:`ti_encircle.memory.estimate_memory` of the same configuration.
 """
 
@@ -24,6 +24,17 @@ _CHILD = """
 import json, resource, sys
 from ti_encircle.config import load_config
 from ti_encircle.memory import limit_override
+
+def peak_kb():
+    # VmHWM: the peak of this process image; ru_maxrss would carry the parent's peak across exec
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1])
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 cfg, stage = json.loads(sys.argv[1]), sys.argv[2]
 rc = "ok"
 try:
@@ -34,7 +45,7 @@ try:
             simulate(c).summary
 except Exception as exc:  # reported, not raised: the parent asserts on it
     rc = f"{type(exc).__name__}: {exc}"
-print(json.dumps({"rc": rc, "maxrss_kb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}))
+print(json.dumps({"rc": rc, "maxrss_kb": peak_kb()}))
 """
 
 
