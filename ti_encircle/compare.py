@@ -33,7 +33,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from .errors import ConfigError
 from .topology import KINDS, RANDOM_KINDS, default_params
@@ -348,11 +347,12 @@ def build_runs(base: Mapping | str | None, specs: Sequence[TopologySpec], n_foll
         if isinstance(base, Mapping):
             raw_base = copy.deepcopy(dict(base))
         else:  # valid, so readable YAML without duplicate keys
-            with open(source, encoding="utf-8") as fh:
-                raw_base = yaml.safe_load(fh)
+            from .safe_yaml import read_yaml_file
+
+            raw_base = read_yaml_file(source)
     errs: list[str] = []
-    if n_seeds < 1:
-        errs.append(f"--seeds: must be >= 1, got {n_seeds}")
+    if n_seeds < 1 or n_seeds > 10_000:
+        errs.append(f"--seeds: must be >= 1 and at most 10,000, got {n_seeds}")
     m = n_followers if n_followers is not None else _dig(raw_base, "followers.count")
     if not isinstance(m, int) or isinstance(m, bool) or m < 2:
         errs.append(f"--followers: need a whole number of followers >= 2, got {m!r}")
@@ -752,6 +752,10 @@ def json_report(result: CompareResult) -> dict:
     }
 
 
+#: The files ``compare`` writes.
+COMPARE_FILES = ("compare.csv", "compare.json", "compare_observer_errors.png", "compare_settling.png")
+
+
 def write_outputs(result: CompareResult, out_dir: str | Path, figures: bool = True,
                   formats=("png",), dpi: float | None = None) -> list[Path]:
     """Write ``compare.csv``, ``compare.json`` and the two figures into ``out_dir`` (created).
@@ -763,7 +767,9 @@ def write_outputs(result: CompareResult, out_dir: str | Path, figures: bool = Tr
     from .plotting import save_figures
     from .results import _atomic_write_bytes, write_json
 
-    out = Path(out_dir)
+    from .outpaths import check_output_dir
+
+    out = check_output_dir(out_dir, "out_dir", COMPARE_FILES)
     out.mkdir(parents=True, exist_ok=True)
     _atomic_write_bytes(out / "compare.csv", csv_text(result).encode())
     written = [out / "compare.csv", write_json(out / "compare.json", json_report(result))]
@@ -846,6 +852,9 @@ def run_compare_cli(args) -> int:
     fig_opts = figure_options(args)
     specs = parse_topologies(args.topologies or [",".join(DEFAULT_TOPOLOGIES)])
     pinned = parse_pinned(args.pinned) if args.pinned is not None else None
+    from .outpaths import check_output_dir
+
+    check_output_dir(args.out, "--out", COMPARE_FILES)
     runs = build_runs(args.base, specs, args.followers, pinned, args.seeds, list(args.set or []))
     log = None if args.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
     result = run_compare(runs, log=log)
