@@ -1,7 +1,7 @@
 # A larger example: 200 followers on a random geometric graph, 8 followers pinned (evenly spaced).
 # Followers start uniformly in a 40 m x 40 m box; gains are uniform (1.0), not the paper's
-# alpha_i = i rule, which gives follower 200 a gain 200 times follower 1's (NOTES: "large swarms get
-# very large gains"). Observer states start 10 m (at most) from the truth. About 30 s of run time
+# alpha_i = i rule, which gives follower 200 a gain 200 times follower 1's (docs/model.md: "a large
+# swarm gets gains up to M"). Observer states start 10 m (at most) from the truth. About 30 s of run time
 # on a 2-core machine (the implicit observer sweeps).
 model:
   r: 5.6956
@@ -33,9 +33,9 @@ controller:
   sigma: 1.0
 integration:
   scheme: implicit          # at this size explicit Euler's chattering band would decide the
-                            # observers' accuracy, not the control law (NOTES.md "Numerics")
+                            # observers' accuracy, not the control law (docs/model.md, "The chattering band")
   dt: 1.0e-3
-  t_final: 30.0             # the leader observer settles only after about 11 s (NOTES.md)
+  t_final: 30.0             # the leader observer settles only after about 11 s (docs/model.md)
   record_interval: 20
 metrics:
   settle_tol: 1.0e-2

@@ -14,8 +14,12 @@ from pathlib import Path
 from .errors import TiEncircleError
 
 
-def _fmt_time(value: float | None) -> str:
-    return "never (above tolerance at the end)" if value is None else f"{value:.4g} s"
+def _fmt_time(value: float | None, dwell: float | None = None) -> str:
+    if value is not None:
+        return f"{value:.4g} s"
+    if dwell is None:
+        return "never (above tolerance at the end)"
+    return f"never (not below it for min_dwell = {dwell:.3g} s before t_final)"
 
 
 def format_summary(summary: dict, out_dir: Path | None = None, files=()) -> str:
@@ -25,17 +29,21 @@ def format_summary(summary: dict, out_dir: Path | None = None, files=()) -> str:
     st = summary["settling_time"]
     fin = summary["final"]
     wt = summary["wall_time"]
+    dwell = summary.get("min_dwell")
     lines = [
         f"{summary['n_followers']} followers + leader, topology {summary['topology']['kind']} "
         f"({summary['topology']['n_edges']} edges, pinned {summary['topology']['pinned'][:8]}"
         f"{'...' if len(summary['topology']['pinned']) > 8 else ''}), "
-        f"{integ['scheme']} scheme on {summary['backend']}, dt = {integ['dt']:g} s, "
+        f"{summary.get('scheme', integ['scheme'])} scheme on {summary['backend']}, dt = {integ['dt']:g} s, "
         f"{summary['n_steps']} steps to t = {summary['final_time']:g} s",
         f"  lambda_min(H) = {summary['lambda_min_H']:.4g}, lambda_max(H) = {summary['lambda_max_H']:.4g}",
-        f"  target observer (9) settled (< {summary['settle_tol']:g}) at {_fmt_time(st['target_observer'])}"
+        f"  target observer (9) settled (< {summary['settle_tol']:g}) at {_fmt_time(st['target_observer'], dwell)}"
         f"   bound T1max (11) = {summary['T1_max']:.4g} s",
-        f"  leader observer (16) settled (< {summary['settle_tol']:g}) at {_fmt_time(st['leader_observer'])}"
+        f"  leader observer (16) settled (< {summary['settle_tol']:g}) at {_fmt_time(st['leader_observer'], dwell)}"
         f"   bound T2max (17) = {summary['T2_max']:.4g} s",
+        *([f"  formation settled (distance < {summary['formation_tol']['distance_m']:g} m, slot "
+           f"< {summary['formation_tol']['angle_deg']:g} deg) at {_fmt_time(st['formation'], dwell)}"]
+          if "formation" in st else []),
         f"  final: distance error {fin['distance_error_max']:.3g} m, slot angle error "
         f"{fin['slot_angle_error_max_deg']:.3g} deg, leader angle {fin['leader_angle_deg']:.4f} deg, "
         f"velocity error {fin['velocity_error_max']:.3g} m/s, acceleration error "
@@ -46,6 +54,9 @@ def format_summary(summary: dict, out_dir: Path | None = None, files=()) -> str:
         f"sub-steps max {summary['substeps']['max']}",
         f"  wall time: compile {wt.get('compile_s', 0):.2f} s, run {wt.get('run_s', 0):.3f} s",
     ]
+    choice = summary.get("scheme_choice")
+    if choice is not None:
+        lines.insert(1, f"  scheme: {choice['scheme']} ({choice['reason']})")
     imp = summary.get("implicit")
     if imp:
         lines.insert(-1, f"  implicit observer solve: {imp['sweeps_mean']:.1f} sweeps per step on average, "
@@ -57,6 +68,10 @@ def format_summary(summary: dict, out_dir: Path | None = None, files=()) -> str:
             lines.insert(-1, f"  WARNING: {imp['unconverged_steps']} steps stopped at "
                              f"integration.implicit_max_sweeps before the tolerance (largest last change "
                              f"{imp['unconverged_max_change']:.3g}); raise implicit_max_sweeps or the tolerance")
+    if summary.get("unsettled"):
+        lines.insert(-1, f"  {summary['unsettled']}")
+    for w in summary.get("warnings", []):
+        lines.insert(-1, f"  WARNING: {w}")
     if out_dir is not None:
         lines.append(f"  wrote {out_dir}/: " + ", ".join(sorted(Path(f).name for f in files)))
     return "\n".join(lines)
@@ -82,11 +97,37 @@ def _cmd_run(args) -> int:
     return 0
 
 
+def _is_experiment(path: str) -> bool:
+    """Whether a YAML file is an experiment (``base`` plus ``axes`` or ``cases``), not a scenario."""
+    from .config import _read_yaml
+
+    try:
+        raw = _read_yaml(path)
+    except TiEncircleError:
+        return False  # load_config reports the problem
+    return isinstance(raw, dict) and "base" in raw and ("axes" in raw or "cases" in raw)
+
+
+def _cmd_validate_experiment(args) -> int:
+    from .sweep import build_cases, load_experiment
+
+    if args.set:
+        raise TiEncircleError(f"{args.config} is an experiment file (base plus axes or cases): --set "
+                              "does not apply to it; put overrides in its base.overrides")
+    exp = load_experiment(args.config)
+    cases = build_cases(exp, args.config)  # every case validated, all problems at once
+    print(f"{args.config}: an experiment file (base {exp.base.config}), not a scenario: all "
+          f"{len(cases)} cases valid; run them with ti-encircle sweep {args.config}")
+    return 0
+
+
 def _cmd_validate(args) -> int:
     from .config import load_config
     from .problem import fixed_time_bounds
     from .topology import build_topology
 
+    if _is_experiment(args.config):
+        return _cmd_validate_experiment(args)
     cfg = load_config(args.config, list(args.set or []))
     topo = build_topology(cfg)
     t1, t2 = fixed_time_bounds(cfg, topo)
@@ -136,8 +177,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.set_defaults(func=_cmd_run)
 
-    v = sub.add_parser("validate", help="check a scenario YAML without running it")
-    v.add_argument("config", help="scenario YAML file")
+    v = sub.add_parser("validate", help="check a scenario YAML (or every case of an experiment "
+                                        "YAML) without running it")
+    v.add_argument("config", help="scenario YAML file, or an experiment file for ti-encircle sweep")
     v.add_argument("--set", action="append", metavar="KEY=VALUE", help=set_help)
     v.set_defaults(func=_cmd_validate)
 

@@ -65,23 +65,37 @@ DEFAULT_TOPOLOGIES = ("ring", "path", "star", "complete", "grid", "watts_strogat
                       "barabasi_albert", "random_geometric")
 PIN_RULES = ("first", "evenly_spaced", "highest_degree")
 
-#: The paper scenario (``configs/paper.yaml``), except that the followers start from a seeded
-#: uniform layout in the box [-5, 5]^2 (the schema's default box) instead of the 4 explicit
-#: positions, so that M can vary. ``tests/test_compare.py`` checks it against the YAML.
+#: The paper scenario (``configs/paper.yaml``) with what a comparison of graphs needs changed
+#: (:data:`BASE_CHANGES`): followers in a seeded uniform box [-5, 5]^2 (so that M can vary),
+#: observers started off the truth (seeded, per follower; at the truth the followers would start
+#: in consensus and the graph would not matter), uniform observer gains with kappa above the
+#: leader's largest input r|u_0| (about 12.3 here), so that every graph's observers settle, and the
+#: implicit-scheme step and horizon of the recorded studies. ``tests/test_compare.py`` checks it
+#: against the YAML.
+BASE_CHANGES: dict[str, Any] = {
+    "followers.init": {"distribution": "uniform_box", "seed": 0},
+    "observers.target": {"alpha": 1.0, "beta": 1.0},
+    "observers.leader": {"gamma": 1.0, "kappa": 20.0, "printed_plus_r": False},
+    "observers.init": {"error": 5.0, "seed": 0},
+    "integration.dt": 1e-2,
+    "integration.t_final": 40.0,
+    "integration.record_interval": 5,
+}
 _PAPER_BASE: dict[str, Any] = {
     "model": {"r": 5.6956},
     "target": {"p0": [0.0, 0.0], "v0": [0.5, 0.2], "a0": [0.0, 0.0]},
     "leader": {"p0": [-3.0, 2.0], "v0": [0.0, 0.0], "a0": [0.0, 0.0]},
-    "followers": {"count": 4, "init": {"distribution": "uniform_box", "seed": 0},
+    "followers": {"count": 4, "init": BASE_CHANGES["followers.init"],
                   "v0": [0.0, 0.0], "a0": [0.0, 0.0]},
     "topology": {"kind": "ring", "pinned": [1]},
-    "observers": {"target": {"alpha": "paper", "beta": "paper"},
-                  "leader": {"gamma": "paper", "kappa": "paper", "printed_plus_r": False},
-                  "init": "zero"},
+    "observers": {"target": BASE_CHANGES["observers.target"],
+                  "leader": BASE_CHANGES["observers.leader"],
+                  "init": BASE_CHANGES["observers.init"]},
     "controller": {"l": 2.0, "theta0": math.pi / 5, "k1": 2.0, "k2": 3.0, "k3": 5.0, "sigma": 1.0},
-    "integration": {"scheme": "explicit", "backend": "taichi", "dt": 1e-4, "t_final": 30.0,
-                    "record_interval": 100},
-    "metrics": {"settle_tol": 1e-2},
+    "integration": {"scheme": "auto", "backend": "taichi", "dt": 1e-2, "t_final": 40.0,
+                    "record_interval": 5},
+    "metrics": {"settle_tol": 1e-2, "min_dwell": "auto", "formation_distance_tol": 0.05,
+                "formation_angle_tol_deg": 1.0},
     "output": {"dir": "out/compare"},
 }
 
@@ -95,7 +109,7 @@ _OWN_KEYS = {
 
 
 def paper_base() -> dict[str, Any]:
-    """The default base scenario (a fresh copy): the paper's values, followers in a seeded box."""
+    """The default base scenario (a fresh copy): the paper scenario with :data:`BASE_CHANGES`."""
     return copy.deepcopy(_PAPER_BASE)
 
 
@@ -417,6 +431,9 @@ def _row(run: CompareRun, res) -> dict:
         "T2_max": s["T2_max"],
         "settling_target_observer": st["target_observer"],
         "settling_leader_observer": st["leader_observer"],
+        "settling_formation": st.get("formation"),
+        "scheme": s["scheme"],
+        "unsettled": s.get("unsettled"),
         "distance_error_max": s["final"]["distance_error_max"],
         "slot_angle_error_max_deg": s["final"]["slot_angle_error_max_deg"],
         "min_inter_agent_distance": s["min_inter_agent_distance"],
@@ -437,13 +454,14 @@ METRICS = (
     ("T2_max", "T2max", ".4g"),
     ("settling_target_observer", "settle(9)", ".4g"),
     ("settling_leader_observer", "settle(16)", ".4g"),
+    ("settling_formation", "settle(f)", ".4g"),
     ("distance_error_max", "dist err", ".3g"),
     ("slot_angle_error_max_deg", "slot err", ".3g"),
     ("min_inter_agent_distance", "min dist", ".3g"),
     ("peak_abs_u", "peak |u|", ".4g"),
     ("run_s", "run s", ".3g"),
 )
-_NEVER_KEYS = ("settling_target_observer", "settling_leader_observer")
+_NEVER_KEYS = ("settling_target_observer", "settling_leader_observer", "settling_formation")
 
 
 def _stats(values: list) -> dict:
@@ -533,7 +551,8 @@ def run_compare(runs: list[CompareRun], log=None) -> CompareResult:
         "n_seeds": n_seeds,
         "topologies": [r.spec.label for r in runs if r.seed_index == 0],
         "pinned": cfg.to_dict()["topology"]["pinned"],
-        "scheme": integ.scheme,
+        # the scheme the runs used (integration.scheme: auto resolves per graph)
+        "scheme": "/".join(sorted({r.row["scheme"] for r in runs})),
         "backend": integ.backend,
         "dt": integ.dt,
         "t_final": integ.t_final,
@@ -587,8 +606,9 @@ def format_table(result: CompareResult) -> str:
     out = [title, line(headers), "  ".join("-" * w for w in widths)]
     out += [line(c) for c in body]
     out.append(f"sorted by settle(16), then settle(9), then lmin(H). settle(9)/settle(16): first time "
-               f"after which the target/leader observer error stays < {setup['settle_tol']:g} "
-               "(never: above it at t_final); T1max (11), T2max (17) as printed (N = all agents); "
+               f"after which the target/leader observer error stays < {setup['settle_tol']:g}; "
+               "settle(f): the formation's (distance and slot errors within metrics.formation_*_tol); "
+               "never: not below it for metrics.min_dwell before t_final; T1max (11), T2max (17) as printed (N = all agents); "
                "dist err (m), slot err (deg): final; min dist (m): closest approach of two agents; "
                "times in s.")
     return "\n".join(out)
@@ -597,7 +617,7 @@ def format_table(result: CompareResult) -> str:
 # ----------------------------------------------------------------------------- outputs
 CSV_COLUMNS = ("topology", "kind", "seed", "params", "follower_init_seed", "n_followers", "n_edges",
                "max_degree", "diameter", "n_pinned", "lambda_min_H", "lambda_max_H", "T1_max",
-               "T2_max", "settling_target_observer", "settling_leader_observer",
+               "T2_max", "settling_target_observer", "settling_leader_observer", "settling_formation",
                "distance_error_max", "slot_angle_error_max_deg", "min_inter_agent_distance",
                "peak_abs_u", "compile_s", "run_s")
 
@@ -767,10 +787,15 @@ def _defaults_text(m: int = 20) -> str:
         "  random_geometric: radius in the unit square (default 1.5 sqrt(2 ln M / (pi M)), at most 1.5), seed\n"
         f"  e.g. for M = {m}: {shown}\n"
         "  seed (random kinds, default 0) is the first of the --seeds K seeds.\n\n"
-        "example:\n"
-        "  ti-encircle compare --followers 20 --topologies ring,path,complete,watts_strogatz:k=6,p=0.2 \\\n"
-        "      --pinned first:1 --seeds 3 --set integration.scheme=implicit --set integration.dt=1e-3 \\\n"
-        "      --set integration.t_final=3 --out out/compare20"
+        "default scenario (without --base): the paper scenario (configs/paper.yaml) with the\n"
+        "  followers in a seeded uniform box [-5, 5]^2, the observers started off the truth\n"
+        "  (observers.init = {error: 5, seed: 0}: up to 5 m per follower, level and observer),\n"
+        "  uniform gains alpha = beta = gamma = 1 and kappa = 20 (above the leader's largest input\n"
+        "  r|u_0|, about 12.3, so every graph's leader observer settles), integration.scheme auto\n"
+        "  (the implicit scheme at this step), dt = 1e-2 s, t_final = 40 s, follower 1 pinned.\n\n"
+        "example (every graph settles; complete and Watts-Strogatz well before the ring):\n"
+        "  ti-encircle compare --followers 32 --topologies ring,complete,watts_strogatz --seeds 3 \\\n"
+        "      --out out/compare32"
     )
 
 
@@ -787,9 +812,7 @@ def add_compare_arguments(p) -> None:
         "compare.json and two figures to --out once every run has succeeded.", width=78)
     p.epilog = _defaults_text()
     p.add_argument("--base", metavar="CONFIG",
-                   help="base scenario YAML (default: the paper scenario, configs/paper.yaml, with the "
-                        "followers in a seeded uniform box [-5, 5]^2 instead of its 4 explicit "
-                        "positions); its topology kind and params are replaced, its pinning kept "
+                   help="base scenario YAML (default: the scenario described below); its topology kind and params are replaced, its pinning kept "
                         "unless --pinned is given, and explicit followers.p0 of another length than "
                         "M becomes the same seeded box")
     p.add_argument("--followers", type=int, metavar="M",

@@ -209,7 +209,7 @@ class LeaderObserverConfig(_Model):
 
     gamma: Gain = "paper"
     kappa: Gain = "paper"
-    printed_plus_r: bool = False  # NOTES.md erratum 2: the printed "+ r a^_i" of (16)
+    printed_plus_r: bool = False  # docs/model.md erratum 2: the printed "+ r a^_i" of (16)
 
 
 class ObserverInitError(_Model):
@@ -245,7 +245,9 @@ class IntegrationConfig(_Model):
     dt: PosFloat = 1e-4
     t_final: PosFloat = 30.0
     record_interval: PosInt = 100
-    scheme: Literal["explicit", "implicit"] = "explicit"
+    # auto: explicit Euler only where its estimated chattering band is well below
+    # metrics.settle_tol, else implicit (ti_encircle.scheme_choice; docs/model.md)
+    scheme: Literal["auto", "explicit", "implicit"] = "auto"
     backend: Literal["taichi", "numpy"] = "taichi"
     substep_limit: Annotated[Num, Field(gt=0, le=2)] = 0.5
     max_substeps: PosInt = 100000
@@ -257,7 +259,18 @@ class IntegrationConfig(_Model):
 
 
 class MetricsConfig(_Model):
+    """Tolerances of the settling times (docs/model.md, "Metrics")."""
+
     settle_tol: PosFloat = 1e-2
+    # a settling time counts only if the error then stays below its tolerance this long before
+    # t_final (s); auto: 10 % of t_final
+    min_dwell: Union[Literal["auto"], PosFloat] = "auto"
+    formation_distance_tol: PosFloat = 0.05  # m: max_i | |p_i - p_T| - l |
+    formation_angle_tol_deg: PosFloat = 1.0  # deg: max_i |slot angle error|
+
+    def dwell(self, t_final: float) -> float:
+        """The minimum dwell in seconds for a horizon ``t_final`` (s)."""
+        return 0.1 * float(t_final) if self.min_dwell == "auto" else float(self.min_dwell)
 
 
 class OutputConfig(_Model):
@@ -491,7 +504,9 @@ def _check_followers(f: FollowersConfig) -> list[str]:
                     "e.g. {distribution: uniform_box})")
     if f.p0 is not None and len(f.p0) != m:
         errs.append(f"followers.p0: {len(f.p0)} positions given for followers.count = {m}; "
-                    "give exactly one [x, y] per follower")
+                    "give exactly one [x, y] per follower, or a seeded layout instead: "
+                    "followers.p0=null plus followers.init, e.g. --set followers.p0=null --set "
+                    "'followers.init={distribution: uniform_disk, radius: 20, seed: 1}'")
     for name in ("v0", "a0"):
         v = getattr(f, name)
         if v and isinstance(v[0], list) and len(v) != m:
@@ -635,6 +650,11 @@ def _cross_checks(sec: dict[str, Any]) -> list[str]:
             errs += _check_topology(sec["topology"], m)
     if "integration" in sec:
         errs += _check_integration(sec["integration"])
+        mt = sec.get("metrics")
+        if mt is not None and mt.min_dwell != "auto" and mt.min_dwell >= sec["integration"].t_final:
+            errs.append(f"metrics.min_dwell: {mt.min_dwell:g} s is not shorter than integration.t_final"
+                        f" = {sec['integration'].t_final:g} s, so nothing could count as settled; "
+                        "use a shorter dwell (or auto: 10 % of t_final)")
     errs += _check_ensemble(sec.get("ensemble"))
     return errs
 

@@ -20,6 +20,7 @@ import numpy as np
 from . import kernels as K
 from . import kernels_implicit as KI
 from . import kernels_implicit_solve as KS
+from .compile_notice import compile_notice
 from .errors import ConfigError, SimulationError
 from .problem import NEWTON_AFTER, NEWTON_MAX, STATE_COLUMNS, Problem
 
@@ -154,7 +155,8 @@ class Engine:
         if name in _TI_STATE["compiled"]:
             return 0.0
         t0 = time.perf_counter()
-        launch_once()
+        with compile_notice("explicit" if name == "step" else name):  # a line on a terminal
+            launch_once()
         _TI_STATE["compiled"].add(name)
         return time.perf_counter() - t0
 

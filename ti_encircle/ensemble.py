@@ -107,6 +107,7 @@ class EnsembleResult:
     t1_max: float
     t2_max: float
     wall_time: dict
+    scheme_choice: object = None
 
     @property
     def size(self) -> int:
@@ -116,7 +117,8 @@ class EnsembleResult:
     def member_settling(self, which: str) -> list[float | None]:
         """Settling time (s) of every member for ``which`` = "target_observer" or "leader_observer"."""
         key = "last_exceed_target" if which == "target_observer" else "last_exceed_leader"
-        return [settling_from_last_exceed(int(v), self.problem.n_steps, self.problem.dt)
+        dwell = self.config.metrics.dwell(self.problem.n_steps * self.problem.dt)
+        return [settling_from_last_exceed(int(v), self.problem.n_steps, self.problem.dt, dwell)
                 for v in self.stats[key]]
 
     def member_final(self) -> list[dict]:
@@ -146,6 +148,9 @@ class EnsembleResult:
             "T1_max": float(self.t1_max),
             "T2_max": float(self.t2_max),
             "settle_tol": float(self.config.metrics.settle_tol),
+            "min_dwell": float(self.config.metrics.dwell(self.problem.n_steps * self.problem.dt)),
+            **({"scheme": self.scheme_choice.scheme, "scheme_choice": self.scheme_choice.to_dict(),
+                "warnings": list(self.scheme_choice.warnings)} if self.scheme_choice is not None else {}),
             "settling_time": {"target_observer": _stats_summary(st_t), "leader_observer": _stats_summary(st_l)},
             "fraction_converged": float(np.mean(converged)),
             "worst_final_distance_error": float(max(dist)),

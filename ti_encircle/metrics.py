@@ -9,7 +9,7 @@ Definition 2.1, equation (5):
     \\|p_i - p_T\\| \\to l, \\quad v_i - v_T \\to 0, \\quad a_i - a_T \\to 0, \\quad
     \\theta_i - \\theta_j - 2\\pi (i - j) / N \\to 0 .
 
-Notation (NOTES.md): agent 0 is the leader, agents 1..M the followers, N = M + 1. The leader's
+Notation (docs/model.md): agent 0 is the leader, agents 1..M the followers, N = M + 1. The leader's
 slot is at angle ``theta0`` about the target, (18); follower i's slot is the leader's offset rotated
 by ``2 pi i / N``, (19) with erratum 5, so agent i's slot angle is ``theta0 + 2 pi i / N``. The ring
 is fixed (it does not rotate) and moves with the target.
@@ -149,8 +149,8 @@ def formation_errors(target, agents, l: float, theta0: float) -> dict[str, np.nd
     }
 
 
-def settling_time(t, error, tol: float) -> float | None:
-    """First recorded time after which an error stays within a tolerance.
+def settling_time(t, error, tol: float, min_dwell: float = 0.0) -> float | None:
+    """First recorded time after which an error stays within a tolerance (for a minimum dwell).
 
     Parameters
     ----------
@@ -161,13 +161,17 @@ def settling_time(t, error, tol: float) -> float | None:
         A NaN counts as above the tolerance.
     tol : float
         Tolerance, in the units of ``error``; a sample is settled when its error is ``<= tol``.
+    min_dwell : float
+        The error must stay within ``tol`` at least this long before the last sample (s). With a
+        positive dwell, an error within ``tol`` only at the last sample is not settled.
 
     Returns
     -------
     float or None
         ``t[k + 1]`` where k is the last sample with error above ``tol``; ``t[0]`` if no sample
         is above ``tol``; ``None`` if the last sample is above ``tol`` (not settled within the
-        record). The resolution is that of the record, not of the integration step.
+        record) or if ``t[-1] - t[k + 1] < min_dwell`` (docs/model.md, "Metrics"). The
+        resolution is that of the record, not of the integration step.
     """
     t = np.asarray(t, dtype=np.float64)
     error = np.asarray(error, dtype=np.float64)
@@ -187,7 +191,10 @@ def settling_time(t, error, tol: float) -> float | None:
     last = int(np.flatnonzero(above)[-1])
     if last == t.size - 1:
         return None
-    return float(t[last + 1])
+    ts = float(t[last + 1])
+    if min_dwell > 0 and (last + 1 == t.size - 1 or t[-1] - ts < min_dwell * (1.0 - 1e-9)):
+        return None
+    return ts
 
 
 def _closest_pair_brute(pos: np.ndarray) -> tuple[float, int, int, int]:
@@ -235,7 +242,7 @@ def min_inter_agent_distance(agents) -> tuple[float, int, tuple[int, int]]:
     """Smallest distance between any two agents over all recorded samples.
 
     All pairs of agents count, the leader included. There is no collision avoidance in the
-    paper's control law (NOTES.md), so this is a diagnostic, not a property the law guarantees.
+    paper's control law (docs/model.md), so this is a diagnostic, not a property the law guarantees.
     Every recorded sample is examined (no subsampling in time); what happens between samples is
     not seen.
 

@@ -71,7 +71,7 @@ class Problem:
     record_steps : ndarray of int64, shape (R,)
         Outer steps at which the state is recorded: 0, rec, 2 rec, ... and always ``n_steps``.
     leader_r_sign : float
-        -1 for the corrected leader observer (16) (NOTES.md erratum 2), +1 for the printed ``+r``.
+        -1 for the corrected leader observer (16) (docs/model.md erratum 2), +1 for the printed ``+r``.
     substep_limit, max_substeps : float, int
         Sub-step rule: ``n_k = max(1, ceil(dt * rho / substep_limit))``, at most ``max_substeps``.
     settle_tol : float
@@ -179,7 +179,7 @@ def observer_gains(cfg) -> dict[str, np.ndarray]:
 
 
 def fixed_time_bounds(cfg, topology) -> tuple[float, float]:
-    """T1max (11) and T2max (17) of a configuration, s (N = all agents, NOTES.md erratum 4)."""
+    """T1max (11) and T2max (17) of a configuration, s (N = all agents, docs/model.md erratum 4)."""
     g = observer_gains(cfg)
     n = cfg.followers.count + 1
     lam = topology.lambda_min_h
@@ -222,13 +222,16 @@ def sor_omega(topology) -> float:
     return min(OMEGA_MAX, 2.0 / (1.0 + math.sqrt(max(0.0, 1.0 - rho * rho))))
 
 
-def build_problem(cfg, topology) -> Problem:
+def build_problem(cfg, topology, scheme: str | None = None) -> Problem:
     """Turn a validated configuration and its topology into a :class:`Problem` (B = 1).
 
     Parameters
     ----------
     cfg : ScenarioConfig
     topology : Topology
+    scheme : {"explicit", "implicit"}, optional
+        The scheme resolved by :func:`ti_encircle.scheme_choice.choose_scheme`; by default
+        ``integration.scheme``, with ``auto`` resolved here.
 
     Returns
     -------
@@ -237,6 +240,12 @@ def build_problem(cfg, topology) -> Problem:
     m = cfg.followers.count
     n = m + 1
     integ = cfg.integration
+    if scheme is None:
+        scheme = str(integ.scheme)
+        if scheme == "auto":
+            from .scheme_choice import choose_scheme
+
+            scheme = choose_scheme(cfg, topology).scheme
     n_steps = int(round(integ.t_final / integ.dt))
     rec = integ.record_interval
     record_steps = np.arange(0, n_steps + 1, rec, dtype=np.int64)
@@ -252,7 +261,7 @@ def build_problem(cfg, topology) -> Problem:
     params[0, :, K2] = _per_agent(ctl.k2, n)
     params[0, :, K3] = _per_agent(ctl.k3, n)
     params[0, :, SIGMA] = _per_agent(ctl.sigma, n)
-    ang = 2 * math.pi * np.arange(n) / n  # rotation of (19), NOTES.md erratum 5
+    ang = 2 * math.pi * np.arange(n) / n  # rotation of (19), docs/model.md erratum 5
     params[0, :, COS] = np.cos(ang)
     params[0, :, SIN] = np.sin(ang)
 
@@ -295,7 +304,7 @@ def build_problem(cfg, topology) -> Problem:
         target0=target0[None, :].copy(),
         l=float(ctl.l),
         theta0=float(ctl.theta0),
-        scheme=str(integ.scheme),
+        scheme=str(scheme),
         implicit_tol=float(getattr(integ, "implicit_tol", 1e-12)),
         implicit_max_sweeps=int(getattr(integ, "implicit_max_sweeps", 1000)),
         implicit_omega=sor_omega(topology) if getattr(integ, "implicit_omega", "auto") == "auto"

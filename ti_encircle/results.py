@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__, metrics
+from .settling import diagnose_unsettled, formation_settling, settling_from_last_exceed  # noqa: F401
 
 #: File names :meth:`SimulationResult.save` writes, figures included.
 FIGURE_NAMES = ("trajectories", "target_observer_errors", "leader_observer_errors", "formation_errors")
@@ -50,19 +51,6 @@ def package_versions() -> dict[str, str]:
         except md.PackageNotFoundError:  # pragma: no cover - all are dependencies
             out[name] = "not installed"
     return out
-
-
-def settling_from_last_exceed(last: int, n_steps: int, dt: float) -> float | None:
-    """Settling time (s) from the last outer step whose error exceeded the tolerance.
-
-    ``last = -1`` (never above): 0. ``last = n_steps`` (above at the end): None (never settled).
-    Otherwise ``(last + 1) * dt``: the first step after which the error stays below.
-    """
-    if last < 0:
-        return 0.0
-    if last >= n_steps:
-        return None
-    return (last + 1) * dt
 
 
 @dataclass
@@ -107,6 +95,8 @@ class SimulationResult:
     t1_max: float
     t2_max: float
     wall_time: dict = field(default_factory=dict)
+    #: the scheme used and why (:class:`ti_encircle.scheme_choice.SchemeChoice`)
+    scheme_choice: object = None
 
     @property
     def n_agents(self) -> int:
@@ -125,13 +115,31 @@ class SimulationResult:
         return metrics.formation_errors(self.target, self.agents, c.l, c.theta0)
 
     @property
+    def min_dwell(self) -> float:
+        """How long an error must stay below its tolerance before t_final to count as settled, s."""
+        return self.config.metrics.dwell(self.n_steps * self.dt)
+
+    @cached_property
     def settling_time(self) -> dict[str, float | None]:
-        """Observer settling times (s), exact to the step: ``target_observer``, ``leader_observer``."""
+        """Settling times (s; None: not settled for :attr:`min_dwell` before t_final).
+
+        ``target_observer`` and ``leader_observer`` exact to the step; ``formation`` (distance and
+        slot angle errors both within ``metrics.formation_*_tol``) to the record interval.
+        """
         st = self.stats
+        mt = self.config.metrics
+        dwell = self.min_dwell
         return {
-            "target_observer": settling_from_last_exceed(st["last_exceed_target"], self.n_steps, self.dt),
-            "leader_observer": settling_from_last_exceed(st["last_exceed_leader"], self.n_steps, self.dt),
+            "target_observer": settling_from_last_exceed(st["last_exceed_target"], self.n_steps, self.dt, dwell),
+            "leader_observer": settling_from_last_exceed(st["last_exceed_leader"], self.n_steps, self.dt, dwell),
+            "formation": formation_settling(self.t, self.formation, mt.formation_distance_tol,
+                                            mt.formation_angle_tol_deg, dwell),
         }
+
+    @property
+    def warnings(self) -> list[str]:
+        """Warnings about the run's numerics (an explicit run near its chattering band)."""
+        return list(self.scheme_choice.warnings) if self.scheme_choice is not None else []
 
     @cached_property
     def summary(self) -> dict:
@@ -143,7 +151,9 @@ class SimulationResult:
             "n_followers": self.n_followers,
             "n_agents": self.n_agents,
             "backend": self.config.integration.backend,
-            "scheme": self.config.integration.scheme,
+            "scheme": self.scheme_choice.scheme if self.scheme_choice is not None else self.config.integration.scheme,
+            **({"scheme_choice": self.scheme_choice.to_dict()} if self.scheme_choice is not None else {}),
+            "warnings": self.warnings,
             "topology": {
                 "kind": topo.kind,
                 "n_edges": int(topo.n_edges),
@@ -154,9 +164,13 @@ class SimulationResult:
             "lambda_max_H": float(topo.lambda_max_h),
             "T1_max": float(self.t1_max),
             "T2_max": float(self.t2_max),
-            "bounds_note": "T1_max (11) and T2_max (17) as printed, with N = all agents (NOTES.md erratum 4)",
+            "bounds_note": "T1_max (11) and T2_max (17) as printed, with N = all agents (docs/model.md erratum 4)",
             "settle_tol": float(self.config.metrics.settle_tol),
+            "min_dwell": float(self.min_dwell),
+            "formation_tol": {"distance_m": float(self.config.metrics.formation_distance_tol),
+                              "angle_deg": float(self.config.metrics.formation_angle_tol_deg)},
             "settling_time": self.settling_time,
+            "unsettled": diagnose_unsettled(self),
             "final": metrics.final_metrics(self.target, self.agents, c.l, c.theta0),
             # the observers' largest error at t_final (m): explicit Euler's chattering band shows here
             "final_observer_error": {

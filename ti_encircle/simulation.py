@@ -12,6 +12,7 @@ from .config import ScenarioConfig, load_config
 from .errors import ConfigError
 from .problem import build_problem, fixed_time_bounds
 from .results import SimulationResult
+from .scheme_choice import choose_scheme
 from .topology import build_topology
 
 #: Largest recording a run may allocate before it is refused (bytes).
@@ -75,7 +76,8 @@ def simulate(
     else:
         cfg = load_config(config, overrides)
     topology = build_topology(cfg)
-    problem = build_problem(cfg, topology)
+    choice = choose_scheme(cfg, topology)  # integration.scheme: auto resolved here
+    problem = build_problem(cfg, topology, scheme=choice.scheme)
     if cfg.ensemble is not None:
         if cfg.integration.backend == "numpy":
             raise ConfigError(["integration.backend: the numpy reference runs one member at a time; "
@@ -127,7 +129,7 @@ def simulate(
             config=cfg, topology=topology, problem=problem, t=raw["t"], target=raw["target"],
             agents=raw["agents"], u=raw["u"], s=raw["s"], target_obs_error=raw["target_obs_error"],
             leader_obs_error=raw["leader_obs_error"], final_state=raw["final_state"],
-            stats=raw["stats"], t1_max=t1, t2_max=t2, wall_time=wall)
+            stats=raw["stats"], t1_max=t1, t2_max=t2, wall_time=wall, scheme_choice=choice)
     return SimulationResult(
         config=cfg,
         topology=topology,
@@ -146,4 +148,5 @@ def simulate(
         t1_max=t1,
         t2_max=t2,
         wall_time=wall,
+        scheme_choice=choice,
     )
