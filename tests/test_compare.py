@@ -15,7 +15,7 @@ from ti_encircle.errors import ConfigError, SimulationError
 
 # Short, chattering-free runs (the implicit scheme). Uniform observer gains and observers started
 # with a random error of 5 m (so the followers disagree and the graph matters), and a leader
-# observer gain kappa that dominates the leader's input r*u0 (~11, NOTES.md), so that (16)
+# observer gain kappa that dominates the leader's input r*u0 (~11, docs/model.md), so that (16)
 # settles within the 3 s on every graph.
 SHORT = ["--set", "integration.scheme=implicit", "--set", "integration.dt=1e-3",
          "--set", "integration.t_final=3", "--set", "integration.record_interval=10"]

@@ -11,7 +11,7 @@ from ti_encircle.config import ScenarioConfig, load_config, validate_config
 from ti_encircle.errors import ConfigError
 from ti_encircle.topology import build_topology
 
-# The paper scenario of NOTES.md: ring 1-2-3-4-1, follower 1 pinned.
+# The paper scenario of docs/model.md: ring 1-2-3-4-1, follower 1 pinned.
 PAPER = {
     "target": {"p0": [0.0, 0.0], "v0": [0.5, 0.2]},
     "leader": {"p0": [-3.0, 2.0]},

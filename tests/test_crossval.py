@@ -50,7 +50,8 @@ def test_paper_scenario_agrees(configs_dir):
     import yaml
 
     cfg = yaml.safe_load((configs_dir / "paper.yaml").read_text())
-    cfg["integration"]["t_final"] = 3.0
+    # explicit Euler at dt = 1e-4 (paper.yaml's scheme: auto picks the implicit scheme at 1e-3)
+    cfg["integration"].update(t_final=3.0, scheme="explicit", dt=1e-4, record_interval=100)
     ti_res, _ = assert_backends_agree(cfg)
     assert ti_res.settling_time["target_observer"] == pytest.approx(0.4548, abs=1e-3)
 
@@ -71,7 +72,7 @@ def random_case(kind: str, m: int, error: float, seed: int) -> dict:
         "observers": {"init": {"error": error, "seed": seed + 1},
                       "target": {"alpha": gains, "beta": gains}, "leader": {"gamma": gains, "kappa": gains}},
         "controller": {"l": max(2.0, m / 10)},
-        "integration": {"dt": 1e-3, "t_final": 2.0, "record_interval": 40},
+        "integration": {"scheme": "explicit", "dt": 1e-3, "t_final": 2.0, "record_interval": 40},
     }
 
 

@@ -21,6 +21,10 @@ def swarm(m: int, scheme: str, dt: float, t_final: float, pinned, gains=1.0, rec
     }
 
 
+#: configs/paper.yaml runs the implicit scheme at dt = 1e-3 (scheme: auto); explicit Euler at 1e-4
+EXPLICIT_1E4 = ("integration.scheme=explicit", "integration.dt=1e-4", "integration.record_interval=100")
+
+
 @pytest.fixture(scope="module")
 def paper_implicit(paper_runs):
     return paper_runs("paper.yaml", "integration.scheme=implicit", "integration.dt=1e-3",
@@ -28,7 +32,7 @@ def paper_implicit(paper_runs):
 
 
 def test_paper_implicit_has_no_chattering_band(paper_implicit, paper_runs):
-    explicit = paper_runs("paper.yaml")  # dt = 1e-4
+    explicit = paper_runs("paper.yaml", *EXPLICIT_1E4)  # explicit Euler at dt = 1e-4
     imp = paper_implicit
     assert imp.stats["unconverged_steps"] == 0 and imp.stats["sweeps_max"] < 1000
     assert imp.target_obs_error[-1].max() < 1e-9
@@ -38,7 +42,8 @@ def test_paper_implicit_has_no_chattering_band(paper_implicit, paper_runs):
 
 
 def test_paper_implicit_matches_fine_explicit_settling(paper_implicit, paper_runs):
-    fine = paper_runs("paper.yaml", "integration.dt=1e-5", "integration.record_interval=1000")
+    fine = paper_runs("paper.yaml", "integration.scheme=explicit", "integration.dt=1e-5",
+                      "integration.record_interval=1000")
     for which in ("target_observer", "leader_observer"):
         a, b = paper_implicit.settling_time[which], fine.settling_time[which]
         assert a == pytest.approx(b, rel=0.03), which
@@ -66,7 +71,7 @@ def test_ring_of_100_implicit_converges_and_fine_explicit_agrees():
 @pytest.mark.parametrize("m", [4, 100, 500])
 def test_implicit_error_does_not_grow_with_m(m):
     """At fixed dt the implicit scheme's error after convergence is at rounding for every M
-    (the explicit band, in contrast, grows with the graph: NOTES.md)."""
+    (the explicit band, in contrast, grows with the graph: docs/model.md)."""
     res = simulate(swarm(m, "implicit", 1e-2, 2.0, {"evenly_spaced": max(1, m // 25)}))
     assert res.stats["unconverged_steps"] == 0
     assert res.target_obs_error[-1].max() < 1e-9

@@ -1,4 +1,4 @@
-"""The paper scenario (section 5 of the paper, completed by NOTES.md) reproduces the paper's claims."""
+"""The paper scenario (section 5 of the paper, completed by docs/model.md) reproduces the paper's claims."""
 
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ def test_observers_settle_well_inside_the_fixed_time_bounds(paper_runs, name):
     # "well before T1max and T2max": within a third of the printed bounds (T1 about 38-58 s).
     assert st["target_observer"] < res.t1_max / 3
     assert st["leader_observer"] < res.t2_max / 3
-    # NOTES.md: the target observer settles in about half a second, the leader's about 11 s in.
+    # docs/model.md: the target observer settles in about half a second, the leader's about 11 s in.
     assert 0.1 < st["target_observer"] < 1.0
     assert 5.0 < st["leader_observer"] < 20.0
     # ... and stay below: every recorded sample after the settling time is below the tolerance.
@@ -56,7 +56,7 @@ def test_bounds_and_spectrum_as_notes(paper_runs):
 
 
 def test_printed_plus_r_erratum_misses_the_ring(paper_runs):
-    """NOTES.md erratum 2: with the printed +r of (16) the followers park tens of metres away."""
+    """docs/model.md erratum 2: with the printed +r of (16) the followers park tens of metres away."""
     bad = paper_runs("paper.yaml", "observers.leader.printed_plus_r=true")
     good = paper_runs("paper.yaml")
     dist = np.abs(formation_errors(bad.target, bad.agents, 2.0, np.pi / 5)["distance_error"][-1])
@@ -69,6 +69,6 @@ def test_printed_plus_r_erratum_misses_the_ring(paper_runs):
 
 
 def test_collision_free_is_not_claimed(paper_runs):
-    """NOTES.md: agents pass within about 0.1 m during the transient (no collision avoidance)."""
+    """docs/model.md: agents pass within about 0.1 m during the transient (no collision avoidance)."""
     res = paper_runs("paper.yaml")
     assert 0.0 < res.summary["min_inter_agent_distance"] < 0.5

@@ -37,7 +37,7 @@ def make_problem(
     nbrs=RING,
     pinned=(0,),
 ):
-    """The paper scenario (NOTES.md) as a hand-built Problem (B = 1)."""
+    """The paper scenario (docs/model.md) as a hand-built Problem (B = 1)."""
     m = len(nbrs)
     n = m + 1
     indptr = np.zeros(m + 1, dtype=np.int32)
@@ -275,7 +275,7 @@ def test_without_substeps_the_state_blows_up_with_a_named_quantity():
         run_reference(pb)
     msg = str(exc.value)
     step = int(msg.split("outer step ")[1].split(",")[0])
-    assert step < 20  # within milliseconds at dt = 1e-3 (NOTES.md)
+    assert step < 20  # within milliseconds at dt = 1e-3 (docs/model.md)
     assert "non-finite" in msg
     assert "t = " in msg and "sub-step 1 of 1" in msg
     assert "follower " in msg
@@ -402,7 +402,7 @@ def test_batch_other_than_one_is_refused():
 
 @pytest.mark.slow
 def test_paper_scenario_settling_matches_notes():
-    """The paper scenario at dt = 1e-4 over 30 s (about 20 s in NumPy): NOTES.md's behaviour."""
+    """The paper scenario at dt = 1e-4 over 30 s (about 20 s in NumPy): the behaviour docs/model.md describes."""
     pb = make_problem(dt=1e-4, n_steps=300_000, record_interval=1000)
     out = run_reference(pb)
     st = out["stats"]

@@ -284,7 +284,7 @@ def test_sliding_variable_is_projected():
 # ------------------------------------------------------------------------------------------------
 def test_implicit_observer_has_no_chattering_band_where_explicit_has_one():
     """Paper ring, dt = 1e-3, 3 s: the target observer settles to rounding (implicit) vs the
-    explicit band of about 3e-2 (NOTES.md). The leader starts on its slot, so its observer is at
+    explicit band of about 3e-2 (docs/model.md). The leader starts on its slot, so its observer is at
     rest and the implicit solve needs few sweeps (the target observer does not depend on the
     leader); the slow test below runs the paper scenario itself."""
     kw = dict(dt=1e-3, n_steps=3000, record_interval=100, leader_on_slot=True)

@@ -39,7 +39,7 @@ def test_sign_and_sig2():
 
 def test_ring4_closed_form_matches_topology():
     lam = ring4_lambda_min()
-    assert lam == pytest.approx(0.18639, abs=1e-4)  # NOTES.md: ~0.1864
+    assert lam == pytest.approx(0.18639, abs=1e-4)  # docs/model.md: ~0.1864
     top = topology_from_edges(4, [[1, 2], [2, 3], [3, 4], [4, 1]], [1], kind="ring")
     assert top.lambda_min_h == pytest.approx(lam, rel=1e-10)
 
@@ -59,7 +59,7 @@ def test_paper_bounds(lam, t1_notes, t2_notes):
     assert theory.t2_max(lam, n, gamma, kappa) == pytest.approx(t2_hand, rel=1e-3)
     exact = {37.8: (37.8053, 75.6106), 58.4: (58.4229, 116.8458)}[t1_notes]
     assert (t1_hand, t2_hand) == pytest.approx(exact, rel=1e-5)
-    # NOTES.md rounds these to 0.1 s (its 116.9 is 2 * 58.42 rounded up; exactly 116.846)
+    # docs/model.md rounds these to 0.1 s (its 116.9 is 2 * 58.42 rounded up; exactly 116.846)
     assert t1_hand == pytest.approx(t1_notes, abs=0.06)
     assert t2_hand == pytest.approx(t2_notes, abs=0.06)
 
@@ -81,7 +81,7 @@ def test_hurwitz_accepts_paper_gains():
     assert theory.hurwitz_reason(2, 3, 5) is None
     p = theory.poles(2, 3, 5)
     assert np.all(p.real < 0)
-    # NOTES.md: slow pair about -0.29 +- 0.61i
+    # docs/model.md: slow pair about -0.29 +- 0.61i
     assert p[-1].real == pytest.approx(-0.29, abs=0.01)
     assert abs(p[-1].imag) == pytest.approx(0.61, abs=0.01)
     for r in p:

@@ -83,7 +83,7 @@ def copy_bandwidth(n_bytes: int = 256 * 2**20, repeat: int = 5) -> float:
 def bench_config(n_followers: int, kind: str, n_steps: int) -> dict:
     """The scenario of one bench case: the paper scenario for M = 4 on a ring, else a random swarm.
 
-    Large swarms use uniform gains of 1 (the paper's alpha_i = i rule makes them stiff; NOTES.md)
+    Large swarms use uniform gains of 1 (the paper's alpha_i = i rule makes them stiff; docs/model.md)
     and observers started at 0, followers uniform in a box that grows with sqrt(M).
     """
     dt = 1e-4

@@ -72,7 +72,7 @@ OVERFLOW = 1.0e300
 
 @ti.func
 def func_sign(x):
-    """sign(x) with sign(0) = 0 (NOTES.md notation)."""
+    """sign(x) with sign(0) = 0 (docs/model.md notation)."""
     return ti.select(x > 0.0, 1.0, ti.select(x < 0.0, -1.0, 0.0))
 
 
@@ -83,7 +83,7 @@ def func_neighbour_sums(state: ti.template(), target: ti.template(), indptr: ti.
 
     Returns a 12-vector: (9)'s z for (phi_p, phi_v, phi_a), then (16)'s for (p_hat, v_hat, a_hat):
     z_i = sum_j a_ij (o_i - o_j) + a_i0 (o_i - ref), summed over the CSR row of follower i
-    (NOTES.md erratum 1: the sum runs over the neighbours j). ref is the target's state for (9),
+    (docs/model.md erratum 1: the sum runs over the neighbours j). ref is the target's state for (9),
     the leader's for (16) (their (10)). A gather: no atomics, deterministic.
     """
     q = i - 1
@@ -165,7 +165,7 @@ def func_advance_agent(src: ti.template(), dst: ti.template(), target: ti.templa
         e = func_leader_errors(src, target, leader_offset, b)
     else:
         # (19): follower i's slot is the leader's offset from the target rotated by 2 pi i / N
-        # (NOTES.md erratum 5), with both taken from the follower's own observers.
+        # (docs/model.md erratum 5), with both taken from the follower's own observers.
         co = params[b, i, COS]
         si = params[b, i, SIN]
         o = ti.Vector.zero(ti.f64, 12)
@@ -177,7 +177,7 @@ def func_advance_agent(src: ti.template(), dst: ti.template(), target: ti.templa
             e[2 * lvl] = src[b, i, 2 * lvl] - o[2 * lvl] - (co * dx - si * dy)
             e[2 * lvl + 1] = src[b, i, 2 * lvl + 1] - o[2 * lvl + 1] - (si * dx + co * dy)
         # Observers (9) (obs = 0) and (16) (obs = 1). The acceleration level's drift is -r o_a;
-        # for (16) the paper prints +r (NOTES.md erratum 2): scal[S_R_SIGN] is -1 unless the
+        # for (16) the paper prints +r (docs/model.md erratum 2): scal[S_R_SIGN] is -1 unless the
         # printed form is asked for by name.
         for obs in ti.static(range(2)):
             drift_a = -r

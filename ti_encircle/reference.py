@@ -8,7 +8,7 @@ It is vectorised over agents: the neighbour sums of the observers (9) and (16) a
 ``H = L + diag(a0)`` the follower Laplacian plus pinning and ``O`` the (M, 12) block of both
 observers (6 columns each: levels p, v, a times coordinates x, y).
 
-Notation (NOTES.md): agent 0 is the leader, rows 1..M of the state the followers, N = M + 1.
+Notation (docs/model.md): agent 0 is the leader, rows 1..M of the state the followers, N = M + 1.
 Column layouts are those of :mod:`ti_encircle.problem`: a state row is
 ``(p, v, a, phi_p, phi_v, phi_a, p_hat, v_hat, a_hat, I)``, every entry a 2-vector (x, y).
 
@@ -179,7 +179,7 @@ def observer_derivatives(
 
     Per level (2-vectors): ``d phi_p = phi_v - alpha_p sig^2(z_p) - beta_p sign(z_p)``,
     ``d phi_v = phi_a - ...``, ``d phi_a = -r phi_a - ...``; the leader observer the same with
-    gamma, kappa and ``d a_hat = leader_r_sign * r * a_hat - ...`` (NOTES.md erratum 2:
+    gamma, kappa and ``d a_hat = leader_r_sign * r * a_hat - ...`` (docs/model.md erratum 2:
     ``leader_r_sign = -1`` is the corrected form, +1 the printed ``+r``).
 
     Parameters
@@ -212,7 +212,7 @@ def drift_coefficients(r: float, leader_r_sign: float) -> np.ndarray:
     r : float
         Actuator constant, 1/s.
     leader_r_sign : float
-        -1 (corrected (16), NOTES.md erratum 2) or +1 (printed ``+r``).
+        -1 (corrected (16), docs/model.md erratum 2) or +1 (printed ``+r``).
     """
     lr = leader_r_sign * r
     return np.array([1.0, 1.0, 1.0, 1.0, -r, -r, 1.0, 1.0, 1.0, 1.0, lr, lr])

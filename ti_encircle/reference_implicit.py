@@ -1,7 +1,7 @@
 """Pure NumPy/SciPy reference backend: the implicit discrete scheme, stage by stage.
 
 The implicit scheme (``integration.scheme = "implicit"``) treats the set-valued ``sign`` and the
-``sig^2`` terms by backward Euler and the smooth cascade terms explicitly (NOTES.md, "Numerics").
+``sig^2`` terms by backward Euler and the smooth cascade terms explicitly (docs/model.md, "The discrete schemes").
 It has no sub-steps: every outer step of length ``h = dt`` is
 
 1. the target (2), explicit: ``T+ = T + h f_T(T)``;

@@ -95,13 +95,13 @@ def leader_input_bound(u_leader, r: float) -> float:
 
 
 def _still_falling(t, err) -> tuple[bool, float, float, float]:
-    """Whether an error series fell by more than 2x over the last quarter of the record."""
+    """Whether an error series fell by more than 20 % over the last quarter of the record."""
     t = np.asarray(t, dtype=np.float64)
     err = np.asarray(err, dtype=np.float64)
     k = int(np.searchsorted(t, t[0] + 0.75 * (t[-1] - t[0])))
     k = min(k, t.size - 1)
     early, late = float(np.max(err[k:])), float(err[-1])
-    return bool(late < 0.5 * early), float(t[k]), early, late
+    return bool(late < 0.8 * early), float(t[k]), early, late
 
 
 def _observer_cause(name: str, t, err, tol: float, dwell: float, explicit: bool, band: float,

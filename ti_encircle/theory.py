@@ -45,7 +45,7 @@ def sig2(x):
     Parameters
     ----------
     x : array_like
-        Any shape; applied to each coordinate separately (NOTES.md, notation).
+        Any shape; applied to each coordinate separately (docs/model.md, notation).
 
     Returns
     -------
@@ -76,7 +76,7 @@ def fixed_time_bound(lambda_min_h: float, n_agents: int, gains_a, gains_b) -> fl
         \frac{\pi N^{1/4}}{2 \lambda_{\min}(H) \sqrt{a_{l,\min} b_{l,\min}}}
 
     obtained from Lemma 2.3 with :math:`\mu = 2` applied to each level of (14). ``N`` is the number of
-    all agents, leader included, exactly as printed (NOTES.md erratum 4), although the observers run
+    all agents, leader included, exactly as printed (docs/model.md erratum 4), although the observers run
     over the M = N - 1 followers.
 
     Parameters
@@ -202,7 +202,7 @@ def slot_angles(theta0: float, n_agents: int) -> np.ndarray:
     """Slot angles of the encirclement, ``theta0 + 2*pi*i/N`` for agent i = 0..N-1, rad.
 
     Agent 0 (the leader) sits at ``theta0`` (18); follower i at its rotation by ``2*pi*i/N`` (19),
-    NOTES.md erratum 5.
+    docs/model.md erratum 5.
 
     Parameters
     ----------

@@ -397,7 +397,7 @@ def _arpack_extreme(op, which: str, stages=_ARPACK_STAGES) -> float:
 
 @dataclass
 class Topology:
-    """Follower graph, pinning and H = L + diag(a_i0) (Lemma 2.1, NOTES.md notation).
+    """Follower graph, pinning and H = L + diag(a_i0) (Lemma 2.1, docs/model.md notation).
 
     Attributes
     ----------

@@ -2,6 +2,10 @@
 # observer errors of seed 1), the implicit scheme at dt = 1e-2 against explicit Euler at 1e-4
 # and 1e-5.
 #
+# This file demonstrates a failure: its two explicit cases do not settle (the leader observer's
+# chattering band stays above the tolerance; they run with a warning saying so). Only the implicit
+# case ends in an encirclement.
+#
 #   ti-encircle sweep experiments/scaling/explicit_check.yaml --out experiments/scaling/explicit_check
 description: implicit at dt = 1e-2 against explicit Euler at 1e-4 and 1e-5, ring of 64 pinned once
 base:

@@ -5,7 +5,7 @@
 #
 # Choices (experiments/scaling/README.md says why):
 # - the implicit scheme at dt = 1e-2: explicit Euler's chattering band grows with the graph and
-#   would decide the settling times here (NOTES.md, "Numerics"); dt_check.yaml halves dt on the
+#   would decide the settling times here (docs/model.md, "The discrete schemes"); dt_check.yaml halves dt on the
 #   hardest cases;
 # - uniform observer gains (alpha = beta = gamma = 1, kappa = 20): the paper's alpha_i = i rule
 #   would make larger swarms faster for that reason alone, and kappa must dominate the leader's
