@@ -62,15 +62,27 @@ def test_parse_pinned_rules_and_lists():
             compare.parse_pinned(bad)
 
 
-def test_default_base_is_the_paper_scenario_with_a_random_layout(configs_dir):
+def test_default_base_is_the_paper_scenario_with_the_documented_changes(configs_dir):
+    """compare's default scenario: configs/paper.yaml with compare.BASE_CHANGES (followers in a
+    seeded box, observers off the truth, uniform gains with kappa above the leader's input, the
+    studies' step and horizon), each of which its --help names."""
     paper = yaml.safe_load((configs_dir / "paper.yaml").read_text())
     base = compare.paper_base()
+    changed = {key.split(".")[0] for key in compare.BASE_CHANGES}
     for section in paper:
-        if section not in ("followers", "output"):
+        if section not in changed | {"output"}:
             assert base[section] == paper[section], section
     expect = {k: v for k, v in paper["followers"].items() if k != "p0"}
     assert {k: v for k, v in base["followers"].items() if k != "init"} == expect
-    assert base["followers"]["init"] == {"distribution": "uniform_box", "seed": 0}
+    for key, value in compare.BASE_CHANGES.items():
+        section, leaf = key.split(".")
+        assert base[section][leaf] == value, key
+    assert {k: v for k, v in base["integration"].items() if k not in ("dt", "t_final", "record_interval")} \
+        == {k: v for k, v in paper["integration"].items() if k not in ("dt", "t_final", "record_interval")}
+    assert base["observers"]["init"]["error"] > 0  # off the truth: the graph has work to do
+    assert base["observers"]["leader"]["kappa"] > 12.3  # above the leader's largest r|u_0|
+    text = compare._defaults_text()
+    assert "default scenario" in text and "error: 5, seed: 0" in text and "kappa = 20" in text
 
 
 def test_seeds_redraw_graph_and_initial_states():

@@ -32,6 +32,7 @@ def scenario(**changes):
         for p in parts[:-1]:
             node = node.setdefault(p, {})
         node[parts[-1]] = value
+    cfg["integration"].setdefault("scheme", "explicit")  # this module tests explicit Euler
     return cfg
 
 

@@ -16,7 +16,8 @@ from ti_encircle.problem import build_problem
 from ti_encircle.topology import build_topology
 
 ENSEMBLE = "ensemble={size: 6, seed: 2, perturb: {observer_error: [0.01, 1000.0], follower_offset: 0.5}}"
-SHORT = ["integration.t_final=2.0", "integration.dt=1e-3", "integration.record_interval=20"]
+SHORT = ["integration.t_final=2.0", "integration.dt=1e-3", "integration.record_interval=20",
+         "integration.scheme=explicit"]  # explicit Euler unless IMPLICIT says otherwise
 #: the implicit scheme settles below the 1e-2 tolerance at dt = 1e-3 (explicit Euler's band does not)
 IMPLICIT = [*SHORT, "integration.scheme=implicit"]
 

@@ -90,7 +90,9 @@ def bench_config(n_followers: int, kind: str, n_steps: int) -> dict:
     base = {
         "target": {"p0": [0.0, 0.0], "v0": [0.5, 0.2]},
         "leader": {"p0": [-3.0, 2.0]},
-        "integration": {"dt": dt, "t_final": n_steps * dt, "record_interval": max(1, n_steps)},
+        # the benchmark times explicit Euler (integration.scheme: auto would pick implicit here)
+        "integration": {"scheme": "explicit", "dt": dt, "t_final": n_steps * dt,
+                        "record_interval": max(1, n_steps)},
         "output": {"dir": "bench"},
     }
     if n_followers == 4 and kind == "ring":

@@ -155,7 +155,8 @@ class Engine:
         if name in _TI_STATE["compiled"]:
             return 0.0
         t0 = time.perf_counter()
-        with compile_notice("explicit" if name == "step" else name):  # a line on a terminal
+        settings = KI.compile_settings() if name == "implicit" else contextlib.nullcontext()
+        with compile_notice("explicit" if name == "step" else name), settings:  # notice: a terminal line
             launch_once()
         _TI_STATE["compiled"].add(name)
         return time.perf_counter() - t0

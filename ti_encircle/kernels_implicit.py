@@ -8,6 +8,8 @@ update and, where those are slow, damped semismooth Newton steps solved by conju
 with :mod:`ti_encircle.kernels`.
 """
 
+import contextlib
+
 import taichi as ti
 
 from .kernels import (
@@ -58,6 +60,26 @@ from .kernels import (
 )
 from .kernels_implicit_solve import func_newton_cg, func_observer_drift, func_observer_sweep
 from .problem import BETA, COS, PHI, PSI, SIGMA, SIN, STATE_WIDTH
+
+@contextlib.contextmanager
+def compile_settings():
+    """Compile options of :func:`kernel_run_fused_implicit`, applied while it compiles.
+
+    Taichi's control-flow-graph optimisation (``cfg_optimization``) took most of this kernel's
+    compile time (measured side by side, fresh offline caches, the machine loaded by other jobs:
+    44 s without it against 138 s with it) and changed its run time little (docs/model.md,
+    "Compile time"). The explicit kernels keep it. The setting is restored afterwards.
+    """
+    from taichi.lang import impl
+
+    cfg = impl.current_cfg()
+    old = cfg.cfg_optimization
+    cfg.cfg_optimization = False
+    try:
+        yield
+    finally:
+        cfg.cfg_optimization = old
+
 
 #: Sweeps between two checks that over-relaxation still shrinks the change.
 OMEGA_CHECK = 25
@@ -156,7 +178,7 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
     # plus what the implicit terms did in the previous step (dst still holds the state of step
     # k - 1): exact in steady tracking, and close while the leader's unknown input drives (16).
     for i in range(1, n):
-        for c in ti.static(range(12)):
+        for c in range(12):  # run-time column loops here and below: one copy of the code
             warm = src[b, i, PHI + c] + h * func_observer_drift(src, scal[S_R], scal[S_R_SIGN], b, i, c)
             if warm_start == 1:
                 warm += (src[b, i, PHI + c] - dst[b, i, PHI + c]) - h * func_observer_drift(dst, scal[S_R], scal[S_R_SIGN], b, i, c)
@@ -165,9 +187,9 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
     # follower's inclusion, |ref+ - w_i| <= h g2_i, has that as its unique solution: no sweeps.
     active = ti.Vector([1 for _ in ti.static(range(12))])
     for i in range(1, n):
-        for c in ti.static(range(12)):
+        for c in range(12):
             ref = 0.0
-            if ti.static(c < 6):
+            if c < 6:
                 ref = tdst[b, c]
             else:
                 ref = dst[b, 0, c - 6]
@@ -176,11 +198,11 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
             if ti.abs(ref - w) > h * g2:
                 active[c] = 2  # consensus fails somewhere: sweep this column
     n_active = 0
-    for c in ti.static(range(12)):
+    for c in range(12):
         if active[c] == 1:
             active[c] = 0
             ref = 0.0
-            if ti.static(c < 6):
+            if c < 6:
                 ref = tdst[b, c]
             else:
                 ref = dst[b, 0, c - 6]
@@ -254,7 +276,7 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
         off[0] = dst[b, i, PHI + 4] + (co * dx - si * dy)
         off[1] = dst[b, i, PHI + 5] + (si * dx + co * dy)
         u_i, s_i, tot_i = func_implicit_smc(src, dst, params, scal, b, i, e_i, off, h)
-        for c in ti.static(range(12)):
+        for c in range(12):
             total += dst[b, i, PHI + c]
         total += tot_i
         umax = ti.max(umax, ti.max(ti.abs(u_i[0]), ti.abs(u_i[1])))

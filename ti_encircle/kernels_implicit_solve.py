@@ -7,7 +7,7 @@ observer (16), x and y) one implicit step is the inclusion, over the M followers
 
 with H = L + diag(a_i0), c = a_.0 ref+ and w the explicit predictor (below, ``cc_i`` is the
 sum over follower i's neighbours plus its own pinning term, ``sum_j o_j + a_i0 ref+``). It is strongly monotone and
-has one solution (NOTES.md, "Numerics"). Two solvers share one convergence test, a Gauss-Seidel
+has one solution (docs/model.md, "Numerics"). Two solvers share one convergence test, a Gauss-Seidel
 sweep that moves no value by more than ``tol``, so both stop at the same solution:
 
 * :func:`func_observer_sweep`, an over-relaxed Gauss-Seidel sweep of the closed-form update of one
@@ -52,14 +52,15 @@ MAX_HALVINGS = 6
 
 
 @ti.func
-def func_observer_drift(src: ti.template(), r, r_sign, b, i, col: ti.template()):
+def func_observer_drift(src: ti.template(), r, r_sign, b, i, col):
     """drift(o) of observer column ``col`` (0..11) of follower i, so that w = o + h drift(o): the
     explicit cascade terms of (9) and (16) (phi_v, phi_a, -r phi_a; the same for the leader
-    observer with r_sign r, NOTES.md erratum 2)."""
+    observer with r_sign r, docs/model.md erratum 2). ``col`` is a run-time index: one copy of
+    this code serves all twelve columns, which keeps the kernel's compile time down."""
     drift = 0.0
-    if ti.static((col % 6) // 2 < 2):
+    if (col % 6) // 2 < 2:
         drift = src[b, i, PHI + col + 2]
-    elif ti.static(col < 6):
+    elif col < 6:
         drift = -r * src[b, i, PHI + col]
     else:
         drift = r_sign * r * src[b, i, PHI + col]
@@ -80,14 +81,14 @@ def func_local_root(q, d, h, g1, g2):
 
 @ti.func
 def func_local_update(src: ti.template(), dst: ti.template(), tdst: ti.template(),
-                      params: ti.template(), r, r_sign, b, i, c: ti.template(), acc_c, pin, d, h):
+                      params: ti.template(), r, r_sign, b, i, c, acc_c, pin, d, h):
     """Follower i's one-follower update in column c, its neighbours held (their values sum to
     ``acc_c``): returns (w, g1, g2, cc, z) with the predictor w, the level's gains g1 (sig^2)
     and g2 (sign), ``cc = acc_c + a_i0 ref+`` (ref+ the target's (9) new value for c < 6, the
     leader's (16) otherwise) and the local root z (:func:`func_local_root`); the update is
-    ``T_i = (z + cc) / d``."""
+    ``T_i = (z + cc) / d``. ``c`` is a run-time column index (one copy of the code for all 12)."""
     ref = 0.0
-    if ti.static(c < 6):
+    if c < 6:
         ref = tdst[b, c]
     else:
         ref = dst[b, 0, c - 6]
@@ -108,7 +109,7 @@ def func_neighbour_column_sums(dst: ti.template(), indptr: ti.template(), indice
     end = indptr[i]
     for e in range(start, end):
         j = indices[e] + 1
-        for c in ti.static(range(12)):
+        for c in range(12):
             acc[c] += arr[b, j, base + c]
     return acc, ti.cast(end - start, ti.f64)
 
@@ -132,7 +133,7 @@ def func_observer_pass(src: ti.template(), dst: ti.template(), tdst: ti.template
         acc, deg = func_neighbour_column_sums(dst, indptr, indices, b, i, PHI, dst)
         pin = a0[i - 1]
         d = deg + pin
-        for c in ti.static(range(12)):
+        for c in range(12):  # run-time column loop: one copy of the update, not twelve
             if cols[c] == 1:
                 _w, _g1, _g2, cc, z = func_local_update(src, dst, tdst, params, r, r_sign, b, i,
                                                         c, acc[c], pin, d, h)
@@ -271,7 +272,7 @@ def func_newton_cg(src: ti.template(), dst: ti.template(), tdst: ti.template(),
         acc, deg = func_neighbour_column_sums(dst, indptr, indices, b, i, PHI, dst)
         pin = a0[i - 1]
         d = deg + pin
-        for c in ti.static(range(12)):
+        for c in range(12):  # run-time column loop (compile time)
             if active[c] == 1:
                 w, g1, g2, cc, zl = func_local_update(src, dst, tdst, params, r, r_sign, b, i, c,
                                                       acc[c], pin, d, h)
@@ -302,7 +303,7 @@ def func_newton_cg(src: ti.template(), dst: ti.template(), tdst: ti.template(),
             merit = func_observer_pass(src, dst, tdst, params, indptr, indices, a0, r, r_sign,
                                        b, h, 1.0, back, False)
             n_back = 0
-            for c in ti.static(range(12)):
+            for c in range(12):
                 if back[c] == 1:
                     if merit[c] < merit0[c]:
                         back[c] = 0
@@ -311,7 +312,7 @@ def func_newton_cg(src: ti.template(), dst: ti.template(), tdst: ti.template(),
             if n_back == 0:
                 break
             for i in range(1, n):
-                for c in ti.static(range(12)):
+                for c in range(12):
                     if back[c] == 1:
                         old = work[b, i, W_O + c]
                         dst[b, i, PHI + c] = old + 0.5 * (dst[b, i, PHI + c] - old)
