@@ -137,6 +137,12 @@ def _cmd_validate(args) -> int:
         f"T1max = {t1:.4g} s, T2max = {t2:.4g} s, "
         f"{int(round(cfg.integration.t_final / cfg.integration.dt))} steps of {cfg.integration.dt:g} s"
     )
+    from .scheme_choice import choose_scheme
+
+    choice = choose_scheme(cfg, topo)
+    print(f"  scheme: {choice.scheme} ({choice.reason})")
+    for w in choice.warnings:
+        print(f"  WARNING: {w}")
     return 0
 
 

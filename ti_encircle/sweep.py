@@ -475,13 +475,14 @@ def markdown_table(rows: Sequence[Mapping], swept: Sequence[str]) -> str:
     """``results.md``: one line per run, the swept values and the headline metrics.
 
     Columns: the swept keys, the seed (if any), lambda_min(H), T1max (11) and the target
-    observer's settling time (9), T2max (17) and the leader observer's (16) (s; ``never``: not
-    settled by t_final), the final distance error (m), the implicit solve's unconverged steps
+    observer's settling time (9), T2max (17) and the leader observer's (16), the formation's
+    (s; ``never``: not settled for ``metrics.min_dwell`` before t_final), the final distance error (m), the implicit solve's unconverged steps
     and the wall time (s).
     """
     seeded = any(r.get("seed") is not None for r in rows)
     head = [*swept, *(["seed"] if seeded else []), "λmin(H)", "T1max (11)", "settled (9)",
-            "T2max (17)", "settled (16)", "final distance error", "unconverged steps", "wall s"]
+            "T2max (17)", "settled (16)", "formation settled", "final distance error",
+            "unconverged steps", "wall s"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         cells = [_compact(r.get(k)) for k in swept] + ([str(r.get("seed"))] if seeded else [])
@@ -493,6 +494,8 @@ def markdown_table(rows: Sequence[Mapping], swept: Sequence[str]) -> str:
             cells += [f"{r['lambda_min_H']:.3g}", f"{r['T1_max']:.3g}",
                       _fmt(r["settling_time.target_observer"], ""), f"{r['T2_max']:.3g}",
                       _fmt(r["settling_time.leader_observer"], ""),
+                      # rows recorded before settling_time.formation existed leave it blank
+                      _fmt(r["settling_time.formation"], "") if "settling_time.formation" in r else "",
                       f"{r['final.distance_error_max']:.3g}",
                       "" if unconv is None else str(unconv), f"{r['wall_time.total_s']:.1f}"]
         lines.append("| " + " | ".join(cells) + " |")
