@@ -9,7 +9,8 @@ import pytest
 
 from ti_encircle.cli import main
 
-SHORT = ["--set", "integration.t_final=0.5", "--set", "integration.record_interval=50", "--quiet"]
+# configs/paper.yaml: dt = 1e-3, so 500 steps
+SHORT = ["--set", "integration.t_final=0.5", "--set", "integration.record_interval=5", "--quiet"]
 
 
 def test_run_writes_timeseries_summary_and_four_figures(tmp_path, configs_dir, capsys):
@@ -21,7 +22,7 @@ def test_run_writes_timeseries_summary_and_four_figures(tmp_path, configs_dir, c
                  "leader_observer_errors.png", "formation_errors.png"):
         assert (out / name).stat().st_size > 1000, name
     ts = np.load(out / "timeseries.npz")
-    n_rec = 5000 // 50 + 1
+    n_rec = 500 // 5 + 1
     assert ts["t"].shape == (n_rec,) and ts["target"].shape == (n_rec, 6)
     assert ts["agents"].shape == (n_rec, 5, 6) and ts["u"].shape == (n_rec, 5, 2)
     assert ts["s"].shape == (n_rec, 5, 2)
@@ -30,7 +31,7 @@ def test_run_writes_timeseries_summary_and_four_figures(tmp_path, configs_dir, c
     for key in ("lambda_min_H", "lambda_max_H", "T1_max", "T2_max", "min_inter_agent_distance",
                 "peak_abs_u", "versions", "config"):
         assert key in summary, key
-    assert set(summary["settling_time"]) == {"target_observer", "leader_observer"}
+    assert set(summary["settling_time"]) == {"target_observer", "leader_observer", "formation"}
     assert summary["settling_time"]["leader_observer"] is None  # 0.5 s is too short for (16)
     assert summary["config"]["integration"]["t_final"] == 0.5
     assert {"compile_s", "run_s"} <= set(summary["wall_time"])
@@ -87,7 +88,8 @@ def test_failed_run_exits_2_and_keeps_earlier_results(tmp_path, configs_dir, cap
     assert main(["run", str(configs_dir / "paper.yaml"), "--out", str(out), "--no-figures", *SHORT]) == 0
     before = (out / "summary.json").read_bytes()
     argv = ["run", str(configs_dir / "paper.yaml"), "--out", str(out), "--no-figures", *SHORT,
-            "--set", "observers.init={error: 1000.0, seed: 0}", "--set", "integration.max_substeps=3"]
+            "--set", "observers.init={error: 1000.0, seed: 0}", "--set", "integration.max_substeps=3",
+            "--set", "integration.scheme=explicit"]  # sub-steps belong to explicit Euler
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert "max_substeps" in err and "Traceback" not in err
