@@ -259,8 +259,9 @@ def test_example_experiment_is_valid():
     cases = sweep.build_cases(exp, path)
     assert len(cases) == 8
     for c in cases:
-        assert c.config.integration.scheme == "implicit" and c.config.integration.dt == 1e-2
-        assert c.config.integration.t_final == 5.0
+        # scheme auto (from configs/paper.yaml): implicit at this step (tests/test_examples.py runs them)
+        assert c.config.integration.scheme == "auto" and c.config.integration.dt == 1e-2
+        assert c.config.integration.t_final == 40.0
     assert {(c.config.topology.kind, c.config.followers.count) for c in cases} == {
         (k, m) for k in ("ring", "path") for m in (4, 8, 16, 32)}
 
