@@ -42,3 +42,18 @@ def test_no_notice_for_a_quick_compile_or_off_a_terminal(monkeypatch):
     with cn.compile_notice("explicit", stream=plain):
         pass
     assert plain.getvalue() == ""
+
+
+def test_lighter_position_note_keeps_file_line_and_source():
+    from types import SimpleNamespace
+
+    from taichi.lang.ast.ast_transformer_utils import ASTTransformerContext
+
+    from ti_encircle import taichi_frontend
+
+    assert taichi_frontend.install() and taichi_frontend.install()  # idempotent
+    ctx = SimpleNamespace(src=["def k():", "    x = 1"], file="k.py", lineno_offset=10,
+                          func=SimpleNamespace(func=SimpleNamespace(__name__="k")))
+    node = SimpleNamespace(lineno=2)
+    note = ASTTransformerContext.get_pos_info(ctx, node)
+    assert note == 'File "k.py", line 12, in k:\n    x = 1\n'

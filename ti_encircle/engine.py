@@ -42,6 +42,9 @@ def ensure_taichi() -> None:
         return
     import taichi as ti
 
+    from .taichi_frontend import install
+
+    install()  # a lighter per-statement debug note: seconds off every first launch
     with contextlib.redirect_stdout(io.StringIO()):  # "[Taichi] Starting on arch=x64"
         ti.init(arch=ti.cpu, default_fp=ti.f64, default_ip=ti.i32, fast_math=False, log_level=ti.WARN)
     _TI_STATE["initialised"] = True
