@@ -83,14 +83,16 @@ def copy_bandwidth(n_bytes: int = 256 * 2**20, repeat: int = 5) -> float:
 def bench_config(n_followers: int, kind: str, n_steps: int) -> dict:
     """The scenario of one bench case: the paper scenario for M = 4 on a ring, else a random swarm.
 
-    Large swarms use uniform gains of 1 (the paper's alpha_i = i rule makes them stiff; NOTES.md)
+    Large swarms use uniform gains of 1 (the paper's alpha_i = i rule makes them stiff; docs/model.md)
     and observers started at 0, followers uniform in a box that grows with sqrt(M).
     """
     dt = 1e-4
     base = {
         "target": {"p0": [0.0, 0.0], "v0": [0.5, 0.2]},
         "leader": {"p0": [-3.0, 2.0]},
-        "integration": {"dt": dt, "t_final": n_steps * dt, "record_interval": max(1, n_steps)},
+        # the benchmark times explicit Euler (integration.scheme: auto would pick implicit here)
+        "integration": {"scheme": "explicit", "dt": dt, "t_final": n_steps * dt,
+                        "record_interval": max(1, n_steps)},
         "output": {"dir": "bench"},
     }
     if n_followers == 4 and kind == "ring":

@@ -20,6 +20,7 @@ import numpy as np
 from . import kernels as K
 from . import kernels_implicit as KI
 from . import kernels_implicit_solve as KS
+from .compile_notice import compile_notice
 from .errors import ConfigError, SimulationError
 from .problem import NEWTON_AFTER, NEWTON_MAX, STATE_COLUMNS, Problem
 
@@ -41,6 +42,9 @@ def ensure_taichi() -> None:
         return
     import taichi as ti
 
+    from .taichi_frontend import install
+
+    install()  # a lighter per-statement debug note: seconds off every first launch
     with contextlib.redirect_stdout(io.StringIO()):  # "[Taichi] Starting on arch=x64"
         ti.init(arch=ti.cpu, default_fp=ti.f64, default_ip=ti.i32, fast_math=False, log_level=ti.WARN)
     _TI_STATE["initialised"] = True
@@ -154,7 +158,9 @@ class Engine:
         if name in _TI_STATE["compiled"]:
             return 0.0
         t0 = time.perf_counter()
-        launch_once()
+        settings = KI.compile_settings() if name == "implicit" else contextlib.nullcontext()
+        with compile_notice("explicit" if name == "step" else name), settings:  # notice: a terminal line
+            launch_once()
         _TI_STATE["compiled"].add(name)
         return time.perf_counter() - t0
 
