@@ -176,7 +176,8 @@ def estimate_memory(n_followers: float, kind: str, params=None, edges=None, *, n
     batch : int
         Ensemble members B (1 for a single run).
     backend, scheme, solver : str
-        ``integration.backend``, ``integration.scheme``, ``integration.implicit_solver``.
+        ``integration.backend``, ``integration.scheme`` (``auto`` is planned as implicit),
+        ``integration.implicit_solver``.
 
     Returns
     -------
@@ -192,7 +193,10 @@ def estimate_memory(n_followers: float, kind: str, params=None, edges=None, *, n
     if m <= DENSE_EIG_MAX:
         graph = max(graph, 4.0 * m * m * 8.0)  # H dense, eigvalsh work space
     n_rec = math.floor(n_steps / max(record_interval, 1.0)) + 2.0
-    values = STATE_VALUES + (NEWTON_VALUES if scheme == "implicit" and solver == "newton_cg" else 0)
+    # ``auto`` may resolve to the implicit scheme, which is only known once the graph is built:
+    # plan for its work space.
+    implicit = scheme in ("implicit", "auto")
+    values = STATE_VALUES + (NEWTON_VALUES if implicit and solver == "newton_cg" else 0)
     state = b * n * values * 8.0
     records = RECORD_FACTOR * b * n_rec * (6.0 + 10.0 * n + 2.0 * m) * 8.0
     process = PROCESS_BYTES + (TAICHI_BYTES if backend == "taichi" else 0)
