@@ -42,7 +42,8 @@ def ensure_taichi() -> None:
     import taichi as ti
 
     with contextlib.redirect_stdout(io.StringIO()):  # "[Taichi] Starting on arch=x64"
-        ti.init(arch=ti.cpu, default_fp=ti.f64, default_ip=ti.i32, fast_math=False, log_level=ti.WARN)
+        ti.init(arch=ti.cpu, default_fp=ti.f64, default_ip=ti.i32, fast_math=False, log_level=ti.WARN,
+                make_cpu_multithreading_loop=False)
     _TI_STATE["initialised"] = True
 
 

@@ -343,6 +343,7 @@ def kernel_run_fused(
     n_steps = ctrl[C_N_STEPS]
     rec_interval = ctrl[C_REC_INTERVAL]
     max_sub = ti.cast(ctrl[C_MAX_SUB], ti.f64)
+    ti.loop_config(block_dim=1)  # one member per task (see engine.ensure_taichi)
     for b in range(state_a.shape[0]):
         par = ti.cast(stats[b, ST_PARITY], ti.i32)
         n_sub = ti.cast(stats[b, ST_N_GUESS], ti.i64)
@@ -432,6 +433,7 @@ def kernel_step(
         h = scal[S_DT] / ti.cast(ctrl[C_SUB_N], ti.f64)
     block = ti.cast(ctrl[C_BLOCK], ti.i32)
     n_blocks = (n + block - 1) // block
+    ti.loop_config(block_dim=1)  # one block of agents per task (see engine.ensure_taichi)
     for b, blk in ti.ndrange(src.shape[0], n_blocks):
         rho, et2, el2, umax, bad = func_pass_range(
             src, dst, tsrc, tdst, params, leader_offset, indptr, indices, a0, scal, rec_target,
