@@ -250,6 +250,8 @@ class IntegrationConfig(_Model):
     substep_limit: Annotated[Num, Field(gt=0, le=2)] = 0.5
     max_substeps: PosInt = 100000
     launch: Literal["auto", "fused_loop", "per_step"] = "auto"
+    precision: Literal["f64", "f32"] = "f64"
+    arch: Literal["cpu", "cuda", "vulkan", "auto"] = "cpu"
     implicit_tol: PosFloat = 1e-12
     implicit_max_sweeps: PosInt = 1000
     implicit_omega: Union[Literal["auto"], Annotated[Num, Field(gt=0, lt=2)]] = "auto"
@@ -606,6 +608,23 @@ def _check_integration(g: IntegrationConfig) -> list[str]:
     return errs
 
 
+def _check_precision_arch(g: IntegrationConfig) -> list[str]:
+    """``integration.precision`` and ``integration.arch`` against the scheme and backend."""
+    errs = []
+    if g.precision == "f32" and g.scheme == "implicit":
+        errs.append("integration.precision: f32 is available for the explicit scheme only (the "
+                    f"implicit solve stops at changes below implicit_tol = {g.implicit_tol:g}, far "
+                    "below float32's resolution); use precision f64 or scheme explicit")
+    if g.backend == "numpy":
+        if g.precision == "f32":
+            errs.append("integration.precision: the numpy reference runs in float64 only; use "
+                        "precision f64 or backend taichi")
+        if g.arch != "cpu":
+            errs.append(f"integration.arch: '{g.arch}' applies to the taichi backend; the numpy "
+                        "reference runs on the CPU (use arch cpu or backend taichi)")
+    return errs
+
+
 def _check_ensemble(e: EnsembleConfig | None) -> list[str]:
     if e is None:
         return []
@@ -635,6 +654,7 @@ def _cross_checks(sec: dict[str, Any]) -> list[str]:
             errs += _check_topology(sec["topology"], m)
     if "integration" in sec:
         errs += _check_integration(sec["integration"])
+        errs += _check_precision_arch(sec["integration"])
     errs += _check_ensemble(sec.get("ensemble"))
     return errs
 

@@ -23,7 +23,7 @@ from . import kernels_implicit_solve as KS
 from .errors import ConfigError, SimulationError
 from .problem import NEWTON_AFTER, NEWTON_MAX, STATE_COLUMNS, Problem
 
-_TI_STATE: dict = {"initialised": False, "compiled": set()}
+_TI_STATE: dict = {"initialised": False, "compiled": set(), "arch_request": None, "arch": None}
 
 #: Agent-steps per launch of the fused kernel (about 0.2 s of work on one core).
 FUSED_CHUNK_AGENT_STEPS = 10_000_000
@@ -35,16 +35,59 @@ PER_STEP_MIN_AGENTS = 200_000
 PER_STEP_BLOCK = 512
 
 
-def ensure_taichi() -> None:
-    """Initialise Taichi once per process (CPU backend, float64, no fast-math)."""
+#: ``integration.arch`` values and the Taichi archs they try, in order (``auto``: a GPU if there is
+#: one, else the CPU).
+ARCHS = {"cpu": ("cpu",), "cuda": ("cuda",), "vulkan": ("vulkan",), "auto": ("cuda", "vulkan", "cpu")}
+
+
+def ensure_taichi(arch: str = "cpu", threads: int | None = None) -> str:
+    """Initialise Taichi once per process (float64, no fast-math); returns the arch it runs on.
+
+    Parameters
+    ----------
+    arch : {"cpu", "cuda", "vulkan", "auto"}
+        ``integration.arch``. A named GPU arch that this machine lacks raises
+        :class:`~ti_encircle.errors.ConfigError`; ``auto`` falls back to the CPU. A later call
+        asking for another arch re-initialises Taichi (every kernel recompiles).
+    threads : int, optional
+        CPU threads (Taichi's ``cpu_max_num_threads``; default all cores). Honoured by the first
+        initialisation only.
+
+    Notes
+    -----
+    Taichi's CPU backend, by default, cuts the outermost parallel loop of a kernel into one piece
+    per thread but never into pieces of fewer than 512 iterations (its
+    ``make_cpu_multithreading_loop`` pass), so a loop over 196 blocks of agents, or over 512 or
+    fewer ensemble members, ran on one core. With that pass off, the runtime hands out
+    ``block_dim`` iterations per task to its thread pool; the kernels set ``block_dim = 1`` on
+    their parallel loops, whose iterations are heavy (a block of agents, a member's time loop).
+    """
+    if arch not in ARCHS:
+        raise ConfigError([f"integration.arch: unknown '{arch}'; valid: {', '.join(ARCHS)}"])
     if _TI_STATE["initialised"]:
-        return
+        cur = _TI_STATE["arch"]
+        if arch in (_TI_STATE["arch_request"], cur) or (arch == "auto" and cur != "cpu"):
+            return cur
     import taichi as ti
 
-    with contextlib.redirect_stdout(io.StringIO()):  # "[Taichi] Starting on arch=x64"
-        ti.init(arch=ti.cpu, default_fp=ti.f64, default_ip=ti.i32, fast_math=False, log_level=ti.WARN,
-                make_cpu_multithreading_loop=False)
-    _TI_STATE["initialised"] = True
+    kwargs = dict(default_fp=ti.f64, default_ip=ti.i32, fast_math=False, log_level=ti.WARN,
+                  make_cpu_multithreading_loop=False)
+    if threads is not None:
+        kwargs["cpu_max_num_threads"] = int(threads)
+    wanted = [getattr(ti, a) for a in ARCHS[arch]]
+    try:
+        with contextlib.redirect_stdout(io.StringIO()):  # "[Taichi] Starting on arch=x64"
+            ti.init(arch=wanted if len(wanted) > 1 else wanted[0], enable_fallback=False, **kwargs)
+    except RuntimeError as exc:
+        _TI_STATE["initialised"] = False
+        raise ConfigError([f"integration.arch: '{arch}' is not available on this machine (Taichi: "
+                           f"{exc}); use arch cpu, or auto to take a GPU where there is one"]) from None
+    import taichi.lang.impl as impl
+
+    name = impl.current_cfg().arch.name
+    _TI_STATE.update(initialised=True, compiled=set(), arch_request=arch,
+                     arch="cpu" if name in ("x64", "arm64") else name)
+    return _TI_STATE["arch"]
 
 
 def choose_launch(problem: Problem, launch: str = "auto") -> str:
@@ -65,14 +108,19 @@ def choose_launch(problem: Problem, launch: str = "auto") -> str:
     return "fused_loop"
 
 
-class _Buffers:
-    """The arrays of one run (all NumPy, float64 unless stated); the state is double-buffered."""
+#: ``integration.precision``: the NumPy dtype of the stored state.
+PRECISIONS = {"f64": np.float64, "f32": np.float32}
 
-    def __init__(self, pb: Problem):
+
+class _Buffers:
+    """The arrays of one run (all NumPy, float64 unless stated); the state is double-buffered
+    and stored in ``dtype`` (``integration.precision``)."""
+
+    def __init__(self, pb: Problem, dtype=np.float64):
         b, n, m, r = pb.batch, pb.n_agents, pb.n_followers, len(pb.record_steps)
-        self.state_a = np.ascontiguousarray(pb.state0, dtype=np.float64).copy()
+        self.state_a = np.ascontiguousarray(pb.state0, dtype=dtype).copy()
         self.state_b = self.state_a.copy()  # the leader row's unused columns stay 0 in both
-        self.target_a = np.ascontiguousarray(pb.target0, dtype=np.float64).copy()
+        self.target_a = np.ascontiguousarray(pb.target0, dtype=dtype).copy()
         self.target_b = self.target_a.copy()
         self.params = np.ascontiguousarray(pb.params, dtype=np.float64)
         self.leader_offset = np.ascontiguousarray(pb.leader_offset, dtype=np.float64)
@@ -134,6 +182,13 @@ class Engine:
     ----------
     launch : {"auto", "fused_loop", "per_step"}
         Launch strategy (see :func:`choose_launch`).
+    precision : {"f64", "f32"}
+        ``integration.precision``: the dtype the state (and the target's) is stored in between
+        steps. The arithmetic of a step is float64 either way; f32 halves the bytes a step moves.
+        Explicit scheme only (the implicit kernels are float64).
+    arch : {"cpu", "cuda", "vulkan", "auto"}
+        ``integration.arch`` (see :func:`ensure_taichi`). GPU archs are untested: the arrays are
+        NumPy arrays, which Taichi copies to the device and back at every launch.
 
     Attributes
     ----------
@@ -143,11 +198,14 @@ class Engine:
         Seconds of the last run after compilation.
     """
 
-    def __init__(self, launch: str = "auto"):
+    def __init__(self, launch: str = "auto", precision: str = "f64", arch: str = "cpu"):
+        if precision not in PRECISIONS:
+            raise ConfigError([f"integration.precision: unknown '{precision}'; valid: f64, f32"])
         self.launch = launch
+        self.precision = precision
         self.compile_s = 0.0
         self.run_s = 0.0
-        ensure_taichi()
+        self.arch = ensure_taichi(arch)
 
     @staticmethod
     def _compile(name: str, launch_once) -> float:
@@ -155,7 +213,16 @@ class Engine:
         if name in _TI_STATE["compiled"]:
             return 0.0
         t0 = time.perf_counter()
-        launch_once()
+        if name.endswith("f32"):  # Taichi warns at every float64 -> float32 store: that is the point
+            import taichi as ti
+
+            ti.set_logging_level(ti.ERROR)
+            try:
+                launch_once()
+            finally:
+                ti.set_logging_level(ti.WARN)
+        else:
+            launch_once()
         _TI_STATE["compiled"].add(name)
         return time.perf_counter() - t0
 
@@ -182,7 +249,9 @@ class Engine:
             If a state becomes non-finite or the sub-step rule asks for more than
             ``max_substeps`` sub-steps.
         """
-        buf = _Buffers(problem)
+        if self.precision == "f32" and problem.scheme == "implicit":
+            raise ConfigError(["integration.precision: f32 is available for the explicit scheme only"])
+        buf = _Buffers(problem, PRECISIONS[self.precision])
         if choose_launch(problem, self.launch) == "fused_loop":
             final = self._run_fused(problem, buf, progress)
         else:
@@ -198,7 +267,7 @@ class Engine:
             args = args + (buf.work,)
         buf.ctrl[K.C_K_START] = buf.ctrl[K.C_K_END] = 0
         kernel = KI.kernel_run_fused_implicit if pb.scheme == "implicit" else K.kernel_run_fused
-        self.compile_s = self._compile(pb.scheme, lambda: kernel(*args))
+        self.compile_s = self._compile(f"{pb.scheme}-{self.precision}", lambda: kernel(*args))
         chunk = max(1, FUSED_CHUNK_AGENT_STEPS // (pb.n_agents * pb.batch))
         t0 = time.perf_counter()
         k = 0
@@ -236,7 +305,7 @@ class Engine:
             stats[:, K.ST_FAIL_RHO] = rho
 
         ctrl[K.C_REC_INDEX] = -1
-        self.compile_s = self._compile("step", lambda: launch(0, 0))  # h = 0: changes nothing
+        self.compile_s = self._compile(f"step-{self.precision}", lambda: launch(0, 0))  # h = 0: changes nothing
         stats[:, K.ST_PEAK_U] = 0.0
         rec_interval = int(ctrl[K.C_REC_INTERVAL])
         scale = pb.dt * pb.row_abs_sum_max / pb.substep_limit
@@ -370,8 +439,8 @@ def _raw_output(pb: Problem, buf: _Buffers, final: list[int]) -> dict:
         "s": buf.rec_s,
         "target_obs_error": buf.rec_terr[:, :, :m],
         "leader_obs_error": buf.rec_lerr[:, :, :m],
-        "final_state": np.stack([buf.member_state(b, w)[0] for b, w in enumerate(final)]),
-        "final_target": np.stack([buf.member_state(b, w)[1] for b, w in enumerate(final)]),
+        "final_state": np.stack([buf.member_state(b, w)[0] for b, w in enumerate(final)]).astype(np.float64),
+        "final_target": np.stack([buf.member_state(b, w)[1] for b, w in enumerate(final)]).astype(np.float64),
     }
     if pb.batch == 1:
         out = {k: (v if k == "t" else v[0]) for k, v in out.items()}

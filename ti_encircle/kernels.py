@@ -46,6 +46,10 @@ f64_2 = ti.types.ndarray(dtype=ti.f64, ndim=2)
 f64_3 = ti.types.ndarray(dtype=ti.f64, ndim=3)
 f64_4 = ti.types.ndarray(dtype=ti.f64, ndim=4)
 i32_1 = ti.types.ndarray(dtype=ti.i32, ndim=1)
+#: The state and target buffers of the explicit kernels: float64 or float32 (``integration.precision``;
+#: Taichi compiles one instance per dtype). Arithmetic is float64 either way.
+state_3 = ti.types.ndarray(ndim=3)
+state_2 = ti.types.ndarray(ndim=2)
 i64_1 = ti.types.ndarray(dtype=ti.i64, ndim=1)
 
 # --- layout of the small per-run arrays ------------------------------------------------------
@@ -322,7 +326,7 @@ def func_pass_range(src: ti.template(), dst: ti.template(), tsrc: ti.template(),
 
 @ti.kernel
 def kernel_run_fused(
-    state_a: f64_3, state_b: f64_3, target_a: f64_2, target_b: f64_2,
+    state_a: state_3, state_b: state_3, target_a: state_2, target_b: state_2,
     params: f64_3, leader_offset: f64_2, indptr: i32_1, indices: i32_1, a0: f64_1,
     scal: f64_1, ctrl: i64_1, stats: f64_2,
     rec_target: f64_3, rec_agents: f64_4, rec_u: f64_4, rec_s: f64_4, rec_terr: f64_3, rec_lerr: f64_3,
@@ -411,7 +415,7 @@ def kernel_run_fused(
 
 @ti.kernel
 def kernel_step(
-    src: f64_3, dst: f64_3, tsrc: f64_2, tdst: f64_2,
+    src: state_3, dst: state_3, tsrc: state_2, tdst: state_2,
     params: f64_3, leader_offset: f64_2, indptr: i32_1, indices: i32_1, a0: f64_1,
     scal: f64_1, ctrl: i64_1, stats: f64_2,
     rec_target: f64_3, rec_agents: f64_4, rec_u: f64_4, rec_s: f64_4, rec_terr: f64_3, rec_lerr: f64_3,

@@ -109,7 +109,8 @@ def simulate(
         else:
             from .engine import Engine
 
-            engine = Engine(launch=cfg.integration.launch)
+            engine = Engine(launch=cfg.integration.launch, precision=cfg.integration.precision,
+                            arch=cfg.integration.arch)
             raw = engine.run(problem, progress=callback)
             wall = {"compile_s": engine.compile_s, "run_s": engine.run_s}
     finally:
