@@ -49,6 +49,18 @@ def add_bench_arguments(p) -> None:
     p.add_argument("--ensemble", type=int, default=None, metavar="B",
                    help="instead: B members of the paper scenario (1 s, explicit) in one batch "
                         "against the same members run one after another")
+    p.add_argument("--peer", choices=["numba"], default=None,
+                   help="instead: the engine against an independent Numba implementation of the same "
+                        "explicit step, interleaved, per size of --sizes (ring) and for --members "
+                        "paper members; writes peer.json and peer.md (needs the optional extra numba)")
+    p.add_argument("--members", type=int, default=None, metavar="B",
+                   help="with --peer: members of the paper scenario in the ensemble case (default 1024, 0: none)")
+    p.add_argument("--threads", type=int, default=None, metavar="T",
+                   help="with --peer: CPU threads of both (Taichi cpu_max_num_threads, Numba set_num_threads)")
+    p.add_argument("--launch", choices=["auto", "fused_loop", "per_step"], default="auto",
+                   help="with --peer: the engine's integration.launch (default auto)")
+    p.add_argument("--precision", choices=["f64", "f32"], default="f64",
+                   help="with --peer: the engine's integration.precision (the peer is float64)")
     p.add_argument("--out", default="bench", metavar="DIR", help="where bench.json and bench.md go")
 
 
@@ -357,6 +369,23 @@ def run_bench_cli(args) -> int:
     if args.repeat < 1:
         raise ConfigError(["--repeat: must be >= 1"])
     out = Path(args.out)
+    if args.peer is not None:
+        from .bench_peer import DEFAULT_MEMBERS, check_peer_args, peer_table, run_peer_bench
+
+        check_peer_args(args)
+        from . import peer_numba  # noqa: F401 - a clear error now if Numba is missing
+
+        members = DEFAULT_MEMBERS if args.members is None else args.members
+        rep = run_peer_bench(sizes, members, args.repeat, args.agent_steps, args.launch,
+                             args.precision, args.threads, kinds[0])
+        out.mkdir(parents=True, exist_ok=True)
+        table = peer_table(rep)
+        _atomic_write_bytes(out / "peer.json", (json.dumps(rep, indent=2) + "\n").encode())
+        _atomic_write_bytes(out / "peer.md", table.encode())
+        print()
+        print(table)
+        print(f"wrote {out / 'peer.json'} and {out / 'peer.md'}")
+        return 0
     if args.ensemble is not None:
         if args.ensemble < 1:
             raise ConfigError([f"--ensemble: the number of members must be >= 1, got {args.ensemble}"])

@@ -48,16 +48,48 @@ R_LAST_T, R_LAST_L, R_PEAK_U, R_SUB_TOTAL, R_SUB_MAX, R_FAIL, R_FAIL_STEP, R_PAR
 N_RESULT = 8
 
 
-@njit(inline="always")
+@njit(error_model="numpy")
 def _sgn(x):
-    if x > 0.0:
-        return 1.0
-    if x < 0.0:
-        return -1.0
-    return 0.0
+    """sign(x), sign(0) = 0, without a branch (the sign of a chattering z is unpredictable)."""
+    return (1.0 if x > 0.0 else 0.0) - (1.0 if x < 0.0 else 0.0)
 
 
-@njit(inline="always")
+@njit(error_model="numpy")
+def _column(src, dst, indices, lo, hi, pin, i, col, ref, g_sig, g_sgn, drift, h):
+    """One observer column of follower i ((9) or (16)): z = sum_j a_ij (o_i - o_j) + a_i0 (o_i -
+    ref), o' = drift - g_sig sig^2(z) - g_sgn sign(z). Writes dst; returns (new value, 2 g |z|)."""
+    oi = src[i, col]
+    zc = 0.0
+    for e in range(lo, hi):
+        zc += oi - src[indices[e] + 1, col]
+    zc += pin * (oi - ref)
+    new = oi + h * (drift - g_sig * zc * abs(zc) - g_sgn * _sgn(zc))
+    dst[i, col] = new
+    return new, 2.0 * g_sig * abs(zc)
+
+
+@njit(error_model="numpy")
+def _dynamics(src, dst, params, i, c, ep, ev, ea, r, h):
+    """Sliding surface (20), control (21) and explicit Euler of (1), (3), (4) for coordinate c of
+    agent i; returns (|u|, sum of the values written)."""
+    w = params[i, K3] * ea + params[i, K2] * ev + params[i, K1] * ep
+    integral = src[i, INTEGRAL + c]
+    u = ea - w / r - params[i, SIGMA] / r * _sgn(ea + integral)
+    p = src[i, c]
+    v = src[i, 2 + c]
+    a = src[i, 4 + c]
+    n_p = p + h * v
+    n_v = v + h * a
+    n_a = a + h * (-r * a + r * u)
+    n_i = integral + h * w
+    dst[i, c] = n_p
+    dst[i, 2 + c] = n_v
+    dst[i, 4 + c] = n_a
+    dst[i, INTEGRAL + c] = n_i
+    return abs(u), n_p + n_v + n_a + n_i
+
+
+@njit(error_model="numpy")
 def _agent(src, dst, tsrc, tdst, params, loff, indptr, indices, a0, r, r_sign, h, i, first):
     """One explicit Euler (sub-)step of agent i from ``src`` to ``dst`` (the leader, i = 0, also
     advances the target). Returns (rho_i, et2_i, el2_i, |u_i|_inf, bad_i)."""
@@ -65,33 +97,38 @@ def _agent(src, dst, tsrc, tdst, params, loff, indptr, indices, a0, r, r_sign, h
     et2 = 0.0
     el2 = 0.0
     total = 0.0
-    ep = np.empty(6)  # (e_p, e_v, e_a), each (x, y): (18) for the leader, (19) for followers
-    if i == 0:
-        for c in range(6):
-            ep[c] = src[0, c] - tsrc[c]
-        ep[0] -= loff[0]
-        ep[1] -= loff[1]
+    if i == 0:  # (18): the leader's offset from the target less its slot l (cos, sin) theta0
+        ex = (src[0, 0] - tsrc[0] - loff[0], src[0, 2] - tsrc[2], src[0, 4] - tsrc[4])
+        ey = (src[0, 1] - tsrc[1] - loff[1], src[0, 3] - tsrc[3], src[0, 5] - tsrc[5])
+        for c in range(2):  # the target (2): no input
+            tdst[c] = tsrc[c] + h * tsrc[2 + c]
+            tdst[2 + c] = tsrc[2 + c] + h * tsrc[4 + c]
+            tdst[4 + c] = tsrc[4 + c] - h * r * tsrc[4 + c]
+            total += tdst[c] + tdst[2 + c] + tdst[4 + c]
     else:
         q = i - 1
-        # arguments z of (9) (columns 0..5) and (16) (6..11): sum_j a_ij (o_i - o_j) + a_i0 (o_i - ref)
-        z = np.zeros(12)
-        for e in range(indptr[q], indptr[q + 1]):
-            j = indices[e] + 1
-            for c in range(12):
-                z[c] += src[i, PHI + c] - src[j, PHI + c]
         pin = a0[q]
-        for c in range(6):
-            z[c] += pin * (src[i, PHI + c] - tsrc[c])
-            z[6 + c] += pin * (src[i, PSI + c] - src[0, c])
-        # stiffness: max of 2 g |z| (g = alpha for (9), gamma for (16))
-        for obs in range(2):
-            for lvl in range(3):
-                g = params[i, 6 * obs + lvl]
-                for c in range(2):
-                    v = 2.0 * g * abs(z[6 * obs + 2 * lvl + c])
-                    if v > rho:
-                        rho = v
-        if first:
+        lo = indptr[q]
+        hi = indptr[q + 1]
+        # observers (9) on columns PHI.., (16) on PSI..: the acceleration level drifts with -r o_a
+        # ((16): r_sign r, -1 unless the printed +r is asked for)
+        ra = r_sign * r
+        for c in range(2):
+            t0, k0 = _column(src, dst, indices, lo, hi, pin, i, PHI + c, tsrc[c],
+                             params[i, 0], params[i, BETA], src[i, PHI + 2 + c], h)
+            t1, k1 = _column(src, dst, indices, lo, hi, pin, i, PHI + 2 + c, tsrc[2 + c],
+                             params[i, 1], params[i, BETA + 1], src[i, PHI + 4 + c], h)
+            t2, k2 = _column(src, dst, indices, lo, hi, pin, i, PHI + 4 + c, tsrc[4 + c],
+                             params[i, 2], params[i, BETA + 2], -r * src[i, PHI + 4 + c], h)
+            l0, m0 = _column(src, dst, indices, lo, hi, pin, i, PSI + c, src[0, c],
+                             params[i, 6], params[i, 6 + BETA], src[i, PSI + 2 + c], h)
+            l1, m1 = _column(src, dst, indices, lo, hi, pin, i, PSI + 2 + c, src[0, 2 + c],
+                             params[i, 7], params[i, 6 + BETA + 1], src[i, PSI + 4 + c], h)
+            l2, m2 = _column(src, dst, indices, lo, hi, pin, i, PSI + 4 + c, src[0, 4 + c],
+                             params[i, 8], params[i, 6 + BETA + 2], ra * src[i, PSI + 4 + c], h)
+            total += t0 + t1 + t2 + l0 + l1 + l2
+            rho = max(rho, k0, k1, k2, m0, m1, m2)  # stiffness: max of 2 g |z|
+        if first:  # squared observer errors, max over the levels
             for lvl in range(3):
                 dx = src[i, PHI + 2 * lvl] - tsrc[2 * lvl]
                 dy = src[i, PHI + 2 * lvl + 1] - tsrc[2 * lvl + 1]
@@ -99,57 +136,30 @@ def _agent(src, dst, tsrc, tdst, params, loff, indptr, indices, a0, r, r_sign, h
                 dx = src[i, PSI + 2 * lvl] - src[0, 2 * lvl]
                 dy = src[i, PSI + 2 * lvl + 1] - src[0, 2 * lvl + 1]
                 el2 = max(el2, dx * dx + dy * dy)
-        # (19): the slot is the leader's offset from the target (both from the follower's
-        # observers) rotated by 2 pi i / N
+        # (19): the slot is the leader's offset from the target, both from the follower's own
+        # observers, rotated by 2 pi i / N
         co = params[i, COS]
         si = params[i, SIN]
-        for lvl in range(3):
-            dx = src[i, PSI + 2 * lvl] - src[i, PHI + 2 * lvl]
-            dy = src[i, PSI + 2 * lvl + 1] - src[i, PHI + 2 * lvl + 1]
-            ep[2 * lvl] = src[i, 2 * lvl] - src[i, PHI + 2 * lvl] - (co * dx - si * dy)
-            ep[2 * lvl + 1] = src[i, 2 * lvl + 1] - src[i, PHI + 2 * lvl + 1] - (si * dx + co * dy)
-        # observers (9) and (16): o' = next level - g_sig sig^2(z) - g_sgn sign(z); the
-        # acceleration level drifts with -r o_a ((16): r_sign r, -1 unless the printed +r is asked for)
-        for obs in range(2):
-            base = PHI + 6 * obs
-            drift_a = -r if obs == 0 else r_sign * r
-            for lvl in range(3):
-                g_sig = params[i, 6 * obs + lvl]
-                g_sgn = params[i, 6 * obs + BETA + lvl]
-                for c in range(2):
-                    col = base + 2 * lvl + c
-                    zc = z[6 * obs + 2 * lvl + c]
-                    drift = src[i, col + 2] if lvl < 2 else drift_a * src[i, col]
-                    new = src[i, col] + h * (drift - g_sig * zc * abs(zc) - g_sgn * _sgn(zc))
-                    dst[i, col] = new
-                    total += new
-    sigma = params[i, SIGMA]
-    umax = 0.0
-    for c in range(2):
-        w = params[i, K3] * ep[4 + c] + params[i, K2] * ep[2 + c] + params[i, K1] * ep[c]  # (20)
-        integral = src[i, INTEGRAL + c]
-        s = ep[4 + c] + integral
-        u = ep[4 + c] - w / r - sigma / r * _sgn(s)  # (21)
-        umax = max(umax, abs(u))
-        p = src[i, c]
-        v = src[i, 2 + c]
-        a = src[i, 4 + c]
-        dst[i, c] = p + h * v  # (1), (3), (4)
-        dst[i, 2 + c] = v + h * a
-        dst[i, 4 + c] = a + h * (r * u - r * a)
-        dst[i, INTEGRAL + c] = integral + h * w
-        total += dst[i, c] + dst[i, 2 + c] + dst[i, 4 + c] + dst[i, INTEGRAL + c]
-    if i == 0:  # the target (2): no input
-        for c in range(2):
-            tdst[c] = tsrc[c] + h * tsrc[2 + c]
-            tdst[2 + c] = tsrc[2 + c] + h * tsrc[4 + c]
-            tdst[4 + c] = tsrc[4 + c] - h * r * tsrc[4 + c]
-            total += tdst[c] + tdst[2 + c] + tdst[4 + c]
+        dx0 = src[i, PSI] - src[i, PHI]
+        dy0 = src[i, PSI + 1] - src[i, PHI + 1]
+        dx1 = src[i, PSI + 2] - src[i, PHI + 2]
+        dy1 = src[i, PSI + 3] - src[i, PHI + 3]
+        dx2 = src[i, PSI + 4] - src[i, PHI + 4]
+        dy2 = src[i, PSI + 5] - src[i, PHI + 5]
+        ex = (src[i, 0] - src[i, PHI] - (co * dx0 - si * dy0),
+              src[i, 2] - src[i, PHI + 2] - (co * dx1 - si * dy1),
+              src[i, 4] - src[i, PHI + 4] - (co * dx2 - si * dy2))
+        ey = (src[i, 1] - src[i, PHI + 1] - (si * dx0 + co * dy0),
+              src[i, 3] - src[i, PHI + 3] - (si * dx1 + co * dy1),
+              src[i, 5] - src[i, PHI + 5] - (si * dx2 + co * dy2))
+    ux, sx = _dynamics(src, dst, params, i, 0, ex[0], ex[1], ex[2], r, h)
+    uy, sy = _dynamics(src, dst, params, i, 1, ey[0], ey[1], ey[2], r, h)
+    total += sx + sy
     bad = 0 if abs(total) <= OVERFLOW else 1
-    return rho, et2, el2, umax, bad
+    return rho, et2, el2, max(ux, uy), bad
 
 
-@njit(inline="always")
+@njit(error_model="numpy")
 def _pass_serial(src, dst, tsrc, tdst, params, loff, indptr, indices, a0, r, r_sign, h, first, out):
     """One (sub-)step of every agent in turn; out = (rho, et2, el2, umax, bad)."""
     rho = et2 = el2 = umax = 0.0
@@ -165,7 +175,7 @@ def _pass_serial(src, dst, tsrc, tdst, params, loff, indptr, indices, a0, r, r_s
     out[0], out[1], out[2], out[3], out[4] = rho, et2, el2, umax, float(bad)
 
 
-@njit(parallel=True)
+@njit(parallel=True, error_model="numpy")
 def _pass_parallel(src, dst, tsrc, tdst, params, loff, indptr, indices, a0, r, r_sign, h, first,
                    out, part):
     """One (sub-)step of every agent, ``prange`` over chunks of :data:`CHUNK` agents."""
@@ -190,7 +200,7 @@ def _pass_parallel(src, dst, tsrc, tdst, params, loff, indptr, indices, a0, r, r
             out[c] = max(out[c], part[k, c])
 
 
-@njit
+@njit(error_model="numpy")
 def _time_loop(sa, sb, ta, tb, params, loff, indptr, indices, a0, r, r_sign, dt, rho_scale, rowsum,
                tol2, max_sub, n_steps, parallel, res):
     """The whole run of one swarm: outer steps 0..n_steps with the sub-step rule (``res`` out)."""
@@ -242,7 +252,7 @@ def _time_loop(sa, sb, ta, tb, params, loff, indptr, indices, a0, r, r_sign, dt,
     res[R_PARITY] = cur
 
 
-@njit(parallel=True)
+@njit(parallel=True, error_model="numpy")
 def _ensemble(sa, sb, ta, tb, params, loff, indptr, indices, a0, r, r_sign, dt, rho_scale, rowsum,
               tol2, max_sub, n_steps, res):
     """Every member of a batch, ``prange`` over members, each member's time loop serial."""
