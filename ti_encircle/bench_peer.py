@@ -32,15 +32,19 @@ def _load() -> float:
         return float("nan")
 
 
-def _interleaved(run_engine, run_peer, repeat: int) -> tuple[list[float], list[float], list[float]]:
-    """Wall times of ``repeat`` runs of each, alternating which goes first; and the loads seen."""
-    te, tp, loads = [], [], []
+def _interleaved(run_engine, run_peer, repeat: int) -> tuple[dict, dict, list[float]]:
+    """Wall and CPU (all threads of the process) seconds of ``repeat`` runs of each, alternating
+    which goes first; and the loads seen."""
+    te, tp, loads = {"wall": [], "cpu": []}, {"wall": [], "cpu": []}, []
     for i in range(repeat):
         order = (("e", run_engine), ("p", run_peer)) if i % 2 == 0 else (("p", run_peer), ("e", run_engine))
         for who, fn in order:
+            c0 = time.process_time()
             t0 = time.perf_counter()
             fn()
-            (te if who == "e" else tp).append(time.perf_counter() - t0)
+            rec = te if who == "e" else tp
+            rec["wall"].append(time.perf_counter() - t0)
+            rec["cpu"].append(time.process_time() - c0)
         loads.append(_load())
     return te, tp, loads
 
@@ -70,16 +74,18 @@ def peer_case(problem, label: str, repeat: int, launch: str, precision: str, ban
     fp = out["p"]["final_state"]
     diff = float(np.max(np.abs(fe - fp)) / max(1e-300, float(np.max(np.abs(fp)))))
     agent_steps = problem.batch * problem.n_agents * problem.n_steps
-    e_med, p_med = statistics.median(te), statistics.median(tp)
+    e_med, p_med = statistics.median(te["wall"]), statistics.median(tp["wall"])
     bytes_per = BYTES_PER_AGENT_STEP * (0.5 if precision == "f32" else 1.0)
     floor_s = bytes_per * problem.batch * problem.n_agents / bandwidth
     return {
         "case": label, "n_followers": problem.n_followers, "batch": problem.batch,
         "steps": problem.n_steps, "launch": choose_launch(problem, launch), "precision": precision,
-        "engine": {"compile_s": engine_compile, "run_s": te, "s_per_step": e_med / problem.n_steps,
-                   "agent_steps_per_s": agent_steps / e_med},
-        "peer": {"compile_s": peer_compile, "run_s": tp, "s_per_step": p_med / problem.n_steps,
-                 "agent_steps_per_s": agent_steps / p_med},
+        "engine": {"compile_s": engine_compile, "run_s": te["wall"], "cpu_s": te["cpu"],
+                   "s_per_step": e_med / problem.n_steps, "agent_steps_per_s": agent_steps / e_med,
+                   "cpu_over_wall": sum(te["cpu"]) / sum(te["wall"])},
+        "peer": {"compile_s": peer_compile, "run_s": tp["wall"], "cpu_s": tp["cpu"],
+                 "s_per_step": p_med / problem.n_steps, "agent_steps_per_s": agent_steps / p_med,
+                 "cpu_over_wall": sum(tp["cpu"]) / sum(tp["wall"])},
         "engine_over_peer": p_med / e_med,
         "engine_over_floor": (e_med / problem.n_steps) / floor_s,
         "load_1min": loads,
@@ -150,14 +156,15 @@ def peer_table(report: dict) -> str:
         "each. Explicit scheme, dt = 1e-4. Load: the 1-minute load average during the case.",
         "",
         "| case | launch | precision | engine µs/step | Numba µs/step | engine / Numba | "
-        "engine agent-steps/s | engine / bandwidth floor | load | max rel. diff |",
-        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|",
+        "engine agent-steps/s | engine / bandwidth floor | CPU/wall engine, Numba | load | max rel. diff |",
+        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for r in report["cases"]:
         lines.append(
             f"| {r['case']} | {r['launch']} | {r['precision']} | {r['engine']['s_per_step'] * 1e6:.4g} | "
             f"{r['peer']['s_per_step'] * 1e6:.4g} | {r['engine_over_peer']:.2f}x | "
             f"{r['engine']['agent_steps_per_s']:.3g} | {r['engine_over_floor']:.2f} | "
+            f"{r['engine']['cpu_over_wall']:.2f}, {r['peer']['cpu_over_wall']:.2f} | "
             f"{statistics.median(r['load_1min']):.1f} | {r['final_state_max_rel_diff']:.1e} |")
     return "\n".join(lines) + "\n"
 
