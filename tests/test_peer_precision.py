@@ -149,3 +149,16 @@ def test_a_missing_gpu_arch_is_a_clear_cli_error(tmp_path):
     assert proc.returncode == 2, proc.stderr
     assert "integration.arch: 'cuda' is not available on this machine" in proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+@pytest.mark.parametrize("argv,msg", [
+    (["--members", "-1"], "--members: must be >= 0"),
+    (["--threads", "0"], "--threads: must be >= 1"),
+])
+def test_bench_peer_refuses_bad_options(argv, msg, capsys, tmp_path):
+    from ti_encircle.cli import main
+
+    assert main(["bench", "--peer", "numba", "--sizes", "4", "--out", str(tmp_path), *argv]) == 2
+    err = capsys.readouterr().err
+    assert msg in err and "Traceback" not in err
+    assert not list(tmp_path.iterdir())  # refused before anything ran or was written
