@@ -1,7 +1,8 @@
 """The Taichi engine: owns the run's arrays and calls the kernels of :mod:`ti_encircle.kernels`.
 
-Taichi is initialised (CPU, f64 by default, fast-math off so that results are reproducible and
-comparable with the NumPy reference) the first time an engine runs, never at import. All arrays
+Taichi is initialised (``integration.arch``, CPU by default; float64 arithmetic, fast-math off so
+that results are reproducible and comparable with the NumPy reference) the first time an engine
+runs, never at import. All arrays
 are NumPy arrays handed to the kernels as ``ndarray`` arguments (zero-copy on the CPU backend), so
 no Taichi field or SNode tree is ever created: a process can run any number of scenarios of any
 sizes with the kernels compiled once.
@@ -27,9 +28,10 @@ _TI_STATE: dict = {"initialised": False, "compiled": set(), "arch_request": None
 
 #: Agent-steps per launch of the fused kernel (about 0.2 s of work on one core).
 FUSED_CHUNK_AGENT_STEPS = 10_000_000
-#: With one member, swarms of at least this many agents use one parallel launch per step. On the
-#: 2-vCPU machines this was measured on, two threads gave about 1.1x the throughput of one, and
-#: a launch costs about 200 us, so the fused loop was as fast or faster up to 10^5 agents.
+#: With one member, swarms of at least this many agents use one parallel launch per step. Chosen
+#: when the per-step kernel still ran on one core (about 1.1x from two threads, a launch costs
+#: about 200 us); since :func:`ensure_taichi` lets it use both, per-step launches should pay
+#: from about 10^4 agents on an idle 2-core machine, not re-measured under a quiet load yet.
 PER_STEP_MIN_AGENTS = 200_000
 #: Agents per parallel task of the per-step kernel (one atomic merge per block).
 PER_STEP_BLOCK = 512
