@@ -22,7 +22,7 @@ PAPER = {
     "leader": {"p0": [-3, 2]},
     "followers": {"count": 4, "p0": [[4, 1], [-2, -4], [1, 4.5], [-4.5, -1.5]]},
     "topology": {"kind": "ring", "pinned": [1]},
-    "integration": {"dt": 1e-4, "t_final": 0.2, "record_interval": 10},
+    "integration": {"scheme": "explicit", "dt": 1e-4, "t_final": 0.2, "record_interval": 10},
 }
 
 
@@ -30,6 +30,7 @@ def scenario(**sections):
     """The paper scenario as a dict, with whole sections replaced."""
     cfg = {k: (dict(v) if isinstance(v, dict) else v) for k, v in PAPER.items()}
     cfg.update(sections)
+    cfg["integration"] = {"scheme": "explicit", **cfg["integration"]}  # the peer's scheme
     return cfg
 
 
@@ -101,7 +102,8 @@ def test_numba_peer_reports_failure():
 
 
 def test_f32_state_is_close_to_f64_and_settles_within_one_percent():
-    over = ["integration.t_final=12.0", "integration.record_interval=100"]  # the leader observer settles at ~11 s
+    over = ["integration.scheme=explicit", "integration.dt=1e-4", "integration.t_final=14.0",
+            "integration.record_interval=1000"]  # the leader observer settles at ~11 s (and must dwell 1.4 s)
     base = simulate(CONFIGS / "paper.yaml", overrides=over)
     f32 = simulate(CONFIGS / "paper.yaml", overrides=over + ["integration.precision=f32"])
     for key in ("target_observer", "leader_observer"):
@@ -127,6 +129,7 @@ def test_f32_launches_agree_and_differ_from_f64():
 
 @pytest.mark.parametrize("changes,where", [
     ({"scheme": "implicit", "precision": "f32"}, "integration.precision: f32 is available for the explicit"),
+    ({"scheme": "auto", "precision": "f32"}, "scheme auto may pick it"),
     ({"backend": "numpy", "precision": "f32"}, "integration.precision: the numpy reference"),
     ({"backend": "numpy", "arch": "cuda"}, "integration.arch: 'cuda' applies to the taichi backend"),
     ({"arch": "tpu"}, "integration.arch"),

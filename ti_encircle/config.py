@@ -685,10 +685,12 @@ def _check_integration(g: IntegrationConfig) -> list[str]:
 def _check_precision_arch(g: IntegrationConfig) -> list[str]:
     """``integration.precision`` and ``integration.arch`` against the scheme and backend."""
     errs = []
-    if g.precision == "f32" and g.scheme == "implicit":
+    if g.precision == "f32" and g.scheme in ("implicit", "auto"):
+        picked = " (scheme auto may pick it)" if g.scheme == "auto" else ""
         errs.append("integration.precision: f32 is available for the explicit scheme only (the "
-                    f"implicit solve stops at changes below implicit_tol = {g.implicit_tol:g}, far "
-                    "below float32's resolution); use precision f64 or scheme explicit")
+                    f"implicit solve{picked} stops at changes below implicit_tol = "
+                    f"{g.implicit_tol:g}, far below float32's resolution); use precision f64, or "
+                    "set integration.scheme: explicit")
     if g.backend == "numpy":
         if g.precision == "f32":
             errs.append("integration.precision: the numpy reference runs in float64 only; use "
