@@ -193,8 +193,9 @@ LIGHT = {
                             ("followers.init.box[0]", "overflows")),
     "erdos_renyi p 1e-300": (["validate", "p.yaml", "--set", "topology.kind=erdos_renyi",
                               "--set", "topology.params={p: 1.0e-300}"], ("topology.params.p", ">=")),
-    "subnormal gains": (["validate", "p.yaml", "--set", "observers.target.alpha=1.0e-320",
-                         "--set", "observers.target.beta=1.0e-320"],
+    # 3e-308 (normal floats: a process with flush-to-zero on reads 1e-320 as 0, refused as <= 0)
+    "gains too small for the bound": (["validate", "p.yaml", "--set", "observers.target.alpha=3.0e-308",
+                                       "--set", "observers.target.beta=3.0e-308"],
                         ("observers.target.alpha/beta", "T1max (11) overflows")),
     "watts_strogatz k 2^62": (["validate", "p.yaml", "--set", "topology.kind=watts_strogatz",
                                "--set", f"topology.params={{k: {2**62}}}"],

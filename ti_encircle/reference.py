@@ -468,7 +468,8 @@ def _substeps(rho: float, k: int, problem: Problem) -> int:
     q = dt * rho / c
     if math.isfinite(q) and q <= nmax:
         return max(1, math.ceil(q))
-    need = f"about {q:.3g}" if math.isfinite(q) else "an unbounded number of"
+    need = (f"{math.ceil(q)}" if q < 1e15 else f"about {q:.3g}") if math.isfinite(q) else \
+        "an unbounded number of"
     raise SimulationError(
         f"sub-step rule at t = {k * dt:.9g} s (outer step {k}): {need} sub-steps needed "
         f"(stiffness rho = {rho:.6g} 1/s, dt = {dt:g} s, substep_limit = {c:g}) but "
