@@ -50,7 +50,6 @@ import json
 import os
 import signal
 import sys
-import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -59,7 +58,7 @@ from typing import Any, Optional
 from pydantic import Field, ValidationError
 
 from .config import NonNegInt, ScenarioConfig, _Model, _translate
-from .errors import ConfigError, SimulationError
+from .errors import ConfigError
 
 __all__ = [
     "Experiment",
@@ -393,8 +392,12 @@ def _fmt(v, unit=" s") -> str:
 
 
 def run_sweep(exp: Experiment, exp_path, cases: Sequence[SweepCase], out_dir: str | os.PathLike,
-              force: bool = False, quiet: bool = False, figures: bool = True) -> dict:
+              force: bool = False, quiet: bool = False, figures: bool = True,
+              executor=None) -> dict:
     """Run the cases not finished yet in ``out_dir``, persisting after each one.
+
+    ``executor`` (:mod:`ti_encircle.executors`; default in this process) runs the cases; the rows
+    are written here, one per case as each finishes, whatever runs them.
 
     Returns
     -------
@@ -411,8 +414,8 @@ def run_sweep(exp: Experiment, exp_path, cases: Sequence[SweepCase], out_dir: st
     """
     from tqdm import tqdm
 
+    from .executors import CaseSpec, InProcessExecutor, estimate_cost
     from .results import write_json
-    from .simulation import simulate
 
     out = Path(out_dir)
     swept = _swept_keys(exp)
@@ -432,15 +435,17 @@ def run_sweep(exp: Experiment, exp_path, cases: Sequence[SweepCase], out_dir: st
     failed: list[str] = []
     bar = tqdm(total=len(cases), initial=len(cases) - len(todo), unit="case", disable=quiet,
                file=sys.stderr, dynamic_ncols=True, desc="sweep")
+    executor = executor if executor is not None else InProcessExecutor()
+    specs = [CaseSpec(c.key, "sweep_case", c.config.to_dict(), cost=estimate_cost(c.config))
+             for c in todo]
+    outcomes = executor.run(specs)
     try:
-        for case in todo:
-            t0 = time.perf_counter()
-            try:
-                res = simulate(case.config)
-                summary = res.summary
-                row = _row(case, swept, summary, time.perf_counter() - t0)
-            except (SimulationError, ConfigError) as exc:
-                row = _row(case, swept, None, time.perf_counter() - t0, error=str(exc))
+        for outcome in outcomes:
+            case = known[outcome.key]
+            if outcome.ok:
+                row = _row(case, swept, outcome.value["summary"], outcome.value["total_s"])
+            else:
+                row = _row(case, swept, None, outcome.elapsed_s, error=outcome.error)
                 failed.append(case.label)
             by_key[case.key] = row
             _persist(out, key, list(by_key.values()))
@@ -457,6 +462,7 @@ def run_sweep(exp: Experiment, exp_path, cases: Sequence[SweepCase], out_dir: st
                     bar.write(f"[{case.index + 1}/{len(cases)}] {case.label}: FAILED: {row['error']}",
                               file=sys.stderr)
     finally:
+        outcomes.close()  # cancels what is still running
         bar.close()
     rows = sorted(by_key.values(), key=lambda r: r["case_index"])
     from .results import _atomic_write_bytes
@@ -680,6 +686,9 @@ def add_sweep_arguments(p) -> None:
                         "other files), discarding the previous sweep files and starting over")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--quiet", action="store_true", help="no progress bar and no per-case lines")
+    from .executors import add_executor_arguments
+
+    add_executor_arguments(p, "cases")
 
 
 def _sigterm_as_interrupt(signum, frame):  # pragma: no cover - exercised by a real kill
@@ -692,14 +701,18 @@ def run_sweep_cli(args) -> int:
     cases = build_cases(exp, args.experiment)
     stem = Path(args.experiment).stem
     out = Path(args.out or exp.output.dir or Path("out/sweep") / stem)
+    from .executors import executor_from_args
+
+    executor = executor_from_args(args)
     old = None
     try:  # kill (SIGTERM) ends like Ctrl-C: the finished cases are on disk, temp files removed
         old = signal.signal(signal.SIGTERM, _sigterm_as_interrupt)
     except ValueError:  # not the main thread
         pass
     try:
-        result = run_sweep(exp, args.experiment, cases, out, force=args.force, quiet=args.quiet,
-                           figures=not args.no_figures)
+        with executor:
+            result = run_sweep(exp, args.experiment, cases, out, force=args.force,
+                               quiet=args.quiet, figures=not args.no_figures, executor=executor)
     except KeyboardInterrupt:
         done = _read_json(out / RESULTS_JSON) or {}
         print(f"ti-encircle sweep: interrupted; {done.get('n_rows', 0)} of {len(cases)} cases are "
