@@ -71,7 +71,15 @@ def _cmd_run(args) -> int:
         overrides.append(f"integration.backend={args.backend}")
     cfg = load_config(args.config, overrides)
     out_dir = Path(args.out) if args.out else Path(cfg.output.dir)
-    result = simulate(cfg, progress=not args.quiet)
+    if args.workers is not None or args.scheduler is not None:  # an ensemble's members, split
+        from .ensemble_split import check_splittable, simulate_split
+        from .executors import executor_from_args
+
+        check_splittable(cfg)
+        with executor_from_args(args) as executor:
+            result = simulate_split(cfg, executor)
+    else:
+        result = simulate(cfg, progress=not args.quiet)
     written = result.save(out_dir, figures=not args.no_figures)
     if cfg.ensemble is not None:
         from .ensemble import format_ensemble_summary
@@ -134,6 +142,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--backend", choices=["taichi", "numpy"], help="override integration.backend")
     r.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
+    from .executors import add_executor_arguments
+
+    add_executor_arguments(r, "chunks of an ensemble's members")
     r.set_defaults(func=_cmd_run)
 
     v = sub.add_parser("validate", help="check a scenario YAML without running it")

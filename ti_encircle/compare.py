@@ -486,7 +486,7 @@ def _aggregate(runs: list[CompareRun]) -> list[dict]:
     return table
 
 
-def run_compare(runs: list[CompareRun], log=None) -> CompareResult:
+def run_compare(runs: list[CompareRun], log=None, executor=None) -> CompareResult:
     """Simulate every validated run and build the sorted table.
 
     Parameters
@@ -495,6 +495,9 @@ def run_compare(runs: list[CompareRun], log=None) -> CompareResult:
         From :func:`build_runs`.
     log : callable, optional
         Called with one progress line per run.
+    executor : Executor, optional
+        Runs the simulations (:mod:`ti_encircle.executors`; default: in this process, one after
+        another). The table is the same whatever runs them.
 
     Returns
     -------
@@ -506,26 +509,40 @@ def run_compare(runs: list[CompareRun], log=None) -> CompareResult:
         The first run that fails, its message prefixed with the topology and seed.
     """
     from .errors import SimulationError
-    from .simulation import simulate
+    from .executors import CaseSpec, InProcessExecutor, estimate_cost
+    from .sweep import case_key
+    from .tasks import CompareRan
 
     n_seeds = max(r.seed_index for r in runs) + 1
-    for n, run in enumerate(runs, 1):
-        where = run.spec.label if n_seeds == 1 else f"{run.spec.label} seed {run.seed_index}"
-        try:
-            res = simulate(run.config)
-        except ConfigError as exc:
-            raise ConfigError([f"{where}: {e}" for e in exc.errors], source=exc.source) from None
-        except SimulationError as exc:
-            raise SimulationError(f"{where}: {exc}") from None
-        run.row = _row(run, res)
-        run.t = np.asarray(res.t, dtype=np.float64)
-        run.target_error_max = np.max(res.target_obs_error, axis=1)
-        run.leader_error_max = np.max(res.leader_obs_error, axis=1)
-        if log is not None:
-            st = run.row
-            log(f"[{n}/{len(runs)}] {where}: lambda_min(H) = {st['lambda_min_H']:.4g}, settled "
-                f"(9) {_secs(st['settling_target_observer'])}, "
-                f"(16) {_secs(st['settling_leader_observer'])}, run {st['run_s']:.2f} s")
+    by_key = {}
+    for run in runs:
+        by_key.setdefault(case_key(run.config), []).append(run)  # equal configs run once
+    specs = [CaseSpec(k, "compare_case", rs[0].config.to_dict(), cost=estimate_cost(rs[0].config))
+             for k, rs in by_key.items()]
+    outcomes = (executor or InProcessExecutor()).run(specs)
+    finished = []
+    try:
+        for out in outcomes:
+            for run in by_key[out.key]:
+                where = run.spec.label if n_seeds == 1 else f"{run.spec.label} seed {run.seed_index}"
+                if out.error_type == "ConfigError":
+                    raise ConfigError([f"{where}: {e}" for e in out.error_lines], source=None)
+                if not out.ok:
+                    raise SimulationError(f"{where}: {out.error}")
+                res = CompareRan(out.value, run.config)
+                run.row = _row(run, res)
+                run.t = res.t
+                run.target_error_max = res.target_error_max
+                run.leader_error_max = res.leader_error_max
+                finished.append(run)
+                if log is not None:
+                    st = run.row
+                    log(f"[{len(finished)}/{len(runs)}] {where}: lambda_min(H) = "
+                        f"{st['lambda_min_H']:.4g}, settled "
+                        f"(9) {_secs(st['settling_target_observer'])}, "
+                        f"(16) {_secs(st['settling_leader_observer'])}, run {st['run_s']:.2f} s")
+    finally:
+        outcomes.close()  # cancels what is still running
     cfg = runs[0].config
     integ = cfg.integration
     setup = {
@@ -810,6 +827,9 @@ def add_compare_arguments(p) -> None:
                    help="where compare.csv, compare.json and the figures go (default: %(default)s)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    from .executors import add_executor_arguments
+
+    add_executor_arguments(p, "runs")
 
 
 def run_compare_cli(args) -> int:
@@ -818,7 +838,10 @@ def run_compare_cli(args) -> int:
     pinned = parse_pinned(args.pinned) if args.pinned is not None else None
     runs = build_runs(args.base, specs, args.followers, pinned, args.seeds, list(args.set or []))
     log = None if args.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
-    result = run_compare(runs, log=log)
+    from .executors import executor_from_args
+
+    with executor_from_args(args) as executor:
+        result = run_compare(runs, log=log, executor=executor)
     written = write_outputs(result, args.out, figures=not args.no_figures)
     print(format_table(result))
     print(f"wrote {args.out}/: " + ", ".join(p.name for p in written))

@@ -18,7 +18,7 @@ import numpy as np
 
 from .executors import CHUNKS_PER_WORKER, CaseSpec, Executor, estimate_cost
 
-__all__ = ["member_chunks", "simulate_split"]
+__all__ = ["member_chunks", "check_splittable", "simulate_split"]
 
 
 def member_chunks(size: int, n_chunks: int) -> list[range]:
@@ -26,6 +26,19 @@ def member_chunks(size: int, n_chunks: int) -> list[range]:
     n = max(1, min(int(size), int(n_chunks)))
     per = math.ceil(size / n)
     return [range(lo, min(size, lo + per)) for lo in range(0, size, per)]
+
+
+def check_splittable(cfg) -> None:
+    """Raise ConfigError unless ``cfg`` (a ScenarioConfig) is a Taichi ensemble."""
+    from .errors import ConfigError
+
+    if cfg.ensemble is None:
+        raise ConfigError(["ensemble: --workers/--scheduler with run split an ensemble's members "
+                           "across workers; this scenario has no ensemble section (run it without "
+                           "them; sweep and compare take them too)"])
+    if cfg.integration.backend == "numpy":
+        raise ConfigError(["integration.backend: the numpy reference runs one member at a time; "
+                           "an ensemble needs backend taichi (or remove the ensemble section)"])
 
 
 def simulate_split(cfg, executor: Executor, n_chunks: int | None = None):
@@ -49,7 +62,6 @@ def simulate_split(cfg, executor: Executor, n_chunks: int | None = None):
     ConfigError, SimulationError
         As :func:`ti_encircle.simulate` (the first failed chunk's error).
     """
-    from .config import ScenarioConfig
     from .ensemble import EnsembleResult, batch_problem
     from .errors import ConfigError, SimulationError
     from .problem import build_problem, fixed_time_bounds
@@ -57,12 +69,7 @@ def simulate_split(cfg, executor: Executor, n_chunks: int | None = None):
     from .sweep import case_key
     from .topology import build_topology
 
-    if not isinstance(cfg, ScenarioConfig) or cfg.ensemble is None:
-        raise ConfigError(["ensemble: --workers/--scheduler split an ensemble's members across "
-                           "workers; this scenario has no ensemble section (run it without them)"])
-    if cfg.integration.backend == "numpy":
-        raise ConfigError(["integration.backend: the numpy reference runs one member at a time; "
-                           "an ensemble needs backend taichi (or remove the ensemble section)"])
+    check_splittable(cfg)
     topology = build_topology(cfg)
     problem = batch_problem(build_problem(cfg, topology), cfg.ensemble)
     _check_record_size(problem)  # before anything runs, as simulate does

@@ -92,6 +92,7 @@ class CompareRan:
 
 
 _MEMBER = re.compile(r"\(ensemble member (\d+)\)")
+_STEP = re.compile(r"\(step [^)]*\)")
 
 
 def ensemble_members(config: dict, lo: int, hi: int) -> dict:
@@ -133,7 +134,9 @@ def ensemble_members(config: dict, lo: int, hi: int) -> dict:
         msg = str(exc)
         if _MEMBER.search(msg):
             msg = _MEMBER.sub(lambda m_: f"(ensemble member {lo + int(m_.group(1))})", msg)
-        else:  # a chunk of one member: the engine does not say which
+        elif _STEP.search(msg):  # a chunk of one member: the engine does not say which
+            msg = _STEP.sub(lambda m_: f"{m_.group(0)} (ensemble member {lo})", msg, count=1)
+        else:
             msg = f"ensemble member {lo}: {msg}"
         raise SimulationError(msg) from None
     if problem.batch == 1:  # keep the batch axis
