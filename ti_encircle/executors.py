@@ -63,6 +63,18 @@ ALLOWED_FAILURES = 2
 WORKER_ENV = {"TI_CPU_MAX_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
               "OPENBLAS_NUM_THREADS": "1"}
 
+#: Dask settings of a LocalCluster we start (its scheduler and nannies run in this process; the
+#: workers inherit them): no statistical profiler (sampling the stack every 10 ms made Taichi's
+#: first kernel compile about 20x slower), and the event-loop tick and system monitor at 1 s and
+#: 2 s instead of 20 ms and 0.5 s (they cost this process ~7 % of a core while it waits; 2.2 s
+#: against 0.75 s of CPU per 30 s idle, measured).
+LOCAL_CLUSTER_CONFIG = {
+    "distributed.scheduler.allowed-failures": ALLOWED_FAILURES,
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "2s",
+}
+
 _INSTALL_HINT = "pip install 'ti_encircle[distributed]' (it installs dask[distributed])"
 
 
@@ -295,8 +307,7 @@ class DaskExecutor(Executor):
         from distributed import Client, LocalCluster
 
         if self.scheduler is None:
-            with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_FAILURES,
-                                  "distributed.worker.profile.enabled": False}):
+            with dask.config.set(LOCAL_CLUSTER_CONFIG):
                 self.cluster = LocalCluster(
                     n_workers=self.workers, threads_per_worker=1, processes=True,
                     dashboard_address=None, silence_logs=logging.ERROR, env=dict(WORKER_ENV))
