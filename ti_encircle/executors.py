@@ -52,9 +52,11 @@ __all__ = [
 
 #: Chunks per worker the planner aims for (more chunks balance the load better).
 CHUNKS_PER_WORKER = 4
-#: Largest estimated cost of a chunk of several cases (agent-steps, overhead included; about 10 s
-#: of work on one core): a chunk of short cases, never a long wait for a result.
-MAX_CHUNK_COST = 5e6
+#: Largest estimated cost of a chunk of several cases (agent-steps, overhead included; about a
+#: second of work on one core): a case costs at least tens of ms, a Dask task a few ms, so a few
+#: short cases per task keep the overhead small, and any long case outweighs every chunk of short
+#: ones (it goes out first).
+MAX_CHUNK_COST = 1e6
 #: A case's fixed cost in agent-step equivalents (building the graph and problem, the summary).
 CASE_OVERHEAD = 2e5
 #: Times a task may be on a worker that dies before Dask gives up on it (a LocalCluster we start).
@@ -297,7 +299,7 @@ class DaskExecutor(Executor):
         self.cluster = None
         self.n_workers = workers or 1
         self.description = (f"LocalCluster of {workers} worker process{'es' if workers != 1 else ''}"
-                            if workers else f"Dask scheduler {scheduler}")
+                            if workers else f"Dask cluster at {scheduler}")
 
     def start(self) -> None:
         """Start the LocalCluster (or connect to the scheduler) and wait for a worker."""

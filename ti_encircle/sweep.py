@@ -701,9 +701,11 @@ def run_sweep_cli(args) -> int:
     cases = build_cases(exp, args.experiment)
     stem = Path(args.experiment).stem
     out = Path(args.out or exp.output.dir or Path("out/sweep") / stem)
-    from .executors import executor_from_args
+    from .executors import InProcessExecutor, executor_from_args
 
     executor = executor_from_args(args)
+    if not args.quiet and not isinstance(executor, InProcessExecutor):
+        print(f"ti-encircle sweep: running the cases on a {executor.description}", file=sys.stderr)
     old = None
     try:  # kill (SIGTERM) ends like Ctrl-C: the finished cases are on disk, temp files removed
         old = signal.signal(signal.SIGTERM, _sigterm_as_interrupt)
