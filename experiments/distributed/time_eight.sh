@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Time the eight-case sweep in this process and with --workers 2, alternating, ROUNDS times.
+# Time the eight-case sweep in this process and with --workers 2 (and --workers 1 with ONE=1),
+# alternating, ROUNDS times; then check that the rows are the same (wall times aside).
 # Usage (from the repository root): experiments/distributed/time_eight.sh [ROUNDS] > timings.txt
 set -euo pipefail
 rounds=${1:-2}
@@ -15,4 +16,9 @@ run() {  # label, extra options
 for r in $(seq "$rounds"); do
   run inprocess
   run workers2 --workers 2
+  if [ "${ONE:-0}" = 1 ]; then run workers1 --workers 1; fi
 done
+python experiments/distributed/same_rows.py out/distributed/eight_inprocess out/distributed/eight_workers2
+if [ "${ONE:-0}" = 1 ]; then
+  python experiments/distributed/same_rows.py out/distributed/eight_inprocess out/distributed/eight_workers1
+fi
