@@ -263,3 +263,12 @@ def test_a_separately_started_scheduler_and_two_workers(reference, tmp_path):
                 p.wait(timeout=30)
             except subprocess.TimeoutExpired:
                 p.kill()
+
+
+def test_an_unreachable_scheduler_is_a_clear_error():
+    from ti_encircle.executors import ClusterError
+
+    ex = DaskExecutor(scheduler=f"tcp://127.0.0.1:{_free_port()}", connect_timeout=2)
+    with pytest.raises(ClusterError, match="cannot reach a Dask scheduler"):
+        list(ex.run([CaseSpec("k", "sweep_case", {})]))
+    ex.close()

@@ -41,6 +41,7 @@ __all__ = [
     "InProcessExecutor",
     "DaskExecutor",
     "MissingDependencyError",
+    "ClusterError",
     "estimate_cost",
     "plan_chunks",
     "run_spec",
@@ -82,6 +83,10 @@ _INSTALL_HINT = "pip install 'ti_encircle[distributed]' (it installs dask[distri
 
 class MissingDependencyError(TiEncircleError):
     """An optional dependency a requested feature needs is not installed."""
+
+
+class ClusterError(TiEncircleError):
+    """The Dask cluster of ``--scheduler`` cannot be reached or has no workers."""
 
 
 @dataclass(frozen=True)
@@ -318,13 +323,13 @@ class DaskExecutor(Executor):
             try:
                 self.client = Client(self.scheduler, timeout=self.connect_timeout)
             except (OSError, TimeoutError) as exc:
-                raise MissingDependencyError(
+                raise ClusterError(
                     f"--scheduler: cannot reach a Dask scheduler at {self.scheduler} ({exc}); "
                     "start one with 'dask scheduler' and workers with 'dask worker ADDRESS'") from None
         try:
             self.client.wait_for_workers(1, timeout=self.connect_timeout)
         except TimeoutError:
-            raise MissingDependencyError(
+            raise ClusterError(
                 f"--scheduler: the scheduler at {self.scheduler} has no workers after "
                 f"{self.connect_timeout:g} s; start some with 'dask worker {self.scheduler}'") from None
         self.n_workers = max(1, len(self.client.scheduler_info().get("workers", {})))
