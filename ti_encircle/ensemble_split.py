@@ -75,6 +75,8 @@ def simulate_split(cfg, executor: Executor, n_chunks: int | None = None):
     _check_record_size(problem)  # before anything runs, as simulate does
     t1, t2 = fixed_time_bounds(cfg, topology)
     size = int(cfg.ensemble.size)
+    if n_chunks is None and hasattr(executor, "start"):
+        executor.start()  # a cluster's number of workers is known once it is reached
     chunks = member_chunks(size, n_chunks or CHUNKS_PER_WORKER * executor.n_workers)
     key = case_key(cfg)
     per_member = estimate_cost(cfg) / size
