@@ -67,13 +67,16 @@ WORKER_ENV = {"TI_CPU_MAX_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_TH
               "OPENBLAS_NUM_THREADS": "1"}
 
 #: Dask settings of a LocalCluster we start (its scheduler and nannies run in this process; the
-#: workers inherit them): no statistical profiler (sampling the stack every 10 ms made Taichi's
+#: workers inherit them): one case at a time per worker, no statistical profiler (sampling the stack every 10 ms made Taichi's
 #: first kernel compile about 20x slower), and the event-loop tick and system monitor at 1 s and
 #: 2 s instead of 20 ms and 0.5 s (they cost this process ~7 % of a core while it waits; 2.2 s
 #: against 0.75 s of CPU per 30 s idle, measured).
 LOCAL_CLUSTER_CONFIG = {
     "distributed.scheduler.allowed-failures": ALLOWED_FAILURES,
     "distributed.worker.profile.enabled": False,
+    # a worker holds only the case it runs: when it dies, only that case is blamed (with the
+    # default 1.1 a queued case beside one that kills its worker could be reported failed too)
+    "distributed.scheduler.worker-saturation": 1.0,
     "distributed.admin.tick.interval": "1s",
     "distributed.admin.system-monitor.interval": "2s",
 }
@@ -317,7 +320,7 @@ class DaskExecutor(Executor):
             with dask.config.set(LOCAL_CLUSTER_CONFIG):
                 self.cluster = LocalCluster(
                     n_workers=self.workers, threads_per_worker=1, processes=True,
-                    dashboard_address=None, silence_logs=logging.ERROR, env=dict(WORKER_ENV))
+                    dashboard_address=None, silence_logs=logging.CRITICAL, env=dict(WORKER_ENV))
             self.client = Client(self.cluster)
         else:
             try:
