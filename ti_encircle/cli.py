@@ -93,7 +93,15 @@ def _cmd_run(args) -> int:
 
     out_dir = check_output_dir(args.out if args.out else cfg.output.dir,
                                "--out" if args.out else "output.dir", OUTPUT_FILES)
-    result = simulate(cfg, progress=not args.quiet)
+    if args.workers is not None or args.scheduler is not None:  # an ensemble's members, split
+        from .ensemble_split import check_splittable, simulate_split
+        from .executors import executor_from_args
+
+        check_splittable(cfg)
+        with executor_from_args(args) as executor:
+            result = simulate_split(cfg, executor)
+    else:
+        result = simulate(cfg, progress=not args.quiet)
     written = result.save(out_dir, figures=not args.no_figures, **fig_opts)
     if cfg.ensemble is not None:
         from .ensemble import format_ensemble_summary
@@ -197,6 +205,9 @@ def build_parser() -> argparse.ArgumentParser:
     from .style import add_figure_arguments
 
     add_figure_arguments(r)
+    from .executors import add_executor_arguments
+
+    add_executor_arguments(r, "chunks of an ensemble's members")
     r.set_defaults(func=_cmd_run)
 
     v = sub.add_parser("validate", help="check a scenario YAML (or every case of an experiment "

@@ -23,8 +23,8 @@ import numpy as np
 
 from .errors import TiEncircleError
 
-__all__ = ["FORMAT_VERSION", "ResultsFormatError", "load", "stats_arrays", "write_timeseries",
-           "read_timeseries"]
+__all__ = ["FORMAT_VERSION", "ResultsFormatError", "load", "stats_arrays", "timeseries_bytes",
+           "write_timeseries", "read_timeseries"]
 
 #: The format :meth:`SimulationResult.save` writes. 0: files without a number (ti_encircle 0.1.0).
 FORMAT_VERSION = 1
@@ -50,18 +50,23 @@ def write_timeseries(path: str | os.PathLike, res) -> Path:
     ``format_version``; an ensemble's arrays are batch-first. The file is written to a temporary
     name in the same folder and renamed, so a reader never sees half a file.
     """
-    import io
-
     from .results import _atomic_write_bytes
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    _atomic_write_bytes(path, timeseries_bytes(res))
+    return path
+
+
+def timeseries_bytes(res) -> bytes:
+    """The bytes of the compressed ``.npz`` :func:`write_timeseries` writes (sent by workers)."""
+    import io
+
     names = _ENSEMBLE_ARRAYS if res.agents.ndim == 4 else _SINGLE_ARRAYS
     buf = io.BytesIO()
     np.savez_compressed(buf, format_version=np.asarray(FORMAT_VERSION),
                         **{k: getattr(res, k) for k in names}, **stats_arrays(res.stats))
-    _atomic_write_bytes(path, buf.getvalue())
-    return path
+    return buf.getvalue()
 
 
 def read_timeseries(path: str | os.PathLike) -> dict[str, np.ndarray]:

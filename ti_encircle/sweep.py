@@ -58,7 +58,6 @@ import math
 import os
 import signal
 import sys
-import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -430,10 +429,12 @@ def _fmt(v, unit=" s") -> str:
 
 def run_sweep(exp: Experiment, exp_path, cases: Sequence[SweepCase], out_dir: str | os.PathLike,
               force: bool = False, quiet: bool = False, figures: bool = True,
-              formats=("png",), dpi: float | None = None) -> dict:
+              formats=("png",), dpi: float | None = None, executor=None) -> dict:
     """Run the cases not finished yet in ``out_dir``, persisting after each one.
 
     ``formats`` and ``dpi``: of the figures (:func:`ti_encircle.plotting.save_figures`).
+    ``executor`` (:mod:`ti_encircle.executors`; default in this process) runs the cases; the rows
+    are written here, one per case as each finishes, whatever runs them.
 
     Returns
     -------
@@ -450,8 +451,8 @@ def run_sweep(exp: Experiment, exp_path, cases: Sequence[SweepCase], out_dir: st
     """
     from tqdm import tqdm
 
+    from .executors import CaseSpec, InProcessExecutor, estimate_cost
     from .results import write_json
-    from .simulation import simulate
 
     out = Path(out_dir)
     swept = _swept_keys(exp)
@@ -482,20 +483,24 @@ def run_sweep(exp: Experiment, exp_path, cases: Sequence[SweepCase], out_dir: st
     failed: list[str] = []
     bar = tqdm(total=len(cases), initial=len(cases) - len(todo), unit="case", disable=quiet,
                file=sys.stderr, dynamic_ncols=True, desc="sweep")
+    executor = executor if executor is not None else InProcessExecutor()
+    specs = [CaseSpec(c.key, "sweep_case", c.config.to_dict(), args=(exp.keeps_timeseries,),
+                      cost=estimate_cost(c.config)) for c in todo]
+    outcomes = executor.run(specs)
     try:
-        for case in todo:
-            t0 = time.perf_counter()
-            try:
-                res = simulate(case.config)
-                summary = res.summary
-                row = _row(case, swept, summary, time.perf_counter() - t0)
+        for outcome in outcomes:
+            case = known[outcome.key]
+            if outcome.ok:
+                row = _row(case, swept, outcome.value["summary"], outcome.value["total_s"])
                 if exp.keeps_timeseries:  # written (atomically) before the row that names it
-                    from .results_io import write_timeseries
+                    from .results import _atomic_write_bytes
 
-                    write_timeseries(out / TIMESERIES_DIR / f"{case.key}.npz", res)
+                    (out / TIMESERIES_DIR).mkdir(exist_ok=True)
+                    _atomic_write_bytes(out / TIMESERIES_DIR / f"{case.key}.npz",
+                                        outcome.value["timeseries"])
                     row["timeseries"] = f"{TIMESERIES_DIR}/{case.key}.npz"
-            except (SimulationError, ConfigError) as exc:
-                row = _row(case, swept, None, time.perf_counter() - t0, error=str(exc))
+            else:
+                row = _row(case, swept, None, outcome.elapsed_s, error=outcome.error)
                 failed.append(case.label)
             by_key[case.key] = row
             _persist(out, key, list(by_key.values()))
@@ -512,6 +517,7 @@ def run_sweep(exp: Experiment, exp_path, cases: Sequence[SweepCase], out_dir: st
                     bar.write(f"[{case.index + 1}/{len(cases)}] {case.label}: FAILED: {row['error']}",
                               file=sys.stderr)
     finally:
+        outcomes.close()  # cancels what is still running
         bar.close()
     rows = sorted(by_key.values(), key=lambda r: r["case_index"])
     from .results import _atomic_write_bytes
@@ -762,6 +768,9 @@ def add_sweep_arguments(p) -> None:
     from .style import add_figure_arguments
 
     add_figure_arguments(p)
+    from .executors import add_executor_arguments
+
+    add_executor_arguments(p, "cases")
 
 
 def _sigterm_as_interrupt(signum, frame):  # pragma: no cover - exercised by a real kill
@@ -777,14 +786,21 @@ def run_sweep_cli(args) -> int:
     cases = build_cases(exp, args.experiment)
     stem = Path(args.experiment).stem
     out = Path(args.out or exp.output.dir or Path("out/sweep") / stem)
+    from .executors import InProcessExecutor, executor_from_args
+
+    executor = executor_from_args(args)
+    if not args.quiet and not isinstance(executor, InProcessExecutor):
+        print(f"ti-encircle sweep: running the cases on a {executor.description}", file=sys.stderr)
     old = None
     try:  # kill (SIGTERM) ends like Ctrl-C: the finished cases are on disk, temp files removed
         old = signal.signal(signal.SIGTERM, _sigterm_as_interrupt)
     except ValueError:  # not the main thread
         pass
     try:
-        result = run_sweep(exp, args.experiment, cases, out, force=args.force, quiet=args.quiet,
-                           figures=not args.no_figures, **fig_opts)
+        with executor:
+            result = run_sweep(exp, args.experiment, cases, out, force=args.force,
+                               quiet=args.quiet, figures=not args.no_figures, **fig_opts,
+                               executor=executor)
     except KeyboardInterrupt:
         done = _read_json(out / RESULTS_JSON)
         done = done if isinstance(done, dict) else {}
