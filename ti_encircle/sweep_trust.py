@@ -36,7 +36,8 @@ REQUIRED_NUMBERS = ("n_followers", "lambda_min_H", "lambda_max_H", "T1_max", "T2
 NUMBER_OR_NULL = ("settling_time.target_observer", "settling_time.leader_observer")
 #: Row entries that are strings.
 STRING_KEYS = ("case_key", "status", "error", "backend", "scheme", "topology.kind",
-               "summary.topology.kind", "implicit.solver")
+               "summary.topology.kind", "implicit.solver", "scheme_choice.requested",
+               "scheme_choice.scheme", "scheme_choice.reason", "unsettled", "timeseries")
 
 
 def _canonical(obj) -> bytes:
