@@ -89,7 +89,7 @@ def test_split_ensemble_equals_the_whole_run(configs_dir, scheme):
 
 def test_split_ensemble_failure_names_the_member_of_the_whole_ensemble(configs_dir):
     # a huge dt makes the explicit scheme blow up; member numbers are the whole ensemble's
-    cfg = load_config(configs_dir / "paper.yaml", [ENSEMBLE, "integration.t_final=1.0",
+    cfg = load_config(configs_dir / "paper.yaml", [ENSEMBLE, "integration.scheme=explicit", "integration.t_final=1.0",
                                                    "integration.dt=0.01", "integration.record_interval=1",
                                                    "integration.max_substeps=1"])
     with pytest.raises(Exception) as whole:

@@ -253,7 +253,7 @@ def test_tiny_gains_give_a_finite_bound(work, capsys, monkeypatch):
 
 def test_merge_keys_are_supported(tmp_path):
     text = PAPER_TEXT.replace("target:\n", "target: &tg\n", 1).replace(
-        "leader:\n  p0: [-3.0, 2.0]           # NOTES\n  v0: [0.0, 0.0]            # NOTES\n",
+        "leader:\n  p0: [-3.0, 2.0]           # default\n  v0: [0.0, 0.0]            # default\n",
         "leader:\n  <<: *tg\n  p0: [-3.0, 2.0]\n", 1)
     assert "<<: *tg" in text
     (tmp_path / "m.yaml").write_text(text)
@@ -351,10 +351,10 @@ def test_numpy_substep_message_has_no_300_digit_number():
     from ti_encircle.reference import _substeps
     from ti_encircle.topology import build_topology
 
-    cfg = load_config(PAPER)
+    cfg = load_config(PAPER, ["integration.dt=1e-4"])
     pb = build_problem(cfg, build_topology(cfg))
     with pytest.raises(SimulationError) as exc:
-        _substeps(1e300, 3, pb)
+        _substeps(1e300, 3, pb)  # dt rho / substep_limit = 1e-4 * 1e300 / 0.5
     msg = str(exc.value)
     assert "about 2e+296 sub-steps" in msg and len(msg) < 400
 

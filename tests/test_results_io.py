@@ -101,7 +101,7 @@ def test_missing_and_broken_files(tmp_path, paper_runs):
 def test_short_repr_and_dir(paper_runs, configs_dir):
     res = paper_runs("paper.yaml", *SHORT)
     text = repr(res)
-    assert len(text) < 300 and "4 followers" in text and "explicit" in text and "settled" in text
+    assert len(text) < 300 and "4 followers" in text and "implicit" in text and "settled" in text  # auto resolved
     names = dir(ti_encircle)
     for name in ("simulate", "load_config", "load", "SimulationResult", "studies", "ConfigError"):
         assert name in names

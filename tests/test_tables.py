@@ -56,6 +56,6 @@ def test_xarray_dims_values_and_config(paper_runs):
     np.testing.assert_array_equal(ds["distance_error"].values, res.formation["distance_error"])
     np.testing.assert_array_equal(ds["time"].values, res.t)
     assert json.loads(ds.attrs["config"]) == json.loads(json.dumps(res.config.to_dict()))
-    assert ds.attrs["scheme"] == "explicit" and ds.attrs["n_followers"] == 4
+    assert ds.attrs["scheme"] == res.scheme == "implicit" and ds.attrs["n_followers"] == 4  # auto resolved
     assert ds.attrs["settling_time_target_observer"] == res.settling_time["target_observer"] or (
         res.settling_time["target_observer"] is None)

@@ -135,11 +135,16 @@ class EnsembleResult:
         c = self.config.controller
         return [metrics.final_metrics(self.target[b], self.agents[b], c.l, c.theta0) for b in range(self.size)]
 
+    @property
+    def scheme(self) -> str:
+        """The scheme the members used, ``explicit`` or ``implicit`` (``auto`` resolved)."""
+        return self.scheme_choice.scheme if self.scheme_choice is not None else self.config.integration.scheme
+
     def __repr__(self) -> str:
         st = self.summary["settling_time"]
         med = {k: (f"{v['q50']:.4g} s" if "q50" in v else "none") for k, v in st.items()}
         return (f"<EnsembleResult: {self.size} members x {self.agents.shape[2] - 1} followers, "
-                f"{self.topology.kind}, {self.config.integration.scheme}, {len(self.t)} samples to "
+                f"{self.topology.kind}, {self.scheme}, {len(self.t)} samples to "
                 f"t={self.t[-1]:g} s; median settling: target observer {med['target_observer']}, "
                 f"leader observer {med['leader_observer']}; converged {self.summary['fraction_converged']:.0%}>")
 

@@ -65,14 +65,14 @@ def simulate_split(cfg, executor: Executor, n_chunks: int | None = None):
     from .ensemble import EnsembleResult, batch_problem
     from .errors import ConfigError, SimulationError
     from .problem import build_problem, fixed_time_bounds
-    from .simulation import _check_record_size
+    from .scheme_choice import choose_scheme
     from .sweep import case_key
     from .topology import build_topology
 
-    check_splittable(cfg)
+    check_splittable(cfg)  # its memory was estimated when cfg was validated (ti_encircle.memory)
     topology = build_topology(cfg)
-    problem = batch_problem(build_problem(cfg, topology), cfg.ensemble)
-    _check_record_size(problem)  # before anything runs, as simulate does
+    choice = choose_scheme(cfg, topology)  # integration.scheme: auto, as simulate resolves it
+    problem = batch_problem(build_problem(cfg, topology, scheme=choice.scheme), cfg.ensemble)
     t1, t2 = fixed_time_bounds(cfg, topology)
     size = int(cfg.ensemble.size)
     if n_chunks is None and hasattr(executor, "start"):
@@ -109,4 +109,4 @@ def simulate_split(cfg, executor: Executor, n_chunks: int | None = None):
         config=cfg, topology=topology, problem=problem, t=ordered[0]["t"], target=cat("target"),
         agents=cat("agents"), u=cat("u"), s=cat("s"), target_obs_error=cat("target_obs_error"),
         leader_obs_error=cat("leader_obs_error"), final_state=cat("final_state"), stats=stats,
-        t1_max=t1, t2_max=t2, wall_time=wall)
+        t1_max=t1, t2_max=t2, wall_time=wall, scheme_choice=choice)

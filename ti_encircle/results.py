@@ -105,7 +105,7 @@ class SimulationResult:
         integ = self.config.integration
         fmt = lambda v: "never" if v is None else f"{v:.4g} s"  # noqa: E731
         return (f"<SimulationResult: {self.n_followers} followers + leader, {self.topology.kind}, "
-                f"{integ.scheme} on {integ.backend}, dt={integ.dt:g} s, {len(self.t)} samples to "
+                f"{self.scheme} on {integ.backend}, dt={integ.dt:g} s, {len(self.t)} samples to "
                 f"t={self.t[-1]:g} s; settled: target observer {fmt(st['target_observer'])}, leader "
                 f"observer {fmt(st['leader_observer'])}>")
 
@@ -176,6 +176,11 @@ class SimulationResult:
         }
 
     @property
+    def scheme(self) -> str:
+        """The scheme the run used, ``explicit`` or ``implicit`` (``integration.scheme: auto`` resolved)."""
+        return self.scheme_choice.scheme if self.scheme_choice is not None else self.config.integration.scheme
+
+    @property
     def warnings(self) -> list[str]:
         """Warnings about the run's numerics (an explicit run near its chattering band)."""
         return list(self.scheme_choice.warnings) if self.scheme_choice is not None else []
@@ -193,7 +198,7 @@ class SimulationResult:
             "n_followers": self.n_followers,
             "n_agents": self.n_agents,
             "backend": self.config.integration.backend,
-            "scheme": self.scheme_choice.scheme if self.scheme_choice is not None else self.config.integration.scheme,
+            "scheme": self.scheme,
             **({"scheme_choice": self.scheme_choice.to_dict()} if self.scheme_choice is not None else {}),
             "warnings": self.warnings,
             "topology": {

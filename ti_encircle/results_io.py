@@ -112,12 +112,12 @@ def _stats_from_summary(summary: dict, n_steps: int, dt: float) -> dict:
     }
     imp = summary.get("implicit")
     if imp:
-        stats.update(sweeps_total=float(imp["sweeps_mean"]) * n_steps, sweeps_max=int(imp["sweeps_max"]),
+        stats.update(sweeps_total=round(float(imp["sweeps_mean"]) * n_steps), sweeps_max=int(imp["sweeps_max"]),
                      unconverged_steps=int(imp["unconverged_steps"]),
                      unconverged_max_change=float(imp["unconverged_max_change"]))
         if "newton_steps_mean" in imp:
-            stats.update(newton_total=float(imp["newton_steps_mean"]) * n_steps,
-                         cg_total=float(imp["cg_iterations_mean"]) * n_steps,
+            stats.update(newton_total=round(float(imp["newton_steps_mean"]) * n_steps),
+                         cg_total=round(float(imp["cg_iterations_mean"]) * n_steps),
                          cg_max=int(imp["cg_iterations_max"]), omega_final=float(imp["omega_final"]),
                          omega_cuts=int(imp["omega_cuts"]))
     return stats
@@ -164,6 +164,18 @@ def _read(run_dir: Path) -> tuple[dict, dict[str, np.ndarray], dict]:
     return summary, arrays, stats
 
 
+def _scheme_choice(summary: dict):
+    """The saved run's :class:`~ti_encircle.scheme_choice.SchemeChoice` (None before it existed)."""
+    from .scheme_choice import SchemeChoice
+
+    sc = summary.get("scheme_choice")
+    if not isinstance(sc, dict):
+        return None
+    return SchemeChoice(str(sc.get("requested")), str(sc.get("scheme")), str(sc.get("reason")),
+                        dict(sc.get("explicit_band_estimate") or {}),
+                        list(summary.get("warnings") or []))
+
+
 def load(run_dir: str | os.PathLike):
     """Load a saved run folder back as the object that was saved.
 
@@ -194,6 +206,7 @@ def load(run_dir: str | os.PathLike):
     n_steps = int(summary.get("n_steps", int(round(cfg.integration.t_final / cfg.integration.dt))))
     dt = float(cfg.integration.dt)
     wall = dict(summary.get("wall_time", {}))
+    choice = _scheme_choice(summary)
     if "ensemble_size" in summary:
         from .ensemble import EnsembleResult, batch_problem
         from .problem import build_problem
@@ -201,11 +214,12 @@ def load(run_dir: str | os.PathLike):
         if not stats:
             raise ResultsFormatError(f"{run_dir}: an ensemble saved before format 1 has no per-member "
                                      "statistics; rerun it to load it")
-        problem = batch_problem(build_problem(cfg, topology), cfg.ensemble)
+        scheme = choice.scheme if choice is not None else summary.get("scheme")
+        problem = batch_problem(build_problem(cfg, topology, scheme=scheme), cfg.ensemble)
         res = EnsembleResult(config=cfg, topology=topology, problem=problem,
                              **{k: arrays[k] for k in _ENSEMBLE_ARRAYS}, stats=stats,
                              t1_max=float(summary["T1_max"]), t2_max=float(summary["T2_max"]),
-                             wall_time=wall)
+                             wall_time=wall, scheme_choice=choice)
     else:
         from .results import SimulationResult
 
@@ -214,6 +228,6 @@ def load(run_dir: str | os.PathLike):
         res = SimulationResult(config=cfg, topology=topology, n_steps=n_steps, dt=dt,
                                **{k: arrays[k] for k in _SINGLE_ARRAYS}, stats=stats,
                                t1_max=float(summary["T1_max"]), t2_max=float(summary["T2_max"]),
-                               wall_time=wall)
+                               wall_time=wall, scheme_choice=choice)
     res.__dict__["summary"] = summary  # the saved summary, unchanged (versions, wall time)
     return res

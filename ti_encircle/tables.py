@@ -147,7 +147,7 @@ def to_xarray(res):
                 "component": list(_STATE), "axis": ["x", "y"]},
         attrs={
             "config": json.dumps(res.config.to_dict(), sort_keys=True),
-            "scheme": integ.scheme, "backend": integ.backend, "dt": float(integ.dt),
+            "scheme": res.scheme, "backend": integ.backend, "dt": float(integ.dt),
             "n_followers": int(res.n_followers), "topology": res.topology.kind,
             "T1_max": float(res.t1_max), "T2_max": float(res.t2_max),
             "settling_time_target_observer": np.nan if st["target_observer"] is None else st["target_observer"],

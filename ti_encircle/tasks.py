@@ -134,9 +134,13 @@ def ensemble_members(config: dict, lo: int, hi: int) -> dict:
     from .problem import build_problem
     from .topology import build_topology
 
+    from .scheme_choice import choose_scheme
+
     cfg = _load(config)
     topology = build_topology(cfg)
-    problem = batch_problem(build_problem(cfg, topology), cfg.ensemble, members=range(lo, hi))
+    scheme = choose_scheme(cfg, topology).scheme  # integration.scheme: auto, as simulate resolves it
+    problem = batch_problem(build_problem(cfg, topology, scheme=scheme), cfg.ensemble,
+                            members=range(lo, hi))
     launch = cfg.integration.launch
     if launch == "auto" and cfg.ensemble.size > 1:
         launch = "fused_loop"  # what the whole batch runs with (engine.choose_launch)
