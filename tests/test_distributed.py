@@ -33,16 +33,7 @@ from ti_encircle.executors import CaseSpec, DaskExecutor, InProcessExecutor  # n
 
 pytestmark = pytest.mark.distributed
 
-ROOT = Path(__file__).resolve().parent.parent
-PAPER = ROOT / "configs" / "paper.yaml"
-TINY = {
-    "followers.p0": None,
-    "followers.init": {"distribution": "uniform_box", "seed": 0},
-    "observers.target.alpha": 1.0, "observers.target.beta": 1.0,
-    "observers.leader.gamma": 1.0, "observers.leader.kappa": 20.0,
-    "integration.scheme": "implicit", "integration.dt": 1e-2, "integration.t_final": 1.0,
-    "integration.record_interval": 5,
-}
+from helpers import PAPER, ROOT, TINY
 WALL = ("wall_time.compile_s", "wall_time.run_s", "wall_time.total_s")
 
 

@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 import yaml
 
+from helpers import PEAK_KB_SOURCE
 from ti_encircle.cli import main
 from ti_encircle.config import load_config
 from ti_encircle.errors import ConfigError, OutputError, TiEncircleError
@@ -29,20 +30,10 @@ LIMIT_KB = 700 * 1024  # "well under 1 GB"
 INIT = ["--set", "followers.p0=null", "--set", "followers.init={distribution: uniform_box}"]
 
 # runs each argv of a JSON list in turn; after each, the exit code, stderr and the peak RSS so far
-_DRIVER = """
+_DRIVER = PEAK_KB_SOURCE + """
 import contextlib, io, json, os, resource, sys
 from ti_encircle.cli import main
 
-def peak_kb():
-    # VmHWM: the peak of this process image; ru_maxrss would carry the parent's peak across exec
-    try:
-        with open("/proc/self/status") as fh:
-            for line in fh:
-                if line.startswith("VmHWM:"):
-                    return int(line.split()[1])
-    except OSError:
-        pass
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 out = []
 for argv in json.loads(sys.argv[1]):
     err = io.StringIO()

@@ -14,27 +14,18 @@ from pathlib import Path
 
 import pytest
 
+from helpers import PEAK_KB_SOURCE
 from ti_encircle import memory
 from ti_encircle.config import load_config
 from ti_encircle.errors import ConfigError
 
 ROOT = Path(__file__).resolve().parent.parent
 
-_CHILD = """
+_CHILD = PEAK_KB_SOURCE + """
 import json, resource, sys
 from ti_encircle.config import load_config
 from ti_encircle.memory import limit_override
 
-def peak_kb():
-    # VmHWM: the peak of this process image; ru_maxrss would carry the parent's peak across exec
-    try:
-        with open("/proc/self/status") as fh:
-            for line in fh:
-                if line.startswith("VmHWM:"):
-                    return int(line.split()[1])
-    except OSError:
-        pass
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 cfg, stage = json.loads(sys.argv[1]), sys.argv[2]
 rc = "ok"
 try:

@@ -14,16 +14,7 @@ from ti_encircle import studies
 from ti_encircle.cli import main
 from ti_encircle.results_io import ResultsFormatError
 
-ROOT = Path(__file__).resolve().parent.parent
-PAPER = ROOT / "configs" / "paper.yaml"
-TINY = {
-    "followers.p0": None,
-    "followers.init": {"distribution": "uniform_box", "seed": 0},
-    "observers.target.alpha": 1.0, "observers.target.beta": 1.0,
-    "observers.leader.gamma": 1.0, "observers.leader.kappa": 20.0,
-    "integration.scheme": "implicit", "integration.dt": 1e-2, "integration.t_final": 1.0,
-    "integration.record_interval": 5,
-}
+from helpers import PAPER, ROOT, TINY
 
 
 def _write(tmp_path: Path, body: dict) -> Path:

@@ -14,16 +14,9 @@ import ti_encircle.simulation as simulation_module
 from ti_encircle.cli import main
 from ti_encircle.sweep_trust import row_digest
 
-ROOT = Path(__file__).resolve().parent.parent
-PAPER = ROOT / "configs" / "paper.yaml"
-TINY = {
-    "followers.p0": None,
-    "followers.init": {"distribution": "uniform_box", "seed": 0},
-    "observers.target.alpha": 1.0, "observers.target.beta": 1.0,
-    "observers.leader.gamma": 1.0, "observers.leader.kappa": 20.0,
-    "integration.scheme": "implicit", "integration.backend": "numpy", "integration.dt": 1e-2,
-    "integration.t_final": 0.5, "integration.record_interval": 5,
-}
+from helpers import PAPER, ROOT
+from helpers import TINY as BASE_TINY
+TINY = {**BASE_TINY, "integration.backend": "numpy", "integration.t_final": 0.5}
 
 
 @pytest.fixture(scope="module")

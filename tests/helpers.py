@@ -1,0 +1,35 @@
+"""Pieces several test modules share: tiny sweep cases and a child process's peak memory."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+PAPER = ROOT / "configs" / "paper.yaml"
+
+#: Overrides of the paper file for tiny chattering-free runs: implicit scheme, dt = 1e-2, 1 s,
+#: followers in a seeded box, gains under which every small graph settles.
+TINY = {
+    "followers.p0": None,
+    "followers.init": {"distribution": "uniform_box", "seed": 0},
+    "observers.target.alpha": 1.0, "observers.target.beta": 1.0,
+    "observers.leader.gamma": 1.0, "observers.leader.kappa": 20.0,
+    "integration.scheme": "implicit", "integration.dt": 1e-2, "integration.t_final": 1.0,
+    "integration.record_interval": 5,
+}
+
+#: Source of ``peak_kb()`` for a child process's script: VmHWM, the peak of this process image
+#: (``ru_maxrss`` would carry the parent's peak across exec).
+PEAK_KB_SOURCE = '''
+import resource
+
+def peak_kb():
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1])
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+'''
