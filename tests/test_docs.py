@@ -54,8 +54,9 @@ def test_nothing_refers_to_notes_outside_the_project():
         if p.stat().st_size > 5_000_000:
             continue
         text = p.read_text(errors="replace")
-        for needle in ("../shared", "NOTES.md", "/work/"):
-            if needle in text and p.name != "test_docs.py":
+        # spelled in pieces so that this file does not name them either
+        for needle in ("../" + "shared", "NOTES" + ".md", "/" + "work/"):
+            if needle in text:
                 bad.append(f"{p.relative_to(ROOT)}: {needle}")
     assert not bad, bad
 
