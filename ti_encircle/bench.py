@@ -349,10 +349,24 @@ def run_ensemble_bench(size: int, sequential_sample: int = 64, log=print) -> dic
     return rep
 
 
+def _write_report(out: Path, stem: str, report: dict, table: str | None = None) -> None:
+    """Write ``STEM.json`` (and ``STEM.md`` with the table, printed too) into ``out``, atomically."""
+    from .results import _atomic_write_bytes
+
+    out.mkdir(parents=True, exist_ok=True)
+    _atomic_write_bytes(out / f"{stem}.json", (json.dumps(report, indent=2) + "\n").encode())
+    if table is None:
+        print(f"wrote {out / (stem + '.json')}")
+        return
+    _atomic_write_bytes(out / f"{stem}.md", table.encode())
+    print()
+    print(table)
+    print(f"wrote {out / (stem + '.json')} and {out / (stem + '.md')}")
+
+
 def run_bench_cli(args) -> int:
     """``ti-encircle bench``: run, print the table, write bench.json and bench.md under --out."""
     from .errors import ConfigError
-    from .results import _atomic_write_bytes
 
     try:
         sizes = [int(s) for s in str(args.sizes).split(",") if s.strip()]
@@ -397,41 +411,25 @@ def run_bench_cli(args) -> int:
         members = DEFAULT_MEMBERS if args.members is None else args.members
         rep = run_peer_bench(sizes, members, args.repeat, args.agent_steps, args.launch,
                              args.precision, args.threads, kinds[0])
-        out.mkdir(parents=True, exist_ok=True)
-        table = peer_table(rep)
-        _atomic_write_bytes(out / "peer.json", (json.dumps(rep, indent=2) + "\n").encode())
-        _atomic_write_bytes(out / "peer.md", table.encode())
-        print()
-        print(table)
-        print(f"wrote {out / 'peer.json'} and {out / 'peer.md'}")
+        _write_report(out, "peer", rep, peer_table(rep))
         return 0
     if args.ensemble is not None:
         if args.ensemble < 1:
             raise ConfigError([f"--ensemble: the number of members must be >= 1, got {args.ensemble}"])
         rep = run_ensemble_bench(args.ensemble)
         rep["machine"] = machine_info()
-        out.mkdir(parents=True, exist_ok=True)
-        _atomic_write_bytes(out / "ensemble.json", (json.dumps(rep, indent=2) + "\n").encode())
-        print(f"wrote {out / 'ensemble.json'}")
+        _write_report(out, "ensemble", rep)
         return 0
     if args.accuracy is not None:
         if not 0 < args.accuracy < 1:
             raise ConfigError([f"--accuracy: must be in (0, 1), got {args.accuracy}"])
         rep = run_accuracy_bench(args.accuracy_followers, args.accuracy)
         rep["machine"] = machine_info()
-        out.mkdir(parents=True, exist_ok=True)
-        _atomic_write_bytes(out / "accuracy.json", (json.dumps(rep, indent=2) + "\n").encode())
         ratio = rep["explicit_over_implicit"]
         print(f"explicit / implicit wall time to error <= {args.accuracy:g}: "
               + (f"{ratio:.1f}x" if ratio else "explicit did not reach it down to dt = 1e-7"))
-        print(f"wrote {out / 'accuracy.json'}")
+        _write_report(out, "accuracy", rep)
         return 0
     report = run_bench(sizes, kinds, args.repeat, args.agent_steps, args.numpy_seconds, not args.no_numpy)
-    out.mkdir(parents=True, exist_ok=True)
-    table = markdown_table(report)
-    _atomic_write_bytes(out / "bench.json", (json.dumps(report, indent=2) + "\n").encode())
-    _atomic_write_bytes(out / "bench.md", table.encode())
-    print()
-    print(table)
-    print(f"wrote {out / 'bench.json'} and {out / 'bench.md'}")
+    _write_report(out, "bench", report, markdown_table(report))
     return 0
