@@ -1,0 +1,306 @@
+"""The ``communication`` section of a scenario (issue 13): schema and cross-field checks.
+
+Standalone for now: :class:`CommunicationConfig` is not yet a field of
+:class:`~ti_encircle.config.ScenarioConfig`. :func:`validate_communication` checks a raw section
+the way :func:`~ti_encircle.config.load_config` checks the others: every problem found, as
+``"communication.path: what was wrong; what to do"`` strings in one
+:class:`~ti_encircle.errors.ConfigError`.
+
+.. code-block:: yaml
+
+    communication:
+      noise: {std: 0.01, seed: 7}           # or std: {p: 0.01, v: 0.001, a: 0}  (m, m/s, m/s^2)
+      delay: 0.002                          # s, a whole number of steps of integration.dt
+      loss: {model: bernoulli, p: 0.2}      # or {model: gilbert_elliott, p_gb:, p_bg:,
+                                            #     loss_good:, loss_bad:}; optional seed
+      switching: {kind: proximity, radius: 3.0, every: 10}
+                                            # or {kind: schedule, graphs: [topology, ...], dwell:}
+      dropout: [{follower: 3, t: 2.5}]      # or {rate: 0.01, seed: 1} (1/s per follower);
+                                            # or {events: [...], reassign: true}
+
+An absent section, or one whose imperfections are all zero (:meth:`CommunicationConfig.is_perfect`),
+is today's perfect graph: the engine must then take exactly today's code path (bit-identical
+results).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Annotated, Any, Literal, Optional
+
+import numpy as np
+from pydantic import Field, ValidationError, model_validator
+
+# The one place the config module's helpers are imported (16b renames _Model -> StrictModel and
+# _translate -> translate_errors; switch these two names at merge).
+from .config import (Int, NonNegFloat, PosFloat, PosInt, TopologyConfig, _is_list, _is_map,
+                     _is_num, _tagger, _union)
+from .config import _Model as StrictModel
+from .config import _translate as translate_errors
+from .errors import ConfigError
+
+__all__ = ["NoiseLevels", "NoiseConfig", "BernoulliLoss", "GilbertElliottLoss",
+           "ProximitySwitching", "ScheduleSwitching", "DropoutEventConfig", "DropoutEvents",
+           "DropoutRandom", "CommunicationConfig", "check_communication",
+           "validate_communication", "SEED_MAX"]
+
+SEED_MAX = 2**32 - 1
+Seed = Annotated[Int, Field(ge=0, le=SEED_MAX)]
+Prob = Annotated[NonNegFloat, Field(le=1)]
+
+
+class NoiseLevels(StrictModel):
+    """One noise standard deviation per level: p (m), v (m/s), a (m/s^2)."""
+
+    p: NonNegFloat
+    v: NonNegFloat
+    a: NonNegFloat
+
+
+Std = _union({"scalar": NonNegFloat, "levels": NoiseLevels},
+             _tagger(scalar=_is_num, levels=_is_map),
+             "a number >= 0 (m, m/s and m/s^2 alike) or {p:, v:, a:}")
+
+
+class NoiseConfig(StrictModel):
+    """Additive Gaussian noise on every received value, drawn per step, link and channel."""
+
+    std: Std
+    seed: Seed = 0
+
+    def levels(self) -> np.ndarray:
+        """(3,) float64 standard deviations of the p, v, a levels."""
+        s = self.std
+        return np.array([s.p, s.v, s.a] if isinstance(s, NoiseLevels) else [s] * 3, np.float64)
+
+
+class BernoulliLoss(StrictModel):
+    """Each directed link loses each step's packet independently with probability p."""
+
+    model: Literal["bernoulli"]
+    p: Prob
+    seed: Seed = 0
+
+    def stationary_loss(self) -> float:
+        return self.p
+
+
+class GilbertElliottLoss(StrictModel):
+    """Two-state Markov loss per directed link: good -> bad with p_gb, bad -> good with p_bg."""
+
+    model: Literal["gilbert_elliott"]
+    p_gb: Prob
+    p_bg: Prob
+    loss_good: Prob = 0.0
+    loss_bad: Prob = 1.0
+    seed: Seed = 0
+
+    @model_validator(mode="after")
+    def _moves(self):
+        if self.p_gb + self.p_bg <= 0:
+            raise ValueError("p_gb and p_bg are both 0: the chain never moves and its loss rate "
+                             "depends on the start; give p_gb + p_bg > 0 (or use model: bernoulli)")
+        return self
+
+    def stationary_loss(self) -> float:
+        from .comm_links import ge_stationary_loss
+
+        return ge_stationary_loss(self.p_gb, self.p_bg, self.loss_good, self.loss_bad)
+
+
+def _model_is(name):
+    return lambda v: _is_map(v) and (v.get("model") if isinstance(v, Mapping)
+                                     else getattr(v, "model", None)) == name
+
+
+Loss = _union({"bernoulli": BernoulliLoss, "gilbert_elliott": GilbertElliottLoss},
+              _tagger(bernoulli=_model_is("bernoulli"), gilbert_elliott=_model_is("gilbert_elliott")),
+              "{model: bernoulli, p:} or {model: gilbert_elliott, p_gb:, p_bg:, loss_good:, "
+              "loss_bad:}")
+
+
+class ProximitySwitching(StrictModel):
+    """The follower graph rebuilt every ``every`` steps: links between followers closer than R_c."""
+
+    kind: Literal["proximity"]
+    radius: PosFloat
+    every: PosInt = 1
+
+
+class ScheduleSwitching(StrictModel):
+    """Named topologies in turn, each for ``dwell`` seconds, cycling."""
+
+    kind: Literal["schedule"]
+    graphs: Annotated[list[TopologyConfig], Field(min_length=1)]
+    dwell: PosFloat
+
+
+def _kind_is(name):
+    return lambda v: _is_map(v) and (v.get("kind") if isinstance(v, Mapping)
+                                     else getattr(v, "kind", None)) == name
+
+
+Switching = _union({"proximity": ProximitySwitching, "schedule": ScheduleSwitching},
+                   _tagger(proximity=_kind_is("proximity"), schedule=_kind_is("schedule")),
+                   "{kind: proximity, radius:, every:} or {kind: schedule, graphs: [...], dwell:}")
+
+
+class DropoutEventConfig(StrictModel):
+    """Follower ``follower`` (1..M) stops communicating at ``t`` (s)."""
+
+    follower: PosInt
+    t: NonNegFloat
+
+
+class DropoutEvents(StrictModel):
+    """An explicit dropout list with the slot rule."""
+
+    events: list[DropoutEventConfig]
+    reassign: bool = False
+
+
+class DropoutRandom(StrictModel):
+    """Random failures: every follower fails at an exponential time of rate ``rate`` (1/s)."""
+
+    rate: NonNegFloat
+    seed: Seed = 0
+    reassign: bool = False
+
+
+Dropout = _union({"list": list[DropoutEventConfig], "events": DropoutEvents,
+                  "random": DropoutRandom},
+                 _tagger(list=_is_list,
+                         events=lambda v: _is_map(v) and "events" in v,
+                         random=_is_map),
+                 "a list of {follower:, t:}, {events: [...], reassign:} or {rate:, seed:, reassign:}")
+
+
+class CommunicationConfig(StrictModel):
+    """The whole section; every part optional (absent = perfect)."""
+
+    noise: Optional[NoiseConfig] = None
+    delay: NonNegFloat = 0.0
+    loss: Optional[Loss] = None  # type: ignore[valid-type]
+    switching: Optional[Switching] = None  # type: ignore[valid-type]
+    dropout: Optional[Dropout] = None  # type: ignore[valid-type]
+
+    def dropout_events(self) -> list[DropoutEventConfig]:
+        """The explicit events ([] for none or the random form)."""
+        d = self.dropout
+        if isinstance(d, list):
+            return d
+        return d.events if isinstance(d, DropoutEvents) else []
+
+    @property
+    def reassign(self) -> bool:
+        """Whether the remaining followers spread evenly over the ring after a dropout."""
+        return bool(getattr(self.dropout, "reassign", False))
+
+    def is_perfect(self) -> bool:
+        """Every imperfection zero: sigma = 0, tau = 0, no loss, no switching, no dropout."""
+        d = self.dropout
+        no_drop = d is None or (isinstance(d, DropoutRandom) and d.rate == 0) or (
+            not isinstance(d, DropoutRandom) and not self.dropout_events())
+        return ((self.noise is None or not self.noise.levels().any()) and self.delay == 0
+                and (self.loss is None or self.loss.stationary_loss() == 0
+                     and (not isinstance(self.loss, GilbertElliottLoss)
+                          or self.loss.loss_bad == 0))
+                and self.switching is None and no_drop)
+
+
+def _whole_steps(path: str, what: str, value: float, dt: float) -> str | None:
+    ratio = value / dt
+    k = round(ratio)
+    if abs(ratio - k) <= max(1e-9, 64 * 2.0**-52 * abs(ratio)):
+        return None
+    lo, hi = math.floor(ratio), math.ceil(ratio)
+    n = hi  # the largest dt <= the current one that divides the value
+    options = " or ".join(f"{j * dt:.12g}" for j in (lo, hi) if j > 0)
+    return (f"{path}: {what} {value:g} s is {ratio:.6g} steps of integration.dt = {dt:g} s; it must "
+            f"be a whole number of steps: give {options} s, or dt = {value / n:.12g} s "
+            f"({what} / {n}) so that {what} = {n} dt")
+
+
+def check_communication(comm: CommunicationConfig, *, dt: float, t_final: float,
+                        n_followers: int, prefix: str = "communication") -> list[str]:
+    """Cross-field checks against the rest of the scenario.
+
+    Parameters
+    ----------
+    comm : CommunicationConfig
+    dt, t_final : float
+        ``integration.dt`` and ``integration.t_final``, s.
+    n_followers : int
+        M.
+    prefix : str
+        YAML path of the section.
+
+    Returns
+    -------
+    list of str
+        ``"path: message"`` for every problem (empty when all is well).
+    """
+    errs = []
+    if comm.delay > 0:
+        msg = _whole_steps(f"{prefix}.delay", "delay", comm.delay, dt)
+        if msg:
+            errs.append(msg)
+        elif comm.delay >= t_final:
+            errs.append(f"{prefix}.delay: {comm.delay:g} s is not shorter than integration.t_final"
+                        f" = {t_final:g} s; nothing delayed would ever arrive")
+    sw = comm.switching
+    if isinstance(sw, ScheduleSwitching):
+        msg = _whole_steps(f"{prefix}.switching.dwell", "dwell", sw.dwell, dt)
+        if msg:
+            errs.append(msg)
+        for n, g in enumerate(sw.graphs):
+            if g.kind == "edges" and g.edges:
+                bad = [e for e in g.edges if not all(1 <= x <= n_followers for x in e)]
+                if bad:
+                    errs.append(f"{prefix}.switching.graphs[{n}].edges: {bad[0]} names a follower "
+                                f"outside 1..{n_followers}")
+    d = comm.dropout
+    where = f"{prefix}.dropout" if isinstance(d, list) else f"{prefix}.dropout.events"
+    seen: dict[int, int] = {}
+    for n, ev in enumerate(comm.dropout_events()):
+        if ev.follower > n_followers:
+            errs.append(f"{where}[{n}].follower: follower {ev.follower} does not exist (followers "
+                        f"are 1..{n_followers})")
+        if ev.follower in seen:
+            errs.append(f"{where}[{n}].follower: follower {ev.follower} already drops out at "
+                        f"[{seen[ev.follower]}]; give each follower once")
+        seen.setdefault(ev.follower, n)
+        if ev.t > t_final:
+            errs.append(f"{where}[{n}].t: {ev.t:g} s is after integration.t_final = {t_final:g} s;"
+                        " the follower would never drop out")
+    if len(seen) and len(seen) >= n_followers:
+        errs.append(f"{where}: every follower drops out; leave at least one")
+    return errs
+
+
+def validate_communication(raw: Any, *, dt: float, t_final: float, n_followers: int,
+                           prefix: str = "communication") -> CommunicationConfig:
+    """Parse and check a raw ``communication`` section.
+
+    Returns
+    -------
+    CommunicationConfig
+        The section (``CommunicationConfig()`` for None: the perfect graph).
+
+    Raises
+    ------
+    ConfigError
+        With every problem found, each ``"communication.path: message"``.
+    """
+    if raw is None:
+        return CommunicationConfig()
+    try:
+        comm = CommunicationConfig.model_validate(raw)
+    except ValidationError as exc:
+        raise ConfigError(translate_errors(exc, CommunicationConfig, prefix)) from None
+    errs = check_communication(comm, dt=dt, t_final=t_final, n_followers=n_followers,
+                               prefix=prefix)
+    if errs:
+        raise ConfigError(errs)
+    return comm
