@@ -226,3 +226,31 @@ def test_link_noise_has_the_standard_deviation_of_its_level():
     c = np.corrcoef(g.T)
     assert np.max(np.abs(c - np.eye(12))) < Z / np.sqrt(n) * 1.5  # 66 pairs: a looser bound
     assert np.array_equal(cs.link_noise(3, 0, 0, 9, 1, [0, 0, 0]), np.zeros(12))
+
+
+def test_taichi_philox_reproduces_the_known_answers():
+    import taichi as ti
+
+    from ti_encircle.engine import ensure_taichi
+
+    ensure_taichi("cpu")
+
+    @ti.kernel
+    def words(c: ti.types.ndarray(dtype=ti.i64, ndim=2), out: ti.types.ndarray(dtype=ti.i64, ndim=2)):
+        for i in range(c.shape[0]):
+            w = cs.func_philox4x32(c[i, 0], c[i, 1], c[i, 2], c[i, 3], c[i, 4], c[i, 5])
+            for j in ti.static(range(4)):
+                out[i, j] = ti.cast(w[j], ti.i64)
+
+    m = cs.WORD_MAX
+    c = np.array([[0] * 6, [m] * 6, [0x243F6A88, 0x85A308D3, 0x13198A2E, 0x03707344, 0xA4093822,
+                                     0x299F31D0]], dtype=np.int64)
+    out = np.zeros((3, 4), np.int64)
+    words(c, out)
+    assert out.tolist() == [[0x6627E8D5, 0xE169C58D, 0xBC57AC4C, 0x9B00DBD8],
+                            [0x408F276D, 0x41C83B0E, 0xA20BC7C6, 0x6D5451FD],
+                            [0xD16CFE09, 0x94FDCCEB, 0x5001E420, 0x24126EA1]]
+    rand = _counters(5000, seed=3)
+    out = np.zeros((5000, 4), np.int64)
+    words(np.ascontiguousarray(rand.T), out)
+    assert np.array_equal(out, cs.philox4x32(*rand).astype(np.int64))
