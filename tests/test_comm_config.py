@@ -93,3 +93,10 @@ def test_schedule_dwell_and_edges_are_checked():
     assert errs[0].startswith("communication.switching.dwell: dwell 0.0015 s is 1.5 steps")
     assert errs[1] == ("communication.switching.graphs[0].edges: [1, 7] names a follower outside "
                        "1..4")
+
+
+def test_a_run_past_the_stream_step_counter_is_refused():
+    (msg,) = _errors({"noise": {"std": 0.1}}, dt=1e-6, t_final=1e4)
+    assert msg.startswith("communication: t_final/dt = 1e+10 steps is past the 4294967295 steps")
+    assert _ok(None) is not None  # the perfect graph has no such limit
+    validate_communication({"noise": {"std": 0}}, dt=1e-6, t_final=1e4, n_followers=4)

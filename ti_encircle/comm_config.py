@@ -43,9 +43,11 @@ from .errors import ConfigError
 __all__ = ["NoiseLevels", "NoiseConfig", "BernoulliLoss", "GilbertElliottLoss",
            "ProximitySwitching", "ScheduleSwitching", "DropoutEventConfig", "DropoutEvents",
            "DropoutRandom", "CommunicationConfig", "check_communication",
-           "validate_communication", "SEED_MAX"]
+           "validate_communication", "SEED_MAX", "STEP_LIMIT"]
 
 SEED_MAX = 2**32 - 1
+#: Most steps a run with imperfect communication may take: the streams' step word is 32 bits.
+STEP_LIMIT = 2**32 - 1
 Seed = Annotated[Int, Field(ge=0, le=SEED_MAX)]
 Prob = Annotated[NonNegFloat, Field(le=1)]
 
@@ -242,6 +244,11 @@ def check_communication(comm: CommunicationConfig, *, dt: float, t_final: float,
         ``"path: message"`` for every problem (empty when all is well).
     """
     errs = []
+    steps = t_final / dt
+    if not comm.is_perfect() and steps > STEP_LIMIT:
+        errs.append(f"{prefix}: t_final/dt = {steps:.4g} steps is past the {STEP_LIMIT} steps the "
+                    "communication streams can count (a 32-bit step counter); use a shorter "
+                    "integration.t_final or a larger integration.dt")
     if comm.delay > 0:
         msg = _whole_steps(f"{prefix}.delay", "delay", comm.delay, dt)
         if msg:
