@@ -294,3 +294,31 @@ def test_proximity_edges_match_brute_force():
 def test_schedule_index_cycles_with_the_dwell():
     idx = [cl.schedule_index(k, 1e-3, 0.25, 3) for k in range(0, 1001, 125)]
     assert idx == [0, 0, 1, 1, 2, 2, 0, 0, 1]
+
+
+def test_deliver_one_step_noise_loss_and_hold():
+    from ti_encircle.comm_streams import link_noise
+
+    recv, send = cl.link_endpoints([0, 1, 3, 4], [1, 0, 2, 1])  # path 1-2-3 plus leader slots
+    e = len(recv)
+    sent0 = np.random.default_rng(0).normal(size=(3, 4, 12))
+    held = np.zeros((3, e, 12))
+    vals, lost = cl.deliver(sent0, recv, send, 0, held)  # perfect: the senders' values
+    assert np.array_equal(vals, sent0[:, send]) and not lost.any() and vals is held
+    std = [0.1, 0.01, 0.001]
+    sent1 = sent0 + 1.0
+    vals, lost = cl.deliver(sent1, recv, send, 1, held, members=[4, 5, 6], noise_std=std,
+                            noise_seed=9, loss=0.5, loss_seed=2)
+    assert lost.any() and not lost.all()
+    noisy = sent1[:, send] + link_noise(9, np.array([4, 5, 6])[:, None], 1, recv[None],
+                                        send[None], std)
+    assert np.array_equal(vals[~lost], noisy[~lost])  # delivered: sent + this step's noise
+    assert np.array_equal(vals[lost], sent0[:, send][lost])  # lost: the value held from step 0
+    assert np.array_equal(lost, cl.bernoulli_lost(2, np.array([4, 5, 6])[:, None], 1, recv[None],
+                                                  send[None], 0.5))
+    ge = np.ones((3, e), np.int8)  # all bad, loss_bad = 1: everything lost this step
+    before = held.copy()
+    vals, lost = cl.deliver(sent1, recv, send, 2, held, loss=(0.1, 0.5, 0.0, 1.0), ge_state=ge)
+    assert lost.all() and np.array_equal(vals, before) and 0 < (ge == cl.GOOD).sum() < ge.size
+    with pytest.raises(ValueError, match="ge_state"):
+        cl.deliver(sent1, recv, send, 2, held, loss=(0.1, 0.5, 0.0, 1.0))

@@ -44,7 +44,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 from .comm_streams import (CH_DROPOUT, CH_GE_INITIAL, CH_GE_TRANSITION, CH_LOSS,
-                           func_uniform_pair, uniform_pair)
+                           func_uniform_pair, link_noise, uniform_pair)
 
 os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "False")
 
@@ -55,7 +55,7 @@ __all__ = [
     "ge_initial_state", "ge_step", "ge_stationary_bad", "ge_stationary_loss", "ge_rate_variance",
     "hold", "carry_link_state", "delay_steps", "ring_lag", "ring_depth", "ring_write_slot",
     "ring_read_slot", "ring_init", "DropoutEvent", "dropout_schedule", "random_dropout",
-    "dropout_step", "GraphCheck", "check_graph", "proximity_edges", "schedule_index",
+    "dropout_step", "GraphCheck", "check_graph", "deliver", "proximity_edges", "schedule_index",
     "func_bernoulli_lost", "func_ge_step", "func_ring_write_slot", "func_ring_read_slot",
 ]
 
@@ -463,6 +463,61 @@ def check_graph(n_followers: int, edges, pinned, dropped=(), eig_limit: int = 20
         from scipy.sparse.linalg import eigsh
         lam = float(eigsh(h.tocsc(), k=1, sigma=0, which="LM", return_eigenvectors=False)[0])
     return GraphCheck((keep + 1).tolist(), n_comp == 1, comps, cut, lam)
+
+
+# ----------------------------------------------------------------------------- one step
+def deliver(sent: np.ndarray, receiver, sender, step: int, held: np.ndarray, *, members=None,
+            noise_std=None, noise_seed: int = 0, loss=None, loss_seed: int = 0,
+            ge_state: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Steps 2-4 of docs/communication.md ("How this plugs into the step") for one outer step.
+
+    Parameters
+    ----------
+    sent : numpy.ndarray
+        (B, N, 12) what each agent's packet of this step carries (step 1: the live broadcast, or
+        the ring entry ``step - lag``).
+    receiver, sender : array_like
+        (E,) link endpoints (:func:`link_endpoints`).
+    step : int
+        Outer step k (the streams' step word).
+    held : numpy.ndarray
+        (B, E, 12) last received values; updated in place.
+    members : array_like, optional
+        (B,) ensemble member numbers (the stream key); default 0..B-1.
+    noise_std : array_like, optional
+        (3,) sigma of the p, v, a levels; None or all zero: no noise.
+    noise_seed, loss_seed : int
+        Stream seeds of the noise and of the loss.
+    loss : None, float or (p_gb, p_bg, loss_good, loss_bad)
+        No loss, Bernoulli with that p, or Gilbert-Elliott with those parameters.
+    ge_state : numpy.ndarray, optional
+        (B, E) int8 GE states (required for Gilbert-Elliott); advanced in place.
+
+    Returns
+    -------
+    values : numpy.ndarray
+        (B, E, 12) the values the receivers use this step (``held`` itself).
+    lost : numpy.ndarray
+        (B, E) bool, the packets lost this step (all False without loss).
+    """
+    recv = np.asarray(receiver, np.int64)
+    send = np.asarray(sender, np.int64)
+    nb = sent.shape[0]
+    mem = np.arange(nb, dtype=np.int64) if members is None else np.asarray(members, np.int64)
+    fresh = sent[:, send]
+    if noise_std is not None and np.any(np.asarray(noise_std) != 0):
+        fresh = fresh + link_noise(noise_seed, mem[:, None], step, recv[None], send[None],
+                                   noise_std)
+    if loss is None:
+        lost = np.zeros((nb, len(recv)), bool)
+    elif np.ndim(loss) == 0:
+        lost = bernoulli_lost(loss_seed, mem[:, None], step, recv[None], send[None], float(loss))
+    else:
+        if ge_state is None:
+            raise ValueError("Gilbert-Elliott loss needs the links' ge_state (B, E)")
+        lost, ge_state[...] = ge_step(ge_state, loss_seed, mem[:, None], step, recv[None],
+                                      send[None], *loss)
+    return hold(fresh, held, lost), lost
 
 
 # ----------------------------------------------------------------------------- switching
