@@ -5,6 +5,8 @@ Every random quantity comes from fixed seeds (the tests are deterministic); meas
 tested against their closed forms at 99.9 % two-sided confidence (z = 3.29) of the sampling error.
 """
 
+import functools
+
 import numpy as np
 import pytest
 
@@ -59,7 +61,9 @@ def test_ge_stationary_law_in_closed_form():
         cl.ge_stationary_bad(0.0, 0.0)
 
 
+@functools.lru_cache(maxsize=4)
 def _run_ge(p_gb, p_bg, lg, lb, seed=5, member=0):
+    """(lost, bad) of LINKS links over STEPS steps (cached: tests share the runs; read only)."""
     recv, send, _ = _grid()
     state = cl.ge_initial_state(seed, member, recv[0], send[0], p_gb, p_bg)
     lost = np.zeros((STEPS, LINKS), bool)
@@ -89,7 +93,7 @@ def test_gilbert_elliott_loss_rate_matches_the_stationary_rate(params):
 
 def test_gilbert_elliott_bad_spells_last_one_over_p_bg():
     p_gb, p_bg = 0.05, 0.25
-    _, bad = _run_ge(p_gb, p_bg, 0.0, 1.0, seed=8)
+    _, bad = _run_ge(p_gb, p_bg, 0.0, 1.0)
     # ends of bad spells: bad at k, good at k+1; mean length = (bad steps) / (exits)
     exits = (bad[:-1] & ~bad[1:]).sum()
     mean_len = bad[:-1].sum() / exits

@@ -60,8 +60,6 @@ def test_uniforms_lie_strictly_inside_the_unit_interval():
 def _taichi_draws(c: np.ndarray, chunks: int = 1) -> np.ndarray:
     """(n, 16): uniforms (2), normals (2), link noise (12) from the ti.funcs, in ``chunks``
     launches over consecutive slices."""
-    import taichi as ti
-
     from ti_encircle.engine import ensure_taichi
 
     ensure_taichi("cpu")
@@ -72,7 +70,6 @@ def _taichi_draws(c: np.ndarray, chunks: int = 1) -> np.ndarray:
         o = np.zeros((len(part), 16))
         kernel(cc, o, 0.1, 0.02, 0.003)
         out[part] = o
-    del ti
     return out
 
 
