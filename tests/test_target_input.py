@@ -296,9 +296,14 @@ def test_config_models_and_messages():
                                                    {"t": 0.5, "u": [1, 1]}]}})
     assert errs and errs[0].startswith("target.input.piecewise[1].t:")
     errs = mc.check_input({"input": {"spiral": {}}})
-    assert errs and errs[0].startswith("target.input:") and "constant" in errs[0]
-    errs = mc.check_input({"input": {"constant": [1, 2], "sinusoid": {}}})
-    assert errs and "exactly one" in errs[0]
+    assert errs == ["target.input.spiral: unknown key (valid keys: constant, sinusoid, circle, "
+                    "piecewise)"]
+    errs = mc.check_input({"input": {"constant": [1, 2],
+                                     "circle": {"speed": 1, "radius": 2}}})
+    assert len(errs) == 1 and errs[0].startswith("target.input: give exactly one of constant")
+    assert mc.check_input({"input": {"constant": [1, 2, 3]}}) == [
+        "target.input.constant: expected a 2-vector [x, y], got 3 values"]
+    assert mc.check_input({"input": {"piecewise": []}})[0].startswith("target.input.piecewise:")
     assert mc.RotationConfig.model_validate({}).omega == 0.0
 
 
@@ -321,3 +326,16 @@ def test_margin_warnings():
                               t_final=30.0) == []
     w = mc.margin_warnings(enc, R_PAPER, beta, kappa, sigma, l=2.0, omega=0.5, t_final=30.0)
     assert len(w) == 1 and w[0].startswith("observers.leader.kappa:") and "omega" in w[0]
+
+
+def test_circle_start_warning():
+    mc = pytest.importorskip("ti_encircle.maneuver_config")
+    tgt = mc.ManeuverTarget.model_validate({"v0": [1.0, 0.0],
+                                            "input": {"circle": {"speed": 1.0, "radius": 5.0}}})
+    w = mc.circle_start_warning(tgt, R_PAPER)
+    assert w.startswith("target.input.circle: the target does not start on its circle")
+    assert "0.03511 m/s" in w and "target.a0: [0, 0.2]" in w
+    pure = mc.ManeuverTarget.model_validate({"v0": [1.0, 0.0], "a0": [0.0, 0.2],
+                                             "input": {"circle": {"speed": 1.0, "radius": 5.0}}})
+    assert mc.circle_start_warning(pure, R_PAPER) is None
+    assert mc.circle_start_warning(mc.ManeuverTarget.model_validate({}), R_PAPER) is None
