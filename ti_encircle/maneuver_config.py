@@ -227,7 +227,11 @@ def circle_start_warning(target: ManeuverTarget, r: float, tol: float = 1e-9) ->
     if speed <= tol * max(1.0, c.speed):
         return None
     v0, a0 = circle_initial_state(target.p0, target.v0, c.speed, c.radius, c.direction)
-    show = lambda v: "[" + ", ".join(f"{x:.6g}" for x in v) + "]"  # noqa: E731
+
+    def show(v):  # rounding noise of the angles (1e-17) shown as 0
+        scale = float(np.max(np.abs(v))) or 1.0
+        return "[" + ", ".join(f"{x if abs(x) > 1e-12 * scale else 0.0:.6g}" for x in v) + "]"
+
     return (f"target.input.circle: the target does not start on its circle, so the circle's "
             f"centre drifts at {number(speed)} m/s ({show(drift)}); for a pure circle set "
             f"target.v0: {show(v0)} and target.a0: {show(a0)}")
