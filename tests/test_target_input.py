@@ -339,3 +339,23 @@ def test_circle_start_warning():
                                              "input": {"circle": {"speed": 1.0, "radius": 5.0}}})
     assert mc.circle_start_warning(pure, R_PAPER) is None
     assert mc.circle_start_warning(mc.ManeuverTarget.model_validate({}), R_PAPER) is None
+
+
+def test_maneuver_md_names_exist():
+    """Every ``module.name`` of the new modules that docs/maneuver.md cites exists."""
+    import importlib
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parent.parent / "docs" / "maneuver.md").read_text()
+    names = set(re.findall(r"(target_input|rotating_slots|maneuver_margins|maneuver_config)"
+                           r"\.(\w+)", text))
+    assert len(names) > 10
+    for mod, name in names:
+        if name == "py":
+            continue
+        m = importlib.import_module(f"ti_encircle.{mod}")
+        assert hasattr(m, name), f"docs/maneuver.md names {mod}.{name}, which does not exist"
+    for mod in ("target_input", "rotating_slots", "maneuver_margins"):
+        m = importlib.import_module(f"ti_encircle.{mod}")
+        assert all(hasattr(m, n) for n in m.__all__)

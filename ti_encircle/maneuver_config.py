@@ -182,14 +182,14 @@ def margin_warnings(enc: InputEncoding, r: float, beta, kappa, sigma, l: float, 
     out = []
     m = target_observer_margin(beta, r, u_sup)
     if m < 1.0:
-        b = float(np.min(np.asarray(beta, float).reshape(-1, np.shape(beta)[-1])[-1]))
+        b = float(np.min(np.atleast_2d(np.asarray(beta, float))[-1]))
         out.append(f"observers.target.beta: the gains cannot dominate the input: the a level's "
                    f"smallest gain {number(b)} < r sup|u_T| = {number(ru)} (target.input), margin "
                    f"{_fmt(m)}; the target observer (9) cannot follow the maneuvering target; "
                    f"raise beta's a level above {number(ru)} or use a smaller input")
     m = leader_observer_margin(kappa, r, u_sup, l, omega)
     if m < 1.0:
-        k = float(np.min(np.asarray(kappa, float).reshape(-1, np.shape(kappa)[-1])[-1]))
+        k = float(np.min(np.atleast_2d(np.asarray(kappa, float))[-1]))
         ff = feedforward_amplitude(l, omega, r)
         load = ru + ff
         parts = []
