@@ -118,7 +118,8 @@ def test_circle_from_its_pure_initial_state_stays_on_the_circle(r, direction):
     p0, heading_v = np.array([1.0, 2.0]), np.array([0.3, -0.4])
     speed, radius = 2.0, 3.0
     v0, a0 = ti.circle_initial_state(p0, heading_v, speed, radius, direction)
-    assert np.isclose(np.linalg.norm(v0), speed) and np.isclose(np.linalg.norm(a0), speed**2 / radius)
+    assert np.isclose(np.linalg.norm(v0), speed)
+    assert np.isclose(np.linalg.norm(a0), speed**2 / radius)
     assert np.allclose(v0 / speed, heading_v / np.linalg.norm(heading_v))
     spec = {"circle": {"speed": speed, "radius": radius, "direction": direction}}
     enc = ti.encode_input(spec, r, p0=p0, v0=v0)
@@ -129,8 +130,8 @@ def test_circle_from_its_pure_initial_state_stays_on_the_circle(r, direction):
     np.testing.assert_allclose(np.linalg.norm(x[:, 2:4], axis=1), speed, rtol=1e-12)
     cross = (x[:, 0] - center[0]) * x[:, 3] - (x[:, 1] - center[1]) * x[:, 2]
     assert np.all(np.sign(cross) == np.sign(big_omega))  # turning the requested way
-    np.testing.assert_allclose(ti.circle_drift_velocity(p0, v0, a0, speed, radius, r, direction), 0.0,
-                               atol=1e-14)
+    drift = ti.circle_drift_velocity(p0, v0, a0, speed, radius, r, direction)
+    np.testing.assert_allclose(drift, 0.0, atol=1e-14)
     # |u| of the pure circle: (V^2 / R) sqrt(1 + (V / (R r))^2), on both axes
     want = speed**2 / radius * math.sqrt(1 + (speed / (radius * r)) ** 2)
     np.testing.assert_allclose(ti.input_sup(enc), [want, want], rtol=1e-14)
@@ -147,7 +148,8 @@ def test_circle_from_rest_drifts_as_predicted():
     center, _, _ = ti.circle_geometry(p0, v0, 1.0, 5.0)
     t = np.linspace(5.0, 40.0, 50)
     x = ti.target_trajectory(enc, R_PAPER, np.r_[p0, v0, a0], t)
-    moved = center + drift * t[:, None] - (a0 - ti.circle_initial_state(p0, v0, 1.0, 5.0)[1]) / R_PAPER**2
+    da = a0 - ti.circle_initial_state(p0, v0, 1.0, 5.0)[1]
+    moved = center + drift * t[:, None] - da / R_PAPER**2
     np.testing.assert_allclose(np.linalg.norm(x[:, 0:2] - moved, axis=1), 5.0, rtol=1e-9)
 
 
@@ -228,7 +230,8 @@ def test_feedforward_makes_the_rotating_slot_an_exact_solution():
     t = np.linspace(0.0, 8.0, 41)
     sol = solve_ivp(rhs, (0.0, 8.0), xa0, method="DOP853", rtol=1e-12, atol=1e-13, t_eval=t)
     d = rs.leader_offset_derivatives(l, th0, w, t)
-    want = ti.target_trajectory(enc, r, xt0, t) + np.concatenate([d[:, 0], d[:, 1], d[:, 2]], axis=1)
+    want = ti.target_trajectory(enc, r, xt0, t) + np.concatenate([d[:, 0], d[:, 1], d[:, 2]],
+                                                                 axis=1)
     np.testing.assert_allclose(sol.y.T, want, atol=1e-9)
 
 
@@ -303,7 +306,8 @@ def test_config_models_and_messages():
     assert len(errs) == 1 and errs[0].startswith("target.input: give exactly one of constant")
     assert mc.check_input({"input": {"constant": [1, 2, 3]}}) == [
         "target.input.constant: expected a 2-vector [x, y], got 3 values"]
-    assert mc.check_input({"input": {"piecewise": []}})[0].startswith("target.input.piecewise:")
+    assert mc.check_input({"input": {"piecewise": []}}) == [
+        "target.input.piecewise: give at least one knot, e.g. [{t: 0.0, u: [0.1, 0.0]}]"]
     assert mc.RotationConfig.model_validate({}).omega == 0.0
 
 

@@ -142,6 +142,9 @@ _ITEMS = re.compile(r"^(?P<path>\S+): expected 2 items, got (?P<n>\d+)$")
 def _vec2_wording(msg: str) -> str:
     """config words a wrong-length 2-vector this way for p0/v0/a0 only (phase 2: add
     :data:`_VEC2_KEYS` to its list and drop this)."""
+    if msg.endswith(".piecewise: expected 1 items, got 0"):
+        return (msg[: -len("expected 1 items, got 0")] + "give at least one knot, e.g. "
+                "[{t: 0.0, u: [0.1, 0.0]}]")
     m = _ITEMS.match(msg)
     if m and re.split(r"[.\[]", m["path"])[-1] in _VEC2_KEYS:
         n = int(m["n"])
