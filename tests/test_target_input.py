@@ -263,7 +263,7 @@ def test_forced_fixed_time_bound():
     assert mm.t1_max_forced(0.2, 5, alpha, beta, 5.0, [0.4, 0.0]) == math.inf
 
 
-def _a_level_error(beta_a, u, r=R_PAPER, alpha=1.0, t_end=3.0, dt=2e-5):
+def _a_level_error(beta_a, u, r=R_PAPER, alpha=1.0, t_end=2.0, dt=5e-5):
     """The a-level error of (9) on the path 1-2 pinned at 1 under a constant target input:
     e' = -r e - alpha sig^2(H e) - beta sign(H e) - r u 1, explicit Euler from e = 0.3."""
     h = np.array([[2.0, -1.0], [-1.0, 1.0]])
@@ -283,6 +283,9 @@ def test_margin_is_the_condition_of_the_a_level():
     assert _a_level_error([3.0, 3.0], u) < 1e-3
     assert mm.target_observer_margin([1.0, 3.0], R_PAPER, [u, 0]) < 1
     assert _a_level_error([1.0, 3.0], u) > 5e-2
+    # and it is sharp: 5 % either side of the margin (measured: 1.2e-4 against 1.8e-2)
+    assert _a_level_error([2.1, 2.1], u) < 1e-3
+    assert _a_level_error([1.9, 1.9], u) > 5e-3
 
 
 # ----------------------------------------------------------------------------- config pieces
