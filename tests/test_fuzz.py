@@ -24,7 +24,7 @@ from hypothesis import strategies as st  # noqa: E402
 
 from ti_encircle.config import load_config  # noqa: E402
 from ti_encircle.errors import TiEncircleError  # noqa: E402
-from ti_encircle.safe_yaml import load_yaml_text, read_yaml_file  # noqa: E402
+from ti_encircle.config.safe_yaml import load_yaml_text, read_yaml_file  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "configs" / "paper.yaml"

@@ -128,8 +128,8 @@ def test_nothing_is_built_when_refused(monkeypatch):
     def boom(*a, **k):
         raise AssertionError("a graph was built although the estimate refused the run")
 
-    monkeypatch.setattr(topology, "build_edges", boom)
-    monkeypatch.setattr(topology, "_square_factors", boom)
+    monkeypatch.setattr(topology.families, "build_edges", boom)
+    monkeypatch.setattr(topology.families, "square_factors", boom)
     for kind in ("complete", "grid", "ring", "erdos_renyi"):
         with pytest.raises(ConfigError, match="needs about"):
             load_config(_scenario(10**12, kind))

@@ -114,7 +114,7 @@ def _cmd_run(args) -> int:
 
 def _is_experiment(path: str) -> bool:
     """Whether a YAML file is an experiment (``base`` plus ``axes`` or ``cases``), not a scenario."""
-    from .config import _read_yaml
+    from .config import read_yaml as _read_yaml
 
     try:
         raw = _read_yaml(path)

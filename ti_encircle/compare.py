@@ -361,7 +361,7 @@ def build_runs(base: Mapping | str | None, specs: Sequence[TopologySpec], n_foll
         if isinstance(base, Mapping):
             raw_base = copy.deepcopy(dict(base))
         else:  # valid, so readable YAML without duplicate keys
-            from .safe_yaml import read_yaml_file
+            from .config import read_yaml as read_yaml_file
 
             raw_base = read_yaml_file(source)
     errs: list[str] = []

@@ -65,7 +65,7 @@ from typing import Any, Literal, Optional
 
 from pydantic import Field, ValidationError
 
-from .config import NonNegInt, ScenarioConfig, _Model, _translate
+from .config import NonNegInt, ScenarioConfig, StrictModel as _Model, translate_errors as _translate
 from .errors import ConfigError, SimulationError
 from .messages import number
 
@@ -167,7 +167,7 @@ def load_experiment(path: str | os.PathLike) -> Experiment:
     ------
     ConfigError
     """
-    from .config import _read_yaml
+    from .config import read_yaml as _read_yaml
 
     src = os.fspath(path)
     raw = _read_yaml(src)

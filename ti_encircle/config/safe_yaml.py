@@ -25,9 +25,9 @@ from collections.abc import Mapping
 from typing import Any
 
 import yaml
-from yaml.nodes import MappingNode, ScalarNode, SequenceNode
+from yaml.nodes import MappingNode, SequenceNode
 
-from .errors import ConfigError
+from ..errors import ConfigError
 
 __all__ = ["MAX_FILE_BYTES", "MAX_DEPTH", "MAX_ALIAS_EXPANSION", "MAX_PY_NODES", "read_yaml_file",
            "load_yaml_text", "check_structure"]
@@ -87,7 +87,7 @@ def _construct_mapping(loader, node, deep=False):
             except TypeError:  # an unhashable key: the base constructor says so
                 continue
             if first is not key_node:
-                from .messages import show
+                from ..messages import show
 
                 raise yaml.constructor.ConstructorError(
                     "while constructing a mapping", node.start_mark,

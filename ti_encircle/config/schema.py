@@ -1,0 +1,63 @@
+"""The whole scenario: :class:`ScenarioConfig`, its sections put together."""
+
+from __future__ import annotations
+
+from typing import Any, Optional
+
+from pydantic import Field, PrivateAttr
+
+from .run import (EnsembleConfig, IntegrationConfig, LimitsConfig, MetricsConfig, OutputConfig)
+from .scenario import (ControllerConfig, FollowersConfig, LeaderConfig, ModelSection,
+                       ObserversConfig, TargetConfig, TopologyConfig)
+from .fields import StrictModel
+
+__all__ = ["ScenarioConfig"]
+
+
+class ScenarioConfig(StrictModel):
+    """A whole scenario. Build it with :func:`load_config`, which also runs the cross checks."""
+
+    model: ModelSection = Field(default_factory=ModelSection)
+    target: TargetConfig = Field(default_factory=TargetConfig)
+    leader: LeaderConfig
+    followers: FollowersConfig
+    topology: TopologyConfig
+    observers: ObserversConfig = Field(default_factory=ObserversConfig)
+    controller: ControllerConfig = Field(default_factory=ControllerConfig)
+    integration: IntegrationConfig = Field(default_factory=IntegrationConfig)
+    metrics: MetricsConfig = Field(default_factory=MetricsConfig)
+    output: OutputConfig = Field(default_factory=OutputConfig)
+    ensemble: Optional[EnsembleConfig] = None
+    limits: Optional[LimitsConfig] = None
+    _source: Optional[str] = PrivateAttr(default=None)
+
+    @property
+    def n_followers(self) -> int:
+        """M."""
+        return self.followers.count
+
+    @property
+    def n_agents(self) -> int:
+        """N = M + 1."""
+        return self.followers.count + 1
+
+    @property
+    def source(self) -> str | None:
+        """Where the configuration was read from (file path or ``"<dict>"``)."""
+        return self._source
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON-able dict, topology params resolved; ``load_config`` accepts it back.
+
+        Returns
+        -------
+        dict
+        """
+        out = self.model_dump(mode="json", exclude_none=True)
+        out["topology"]["params"] = self.topology.resolved_params(self.followers.count)
+        init = out.get("followers", {}).get("init")
+        if init is not None:  # keep only the fields the distribution uses, so it loads back
+            unused = ("radius", "center") if init["distribution"] == "uniform_box" else ("box",)
+            for key in unused:
+                init.pop(key, None)
+        return out
