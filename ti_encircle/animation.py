@@ -21,13 +21,13 @@ from __future__ import annotations
 import math
 import os
 import shutil
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from .errors import TiEncircleError
+from .io import atomic_output
 
 __all__ = ["MAX_SLOTS", "MAX_TRAILS", "RunView", "frame_indices", "default_every", "render_frames",
            "write_animation", "html_animation", "add_animate_arguments", "run_animate_cli"]
@@ -291,18 +291,11 @@ def write_animation(view: RunView, out: str | os.PathLike, fps: float = 20.0, ev
     fmt = _check_options(out, fps, every, trail)
     every = default_every(len(view.t)) if every is None else int(every)
     out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.stem}.", suffix=f".{fmt}")
-    os.close(fd)
-    try:
+    with atomic_output(out, suffix=f".{fmt}") as tmp:
         if fmt == "gif":
             _write_gif(render_frames(view, every, trail, collision_radius, dpi), tmp, fps)
         else:
             _write_mp4(view, every, trail, collision_radius, dpi, tmp, fps)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, out)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
     return out
 
 

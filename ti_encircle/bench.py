@@ -351,7 +351,7 @@ def run_ensemble_bench(size: int, sequential_sample: int = 64, log=print) -> dic
 
 def _write_report(out: Path, stem: str, report: dict, table: str | None = None) -> None:
     """Write ``STEM.json`` (and ``STEM.md`` with the table, printed too) into ``out``, atomically."""
-    from .results import _atomic_write_bytes
+    from .io import atomic_write_bytes as _atomic_write_bytes
 
     out.mkdir(parents=True, exist_ok=True)
     _atomic_write_bytes(out / f"{stem}.json", (json.dumps(report, indent=2) + "\n").encode())

@@ -802,7 +802,7 @@ def write_outputs(result: CompareResult, out_dir: str | Path, figures: bool = Tr
     Every file goes to a temporary name in ``out_dir`` first and is renamed (``os.replace``).
     """
     from .plotting import save_figures
-    from .results import _atomic_write_bytes, write_json
+    from .io import atomic_write_bytes as _atomic_write_bytes, write_json
 
     from .outpaths import check_output_dir
 

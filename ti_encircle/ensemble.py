@@ -25,7 +25,8 @@ import numpy as np
 
 from . import metrics
 from .problem import PHI, PSI, Problem
-from .results import _atomic_write_bytes, package_versions, settling_from_last_exceed, write_json
+from .io import atomic_write_bytes as _atomic_write_bytes, write_json
+from .results import package_versions, settling_from_last_exceed
 
 #: Quantiles of the settling times reported in the summary.
 QUANTILES = (0.05, 0.5, 0.95)

@@ -11,7 +11,6 @@ so.
 from __future__ import annotations
 
 import os
-import tempfile
 import warnings
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -19,6 +18,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
+from .io import atomic_output
 from .metrics import slot_angles
 from .style import (BOUND_COLOUR, LEADER_COLOUR, TARGET_COLOUR, TOL_COLOUR, figsize, follower_colour, label,
                     log_limits, styled)
@@ -419,17 +419,7 @@ def save_figures(figs: Mapping[str, Figure], out_dir: str | os.PathLike,
             raise TypeError(f"figs[{name!r}] is {type(fig).__name__}, not a matplotlib Figure")
         for fmt in formats:
             final = out / f"{stem}.{fmt}"
-            fd, tmp = tempfile.mkstemp(prefix=f".{stem}.", suffix=f".{fmt}.tmp", dir=out)
-            try:
-                with os.fdopen(fd, "wb") as fh:
-                    fig.savefig(fh, format=fmt, dpi=dpi, bbox_inches="tight", pad_inches=0.04)
-                os.chmod(tmp, 0o644)  # mkstemp makes 0600; give the file ordinary permissions
-                os.replace(tmp, final)
-            except BaseException:
-                try:
-                    os.unlink(tmp)
-                except FileNotFoundError:
-                    pass
-                raise
+            with atomic_output(final) as tmp, open(tmp, "wb") as fh:
+                fig.savefig(fh, format=fmt, dpi=dpi, bbox_inches="tight", pad_inches=0.04)
             written.append(final)
     return written

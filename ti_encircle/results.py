@@ -2,10 +2,8 @@
 
 from __future__ import annotations
 
-import json
 import os
 import platform
-import tempfile
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -13,33 +11,13 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__, metrics
+from .io import atomic_output, write_json
 from .settling import diagnose_unsettled, formation_settling, settling_from_last_exceed  # noqa: F401
 
 #: File names :meth:`SimulationResult.save` writes, figures included.
 FIGURE_NAMES = ("trajectories", "target_observer_errors", "leader_observer_errors", "formation_errors")
 #: Every file name a run may write in its output directory.
 OUTPUT_FILES = ("timeseries.npz", "summary.json", *(f"{n}.png" for n in FIGURE_NAMES))
-
-
-def _atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file in the same folder and a rename."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
-def write_json(path: str | os.PathLike, obj) -> Path:
-    """Write ``obj`` as indented JSON, atomically. Returns the path."""
-    path = Path(path)
-    _atomic_write_bytes(path, (json.dumps(obj, indent=2, allow_nan=False) + "\n").encode())
-    return path
 
 
 def package_versions() -> dict[str, str]:
@@ -337,17 +315,10 @@ class SimulationResult:
         out = check_output_dir(out_dir, "save(out_dir)", OUTPUT_FILES)
         out.mkdir(parents=True, exist_ok=True)
         written: dict[str, Path] = {}
-        fd, tmp = tempfile.mkstemp(dir=out, prefix=".timeseries.", suffix=".npz")
-        os.close(fd)
-        try:
-            from .results_io import stats_arrays
+        from .results_io import stats_arrays
 
+        with atomic_output(out / "timeseries.npz", suffix=".npz") as tmp:
             np.savez_compressed(tmp, **self.arrays(), **stats_arrays(self.stats))
-            os.chmod(tmp, 0o644)
-            os.replace(tmp, out / "timeseries.npz")
-        finally:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
         written["timeseries"] = out / "timeseries.npz"
         written["summary"] = write_json(out / "summary.json", self.summary)
         if figures:

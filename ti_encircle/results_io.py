@@ -50,7 +50,7 @@ def write_timeseries(path: str | os.PathLike, res) -> Path:
     ``format_version``; an ensemble's arrays are batch-first. The file is written to a temporary
     name in the same folder and renamed, so a reader never sees half a file.
     """
-    from .results import _atomic_write_bytes
+    from .io import atomic_write_bytes as _atomic_write_bytes
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -397,7 +397,7 @@ def _prepare_dir(out: Path, key: str, force: bool) -> tuple[list, dict | None, l
 
 
 def _persist(out: Path, key: str, rows: list[dict]) -> None:
-    from .results import _atomic_write_bytes, write_json
+    from .io import atomic_write_bytes as _atomic_write_bytes, write_json
 
     rows = sorted(rows, key=lambda r: r["case_index"])
     from .sweep_trust import row_digests
@@ -452,7 +452,7 @@ def run_sweep(exp: Experiment, exp_path, cases: Sequence[SweepCase], out_dir: st
     from tqdm import tqdm
 
     from .executors import CaseSpec, InProcessExecutor, estimate_cost
-    from .results import write_json
+    from .io import write_json
 
     out = Path(out_dir)
     swept = _swept_keys(exp)
@@ -493,7 +493,7 @@ def run_sweep(exp: Experiment, exp_path, cases: Sequence[SweepCase], out_dir: st
             if outcome.ok:
                 row = _row(case, swept, outcome.value["summary"], outcome.value["total_s"])
                 if exp.keeps_timeseries:  # written (atomically) before the row that names it
-                    from .results import _atomic_write_bytes
+                    from .io import atomic_write_bytes as _atomic_write_bytes
 
                     (out / TIMESERIES_DIR).mkdir(exist_ok=True)
                     _atomic_write_bytes(out / TIMESERIES_DIR / f"{case.key}.npz",
@@ -520,7 +520,7 @@ def run_sweep(exp: Experiment, exp_path, cases: Sequence[SweepCase], out_dir: st
         outcomes.close()  # cancels what is still running
         bar.close()
     rows = sorted(by_key.values(), key=lambda r: r["case_index"])
-    from .results import _atomic_write_bytes
+    from .io import atomic_write_bytes as _atomic_write_bytes
 
     _atomic_write_bytes(out / RESULTS_MD, markdown_table(rows, swept).encode())
     written = [out / MANIFEST, out / RESULTS_JSON, out / RESULTS_CSV, out / RESULTS_MD]
