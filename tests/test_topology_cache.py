@@ -59,9 +59,10 @@ def test_cache_is_bounded(monkeypatch):
     assert topo.cached_edges("ring", 10) is first  # used again: now the most recent
     topo.cached_edges("ring", 12)  # drops ring 11, the least recently used
     assert topo.cached_edges("ring", 10) is first
-    monkeypatch.setattr(families, "GRAPH_CACHE_BYTES", 0)  # too large to keep: built, not kept
+    monkeypatch.setattr(families, "GRAPH_CACHE_BYTES", 0)  # over the budget: only the latest stays
     big = topo.cached_edges("ring", 13)
-    assert topo.cached_edges("ring", 13) is not big
+    assert topo.cached_edges("ring", 13) is big
+    assert topo.cached_edges("ring", 10) is not first
 
 
 def test_validation_and_build_topology_build_the_graph_once(monkeypatch):

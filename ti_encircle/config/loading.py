@@ -159,7 +159,7 @@ def load_config(source: str | os.PathLike | Mapping[str, Any],
         keys = {yaml_path([m.group(1) or int(m.group(2)) for m in _TOKEN.finditer(k)]): t
                 for k, _, t in items}
         errs = [next((f"{e} (from override {show(t, 50)})" for k, t in keys.items()
-                      if "override" not in e and (e.startswith(k + ":") or e.startswith(k + ".") or e.startswith(k + "["))),
+                      if "override" not in e and e.startswith((k + ":", k + ".", k + "["))),
                      e) for e in errs]
     if errs:
         raise ConfigError(errs, source=src)

@@ -6,10 +6,10 @@ from typing import Any, Optional
 
 from pydantic import Field, PrivateAttr
 
-from .run import (EnsembleConfig, IntegrationConfig, LimitsConfig, MetricsConfig, OutputConfig)
+from .fields import StrictModel
+from .run import EnsembleConfig, IntegrationConfig, LimitsConfig, MetricsConfig, OutputConfig
 from .scenario import (ControllerConfig, FollowersConfig, LeaderConfig, ModelSection,
                        ObserversConfig, TargetConfig, TopologyConfig)
-from .fields import StrictModel
 
 __all__ = ["ScenarioConfig"]
 
@@ -47,7 +47,8 @@ class ScenarioConfig(StrictModel):
         return self._source
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain JSON-able dict, topology params resolved; ``load_config`` accepts it back.
+        """Plain JSON-able dict, topology params resolved (the values the graph is built with, see
+        :meth:`TopologyConfig.resolved_params`); ``load_config`` accepts it back.
 
         Returns
         -------

@@ -49,9 +49,10 @@ __all__ = [
 KINDS = ("ring", "path", "star", "complete", "grid", "erdos_renyi", "watts_strogatz",
          "barabasi_albert", "random_geometric", "edges")
 RANDOM_KINDS = ("erdos_renyi", "watts_strogatz", "barabasi_albert", "random_geometric")
-#: Most bytes of edge and position arrays that :func:`cached_edges` keeps.
+#: Bytes of edge and position arrays above which :func:`cached_edges` drops older graphs.
 GRAPH_CACHE_BYTES = 512 * 2**20
-#: Most graphs that :func:`cached_edges` keeps (the least recently used goes first).
+#: Most graphs that :func:`cached_edges` keeps (the least recently used goes first; the latest
+#: is always kept).
 GRAPH_CACHE_ENTRIES = 32
 
 
@@ -307,8 +308,9 @@ def cached_edges(kind: str, n_followers: int, params: Mapping[str, Any] | None =
     The configuration's connectivity check (Assumption 2.1) and
     :func:`~ti_encircle.topology.build_topology` call this with the same resolved parameters, so
     a graph of 100,000 followers is built once. The arrays returned are shared and read-only. The
-    cache keeps at most :data:`GRAPH_CACHE_ENTRIES` graphs and :data:`GRAPH_CACHE_BYTES` bytes,
-    dropping the least recently used first; a graph larger than that is built and not kept.
+    cache drops the least recently used graphs while it holds more than
+    :data:`GRAPH_CACHE_ENTRIES` graphs or :data:`GRAPH_CACHE_BYTES` bytes, but always keeps the
+    latest one (however large: a run's graph is built once).
 
     Parameters
     ----------
@@ -333,11 +335,11 @@ def cached_edges(kind: str, n_followers: int, params: Mapping[str, Any] | None =
     for a in built:
         if a is not None:
             a.setflags(write=False)
-    size = sum(a.nbytes for a in built if a is not None)
-    if key is not None and size <= GRAPH_CACHE_BYTES:
+    if key is not None:
         with _CACHE_LOCK:
             _CACHE[key] = built
-            while len(_CACHE) > GRAPH_CACHE_ENTRIES or _cached_bytes() > GRAPH_CACHE_BYTES:
+            while len(_CACHE) > 1 and (len(_CACHE) > GRAPH_CACHE_ENTRIES
+                                       or _cached_bytes() > GRAPH_CACHE_BYTES):
                 _CACHE.popitem(last=False)
     return built
 
