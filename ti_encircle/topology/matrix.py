@@ -1,8 +1,8 @@
 """The assembled topology: adjacency arrays, pinning, H = L + diag(a_i0) and its spectrum.
 
-Arrays indexed by follower use the 0-based index q = i - 1 of follower i. This module imports the
-configuration types only for type checking (:func:`build_topology` reads a validated
-:class:`~ti_encircle.config.ScenarioConfig`).
+Arrays indexed by follower use the 0-based index q = i - 1 of follower i. Nothing here imports
+the configuration (the flow is config -> topology): :func:`build_topology` only reads the fields of
+a validated :class:`~ti_encircle.config.ScenarioConfig` it is given.
 """
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import networkx as nx
 import numpy as np
@@ -22,9 +22,6 @@ from ..errors import ConfigError
 from .families import (adjacency_matrix, cached_edges, disconnected_message, graph_from_edges,
                        normalise_edges)
 from .pinning import resolve_pinned
-
-if TYPE_CHECKING:  # pragma: no cover
-    from ..config import ScenarioConfig
 
 __all__ = ["DENSE_EIG_MAX", "DIAMETER_MAX", "Topology", "topology_from_edges", "build_topology"]
 
@@ -226,7 +223,7 @@ def topology_from_edges(n_followers: int, edges, pinned, kind: str = "edges",
     )
 
 
-def build_topology(cfg: ScenarioConfig) -> Topology:
+def build_topology(cfg) -> Topology:
     """The :class:`Topology` of a validated configuration.
 
     The graph comes from :func:`~ti_encircle.topology.families.cached_edges` with the resolved
@@ -235,7 +232,8 @@ def build_topology(cfg: ScenarioConfig) -> Topology:
 
     Parameters
     ----------
-    cfg : ScenarioConfig
+    cfg : ti_encircle.config.ScenarioConfig
+        Validated (:func:`~ti_encircle.config.load_config`).
 
     Returns
     -------
