@@ -105,8 +105,6 @@ PARAMS = {"grid": GridParams, "erdos_renyi": ErdosRenyiParams,
           "random_geometric": RandomGeometricParams}
 
 
-
-
 def params_model(kind: str) -> type[StrictModel]:
     """The model of ``topology.params`` for a topology kind (:class:`NoParams` where it has none)."""
     return PARAMS.get(kind, NoParams)
