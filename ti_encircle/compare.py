@@ -361,7 +361,7 @@ def build_runs(base: Mapping | str | None, specs: Sequence[TopologySpec], n_foll
         if isinstance(base, Mapping):
             raw_base = copy.deepcopy(dict(base))
         else:  # valid, so readable YAML without duplicate keys
-            from .safe_yaml import read_yaml_file
+            from .config import read_yaml as read_yaml_file
 
             raw_base = read_yaml_file(source)
     errs: list[str] = []
@@ -802,7 +802,7 @@ def write_outputs(result: CompareResult, out_dir: str | Path, figures: bool = Tr
     Every file goes to a temporary name in ``out_dir`` first and is renamed (``os.replace``).
     """
     from .plotting import save_figures
-    from .results import _atomic_write_bytes, write_json
+    from .io import atomic_write_bytes as _atomic_write_bytes, write_json
 
     from .outpaths import check_output_dir
 
