@@ -32,12 +32,9 @@ from typing import Annotated, Any, Literal, Optional
 import numpy as np
 from pydantic import Field, ValidationError, model_validator
 
-# The one place the config module's helpers are imported (16b renames _Model -> StrictModel and
-# _translate -> translate_errors; switch these two names at merge).
-from .config import (Int, NonNegFloat, PosFloat, PosInt, TopologyConfig, _is_list, _is_map,
-                     _is_num, _tagger, _union)
-from .config import _Model as StrictModel
-from .config import _translate as translate_errors
+from .config import (Int, NonNegFloat, PosFloat, PosInt, StrictModel, TopologyConfig,
+                     translate_errors)
+from .config.fields import is_list, is_map, is_num, tagged_union, tagger
 from .errors import ConfigError
 
 __all__ = ["NoiseLevels", "NoiseConfig", "BernoulliLoss", "GilbertElliottLoss",
@@ -60,8 +57,8 @@ class NoiseLevels(StrictModel):
     a: NonNegFloat
 
 
-Std = _union({"scalar": NonNegFloat, "levels": NoiseLevels},
-             _tagger(scalar=_is_num, levels=_is_map),
+Std = tagged_union({"scalar": NonNegFloat, "levels": NoiseLevels},
+             tagger(scalar=is_num, levels=is_map),
              "a number >= 0 (m, m/s and m/s^2 alike) or {p:, v:, a:}")
 
 
@@ -112,12 +109,12 @@ class GilbertElliottLoss(StrictModel):
 
 
 def _model_is(name):
-    return lambda v: _is_map(v) and (v.get("model") if isinstance(v, Mapping)
+    return lambda v: is_map(v) and (v.get("model") if isinstance(v, Mapping)
                                      else getattr(v, "model", None)) == name
 
 
-Loss = _union({"bernoulli": BernoulliLoss, "gilbert_elliott": GilbertElliottLoss},
-              _tagger(bernoulli=_model_is("bernoulli"), gilbert_elliott=_model_is("gilbert_elliott")),
+Loss = tagged_union({"bernoulli": BernoulliLoss, "gilbert_elliott": GilbertElliottLoss},
+              tagger(bernoulli=_model_is("bernoulli"), gilbert_elliott=_model_is("gilbert_elliott")),
               "{model: bernoulli, p:} or {model: gilbert_elliott, p_gb:, p_bg:, loss_good:, "
               "loss_bad:}")
 
@@ -139,12 +136,12 @@ class ScheduleSwitching(StrictModel):
 
 
 def _kind_is(name):
-    return lambda v: _is_map(v) and (v.get("kind") if isinstance(v, Mapping)
+    return lambda v: is_map(v) and (v.get("kind") if isinstance(v, Mapping)
                                      else getattr(v, "kind", None)) == name
 
 
-Switching = _union({"proximity": ProximitySwitching, "schedule": ScheduleSwitching},
-                   _tagger(proximity=_kind_is("proximity"), schedule=_kind_is("schedule")),
+Switching = tagged_union({"proximity": ProximitySwitching, "schedule": ScheduleSwitching},
+                   tagger(proximity=_kind_is("proximity"), schedule=_kind_is("schedule")),
                    "{kind: proximity, radius:, every:} or {kind: schedule, graphs: [...], dwell:}")
 
 
@@ -170,11 +167,11 @@ class DropoutRandom(StrictModel):
     reassign: bool = False
 
 
-Dropout = _union({"list": list[DropoutEventConfig], "events": DropoutEvents,
+Dropout = tagged_union({"list": list[DropoutEventConfig], "events": DropoutEvents,
                   "random": DropoutRandom},
-                 _tagger(list=_is_list,
-                         events=lambda v: _is_map(v) and "events" in v,
-                         random=_is_map),
+                 tagger(list=is_list,
+                         events=lambda v: is_map(v) and "events" in v,
+                         random=is_map),
                  "a list of {follower:, t:}, {events: [...], reassign:} or {rate:, seed:, reassign:}")
 
 

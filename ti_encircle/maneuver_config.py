@@ -23,11 +23,7 @@ from typing import Literal, Optional
 import numpy as np
 from pydantic import Field, ValidationError, model_validator
 
-# The one place that reaches into config's names (16b renames _Model -> StrictModel and
-# _translate -> translate_errors; switch these two lines at the merge).
-from .config import Num, NonNegFloat, PosFloat, Vec2
-from .config import _Model as StrictModel
-from .config import _translate as translate_errors
+from .config import NonNegFloat, Num, PosFloat, StrictModel, Vec2, translate_errors
 from .maneuver_margins import controller_margin, leader_observer_margin, target_observer_margin
 from .messages import number
 from .rotating_slots import feedforward_amplitude
