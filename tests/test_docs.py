@@ -15,8 +15,8 @@ DOCS = ROOT / "docs"
 
 
 def _names(text: str) -> tuple[set[str], set[str]]:
-    code = set(re.findall(r"`((?:theory|topology|metrics|kernels|kernels_implicit|kernels_implicit_solve|"
-                          r"reference|reference_implicit|scheme_choice|settling)\.[A-Za-z_][\w.]*)`",
+    code = set(re.findall(r"`((?:theory|topology|metrics|backends\.taichi\.\w+|backends\.numpy\.\w+|"
+                          r"scheme_choice|settling)\.[A-Za-z_][\w.]*)`",
                           text))
     tests = set(re.findall(r"`(tests/test_\w+\.py::\w+)`", text))
     return code, tests

@@ -339,7 +339,7 @@ def test_overflow_messages_name_agent_quantity_and_number():
 def test_numpy_substep_message_has_no_300_digit_number():
     from ti_encircle.errors import SimulationError
     from ti_encircle.problem import build_problem
-    from ti_encircle.reference import _substeps
+    from ti_encircle.backends.numpy.explicit import substeps as _substeps
     from ti_encircle.topology import build_topology
 
     cfg = load_config(PAPER, ["integration.dt=1e-4"])

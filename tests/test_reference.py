@@ -1,4 +1,4 @@
-"""Tests of the NumPy reference backend (ti_encircle.reference), without the Taichi engine.
+"""Tests of the NumPy reference backend (ti_encircle.backends.numpy), without the Taichi engine.
 
 The Problem is built by hand (no config / topology modules): the paper's four followers on a ring
 1-2-3-4-1 with follower 1 pinned, the section 5 gains, and a short horizon. The reference is
@@ -15,7 +15,8 @@ import pytest
 
 from ti_encircle.errors import SimulationError
 from ti_encircle.problem import STATE_COLUMNS, Problem
-from ti_encircle.reference import pinning_matrix, run_reference
+from ti_encircle.backends.numpy.driver import run_reference
+from ti_encircle.backends.numpy.stages import pinning_matrix
 
 R_ACT = 5.6956
 RING = [[1, 3], [0, 2], [1, 3], [0, 2]]  # 0-based neighbours of followers 1..4 (ring 1-2-3-4-1)

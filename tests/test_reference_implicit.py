@@ -1,4 +1,4 @@
-"""Tests of the implicit scheme of the NumPy reference (ti_encircle.reference_implicit).
+"""Tests of the implicit scheme of the NumPy reference (ti_encircle.backends.numpy.implicit).
 
 No Taichi engine, no config or topology modules: Problems are built by hand, as in
 tests/test_reference.py (the paper's four followers on a ring 1-2-3-4-1 with follower 1 pinned,
@@ -16,13 +16,11 @@ import numpy as np
 import pytest
 
 from ti_encircle.problem import Problem
-from ti_encircle.reference import _Coefficients, pinning_matrix, run_reference, tracking_errors
-from ti_encircle.reference_implicit import (
-    ObserverSolver,
-    colour_classes,
-    implicit_step,
-    local_inclusion_solve,
-)
+from ti_encircle.backends.numpy.driver import run_reference
+from ti_encircle.backends.numpy.implicit import implicit_step
+from ti_encircle.backends.numpy.observer_solve import ObserverSolver, colour_classes, local_inclusion_solve
+from ti_encircle.backends.numpy.stages import Coefficients as _Coefficients
+from ti_encircle.backends.numpy.stages import pinning_matrix, tracking_errors
 
 R_ACT = 5.6956
 RING4 = [[1, 3], [0, 2], [1, 3], [0, 2]]  # 0-based neighbours of followers 1..4 (ring 1-2-3-4-1)

@@ -177,7 +177,7 @@ def bench_case(n_followers: int, kind: str, repeat: int, agent_steps: float, num
     }
     row["taichi_over_floor"] = row["taichi"]["us_per_step"] / row["bandwidth_floor_us_per_step"]
     if with_numpy:
-        from .reference import run_reference
+        from .backends.numpy.driver import run_reference
 
         probe_steps = 20
         t0 = time.perf_counter()

@@ -1,11 +1,12 @@
-"""The Taichi engine: owns the run's arrays and calls the kernels of :mod:`ti_encircle.kernels`.
+"""The Taichi engine: owns the run's arrays and calls the kernels of :mod:`ti_encircle.backends.taichi`.
 
 Taichi is initialised (``integration.arch``, CPU by default; float64 arithmetic, fast-math off so
 that results are reproducible and comparable with the NumPy reference) the first time an engine
 runs, never at import. All arrays
 are NumPy arrays handed to the kernels as ``ndarray`` arguments (zero-copy on the CPU backend), so
 no Taichi field or SNode tree is ever created: a process can run any number of scenarios of any
-sizes with the kernels compiled once.
+sizes with the kernels compiled once. What differs between the schemes is held by their objects in
+:mod:`ti_encircle.backends.taichi.schemes`; a run returns a :class:`~ti_encircle.backends.contract.RawRun`.
 """
 
 from __future__ import annotations
@@ -18,12 +19,12 @@ from collections.abc import Callable
 
 import numpy as np
 
-from . import kernels as K
-from . import kernels_implicit as KI
-from . import kernels_implicit_solve as KS
+from .backends.contract import RawRun
+from .backends.taichi import layout as K
+from .backends.taichi.schemes import SCHEMES, RunBuffers
 from .compile_notice import compile_notice
 from .errors import ConfigError, SimulationError
-from .problem import NEWTON_AFTER, NEWTON_MAX, STATE_COLUMNS, Problem
+from .problem import STATE_COLUMNS, Problem
 
 _TI_STATE: dict = {"initialised": False, "compiled": set(), "arch_request": None, "arch": None}
 
@@ -34,8 +35,6 @@ FUSED_CHUNK_AGENT_STEPS = 10_000_000
 #: about 200 us); since :func:`ensure_taichi` lets it use both, per-step launches should pay
 #: from about 10^4 agents on an idle 2-core machine, not re-measured under a quiet load yet.
 PER_STEP_MIN_AGENTS = 200_000
-#: Agents per parallel task of the per-step kernel (one atomic merge per block).
-PER_STEP_BLOCK = 512
 
 
 #: ``integration.arch`` values and the Taichi archs they try, in order (``auto``: a GPU if there is
@@ -117,11 +116,11 @@ def choose_launch(problem: Problem, launch: str = "auto") -> str:
     Ensembles and swarms below :data:`PER_STEP_MIN_AGENTS` agents run many steps per launch; one
     huge swarm runs one launch per step, parallel over agents.
     """
-    if problem.scheme == "implicit":
-        if launch == "per_step":
-            raise ConfigError(["integration.launch: 'per_step' is available for the explicit scheme "
-                               "only; use 'auto' or 'fused_loop' with integration.scheme = implicit"])
-        return "fused_loop"
+    scheme = SCHEMES[problem.scheme]
+    if len(scheme.launches) == 1:
+        if launch not in ("auto", *scheme.launches):
+            scheme.step_kernel()  # raises: the scheme has no such launch
+        return scheme.launches[0]
     if launch != "auto":
         return launch
     if problem.batch == 1 and problem.n_agents >= PER_STEP_MIN_AGENTS:
@@ -131,69 +130,6 @@ def choose_launch(problem: Problem, launch: str = "auto") -> str:
 
 #: ``integration.precision``: the NumPy dtype of the stored state.
 PRECISIONS = {"f64": np.float64, "f32": np.float32}
-
-
-class _Buffers:
-    """The arrays of one run (all NumPy, float64 unless stated); the state is double-buffered
-    and stored in ``dtype`` (``integration.precision``)."""
-
-    def __init__(self, pb: Problem, dtype=np.float64):
-        b, n, m, r = pb.batch, pb.n_agents, pb.n_followers, len(pb.record_steps)
-        self.state_a = np.ascontiguousarray(pb.state0, dtype=dtype).copy()
-        self.state_b = self.state_a.copy()  # the leader row's unused columns stay 0 in both
-        self.target_a = np.ascontiguousarray(pb.target0, dtype=dtype).copy()
-        self.target_b = self.target_a.copy()
-        self.params = np.ascontiguousarray(pb.params, dtype=np.float64)
-        self.leader_offset = np.ascontiguousarray(pb.leader_offset, dtype=np.float64)
-        self.indptr = np.ascontiguousarray(pb.indptr, dtype=np.int32)
-        self.indices = np.ascontiguousarray(pb.indices, dtype=np.int32)
-        if self.indices.size == 0:  # a kernel argument must not be empty
-            self.indices = np.zeros(1, dtype=np.int32)
-        self.a0 = np.ascontiguousarray(pb.a0, dtype=np.float64)
-        self.scal = np.zeros(K.N_SCAL)
-        self.scal[K.S_R] = pb.r
-        self.scal[K.S_R_SIGN] = pb.leader_r_sign
-        self.scal[K.S_DT] = pb.dt
-        self.scal[K.S_LIMIT] = pb.substep_limit
-        self.scal[K.S_ROWSUM] = pb.row_abs_sum_max
-        self.scal[K.S_TOL] = pb.settle_tol
-        self.scal[K.S_IMPLICIT_TOL] = pb.implicit_tol
-        self.scal[K.S_OMEGA] = pb.implicit_omega
-        self.ctrl = np.zeros(K.N_CTRL, dtype=np.int64)
-        self.ctrl[K.C_N_STEPS] = pb.n_steps
-        self.ctrl[K.C_REC_INTERVAL] = int(pb.record_steps[1] if len(pb.record_steps) > 1 else 1)
-        self.ctrl[K.C_MAX_SUB] = pb.max_substeps
-        self.ctrl[K.C_BLOCK] = PER_STEP_BLOCK
-        self.ctrl[K.C_MAX_SWEEPS] = pb.implicit_max_sweeps
-        newton = pb.scheme == "implicit" and pb.implicit_solver == "newton_cg" and m > 1
-        self.ctrl[K.C_NEWTON_AFTER] = NEWTON_AFTER if newton else 0
-        self.ctrl[K.C_NEWTON_MAX] = NEWTON_MAX
-        self.ctrl[K.C_CG_MAX] = 4 * m + 100  # CG is exact after m steps in exact arithmetic
-        # Newton-CG work vectors (kernels_implicit_solve): allocated only where they are used
-        self.work = np.zeros((b, n, KS.N_WORK) if newton else (1, 1, KS.N_WORK))
-        self.stats = np.zeros((b, K.N_STATS))
-        self.stats[:, K.ST_LAST_T] = -1.0
-        self.stats[:, K.ST_LAST_L] = -1.0
-        self.stats[:, K.ST_N_GUESS] = 1.0
-        self.stats[:, K.ST_OMEGA] = pb.implicit_omega
-        self.rec_target = np.zeros((b, r, 6))
-        self.rec_agents = np.zeros((b, r, n, 6))
-        self.rec_u = np.zeros((b, r, n, 2))
-        self.rec_s = np.zeros((b, r, n, 2))
-        self.rec_terr = np.zeros((b, r, max(m, 1)))
-        self.rec_lerr = np.zeros((b, r, max(m, 1)))
-
-    def args(self, src, dst, tsrc, tdst) -> tuple:
-        """Kernel arguments, in the order both kernels take them."""
-        return (src, dst, tsrc, tdst, self.params, self.leader_offset, self.indptr, self.indices,
-                self.a0, self.scal, self.ctrl, self.stats, self.rec_target, self.rec_agents,
-                self.rec_u, self.rec_s, self.rec_terr, self.rec_lerr)
-
-    def member_state(self, b: int, which: int) -> tuple[np.ndarray, np.ndarray]:
-        """(state (N, 20), target (6,)) of member b in buffer ``which`` (0: a, 1: b)."""
-        if which == 0:
-            return self.state_a[b], self.target_a[b]
-        return self.state_b[b], self.target_b[b]
 
 
 class Engine:
@@ -229,21 +165,24 @@ class Engine:
         self.arch = ensure_taichi(arch)
 
     @staticmethod
-    def _compile(name: str, launch_once) -> float:
+    def _compile(name: str, scheme, launch_once) -> float:
         """Compile a kernel by a launch that changes nothing; returns the seconds it took."""
         if name in _TI_STATE["compiled"]:
             return 0.0
         t0 = time.perf_counter()
-        scheme = name.split("-")[0]
-        settings = KI.compile_settings() if scheme == "implicit" else contextlib.nullcontext()
         quiet = _f32_stores_quiet() if name.endswith("f32") else contextlib.nullcontext()
-        with compile_notice("explicit" if scheme == "step" else scheme), settings, quiet:
+        with compile_notice(scheme.notice), scheme.compile_settings(), quiet:
             launch_once()
         _TI_STATE["compiled"].add(name)
         return time.perf_counter() - t0
 
     def run(self, problem: Problem, progress: Callable[[int], None] | None = None) -> dict:
-        """Simulate a problem with the explicit scheme.
+        """:meth:`run_raw` in its plain-mapping form (:meth:`RawRun.as_dict`: one member without
+        the batch axis, or the batch-first arrays of an ensemble)."""
+        return self.run_raw(problem, progress).as_dict()
+
+    def run_raw(self, problem: Problem, progress: Callable[[int], None] | None = None) -> RawRun:
+        """Simulate a problem with its scheme (``problem.scheme``).
 
         Parameters
         ----------
@@ -253,11 +192,11 @@ class Engine:
 
         Returns
         -------
-        dict
-            The raw run: ``t`` (R,), ``target`` (R, 6), ``agents`` (R, N, 6), ``u`` (R, N, 2),
-            ``s`` (R, N, 2), ``target_obs_error`` (R, M), ``leader_obs_error`` (R, M),
-            ``final_state`` (N, 20), ``final_target`` (6,) and ``stats``; with a leading batch
-            axis B on every array (and per-member arrays in ``stats``) when ``problem.batch > 1``.
+        RawRun
+            Batch-first (B = ``problem.batch``): ``t`` (R,), ``target`` (B, R, 6), ``agents``
+            (B, R, N, 6), ``u``, ``s`` (B, R, N, 2), ``target_obs_error``, ``leader_obs_error``
+            (B, R, M), ``final_state`` (B, N, 20), ``final_target`` (B, 6), the per-step
+            statistics and (implicit scheme) the observer solver's.
 
         Raises
         ------
@@ -265,25 +204,24 @@ class Engine:
             If a state becomes non-finite or the sub-step rule asks for more than
             ``max_substeps`` sub-steps.
         """
-        if self.precision == "f32" and problem.scheme == "implicit":
-            raise ConfigError(["integration.precision: f32 is available for the explicit scheme only"])
-        buf = _Buffers(problem, PRECISIONS[self.precision])
+        scheme = SCHEMES[problem.scheme]
+        if self.precision not in scheme.precisions:
+            raise ConfigError([f"integration.precision: {self.precision} is available for the explicit scheme only"])
+        buf = scheme.buffers(problem, PRECISIONS[self.precision])
         if choose_launch(problem, self.launch) == "fused_loop":
-            final = self._run_fused(problem, buf, progress)
+            final = self._run_fused(problem, scheme, buf, progress)
         else:
-            final = self._run_per_step(problem, buf, progress)
-        _raise_on_failure(problem, buf, final)
-        return _raw_output(problem, buf, final)
+            final = self._run_per_step(problem, scheme, buf, progress)
+        _raise_on_failure(problem, scheme, buf, final)
+        return _raw_run(problem, scheme, buf, final)
 
     # -- the two launch strategies ---------------------------------------------------------
-    def _run_fused(self, pb: Problem, buf: _Buffers, progress) -> list[int]:
+    def _run_fused(self, pb: Problem, scheme, buf: RunBuffers, progress) -> list[int]:
         """Many steps per launch. Returns, per member, the buffer that holds its state."""
-        args = buf.args(buf.state_a, buf.state_b, buf.target_a, buf.target_b)
-        if pb.scheme == "implicit":
-            args = args + (buf.work,)
+        args = scheme.fused_args(buf)
         buf.ctrl[K.C_K_START] = buf.ctrl[K.C_K_END] = 0
-        kernel = KI.kernel_run_fused_implicit if pb.scheme == "implicit" else K.kernel_run_fused
-        self.compile_s = self._compile(f"{pb.scheme}-{self.precision}", lambda: kernel(*args))
+        kernel = scheme.fused_kernel()
+        self.compile_s = self._compile(f"{scheme.name}-{self.precision}", scheme, lambda: kernel(*args))
         chunk = max(1, FUSED_CHUNK_AGENT_STEPS // (pb.n_agents * pb.batch))
         t0 = time.perf_counter()
         k = 0
@@ -300,9 +238,12 @@ class Engine:
         self.run_s = time.perf_counter() - t0
         return [int(p) for p in buf.stats[:, K.ST_PARITY]]
 
-    def _run_per_step(self, pb: Problem, buf: _Buffers, progress) -> list[int]:
-        """One parallel launch per (sub-)step, the host choosing sub-steps; returns the buffers."""
+    def _run_per_step(self, pb: Problem, scheme, buf: RunBuffers, progress) -> list[int]:
+        """One parallel launch per (sub-)step, the host choosing sub-steps; returns the buffers.
+        The kernel records step ``ctrl[C_K_START]`` on a step's first pass, where
+        ``func_record_index`` says."""
         ctrl, stats = buf.ctrl, buf.stats
+        kernel_step = scheme.step_kernel()
         bufs = [(buf.state_a, buf.target_a), (buf.state_b, buf.target_b)]
         cur = 0
 
@@ -312,7 +253,7 @@ class Engine:
             ctrl[K.C_FIRST] = first
             stats[:, K.ST_RHO] = stats[:, K.ST_MAX_ET2] = stats[:, K.ST_MAX_EL2] = 0.0
             stats[:, K.ST_BAD] = 0.0
-            K.kernel_step(*buf.args(src, dst, tsrc, tdst))
+            kernel_step(*buf.args(src, dst, tsrc, tdst))
 
         def fail(code: float, k: int, sub: int = 0, rho: float = 0.0) -> None:
             stats[:, K.ST_FAIL] = code
@@ -320,22 +261,14 @@ class Engine:
             stats[:, K.ST_FAIL_SUB] = sub
             stats[:, K.ST_FAIL_RHO] = rho
 
-        ctrl[K.C_REC_INDEX] = -1
-        self.compile_s = self._compile(f"step-{self.precision}", lambda: launch(0, 0))  # h = 0: changes nothing
+        self.compile_s = self._compile(f"step-{self.precision}", scheme, lambda: launch(0, 0))  # h = 0: changes nothing
         stats[:, K.ST_PEAK_U] = 0.0
-        rec_interval = int(ctrl[K.C_REC_INTERVAL])
         scale = pb.dt * pb.row_abs_sum_max / pb.substep_limit
         tol2 = pb.settle_tol**2
         n_guess = 1
         last_report = t0 = time.perf_counter()
         for k in range(pb.n_steps + 1):
             ctrl[K.C_K_START] = k
-            if k % rec_interval == 0:
-                ctrl[K.C_REC_INDEX] = k // rec_interval
-            elif k == pb.n_steps:
-                ctrl[K.C_REC_INDEX] = k // rec_interval + 1
-            else:
-                ctrl[K.C_REC_INDEX] = -1
             final = k == pb.n_steps
             launch(0 if final else n_guess, 1)
             rho = float(stats[0, K.ST_RHO])
@@ -375,9 +308,9 @@ class Engine:
 
 
 def first_bad_entry(state: np.ndarray, target: np.ndarray) -> str:
-    """Where a state first left the finite range (non-finite or beyond ``kernels.OVERFLOW``).
+    """Where a state first left the finite range (non-finite or beyond ``layout.OVERFLOW``).
 
-    The kernels test each agent's sum of written values against ``kernels.OVERFLOW``, so an agent
+    The kernels test each agent's sum of written values against ``layout.OVERFLOW``, so an agent
     may fail with every entry finite; then its largest entry is named.
 
     Parameters
@@ -418,7 +351,7 @@ def first_bad_entry(state: np.ndarray, target: np.ndarray) -> str:
             f"{STATE_COLUMNS[c]} = {float(state[i, c]):.4g})")
 
 
-def _raise_on_failure(pb: Problem, buf: _Buffers, final: list[int]) -> None:
+def _raise_on_failure(pb: Problem, scheme, buf: RunBuffers, final: list[int]) -> None:
     stats = buf.stats
     for b in range(stats.shape[0]):
         code = stats[b, K.ST_FAIL]
@@ -442,46 +375,24 @@ def _raise_on_failure(pb: Problem, buf: _Buffers, final: list[int]) -> None:
         raise SimulationError(
             f"{'non-finite state' if '(non-finite)' in where else 'state out of range'} at "
             f"t = {t:.6g} s (step {k}, sub-step {sub}){member}: {where}. "
-            "The explicit scheme became unstable; use a smaller integration.dt or "
-            "integration.substep_limit, or smaller gains or initial errors."
+            f"{scheme.remedy}"
         )
 
 
-def _raw_output(pb: Problem, buf: _Buffers, final: list[int]) -> dict:
+def _raw_run(pb: Problem, scheme, buf: RunBuffers, final: list[int]) -> RawRun:
+    """The run's records and statistics, batch-first; ``final[b]`` is the buffer holding member b."""
     m = pb.n_followers
-    st = buf.stats
-    stats = {
-        "last_exceed_target": st[:, K.ST_LAST_T].astype(np.int64),
-        "last_exceed_leader": st[:, K.ST_LAST_L].astype(np.int64),
-        "peak_abs_u": st[:, K.ST_PEAK_U].copy(),
-        "substeps_total": st[:, K.ST_SUB_TOTAL].astype(np.int64),
-        "substeps_max": st[:, K.ST_SUB_MAX].astype(np.int64),
-    }
-    if pb.scheme == "implicit":
-        stats.update({
-            "sweeps_total": st[:, K.ST_SWEEPS_TOTAL].astype(np.int64),
-            "sweeps_max": st[:, K.ST_SWEEPS_MAX].astype(np.int64),
-            "unconverged_steps": st[:, K.ST_UNCONVERGED].astype(np.int64),
-            "unconverged_max_change": st[:, K.ST_UNCONVERGED_MAX].copy(),
-            "omega_final": st[:, K.ST_OMEGA].copy(),
-            "omega_cuts": st[:, K.ST_OMEGA_CUTS].astype(np.int64),
-            "newton_total": st[:, K.ST_NEWTON_TOTAL].astype(np.int64),
-            "cg_total": st[:, K.ST_CG_TOTAL].astype(np.int64),
-            "cg_max": st[:, K.ST_CG_MAX].astype(np.int64),
-        })
-    out = {
-        "t": pb.record_steps * pb.dt,
-        "target": buf.rec_target,
-        "agents": buf.rec_agents,
-        "u": buf.rec_u,
-        "s": buf.rec_s,
-        "target_obs_error": buf.rec_terr[:, :, :m],
-        "leader_obs_error": buf.rec_lerr[:, :, :m],
-        "final_state": np.stack([buf.member_state(b, w)[0] for b, w in enumerate(final)]).astype(np.float64),
-        "final_target": np.stack([buf.member_state(b, w)[1] for b, w in enumerate(final)]).astype(np.float64),
-    }
-    if pb.batch == 1:
-        out = {k: (v if k == "t" else v[0]) for k, v in out.items()}
-        stats = {k: (float(v[0]) if v.dtype.kind == "f" else int(v[0])) for k, v in stats.items()}
-    out["stats"] = stats
-    return out
+    states = [buf.member_state(b, w) for b, w in enumerate(final)]
+    return RawRun(
+        t=pb.record_steps * pb.dt,
+        target=buf.rec_target,
+        agents=buf.rec_agents,
+        u=buf.rec_u,
+        s=buf.rec_s,
+        target_obs_error=buf.rec_terr[:, :, :m],
+        leader_obs_error=buf.rec_lerr[:, :, :m],
+        final_state=np.stack([st for st, _ in states]).astype(np.float64),
+        final_target=np.stack([tg for _, tg in states]).astype(np.float64),
+        stats=buf.step_stats(),
+        solver=scheme.solver_stats(buf),
+    )

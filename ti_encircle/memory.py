@@ -53,7 +53,7 @@ NODE_BYTES = 200
 DENSE_EIG_MAX = 2000
 #: Per-agent, per-member float64 values of state, gains and their copies (explicit scheme).
 STATE_VALUES = 3 * 20 + 2 * 18 + 2 * 6
-#: Extra per-agent, per-member float64 values of the Newton-CG solve (kernels_implicit_solve).
+#: Extra per-agent, per-member float64 values of the Newton-CG solve (backends/taichi/observer_solve.py).
 NEWTON_VALUES = 72
 #: The recording is held once by the backend and once more, in pieces, by the metrics.
 RECORD_FACTOR = 1.25

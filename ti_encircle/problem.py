@@ -85,7 +85,7 @@ class Problem:
         Over-relaxation factor of the sweeps (the engine lowers it where it cycles).
     implicit_solver : {"newton_cg", "gauss_seidel"}
         Whether a semismooth Newton step (solved by CG) follows each sweep after the first
-        :data:`NEWTON_AFTER` sweeps of a step (:mod:`ti_encircle.kernels_implicit_solve`).
+        :data:`NEWTON_AFTER` sweeps of a step (:mod:`ti_encircle.backends.taichi.observer_solve`).
     indptr, indices : ndarray of int32, shapes (M+1,), (nnz,)
         CSR rows of the follower adjacency a_ij, 0-based follower indices.
     a0 : ndarray of float64, shape (M,)

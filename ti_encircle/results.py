@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__, metrics
+from .backends.contract import RawRun, SolverStats
 from .settling import diagnose_unsettled, formation_settling, settling_from_last_exceed  # noqa: F401
 
 #: File names :meth:`SimulationResult.save` writes, figures included.
@@ -99,6 +100,12 @@ class SimulationResult:
     wall_time: dict = field(default_factory=dict)
     #: the scheme used and why (:class:`ti_encircle.scheme_choice.SchemeChoice`)
     scheme_choice: object = None
+
+    @classmethod
+    def from_raw(cls, raw: RawRun, member: int = 0, **fields) -> SimulationResult:
+        """The result of member ``member`` of a backend's :class:`RawRun`; ``fields`` are the
+        other attributes (``config``, ``topology``, ``n_steps``, ``dt``, ``t1_max``, ...)."""
+        return cls(**raw.member(member), **fields)
 
     def __repr__(self) -> str:
         st = self.settling_time
@@ -241,26 +248,27 @@ class SimulationResult:
 
     def _implicit_summary(self) -> dict:
         """Sweep statistics of the implicit scheme's observer solve (empty for explicit runs)."""
-        if "sweeps_total" not in self.stats:
+        sv = SolverStats.from_stats(self.stats)
+        if sv is None:  # the explicit scheme
             return {}
-        st = self.stats
         integ = self.config.integration
         out = {
             # the NumPy reference has its own solver (Jacobi or coloured Gauss-Seidel sweeps)
             "solver": integ.implicit_solver if integ.backend == "taichi" else "numpy_reference",
-            "sweeps_mean": st["sweeps_total"] / max(1, self.n_steps),
-            "sweeps_max": int(st["sweeps_max"]),
-            "unconverged_steps": int(st["unconverged_steps"]),
-            "unconverged_max_change": float(st["unconverged_max_change"]),
+            "sweeps_mean": sv.sweeps_total / max(1, self.n_steps),
+            "sweeps_max": int(sv.sweeps_max),
+            "unconverged_steps": int(sv.unconverged_steps),
+            "unconverged_max_change": float(sv.unconverged_max_change),
             "tol": float(self.config.integration.implicit_tol),
         }
-        if "newton_total" in st:  # the Taichi engine's solver (the NumPy reference has its own)
+        nt = sv.newton
+        if nt is not None:  # the Taichi engine's solver (the NumPy reference has its own)
             out.update({
-                "newton_steps_mean": st["newton_total"] / max(1, self.n_steps),
-                "cg_iterations_mean": st["cg_total"] / max(1, self.n_steps),
-                "cg_iterations_max": int(st["cg_max"]),
-                "omega_final": float(st["omega_final"]),
-                "omega_cuts": int(st["omega_cuts"]),
+                "newton_steps_mean": nt.newton_total / max(1, self.n_steps),
+                "cg_iterations_mean": nt.cg_total / max(1, self.n_steps),
+                "cg_iterations_max": int(nt.cg_max),
+                "omega_final": float(nt.omega_final),
+                "omega_cuts": int(nt.omega_cuts),
             })
         return {"implicit": out}
 

@@ -6,8 +6,6 @@ import os
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-import numpy as np
-
 from .config import ScenarioConfig, load_config
 from .errors import ConfigError
 from .problem import build_problem, fixed_time_bounds
@@ -85,17 +83,17 @@ def simulate(
         if cfg.integration.backend == "numpy":
             import time
 
-            from .reference import run_reference
+            from .backends.numpy.driver import run_reference_raw
 
             t0 = time.perf_counter()
-            raw = run_reference(problem, progress=callback)
+            raw = run_reference_raw(problem, progress=callback)
             wall = {"compile_s": 0.0, "run_s": time.perf_counter() - t0}
         else:
             from .engine import Engine
 
             engine = Engine(launch=cfg.integration.launch, precision=cfg.integration.precision,
                             arch=cfg.integration.arch)
-            raw = engine.run(problem, progress=callback)
+            raw = engine.run_raw(problem, progress=callback)
             wall = {"compile_s": engine.compile_s, "run_s": engine.run_s}
     finally:
         if bar is not None:
@@ -104,32 +102,11 @@ def simulate(
     if problem.batch > 1 or cfg.ensemble is not None:
         from .ensemble import EnsembleResult
 
-        if problem.batch == 1:  # a 1-member ensemble: keep the batch axis
-            raw = {k: (v if k == "t" else (np.asarray(v)[None] if k != "stats" else
-                                         {kk: np.asarray([vv]) for kk, vv in v.items()}))
-                   for k, v in raw.items()}
         return EnsembleResult(
-            config=cfg, topology=topology, problem=problem, t=raw["t"], target=raw["target"],
-            agents=raw["agents"], u=raw["u"], s=raw["s"], target_obs_error=raw["target_obs_error"],
-            leader_obs_error=raw["leader_obs_error"], final_state=raw["final_state"],
-            stats=raw["stats"], t1_max=t1, t2_max=t2, wall_time=wall, scheme_choice=choice)
-    return SimulationResult(
-        config=cfg,
-        topology=topology,
-        n_steps=problem.n_steps,
-        dt=problem.dt,
-        t=raw["t"],
-        target=raw["target"],
-        agents=raw["agents"],
-        u=raw["u"],
-        s=raw["s"],
-        target_obs_error=raw["target_obs_error"],
-        leader_obs_error=raw["leader_obs_error"],
-        final_state=raw["final_state"],
-        final_target=raw["final_target"],
-        stats=raw["stats"],
-        t1_max=t1,
-        t2_max=t2,
-        wall_time=wall,
-        scheme_choice=choice,
-    )
+            config=cfg, topology=topology, problem=problem, t=raw.t, target=raw.target,
+            agents=raw.agents, u=raw.u, s=raw.s, target_obs_error=raw.target_obs_error,
+            leader_obs_error=raw.leader_obs_error, final_state=raw.final_state,
+            stats=raw.stats_dict(), t1_max=t1, t2_max=t2, wall_time=wall, scheme_choice=choice)
+    return SimulationResult.from_raw(raw, config=cfg, topology=topology, n_steps=problem.n_steps,
+                                     dt=problem.dt, t1_max=t1, t2_max=t2, wall_time=wall,
+                                     scheme_choice=choice)

@@ -146,7 +146,7 @@ def ensemble_members(config: dict, lo: int, hi: int) -> dict:
         launch = "fused_loop"  # what the whole batch runs with (engine.choose_launch)
     engine = Engine(launch=launch)
     try:
-        raw = engine.run(problem)
+        run = engine.run_raw(problem)
     except SimulationError as exc:
         msg = str(exc)
         if _MEMBER.search(msg):
@@ -156,11 +156,8 @@ def ensemble_members(config: dict, lo: int, hi: int) -> dict:
         else:
             msg = f"ensemble member {lo}: {msg}"
         raise SimulationError(msg) from None
-    if problem.batch == 1:  # keep the batch axis
-        raw = {k: (v if k == "t" else (np.asarray(v)[None] if k != "stats" else
-                                     {kk: np.asarray([vv]) for kk, vv in v.items()}))
-               for k, v in raw.items()}
-    raw.pop("final_target", None)
+    raw = {"t": run.t, **{k: getattr(run, k) for k in run.ARRAYS if k != "final_target"},
+           "stats": run.stats_dict()}
     raw["wall"] = {"compile_s": engine.compile_s, "run_s": engine.run_s}
     raw["members"] = [lo, hi]
     return raw

@@ -4,22 +4,23 @@ Backward Euler on the set-valued sign and the sig^2 terms, the smooth cascade te
 (README, "Numerical scheme"): the sliding modes of (20)-(21) by a closed-form projection, the
 observer levels of (9) and (16) by over-relaxed Gauss-Seidel sweeps of a closed-form per-follower
 update and, where those are slow, damped semismooth Newton steps solved by conjugate gradients
-(:mod:`ti_encircle.kernels_implicit_solve`). Shares its helpers, array layouts and statistics
-with :mod:`ti_encircle.kernels`.
+(:mod:`.observer_solve`). Shares the stages of :mod:`.stages`, the array layouts and statistics of
+:mod:`.layout` with the explicit kernels.
 """
 
 import contextlib
 
 import taichi as ti
 
-from .kernels import (
+from ...problem import BETA, COS, PHI, PSI, SIGMA, SIN, STATE_WIDTH
+from .layout import (
+    C_CG_MAX,
     C_K_END,
     C_K_START,
-    C_CG_MAX,
     C_MAX_SWEEPS,
+    C_N_STEPS,
     C_NEWTON_AFTER,
     C_NEWTON_MAX,
-    C_N_STEPS,
     C_REC_INTERVAL,
     FAIL_NONFINITE,
     OVERFLOW,
@@ -28,11 +29,11 @@ from .kernels import (
     S_R,
     S_R_SIGN,
     S_TOL,
+    ST_CG_MAX,
+    ST_CG_TOTAL,
     ST_FAIL,
     ST_FAIL_STEP,
     ST_LAST_L,
-    ST_CG_MAX,
-    ST_CG_TOTAL,
     ST_LAST_T,
     ST_NEWTON_TOTAL,
     ST_OMEGA,
@@ -48,18 +49,23 @@ from .kernels import (
     f64_2,
     f64_3,
     f64_4,
-    func_advance_target,
-    func_leader_errors,
-    func_observer_errors_sq,
-    func_record_index,
-    func_sign,
-    func_sliding_surface,
-    func_write_dynamics,
     i32_1,
     i64_1,
 )
-from .kernels_implicit_solve import func_newton_cg, func_observer_drift, func_observer_sweep
-from .problem import BETA, COS, PHI, PSI, SIGMA, SIN, STATE_WIDTH
+from .observer_solve import func_newton_cg, func_observer_sweep
+from .stages import (
+    func_agent_dynamics,
+    func_control_law,
+    func_follower_errors,
+    func_leader_errors,
+    func_observer_drift,
+    func_observer_errors,
+    func_record_index,
+    func_reference_state,
+    func_sliding_surface,
+    func_target_dynamics,
+)
+
 
 @contextlib.contextmanager
 def compile_settings():
@@ -111,30 +117,14 @@ def func_implicit_smc(src: ti.template(), dst: ti.template(), params: ti.templat
     total = 0.0
     for c in ti.static(range(2)):
         w, integral, s[c] = func_sliding_surface(src, params, b, i, e, c)  # (20) at step k
-        u_nom = e[4 + c] - w / r
+        u_nom = func_control_law(e[4 + c], w, r, sigma, 0.0)  # (21) without its switching term
         a = src[b, i, 4 + c]
         new_i = integral + h * w
         s_pred = a + h * (-r * a + r * u_nom) - ea_next_offset[c] + new_i
         zeta = func_clip_unit(s_pred / (h * sigma))
-        u[c] = u_nom - sigma / r * zeta  # (21), sign(s) -> zeta
-        total += func_write_dynamics(src, dst, b, i, c, u[c], new_i, r, h)
+        u[c] = func_control_law(e[4 + c], w, r, sigma, zeta)  # (21), sign(s) -> zeta
+        total += func_agent_dynamics(src, dst, b, i, c, u[c], new_i, r, h)
     return u, s, total
-
-
-@ti.func
-def func_follower_errors(src: ti.template(), params: ti.template(), b, i):
-    """The errors (19) of follower i at step k, (e_p, e_v, e_a) as a 6-vector."""
-    co = params[b, i, COS]
-    si = params[b, i, SIN]
-    e = ti.Vector.zero(ti.f64, 6)
-    for lvl in ti.static(range(3)):
-        phx = src[b, i, PHI + 2 * lvl]
-        phy = src[b, i, PHI + 2 * lvl + 1]
-        dx = src[b, i, PSI + 2 * lvl] - phx
-        dy = src[b, i, PSI + 2 * lvl + 1] - phy
-        e[2 * lvl] = src[b, i, 2 * lvl] - phx - (co * dx - si * dy)
-        e[2 * lvl + 1] = src[b, i, 2 * lvl + 1] - phy - (si * dx + co * dy)
-    return e
 
 
 @ti.func
@@ -163,7 +153,7 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
             for c in ti.static(range(6)):
                 rec_agents[b, j, i, c] = src[b, i, c]
     # 1. target (2), explicit
-    total += func_advance_target(tsrc, tdst, scal, b, h)
+    total += func_target_dynamics(tsrc, tdst, scal[S_R], b, h)
     # 2. leader: errors (18) at k, implicit SMC against the target's new acceleration
     e = func_leader_errors(src, tsrc, leader_offset, b)
     u, s, tot = func_implicit_smc(src, dst, params, scal, b, 0, e,
@@ -188,11 +178,7 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
     active = ti.Vector([1 for _ in ti.static(range(12))])
     for i in range(1, n):
         for c in range(12):
-            ref = 0.0
-            if c < 6:
-                ref = tdst[b, c]
-            else:
-                ref = dst[b, 0, c - 6]
+            ref = func_reference_state(tdst, dst, b, c)
             w = src[b, i, PHI + c] + h * func_observer_drift(src, scal[S_R], scal[S_R_SIGN], b, i, c)
             g2 = params[b, i, 6 * (c // 6) + BETA + (c % 6) // 2]
             if ti.abs(ref - w) > h * g2:
@@ -201,11 +187,7 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
     for c in range(12):
         if active[c] == 1:
             active[c] = 0
-            ref = 0.0
-            if c < 6:
-                ref = tdst[b, c]
-            else:
-                ref = dst[b, 0, c - 6]
+            ref = func_reference_state(tdst, dst, b, c)
             for i in range(1, n):
                 dst[b, i, PHI + c] = ref
         else:
@@ -280,7 +262,7 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
             total += dst[b, i, PHI + c]
         total += tot_i
         umax = ti.max(umax, ti.max(ti.abs(u_i[0]), ti.abs(u_i[1])))
-        et_i, el_i = func_observer_errors_sq(src, tsrc, b, i)
+        et_i, el_i = func_observer_errors(src, tsrc, b, i)
         et2 = ti.max(et2, et_i)
         el2 = ti.max(el2, el_i)
         if j >= 0:

@@ -38,8 +38,8 @@ search direction p (2), A p (3), the values before the step (4) and the precondi
 
 import taichi as ti
 
-from .kernels import func_sign
-from .problem import BETA, PHI
+from ...problem import BETA, PHI
+from .stages import func_observer_drift, func_reference_state, func_sign
 
 #: The Newton step's D_i is capped here. With a huge D_i the row's step is just its one-follower
 #: update, T_i - o_i: the follower moves to its own root, cut off from its neighbours' steps.
@@ -49,22 +49,6 @@ S_RUN, S_RZ = 0, 12  # per-column CG flags and r.z, in the leader's row (0) of `
 N_WORK = 72
 #: Halvings of a Newton step that does not shrink the fixed-point residual.
 MAX_HALVINGS = 6
-
-
-@ti.func
-def func_observer_drift(src: ti.template(), r, r_sign, b, i, col):
-    """drift(o) of observer column ``col`` (0..11) of follower i, so that w = o + h drift(o): the
-    explicit cascade terms of (9) and (16) (phi_v, phi_a, -r phi_a; the same for the leader
-    observer with r_sign r, docs/model.md erratum 2). ``col`` is a run-time index: one copy of
-    this code serves all twelve columns, which keeps the kernel's compile time down."""
-    drift = 0.0
-    if (col % 6) // 2 < 2:
-        drift = src[b, i, PHI + col + 2]
-    elif col < 6:
-        drift = -r * src[b, i, PHI + col]
-    else:
-        drift = r_sign * r * src[b, i, PHI + col]
-    return drift
 
 
 @ti.func
@@ -84,14 +68,10 @@ def func_local_update(src: ti.template(), dst: ti.template(), tdst: ti.template(
                       params: ti.template(), r, r_sign, b, i, c, acc_c, pin, d, h):
     """Follower i's one-follower update in column c, its neighbours held (their values sum to
     ``acc_c``): returns (w, g1, g2, cc, z) with the predictor w, the level's gains g1 (sig^2)
-    and g2 (sign), ``cc = acc_c + a_i0 ref+`` (ref+ the target's (9) new value for c < 6, the
-    leader's (16) otherwise) and the local root z (:func:`func_local_root`); the update is
+    and g2 (sign), ``cc = acc_c + a_i0 ref+`` (ref+ from :func:`.stages.func_reference_state`
+    at the new target and leader) and the local root z (:func:`func_local_root`); the update is
     ``T_i = (z + cc) / d``. ``c`` is a run-time column index (one copy of the code for all 12)."""
-    ref = 0.0
-    if c < 6:
-        ref = tdst[b, c]
-    else:
-        ref = dst[b, 0, c - 6]
+    ref = func_reference_state(tdst, dst, b, c)
     w = src[b, i, PHI + c] + h * func_observer_drift(src, r, r_sign, b, i, c)
     g1 = params[b, i, 6 * (c // 6) + (c % 6) // 2]
     g2 = params[b, i, 6 * (c // 6) + BETA + (c % 6) // 2]

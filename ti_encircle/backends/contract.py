@@ -1,0 +1,179 @@
+"""What a backend returns: :class:`RawRun`, batch-first, with typed statistics.
+
+Both backends (the Taichi engine and the NumPy reference) return a :class:`RawRun` whose arrays
+all carry a leading ensemble axis B (B = 1 for one run; the NumPy reference always runs B = 1).
+:mod:`ti_encircle.results` and :mod:`ti_encircle.ensemble` consume it. The statistics are typed:
+:class:`StepStats` for every run, :class:`SolverStats` for the implicit scheme's observer solve
+(``None`` for the explicit scheme), with :class:`NewtonStats` for the Taichi engine's Newton-CG
+solver (``None`` for the NumPy reference, whose solver has no Newton steps).
+
+The plain mapping of statistics (:meth:`RawRun.stats_dict`, names as in ``summary.json`` and the
+``stats.<name>`` entries of ``timeseries.npz``) is the form results keep and files store;
+:meth:`SolverStats.from_stats` reads that form back.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+__all__ = ["NewtonStats", "RawRun", "SolverStats", "StepStats"]
+
+
+def _member(value: np.ndarray, b: int):
+    v = np.asarray(value)[b]
+    return float(v) if v.dtype.kind == "f" else int(v)
+
+
+@dataclass
+class StepStats:
+    """Statistics accumulated at every step, each an array of shape (B,).
+
+    Attributes
+    ----------
+    last_exceed_target, last_exceed_leader : ndarray of int64
+        The last outer step k (0..n_steps) at which the largest target- (leader-) observer error
+        over followers exceeded ``settle_tol``; -1 if none.
+    peak_abs_u : ndarray of float64
+        max |u component| over every evaluation, m/s^2.
+    substeps_total, substeps_max : ndarray of int64
+        Sum and maximum of the sub-step counts n_k (the implicit scheme: n_steps and 1).
+    """
+
+    last_exceed_target: np.ndarray
+    last_exceed_leader: np.ndarray
+    peak_abs_u: np.ndarray
+    substeps_total: np.ndarray
+    substeps_max: np.ndarray
+
+
+@dataclass
+class NewtonStats:
+    """The Taichi engine's Newton-CG observer solver, each an array of shape (B,): the
+    over-relaxation at the end and how often it was cut (``omega_final``, ``omega_cuts``),
+    Newton steps and CG iterations in all (``newton_total``, ``cg_total``) and CG iterations of
+    the worst step (``cg_max``)."""
+
+    omega_final: np.ndarray
+    omega_cuts: np.ndarray
+    newton_total: np.ndarray
+    cg_total: np.ndarray
+    cg_max: np.ndarray
+
+
+@dataclass
+class SolverStats:
+    """The implicit scheme's observer solve, each an array of shape (B,).
+
+    Attributes
+    ----------
+    sweeps_total, sweeps_max : ndarray of int64
+        Observer sweeps in all and in the worst step.
+    unconverged_steps : ndarray of int64
+        Steps that stopped at ``implicit_max_sweeps`` above ``implicit_tol``.
+    unconverged_max_change : ndarray of float64
+        The largest final sweep change of those (0 if none).
+    newton : NewtonStats or None
+        The Taichi engine's Newton-CG statistics; None for the NumPy reference.
+    """
+
+    sweeps_total: np.ndarray
+    sweeps_max: np.ndarray
+    unconverged_steps: np.ndarray
+    unconverged_max_change: np.ndarray
+    newton: NewtonStats | None = None
+
+    @classmethod
+    def from_stats(cls, stats: Mapping) -> SolverStats | None:
+        """The solver statistics held in a statistics mapping (:meth:`RawRun.stats_dict`, or one
+        read back from a run folder), or None where the run was explicit. Values keep their
+        shape (scalars for one run)."""
+        if "sweeps_total" not in stats:
+            return None
+        newton = None
+        if "newton_total" in stats:
+            newton = NewtonStats(**{f.name: stats[f.name] for f in fields(NewtonStats)})
+        names = [f.name for f in fields(cls) if f.name != "newton"]
+        return cls(**{n: stats[n] for n in names}, newton=newton)
+
+
+@dataclass
+class RawRun:
+    """One backend run, batch-first (B members; B = 1 for a single run).
+
+    Attributes
+    ----------
+    t : ndarray, shape (R,)
+        Recorded times, s.
+    target : ndarray, shape (B, R, 6)
+        Target state (p, v, a).
+    agents : ndarray, shape (B, R, N, 6)
+        Agents' (p, v, a); row 0 the leader.
+    u, s : ndarray, shape (B, R, N, 2)
+        Control (21) and sliding surface (20) at the recorded states.
+    target_obs_error, leader_obs_error : ndarray, shape (B, R, M)
+        max over levels of ||observer - truth||, m.
+    final_state : ndarray, shape (B, N, 20)
+        The last state, layout of :mod:`ti_encircle.problem`.
+    final_target : ndarray, shape (B, 6)
+    stats : StepStats
+    solver : SolverStats or None
+        The implicit scheme's observer solve; None for the explicit scheme.
+    """
+
+    t: np.ndarray
+    target: np.ndarray
+    agents: np.ndarray
+    u: np.ndarray
+    s: np.ndarray
+    target_obs_error: np.ndarray
+    leader_obs_error: np.ndarray
+    final_state: np.ndarray
+    final_target: np.ndarray
+    stats: StepStats
+    solver: SolverStats | None = None
+
+    #: The recorded arrays with a batch axis, in the order of :class:`RawRun`.
+    ARRAYS = ("target", "agents", "u", "s", "target_obs_error", "leader_obs_error", "final_state",
+              "final_target")
+
+    @property
+    def batch(self) -> int:
+        """B, the number of members."""
+        return int(self.final_state.shape[0])
+
+    def stats_dict(self, member: int | None = None) -> dict:
+        """The statistics as one flat mapping of their names: arrays of shape (B,), or, for
+        ``member=b``, that member's values as Python ints and floats."""
+        out = {f.name: getattr(self.stats, f.name) for f in fields(StepStats)}
+        if self.solver is not None:
+            sv = self.solver
+            out.update({f.name: getattr(sv, f.name) for f in fields(SolverStats) if f.name != "newton"})
+            if sv.newton is not None:
+                out.update({f.name: getattr(sv.newton, f.name) for f in fields(NewtonStats)})
+        if member is None:
+            return out
+        return {k: _member(v, member) for k, v in out.items()}
+
+    def member(self, b: int) -> dict:
+        """Member b as plain arrays without the batch axis (``t``, the arrays of :data:`ARRAYS`,
+        ``stats`` from :meth:`stats_dict`): the form of one run's :class:`SimulationResult`."""
+        out = {"t": self.t, **{k: getattr(self, k)[b] for k in self.ARRAYS}}
+        out["stats"] = self.stats_dict(b)
+        return out
+
+    def replace(self, **changes) -> RawRun:
+        """A copy with some fields replaced (``dataclasses.replace``)."""
+        return dataclasses.replace(self, **changes)
+
+    def as_dict(self) -> dict:
+        """The plain-mapping form of the run: for B = 1 :meth:`member` (no batch axis, Python
+        scalars in ``stats``), for B > 1 the batch-first arrays with (B,) arrays in ``stats``."""
+        if self.batch == 1:
+            return self.member(0)
+        out = {"t": self.t, **{k: getattr(self, k) for k in self.ARRAYS}}
+        out["stats"] = self.stats_dict()
+        return out

@@ -1,0 +1,19 @@
+"""The Taichi backend: ndarray-only kernels, compiled once per process.
+
+:mod:`.layout` (array layouts and kernel argument types), :mod:`.stages` (one ``ti.func`` per
+paper equation, shared by both schemes), :mod:`.explicit`, :mod:`.implicit` and
+:mod:`.observer_solve` (the kernels), :mod:`.schemes` (one object per scheme, for the engine).
+The engine that owns a run's arrays and launches the kernels is :mod:`ti_encircle.engine`.
+Importing these modules defines kernels but compiles nothing and never calls ``ti.init``.
+"""
+
+import importlib as _importlib
+
+_SUBMODULES = ("explicit", "implicit", "layout", "observer_solve", "schemes", "stages")
+
+
+def __getattr__(name: str):
+    """Import a submodule on first access (the package imports nothing up front)."""
+    if name in _SUBMODULES:
+        return _importlib.import_module(f"{__name__}.{name}")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
