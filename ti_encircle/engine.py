@@ -117,9 +117,10 @@ def choose_launch(problem: Problem, launch: str = "auto") -> str:
     huge swarm runs one launch per step, parallel over agents.
     """
     scheme = SCHEMES[problem.scheme]
+    if launch in ("fused_loop", "per_step") and launch not in scheme.launches:
+        raise ConfigError([f"integration.launch: '{launch}' is available for the explicit scheme only; "
+                           f"use 'auto' or 'fused_loop' with integration.scheme = {scheme.name}"])
     if len(scheme.launches) == 1:
-        if launch not in ("auto", *scheme.launches):
-            scheme.step_kernel()  # raises: the scheme has no such launch
         return scheme.launches[0]
     if launch != "auto":
         return launch

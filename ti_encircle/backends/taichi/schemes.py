@@ -11,7 +11,6 @@ import contextlib
 
 import numpy as np
 
-from ...errors import ConfigError
 from ...problem import NEWTON_AFTER, NEWTON_MAX, Problem
 from ..contract import NewtonStats, SolverStats, StepStats
 from . import layout as L
@@ -148,10 +147,6 @@ class ImplicitScheme:
         from .implicit import kernel_run_fused_implicit
 
         return kernel_run_fused_implicit
-
-    def step_kernel(self):
-        raise ConfigError(["integration.launch: 'per_step' is available for the explicit scheme "
-                           "only; use 'auto' or 'fused_loop' with integration.scheme = implicit"])
 
     def fused_args(self, buf: RunBuffers) -> tuple:
         return buf.args(buf.state_a, buf.state_b, buf.target_a, buf.target_b) + (buf.work,)
