@@ -13,7 +13,7 @@ from scipy.integrate import solve_ivp
 from ti_encircle import maneuver_margins as mm
 from ti_encircle import rotating_slots as rs
 from ti_encircle import target_input as ti
-from ti_encircle.reference import target_derivative
+from ti_encircle.backends.numpy.stages import target_dynamics as target_derivative
 
 R_PAPER = 5.6956
 RS = (1.0, R_PAPER, 20.0)
@@ -79,7 +79,7 @@ def test_closed_form_holds_the_ode_at_the_samples():
 
 def test_zero_input_is_the_current_target():
     """u_T = 0: the derivative is the reference's target_derivative bit for bit, and the code's
-    explicit Euler target (reference.py / kernels.func_advance_target: T+ = T + h f_T(T))
+    explicit Euler target (backends/numpy and backends/taichi stages: T+ = T + h f_T(T))
     converges at first order to the closed form."""
     none = ti.encode_input(None, R_PAPER)
     zero = ti.encode_input({"constant": [0.0, 0.0]}, R_PAPER)

@@ -11,7 +11,7 @@ Agents are numbered as in :mod:`ti_encircle.problem`: 0 the leader, 1..M the fol
 order every per-link array uses (``E = nnz + M`` slots):
 
 * slots ``0 .. nnz-1``: the CSR entries of the follower graph, row q = follower q + 1 receives
-  from ``indices[e] + 1`` (the order of ``func_neighbour_sums`` in :mod:`ti_encircle.kernels`);
+  from ``indices[e] + 1`` (the order of ``func_observer_residuals`` in :mod:`ti_encircle.backends.taichi.stages`);
 * slots ``nnz + q``: the leader's link to follower q + 1 (used only where ``a_{q+1,0} > 0``).
 
 :func:`link_endpoints` gives the (receiver, sender) of every slot; the streams are keyed by that
