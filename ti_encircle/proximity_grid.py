@@ -1,0 +1,594 @@
+"""All-pairs proximity of the agents on a hashed uniform grid, in Taichi (issue #11).
+
+Every (sub-)step, for each ensemble member b, a uniform 2-D grid of cell size ``h`` (at least
+every interaction radius) is built over the member's N agents by a counting sort (bucket of each
+agent, bucket counts, prefix sum, scatter) and queried per agent over the 3 x 3 cells around it.
+One query gives, per step: the closest pair (i, j) within the search radius, the number of pairs
+closer than the collision distance ``2 vehicle.radius``, and each agent's repulsive acceleration
+from every agent closer than the safety radius d_s (:mod:`ti_encircle.proximity_reference` computes
+the same with SciPy's k-d tree, sharing no code with this module; docs/collisions.md).
+
+Domain: a hashed grid
+---------------------
+Positions are unbounded (the swarm follows a moving target, and a diverging run may fly off), so
+cells are not laid out over a bounding box: cell coordinates ``(floor(x / h), floor(y / h))``,
+taken relative to the member's leader (row 0) and clamped to +-2^30, are hashed into a table of
+``T`` buckets (the smallest power of two >= 2 N, :func:`table_size`), as Warp's HashGrid does.
+Memory is O(N) whatever the spread, no per-step bounding-box reduction is needed, and an outlier
+far away costs nothing. Two cells that share a bucket only add candidates, which the distance test
+rejects; a bucket that two of the 3 x 3 cells share is visited once. So every pair within ``h``
+is found exactly once. Taking coordinates relative to the leader keeps ``x / h`` small for a
+swarm far from the origin (e.g. at 1e12 m); clamping is monotone, so agents beyond 2^30 cells
+from the leader share a border cell and are still all compared (correct, only slower).
+
+Cell size: ``h = search_radius * (1 + 1e-6)`` (:data:`CELL_MARGIN`), so that rounding of
+``x / h`` can never put two agents at distance <= ``search_radius`` two cells apart while the
+swarm's extent is below about 1e9 cells.
+
+The target
+----------
+The target is not put in the grid: it is one point, so each agent measures its distance to it
+directly (O(1) per agent). Where ``include_target`` is set, it counts as an obstacle of the same
+size as a vehicle: it is reported as agent index ``N`` in a closest pair, counted in the
+collisions, and repels agents closer than d_s like an agent (it is not itself pushed).
+
+Two launch styles
+-----------------
+(a) Inside a fused kernel whose outermost parallel loop runs over members (and a serial time loop
+    inside): :func:`func_grid_build_member` and :func:`func_query_member` run as serial inner loops
+    for member b (:func:`kernel_proximity_fused` shows the call sequence).
+(b) As top-level parallel passes of a per-step kernel: :func:`func_grid_assign`,
+    :func:`func_grid_prefix_member`, :func:`func_grid_scatter`, :func:`func_grid_sort_bucket`,
+    :func:`func_query_agent`, then a reduction (:func:`kernel_proximity_step` shows them).
+Both give bit-identical results: the scatter of (b) is followed by a sort of each bucket by agent
+index, so a bucket holds its agents in the same order as the serial scatter of (a), and every
+sum is taken in the same order.
+
+Arrays (batch first; all ndarrays, no fields)
+---------------------------------------------
+``pos`` (B, N, >= 2): agent positions in columns 0, 1, m (a (B, N, 2) array or the engine's state
+(B, N, 20), float64 or float32). ``target`` (B, >= 2): the target position in columns 0, 1 (the
+engine's (B, 6) target). Workspace (:func:`allocate_workspace`): ``bucket`` (B, N) i32, ``counts``
+(B, T) i32, ``start`` (B, T + 1) i32, ``order`` (B, N) i32; per-agent results ``near_d2`` (B, N)
+f64 (m^2), ``near_j`` (B, N) i32, ``n_close`` (B, N) i32, ``acc`` (B, N, 2) f64 (m/s^2); per member
+``out`` (B, N_OUT) f64 (layout ``O_*``) and ``keys`` (B,) i64. Parameters ``prm`` (N_PRM,) f64
+(layout ``P_*``, :func:`pack_params`).
+
+Importing this module defines the kernels but compiles nothing and does not call ``ti.init``.
+"""
+
+
+import math
+import os
+
+os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "False")
+
+import numpy as np  # noqa: E402
+import taichi as ti  # noqa: E402
+
+__all__ = [
+    "CELL_MARGIN", "table_size", "pack_params", "allocate_workspace", "proximity",
+    "func_repulsion_pair", "func_grid_build_member", "func_query_member", "func_grid_assign",
+    "func_grid_prefix_member", "func_grid_scatter", "func_grid_sort_bucket", "func_query_agent",
+    "kernel_proximity_fused", "kernel_proximity_step", "kernel_pairs_within", "pairs_within",
+]
+
+#: Relative margin of the cell size over the search radius (see the module docstring).
+CELL_MARGIN = 1e-6
+#: Cell coordinates are clamped to +-CLAMP (relative to the leader) before hashing.
+CLAMP = float(2**30)
+HASH_X, HASH_Y = 73856093, 19349663  # the primes of Teschner et al. (2003)
+
+# ``prm`` (float64): the query's constants.
+P_INV_H, P_SEARCH2, P_COLL2, P_DS, P_GAIN, P_CAP, P_TARGET, P_MASK, P_BLOCK = range(9)
+N_PRM = 9
+# ``out`` (B, N_OUT) float64: the step's result per member.
+O_MIN_D, O_MIN_I, O_MIN_J, O_N_COLL = range(4)
+N_OUT = 4
+#: ``out[b, O_MIN_I]`` and ``O_MIN_J`` where no pair is within the search radius.
+NO_PAIR = -1
+#: ``keys[b]`` before the tie-break pass (larger than any i (N + 1) + j).
+KEY_NONE = 2**62
+
+pos_3 = ti.types.ndarray(ndim=3)
+tgt_2 = ti.types.ndarray(ndim=2)
+f64_1 = ti.types.ndarray(dtype=ti.f64, ndim=1)
+f64_2 = ti.types.ndarray(dtype=ti.f64, ndim=2)
+f64_3 = ti.types.ndarray(dtype=ti.f64, ndim=3)
+i32_2 = ti.types.ndarray(dtype=ti.i32, ndim=2)
+i64_1 = ti.types.ndarray(dtype=ti.i64, ndim=1)
+
+
+def table_size(n_agents: int) -> int:
+    """T, the number of hash buckets for N agents: the smallest power of two >= max(2 N, 16)."""
+    return 1 << max(4, (2 * max(1, int(n_agents)) - 1).bit_length())
+
+
+def pack_params(n_agents: int, *, search_radius: float, collision_distance: float,
+                safety_radius: float = 0.0, gain: float = 0.0, max_accel: float | None = None,
+                include_target: bool = True, block: int = 256) -> np.ndarray:
+    """The ``prm`` array of the kernels.
+
+    Parameters
+    ----------
+    n_agents : int
+        N, rows of ``pos`` (leader and followers).
+    search_radius : float
+        m; pairs up to this distance are found (the closest pair is reported only within it). Must be
+        at least ``collision_distance`` and ``safety_radius``; the cell size is
+        ``search_radius (1 + CELL_MARGIN)``.
+    collision_distance : float
+        m; pairs strictly closer count as collisions (``2 vehicle.radius``).
+    safety_radius : float
+        d_s, m; agents strictly closer repel (0: no repulsion).
+    gain : float
+        k, m/s^2: the repulsion of one pair at contact (:func:`func_repulsion_pair`).
+    max_accel : float, optional
+        m/s^2: the cap on the norm of an agent's summed repulsion (default ``gain``).
+    include_target : bool
+        Whether the target counts as an obstacle (agent index N).
+    block : int
+        Agents per parallel task of the per-step passes.
+    """
+    search = float(search_radius)
+    if not (search > 0 and math.isfinite(search)):
+        raise ValueError(f"search_radius must be a finite number > 0, got {search_radius!r}")
+    if collision_distance > search or safety_radius > search:
+        raise ValueError(f"search_radius {search:g} m is below collision_distance "
+                         f"{collision_distance:g} m or safety_radius {safety_radius:g} m")
+    prm = np.zeros(N_PRM)
+    prm[P_INV_H] = 1.0 / (search * (1.0 + CELL_MARGIN))
+    prm[P_SEARCH2] = search * search
+    prm[P_COLL2] = float(collision_distance) ** 2
+    prm[P_DS] = float(safety_radius)
+    prm[P_GAIN] = float(gain)
+    prm[P_CAP] = float(gain if max_accel is None else max_accel)
+    prm[P_TARGET] = 1.0 if include_target else 0.0
+    prm[P_MASK] = float(table_size(n_agents) - 1)
+    prm[P_BLOCK] = float(max(1, int(block)))
+    return prm
+
+
+def allocate_workspace(batch: int, n_agents: int, make=np.zeros) -> dict:
+    """The grid's work and result arrays for B members of N agents (O(B N) memory).
+
+    Parameters
+    ----------
+    make : callable, optional
+        ``make(shape, dtype)``; NumPy by default, or e.g.
+        ``lambda s, d: ti.ndarray(d, s)`` to keep them on the device between steps.
+
+    Returns
+    -------
+    dict
+        ``bucket``, ``counts``, ``start``, ``order``, ``near_d2``, ``near_j``, ``n_close``, ``acc``,
+        ``out``, ``keys`` (shapes in the module docstring).
+    """
+    t = table_size(n_agents)
+    b, n = int(batch), int(n_agents)
+    return {
+        "bucket": make((b, n), np.int32), "counts": make((b, t), np.int32),
+        "start": make((b, t + 1), np.int32), "order": make((b, n), np.int32),
+        "near_d2": make((b, n), np.float64), "near_j": make((b, n), np.int32),
+        "n_close": make((b, n), np.int32), "acc": make((b, n, 2), np.float64),
+        "out": make((b, N_OUT), np.float64), "keys": make((b,), np.int64),
+    }
+
+
+# ----------------------------------------------------------------------------- device helpers
+@ti.func
+def func_cell(pos: ti.template(), b, i, prm: ti.template()):
+    """Cell coordinates (cx, cy) (int64) of agent i of member b, relative to its leader (row 0)."""
+    inv_h = prm[P_INV_H]
+    cx = ti.floor(ti.min(ti.max((ti.cast(pos[b, i, 0], ti.f64) - ti.cast(pos[b, 0, 0], ti.f64))
+                                * inv_h, -CLAMP), CLAMP))
+    cy = ti.floor(ti.min(ti.max((ti.cast(pos[b, i, 1], ti.f64) - ti.cast(pos[b, 0, 1], ti.f64))
+                                * inv_h, -CLAMP), CLAMP))
+    return ti.cast(cx, ti.i64), ti.cast(cy, ti.i64)
+
+
+@ti.func
+def func_hash(cx, cy, prm: ti.template()):
+    """Bucket of cell (cx, cy): ((cx p1) xor (cy p2)) and (T - 1), always in [0, T)."""
+    mask = ti.cast(prm[P_MASK], ti.i64)
+    return ti.cast(((cx * HASH_X) ^ (cy * HASH_Y)) & mask, ti.i32)
+
+
+@ti.func
+def func_repulsion_pair(d2, ds, gain):
+    """Magnitude of one pair's repulsion at squared distance d2 (m^2): k (1 - d / d_s)^2 for d < d_s.
+
+    The negative gradient of the potential U(d) = (k d_s / 3) (1 - d / d_s)^3, which is C^2 at
+    d_s: the force and its derivative vanish there; bounded by k (reached at d = 0).
+    """
+    mag = 0.0
+    if d2 < ds * ds:
+        w = 1.0 - ti.sqrt(d2) / ds
+        mag = gain * w * w
+    return mag
+
+
+@ti.func
+def func_pair_terms(xi, yi, xj, yj, i, j, prm: ti.template()):
+    """(d2, fx, fy) of agent i against a point j: squared distance (m^2) and j's push on i (m/s^2).
+
+    Coincident points (d = 0) push along x, i away from j by index (the larger index to +x), so
+    that two coincident agents separate and the pair's forces stay equal and opposite.
+    """
+    dx = xi - xj
+    dy = yi - yj
+    d2 = dx * dx + dy * dy
+    fx = 0.0
+    fy = 0.0
+    mag = func_repulsion_pair(d2, prm[P_DS], prm[P_GAIN])
+    if mag > 0.0:
+        if d2 > 0.0:
+            d = ti.sqrt(d2)
+            fx = mag * dx / d
+            fy = mag * dy / d
+        else:
+            fx = ti.select(i > j, mag, -mag)
+    return d2, fx, fy
+
+
+@ti.func
+def func_query_agent(pos: ti.template(), target: ti.template(), prm: ti.template(),
+                     start: ti.template(), order: ti.template(), b, i):
+    """Query of agent i of member b over the 3 x 3 cells around it (the grid built).
+
+    Returns
+    -------
+    (best_d2, best_j, n_close, ax, ay)
+        The smallest squared distance (m^2) to an agent j > i (or the target, j = N) within the
+        search radius and that j (ties: the smallest j; ``inf``, -1 if none); the number of
+        those j closer than the collision distance; agent i's summed repulsion (m/s^2) from every
+        agent (and the target) closer than d_s, its norm capped at ``prm[P_CAP]``.
+    """
+    n = pos.shape[1]
+    xi = ti.cast(pos[b, i, 0], ti.f64)
+    yi = ti.cast(pos[b, i, 1], ti.f64)
+    cx, cy = func_cell(pos, b, i, prm)
+    buckets = ti.Vector([0] * 9, dt=ti.i32)
+    for k in ti.static(range(9)):
+        buckets[k] = func_hash(cx + (k % 3 - 1), cy + (k // 3 - 1), prm)
+    best_d2 = ti.math.inf
+    best_j = NO_PAIR
+    n_close = 0
+    ax = 0.0
+    ay = 0.0
+    search2 = prm[P_SEARCH2]
+    coll2 = prm[P_COLL2]
+    for k in ti.static(range(9)):
+        seen = 0
+        for m in ti.static(range(k)):
+            if buckets[m] == buckets[k]:
+                seen = 1
+        if seen == 0:
+            t = buckets[k]
+            for s in range(start[b, t], start[b, t + 1]):
+                j = order[b, s]
+                if j != i:
+                    d2, fx, fy = func_pair_terms(xi, yi, ti.cast(pos[b, j, 0], ti.f64),
+                                                 ti.cast(pos[b, j, 1], ti.f64), i, j, prm)
+                    ax += fx
+                    ay += fy
+                    if j > i and d2 <= search2:
+                        if d2 < best_d2 or (d2 == best_d2 and j < best_j):
+                            best_d2 = d2
+                            best_j = j
+                        if d2 < coll2:
+                            n_close += 1
+    if prm[P_TARGET] > 0.0:
+        d2, fx, fy = func_pair_terms(xi, yi, ti.cast(target[b, 0], ti.f64),
+                                     ti.cast(target[b, 1], ti.f64), i, n, prm)
+        ax += fx
+        ay += fy
+        if d2 <= search2:
+            if d2 < best_d2:  # ties: j = N is the largest index
+                best_d2 = d2
+                best_j = n
+            if d2 < coll2:
+                n_close += 1
+    norm2 = ax * ax + ay * ay
+    cap = prm[P_CAP]
+    if norm2 > cap * cap:
+        scale = cap / ti.sqrt(norm2)
+        ax *= scale
+        ay *= scale
+    return best_d2, best_j, n_close, ax, ay
+
+
+# --- style (a): serial inner loops for member b ------------------------------------------------
+@ti.func
+def func_grid_build_member(pos: ti.template(), prm: ti.template(), bucket: ti.template(),
+                           counts: ti.template(), start: ti.template(), order: ti.template(), b):
+    """Build member b's grid serially: buckets, counts, prefix sum, scatter in agent order.
+
+    Call from inside a loop over members (the fused kernel): every loop here is serial.
+    """
+    n = pos.shape[1]
+    t_size = counts.shape[1]
+    for t in range(t_size):
+        counts[b, t] = 0
+    for i in range(n):
+        cx, cy = func_cell(pos, b, i, prm)
+        c = func_hash(cx, cy, prm)
+        bucket[b, i] = c
+        counts[b, c] += 1
+    func_grid_prefix_member(counts, start, b)
+    for i in range(n):
+        c = bucket[b, i]
+        order[b, start[b, c] + counts[b, c]] = i
+        counts[b, c] += 1
+
+
+@ti.func
+def func_query_member(pos: ti.template(), target: ti.template(), prm: ti.template(),
+                      start: ti.template(), order: ti.template(), acc: ti.template(),
+                      out: ti.template(), b):
+    """Query every agent of member b serially: writes ``acc[b]`` and ``out[b]`` (``O_*``)."""
+    n = pos.shape[1]
+    best_d2 = ti.math.inf
+    best_i = NO_PAIR
+    best_j = NO_PAIR
+    total = 0
+    for i in range(n):
+        d2, j, nc, ax, ay = func_query_agent(pos, target, prm, start, order, b, i)
+        acc[b, i, 0] = ax
+        acc[b, i, 1] = ay
+        total += nc
+        if d2 < best_d2:  # ascending i, strict: ties keep the smallest i
+            best_d2 = d2
+            best_i = i
+            best_j = j
+    out[b, O_MIN_D] = ti.sqrt(best_d2)
+    out[b, O_MIN_I] = ti.cast(best_i, ti.f64)
+    out[b, O_MIN_J] = ti.cast(best_j, ti.f64)
+    out[b, O_N_COLL] = ti.cast(total, ti.f64)
+
+
+# --- style (b): the parallel passes -------------------------------------------------------------
+@ti.func
+def func_grid_assign(pos: ti.template(), prm: ti.template(), bucket: ti.template(),
+                     counts: ti.template(), b, i):
+    """Pass 2 (parallel over agents, ``counts`` zeroed): agent i's bucket and its count (atomic)."""
+    cx, cy = func_cell(pos, b, i, prm)
+    c = func_hash(cx, cy, prm)
+    bucket[b, i] = c
+    ti.atomic_add(counts[b, c], 1)
+
+
+@ti.func
+def func_grid_prefix_member(counts: ti.template(), start: ti.template(), b):
+    """Pass 3 (serial for member b): ``start[b, t]`` = sum of counts before t; zeroes ``counts[b]``
+    for use as the scatter's fill cursor."""
+    run = 0
+    for t in range(counts.shape[1]):
+        start[b, t] = run
+        run += counts[b, t]
+        counts[b, t] = 0
+    start[b, counts.shape[1]] = run
+
+
+@ti.func
+def func_grid_scatter(bucket: ti.template(), counts: ti.template(), start: ti.template(),
+                      order: ti.template(), b, i):
+    """Pass 4 (parallel over agents): agent i into a free slot of its bucket (atomic cursor)."""
+    c = bucket[b, i]
+    order[b, start[b, c] + ti.atomic_add(counts[b, c], 1)] = i
+
+
+@ti.func
+def func_grid_sort_bucket(start: ti.template(), order: ti.template(), b, t):
+    """Pass 5 (parallel over buckets): insertion sort of bucket t by agent index, so that the grid
+    equals the serial build's whatever order the atomic scatter took."""
+    lo = start[b, t]
+    for s in range(lo + 1, start[b, t + 1]):
+        v = order[b, s]
+        q = s - 1
+        while q >= lo and order[b, q] > v:
+            order[b, q + 1] = order[b, q]
+            q -= 1
+        order[b, q + 1] = v
+
+
+# ----------------------------------------------------------------------------- kernels
+@ti.kernel
+def kernel_proximity_fused(pos: pos_3, target: tgt_2, prm: f64_1, bucket: i32_2, counts: i32_2,
+                           start: i32_2, order: i32_2, acc: f64_3, out: f64_2):
+    """Style (a): one task per member builds and queries its grid serially (the fused loop's way)."""
+    ti.loop_config(block_dim=1)
+    for b in range(pos.shape[0]):
+        func_grid_build_member(pos, prm, bucket, counts, start, order, b)
+        func_query_member(pos, target, prm, start, order, acc, out, b)
+
+
+@ti.kernel
+def kernel_proximity_step(pos: pos_3, target: tgt_2, prm: f64_1, bucket: i32_2, counts: i32_2,
+                          start: i32_2, order: i32_2, near_d2: f64_2, near_j: i32_2,
+                          n_close: i32_2, acc: f64_3, out: f64_2, keys: i64_1):
+    """Style (b): the grid and its query as top-level parallel passes (the per-step launch's way).
+
+    Passes: zero counts; assign (atomic counts); prefix per member; scatter (atomic cursor); sort
+    each bucket; query each agent; reduce per block (atomic min of d^2, atomic sum of collisions);
+    tie-break (atomic min of i (N + 1) + j among the agents at the minimum); write ``out``.
+    """
+    n = pos.shape[1]
+    n_b = pos.shape[0]
+    t_size = counts.shape[1]
+    block = ti.cast(prm[P_BLOCK], ti.i32)
+    n_blocks = (n + block - 1) // block
+    t_blocks = (t_size + block - 1) // block
+    ti.loop_config(block_dim=1)
+    for b, blk in ti.ndrange(n_b, t_blocks):
+        for t in range(blk * block, ti.min(t_size, (blk + 1) * block)):
+            counts[b, t] = 0
+        if blk == 0:
+            out[b, O_MIN_D] = ti.math.inf
+            out[b, O_N_COLL] = 0.0
+            keys[b] = ti.i64(KEY_NONE)
+    ti.loop_config(block_dim=1)
+    for b, blk in ti.ndrange(n_b, n_blocks):
+        for i in range(blk * block, ti.min(n, (blk + 1) * block)):
+            func_grid_assign(pos, prm, bucket, counts, b, i)
+    ti.loop_config(block_dim=1)
+    for b in range(n_b):
+        func_grid_prefix_member(counts, start, b)
+    ti.loop_config(block_dim=1)
+    for b, blk in ti.ndrange(n_b, n_blocks):
+        for i in range(blk * block, ti.min(n, (blk + 1) * block)):
+            func_grid_scatter(bucket, counts, start, order, b, i)
+    ti.loop_config(block_dim=1)
+    for b, blk in ti.ndrange(n_b, t_blocks):
+        for t in range(blk * block, ti.min(t_size, (blk + 1) * block)):
+            func_grid_sort_bucket(start, order, b, t)
+    ti.loop_config(block_dim=1)
+    for b, blk in ti.ndrange(n_b, n_blocks):
+        low = ti.math.inf
+        total = 0
+        for i in range(blk * block, ti.min(n, (blk + 1) * block)):
+            d2, j, nc, ax, ay = func_query_agent(pos, target, prm, start, order, b, i)
+            near_d2[b, i] = d2
+            near_j[b, i] = j
+            n_close[b, i] = nc
+            acc[b, i, 0] = ax
+            acc[b, i, 1] = ay
+            low = ti.min(low, d2)
+            total += nc
+        ti.atomic_min(out[b, O_MIN_D], low)
+        ti.atomic_add(out[b, O_N_COLL], ti.cast(total, ti.f64))
+    ti.loop_config(block_dim=1)
+    for b, blk in ti.ndrange(n_b, n_blocks):
+        best = out[b, O_MIN_D]
+        if best < ti.math.inf:
+            key = ti.i64(KEY_NONE)
+            for i in range(blk * block, ti.min(n, (blk + 1) * block)):
+                if near_d2[b, i] == best:
+                    key = ti.min(key, ti.cast(i, ti.i64) * (n + 1) + near_j[b, i])
+            ti.atomic_min(keys[b], key)
+    for b in range(n_b):
+        key = keys[b]
+        if key < ti.i64(KEY_NONE):
+            out[b, O_MIN_I] = ti.cast(key // (n + 1), ti.f64)
+            out[b, O_MIN_J] = ti.cast(key % (n + 1), ti.f64)
+        else:
+            out[b, O_MIN_I] = ti.cast(NO_PAIR, ti.f64)
+            out[b, O_MIN_J] = ti.cast(NO_PAIR, ti.f64)
+        out[b, O_MIN_D] = ti.sqrt(out[b, O_MIN_D])
+
+
+@ti.kernel
+def kernel_pairs_within(pos: pos_3, prm: f64_1, bucket: i32_2, counts: i32_2, start: i32_2,
+                        order: i32_2, pairs: i32_2, n_pairs: i32_2):
+    """Every pair (b, i, j), i < j, with d^2 <= ``prm[P_SEARCH2]``, listed from the grid.
+
+    For tests and diagnostics (the step needs only :func:`func_query_agent`'s reductions).
+    ``pairs`` (P, 3) receives (b, i, j) rows in an arbitrary order; ``n_pairs[0, 0]`` the number
+    found (rows beyond P are counted but not written). The grid is built serially per member.
+    """
+    ti.loop_config(block_dim=1)
+    for b in range(pos.shape[0]):
+        func_grid_build_member(pos, prm, bucket, counts, start, order, b)
+    ti.loop_config(block_dim=1)
+    for b, i in ti.ndrange(pos.shape[0], pos.shape[1]):
+        xi = ti.cast(pos[b, i, 0], ti.f64)
+        yi = ti.cast(pos[b, i, 1], ti.f64)
+        cx, cy = func_cell(pos, b, i, prm)
+        buckets = ti.Vector([0] * 9, dt=ti.i32)
+        for k in ti.static(range(9)):
+            buckets[k] = func_hash(cx + (k % 3 - 1), cy + (k // 3 - 1), prm)
+        for k in ti.static(range(9)):
+            seen = 0
+            for m in ti.static(range(k)):
+                if buckets[m] == buckets[k]:
+                    seen = 1
+            if seen == 0:
+                t = buckets[k]
+                for s in range(start[b, t], start[b, t + 1]):
+                    j = order[b, s]
+                    if j > i:
+                        dx = xi - ti.cast(pos[b, j, 0], ti.f64)
+                        dy = yi - ti.cast(pos[b, j, 1], ti.f64)
+                        if dx * dx + dy * dy <= prm[P_SEARCH2]:
+                            slot = ti.atomic_add(n_pairs[0, 0], 1)
+                            if slot < pairs.shape[0]:
+                                pairs[slot, 0] = b
+                                pairs[slot, 1] = i
+                                pairs[slot, 2] = j
+
+
+def pairs_within(pos, radius: float) -> list:
+    """The set of pairs within ``radius`` (m) found by the grid, per member: a list of B sets of
+    (i, j), i < j (Taichi must be initialised). For tests and diagnostics."""
+    pos = np.ascontiguousarray(pos)
+    n_b, n = pos.shape[0], pos.shape[1]
+    prm = pack_params(n, search_radius=radius, collision_distance=0.0)
+    ws = allocate_workspace(n_b, n)
+    cap = max(16, 4 * n_b * n)
+    while True:
+        pairs = np.zeros((cap, 3), dtype=np.int32)
+        count = np.zeros((1, 1), dtype=np.int32)
+        kernel_pairs_within(pos, prm, ws["bucket"], ws["counts"], ws["start"], ws["order"],
+                            pairs, count)
+        if int(count[0, 0]) <= cap:
+            break
+        cap = int(count[0, 0])
+    sets = [set() for _ in range(n_b)]
+    for b, i, j in pairs[: int(count[0, 0])].tolist():
+        sets[b].add((i, j))
+    return sets
+
+
+# ----------------------------------------------------------------------------- host wrapper
+def proximity(pos, target, *, search_radius: float, collision_distance: float,
+              safety_radius: float = 0.0, gain: float = 0.0, max_accel: float | None = None,
+              include_target: bool = True, style: str = "per_step", block: int = 256,
+              workspace: dict | None = None) -> dict:
+    """One step's proximity of B members on the Taichi grid (Taichi must be initialised).
+
+    Parameters
+    ----------
+    pos : ndarray, shape (B, N, 2) or (B, N, >= 2)
+        Agent positions, m (columns 0, 1); row 0 is the leader.
+    target : ndarray, shape (B, >= 2)
+        Target positions, m (columns 0, 1).
+    style : {"per_step", "fused"}
+        Launch style (b) or (a) of the module docstring.
+    workspace : dict, optional
+        From :func:`allocate_workspace` (reused between calls; allocated if not given).
+    Other parameters : see :func:`pack_params`.
+
+    Returns
+    -------
+    dict
+        ``min_distance`` (B,) m (``inf`` where no pair is within ``search_radius``), ``pair`` (B, 2)
+        int (i < j, j = N for the target; -1 where none), ``n_collisions`` (B,) int (pairs closer
+        than ``collision_distance``), ``acc`` (B, N, 2) m/s^2 (the repulsion).
+    """
+    pos = np.ascontiguousarray(pos)
+    target = np.ascontiguousarray(target)
+    if pos.ndim != 3 or pos.shape[2] < 2 or target.ndim != 2 or target.shape[0] != pos.shape[0]:
+        raise ValueError(f"expected pos (B, N, 2) and target (B, 2), got {pos.shape} and "
+                         f"{target.shape}")
+    n_b, n = pos.shape[0], pos.shape[1]
+    prm = pack_params(n, search_radius=search_radius, collision_distance=collision_distance,
+                      safety_radius=safety_radius, gain=gain, max_accel=max_accel,
+                      include_target=include_target, block=block)
+    ws = workspace if workspace is not None else allocate_workspace(n_b, n)
+    if style == "fused":
+        kernel_proximity_fused(pos, target, prm, ws["bucket"], ws["counts"], ws["start"],
+                               ws["order"], ws["acc"], ws["out"])
+    elif style == "per_step":
+        kernel_proximity_step(pos, target, prm, ws["bucket"], ws["counts"], ws["start"],
+                              ws["order"], ws["near_d2"], ws["near_j"], ws["n_close"], ws["acc"],
+                              ws["out"], ws["keys"])
+    else:
+        raise ValueError(f"style must be 'per_step' or 'fused', got {style!r}")
+    out = ws["out"].to_numpy() if hasattr(ws["out"], "to_numpy") else np.asarray(ws["out"])
+    acc = ws["acc"].to_numpy() if hasattr(ws["acc"], "to_numpy") else np.array(ws["acc"])
+    return {
+        "min_distance": out[:, O_MIN_D].copy(),
+        "pair": out[:, [O_MIN_I, O_MIN_J]].astype(np.int64),
+        "n_collisions": out[:, O_N_COLL].astype(np.int64),
+        "acc": acc.copy(),
+    }
