@@ -1,0 +1,220 @@
+"""The configuration of collisions and avoidance (issue #11): vehicle size, safety, slot spacing.
+
+Three sections, as pydantic models in the house style (unknown keys forbidden, messages with the
+YAML path), and the checks between them (docs/collisions.md):
+
+* ``vehicle: {radius: 0.1}`` (:class:`VehicleConfig`): the vehicles' radius rho, m; two agents
+  closer than 2 rho have collided.
+* ``safety: {radius: d_s, gain: k, max_accel: cap, avoid_target: true}`` (:class:`SafetyConfig`):
+  the repulsive term added to the control (21); absent (the default) means no avoidance.
+* ``controller.l``: a number (the ring radius, m) or ``{slot_spacing: d}`` (:class:`SlotSpacing`),
+  the radius that puts neighbouring slots d metres apart along the ring, l = N d / (2 pi), N the
+  number of agents on the ring (leader included: slot angles are theta0 + 2 pi i / N, i = 0..M,
+  see :mod:`ti_encircle.problem`).
+
+Not yet part of :class:`~ti_encircle.config.ScenarioConfig` (the second phase of issue #11 adds
+``vehicle``, ``safety`` and ``controller.l: RingRadius`` there); :func:`parse_collision_sections`
+validates the three sections of a scenario mapping on their own.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Annotated, Any, Optional, Union
+
+from pydantic import Discriminator, Tag, ValidationError
+
+from .errors import ConfigError
+from .messages import number
+
+# The project's strict base model, number types and error translation: the one place this module
+# names them (issue #16 renames config._Model / config._translate to these public names).
+try:
+    from .config import StrictModel, translate_errors
+except ImportError:  # before issue #16's config/ package
+    from .config import _Model as StrictModel
+    from .config import _translate as translate_errors
+from .config import PosFloat
+
+__all__ = ["VehicleConfig", "SafetyConfig", "SlotSpacing", "RingRadius", "CollisionSections",
+           "ring_radius", "slot_gap", "interaction_radius", "parse_collision_sections",
+           "check_collision_config"]
+
+
+class VehicleConfig(StrictModel):
+    """``vehicle``: the size of every agent (and of the target, where it is an obstacle)."""
+
+    radius: PosFloat = 0.1  # m: a small quadrotor
+
+
+class SafetyConfig(StrictModel):
+    """``safety``: the repulsion added to the control (21) (docs/collisions.md, "Avoidance").
+
+    Each agent within ``radius`` (d_s, m) pushes with k (1 - d / d_s)^2 (m/s^2, ``gain`` = k);
+    an agent's summed push is capped at ``max_accel`` (m/s^2, default ``gain``) in norm.
+    ``avoid_target``: whether the target repels too.
+    """
+
+    radius: PosFloat
+    gain: PosFloat
+    max_accel: Optional[PosFloat] = None
+    avoid_target: bool = True
+
+    @property
+    def cap(self) -> float:
+        """The bound on the norm of an agent's repulsion, m/s^2."""
+        return float(self.gain if self.max_accel is None else self.max_accel)
+
+
+class SlotSpacing(StrictModel):
+    """``controller.l: {slot_spacing: d}``: neighbouring slots d metres apart along the ring."""
+
+    slot_spacing: PosFloat
+
+
+def _ring_form(v) -> Optional[str]:
+    if isinstance(v, Mapping) or isinstance(v, SlotSpacing):
+        return "~spacing"
+    if isinstance(v, (int, float, str)) and not isinstance(v, bool):
+        return "~radius"
+    return None
+
+
+#: The type of ``controller.l``: a radius (m) or ``{slot_spacing: d}``.
+RingRadius = Annotated[
+    Union[Annotated[PosFloat, Tag("~radius")], Annotated[SlotSpacing, Tag("~spacing")]],
+    Discriminator(_ring_form, custom_error_type="bad_form",
+                  custom_error_message="expected a ring radius in m (a number > 0) or "
+                                       "{slot_spacing: d} (neighbouring slots d m apart)"),
+]
+
+
+class _RingHolder(StrictModel):
+    l: RingRadius = 2.0
+
+
+@dataclass(frozen=True)
+class CollisionSections:
+    """The validated ``vehicle``, ``safety`` (None: no avoidance) and ``controller.l``."""
+
+    vehicle: VehicleConfig
+    safety: Optional[SafetyConfig]
+    l: Union[float, SlotSpacing]
+
+
+def ring_radius(l, n_agents: int) -> float:
+    """The ring radius l, m, of a ``controller.l`` value.
+
+    Parameters
+    ----------
+    l : float or SlotSpacing
+        A radius (m), returned as is, or ``{slot_spacing: d}``: l = N d / (2 pi), so that
+        neighbouring slots are d apart along the ring (their straight-line distance is
+        :func:`slot_gap`, slightly less).
+    n_agents : int
+        N, agents on the ring: the leader and the M followers.
+    """
+    if isinstance(l, SlotSpacing):
+        return int(n_agents) * float(l.slot_spacing) / (2.0 * math.pi)
+    if isinstance(l, Mapping):
+        return int(n_agents) * float(l["slot_spacing"]) / (2.0 * math.pi)
+    return float(l)
+
+
+def slot_gap(l_m: float, n_agents: int) -> float:
+    """Straight-line distance between neighbouring slots, 2 l sin(pi / N), m (inf for N = 1).
+
+    With l from ``{slot_spacing: d}`` it is d sin(pi / N) / (pi / N): 0.64 d for N = 2, 0.83 d for
+    N = 3, above 0.95 d from N = 6 on.
+    """
+    n = int(n_agents)
+    return math.inf if n < 2 else 2.0 * float(l_m) * math.sin(math.pi / n)
+
+
+def interaction_radius(vehicle: VehicleConfig, safety: Optional[SafetyConfig]) -> float:
+    """The grid's search radius, m: max(2 vehicle.radius, safety.radius) (the cell size, up to
+    :data:`ti_encircle.proximity_grid.CELL_MARGIN`)."""
+    r = 2.0 * float(vehicle.radius)
+    return max(r, float(safety.radius)) if safety is not None else r
+
+
+def parse_collision_sections(data: Mapping[str, Any]) -> CollisionSections:
+    """Validate ``vehicle``, ``safety`` and ``controller.l`` of a scenario mapping.
+
+    Other keys are left alone (the full schema checks them). Raises
+    :class:`~ti_encircle.errors.ConfigError` with every problem, as ``"yaml.path: message"``.
+    """
+    errs: list[str] = []
+    vehicle, safety, l_val = VehicleConfig(), None, 2.0
+    try:
+        vehicle = VehicleConfig.model_validate(data.get("vehicle") or {})
+    except ValidationError as exc:
+        errs += translate_errors(exc, VehicleConfig, "vehicle")
+    if data.get("safety") is not None:
+        try:
+            safety = SafetyConfig.model_validate(data["safety"])
+        except ValidationError as exc:
+            errs += translate_errors(exc, SafetyConfig, "safety")
+    ctl = data.get("controller") or {}
+    if isinstance(ctl, Mapping) and "l" in ctl:
+        try:
+            l_val = _RingHolder.model_validate({"l": ctl["l"]}).l
+        except ValidationError as exc:
+            errs += translate_errors(exc, _RingHolder, "controller")
+    if errs:
+        raise ConfigError(errs)
+    return CollisionSections(vehicle=vehicle, safety=safety, l=l_val)
+
+
+def check_collision_config(sections: CollisionSections, n_agents: int, *, r: float,
+                           sigma_min: float) -> tuple[list[str], list[str]]:
+    """The cross-field checks of the three sections: (errors, warnings), ``"yaml.path: ..."``.
+
+    Parameters
+    ----------
+    n_agents : int
+        N, leader included.
+    r : float
+        The actuator constant of (1), 1/s (``model.r``).
+    sigma_min : float
+        The smallest sliding gain sigma_i of (21) (``controller.sigma``).
+
+    Returns
+    -------
+    errors : list of str
+        ``safety.radius`` not above two vehicle radii (the push would begin only at contact).
+    warnings : list of str
+        Slots closer than two vehicle radii; sigma not above r times the repulsion's bound.
+    """
+    errs: list[str] = []
+    warns: list[str] = []
+    rho = float(sections.vehicle.radius)
+    l_m = ring_radius(sections.l, n_agents)
+    gap = slot_gap(l_m, n_agents)
+    if gap < 2.0 * rho:
+        need = 2.0 * rho * math.pi / n_agents / math.sin(math.pi / n_agents)
+        warns.append(
+            f"controller.l: neighbouring slots are {number(gap)} m apart (l = {number(l_m)} m, "
+            f"N = {n_agents} agents on the ring), closer than two vehicle radii (2 x "
+            f"vehicle.radius = {number(2.0 * rho)} m): the vehicles cannot all hold their slots "
+            f"without touching; use controller.l: {{slot_spacing: {number(4.0 * rho)}}} "
+            f"(l = {number(n_agents * 4.0 * rho / (2.0 * math.pi))} m), or at least "
+            f"{{slot_spacing: {number(need)}}}")
+    s = sections.safety
+    if s is not None:
+        if s.radius <= 2.0 * rho:
+            errs.append(
+                f"safety.radius: {number(s.radius)} m is not above two vehicle radii (2 x "
+                f"vehicle.radius = {number(2.0 * rho)} m), so the repulsion would begin only "
+                f"after contact; give safety.radius > {number(2.0 * rho)}, e.g. "
+                f"{number(4.0 * rho)}")
+        if sigma_min <= r * s.cap:
+            warns.append(
+                f"controller.sigma: {number(sigma_min)} does not exceed r x the repulsion's bound "
+                f"({number(r)} x {number(s.cap)} = {number(r * s.cap)}): the sliding mode (21) "
+                f"cannot dominate the avoidance term, and agents near contact may leave the "
+                f"sliding surface (docs/collisions.md); raise controller.sigma above "
+                f"{number(r * s.cap)} or lower safety.max_accel / safety.gain")
+    return errs, warns
