@@ -53,11 +53,19 @@ def _push(dx, dy, d2, i_idx, j_idx, safety_radius, gain):
 
 def _member(pos, tgt, search_radius, collision_distance, safety_radius, gain, cap,
             include_target):
+    with np.errstate(over="ignore"):  # squared distances of points 1e300 m apart: inf, i.e. far
+        return _member_terms(pos, tgt, search_radius, collision_distance, safety_radius, gain,
+                             cap, include_target)
+
+
+def _member_terms(pos, tgt, search_radius, collision_distance, safety_radius, gain, cap,
+                  include_target):
     n = pos.shape[0]
     acc = np.zeros((n, 2))
     tree = cKDTree(pos)
-    # a hair over the radius: query_pairs compares a (rounded) distance, ours compares d^2
-    pairs = tree.query_pairs(search_radius * (1.0 + 1e-6) + 1e-300, output_type="ndarray")
+    # candidates by the max-norm (a superset of the Euclidean disk that cannot overflow at 1e300 m),
+    # a hair over the radius: query_pairs compares a rounded distance, the tests below d^2
+    pairs = tree.query_pairs(search_radius * (1.0 + 1e-6), p=np.inf, output_type="ndarray")
     pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
     pairs = np.sort(pairs, axis=1)
     i, j = pairs[:, 0], pairs[:, 1]
@@ -141,6 +149,7 @@ def brute_force_pairs(pos: np.ndarray, radius: float) -> set:
     p = np.asarray(pos, dtype=np.float64)[:, :2]
     dx = p[:, None, 0] - p[None, :, 0]
     dy = p[:, None, 1] - p[None, :, 1]
-    d2 = dx * dx + dy * dy
+    with np.errstate(over="ignore"):
+        d2 = dx * dx + dy * dy
     i, j = np.nonzero(np.triu(d2 <= radius * radius, k=1))
     return set(zip(i.tolist(), j.tolist()))
