@@ -217,10 +217,18 @@ def test_safety_checks():
     assert s.safety.cap == 1.0 and interaction_radius(s.vehicle, s.safety) == 0.2
     errs, warns = check_collision_config(s, 5, r=5.6956, sigma_min=1.0)
     assert errs[0].startswith("safety.radius: 0.15 m is not above two vehicle radii")
-    assert warns[0].startswith("controller.sigma: 1 does not exceed r x the repulsion's bound")
+    assert warns == []  # sigma 1 < r cap = 5.7: the repulsion is not cancelled
     s = parse_collision_sections({"safety": {"radius": 0.5, "gain": 1.0, "max_accel": 0.1}})
-    assert check_collision_config(s, 5, r=5.6956, sigma_min=1.0) == ([], [])
+    errs, warns = check_collision_config(s, 5, r=5.6956, sigma_min=1.0)
+    assert errs == [] and len(warns) == 1
+    assert warns[0].startswith("controller.sigma: 1 exceeds r x the repulsion's bound")
     assert interaction_radius(s.vehicle, s.safety) == 0.5
+    # d_s above the slot gap: neighbours on their slots still repel
+    s = parse_collision_sections({"safety": {"radius": 0.5, "gain": 1.0},
+                                  "controller": {"l": {"slot_spacing": 0.4}}})
+    errs, warns = check_collision_config(s, 20, r=5.6956, sigma_min=1.0)
+    assert errs == [] and len(warns) == 1
+    assert warns[0].startswith("safety.radius: 0.5 m exceeds the gap between neighbouring slots")
 
 
 @pytest.mark.parametrize("data, message", [

@@ -186,7 +186,9 @@ def check_collision_config(sections: CollisionSections, n_agents: int, *, r: flo
     errors : list of str
         ``safety.radius`` not above two vehicle radii (the push would begin only at contact).
     warnings : list of str
-        Slots closer than two vehicle radii; sigma not above r times the repulsion's bound.
+        Slots closer than two vehicle radii; slots closer than d_s (neighbours on their slots still
+        repel); every sigma_i above r times the repulsion's bound (the sliding mode then cancels
+        the repulsion on the sliding surface: docs/collisions.md).
     """
     errs: list[str] = []
     warns: list[str] = []
@@ -210,11 +212,19 @@ def check_collision_config(sections: CollisionSections, n_agents: int, *, r: flo
                 f"vehicle.radius = {number(2.0 * rho)} m), so the repulsion would begin only "
                 f"after contact; give safety.radius > {number(2.0 * rho)}, e.g. "
                 f"{number(4.0 * rho)}")
-        if sigma_min <= r * s.cap:
+        if gap < s.radius:
             warns.append(
-                f"controller.sigma: {number(sigma_min)} does not exceed r x the repulsion's bound "
-                f"({number(r)} x {number(s.cap)} = {number(r * s.cap)}): the sliding mode (21) "
-                f"cannot dominate the avoidance term, and agents near contact may leave the "
-                f"sliding surface (docs/collisions.md); raise controller.sigma above "
-                f"{number(r * s.cap)} or lower safety.max_accel / safety.gain")
+                f"safety.radius: {number(s.radius)} m exceeds the gap between neighbouring slots "
+                f"({number(gap)} m, l = {number(l_m)} m, N = {n_agents}): agents on their slots "
+                f"still repel each other, so the formation is never reached exactly (the sliding "
+                f"mode and the repulsion fight there); use safety.radius <= {number(gap)} or "
+                f"controller.l: {{slot_spacing: {number(1.05 * s.radius)}}} or more")
+        if sigma_min > r * s.cap:
+            warns.append(
+                f"controller.sigma: {number(sigma_min)} exceeds r x the repulsion's bound "
+                f"({number(r)} x {number(s.cap)} = {number(r * s.cap)}): once an agent is on its "
+                f"sliding surface (20) the control (21) cancels the repulsion, which then acts "
+                f"only while the surface is being reached (docs/collisions.md); to avoid "
+                f"collisions throughout, raise safety.max_accel (or safety.gain) above "
+                f"{number(sigma_min / r)} m/s^2")
     return errs, warns

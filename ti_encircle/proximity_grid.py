@@ -80,8 +80,8 @@ CLAMP = float(2**30)
 HASH_X, HASH_Y = 73856093, 19349663  # the primes of Teschner et al. (2003)
 
 # ``prm`` (float64): the query's constants.
-P_INV_H, P_SEARCH2, P_COLL2, P_DS, P_GAIN, P_CAP, P_TARGET, P_MASK, P_BLOCK = range(9)
-N_PRM = 9
+P_INV_H, P_SEARCH2, P_COLL2, P_DS, P_GAIN, P_CAP, P_TARGET, P_MASK, P_BLOCK, P_WX, P_WY = range(11)
+N_PRM = 11
 # ``out`` (B, N_OUT) float64: the step's result per member.
 O_MIN_D, O_MIN_I, O_MIN_J, O_N_COLL = range(4)
 N_OUT = 4
@@ -144,7 +144,11 @@ def pack_params(n_agents: int, *, search_radius: float, collision_distance: floa
     prm[P_GAIN] = float(gain)
     prm[P_CAP] = float(gain if max_accel is None else max_accel)
     prm[P_TARGET] = 1.0 if include_target else 0.0
-    prm[P_MASK] = float(table_size(n_agents) - 1)
+    t = table_size(n_agents)
+    prm[P_MASK] = float(t - 1)
+    bits = t.bit_length() - 1
+    prm[P_WX] = float((bits + 1) // 2)  # log2 of the block's width Wx = 2^ceil(log2(T) / 2)
+    prm[P_WY] = float(bits // 2)  # log2 of its height Wy = T / Wx
     prm[P_BLOCK] = float(max(1, int(block)))
     return prm
 
@@ -189,9 +193,21 @@ def func_cell(pos: ti.template(), b, i, prm: ti.template()):
 
 @ti.func
 def func_hash(cx, cy, prm: ti.template()):
-    """Bucket of cell (cx, cy): ((cx p1) xor (cy p2)) and (T - 1), always in [0, T)."""
+    """Bucket of cell (cx, cy), always in [0, T).
+
+    The table is a Wx x Wy block of cells (Wx Wy = T), laid out row by row, so that neighbouring
+    cells of a block are neighbouring buckets (cache locality of the 3 x 3 query). Each block
+    (sx, sy) = (floor(cx / Wx), floor(cy / Wy)) of the plane is shifted by the spatial hash
+    (sx p1) xor (sy p2) (Teschner's primes), so that a swarm spread over many blocks (a long line,
+    a wide ring) still fills the whole table evenly.
+    """
     mask = ti.cast(prm[P_MASK], ti.i64)
-    return ti.cast(((cx * HASH_X) ^ (cy * HASH_Y)) & mask, ti.i32)
+    bx = ti.cast(prm[P_WX], ti.i64)  # log2 Wx
+    by = ti.cast(prm[P_WY], ti.i64)  # log2 Wy
+    sx = cx >> bx  # arithmetic shifts: floor(cx / Wx) also for cx < 0
+    sy = cy >> by
+    local = (cx & ((1 << bx) - 1)) + ((cy & ((1 << by) - 1)) << bx)
+    return ti.cast((local + ((sx * HASH_X) ^ (sy * HASH_Y))) & mask, ti.i32)
 
 
 @ti.func
@@ -332,12 +348,13 @@ def func_query_member(pos: ti.template(), target: ti.template(), prm: ti.templat
     best_i = NO_PAIR
     best_j = NO_PAIR
     total = 0
-    for i in range(n):
+    for s in range(n):  # agents in bucket order: neighbouring queries share cells (cache)
+        i = order[b, s]
         d2, j, nc, ax, ay = func_query_agent(pos, target, prm, start, order, b, i)
         acc[b, i, 0] = ax
         acc[b, i, 1] = ay
         total += nc
-        if d2 < best_d2:  # ascending i, strict: ties keep the smallest i
+        if d2 < best_d2 or (d2 == best_d2 and i < best_i):  # ties: the smallest i
             best_d2 = d2
             best_i = i
             best_j = j
@@ -446,7 +463,8 @@ def kernel_proximity_step(pos: pos_3, target: tgt_2, prm: f64_1, bucket: i32_2, 
     for b, blk in ti.ndrange(n_b, n_blocks):
         low = ti.math.inf
         total = 0
-        for i in range(blk * block, ti.min(n, (blk + 1) * block)):
+        for s in range(blk * block, ti.min(n, (blk + 1) * block)):  # in bucket order (cache)
+            i = order[b, s]
             d2, j, nc, ax, ay = func_query_agent(pos, target, prm, start, order, b, i)
             near_d2[b, i] = d2
             near_j[b, i] = j
