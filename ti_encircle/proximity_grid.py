@@ -248,6 +248,34 @@ def func_pair_terms(xi, yi, xj, yj, i, j, prm: ti.template()):
 
 
 @ti.func
+def func_visit(pos: ti.template(), prm: ti.template(), order: ti.template(), b, i, xi, yi, lo, hi,
+               best_d2_in, best_j_in, n_close_in, ax_in, ay_in):
+    """Agent i (at xi, yi) against the agents in slots lo..hi-1 of ``order``: the running
+    (best_d2, best_j, n_close, ax, ay) of :func:`func_query_agent`, updated."""
+    best_d2 = best_d2_in
+    best_j = best_j_in
+    n_close = n_close_in
+    ax = ax_in
+    ay = ay_in
+    search2 = prm[P_SEARCH2]
+    coll2 = prm[P_COLL2]
+    for s in range(lo, hi):
+        j = order[b, s]
+        if j != i:
+            d2, fx, fy = func_pair_terms(xi, yi, ti.cast(pos[b, j, 0], ti.f64),
+                                         ti.cast(pos[b, j, 1], ti.f64), i, j, prm)
+            ax += fx
+            ay += fy
+            if j > i and d2 <= search2:
+                if d2 < best_d2 or (d2 == best_d2 and j < best_j):
+                    best_d2 = d2
+                    best_j = j
+                if d2 < coll2:
+                    n_close += 1
+    return best_d2, best_j, n_close, ax, ay
+
+
+@ti.func
 def func_query_agent(pos: ti.template(), target: ti.template(), prm: ti.template(),
                      start: ti.template(), order: ti.template(), b, i):
     """Query of agent i of member b over the 3 x 3 cells around it (the grid built).
@@ -264,36 +292,43 @@ def func_query_agent(pos: ti.template(), target: ti.template(), prm: ti.template
     xi = ti.cast(pos[b, i, 0], ti.f64)
     yi = ti.cast(pos[b, i, 1], ti.f64)
     cx, cy = func_cell(pos, b, i, prm)
-    buckets = ti.Vector([0] * 9, dt=ti.i32)
-    for k in ti.static(range(9)):
-        buckets[k] = func_hash(cx + (k % 3 - 1), cy + (k // 3 - 1), prm)
     best_d2 = ti.math.inf
     best_j = NO_PAIR
     n_close = 0
     ax = 0.0
     ay = 0.0
+    # Fast path: a cell inside its block (not on its edge, no wrap of the table) has its 3 x 3
+    # cells in 3 runs of 3 consecutive, distinct buckets: 3 ranges of ``order``. Both paths
+    # visit the buckets in the same order (rows dy = -1, 0, 1, each left to right).
+    wx = ti.cast(1, ti.i64) << ti.cast(prm[P_WX], ti.i64)
+    wy = ti.cast(1, ti.i64) << ti.cast(prm[P_WY], ti.i64)
+    lx = cx & (wx - 1)
+    ly = cy & (wy - 1)
+    tc = ti.cast(func_hash(cx, cy, prm), ti.i64)
+    last = ti.cast(prm[P_MASK], ti.i64)
+    if lx >= 1 and lx <= wx - 2 and ly >= 1 and ly <= wy - 2 and tc - 1 - wx >= 0 \
+            and tc + 1 + wx <= last:
+        for dy in ti.static(range(-1, 2)):
+            t = ti.cast(tc + dy * wx, ti.i32)
+            best_d2, best_j, n_close, ax, ay = func_visit(
+                pos, prm, order, b, i, xi, yi, start[b, t - 1], start[b, t + 2], best_d2, best_j,
+                n_close, ax, ay)
+    else:
+        buckets = ti.Vector([0] * 9, dt=ti.i32)
+        for k in ti.static(range(9)):
+            buckets[k] = func_hash(cx + (k % 3 - 1), cy + (k // 3 - 1), prm)
+        for k in ti.static(range(9)):
+            seen = 0
+            for m in ti.static(range(k)):
+                if buckets[m] == buckets[k]:
+                    seen = 1
+            if seen == 0:
+                t = buckets[k]
+                best_d2, best_j, n_close, ax, ay = func_visit(
+                    pos, prm, order, b, i, xi, yi, start[b, t], start[b, t + 1], best_d2, best_j,
+                    n_close, ax, ay)
     search2 = prm[P_SEARCH2]
     coll2 = prm[P_COLL2]
-    for k in ti.static(range(9)):
-        seen = 0
-        for m in ti.static(range(k)):
-            if buckets[m] == buckets[k]:
-                seen = 1
-        if seen == 0:
-            t = buckets[k]
-            for s in range(start[b, t], start[b, t + 1]):
-                j = order[b, s]
-                if j != i:
-                    d2, fx, fy = func_pair_terms(xi, yi, ti.cast(pos[b, j, 0], ti.f64),
-                                                 ti.cast(pos[b, j, 1], ti.f64), i, j, prm)
-                    ax += fx
-                    ay += fy
-                    if j > i and d2 <= search2:
-                        if d2 < best_d2 or (d2 == best_d2 and j < best_j):
-                            best_d2 = d2
-                            best_j = j
-                        if d2 < coll2:
-                            n_close += 1
     if prm[P_TARGET] > 0.0:
         d2, fx, fy = func_pair_terms(xi, yi, ti.cast(target[b, 0], ti.f64),
                                      ti.cast(target[b, 1], ti.f64), i, n, prm)
