@@ -14,12 +14,17 @@ Positions are unbounded (the swarm follows a moving target, and a diverging run 
 cells are not laid out over a bounding box: cell coordinates ``(floor(x / h), floor(y / h))``,
 taken relative to the member's leader (row 0) and clamped to +-2^30, are hashed into a table of
 ``T`` buckets (the smallest power of two >= 2 N, :func:`table_size`), as Warp's HashGrid does.
-Memory is O(N) whatever the spread, no per-step bounding-box reduction is needed, and an outlier
-far away costs nothing. Two cells that share a bucket only add candidates, which the distance test
-rejects; a bucket that two of the 3 x 3 cells share is visited once. So every pair within ``h``
-is found exactly once. Taking coordinates relative to the leader keeps ``x / h`` small for a
-swarm far from the origin (e.g. at 1e12 m); clamping is monotone, so agents beyond 2^30 cells
-from the leader share a border cell and are still all compared (correct, only slower).
+The hash (:func:`func_hash`) keeps locality: the table is a Wx x Wy block of cells laid out row by
+row, and each block of the plane is shifted by a spatial hash of its block coordinates, so
+neighbouring cells are neighbouring buckets (the 3 x 3 query of a cell inside its block reads 3
+contiguous runs) while a swarm spread over many blocks (a long line, a wide ring) still fills the
+table evenly. Memory is O(N) whatever the spread, no per-step bounding-box reduction is needed,
+and an outlier far away costs nothing. Two cells that share a bucket only add candidates, which
+the distance test rejects; a bucket that two of the 3 x 3 cells share is visited once. So every
+pair within ``h`` is found exactly once. Taking coordinates relative to the leader keeps
+``x / h`` small for a swarm far from the origin (e.g. at 1e12 m); clamping is monotone, so agents
+beyond 2^30 cells from the leader share a border cell and are still all compared (correct, only
+slower).
 
 Cell size: ``h = search_radius * (1 + 1e-6)`` (:data:`CELL_MARGIN`), so that rounding of
 ``x / h`` can never put two agents at distance <= ``search_radius`` two cells apart while the

@@ -1,0 +1,126 @@
+"""Micro-benchmark: the proximity grid's build + query per step, beside a paper step (issue #11).
+
+Times :func:`ti_encircle.proximity_grid.proximity` (one step's grid build and query: closest pair,
+collisions and repulsion) in both launch styles at N = 10^3, 10^4, 10^5 agents, on two layouts:
+
+* ``bench_box``: the start of ``ti-encircle bench``'s case of that size (followers uniform in a box
+  of half-width 2 sqrt(M): about one agent per 16 m^2, few neighbours);
+* ``ring``: every agent on its slot of a ring with ``{slot_spacing: 0.4}`` (two neighbours at d_s),
+  jittered by 5 cm (the crowded end state of a collision-aware run).
+
+Search radius 0.4 m (d_s = 4 vehicle radii), collision distance 0.2 m. Beside it, in the same
+process, the cost of one explicit step of the engine on that size's bench scenario (ring
+topology), as ``ti-encircle bench`` times it. Not a test; run from the repository root:
+
+    PYTHONPATH=$PWD python experiments/collisions/bench_grid.py --out experiments/collisions
+
+The grid is timed with its arrays kept between calls (as the engine would), excluding compilation.
+The per-step engine timing uses the bench's own launch choice (fused loop at these sizes).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def _layout(kind: str, n_followers: int, rng) -> tuple[np.ndarray, np.ndarray]:
+    n = n_followers + 1
+    if kind == "bench_box":
+        half = 2.0 * math.sqrt(n_followers)
+        pos = rng.uniform(-half, half, (1, n, 2))
+        pos[0, 0] = [-3.0, 2.0]
+    else:
+        l_m = n * 0.4 / (2 * math.pi)
+        ang = 2 * math.pi * np.arange(n) / n
+        pos = (l_m * np.stack([np.cos(ang), np.sin(ang)], -1) + rng.normal(0, 0.05, (n, 2)))[None]
+    return pos, np.zeros((1, 2))
+
+
+def time_grid(grid, pos, tgt, style: str, repeat: int) -> tuple[float, float]:
+    """Median wall and process-CPU seconds of one build + query (workspace reused), after one
+    untimed call. CPU time (all threads) is the steadier of the two on a shared machine."""
+    ws = grid.allocate_workspace(pos.shape[0], pos.shape[1])
+    kw = dict(search_radius=0.4, collision_distance=0.2, safety_radius=0.4, gain=1.0,
+              style=style, workspace=ws)
+    grid.proximity(pos, tgt, **kw)
+    wall, cpu = [], []
+    for _ in range(repeat):
+        c0, t0 = time.process_time(), time.perf_counter()
+        grid.proximity(pos, tgt, **kw)
+        wall.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
+    return statistics.median(wall), statistics.median(cpu)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--sizes", default="1000,10000,100000", help="follower counts M")
+    p.add_argument("--repeat", type=int, default=7)
+    p.add_argument("--no-engine", action="store_true", help="skip the engine step timing")
+    p.add_argument("--out", default=None, help="folder for bench_grid.json / bench_grid.md")
+    args = p.parse_args(argv)
+
+    from ti_encircle.engine import ensure_taichi  # the one place this script names the engine
+
+    ensure_taichi("cpu")
+    from ti_encircle import bench as tb
+    from ti_encircle import proximity_grid as grid
+
+    rng = np.random.default_rng(0)
+    rows = []
+    bw = tb.copy_bandwidth() if not args.no_engine else None
+    for m in [int(s) for s in args.sizes.split(",")]:
+        row = {"n_followers": m, "n_agents": m + 1}
+        for kind in ("bench_box", "ring"):
+            pos, tgt = _layout(kind, m, rng)
+            for style in ("per_step", "fused"):
+                wall, cpu = time_grid(grid, pos, tgt, style, args.repeat)
+                row[f"{kind}_{style}_us"] = wall * 1e6
+                row[f"{kind}_{style}_cpu_us"] = cpu * 1e6
+        if not args.no_engine:
+            case = tb.bench_case(m, "ring", 3, 2e7, 3.0, False, bw)
+            row["engine_step_us"] = case["taichi"]["us_per_step"]
+            row["engine_launch"] = case["launch"]
+            row["engine_steps_timed"] = case["taichi"]["steps"]
+            row["load_1min"] = os.getloadavg()[0]
+        rows.append(row)
+        print(json.dumps(row))
+    report = {"machine": tb.machine_info(), "search_radius_m": 0.4, "repeat": args.repeat,
+              "rows": rows}
+    lines = ["Wall µs per step (process CPU µs in brackets), median of "
+             f"{args.repeat}; load average (1 min) at each engine timing in the last column.", "",
+             "| M | grid per_step, bench_box | grid fused, bench_box | grid per_step, ring "
+             "| grid fused, ring | engine step (launch) | grid fused / step (ring) | load |",
+             "|---:|---:|---:|---:|---:|---:|---:|---:|"]
+
+    def cell(r, key):
+        return f"{r[key + '_us']:.4g} ({r[key + '_cpu_us']:.4g})"
+
+    for r in rows:
+        eng = r.get("engine_step_us")
+        ratio = f"{r['ring_fused_us'] / eng:.2f}" if eng else "-"
+        eng_s = f"{eng:.4g} ({r['engine_launch']})" if eng else "-"
+        lines.append(f"| {r['n_followers']:,} | {cell(r, 'bench_box_per_step')} | "
+                     f"{cell(r, 'bench_box_fused')} | {cell(r, 'ring_per_step')} | "
+                     f"{cell(r, 'ring_fused')} | {eng_s} | {ratio} | "
+                     f"{r.get('load_1min', float('nan')):.1f} |")
+    table = "\n".join(lines)
+    print(table)
+    if args.out:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "bench_grid.json").write_text(json.dumps(report, indent=1) + "\n")
+        (out / "bench_grid.md").write_text(table + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
