@@ -18,7 +18,6 @@ The grid is timed with its arrays kept between calls (as the engine would), excl
 The per-step engine timing uses the bench's own launch choice (fused loop at these sizes).
 """
 
-from __future__ import annotations
 
 import argparse
 import json
@@ -60,6 +59,37 @@ def time_grid(grid, pos, tgt, style: str, repeat: int) -> tuple[float, float]:
     return statistics.median(wall), statistics.median(cpu)
 
 
+def make_inkernel_timer(grid):
+    """A kernel running the fused style's build + query ``reps`` times in one launch: the grid's
+    cost inside a fused time loop, without the per-call launch and host overhead of
+    :func:`~ti_encircle.proximity_grid.proximity`."""
+    import taichi as ti
+
+    @ti.kernel
+    def kernel_repeat_fused(pos: grid.pos_3, target: grid.tgt_2, prm: grid.f64_1,
+                            bucket: grid.i32_2, counts: grid.i32_2, start: grid.i32_2,
+                            order: grid.i32_2, acc: grid.f64_3, out: grid.f64_2, reps: ti.i32):
+        ti.loop_config(block_dim=1)
+        for b in range(pos.shape[0]):
+            for _ in range(reps):
+                grid.func_grid_build_member(pos, prm, bucket, counts, start, order, b)
+                grid.func_query_member(pos, target, prm, start, order, acc, out, b)
+
+    def timed(pos, tgt, reps: int) -> tuple[float, float]:
+        n = pos.shape[1]
+        ws = grid.allocate_workspace(pos.shape[0], n)
+        prm = grid.pack_params(n, search_radius=0.4, collision_distance=0.2, safety_radius=0.4,
+                               gain=1.0)
+        args = (pos, tgt, prm, ws["bucket"], ws["counts"], ws["start"], ws["order"], ws["acc"],
+                ws["out"])
+        kernel_repeat_fused(*args, 1)
+        c0, t0 = time.process_time(), time.perf_counter()
+        kernel_repeat_fused(*args, reps)
+        return (time.perf_counter() - t0) / reps, (time.process_time() - c0) / reps
+
+    return timed
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--sizes", default="1000,10000,100000", help="follower counts M")
@@ -75,6 +105,7 @@ def main(argv=None) -> int:
     from ti_encircle import proximity_grid as grid
 
     rng = np.random.default_rng(0)
+    inkernel = make_inkernel_timer(grid)
     rows = []
     bw = tb.copy_bandwidth() if not args.no_engine else None
     for m in [int(s) for s in args.sizes.split(",")]:
@@ -85,6 +116,9 @@ def main(argv=None) -> int:
                 wall, cpu = time_grid(grid, pos, tgt, style, args.repeat)
                 row[f"{kind}_{style}_us"] = wall * 1e6
                 row[f"{kind}_{style}_cpu_us"] = cpu * 1e6
+            wall, cpu = inkernel(pos, tgt, max(3, int(2e6 // (m + 1))))
+            row[f"{kind}_inkernel_us"] = wall * 1e6
+            row[f"{kind}_inkernel_cpu_us"] = cpu * 1e6
         if not args.no_engine:
             case = tb.bench_case(m, "ring", 3, 2e7, 3.0, False, bw)
             row["engine_step_us"] = case["taichi"]["us_per_step"]
@@ -97,20 +131,22 @@ def main(argv=None) -> int:
               "rows": rows}
     lines = ["Wall µs per step (process CPU µs in brackets), median of "
              f"{args.repeat}; load average (1 min) at each engine timing in the last column.", "",
-             "| M | grid per_step, bench_box | grid fused, bench_box | grid per_step, ring "
-             "| grid fused, ring | engine step (launch) | grid fused / step (ring) | load |",
-             "|---:|---:|---:|---:|---:|---:|---:|---:|"]
+             "| M | grid per_step, bench_box | grid fused, bench_box | grid in-kernel, bench_box "
+             "| grid per_step, ring | grid fused, ring | grid in-kernel, ring "
+             "| engine step (launch) | grid in-kernel / step (ring) | load |",
+             "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
 
     def cell(r, key):
         return f"{r[key + '_us']:.4g} ({r[key + '_cpu_us']:.4g})"
 
     for r in rows:
         eng = r.get("engine_step_us")
-        ratio = f"{r['ring_fused_us'] / eng:.2f}" if eng else "-"
+        ratio = f"{r['ring_inkernel_us'] / eng:.2f}" if eng else "-"
         eng_s = f"{eng:.4g} ({r['engine_launch']})" if eng else "-"
         lines.append(f"| {r['n_followers']:,} | {cell(r, 'bench_box_per_step')} | "
-                     f"{cell(r, 'bench_box_fused')} | {cell(r, 'ring_per_step')} | "
-                     f"{cell(r, 'ring_fused')} | {eng_s} | {ratio} | "
+                     f"{cell(r, 'bench_box_fused')} | {cell(r, 'bench_box_inkernel')} | "
+                     f"{cell(r, 'ring_per_step')} | {cell(r, 'ring_fused')} | "
+                     f"{cell(r, 'ring_inkernel')} | {eng_s} | {ratio} | "
                      f"{r.get('load_1min', float('nan')):.1f} |")
     table = "\n".join(lines)
     print(table)
