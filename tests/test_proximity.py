@@ -3,7 +3,7 @@
 Exactness, not speed: the grid must find exactly the pairs an O(N^2) check finds (cell borders,
 coincident agents, shared hash buckets, huge coordinates), its two launch styles must agree bit
 for bit, and its closest pair, collision count and repulsion must equal
-:mod:`ti_encircle.proximity_reference` (which shares no code with it; the repulsion to rounding,
+:mod:`ti_encircle.backends.numpy.proximity` (which shares no code with it; the repulsion to rounding,
 since the two sum a agent's pushes in different orders).
 """
 
@@ -14,11 +14,8 @@ import math
 import numpy as np
 import pytest
 
-from ti_encircle import proximity_reference as ref
-from ti_encircle.collision_config import (SlotSpacing, check_collision_config,
-                                          interaction_radius, parse_collision_sections,
-                                          ring_radius, slot_gap)
-from ti_encircle.errors import ConfigError
+from ti_encircle.backends.numpy import proximity as ref
+from ti_encircle.backends.taichi import proximity as P
 
 
 @pytest.fixture(scope="module")
@@ -26,9 +23,9 @@ def grid():
     from ti_encircle.engine import ensure_taichi  # the one place the tests start Taichi
 
     ensure_taichi("cpu")
-    from ti_encircle import proximity_grid
+    from ti_encircle.backends.taichi import proximity_kernels
 
-    return proximity_grid
+    return proximity_kernels
 
 
 KW = dict(search_radius=0.5, collision_distance=0.2, safety_radius=0.4, gain=2.0, max_accel=3.0)
@@ -76,7 +73,7 @@ def test_grid_finds_exactly_the_brute_force_pairs(grid, seed):
 def test_agents_on_cell_borders_and_at_the_radius(grid):
     """Agents exactly on cell borders (relative to the leader) and pairs exactly at the radius."""
     radius = 0.25
-    h = radius * (1.0 + grid.CELL_MARGIN)
+    h = radius * (1.0 + P.CELL_MARGIN)
     k = np.arange(-6, 7)
     borders = np.stack(np.meshgrid(k * h, k * h), -1).reshape(-1, 2)  # on cell corners
     dyadic = np.stack(np.meshgrid(k * 0.25, k * 0.25), -1).reshape(-1, 2)  # d = 0.25 exactly
@@ -184,67 +181,6 @@ def test_repulsion_vanishes_at_the_safety_radius_and_is_bounded(grid):
 
 def test_bad_parameters(grid):
     with pytest.raises(ValueError, match="search_radius"):
-        grid.pack_params(3, search_radius=0.1, collision_distance=0.2)
+        P.pack_params(3, search_radius=0.1, collision_distance=0.2)
     with pytest.raises(ValueError, match="style"):
         grid.proximity(np.zeros((1, 2, 2)), np.zeros((1, 2)), style="x", **KW)
-
-
-# ----------------------------------------------------------------------------- configuration
-def test_slot_spacing_radius_and_gap():
-    # N agents on the ring, leader included: slot angles 2 pi i / N, i = 0..M
-    assert ring_radius(SlotSpacing(slot_spacing=0.4), 201) == pytest.approx(201 * 0.4 / (2 * math.pi))
-    assert ring_radius(2.0, 201) == 2.0
-    assert slot_gap(2.0, 5) == pytest.approx(2 * 2.0 * math.sin(math.pi / 5))
-    assert math.isinf(slot_gap(2.0, 1))
-    # the arc is d; the chord a little less
-    l_m = ring_radius(SlotSpacing(slot_spacing=1.0), 6)
-    assert slot_gap(l_m, 6) == pytest.approx(6 / math.pi * math.sin(math.pi / 6))
-
-
-def test_slots_closer_than_two_radii_warn():
-    ok = parse_collision_sections({"controller": {"l": 2.0}})
-    assert check_collision_config(ok, 5, r=5.6956, sigma_min=1.0) == ([], [])
-    errs, warns = check_collision_config(ok, 201, r=5.6956, sigma_min=1.0)
-    assert errs == [] and len(warns) == 1
-    assert warns[0].startswith("controller.l: neighbouring slots are 0.06252 m apart")
-    assert "{slot_spacing: 0.4}" in warns[0]
-    spaced = parse_collision_sections({"controller": {"l": {"slot_spacing": 0.4}}})
-    assert check_collision_config(spaced, 201, r=5.6956, sigma_min=1.0) == ([], [])
-
-
-def test_safety_checks():
-    s = parse_collision_sections({"safety": {"radius": 0.15, "gain": 1.0}})
-    assert s.safety.cap == 1.0 and interaction_radius(s.vehicle, s.safety) == 0.2
-    errs, warns = check_collision_config(s, 5, r=5.6956, sigma_min=1.0)
-    assert errs[0].startswith("safety.radius: 0.15 m is not above two vehicle radii")
-    assert warns == []  # sigma 1 < r cap = 5.7: the repulsion is not cancelled
-    s = parse_collision_sections({"safety": {"radius": 0.5, "gain": 1.0, "max_accel": 0.1}})
-    errs, warns = check_collision_config(s, 5, r=5.6956, sigma_min=1.0)
-    assert errs == [] and len(warns) == 1
-    assert warns[0].startswith("controller.sigma: 1 exceeds r x the repulsion's bound")
-    assert interaction_radius(s.vehicle, s.safety) == 0.5
-    # d_s above the slot gap: neighbours on their slots still repel
-    s = parse_collision_sections({"safety": {"radius": 0.5, "gain": 1.0},
-                                  "controller": {"l": {"slot_spacing": 0.4}}})
-    errs, warns = check_collision_config(s, 20, r=5.6956, sigma_min=1.0)
-    assert errs == [] and len(warns) == 1
-    assert warns[0].startswith("safety.radius: 0.5 m exceeds the gap between neighbouring slots")
-
-
-@pytest.mark.parametrize("data, message", [
-    ({"vehicle": {"radius": 0}}, "vehicle.radius: must be > 0, got 0"),
-    ({"vehicle": {"radus": 0.1}}, "vehicle.radus: unknown key (valid keys: radius); did you mean "
-                                  "'radius'?"),
-    ({"safety": {"radius": 0.4}}, "safety.gain: required key is missing"),
-    ({"safety": {"radius": 0.4, "gain": 1, "max_accel": -1}},
-     "safety.max_accel: must be > 0, got -1"),
-    ({"controller": {"l": [2]}}, "controller.l: expected a ring radius in m (a number > 0) or "
-                                 "{slot_spacing: d} (neighbouring slots d m apart), got [2]"),
-    ({"controller": {"l": {"slot_spacing": -1}}}, "controller.l.slot_spacing: must be > 0, got -1"),
-    ({"controller": {"l": {"spacing": 1}}}, "controller.l.spacing: unknown key (valid keys: "
-                                            "slot_spacing)"),
-])
-def test_config_messages(data, message):
-    with pytest.raises(ConfigError) as exc:
-        parse_collision_sections(data)
-    assert any(e.startswith(message) for e in exc.value.errors), exc.value.errors

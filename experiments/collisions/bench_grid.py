@@ -1,6 +1,6 @@
 """Micro-benchmark: the proximity grid's build + query per step, beside a paper step (issue #11).
 
-Times :func:`ti_encircle.proximity_grid.proximity` (one step's grid build and query: closest pair,
+Times :func:`ti_encircle.backends.taichi.proximity.proximity` (one step's grid build and query: closest pair,
 collisions and repulsion) in both launch styles at N = 10^3, 10^4, 10^5 agents, on two layouts:
 
 * ``bench_box``: the start of ``ti-encircle bench``'s case of that size (followers uniform in a box
@@ -46,14 +46,16 @@ def _layout(kind: str, n_followers: int, rng) -> tuple[np.ndarray, np.ndarray]:
 def time_grid(grid, pos, tgt, style: str, repeat: int) -> tuple[float, float]:
     """Median wall and process-CPU seconds of one build + query (workspace reused), after one
     untimed call. CPU time (all threads) is the steadier of the two on a shared machine."""
+    from ti_encircle.backends.taichi import proximity_kernels as kernels
+
     ws = grid.allocate_workspace(pos.shape[0], pos.shape[1])
     kw = dict(search_radius=0.4, collision_distance=0.2, safety_radius=0.4, gain=1.0,
               style=style, workspace=ws)
-    grid.proximity(pos, tgt, **kw)
+    kernels.proximity(pos, tgt, **kw)
     wall, cpu = [], []
     for _ in range(repeat):
         c0, t0 = time.process_time(), time.perf_counter()
-        grid.proximity(pos, tgt, **kw)
+        kernels.proximity(pos, tgt, **kw)
         wall.append(time.perf_counter() - t0)
         cpu.append(time.process_time() - c0)
     return statistics.median(wall), statistics.median(cpu)
@@ -62,7 +64,7 @@ def time_grid(grid, pos, tgt, style: str, repeat: int) -> tuple[float, float]:
 def make_inkernel_timer(grid):
     """A kernel running the fused style's build + query ``reps`` times in one launch: the grid's
     cost inside a fused time loop, without the per-call launch and host overhead of
-    :func:`~ti_encircle.proximity_grid.proximity`."""
+    :func:`~ti_encircle.backends.taichi.proximity_kernels.proximity`."""
     import taichi as ti
 
     @ti.kernel
@@ -102,7 +104,7 @@ def main(argv=None) -> int:
 
     ensure_taichi("cpu")
     from ti_encircle import bench as tb
-    from ti_encircle import proximity_grid as grid
+    from ti_encircle.backends.taichi import proximity as grid
 
     rng = np.random.default_rng(0)
     inkernel = make_inkernel_timer(grid)

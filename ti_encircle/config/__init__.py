@@ -8,7 +8,7 @@ values"``.
 
 The modules, in the order a scenario passes through them: :mod:`.safe_yaml` (bounded, strict YAML
 reading), :mod:`.loading` (:func:`load_config`, overrides), :mod:`.fields`, :mod:`.scenario`,
-:mod:`.run` and :mod:`.schema` (the pydantic models), :mod:`.wording` (pydantic's errors reworded
+:mod:`.run`, :mod:`.collisions` and :mod:`.schema` (the pydantic models), :mod:`.wording` (pydantic's errors reworded
 with YAML paths) and :mod:`.checks` (the cross-field checks).
 """
 
@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from ..errors import ConfigError
 from .checks import MAX_STEPS
+from .collisions import RingRadius, SafetyConfig, SlotSpacing, VehicleConfig
 from .fields import (INT_LIMIT, AgentNum, AgentPos, Box, FollowerVec, Gain, GainLevels, Int,
                      LevelGain, NonNegFloat, NonNegInt, Num, PinCount, PinRule, Pinned, PosFloat,
                      PosInt, StrictModel, Vec2)
@@ -36,5 +37,5 @@ __all__ = [
     "IntegrationConfig", "MetricsConfig", "OutputConfig", "EnsemblePerturb", "EnsembleConfig",
     "LimitsConfig", "Num", "PosFloat", "NonNegFloat", "Int", "PosInt", "NonNegInt", "Vec2", "Box",
     "LevelGain", "AgentNum", "AgentPos", "FollowerVec", "Gain", "PinCount", "Pinned", "INT_LIMIT",
-    "MAX_STEPS",
+    "MAX_STEPS", "VehicleConfig", "SafetyConfig", "SlotSpacing", "RingRadius",
 ]

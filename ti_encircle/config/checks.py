@@ -13,6 +13,7 @@ from pydantic import ValidationError
 from ..messages import number
 from ..theory import hurwitz_reason
 from ..topology import cached_edges, check_pinned, connectivity_error, resolve_params
+from .collisions import collision_errors
 from .fields import GainLevels
 from .run import EnsembleConfig, IntegrationConfig
 from .scenario import ControllerConfig, FollowersConfig, TopologyConfig, params_errors
@@ -222,6 +223,7 @@ def cross_checks(sec: dict[str, Any], build: bool = True) -> list[str]:
                 errs += _gain_errors(path, g, m)
         if "controller" in sec:
             errs += _check_controller(sec["controller"], m + 1)
+            errs += collision_errors(sec, m + 1)  # vehicle, safety, controller.l (issue #11)
         if "topology" in sec:
             errs += _check_topology(sec["topology"], m, build)
     if "integration" in sec:

@@ -11,12 +11,13 @@ from __future__ import annotations
 import math
 from typing import Annotated, Any, Literal, Optional
 
-from pydantic import Field, ValidationError
+from pydantic import Field, PrivateAttr, ValidationError
 
 from ..errors import ConfigError
 from ..topology import KINDS, resolve_params
 from .fields import (AgentNum, AgentPos, Box, FollowerVec, Gain, Int, Num, NonNegFloat, NonNegInt,
                      Pinned, PosFloat, PosInt, StrictModel, Vec2, is_map, tagged_union, tagger)
+from .collisions import RingRadius
 from .wording import translate_errors
 
 __all__ = ["ModelSection", "TargetConfig", "LeaderConfig", "FollowerInit", "FollowersConfig",
@@ -206,11 +207,21 @@ class ObserversConfig(StrictModel):
 
 
 class ControllerConfig(StrictModel):
-    """Sliding-mode controller (18)-(21): radius l, leader angle theta0, gains k1..k3, sigma."""
+    """Sliding-mode controller (18)-(21): radius l, leader angle theta0, gains k1..k3, sigma.
 
-    l: PosFloat = 2.0
+    ``l``: a radius, m, or ``{slot_spacing: d}`` (docs/collisions.md), which the scenario turns
+    into the radius N d / (2 pi) (``slot_spacing`` keeps d, None where l was given as a radius).
+    """
+
+    l: RingRadius = 2.0
     theta0: Num = math.pi / 5
     k1: AgentNum = 2.0
     k2: AgentNum = 3.0
     k3: AgentNum = 5.0
     sigma: AgentPos = 1.0
+    _slot_spacing: Optional[float] = PrivateAttr(default=None)
+
+    @property
+    def slot_spacing(self) -> Optional[float]:
+        """d of ``l: {slot_spacing: d}``, m; None where ``l`` was given as a radius."""
+        return self._slot_spacing

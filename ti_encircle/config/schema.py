@@ -4,8 +4,9 @@ from __future__ import annotations
 
 from typing import Any, Optional
 
-from pydantic import Field, PrivateAttr
+from pydantic import Field, PrivateAttr, model_validator
 
+from .collisions import SafetyConfig, VehicleConfig, resolve_ring
 from .fields import StrictModel
 from .run import EnsembleConfig, IntegrationConfig, LimitsConfig, MetricsConfig, OutputConfig
 from .scenario import (ControllerConfig, FollowersConfig, LeaderConfig, ModelSection,
@@ -29,7 +30,14 @@ class ScenarioConfig(StrictModel):
     output: OutputConfig = Field(default_factory=OutputConfig)
     ensemble: Optional[EnsembleConfig] = None
     limits: Optional[LimitsConfig] = None
+    vehicle: Optional[VehicleConfig] = None  # docs/collisions.md; absent: 0.1 m, not measured
+    safety: Optional[SafetyConfig] = None  # absent: no avoidance
     _source: Optional[str] = PrivateAttr(default=None)
+
+    @model_validator(mode="after")
+    def _ring(self):
+        resolve_ring(self.controller, self.followers.count + 1)  # controller.l: {slot_spacing: d}
+        return self
 
     @property
     def n_followers(self) -> int:
@@ -56,6 +64,8 @@ class ScenarioConfig(StrictModel):
         """
         out = self.model_dump(mode="json", exclude_none=True)
         out["topology"]["params"] = self.topology.resolved_params(self.followers.count)
+        if self.controller.slot_spacing is not None:  # loads back for any follower count
+            out["controller"]["l"] = {"slot_spacing": self.controller.slot_spacing}
         init = out.get("followers", {}).get("init")
         if init is not None:  # keep only the fields the distribution uses, so it loads back
             unused = ("radius", "center") if init["distribution"] == "uniform_box" else ("box",)

@@ -5,7 +5,7 @@ every interaction radius) is built over the member's N agents by a counting sort
 agent, bucket counts, prefix sum, scatter) and queried per agent over the 3 x 3 cells around it.
 One query gives, per step: the closest pair (i, j) within the search radius, the number of pairs
 closer than the collision distance ``2 vehicle.radius``, and each agent's repulsive acceleration
-from every agent closer than the safety radius d_s (:mod:`ti_encircle.proximity_reference` computes
+from every agent closer than the safety radius d_s (:mod:`ti_encircle.backends.numpy.proximity` computes
 the same with SciPy's k-d tree, sharing no code with this module; docs/collisions.md).
 
 Domain: a hashed grid
@@ -41,10 +41,10 @@ Two launch styles
 -----------------
 (a) Inside a fused kernel whose outermost parallel loop runs over members (and a serial time loop
     inside): :func:`func_grid_build_member` and :func:`func_query_member` run as serial inner loops
-    for member b (:func:`kernel_proximity_fused` shows the call sequence).
+    for member b (:func:`.proximity_kernels.kernel_proximity_fused` shows the call sequence).
 (b) As top-level parallel passes of a per-step kernel: :func:`func_grid_assign`,
     :func:`func_grid_prefix_member`, :func:`func_grid_scatter`, :func:`func_grid_sort_bucket`,
-    :func:`func_query_agent`, then a reduction (:func:`kernel_proximity_step` shows them).
+    :func:`func_query_agent`, then a reduction (:func:`.proximity_kernels.kernel_proximity_step`).
 Both give bit-identical results: the scatter of (b) is followed by a sort of each bucket by agent
 index, so a bucket holds its agents in the same order as the serial scatter of (a), and every
 sum is taken in the same order.
@@ -72,10 +72,9 @@ import numpy as np  # noqa: E402
 import taichi as ti  # noqa: E402
 
 __all__ = [
-    "CELL_MARGIN", "table_size", "pack_params", "allocate_workspace", "proximity",
-    "func_repulsion_pair", "func_grid_build_member", "func_query_member", "func_grid_assign",
-    "func_grid_prefix_member", "func_grid_scatter", "func_grid_sort_bucket", "func_query_agent",
-    "kernel_proximity_fused", "kernel_proximity_step", "kernel_pairs_within", "pairs_within",
+    "CELL_MARGIN", "table_size", "pack_params", "allocate_workspace", "func_repulsion_pair",
+    "func_grid_build_member", "func_query_member", "func_grid_assign", "func_grid_prefix_member",
+    "func_grid_scatter", "func_grid_sort_bucket", "func_query_agent",
 ]
 
 #: Relative margin of the cell size over the search radius (see the module docstring).
@@ -447,206 +446,3 @@ def func_grid_sort_bucket(start: ti.template(), order: ti.template(), b, t):
             order[b, q + 1] = order[b, q]
             q -= 1
         order[b, q + 1] = v
-
-
-# ----------------------------------------------------------------------------- kernels
-@ti.kernel
-def kernel_proximity_fused(pos: pos_3, target: tgt_2, prm: f64_1, bucket: i32_2, counts: i32_2,
-                           start: i32_2, order: i32_2, acc: f64_3, out: f64_2):
-    """Style (a): one task per member builds and queries its grid serially (the fused loop's way)."""
-    ti.loop_config(block_dim=1)
-    for b in range(pos.shape[0]):
-        func_grid_build_member(pos, prm, bucket, counts, start, order, b)
-        func_query_member(pos, target, prm, start, order, acc, out, b)
-
-
-@ti.kernel
-def kernel_proximity_step(pos: pos_3, target: tgt_2, prm: f64_1, bucket: i32_2, counts: i32_2,
-                          start: i32_2, order: i32_2, near_d2: f64_2, near_j: i32_2,
-                          n_close: i32_2, acc: f64_3, out: f64_2, keys: i64_1):
-    """Style (b): the grid and its query as top-level parallel passes (the per-step launch's way).
-
-    Passes: zero counts; assign (atomic counts); prefix per member; scatter (atomic cursor); sort
-    each bucket; query each agent; reduce per block (atomic min of d^2, atomic sum of collisions);
-    tie-break (atomic min of i (N + 1) + j among the agents at the minimum); write ``out``.
-    """
-    n = pos.shape[1]
-    n_b = pos.shape[0]
-    t_size = counts.shape[1]
-    block = ti.cast(prm[P_BLOCK], ti.i32)
-    n_blocks = (n + block - 1) // block
-    t_blocks = (t_size + block - 1) // block
-    ti.loop_config(block_dim=1)
-    for b, blk in ti.ndrange(n_b, t_blocks):
-        for t in range(blk * block, ti.min(t_size, (blk + 1) * block)):
-            counts[b, t] = 0
-        if blk == 0:
-            out[b, O_MIN_D] = ti.math.inf
-            out[b, O_N_COLL] = 0.0
-            keys[b] = ti.i64(KEY_NONE)
-    ti.loop_config(block_dim=1)
-    for b, blk in ti.ndrange(n_b, n_blocks):
-        for i in range(blk * block, ti.min(n, (blk + 1) * block)):
-            func_grid_assign(pos, prm, bucket, counts, b, i)
-    ti.loop_config(block_dim=1)
-    for b in range(n_b):
-        func_grid_prefix_member(counts, start, b)
-    ti.loop_config(block_dim=1)
-    for b, blk in ti.ndrange(n_b, n_blocks):
-        for i in range(blk * block, ti.min(n, (blk + 1) * block)):
-            func_grid_scatter(bucket, counts, start, order, b, i)
-    ti.loop_config(block_dim=1)
-    for b, blk in ti.ndrange(n_b, t_blocks):
-        for t in range(blk * block, ti.min(t_size, (blk + 1) * block)):
-            func_grid_sort_bucket(start, order, b, t)
-    ti.loop_config(block_dim=1)
-    for b, blk in ti.ndrange(n_b, n_blocks):
-        low = ti.math.inf
-        total = 0
-        for s in range(blk * block, ti.min(n, (blk + 1) * block)):  # in bucket order (cache)
-            i = order[b, s]
-            d2, j, nc, ax, ay = func_query_agent(pos, target, prm, start, order, b, i)
-            near_d2[b, i] = d2
-            near_j[b, i] = j
-            n_close[b, i] = nc
-            acc[b, i, 0] = ax
-            acc[b, i, 1] = ay
-            low = ti.min(low, d2)
-            total += nc
-        ti.atomic_min(out[b, O_MIN_D], low)
-        ti.atomic_add(out[b, O_N_COLL], ti.cast(total, ti.f64))
-    ti.loop_config(block_dim=1)
-    for b, blk in ti.ndrange(n_b, n_blocks):
-        best = out[b, O_MIN_D]
-        if best < ti.math.inf:
-            key = ti.i64(KEY_NONE)
-            for i in range(blk * block, ti.min(n, (blk + 1) * block)):
-                if near_d2[b, i] == best:
-                    key = ti.min(key, ti.cast(i, ti.i64) * (n + 1) + near_j[b, i])
-            ti.atomic_min(keys[b], key)
-    for b in range(n_b):
-        key = keys[b]
-        if key < ti.i64(KEY_NONE):
-            out[b, O_MIN_I] = ti.cast(key // (n + 1), ti.f64)
-            out[b, O_MIN_J] = ti.cast(key % (n + 1), ti.f64)
-        else:
-            out[b, O_MIN_I] = ti.cast(NO_PAIR, ti.f64)
-            out[b, O_MIN_J] = ti.cast(NO_PAIR, ti.f64)
-        out[b, O_MIN_D] = ti.sqrt(out[b, O_MIN_D])
-
-
-@ti.kernel
-def kernel_pairs_within(pos: pos_3, prm: f64_1, bucket: i32_2, counts: i32_2, start: i32_2,
-                        order: i32_2, pairs: i32_2, n_pairs: i32_2):
-    """Every pair (b, i, j), i < j, with d^2 <= ``prm[P_SEARCH2]``, listed from the grid.
-
-    For tests and diagnostics (the step needs only :func:`func_query_agent`'s reductions).
-    ``pairs`` (P, 3) receives (b, i, j) rows in an arbitrary order; ``n_pairs[0, 0]`` the number
-    found (rows beyond P are counted but not written). The grid is built serially per member.
-    """
-    ti.loop_config(block_dim=1)
-    for b in range(pos.shape[0]):
-        func_grid_build_member(pos, prm, bucket, counts, start, order, b)
-    ti.loop_config(block_dim=1)
-    for b, i in ti.ndrange(pos.shape[0], pos.shape[1]):
-        xi = ti.cast(pos[b, i, 0], ti.f64)
-        yi = ti.cast(pos[b, i, 1], ti.f64)
-        cx, cy = func_cell(pos, b, i, prm)
-        buckets = ti.Vector([0] * 9, dt=ti.i32)
-        for k in ti.static(range(9)):
-            buckets[k] = func_hash(cx + (k % 3 - 1), cy + (k // 3 - 1), prm)
-        for k in ti.static(range(9)):
-            seen = 0
-            for m in ti.static(range(k)):
-                if buckets[m] == buckets[k]:
-                    seen = 1
-            if seen == 0:
-                t = buckets[k]
-                for s in range(start[b, t], start[b, t + 1]):
-                    j = order[b, s]
-                    if j > i:
-                        dx = xi - ti.cast(pos[b, j, 0], ti.f64)
-                        dy = yi - ti.cast(pos[b, j, 1], ti.f64)
-                        if dx * dx + dy * dy <= prm[P_SEARCH2]:
-                            slot = ti.atomic_add(n_pairs[0, 0], 1)
-                            if slot < pairs.shape[0]:
-                                pairs[slot, 0] = b
-                                pairs[slot, 1] = i
-                                pairs[slot, 2] = j
-
-
-def pairs_within(pos, radius: float) -> list:
-    """The set of pairs within ``radius`` (m) found by the grid, per member: a list of B sets of
-    (i, j), i < j (Taichi must be initialised). For tests and diagnostics."""
-    pos = np.ascontiguousarray(pos)
-    n_b, n = pos.shape[0], pos.shape[1]
-    prm = pack_params(n, search_radius=radius, collision_distance=0.0)
-    ws = allocate_workspace(n_b, n)
-    cap = max(16, 4 * n_b * n)
-    while True:
-        pairs = np.zeros((cap, 3), dtype=np.int32)
-        count = np.zeros((1, 1), dtype=np.int32)
-        kernel_pairs_within(pos, prm, ws["bucket"], ws["counts"], ws["start"], ws["order"],
-                            pairs, count)
-        if int(count[0, 0]) <= cap:
-            break
-        cap = int(count[0, 0])
-    sets = [set() for _ in range(n_b)]
-    for b, i, j in pairs[: int(count[0, 0])].tolist():
-        sets[b].add((i, j))
-    return sets
-
-
-# ----------------------------------------------------------------------------- host wrapper
-def proximity(pos, target, *, search_radius: float, collision_distance: float,
-              safety_radius: float = 0.0, gain: float = 0.0, max_accel: float | None = None,
-              include_target: bool = True, style: str = "per_step", block: int = 256,
-              workspace: dict | None = None) -> dict:
-    """One step's proximity of B members on the Taichi grid (Taichi must be initialised).
-
-    Parameters
-    ----------
-    pos : ndarray, shape (B, N, 2) or (B, N, >= 2)
-        Agent positions, m (columns 0, 1); row 0 is the leader.
-    target : ndarray, shape (B, >= 2)
-        Target positions, m (columns 0, 1).
-    style : {"per_step", "fused"}
-        Launch style (b) or (a) of the module docstring.
-    workspace : dict, optional
-        From :func:`allocate_workspace` (reused between calls; allocated if not given).
-    Other parameters : see :func:`pack_params`.
-
-    Returns
-    -------
-    dict
-        ``min_distance`` (B,) m (``inf`` where no pair is within ``search_radius``), ``pair`` (B, 2)
-        int (i < j, j = N for the target; -1 where none), ``n_collisions`` (B,) int (pairs closer
-        than ``collision_distance``), ``acc`` (B, N, 2) m/s^2 (the repulsion).
-    """
-    pos = np.ascontiguousarray(pos)
-    target = np.ascontiguousarray(target)
-    if pos.ndim != 3 or pos.shape[2] < 2 or target.ndim != 2 or target.shape[0] != pos.shape[0]:
-        raise ValueError(f"expected pos (B, N, 2) and target (B, 2), got {pos.shape} and "
-                         f"{target.shape}")
-    n_b, n = pos.shape[0], pos.shape[1]
-    prm = pack_params(n, search_radius=search_radius, collision_distance=collision_distance,
-                      safety_radius=safety_radius, gain=gain, max_accel=max_accel,
-                      include_target=include_target, block=block)
-    ws = workspace if workspace is not None else allocate_workspace(n_b, n)
-    if style == "fused":
-        kernel_proximity_fused(pos, target, prm, ws["bucket"], ws["counts"], ws["start"],
-                               ws["order"], ws["acc"], ws["out"])
-    elif style == "per_step":
-        kernel_proximity_step(pos, target, prm, ws["bucket"], ws["counts"], ws["start"],
-                              ws["order"], ws["near_d2"], ws["near_j"], ws["n_close"], ws["acc"],
-                              ws["out"], ws["keys"])
-    else:
-        raise ValueError(f"style must be 'per_step' or 'fused', got {style!r}")
-    out = ws["out"].to_numpy() if hasattr(ws["out"], "to_numpy") else np.asarray(ws["out"])
-    acc = ws["acc"].to_numpy() if hasattr(ws["acc"], "to_numpy") else np.array(ws["acc"])
-    return {
-        "min_distance": out[:, O_MIN_D].copy(),
-        "pair": out[:, [O_MIN_I, O_MIN_J]].astype(np.int64),
-        "n_collisions": out[:, O_N_COLL].astype(np.int64),
-        "acc": acc.copy(),
-    }

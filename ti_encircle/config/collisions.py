@@ -12,9 +12,10 @@ YAML path), and the checks between them (docs/collisions.md):
   number of agents on the ring (leader included: slot angles are theta0 + 2 pi i / N, i = 0..M,
   see :mod:`ti_encircle.problem`).
 
-Not yet part of :class:`~ti_encircle.config.ScenarioConfig` (the second phase of issue #11 adds
-``vehicle``, ``safety`` and ``controller.l: RingRadius`` there); :func:`parse_collision_sections`
-validates the three sections of a scenario mapping on their own.
+:class:`~ti_encircle.config.ScenarioConfig` holds ``vehicle`` (optional: absent, the radius is
+0.1 m and no proximity is measured), ``safety`` (optional) and ``controller.l: RingRadius``;
+:func:`resolve_ring` turns ``{slot_spacing: d}`` into the radius once the follower count is known,
+and :func:`collision_warnings` / :func:`check_collision_config` are the cross checks.
 """
 
 from __future__ import annotations
@@ -24,22 +25,24 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Annotated, Any, Optional, Union
 
-from pydantic import Discriminator, Tag, ValidationError
+from pydantic import Discriminator, Tag
 
-from .errors import ConfigError
-from .messages import number
-
-from .config import PosFloat, StrictModel, translate_errors
+from ..messages import number
+from .fields import PosFloat, StrictModel
 
 __all__ = ["VehicleConfig", "SafetyConfig", "SlotSpacing", "RingRadius", "CollisionSections",
-           "ring_radius", "slot_gap", "interaction_radius", "parse_collision_sections",
-           "check_collision_config"]
+           "ring_radius", "slot_gap", "interaction_radius", "check_collision_config", "resolve_ring",
+           "collision_errors",
+           "sections_of", "collision_warnings", "proximity_enabled", "DEFAULT_RADIUS"]
+
+#: ``vehicle.radius`` where the scenario has no ``vehicle`` section, m.
+DEFAULT_RADIUS = 0.1
 
 
 class VehicleConfig(StrictModel):
     """``vehicle``: the size of every agent (and of the target, where it is an obstacle)."""
 
-    radius: PosFloat = 0.1  # m: a small quadrotor
+    radius: PosFloat = DEFAULT_RADIUS  # m: a small quadrotor
 
 
 class SafetyConfig(StrictModel):
@@ -84,10 +87,6 @@ RingRadius = Annotated[
 ]
 
 
-class _RingHolder(StrictModel):
-    l: RingRadius = 2.0
-
-
 @dataclass(frozen=True)
 class CollisionSections:
     """The validated ``vehicle``, ``safety`` (None: no avoidance) and ``controller.l``."""
@@ -116,6 +115,28 @@ def ring_radius(l, n_agents: int) -> float:
     return float(l)
 
 
+def resolve_ring(controller, n_agents: int) -> None:
+    """Turn ``controller.l: {slot_spacing: d}`` into its radius N d / (2 pi), in place, keeping d
+    (``controller.slot_spacing``); a radius is left as it is."""
+    if isinstance(controller.l, SlotSpacing):
+        d = float(controller.l.slot_spacing)
+        controller.l = ring_radius(controller.l, n_agents)
+        controller._slot_spacing = d
+
+
+def collision_errors(sec: Mapping, n_agents: int) -> list[str]:
+    """The cross-check errors of ``vehicle``, ``safety`` and ``controller.l`` among the sections
+    that passed the schema (``sec``, by name), for N agents."""
+    ctl = sec.get("controller")
+    if ctl is None:
+        return []
+    sections = CollisionSections(vehicle=sec.get("vehicle") or VehicleConfig(),
+                                 safety=sec.get("safety"), l=ctl.l)
+    model = sec.get("model")
+    return check_collision_config(sections, n_agents, r=float(model.r) if model else 5.6956,
+                                  sigma_min=0.0)[0]
+
+
 def slot_gap(l_m: float, n_agents: int) -> float:
     """Straight-line distance between neighbouring slots, 2 l sin(pi / N), m (inf for N = 1).
 
@@ -128,37 +149,9 @@ def slot_gap(l_m: float, n_agents: int) -> float:
 
 def interaction_radius(vehicle: VehicleConfig, safety: Optional[SafetyConfig]) -> float:
     """The grid's search radius, m: max(2 vehicle.radius, safety.radius) (the cell size, up to
-    :data:`ti_encircle.proximity_grid.CELL_MARGIN`)."""
+    :data:`ti_encircle.backends.taichi.proximity.CELL_MARGIN`)."""
     r = 2.0 * float(vehicle.radius)
     return max(r, float(safety.radius)) if safety is not None else r
-
-
-def parse_collision_sections(data: Mapping[str, Any]) -> CollisionSections:
-    """Validate ``vehicle``, ``safety`` and ``controller.l`` of a scenario mapping.
-
-    Other keys are left alone (the full schema checks them). Raises
-    :class:`~ti_encircle.errors.ConfigError` with every problem, as ``"yaml.path: message"``.
-    """
-    errs: list[str] = []
-    vehicle, safety, l_val = VehicleConfig(), None, 2.0
-    try:
-        vehicle = VehicleConfig.model_validate(data.get("vehicle") or {})
-    except ValidationError as exc:
-        errs += translate_errors(exc, VehicleConfig, "vehicle")
-    if data.get("safety") is not None:
-        try:
-            safety = SafetyConfig.model_validate(data["safety"])
-        except ValidationError as exc:
-            errs += translate_errors(exc, SafetyConfig, "safety")
-    ctl = data.get("controller") or {}
-    if isinstance(ctl, Mapping) and "l" in ctl:
-        try:
-            l_val = _RingHolder.model_validate({"l": ctl["l"]}).l
-        except ValidationError as exc:
-            errs += translate_errors(exc, _RingHolder, "controller")
-    if errs:
-        raise ConfigError(errs)
-    return CollisionSections(vehicle=vehicle, safety=safety, l=l_val)
 
 
 def check_collision_config(sections: CollisionSections, n_agents: int, *, r: float,
@@ -221,3 +214,27 @@ def check_collision_config(sections: CollisionSections, n_agents: int, *, r: flo
                 f"collisions throughout, raise safety.max_accel (or safety.gain) above "
                 f"{number(sigma_min / r)} m/s^2")
     return errs, warns
+
+
+def sections_of(cfg) -> CollisionSections:
+    """The three sections of a validated scenario (``vehicle`` absent: the default radius).
+
+    ``controller.l`` is the resolved radius (:func:`resolve_ring` has run), or, in a scenario
+    whose follower count failed validation, the form given."""
+    return CollisionSections(vehicle=cfg.vehicle if cfg.vehicle is not None else VehicleConfig(),
+                             safety=cfg.safety, l=cfg.controller.l)
+
+
+def proximity_enabled(cfg) -> bool:
+    """Whether a run measures proximity every step: the scenario has a ``vehicle`` or a
+    ``safety`` section (docs/collisions.md, "When proximity is measured")."""
+    return cfg.vehicle is not None or cfg.safety is not None
+
+
+def collision_warnings(cfg) -> list[str]:
+    """The warnings of :func:`check_collision_config` for a validated scenario (``validate``
+    prints them, a run's ``summary.json`` lists them)."""
+    sigma = cfg.controller.sigma
+    sigma_min = float(min(sigma)) if isinstance(sigma, list) else float(sigma)
+    return check_collision_config(sections_of(cfg), cfg.n_agents, r=float(cfg.model.r),
+                                  sigma_min=sigma_min)[1]
