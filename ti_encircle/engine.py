@@ -247,14 +247,17 @@ class Engine:
         kernel_step = scheme.step_kernel()
         bufs = [(buf.state_a, buf.target_a), (buf.state_b, buf.target_b)]
         cur = 0
+        prox = buf.prox  # issue #11: the grid before the step kernel (parallel passes)
 
         def launch(sub_n: int, first: int) -> None:
             (src, tsrc), (dst, tdst) = bufs[cur], bufs[1 - cur]
+            if prox.avoid and first == 0:  # the push of a later sub-step's state
+                prox.per_step(src, tsrc, stats, 0, merge=False)
             ctrl[K.C_SUB_N] = sub_n
             ctrl[K.C_FIRST] = first
             stats[:, K.ST_RHO] = stats[:, K.ST_MAX_ET2] = stats[:, K.ST_MAX_EL2] = 0.0
             stats[:, K.ST_BAD] = 0.0
-            kernel_step(*buf.args(src, dst, tsrc, tdst))
+            kernel_step(*buf.args(src, dst, tsrc, tdst), *prox.args())
 
         def fail(code: float, k: int, sub: int = 0, rho: float = 0.0) -> None:
             stats[:, K.ST_FAIL] = code
@@ -271,6 +274,8 @@ class Engine:
         for k in range(pb.n_steps + 1):
             ctrl[K.C_K_START] = k
             final = k == pb.n_steps
+            if prox.on:  # proximity (and the push) of the state at t_k, merged as step k
+                prox.per_step(*bufs[cur], stats, k, merge=True)
             launch(0 if final else n_guess, 1)
             rho = float(stats[0, K.ST_RHO])
             if not final:
@@ -396,4 +401,5 @@ def _raw_run(pb: Problem, scheme, buf: RunBuffers, final: list[int]) -> RawRun:
         final_target=np.stack([tg for _, tg in states]).astype(np.float64),
         stats=buf.step_stats(),
         solver=scheme.solver_stats(buf),
+        collisions=buf.collision_stats(),
     )

@@ -97,6 +97,9 @@ class Problem:
         l (cos theta0, sin theta0), m: the leader's slot relative to the target (18).
     state0 : ndarray, shape (B, N, 20)
     target0 : ndarray, shape (B, 6)
+    proximity : ProximitySpec or None
+        :class:`ti_encircle.config.collisions.ProximitySpec`: proximity measured every step and,
+        with ``proximity.avoid``, the push added to (21) (docs/collisions.md); None: neither.
     """
 
     n_followers: int
@@ -125,6 +128,7 @@ class Problem:
     implicit_omega: float = 1.0
     implicit_solver: str = "newton_cg"
     extra: dict = field(default_factory=dict)
+    proximity: object = None  # config.collisions.ProximitySpec; None: not measured (docs/collisions.md)
 
     @property
     def n_agents(self) -> int:
@@ -318,4 +322,11 @@ def build_problem(cfg, topology, scheme: str | None = None) -> Problem:
         implicit_omega=sor_omega(topology) if getattr(integ, "implicit_omega", "auto") == "auto"
         else float(integ.implicit_omega),
         implicit_solver=str(getattr(integ, "implicit_solver", "newton_cg")),
+        proximity=_proximity_spec(cfg),
     )
+
+
+def _proximity_spec(cfg):
+    from .config.collisions import proximity_spec  # issue #11: vehicle, safety
+
+    return proximity_spec(cfg)

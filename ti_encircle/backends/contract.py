@@ -20,7 +20,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-__all__ = ["NewtonStats", "RawRun", "SolverStats", "StepStats"]
+__all__ = ["CollisionStats", "NewtonStats", "RawRun", "SolverStats", "StepStats"]
 
 
 def _member(value: np.ndarray, b: int):
@@ -101,6 +101,37 @@ class SolverStats:
 
 
 @dataclass
+class CollisionStats:
+    """Proximity over every outer step's state t_k, k = 0..n_steps (docs/collisions.md), each an
+    array of shape (B,); present where the problem measures proximity (``problem.proximity``).
+
+    Attributes
+    ----------
+    collision_min_distance : ndarray of float64
+        The smallest distance between two agents (or an agent and the target, where it is an
+        obstacle) over all steps, m; ``inf`` if no pair came within the search radius.
+    collision_pair_i, collision_pair_j : ndarray of int64
+        That pair, i < j (j = N: the target); -1 if none.
+    collision_min_step : ndarray of int64
+        The outer step k of that minimum (the first, on ties); -1 if none.
+    collision_steps : ndarray of int64
+        Steps with at least one pair closer than ``2 vehicle.radius``.
+    collision_max_pairs : ndarray of int64
+        The largest number of such pairs at one step.
+    collision_first_step : ndarray of int64
+        The first step with a collision; -1 if none.
+    """
+
+    collision_min_distance: np.ndarray
+    collision_pair_i: np.ndarray
+    collision_pair_j: np.ndarray
+    collision_min_step: np.ndarray
+    collision_steps: np.ndarray
+    collision_max_pairs: np.ndarray
+    collision_first_step: np.ndarray
+
+
+@dataclass
 class RawRun:
     """One backend run, batch-first (B members; B = 1 for a single run).
 
@@ -122,6 +153,8 @@ class RawRun:
     stats : StepStats
     solver : SolverStats or None
         The implicit scheme's observer solve; None for the explicit scheme.
+    collisions : CollisionStats or None
+        Proximity over every step; None where the problem does not measure it.
     """
 
     t: np.ndarray
@@ -135,6 +168,7 @@ class RawRun:
     final_target: np.ndarray
     stats: StepStats
     solver: SolverStats | None = None
+    collisions: CollisionStats | None = None
 
     #: The recorded arrays with a batch axis, in the order of :class:`RawRun`.
     ARRAYS = ("target", "agents", "u", "s", "target_obs_error", "leader_obs_error", "final_state",
@@ -154,6 +188,8 @@ class RawRun:
             out.update({f.name: getattr(sv, f.name) for f in fields(SolverStats) if f.name != "newton"})
             if sv.newton is not None:
                 out.update({f.name: getattr(sv.newton, f.name) for f in fields(NewtonStats)})
+        if self.collisions is not None:
+            out.update({f.name: getattr(self.collisions, f.name) for f in fields(CollisionStats)})
         if member is None:
             return out
         return {k: _member(v, member) for k, v in out.items()}

@@ -32,7 +32,7 @@ from .fields import PosFloat, StrictModel
 
 __all__ = ["VehicleConfig", "SafetyConfig", "SlotSpacing", "RingRadius", "CollisionSections",
            "ring_radius", "slot_gap", "interaction_radius", "check_collision_config", "resolve_ring",
-           "collision_errors",
+           "collision_errors", "ProximitySpec", "proximity_spec",
            "sections_of", "collision_warnings", "proximity_enabled", "DEFAULT_RADIUS"]
 
 #: ``vehicle.radius`` where the scenario has no ``vehicle`` section, m.
@@ -214,6 +214,54 @@ def check_collision_config(sections: CollisionSections, n_agents: int, *, r: flo
                 f"collisions throughout, raise safety.max_accel (or safety.gain) above "
                 f"{number(sigma_min / r)} m/s^2")
     return errs, warns
+
+
+@dataclass(frozen=True)
+class ProximitySpec:
+    """The numbers a backend measures proximity and avoids with (``Problem.proximity``).
+
+    Attributes
+    ----------
+    search_radius : float
+        m, :func:`interaction_radius`.
+    collision_distance : float
+        ``2 vehicle.radius``, m.
+    safety_radius, gain, max_accel : float
+        d_s (m), k and the cap (m/s^2) of the push; all 0 without ``safety``.
+    include_target : bool
+        Whether the target is an obstacle (``safety.avoid_target``; True without ``safety``).
+    avoid : bool
+        Whether the push enters the control (21): a ``safety`` section is given.
+    """
+
+    search_radius: float
+    collision_distance: float
+    safety_radius: float = 0.0
+    gain: float = 0.0
+    max_accel: float = 0.0
+    include_target: bool = True
+    avoid: bool = False
+
+    def kwargs(self) -> dict:
+        """The keyword arguments of both backends' ``proximity`` functions."""
+        return dict(search_radius=self.search_radius, collision_distance=self.collision_distance,
+                    safety_radius=self.safety_radius, gain=self.gain, max_accel=self.max_accel,
+                    include_target=self.include_target)
+
+
+def proximity_spec(cfg) -> Optional[ProximitySpec]:
+    """The :class:`ProximitySpec` of a validated scenario; None where it measures no proximity
+    (no ``vehicle`` and no ``safety`` section: :func:`proximity_enabled`)."""
+    if not proximity_enabled(cfg):
+        return None
+    vehicle = cfg.vehicle if cfg.vehicle is not None else VehicleConfig()
+    s = cfg.safety
+    base = dict(search_radius=interaction_radius(vehicle, s),
+                collision_distance=2.0 * float(vehicle.radius))
+    if s is None:
+        return ProximitySpec(**base)
+    return ProximitySpec(**base, safety_radius=float(s.radius), gain=float(s.gain),
+                         max_accel=s.cap, include_target=bool(s.avoid_target), avoid=True)
 
 
 def sections_of(cfg) -> CollisionSections:

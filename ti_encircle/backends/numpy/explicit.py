@@ -24,6 +24,7 @@ import numpy as np
 from ...errors import SimulationError
 from ...problem import INTEGRAL, PHI, STATE_WIDTH, Problem
 from ..contract import RawRun
+from .collisions import ProximityTracker
 from .driver import PROGRESS_EVERY, check_finite, finish_records, raw_run
 from .stages import (
     Coefficients,
@@ -40,7 +41,7 @@ from .stages import (
 )
 
 
-def evaluate(x: np.ndarray, target: np.ndarray, co: Coefficients):
+def evaluate(x: np.ndarray, target: np.ndarray, co: Coefficients, push=None):
     """One evaluation of the right-hand side ``f(X, T)`` of the whole system.
 
     Parameters
@@ -48,6 +49,8 @@ def evaluate(x: np.ndarray, target: np.ndarray, co: Coefficients):
     x : ndarray, shape (N, 20)
     target : ndarray, shape (6,)
     co : Coefficients
+    push : ndarray, shape (N, 2), optional
+        The avoidance push, m/s^2, added to the control (21) (docs/collisions.md).
 
     Returns
     -------
@@ -71,6 +74,8 @@ def evaluate(x: np.ndarray, target: np.ndarray, co: Coefficients):
     e = tracking_errors(x, target, co.leader_offset6, co.cos6, co.sin6)
     s, w = sliding_surface(e, x[:, INTEGRAL : INTEGRAL + 2], co.k1, co.k2, co.k3)
     u = control_law(e, w, s, co.r, co.sigma_over_r)
+    if push is not None:  # issue #11: the push, only where avoidance is on
+        u = u + push
     # Integrate: (1), (3), (4) and dI = w; target (2).
     agent_dynamics(x, u, co.r, dx)
     dx[:, INTEGRAL : INTEGRAL + 2] = w
@@ -123,10 +128,12 @@ def run_explicit(problem: Problem, progress: Callable[[int], None] | None = None
     ri = 0
     next_rec = rec_list[0] if rec_list else -1
 
+    prox = ProximityTracker(problem.proximity) if problem.proximity is not None else None
     check_finite(x, target, 0, dt, 0, 0)
     with np.errstate(over="ignore", invalid="ignore"):  # overflow is reported by check_finite
         for k in range(n_steps + 1):
-            dx, dtg, u, s, z, ref = evaluate(x, target, co)
+            push = prox.measure(x, target, k) if prox is not None else None
+            dx, dtg, u, s, z, ref = evaluate(x, target, co, push)
             peak_u = max(peak_u, float(np.max(np.abs(u))))
             terr, lerr = observer_errors(x, ref)
             if m and terr.max() > tol:
@@ -150,7 +157,8 @@ def run_explicit(problem: Problem, progress: Callable[[int], None] | None = None
             h = dt / n
             for j in range(1, n + 1):
                 if j > 1:
-                    dx, dtg, u, _, _, _ = evaluate(x, target, co)
+                    push = prox.push(x, target) if prox is not None else None
+                    dx, dtg, u, _, _, _ = evaluate(x, target, co, push)
                     peak_u = max(peak_u, float(np.max(np.abs(u))))
                 x += h * dx
                 target += h * dtg
@@ -167,4 +175,4 @@ def run_explicit(problem: Problem, progress: Callable[[int], None] | None = None
         "peak_abs_u": float(peak_u),
         "substeps_total": int(sub_total),
         "substeps_max": int(sub_max),
-    })
+    }, collisions=prox.stats() if prox is not None else None)

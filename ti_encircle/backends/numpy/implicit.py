@@ -33,6 +33,7 @@ import numpy as np
 
 from ...problem import INTEGRAL, PHI, STATE_WIDTH, Problem
 from ..contract import RawRun
+from .collisions import ProximityTracker
 from .driver import PROGRESS_EVERY, check_finite, finish_records, raw_run
 from .observer_solve import SOLVERS, ObserverSolver
 from .stages import (
@@ -76,7 +77,7 @@ def project_sliding(s_tilde: np.ndarray, h: float, sigma: np.ndarray) -> np.ndar
 
 
 def implicit_step(x: np.ndarray, target: np.ndarray, co: Coefficients, solver: ObserverSolver,
-                  h: float):
+                  h: float, push=None):
     """One outer step of the implicit scheme from ``(X, T)`` at t_k.
 
     Parameters
@@ -90,6 +91,9 @@ def implicit_step(x: np.ndarray, target: np.ndarray, co: Coefficients, solver: O
         Built with the same step ``h``.
     h : float
         Step ``dt``, s.
+    push : ndarray, shape (N, 2), optional
+        The avoidance push, m/s^2, from the positions at step k: an explicit input added to the
+        nominal control (so the projection of (21) sees it) (docs/collisions.md).
 
     Returns
     -------
@@ -109,6 +113,8 @@ def implicit_step(x: np.ndarray, target: np.ndarray, co: Coefficients, solver: O
     integral = x[:, INTEGRAL : INTEGRAL + 2]
     s, w = sliding_surface(e, integral, co.k1, co.k2, co.k3)
     u_nom = e[:, 4:6] - w / r
+    if push is not None:  # issue #11: only where avoidance is on
+        u_nom = u_nom + push
     acc = x[:, 4:6]
     a_nom = acc + h * (-r * acc + r * u_nom)  # (4) without the sign term
     integral_new = integral + h * w
@@ -200,10 +206,12 @@ def run_implicit(problem: Problem, progress: Callable[[int], None] | None = None
     ri = 0
     next_rec = rec_list[0] if rec_list else -1
 
+    prox = ProximityTracker(problem.proximity) if problem.proximity is not None else None
     check_finite(x, target, 0, dt, 0, 0, scheme="implicit")
     with np.errstate(over="ignore", invalid="ignore"):  # overflow is reported by check_finite
         for k in range(n_steps + 1):
-            x_new, target_new, info = implicit_step(x, target, co, osolver, dt)
+            push = prox.measure(x, target, k) if prox is not None else None
+            x_new, target_new, info = implicit_step(x, target, co, osolver, dt, push)
             u = info["u"]
             peak_u = max(peak_u, float(np.max(np.abs(u))))
             terr, lerr = observer_errors(x, reference_state(target, x[0]))
@@ -241,4 +249,4 @@ def run_implicit(problem: Problem, progress: Callable[[int], None] | None = None
         "sweeps_max": int(sweeps_max),
         "unconverged_steps": int(unconverged),
         "unconverged_max_change": float(unconverged_change),
-    })
+    }, collisions=prox.stats() if prox is not None else None)

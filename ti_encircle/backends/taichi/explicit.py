@@ -33,6 +33,8 @@ from .layout import (
     OVERFLOW,
     S_DT,
     S_LIMIT,
+    S_AVOID,
+    S_PROX,
     S_R,
     S_R_SIGN,
     S_ROWSUM,
@@ -61,6 +63,8 @@ from .layout import (
     state_2,
     state_3,
 )
+from .collisions import func_copy_positions, func_member_proximity
+from .proximity import i32_2
 from .stages import (
     func_agent_dynamics,
     func_control_law,
@@ -80,13 +84,14 @@ from .stages import (
 @ti.func
 def func_advance_agent(src: ti.template(), dst: ti.template(), target: ti.template(),
                        params: ti.template(), leader_offset: ti.template(), scal: ti.template(),
-                       b, i, z, h):
+                       b, i, z, h, acc: ti.template()):
     """One explicit Euler (sub-)step of agent ``i``, reading ``src`` and writing ``dst``.
 
     Stages in the paper's order: observers (9), (16) (followers only), errors (18) (leader) or
     (19) (followers), sliding surface (20), control (21), dynamics (1), (3), (4). Every derivative
     is taken from ``src``. Returns (u, s, total) with u, s the 2-vectors of (21), (20) at ``src``
-    and total the sum of every value written (non-finite if any of them is).
+    and total the sum of every value written (non-finite if any of them is). With
+    ``scal[S_AVOID]`` set, the push ``acc[b, i]`` (m/s^2, :mod:`.collisions`) is added to (21).
     """
     r = scal[S_R]
     total = 0.0
@@ -114,6 +119,8 @@ def func_advance_agent(src: ti.template(), dst: ti.template(), target: ti.templa
     for c in ti.static(range(2)):
         w, integral, s[c] = func_sliding_surface(src, params, b, i, e, c)
         u[c] = func_control_law(e[4 + c], w, r, sigma, func_sign(s[c]))  # (21)
+        if scal[S_AVOID] > 0.0:  # + the push (docs/collisions.md); a branch: off, bit-identical
+            u[c] += acc[b, i, c]
         total += func_agent_dynamics(src, dst, b, i, c, u[c], integral + h * w, r, h)
     return u, s, total
 
@@ -124,7 +131,7 @@ def func_agent(src: ti.template(), dst: ti.template(), tsrc: ti.template(), tdst
                indices: ti.template(), a0: ti.template(), scal: ti.template(),
                rec_target: ti.template(), rec_agents: ti.template(), rec_u: ti.template(),
                rec_s: ti.template(), rec_terr: ti.template(), rec_lerr: ti.template(),
-               b, i, h, first, j):
+               b, i, h, first, j, acc: ti.template()):
     """Everything one (sub-)step does for agent ``i`` (the leader also advances the target).
 
     Neighbour sums (9), (16) -> stiffness -> (first sub-step of a step) observer errors and the
@@ -147,7 +154,7 @@ def func_agent(src: ti.template(), dst: ti.template(), tsrc: ti.template(), tdst
     if first == 1 and j >= 0:
         for c in ti.static(range(6)):
             rec_agents[b, j, i, c] = src[b, i, c]
-    u, s, total = func_advance_agent(src, dst, tsrc, params, leader_offset, scal, b, i, z, h)
+    u, s, total = func_advance_agent(src, dst, tsrc, params, leader_offset, scal, b, i, z, h, acc)
     if first == 1 and j >= 0:
         for c in ti.static(range(2)):
             rec_u[b, j, i, c] = u[c]
@@ -167,7 +174,7 @@ def func_pass_range(src: ti.template(), dst: ti.template(), tsrc: ti.template(),
                      indptr: ti.template(), indices: ti.template(), a0: ti.template(),
                      scal: ti.template(), rec_target: ti.template(), rec_agents: ti.template(),
                      rec_u: ti.template(), rec_s: ti.template(), rec_terr: ti.template(),
-                     rec_lerr: ti.template(), b, h, first, j, i0, i1):
+                     rec_lerr: ti.template(), b, h, first, j, i0, i1, acc: ti.template()):
     """One (sub-)step of agents ``i0 <= i < i1`` of member b in turn; returns the maxima over them."""
     rho = 0.0
     et2 = 0.0
@@ -177,7 +184,7 @@ def func_pass_range(src: ti.template(), dst: ti.template(), tsrc: ti.template(),
     for i in range(i0, i1):
         r_i, et_i, el_i, u_i, bad_i = func_agent(
             src, dst, tsrc, tdst, params, leader_offset, indptr, indices, a0, scal,
-            rec_target, rec_agents, rec_u, rec_s, rec_terr, rec_lerr, b, i, h, first, j)
+            rec_target, rec_agents, rec_u, rec_s, rec_terr, rec_lerr, b, i, h, first, j, acc)
         rho = ti.max(rho, r_i)
         et2 = ti.max(et2, et_i)
         el2 = ti.max(el2, el_i)
@@ -192,6 +199,8 @@ def kernel_run_fused(
     params: f64_3, leader_offset: f64_2, indptr: i32_1, indices: i32_1, a0: f64_1,
     scal: f64_1, ctrl: i64_1, stats: f64_2,
     rec_target: f64_3, rec_agents: f64_4, rec_u: f64_4, rec_s: f64_4, rec_terr: f64_3, rec_lerr: f64_3,
+    px_prm: f64_1, px_bucket: i32_2, px_counts: i32_2, px_start: i32_2, px_order: i32_2,
+    px_acc: f64_3, px_out: f64_2, px_pos: f64_3, px_tgt: f64_2,
 ):
     """Advance every member over outer steps ``ctrl[C_K_START] <= k < ctrl[C_K_END]``.
 
@@ -218,8 +227,21 @@ def kernel_run_fused(
                 j = func_record_index(k, n_steps, rec_interval)
                 final = k == n_steps
                 sub = ti.cast(0, ti.i64)
+                measured = 0
                 while sub < n_sub:
                     first = ti.select(sub == 0, 1, 0)
+                    # issue #11: proximity of the state at t_k (once, merged as step k; a redo
+                    # keeps it) and, with avoidance, the push of each later sub-step's state.
+                    # Positions are copied out so that the grid has one call site (compile time)
+                    if scal[S_PROX] > 0.0 and (measured == 0 or (first == 0 and scal[S_AVOID] > 0.0)):
+                        if par == 0:
+                            func_copy_positions(state_a, target_a, px_pos, px_tgt, b)
+                        else:
+                            func_copy_positions(state_b, target_b, px_pos, px_tgt, b)
+                        func_member_proximity(px_pos, px_tgt, px_prm, px_bucket, px_counts,
+                                              px_start, px_order, px_acc, px_out, stats, b, k,
+                                              1 - measured)
+                        measured = 1
                     h = dt / ti.cast(n_sub, ti.f64)
                     if final:
                         h = 0.0
@@ -232,12 +254,12 @@ def kernel_run_fused(
                         rho, et2, el2, umax, bad = func_pass_range(
                             state_a, state_b, target_a, target_b, params, leader_offset, indptr,
                             indices, a0, scal, rec_target, rec_agents, rec_u, rec_s, rec_terr,
-                            rec_lerr, b, h, first, j, 0, state_a.shape[1])
+                            rec_lerr, b, h, first, j, 0, state_a.shape[1], px_acc)
                     else:
                         rho, et2, el2, umax, bad = func_pass_range(
                             state_b, state_a, target_b, target_a, params, leader_offset, indptr,
                             indices, a0, scal, rec_target, rec_agents, rec_u, rec_s, rec_terr,
-                            rec_lerr, b, h, first, j, 0, state_a.shape[1])
+                            rec_lerr, b, h, first, j, 0, state_a.shape[1], px_acc)
                     stats[b, ST_PEAK_U] = ti.max(stats[b, ST_PEAK_U], umax)
                     redo = 0
                     if first == 1:
@@ -281,6 +303,8 @@ def kernel_step(
     params: f64_3, leader_offset: f64_2, indptr: i32_1, indices: i32_1, a0: f64_1,
     scal: f64_1, ctrl: i64_1, stats: f64_2,
     rec_target: f64_3, rec_agents: f64_4, rec_u: f64_4, rec_s: f64_4, rec_terr: f64_3, rec_lerr: f64_3,
+    px_prm: f64_1, px_bucket: i32_2, px_counts: i32_2, px_start: i32_2, px_order: i32_2,
+    px_acc: f64_3, px_out: f64_2, px_pos: f64_3, px_tgt: f64_2,
 ):
     """One explicit (sub-)step of h = dt / ctrl[C_SUB_N] from ``src`` to ``dst``, parallel over agents.
 
@@ -304,7 +328,7 @@ def kernel_step(
         rho, et2, el2, umax, bad = func_pass_range(
             src, dst, tsrc, tdst, params, leader_offset, indptr, indices, a0, scal, rec_target,
             rec_agents, rec_u, rec_s, rec_terr, rec_lerr, b, h, first, j, blk * block,
-            ti.min(n, (blk + 1) * block))
+            ti.min(n, (blk + 1) * block), px_acc)
         ti.atomic_max(stats[b, ST_RHO], rho)
         ti.atomic_max(stats[b, ST_MAX_ET2], et2)
         ti.atomic_max(stats[b, ST_MAX_EL2], el2)

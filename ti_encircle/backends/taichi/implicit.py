@@ -26,6 +26,8 @@ from .layout import (
     OVERFLOW,
     S_DT,
     S_IMPLICIT_TOL,
+    S_AVOID,
+    S_PROX,
     S_R,
     S_R_SIGN,
     S_TOL,
@@ -52,6 +54,8 @@ from .layout import (
     i32_1,
     i64_1,
 )
+from .collisions import func_member_proximity
+from .proximity import i32_2
 from .observer_solve import func_newton_cg, func_observer_sweep
 from .stages import (
     func_agent_dynamics,
@@ -100,7 +104,7 @@ def func_clip_unit(x):
 
 @ti.func
 def func_implicit_smc(src: ti.template(), dst: ti.template(), params: ti.template(), scal: ti.template(),
-                      b, i, e, ea_next_offset, h):
+                      b, i, e, ea_next_offset, h, acc: ti.template()):
     """Implicit sliding-mode step of agent ``i`` (closed form), writing p, v, a, I of ``dst``.
 
     With ``u_nom = e_a - w / r`` (21) without its switching term, the sliding variable (20) at
@@ -109,6 +113,8 @@ def func_implicit_smc(src: ti.template(), dst: ti.template(), params: ti.templat
     and ``u = u_nom - (sigma / r) zeta``, so that ``s+ = s~ - h sigma zeta`` (0 when
     |s~| <= h sigma). ``ea_next_offset`` is what e_a+ subtracts from a+: the target's new
     acceleration (18) or the new observers' ``phi_a + R (a_hat - phi_a)`` (19). Returns (u, s, total).
+    With ``scal[S_AVOID]`` set, the push ``acc[b, i]`` (m/s^2, from the positions at step k) is an
+    explicit input: added to ``u_nom`` (so the projection sees it) and to u (docs/collisions.md).
     """
     r = scal[S_R]
     sigma = params[b, i, SIGMA]
@@ -118,11 +124,15 @@ def func_implicit_smc(src: ti.template(), dst: ti.template(), params: ti.templat
     for c in ti.static(range(2)):
         w, integral, s[c] = func_sliding_surface(src, params, b, i, e, c)  # (20) at step k
         u_nom = func_control_law(e[4 + c], w, r, sigma, 0.0)  # (21) without its switching term
+        if scal[S_AVOID] > 0.0:  # the push, explicit (issue #11); a branch: off, bit-identical
+            u_nom += acc[b, i, c]
         a = src[b, i, 4 + c]
         new_i = integral + h * w
         s_pred = a + h * (-r * a + r * u_nom) - ea_next_offset[c] + new_i
         zeta = func_clip_unit(s_pred / (h * sigma))
         u[c] = func_control_law(e[4 + c], w, r, sigma, zeta)  # (21), sign(s) -> zeta
+        if scal[S_AVOID] > 0.0:
+            u[c] += acc[b, i, c]
         total += func_agent_dynamics(src, dst, b, i, c, u[c], new_i, r, h)
     return u, s, total
 
@@ -134,7 +144,7 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
                        scal: ti.template(), ctrl: ti.template(), stats: ti.template(),
                        work: ti.template(), rec_target: ti.template(), rec_agents: ti.template(), rec_u: ti.template(),
                        rec_s: ti.template(), rec_terr: ti.template(), rec_lerr: ti.template(),
-                       b, h, j, final, warm_start):
+                       b, h, j, final, warm_start, acc: ti.template()):
     """One implicit step of member b: target (2) -> leader SMC -> observers (9), (16) by sweeps
     (and, with ``ctrl[C_NEWTON_AFTER] > 0``, Newton-CG steps after that many sweeps) ->
     followers' SMC. Returns (et2, el2, umax, bad) as func_pass_range. With ``final`` = 1 the
@@ -157,7 +167,7 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
     # 2. leader: errors (18) at k, implicit SMC against the target's new acceleration
     e = func_leader_errors(src, tsrc, leader_offset, b)
     u, s, tot = func_implicit_smc(src, dst, params, scal, b, 0, e,
-                                  ti.Vector([tdst[b, 4], tdst[b, 5]]), h)
+                                  ti.Vector([tdst[b, 4], tdst[b, 5]]), h, acc)
     total += tot
     umax = ti.max(umax, ti.max(ti.abs(u[0]), ti.abs(u[1])))
     if j >= 0:
@@ -257,7 +267,7 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
         dy = dst[b, i, PSI + 5] - dst[b, i, PHI + 5]
         off[0] = dst[b, i, PHI + 4] + (co * dx - si * dy)
         off[1] = dst[b, i, PHI + 5] + (si * dx + co * dy)
-        u_i, s_i, tot_i = func_implicit_smc(src, dst, params, scal, b, i, e_i, off, h)
+        u_i, s_i, tot_i = func_implicit_smc(src, dst, params, scal, b, i, e_i, off, h, acc)
         for c in range(12):
             total += dst[b, i, PHI + c]
         total += tot_i
@@ -282,6 +292,8 @@ def kernel_run_fused_implicit(
     scal: f64_1, ctrl: i64_1, stats: f64_2,
     rec_target: f64_3, rec_agents: f64_4, rec_u: f64_4, rec_s: f64_4, rec_terr: f64_3, rec_lerr: f64_3,
     work: f64_3,
+    px_prm: f64_1, px_bucket: i32_2, px_counts: i32_2, px_start: i32_2, px_order: i32_2,
+    px_acc: f64_3, px_out: f64_2, px_pos: f64_3, px_tgt: f64_2,
 ):
     """The implicit scheme over outer steps ``ctrl[C_K_START] <= k < ctrl[C_K_END]``.
 
@@ -299,10 +311,13 @@ def kernel_run_fused_implicit(
                 j = func_record_index(k, n_steps, rec_interval)
                 final = ti.select(k == n_steps, 1, 0)
                 h = dt  # also for k = n_steps: that step is computed for its u, not taken
+                if scal[S_PROX] > 0.0:  # proximity (and the push) of the state at t_k (issue #11)
+                    func_member_proximity(state_a, target_a, px_prm, px_bucket, px_counts,
+                                          px_start, px_order, px_acc, px_out, stats, b, k, 1)
                 et2, el2, umax, bad = func_pass_implicit(
                     state_a, state_b, target_a, target_b, params, leader_offset, indptr,
                     indices, a0, scal, ctrl, stats, work, rec_target, rec_agents, rec_u, rec_s,
-                    rec_terr, rec_lerr, b, h, j, final, ti.select(k > 0, 1, 0))
+                    rec_terr, rec_lerr, b, h, j, final, ti.select(k > 0, 1, 0), px_acc)
                 stats[b, ST_PEAK_U] = ti.max(stats[b, ST_PEAK_U], umax)
                 if et2 > tol2:
                     stats[b, ST_LAST_T] = ti.cast(k, ti.f64)

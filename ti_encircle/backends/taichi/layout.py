@@ -26,7 +26,8 @@ i64_1 = ti.types.ndarray(dtype=ti.i64, ndim=1)
 
 # ``scal`` (float64): the run's constants.
 S_R, S_R_SIGN, S_DT, S_LIMIT, S_ROWSUM, S_TOL, S_IMPLICIT_TOL, S_OMEGA = 0, 1, 2, 3, 4, 5, 6, 7
-N_SCAL = 8
+S_PROX, S_AVOID = 8, 9  # issue #11: proximity measured (1.0) / the push in (21) (1.0)
+N_SCAL = 10
 # ``ctrl`` (int64): the step window and recording of one launch.
 C_K_START, C_K_END, C_N_STEPS, C_REC_INTERVAL, C_MAX_SUB = 0, 1, 2, 3, 4
 C_SUB_N, C_FIRST, C_BLOCK = 5, 6, 8  # used by kernel_step only (7: unused)
@@ -39,7 +40,10 @@ ST_RHO, ST_MAX_ET2, ST_MAX_EL2, ST_BAD = 9, 10, 11, 12  # results of one pass (k
 ST_PARITY, ST_N_GUESS = 13, 14  # fused loop: which buffer holds the state, last sub-step count
 ST_SWEEPS_TOTAL, ST_SWEEPS_MAX, ST_UNCONVERGED, ST_UNCONVERGED_MAX = 15, 16, 17, 18  # implicit
 ST_OMEGA, ST_OMEGA_CUTS, ST_NEWTON_TOTAL, ST_CG_TOTAL, ST_CG_MAX = 19, 20, 21, 22, 23  # implicit
-N_STATS = 24
+# proximity over every step (issue #11, :mod:`.collisions`): closest pair (d, i, j, step k),
+# steps with a collision, the most colliding pairs at one step, the first such step
+ST_PX_MIN_D, ST_PX_I, ST_PX_J, ST_PX_K, ST_PX_STEPS, ST_PX_MAX, ST_PX_FIRST = range(24, 31)
+N_STATS = 31
 FAIL_NONFINITE, FAIL_SUBSTEPS = 1.0, 2.0
 #: Magnitude above which a state entry counts as overflowed (the finiteness check sums a row).
 OVERFLOW = 1.0e300

@@ -14,6 +14,7 @@ import numpy as np
 from ...problem import NEWTON_AFTER, NEWTON_MAX, Problem
 from ..contract import NewtonStats, SolverStats, StepStats
 from . import layout as L
+from .collisions import ProximityBuffers
 from .observer_solve import N_WORK
 
 #: Agents per parallel task of the per-step kernel (one atomic merge per block).
@@ -68,6 +69,8 @@ class RunBuffers:
         self.rec_s = np.zeros((b, r, n, 2))
         self.rec_terr = np.zeros((b, r, max(m, 1)))
         self.rec_lerr = np.zeros((b, r, max(m, 1)))
+        self.prox = ProximityBuffers(pb)  # issue #11: placeholders where not measured
+        self.prox.set_flags(self.scal, self.stats)
 
     def args(self, src, dst, tsrc, tdst) -> tuple:
         """Kernel arguments, in the order every kernel takes them."""
@@ -91,6 +94,10 @@ class RunBuffers:
             substeps_total=st[:, L.ST_SUB_TOTAL].astype(np.int64),
             substeps_max=st[:, L.ST_SUB_MAX].astype(np.int64),
         )
+
+    def collision_stats(self):
+        """The proximity over every step (:class:`CollisionStats`), or None where not measured."""
+        return self.prox.collision_stats(self.stats) if self.prox.on else None
 
 
 class ExplicitScheme:
@@ -120,7 +127,7 @@ class ExplicitScheme:
         return kernel_step
 
     def fused_args(self, buf: RunBuffers) -> tuple:
-        return buf.args(buf.state_a, buf.state_b, buf.target_a, buf.target_b)
+        return buf.args(buf.state_a, buf.state_b, buf.target_a, buf.target_b) + buf.prox.args()
 
     def compile_settings(self):
         return contextlib.nullcontext()
@@ -149,7 +156,8 @@ class ImplicitScheme:
         return kernel_run_fused_implicit
 
     def fused_args(self, buf: RunBuffers) -> tuple:
-        return buf.args(buf.state_a, buf.state_b, buf.target_a, buf.target_b) + (buf.work,)
+        return (buf.args(buf.state_a, buf.state_b, buf.target_a, buf.target_b) + (buf.work,)
+                + buf.prox.args())
 
     def compile_settings(self):
         from .implicit import compile_settings

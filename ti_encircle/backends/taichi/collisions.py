@@ -1,0 +1,141 @@
+"""Proximity and avoidance inside the engine's step (issue #11, docs/collisions.md).
+
+The grid of :mod:`.proximity` is built and queried for every member at the start of each outer
+step k (the state at t_k) and, with avoidance on, again before every further sub-step; its
+``acc`` (B, N, 2), m/s^2, is the push added to the control (21) by the step kernels, and its
+``out`` (B, 4) is merged into the run's statistics (``stats[b, ST_PX_*]``) once per outer step by
+:func:`func_proximity_merge`. Two launch styles, as the grid's: inside the fused kernels
+(:func:`func_member_proximity`, serial for member b) and, for the per-step launch,
+:func:`kernel_proximity_step` + :func:`kernel_proximity_merge` before the step kernel.
+
+:class:`ProximityBuffers` holds the parameters and work arrays of one run (placeholders of size 1
+where the problem measures no proximity: the kernels then never touch them).
+
+Importing this module defines the kernels but compiles nothing and does not call ``ti.init``.
+"""
+
+
+import math
+
+import numpy as np
+import taichi as ti
+
+from ..contract import CollisionStats
+from . import layout as L
+from .layout import ST_PX_FIRST, ST_PX_I, ST_PX_J, ST_PX_K, ST_PX_MAX, ST_PX_MIN_D, ST_PX_STEPS, f64_2
+from .proximity import (O_MIN_D, O_MIN_I, O_MIN_J, O_N_COLL, allocate_workspace,
+                        func_grid_build_member, func_query_member, pack_params)
+from .proximity_kernels import kernel_proximity_step
+
+__all__ = ["ProximityBuffers", "func_proximity_merge", "func_member_proximity", "func_copy_positions",
+           "kernel_proximity_merge"]
+
+
+class ProximityBuffers:
+    """The proximity parameters and work arrays of one run (NumPy arrays, kernel arguments).
+
+    Parameters
+    ----------
+    pb : Problem
+        ``pb.proximity`` (a :class:`~ti_encircle.config.collisions.ProximitySpec`) or None.
+    """
+
+    def __init__(self, pb):
+        spec = pb.proximity
+        self.on = spec is not None
+        self.avoid = bool(self.on and spec.avoid)
+        if self.on:
+            self.prm = pack_params(pb.n_agents, **spec.kwargs())
+            self.ws = allocate_workspace(pb.batch, pb.n_agents)
+            self.pos = np.zeros((pb.batch, pb.n_agents, 2))  # the fused kernel's copy
+            self.tgt = np.zeros((pb.batch, 2))
+        else:  # never read: the kernels branch on scal[S_PROX]
+            self.prm = np.zeros(16)
+            self.ws = allocate_workspace(1, 1)
+            self.ws["acc"] = np.zeros((1, 1, 2))
+            self.pos = np.zeros((1, 1, 2))
+            self.tgt = np.zeros((1, 2))
+
+    def args(self) -> tuple:
+        """The step kernels' trailing arguments: prm, bucket, counts, start, order, acc, out and
+        the positions' copy (pos (B, N, 2), target (B, 2), m)."""
+        w = self.ws
+        return (self.prm, w["bucket"], w["counts"], w["start"], w["order"], w["acc"], w["out"],
+                self.pos, self.tgt)
+
+    def set_flags(self, scal: np.ndarray, stats: np.ndarray) -> None:
+        """Switch the kernels' branches (``scal[S_PROX]``, ``scal[S_AVOID]``); reset the statistics."""
+        scal[L.S_PROX] = 1.0 if self.on else 0.0
+        scal[L.S_AVOID] = 1.0 if self.avoid else 0.0
+        stats[:, ST_PX_MIN_D] = math.inf
+        stats[:, [ST_PX_I, ST_PX_J, ST_PX_K, ST_PX_FIRST]] = -1.0
+        stats[:, [ST_PX_STEPS, ST_PX_MAX]] = 0.0
+
+    def per_step(self, src, tsrc, stats, k: int, merge: bool) -> None:
+        """The per-step launch's proximity of the state in ``src`` (all members, parallel passes);
+        merged into ``stats`` as outer step k where ``merge``."""
+        w = self.ws
+        kernel_proximity_step(src, tsrc, self.prm, w["bucket"], w["counts"], w["start"], w["order"],
+                          w["near_d2"], w["near_j"], w["n_close"], w["acc"], w["out"], w["keys"])
+        if merge:
+            kernel_proximity_merge(w["out"], stats, k)
+
+    @staticmethod
+    def collision_stats(stats: np.ndarray) -> CollisionStats:
+        """The run's :class:`CollisionStats` from ``stats`` (B, N_STATS)."""
+        i64 = lambda c: stats[:, c].astype(np.int64)  # noqa: E731
+        return CollisionStats(
+            collision_min_distance=stats[:, ST_PX_MIN_D].copy(),
+            collision_pair_i=i64(ST_PX_I), collision_pair_j=i64(ST_PX_J),
+            collision_min_step=i64(ST_PX_K), collision_steps=i64(ST_PX_STEPS),
+            collision_max_pairs=i64(ST_PX_MAX), collision_first_step=i64(ST_PX_FIRST))
+
+
+@ti.func
+def func_proximity_merge(out: ti.template(), stats: ti.template(), b, k):
+    """Merge member b's query of outer step k (``out[b]``) into its run statistics: the closest
+    pair (strictly closer replaces, so the first step keeps a tie), steps with a collision, the
+    most colliding pairs, the first step with one."""
+    d = out[b, O_MIN_D]
+    if d < stats[b, ST_PX_MIN_D]:
+        stats[b, ST_PX_MIN_D] = d
+        stats[b, ST_PX_I] = out[b, O_MIN_I]
+        stats[b, ST_PX_J] = out[b, O_MIN_J]
+        stats[b, ST_PX_K] = ti.cast(k, ti.f64)
+    nc = out[b, O_N_COLL]
+    if nc > 0.0:
+        stats[b, ST_PX_STEPS] += 1.0
+        stats[b, ST_PX_MAX] = ti.max(stats[b, ST_PX_MAX], nc)
+        if stats[b, ST_PX_FIRST] < 0.0:
+            stats[b, ST_PX_FIRST] = ti.cast(k, ti.f64)
+
+
+@ti.func
+def func_copy_positions(state: ti.template(), target: ti.template(), pos: ti.template(),
+                        tgt: ti.template(), b):
+    """Copy member b's positions (columns 0, 1 of the state and the target) into ``pos``, ``tgt``."""
+    for i in range(state.shape[1]):
+        for c in ti.static(range(2)):
+            pos[b, i, c] = ti.cast(state[b, i, c], ti.f64)
+    for c in ti.static(range(2)):
+        tgt[b, c] = ti.cast(target[b, c], ti.f64)
+
+
+@ti.func
+def func_member_proximity(pos: ti.template(), target: ti.template(), prm: ti.template(),
+                          bucket: ti.template(), counts: ti.template(), start: ti.template(),
+                          order: ti.template(), acc: ti.template(), out: ti.template(),
+                          stats: ti.template(), b, k, merge):
+    """Member b's grid built and queried serially (fused kernels): ``acc[b]`` (the push, m/s^2)
+    and ``out[b]``; merged into ``stats[b]`` as outer step k where ``merge`` is 1."""
+    func_grid_build_member(pos, prm, bucket, counts, start, order, b)
+    func_query_member(pos, target, prm, start, order, acc, out, b)
+    if merge == 1:
+        func_proximity_merge(out, stats, b, k)
+
+
+@ti.kernel
+def kernel_proximity_merge(out: f64_2, stats: f64_2, k: ti.i64):
+    """:func:`func_proximity_merge` for every member (the per-step launch)."""
+    for b in range(out.shape[0]):
+        func_proximity_merge(out, stats, b, k)
