@@ -1,4 +1,4 @@
-"""Tests of ti_encircle.plotting: figures build without pyplot and PNGs are written."""
+"""Tests of ti_encircle.plots.run: figures build without pyplot and PNGs are written."""
 
 from __future__ import annotations
 
@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
-from ti_encircle import plotting
+from ti_encircle.plots import run as plotting
 from ti_encircle.metrics import formation_errors, slot_angles
-from ti_encircle.plotting import (
+from ti_encircle.plots.run import (
     plot_formation_errors,
     plot_observer_errors,
     plot_trajectories,
@@ -60,7 +60,7 @@ def assert_png(path, min_bytes=5_000):
 
 def test_import_does_not_pull_in_pyplot():
     # the module builds Figure objects directly; pyplot (and its backend choice) stays untouched
-    code = ("import sys, ti_encircle.plotting as p, numpy as np; "
+    code = ("import sys, ti_encircle.plots.run as p, numpy as np; "
             "f = p.plot_observer_errors(np.arange(3.0), np.ones((3, 2)), 'x'); "
             "print('matplotlib.pyplot' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
@@ -233,7 +233,7 @@ def test_save_figures_rejects_bad_names_and_leaves_no_temp(tmp_path):
 
 
 def test_one_and_two_column_sizes_and_labelled_axes():
-    from ti_encircle import style
+    from ti_encircle.plots import style
 
     t, target, agents = spiral_run(5, n_samples=20)
     err = formation_errors(target, agents, L, THETA0)

@@ -13,6 +13,7 @@ import ti_encircle.simulation as simulation_module
 from ti_encircle import sweep
 from ti_encircle.cli import main
 from ti_encircle.errors import ConfigError
+from ti_encircle.plots.sweep import group_rows
 
 from helpers import PAPER, ROOT, TINY
 
@@ -98,7 +99,7 @@ def test_whole_section_axis_values_get_short_labels(tmp_path):
     assert [r["topology"] for r in rows] == [{"kind": "ring"}] * 2 + [
         {"kind": "watts_strogatz", "params": {"seed": 1}}] * 2
     assert rows[1]["summary.topology.pinned"] == [1, 3]  # round(sqrt(4)) = 2 evenly spaced
-    labels = list(sweep._groups(rows, ["topology", "topology.pinned"]))
+    labels = list(group_rows(rows, ["topology", "topology.pinned"]))
     assert labels == ["ring, pinned=[1]", "ring, pinned=evenly_spaced=sqrt",
                       "watts_strogatz seed=1, pinned=[1]", "watts_strogatz seed=1, pinned=evenly_spaced=sqrt"]
 

@@ -81,7 +81,7 @@ def _cmd_run(args) -> int:
     from .config import load_config
     from .simulation import simulate
 
-    from .style import figure_options
+    from .plots.style import figure_options
 
     fig_opts = figure_options(args)  # checked before the run
     overrides = list(args.set or [])
@@ -202,7 +202,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--backend", choices=["taichi", "numpy"], help="override integration.backend")
     r.add_argument("--no-figures", action="store_true", help="skip the figures")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
-    from .style import add_figure_arguments
+    from .plots.style import add_figure_arguments
 
     add_figure_arguments(r)
     from .executors import add_executor_arguments

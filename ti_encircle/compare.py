@@ -664,7 +664,7 @@ def plot_observer_errors(result: CompareResult):
 
     With several seeds the line is the median over seeds and the band their min-max.
     """
-    from .style import context
+    from .plots.style import context
 
     with context():
         return _plot_observer_errors(result)
@@ -673,17 +673,17 @@ def plot_observer_errors(result: CompareResult):
 def _plot_observer_errors(result: CompareResult):
     from matplotlib.figure import Figure
 
-    from .plotting import LOG_FLOOR
+    from .plots.run import LOG_FLOOR
 
     labels = result.order
-    from .style import line_colours
+    from .plots.style import line_colours
 
     colours = line_colours(len(labels))
     fig = Figure(figsize=(9.0, 7.5))
     axes = fig.subplots(2, 1, sharex=True)
     tol = result.setup["settle_tol"]
     k = result.setup["n_seeds"]
-    from .style import log_limits
+    from .plots.style import log_limits
 
     for ax, which, title in (
             (axes[0], "target_error_max", "Target observer (9)"),
@@ -718,7 +718,7 @@ def plot_settling(result: CompareResult):
     A settling time of "never" is drawn hatched up to t_final; 0 (never above the tolerance) at
     dt. With several seeds the bar is the median and the whisker the min-max.
     """
-    from .style import context, plain_ticks
+    from .plots.style import context, plain_ticks
 
     with context():
         fig = _plot_settling(result)
@@ -801,7 +801,7 @@ def write_outputs(result: CompareResult, out_dir: str | Path, figures: bool = Tr
 
     Every file goes to a temporary name in ``out_dir`` first and is renamed (``os.replace``).
     """
-    from .plotting import save_figures
+    from .plots.run import save_figures
     from .results import _atomic_write_bytes, write_json
 
     from .outpaths import check_output_dir
@@ -880,7 +880,7 @@ def add_compare_arguments(p) -> None:
                    help="where compare.csv, compare.json and the figures go (default: %(default)s)")
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
-    from .style import add_figure_arguments
+    from .plots.style import add_figure_arguments
 
     add_figure_arguments(p)
     from .executors import add_executor_arguments
@@ -890,7 +890,7 @@ def add_compare_arguments(p) -> None:
 
 def run_compare_cli(args) -> int:
     """``ti-encircle compare``: validate every run, run them, print the table, write the files."""
-    from .style import figure_options
+    from .plots.style import figure_options
 
     fig_opts = figure_options(args)
     specs = parse_topologies(args.topologies or [",".join(DEFAULT_TOPOLOGIES)])

@@ -197,7 +197,7 @@ class EnsembleResult:
     def plot(self) -> dict:
         """Figures of the spread over members: observer errors (median and min-max band of each
         member's worst follower) and histograms of the settling times beside the bounds."""
-        from .style import context
+        from .plots.style import context
 
         with context():
             return self._plot()
@@ -205,7 +205,7 @@ class EnsembleResult:
     def _plot(self) -> dict:
         from matplotlib.figure import Figure
 
-        from .style import TOL_COLOUR, log_limits
+        from .plots.style import TOL_COLOUR, log_limits
 
         figs = {}
         fig = Figure(figsize=(8, 6), layout="constrained")
@@ -262,7 +262,7 @@ class EnsembleResult:
         """Write ``timeseries.npz`` (batch-first arrays), ``summary.json`` and the figures."""
         import io
 
-        from . import plotting
+        from .plots import run as plotting
         from .results_io import stats_arrays
         from .outpaths import check_output_dir
         from .results import OUTPUT_FILES

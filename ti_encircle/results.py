@@ -285,10 +285,10 @@ class SimulationResult:
         leader_observer_errors (Fig. 4) and formation_errors (distance and slot-angle errors).
         ``snapshots`` (times in s) adds ``snapshots``, every agent at those times, and
         ``density=True`` adds ``density``, where the followers went
-        (:mod:`ti_encircle.plotting_scale`). ``columns=1`` sizes every figure for one column
+        (:mod:`ti_encircle.plots.scale`). ``columns=1`` sizes every figure for one column
         of a two-column paper (3.5 in wide; default 2, the full 7.16 in width).
         """
-        from . import plotting
+        from .plots import run as plotting
 
         c = self.config.controller
         tol = self.config.metrics.settle_tol
@@ -308,7 +308,7 @@ class SimulationResult:
         }
 
     def _scale_figures(self, snapshots, density: bool, columns: int) -> dict:
-        from . import plotting_scale
+        from .plots import scale as plotting_scale
 
         c = self.config.controller
         out = {}
@@ -328,10 +328,10 @@ class SimulationResult:
 
         Every file is written to a temporary name and renamed, so an interrupted save leaves the
         previous files whole. ``formats`` and ``dpi``: of the figures
-        (:func:`ti_encircle.plotting.save_figures`). Returns the written paths by name (a figure
+        (:func:`ti_encircle.plots.run.save_figures`). Returns the written paths by name (a figure
         by its stem for PNG, by its file name for the other formats).
         """
-        from . import plotting
+        from .plots import run as plotting
         from .outpaths import check_output_dir
 
         out = check_output_dir(out_dir, "save(out_dir)", OUTPUT_FILES)

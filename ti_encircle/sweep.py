@@ -49,11 +49,7 @@ T2max (17), log axes), ``sweep_lambda_min.png``, ``sweep_distance_error.png`` an
 
 from __future__ import annotations
 
-import csv
-import hashlib
-import io
 import itertools
-import json
 import math
 import os
 import signal
@@ -65,9 +61,14 @@ from typing import Any, Literal, Optional
 
 from pydantic import Field, ValidationError
 
-from .config import NonNegInt, ScenarioConfig, _Model, _translate
-from .errors import ConfigError, SimulationError
+from .config import NonNegInt, ScenarioConfig
+from .errors import ConfigError
 from .messages import number
+from .studies.bridge import StrictModel, atomic_write_bytes, read_yaml, translate_errors, write_json
+from .studies.cases import case_key, duplicate_lines, experiment_key as _keys_hash, problem_lines, validate_cases
+from .studies.resume import persist_rows, prepare_folder, read_json
+from .studies.rows import flatten_summary
+from .studies.tabulate import compact, csv_text, fmt_time, show
 
 __all__ = [
     "Experiment",
@@ -92,33 +93,30 @@ RESULTS_MD = "results.md"
 TIMESERIES_DIR = "timeseries"
 MANIFEST = "sweep.json"
 FIGURE_STEMS = ("sweep_settling", "sweep_lambda_min", "sweep_distance_error", "sweep_wall_time")
-#: summary.json entries that are not metrics (kept out of the rows).
-_NOT_METRICS = ("config", "versions", "bounds_note")
-_COUNT_KEY = "followers.count"
 
 
 # ----------------------------------------------------------------------------- the schema
-class BaseSpec(_Model):
+class BaseSpec(StrictModel):
     """``base``: the scenario every case starts from."""
 
     config: str
     overrides: dict[str, Any] = {}
 
 
-class RepeatSpec(_Model):
+class RepeatSpec(StrictModel):
     """``repeat``: run every case once per seed, the seed written to each of ``keys``."""
 
     seeds: list[NonNegInt] = Field(min_length=1)
     keys: list[str] = Field(min_length=1)
 
 
-class OutputSpec(_Model):
+class OutputSpec(StrictModel):
     """``output``: where the results go without ``--out``."""
 
     dir: Optional[str] = None
 
 
-class Experiment(_Model):
+class Experiment(StrictModel):
     """An experiment file: a base scenario and either ``axes`` or ``cases``."""
 
     description: Optional[str] = None
@@ -148,13 +146,8 @@ class SweepCase:
     label: str = field(default="")
 
 
-def _show(v) -> str:
-    s = json.dumps(v, separators=(",", ":")) if not isinstance(v, str) else v
-    return s if len(s) <= 40 else s[:37] + "..."
-
-
 def _label(n: int, values: Mapping[str, Any], seed) -> str:
-    parts = [f"{k}={_show(v)}" for k, v in values.items()]
+    parts = [f"{k}={show(v)}" for k, v in values.items()]
     if seed is not None:
         parts.append(f"seed={seed}")
     return f"case {n}" + (f" ({', '.join(parts)})" if parts else "")
@@ -167,17 +160,15 @@ def load_experiment(path: str | os.PathLike) -> Experiment:
     ------
     ConfigError
     """
-    from .config import _read_yaml
-
     src = os.fspath(path)
-    raw = _read_yaml(src)
+    raw = read_yaml(src)
     if not isinstance(raw, dict):
         raise ConfigError([f"<root>: expected a mapping with base and axes or cases, got "
                            f"{type(raw).__name__ if raw is not None else 'an empty file'}"], source=src)
     try:
         exp = Experiment.model_validate(raw)
     except ValidationError as exc:
-        raise ConfigError(_translate(exc, Experiment), source=src) from None
+        raise ConfigError(translate_errors(exc, Experiment), source=src) from None
     errs = []
     if (exp.axes is None) == (exp.cases is None):
         errs.append("<root>: give exactly one of axes (a cartesian product) or cases (an explicit "
@@ -205,25 +196,9 @@ def load_experiment(path: str | os.PathLike) -> Experiment:
     return exp
 
 
-def _canonical(obj) -> bytes:
-    return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False).encode()
-
-
-def case_key(cfg: ScenarioConfig) -> str:
-    """Hash of a resolved configuration: SHA-256 of ``to_dict()`` as canonical JSON (16 hex).
-
-    The ``output`` and ``limits`` sections are left out: they say where ``ti-encircle run`` writes
-    and how much memory it may plan, not what runs.
-    """
-    d = cfg.to_dict()
-    d.pop("output", None)
-    d.pop("limits", None)
-    return hashlib.sha256(_canonical(d)).hexdigest()[:16]
-
-
 def experiment_key(cases: Sequence[SweepCase]) -> str:
     """Hash of an experiment: SHA-256 of its cases' keys in order (16 hex)."""
-    return hashlib.sha256(_canonical([c.key for c in cases])).hexdigest()[:16]
+    return _keys_hash([c.key for c in cases])
 
 
 def build_cases(exp: Experiment, exp_path: str | os.PathLike) -> list[SweepCase]:
@@ -250,60 +225,32 @@ def build_cases(exp: Experiment, exp_path: str | os.PathLike) -> list[SweepCase]
     else:
         combos = [dict(c) for c in exp.cases]
     seeds = list(exp.repeat.seeds) if exp.repeat is not None else [None]
-    cases: list[SweepCase] = []
-    problems: dict[str, list[str]] = {}
-    n = 0
-    for values in combos:
-        for seed in seeds:
-            over = {**exp.base.overrides, **values}
-            if seed is not None:
-                over.update({k: seed for k in exp.repeat.keys})
-            label = _label(n, values, seed)
-            try:
-                cfg = load_config(base, over)
-            except ConfigError as exc:
-                for e in exc.errors:
-                    problems.setdefault(e, []).append(label)
-            else:
-                cases.append(SweepCase(n, values, seed, cfg, case_key(cfg), label))
-            n += 1
-    lines = []
-    for e, where in problems.items():
-        if len(where) == n and n > 1:
-            lines.append(f"every case: {e}")
-        else:
-            shown = "; ".join(where[:4]) + (f"; ... ({len(where) - 4} more)" if len(where) > 4 else "")
-            lines.append(f"{shown}: {e}")
-    first: dict[str, str] = {}
-    for c in cases:
-        if c.key in first:
-            lines.append(f"{c.label}: the same resolved configuration as {first[c.key]}")
-        first.setdefault(c.key, c.label)
+
+    def builders():
+        n = 0
+        for values in combos:
+            for seed in seeds:
+                over = {**exp.base.overrides, **values}
+                if seed is not None:
+                    over.update({k: seed for k in exp.repeat.keys})
+                label = _label(n, values, seed)
+                yield label, (lambda n=n, values=values, seed=seed, over=over, label=label:
+                              _case(n, values, seed, load_config(base, over), label))
+                n += 1
+
+    built, problems, n = validate_cases(builders())
+    cases = [c for _, c in built]
+    lines = problem_lines(problems, n) + duplicate_lines((c.label, c.key) for c in cases)
     if lines:
         raise ConfigError(lines, source=str(exp_path))
     return cases
 
 
+def _case(n, values, seed, cfg, label) -> SweepCase:
+    return SweepCase(n, values, seed, cfg, case_key(cfg), label)
+
+
 # ----------------------------------------------------------------------------- rows
-def _flatten(d: Mapping, prefix: str = "") -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for k, v in d.items():
-        name = f"{prefix}{k}"
-        if isinstance(v, Mapping):
-            out.update(_flatten(v, name + "."))
-        else:
-            out[name] = v
-    return out
-
-
-def flatten_summary(summary: Mapping) -> dict[str, Any]:
-    """The metrics of ``summary.json`` as dotted names (without the config and versions)."""
-    flat = _flatten({k: v for k, v in summary.items() if k not in _NOT_METRICS})
-    if "topology.pinned" in flat:
-        flat["topology.n_pinned"] = len(flat["topology.pinned"])
-    return flat
-
-
 def _row(case: SweepCase, swept: Sequence[str], summary: Mapping | None, total_s: float,
          error: str | None = None) -> dict:
     row: dict[str, Any] = {"case_index": case.index, "case_key": case.key,
@@ -318,94 +265,14 @@ def _row(case: SweepCase, swept: Sequence[str], summary: Mapping | None, total_s
     return row
 
 
-def _columns(rows: Sequence[Mapping]) -> list[str]:
-    cols: dict[str, None] = {}
-    for r in rows:
-        cols.update(dict.fromkeys(r))
-    return list(cols)
-
-
-def _cell(v) -> str:
-    if v is None:
-        return ""
-    if isinstance(v, float):
-        return repr(v)
-    if isinstance(v, (list, dict)):
-        return json.dumps(v, separators=(",", ":"))
-    return str(v)
-
-
-def csv_text(rows: Sequence[Mapping]) -> str:
-    """``results.csv``: one row per finished run; None (e.g. never settled) is an empty cell."""
-    cols = _columns(rows)
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(cols)
-    for r in rows:
-        w.writerow([_cell(r.get(c)) for c in cols])
-    return buf.getvalue()
-
-
 # ----------------------------------------------------------------------------- the directory
-def _read_json(path: Path):
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return None
-
-
-def _prepare_dir(out: Path, key: str, force: bool) -> tuple[list, dict | None, list[str]]:
-    """Check ``out`` for the experiment ``key``; return the rows found, their digests and warnings
-    (see :mod:`ti_encircle.sweep_trust`; the rows are checked by the caller).
-
-    Raises ConfigError where ``out`` holds another experiment or other files and not ``force``.
-    """
-    if not out.exists():
-        return [], None, []
-    if not out.is_dir():
-        raise ConfigError([f"--out: {out} exists and is not a directory"])
-    entries = [p for p in out.iterdir() if not p.name.startswith(".")]
-    manifest = _read_json(out / MANIFEST) if (out / MANIFEST).exists() else None
-    ours = {MANIFEST, RESULTS_JSON, RESULTS_CSV, RESULTS_MD,
-            *(f"{s}.{ext}" for s in FIGURE_STEMS for ext in ("png", "pdf", "svg"))}
-    if force:
-        for p in entries:
-            if p.name in ours and p.is_file():
-                p.unlink()
-        if (out / TIMESERIES_DIR).is_dir():  # the kept time series (keep: timeseries), ours alone
-            for p in (out / TIMESERIES_DIR).iterdir():
-                if p.is_file() and p.suffix in (".npz", ".tmp"):
-                    p.unlink()
-        for p in out.iterdir():  # temporary files an interrupted write left behind
-            if p.name.startswith(".") and p.name.endswith(".tmp") and p.is_file():
-                p.unlink()
-        return [], None, []
-    if not entries:
-        return [], None, []
-    if not isinstance(manifest, dict) or "experiment_key" not in manifest:
-        raise ConfigError([f"--out: {out} is not empty and holds no sweep manifest ({MANIFEST}); "
-                           "choose another directory, or add --force to write there (only the "
-                           "sweep's own files are replaced)"])
-    if manifest["experiment_key"] != key:
-        raise ConfigError([f"--out: {out} holds the results of a different experiment "
-                           f"({manifest.get('experiment_file', '?')}, key "
-                           f"{manifest['experiment_key']}; this one is {key}); choose another "
-                           "directory, or add --force to discard those results and start over"])
-    from .sweep_trust import read_results
-
-    return read_results(out / RESULTS_JSON, manifest_found=True)
+#: The files a sweep writes in its folder (``--force`` removes these, and only these).
+OWN_FILES = (MANIFEST, RESULTS_JSON, RESULTS_CSV, RESULTS_MD,
+             *(f"{s}.{ext}" for s in FIGURE_STEMS for ext in ("png", "pdf", "svg")))
 
 
 def _persist(out: Path, key: str, rows: list[dict]) -> None:
-    from .results import _atomic_write_bytes, write_json
-
-    rows = sorted(rows, key=lambda r: r["case_index"])
-    from .sweep_trust import row_digests
-
-    write_json(out / RESULTS_JSON, {"experiment_key": key, "n_rows": len(rows),
-                                    "columns": _columns(rows), "rows": rows,
-                                    "row_digests": row_digests(rows)})
-    _atomic_write_bytes(out / RESULTS_CSV, csv_text(rows).encode())
+    persist_rows(out, key, rows, RESULTS_JSON, RESULTS_CSV)
 
 
 def _manifest(exp: Experiment, exp_path, cases: Sequence[SweepCase], key: str) -> dict:
@@ -423,16 +290,12 @@ def _manifest(exp: Experiment, exp_path, cases: Sequence[SweepCase], key: str) -
 
 
 # ----------------------------------------------------------------------------- running
-def _fmt(v, unit=" s") -> str:
-    return "never" if v is None else f"{v:.4g}{unit}"
-
-
 def run_sweep(exp: Experiment, exp_path, cases: Sequence[SweepCase], out_dir: str | os.PathLike,
               force: bool = False, quiet: bool = False, figures: bool = True,
               formats=("png",), dpi: float | None = None, executor=None) -> dict:
     """Run the cases not finished yet in ``out_dir``, persisting after each one.
 
-    ``formats`` and ``dpi``: of the figures (:func:`ti_encircle.plotting.save_figures`).
+    ``formats`` and ``dpi``: of the figures (:func:`ti_encircle.plots.run.save_figures`).
     ``executor`` (:mod:`ti_encircle.executors`; default in this process) runs the cases; the rows
     are written here, one per case as each finishes, whatever runs them.
 
@@ -451,13 +314,13 @@ def run_sweep(exp: Experiment, exp_path, cases: Sequence[SweepCase], out_dir: st
     """
     from tqdm import tqdm
 
-    from .executors import CaseSpec, InProcessExecutor, estimate_cost
-    from .results import write_json
+    from .studies.runner import case_specs, run_cases
 
     out = Path(out_dir)
     swept = _swept_keys(exp)
     key = experiment_key(cases)
-    found, digests, warns = _prepare_dir(out, key, force)
+    found, digests, warns = prepare_folder(out, key, force, MANIFEST, OWN_FILES, RESULTS_JSON,
+                                           own_dir=TIMESERIES_DIR)
     from .outpaths import check_output_dir
 
     check_output_dir(out, "--out")  # a path below a file, no permission: before any run
@@ -480,56 +343,50 @@ def run_sweep(exp: Experiment, exp_path, cases: Sequence[SweepCase], out_dir: st
     _persist(out, key, list(by_key.values()))
 
     todo = [c for c in cases if c.key not in done]
-    failed: list[str] = []
     bar = tqdm(total=len(cases), initial=len(cases) - len(todo), unit="case", disable=quiet,
                file=sys.stderr, dynamic_ncols=True, desc="sweep")
-    executor = executor if executor is not None else InProcessExecutor()
-    specs = [CaseSpec(c.key, "sweep_case", c.config.to_dict(), args=(exp.keeps_timeseries,),
-                      cost=estimate_cost(c.config)) for c in todo]
-    outcomes = executor.run(specs)
+
+    def record(outcome) -> None:  # one row per case, on disk before the next case is read
+        case = known[outcome.key]
+        if outcome.ok:
+            row = _row(case, swept, outcome.value["summary"], outcome.value["total_s"])
+            if exp.keeps_timeseries:  # written (atomically) before the row that names it
+                (out / TIMESERIES_DIR).mkdir(exist_ok=True)
+                atomic_write_bytes(out / TIMESERIES_DIR / f"{case.key}.npz", outcome.value["timeseries"])
+                row["timeseries"] = f"{TIMESERIES_DIR}/{case.key}.npz"
+        else:
+            row = _row(case, swept, None, outcome.elapsed_s, error=outcome.error)
+        by_key[case.key] = row
+        _persist(out, key, list(by_key.values()))
+        bar.update(1)
+        if not quiet:
+            bar.write(f"[{case.index + 1}/{len(cases)}] {case.label}: " + _progress(row), file=sys.stderr)
+
     try:
-        for outcome in outcomes:
-            case = known[outcome.key]
-            if outcome.ok:
-                row = _row(case, swept, outcome.value["summary"], outcome.value["total_s"])
-                if exp.keeps_timeseries:  # written (atomically) before the row that names it
-                    from .results import _atomic_write_bytes
-
-                    (out / TIMESERIES_DIR).mkdir(exist_ok=True)
-                    _atomic_write_bytes(out / TIMESERIES_DIR / f"{case.key}.npz",
-                                        outcome.value["timeseries"])
-                    row["timeseries"] = f"{TIMESERIES_DIR}/{case.key}.npz"
-            else:
-                row = _row(case, swept, None, outcome.elapsed_s, error=outcome.error)
-                failed.append(case.label)
-            by_key[case.key] = row
-            _persist(out, key, list(by_key.values()))
-            bar.update(1)
-            if not quiet:
-                if row["status"] == "ok":
-                    bar.write(f"[{case.index + 1}/{len(cases)}] {case.label}: lambda_min(H) = "
-                              f"{row['lambda_min_H']:.4g}, settled (9) "
-                              f"{_fmt(row['settling_time.target_observer'])}, (16) "
-                              f"{_fmt(row['settling_time.leader_observer'])}, final distance error "
-                              f"{row['final.distance_error_max']:.3g} m, run "
-                              f"{row['wall_time.total_s']:.2f} s", file=sys.stderr)
-                else:
-                    bar.write(f"[{case.index + 1}/{len(cases)}] {case.label}: FAILED: {row['error']}",
-                              file=sys.stderr)
+        failures = run_cases(case_specs(((c.key, c.config) for c in todo), "sweep_case",
+                                        args=(exp.keeps_timeseries,)), record, executor,
+                             on_failure="continue")
     finally:
-        outcomes.close()  # cancels what is still running
         bar.close()
+    failed = [known[o.key].label for o in failures]
     rows = sorted(by_key.values(), key=lambda r: r["case_index"])
-    from .results import _atomic_write_bytes
-
-    _atomic_write_bytes(out / RESULTS_MD, markdown_table(rows, swept).encode())
+    atomic_write_bytes(out / RESULTS_MD, markdown_table(rows, swept).encode())
     written = [out / MANIFEST, out / RESULTS_JSON, out / RESULTS_CSV, out / RESULTS_MD]
     if figures and any(r["status"] == "ok" for r in rows):
-        from .plotting import save_figures
+        from .plots.run import save_figures
 
         written += save_figures(sweep_figures(rows, swept), out, formats=formats, dpi=dpi)
     return {"rows": rows, "ran": len(todo), "skipped": len(cases) - len(todo), "failed": failed,
             "written": written, "warnings": warns}
+
+
+def _progress(row: Mapping) -> str:
+    if row["status"] != "ok":
+        return f"FAILED: {row['error']}"
+    return (f"lambda_min(H) = {row['lambda_min_H']:.4g}, settled (9) "
+            f"{fmt_time(row['settling_time.target_observer'])}, (16) "
+            f"{fmt_time(row['settling_time.leader_observer'])}, final distance error "
+            f"{row['final.distance_error_max']:.3g} m, run {row['wall_time.total_s']:.2f} s")
 
 
 def markdown_table(rows: Sequence[Mapping], swept: Sequence[str]) -> str:
@@ -546,17 +403,17 @@ def markdown_table(rows: Sequence[Mapping], swept: Sequence[str]) -> str:
             "unconverged steps", "wall s"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
-        cells = [_compact(r.get(k)) for k in swept] + ([str(r.get("seed"))] if seeded else [])
+        cells = [compact(r.get(k)) for k in swept] + ([str(r.get("seed"))] if seeded else [])
         if r.get("status") != "ok":
             cells += ["failed: " + str(r.get("error", "")).replace("|", "/").splitlines()[0]]
             cells += [""] * (len(head) - len(cells))
         else:
             unconv = r.get("implicit.unconverged_steps")
             cells += [f"{r['lambda_min_H']:.3g}", f"{r['T1_max']:.3g}",
-                      _fmt(r["settling_time.target_observer"], ""), f"{r['T2_max']:.3g}",
-                      _fmt(r["settling_time.leader_observer"], ""),
+                      fmt_time(r["settling_time.target_observer"], unit=""), f"{r['T2_max']:.3g}",
+                      fmt_time(r["settling_time.leader_observer"], unit=""),
                       # rows recorded before settling_time.formation existed leave it blank
-                      _fmt(r["settling_time.formation"], "") if "settling_time.formation" in r else "",
+                      fmt_time(r["settling_time.formation"], unit="") if "settling_time.formation" in r else "",
                       f"{r['final.distance_error_max']:.3g}",
                       "" if unconv is None else str(unconv), f"{r['wall_time.total_s']:.1f}"]
         lines.append("| " + " | ".join(cells) + " |")
@@ -570,184 +427,11 @@ def _swept_keys(exp: Experiment) -> list[str]:
     return list(dict.fromkeys(k for c in exp.cases for k in c))
 
 
-def _compact(v) -> str:
-    """A swept value for a legend: mappings as their leaves (``kind`` bare), e.g.
-    ``{kind: random_geometric, params: {seed: 1}}`` -> ``random_geometric seed=1``."""
-    if isinstance(v, Mapping):
-        parts = []
-        for k, x in v.items():
-            if isinstance(x, Mapping):
-                parts.append(_compact(x))
-            else:
-                parts.append(str(x) if k == "kind" else f"{k}={_show(x)}")
-        return " ".join(p for p in parts if p)
-    return _show(v)
-
-
-def _group_label(row: Mapping, keys: Sequence[str]) -> str:
-    if not keys:
-        return str(row.get("topology.kind", row.get("summary.topology.kind", "all")))
-    parts = []
-    for k in keys:
-        v = row.get(k)
-        if isinstance(v, Mapping) and (k == "topology" or "kind" in v):
-            parts.append(_compact(v))  # a whole section: its leaves say what it is
-        else:
-            parts.append(f"{k.split('.')[-1] if k != 'topology.kind' else 'kind'}={_compact(v)}")
-    return ", ".join(parts)
-
-
-def _groups(rows, keys):
-    out: dict[str, list] = {}
-    for r in rows:
-        out.setdefault(_group_label(r, keys), []).append(r)
-    return out
-
-
-def _dt(row) -> float:
-    return row["final_time"] / max(1, row["n_steps"])
-
-
-def _settle_shown(row, name):
-    v = row[f"settling_time.{name}"]
-    return (row["final_time"], True) if v is None else (max(v, _dt(row)), False)
-
-
-def _median_line(ax, xs, ys, colour, label, marker="o", ls="-", alpha=1.0):
-    """The median over repeats at each x, and (with several seeds) every run as a faint dot."""
-    import statistics
-
-    by_x: dict = {}
-    for x, y in zip(xs, ys):
-        by_x.setdefault(x, []).append(y)
-    ux = sorted(by_x)
-    ax.plot(ux, [statistics.median(by_x[x]) for x in ux], marker=marker, color=colour, lw=1.3,
-            ms=4, label=label, ls=ls, alpha=alpha)
-    if any(len(set(v)) > 1 for v in by_x.values()):  # runs that differ: each as a faint dot
-        ax.plot(xs, ys, ls="none", marker=".", color=colour, alpha=0.35)
-
-
-def _colours(n):
-    from .style import line_colours
-
-    return line_colours(n)
-
-
-def _settling_figure(rows, x_key, groups, categorical=False):
-    from matplotlib.figure import Figure
-
-    ncol = 2 if len(groups) > 4 else max(1, len(groups))
-    legend_rows = -(-len(groups) // ncol)
-    fig = Figure(figsize=(11.0, 4.8 + 0.22 * legend_rows))
-    axes = fig.subplots(1, 2, sharey=True)
-    xs_all = sorted({_show(r.get(x_key)) for r in rows}) if categorical else None
-
-    def xv(r):
-        return xs_all.index(_show(r.get(x_key))) if categorical else r[x_key]
-
-    for ax, name, bound, title in ((axes[0], "target_observer", "T1_max", "Target observer (9)"),
-                                   (axes[1], "leader_observer", "T2_max", "Leader observer (16)")):
-        for colour, (label, grp) in zip(_colours(len(groups)), groups.items()):
-            grp = sorted(grp, key=xv)
-            shown = [_settle_shown(r, name) for r in grp]
-            _median_line(ax, [xv(r) for r in grp], [s for s, _ in shown], colour, label)
-            never = [(xv(r), s) for r, (s, nv) in zip(grp, shown) if nv]
-            if never:
-                ax.plot(*zip(*never), ls="none", marker="x", ms=8, color=colour)
-            _median_line(ax, [xv(r) for r in grp], [r[bound] for r in grp], colour, "_nolegend_",
-                         marker="s", ls="--", alpha=0.6)
-        ax.set_yscale("log")
-        if categorical:
-            ax.set_xticks(range(len(xs_all)), xs_all, rotation=30, fontsize="small")
-        else:
-            ax.set_xscale("log" if all(r[x_key] > 0 for r in rows) else "linear")
-        ax.set_xlabel("followers M" if x_key == _COUNT_KEY else x_key)
-        ax.set_title(f"{title}: settling time (solid), {bound.replace('_', '')} "
-                     f"({'11' if bound == 'T1_max' else '17'}) (dashed)", fontsize="medium")
-        ax.grid(True, which="both", alpha=0.25)
-    axes[0].set_ylabel("time (s); x: not settled by t_final (drawn there)")
-    handles, labels = axes[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncol=ncol, fontsize="small", frameon=False)
-    fig.suptitle(f"Settling time (< {rows[0]['settle_tol']:g}) against "
-                 f"{'M' if x_key == _COUNT_KEY else x_key}", fontsize="medium")
-    fig.tight_layout(rect=(0, 0.06 * legend_rows / (1 + 0.05 * legend_rows), 1, 1))
-    return fig
-
-
-def _metric_figure(rows, groups, key, ylabel, title, logy=True):
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(7.0, 4.8))
-    ax = fig.add_subplot()
-    floor = 1e-16
-    for colour, (label, grp) in zip(_colours(len(groups)), groups.items()):
-        grp = sorted(grp, key=lambda r: r[_COUNT_KEY])
-        _median_line(ax, [r[_COUNT_KEY] for r in grp],
-                     [max(r[key], floor) if logy else r[key] for r in grp], colour, label)
-    ax.set_xscale("log")
-    if logy:
-        ax.set_yscale("log")
-    ax.set_xlabel("followers M")
-    ax.set_ylabel(ylabel)
-    ax.set_title(title, fontsize="medium")
-    ax.grid(True, which="both", alpha=0.25)
-    ax.legend(loc="best", fontsize="small")
-    fig.tight_layout()
-    return fig
-
-
 def sweep_figures(rows: Sequence[Mapping], swept: Sequence[str]) -> dict:
-    """See :func:`_sweep_figures`; built in the house style (:mod:`ti_encircle.style`)."""
-    import numpy as np
-    from matplotlib.ticker import FixedFormatter
+    """The sweep's figures from its finished rows (:func:`ti_encircle.plots.sweep.sweep_figures`)."""
+    from .plots.sweep import sweep_figures as figures
 
-    from .style import context, plain_ticks
-
-    with context():
-        figs = _sweep_figures(rows, swept)
-    for fig in figs.values():  # tick labels as plain numbers (2, 50, 0.1), not 2x10^0
-        for ax in fig.axes:
-            plain_ticks(ax.yaxis)
-            if not isinstance(ax.xaxis.get_major_formatter(), FixedFormatter):  # not categories
-                xs = set()
-                for ln in ax.lines:
-                    try:
-                        xs |= {float(x) for x in np.asarray(ln.get_xdata(), dtype=float) if np.isfinite(x)}
-                    except (TypeError, ValueError):  # non-numeric x: leave the axis be
-                        xs = set(range(99))
-                plain_ticks(ax.xaxis, sorted(xs) if 0 < len(xs) <= 12 else None)
-    return figs
-
-
-def _sweep_figures(rows: Sequence[Mapping], swept: Sequence[str]) -> dict:
-    """The sweep's figures (matplotlib ``Figure`` objects) from its finished rows.
-
-    With ``followers.count`` swept: settling times against M with the bounds, λmin(H), the final
-    distance error and the wall time against M, one line per combination of the other swept keys
-    (the median over seeds; every run a dot). Otherwise the settling times against the first swept
-    key.
-    """
-    rows = [r for r in rows if r.get("status") == "ok"]
-    if not rows or not swept:
-        return {}
-    if _COUNT_KEY in swept:
-        others = [k for k in swept if k != _COUNT_KEY]
-        groups = _groups(rows, others)
-        return {
-            "sweep_settling": _settling_figure(rows, _COUNT_KEY, groups),
-            "sweep_lambda_min": _metric_figure(rows, groups, "lambda_min_H", "lambda_min(H)",
-                                               "Smallest eigenvalue of H against M"),
-            "sweep_distance_error": _metric_figure(
-                rows, groups, "final.distance_error_max", "max_i | |p_i - p_T| - l | (m)",
-                "Final distance error against M"),
-            "sweep_wall_time": _metric_figure(rows, groups, "wall_time.total_s", "wall time (s)",
-                                              "Wall time of a run (simulate, compile included) against M"),
-        }
-    x_key = swept[0]
-    numeric = all(isinstance(r.get(x_key), (int, float)) and not isinstance(r.get(x_key), bool)
-                  for r in rows)
-    groups = _groups(rows, swept[1:])
-    return {"sweep_settling": _settling_figure(rows, x_key, groups, categorical=not numeric)}
+    return figures(rows, swept)
 
 
 # ----------------------------------------------------------------------------- command line
@@ -765,7 +449,7 @@ def add_sweep_arguments(p) -> None:
                         "other files), discarding the previous sweep files and starting over")
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
     p.add_argument("--quiet", action="store_true", help="no progress bar and no per-case lines")
-    from .style import add_figure_arguments
+    from .plots.style import add_figure_arguments
 
     add_figure_arguments(p)
     from .executors import add_executor_arguments
@@ -779,7 +463,7 @@ def _sigterm_as_interrupt(signum, frame):  # pragma: no cover - exercised by a r
 
 def run_sweep_cli(args) -> int:
     """``ti-encircle sweep``: validate every case, run the unfinished ones, write the files."""
-    from .style import figure_options
+    from .plots.style import figure_options
 
     fig_opts = figure_options(args)
     exp = load_experiment(args.experiment)
@@ -802,7 +486,7 @@ def run_sweep_cli(args) -> int:
                                quiet=args.quiet, figures=not args.no_figures, **fig_opts,
                                executor=executor)
     except KeyboardInterrupt:
-        done = _read_json(out / RESULTS_JSON)
+        done = read_json(out / RESULTS_JSON)
         done = done if isinstance(done, dict) else {}
         print(f"ti-encircle sweep: interrupted; {done.get('n_rows', 0)} of {len(cases)} cases are "
               f"saved in {out}/; run the same command again to resume", file=sys.stderr)

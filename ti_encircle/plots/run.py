@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from .metrics import slot_angles
+from ..metrics import slot_angles
 from .style import (BOUND_COLOUR, LEADER_COLOUR, TARGET_COLOUR, TOL_COLOUR, figsize, follower_colour, label,
                     log_limits, styled)
 
@@ -112,9 +112,9 @@ def plot_trajectories(target, agents, l: float, theta0: float, max_followers: in
     max_followers : int, default 50
         At most this many followers are drawn, chosen evenly over 1..M (first and last kept);
         the title and colour bar say so when fewer than M are drawn (see
-        :func:`ti_encircle.plotting_scale.plot_snapshots` for every agent at chosen times).
+        :func:`ti_encircle.plots.scale.plot_snapshots` for every agent at chosen times).
     columns : {1, 2}
-        Width of a one- or two-column paper figure (:func:`ti_encircle.style.figsize`).
+        Width of a one- or two-column paper figure (:func:`ti_encircle.plots.style.figsize`).
 
     Returns
     -------
@@ -214,7 +214,7 @@ def plot_observer_errors(t, error, title: str, tol: float | None = None,
         Observer error of each follower, e.g. ``target_obs_error`` (Fig. 3) or
         ``leader_obs_error`` (Fig. 4) of a raw run (m; max over the levels p, v, a of the
         2-norm). The log axis spans the data's meaningful range
-        (:func:`ti_encircle.style.log_limits`); values below its floor (zeros included) are drawn
+        (:func:`ti_encircle.plots.style.log_limits`); values below its floor (zeros included) are drawn
         on the floor, and the axes say so.
     title : str
         Axes title.
@@ -392,7 +392,7 @@ def save_figures(figs: Mapping[str, Figure], out_dir: str | os.PathLike,
     out_dir : str or os.PathLike
         Directory, created if missing.
     formats : sequence of str, default ("png",)
-        Any of ``png``, ``pdf``, ``svg`` (:data:`ti_encircle.style.FORMATS`).
+        Any of ``png``, ``pdf``, ``svg`` (:data:`ti_encircle.plots.style.FORMATS`).
     dpi : float, optional
         Resolution (dots per inch) of PNGs; default ``DPI``.
 

@@ -1,6 +1,6 @@
 """Figures of large swarms: every agent at chosen times (snapshots) and where the swarm went (density).
 
-:func:`ti_encircle.plotting.plot_trajectories` draws at most ``max_followers`` paths; these two
+:func:`ti_encircle.plots.run.plot_trajectories` draws at most ``max_followers`` paths; these two
 show all agents without a line per agent (one scatter per panel, one 2-D histogram), so they stay
 cheap at 10^4-10^5 agents. Inputs are in the layout of a run: ``t`` (T,) s, ``target`` (T, 6),
 ``agents`` (T, N, 6), agent 0 the leader.
@@ -14,7 +14,7 @@ from collections.abc import Sequence
 import numpy as np
 from matplotlib.figure import Figure
 
-from .metrics import slot_angles
+from ..metrics import slot_angles
 from .style import LEADER_COLOUR, TARGET_COLOUR, figsize, label, styled
 
 __all__ = ["snapshot_indices", "plot_snapshots", "plot_density"]

@@ -15,7 +15,7 @@ from __future__ import annotations
 import contextlib
 from collections.abc import Sequence
 
-from .errors import TiEncircleError
+from ..errors import TiEncircleError
 
 __all__ = ["ONE_COLUMN_IN", "TWO_COLUMN_IN", "PALETTE", "LEADER_COLOUR", "LEADER_RGBA", "TARGET_COLOUR",
            "FORMATS", "DEFAULT_DPI", "figsize", "follower_colour", "label", "rc", "context",
