@@ -9,7 +9,7 @@ import math
 import pytest
 import yaml
 
-from ti_encircle import compare
+from ti_encircle import compare, compare_args
 from ti_encircle.cli import main
 from ti_encircle.errors import ConfigError, SimulationError
 
@@ -81,7 +81,7 @@ def test_default_base_is_the_paper_scenario_with_the_documented_changes(configs_
         == {k: v for k, v in paper["integration"].items() if k not in ("dt", "t_final", "record_interval")}
     assert base["observers"]["init"]["error"] > 0  # off the truth: the graph has work to do
     assert base["observers"]["leader"]["kappa"] > 12.3  # above the leader's largest r|u_0|
-    text = compare._defaults_text()
+    text = compare_args.defaults_text()
     assert "default scenario" in text and "error: 5, seed: 0" in text and "kappa = 20" in text
 
 
@@ -199,11 +199,12 @@ def test_complete_ranks_above_path(six_followers):
     assert c["lambda_min_H"]["median"] > p["lambda_min_H"]["median"]
     assert c["T2_max"]["median"] < p["T2_max"]["median"]
     # ... and the measured leader observer (the table's key) settles sooner
-    tc, tp = c["settling_leader_observer"]["median"], p["settling_leader_observer"]["median"]
+    tc, tp = c["settling_time.leader_observer"]["median"], p["settling_time.leader_observer"]["median"]
     assert tc is not None and tp is not None and tc < tp
     assert (c["rank"], p["rank"]) == (1, 2)
-    assert c["n_edges"]["median"] == 15 and c["max_degree"]["median"] == 5 and c["diameter"]["median"] == 1
-    assert p["n_edges"]["median"] == 5 and p["diameter"]["median"] == 5
+    assert c["topology.n_edges"]["median"] == 15 and c["topology.max_degree"]["median"] == 5 \
+        and c["topology.diameter"]["median"] == 1
+    assert p["topology.n_edges"]["median"] == 5 and p["topology.diameter"]["median"] == 5
     table_lines = [ln for ln in printed.splitlines() if ln.split()[:1] in (["1"], ["2"])]
     assert [ln.split()[1] for ln in table_lines] == ["complete", "path"]
     assert "settle(16)" in printed and "lmin(H)" in printed
@@ -236,8 +237,8 @@ def test_seeds_give_median_and_spread(tmp_path, capsys):
     assert "2 seeds: median [min-max]" in printed
     report = json.loads((out / "compare.json").read_text())
     rg = next(r for r in report["table"] if r["kind"] == "random_geometric")
-    assert rg["n_seeds"] == 2 and set(rg["n_edges"]) == {"median", "min", "max"}
-    assert rg["n_edges"]["min"] <= rg["n_edges"]["median"] <= rg["n_edges"]["max"]
+    assert rg["n_seeds"] == 2 and set(rg["topology.n_edges"]) == {"median", "min", "max"}
+    assert rg["topology.n_edges"]["min"] <= rg["topology.n_edges"]["median"] <= rg["topology.n_edges"]["max"]
     with open(out / "compare.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
     assert len(rows) == 4

@@ -100,7 +100,7 @@ def test_compare_and_a_split_ensemble_equal_the_in_process_run(cluster):
     table_here = json.loads(json.dumps(here.table))
     rows_here = [dict(r.row) for r in here.runs]
     there = run_compare(build_runs(None, specs, 6, None, 2, sets), executor=cluster)
-    drop = ("run_s", "compile_s")
+    drop = ("wall_time.run_s", "wall_time.compile_s")
     assert [{k: v for k, v in r.row.items() if k not in drop} for r in there.runs] == \
         [{k: v for k, v in r.items() if k not in drop} for r in rows_here]
     assert [t["topology"] for t in there.table] == [t["topology"] for t in table_here]

@@ -88,19 +88,19 @@ def test_experiment_examples_end_encircled(path):
 
 def test_compare_help_example_settles_every_graph_and_ranks_complete_above_ring():
     """The example of ``ti-encircle compare --help`` (one seed instead of three)."""
-    from ti_encircle import compare
+    from ti_encircle import compare, compare_args
 
-    assert "--followers 32 --topologies ring,complete,watts_strogatz" in compare._defaults_text()
+    assert "--followers 32 --topologies ring,complete,watts_strogatz" in compare_args.defaults_text()
     specs = compare.parse_topologies("ring,complete,watts_strogatz")
     result = compare.run_compare(compare.build_runs(None, specs, 32, None, 1, []))
     rows = {r["topology"]: r for r in result.table}
     for label, row in rows.items():
-        for key in ("settling_target_observer", "settling_leader_observer", "settling_formation"):
+        for key in ("settling_time.target_observer", "settling_time.leader_observer", "settling_time.formation"):
             assert row[key]["median"] is not None, (label, key)
     ring, complete = rows["ring"], rows["complete"]
     assert complete["rank"] < ring["rank"]
     # a clear margin in the target observer's settling time
-    assert complete["settling_target_observer"]["median"] * 2 < ring["settling_target_observer"]["median"]
+    assert complete["settling_time.target_observer"]["median"] * 2 < ring["settling_time.target_observer"]["median"]
     assert result.setup["scheme"] == "implicit"
 
 
