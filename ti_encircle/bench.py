@@ -93,37 +93,19 @@ def copy_bandwidth(n_bytes: int = 256 * 2**20, repeat: int = 5) -> float:
 
 
 def bench_config(n_followers: int, kind: str, n_steps: int) -> dict:
-    """The scenario of one bench case: the paper scenario for M = 4 on a ring, else a random swarm.
-
-    Large swarms use uniform gains of 1 (the paper's alpha_i = i rule makes them stiff; docs/model.md)
-    and observers started at 0, followers uniform in a box that grows with sqrt(M).
+    """The scenario of one bench case: the paper scenario (:func:`ti_encircle.scenarios.paper`)
+    for M = 4 on a ring, else a random swarm (:func:`ti_encircle.scenarios.random_swarm`: uniform
+    gains of 1, observers started at 0, followers uniform in a box that grows with sqrt(M)), run
+    with explicit Euler at dt = 1e-4 s for ``n_steps`` steps.
     """
+    from .scenarios import paper, random_swarm
+
     dt = 1e-4
-    base = {
-        "target": {"p0": [0.0, 0.0], "v0": [0.5, 0.2]},
-        "leader": {"p0": [-3.0, 2.0]},
-        # the benchmark times explicit Euler (integration.scheme: auto would pick implicit here)
-        "integration": {"scheme": "explicit", "dt": dt, "t_final": n_steps * dt,
-                        "record_interval": max(1, n_steps)},
-        "output": {"dir": "bench"},
-    }
-    if n_followers == 4 and kind == "ring":
-        base["followers"] = {"count": 4, "p0": [[4, 1], [-2, -4], [1, 4.5], [-4.5, -1.5]]}
-        base["topology"] = {"kind": "ring", "pinned": [1]}
-        return base
-    half = 2.0 * math.sqrt(n_followers)
-    base["followers"] = {"count": n_followers,
-                         "init": {"distribution": "uniform_box", "box": [[-half, half], [-half, half]], "seed": 0}}
-    params = {}
-    if kind == "random_geometric":
-        # about 3 ln M expected neighbours: connected with high probability; small swarms get a
-        # radius above the unit square's diagonal (a complete graph), which is always connected
-        radius = math.sqrt(3.0 * math.log(max(n_followers, 2)) / (math.pi * n_followers))
-        params = {"radius": 1.5 if n_followers < 16 else min(1.0, radius), "seed": 0}
-    base["topology"] = {"kind": kind, "params": params,
-                        "pinned": {"evenly_spaced": max(1, int(math.sqrt(n_followers)))}}
-    base["observers"] = {"target": {"alpha": 1.0, "beta": 1.0}, "leader": {"gamma": 1.0, "kappa": 1.0}}
-    base["controller"] = {"l": max(2.0, n_followers / 10.0)}
+    base = paper() if (n_followers == 4 and kind == "ring") else random_swarm(n_followers, kind)
+    # the benchmark times explicit Euler (integration.scheme: auto would pick implicit here)
+    base["integration"] = {"scheme": "explicit", "dt": dt, "t_final": n_steps * dt,
+                           "record_interval": max(1, n_steps)}
+    base["output"] = {"dir": "bench"}
     return base
 
 
@@ -160,7 +142,7 @@ def bench_case(n_followers: int, kind: str, repeat: int, agent_steps: float, num
     setup_s = time.perf_counter() - t0
 
     engine = Engine()
-    engine.run(_short(problem, 2))  # compiles the kernels this size uses
+    engine.run(short_problem(problem, 2))  # compiles the kernels this size uses
     compile_s = engine.compile_s
     times, peak = _time_runs(lambda: engine.run(problem), repeat)
     ti_step = statistics.median(times) / n_steps
@@ -181,10 +163,10 @@ def bench_case(n_followers: int, kind: str, repeat: int, agent_steps: float, num
 
         probe_steps = 20
         t0 = time.perf_counter()
-        run_reference(_short(problem, probe_steps))
+        run_reference(short_problem(problem, probe_steps))
         per = (time.perf_counter() - t0) / probe_steps
         np_steps = int(max(20, min(n_steps, numpy_seconds / max(per, 1e-9))))
-        short = _short(problem, np_steps)
+        short = short_problem(problem, np_steps)
         np_times, np_peak = _time_runs(lambda: run_reference(short), repeat)
         np_step = statistics.median(np_times) / np_steps
         row["numpy"] = {"steps": np_steps, "run_s": np_times, "us_per_step": np_step * 1e6,
@@ -193,7 +175,7 @@ def bench_case(n_followers: int, kind: str, repeat: int, agent_steps: float, num
     return row
 
 
-def _short(problem, n_steps: int):
+def short_problem(problem, n_steps: int):
     """A copy of a problem cut to ``n_steps`` steps, recording only the first and last state."""
     from dataclasses import replace
 
@@ -244,33 +226,35 @@ def run_bench(sizes, topologies, repeat=3, agent_steps=2e7, numpy_seconds=3.0, w
     """Run every case and return the report (the content of ``bench.json``)."""
     bw = copy_bandwidth()
     report = {"machine": machine_info(), "copy_bandwidth_gb_s": bw / 1e9, "repeat": repeat, "cases": []}
-    for kind in topologies:
-        for m in sizes:
-            try:
-                row = bench_case(m, kind, repeat, agent_steps, numpy_seconds, with_numpy, bw)
-            except TiEncircleError as exc:  # e.g. a random graph that came out disconnected
-                log(f"{kind:>16} M={m:<9,} skipped: {exc}")
-                report.setdefault("skipped", []).append({"topology": kind, "n_followers": m, "error": str(exc)})
-                continue
-            report["cases"].append(row)
-            sp = f", NumPy {row['numpy']['us_per_step']:.3g} µs/step, speed-up {row['speedup']:.1f}x" if "numpy" in row else ""
-            log(f"{kind:>16} M={m:<9,} Taichi {row['taichi']['us_per_step']:.3g} µs/step ({row['launch']}){sp}")
+    from .studies.runner import run_local
+
+    def one(case):
+        kind, m = case
+        row = bench_case(m, kind, repeat, agent_steps, numpy_seconds, with_numpy, bw)
+        report["cases"].append(row)
+        sp = f", NumPy {row['numpy']['us_per_step']:.3g} µs/step, speed-up {row['speedup']:.1f}x" if "numpy" in row else ""
+        log(f"{kind:>16} M={m:<9,} Taichi {row['taichi']['us_per_step']:.3g} µs/step ({row['launch']}){sp}")
+
+    def skipped(case, exc):  # e.g. a random graph that came out disconnected: the bench goes on
+        kind, m = case
+        log(f"{kind:>16} M={m:<9,} skipped: {exc}")
+        report.setdefault("skipped", []).append({"topology": kind, "n_followers": m, "error": str(exc)})
+
+    run_local([(kind, m) for kind in topologies for m in sizes], one, skipped, errors=TiEncircleError)
     report["exponents"] = {k: fit_exponent(report["cases"], k) for k in topologies}
     return report
 
 
 def accuracy_config(n_followers: int, scheme: str, dt: float, t_final: float = 1.0) -> dict:
-    """The scenario of the accuracy bench: a ring of M followers, M/25 pinned, uniform gains."""
-    return {
-        "target": {"p0": [0.0, 0.0], "v0": [0.5, 0.2]},
-        "leader": {"p0": [-3.0, 2.0]},
-        "followers": {"count": n_followers,
-                      "init": {"distribution": "uniform_disk", "radius": 5.0, "seed": 1}},
-        "topology": {"kind": "ring", "pinned": {"evenly_spaced": max(1, n_followers // 25)}},
-        "observers": {"target": {"alpha": 1.0, "beta": 1.0}, "leader": {"gamma": 1.0, "kappa": 1.0}},
-        "integration": {"scheme": scheme, "dt": dt, "t_final": t_final,
-                        "record_interval": max(1, int(round(t_final / dt))), "implicit_max_sweeps": 20000},
-    }
+    """The scenario of the accuracy bench: a ring of M followers, M/25 pinned, uniform gains
+    (:func:`ti_encircle.scenarios.ring_in_disk`)."""
+    from .scenarios import ring_in_disk
+
+    base = ring_in_disk(n_followers)
+    base["integration"] = {"scheme": scheme, "dt": dt, "t_final": t_final,
+                           "record_interval": max(1, int(round(t_final / dt))),
+                           "implicit_max_sweeps": 20000}
+    return base
 
 
 def run_accuracy_bench(n_followers: int, tol: float, log=print) -> dict:
@@ -323,7 +307,7 @@ def run_ensemble_bench(size: int, sequential_sample: int = 64, log=print) -> dic
     cfg = load_config(base, over)
     pb = batch_problem(build_problem(cfg, build_topology(cfg)), cfg.ensemble)
     engine = Engine()
-    engine.run(_short(pb, 2))
+    engine.run(short_problem(pb, 2))
     t0 = time.perf_counter()
     engine.run(pb)
     t_batch = time.perf_counter() - t0
@@ -351,14 +335,14 @@ def run_ensemble_bench(size: int, sequential_sample: int = 64, log=print) -> dic
 
 def _write_report(out: Path, stem: str, report: dict, table: str | None = None) -> None:
     """Write ``STEM.json`` (and ``STEM.md`` with the table, printed too) into ``out``, atomically."""
-    from .results import _atomic_write_bytes
+    from .studies.bridge import atomic_write_bytes
 
     out.mkdir(parents=True, exist_ok=True)
-    _atomic_write_bytes(out / f"{stem}.json", (json.dumps(report, indent=2) + "\n").encode())
+    atomic_write_bytes(out / f"{stem}.json", (json.dumps(report, indent=2) + "\n").encode())
     if table is None:
         print(f"wrote {out / (stem + '.json')}")
         return
-    _atomic_write_bytes(out / f"{stem}.md", table.encode())
+    atomic_write_bytes(out / f"{stem}.md", table.encode())
     print()
     print(table)
     print(f"wrote {out / (stem + '.json')} and {out / (stem + '.md')}")

@@ -18,7 +18,7 @@ import time
 
 import numpy as np
 
-from .bench import BYTES_PER_AGENT_STEP, _short, bench_config
+from .bench import BYTES_PER_AGENT_STEP, bench_config, short_problem
 
 #: Members of the paper scenario in the ensemble case (``--members``).
 DEFAULT_MEMBERS = 1024
@@ -56,10 +56,10 @@ def peer_case(problem, label: str, repeat: int, launch: str, precision: str, ban
 
     engine = Engine(launch=launch, precision=precision)
     t0 = time.perf_counter()
-    engine.run(_short(problem, 2))
+    engine.run(short_problem(problem, 2))
     engine_compile = time.perf_counter() - t0
     t0 = time.perf_counter()
-    run_peer(_short(problem, 2))
+    run_peer(short_problem(problem, 2))
     peer_compile = time.perf_counter() - t0
     out = {}
 

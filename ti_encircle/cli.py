@@ -15,11 +15,10 @@ from .errors import TiEncircleError
 
 
 def _fmt_time(value: float | None, dwell: float | None = None) -> str:
-    if value is not None:
-        return f"{value:.4g} s"
-    if dwell is None:
-        return "never (above tolerance at the end)"
-    return f"never (not below it for min_dwell = {dwell:.3g} s before t_final)"
+    from .studies.tabulate import fmt_time
+
+    return fmt_time(value, never="never (above tolerance at the end)" if dwell is None else
+                    f"never (not below it for min_dwell = {dwell:.3g} s before t_final)")
 
 
 def format_summary(summary: dict, out_dir: Path | None = None, files=()) -> str:
@@ -114,10 +113,10 @@ def _cmd_run(args) -> int:
 
 def _is_experiment(path: str) -> bool:
     """Whether a YAML file is an experiment (``base`` plus ``axes`` or ``cases``), not a scenario."""
-    from .config import _read_yaml
+    from .studies.bridge import read_yaml
 
     try:
-        raw = _read_yaml(path)
+        raw = read_yaml(path)
     except TiEncircleError:
         return False  # load_config reports the problem
     return isinstance(raw, dict) and "base" in raw and ("axes" in raw or "cases" in raw)
@@ -174,7 +173,7 @@ def _cmd_compare(args) -> int:
 
 
 def _cmd_sweep(args) -> int:
-    from .sweep import run_sweep_cli
+    from .sweep_cli import run_sweep_cli
 
     return run_sweep_cli(args)
 
@@ -228,7 +227,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_compare_arguments(c)
     c.set_defaults(func=_cmd_compare)
 
-    from .sweep import add_sweep_arguments
+    from .sweep_cli import add_sweep_arguments
 
     w = sub.add_parser("sweep", help="run a parameter study from an experiment YAML (resumable)")
     add_sweep_arguments(w)

@@ -25,7 +25,8 @@ import numpy as np
 
 from . import metrics
 from .problem import PHI, PSI, Problem
-from .results import _atomic_write_bytes, package_versions, settling_from_last_exceed, write_json
+from .results import package_versions, settling_from_last_exceed
+from .studies.bridge import atomic_write_bytes, write_json
 
 #: Quantiles of the settling times reported in the summary.
 QUANTILES = (0.05, 0.5, 0.95)
@@ -197,65 +198,9 @@ class EnsembleResult:
     def plot(self) -> dict:
         """Figures of the spread over members: observer errors (median and min-max band of each
         member's worst follower) and histograms of the settling times beside the bounds."""
-        from .plots.style import context
+        from .plots.ensemble import ensemble_figures
 
-        with context():
-            return self._plot()
-
-    def _plot(self) -> dict:
-        from matplotlib.figure import Figure
-
-        from .plots.style import TOL_COLOUR, log_limits
-
-        figs = {}
-        fig = Figure(figsize=(8, 6), layout="constrained")
-        for k, (arr, name, bound) in enumerate(((self.target_obs_error, "target observer (9)", self.t1_max),
-                                                (self.leader_obs_error, "leader observer (16)", self.t2_max))):
-            ax = fig.add_subplot(2, 1, k + 1)
-            tol = self.config.metrics.settle_tol
-            lo, hi = log_limits(arr.max(axis=2), extra=(tol, tol / 100.0))
-            worst = np.clip(arr.max(axis=2), lo, None)  # (B, R); zeros drawn on the axis floor
-            ax.fill_between(self.t, worst.min(axis=0), worst.max(axis=0), alpha=0.3, label="min-max over members")
-            ax.plot(self.t, np.median(worst, axis=0), label="median member")
-            ax.axhline(tol, ls="-.", c=TOL_COLOUR, label=f"settle tol {tol:g}")
-            ax.set_yscale("log")
-            ax.set_ylim(lo, hi)
-            ax.set_ylabel("max error over\nfollowers (m)")
-            ax.set_title(f"{name}, {self.size} members (fixed-time bound {bound:.3g} s)", fontsize=9)
-            ax.legend(fontsize=8)
-        ax.set_xlabel("t (s)")
-        figs["ensemble_observer_errors"] = fig
-        fig = Figure(figsize=(8, 3.5), layout="constrained")
-        for k, which in enumerate(("target_observer", "leader_observer")):
-            ax = fig.add_subplot(1, 2, k + 1)
-            vals = [v for v in self.member_settling(which) if v is not None]
-            if vals:
-                ax.hist(vals, bins=min(30, max(5, len(vals) // 10)))
-                bound = self.t1_max if which == "target_observer" else self.t2_max
-                if bound <= 1.5 * max(vals):  # the bound only where it does not squash the bars
-                    ax.axvline(bound, ls="--", c="0.3", label=f"bound {bound:.3g} s")
-                    ax.legend(fontsize=8)
-            ax.set_xlabel(f"{which.replace('_', ' ')} settling time (s)")
-            ax.set_ylabel("members")
-            ax.set_title(f"{len(vals)}/{self.size} settled", fontsize=9)
-        figs["ensemble_settling"] = fig
-        if "observer_error" in self.problem.extra:  # the fixed-time property: settling vs error
-            err = self.problem.extra["observer_error"]
-            fig = Figure(figsize=(7, 4), layout="constrained")
-            ax = fig.add_subplot()
-            for which, bound, colour in (("target_observer", self.t1_max, "C0"),
-                                         ("leader_observer", self.t2_max, "C1")):
-                st = np.array([np.nan if v is None else v for v in self.member_settling(which)])
-                ax.scatter(err, st, s=6, c=colour, label=which.replace("_", " "))
-                ax.axhline(bound, c=colour, ls="--", lw=1, label=f"bound {bound:.3g} s")
-            ax.set_xscale("log")
-            ax.set_yscale("log")
-            ax.set_xlabel("initial observer error (m)")
-            ax.set_ylabel("settling time (s)")
-            ax.set_title(f"settling time against initial observer error, {self.size} members", fontsize=9)
-            ax.legend(fontsize=8)
-            figs["ensemble_settling_vs_error"] = fig
-        return figs
+        return ensemble_figures(self)
 
     def save(self, out_dir: str | os.PathLike, figures: bool = True, formats=("png",),
              dpi: float | None = None) -> dict[str, Path]:
@@ -273,7 +218,7 @@ class EnsembleResult:
         np.savez_compressed(buf, t=self.t, target=self.target, agents=self.agents, u=self.u, s=self.s,
                             target_obs_error=self.target_obs_error, leader_obs_error=self.leader_obs_error,
                             final_state=self.final_state, **stats_arrays(self.stats))
-        _atomic_write_bytes(out / "timeseries.npz", buf.getvalue())
+        atomic_write_bytes(out / "timeseries.npz", buf.getvalue())
         written = {"timeseries": out / "timeseries.npz", "summary": write_json(out / "summary.json", self.summary)}
         if figures:
             written.update({p.stem if p.suffix == ".png" else p.name: p

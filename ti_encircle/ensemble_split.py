@@ -66,7 +66,7 @@ def simulate_split(cfg, executor: Executor, n_chunks: int | None = None):
     from .errors import ConfigError, SimulationError
     from .problem import build_problem, fixed_time_bounds
     from .scheme_choice import choose_scheme
-    from .sweep import case_key
+    from .studies.cases import case_key
     from .topology import build_topology
 
     check_splittable(cfg)  # its memory was estimated when cfg was validated (ti_encircle.memory)

@@ -44,7 +44,12 @@ Figures (PNG, or ``--format png,pdf,svg``, written when every case has run): wit
 ``sweep_settling.png`` (each observer's settling time against M beside its bound T1max (11) /
 T2max (17), log axes), ``sweep_lambda_min.png``, ``sweep_distance_error.png`` and
 ``sweep_wall_time.png``, one line per combination of the other swept values (e.g. per
-``topology.kind``); otherwise one figure, ``sweep_settling.png``, against the first swept key.
+``topology.kind``); otherwise one figure, ``sweep_settling.png``, against the first swept key
+(drawn by :mod:`ti_encircle.plots.sweep`).
+
+The cases are validated, keyed, run and written by the study core (:mod:`ti_encircle.studies`:
+``cases``, ``runner``, ``resume``, ``rows``, ``tabulate``); the command line is
+:mod:`ti_encircle.sweep_cli`.
 """
 
 from __future__ import annotations
@@ -52,7 +57,6 @@ from __future__ import annotations
 import itertools
 import math
 import os
-import signal
 import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -66,9 +70,9 @@ from .errors import ConfigError
 from .messages import number
 from .studies.bridge import StrictModel, atomic_write_bytes, read_yaml, translate_errors, write_json
 from .studies.cases import case_key, duplicate_lines, experiment_key as _keys_hash, problem_lines, validate_cases
-from .studies.resume import persist_rows, prepare_folder, read_json
+from .studies.resume import persist_rows, prepare_folder
 from .studies.rows import flatten_summary
-from .studies.tabulate import compact, csv_text, fmt_time, show
+from .studies.tabulate import compact, fmt_time, show
 
 __all__ = [
     "Experiment",
@@ -80,8 +84,6 @@ __all__ = [
     "flatten_summary",
     "run_sweep",
     "sweep_figures",
-    "add_sweep_arguments",
-    "run_sweep_cli",
 ]
 
 RESULTS_JSON = "results.json"
@@ -432,73 +434,3 @@ def sweep_figures(rows: Sequence[Mapping], swept: Sequence[str]) -> dict:
     from .plots.sweep import sweep_figures as figures
 
     return figures(rows, swept)
-
-
-# ----------------------------------------------------------------------------- command line
-def add_sweep_arguments(p) -> None:
-    """Add the arguments of ``ti-encircle sweep`` to an argparse parser."""
-    p.description = ("Run a parameter study from an experiment file (a base scenario and axes or "
-                     "cases, optionally repeated over seeds); one row per run in results.csv and "
-                     "results.json, figures at the end. Resumable: a rerun skips finished cases.")
-    p.add_argument("experiment", help="experiment YAML file")
-    p.add_argument("--out", metavar="DIR",
-                   help="output directory (default: the experiment's output.dir, else "
-                        "out/sweep/<file stem>)")
-    p.add_argument("--force", action="store_true",
-                   help="write into a directory that holds another experiment's results (or "
-                        "other files), discarding the previous sweep files and starting over")
-    p.add_argument("--no-figures", action="store_true", help="skip the figures")
-    p.add_argument("--quiet", action="store_true", help="no progress bar and no per-case lines")
-    from .plots.style import add_figure_arguments
-
-    add_figure_arguments(p)
-    from .executors import add_executor_arguments
-
-    add_executor_arguments(p, "cases")
-
-
-def _sigterm_as_interrupt(signum, frame):  # pragma: no cover - exercised by a real kill
-    raise KeyboardInterrupt
-
-
-def run_sweep_cli(args) -> int:
-    """``ti-encircle sweep``: validate every case, run the unfinished ones, write the files."""
-    from .plots.style import figure_options
-
-    fig_opts = figure_options(args)
-    exp = load_experiment(args.experiment)
-    cases = build_cases(exp, args.experiment)
-    stem = Path(args.experiment).stem
-    out = Path(args.out or exp.output.dir or Path("out/sweep") / stem)
-    from .executors import InProcessExecutor, executor_from_args
-
-    executor = executor_from_args(args)
-    if not args.quiet and not isinstance(executor, InProcessExecutor):
-        print(f"ti-encircle sweep: running the cases on a {executor.description}", file=sys.stderr)
-    old = None
-    try:  # kill (SIGTERM) ends like Ctrl-C: the finished cases are on disk, temp files removed
-        old = signal.signal(signal.SIGTERM, _sigterm_as_interrupt)
-    except ValueError:  # not the main thread
-        pass
-    try:
-        with executor:
-            result = run_sweep(exp, args.experiment, cases, out, force=args.force,
-                               quiet=args.quiet, figures=not args.no_figures, **fig_opts,
-                               executor=executor)
-    except KeyboardInterrupt:
-        done = read_json(out / RESULTS_JSON)
-        done = done if isinstance(done, dict) else {}
-        print(f"ti-encircle sweep: interrupted; {done.get('n_rows', 0)} of {len(cases)} cases are "
-              f"saved in {out}/; run the same command again to resume", file=sys.stderr)
-        return 130
-    finally:
-        if old is not None:
-            signal.signal(signal.SIGTERM, old)
-    print(f"{len(cases)} cases: ran {result['ran']}, skipped {result['skipped']} (finished before)"
-          + (f", {len(result['failed'])} failed" if result["failed"] else ""))
-    print(f"wrote {out}/: " + ", ".join(sorted(p.name for p in result["written"])))
-    if result["failed"]:
-        print("ti-encircle sweep: error: failed runs (recorded with status 'failed'; a rerun tries "
-              "them again):\n" + "\n".join(f"  - {f}" for f in result["failed"]), file=sys.stderr)
-        return 2
-    return 0

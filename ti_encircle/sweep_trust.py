@@ -26,6 +26,8 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from .studies.cases import canonical
+
 __all__ = ["REQUIRED_NUMBERS", "STRING_KEYS", "row_digest", "row_digests", "read_results",
            "trusted_rows"]
 
@@ -40,13 +42,9 @@ STRING_KEYS = ("case_key", "status", "error", "backend", "scheme", "topology.kin
                "scheme_choice.scheme", "scheme_choice.reason", "unsettled", "timeseries")
 
 
-def _canonical(obj) -> bytes:
-    return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False).encode()
-
-
 def row_digest(row: Mapping[str, Any]) -> str:
     """SHA-256 (16 hex) of a row as canonical JSON, without ``case_index`` (set on every resume)."""
-    return hashlib.sha256(_canonical({k: v for k, v in row.items() if k != "case_index"})).hexdigest()[:16]
+    return hashlib.sha256(canonical({k: v for k, v in row.items() if k != "case_index"})).hexdigest()[:16]
 
 
 def row_digests(rows: Sequence[Mapping[str, Any]]) -> dict[str, str]:

@@ -36,7 +36,8 @@ QUANTITIES = (*_STATE, "u_x", "u_y", "s_x", "s_y", "target_obs_error", "leader_o
               "distance_error", "slot_angle_error")
 
 
-def _need(module: str):
+def need_extra(module: str):
+    """Import ``module`` of the optional extra ``tables``, or say how to install it."""
     import importlib
 
     try:
@@ -82,7 +83,7 @@ def to_dataframe(res, quantities=None):
         :data:`QUANTITIES`) and ``value`` (float, in the unit of the module table). Rows are
         ordered by quantity, then time, then agent.
     """
-    pd = _need("pandas")
+    pd = need_extra("pandas")
     qs = list(QUANTITIES if quantities is None else quantities)
     bad = [q for q in qs if q not in QUANTITIES]
     if bad:
@@ -125,7 +126,7 @@ def to_xarray(res):
         ``scheme``, ``backend``, ``dt``, ``n_followers``, ``topology``, ``T1_max``, ``T2_max``,
         and the settling times (NaN where never settled).
     """
-    xr = _need("xarray")
+    xr = need_extra("xarray")
     n = res.n_agents
     r = len(res.t)
     nan_col = np.full((r, 1), np.nan)

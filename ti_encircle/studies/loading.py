@@ -58,9 +58,9 @@ def load_results(sweep_dir: str | os.PathLike):
     ResultsFormatError
         Not a sweep folder, or its ``results.json`` unreadable.
     """
-    from ..tables import _need
+    from ..tables import need_extra
 
-    pd = _need("pandas")
+    pd = need_extra("pandas")
     cols, rows = _rows(Path(sweep_dir))
     df = pd.DataFrame.from_records(rows, columns=cols)
     if "case_index" in df:

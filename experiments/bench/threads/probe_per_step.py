@@ -1,5 +1,5 @@
 import sys, time, statistics, os
-from ti_encircle.bench import bench_config, _short
+from ti_encircle.bench import bench_config, short_problem
 from ti_encircle.config import load_config
 from ti_encircle.topology import build_topology
 from ti_encircle.problem import build_problem
@@ -8,7 +8,7 @@ m = int(sys.argv[1]); launch = sys.argv[2]; steps = int(sys.argv[3]); rep = int(
 cfg = load_config(bench_config(m, "ring", steps))
 pb = build_problem(cfg, build_topology(cfg))
 e = Engine(launch=launch)
-e.run(_short(pb, 2))
+e.run(short_problem(pb, 2))
 ts = []; cs = []
 for _ in range(rep):
     t0 = time.perf_counter(); c0 = time.process_time(); e.run(pb); ts.append(time.perf_counter() - t0); cs.append(time.process_time() - c0)

@@ -1,0 +1,87 @@
+"""The figures of an ensemble (:class:`~ti_encircle.ensemble.EnsembleResult`): the spread of the
+observer errors over members, histograms of the settling times beside the bounds (11) / (17), and,
+where the members start with drawn observer errors, settling time against that error (the
+fixed-time property). matplotlib is imported inside the functions.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["ensemble_figures"]
+
+
+def ensemble_figures(res) -> dict:
+    """Figures of the spread over members: observer errors (median and min-max band of each
+    member's worst follower) and histograms of the settling times beside the bounds.
+
+    Parameters
+    ----------
+    res : EnsembleResult
+        Its ``t`` (R,), ``target_obs_error``, ``leader_obs_error`` (B, R, M), ``t1_max``,
+        ``t2_max``, ``size``, ``config``, ``problem`` and ``member_settling``.
+
+    Returns
+    -------
+    dict of str to matplotlib Figure
+    """
+    from .style import context
+
+    with context():
+        return _figures(res)
+
+
+def _figures(res) -> dict:
+    from matplotlib.figure import Figure
+
+    from .style import TOL_COLOUR, log_limits
+
+    figs = {}
+    fig = Figure(figsize=(8, 6), layout="constrained")
+    for k, (arr, name, bound) in enumerate(((res.target_obs_error, "target observer (9)", res.t1_max),
+                                            (res.leader_obs_error, "leader observer (16)", res.t2_max))):
+        ax = fig.add_subplot(2, 1, k + 1)
+        tol = res.config.metrics.settle_tol
+        lo, hi = log_limits(arr.max(axis=2), extra=(tol, tol / 100.0))
+        worst = np.clip(arr.max(axis=2), lo, None)  # (B, R); zeros drawn on the axis floor
+        ax.fill_between(res.t, worst.min(axis=0), worst.max(axis=0), alpha=0.3, label="min-max over members")
+        ax.plot(res.t, np.median(worst, axis=0), label="median member")
+        ax.axhline(tol, ls="-.", c=TOL_COLOUR, label=f"settle tol {tol:g}")
+        ax.set_yscale("log")
+        ax.set_ylim(lo, hi)
+        ax.set_ylabel("max error over\nfollowers (m)")
+        ax.set_title(f"{name}, {res.size} members (fixed-time bound {bound:.3g} s)", fontsize=9)
+        ax.legend(fontsize=8)
+    ax.set_xlabel("t (s)")
+    figs["ensemble_observer_errors"] = fig
+    fig = Figure(figsize=(8, 3.5), layout="constrained")
+    for k, which in enumerate(("target_observer", "leader_observer")):
+        ax = fig.add_subplot(1, 2, k + 1)
+        vals = [v for v in res.member_settling(which) if v is not None]
+        if vals:
+            ax.hist(vals, bins=min(30, max(5, len(vals) // 10)))
+            bound = res.t1_max if which == "target_observer" else res.t2_max
+            if bound <= 1.5 * max(vals):  # the bound only where it does not squash the bars
+                ax.axvline(bound, ls="--", c="0.3", label=f"bound {bound:.3g} s")
+                ax.legend(fontsize=8)
+        ax.set_xlabel(f"{which.replace('_', ' ')} settling time (s)")
+        ax.set_ylabel("members")
+        ax.set_title(f"{len(vals)}/{res.size} settled", fontsize=9)
+    figs["ensemble_settling"] = fig
+    if "observer_error" in res.problem.extra:  # the fixed-time property: settling vs error
+        err = res.problem.extra["observer_error"]
+        fig = Figure(figsize=(7, 4), layout="constrained")
+        ax = fig.add_subplot()
+        for which, bound, colour in (("target_observer", res.t1_max, "C0"),
+                                     ("leader_observer", res.t2_max, "C1")):
+            st = np.array([np.nan if v is None else v for v in res.member_settling(which)])
+            ax.scatter(err, st, s=6, c=colour, label=which.replace("_", " "))
+            ax.axhline(bound, c=colour, ls="--", lw=1, label=f"bound {bound:.3g} s")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("initial observer error (m)")
+        ax.set_ylabel("settling time (s)")
+        ax.set_title(f"settling time against initial observer error, {res.size} members", fontsize=9)
+        ax.legend(fontsize=8)
+        figs["ensemble_settling_vs_error"] = fig
+    return figs
