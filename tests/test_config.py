@@ -9,15 +9,12 @@ import yaml
 
 from ti_encircle.config import ScenarioConfig, load_config, validate_config
 from ti_encircle.errors import ConfigError
+from ti_encircle.scenarios import paper
 from ti_encircle.topology import build_topology
 
 # The paper scenario of docs/model.md: ring 1-2-3-4-1, follower 1 pinned.
-PAPER = {
-    "target": {"p0": [0.0, 0.0], "v0": [0.5, 0.2]},
-    "leader": {"p0": [-3.0, 2.0]},
-    "followers": {"count": 4, "p0": [[4, 1], [-2, -4], [1, 4.5], [-4.5, -1.5]]},
-    "topology": {"kind": "ring", "pinned": [1]},
-}
+# (ti_encircle.scenarios.paper without its integration and output sections: their defaults here)
+PAPER = {k: v for k, v in paper().items() if k not in ("integration", "output")}
 
 
 def cfg_with(**changes):

@@ -6,19 +6,14 @@ import numpy as np
 import pytest
 
 from ti_encircle import simulate
+from ti_encircle.scenarios import ring_in_disk
 
 
 def swarm(m: int, scheme: str, dt: float, t_final: float, pinned, gains=1.0, record_dt=0.005) -> dict:
     """A ring of m followers starting in a 5 m disk, observers at 0, uniform gains."""
-    return {
-        "target": {"p0": [0.0, 0.0], "v0": [0.5, 0.2]},
-        "leader": {"p0": [-3.0, 2.0]},
-        "followers": {"count": m, "init": {"distribution": "uniform_disk", "radius": 5.0, "seed": 1}},
-        "topology": {"kind": "ring", "pinned": pinned},
-        "observers": {"target": {"alpha": gains, "beta": gains}, "leader": {"gamma": gains, "kappa": gains}},
-        "integration": {"scheme": scheme, "dt": dt, "t_final": t_final,
-                        "record_interval": max(1, int(round(record_dt / dt))), "implicit_max_sweeps": 20000},
-    }
+    return {**ring_in_disk(m, pinned, gains),
+            "integration": {"scheme": scheme, "dt": dt, "t_final": t_final,
+                            "record_interval": max(1, int(round(record_dt / dt))), "implicit_max_sweeps": 20000}}
 
 
 #: configs/paper.yaml runs the implicit scheme at dt = 1e-3 (scheme: auto); explicit Euler at 1e-4

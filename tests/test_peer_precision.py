@@ -13,17 +13,12 @@ from ti_encircle.engine import Engine
 from ti_encircle.errors import ConfigError, SimulationError
 
 from ti_encircle.problem import build_problem
+from ti_encircle.scenarios import paper
 from ti_encircle.topology import build_topology
 
 from conftest import CONFIGS
 
-PAPER = {
-    "target": {"p0": [0, 0], "v0": [0.5, 0.2]},
-    "leader": {"p0": [-3, 2]},
-    "followers": {"count": 4, "p0": [[4, 1], [-2, -4], [1, 4.5], [-4.5, -1.5]]},
-    "topology": {"kind": "ring", "pinned": [1]},
-    "integration": {"scheme": "explicit", "dt": 1e-4, "t_final": 0.2, "record_interval": 10},
-}
+PAPER = {**paper(), "integration": {"scheme": "explicit", "dt": 1e-4, "t_final": 0.2, "record_interval": 10}}
 
 
 def scenario(**sections):
