@@ -369,7 +369,7 @@ def write_outputs(result: CompareResult, out_dir: str | Path, figures: bool = Tr
                   formats=("png",), dpi: float | None = None) -> list[Path]:
     """Write ``compare.csv``, ``compare.json`` and the two figures into ``out_dir`` (created).
 
-    ``formats`` and ``dpi`` as in :func:`ti_encircle.plotting.save_figures`.
+    ``formats`` and ``dpi`` as in :func:`ti_encircle.plots.run.save_figures`.
 
     Every file goes to a temporary name in ``out_dir`` first and is renamed (``os.replace``).
     """
