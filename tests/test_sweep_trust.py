@@ -12,7 +12,7 @@ import yaml
 
 import ti_encircle.simulation as simulation_module
 from ti_encircle.cli import main
-from ti_encircle.sweep_trust import row_digest
+from ti_encircle.studies.trust import row_digest
 
 from helpers import PAPER, ROOT
 from helpers import TINY as BASE_TINY

@@ -113,7 +113,7 @@ def _cmd_run(args) -> int:
 
 def _is_experiment(path: str) -> bool:
     """Whether a YAML file is an experiment (``base`` plus ``axes`` or ``cases``), not a scenario."""
-    from .studies.bridge import read_yaml
+    from .renames import read_yaml
 
     try:
         raw = read_yaml(path)
@@ -161,7 +161,7 @@ def _cmd_validate(args) -> int:
 
 
 def _cmd_bench(args) -> int:
-    from .bench import run_bench_cli
+    from .bench_cli import run_bench_cli
 
     return run_bench_cli(args)
 
@@ -215,7 +215,7 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--set", action="append", metavar="KEY=VALUE", help=set_help)
     v.set_defaults(func=_cmd_validate)
 
-    from .bench import add_bench_arguments
+    from .bench_cli import add_bench_arguments
 
     b = sub.add_parser("bench", help="time the Taichi and NumPy backends side by side")
     add_bench_arguments(b)

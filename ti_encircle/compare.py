@@ -32,7 +32,7 @@ import numpy as np
 
 from .errors import ConfigError
 from .scenarios import COMPARE_CHANGES, compare_base
-from .studies.bridge import atomic_write_bytes, write_json
+from .renames import atomic_write_bytes, write_json
 from .studies.cases import case_key, problem_lines, validate_cases
 from .compare_table import METRICS, aggregate, format_table  # noqa: F401
 from .studies.rows import metric_row

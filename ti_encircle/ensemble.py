@@ -26,7 +26,7 @@ import numpy as np
 from . import metrics
 from .problem import PHI, PSI, Problem
 from .results import package_versions, settling_from_last_exceed
-from .studies.bridge import atomic_write_bytes, write_json
+from .renames import atomic_write_bytes, write_json
 
 #: Quantiles of the settling times reported in the summary.
 QUANTILES = (0.05, 0.5, 0.95)

@@ -68,9 +68,10 @@ from pydantic import Field, ValidationError
 from .config import NonNegInt, ScenarioConfig
 from .errors import ConfigError
 from .messages import number
-from .studies.bridge import StrictModel, atomic_write_bytes, read_yaml, translate_errors, write_json
+from .renames import StrictModel, atomic_write_bytes, read_yaml, translate_errors, write_json
 from .studies.cases import case_key, duplicate_lines, experiment_key as _keys_hash, problem_lines, validate_cases
-from .studies.resume import persist_rows, prepare_folder
+from .studies.resume import (MANIFEST, RESULTS_CSV, RESULTS_JSON, RESULTS_MD, TIMESERIES_DIR,  # noqa: F401
+                             persist_rows, prepare_folder)
 from .studies.rows import flatten_summary
 from .studies.tabulate import compact, fmt_time, show
 
@@ -86,14 +87,8 @@ __all__ = [
     "sweep_figures",
 ]
 
-RESULTS_JSON = "results.json"
 #: Most cases of one experiment (axes product times seeds).
 MAX_CASES = 100_000
-RESULTS_CSV = "results.csv"
-RESULTS_MD = "results.md"
-#: Where ``keep: timeseries`` writes ``<case_key>.npz`` (see :func:`ti_encircle.results_io.write_timeseries`).
-TIMESERIES_DIR = "timeseries"
-MANIFEST = "sweep.json"
 FIGURE_STEMS = ("sweep_settling", "sweep_lambda_min", "sweep_distance_error", "sweep_wall_time")
 
 
@@ -327,7 +322,7 @@ def run_sweep(exp: Experiment, exp_path, cases: Sequence[SweepCase], out_dir: st
 
     check_output_dir(out, "--out")  # a path below a file, no permission: before any run
     known = {c.key: c for c in cases}
-    from .sweep_trust import trusted_rows
+    from .studies.trust import trusted_rows
 
     kept, untrusted = trusted_rows(found, digests, known, swept)
     warns = warns + untrusted

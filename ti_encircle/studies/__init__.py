@@ -14,6 +14,12 @@ results of a sweep as tables.
 Needs the optional extra ``tables`` (pandas) for the DataFrame.
 """
 
-from .loading import load_case_timeseries, load_results
-
 __all__ = ["load_results", "load_case_timeseries"]
+
+
+def __getattr__(name: str):  # lazy: importing a module of the core does not load the readers
+    if name in __all__:
+        from . import loading
+
+        return getattr(loading, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

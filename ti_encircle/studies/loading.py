@@ -9,13 +9,12 @@ from pathlib import Path
 import numpy as np
 
 from ..results_io import ResultsFormatError, read_timeseries
+from .resume import MANIFEST, RESULTS_JSON
 
 __all__ = ["load_results", "load_case_timeseries"]
 
 
 def _rows(sweep_dir: Path) -> tuple[list[str], list[dict]]:
-    from ..sweep import MANIFEST, RESULTS_JSON
-
     if not sweep_dir.is_dir():
         raise ResultsFormatError(f"{sweep_dir}: no such sweep folder (expected the --out folder of "
                                  "`ti-encircle sweep`, holding sweep.json and results.json)")

@@ -2,7 +2,7 @@
 
 :func:`prepare_folder` checks that an output folder is empty, or holds this study's results (the
 manifest's ``experiment_key``), and returns the rows found there for the caller to check
-(:mod:`ti_encircle.sweep_trust`); ``force`` removes the study's own files, and only those.
+(:mod:`ti_encircle.studies.trust`); ``force`` removes the study's own files, and only those.
 :func:`persist_rows` rewrites the rows (JSON with digests, and CSV) atomically after each case, so
 an interrupt loses at most the case in flight and a rerun skips the finished case keys.
 """
@@ -14,10 +14,19 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 from ..errors import ConfigError
-from .bridge import atomic_write_bytes, write_json
+from ..renames import atomic_write_bytes, write_json
 from .tabulate import columns, csv_text
 
-__all__ = ["read_json", "prepare_folder", "persist_rows"]
+__all__ = ["MANIFEST", "RESULTS_JSON", "RESULTS_CSV", "RESULTS_MD", "TIMESERIES_DIR", "read_json",
+           "prepare_folder", "persist_rows"]
+
+#: The files of a sweep's folder: its manifest (the experiment and its key), the rows as JSON
+#: (with their digests), CSV and Markdown, and the folder of kept time series (``<case_key>.npz``).
+MANIFEST = "sweep.json"
+RESULTS_JSON = "results.json"
+RESULTS_CSV = "results.csv"
+RESULTS_MD = "results.md"
+TIMESERIES_DIR = "timeseries"
 
 
 def read_json(path: Path):
@@ -80,14 +89,14 @@ def prepare_folder(out: Path, key: str, force: bool, manifest: str, own: Iterabl
                            f"({found.get('experiment_file', '?')}, key "
                            f"{found['experiment_key']}; this one is {key}); choose another "
                            "directory, or add --force to discard those results and start over"])
-    from ..sweep_trust import read_results
+    from .trust import read_results
 
     return read_results(out / results_json, manifest_found=True)
 
 
 def persist_rows(out: Path, key: str, rows: Sequence[dict], results_json: str, results_csv: str) -> None:
     """Rewrite the rows (in ``case_index`` order) as JSON, with their digests, and as CSV."""
-    from ..sweep_trust import row_digests
+    from .trust import row_digests
 
     rows = sorted(rows, key=lambda r: r["case_index"])
     write_json(out / results_json, {"experiment_key": key, "n_rows": len(rows),

@@ -26,7 +26,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from .studies.cases import canonical
+from .cases import canonical
 
 __all__ = ["REQUIRED_NUMBERS", "STRING_KEYS", "row_digest", "row_digests", "read_results",
            "trusted_rows"]
