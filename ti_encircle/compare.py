@@ -17,6 +17,13 @@ with ``--set`` applied, 0 by default); each cell is then the median with the spr
 Nothing is written until every run has succeeded: then ``compare.csv`` (one row per run),
 ``compare.json`` (the setup, the sorted table with median/min/max and every run) and two figures
 (``compare_observer_errors.png``, ``compare_settling.png``), each written atomically.
+
+The metrics carry the names of a sweep's rows (:mod:`ti_encircle.studies.rows`:
+``settling_time.leader_observer``, ``final.distance_error_max``, ``topology.n_edges``,
+``wall_time.run_s``, ...) in the CSV, the JSON and the table. The runs are validated and run by the
+study core (:mod:`ti_encircle.studies`; ``on_failure="abort"``); the options are parsed in
+:mod:`ti_encircle.compare_args`, the per-topology table is :mod:`ti_encircle.compare_table`, the
+figures :mod:`ti_encircle.plots.compare`, the default base :func:`ti_encircle.scenarios.compare_base`.
 """
 
 from __future__ import annotations
