@@ -86,8 +86,11 @@ def test_no_private_name_imported_across_modules(path):
 
 
 def test_importing_the_studies_and_plots_loads_no_matplotlib():
-    code = ("import sys; import ti_encircle.sweep, ti_encircle.compare, ti_encircle.bench, "
-            "ti_encircle.plots.run, ti_encircle.plots.scale, ti_encircle.plots.sweep, "
+    """Only plots.run and plots.scale import matplotlib at their top (as plotting did); every
+    caller imports those inside the function that draws."""
+    code = ("import sys; import ti_encircle.sweep, ti_encircle.sweep_cli, ti_encircle.compare, "
+            "ti_encircle.bench, ti_encircle.bench_cli, ti_encircle.cli, ti_encircle.ensemble, "
+            "ti_encircle.results, ti_encircle.plots, ti_encircle.plots.sweep, "
             "ti_encircle.plots.compare, ti_encircle.plots.ensemble, ti_encircle.plots.style, "
             "ti_encircle.scenarios, ti_encircle.studies.runner; "
             "print(any(m == 'matplotlib' or m.startswith('matplotlib.') for m in sys.modules))")
