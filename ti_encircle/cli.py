@@ -11,6 +11,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from .collision_summary import collision_line
 from .errors import TiEncircleError
 
 
@@ -69,6 +70,9 @@ def format_summary(summary: dict, out_dir: Path | None = None, files=()) -> str:
                              f"{imp['unconverged_max_change']:.3g}); raise implicit_max_sweeps or the tolerance")
     if summary.get("unsettled"):
         lines.insert(-1, f"  {summary['unsettled']}")
+    col = collision_line(summary)  # issue #11
+    if col:
+        lines.insert(-1, col)
     for w in summary.get("warnings", []):
         lines.insert(-1, f"  WARNING: {w}")
     if out_dir is not None:
@@ -155,7 +159,9 @@ def _cmd_validate(args) -> int:
 
     choice = choose_scheme(cfg, topo)
     print(f"  scheme: {choice.scheme} ({choice.reason})")
-    for w in choice.warnings:
+    from .config.collisions import collision_warnings
+
+    for w in list(choice.warnings) + collision_warnings(cfg):
         print(f"  WARNING: {w}")
     return 0
 

@@ -167,8 +167,12 @@ class SimulationResult:
 
     @property
     def warnings(self) -> list[str]:
-        """Warnings about the run's numerics (an explicit run near its chattering band)."""
-        return list(self.scheme_choice.warnings) if self.scheme_choice is not None else []
+        """Warnings about the run's numerics (an explicit run near its chattering band) and the
+        vehicles' spacing (docs/collisions.md)."""
+        from .config.collisions import collision_warnings
+
+        numerics = list(self.scheme_choice.warnings) if self.scheme_choice is not None else []
+        return numerics + collision_warnings(self.config)
 
     @cached_property
     def summary(self) -> dict:
@@ -218,11 +222,25 @@ class SimulationResult:
             "peak_abs_u": float(self.stats["peak_abs_u"]),
             "substeps": {"total": int(self.stats["substeps_total"]), "max": int(self.stats["substeps_max"])},
             **self._implicit_summary(),
+            **self._collision_summary(),
             "n_steps": int(self.n_steps),
             "wall_time": {k: float(v) for k, v in self.wall_time.items()},
             "config": self.config.to_dict(),
             "versions": package_versions(),
         }
+
+    def _collision_summary(self) -> dict:
+        """``controller_l`` (the ring radius used, m) where ``controller.l`` was a slot spacing,
+        and ``collisions`` where proximity was measured (docs/collisions.md)."""
+        from .collision_summary import collision_summary
+
+        out = {}
+        if self.config.controller.slot_spacing is not None:
+            out["controller_l"] = float(self.config.controller.l)
+        col = collision_summary(self.stats, self.config, self.dt)
+        if col is not None:
+            out["collisions"] = col
+        return out
 
     def _implicit_summary(self) -> dict:
         """Sweep statistics of the implicit scheme's observer solve (empty for explicit runs)."""
