@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 
-__all__ = ["collision_summary", "collision_line", "COLLISION_METRICS"]
+__all__ = ["collision_summary", "collision_line", "ensemble_collisions", "COLLISION_METRICS"]
 
 #: The ``collisions.*`` names that studies (compare rows, ensemble aggregates) report.
 COLLISION_METRICS = ("collisions.min_distance", "collisions.steps", "collisions.time_in_collision",
@@ -80,3 +80,45 @@ def collision_line(summary: Mapping) -> str | None:
     else:
         coll = f"no collision (< {c['collision_distance']:g} m) at any step"
     return (f"  collisions{' (avoidance on)' if c['avoidance'] else ''}: {coll}; {closest}")
+
+
+def ensemble_collisions(stats: Mapping, cfg, dt: float) -> tuple[list, dict] | None:
+    """Per-member ``collisions`` (:func:`collision_summary`) and their aggregate for an ensemble.
+
+    Parameters
+    ----------
+    stats : mapping
+        The ensemble's statistics, (B,) arrays.
+
+    Returns
+    -------
+    (list of dict, dict) or None
+        The members' entries, and ``min_distance`` (m, the smallest over members; None where no
+        member had a pair within the search radius), ``worst_member``, ``members_with_collision``
+        (count), ``fraction_with_collision``, ``steps_max``, ``steps_mean``, ``max_pairs``,
+        ``first_time_min`` (s). None where proximity was not measured.
+    """
+    if "collision_min_distance" not in stats:
+        return None
+    size = len(stats["collision_min_distance"])
+    members = [collision_summary({k: v[b] for k, v in stats.items()
+                                  if k.startswith("collision_")}, cfg, dt) for b in range(size)]
+    d = [m["min_distance"] for m in members]
+    found = [v for v in d if v is not None]
+    steps = [m["steps"] for m in members]
+    firsts = [m["first_time"] for m in members if m["first_time"] is not None]
+    hit = sum(1 for s in steps if s > 0)
+    agg = {
+        "min_distance": min(found) if found else None,
+        "worst_member": int(d.index(min(found))) if found else None,
+        "members_with_collision": hit,
+        "fraction_with_collision": hit / size if size else 0.0,
+        "steps_max": int(max(steps)) if steps else 0,
+        "steps_mean": float(sum(steps) / size) if size else 0.0,
+        "max_pairs": int(max(m["max_pairs"] for m in members)) if members else 0,
+        "first_time_min": min(firsts) if firsts else None,
+        "search_radius": members[0]["search_radius"] if members else None,
+        "collision_distance": members[0]["collision_distance"] if members else None,
+        "avoidance": members[0]["avoidance"] if members else False,
+    }
+    return members, agg

@@ -42,6 +42,7 @@ from .scenarios import COMPARE_CHANGES, compare_base
 from .io import atomic_write_bytes, write_json
 from .studies.cases import case_key, problem_lines, validate_cases
 from .compare_table import METRICS, aggregate, format_table  # noqa: F401
+from .collision_summary import COLLISION_METRICS
 from .studies.rows import metric_row
 from .studies.tabulate import csv_text as _csv, fmt_time
 from .compare_args import (DEFAULT_TOPOLOGIES, VALID_KINDS, TopologySpec, add_compare_arguments,  # noqa: F401
@@ -245,7 +246,7 @@ ROW_METRICS = ("n_followers", "topology.n_edges", "topology.max_degree", "topolo
                "T2_max", "settling_time.target_observer", "settling_time.leader_observer",
                "settling_time.formation", "scheme", "unsettled", "final.distance_error_max",
                "final.slot_angle_error_max_deg", "min_inter_agent_distance", "peak_abs_u",
-               "wall_time.compile_s", "wall_time.run_s")
+               "wall_time.compile_s", "wall_time.run_s") + COLLISION_METRICS
 _ROW_DEFAULTS = {"wall_time.compile_s": 0.0, "wall_time.run_s": 0.0}
 
 

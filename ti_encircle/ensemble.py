@@ -169,7 +169,13 @@ class EnsembleResult:
             for i, e in enumerate(self.problem.extra["observer_error"]):
                 members[i]["initial_observer_error"] = float(e)
         converged = [a is not None and b is not None for a, b in zip(st_t, st_l)]
+        from .collision_summary import ensemble_collisions
         from .results_io import FORMAT_VERSION
+
+        col = ensemble_collisions(self.stats, self.config, self.problem.dt)  # issue #11
+        if col is not None:
+            for i, c in enumerate(col[0]):
+                members[i]["collisions"] = c
 
         return {
             "format_version": FORMAT_VERSION,  # of the saved files, checked by ti_encircle.load
@@ -188,6 +194,7 @@ class EnsembleResult:
             "worst_final_distance_error": float(max(dist)),
             "worst_member": int(np.argmax(dist)),
             "members": members,
+            **({"collisions": col[1]} if col is not None else {}),
             "wall_time": {k: float(v) for k, v in self.wall_time.items()},
             "agent_steps_per_s": float(self.size * self.agents.shape[2] * self.problem.n_steps
                                        / max(self.wall_time.get("run_s", 0.0), 1e-12)),
