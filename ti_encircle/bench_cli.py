@@ -46,6 +46,10 @@ def add_bench_arguments(p) -> None:
                    help="with --peer: the engine's integration.launch (default auto)")
     p.add_argument("--precision", choices=["f64", "f32"], default="f64",
                    help="with --peer: the engine's integration.precision (the peer is float64)")
+    p.add_argument("--collisions", action="store_true",
+                   help="instead: the cost of proximity and of avoidance per step, off / proximity / "
+                        "avoidance interleaved, per size of --sizes (first topology), both launches; "
+                        "writes collisions.json and collisions.md")
     p.add_argument("--out", default="bench", metavar="DIR", help="where bench.json and bench.md go")
 
 
@@ -93,7 +97,7 @@ def run_bench_cli(args) -> int:
     from .outpaths import check_output_dir
 
     out = check_output_dir(args.out, "--out", ("bench.json", "bench.md", "ensemble.json",
-                                               "accuracy.json"))
+                                               "accuracy.json", "collisions.json"))
     if args.ensemble is None and args.accuracy is None:
         from .memory import estimate_memory, memory_error
 
@@ -102,6 +106,12 @@ def run_bench_cli(args) -> int:
                 err = memory_error(estimate_memory(m, kind, n_steps=2, record_interval=1))
                 if err:
                     raise ConfigError([f"--sizes: M = {m:,} on {kind}: " + err.split(": ", 1)[1]])
+    if getattr(args, "collisions", False):  # issue #11
+        from .bench_collisions import collision_table, run_collision_bench
+
+        rep = run_collision_bench(sizes, kinds[0], args.repeat, min(args.agent_steps, 2e6))
+        _write_report(out, "collisions", rep, collision_table(rep))
+        return 0
     if args.peer is not None:
         from .bench_peer import DEFAULT_MEMBERS, check_peer_args, peer_table, run_peer_bench
 
