@@ -4,12 +4,14 @@ An implementation of the same discrete schemes as the Taichi kernels, written in
 them (it shares their inputs, never their step code), so that each checks the other.
 :mod:`.stages` holds one function per paper equation (used by both schemes), :mod:`.explicit`
 and :mod:`.implicit` the schemes, :mod:`.observer_solve` the implicit observer inclusion,
-:mod:`.driver` the entry point :func:`~.driver.run_reference` and the checks both schemes share.
+:mod:`.driver` the entry point :func:`~.driver.run_reference` and the checks both schemes share;
+:mod:`.proximity` (k-d tree) and :mod:`.collisions` the proximity and avoidance of issue #11.
 """
 
 import importlib as _importlib
 
-_SUBMODULES = ("driver", "explicit", "implicit", "observer_solve", "stages")
+_SUBMODULES = ("collisions", "driver", "explicit", "implicit", "observer_solve", "proximity",
+               "stages")
 
 
 def __getattr__(name: str):
