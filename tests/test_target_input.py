@@ -1,6 +1,6 @@
-"""Tests of the maneuvering target (ti_encircle.target_input), the rotating slots
-(ti_encircle.rotating_slots), the gain margins (ti_encircle.maneuver_margins) and the
-configuration pieces (ti_encircle.maneuver_config); docs/maneuver.md derives what they check."""
+"""Tests of the maneuvering target (ti_encircle.model.target_input), the rotating slots
+(ti_encircle.model.rotating_slots), the gain margins (ti_encircle.model.maneuver_margins) and the
+configuration pieces (ti_encircle.config.maneuver); docs/maneuver.md derives what they check."""
 
 from __future__ import annotations
 
@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from ti_encircle import maneuver_margins as mm
-from ti_encircle import rotating_slots as rs
-from ti_encircle import target_input as ti
+from ti_encircle.model import maneuver_margins as mm
+from ti_encircle.model import rotating_slots as rs
+from ti_encircle.model import target_input as ti
 from ti_encircle.backends.numpy.stages import target_dynamics as target_derivative
 
 R_PAPER = 5.6956
@@ -289,33 +289,62 @@ def test_margin_is_the_condition_of_the_a_level():
 
 
 # ----------------------------------------------------------------------------- config pieces
+def _config_errors(overrides):
+    from ti_encircle.config import load_config
+    from ti_encircle.errors import ConfigError
+
+    with pytest.raises(ConfigError) as exc:
+        load_config(PAPER_YAML, overrides=overrides)
+    return [e.split(" (from override")[0] for e in exc.value.errors
+            if e.startswith(("target", "controller"))]
+
+
+PAPER_YAML = str(__import__("pathlib").Path(__file__).resolve().parent.parent / "configs" / "paper.yaml")
+
+
 def test_config_models_and_messages():
-    mc = pytest.importorskip("ti_encircle.maneuver_config")
-    cfg = mc.ManeuverTarget.model_validate({"input": {"sinusoid": {"amplitude": [0.1, 0.2],
-                                                                   "omega": 1.0}}})
-    assert cfg.input_spec() == {"sinusoid": {"amplitude": [0.1, 0.2], "omega": 1.0,
-                                             "phase": [0.0, 0.0]}}
-    assert mc.ManeuverTarget.model_validate({}).input_spec() is None
-    errs = mc.check_input({"input": {"circle": {"speed": -1, "radius": 2}}})
+    from ti_encircle.config import load_config
+    from ti_encircle.config.maneuver import TargetInput
+
+    cfg = load_config(PAPER_YAML, overrides=[
+        "target.input={sinusoid: {amplitude: [0.1, 0.2], omega: 1.0}}"])
+    assert cfg.target.input.spec() == {"sinusoid": {"amplitude": [0.1, 0.2], "omega": 1.0,
+                                                    "phase": [0.0, 0.0]}}
+    assert isinstance(cfg.target.input, TargetInput)
+    assert load_config(PAPER_YAML).target.input is None
+    assert load_config(PAPER_YAML).controller.omega == 0.0
+    errs = _config_errors(["target.input={circle: {speed: -1, radius: 2}}"])
     assert errs == ["target.input.circle.speed: must be > 0, got -1"]
-    errs = mc.check_input({"input": {"piecewise": [{"t": 1.0, "u": [0, 0]},
-                                                   {"t": 0.5, "u": [1, 1]}]}})
-    assert errs and errs[0].startswith("target.input.piecewise[1].t:")
-    errs = mc.check_input({"input": {"spiral": {}}})
+    errs = _config_errors(["target.input={piecewise: [{t: 1.0, u: [0, 0]}, {t: 0.5, u: [1, 1]}]}"])
+    assert errs and errs[0].startswith("target.input.piecewise[1].t: knot times must increase")
+    errs = _config_errors(["target.input={spiral: {}}"])
     assert errs == ["target.input.spiral: unknown key (valid keys: constant, sinusoid, circle, "
                     "piecewise)"]
-    errs = mc.check_input({"input": {"constant": [1, 2],
-                                     "circle": {"speed": 1, "radius": 2}}})
+    errs = _config_errors(["target.input={constant: [1, 2], circle: {speed: 1, radius: 2}}"])
     assert len(errs) == 1 and errs[0].startswith("target.input: give exactly one of constant")
-    assert mc.check_input({"input": {"constant": [1, 2, 3]}}) == [
+    assert _config_errors(["target.input={constant: [1, 2, 3]}"]) == [
         "target.input.constant: expected a 2-vector [x, y], got 3 values"]
-    assert mc.check_input({"input": {"piecewise": []}}) == [
+    assert _config_errors(["target.input={piecewise: []}"]) == [
         "target.input.piecewise: give at least one knot, e.g. [{t: 0.0, u: [0.1, 0.0]}]"]
-    assert mc.RotationConfig.model_validate({}).omega == 0.0
+    assert _config_errors(["controller.omega=fast"]) == [
+        "controller.omega: expected a number, got 'fast'"]
+
+
+def test_validate_prints_the_margin_warning(capsys):
+    """The margin warnings reach ``validate`` (and the run's summary, through the scheme choice)."""
+    from ti_encircle.cli import main
+
+    rc = main(["validate", PAPER_YAML, "--set",
+               "target.input={sinusoid: {amplitude: [0.5, 0.5], omega: 1.0}}"])
+    out = capsys.readouterr().out
+    assert rc == 0
+    assert "WARNING: observers.target.beta: the gains cannot dominate the input" in out
+    assert "margin 0.35" in out
 
 
 def test_margin_warnings():
-    mc = pytest.importorskip("ti_encircle.maneuver_config")
+    from ti_encircle.config import maneuver as mc
+
     beta = np.ones((3, 4))
     kappa = np.full((3, 4), 0.5)
     sigma = np.ones(5)
@@ -336,16 +365,18 @@ def test_margin_warnings():
 
 
 def test_circle_start_warning():
-    mc = pytest.importorskip("ti_encircle.maneuver_config")
-    tgt = mc.ManeuverTarget.model_validate({"v0": [1.0, 0.0],
-                                            "input": {"circle": {"speed": 1.0, "radius": 5.0}}})
+    from ti_encircle.config import load_config
+    from ti_encircle.config import maneuver as mc
+
+    circle = "target.input={circle: {speed: 1.0, radius: 5.0}}"
+    tgt = load_config(PAPER_YAML, overrides=["target.v0=[1.0, 0.0]", circle]).target
     w = mc.circle_start_warning(tgt, R_PAPER)
     assert w.startswith("target.input.circle: the target does not start on its circle")
     assert "0.03511 m/s" in w and "target.a0: [0, 0.2]" in w
-    pure = mc.ManeuverTarget.model_validate({"v0": [1.0, 0.0], "a0": [0.0, 0.2],
-                                             "input": {"circle": {"speed": 1.0, "radius": 5.0}}})
+    pure = load_config(PAPER_YAML, overrides=["target.v0=[1.0, 0.0]", "target.a0=[0.0, 0.2]",
+                                               circle]).target
     assert mc.circle_start_warning(pure, R_PAPER) is None
-    assert mc.circle_start_warning(mc.ManeuverTarget.model_validate({}), R_PAPER) is None
+    assert mc.circle_start_warning(load_config(PAPER_YAML).target, R_PAPER) is None
 
 
 def test_maneuver_md_names_exist():
@@ -355,14 +386,16 @@ def test_maneuver_md_names_exist():
     from pathlib import Path
 
     text = (Path(__file__).resolve().parent.parent / "docs" / "maneuver.md").read_text()
-    names = set(re.findall(r"(target_input|rotating_slots|maneuver_margins|maneuver_config)"
+    where = {"target_input": "model.target_input", "rotating_slots": "model.rotating_slots",
+             "maneuver_margins": "model.maneuver_margins", "maneuver": "config.maneuver"}
+    names = set(re.findall(r"\b(target_input|rotating_slots|maneuver_margins|config\.maneuver)"
                            r"\.(\w+)", text))
     assert len(names) > 10
     for mod, name in names:
         if name == "py":
             continue
-        m = importlib.import_module(f"ti_encircle.{mod}")
+        m = importlib.import_module(f"ti_encircle.{where[mod.split('.')[-1]]}")
         assert hasattr(m, name), f"docs/maneuver.md names {mod}.{name}, which does not exist"
     for mod in ("target_input", "rotating_slots", "maneuver_margins"):
-        m = importlib.import_module(f"ti_encircle.{mod}")
+        m = importlib.import_module(f"ti_encircle.model.{mod}")
         assert all(hasattr(m, n) for n in m.__all__)

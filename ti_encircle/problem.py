@@ -97,6 +97,15 @@ class Problem:
         l (cos theta0, sin theta0), m: the leader's slot relative to the target (18).
     state0 : ndarray, shape (B, N, 20)
     target0 : ndarray, shape (B, 6)
+    input_kind : int
+        The target's input u_T(t) of (2) with input (docs/maneuver.md, 1.6): 0 none (the paper),
+        1 harmonic, 2 piecewise (:mod:`ti_encircle.model.target_input`); shared by the members.
+    input_coef : ndarray, shape (7,)
+        ``(bias_x, bias_y, amp_x, amp_y, omega, phase_x, phase_y)``, m/s^2, rad/s, rad.
+    input_knots : ndarray, shape (K, 3)
+        Rows ``(t_k, ux_k, uy_k)`` of a piecewise input (s, m/s^2); one zero row otherwise.
+    omega : float
+        ``controller.omega``, rad/s: the slots turn, ``theta_i(t) = theta_i + omega t``.
     """
 
     n_followers: int
@@ -125,6 +134,10 @@ class Problem:
     implicit_omega: float = 1.0
     implicit_solver: str = "newton_cg"
     extra: dict = field(default_factory=dict)
+    input_kind: int = 0
+    input_coef: np.ndarray = field(default_factory=lambda: np.zeros(7))
+    input_knots: np.ndarray = field(default_factory=lambda: np.zeros((1, 3)))
+    omega: float = 0.0
 
     @property
     def n_agents(self) -> int:
@@ -291,6 +304,9 @@ def build_problem(cfg, topology, scheme: str | None = None) -> Problem:
         state0[0, 1:, PHI:PSI] = target0[None, :] + offs[:, 0].reshape(m, 6)
         state0[0, 1:, PSI:INTEGRAL] = leader0[None, :] + offs[:, 1].reshape(m, 6)
 
+    from .config.maneuver import input_encoding
+
+    enc = input_encoding(cfg)
     return Problem(
         n_followers=m,
         batch=1,
@@ -318,4 +334,8 @@ def build_problem(cfg, topology, scheme: str | None = None) -> Problem:
         implicit_omega=sor_omega(topology) if getattr(integ, "implicit_omega", "auto") == "auto"
         else float(integ.implicit_omega),
         implicit_solver=str(getattr(integ, "implicit_solver", "newton_cg")),
+        input_kind=int(enc.kind),
+        input_coef=np.array(enc.coef, dtype=np.float64),
+        input_knots=np.array(enc.knots, dtype=np.float64).reshape(-1, 3),
+        omega=float(getattr(ctl, "omega", 0.0)),
     )

@@ -95,6 +95,10 @@ def chattering_band(cfg, topology) -> dict[str, float]:
 def choose_scheme(cfg, topology) -> SchemeChoice:
     """Resolve ``integration.scheme`` (``auto`` included) for a configuration and its graph.
 
+    Its ``warnings`` also carry those of a maneuvering target or a rotating ring
+    (:func:`ti_encircle.config.maneuver.maneuver_warnings`: gains below the input's margin), so
+    that ``validate`` prints them and ``summary.json`` keeps them.
+
     Parameters
     ----------
     cfg : ScenarioConfig
@@ -104,6 +108,15 @@ def choose_scheme(cfg, topology) -> SchemeChoice:
     -------
     SchemeChoice
     """
+    from .config.maneuver import maneuver_warnings
+    from .problem import observer_gains
+
+    choice = _choose(cfg, topology)
+    choice.warnings = list(choice.warnings) + maneuver_warnings(cfg, observer_gains(cfg))
+    return choice
+
+
+def _choose(cfg, topology) -> SchemeChoice:
     requested = str(cfg.integration.scheme)
     tol = float(cfg.metrics.settle_tol)
     band = chattering_band(cfg, topology)

@@ -14,6 +14,7 @@ from ..messages import number
 from ..theory import hurwitz_reason
 from ..topology import cached_edges, check_pinned, connectivity_error, resolve_params
 from .fields import GainLevels
+from .maneuver import knot_errors
 from .run import EnsembleConfig, IntegrationConfig
 from .scenario import ControllerConfig, FollowersConfig, TopologyConfig, params_errors
 
@@ -233,4 +234,6 @@ def cross_checks(sec: dict[str, Any], build: bool = True) -> list[str]:
                         "use a shorter dwell (or auto: 10 % of t_final)")
         errs += _check_precision_arch(sec["integration"])
     errs += _check_ensemble(sec.get("ensemble"))
+    if sec.get("target") is not None:
+        errs += knot_errors(sec["target"])  # target.input.piecewise (docs/maneuver.md)
     return errs

@@ -17,6 +17,7 @@ from ..errors import ConfigError
 from ..topology import KINDS, resolve_params
 from .fields import (AgentNum, AgentPos, Box, FollowerVec, Gain, Int, Num, NonNegFloat, NonNegInt,
                      Pinned, PosFloat, PosInt, StrictModel, Vec2, is_map, tagged_union, tagger)
+from .maneuver import TargetInput
 from .wording import translate_errors
 
 __all__ = ["ModelSection", "TargetConfig", "LeaderConfig", "FollowerInit", "FollowersConfig",
@@ -33,11 +34,12 @@ class ModelSection(StrictModel):
 
 
 class TargetConfig(StrictModel):
-    """Target initial state (2), m, m/s, m/s^2."""
+    """Target initial state (2), m, m/s, m/s^2, and its input u_T(t) (docs/maneuver.md)."""
 
     p0: Vec2 = [0.0, 0.0]
     v0: Vec2 = [0.0, 0.0]
     a0: Vec2 = [0.0, 0.0]
+    input: Optional[TargetInput] = None
 
 
 class LeaderConfig(StrictModel):
@@ -214,3 +216,4 @@ class ControllerConfig(StrictModel):
     k2: AgentNum = 3.0
     k3: AgentNum = 5.0
     sigma: AgentPos = 1.0
+    omega: Num = 0.0  # rad/s: the slots turn, theta_i(t) = theta_i + omega t (docs/maneuver.md)

@@ -73,7 +73,7 @@ def _message(err: dict, root: type[BaseModel], prefix: str) -> str:
     typ, loc, val, ctx = err["type"], tuple(err["loc"]), err.get("input"), err.get("ctx") or {}
     keys = [x for x in loc if isinstance(x, str) and not x.startswith("~")]
     path = yaml_path(loc, prefix)
-    vec2 = bool({"p0", "v0", "a0", "center"} & set(keys[-1:])) and (
+    vec2 = bool({"p0", "v0", "a0", "center", "constant", "amplitude", "phase", "u"} & set(keys[-1:])) and (
         typ == "list_type" or 2 in (ctx.get("min_length"), ctx.get("max_length")))
     if typ == "extra_forbidden":
         cls = _model_at(root, keys[:-1])
@@ -109,6 +109,8 @@ def _message(err: dict, root: type[BaseModel], prefix: str) -> str:
         n = ctx.get("actual_length")
         got = f"{n} value{'s' * (n != 1)}" if n is not None else _show(val)
         return f"{path}: expected a 2-vector [x, y], got {got}"
+    if typ == "too_short" and keys[-1:] == ["piecewise"]:
+        return f"{path}: give at least one knot, e.g. [{{t: 0.0, u: [0.1, 0.0]}}]"
     if typ in ("too_short", "too_long"):
         n, want = ctx.get("actual_length"), ctx.get("min_length", ctx.get("max_length"))
         return f"{path}: expected {want} items, got {n}"

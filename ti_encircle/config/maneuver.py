@@ -1,11 +1,11 @@
-"""Configuration pieces of issue #12: ``target.input`` and ``controller.omega``, with their checks.
+"""``target.input`` and ``controller.omega``: their models, cross checks and warnings (issue #12).
 
-Standalone for now: the models here are what :mod:`ti_encircle.config` gains when they are wired
-in (docs/maneuver.md, "How this plugs into the step"): ``TargetConfig.input:
-Optional[TargetInput] = None`` and ``ControllerConfig.omega: Num = 0.0``. Until then
-:class:`ManeuverTarget` and :class:`RotationConfig` carry them, and :func:`check_input` and
-:func:`margin_warnings` give the errors and the ``validate`` warnings in the house style
-(``"yaml.path: what is wrong; what to do"``).
+:class:`TargetInput` is ``TargetConfig.input`` (None: the paper's unforced target (2));
+``ControllerConfig.omega`` (rad/s, default 0) turns the slots (docs/maneuver.md, section 3).
+:func:`knot_errors` is the cross check of a piecewise input; :func:`maneuver_warnings` gives the
+``validate``/``summary.json`` warnings where the sign gains cannot dominate the input
+(:func:`margin_warnings`) or a circle does not start on its circle (:func:`circle_start_warning`),
+in the house style (``"yaml.path: what is wrong; what to do"``).
 
 YAML forms of ``target.input`` (exactly one key)::
 
@@ -17,20 +17,20 @@ YAML forms of ``target.input`` (exactly one key)::
 
 from __future__ import annotations
 
-import re
 from typing import Literal, Optional
 
 import numpy as np
-from pydantic import Field, ValidationError, model_validator
+from pydantic import Field, model_validator
 
-from .config import NonNegFloat, Num, PosFloat, StrictModel, Vec2, translate_errors
-from .maneuver_margins import controller_margin, leader_observer_margin, target_observer_margin
-from .messages import number
-from .rotating_slots import feedforward_amplitude
-from .target_input import InputEncoding, circle_drift_velocity, circle_initial_state, input_sup
+from ..messages import number
+from ..model.maneuver_margins import controller_margin, leader_observer_margin, target_observer_margin
+from ..model.rotating_slots import feedforward_amplitude
+from ..model.target_input import (InputEncoding, circle_drift_velocity, circle_initial_state,
+                                  encode_input, input_sup)
+from .fields import NonNegFloat, Num, PosFloat, StrictModel, Vec2
 
-__all__ = ["SinusoidInput", "CircleInput", "InputKnot", "TargetInput", "ManeuverTarget",
-           "RotationConfig", "check_input", "margin_warnings", "circle_start_warning",
+__all__ = ["SinusoidInput", "CircleInput", "InputKnot", "TargetInput", "knot_errors",
+           "input_encoding", "maneuver_warnings", "margin_warnings", "circle_start_warning",
            "INPUT_KINDS"]
 
 INPUT_KINDS = ("constant", "sinusoid", "circle", "piecewise")
@@ -80,49 +80,27 @@ class TargetInput(StrictModel):
         return next(k for k in INPUT_KINDS if getattr(self, k) is not None)
 
     def spec(self) -> dict:
-        """``{kind: body}`` as :func:`ti_encircle.target_input.encode_input` takes it."""
+        """``{kind: body}`` as :func:`ti_encircle.model.target_input.encode_input` takes it."""
         return self.model_dump(mode="json", exclude_none=True)
 
 
-class ManeuverTarget(StrictModel):
-    """The ``target`` section with its input (what ``config.TargetConfig`` becomes)."""
-
-    p0: Vec2 = [0.0, 0.0]
-    v0: Vec2 = [0.0, 0.0]
-    a0: Vec2 = [0.0, 0.0]
-    input: Optional[TargetInput] = None
-
-    def input_spec(self) -> dict | None:
-        return None if self.input is None else self.input.spec()
-
-
-class RotationConfig(StrictModel):
-    """``controller.omega``: the slots turn at omega (rad/s; > 0 counter-clockwise), (18)-(19)."""
-
-    omega: Num = 0.0
-
-
-def check_input(target: dict, prefix: str = "target") -> list[str]:
-    """Every problem of a raw ``target`` section's input, as ``"yaml.path: message"`` strings.
+def knot_errors(target, prefix: str = "target") -> list[str]:
+    """The cross check of a piecewise input: knot times increase.
 
     Parameters
     ----------
-    target : dict
-        The raw ``target`` mapping (``p0``, ``v0``, ``a0``, ``input``).
+    target : TargetConfig
+        The validated ``target`` section.
     prefix : str
-        The YAML path of that mapping.
+        Its YAML path.
 
     Returns
     -------
     list of str
-        Empty when it is valid.
+        ``"target.input.piecewise[k].t: ..."``; empty when valid.
     """
-    try:
-        cfg = ManeuverTarget.model_validate(target)
-    except ValidationError as exc:
-        return [_vec2_wording(e) for e in translate_errors(exc, ManeuverTarget, prefix)]
+    knots = target.input.piecewise if target.input is not None else None
     errs = []
-    knots = cfg.input.piecewise if cfg.input is not None else None
     for k in range(1, len(knots or ())):
         if not knots[k].t > knots[k - 1].t:
             errs.append(f"{prefix}.input.piecewise[{k}].t: knot times must increase, got "
@@ -131,21 +109,37 @@ def check_input(target: dict, prefix: str = "target") -> list[str]:
     return errs
 
 
-_VEC2_KEYS = ("constant", "amplitude", "phase", "u")
-_ITEMS = re.compile(r"^(?P<path>\S+): expected 2 items, got (?P<n>\d+)$")
+def input_encoding(cfg) -> InputEncoding:
+    """The array encoding of a configuration's ``target.input`` (KIND_NONE without one)."""
+    t = cfg.target
+    return encode_input(None if t.input is None else t.input.spec(), float(cfg.model.r),
+                        t.p0, t.v0)
 
 
-def _vec2_wording(msg: str) -> str:
-    """config words a wrong-length 2-vector this way for p0/v0/a0 only (phase 2: add
-    :data:`_VEC2_KEYS` to its list and drop this)."""
-    if msg.endswith(".piecewise: expected 1 items, got 0"):
-        return (msg[: -len("expected 1 items, got 0")] + "give at least one knot, e.g. "
-                "[{t: 0.0, u: [0.1, 0.0]}]")
-    m = _ITEMS.match(msg)
-    if m and re.split(r"[.\[]", m["path"])[-1] in _VEC2_KEYS:
-        n = int(m["n"])
-        return f"{m['path']}: expected a 2-vector [x, y], got {n} value{'s' * (n != 1)}"
-    return msg
+def maneuver_warnings(cfg, gains: dict) -> list[str]:
+    """The warnings of ``target.input`` and ``controller.omega`` for a configuration.
+
+    Parameters
+    ----------
+    cfg : ScenarioConfig
+    gains : dict
+        ``beta``, ``kappa`` (3, M) as :func:`ti_encircle.problem.observer_gains` resolves them.
+
+    Returns
+    -------
+    list of str
+        :func:`margin_warnings` (over the run's horizon) and :func:`circle_start_warning`;
+        empty without an input and rotation.
+    """
+    omega = float(cfg.controller.omega)
+    if cfg.target.input is None and omega == 0.0:
+        return []
+    n = cfg.followers.count + 1
+    sigma = np.broadcast_to(np.asarray(cfg.controller.sigma, dtype=np.float64), (n,))
+    out = margin_warnings(input_encoding(cfg), float(cfg.model.r), gains["beta"], gains["kappa"],
+                          sigma, float(cfg.controller.l), omega, float(cfg.integration.t_final))
+    circle = circle_start_warning(cfg.target, float(cfg.model.r))
+    return out + ([circle] if circle else [])
 
 
 def _fmt(x: float) -> str:
@@ -210,8 +204,16 @@ def margin_warnings(enc: InputEncoding, r: float, beta, kappa, sigma, l: float, 
     return out
 
 
-def circle_start_warning(target: ManeuverTarget, r: float, tol: float = 1e-9) -> str | None:
+def circle_start_warning(target, r: float, tol: float = 1e-9) -> str | None:
     """A warning when a ``circle`` input starts off its circle (the circle then drifts).
+
+    Parameters
+    ----------
+    target : TargetConfig
+    r : float
+        1/s.
+    tol : float
+        Drift speeds below ``tol * max(1, V)`` count as none.
 
     Returns
     -------

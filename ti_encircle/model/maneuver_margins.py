@@ -19,7 +19,7 @@ import math
 import numpy as np
 
 from .rotating_slots import feedforward_amplitude
-from .theory import fixed_time_bound
+from ..theory import fixed_time_bound
 
 __all__ = ["target_observer_margin", "leader_observer_margin", "controller_margin",
            "t1_max_forced"]
