@@ -21,6 +21,7 @@ import numpy as np
 
 from .backends.contract import RawRun
 from .backends.taichi import layout as K
+from .backends.taichi.maneuver import M_T, step_time
 from .backends.taichi.schemes import SCHEMES, RunBuffers
 from .compile_notice import compile_notice
 from .errors import ConfigError, SimulationError
@@ -248,13 +249,14 @@ class Engine:
         bufs = [(buf.state_a, buf.target_a), (buf.state_b, buf.target_b)]
         cur = 0
 
-        def launch(sub_n: int, first: int) -> None:
+        def launch(sub_n: int, first: int, sub: int = 0) -> None:
             (src, tsrc), (dst, tdst) = bufs[cur], bufs[1 - cur]
             ctrl[K.C_SUB_N] = sub_n
             ctrl[K.C_FIRST] = first
             stats[:, K.ST_RHO] = stats[:, K.ST_MAX_ET2] = stats[:, K.ST_MAX_EL2] = 0.0
             stats[:, K.ST_BAD] = 0.0
-            kernel_step(*buf.args(src, dst, tsrc, tdst))
+            buf.man[M_T] = step_time(int(ctrl[K.C_K_START]), pb.dt, sub, sub_n)  # the step's time
+            kernel_step(*buf.args(src, dst, tsrc, tdst), buf.man)
 
         def fail(code: float, k: int, sub: int = 0, rho: float = 0.0) -> None:
             stats[:, K.ST_FAIL] = code
@@ -291,7 +293,7 @@ class Engine:
             stats[:, K.ST_SUB_MAX] = np.maximum(stats[:, K.ST_SUB_MAX], n_need)
             for sub in range(n_need):
                 if sub > 0:
-                    launch(n_need, 0)
+                    launch(n_need, 0, sub)
                 if stats[0, K.ST_BAD] != 0.0:
                     fail(K.FAIL_NONFINITE, k, sub)
                     break

@@ -40,7 +40,7 @@ from .stages import (
 )
 
 
-def evaluate(x: np.ndarray, target: np.ndarray, co: Coefficients):
+def evaluate(x: np.ndarray, target: np.ndarray, co: Coefficients, t: float = 0.0):
     """One evaluation of the right-hand side ``f(X, T)`` of the whole system.
 
     Parameters
@@ -48,6 +48,9 @@ def evaluate(x: np.ndarray, target: np.ndarray, co: Coefficients):
     x : ndarray, shape (N, 20)
     target : ndarray, shape (6,)
     co : Coefficients
+    t : float
+        Time of the evaluation, s (``k dt + (j - 1) h``): the target's input and the rotating
+        slots (docs/maneuver.md) depend on it; nothing else does.
 
     Returns
     -------
@@ -69,12 +72,20 @@ def evaluate(x: np.ndarray, target: np.ndarray, co: Coefficients):
     dx[1:, PHI:INTEGRAL] = observer_derivatives(obs, z, co.gain_sig2, co.gain_sign, co.drift_coef)
     # Errors (18)-(19), surface (20), control (21).
     e = tracking_errors(x, target, co.leader_offset6, co.cos6, co.sin6)
+    man = co.maneuver
+    if man.rotating:  # (18) against the rotating slot
+        e[0] = (x[0, 0:6] - target) - man.slot_reference(t)
     s, w = sliding_surface(e, x[:, INTEGRAL : INTEGRAL + 2], co.k1, co.k2, co.k3)
     u = control_law(e, w, s, co.r, co.sigma_over_r)
+    if man.rotating:  # (21) with the rotation's feed-forward
+        u = u + man.feedforward(x, t)
     # Integrate: (1), (3), (4) and dI = w; target (2).
     agent_dynamics(x, u, co.r, dx)
     dx[:, INTEGRAL : INTEGRAL + 2] = w
-    return dx, target_dynamics(target, co.r), u, s, z, ref
+    dtarget = target_dynamics(target, co.r)
+    if man.forced:  # (2) with input: a_T' = -r a_T + r u_T(t)
+        dtarget[4:6] = dtarget[4:6] + co.r * man.target_input(t)
+    return dx, dtarget, u, s, z, ref
 
 
 def substeps(rho: float, k: int, problem: Problem) -> int:
@@ -126,7 +137,7 @@ def run_explicit(problem: Problem, progress: Callable[[int], None] | None = None
     check_finite(x, target, 0, dt, 0, 0)
     with np.errstate(over="ignore", invalid="ignore"):  # overflow is reported by check_finite
         for k in range(n_steps + 1):
-            dx, dtg, u, s, z, ref = evaluate(x, target, co)
+            dx, dtg, u, s, z, ref = evaluate(x, target, co, k * dt)
             peak_u = max(peak_u, float(np.max(np.abs(u))))
             terr, lerr = observer_errors(x, ref)
             if m and terr.max() > tol:
@@ -150,7 +161,7 @@ def run_explicit(problem: Problem, progress: Callable[[int], None] | None = None
             h = dt / n
             for j in range(1, n + 1):
                 if j > 1:
-                    dx, dtg, u, _, _, _ = evaluate(x, target, co)
+                    dx, dtg, u, _, _, _ = evaluate(x, target, co, k * dt + (j - 1) * h)
                     peak_u = max(peak_u, float(np.max(np.abs(u))))
                 x += h * dx
                 target += h * dtg

@@ -76,7 +76,7 @@ def project_sliding(s_tilde: np.ndarray, h: float, sigma: np.ndarray) -> np.ndar
 
 
 def implicit_step(x: np.ndarray, target: np.ndarray, co: Coefficients, solver: ObserverSolver,
-                  h: float):
+                  h: float, t: float = 0.0):
     """One outer step of the implicit scheme from ``(X, T)`` at t_k.
 
     Parameters
@@ -90,6 +90,8 @@ def implicit_step(x: np.ndarray, target: np.ndarray, co: Coefficients, solver: O
         Built with the same step ``h``.
     h : float
         Step ``dt``, s.
+    t : float
+        Time of step k, ``k dt``, s (the target's input and the rotating slots).
 
     Returns
     -------
@@ -103,12 +105,20 @@ def implicit_step(x: np.ndarray, target: np.ndarray, co: Coefficients, solver: O
     """
     r = co.r
     # 1. Target (2), explicit.
-    target_new = target + h * target_dynamics(target, r)
+    man = co.maneuver
+    dtarget = target_dynamics(target, r)
+    if man.forced:  # (2) with input, u_T at t_k
+        dtarget[4:6] = dtarget[4:6] + r * man.target_input(t)
+    target_new = target + h * dtarget
     # 2. Errors (18), (19), surface (20) and the nominal input at step k.
     e = tracking_errors(x, target, co.leader_offset6, co.cos6, co.sin6)
+    if man.rotating:  # (18) against the rotating slot
+        e[0] = (x[0, 0:6] - target) - man.slot_reference(t)
     integral = x[:, INTEGRAL : INTEGRAL + 2]
     s, w = sliding_surface(e, integral, co.k1, co.k2, co.k3)
     u_nom = e[:, 4:6] - w / r
+    if man.rotating:  # (21) with the rotation's feed-forward
+        u_nom = u_nom + man.feedforward(x, t)
     acc = x[:, 4:6]
     a_nom = acc + h * (-r * acc + r * u_nom)  # (4) without the sign term
     integral_new = integral + h * w
@@ -119,6 +129,8 @@ def implicit_step(x: np.ndarray, target: np.ndarray, co: Coefficients, solver: O
     s_tilde = np.empty_like(s)
     # 3. Leader: (18) at k+1 without the sign term, implicit sign of (21).
     s_tilde[0] = (a_nom[0] - target_new[4:6]) + integral_new[0]
+    if man.rotating:  # the slot's d''(t + h) too
+        s_tilde[0] = (a_nom[0] - target_new[4:6] - man.slot_reference(t + h)[4:6]) + integral_new[0]
     zeta = np.empty_like(s)
     zeta[0] = project_sliding(s_tilde[0:1], h, co.sigma[0:1])[0]
     # 4. Observers (9), (16): explicit cascade w, implicit sig^2 and sign.
@@ -203,7 +215,7 @@ def run_implicit(problem: Problem, progress: Callable[[int], None] | None = None
     check_finite(x, target, 0, dt, 0, 0, scheme="implicit")
     with np.errstate(over="ignore", invalid="ignore"):  # overflow is reported by check_finite
         for k in range(n_steps + 1):
-            x_new, target_new, info = implicit_step(x, target, co, osolver, dt)
+            x_new, target_new, info = implicit_step(x, target, co, osolver, dt, k * dt)
             u = info["u"]
             peak_u = max(peak_u, float(np.max(np.abs(u))))
             terr, lerr = observer_errors(x, reference_state(target, x[0]))

@@ -16,6 +16,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ...problem import ALPHA, BETA, COS, GAMMA, INTEGRAL, K1, K2, K3, KAPPA, PHI, PSI, SIGMA, SIN, Problem
+from .maneuver import ManeuverTerms
 
 #: Observer column whose value drives each observer column linearly in (9) and (16):
 #: phi_p <- phi_v, phi_v <- phi_a, phi_a <- phi_a (times -r); the same for the leader observer.
@@ -355,5 +356,6 @@ class Coefficients:
         self.leader_offset6 = np.zeros(6)
         self.leader_offset6[0:2] = problem.leader_offset[0]
         self.drift_coef = drift_coefficients(self.r, self.leader_r_sign)
+        self.maneuver = ManeuverTerms(problem)  # target input, rotating slots (.maneuver)
 
 

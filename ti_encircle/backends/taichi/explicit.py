@@ -61,6 +61,14 @@ from .layout import (
     state_2,
     state_3,
 )
+from .maneuver import (
+    M_KIND,
+    M_OMEGA,
+    M_T,
+    func_feedforward,
+    func_leader_errors_rotating,
+    func_target_forcing,
+)
 from .stages import (
     func_agent_dynamics,
     func_control_law,
@@ -80,19 +88,25 @@ from .stages import (
 @ti.func
 def func_advance_agent(src: ti.template(), dst: ti.template(), target: ti.template(),
                        params: ti.template(), leader_offset: ti.template(), scal: ti.template(),
-                       b, i, z, h):
+                       b, i, z, h, man: ti.template(), t):
     """One explicit Euler (sub-)step of agent ``i``, reading ``src`` and writing ``dst``.
 
     Stages in the paper's order: observers (9), (16) (followers only), errors (18) (leader) or
     (19) (followers), sliding surface (20), control (21), dynamics (1), (3), (4). Every derivative
     is taken from ``src``. Returns (u, s, total) with u, s the 2-vectors of (21), (20) at ``src``
-    and total the sum of every value written (non-finite if any of them is).
+    and total the sum of every value written (non-finite if any of them is). With
+    ``man[M_OMEGA] != 0`` the leader's errors are against its rotating slot and (21) adds the
+    rotation's feed-forward at the step's time t (:mod:`.maneuver`).
     """
     r = scal[S_R]
     total = 0.0
     e = ti.Vector.zero(ti.f64, 6)  # e_p, e_v, e_a, each (x, y)
+    rotating = man[M_OMEGA] != 0.0
     if i == 0:
-        e = func_leader_errors(src, target, leader_offset, b)
+        if rotating:
+            e = func_leader_errors_rotating(src, target, leader_offset, man, b, t)
+        else:
+            e = func_leader_errors(src, target, leader_offset, b)
     else:
         e = func_follower_errors(src, params, b, i)
         # Observers (9) (obs = 0) and (16) (obs = 1): drift - g1 sig^2(z) - g2 sign(z).
@@ -111,9 +125,14 @@ def func_advance_agent(src: ti.template(), dst: ti.template(), target: ti.templa
     sigma = params[b, i, SIGMA]
     u = ti.Vector.zero(ti.f64, 2)
     s = ti.Vector.zero(ti.f64, 2)
+    ff = ti.Vector.zero(ti.f64, 2)
+    if rotating:
+        ff = func_feedforward(src, params, leader_offset, man, r, b, i, t)
     for c in ti.static(range(2)):
         w, integral, s[c] = func_sliding_surface(src, params, b, i, e, c)
         u[c] = func_control_law(e[4 + c], w, r, sigma, func_sign(s[c]))  # (21)
+        if rotating:
+            u[c] = u[c] + ff[c]  # (21) with the rotation's feed-forward f
         total += func_agent_dynamics(src, dst, b, i, c, u[c], integral + h * w, r, h)
     return u, s, total
 
@@ -124,7 +143,7 @@ def func_agent(src: ti.template(), dst: ti.template(), tsrc: ti.template(), tdst
                indices: ti.template(), a0: ti.template(), scal: ti.template(),
                rec_target: ti.template(), rec_agents: ti.template(), rec_u: ti.template(),
                rec_s: ti.template(), rec_terr: ti.template(), rec_lerr: ti.template(),
-               b, i, h, first, j):
+               b, i, h, first, j, man: ti.template(), t):
     """Everything one (sub-)step does for agent ``i`` (the leader also advances the target).
 
     Neighbour sums (9), (16) -> stiffness -> (first sub-step of a step) observer errors and the
@@ -147,7 +166,7 @@ def func_agent(src: ti.template(), dst: ti.template(), tsrc: ti.template(), tdst
     if first == 1 and j >= 0:
         for c in ti.static(range(6)):
             rec_agents[b, j, i, c] = src[b, i, c]
-    u, s, total = func_advance_agent(src, dst, tsrc, params, leader_offset, scal, b, i, z, h)
+    u, s, total = func_advance_agent(src, dst, tsrc, params, leader_offset, scal, b, i, z, h, man, t)
     if first == 1 and j >= 0:
         for c in ti.static(range(2)):
             rec_u[b, j, i, c] = u[c]
@@ -157,6 +176,8 @@ def func_agent(src: ti.template(), dst: ti.template(), tsrc: ti.template(), tdst
             for c in ti.static(range(6)):
                 rec_target[b, j, c] = tsrc[b, c]
         total += func_target_dynamics(tsrc, tdst, scal[S_R], b, h)
+        if man[M_KIND] != 0.0:
+            func_target_forcing(tdst, man, scal[S_R], b, h, t)  # (2) with input u_T(t)
     bad = ti.select(ti.abs(total) <= OVERFLOW, 0, 1)  # NaN fails the comparison too
     return rho, et2, el2, ti.max(ti.abs(u[0]), ti.abs(u[1])), bad
 
@@ -167,7 +188,7 @@ def func_pass_range(src: ti.template(), dst: ti.template(), tsrc: ti.template(),
                      indptr: ti.template(), indices: ti.template(), a0: ti.template(),
                      scal: ti.template(), rec_target: ti.template(), rec_agents: ti.template(),
                      rec_u: ti.template(), rec_s: ti.template(), rec_terr: ti.template(),
-                     rec_lerr: ti.template(), b, h, first, j, i0, i1):
+                     rec_lerr: ti.template(), b, h, first, j, i0, i1, man: ti.template(), t):
     """One (sub-)step of agents ``i0 <= i < i1`` of member b in turn; returns the maxima over them."""
     rho = 0.0
     et2 = 0.0
@@ -177,7 +198,7 @@ def func_pass_range(src: ti.template(), dst: ti.template(), tsrc: ti.template(),
     for i in range(i0, i1):
         r_i, et_i, el_i, u_i, bad_i = func_agent(
             src, dst, tsrc, tdst, params, leader_offset, indptr, indices, a0, scal,
-            rec_target, rec_agents, rec_u, rec_s, rec_terr, rec_lerr, b, i, h, first, j)
+            rec_target, rec_agents, rec_u, rec_s, rec_terr, rec_lerr, b, i, h, first, j, man, t)
         rho = ti.max(rho, r_i)
         et2 = ti.max(et2, et_i)
         el2 = ti.max(el2, el_i)
@@ -192,6 +213,7 @@ def kernel_run_fused(
     params: f64_3, leader_offset: f64_2, indptr: i32_1, indices: i32_1, a0: f64_1,
     scal: f64_1, ctrl: i64_1, stats: f64_2,
     rec_target: f64_3, rec_agents: f64_4, rec_u: f64_4, rec_s: f64_4, rec_terr: f64_3, rec_lerr: f64_3,
+    man: f64_1,
 ):
     """Advance every member over outer steps ``ctrl[C_K_START] <= k < ctrl[C_K_END]``.
 
@@ -221,6 +243,7 @@ def kernel_run_fused(
                 while sub < n_sub:
                     first = ti.select(sub == 0, 1, 0)
                     h = dt / ti.cast(n_sub, ti.f64)
+                    t = ti.cast(k, ti.f64) * dt + ti.cast(sub, ti.f64) * h  # step time (maneuver)
                     if final:
                         h = 0.0
                     rho = 0.0
@@ -232,12 +255,12 @@ def kernel_run_fused(
                         rho, et2, el2, umax, bad = func_pass_range(
                             state_a, state_b, target_a, target_b, params, leader_offset, indptr,
                             indices, a0, scal, rec_target, rec_agents, rec_u, rec_s, rec_terr,
-                            rec_lerr, b, h, first, j, 0, state_a.shape[1])
+                            rec_lerr, b, h, first, j, 0, state_a.shape[1], man, t)
                     else:
                         rho, et2, el2, umax, bad = func_pass_range(
                             state_b, state_a, target_b, target_a, params, leader_offset, indptr,
                             indices, a0, scal, rec_target, rec_agents, rec_u, rec_s, rec_terr,
-                            rec_lerr, b, h, first, j, 0, state_a.shape[1])
+                            rec_lerr, b, h, first, j, 0, state_a.shape[1], man, t)
                     stats[b, ST_PEAK_U] = ti.max(stats[b, ST_PEAK_U], umax)
                     redo = 0
                     if first == 1:
@@ -281,6 +304,7 @@ def kernel_step(
     params: f64_3, leader_offset: f64_2, indptr: i32_1, indices: i32_1, a0: f64_1,
     scal: f64_1, ctrl: i64_1, stats: f64_2,
     rec_target: f64_3, rec_agents: f64_4, rec_u: f64_4, rec_s: f64_4, rec_terr: f64_3, rec_lerr: f64_3,
+    man: f64_1,
 ):
     """One explicit (sub-)step of h = dt / ctrl[C_SUB_N] from ``src`` to ``dst``, parallel over agents.
 
@@ -304,7 +328,7 @@ def kernel_step(
         rho, et2, el2, umax, bad = func_pass_range(
             src, dst, tsrc, tdst, params, leader_offset, indptr, indices, a0, scal, rec_target,
             rec_agents, rec_u, rec_s, rec_terr, rec_lerr, b, h, first, j, blk * block,
-            ti.min(n, (blk + 1) * block))
+            ti.min(n, (blk + 1) * block), man, man[M_T])
         ti.atomic_max(stats[b, ST_RHO], rho)
         ti.atomic_max(stats[b, ST_MAX_ET2], et2)
         ti.atomic_max(stats[b, ST_MAX_EL2], el2)

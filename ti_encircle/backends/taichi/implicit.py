@@ -52,6 +52,14 @@ from .layout import (
     i32_1,
     i64_1,
 )
+from .maneuver import (
+    M_KIND,
+    M_OMEGA,
+    func_feedforward,
+    func_leader_errors_rotating,
+    func_slot_reference,
+    func_target_forcing,
+)
 from .observer_solve import func_newton_cg, func_observer_sweep
 from .stages import (
     func_agent_dynamics,
@@ -100,7 +108,7 @@ def func_clip_unit(x):
 
 @ti.func
 def func_implicit_smc(src: ti.template(), dst: ti.template(), params: ti.template(), scal: ti.template(),
-                      b, i, e, ea_next_offset, h):
+                      b, i, e, ea_next_offset, h, rotating, ff):
     """Implicit sliding-mode step of agent ``i`` (closed form), writing p, v, a, I of ``dst``.
 
     With ``u_nom = e_a - w / r`` (21) without its switching term, the sliding variable (20) at
@@ -108,7 +116,9 @@ def func_implicit_smc(src: ti.template(), dst: ti.template(), params: ti.templat
     gives ``zeta = clip(s~ / (h sigma), -1, 1)`` (the projection of s~ onto [-h sigma, h sigma])
     and ``u = u_nom - (sigma / r) zeta``, so that ``s+ = s~ - h sigma zeta`` (0 when
     |s~| <= h sigma). ``ea_next_offset`` is what e_a+ subtracts from a+: the target's new
-    acceleration (18) or the new observers' ``phi_a + R (a_hat - phi_a)`` (19). Returns (u, s, total).
+    acceleration (18) or the new observers' ``phi_a + R (a_hat - phi_a)`` (19). With
+    ``rotating`` = 1 the rotation's feed-forward ``ff`` is part of ``u_nom`` (docs/maneuver.md).
+    Returns (u, s, total).
     """
     r = scal[S_R]
     sigma = params[b, i, SIGMA]
@@ -118,11 +128,15 @@ def func_implicit_smc(src: ti.template(), dst: ti.template(), params: ti.templat
     for c in ti.static(range(2)):
         w, integral, s[c] = func_sliding_surface(src, params, b, i, e, c)  # (20) at step k
         u_nom = func_control_law(e[4 + c], w, r, sigma, 0.0)  # (21) without its switching term
+        if rotating == 1:
+            u_nom = u_nom + ff[c]
         a = src[b, i, 4 + c]
         new_i = integral + h * w
         s_pred = a + h * (-r * a + r * u_nom) - ea_next_offset[c] + new_i
         zeta = func_clip_unit(s_pred / (h * sigma))
         u[c] = func_control_law(e[4 + c], w, r, sigma, zeta)  # (21), sign(s) -> zeta
+        if rotating == 1:
+            u[c] = u[c] + ff[c]
         total += func_agent_dynamics(src, dst, b, i, c, u[c], new_i, r, h)
     return u, s, total
 
@@ -134,7 +148,7 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
                        scal: ti.template(), ctrl: ti.template(), stats: ti.template(),
                        work: ti.template(), rec_target: ti.template(), rec_agents: ti.template(), rec_u: ti.template(),
                        rec_s: ti.template(), rec_terr: ti.template(), rec_lerr: ti.template(),
-                       b, h, j, final, warm_start):
+                       b, h, j, final, warm_start, man: ti.template(), t):
     """One implicit step of member b: target (2) -> leader SMC -> observers (9), (16) by sweeps
     (and, with ``ctrl[C_NEWTON_AFTER] > 0``, Newton-CG steps after that many sweeps) ->
     followers' SMC. Returns (et2, el2, umax, bad) as func_pass_range. With ``final`` = 1 the
@@ -154,10 +168,22 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
                 rec_agents[b, j, i, c] = src[b, i, c]
     # 1. target (2), explicit
     total += func_target_dynamics(tsrc, tdst, scal[S_R], b, h)
-    # 2. leader: errors (18) at k, implicit SMC against the target's new acceleration
-    e = func_leader_errors(src, tsrc, leader_offset, b)
-    u, s, tot = func_implicit_smc(src, dst, params, scal, b, 0, e,
-                                  ti.Vector([tdst[b, 4], tdst[b, 5]]), h)
+    if man[M_KIND] != 0.0:
+        func_target_forcing(tdst, man, scal[S_R], b, h, t)  # (2) with input u_T(t)
+    # 2. leader: errors (18) at k, implicit SMC against the target's new acceleration (and,
+    # rotating, the slot's d''(t + h): s~_0 = a_nom - a_T+ - d''(t + h) + I+)
+    rotating = ti.select(man[M_OMEGA] != 0.0, 1, 0)
+    e = ti.Vector.zero(ti.f64, 6)
+    off0 = ti.Vector([tdst[b, 4], tdst[b, 5]])
+    ff = ti.Vector.zero(ti.f64, 2)
+    if rotating == 1:
+        e = func_leader_errors_rotating(src, tsrc, leader_offset, man, b, t)
+        d_next = func_slot_reference(leader_offset, man, b, t + h)
+        off0 = ti.Vector([tdst[b, 4] + d_next[4], tdst[b, 5] + d_next[5]])
+        ff = func_feedforward(src, params, leader_offset, man, scal[S_R], b, 0, t)
+    else:
+        e = func_leader_errors(src, tsrc, leader_offset, b)
+    u, s, tot = func_implicit_smc(src, dst, params, scal, b, 0, e, off0, h, rotating, ff)
     total += tot
     umax = ti.max(umax, ti.max(ti.abs(u[0]), ti.abs(u[1])))
     if j >= 0:
@@ -257,7 +283,10 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
         dy = dst[b, i, PSI + 5] - dst[b, i, PHI + 5]
         off[0] = dst[b, i, PHI + 4] + (co * dx - si * dy)
         off[1] = dst[b, i, PHI + 5] + (si * dx + co * dy)
-        u_i, s_i, tot_i = func_implicit_smc(src, dst, params, scal, b, i, e_i, off, h)
+        ff_i = ti.Vector.zero(ti.f64, 2)
+        if rotating == 1:
+            ff_i = func_feedforward(src, params, leader_offset, man, scal[S_R], b, i, t)
+        u_i, s_i, tot_i = func_implicit_smc(src, dst, params, scal, b, i, e_i, off, h, rotating, ff_i)
         for c in range(12):
             total += dst[b, i, PHI + c]
         total += tot_i
@@ -281,7 +310,7 @@ def kernel_run_fused_implicit(
     params: f64_3, leader_offset: f64_2, indptr: i32_1, indices: i32_1, a0: f64_1,
     scal: f64_1, ctrl: i64_1, stats: f64_2,
     rec_target: f64_3, rec_agents: f64_4, rec_u: f64_4, rec_s: f64_4, rec_terr: f64_3, rec_lerr: f64_3,
-    work: f64_3,
+    work: f64_3, man: f64_1,
 ):
     """The implicit scheme over outer steps ``ctrl[C_K_START] <= k < ctrl[C_K_END]``.
 
@@ -302,7 +331,8 @@ def kernel_run_fused_implicit(
                 et2, el2, umax, bad = func_pass_implicit(
                     state_a, state_b, target_a, target_b, params, leader_offset, indptr,
                     indices, a0, scal, ctrl, stats, work, rec_target, rec_agents, rec_u, rec_s,
-                    rec_terr, rec_lerr, b, h, j, final, ti.select(k > 0, 1, 0))
+                    rec_terr, rec_lerr, b, h, j, final, ti.select(k > 0, 1, 0), man,
+                    ti.cast(k, ti.f64) * dt)
                 stats[b, ST_PEAK_U] = ti.max(stats[b, ST_PEAK_U], umax)
                 if et2 > tol2:
                     stats[b, ST_LAST_T] = ti.cast(k, ti.f64)

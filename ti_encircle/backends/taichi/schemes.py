@@ -14,6 +14,7 @@ import numpy as np
 from ...problem import NEWTON_AFTER, NEWTON_MAX, Problem
 from ..contract import NewtonStats, SolverStats, StepStats
 from . import layout as L
+from .maneuver import maneuver_array
 from .observer_solve import N_WORK
 
 #: Agents per parallel task of the per-step kernel (one atomic merge per block).
@@ -68,6 +69,7 @@ class RunBuffers:
         self.rec_s = np.zeros((b, r, n, 2))
         self.rec_terr = np.zeros((b, r, max(m, 1)))
         self.rec_lerr = np.zeros((b, r, max(m, 1)))
+        self.man = maneuver_array(pb)  # target input and rotation (.maneuver), the last argument
 
     def args(self, src, dst, tsrc, tdst) -> tuple:
         """Kernel arguments, in the order every kernel takes them."""
@@ -120,7 +122,7 @@ class ExplicitScheme:
         return kernel_step
 
     def fused_args(self, buf: RunBuffers) -> tuple:
-        return buf.args(buf.state_a, buf.state_b, buf.target_a, buf.target_b)
+        return buf.args(buf.state_a, buf.state_b, buf.target_a, buf.target_b) + (buf.man,)
 
     def compile_settings(self):
         return contextlib.nullcontext()
@@ -149,7 +151,7 @@ class ImplicitScheme:
         return kernel_run_fused_implicit
 
     def fused_args(self, buf: RunBuffers) -> tuple:
-        return buf.args(buf.state_a, buf.state_b, buf.target_a, buf.target_b) + (buf.work,)
+        return buf.args(buf.state_a, buf.state_b, buf.target_a, buf.target_b) + (buf.work, buf.man)
 
     def compile_settings(self):
         from .implicit import compile_settings
