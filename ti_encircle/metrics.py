@@ -99,7 +99,8 @@ def _check_run_arrays(target, agents):
     return target, agents
 
 
-def formation_errors(target, agents, l: float, theta0: float) -> dict[str, np.ndarray]:
+def formation_errors(target, agents, l: float, theta0: float, omega: float = 0.0,
+                     t=None) -> dict[str, np.ndarray]:
     """Time series of the encirclement errors of Definition 2.1, (5).
 
     Parameters
@@ -112,6 +113,11 @@ def formation_errors(target, agents, l: float, theta0: float) -> dict[str, np.nd
         Desired distance from the target (m).
     theta0 : float
         Leader's desired angle about the target (rad), (18).
+    omega : float
+        ``controller.omega`` (rad/s): the slots turn, agent i's at ``theta0 + 2 pi i / N +
+        omega t`` (docs/maneuver.md, 3.1); 0 gives the fixed ring.
+    t : array_like, shape (T,), optional
+        Sample times, s (needed when ``omega != 0``).
 
     Returns
     -------
@@ -140,6 +146,14 @@ def formation_errors(target, agents, l: float, theta0: float) -> dict[str, np.nd
     # (5), second and third lines: v_i - v_T -> 0, a_i - a_T -> 0
     velocity_error = np.hypot(rel[..., 2], rel[..., 3])
     acceleration_error = np.hypot(rel[..., 4], rel[..., 5])
+    if omega != 0.0:  # the rotating ring: slots at theta0 + 2 pi i / N + omega t, and the
+        # reference's relative velocity omega J (p_i - p_T), acceleration -omega^2 (p_i - p_T)
+        w = float(omega)
+        turn = w * np.asarray(t, dtype=np.float64).reshape(-1, 1)
+        slot_angle_error = wrap_to_pi(angle - slot_angles(theta0, n_agents)[None, :] - turn)
+        velocity_error = np.hypot(rel[..., 2] + w * rel[..., 1], rel[..., 3] - w * rel[..., 0])
+        acceleration_error = np.hypot(rel[..., 4] + w * w * rel[..., 0],
+                                      rel[..., 5] + w * w * rel[..., 1])
     return {
         "distance_error": distance_error,
         "angle": angle,
@@ -285,7 +299,8 @@ def min_inter_agent_distance(agents) -> tuple[float, int, tuple[int, int]]:
     return float(value), int(k), (int(i), int(j))
 
 
-def final_metrics(target, agents, l: float, theta0: float) -> dict[str, float]:
+def final_metrics(target, agents, l: float, theta0: float, omega: float = 0.0,
+                  t_final: float = 0.0) -> dict[str, float]:
     """Encirclement errors of Definition 2.1, (5), at the last recorded sample.
 
     Parameters
@@ -298,6 +313,9 @@ def final_metrics(target, agents, l: float, theta0: float) -> dict[str, float]:
         Desired distance from the target (m).
     theta0 : float
         Leader's desired angle about the target (rad), (18).
+    omega, t_final : float
+        Rotation rate (rad/s) and the last sample's time (s): the slots have turned by
+        ``omega t_final`` (see :func:`formation_errors`).
 
     Returns
     -------
@@ -320,7 +338,7 @@ def final_metrics(target, agents, l: float, theta0: float) -> dict[str, float]:
             max over agents of ``||a_i - a_T||`` (m/s^2).
     """
     target, agents = _check_run_arrays(target, agents)
-    err = formation_errors(target[-1:], agents[-1:], l, theta0)
+    err = formation_errors(target[-1:], agents[-1:], l, theta0, omega, [t_final])
     n_agents = agents.shape[1]
     angle = err["angle"][0]  # (N,)
     # (5), last line, neighbouring slots: theta_{i+1} - theta_i -> 2 pi / N

@@ -136,7 +136,8 @@ class SimulationResult:
     def formation(self) -> dict[str, np.ndarray]:
         """Time series of the formation errors (see :func:`ti_encircle.metrics.formation_errors`)."""
         c = self.config.controller
-        return metrics.formation_errors(self.target, self.agents, c.l, c.theta0)
+        return metrics.formation_errors(self.target, self.agents, c.l, c.theta0,
+                                        getattr(c, "omega", 0.0), self.t)
 
     @property
     def min_dwell(self) -> float:
@@ -203,7 +204,8 @@ class SimulationResult:
                               "angle_deg": float(self.config.metrics.formation_angle_tol_deg)},
             "settling_time": self.settling_time,
             "unsettled": diagnose_unsettled(self),
-            "final": metrics.final_metrics(self.target, self.agents, c.l, c.theta0),
+            "final": metrics.final_metrics(self.target, self.agents, c.l, c.theta0,
+                                           getattr(c, "omega", 0.0), float(self.t[-1])),
             # the observers' largest error at t_final (m): explicit Euler's chattering band shows here
             "final_observer_error": {
                 "target_observer": float(np.max(self.target_obs_error[-1])) if self.target_obs_error.size else 0.0,

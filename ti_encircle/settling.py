@@ -127,6 +127,31 @@ def _observer_cause(name: str, t, err, tol: float, dwell: float, explicit: bool,
     return f"error {final:.2g} at t_final, tolerance {tol:g}"
 
 
+def _maneuver_cause(cfg, name: str) -> str | None:
+    """"gains too low for the target's input (margin m)" where the sign gains of observer
+    ``name`` cannot dominate ``target.input`` (docs/maneuver.md, section 2), else None."""
+    if getattr(cfg.target, "input", None) is None and not getattr(cfg.controller, "omega", 0.0):
+        return None
+    from .config.maneuver import input_encoding
+    from .model.maneuver_margins import leader_observer_margin, target_observer_margin
+    from .model.target_input import input_sup
+    from .problem import observer_gains
+
+    g = observer_gains(cfg)
+    r = float(cfg.model.r)
+    u_sup = input_sup(input_encoding(cfg), float(cfg.integration.t_final))
+    if name == "target_observer":
+        m, key = target_observer_margin(g["beta"], r, u_sup), "observers.target.beta"
+    else:
+        m, key = leader_observer_margin(g["kappa"], r, u_sup, float(cfg.controller.l),
+                                        float(cfg.controller.omega)), "observers.leader.kappa"
+    if not m < 1.0:
+        return None
+    what = "the target's input" if name == "target_observer" else "the leader's input on its slot"
+    return (f"gains too low for {what} (margin {m:.2g} of {key}'s a level; docs/maneuver.md, "
+            "section 2): raise it or use a smaller target.input or controller.omega")
+
+
 def diagnose_unsettled(result) -> str | None:
     """One line saying what did not settle and the likely cause, or None if everything settled.
 
@@ -155,9 +180,10 @@ def diagnose_unsettled(result) -> str | None:
     for name, label, errs in (("target_observer", "target observer (9)", result.target_obs_error),
                               ("leader_observer", "leader observer (16)", result.leader_obs_error)):
         if st[name] is None and errs.size:
-            parts.append(f"{label}: " + _observer_cause(
+            cause = _maneuver_cause(cfg, name)  # a target input the gains cannot dominate
+            parts.append(f"{label}: " + (cause or _observer_cause(
                 name, result.t, np.max(errs, axis=1), tol, dwell, explicit,
-                float(band.get(name, 0.0)), kappa_min, bound))
+                float(band.get(name, 0.0)), kappa_min, bound)))
     if st.get("formation", 0.0) is None:
         if parts:
             parts.append("formation: follows the observers, whose estimates the followers track (19)")
