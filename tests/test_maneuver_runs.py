@@ -214,3 +214,20 @@ def test_ensemble_members_equal_their_own_runs(configs_dir):
         alone = Engine().run(one)
         for key in ("agents", "target", "u", "target_obs_error", "final_state"):
             np.testing.assert_array_equal(batch[key][b], alone[key], err_msg=f"{key}, member {b}")
+
+
+def test_figures_of_a_rotating_ring(paper, tmp_path):
+    """omega != 0 adds ``slot_angles`` (angles and turning slots against time); the trajectories
+    draw the target's path and the ring at t_final. A fixed ring has no ``slot_angles``."""
+    res = simulate(scenario(paper, 2.0, 1e-3, 20, omega=0.15,
+                            inp={"sinusoid": {"amplitude": [0.1, 0.05], "omega": 1.0}}))
+    figs = res.plot()
+    assert "slot_angles" in figs
+    ax = figs["slot_angles"].axes[0]
+    assert len(ax.lines) == 2 * 5  # every agent: its angle and its slot
+    slot0 = ax.lines[1].get_ydata()
+    np.testing.assert_allclose(slot0, np.degrees(paper["controller"]["theta0"] + 0.15 * res.t))
+    written = res.save(tmp_path)
+    assert (tmp_path / "slot_angles.png").stat().st_size > 1000 and "slot_angles" in written
+    still = simulate(scenario(paper, 0.5, 1e-3, 20))
+    assert "slot_angles" not in still.plot()

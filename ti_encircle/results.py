@@ -274,15 +274,19 @@ class SimulationResult:
         ``snapshots`` (times in s) adds ``snapshots``, every agent at those times, and
         ``density=True`` adds ``density``, where the followers went
         (:mod:`ti_encircle.plots.scale`). ``columns=1`` sizes every figure for one column
-        of a two-column paper (3.5 in wide; default 2, the full 7.16 in width).
+        of a two-column paper (3.5 in wide; default 2, the full 7.16 in width). With
+        ``controller.omega != 0`` the trajectories draw the ring's slots at t_final and
+        ``slot_angles`` shows every agent's angle about the target against its turning slot.
         """
         from .plots import run as plotting
 
         c = self.config.controller
         tol = self.config.metrics.settle_tol
         f = self.formation
+        omega = float(getattr(c, "omega", 0.0))
+        theta_end = c.theta0 + omega * float(self.t[-1]) if omega != 0.0 else c.theta0  # the ring drawn at t_final
         return {
-            "trajectories": plotting.plot_trajectories(self.target, self.agents, c.l, c.theta0,
+            "trajectories": plotting.plot_trajectories(self.target, self.agents, c.l, theta_end,
                                                        columns=columns),
             "target_observer_errors": plotting.plot_observer_errors(
                 self.t, self.target_obs_error, "Target observer (9): max over p, v, a of the error norm",
@@ -293,7 +297,18 @@ class SimulationResult:
             "formation_errors": plotting.plot_formation_errors(
                 self.t, f["distance_error"], f["slot_angle_error"], columns=columns),
             **self._scale_figures(snapshots, density, columns),
+            **self._rotation_figure(omega, columns),
         }
+
+    def _rotation_figure(self, omega: float, columns: int) -> dict:
+        """``slot_angles`` (:func:`ti_encircle.plots.maneuver.plot_slot_angles`) for omega != 0."""
+        if omega == 0.0:
+            return {}
+        from .plots.maneuver import plot_slot_angles
+
+        return {"slot_angles": plot_slot_angles(self.t, self.target, self.agents,
+                                                self.config.controller.theta0, omega,
+                                                columns=columns)}
 
     def _scale_figures(self, snapshots, density: bool, columns: int) -> dict:
         from .plots import scale as plotting_scale
