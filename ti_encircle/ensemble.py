@@ -134,7 +134,9 @@ class EnsembleResult:
     def member_final(self) -> list[dict]:
         """:func:`ti_encircle.metrics.final_metrics` of every member."""
         c = self.config.controller
-        return [metrics.final_metrics(self.target[b], self.agents[b], c.l, c.theta0) for b in range(self.size)]
+        omega, t_end = float(getattr(c, "omega", 0.0)), float(self.t[-1])  # rotating slots
+        return [metrics.final_metrics(self.target[b], self.agents[b], c.l, c.theta0, omega, t_end)
+                for b in range(self.size)]
 
     @property
     def scheme(self) -> str:
