@@ -2,9 +2,8 @@
 
 What each test shows:
 
-* the recorded target against the exact solution of its linear dynamics for each input kind
-  (the target is advanced by explicit Euler like every state: first order, so halving dt halves
-  the difference, and the difference at dt = 1e-3 over 4 s is below 3e-4 m);
+* the recorded target against the exact solution of its linear dynamics for each input kind, to
+  rounding (a forced target is advanced by the closed form of each step, both backends);
 * above the derived margin the target observer (9) settles and stays below the tolerance under a
   sinusoid and a circle; below it, it does not and the run says why (the margin warning and the
   ``unsettled`` line naming the margin);
@@ -36,8 +35,8 @@ KINDS = {
     "constant": {"constant": [0.1, -0.05]},
     "sinusoid": {"sinusoid": {"amplitude": [0.1, 0.05], "omega": 1.5, "phase": [0.3, 0.0]}},
     "circle": {"circle": {"speed": 1.0, "radius": 10.0}},
-    # knots on the step grid of both dt (the step times are compared with t >= t_k)
-    "piecewise": {"piecewise": [{"t": 0.5, "u": [0.1, 0.0]}, {"t": 1.25, "u": [-0.1, 0.05]},
+    # knots on the step grid (0.5, 3.0) and inside a step (1.2345: the step is split there)
+    "piecewise": {"piecewise": [{"t": 0.5, "u": [0.1, 0.0]}, {"t": 1.2345, "u": [-0.1, 0.05]},
                                 {"t": 3.0, "u": [0.0, 0.0]}]},
 }
 
@@ -58,19 +57,20 @@ def scenario(paper, t_final, dt, rec, scheme="explicit", inp=None, omega=None, *
 
 
 @pytest.mark.parametrize("kind", sorted(KINDS))
-def test_target_matches_the_exact_solution(kind, paper):
-    """Recorded target states against ``target_trajectory`` at the recorded samples. Explicit
-    Euler (the target as in the unforced paper run): measured differences 1.0e-4 to 2.0e-4 m at
-    dt = 1e-3 over 4 s, ratio 2.00 to 2.01 between dt = 2e-3 and 1e-3."""
-    worst = []
-    for dt, rec in ((2e-3, 50), (1e-3, 100)):
-        res = simulate(scenario(paper, 4.0, dt, rec, inp=KINDS[kind]))
-        enc = encode_input(KINDS[kind], R, paper["target"]["p0"], paper["target"]["v0"])
-        exact = target_trajectory(enc, R, res.target[0], res.t)
-        np.testing.assert_allclose(res.t, np.arange(len(res.t)) * 0.1, rtol=0, atol=1e-12)
-        worst.append(float(np.abs(res.target - exact).max()))
-    assert worst[1] < 3e-4
-    assert 1.9 < worst[0] / worst[1] < 2.1  # first order: the difference is the integrator's
+@pytest.mark.parametrize("scheme, launch, backend", [
+    ("explicit", "fused_loop", "taichi"), ("explicit", "per_step", "taichi"),
+    ("implicit", "fused_loop", "taichi"), ("explicit", "auto", "numpy")])
+def test_target_matches_the_exact_solution(kind, scheme, launch, backend, paper):
+    """Recorded target states against ``target_trajectory`` (the closed form from t = 0) at the
+    recorded samples, 4 s at dt = 1e-3 (explicit runs take sub-steps at the start): equal to
+    rounding, 1e-11 m asserted (measured at most 3.1e-13 m; explicit Euler of the input, as first
+    built, differed by 1.0e-4 to 2.0e-4 m)."""
+    res = simulate(scenario(paper, 4.0, 1e-3, 100, scheme=scheme, inp=KINDS[kind],
+                            launch=launch, backend=backend))
+    enc = encode_input(KINDS[kind], R, paper["target"]["p0"], paper["target"]["v0"])
+    exact = target_trajectory(enc, R, res.target[0], res.t)
+    np.testing.assert_allclose(res.t, np.arange(len(res.t)) * 0.1, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(res.target, exact, rtol=0, atol=1e-11)
 
 
 def _observer_run(paper, inp, **target):
@@ -86,7 +86,7 @@ def _observer_run(paper, inp, **target):
 ])
 def test_target_observer_settles_above_the_margin(name, inp, target, paper):
     """beta_a,min = 1 (paper gains) against r sup|u_T| = 0.57: the target observer settles and
-    stays below the tolerance (measured: settled at 0.46 s / 0.78 s, at most 4.0e-3 / 3.4e-3 after
+    stays below the tolerance (measured: settled at 0.46 s / 0.78 s, at most 4.2e-3 / 3.4e-3 after
     5 s: explicit Euler's band at dt = 1e-4) and no warning names beta."""
     res = _observer_run(paper, inp, **target)
     tol = res.config.metrics.settle_tol

@@ -399,3 +399,26 @@ def test_maneuver_md_names_exist():
     for mod in ("target_input", "rotating_slots", "maneuver_margins"):
         m = importlib.import_module(f"ti_encircle.model.{mod}")
         assert all(hasattr(m, n) for n in m.__all__)
+
+
+def test_exact_step_composes_to_the_exact_solution():
+    """``target_step.advance_target`` over 4,000 steps of 1e-3 s (a knot inside a step
+    included) equals ``target_trajectory`` to rounding; its phi functions match expm1."""
+    from ti_encircle.model.target_step import advance_target, phi12
+
+    for x in (0.0, 1e-9, 1e-4, 0.0999, 0.1, 0.5, 3.0):
+        assert phi12(x)[0] == pytest.approx(-np.expm1(-x), rel=1e-14, abs=1e-300)
+    for x in (0.01, 0.0999, 0.1, 0.5, 3.0):  # where x + expm1(-x) is itself accurate
+        assert phi12(x)[1] == pytest.approx(x + np.expm1(-x), rel=1e-12)
+    assert phi12(1e-4)[1] == pytest.approx(1e-8 / 2 - 1e-12 / 6 + 1e-16 / 24, rel=1e-14)
+    x0 = np.array([0.0, 0.0, 0.5, 0.2, 0.0, 0.0])
+    for spec in ({"constant": [0.1, -0.05]},
+                 {"sinusoid": {"amplitude": [0.1, 0.05], "omega": 1.5, "phase": [0.3, 0.0]}},
+                 {"circle": {"speed": 1.0, "radius": 10.0}},
+                 {"piecewise": [{"t": 0.5, "u": [0.1, 0.0]}, {"t": 1.2345, "u": [-0.1, 0.05]}]}):
+        enc = ti.encode_input(spec, R_PAPER, x0[0:2], x0[2:4])
+        x = x0.copy()
+        for k in range(4000):
+            x = advance_target(enc, R_PAPER, x, k * 1e-3, 1e-3)
+        exact = ti.target_trajectory(enc, R_PAPER, x0, [4.0])[0]
+        np.testing.assert_allclose(x, exact, rtol=0, atol=1e-11, err_msg=str(spec))

@@ -49,8 +49,8 @@ def evaluate(x: np.ndarray, target: np.ndarray, co: Coefficients, t: float = 0.0
     target : ndarray, shape (6,)
     co : Coefficients
     t : float
-        Time of the evaluation, s (``k dt + (j - 1) h``): the target's input and the rotating
-        slots (docs/maneuver.md) depend on it; nothing else does.
+        Time of the evaluation, s (``k dt + (j - 1) h``): the rotating slots (docs/maneuver.md)
+        depend on it; nothing else does (a forced target is stepped exactly by the loop).
 
     Returns
     -------
@@ -82,10 +82,7 @@ def evaluate(x: np.ndarray, target: np.ndarray, co: Coefficients, t: float = 0.0
     # Integrate: (1), (3), (4) and dI = w; target (2).
     agent_dynamics(x, u, co.r, dx)
     dx[:, INTEGRAL : INTEGRAL + 2] = w
-    dtarget = target_dynamics(target, co.r)
-    if man.forced:  # (2) with input: a_T' = -r a_T + r u_T(t)
-        dtarget[4:6] = dtarget[4:6] + co.r * man.target_input(t)
-    return dx, dtarget, u, s, z, ref
+    return dx, target_dynamics(target, co.r), u, s, z, ref
 
 
 def substeps(rho: float, k: int, problem: Problem) -> int:
@@ -164,7 +161,10 @@ def run_explicit(problem: Problem, progress: Callable[[int], None] | None = None
                     dx, dtg, u, _, _, _ = evaluate(x, target, co, k * dt + (j - 1) * h)
                     peak_u = max(peak_u, float(np.max(np.abs(u))))
                 x += h * dx
-                target += h * dtg
+                if co.maneuver.forced:  # (2) with input: the exact step (docs/maneuver.md)
+                    target = co.maneuver.advance_target(target, k * dt + (j - 1) * h, h)
+                else:
+                    target += h * dtg
                 check_finite(x, target, k, dt, j, n)
             if progress is not None and (k + 1) % PROGRESS_EVERY == 0 and k + 1 < n_steps:
                 progress(k + 1)

@@ -91,7 +91,7 @@ def implicit_step(x: np.ndarray, target: np.ndarray, co: Coefficients, solver: O
     h : float
         Step ``dt``, s.
     t : float
-        Time of step k, ``k dt``, s (the target's input and the rotating slots).
+        Time of step k, ``k dt``, s (the forced target's exact step and the rotating slots).
 
     Returns
     -------
@@ -106,10 +106,10 @@ def implicit_step(x: np.ndarray, target: np.ndarray, co: Coefficients, solver: O
     r = co.r
     # 1. Target (2), explicit.
     man = co.maneuver
-    dtarget = target_dynamics(target, r)
-    if man.forced:  # (2) with input, u_T at t_k
-        dtarget[4:6] = dtarget[4:6] + r * man.target_input(t)
-    target_new = target + h * dtarget
+    if man.forced:  # (2) with input: the exact step (docs/maneuver.md)
+        target_new = man.advance_target(target, t, h)
+    else:
+        target_new = target + h * target_dynamics(target, r)
     # 2. Errors (18), (19), surface (20) and the nominal input at step k.
     e = tracking_errors(x, target, co.leader_offset6, co.cos6, co.sin6)
     if man.rotating:  # (18) against the rotating slot

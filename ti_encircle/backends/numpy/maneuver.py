@@ -3,9 +3,9 @@
 Written independently of the Taichi kernels (:mod:`ti_encircle.backends.taichi.maneuver`): the
 rotation in complex form, the leader's offset ``z(t) = z0 e^(i omega t)`` with
 ``z0 = l e^(i theta0)`` and its derivatives ``(i omega)^k z``, follower i's slot turned by
-``e^(2 pi i i / N)``; the input u_T(t) evaluated by the model's
-:func:`ti_encircle.model.target_input.input_value` (model mathematics, as :mod:`ti_encircle.theory`
-is, not step code). The schemes call these behind ``forced`` / ``rotating`` so that a run without
+``e^(2 pi i i / N)``; the forced target advanced by the model's exact step
+:func:`ti_encircle.model.target_step.advance_target` (model mathematics, as
+:mod:`ti_encircle.theory` is, not step code; the kernels have their own ``ti.func``). The schemes call these behind ``forced`` / ``rotating`` so that a run without
 ``target.input`` and with ``controller.omega = 0`` evaluates the paper's expressions unchanged.
 """
 
@@ -13,7 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...model.target_input import KIND_NONE, InputEncoding, input_value
+from ...model.target_input import KIND_NONE, InputEncoding
+from ...model.target_step import advance_target
 from ...problem import COS, PHI, PSI, SIN, Problem
 
 
@@ -41,9 +42,10 @@ class ManeuverTerms:
         p = np.asarray(problem.params[0], dtype=np.float64)
         self.turn = p[1:, COS] + 1j * p[1:, SIN]  # e^(2 pi i i / N), (M,)
 
-    def target_input(self, t: float) -> np.ndarray:
-        """u_T(t), (2,) m/s^2."""
-        return input_value(self.enc, float(t))
+    def advance_target(self, target: np.ndarray, t: float, h: float) -> np.ndarray:
+        """The forced target's state (6,) at ``t + h``: the exact step of
+        :func:`ti_encircle.model.target_step.advance_target` (model mathematics)."""
+        return advance_target(self.enc, self.r, target, float(t), float(h))
 
     def slot_reference(self, t: float) -> np.ndarray:
         """``(d, d', d'')`` of the leader's slot at t, (6,): ``(i omega)^k z0 e^(i omega t)``."""

@@ -67,7 +67,7 @@ from .maneuver import (
     M_T,
     func_feedforward,
     func_leader_errors_rotating,
-    func_target_forcing,
+    func_target_exact,
 )
 from .stages import (
     func_agent_dynamics,
@@ -177,7 +177,7 @@ def func_agent(src: ti.template(), dst: ti.template(), tsrc: ti.template(), tdst
                 rec_target[b, j, c] = tsrc[b, c]
         total += func_target_dynamics(tsrc, tdst, scal[S_R], b, h)
         if man[M_KIND] != 0.0:
-            func_target_forcing(tdst, man, scal[S_R], b, h, t)  # (2) with input u_T(t)
+            func_target_exact(tsrc, tdst, man, scal[S_R], b, h, t)  # (2) with input, exactly
     bad = ti.select(ti.abs(total) <= OVERFLOW, 0, 1)  # NaN fails the comparison too
     return rho, et2, el2, ti.max(ti.abs(u[0]), ti.abs(u[1])), bad
 

@@ -58,7 +58,7 @@ from .maneuver import (
     func_feedforward,
     func_leader_errors_rotating,
     func_slot_reference,
-    func_target_forcing,
+    func_target_exact,
 )
 from .observer_solve import func_newton_cg, func_observer_sweep
 from .stages import (
@@ -169,7 +169,7 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
     # 1. target (2), explicit
     total += func_target_dynamics(tsrc, tdst, scal[S_R], b, h)
     if man[M_KIND] != 0.0:
-        func_target_forcing(tdst, man, scal[S_R], b, h, t)  # (2) with input u_T(t)
+        func_target_exact(tsrc, tdst, man, scal[S_R], b, h, t)  # (2) with input, exactly
     # 2. leader: errors (18) at k, implicit SMC against the target's new acceleration (and,
     # rotating, the slot's d''(t + h): s~_0 = a_nom - a_T+ - d''(t + h) + I+)
     rotating = ti.select(man[M_OMEGA] != 0.0, 1, 0)

@@ -68,12 +68,92 @@ def func_target_input(man: ti.template(), t):
 
 
 @ti.func
-def func_target_forcing(tdst: ti.template(), man: ti.template(), r, b, h, t):
-    """Adds the input's ``h r u_T(t)`` to the target's new acceleration (explicit Euler of
-    ``a' = -r a + r u_T``, u_T at the step start); called after the unforced step (2)."""
-    u = func_target_input(man, t)
+def func_phi12(x):
+    """``(1 - e^(-x), x - 1 + e^(-x))`` for x >= 0: 12 terms of their series below 0.1 (where
+    the closed forms cancel), the closed forms above."""
+    p1 = 0.0
+    p2 = 0.0
+    if x < 0.1:
+        term = 1.0
+        for k in ti.static(range(1, 13)):
+            term = term * x / k
+            if ti.static(k % 2 == 1):
+                p1 += term
+                if ti.static(k >= 2):
+                    p2 -= term
+            else:
+                p1 -= term
+                p2 += term
+    else:
+        p1 = 1.0 - ti.exp(-x)
+        p2 = x - p1
+    return p1, p2
+
+
+@ti.func
+def func_hold_step(x, u, r, h):
+    """The target's 6-vector after h s of the constant input u (2-vector), exactly (2)."""
+    p1, p2 = func_phi12(r * h)
+    out = ti.Vector.zero(ti.f64, 6)
     for c in ti.static(range(2)):
-        tdst[b, 4 + c] = tdst[b, 4 + c] + h * r * u[c]
+        da = x[4 + c] - u[c]
+        out[c] = x[c] + x[2 + c] * h + u[c] * (h * h / 2.0) + da * (p2 / (r * r))
+        out[2 + c] = x[2 + c] + u[c] * h + da * (p1 / r)
+        out[4 + c] = u[c] + da * (1.0 - p1)
+    return out
+
+
+@ti.func
+def func_sine_particular(man: ti.template(), r, t):
+    """The bounded particular solution of the harmonic input's sine at t, a 6-vector:
+    a level ``Im(amp G e^(i theta))`` with ``G = r / (r + i w) = (r^2 - i r w) / (r^2 + w^2)``,
+    v level ``-Re(.) / w``, p level ``-Im(.) / w^2`` (0 for w = 0)."""
+    w = man[M_COEF + 4]
+    out = ti.Vector.zero(ti.f64, 6)
+    if w != 0.0:
+        den = r * r + w * w
+        g_re = r * r / den
+        g_im = -r * w / den
+        for c in ti.static(range(2)):
+            th = w * t + man[M_COEF + 5 + c]
+            amp = man[M_COEF + 2 + c]
+            e_re = amp * (g_re * ti.cos(th) - g_im * ti.sin(th))
+            e_im = amp * (g_re * ti.sin(th) + g_im * ti.cos(th))
+            out[4 + c] = e_im
+            out[2 + c] = -e_re / w
+            out[c] = -e_im / (w * w)
+    return out
+
+
+@ti.func
+def func_target_exact(tsrc: ti.template(), tdst: ti.template(), man: ti.template(), r, b, h, t):
+    """The forced target's exact step from t to t + h (:mod:`ti_encircle.model.target_step`
+    derives it), written over the explicit Euler step of (2) in ``tdst``: the harmonic input's
+    bias held plus its sine's particular solution; the piecewise input held between knots, a
+    knot strictly inside the step splitting it (a linear scan of the knots)."""
+    x = ti.Vector.zero(ti.f64, 6)
+    for c in ti.static(range(6)):
+        x[c] = ti.cast(tsrc[b, c], ti.f64)
+    kind = ti.cast(man[M_KIND], ti.i32)
+    if kind == 1:
+        w = man[M_COEF + 4]
+        bias = ti.Vector([man[M_COEF], man[M_COEF + 1]])
+        if w == 0.0:
+            for c in ti.static(range(2)):
+                bias[c] += man[M_COEF + 2 + c] * ti.sin(man[M_COEF + 5 + c])
+        x = func_hold_step(x - func_sine_particular(man, r, t), bias, r, h) \
+            + func_sine_particular(man, r, t + h)
+    else:
+        end = t + h
+        tau = t
+        for q in range(ti.cast(man[M_NKNOTS], ti.i32)):
+            tk = man[M_KNOTS + 3 * q]
+            if t < tk and tk < end:
+                x = func_hold_step(x, func_target_input(man, tau), r, tk - tau)
+                tau = tk
+        x = func_hold_step(x, func_target_input(man, tau), r, end - tau)
+    for c in ti.static(range(6)):
+        tdst[b, c] = x[c]
 
 
 @ti.func
