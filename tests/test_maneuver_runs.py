@@ -148,8 +148,9 @@ def test_rotating_ring_follows_theta0_plus_omega_t(omega, paper):
     ("implicit", "auto", "numpy")])
 def test_zero_input_and_zero_omega_are_bit_for_bit(scheme, launch, backend, paper):
     """The paper scenario with ``controller.omega: 0`` and ``target.input: {constant: [0, 0]}``
-    (the input branch runs and adds h r 0) against the run with both keys absent: every array
-    equal, bit for bit."""
+    (u_T = 0: the paper's target, config.maneuver.input_encoding) against the run with both keys
+    absent: every array equal, bit for bit. (Against the code before the feature, the same
+    paths gave equal arrays too: docs/maneuver.md, "How this plugs into the step".)"""
     kw = dict(launch=launch, backend=backend)
     base = simulate(scenario(paper, 1.0, 1e-3, 10, scheme=scheme, **kw))
     zero = simulate(scenario(paper, 1.0, 1e-3, 10, scheme=scheme, inp={"constant": [0.0, 0.0]},

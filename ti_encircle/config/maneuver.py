@@ -110,10 +110,18 @@ def knot_errors(target, prefix: str = "target") -> list[str]:
 
 
 def input_encoding(cfg) -> InputEncoding:
-    """The array encoding of a configuration's ``target.input`` (KIND_NONE without one)."""
+    """The array encoding of a configuration's ``target.input``.
+
+    KIND_NONE without one, and also for an input that is identically zero (a constant or
+    sinusoid of zero size, a piecewise table of zero values): u_T = 0 is the paper's target (2),
+    stepped as it always was (the forced target's exact step would round differently).
+    """
     t = cfg.target
-    return encode_input(None if t.input is None else t.input.spec(), float(cfg.model.r),
-                        t.p0, t.v0)
+    enc = encode_input(None if t.input is None else t.input.spec(), float(cfg.model.r),
+                       t.p0, t.v0)
+    if not np.any(input_sup(enc)):
+        return encode_input(None, float(cfg.model.r))
+    return enc
 
 
 def maneuver_warnings(cfg, gains: dict) -> list[str]:
