@@ -21,6 +21,7 @@ import numpy as np
 
 from .backends.contract import RawRun
 from .backends.taichi import layout as K
+from .backends.taichi.maneuver import M_T, step_time
 from .backends.taichi.schemes import SCHEMES, RunBuffers
 from .compile_notice import compile_notice
 from .errors import ConfigError, SimulationError
@@ -249,7 +250,7 @@ class Engine:
         cur = 0
         prox = buf.prox  # issue #11: the grid before the step kernel (parallel passes)
 
-        def launch(sub_n: int, first: int) -> None:
+        def launch(sub_n: int, first: int, sub: int = 0) -> None:
             (src, tsrc), (dst, tdst) = bufs[cur], bufs[1 - cur]
             if prox.avoid and first == 0:  # the push of a later sub-step's state
                 prox.per_step(src, tsrc, stats, 0, merge=False)
@@ -257,7 +258,8 @@ class Engine:
             ctrl[K.C_FIRST] = first
             stats[:, K.ST_RHO] = stats[:, K.ST_MAX_ET2] = stats[:, K.ST_MAX_EL2] = 0.0
             stats[:, K.ST_BAD] = 0.0
-            kernel_step(*buf.args(src, dst, tsrc, tdst), *prox.args())
+            buf.man[M_T] = step_time(int(ctrl[K.C_K_START]), pb.dt, sub, sub_n)  # the step's time
+            kernel_step(*buf.args(src, dst, tsrc, tdst), *prox.args(), buf.man)
 
         def fail(code: float, k: int, sub: int = 0, rho: float = 0.0) -> None:
             stats[:, K.ST_FAIL] = code
@@ -296,7 +298,7 @@ class Engine:
             stats[:, K.ST_SUB_MAX] = np.maximum(stats[:, K.ST_SUB_MAX], n_need)
             for sub in range(n_need):
                 if sub > 0:
-                    launch(n_need, 0)
+                    launch(n_need, 0, sub)
                 if stats[0, K.ST_BAD] != 0.0:
                     fail(K.FAIL_NONFINITE, k, sub)
                     break

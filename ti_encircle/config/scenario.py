@@ -18,6 +18,7 @@ from ..topology import KINDS, resolve_params
 from .fields import (AgentNum, AgentPos, Box, FollowerVec, Gain, Int, Num, NonNegFloat, NonNegInt,
                      Pinned, PosFloat, PosInt, StrictModel, Vec2, is_map, tagged_union, tagger)
 from .collisions import RingRadius
+from .maneuver import TargetInput
 from .wording import translate_errors
 
 __all__ = ["ModelSection", "TargetConfig", "LeaderConfig", "FollowerInit", "FollowersConfig",
@@ -34,11 +35,12 @@ class ModelSection(StrictModel):
 
 
 class TargetConfig(StrictModel):
-    """Target initial state (2), m, m/s, m/s^2."""
+    """Target initial state (2), m, m/s, m/s^2, and its input u_T(t) (docs/maneuver.md)."""
 
     p0: Vec2 = [0.0, 0.0]
     v0: Vec2 = [0.0, 0.0]
     a0: Vec2 = [0.0, 0.0]
+    input: Optional[TargetInput] = None
 
 
 class LeaderConfig(StrictModel):
@@ -225,3 +227,4 @@ class ControllerConfig(StrictModel):
     def slot_spacing(self) -> Optional[float]:
         """d of ``l: {slot_spacing: d}``, m; None where ``l`` was given as a radius."""
         return self._slot_spacing
+    omega: Num = 0.0  # rad/s: the slots turn, theta_i(t) = theta_i + omega t (docs/maneuver.md)

@@ -41,7 +41,7 @@ from .stages import (
 )
 
 
-def evaluate(x: np.ndarray, target: np.ndarray, co: Coefficients, push=None):
+def evaluate(x: np.ndarray, target: np.ndarray, co: Coefficients, push=None, t: float = 0.0):
     """One evaluation of the right-hand side ``f(X, T)`` of the whole system.
 
     Parameters
@@ -51,6 +51,9 @@ def evaluate(x: np.ndarray, target: np.ndarray, co: Coefficients, push=None):
     co : Coefficients
     push : ndarray, shape (N, 2), optional
         The avoidance push, m/s^2, added to the control (21) (docs/collisions.md).
+    t : float
+        Time of the evaluation, s (``k dt + (j - 1) h``): the rotating slots (docs/maneuver.md)
+        depend on it; nothing else does (a forced target is stepped exactly by the loop).
 
     Returns
     -------
@@ -72,10 +75,15 @@ def evaluate(x: np.ndarray, target: np.ndarray, co: Coefficients, push=None):
     dx[1:, PHI:INTEGRAL] = observer_derivatives(obs, z, co.gain_sig2, co.gain_sign, co.drift_coef)
     # Errors (18)-(19), surface (20), control (21).
     e = tracking_errors(x, target, co.leader_offset6, co.cos6, co.sin6)
+    man = co.maneuver
+    if man.rotating:  # (18) against the rotating slot
+        e[0] = (x[0, 0:6] - target) - man.slot_reference(t)
     s, w = sliding_surface(e, x[:, INTEGRAL : INTEGRAL + 2], co.k1, co.k2, co.k3)
     u = control_law(e, w, s, co.r, co.sigma_over_r)
     if push is not None:  # issue #11: the push, only where avoidance is on
         u = u + push
+    if man.rotating:  # (21) with the rotation's feed-forward
+        u = u + man.feedforward(x, t)
     # Integrate: (1), (3), (4) and dI = w; target (2).
     agent_dynamics(x, u, co.r, dx)
     dx[:, INTEGRAL : INTEGRAL + 2] = w
@@ -133,7 +141,7 @@ def run_explicit(problem: Problem, progress: Callable[[int], None] | None = None
     with np.errstate(over="ignore", invalid="ignore"):  # overflow is reported by check_finite
         for k in range(n_steps + 1):
             push = prox.measure(x, target, k) if prox is not None else None
-            dx, dtg, u, s, z, ref = evaluate(x, target, co, push)
+            dx, dtg, u, s, z, ref = evaluate(x, target, co, push, k * dt)
             peak_u = max(peak_u, float(np.max(np.abs(u))))
             terr, lerr = observer_errors(x, ref)
             if m and terr.max() > tol:
@@ -158,10 +166,13 @@ def run_explicit(problem: Problem, progress: Callable[[int], None] | None = None
             for j in range(1, n + 1):
                 if j > 1:
                     push = prox.push(x, target) if prox is not None else None
-                    dx, dtg, u, _, _, _ = evaluate(x, target, co, push)
+                    dx, dtg, u, _, _, _ = evaluate(x, target, co, push, k * dt + (j - 1) * h)
                     peak_u = max(peak_u, float(np.max(np.abs(u))))
                 x += h * dx
-                target += h * dtg
+                if co.maneuver.forced:  # (2) with input: the exact step (docs/maneuver.md)
+                    target = co.maneuver.advance_target(target, k * dt + (j - 1) * h, h)
+                else:
+                    target += h * dtg
                 check_finite(x, target, k, dt, j, n)
             if progress is not None and (k + 1) % PROGRESS_EVERY == 0 and k + 1 < n_steps:
                 progress(k + 1)

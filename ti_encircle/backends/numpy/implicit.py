@@ -77,7 +77,7 @@ def project_sliding(s_tilde: np.ndarray, h: float, sigma: np.ndarray) -> np.ndar
 
 
 def implicit_step(x: np.ndarray, target: np.ndarray, co: Coefficients, solver: ObserverSolver,
-                  h: float, push=None):
+                  h: float, push=None, t: float = 0.0):
     """One outer step of the implicit scheme from ``(X, T)`` at t_k.
 
     Parameters
@@ -94,6 +94,8 @@ def implicit_step(x: np.ndarray, target: np.ndarray, co: Coefficients, solver: O
     push : ndarray, shape (N, 2), optional
         The avoidance push, m/s^2, from the positions at step k: an explicit input added to the
         nominal control (so the projection of (21) sees it) (docs/collisions.md).
+    t : float
+        Time of step k, ``k dt``, s (the forced target's exact step and the rotating slots).
 
     Returns
     -------
@@ -107,14 +109,22 @@ def implicit_step(x: np.ndarray, target: np.ndarray, co: Coefficients, solver: O
     """
     r = co.r
     # 1. Target (2), explicit.
-    target_new = target + h * target_dynamics(target, r)
+    man = co.maneuver
+    if man.forced:  # (2) with input: the exact step (docs/maneuver.md)
+        target_new = man.advance_target(target, t, h)
+    else:
+        target_new = target + h * target_dynamics(target, r)
     # 2. Errors (18), (19), surface (20) and the nominal input at step k.
     e = tracking_errors(x, target, co.leader_offset6, co.cos6, co.sin6)
+    if man.rotating:  # (18) against the rotating slot
+        e[0] = (x[0, 0:6] - target) - man.slot_reference(t)
     integral = x[:, INTEGRAL : INTEGRAL + 2]
     s, w = sliding_surface(e, integral, co.k1, co.k2, co.k3)
     u_nom = e[:, 4:6] - w / r
     if push is not None:  # issue #11: only where avoidance is on
         u_nom = u_nom + push
+    if man.rotating:  # (21) with the rotation's feed-forward
+        u_nom = u_nom + man.feedforward(x, t)
     acc = x[:, 4:6]
     a_nom = acc + h * (-r * acc + r * u_nom)  # (4) without the sign term
     integral_new = integral + h * w
@@ -125,6 +135,8 @@ def implicit_step(x: np.ndarray, target: np.ndarray, co: Coefficients, solver: O
     s_tilde = np.empty_like(s)
     # 3. Leader: (18) at k+1 without the sign term, implicit sign of (21).
     s_tilde[0] = (a_nom[0] - target_new[4:6]) + integral_new[0]
+    if man.rotating:  # the slot's d''(t + h) too
+        s_tilde[0] = (a_nom[0] - target_new[4:6] - man.slot_reference(t + h)[4:6]) + integral_new[0]
     zeta = np.empty_like(s)
     zeta[0] = project_sliding(s_tilde[0:1], h, co.sigma[0:1])[0]
     # 4. Observers (9), (16): explicit cascade w, implicit sig^2 and sign.
@@ -211,7 +223,7 @@ def run_implicit(problem: Problem, progress: Callable[[int], None] | None = None
     with np.errstate(over="ignore", invalid="ignore"):  # overflow is reported by check_finite
         for k in range(n_steps + 1):
             push = prox.measure(x, target, k) if prox is not None else None
-            x_new, target_new, info = implicit_step(x, target, co, osolver, dt, push)
+            x_new, target_new, info = implicit_step(x, target, co, osolver, dt, push, k * dt)
             u = info["u"]
             peak_u = max(peak_u, float(np.max(np.abs(u))))
             terr, lerr = observer_errors(x, reference_state(target, x[0]))

@@ -15,6 +15,7 @@ from ...problem import NEWTON_AFTER, NEWTON_MAX, Problem
 from ..contract import NewtonStats, SolverStats, StepStats
 from . import layout as L
 from .collisions import ProximityBuffers
+from .maneuver import maneuver_array
 from .observer_solve import N_WORK
 
 #: Agents per parallel task of the per-step kernel (one atomic merge per block).
@@ -71,6 +72,7 @@ class RunBuffers:
         self.rec_lerr = np.zeros((b, r, max(m, 1)))
         self.prox = ProximityBuffers(pb)  # issue #11: placeholders where not measured
         self.prox.set_flags(self.scal, self.stats)
+        self.man = maneuver_array(pb)  # target input and rotation (.maneuver), the last argument
 
     def args(self, src, dst, tsrc, tdst) -> tuple:
         """Kernel arguments, in the order every kernel takes them."""
@@ -127,7 +129,8 @@ class ExplicitScheme:
         return kernel_step
 
     def fused_args(self, buf: RunBuffers) -> tuple:
-        return buf.args(buf.state_a, buf.state_b, buf.target_a, buf.target_b) + buf.prox.args()
+        return (buf.args(buf.state_a, buf.state_b, buf.target_a, buf.target_b) + buf.prox.args()
+                + (buf.man,))
 
     def compile_settings(self):
         return contextlib.nullcontext()
@@ -157,7 +160,7 @@ class ImplicitScheme:
 
     def fused_args(self, buf: RunBuffers) -> tuple:
         return (buf.args(buf.state_a, buf.state_b, buf.target_a, buf.target_b) + (buf.work,)
-                + buf.prox.args())
+                + buf.prox.args() + (buf.man,))
 
     def compile_settings(self):
         from .implicit import compile_settings

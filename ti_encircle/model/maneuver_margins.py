@@ -19,7 +19,7 @@ import math
 import numpy as np
 
 from .rotating_slots import feedforward_amplitude
-from .theory import fixed_time_bound
+from ..theory import fixed_time_bound
 
 __all__ = ["target_observer_margin", "leader_observer_margin", "controller_margin",
            "t1_max_forced"]
@@ -46,7 +46,7 @@ def target_observer_margin(beta, r: float, u_sup) -> float:
     r : float
         1/s.
     u_sup : array_like, shape (2,)
-        ``sup|u_T,c|`` per axis, m/s^2 (:func:`ti_encircle.target_input.input_sup`).
+        ``sup|u_T,c|`` per axis, m/s^2 (:func:`ti_encircle.model.target_input.input_sup`).
 
     Returns
     -------
