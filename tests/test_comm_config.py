@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from ti_encircle.comm_config import (BernoulliLoss, DropoutRandom, GilbertElliottLoss,
+from ti_encircle.config.communication import (BernoulliLoss, DropoutRandom, GilbertElliottLoss,
                                      ScheduleSwitching, validate_communication)
 from ti_encircle.errors import ConfigError
 

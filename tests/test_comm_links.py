@@ -10,7 +10,14 @@ import functools
 import numpy as np
 import pytest
 
-from ti_encircle import comm_links as cl
+import types
+
+from ti_encircle.backends.numpy import comm as _np_comm
+from ti_encircle.backends.taichi import comm as _ti_comm
+from ti_encircle.topology import links as _links
+
+#: The link rules of the three modules under one name.
+cl = types.SimpleNamespace(**{**vars(_links), **vars(_np_comm), **vars(_ti_comm)})
 from ti_encircle.topology import topology_from_edges
 
 Z = 3.29  # 99.9 % two-sided
@@ -301,7 +308,7 @@ def test_schedule_index_cycles_with_the_dwell():
 
 
 def test_deliver_one_step_noise_loss_and_hold():
-    from ti_encircle.comm_streams import link_noise
+    from ti_encircle.streams import link_noise
 
     recv, send = cl.link_endpoints([0, 1, 3, 4], [1, 0, 2, 1])  # path 1-2-3 plus leader slots
     e = len(recv)

@@ -15,7 +15,13 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from ti_encircle import comm_streams as cs
+import types
+
+from ti_encircle import streams as _np_streams
+from ti_encircle.backends.taichi import streams as _ti_streams
+
+#: The NumPy and the Taichi streams under one name (the tests compare the two).
+cs = types.SimpleNamespace(**{**vars(_np_streams), **vars(_ti_streams)})
 
 ROOT = Path(__file__).resolve().parent.parent
 Z = 3.29  # 99.9 % two-sided

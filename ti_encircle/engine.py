@@ -254,7 +254,7 @@ class Engine:
             ctrl[K.C_FIRST] = first
             stats[:, K.ST_RHO] = stats[:, K.ST_MAX_ET2] = stats[:, K.ST_MAX_EL2] = 0.0
             stats[:, K.ST_BAD] = 0.0
-            kernel_step(*buf.args(src, dst, tsrc, tdst))
+            kernel_step(*scheme.step_args(buf, src, dst, tsrc, tdst))
 
         def fail(code: float, k: int, sub: int = 0, rho: float = 0.0) -> None:
             stats[:, K.ST_FAIL] = code
@@ -263,6 +263,7 @@ class Engine:
             stats[:, K.ST_FAIL_RHO] = rho
 
         self.compile_s = self._compile(f"step-{self.precision}", scheme, lambda: launch(0, 0))  # h = 0: changes nothing
+        comm_step = comm_launcher(buf)
         stats[:, K.ST_PEAK_U] = 0.0
         scale = pb.dt * pb.row_abs_sum_max / pb.substep_limit
         tol2 = pb.settle_tol**2
@@ -271,6 +272,8 @@ class Engine:
         for k in range(pb.n_steps + 1):
             ctrl[K.C_K_START] = k
             final = k == pb.n_steps
+            if buf.comm.on:  # issue 13: the links of step k, from the state at its start
+                comm_step(bufs[cur][0], bufs[cur][1])
             launch(0 if final else n_guess, 1)
             rho = float(stats[0, K.ST_RHO])
             if not final:
@@ -306,6 +309,16 @@ class Engine:
             progress(pb.n_steps)
         self.run_s = time.perf_counter() - t0
         return [cur] * pb.batch
+
+
+def comm_launcher(buf: RunBuffers):
+    """``comm_step(src, tsrc)``: the per-step launch's link update of step ``ctrl[C_K_START]``
+    (:func:`~ti_encircle.backends.taichi.comm_buffers.kernel_comm_step`)."""
+    from .backends.taichi.comm_buffers import kernel_comm_step
+
+    c = buf.comm
+    return lambda src, tsrc: kernel_comm_step(src, tsrc, buf.indptr, buf.indices, buf.a0, buf.ctrl,
+                                              *c.args())
 
 
 def first_bad_entry(state: np.ndarray, target: np.ndarray) -> str:
@@ -396,4 +409,5 @@ def _raw_run(pb: Problem, scheme, buf: RunBuffers, final: list[int]) -> RawRun:
         final_target=np.stack([tg for _, tg in states]).astype(np.float64),
         stats=buf.step_stats(),
         solver=scheme.solver_stats(buf),
+        links=buf.comm.counts(),
     )

@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .comm_problem import comm_spec
 from .theory import t1_max, t2_max
 
 STATE_WIDTH = 20
@@ -125,6 +126,8 @@ class Problem:
     implicit_omega: float = 1.0
     implicit_solver: str = "newton_cg"
     extra: dict = field(default_factory=dict)
+    #: imperfect communication (:class:`ti_encircle.comm_problem.CommSpec`); None: the perfect graph
+    comm: object = None
 
     @property
     def n_agents(self) -> int:
@@ -318,4 +321,5 @@ def build_problem(cfg, topology, scheme: str | None = None) -> Problem:
         implicit_omega=sor_omega(topology) if getattr(integ, "implicit_omega", "auto") == "auto"
         else float(integ.implicit_omega),
         implicit_solver=str(getattr(integ, "implicit_solver", "newton_cg")),
+        comm=comm_spec(cfg, str(scheme)),
     )

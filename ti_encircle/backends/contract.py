@@ -122,6 +122,9 @@ class RawRun:
     stats : StepStats
     solver : SolverStats or None
         The implicit scheme's observer solve; None for the explicit scheme.
+    links : tuple of ndarray or None
+        Imperfect communication (issue 13): packets delivered and sent over the steps
+        0 .. n_steps - 1, (B,) int64 each; None without a ``communication`` section.
     """
 
     t: np.ndarray
@@ -135,6 +138,8 @@ class RawRun:
     final_target: np.ndarray
     stats: StepStats
     solver: SolverStats | None = None
+    #: imperfect communication (issue 13): (delivered, sent) packets per member, (B,) int64 each
+    links: tuple | None = None
 
     #: The recorded arrays with a batch axis, in the order of :class:`RawRun`.
     ARRAYS = ("target", "agents", "u", "s", "target_obs_error", "leader_obs_error", "final_state",
@@ -154,6 +159,8 @@ class RawRun:
             out.update({f.name: getattr(sv, f.name) for f in fields(SolverStats) if f.name != "newton"})
             if sv.newton is not None:
                 out.update({f.name: getattr(sv.newton, f.name) for f in fields(NewtonStats)})
+        if self.links is not None:
+            out["links_delivered"], out["links_sent"] = self.links
         if member is None:
             return out
         return {k: _member(v, member) for k, v in out.items()}

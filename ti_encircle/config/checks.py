@@ -233,4 +233,10 @@ def cross_checks(sec: dict[str, Any], build: bool = True) -> list[str]:
                         "use a shorter dwell (or auto: 10 % of t_final)")
         errs += _check_precision_arch(sec["integration"])
     errs += _check_ensemble(sec.get("ensemble"))
+    if sec.get("communication") is not None and "integration" in sec and f is not None:
+        from .communication import check_communication  # issue 13
+
+        g = sec["integration"]
+        errs += check_communication(sec["communication"], dt=g.dt, t_final=g.t_final,
+                                    n_followers=f.count, scheme=g.scheme)
     return errs

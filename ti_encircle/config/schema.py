@@ -6,6 +6,7 @@ from typing import Any, Optional
 
 from pydantic import Field, PrivateAttr
 
+from .communication import CommunicationConfig
 from .fields import StrictModel
 from .run import EnsembleConfig, IntegrationConfig, LimitsConfig, MetricsConfig, OutputConfig
 from .scenario import (ControllerConfig, FollowersConfig, LeaderConfig, ModelSection,
@@ -29,6 +30,7 @@ class ScenarioConfig(StrictModel):
     output: OutputConfig = Field(default_factory=OutputConfig)
     ensemble: Optional[EnsembleConfig] = None
     limits: Optional[LimitsConfig] = None
+    communication: Optional[CommunicationConfig] = None  # absent: the perfect graph (issue 13)
     _source: Optional[str] = PrivateAttr(default=None)
 
     @property

@@ -61,6 +61,7 @@ from .layout import (
     state_2,
     state_3,
 )
+from .comm import CC_ON, func_comm_residuals, func_comm_step, i32_2
 from .stages import (
     func_agent_dynamics,
     func_control_law,
@@ -124,7 +125,8 @@ def func_agent(src: ti.template(), dst: ti.template(), tsrc: ti.template(), tdst
                indices: ti.template(), a0: ti.template(), scal: ti.template(),
                rec_target: ti.template(), rec_agents: ti.template(), rec_u: ti.template(),
                rec_s: ti.template(), rec_terr: ti.template(), rec_lerr: ti.template(),
-               b, i, h, first, j):
+               b, i, h, first, j, held: ti.template(), noise: ti.template(), deliv: ti.template(),
+               comm_on):
     """Everything one (sub-)step does for agent ``i`` (the leader also advances the target).
 
     Neighbour sums (9), (16) -> stiffness -> (first sub-step of a step) observer errors and the
@@ -137,7 +139,10 @@ def func_agent(src: ti.template(), dst: ti.template(), tsrc: ti.template(), tdst
     el2 = 0.0
     z = ti.Vector.zero(ti.f64, 12)
     if i > 0:
-        z = func_observer_residuals(src, tsrc, indptr, indices, a0, b, i)
+        if comm_on == 1:  # issue 13: what follower i received (backends/taichi/comm.py)
+            z = func_comm_residuals(src, tsrc, indptr, indices, a0, held, noise, deliv, b, i)
+        else:
+            z = func_observer_residuals(src, tsrc, indptr, indices, a0, b, i)
         rho = func_observer_stiffness(params, b, i, z)
         if first == 1:
             et2, el2 = func_observer_errors(src, tsrc, b, i)
@@ -167,7 +172,8 @@ def func_pass_range(src: ti.template(), dst: ti.template(), tsrc: ti.template(),
                      indptr: ti.template(), indices: ti.template(), a0: ti.template(),
                      scal: ti.template(), rec_target: ti.template(), rec_agents: ti.template(),
                      rec_u: ti.template(), rec_s: ti.template(), rec_terr: ti.template(),
-                     rec_lerr: ti.template(), b, h, first, j, i0, i1):
+                     rec_lerr: ti.template(), b, h, first, j, i0, i1, held: ti.template(),
+                     noise: ti.template(), deliv: ti.template(), comm_on):
     """One (sub-)step of agents ``i0 <= i < i1`` of member b in turn; returns the maxima over them."""
     rho = 0.0
     et2 = 0.0
@@ -177,7 +183,8 @@ def func_pass_range(src: ti.template(), dst: ti.template(), tsrc: ti.template(),
     for i in range(i0, i1):
         r_i, et_i, el_i, u_i, bad_i = func_agent(
             src, dst, tsrc, tdst, params, leader_offset, indptr, indices, a0, scal,
-            rec_target, rec_agents, rec_u, rec_s, rec_terr, rec_lerr, b, i, h, first, j)
+            rec_target, rec_agents, rec_u, rec_s, rec_terr, rec_lerr, b, i, h, first, j, held,
+            noise, deliv, comm_on)
         rho = ti.max(rho, r_i)
         et2 = ti.max(et2, et_i)
         el2 = ti.max(el2, el_i)
@@ -192,6 +199,8 @@ def kernel_run_fused(
     params: f64_3, leader_offset: f64_2, indptr: i32_1, indices: i32_1, a0: f64_1,
     scal: f64_1, ctrl: i64_1, stats: f64_2,
     rec_target: f64_3, rec_agents: f64_4, rec_u: f64_4, rec_s: f64_4, rec_terr: f64_3, rec_lerr: f64_3,
+    cctrl: i64_1, cscal: f64_1, members: i64_1, held: f64_3, noise: f64_3, deliv: i32_2, ge: i32_2,
+    ccount: f64_2,
 ):
     """Advance every member over outer steps ``ctrl[C_K_START] <= k < ctrl[C_K_END]``.
 
@@ -209,6 +218,7 @@ def kernel_run_fused(
     n_steps = ctrl[C_N_STEPS]
     rec_interval = ctrl[C_REC_INTERVAL]
     max_sub = ti.cast(ctrl[C_MAX_SUB], ti.f64)
+    comm_on = ti.cast(cctrl[CC_ON], ti.i32)
     ti.loop_config(block_dim=1)  # one member per task (see engine.ensure_taichi)
     for b in range(state_a.shape[0]):
         par = ti.cast(stats[b, ST_PARITY], ti.i32)
@@ -217,6 +227,16 @@ def kernel_run_fused(
             if stats[b, ST_FAIL] == 0.0:
                 j = func_record_index(k, n_steps, rec_interval)
                 final = k == n_steps
+                if comm_on == 1:  # issue 13: the links of step k, from the state at its start
+                    for q in range(state_a.shape[1] - 1):
+                        if par == 0:
+                            func_comm_step(state_a, target_a, indptr, indices, a0, cctrl, cscal,
+                                           members, held, noise, deliv, ge, ccount, b, q, k,
+                                           ti.select(final, 0, 1))
+                        else:
+                            func_comm_step(state_b, target_b, indptr, indices, a0, cctrl, cscal,
+                                           members, held, noise, deliv, ge, ccount, b, q, k,
+                                           ti.select(final, 0, 1))
                 sub = ti.cast(0, ti.i64)
                 while sub < n_sub:
                     first = ti.select(sub == 0, 1, 0)
@@ -232,12 +252,14 @@ def kernel_run_fused(
                         rho, et2, el2, umax, bad = func_pass_range(
                             state_a, state_b, target_a, target_b, params, leader_offset, indptr,
                             indices, a0, scal, rec_target, rec_agents, rec_u, rec_s, rec_terr,
-                            rec_lerr, b, h, first, j, 0, state_a.shape[1])
+                            rec_lerr, b, h, first, j, 0, state_a.shape[1], held, noise, deliv,
+                            comm_on)
                     else:
                         rho, et2, el2, umax, bad = func_pass_range(
                             state_b, state_a, target_b, target_a, params, leader_offset, indptr,
                             indices, a0, scal, rec_target, rec_agents, rec_u, rec_s, rec_terr,
-                            rec_lerr, b, h, first, j, 0, state_a.shape[1])
+                            rec_lerr, b, h, first, j, 0, state_a.shape[1], held, noise, deliv,
+                            comm_on)
                     stats[b, ST_PEAK_U] = ti.max(stats[b, ST_PEAK_U], umax)
                     redo = 0
                     if first == 1:
@@ -281,6 +303,8 @@ def kernel_step(
     params: f64_3, leader_offset: f64_2, indptr: i32_1, indices: i32_1, a0: f64_1,
     scal: f64_1, ctrl: i64_1, stats: f64_2,
     rec_target: f64_3, rec_agents: f64_4, rec_u: f64_4, rec_s: f64_4, rec_terr: f64_3, rec_lerr: f64_3,
+    cctrl: i64_1, cscal: f64_1, members: i64_1, held: f64_3, noise: f64_3, deliv: i32_2, ge: i32_2,
+    ccount: f64_2,
 ):
     """One explicit (sub-)step of h = dt / ctrl[C_SUB_N] from ``src`` to ``dst``, parallel over agents.
 
@@ -298,13 +322,14 @@ def kernel_step(
     if ctrl[C_SUB_N] > 0:
         h = scal[S_DT] / ti.cast(ctrl[C_SUB_N], ti.f64)
     block = ti.cast(ctrl[C_BLOCK], ti.i32)
+    comm_on = ti.cast(cctrl[CC_ON], ti.i32)
     n_blocks = (n + block - 1) // block
     ti.loop_config(block_dim=1)  # one block of agents per task (see engine.ensure_taichi)
     for b, blk in ti.ndrange(src.shape[0], n_blocks):
         rho, et2, el2, umax, bad = func_pass_range(
             src, dst, tsrc, tdst, params, leader_offset, indptr, indices, a0, scal, rec_target,
             rec_agents, rec_u, rec_s, rec_terr, rec_lerr, b, h, first, j, blk * block,
-            ti.min(n, (blk + 1) * block))
+            ti.min(n, (blk + 1) * block), held, noise, deliv, comm_on)
         ti.atomic_max(stats[b, ST_RHO], rho)
         ti.atomic_max(stats[b, ST_MAX_ET2], et2)
         ti.atomic_max(stats[b, ST_MAX_EL2], el2)

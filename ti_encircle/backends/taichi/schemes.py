@@ -14,6 +14,7 @@ import numpy as np
 from ...problem import NEWTON_AFTER, NEWTON_MAX, Problem
 from ..contract import NewtonStats, SolverStats, StepStats
 from . import layout as L
+from .comm_buffers import CommBuffers
 from .observer_solve import N_WORK
 
 #: Agents per parallel task of the per-step kernel (one atomic merge per block).
@@ -68,6 +69,7 @@ class RunBuffers:
         self.rec_s = np.zeros((b, r, n, 2))
         self.rec_terr = np.zeros((b, r, max(m, 1)))
         self.rec_lerr = np.zeros((b, r, max(m, 1)))
+        self.comm = CommBuffers(pb)  # issue 13 (placeholders without a communication section)
 
     def args(self, src, dst, tsrc, tdst) -> tuple:
         """Kernel arguments, in the order every kernel takes them."""
@@ -120,7 +122,11 @@ class ExplicitScheme:
         return kernel_step
 
     def fused_args(self, buf: RunBuffers) -> tuple:
-        return buf.args(buf.state_a, buf.state_b, buf.target_a, buf.target_b)
+        return buf.args(buf.state_a, buf.state_b, buf.target_a, buf.target_b) + buf.comm.args()
+
+    def step_args(self, buf: RunBuffers, src, dst, tsrc, tdst) -> tuple:
+        """The per-step kernel's arguments."""
+        return buf.args(src, dst, tsrc, tdst) + buf.comm.args()
 
     def compile_settings(self):
         return contextlib.nullcontext()

@@ -1,6 +1,7 @@
-"""Per-link, per-step rules of imperfect communication (issue 13): loss, hold, delay, links.
+"""The links of imperfect communication (issue 13) that need no step code: link slots, loss-rate
+closed forms, the delay ring's layout, dropout schedules, graph checks and switching graphs.
 
-Everything here is driven by :mod:`ti_encircle.comm_streams` and holds no hidden state: what must
+The random parts are driven by :mod:`ti_encircle.streams` and holds no hidden state: what must
 persist between steps (a Gilbert-Elliott chain's state, the last value a receiver got, the delay
 history) lives in arrays whose layout is given below and which the caller owns.
 
@@ -33,30 +34,24 @@ Per-link state arrays (one row per ensemble member b)
   :func:`ring_depth`.
 """
 
+
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
-from .comm_streams import (CH_DROPOUT, CH_GE_INITIAL, CH_GE_TRANSITION, CH_LOSS,
-                           func_uniform_pair, link_noise, uniform_pair)
-
-os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "False")
-
-import taichi as ti  # noqa: E402
+from ..streams import CH_DROPOUT, uniform_pair
 
 __all__ = [
-    "BROADCAST_COLUMNS", "GOOD", "BAD", "link_endpoints", "broadcast", "bernoulli_lost",
-    "ge_initial_state", "ge_step", "ge_stationary_bad", "ge_stationary_loss", "ge_rate_variance",
-    "hold", "carry_link_state", "delay_steps", "ring_lag", "ring_depth", "ring_write_slot",
-    "ring_read_slot", "ring_init", "DropoutEvent", "dropout_schedule", "random_dropout",
-    "dropout_step", "GraphCheck", "check_graph", "deliver", "proximity_edges", "schedule_index",
-    "func_bernoulli_lost", "func_ge_step", "func_ring_write_slot", "func_ring_read_slot",
+    "BROADCAST_COLUMNS", "GOOD", "BAD", "link_endpoints", "ge_stationary_bad",
+    "ge_stationary_loss", "ge_rate_variance", "carry_link_state", "delay_steps", "ring_lag",
+    "ring_depth", "ring_write_slot", "ring_read_slot", "DropoutEvent", "dropout_schedule",
+    "random_dropout", "dropout_step", "GraphCheck", "check_graph", "proximity_edges",
+    "schedule_index",
 ]
 
 #: The 12 columns an agent broadcasts (follower; the leader's are x_T then x_0, same order).
@@ -88,32 +83,6 @@ def link_endpoints(indptr, indices) -> tuple[np.ndarray, np.ndarray]:
     send = np.concatenate([np.asarray(indices, dtype=np.int64) + 1, np.zeros(m, np.int64)])
     return recv, send
 
-
-def broadcast(state: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """What every agent sends at one step, (B, N, 12) (module docstring, "Broadcast columns").
-
-    Parameters
-    ----------
-    state : numpy.ndarray
-        (B, N, 20) state in the layout of :mod:`ti_encircle.problem`.
-    target : numpy.ndarray
-        (B, 6) target state x_T.
-    """
-    out = np.array(state[:, :, 6:18], dtype=np.float64)
-    out[:, 0, 0:6] = target
-    out[:, 0, 6:12] = state[:, 0, 0:6]
-    return out
-
-
-# ----------------------------------------------------------------------------- loss
-def bernoulli_lost(seed, member, step, receiver, sender, p: float) -> np.ndarray:
-    """Whether the packet of each link at ``step`` is lost, independently with probability p.
-
-    Lost iff ``u < p`` with u uniform 0 of channel ``CH_LOSS``: p = 0 never loses (u > 0) and
-    p = 1 always does (u < 1). Arguments broadcast as in :func:`comm_streams.uniform_pair`.
-    Returns a bool array of the broadcast shape.
-    """
-    return uniform_pair(seed, member, step, receiver, sender, CH_LOSS)[..., 0] < p
 
 
 def ge_stationary_bad(p_gb: float, p_bg: float) -> float:
@@ -147,69 +116,6 @@ def ge_rate_variance(p_gb: float, p_bg: float, loss_good: float, loss_bad: float
     r = ge_stationary_loss(p_gb, p_bg, loss_good, loss_bad)
     lam = 1.0 - p_gb - p_bg
     return r * (1 - r) + 2.0 * (loss_bad - loss_good) ** 2 * pb * (1 - pb) * lam / (1 - lam)
-
-
-def ge_initial_state(seed, member, receiver, sender, p_gb: float, p_bg: float) -> np.ndarray:
-    """Initial GE state of each link, drawn from the stationary law (int8, 1 = bad).
-
-    Uniform 0 of channel ``CH_GE_INITIAL`` at step 0: bad iff ``u < p_gb / (p_gb + p_bg)``, so
-    the measured loss rate is the stationary one from the first step.
-    """
-    u = uniform_pair(seed, member, 0, receiver, sender, CH_GE_INITIAL)[..., 0]
-    return (u < ge_stationary_bad(p_gb, p_bg)).astype(np.int8)
-
-
-def ge_step(state, seed, member, step, receiver, sender, p_gb: float, p_bg: float,
-            loss_good: float, loss_bad: float) -> tuple[np.ndarray, np.ndarray]:
-    """One step of the Gilbert-Elliott loss of each link: (lost, next state).
-
-    The packet of ``step`` is lost with probability ``loss_good`` or ``loss_bad`` of the link's
-    current state (uniform 0 of ``CH_LOSS``); then the chain moves good -> bad with probability
-    ``p_gb``, bad -> good with ``p_bg`` (uniform 0 of ``CH_GE_TRANSITION``).
-
-    Parameters
-    ----------
-    state : array_like
-        Current states (int, 1 = bad), shape S (e.g. (B, E)).
-    seed, member, step, receiver, sender : int or array_like
-        Broadcast to S.
-
-    Returns
-    -------
-    lost : numpy.ndarray
-        S bool.
-    new_state : numpy.ndarray
-        S int8.
-    """
-    state = np.asarray(state)
-    u_loss = uniform_pair(seed, member, step, receiver, sender, CH_LOSS)[..., 0]
-    u_move = uniform_pair(seed, member, step, receiver, sender, CH_GE_TRANSITION)[..., 0]
-    bad = state == BAD
-    lost = u_loss < np.where(bad, loss_bad, loss_good)
-    new = np.where(bad, u_move >= p_bg, u_move < p_gb)
-    return lost, new.astype(np.int8)
-
-
-def hold(fresh: np.ndarray, held: np.ndarray, lost: np.ndarray) -> np.ndarray:
-    """The hold rule: a lost packet leaves the receiver with the last value it received.
-
-    Parameters
-    ----------
-    fresh : numpy.ndarray
-        (B, E, 12) what each link would deliver this step (after noise and delay).
-    held : numpy.ndarray
-        (B, E, 12) last received values; **updated in place** where the packet arrived.
-    lost : numpy.ndarray
-        (B, E) bool.
-
-    Returns
-    -------
-    numpy.ndarray
-        ``held`` (after the update): the values the receivers use this step.
-    """
-    ok = ~np.asarray(lost, dtype=bool)
-    held[ok] = fresh[ok]
-    return held
 
 
 def carry_link_state(old_recv, old_send, new_recv, new_send, values: np.ndarray,
@@ -293,23 +199,6 @@ def ring_read_slot(k: int, depth: int) -> int:
     """Slot read at step k, holding step k - (depth - 1), or step 0 while k < depth - 1."""
     return (k + 1) % depth
 
-
-def ring_init(broadcast0: np.ndarray, depth: int) -> np.ndarray:
-    """The ring before step 0: every slot the step-0 broadcast (constant history for t < 0).
-
-    Parameters
-    ----------
-    broadcast0 : numpy.ndarray
-        (B, N, 12) broadcast at step 0 (:func:`broadcast`).
-    depth : int
-        L from :func:`ring_depth` (> 0).
-
-    Returns
-    -------
-    numpy.ndarray
-        (B, L, N, 12) float64.
-    """
-    return np.repeat(np.asarray(broadcast0, np.float64)[:, None], depth, axis=1)
 
 
 # ----------------------------------------------------------------------------- dropout
@@ -465,61 +354,6 @@ def check_graph(n_followers: int, edges, pinned, dropped=(), eig_limit: int = 20
     return GraphCheck((keep + 1).tolist(), n_comp == 1, comps, cut, lam)
 
 
-# ----------------------------------------------------------------------------- one step
-def deliver(sent: np.ndarray, receiver, sender, step: int, held: np.ndarray, *, members=None,
-            noise_std=None, noise_seed: int = 0, loss=None, loss_seed: int = 0,
-            ge_state: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Steps 2-4 of docs/communication.md ("How this plugs into the step") for one outer step.
-
-    Parameters
-    ----------
-    sent : numpy.ndarray
-        (B, N, 12) what each agent's packet of this step carries (step 1: the live broadcast, or
-        the ring entry ``step - lag``).
-    receiver, sender : array_like
-        (E,) link endpoints (:func:`link_endpoints`).
-    step : int
-        Outer step k (the streams' step word).
-    held : numpy.ndarray
-        (B, E, 12) last received values; updated in place.
-    members : array_like, optional
-        (B,) ensemble member numbers (the stream key); default 0..B-1.
-    noise_std : array_like, optional
-        (3,) sigma of the p, v, a levels; None or all zero: no noise.
-    noise_seed, loss_seed : int
-        Stream seeds of the noise and of the loss.
-    loss : None, float or (p_gb, p_bg, loss_good, loss_bad)
-        No loss, Bernoulli with that p, or Gilbert-Elliott with those parameters.
-    ge_state : numpy.ndarray, optional
-        (B, E) int8 GE states (required for Gilbert-Elliott); advanced in place.
-
-    Returns
-    -------
-    values : numpy.ndarray
-        (B, E, 12) the values the receivers use this step (``held`` itself).
-    lost : numpy.ndarray
-        (B, E) bool, the packets lost this step (all False without loss).
-    """
-    recv = np.asarray(receiver, np.int64)
-    send = np.asarray(sender, np.int64)
-    nb = sent.shape[0]
-    mem = np.arange(nb, dtype=np.int64) if members is None else np.asarray(members, np.int64)
-    fresh = sent[:, send]
-    if noise_std is not None and np.any(np.asarray(noise_std) != 0):
-        fresh = fresh + link_noise(noise_seed, mem[:, None], step, recv[None], send[None],
-                                   noise_std)
-    if loss is None:
-        lost = np.zeros((nb, len(recv)), bool)
-    elif np.ndim(loss) == 0:
-        lost = bernoulli_lost(loss_seed, mem[:, None], step, recv[None], send[None], float(loss))
-    else:
-        if ge_state is None:
-            raise ValueError("Gilbert-Elliott loss needs the links' ge_state (B, E)")
-        lost, ge_state[...] = ge_step(ge_state, loss_seed, mem[:, None], step, recv[None],
-                                      send[None], *loss)
-    return hold(fresh, held, lost), lost
-
-
 # ----------------------------------------------------------------------------- switching
 def proximity_edges(positions: np.ndarray, radius: float) -> np.ndarray:
     """Edges between followers closer than ``radius`` (the proximity switching rule).
@@ -547,39 +381,3 @@ def proximity_edges(positions: np.ndarray, radius: float) -> np.ndarray:
 def schedule_index(k: int, dt: float, dwell: float, n_graphs: int) -> int:
     """Which graph of a ``switching: schedule`` cycle is active at step k: floor(k dt / T_d) mod n."""
     return int(math.floor(k * dt / dwell + 1e-9)) % n_graphs
-
-
-# ----------------------------------------------------------------------------- Taichi side
-@ti.func
-def func_bernoulli_lost(seed, member, step, receiver, sender, p):
-    """Taichi :func:`bernoulli_lost` for one link: True iff its packet of ``step`` is lost."""
-    u = func_uniform_pair(seed, member, step, receiver, sender, CH_LOSS)
-    return u[0] < p
-
-
-@ti.func
-def func_ge_step(state, seed, member, step, receiver, sender, p_gb, p_bg, loss_good, loss_bad):
-    """Taichi :func:`ge_step` for one link: returns (lost as i32 0/1, next state as i32)."""
-    u_loss = func_uniform_pair(seed, member, step, receiver, sender, CH_LOSS)[0]
-    u_move = func_uniform_pair(seed, member, step, receiver, sender, CH_GE_TRANSITION)[0]
-    lost = 0
-    new = 0
-    if state == BAD:
-        lost = ti.select(u_loss < loss_bad, 1, 0)
-        new = ti.select(u_move >= p_bg, 1, 0)
-    else:
-        lost = ti.select(u_loss < loss_good, 1, 0)
-        new = ti.select(u_move < p_gb, 1, 0)
-    return lost, new
-
-
-@ti.func
-def func_ring_write_slot(k, depth):
-    """Taichi :func:`ring_write_slot`."""
-    return k % depth
-
-
-@ti.func
-def func_ring_read_slot(k, depth):
-    """Taichi :func:`ring_read_slot`."""
-    return (k + 1) % depth

@@ -1,9 +1,9 @@
 """The ``communication`` section of a scenario (issue 13): schema and cross-field checks.
 
-Standalone for now: :class:`CommunicationConfig` is not yet a field of
-:class:`~ti_encircle.config.ScenarioConfig`. :func:`validate_communication` checks a raw section
-the way :func:`~ti_encircle.config.load_config` checks the others: every problem found, as
-``"communication.path: what was wrong; what to do"`` strings in one
+:class:`CommunicationConfig` is the ``communication`` field of
+:class:`~ti_encircle.config.ScenarioConfig`; :func:`check_communication` is its part of the cross
+checks. :func:`validate_communication` checks a raw section alone the same way: every problem
+found, as ``"communication.path: what was wrong; what to do"`` strings in one
 :class:`~ti_encircle.errors.ConfigError`.
 
 .. code-block:: yaml
@@ -32,15 +32,16 @@ from typing import Annotated, Any, Literal, Optional
 import numpy as np
 from pydantic import Field, ValidationError, model_validator
 
-from .config import (Int, NonNegFloat, PosFloat, PosInt, StrictModel, TopologyConfig,
-                     translate_errors)
-from .config.fields import is_list, is_map, is_num, tagged_union, tagger
-from .errors import ConfigError
+from ..errors import ConfigError
+from .fields import (Int, NonNegFloat, PosFloat, PosInt, StrictModel, is_list, is_map, is_num,
+                     tagged_union, tagger)
+from .scenario import TopologyConfig
+from .wording import translate_errors
 
 __all__ = ["NoiseLevels", "NoiseConfig", "BernoulliLoss", "GilbertElliottLoss",
            "ProximitySwitching", "ScheduleSwitching", "DropoutEventConfig", "DropoutEvents",
            "DropoutRandom", "CommunicationConfig", "check_communication",
-           "validate_communication", "SEED_MAX", "STEP_LIMIT"]
+           "validate_communication", "not_wired", "WIRED", "SEED_MAX", "STEP_LIMIT"]
 
 SEED_MAX = 2**32 - 1
 #: Most steps a run with imperfect communication may take: the streams' step word is 32 bits.
@@ -103,7 +104,7 @@ class GilbertElliottLoss(StrictModel):
         return self
 
     def stationary_loss(self) -> float:
-        from .comm_links import ge_stationary_loss
+        from ..topology.links import ge_stationary_loss
 
         return ge_stationary_loss(self.p_gb, self.p_bg, self.loss_good, self.loss_bad)
 
@@ -221,8 +222,31 @@ def _whole_steps(path: str, what: str, value: float, dt: float) -> str | None:
             f"({what} / {n}) so that {what} = {n} dt")
 
 
+#: The parts of the section the engines run (the others are refused by :func:`check_communication`).
+WIRED = ("noise", "loss")
+
+
+def not_wired(comm: CommunicationConfig, prefix: str = "communication") -> list[str]:
+    """Errors for the imperfections the engines do not run yet (docs/communication.md, "Status").
+
+    A part set to its zero value (``delay: 0``, an empty dropout list, ``rate: 0``) is accepted:
+    it changes nothing.
+    """
+    errs = []
+    later = "is validated but not yet run by the engines (docs/communication.md, Status); remove it"
+    if comm.delay > 0:
+        errs.append(f"{prefix}.delay: a delay {later} or set delay: 0")
+    if comm.switching is not None:
+        errs.append(f"{prefix}.switching: switching graphs {later}")
+    d = comm.dropout
+    if d is not None and (comm.dropout_events() or (isinstance(d, DropoutRandom) and d.rate > 0)):
+        errs.append(f"{prefix}.dropout: follower dropout {later}")
+    return errs
+
+
 def check_communication(comm: CommunicationConfig, *, dt: float, t_final: float,
-                        n_followers: int, prefix: str = "communication") -> list[str]:
+                        n_followers: int, prefix: str = "communication",
+                        scheme: str | None = None) -> list[str]:
     """Cross-field checks against the rest of the scenario.
 
     Parameters
@@ -234,6 +258,9 @@ def check_communication(comm: CommunicationConfig, *, dt: float, t_final: float,
         M.
     prefix : str
         YAML path of the section.
+    scheme : str, optional
+        ``integration.scheme``; given, the parts the engines do not run yet are refused too
+        (:func:`not_wired`).
 
     Returns
     -------
@@ -280,6 +307,8 @@ def check_communication(comm: CommunicationConfig, *, dt: float, t_final: float,
                         " the follower would never drop out")
     if len(seen) and len(seen) >= n_followers:
         errs.append(f"{where}: every follower drops out; leave at least one")
+    if scheme is not None:
+        errs += not_wired(comm, prefix)
     return errs
 
 

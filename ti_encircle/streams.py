@@ -1,4 +1,4 @@
-"""Counter-based random streams for imperfect communication (issue 13): Philox-4x32-10, twice.
+"""Counter-based random streams for imperfect communication (issue 13): Philox-4x32-10 (NumPy).
 
 A draw is a pure function of six whole numbers, so it has no state to carry, to split between
 threads or to checkpoint: the same draw comes out whatever the launch mode (one fused launch or a
@@ -36,24 +36,19 @@ one side and LLVM's on the other, and neither promises correctly rounded results
 differences are a few units in the last place (tests/test_comm_streams.py). The largest |g| a
 52-bit uniform allows is sqrt(-2 ln 2^-53) = 8.57.
 
-Importing this module defines the ``ti.func`` helpers but compiles nothing and calls no ``ti.init``.
+The same rounds as Taichi ``ti.func`` helpers are in :mod:`ti_encircle.backends.taichi.streams`
+(written separately: the reference backend shares no code with the Taichi side).
 """
+
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 
-os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "False")
-
-import taichi as ti  # noqa: E402
-
 __all__ = [
-    "PHILOX_M0", "PHILOX_M1", "PHILOX_W0", "PHILOX_W1", "CH_NOISE", "N_NOISE_BLOCKS", "CH_LOSS",
-    "CH_GE_TRANSITION", "CH_GE_INITIAL", "CH_DROPOUT", "WORD_MAX",
-    "philox4x32", "uniform_pair", "normal_pair", "link_noise",
-    "func_philox4x32", "func_uniform_pair", "func_normal_pair", "func_link_noise",
+    "PHILOX_M0", "PHILOX_M1", "PHILOX_W0", "PHILOX_W1", "PHILOX_ROUNDS", "CH_NOISE",
+    "N_NOISE_BLOCKS", "CH_LOSS", "CH_GE_TRANSITION", "CH_GE_INITIAL", "CH_DROPOUT", "WORD_MAX",
+    "UNIFORM_SCALE", "TWO_PI", "philox4x32", "uniform_pair", "normal_pair", "link_noise",
 ]
 
 #: Philox-4x32 multipliers and Weyl key increments (Salmon et al. 2011, table 2).
@@ -78,9 +73,9 @@ CH_GE_INITIAL = 10
 CH_DROPOUT = 11
 
 _MASK32 = np.uint64(0xFFFFFFFF)
-_SCALE = 2.0**-52
+UNIFORM_SCALE = 2.0**-52
 #: 2 pi as float64 (a Taichi literal would take the default float type, f32 unless set).
-_TWO_PI = 2.0 * np.pi
+TWO_PI = 2.0 * np.pi
 
 
 def _words(x, name: str) -> np.ndarray:
@@ -143,7 +138,7 @@ def uniform_pair(seed, member, step, receiver, sender, channel) -> np.ndarray:
     s6, s26 = np.uint64(6), np.uint64(26)
     ka = ((w[..., 0] >> s6) << s26) | (w[..., 1] >> s6)
     kb = ((w[..., 2] >> s6) << s26) | (w[..., 3] >> s6)
-    return (np.stack([ka, kb], axis=-1).astype(np.float64) + 0.5) * _SCALE
+    return (np.stack([ka, kb], axis=-1).astype(np.float64) + 0.5) * UNIFORM_SCALE
 
 
 def normal_pair(seed, member, step, receiver, sender, channel) -> np.ndarray:
@@ -156,7 +151,7 @@ def normal_pair(seed, member, step, receiver, sender, channel) -> np.ndarray:
     """
     u = uniform_pair(seed, member, step, receiver, sender, channel)
     rad = np.sqrt(-2.0 * np.log(u[..., 0]))
-    ang = _TWO_PI * u[..., 1]
+    ang = TWO_PI * u[..., 1]
     return np.stack([rad * np.cos(ang), rad * np.sin(ang)], axis=-1)
 
 
@@ -182,79 +177,3 @@ def link_noise(seed, member, step, receiver, sender, std) -> np.ndarray:
               for b in range(N_NOISE_BLOCKS)]
     g = np.concatenate(blocks, axis=-1)
     return g * np.tile(np.repeat(std, 2), 2)
-
-
-# ----------------------------------------------------------------------------- Taichi side
-@ti.func
-def func_philox4x32(c0, c1, c2, c3, k0, k1):
-    """Philox-4x32-10, Taichi: the same rounds as :func:`philox4x32`.
-
-    Arguments are whole numbers (any integer type; only their low 32 bits count). Returns a
-    ``ti.Vector`` of 4 u32.
-    """
-    x0 = ti.cast(c0, ti.u32)
-    x1 = ti.cast(c1, ti.u32)
-    x2 = ti.cast(c2, ti.u32)
-    x3 = ti.cast(c3, ti.u32)
-    key0 = ti.cast(k0, ti.u32)
-    key1 = ti.cast(k1, ti.u32)
-    m0 = ti.cast(ti.u32(PHILOX_M0), ti.u64)
-    m1 = ti.cast(ti.u32(PHILOX_M1), ti.u64)
-    for r in ti.static(range(PHILOX_ROUNDS)):
-        if ti.static(r > 0):
-            key0 = key0 + ti.u32(PHILOX_W0)  # u32 arithmetic wraps mod 2^32
-            key1 = key1 + ti.u32(PHILOX_W1)
-        p0 = ti.cast(x0, ti.u64) * m0
-        p1 = ti.cast(x2, ti.u64) * m1
-        hi0 = ti.cast(p0 >> ti.u64(32), ti.u32)
-        lo0 = ti.cast(p0 & ti.u64(0xFFFFFFFF), ti.u32)
-        hi1 = ti.cast(p1 >> ti.u64(32), ti.u32)
-        lo1 = ti.cast(p1 & ti.u64(0xFFFFFFFF), ti.u32)
-        n0 = hi1 ^ x1 ^ key0
-        n2 = hi0 ^ x3 ^ key1
-        x0 = n0
-        x1 = lo1
-        x2 = n2
-        x3 = lo0
-    return ti.Vector([x0, x1, x2, x3], dt=ti.u32)
-
-
-@ti.func
-def _func_u52(wa, wb):
-    k = (ti.cast(wa >> ti.u32(6), ti.u64) << ti.u64(26)) | ti.cast(wb >> ti.u32(6), ti.u64)
-    return (ti.cast(k, ti.f64) + ti.f64(0.5)) * ti.f64(_SCALE)
-
-
-@ti.func
-def func_uniform_pair(seed, member, step, receiver, sender, channel):
-    """Two uniforms in (0, 1), Taichi: a 2-vector of f64 equal bit for bit to :func:`uniform_pair`."""
-    w = func_philox4x32(step, receiver, sender, channel, seed, member)
-    return ti.Vector([_func_u52(w[0], w[1]), _func_u52(w[2], w[3])], dt=ti.f64)
-
-
-@ti.func
-def func_normal_pair(seed, member, step, receiver, sender, channel):
-    """Two standard normal draws, Taichi: a 2-vector of f64, :func:`normal_pair` to rounding."""
-    u = func_uniform_pair(seed, member, step, receiver, sender, channel)
-    rad = ti.sqrt(ti.f64(-2.0) * ti.log(u[0]))
-    ang = ti.f64(_TWO_PI) * u[1]
-    return ti.Vector([rad * ti.cos(ang), rad * ti.sin(ang)], dt=ti.f64)
-
-
-@ti.func
-def func_link_noise(seed, member, step, receiver, sender, std_p, std_v, std_a):
-    """Noise on the 12 broadcast columns of one link at one step, Taichi (:func:`link_noise`).
-
-    ``std_p``, ``std_v``, ``std_a`` in m, m/s, m/s^2. Returns a 12-vector of f64.
-    """
-    out = ti.Vector.zero(ti.f64, 12)
-    for blk in ti.static(range(N_NOISE_BLOCKS)):
-        g = func_normal_pair(seed, member, step, receiver, sender, CH_NOISE + blk)
-        s = std_p
-        if ti.static(blk % 3 == 1):
-            s = std_v
-        elif ti.static(blk % 3 == 2):
-            s = std_a
-        out[2 * blk] = s * g[0]
-        out[2 * blk + 1] = s * g[1]
-    return out

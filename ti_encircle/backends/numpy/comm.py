@@ -1,0 +1,183 @@
+"""The NumPy reference's imperfect communication (issue 13): broadcast, noise, loss, hold.
+
+The per-step rules of docs/communication.md ("How this plugs into the step") for all members and
+links at once, drawn from :mod:`ti_encircle.streams` (the same streams the Taichi side draws on the
+device, written independently). Link slots and array layouts are those of
+:mod:`ti_encircle.topology.links`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...streams import CH_GE_INITIAL, CH_GE_TRANSITION, CH_LOSS, link_noise, uniform_pair
+from ...topology.links import BAD, ge_stationary_bad
+
+__all__ = ["broadcast", "bernoulli_lost", "ge_initial_state", "ge_step", "hold", "ring_init",
+           "deliver"]
+
+
+def broadcast(state: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """What every agent sends at one step, (B, N, 12) (module docstring, "Broadcast columns").
+
+    Parameters
+    ----------
+    state : numpy.ndarray
+        (B, N, 20) state in the layout of :mod:`ti_encircle.problem`.
+    target : numpy.ndarray
+        (B, 6) target state x_T.
+    """
+    out = np.array(state[:, :, 6:18], dtype=np.float64)
+    out[:, 0, 0:6] = target
+    out[:, 0, 6:12] = state[:, 0, 0:6]
+    return out
+
+
+# ----------------------------------------------------------------------------- loss
+def bernoulli_lost(seed, member, step, receiver, sender, p: float) -> np.ndarray:
+    """Whether the packet of each link at ``step`` is lost, independently with probability p.
+
+    Lost iff ``u < p`` with u uniform 0 of channel ``CH_LOSS``: p = 0 never loses (u > 0) and
+    p = 1 always does (u < 1). Arguments broadcast as in :func:`comm_streams.uniform_pair`.
+    Returns a bool array of the broadcast shape.
+    """
+    return uniform_pair(seed, member, step, receiver, sender, CH_LOSS)[..., 0] < p
+
+
+
+def ge_initial_state(seed, member, receiver, sender, p_gb: float, p_bg: float) -> np.ndarray:
+    """Initial GE state of each link, drawn from the stationary law (int8, 1 = bad).
+
+    Uniform 0 of channel ``CH_GE_INITIAL`` at step 0: bad iff ``u < p_gb / (p_gb + p_bg)``, so
+    the measured loss rate is the stationary one from the first step.
+    """
+    u = uniform_pair(seed, member, 0, receiver, sender, CH_GE_INITIAL)[..., 0]
+    return (u < ge_stationary_bad(p_gb, p_bg)).astype(np.int8)
+
+
+def ge_step(state, seed, member, step, receiver, sender, p_gb: float, p_bg: float,
+            loss_good: float, loss_bad: float) -> tuple[np.ndarray, np.ndarray]:
+    """One step of the Gilbert-Elliott loss of each link: (lost, next state).
+
+    The packet of ``step`` is lost with probability ``loss_good`` or ``loss_bad`` of the link's
+    current state (uniform 0 of ``CH_LOSS``); then the chain moves good -> bad with probability
+    ``p_gb``, bad -> good with ``p_bg`` (uniform 0 of ``CH_GE_TRANSITION``).
+
+    Parameters
+    ----------
+    state : array_like
+        Current states (int, 1 = bad), shape S (e.g. (B, E)).
+    seed, member, step, receiver, sender : int or array_like
+        Broadcast to S.
+
+    Returns
+    -------
+    lost : numpy.ndarray
+        S bool.
+    new_state : numpy.ndarray
+        S int8.
+    """
+    state = np.asarray(state)
+    u_loss = uniform_pair(seed, member, step, receiver, sender, CH_LOSS)[..., 0]
+    u_move = uniform_pair(seed, member, step, receiver, sender, CH_GE_TRANSITION)[..., 0]
+    bad = state == BAD
+    lost = u_loss < np.where(bad, loss_bad, loss_good)
+    new = np.where(bad, u_move >= p_bg, u_move < p_gb)
+    return lost, new.astype(np.int8)
+
+
+def hold(fresh: np.ndarray, held: np.ndarray, lost: np.ndarray) -> np.ndarray:
+    """The hold rule: a lost packet leaves the receiver with the last value it received.
+
+    Parameters
+    ----------
+    fresh : numpy.ndarray
+        (B, E, 12) what each link would deliver this step (after noise and delay).
+    held : numpy.ndarray
+        (B, E, 12) last received values; **updated in place** where the packet arrived.
+    lost : numpy.ndarray
+        (B, E) bool.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``held`` (after the update): the values the receivers use this step.
+    """
+    ok = ~np.asarray(lost, dtype=bool)
+    held[ok] = fresh[ok]
+    return held
+
+
+
+def ring_init(broadcast0: np.ndarray, depth: int) -> np.ndarray:
+    """The ring before step 0: every slot the step-0 broadcast (constant history for t < 0).
+
+    Parameters
+    ----------
+    broadcast0 : numpy.ndarray
+        (B, N, 12) broadcast at step 0 (:func:`broadcast`).
+    depth : int
+        L from :func:`ring_depth` (> 0).
+
+    Returns
+    -------
+    numpy.ndarray
+        (B, L, N, 12) float64.
+    """
+    return np.repeat(np.asarray(broadcast0, np.float64)[:, None], depth, axis=1)
+
+
+
+# ----------------------------------------------------------------------------- one step
+def deliver(sent: np.ndarray, receiver, sender, step: int, held: np.ndarray, *, members=None,
+            noise_std=None, noise_seed: int = 0, loss=None, loss_seed: int = 0,
+            ge_state: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Steps 2-4 of docs/communication.md ("How this plugs into the step") for one outer step.
+
+    Parameters
+    ----------
+    sent : numpy.ndarray
+        (B, N, 12) what each agent's packet of this step carries (step 1: the live broadcast, or
+        the ring entry ``step - lag``).
+    receiver, sender : array_like
+        (E,) link endpoints (:func:`link_endpoints`).
+    step : int
+        Outer step k (the streams' step word).
+    held : numpy.ndarray
+        (B, E, 12) last received values; updated in place.
+    members : array_like, optional
+        (B,) ensemble member numbers (the stream key); default 0..B-1.
+    noise_std : array_like, optional
+        (3,) sigma of the p, v, a levels; None or all zero: no noise.
+    noise_seed, loss_seed : int
+        Stream seeds of the noise and of the loss.
+    loss : None, float or (p_gb, p_bg, loss_good, loss_bad)
+        No loss, Bernoulli with that p, or Gilbert-Elliott with those parameters.
+    ge_state : numpy.ndarray, optional
+        (B, E) int8 GE states (required for Gilbert-Elliott); advanced in place.
+
+    Returns
+    -------
+    values : numpy.ndarray
+        (B, E, 12) the values the receivers use this step (``held`` itself).
+    lost : numpy.ndarray
+        (B, E) bool, the packets lost this step (all False without loss).
+    """
+    recv = np.asarray(receiver, np.int64)
+    send = np.asarray(sender, np.int64)
+    nb = sent.shape[0]
+    mem = np.arange(nb, dtype=np.int64) if members is None else np.asarray(members, np.int64)
+    fresh = sent[:, send]
+    if noise_std is not None and np.any(np.asarray(noise_std) != 0):
+        fresh = fresh + link_noise(noise_seed, mem[:, None], step, recv[None], send[None],
+                                   noise_std)
+    if loss is None:
+        lost = np.zeros((nb, len(recv)), bool)
+    elif np.ndim(loss) == 0:
+        lost = bernoulli_lost(loss_seed, mem[:, None], step, recv[None], send[None], float(loss))
+    else:
+        if ge_state is None:
+            raise ValueError("Gilbert-Elliott loss needs the links' ge_state (B, E)")
+        lost, ge_state[...] = ge_step(ge_state, loss_seed, mem[:, None], step, recv[None],
+                                      send[None], *loss)
+    return hold(fresh, held, lost), lost

@@ -1,0 +1,167 @@
+"""Taichi device helpers of imperfect communication (issue 13): loss draws, the links of a step,
+the received neighbour sums, the delay ring's slots.
+
+Per link and step, the rules of :mod:`ti_encircle.backends.numpy.comm` (written separately) on the
+streams of :mod:`.streams`. Link slots and layouts are those of :mod:`ti_encircle.topology.links`.
+"""
+
+import taichi as ti
+
+from ...streams import CH_GE_INITIAL, CH_GE_TRANSITION, CH_LOSS
+from ...topology.links import BAD
+from .streams import func_link_noise, func_uniform_pair
+
+
+@ti.func
+def func_bernoulli_lost(seed, member, step, receiver, sender, p):
+    """Taichi :func:`bernoulli_lost` for one link: True iff its packet of ``step`` is lost."""
+    u = func_uniform_pair(seed, member, step, receiver, sender, CH_LOSS)
+    return u[0] < p
+
+
+@ti.func
+def func_ge_step(state, seed, member, step, receiver, sender, p_gb, p_bg, loss_good, loss_bad):
+    """Taichi :func:`ge_step` for one link: returns (lost as i32 0/1, next state as i32)."""
+    u_loss = func_uniform_pair(seed, member, step, receiver, sender, CH_LOSS)[0]
+    u_move = func_uniform_pair(seed, member, step, receiver, sender, CH_GE_TRANSITION)[0]
+    lost = 0
+    new = 0
+    if state == BAD:
+        lost = ti.select(u_loss < loss_bad, 1, 0)
+        new = ti.select(u_move >= p_bg, 1, 0)
+    else:
+        lost = ti.select(u_loss < loss_good, 1, 0)
+        new = ti.select(u_move < p_gb, 1, 0)
+    return lost, new
+
+
+@ti.func
+def func_ring_write_slot(k, depth):
+    """Taichi :func:`ring_write_slot`."""
+    return k % depth
+
+
+@ti.func
+def func_ring_read_slot(k, depth):
+    """Taichi :func:`ring_read_slot`."""
+    return (k + 1) % depth
+
+
+# ----------------------------------------------------------------------------- the step's links
+#: ``cctrl`` (int64): on (1: imperfect links), noisy, loss model, noise seed, loss seed.
+CC_ON, CC_NOISY, CC_LOSS, CC_NOISE_SEED, CC_LOSS_SEED = 0, 1, 2, 3, 4
+N_CCTRL = 5
+#: ``cscal`` (float64): sigma p, v, a; Bernoulli p; GE p_gb, p_bg, loss_good, loss_bad, pi_bad.
+CS_STD, CS_P, CS_PGB, CS_PBG, CS_LG, CS_LB, CS_PI_BAD = 0, 3, 4, 5, 6, 7, 8
+N_CSCAL = 9
+#: ``ccount`` (B, 2) float64: packets delivered and sent over the steps 0 .. n_steps - 1.
+CN_DELIVERED, CN_SENT = 0, 1
+
+i32_2 = ti.types.ndarray(dtype=ti.i32, ndim=2)
+
+
+@ti.func
+def func_sent_value(src: ti.template(), tsrc: ti.template(), b, j, c: ti.template()):
+    """Broadcast column c of agent j (topology.links, "Broadcast columns"): a follower's observer
+    column, the leader's measured target state x_T (c < 6) or its own state (c >= 6)."""
+    v = 0.0
+    if j == 0:
+        if ti.static(c < 6):
+            v = tsrc[b, c]
+        else:
+            v = src[b, 0, c - 6]
+    else:
+        v = src[b, j, 6 + c]
+    return v
+
+
+@ti.func
+def func_comm_step(src: ti.template(), tsrc: ti.template(), indptr: ti.template(),
+                   indices: ti.template(), a0: ti.template(), cctrl: ti.template(),
+                   cscal: ti.template(), members: ti.template(), held: ti.template(),
+                   noise: ti.template(), deliv: ti.template(), ge: ti.template(),
+                   ccount: ti.template(), b, q, k, count):
+    """Steps 2-4 of docs/communication.md ("How this plugs into the step") for the links into
+    follower i = q + 1 at outer step k, from the state ``src`` at the start of the step.
+
+    Per link slot e (its CSR entries, then the leader's slot nnz + q where a_i0 > 0): the noise of
+    step k into ``noise[b, e]`` (:func:`.streams.func_link_noise`), the loss draw (Bernoulli or
+    Gilbert-Elliott, whose state ``ge[b, e]`` starts in the stationary law at k = 0), and the hold
+    rule: ``held[b, e] = sent + noise`` where delivered (``deliv[b, e] = 1``), unchanged where lost.
+    At k = 0 ``held`` first takes the sent value. With ``count`` the packets are counted in
+    ``ccount[b]``. Returns nothing.
+    """
+    i = q + 1
+    nnz = indptr[indptr.shape[0] - 1]
+    mem = members[b]
+    model = cctrl[CC_LOSS]
+    start = indptr[q]
+    stop = indptr[q + 1]
+    n_sent = 0.0
+    n_deliv = 0.0
+    for s in range(start, stop + 1):
+        e = s
+        j = 0
+        if s < stop:
+            j = indices[s] + 1
+        else:
+            e = nnz + q
+        if s < stop or a0[q] > 0.0:
+            nz = ti.Vector.zero(ti.f64, 12)
+            if cctrl[CC_NOISY] == 1:
+                nz = func_link_noise(cctrl[CC_NOISE_SEED], mem, k, i, j, cscal[CS_STD],
+                                     cscal[CS_STD + 1], cscal[CS_STD + 2])
+            lost = 0
+            if model == 1:
+                lost = ti.select(func_bernoulli_lost(cctrl[CC_LOSS_SEED], mem, k, i, j, cscal[CS_P]), 1, 0)
+            elif model == 2:
+                st = ge[b, e]
+                if k == 0:
+                    u0 = func_uniform_pair(cctrl[CC_LOSS_SEED], mem, 0, i, j, CH_GE_INITIAL)[0]
+                    st = ti.select(u0 < cscal[CS_PI_BAD], 1, 0)
+                lost, st = func_ge_step(st, cctrl[CC_LOSS_SEED], mem, k, i, j, cscal[CS_PGB],
+                                        cscal[CS_PBG], cscal[CS_LG], cscal[CS_LB])
+                ge[b, e] = st
+            for c in ti.static(range(12)):
+                v = func_sent_value(src, tsrc, b, j, c)
+                noise[b, e, c] = nz[c]
+                if k == 0:
+                    held[b, e, c] = v
+                if lost == 0:
+                    held[b, e, c] = v + nz[c]
+            deliv[b, e] = 1 - lost
+            n_sent += 1.0
+            n_deliv += ti.cast(1 - lost, ti.f64)
+    if count == 1:
+        ti.atomic_add(ccount[b, CN_DELIVERED], n_deliv)  # whole numbers: exact in any order
+        ti.atomic_add(ccount[b, CN_SENT], n_sent)
+
+
+@ti.func
+def func_comm_residuals(state: ti.template(), target: ti.template(), indptr: ti.template(),
+                        indices: ti.template(), a0: ti.template(), held: ti.template(),
+                        noise: ti.template(), deliv: ti.template(), b, i):
+    """The neighbour sums of (9) and (16) for follower i with what it received, a 12-vector:
+    ``z_i = sum_j a_ij (o_i - o~_ij) + a_i0 (o_i - r~_i)``, the received value o~ the sender's
+    live broadcast plus the noise of the step where the packet was delivered, the held value
+    where it was lost (docs/communication.md, "Explicit scheme"). Same summation order as
+    :func:`.stages.func_observer_residuals`."""
+    q = i - 1
+    nnz = indptr[indptr.shape[0] - 1]
+    z = ti.Vector.zero(ti.f64, 12)
+    for e in range(indptr[q], indptr[q + 1]):
+        j = indices[e] + 1
+        for c in ti.static(range(12)):
+            got = held[b, e, c]
+            if deliv[b, e] == 1:
+                got = state[b, j, 6 + c] + noise[b, e, c]
+            z[c] += state[b, i, 6 + c] - got
+    pin = a0[q]
+    if pin > 0.0:
+        e = nnz + q
+        for c in ti.static(range(12)):
+            got = held[b, e, c]
+            if deliv[b, e] == 1:
+                got = func_sent_value(state, target, b, 0, c) + noise[b, e, c]
+            z[c] += pin * (state[b, i, 6 + c] - got)
+    return z

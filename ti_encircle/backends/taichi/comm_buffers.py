@@ -1,0 +1,78 @@
+"""The engine's arrays of imperfect communication (issue 13) and its per-step kernel.
+
+:class:`CommBuffers` owns the per-link arrays of one run (layouts in :mod:`ti_encircle.topology.links`)
+and the small control arrays of :mod:`.comm`; without a ``communication`` section (``problem.comm
+is None``) they are one-element placeholders and ``cctrl[CC_ON] = 0``, which keeps every kernel on
+today's path. :func:`kernel_comm_step` is the per-step launch's link update (the fused kernels do
+the same inside their time loop).
+"""
+
+import numpy as np
+import taichi as ti
+
+from ...comm_problem import LOSS_GILBERT_ELLIOTT
+from ...problem import Problem
+from . import comm as C
+from .layout import C_K_START, C_N_STEPS, f64_1, f64_2, f64_3, i32_1, i64_1, state_2, state_3
+
+__all__ = ["CommBuffers", "kernel_comm_step"]
+
+
+class CommBuffers:
+    """Per-link arrays of one run: ``held``, ``noise`` (B, E, 12) float64, ``deliv``, ``ge``
+    (B, E) int32, ``ccount`` (B, 2) packets delivered / sent, ``members`` (B,) int64 stream
+    member numbers, ``cctrl`` and ``cscal`` (:mod:`.comm`); E = nnz + M link slots."""
+
+    def __init__(self, pb: Problem):
+        spec = pb.comm
+        self.on = spec is not None
+        b = pb.batch
+        e = len(pb.indices) + pb.n_followers if self.on else 1
+        nb = b if self.on else 1
+        self.held = np.zeros((nb, e, 12))
+        self.noise = np.zeros((nb, e, 12))
+        self.deliv = np.ones((nb, e), dtype=np.int32)
+        self.ge = np.zeros((nb, e), dtype=np.int32)
+        self.ccount = np.zeros((b, 2))
+        self.cctrl = np.zeros(C.N_CCTRL, dtype=np.int64)
+        self.cscal = np.zeros(C.N_CSCAL)
+        self.members = np.arange(b, dtype=np.int64)
+        if self.on:
+            self.members = spec.members(b)
+            self.cctrl[C.CC_ON] = 1
+            self.cctrl[C.CC_NOISY] = int(spec.noisy)
+            self.cctrl[C.CC_LOSS] = spec.loss_model
+            self.cctrl[C.CC_NOISE_SEED] = spec.noise_seed
+            self.cctrl[C.CC_LOSS_SEED] = spec.loss_seed
+            self.cscal[C.CS_STD:C.CS_STD + 3] = spec.noise_std
+            p, p_gb, p_bg, lg, lb = spec.loss
+            self.cscal[[C.CS_P, C.CS_PGB, C.CS_PBG, C.CS_LG, C.CS_LB]] = p, p_gb, p_bg, lg, lb
+            if spec.loss_model == LOSS_GILBERT_ELLIOTT:
+                self.cscal[C.CS_PI_BAD] = p_gb / (p_gb + p_bg)  # as topology.links.ge_stationary_bad
+
+    def args(self) -> tuple:
+        """The arguments every explicit kernel takes after its others, in this order."""
+        return (self.cctrl, self.cscal, self.members, self.held, self.noise, self.deliv, self.ge,
+                self.ccount)
+
+    def counts(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """(delivered, sent) packets per member, (B,) int64; None without the section."""
+        if not self.on:
+            return None
+        return (self.ccount[:, C.CN_DELIVERED].astype(np.int64),
+                self.ccount[:, C.CN_SENT].astype(np.int64))
+
+
+@ti.kernel
+def kernel_comm_step(src: state_3, tsrc: state_2, indptr: i32_1, indices: i32_1, a0: f64_1,
+                     ctrl: i64_1, cctrl: i64_1, cscal: f64_1, members: i64_1, held: f64_3,
+                     noise: f64_3, deliv: C.i32_2, ge: C.i32_2, ccount: f64_2):
+    """The links of outer step ``ctrl[C_K_START]`` from the state ``src`` at its start
+    (:func:`.comm.func_comm_step`), parallel over members and receiving followers; nothing
+    when ``cctrl[CC_ON] = 0``."""
+    k = ctrl[C_K_START]
+    count = ti.select(k < ctrl[C_N_STEPS], 1, 0)
+    for b, q in ti.ndrange(src.shape[0], src.shape[1] - 1):  # the outermost loop: parallel
+        if cctrl[C.CC_ON] == 1:
+            C.func_comm_step(src, tsrc, indptr, indices, a0, cctrl, cscal, members, held, noise,
+                             deliv, ge, ccount, b, q, k, count)

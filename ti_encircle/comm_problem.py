@@ -1,0 +1,98 @@
+"""The numeric form of the ``communication`` section (issue 13): what the backends are given.
+
+:func:`comm_spec` turns a validated :class:`~ti_encircle.config.communication.CommunicationConfig`
+into a :class:`CommSpec` of plain numbers, the :attr:`Problem.comm <ti_encircle.problem.Problem>`
+field both backends read. An absent section, or one whose imperfections are all zero
+(:meth:`~ti_encircle.config.communication.CommunicationConfig.is_perfect`), gives ``None``: the
+backends then take exactly today's code path (bit-identical results).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from .errors import ConfigError
+
+__all__ = ["CommSpec", "comm_spec", "LOSS_NONE", "LOSS_BERNOULLI", "LOSS_GILBERT_ELLIOTT"]
+
+#: ``CommSpec.loss_model`` codes (also the Taichi kernels').
+LOSS_NONE, LOSS_BERNOULLI, LOSS_GILBERT_ELLIOTT = 0, 1, 2
+
+
+@dataclass(frozen=True)
+class CommSpec:
+    """Measurement noise and packet loss of every directed link (docs/communication.md).
+
+    Attributes
+    ----------
+    noise_std : ndarray, shape (3,)
+        sigma of the p, v, a levels (m, m/s, m/s^2); all zero: no noise.
+    noise_seed, loss_seed : int
+        Stream seeds (key word 0 of :mod:`ti_encircle.streams`).
+    loss_model : int
+        :data:`LOSS_NONE`, :data:`LOSS_BERNOULLI` or :data:`LOSS_GILBERT_ELLIOTT`.
+    loss : tuple of float
+        ``(p, p_gb, p_bg, loss_good, loss_bad)``; the unused ones 0.
+    member_offset : int
+        Stream key word 1 of member b of the problem is ``member_offset + b`` (an ensemble split
+        into chunks keeps every member's streams).
+    """
+
+    noise_std: np.ndarray
+    noise_seed: int = 0
+    loss_model: int = LOSS_NONE
+    loss: tuple = (0.0, 0.0, 0.0, 0.0, 0.0)
+    loss_seed: int = 0
+    member_offset: int = 0
+
+    @property
+    def noisy(self) -> bool:
+        """Whether any level has sigma > 0."""
+        return bool(np.any(self.noise_std != 0))
+
+    def members(self, batch: int) -> np.ndarray:
+        """(B,) int64 stream member numbers of the problem's B members."""
+        return self.member_offset + np.arange(batch, dtype=np.int64)
+
+    def for_members(self, start: int) -> CommSpec:
+        """The same spec for a chunk of an ensemble that starts at member ``start``."""
+        return replace(self, member_offset=self.member_offset + int(start))
+
+
+def comm_spec(cfg, scheme: str) -> CommSpec | None:
+    """The :class:`CommSpec` of a configuration, or None for the perfect graph.
+
+    Parameters
+    ----------
+    cfg : ScenarioConfig
+    scheme : {"explicit", "implicit"}
+        The resolved scheme.
+
+    Raises
+    ------
+    ConfigError
+        Where the implicit scheme is asked to run imperfect communication (not wired yet).
+    """
+    comm = getattr(cfg, "communication", None)
+    if comm is None or comm.is_perfect():
+        return None
+    if scheme != "explicit":
+        raise ConfigError(["communication: noise and packet loss run with the explicit scheme "
+                           f"only (this run resolved integration.scheme to {scheme}); set "
+                           "integration.scheme: explicit, or remove the section"])
+    std = comm.noise.levels() if comm.noise is not None else np.zeros(3)
+    loss = comm.loss
+    model, params, lseed = LOSS_NONE, (0.0,) * 5, 0
+    if loss is not None:
+        lseed = int(loss.seed)
+        if loss.model == "bernoulli":
+            model, params = LOSS_BERNOULLI, (float(loss.p), 0.0, 0.0, 0.0, 0.0)
+        else:
+            model = LOSS_GILBERT_ELLIOTT
+            params = (0.0, float(loss.p_gb), float(loss.p_bg), float(loss.loss_good),
+                      float(loss.loss_bad))
+    return CommSpec(noise_std=np.asarray(std, np.float64),
+                    noise_seed=int(comm.noise.seed) if comm.noise is not None else 0,
+                    loss_model=model, loss=params, loss_seed=lseed)
