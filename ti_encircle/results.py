@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__, metrics
+from .comm_report import communication_summary
 from .backends.contract import RawRun, SolverStats
 from .io import atomic_output, write_json
 from .settling import diagnose_unsettled, formation_settling, settling_from_last_exceed  # noqa: F401
@@ -218,6 +219,7 @@ class SimulationResult:
             "peak_abs_u": float(self.stats["peak_abs_u"]),
             "substeps": {"total": int(self.stats["substeps_total"]), "max": int(self.stats["substeps_max"])},
             **self._implicit_summary(),
+            **communication_summary(self.config, self.stats),  # issue 13
             "n_steps": int(self.n_steps),
             "wall_time": {k: float(v) for k, v in self.wall_time.items()},
             "config": self.config.to_dict(),

@@ -14,7 +14,7 @@ from ...streams import CH_GE_INITIAL, CH_GE_TRANSITION, CH_LOSS, link_noise, uni
 from ...topology.links import BAD, ge_stationary_bad
 
 __all__ = ["broadcast", "bernoulli_lost", "ge_initial_state", "ge_step", "hold", "ring_init",
-           "deliver"]
+           "deliver", "ReferenceLinks"]
 
 
 def broadcast(state: np.ndarray, target: np.ndarray) -> np.ndarray:
@@ -181,3 +181,78 @@ def deliver(sent: np.ndarray, receiver, sender, step: int, held: np.ndarray, *, 
         lost, ge_state[...] = ge_step(ge_state, loss_seed, mem[:, None], step, recv[None],
                                       send[None], *loss)
     return hold(fresh, held, lost), lost
+
+
+# ----------------------------------------------------------------------------- the reference's links
+class ReferenceLinks:
+    """The links of one (B = 1) reference run: per outer step :meth:`step`, per evaluation
+    :meth:`residuals` (docs/communication.md, "How this plugs into the step", explicit scheme).
+
+    Link slots are those of :mod:`ti_encircle.topology.links` (the CSR entries, then one leader
+    slot per follower), of which only the live ones (CSR entries and the pinned followers'
+    leader slots) carry packets. Drawn from :mod:`ti_encircle.streams` with the member number
+    ``problem.comm.members(1)[0]`` as key word 1.
+
+    Parameters
+    ----------
+    problem : Problem
+        With ``problem.comm`` set (a :class:`ti_encircle.comm_problem.CommSpec`).
+    """
+
+    def __init__(self, problem):
+        import scipy.sparse as sp
+
+        from ...topology.links import link_endpoints
+
+        spec = problem.comm
+        self.spec = spec
+        self.member = int(spec.members(1)[0])
+        recv, send = link_endpoints(problem.indptr, problem.indices)
+        m, nnz = problem.n_followers, len(problem.indices)
+        live = np.ones(len(recv), bool)
+        live[nnz:] = np.asarray(problem.a0) > 0
+        self.slot = np.flatnonzero(live)
+        self.recv, self.send = recv[live], send[live]
+        weight = np.ones(len(self.slot))
+        weight[self.slot >= nnz] = np.asarray(problem.a0)[self.slot[self.slot >= nnz] - nnz]
+        # z_i = sum over i's live slots of w_e (o_i - o~_e): one sparse sum per evaluation
+        self.rows = sp.csr_matrix((weight, (self.recv - 1, np.arange(len(self.slot)))),
+                                  shape=(m, len(self.slot)))
+        self.weight = weight
+        self.held = None
+        self.noise = np.zeros((len(self.slot), 12))
+        self.lost = np.zeros(len(self.slot), bool)
+        self.ge = None
+        self.delivered = 0
+        self.sent = 0
+
+    def step(self, k: int, x: np.ndarray, target: np.ndarray, count: bool) -> None:
+        """Noise, loss and hold of outer step k from the state ``x`` (N, 20), ``target`` (6,) at
+        its start; ``count``: add the step's packets to :attr:`delivered` and :attr:`sent`."""
+        sp_ = self.spec
+        sent = broadcast(x[None], target[None])[0][self.send]  # (E', 12)
+        if self.held is None:  # k = 0: every link starts from the sender's value
+            self.held = sent.copy()
+        if sp_.noisy:
+            self.noise = link_noise(sp_.noise_seed, self.member, k, self.recv, self.send,
+                                    sp_.noise_std)
+        if sp_.loss_model == 1:
+            self.lost = bernoulli_lost(sp_.loss_seed, self.member, k, self.recv, self.send,
+                                       sp_.loss[0])
+        elif sp_.loss_model == 2:
+            if self.ge is None:
+                self.ge = ge_initial_state(sp_.loss_seed, self.member, self.recv, self.send,
+                                           *sp_.loss[1:3])
+            self.lost, self.ge = ge_step(self.ge, sp_.loss_seed, self.member, k, self.recv,
+                                         self.send, *sp_.loss[1:])
+        hold((sent + self.noise)[None], self.held[None], self.lost[None])  # in place
+        if count:
+            self.delivered += int(np.count_nonzero(~self.lost))
+            self.sent += len(self.lost)
+
+    def residuals(self, x: np.ndarray, target: np.ndarray) -> np.ndarray:
+        """(M, 12) neighbour sums of (9), (16) with the received values: the live broadcast plus
+        the step's noise over a delivered link, the held value over a lost one."""
+        live = broadcast(x[None], target[None])[0][self.send] + self.noise
+        got = np.where(self.lost[:, None], self.held, live)
+        return self.rows @ (x[self.recv, 6:18] - got)

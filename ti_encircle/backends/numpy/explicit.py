@@ -24,6 +24,7 @@ import numpy as np
 from ...errors import SimulationError
 from ...problem import INTEGRAL, PHI, STATE_WIDTH, Problem
 from ..contract import RawRun
+from .comm import ReferenceLinks
 from .driver import PROGRESS_EVERY, check_finite, finish_records, raw_run
 from .stages import (
     Coefficients,
@@ -40,7 +41,7 @@ from .stages import (
 )
 
 
-def evaluate(x: np.ndarray, target: np.ndarray, co: Coefficients):
+def evaluate(x: np.ndarray, target: np.ndarray, co: Coefficients, links=None):
     """One evaluation of the right-hand side ``f(X, T)`` of the whole system.
 
     Parameters
@@ -48,6 +49,9 @@ def evaluate(x: np.ndarray, target: np.ndarray, co: Coefficients):
     x : ndarray, shape (N, 20)
     target : ndarray, shape (6,)
     co : Coefficients
+    links : ReferenceLinks, optional
+        Imperfect communication (issue 13): the neighbour sums use what each follower received
+        (:meth:`.comm.ReferenceLinks.residuals`).
 
     Returns
     -------
@@ -65,7 +69,10 @@ def evaluate(x: np.ndarray, target: np.ndarray, co: Coefficients):
     # Observers (9), (16): one CSR product for both observers, 12 columns.
     ref = reference_state(target, x[0])  # (10): phi_0 = x_T; and p_0, v_0, a_0
     obs = x[1:, PHI:INTEGRAL]
-    z = observer_residuals(co.h, co.a0, obs, ref)
+    if links is None:
+        z = observer_residuals(co.h, co.a0, obs, ref)
+    else:
+        z = links.residuals(x, target)
     dx[1:, PHI:INTEGRAL] = observer_derivatives(obs, z, co.gain_sig2, co.gain_sign, co.drift_coef)
     # Errors (18)-(19), surface (20), control (21).
     e = tracking_errors(x, target, co.leader_offset6, co.cos6, co.sin6)
@@ -123,10 +130,13 @@ def run_explicit(problem: Problem, progress: Callable[[int], None] | None = None
     ri = 0
     next_rec = rec_list[0] if rec_list else -1
 
+    links = ReferenceLinks(problem) if problem.comm is not None else None  # issue 13
     check_finite(x, target, 0, dt, 0, 0)
     with np.errstate(over="ignore", invalid="ignore"):  # overflow is reported by check_finite
         for k in range(n_steps + 1):
-            dx, dtg, u, s, z, ref = evaluate(x, target, co)
+            if links is not None:
+                links.step(k, x, target, count=k < n_steps)
+            dx, dtg, u, s, z, ref = evaluate(x, target, co, links)
             peak_u = max(peak_u, float(np.max(np.abs(u))))
             terr, lerr = observer_errors(x, ref)
             if m and terr.max() > tol:
@@ -150,7 +160,7 @@ def run_explicit(problem: Problem, progress: Callable[[int], None] | None = None
             h = dt / n
             for j in range(1, n + 1):
                 if j > 1:
-                    dx, dtg, u, _, _, _ = evaluate(x, target, co)
+                    dx, dtg, u, _, _, _ = evaluate(x, target, co, links)
                     peak_u = max(peak_u, float(np.max(np.abs(u))))
                 x += h * dx
                 target += h * dtg
@@ -161,10 +171,13 @@ def run_explicit(problem: Problem, progress: Callable[[int], None] | None = None
 
     rec = {"target": rec_target, "agents": rec_agents, "u": rec_u, "s": rec_s,
            "target_obs_error": rec_terr, "leader_obs_error": rec_lerr}
-    return raw_run(record_steps.astype(np.float64) * dt, rec, x, target, {
+    raw = raw_run(record_steps.astype(np.float64) * dt, rec, x, target, {
         "last_exceed_target": int(last_t),
         "last_exceed_leader": int(last_l),
         "peak_abs_u": float(peak_u),
         "substeps_total": int(sub_total),
         "substeps_max": int(sub_max),
     })
+    if links is not None:
+        raw = raw.replace(links=(np.array([links.delivered]), np.array([links.sent])))
+    return raw
