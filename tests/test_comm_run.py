@@ -139,7 +139,8 @@ def test_taichi_equals_numpy_on_a_noisy_lossy_run(noisy_runs):
     sparse product against a loop): differences of rounding size that the contracting observer
     errors do not amplify, unless a sign term flips on a z within rounding of 0, which would show
     as a jump of h g2 ~ 1e-3. Measured: the largest difference of any recorded value was below
-    1e-15; the bound 1e-9 is far below a flipped sign and far above rounding."""
+    1e-15 (on this run every recorded value was equal bit for bit); the bound 1e-9 is far below a
+    flipped sign and far above rounding."""
     _, runs = noisy_runs
     a, b = runs["fused_loop"], runs["numpy"]
     assert np.array_equal(a.links[0], b.links[0]) and np.array_equal(a.links[1], b.links[1])
