@@ -4,12 +4,13 @@ An implementation of the same discrete schemes as the Taichi kernels, written in
 them (it shares their inputs, never their step code), so that each checks the other.
 :mod:`.stages` holds one function per paper equation (used by both schemes), :mod:`.explicit`
 and :mod:`.implicit` the schemes, :mod:`.observer_solve` the implicit observer inclusion,
-:mod:`.driver` the entry point :func:`~.driver.run_reference` and the checks both schemes share.
+:mod:`.driver` the entry point :func:`~.driver.run_reference` and the checks both schemes share;
+:mod:`.comm` imperfect communication (noise, loss, hold).
 """
 
 import importlib as _importlib
 
-_SUBMODULES = ("driver", "explicit", "implicit", "observer_solve", "stages")
+_SUBMODULES = ("comm", "driver", "explicit", "implicit", "observer_solve", "stages")
 
 
 def __getattr__(name: str):

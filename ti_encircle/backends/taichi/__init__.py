@@ -2,14 +2,16 @@
 
 :mod:`.layout` (array layouts and kernel argument types), :mod:`.stages` (one ``ti.func`` per
 paper equation, shared by both schemes), :mod:`.explicit`, :mod:`.implicit` and
-:mod:`.observer_solve` (the kernels), :mod:`.schemes` (one object per scheme, for the engine).
+:mod:`.observer_solve` (the kernels), :mod:`.schemes` (one object per scheme, for the engine),
+:mod:`.streams`, :mod:`.comm` and :mod:`.comm_buffers` (imperfect communication).
 The engine that owns a run's arrays and launches the kernels is :mod:`ti_encircle.engine`.
 Importing these modules defines kernels but compiles nothing and never calls ``ti.init``.
 """
 
 import importlib as _importlib
 
-_SUBMODULES = ("explicit", "implicit", "layout", "observer_solve", "schemes", "stages")
+_SUBMODULES = ("comm", "comm_buffers", "explicit", "implicit", "layout", "observer_solve", "schemes",
+               "stages", "streams")
 
 
 def __getattr__(name: str):
