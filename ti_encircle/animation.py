@@ -105,7 +105,7 @@ class _Frames:
         from matplotlib.colors import Normalize
         from matplotlib.figure import Figure
 
-        from . import style
+        from .plots import style
         from .metrics import slot_angles
 
         self.v = view
