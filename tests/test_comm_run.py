@@ -183,6 +183,8 @@ def test_ensemble_members_draw_independent_streams():
         one = _taichi(replace(pb, comm=pb.comm.for_members(b)))
         assert np.array_equal(one.final_state[0], ens.final_state[b])
         assert one.links[0][0] == ens.links[0][b]
+    chunk = _taichi(batch_problem(pb, cfg.ensemble, members=range(1, 3)))  # a split ensemble
+    assert np.array_equal(chunk.final_state, ens.final_state[1:3])
 
 
 def test_summary_reports_the_delivered_fraction(tmp_path):
@@ -194,6 +196,10 @@ def test_summary_reports_the_delivered_fraction(tmp_path):
     assert c["delivered_fraction"] == c["packets"]["delivered"] / c["packets"]["sent"]
     assert c["expected_delivered_fraction"] == 0.75
     json.dumps(res.summary)
+    from ti_encircle.cli import format_summary
+
+    assert f"delivered {c['delivered_fraction']:.4f} of the packets (expected 0.7500)" in \
+        format_summary(res.summary)
 
 
 @pytest.mark.parametrize("comm, scheme, path", [

@@ -11,6 +11,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from .comm_report import summary_lines
 from .errors import TiEncircleError
 
 
@@ -67,6 +68,8 @@ def format_summary(summary: dict, out_dir: Path | None = None, files=()) -> str:
             lines.insert(-1, f"  WARNING: {imp['unconverged_steps']} steps stopped at "
                              f"integration.implicit_max_sweeps before the tolerance (largest last change "
                              f"{imp['unconverged_max_change']:.3g}); raise implicit_max_sweeps or the tolerance")
+    for line in summary_lines(summary):  # issue 13: imperfect communication
+        lines.insert(-1, line)
     if summary.get("unsettled"):
         lines.insert(-1, f"  {summary['unsettled']}")
     for w in summary.get("warnings", []):

@@ -245,7 +245,8 @@ ROW_METRICS = ("n_followers", "topology.n_edges", "topology.max_degree", "topolo
                "T2_max", "settling_time.target_observer", "settling_time.leader_observer",
                "settling_time.formation", "scheme", "unsettled", "final.distance_error_max",
                "final.slot_angle_error_max_deg", "min_inter_agent_distance", "peak_abs_u",
-               "wall_time.compile_s", "wall_time.run_s")
+               "wall_time.compile_s", "wall_time.run_s",
+               "communication.delivered_fraction")  # issue 13 (empty without the section)
 _ROW_DEFAULTS = {"wall_time.compile_s": 0.0, "wall_time.run_s": 0.0}
 
 

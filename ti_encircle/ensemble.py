@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from . import metrics
+from .comm_report import communication_summary, summary_lines
 from .problem import PHI, PSI, Problem
 from .results import package_versions, settling_from_last_exceed
 from .io import atomic_write_bytes, write_json
@@ -80,6 +81,7 @@ def batch_problem(problem: Problem, ensemble, members: range | None = None) -> P
         problem, batch=b, state0=state0, target0=target0,
         params=np.repeat(problem.params, b, axis=0),
         leader_offset=np.repeat(problem.leader_offset, b, axis=0), extra=extra,
+        comm=None if problem.comm is None else problem.comm.for_members(sel.start),  # issue 13
     )
 
 
@@ -188,6 +190,7 @@ class EnsembleResult:
             "worst_final_distance_error": float(max(dist)),
             "worst_member": int(np.argmax(dist)),
             "members": members,
+            **communication_summary(self.config, self.stats),  # issue 13
             "wall_time": {k: float(v) for k, v in self.wall_time.items()},
             "agent_steps_per_s": float(self.size * self.agents.shape[2] * self.problem.n_steps
                                        / max(self.wall_time.get("run_s", 0.0), 1e-12)),
@@ -239,6 +242,7 @@ def format_ensemble_summary(summary: dict, out_dir: Path | None = None, files=()
     lines.append(f"  converged (both observers): {summary['fraction_converged']:.0%}; worst final distance "
                  f"error {summary['worst_final_distance_error']:.3g} m (member {summary['worst_member']})")
     wt = summary["wall_time"]
+    lines += summary_lines(summary)  # issue 13
     lines.append(f"  wall time: compile {wt.get('compile_s', 0):.2f} s, run {wt.get('run_s', 0):.3f} s")
     if out_dir is not None:
         lines.append(f"  wrote {out_dir}/: " + ", ".join(sorted(Path(f).name for f in files)))
