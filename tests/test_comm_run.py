@@ -1,4 +1,4 @@
-"""Imperfect communication in whole runs (issue 13): measurement noise and packet loss.
+"""Imperfect communication in whole runs (issue 13): measurement noise, delay and packet loss.
 
 Every run here is the paper's scenario (4 followers on a ring pinned once), explicit scheme,
 shortened; the streams are seeded, so every test is deterministic. Tolerances are argued where
@@ -203,7 +203,6 @@ def test_summary_reports_the_delivered_fraction(tmp_path):
 
 
 @pytest.mark.parametrize("comm, scheme, path", [
-    ({"delay": 0.002}, "explicit", "communication.delay"),
     ({"switching": {"kind": "proximity", "radius": 2.0}}, "explicit", "communication.switching"),
     ({"dropout": [{"follower": 2, "t": 0.5}]}, "explicit", "communication.dropout"),
     ({"noise": {"std": 0.01}}, "implicit", "communication"),
@@ -212,3 +211,49 @@ def test_parts_not_run_yet_are_refused_by_path(comm, scheme, path):
     with pytest.raises(ConfigError) as exc:
         _problem(_raw(comm, scheme=scheme))
     assert any(e.startswith(path + ":") for e in exc.value.errors), exc.value.errors
+
+
+def _tracking(delay, beta=0.5):
+    """One follower, pinned, whose target observer starts at the truth; the target moves at a
+    constant velocity (a_T = 0), so that p_T(t - tau) = p_T(t) - v tau exactly."""
+    r = _raw({"delay": delay} if delay else None, t_final=3.0)
+    r["followers"] = {"count": 1, "p0": [[4.0, 1.0]]}
+    r["topology"] = {"kind": "path", "pinned": [1]}
+    r["target"] = {"p0": [0.0, 0.0], "v0": [2.0, -2.0], "a0": [0.0, 0.0]}
+    r["observers"]["target"] = {"alpha": 5.0, "beta": beta}
+    r["observers"]["init"] = {"error": 0.0}
+    return _problem(r)
+
+
+@pytest.mark.parametrize("backend", ["numpy", "taichi"])
+def test_a_delay_of_d_steps_is_the_undelayed_run_shifted_by_d_steps(backend):
+    """Closed form: undelayed, the observer stays on the target bit for bit (z = 0 and the same
+    Euler updates), phi_p(t) = p_T(t). Delayed by D steps it tracks the broadcasts D steps old,
+    phi_p(T) = p_T(T - D dt) = p_T(T) - v D dt (the undelayed run shifted by D steps), up to the
+    explicit sliding mode's chattering of one step of the sign term, h beta = 5e-4 m, which is
+    below half of v dt = 2e-3 m: a delay of D - 1 or D + 1 steps would fail the check."""
+    run = run_reference_raw if backend == "numpy" else _taichi
+    base = run(_tracking(0.0))
+    assert np.array_equal(base.final_state[0, 1, 6:8], base.final_target[0, 0:2])
+    d = 50
+    pb = _tracking(d * 1e-3)
+    assert pb.comm.delay_steps == d
+    out = run(pb)
+    phi, tg = out.final_state[0, 1, 6:12], out.final_target[0]
+    shifted = tg[0:2] - tg[2:4] * d * pb.dt
+    assert np.max(np.abs(phi[0:2] - shifted)) <= pb.dt * 0.5 * 1.0001  # h beta
+    assert np.max(np.abs(phi[0:2] - shifted)) < 0.5 * np.min(np.abs(tg[2:4])) * pb.dt
+    assert np.array_equal(phi[2:4], tg[2:4])  # the velocity level never moved
+
+
+def test_taichi_equals_numpy_on_a_noisy_delayed_lossy_run():
+    """As the undelayed test (same tolerance, same argument), with tau = 5 steps; also the two
+    launches agree bit for bit. Measured: equal bit for bit on every recorded value."""
+    pb = _problem(_raw({**NOISY_LOSSY, "delay": 0.005}))
+    a, c, b = _taichi(pb), _taichi(pb, "per_step"), run_reference_raw(pb)
+    assert _same(a, c)
+    assert np.array_equal(a.links[0], b.links[0])
+    for k in ARRAYS:
+        assert np.max(np.abs(getattr(a, k) - getattr(b, k))) <= 1e-9, k
+    undelayed = _taichi(_problem(_raw(NOISY_LOSSY)))
+    assert np.max(np.abs(undelayed.final_state - a.final_state)) > 1e-3  # the delay acted

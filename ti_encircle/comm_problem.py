@@ -23,7 +23,7 @@ LOSS_NONE, LOSS_BERNOULLI, LOSS_GILBERT_ELLIOTT = 0, 1, 2
 
 @dataclass(frozen=True)
 class CommSpec:
-    """Measurement noise and packet loss of every directed link (docs/communication.md).
+    """Measurement noise, delay and packet loss of every directed link (docs/communication.md).
 
     Attributes
     ----------
@@ -38,6 +38,8 @@ class CommSpec:
     member_offset : int
         Stream key word 1 of member b of the problem is ``member_offset + b`` (an ensemble split
         into chunks keeps every member's streams).
+    delay_steps : int
+        D = tau / dt: neighbour and leader terms use broadcasts D steps old.
     """
 
     noise_std: np.ndarray
@@ -46,6 +48,7 @@ class CommSpec:
     loss: tuple = (0.0, 0.0, 0.0, 0.0, 0.0)
     loss_seed: int = 0
     member_offset: int = 0
+    delay_steps: int = 0
 
     @property
     def noisy(self) -> bool:
@@ -79,7 +82,7 @@ def comm_spec(cfg, scheme: str) -> CommSpec | None:
     if comm is None or comm.is_perfect():
         return None
     if scheme != "explicit":
-        raise ConfigError(["communication: noise and packet loss run with the explicit scheme "
+        raise ConfigError(["communication: noise, delay and packet loss run with the explicit scheme "
                            f"only (this run resolved integration.scheme to {scheme}); set "
                            "integration.scheme: explicit, or remove the section"])
     std = comm.noise.levels() if comm.noise is not None else np.zeros(3)
@@ -93,6 +96,9 @@ def comm_spec(cfg, scheme: str) -> CommSpec | None:
             model = LOSS_GILBERT_ELLIOTT
             params = (0.0, float(loss.p_gb), float(loss.p_bg), float(loss.loss_good),
                       float(loss.loss_bad))
+    from .topology.links import delay_steps
+
     return CommSpec(noise_std=np.asarray(std, np.float64),
                     noise_seed=int(comm.noise.seed) if comm.noise is not None else 0,
-                    loss_model=model, loss=params, loss_seed=lseed)
+                    loss_model=model, loss=params, loss_seed=lseed,
+                    delay_steps=delay_steps(comm.delay, float(cfg.integration.dt)))

@@ -223,7 +223,7 @@ def _whole_steps(path: str, what: str, value: float, dt: float) -> str | None:
 
 
 #: The parts of the section the engines run (the others are refused by :func:`check_communication`).
-WIRED = ("noise", "loss")
+WIRED = ("noise", "loss", "delay")
 
 
 def not_wired(comm: CommunicationConfig, prefix: str = "communication") -> list[str]:
@@ -234,8 +234,6 @@ def not_wired(comm: CommunicationConfig, prefix: str = "communication") -> list[
     """
     errs = []
     later = "is validated but not yet run by the engines (docs/communication.md, Status); remove it"
-    if comm.delay > 0:
-        errs.append(f"{prefix}.delay: a delay {later} or set delay: 0")
     if comm.switching is not None:
         errs.append(f"{prefix}.switching: switching graphs {later}")
     d = comm.dropout

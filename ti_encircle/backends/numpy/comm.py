@@ -185,7 +185,8 @@ def deliver(sent: np.ndarray, receiver, sender, step: int, held: np.ndarray, *, 
 
 # ----------------------------------------------------------------------------- the reference's links
 class ReferenceLinks:
-    """The links of one (B = 1) reference run: per outer step :meth:`step`, per evaluation
+    """The links of one (B = 1) reference run (noise, loss, hold and a delay of D steps): per
+    outer step :meth:`step`, per evaluation
     :meth:`residuals` (docs/communication.md, "How this plugs into the step", explicit scheme).
 
     Link slots are those of :mod:`ti_encircle.topology.links` (the CSR entries, then one leader
@@ -225,12 +226,21 @@ class ReferenceLinks:
         self.ge = None
         self.delivered = 0
         self.sent = 0
+        self.delay = int(spec.delay_steps)
+        self.ring = None  # (L, N, 12), L = D + 1: broadcast of step k in slot k mod L
 
     def step(self, k: int, x: np.ndarray, target: np.ndarray, count: bool) -> None:
         """Noise, loss and hold of outer step k from the state ``x`` (N, 20), ``target`` (6,) at
         its start; ``count``: add the step's packets to :attr:`delivered` and :attr:`sent`."""
         sp_ = self.spec
-        sent = broadcast(x[None], target[None])[0][self.send]  # (E', 12)
+        now = broadcast(x[None], target[None])[0]  # (N, 12)
+        sent = now[self.send]  # (E', 12)
+        if self.delay > 0:  # the broadcast of step k - D (step 0 before that: ring_init)
+            depth = self.delay + 1
+            if self.ring is None:
+                self.ring = ring_init(now[None], depth)[0]
+            self.ring[k % depth] = now
+            sent = self.ring[(k + 1) % depth][self.send]
         if self.held is None:  # k = 0: every link starts from the sender's value
             self.held = sent.copy()
         if sp_.noisy:
@@ -253,6 +263,8 @@ class ReferenceLinks:
     def residuals(self, x: np.ndarray, target: np.ndarray) -> np.ndarray:
         """(M, 12) neighbour sums of (9), (16) with the received values: the live broadcast plus
         the step's noise over a delivered link, the held value over a lost one."""
+        if self.delay > 0:  # every link gives its packet, D steps old, fixed over the step
+            return self.rows @ (x[self.recv, 6:18] - self.held)
         live = broadcast(x[None], target[None])[0][self.send] + self.noise
         got = np.where(self.lost[:, None], self.held, live)
         return self.rows @ (x[self.recv, 6:18] - got)

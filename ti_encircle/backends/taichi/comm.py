@@ -48,9 +48,10 @@ def func_ring_read_slot(k, depth):
 
 
 # ----------------------------------------------------------------------------- the step's links
-#: ``cctrl`` (int64): on (1: imperfect links), noisy, loss model, noise seed, loss seed.
-CC_ON, CC_NOISY, CC_LOSS, CC_NOISE_SEED, CC_LOSS_SEED = 0, 1, 2, 3, 4
-N_CCTRL = 5
+#: ``cctrl`` (int64): on (1: imperfect links), noisy, loss model, noise seed, loss seed, the
+#: delay D in steps and the ring's depth L (0 without delay).
+CC_ON, CC_NOISY, CC_LOSS, CC_NOISE_SEED, CC_LOSS_SEED, CC_DELAY, CC_DEPTH = 0, 1, 2, 3, 4, 5, 6
+N_CCTRL = 7
 #: ``cscal`` (float64): sigma p, v, a; Bernoulli p; GE p_gb, p_bg, loss_good, loss_bad, pi_bad.
 CS_STD, CS_P, CS_PGB, CS_PBG, CS_LG, CS_LB, CS_PI_BAD = 0, 3, 4, 5, 6, 7, 8
 N_CSCAL = 9
@@ -80,9 +81,16 @@ def func_comm_step(src: ti.template(), tsrc: ti.template(), indptr: ti.template(
                    indices: ti.template(), a0: ti.template(), cctrl: ti.template(),
                    cscal: ti.template(), members: ti.template(), held: ti.template(),
                    noise: ti.template(), deliv: ti.template(), ge: ti.template(),
-                   ccount: ti.template(), b, q, k, count):
-    """Steps 2-4 of docs/communication.md ("How this plugs into the step") for the links into
+                   ccount: ti.template(), b, q, k, count, ring: ti.template()):
+    """Steps 1-4 of docs/communication.md ("How this plugs into the step") for the links into
     follower i = q + 1 at outer step k, from the state ``src`` at the start of the step.
+
+    With a delay of D >= 1 steps (``cctrl[CC_DELAY]``) follower i first writes its broadcast of
+    step k to its row of the ring (``ring[b, k mod L, i]``, L = D + 1; the call for q = 0 writes
+    the leader's row too; at k = 0 every slot, the constant history before t = 0), and every link
+    sends the broadcast of step k - D (``ring[b, (k + 1) mod L, j]``, which no call of this step
+    writes; at k = 0 the step-0 broadcast, read from ``src``). A delayed link then always gives
+    the held value (``deliv[b, e] = 0``): the packet, fixed over the step's sub-steps.
 
     Per link slot e (its CSR entries, then the leader's slot nnz + q where a_i0 > 0): the noise of
     step k into ``noise[b, e]`` (:func:`.streams.func_link_noise`), the loss draw (Bernoulli or
@@ -99,6 +107,16 @@ def func_comm_step(src: ti.template(), tsrc: ti.template(), indptr: ti.template(
     stop = indptr[q + 1]
     n_sent = 0.0
     n_deliv = 0.0
+    delay = cctrl[CC_DELAY]
+    depth = cctrl[CC_DEPTH]
+    if delay > 0:
+        for w in range(ti.cast(ti.select(k == 0, depth, 1), ti.i32)):
+            slot = ti.select(k == 0, w, func_ring_write_slot(k, depth))
+            for c in ti.static(range(12)):
+                ring[b, slot, i, c] = func_sent_value(src, tsrc, b, i, c)
+                if q == 0:
+                    ring[b, slot, 0, c] = func_sent_value(src, tsrc, b, 0, c)
+    read = func_ring_read_slot(k, ti.max(depth, 1))
     for s in range(start, stop + 1):
         e = s
         j = 0
@@ -124,12 +142,14 @@ def func_comm_step(src: ti.template(), tsrc: ti.template(), indptr: ti.template(
                 ge[b, e] = st
             for c in ti.static(range(12)):
                 v = func_sent_value(src, tsrc, b, j, c)
+                if delay > 0 and k > 0:
+                    v = ring[b, read, j, c]
                 noise[b, e, c] = nz[c]
                 if k == 0:
                     held[b, e, c] = v
                 if lost == 0:
                     held[b, e, c] = v + nz[c]
-            deliv[b, e] = 1 - lost
+            deliv[b, e] = ti.select(delay > 0, 0, 1 - lost)
             n_sent += 1.0
             n_deliv += ti.cast(1 - lost, ti.f64)
     if count == 1:

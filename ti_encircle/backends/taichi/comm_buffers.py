@@ -13,15 +13,18 @@ import taichi as ti
 from ...comm_problem import LOSS_GILBERT_ELLIOTT
 from ...problem import Problem
 from . import comm as C
-from .layout import C_K_START, C_N_STEPS, f64_1, f64_2, f64_3, i32_1, i64_1, state_2, state_3
+from .layout import C_K_START, C_N_STEPS, f64_1, f64_2, f64_3, f64_4, i32_1, i64_1, state_2, state_3
 
 __all__ = ["CommBuffers", "kernel_comm_step"]
 
 
 class CommBuffers:
-    """Per-link arrays of one run: ``held``, ``noise`` (B, E, 12) float64, ``deliv``, ``ge``
-    (B, E) int32, ``ccount`` (B, 2) packets delivered / sent, ``members`` (B,) int64 stream
-    member numbers, ``cctrl`` and ``cscal`` (:mod:`.comm`); E = nnz + M link slots."""
+    """Per-link arrays of one run: ``held``, ``noise`` (B, E, 12) float64; ``deliv`` (B, E) int32,
+    1 where the link gives the sender's live value plus the step's noise (delivered, undelayed),
+    0 where it gives ``held``; ``ge`` (B, E) int32 Gilbert-Elliott states; ``ccount`` (B, 2)
+    packets delivered / sent; ``members`` (B,) int64 stream member numbers; ``ring``
+    (B, L, N, 12) the delay ring (L = D + 1); ``cctrl`` and ``cscal`` (:mod:`.comm`); E = nnz + M
+    link slots."""
 
     def __init__(self, pb: Problem):
         spec = pb.comm
@@ -37,7 +40,11 @@ class CommBuffers:
         self.cctrl = np.zeros(C.N_CCTRL, dtype=np.int64)
         self.cscal = np.zeros(C.N_CSCAL)
         self.members = np.arange(b, dtype=np.int64)
+        depth = spec.delay_steps + 1 if self.on and spec.delay_steps > 0 else 0
+        self.ring = np.zeros((nb, depth, pb.n_agents, 12) if depth else (1, 1, 1, 12))
         if self.on:
+            self.cctrl[C.CC_DELAY] = spec.delay_steps
+            self.cctrl[C.CC_DEPTH] = depth
             self.members = spec.members(b)
             self.cctrl[C.CC_ON] = 1
             self.cctrl[C.CC_NOISY] = int(spec.noisy)
@@ -53,7 +60,7 @@ class CommBuffers:
     def args(self) -> tuple:
         """The arguments every explicit kernel takes after its others, in this order."""
         return (self.cctrl, self.cscal, self.members, self.held, self.noise, self.deliv, self.ge,
-                self.ccount)
+                self.ccount, self.ring)
 
     def counts(self) -> tuple[np.ndarray, np.ndarray] | None:
         """(delivered, sent) packets per member, (B,) int64; None without the section."""
@@ -66,7 +73,7 @@ class CommBuffers:
 @ti.kernel
 def kernel_comm_step(src: state_3, tsrc: state_2, indptr: i32_1, indices: i32_1, a0: f64_1,
                      ctrl: i64_1, cctrl: i64_1, cscal: f64_1, members: i64_1, held: f64_3,
-                     noise: f64_3, deliv: C.i32_2, ge: C.i32_2, ccount: f64_2):
+                     noise: f64_3, deliv: C.i32_2, ge: C.i32_2, ccount: f64_2, ring: f64_4):
     """The links of outer step ``ctrl[C_K_START]`` from the state ``src`` at its start
     (:func:`.comm.func_comm_step`), parallel over members and receiving followers; nothing
     when ``cctrl[CC_ON] = 0``."""
@@ -75,4 +82,4 @@ def kernel_comm_step(src: state_3, tsrc: state_2, indptr: i32_1, indices: i32_1,
     for b, q in ti.ndrange(src.shape[0], src.shape[1] - 1):  # the outermost loop: parallel
         if cctrl[C.CC_ON] == 1:
             C.func_comm_step(src, tsrc, indptr, indices, a0, cctrl, cscal, members, held, noise,
-                             deliv, ge, ccount, b, q, k, count)
+                             deliv, ge, ccount, b, q, k, count, ring)

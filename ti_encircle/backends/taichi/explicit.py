@@ -200,7 +200,7 @@ def kernel_run_fused(
     scal: f64_1, ctrl: i64_1, stats: f64_2,
     rec_target: f64_3, rec_agents: f64_4, rec_u: f64_4, rec_s: f64_4, rec_terr: f64_3, rec_lerr: f64_3,
     cctrl: i64_1, cscal: f64_1, members: i64_1, held: f64_3, noise: f64_3, deliv: i32_2, ge: i32_2,
-    ccount: f64_2,
+    ccount: f64_2, ring: f64_4,
 ):
     """Advance every member over outer steps ``ctrl[C_K_START] <= k < ctrl[C_K_END]``.
 
@@ -232,11 +232,11 @@ def kernel_run_fused(
                         if par == 0:
                             func_comm_step(state_a, target_a, indptr, indices, a0, cctrl, cscal,
                                            members, held, noise, deliv, ge, ccount, b, q, k,
-                                           ti.select(final, 0, 1))
+                                           ti.select(final, 0, 1), ring)
                         else:
                             func_comm_step(state_b, target_b, indptr, indices, a0, cctrl, cscal,
                                            members, held, noise, deliv, ge, ccount, b, q, k,
-                                           ti.select(final, 0, 1))
+                                           ti.select(final, 0, 1), ring)
                 sub = ti.cast(0, ti.i64)
                 while sub < n_sub:
                     first = ti.select(sub == 0, 1, 0)
@@ -304,7 +304,7 @@ def kernel_step(
     scal: f64_1, ctrl: i64_1, stats: f64_2,
     rec_target: f64_3, rec_agents: f64_4, rec_u: f64_4, rec_s: f64_4, rec_terr: f64_3, rec_lerr: f64_3,
     cctrl: i64_1, cscal: f64_1, members: i64_1, held: f64_3, noise: f64_3, deliv: i32_2, ge: i32_2,
-    ccount: f64_2,
+    ccount: f64_2, ring: f64_4,
 ):
     """One explicit (sub-)step of h = dt / ctrl[C_SUB_N] from ``src`` to ``dst``, parallel over agents.
 
