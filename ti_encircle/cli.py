@@ -12,6 +12,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from .collision_summary import collision_line
+from .comm_report import summary_lines
 from .errors import TiEncircleError
 
 
@@ -68,6 +69,8 @@ def format_summary(summary: dict, out_dir: Path | None = None, files=()) -> str:
             lines.insert(-1, f"  WARNING: {imp['unconverged_steps']} steps stopped at "
                              f"integration.implicit_max_sweeps before the tolerance (largest last change "
                              f"{imp['unconverged_max_change']:.3g}); raise implicit_max_sweeps or the tolerance")
+    for line in summary_lines(summary):  # issue 13: imperfect communication
+        lines.insert(-1, line)
     if summary.get("unsettled"):
         lines.insert(-1, f"  {summary['unsettled']}")
     col = collision_line(summary)  # issue #11

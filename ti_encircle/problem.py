@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .comm_problem import comm_spec
 from .theory import t1_max, t2_max
 
 STATE_WIDTH = 20
@@ -142,6 +143,8 @@ class Problem:
     input_coef: np.ndarray = field(default_factory=lambda: np.zeros(7))
     input_knots: np.ndarray = field(default_factory=lambda: np.zeros((1, 3)))
     omega: float = 0.0
+    #: imperfect communication (:class:`ti_encircle.comm_problem.CommSpec`); None: the perfect graph
+    comm: object = None
 
     @property
     def n_agents(self) -> int:
@@ -343,6 +346,7 @@ def build_problem(cfg, topology, scheme: str | None = None) -> Problem:
         input_coef=np.array(enc.coef, dtype=np.float64),
         input_knots=np.array(enc.knots, dtype=np.float64).reshape(-1, 3),
         omega=float(getattr(ctl, "omega", 0.0)),
+        comm=comm_spec(cfg, str(scheme)),
     )
 
 

@@ -155,6 +155,9 @@ class RawRun:
         The implicit scheme's observer solve; None for the explicit scheme.
     collisions : CollisionStats or None
         Proximity over every step; None where the problem does not measure it.
+    links : tuple of ndarray or None
+        Imperfect communication (issue 13): packets delivered and sent over the steps
+        0 .. n_steps - 1, (B,) int64 each; None without a ``communication`` section.
     """
 
     t: np.ndarray
@@ -169,6 +172,8 @@ class RawRun:
     stats: StepStats
     solver: SolverStats | None = None
     collisions: CollisionStats | None = None
+    #: imperfect communication (issue 13): (delivered, sent) packets per member, (B,) int64 each
+    links: tuple | None = None
 
     #: The recorded arrays with a batch axis, in the order of :class:`RawRun`.
     ARRAYS = ("target", "agents", "u", "s", "target_obs_error", "leader_obs_error", "final_state",
@@ -190,6 +195,8 @@ class RawRun:
                 out.update({f.name: getattr(sv.newton, f.name) for f in fields(NewtonStats)})
         if self.collisions is not None:
             out.update({f.name: getattr(self.collisions, f.name) for f in fields(CollisionStats)})
+        if self.links is not None:
+            out["links_delivered"], out["links_sent"] = self.links
         if member is None:
             return out
         return {k: _member(v, member) for k, v in out.items()}

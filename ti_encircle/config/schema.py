@@ -7,6 +7,7 @@ from typing import Any, Optional
 from pydantic import Field, PrivateAttr, model_validator
 
 from .collisions import SafetyConfig, VehicleConfig, resolve_ring
+from .communication import CommunicationConfig
 from .fields import StrictModel
 from .run import EnsembleConfig, IntegrationConfig, LimitsConfig, MetricsConfig, OutputConfig
 from .scenario import (ControllerConfig, FollowersConfig, LeaderConfig, ModelSection,
@@ -32,6 +33,7 @@ class ScenarioConfig(StrictModel):
     limits: Optional[LimitsConfig] = None
     vehicle: Optional[VehicleConfig] = None  # docs/collisions.md; absent: 0.1 m, not measured
     safety: Optional[SafetyConfig] = None  # absent: no avoidance
+    communication: Optional[CommunicationConfig] = None  # absent: the perfect graph (issue 13)
     _source: Optional[str] = PrivateAttr(default=None)
 
     @model_validator(mode="after")

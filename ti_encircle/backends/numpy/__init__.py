@@ -5,13 +5,14 @@ them (it shares their inputs, never their step code), so that each checks the ot
 :mod:`.stages` holds one function per paper equation (used by both schemes), :mod:`.explicit`
 and :mod:`.implicit` the schemes, :mod:`.observer_solve` the implicit observer inclusion,
 :mod:`.driver` the entry point :func:`~.driver.run_reference` and the checks both schemes share;
-:mod:`.proximity` (k-d tree) and :mod:`.collisions` the proximity and avoidance of issue #11.
+:mod:`.proximity` (k-d tree) and :mod:`.collisions` the proximity and avoidance of issue #11;
+:mod:`.comm` imperfect communication (noise, loss, hold).
 """
 
 import importlib as _importlib
 
-_SUBMODULES = ("collisions", "driver", "explicit", "implicit", "observer_solve", "proximity",
-               "stages")
+_SUBMODULES = ("collisions", "comm", "driver", "explicit", "implicit", "observer_solve",
+               "proximity", "stages")
 
 
 def __getattr__(name: str):

@@ -25,6 +25,7 @@ from ...errors import SimulationError
 from ...problem import INTEGRAL, PHI, STATE_WIDTH, Problem
 from ..contract import RawRun
 from .collisions import ProximityTracker
+from .comm import ReferenceLinks
 from .driver import PROGRESS_EVERY, check_finite, finish_records, raw_run
 from .stages import (
     Coefficients,
@@ -41,7 +42,8 @@ from .stages import (
 )
 
 
-def evaluate(x: np.ndarray, target: np.ndarray, co: Coefficients, push=None, t: float = 0.0):
+def evaluate(x: np.ndarray, target: np.ndarray, co: Coefficients, push=None, t: float = 0.0,
+             links=None):
     """One evaluation of the right-hand side ``f(X, T)`` of the whole system.
 
     Parameters
@@ -54,6 +56,9 @@ def evaluate(x: np.ndarray, target: np.ndarray, co: Coefficients, push=None, t: 
     t : float
         Time of the evaluation, s (``k dt + (j - 1) h``): the rotating slots (docs/maneuver.md)
         depend on it; nothing else does (a forced target is stepped exactly by the loop).
+    links : ReferenceLinks, optional
+        Imperfect communication (issue 13): the neighbour sums use what each follower received
+        (:meth:`.comm.ReferenceLinks.residuals`).
 
     Returns
     -------
@@ -71,7 +76,10 @@ def evaluate(x: np.ndarray, target: np.ndarray, co: Coefficients, push=None, t: 
     # Observers (9), (16): one CSR product for both observers, 12 columns.
     ref = reference_state(target, x[0])  # (10): phi_0 = x_T; and p_0, v_0, a_0
     obs = x[1:, PHI:INTEGRAL]
-    z = observer_residuals(co.h, co.a0, obs, ref)
+    if links is None:
+        z = observer_residuals(co.h, co.a0, obs, ref)
+    else:
+        z = links.residuals(x, target)
     dx[1:, PHI:INTEGRAL] = observer_derivatives(obs, z, co.gain_sig2, co.gain_sign, co.drift_coef)
     # Errors (18)-(19), surface (20), control (21).
     e = tracking_errors(x, target, co.leader_offset6, co.cos6, co.sin6)
@@ -137,11 +145,14 @@ def run_explicit(problem: Problem, progress: Callable[[int], None] | None = None
     next_rec = rec_list[0] if rec_list else -1
 
     prox = ProximityTracker(problem.proximity) if problem.proximity is not None else None
+    links = ReferenceLinks(problem) if problem.comm is not None else None  # issue 13
     check_finite(x, target, 0, dt, 0, 0)
     with np.errstate(over="ignore", invalid="ignore"):  # overflow is reported by check_finite
         for k in range(n_steps + 1):
             push = prox.measure(x, target, k) if prox is not None else None
-            dx, dtg, u, s, z, ref = evaluate(x, target, co, push, k * dt)
+            if links is not None:
+                links.step(k, x, target, count=k < n_steps)
+            dx, dtg, u, s, z, ref = evaluate(x, target, co, push, k * dt, links)
             peak_u = max(peak_u, float(np.max(np.abs(u))))
             terr, lerr = observer_errors(x, ref)
             if m and terr.max() > tol:
@@ -166,7 +177,7 @@ def run_explicit(problem: Problem, progress: Callable[[int], None] | None = None
             for j in range(1, n + 1):
                 if j > 1:
                     push = prox.push(x, target) if prox is not None else None
-                    dx, dtg, u, _, _, _ = evaluate(x, target, co, push, k * dt + (j - 1) * h)
+                    dx, dtg, u, _, _, _ = evaluate(x, target, co, push, k * dt + (j - 1) * h, links)
                     peak_u = max(peak_u, float(np.max(np.abs(u))))
                 x += h * dx
                 if co.maneuver.forced:  # (2) with input: the exact step (docs/maneuver.md)
@@ -180,10 +191,13 @@ def run_explicit(problem: Problem, progress: Callable[[int], None] | None = None
 
     rec = {"target": rec_target, "agents": rec_agents, "u": rec_u, "s": rec_s,
            "target_obs_error": rec_terr, "leader_obs_error": rec_lerr}
-    return raw_run(record_steps.astype(np.float64) * dt, rec, x, target, {
+    raw = raw_run(record_steps.astype(np.float64) * dt, rec, x, target, {
         "last_exceed_target": int(last_t),
         "last_exceed_leader": int(last_l),
         "peak_abs_u": float(peak_u),
         "substeps_total": int(sub_total),
         "substeps_max": int(sub_max),
     }, collisions=prox.stats() if prox is not None else None)
+    if links is not None:
+        raw = raw.replace(links=(np.array([links.delivered]), np.array([links.sent])))
+    return raw

@@ -4,15 +4,16 @@
 paper equation, shared by both schemes), :mod:`.explicit`, :mod:`.implicit` and
 :mod:`.observer_solve` (the kernels), :mod:`.schemes` (one object per scheme, for the engine);
 :mod:`.proximity`, :mod:`.proximity_kernels` (the hashed grid) and :mod:`.collisions` (the grid
-inside the step: issue #11).
+inside the step: issue #11); :mod:`.streams`, :mod:`.comm` and :mod:`.comm_buffers` (imperfect
+communication).
 The engine that owns a run's arrays and launches the kernels is :mod:`ti_encircle.engine`.
 Importing these modules defines kernels but compiles nothing and never calls ``ti.init``.
 """
 
 import importlib as _importlib
 
-_SUBMODULES = ("collisions", "explicit", "implicit", "layout", "observer_solve", "proximity",
-               "proximity_kernels", "schemes", "stages")
+_SUBMODULES = ("collisions", "comm", "comm_buffers", "explicit", "implicit", "layout",
+               "observer_solve", "proximity", "proximity_kernels", "schemes", "stages", "streams")
 
 
 def __getattr__(name: str):

@@ -16,6 +16,7 @@ from ..contract import NewtonStats, SolverStats, StepStats
 from . import layout as L
 from .collisions import ProximityBuffers
 from .maneuver import maneuver_array
+from .comm_buffers import CommBuffers
 from .observer_solve import N_WORK
 
 #: Agents per parallel task of the per-step kernel (one atomic merge per block).
@@ -73,6 +74,7 @@ class RunBuffers:
         self.prox = ProximityBuffers(pb)  # issue #11: placeholders where not measured
         self.prox.set_flags(self.scal, self.stats)
         self.man = maneuver_array(pb)  # target input and rotation (.maneuver), the last argument
+        self.comm = CommBuffers(pb)  # issue 13 (placeholders without a communication section)
 
     def args(self, src, dst, tsrc, tdst) -> tuple:
         """Kernel arguments, in the order every kernel takes them."""
@@ -130,7 +132,11 @@ class ExplicitScheme:
 
     def fused_args(self, buf: RunBuffers) -> tuple:
         return (buf.args(buf.state_a, buf.state_b, buf.target_a, buf.target_b) + buf.prox.args()
-                + (buf.man,))
+                + (buf.man,) + buf.comm.args())
+
+    def step_args(self, buf: RunBuffers, src, dst, tsrc, tdst) -> tuple:
+        """The per-step kernel's arguments."""
+        return buf.args(src, dst, tsrc, tdst) + buf.prox.args() + (buf.man,) + buf.comm.args()
 
     def compile_settings(self):
         return contextlib.nullcontext()
