@@ -21,6 +21,7 @@ import numpy as np
 
 from .backends.contract import RawRun
 from .backends.taichi import layout as K
+from .backends.taichi.records import split_components
 from .backends.taichi.schemes import SCHEMES, RunBuffers
 from .compile_notice import compile_notice
 from .errors import ConfigError, SimulationError
@@ -254,7 +255,7 @@ class Engine:
             ctrl[K.C_FIRST] = first
             stats[:, K.ST_RHO] = stats[:, K.ST_MAX_ET2] = stats[:, K.ST_MAX_EL2] = 0.0
             stats[:, K.ST_BAD] = 0.0
-            kernel_step(*buf.args(src, dst, tsrc, tdst))
+            kernel_step(*buf.args(src, dst, tsrc, tdst), buf.rec_comp)
 
         def fail(code: float, k: int, sub: int = 0, rho: float = 0.0) -> None:
             stats[:, K.ST_FAIL] = code
@@ -384,6 +385,7 @@ def _raw_run(pb: Problem, scheme, buf: RunBuffers, final: list[int]) -> RawRun:
     """The run's records and statistics, batch-first; ``final[b]`` is the buffer holding member b."""
     m = pb.n_followers
     states = [buf.member_state(b, w) for b, w in enumerate(final)]
+    t_comp, l_comp = split_components(buf.rec_comp, m)  # None, None unless output.observer_components
     return RawRun(
         t=pb.record_steps * pb.dt,
         target=buf.rec_target,
@@ -396,4 +398,6 @@ def _raw_run(pb: Problem, scheme, buf: RunBuffers, final: list[int]) -> RawRun:
         final_target=np.stack([tg for _, tg in states]).astype(np.float64),
         stats=buf.step_stats(),
         solver=scheme.solver_stats(buf),
+        target_obs_components=t_comp,
+        leader_obs_components=l_comp,
     )

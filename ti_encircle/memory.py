@@ -57,6 +57,8 @@ STATE_VALUES = 3 * 20 + 2 * 18 + 2 * 6
 NEWTON_VALUES = 72
 #: The recording is held once by the backend and once more, in pieces, by the metrics.
 RECORD_FACTOR = 1.25
+#: Values per follower and record of ``output.observer_components`` (2 observers x 3 levels x 2 axes).
+COMPONENT_VALUES = 12.0
 
 _override: list[int] = []
 
@@ -160,7 +162,8 @@ def estimate_edges(kind: str, m: float, params: Mapping[str, Any] | None = None,
 
 def estimate_memory(n_followers: float, kind: str, params=None, edges=None, *, n_steps: float,
                     record_interval: float, batch: int = 1, backend: str = "taichi",
-                    scheme: str = "explicit", solver: str = "newton_cg") -> MemoryEstimate:
+                    scheme: str = "explicit", solver: str = "newton_cg",
+                    observer_components: bool = False) -> MemoryEstimate:
     """Peak memory of a run, from the configuration's numbers.
 
     Parameters
@@ -178,6 +181,9 @@ def estimate_memory(n_followers: float, kind: str, params=None, edges=None, *, n
     backend, scheme, solver : str
         ``integration.backend``, ``integration.scheme`` (``auto`` is planned as implicit),
         ``integration.implicit_solver``.
+    observer_components : bool
+        ``output.observer_components``: 12 more values per follower and record (two observers'
+        p, v, a errors in x and y).
 
     Returns
     -------
@@ -198,7 +204,8 @@ def estimate_memory(n_followers: float, kind: str, params=None, edges=None, *, n
     implicit = scheme in ("implicit", "auto")
     values = STATE_VALUES + (NEWTON_VALUES if implicit and solver == "newton_cg" else 0)
     state = b * n * values * 8.0
-    records = RECORD_FACTOR * b * n_rec * (6.0 + 10.0 * n + 2.0 * m) * 8.0
+    per_record = 6.0 + 10.0 * n + 2.0 * m + (COMPONENT_VALUES * m if observer_components else 0.0)
+    records = RECORD_FACTOR * b * n_rec * per_record * 8.0
     process = PROCESS_BYTES + (TAICHI_BYTES if backend == "taichi" else 0)
     parts = {"process": float(process), "graph": graph, "state": state, "records": records}
     dense = n_edges > 10 * m

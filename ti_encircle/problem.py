@@ -125,6 +125,8 @@ class Problem:
     implicit_omega: float = 1.0
     implicit_solver: str = "newton_cg"
     extra: dict = field(default_factory=dict)
+    #: ``output.observer_components``: also record the observers' per-level, per-axis errors.
+    observer_components: bool = False
 
     @property
     def n_agents(self) -> int:
@@ -318,4 +320,5 @@ def build_problem(cfg, topology, scheme: str | None = None) -> Problem:
         implicit_omega=sor_omega(topology) if getattr(integ, "implicit_omega", "auto") == "auto"
         else float(integ.implicit_omega),
         implicit_solver=str(getattr(integ, "implicit_solver", "newton_cg")),
+        observer_components=bool(getattr(cfg.output, "observer_components", False)),
     )

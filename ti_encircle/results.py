@@ -17,8 +17,13 @@ from .settling import diagnose_unsettled, formation_settling, settling_from_last
 
 #: File names :meth:`SimulationResult.save` writes, figures included.
 FIGURE_NAMES = ("trajectories", "target_observer_errors", "leader_observer_errors", "formation_errors")
+#: Figures a run adds with ``output.observer_components`` (the paper's Figs. 3-4 as components).
+COMPONENT_FIGURE_NAMES = ("target_observer_components", "leader_observer_components")
+#: Arrays a run holds only with ``output.observer_components`` (None otherwise).
+OPTIONAL_ARRAYS = RawRun.OPTIONAL_ARRAYS
 #: Every file name a run may write in its output directory.
-OUTPUT_FILES = ("timeseries.npz", "summary.json", *(f"{n}.png" for n in FIGURE_NAMES))
+OUTPUT_FILES = ("timeseries.npz", "summary.json",
+                *(f"{n}.png" for n in FIGURE_NAMES + COMPONENT_FIGURE_NAMES))
 
 
 def package_versions() -> dict[str, str]:
@@ -78,6 +83,10 @@ class SimulationResult:
     wall_time: dict = field(default_factory=dict)
     #: the scheme used and why (:class:`ti_encircle.scheme_choice.SchemeChoice`)
     scheme_choice: object = None
+    #: ``output.observer_components``: (R, M, 3, 2) per follower, level (p, v, a) and axis (x, y),
+    #: phi - x_T of observer (9) and hat - x_0 of observer (16); None when not recorded
+    target_obs_components: np.ndarray | None = None
+    leader_obs_components: np.ndarray | None = None
 
     @classmethod
     def from_raw(cls, raw: RawRun, member: int = 0, **fields) -> SimulationResult:
@@ -262,13 +271,16 @@ class SimulationResult:
             "leader_obs_error": self.leader_obs_error,
             "final_state": self.final_state,
             "final_target": self.final_target,
+            **{k: getattr(self, k) for k in OPTIONAL_ARRAYS if getattr(self, k) is not None},
         }
 
     def plot(self, snapshots=None, density: bool = False, columns: int = 2) -> dict:
         """The four figures (matplotlib ``Figure`` objects) keyed by :data:`FIGURE_NAMES`.
 
         trajectories (the paper's Fig. 2), target_observer_errors (Fig. 3),
-        leader_observer_errors (Fig. 4) and formation_errors (distance and slot-angle errors).
+        leader_observer_errors (Fig. 4) and formation_errors (distance and slot-angle errors);
+        with ``output.observer_components`` also target_observer_components and
+        leader_observer_components (Figs. 3-4 per level and axis, :mod:`ti_encircle.plots.components`).
         ``snapshots`` (times in s) adds ``snapshots``, every agent at those times, and
         ``density=True`` adds ``density``, where the followers went
         (:mod:`ti_encircle.plots.scale`). ``columns=1`` sizes every figure for one column
@@ -290,8 +302,23 @@ class SimulationResult:
                 tol=tol, bound=self.t2_max, columns=columns),
             "formation_errors": plotting.plot_formation_errors(
                 self.t, f["distance_error"], f["slot_angle_error"], columns=columns),
+            **self._component_figures(columns),
             **self._scale_figures(snapshots, density, columns),
         }
+
+    def _component_figures(self, columns: int) -> dict:
+        """The error components of both observers (:data:`COMPONENT_FIGURE_NAMES`), where recorded."""
+        from .plots.components import plot_observer_components
+
+        out = {}
+        for name, arr, title, sym, bound in (
+                (COMPONENT_FIGURE_NAMES[0], self.target_obs_components,
+                 "Target observer (9): error components per follower", r"\phi - x_T", self.t1_max),
+                (COMPONENT_FIGURE_NAMES[1], self.leader_obs_components,
+                 "Leader observer (16): error components per follower", r"\hat{x} - x_0", self.t2_max)):
+            if arr is not None:
+                out[name] = plot_observer_components(self.t, arr, title, sym, bound=bound, columns=columns)
+        return out
 
     def _scale_figures(self, snapshots, density: bool, columns: int) -> dict:
         from .plots import scale as plotting_scale

@@ -32,6 +32,9 @@ FORMAT_VERSION = 1
 _SINGLE_ARRAYS = ("t", "target", "agents", "u", "s", "target_obs_error", "leader_obs_error",
                   "final_state", "final_target")
 _ENSEMBLE_ARRAYS = _SINGLE_ARRAYS[:-1]
+#: Arrays written only where the run recorded them (``output.observer_components``); a file
+#: without them loads as a run without them (the format number is unchanged).
+_OPTIONAL_ARRAYS = ("target_obs_components", "leader_obs_components")
 
 
 class ResultsFormatError(TiEncircleError, ValueError):
@@ -63,6 +66,7 @@ def timeseries_bytes(res) -> bytes:
     import io
 
     names = _ENSEMBLE_ARRAYS if res.agents.ndim == 4 else _SINGLE_ARRAYS
+    names += tuple(k for k in _OPTIONAL_ARRAYS if getattr(res, k, None) is not None)
     buf = io.BytesIO()
     np.savez_compressed(buf, format_version=np.asarray(FORMAT_VERSION),
                         **{k: getattr(res, k) for k in names}, **stats_arrays(res.stats))
@@ -226,7 +230,8 @@ def load(run_dir: str | os.PathLike):
         if not stats:
             stats = _stats_from_summary(summary, n_steps, dt)
         res = SimulationResult(config=cfg, topology=topology, n_steps=n_steps, dt=dt,
-                               **{k: arrays[k] for k in _SINGLE_ARRAYS}, stats=stats,
+                               **{k: arrays[k] for k in _SINGLE_ARRAYS + _OPTIONAL_ARRAYS if k in arrays},
+                               stats=stats,
                                t1_max=float(summary["T1_max"]), t2_max=float(summary["T2_max"]),
                                wall_time=wall, scheme_choice=choice)
     res.__dict__["summary"] = summary  # the saved summary, unchanged (versions, wall time)

@@ -122,6 +122,9 @@ class RawRun:
     stats : StepStats
     solver : SolverStats or None
         The implicit scheme's observer solve; None for the explicit scheme.
+    target_obs_components, leader_obs_components : ndarray, shape (B, R, M, 3, 2), or None
+        With ``output.observer_components``: per follower, level (p, v, a) and axis (x, y),
+        phi - x_T of observer (9) and hat - x_0 of observer (16), m (m/s, m/s^2); else None.
     """
 
     t: np.ndarray
@@ -135,10 +138,18 @@ class RawRun:
     final_target: np.ndarray
     stats: StepStats
     solver: SolverStats | None = None
+    target_obs_components: np.ndarray | None = None
+    leader_obs_components: np.ndarray | None = None
 
     #: The recorded arrays with a batch axis, in the order of :class:`RawRun`.
     ARRAYS = ("target", "agents", "u", "s", "target_obs_error", "leader_obs_error", "final_state",
               "final_target")
+    #: Arrays a run records only when asked (None otherwise), batch-first like :data:`ARRAYS`.
+    OPTIONAL_ARRAYS = ("target_obs_components", "leader_obs_components")
+
+    def optional_arrays(self) -> tuple[str, ...]:
+        """The names of :data:`OPTIONAL_ARRAYS` this run holds."""
+        return tuple(k for k in self.OPTIONAL_ARRAYS if getattr(self, k) is not None)
 
     @property
     def batch(self) -> int:
@@ -161,7 +172,7 @@ class RawRun:
     def member(self, b: int) -> dict:
         """Member b as plain arrays without the batch axis (``t``, the arrays of :data:`ARRAYS`,
         ``stats`` from :meth:`stats_dict`): the form of one run's :class:`SimulationResult`."""
-        out = {"t": self.t, **{k: getattr(self, k)[b] for k in self.ARRAYS}}
+        out = {"t": self.t, **{k: getattr(self, k)[b] for k in self.ARRAYS + self.optional_arrays()}}
         out["stats"] = self.stats_dict(b)
         return out
 
@@ -174,6 +185,6 @@ class RawRun:
         scalars in ``stats``), for B > 1 the batch-first arrays with (B,) arrays in ``stats``."""
         if self.batch == 1:
             return self.member(0)
-        out = {"t": self.t, **{k: getattr(self, k) for k in self.ARRAYS}}
+        out = {"t": self.t, **{k: getattr(self, k) for k in self.ARRAYS + self.optional_arrays()}}
         out["stats"] = self.stats_dict()
         return out

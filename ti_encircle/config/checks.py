@@ -190,7 +190,8 @@ def memory_check(sec: dict[str, Any]) -> str | None:
     est = estimate_memory(f.count, t.kind, t.params, t.edges, n_steps=round(g.t_final / g.dt),
                           record_interval=g.record_interval,
                           batch=ens.size if ens is not None else 1, backend=g.backend,
-                          scheme=g.scheme, solver=g.implicit_solver)
+                          scheme=g.scheme, solver=g.implicit_solver,
+                          observer_components=getattr(sec.get("output"), "observer_components", False))
     return memory_error(est, lim.max_memory if lim is not None else None)
 
 

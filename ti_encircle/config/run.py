@@ -50,6 +50,9 @@ class MetricsConfig(StrictModel):
 
 class OutputConfig(StrictModel):
     dir: str = "out"
+    # also record, per follower, level (p, v, a) and axis (x, y), the observers' errors
+    # (timeseries.npz target_obs_components / leader_obs_components; the paper's Figs. 3-4)
+    observer_components: bool = False
 
 
 class EnsemblePerturb(StrictModel):

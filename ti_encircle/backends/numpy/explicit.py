@@ -25,6 +25,7 @@ from ...errors import SimulationError
 from ...problem import INTEGRAL, PHI, STATE_WIDTH, Problem
 from ..contract import RawRun
 from .driver import PROGRESS_EVERY, check_finite, finish_records, raw_run
+from .records import ComponentRecorder
 from .stages import (
     Coefficients,
     agent_dynamics,
@@ -115,6 +116,7 @@ def run_explicit(problem: Problem, progress: Callable[[int], None] | None = None
     rec_s = np.empty((n_rec, n_agents, 2))
     rec_terr = np.empty((n_rec, m))
     rec_lerr = np.empty((n_rec, m))
+    comp = ComponentRecorder.for_problem(problem, n_rec)  # output.observer_components (or None)
 
     last_t = last_l = -1
     peak_u = 0.0
@@ -140,6 +142,8 @@ def run_explicit(problem: Problem, progress: Callable[[int], None] | None = None
                 rec_s[ri] = s
                 rec_terr[ri] = terr
                 rec_lerr[ri] = lerr
+                if comp is not None:
+                    comp.record(ri, x, ref)
                 ri += 1
                 next_rec = rec_list[ri] if ri < n_rec else -1
             if k == n_steps:
@@ -160,7 +164,8 @@ def run_explicit(problem: Problem, progress: Callable[[int], None] | None = None
     finish_records(ri, record_steps, n_steps, progress)
 
     rec = {"target": rec_target, "agents": rec_agents, "u": rec_u, "s": rec_s,
-           "target_obs_error": rec_terr, "leader_obs_error": rec_lerr}
+           "target_obs_error": rec_terr, "leader_obs_error": rec_lerr,
+           **(comp.arrays() if comp is not None else {})}
     return raw_run(record_steps.astype(np.float64) * dt, rec, x, target, {
         "last_exceed_target": int(last_t),
         "last_exceed_leader": int(last_l),

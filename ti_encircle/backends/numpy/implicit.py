@@ -34,6 +34,7 @@ import numpy as np
 from ...problem import INTEGRAL, PHI, STATE_WIDTH, Problem
 from ..contract import RawRun
 from .driver import PROGRESS_EVERY, check_finite, finish_records, raw_run
+from .records import ComponentRecorder
 from .observer_solve import SOLVERS, ObserverSolver
 from .stages import (
     Coefficients,
@@ -192,6 +193,7 @@ def run_implicit(problem: Problem, progress: Callable[[int], None] | None = None
         "target_obs_error": np.empty((n_rec, m)),
         "leader_obs_error": np.empty((n_rec, m)),
     }
+    comp = ComponentRecorder.for_problem(problem, n_rec)  # output.observer_components (or None)
     last_t = last_l = -1
     peak_u = 0.0
     sweeps_total = sweeps_max = unconverged = 0
@@ -206,7 +208,8 @@ def run_implicit(problem: Problem, progress: Callable[[int], None] | None = None
             x_new, target_new, info = implicit_step(x, target, co, osolver, dt)
             u = info["u"]
             peak_u = max(peak_u, float(np.max(np.abs(u))))
-            terr, lerr = observer_errors(x, reference_state(target, x[0]))
+            ref = reference_state(target, x[0])
+            terr, lerr = observer_errors(x, ref)
             if m and terr.max() > tol:
                 last_t = k
             if m and lerr.max() > tol:
@@ -216,6 +219,8 @@ def run_implicit(problem: Problem, progress: Callable[[int], None] | None = None
                                  ("s", info["s"]), ("target_obs_error", terr),
                                  ("leader_obs_error", lerr)):
                     rec[key][ri] = val
+                if comp is not None:
+                    comp.record(ri, x, ref)
                 ri += 1
                 next_rec = rec_list[ri] if ri < n_rec else -1
             if k == n_steps:
@@ -230,6 +235,8 @@ def run_implicit(problem: Problem, progress: Callable[[int], None] | None = None
             if progress is not None and (k + 1) % PROGRESS_EVERY == 0 and k + 1 < n_steps:
                 progress(k + 1)
     finish_records(ri, record_steps, n_steps, progress)
+    if comp is not None:
+        rec.update(comp.arrays())
     return raw_run(record_steps.astype(np.float64) * dt, rec, x, target, {
         "last_exceed_target": int(last_t),
         "last_exceed_leader": int(last_l),

@@ -61,6 +61,7 @@ from .layout import (
     state_2,
     state_3,
 )
+from .records import func_record_components
 from .stages import (
     func_agent_dynamics,
     func_control_law,
@@ -124,7 +125,7 @@ def func_agent(src: ti.template(), dst: ti.template(), tsrc: ti.template(), tdst
                indices: ti.template(), a0: ti.template(), scal: ti.template(),
                rec_target: ti.template(), rec_agents: ti.template(), rec_u: ti.template(),
                rec_s: ti.template(), rec_terr: ti.template(), rec_lerr: ti.template(),
-               b, i, h, first, j):
+               b, i, h, first, j, rec_comp: ti.template()):
     """Everything one (sub-)step does for agent ``i`` (the leader also advances the target).
 
     Neighbour sums (9), (16) -> stiffness -> (first sub-step of a step) observer errors and the
@@ -144,6 +145,7 @@ def func_agent(src: ti.template(), dst: ti.template(), tsrc: ti.template(), tdst
             if j >= 0:
                 rec_terr[b, j, i - 1] = ti.sqrt(et2)
                 rec_lerr[b, j, i - 1] = ti.sqrt(el2)
+                func_record_components(src, tsrc, rec_comp, b, j, i)  # output.observer_components
     if first == 1 and j >= 0:
         for c in ti.static(range(6)):
             rec_agents[b, j, i, c] = src[b, i, c]
@@ -167,7 +169,7 @@ def func_pass_range(src: ti.template(), dst: ti.template(), tsrc: ti.template(),
                      indptr: ti.template(), indices: ti.template(), a0: ti.template(),
                      scal: ti.template(), rec_target: ti.template(), rec_agents: ti.template(),
                      rec_u: ti.template(), rec_s: ti.template(), rec_terr: ti.template(),
-                     rec_lerr: ti.template(), b, h, first, j, i0, i1):
+                     rec_lerr: ti.template(), b, h, first, j, i0, i1, rec_comp: ti.template()):
     """One (sub-)step of agents ``i0 <= i < i1`` of member b in turn; returns the maxima over them."""
     rho = 0.0
     et2 = 0.0
@@ -177,7 +179,7 @@ def func_pass_range(src: ti.template(), dst: ti.template(), tsrc: ti.template(),
     for i in range(i0, i1):
         r_i, et_i, el_i, u_i, bad_i = func_agent(
             src, dst, tsrc, tdst, params, leader_offset, indptr, indices, a0, scal,
-            rec_target, rec_agents, rec_u, rec_s, rec_terr, rec_lerr, b, i, h, first, j)
+            rec_target, rec_agents, rec_u, rec_s, rec_terr, rec_lerr, b, i, h, first, j, rec_comp)
         rho = ti.max(rho, r_i)
         et2 = ti.max(et2, et_i)
         el2 = ti.max(el2, el_i)
@@ -192,6 +194,7 @@ def kernel_run_fused(
     params: f64_3, leader_offset: f64_2, indptr: i32_1, indices: i32_1, a0: f64_1,
     scal: f64_1, ctrl: i64_1, stats: f64_2,
     rec_target: f64_3, rec_agents: f64_4, rec_u: f64_4, rec_s: f64_4, rec_terr: f64_3, rec_lerr: f64_3,
+    rec_comp: f64_4,
 ):
     """Advance every member over outer steps ``ctrl[C_K_START] <= k < ctrl[C_K_END]``.
 
@@ -232,12 +235,12 @@ def kernel_run_fused(
                         rho, et2, el2, umax, bad = func_pass_range(
                             state_a, state_b, target_a, target_b, params, leader_offset, indptr,
                             indices, a0, scal, rec_target, rec_agents, rec_u, rec_s, rec_terr,
-                            rec_lerr, b, h, first, j, 0, state_a.shape[1])
+                            rec_lerr, b, h, first, j, 0, state_a.shape[1], rec_comp)
                     else:
                         rho, et2, el2, umax, bad = func_pass_range(
                             state_b, state_a, target_b, target_a, params, leader_offset, indptr,
                             indices, a0, scal, rec_target, rec_agents, rec_u, rec_s, rec_terr,
-                            rec_lerr, b, h, first, j, 0, state_a.shape[1])
+                            rec_lerr, b, h, first, j, 0, state_a.shape[1], rec_comp)
                     stats[b, ST_PEAK_U] = ti.max(stats[b, ST_PEAK_U], umax)
                     redo = 0
                     if first == 1:
@@ -281,6 +284,7 @@ def kernel_step(
     params: f64_3, leader_offset: f64_2, indptr: i32_1, indices: i32_1, a0: f64_1,
     scal: f64_1, ctrl: i64_1, stats: f64_2,
     rec_target: f64_3, rec_agents: f64_4, rec_u: f64_4, rec_s: f64_4, rec_terr: f64_3, rec_lerr: f64_3,
+    rec_comp: f64_4,
 ):
     """One explicit (sub-)step of h = dt / ctrl[C_SUB_N] from ``src`` to ``dst``, parallel over agents.
 
@@ -304,7 +308,7 @@ def kernel_step(
         rho, et2, el2, umax, bad = func_pass_range(
             src, dst, tsrc, tdst, params, leader_offset, indptr, indices, a0, scal, rec_target,
             rec_agents, rec_u, rec_s, rec_terr, rec_lerr, b, h, first, j, blk * block,
-            ti.min(n, (blk + 1) * block))
+            ti.min(n, (blk + 1) * block), rec_comp)
         ti.atomic_max(stats[b, ST_RHO], rho)
         ti.atomic_max(stats[b, ST_MAX_ET2], et2)
         ti.atomic_max(stats[b, ST_MAX_EL2], el2)

@@ -53,6 +53,7 @@ from .layout import (
     i64_1,
 )
 from .observer_solve import func_newton_cg, func_observer_sweep
+from .records import func_record_components
 from .stages import (
     func_agent_dynamics,
     func_control_law,
@@ -134,7 +135,7 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
                        scal: ti.template(), ctrl: ti.template(), stats: ti.template(),
                        work: ti.template(), rec_target: ti.template(), rec_agents: ti.template(), rec_u: ti.template(),
                        rec_s: ti.template(), rec_terr: ti.template(), rec_lerr: ti.template(),
-                       b, h, j, final, warm_start):
+                       b, h, j, final, warm_start, rec_comp: ti.template()):
     """One implicit step of member b: target (2) -> leader SMC -> observers (9), (16) by sweeps
     (and, with ``ctrl[C_NEWTON_AFTER] > 0``, Newton-CG steps after that many sweeps) ->
     followers' SMC. Returns (et2, el2, umax, bad) as func_pass_range. With ``final`` = 1 the
@@ -271,6 +272,7 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
                 rec_s[b, j, i, c] = s_i[c]
             rec_terr[b, j, i - 1] = ti.sqrt(et_i)
             rec_lerr[b, j, i - 1] = ti.sqrt(el_i)
+            func_record_components(src, tsrc, rec_comp, b, j, i)  # output.observer_components
     bad = ti.select(ti.abs(total) <= OVERFLOW, 0, 1)
     return et2, el2, umax, bad
 
@@ -281,7 +283,7 @@ def kernel_run_fused_implicit(
     params: f64_3, leader_offset: f64_2, indptr: i32_1, indices: i32_1, a0: f64_1,
     scal: f64_1, ctrl: i64_1, stats: f64_2,
     rec_target: f64_3, rec_agents: f64_4, rec_u: f64_4, rec_s: f64_4, rec_terr: f64_3, rec_lerr: f64_3,
-    work: f64_3,
+    work: f64_3, rec_comp: f64_4,
 ):
     """The implicit scheme over outer steps ``ctrl[C_K_START] <= k < ctrl[C_K_END]``.
 
@@ -302,7 +304,7 @@ def kernel_run_fused_implicit(
                 et2, el2, umax, bad = func_pass_implicit(
                     state_a, state_b, target_a, target_b, params, leader_offset, indptr,
                     indices, a0, scal, ctrl, stats, work, rec_target, rec_agents, rec_u, rec_s,
-                    rec_terr, rec_lerr, b, h, j, final, ti.select(k > 0, 1, 0))
+                    rec_terr, rec_lerr, b, h, j, final, ti.select(k > 0, 1, 0), rec_comp)
                 stats[b, ST_PEAK_U] = ti.max(stats[b, ST_PEAK_U], umax)
                 if et2 > tol2:
                     stats[b, ST_LAST_T] = ti.cast(k, ti.f64)

@@ -15,6 +15,7 @@ from ...problem import NEWTON_AFTER, NEWTON_MAX, Problem
 from ..contract import NewtonStats, SolverStats, StepStats
 from . import layout as L
 from .observer_solve import N_WORK
+from .records import component_buffer
 
 #: Agents per parallel task of the per-step kernel (one atomic merge per block).
 PER_STEP_BLOCK = 512
@@ -68,6 +69,8 @@ class RunBuffers:
         self.rec_s = np.zeros((b, r, n, 2))
         self.rec_terr = np.zeros((b, r, max(m, 1)))
         self.rec_lerr = np.zeros((b, r, max(m, 1)))
+        # output.observer_components: the kernels' last argument (.records)
+        self.rec_comp = component_buffer(b, r, m, pb.observer_components)
 
     def args(self, src, dst, tsrc, tdst) -> tuple:
         """Kernel arguments, in the order every kernel takes them."""
@@ -120,7 +123,7 @@ class ExplicitScheme:
         return kernel_step
 
     def fused_args(self, buf: RunBuffers) -> tuple:
-        return buf.args(buf.state_a, buf.state_b, buf.target_a, buf.target_b)
+        return buf.args(buf.state_a, buf.state_b, buf.target_a, buf.target_b) + (buf.rec_comp,)
 
     def compile_settings(self):
         return contextlib.nullcontext()
@@ -149,7 +152,7 @@ class ImplicitScheme:
         return kernel_run_fused_implicit
 
     def fused_args(self, buf: RunBuffers) -> tuple:
-        return buf.args(buf.state_a, buf.state_b, buf.target_a, buf.target_b) + (buf.work,)
+        return buf.args(buf.state_a, buf.state_b, buf.target_a, buf.target_b) + (buf.work, buf.rec_comp)
 
     def compile_settings(self):
         from .implicit import compile_settings
