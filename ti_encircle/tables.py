@@ -15,7 +15,14 @@ target_obs_error          m        ``target_obs_error`` (followers only), observ
 leader_obs_error          m        ``leader_obs_error`` (followers only), observer (16)
 distance_error            m        ``||p_i - p_T|| - l`` (:func:`ti_encircle.metrics.formation_errors`)
 slot_angle_error          rad      the slot angle error, wrapped to (-pi, pi]
+target_obs_x, ..._ay      m, m/s,  ``target_obs_components`` (followers only): phi - x_T of
+                          m/s^2    observer (9) per level and axis
+leader_obs_x, ..._ay      m, m/s,  ``leader_obs_components`` (followers only): hat - x_0 of
+                          m/s^2    observer (16) per level and axis
 ========================= ======== =========================================================
+
+The last two rows (:data:`COMPONENT_QUANTITIES`) exist only for runs recorded with
+``output.observer_components: true``.
 """
 
 from __future__ import annotations
@@ -24,7 +31,7 @@ import json
 
 import numpy as np
 
-__all__ = ["QUANTITIES", "TARGET_AGENT", "to_dataframe", "to_xarray"]
+__all__ = ["QUANTITIES", "COMPONENT_QUANTITIES", "TARGET_AGENT", "to_dataframe", "to_xarray"]
 
 #: The agent index the target's rows carry in :func:`to_dataframe`.
 TARGET_AGENT = -1
@@ -34,6 +41,22 @@ _STATE = ("x", "y", "vx", "vy", "ax", "ay")
 #: Every quantity :func:`to_dataframe` can give, in its order.
 QUANTITIES = (*_STATE, "u_x", "u_y", "s_x", "s_y", "target_obs_error", "leader_obs_error",
               "distance_error", "slot_angle_error")
+#: The observers' error components (``output.observer_components``): ``target_obs_x`` ...
+#: ``target_obs_ay`` and ``leader_obs_x`` ... ``leader_obs_ay``, columns named as the state's.
+COMPONENT_QUANTITIES = tuple(f"{obs}_obs_{c}" for obs in ("target", "leader") for c in _STATE)
+
+
+def _components(res, obs: str):
+    """(R, M, 6) components of observer ``obs`` (``target`` or ``leader``) in the state's column
+    order (p_x, p_y, v_x, v_y, a_x, a_y), or None if the run did not record them."""
+    arr = getattr(res, f"{obs}_obs_components", None)
+    return None if arr is None else np.asarray(arr).reshape(arr.shape[0], arr.shape[1], 6)
+
+
+def available_quantities(res) -> tuple[str, ...]:
+    """The quantities of ``res``: :data:`QUANTITIES`, and :data:`COMPONENT_QUANTITIES` where recorded."""
+    have = [q for q in COMPONENT_QUANTITIES if _components(res, q.split("_", 1)[0]) is not None]
+    return QUANTITIES + tuple(have)
 
 
 def need_extra(module: str):
@@ -62,6 +85,13 @@ def _series(res, quantity: str) -> tuple[np.ndarray, np.ndarray]:
         return getattr(res, quantity), all_agents[1:]
     if quantity in ("distance_error", "slot_angle_error"):
         return res.formation[quantity], all_agents
+    if quantity in COMPONENT_QUANTITIES:
+        obs, _, col = quantity.split("_", 2)
+        comp = _components(res, obs)
+        if comp is None:
+            raise ValueError(f"{quantity}: the run did not record the observers' components; "
+                             "rerun with output.observer_components: true")
+        return comp[:, :, _STATE.index(col)], all_agents[1:]
     raise ValueError(f"unknown quantity {quantity!r}; choose from {', '.join(QUANTITIES)}")
 
 
@@ -72,7 +102,8 @@ def to_dataframe(res, quantities=None):
     ----------
     res : SimulationResult
     quantities : sequence of str, optional
-        A subset of :data:`QUANTITIES` (default all). A run of R samples and N agents has about
+        A subset of :data:`QUANTITIES` and (runs with ``output.observer_components``)
+        :data:`COMPONENT_QUANTITIES`; default all the run has. A run of R samples and N agents has about
         ``R * N * len(quantities)`` rows: choose a few for large swarms.
 
     Returns
@@ -84,10 +115,11 @@ def to_dataframe(res, quantities=None):
         ordered by quantity, then time, then agent.
     """
     pd = need_extra("pandas")
-    qs = list(QUANTITIES if quantities is None else quantities)
-    bad = [q for q in qs if q not in QUANTITIES]
+    known = available_quantities(res)
+    qs = list(known if quantities is None else quantities)
+    bad = [q for q in qs if q not in QUANTITIES + COMPONENT_QUANTITIES]
     if bad:
-        raise ValueError(f"unknown quantities {bad}; choose from {', '.join(QUANTITIES)}")
+        raise ValueError(f"unknown quantities {bad}; choose from {', '.join(known)}")
     t = np.asarray(res.t, dtype=np.float64)
     cols = {"t": [], "agent": [], "quantity": [], "value": []}
     for qi, q in enumerate(qs):
@@ -121,7 +153,9 @@ def to_xarray(res):
         ``x, y, vx, vy, ax, ay``, ``axis`` ``x, y``. Variables: ``state`` (time, agent, component);
         ``target`` (time, component); ``u``, ``s`` (time, agent, axis); ``target_obs_error``,
         ``leader_obs_error`` (time, agent; NaN for the leader, which has no observers);
-        ``distance_error``, ``slot_angle_error`` (time, agent). ``attrs``: ``config`` (the
+        ``distance_error``, ``slot_angle_error`` (time, agent); where recorded
+        (``output.observer_components``), ``target_obs_components``, ``leader_obs_components``
+        (time, agent, component; NaN for the leader). ``attrs``: ``config`` (the
         resolved configuration as JSON text, since netCDF attributes hold no nested mappings),
         ``scheme``, ``backend``, ``dt``, ``n_followers``, ``topology``, ``T1_max``, ``T2_max``,
         and the settling times (NaN where never settled).
@@ -155,6 +189,13 @@ def to_xarray(res):
             "settling_time_leader_observer": np.nan if st["leader_observer"] is None else st["leader_observer"],
         },
     )
+    for obs in ("target", "leader"):
+        comp = _components(res, obs)
+        if comp is not None:
+            nan_row = np.full((r, 1, 6), np.nan)
+            ds[f"{obs}_obs_components"] = (("time", "agent", "component"),
+                                           np.concatenate([nan_row, comp], axis=1))
+            ds[f"{obs}_obs_components"].attrs["units"] = "m, m/s, m/s^2"
     units = {"state": "m, m/s, m/s^2", "target": "m, m/s, m/s^2", "u": "m/s^2", "s": "1",
              "target_obs_error": "m", "leader_obs_error": "m", "distance_error": "m",
              "slot_angle_error": "rad"}
