@@ -58,3 +58,4 @@ metrics:                    # docs/model.md, "Metrics"
   formation_angle_tol_deg: 1.0    # deg
 output:
   dir: out/paper
+  observer_components: true  # also the paper's Figs. 3-4 per level and axis (p, v, a; x, y), per follower

@@ -6,7 +6,9 @@ Drawn when a run recorded ``output.observer_components`` (``target_obs_component
 (columns x, y), one curve per follower, on linear axes (the components are signed). Above
 ``max_lines`` followers a panel shows the min-max band over followers, the median and a few evenly
 chosen followers, and the title says so (the convention of :mod:`ti_encircle.plots.scale` and
-:mod:`ti_encircle.plots.run`).
+:mod:`ti_encircle.plots.run`). Where the followers' observers agree their curves lie on top of
+each other (the last follower's drawn over the others); a panel that is exactly zero throughout
+says so.
 """
 
 from __future__ import annotations
@@ -96,6 +98,9 @@ def plot_observer_components(t, components, title: str, symbol: str = r"\hat{x} 
                             label=f"follower {q + 1}")
                 ax.plot(t, med, color=LEADER_COLOUR, lw=1.3, ls="--", label="median over followers")
             ax.axhline(0.0, color="0.5", lw=0.5)
+            if m and not np.any(data):  # e.g. the implicit scheme's exact consensus
+                ax.text(0.5, 0.6, "exactly 0 at every sample", transform=ax.transAxes,
+                        ha="center", va="bottom", fontsize="small", color="0.35")
             if in_axis:
                 ax.axvline(float(bound), color=BOUND_COLOUR, lw=1.0, ls=":",
                            label=f"fixed-time bound {float(bound):.3g} s")
