@@ -87,25 +87,22 @@ def test_off_is_bit_identical_and_records_nothing(configs_dir, scheme, launch):
     assert res_on.stats == res_absent.stats
 
 
-def test_an_ensemble_records_components_per_member(configs_dir):
-    from ti_encircle.engine import Engine
-    from ti_encircle.ensemble import batch_problem
-    from ti_encircle.config import load_config
-    from ti_encircle.problem import build_problem
-    from ti_encircle.topology import build_topology
-
+def test_an_ensemble_records_saves_and_loads_components_per_member(tmp_path, configs_dir):
     cfg = paper_cfg(configs_dir, "explicit", "fused_loop", t_final=0.1)
     cfg["ensemble"] = {"size": 3, "seed": 1, "perturb": {"observer_error": [0.1, 1.0]}}
-    c = load_config(cfg)
-    pb = batch_problem(build_problem(c, build_topology(c), scheme="explicit"), c.ensemble)
-    raw = Engine(launch="fused_loop").run_raw(pb)
-    assert raw.target_obs_components.shape == (3, len(raw.t), 4, 3, 2)
+    ens = simulate(cfg)
+    assert ens.target_obs_components.shape == (3, len(ens.t), 4, 3, 2)
+    state0 = ens.problem.state0
     for b in range(3):
-        np.testing.assert_allclose(norms(raw.target_obs_components[b]), raw.target_obs_error[b], rtol=1e-14)
-        np.testing.assert_allclose(norms(raw.leader_obs_components[b]), raw.leader_obs_error[b], rtol=1e-14)
+        np.testing.assert_allclose(norms(ens.target_obs_components[b]), ens.target_obs_error[b], rtol=1e-14)
+        np.testing.assert_allclose(norms(ens.leader_obs_components[b]), ens.leader_obs_error[b], rtol=1e-14)
         # member b starts from its own drawn observer states
-        np.testing.assert_allclose(raw.target_obs_components[b, 0].reshape(4, 6),
-                                   pb.state0[b, 1:, 6:12] - pb.target0[b], atol=1e-15)
+        np.testing.assert_allclose(ens.target_obs_components[b, 0].reshape(4, 6),
+                                   state0[b, 1:, 6:12] - ens.problem.target0[b], atol=1e-15)
+    ens.save(tmp_path / "ens", figures=False)
+    back = load(tmp_path / "ens")
+    for name in COMPONENTS:
+        np.testing.assert_array_equal(getattr(back, name), getattr(ens, name))
 
 
 def test_saved_loaded_tabled_and_drawn(tmp_path, configs_dir):
@@ -183,3 +180,17 @@ def test_the_key_is_checked(configs_dir):
 
     with pytest.raises(ConfigError, match="output.observer_components"):
         load_config(configs_dir / "paper.yaml", overrides=["output.observer_components=[1]"])
+
+
+def test_cli_run_of_the_paper_writes_the_component_figures_in_every_format(tmp_path, configs_dir):
+    from ti_encircle.cli import main
+
+    out = tmp_path / "paper"
+    assert main(["run", str(configs_dir / "paper.yaml"), "--out", str(out), "--quiet",
+                 "--set", "integration.t_final=0.3", "--format", "pdf,svg", "--dpi", "90"]) == 0
+    for stem in ("target_observer_components", "leader_observer_components", "target_observer_errors"):
+        assert (out / f"{stem}.pdf").read_bytes()[:5] == b"%PDF-"
+        assert b"<svg" in (out / f"{stem}.svg").read_bytes()[:2000]
+        assert not (out / f"{stem}.png").exists()
+    with np.load(out / "timeseries.npz") as ts:
+        assert ts["target_obs_components"].shape == ts["leader_obs_components"].shape == (31, 4, 3, 2)

@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from ti_encircle.tables import QUANTITIES, TARGET_AGENT
+from ti_encircle.tables import COMPONENT_QUANTITIES, QUANTITIES, TARGET_AGENT
 
 pd = pytest.importorskip("pandas")
 SHORT = ["integration.t_final=0.5", "integration.dt=1e-3", "integration.record_interval=10"]
@@ -17,11 +17,13 @@ def test_dataframe_long_form_matches_the_arrays(paper_runs):
     res = paper_runs("paper.yaml", *SHORT)
     df = res.to_dataframe()
     r, n, m = len(res.t), res.n_agents, res.n_followers
-    per_q = {q: (n + 1 if q in ("x", "y", "vx", "vy", "ax", "ay") else m if q.endswith("obs_error") else n)
-             for q in QUANTITIES}
+    # configs/paper.yaml records the observers' components (output.observer_components)
+    names = QUANTITIES + COMPONENT_QUANTITIES
+    per_q = {q: (n + 1 if q in ("x", "y", "vx", "vy", "ax", "ay") else
+                 m if q.endswith("obs_error") or q in COMPONENT_QUANTITIES else n) for q in names}
     assert list(df.columns) == ["t", "agent", "quantity", "value"]
     assert len(df) == r * sum(per_q.values())
-    assert list(df["quantity"].cat.categories) == list(QUANTITIES)
+    assert list(df["quantity"].cat.categories) == list(names)
     for q, (arr, agents) in {
         "vy": (np.concatenate([res.target[:, 3:4], res.agents[:, :, 3]], axis=1), [TARGET_AGENT, *range(n)]),
         "u_x": (res.u[:, :, 0], range(n)),

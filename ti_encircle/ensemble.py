@@ -118,6 +118,9 @@ class EnsembleResult:
     t2_max: float
     wall_time: dict
     scheme_choice: object = None
+    #: ``output.observer_components``: (B, R, M, 3, 2) each, as :class:`SimulationResult`'s; else None
+    target_obs_components: np.ndarray | None = None
+    leader_obs_components: np.ndarray | None = None
 
     @property
     def size(self) -> int:
@@ -210,14 +213,15 @@ class EnsembleResult:
         from .plots import run as plotting
         from .results_io import stats_arrays
         from .outpaths import check_output_dir
-        from .results import OUTPUT_FILES
+        from .results import OPTIONAL_ARRAYS, OUTPUT_FILES
 
         out = check_output_dir(out_dir, "save(out_dir)", OUTPUT_FILES)
         out.mkdir(parents=True, exist_ok=True)
         buf = io.BytesIO()
         np.savez_compressed(buf, t=self.t, target=self.target, agents=self.agents, u=self.u, s=self.s,
                             target_obs_error=self.target_obs_error, leader_obs_error=self.leader_obs_error,
-                            final_state=self.final_state, **stats_arrays(self.stats))
+                            final_state=self.final_state, **stats_arrays(self.stats),
+                            **{k: getattr(self, k) for k in OPTIONAL_ARRAYS if getattr(self, k) is not None})
         atomic_write_bytes(out / "timeseries.npz", buf.getvalue())
         written = {"timeseries": out / "timeseries.npz", "summary": write_json(out / "summary.json", self.summary)}
         if figures:

@@ -63,6 +63,7 @@ def simulate_split(cfg, executor: Executor, n_chunks: int | None = None):
         As :func:`ti_encircle.simulate` (the first failed chunk's error).
     """
     from .ensemble import EnsembleResult, batch_problem
+    from .results import OPTIONAL_ARRAYS
     from .errors import ConfigError, SimulationError
     from .problem import build_problem, fixed_time_bounds
     from .scheme_choice import choose_scheme
@@ -109,4 +110,5 @@ def simulate_split(cfg, executor: Executor, n_chunks: int | None = None):
         config=cfg, topology=topology, problem=problem, t=ordered[0]["t"], target=cat("target"),
         agents=cat("agents"), u=cat("u"), s=cat("s"), target_obs_error=cat("target_obs_error"),
         leader_obs_error=cat("leader_obs_error"), final_state=cat("final_state"), stats=stats,
-        t1_max=t1, t2_max=t2, wall_time=wall, scheme_choice=choice)
+        t1_max=t1, t2_max=t2, wall_time=wall, scheme_choice=choice,
+        **{k: cat(k) for k in OPTIONAL_ARRAYS if k in ordered[0]})  # output.observer_components

@@ -221,7 +221,8 @@ def load(run_dir: str | os.PathLike):
         scheme = choice.scheme if choice is not None else summary.get("scheme")
         problem = batch_problem(build_problem(cfg, topology, scheme=scheme), cfg.ensemble)
         res = EnsembleResult(config=cfg, topology=topology, problem=problem,
-                             **{k: arrays[k] for k in _ENSEMBLE_ARRAYS}, stats=stats,
+                             **{k: arrays[k] for k in _ENSEMBLE_ARRAYS + _OPTIONAL_ARRAYS if k in arrays},
+                             stats=stats,
                              t1_max=float(summary["T1_max"]), t2_max=float(summary["T2_max"]),
                              wall_time=wall, scheme_choice=choice)
     else:

@@ -106,7 +106,8 @@ def simulate(
             config=cfg, topology=topology, problem=problem, t=raw.t, target=raw.target,
             agents=raw.agents, u=raw.u, s=raw.s, target_obs_error=raw.target_obs_error,
             leader_obs_error=raw.leader_obs_error, final_state=raw.final_state,
-            stats=raw.stats_dict(), t1_max=t1, t2_max=t2, wall_time=wall, scheme_choice=choice)
+            stats=raw.stats_dict(), t1_max=t1, t2_max=t2, wall_time=wall, scheme_choice=choice,
+            **{k: getattr(raw, k) for k in raw.optional_arrays()})  # output.observer_components
     return SimulationResult.from_raw(raw, config=cfg, topology=topology, n_steps=problem.n_steps,
                                      dt=problem.dt, t1_max=t1, t2_max=t2, wall_time=wall,
                                      scheme_choice=choice)

@@ -156,8 +156,8 @@ def ensemble_members(config: dict, lo: int, hi: int) -> dict:
         else:
             msg = f"ensemble member {lo}: {msg}"
         raise SimulationError(msg) from None
-    raw = {"t": run.t, **{k: getattr(run, k) for k in run.ARRAYS if k != "final_target"},
-           "stats": run.stats_dict()}
+    raw = {"t": run.t, **{k: getattr(run, k) for k in run.ARRAYS + run.optional_arrays()
+                          if k != "final_target"}, "stats": run.stats_dict()}
     raw["wall"] = {"compile_s": engine.compile_s, "run_s": engine.run_s}
     raw["members"] = [lo, hi]
     return raw
