@@ -48,7 +48,9 @@ class SimulationResult:
     ``t`` (R,) s; ``target`` (R, 6); ``agents`` (R, N, 6); ``u`` (R, N, 2) the control (21);
     ``s`` (R, N, 2) the sliding variable (20); ``target_obs_error`` (R, M) and
     ``leader_obs_error`` (R, M): per follower, the largest error norm of observer (9) / (16) over
-    the p, v, a levels; ``final_state`` (N, 20) in the layout of :mod:`ti_encircle.problem`.
+    the p, v, a levels; ``final_state`` (N, 20) in the layout of :mod:`ti_encircle.problem`;
+    ``target_obs_components``, ``leader_obs_components`` (R, M, 3, 2) with
+    ``output.observer_components`` (else None).
 
     Attributes
     ----------

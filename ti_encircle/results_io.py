@@ -2,7 +2,9 @@
 
 :meth:`SimulationResult.save` (and :meth:`EnsembleResult.save`) write the format
 :data:`FORMAT_VERSION`: ``summary.json`` carries ``"format_version"`` and ``timeseries.npz`` holds,
-beside the named arrays, the backend's per-step statistics as ``stats.<name>`` entries. Folders
+beside the named arrays (and, for runs with ``output.observer_components``,
+``target_obs_components`` and ``leader_obs_components``, which files without them simply lack),
+the backend's per-step statistics as ``stats.<name>`` entries. Folders
 written before the format had a number (``summary.json`` without ``format_version``, read as
 format 0) load too: their statistics are rebuilt from the summary (the settling times give the last
 step above the tolerance exactly, ``last = round(t_settle / dt) - 1``).
