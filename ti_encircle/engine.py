@@ -22,6 +22,7 @@ import numpy as np
 from .backends.contract import RawRun
 from .backends.taichi import layout as K
 from .backends.taichi.maneuver import M_T, step_time
+from .backends.taichi.records import split_components
 from .backends.taichi.schemes import SCHEMES, RunBuffers
 from .compile_notice import compile_notice
 from .errors import ConfigError, SimulationError
@@ -404,6 +405,7 @@ def _raw_run(pb: Problem, scheme, buf: RunBuffers, final: list[int]) -> RawRun:
     """The run's records and statistics, batch-first; ``final[b]`` is the buffer holding member b."""
     m = pb.n_followers
     states = [buf.member_state(b, w) for b, w in enumerate(final)]
+    t_comp, l_comp = split_components(buf.rec_comp, m)  # None, None unless output.observer_components
     return RawRun(
         t=pb.record_steps * pb.dt,
         target=buf.rec_target,
@@ -418,4 +420,6 @@ def _raw_run(pb: Problem, scheme, buf: RunBuffers, final: list[int]) -> RawRun:
         solver=scheme.solver_stats(buf),
         collisions=buf.collision_stats(),
         links=buf.comm.counts(),
+        target_obs_components=t_comp,
+        leader_obs_components=l_comp,
     )

@@ -145,6 +145,8 @@ class Problem:
     omega: float = 0.0
     #: imperfect communication (:class:`ti_encircle.comm_problem.CommSpec`); None: the perfect graph
     comm: object = None
+    #: ``output.observer_components``: also record the observers' per-level, per-axis errors.
+    observer_components: bool = False
 
     @property
     def n_agents(self) -> int:
@@ -347,6 +349,7 @@ def build_problem(cfg, topology, scheme: str | None = None) -> Problem:
         input_knots=np.array(enc.knots, dtype=np.float64).reshape(-1, 3),
         omega=float(getattr(ctl, "omega", 0.0)),
         comm=comm_spec(cfg, str(scheme)),
+        observer_components=bool(getattr(cfg.output, "observer_components", False)),
     )
 
 

@@ -2,7 +2,9 @@
 
 :meth:`SimulationResult.save` (and :meth:`EnsembleResult.save`) write the format
 :data:`FORMAT_VERSION`: ``summary.json`` carries ``"format_version"`` and ``timeseries.npz`` holds,
-beside the named arrays, the backend's per-step statistics as ``stats.<name>`` entries. Folders
+beside the named arrays (and, for runs with ``output.observer_components``,
+``target_obs_components`` and ``leader_obs_components``, which files without them simply lack),
+the backend's per-step statistics as ``stats.<name>`` entries. Folders
 written before the format had a number (``summary.json`` without ``format_version``, read as
 format 0) load too: their statistics are rebuilt from the summary (the settling times give the last
 step above the tolerance exactly, ``last = round(t_settle / dt) - 1``).
@@ -32,6 +34,9 @@ FORMAT_VERSION = 1
 _SINGLE_ARRAYS = ("t", "target", "agents", "u", "s", "target_obs_error", "leader_obs_error",
                   "final_state", "final_target")
 _ENSEMBLE_ARRAYS = _SINGLE_ARRAYS[:-1]
+#: Arrays written only where the run recorded them (``output.observer_components``); a file
+#: without them loads as a run without them (the format number is unchanged).
+_OPTIONAL_ARRAYS = ("target_obs_components", "leader_obs_components")
 
 
 class ResultsFormatError(TiEncircleError, ValueError):
@@ -63,6 +68,7 @@ def timeseries_bytes(res) -> bytes:
     import io
 
     names = _ENSEMBLE_ARRAYS if res.agents.ndim == 4 else _SINGLE_ARRAYS
+    names += tuple(k for k in _OPTIONAL_ARRAYS if getattr(res, k, None) is not None)
     buf = io.BytesIO()
     np.savez_compressed(buf, format_version=np.asarray(FORMAT_VERSION),
                         **{k: getattr(res, k) for k in names}, **stats_arrays(res.stats))
@@ -217,7 +223,8 @@ def load(run_dir: str | os.PathLike):
         scheme = choice.scheme if choice is not None else summary.get("scheme")
         problem = batch_problem(build_problem(cfg, topology, scheme=scheme), cfg.ensemble)
         res = EnsembleResult(config=cfg, topology=topology, problem=problem,
-                             **{k: arrays[k] for k in _ENSEMBLE_ARRAYS}, stats=stats,
+                             **{k: arrays[k] for k in _ENSEMBLE_ARRAYS + _OPTIONAL_ARRAYS if k in arrays},
+                             stats=stats,
                              t1_max=float(summary["T1_max"]), t2_max=float(summary["T2_max"]),
                              wall_time=wall, scheme_choice=choice)
     else:
@@ -226,7 +233,8 @@ def load(run_dir: str | os.PathLike):
         if not stats:
             stats = _stats_from_summary(summary, n_steps, dt)
         res = SimulationResult(config=cfg, topology=topology, n_steps=n_steps, dt=dt,
-                               **{k: arrays[k] for k in _SINGLE_ARRAYS}, stats=stats,
+                               **{k: arrays[k] for k in _SINGLE_ARRAYS + _OPTIONAL_ARRAYS if k in arrays},
+                               stats=stats,
                                t1_max=float(summary["T1_max"]), t2_max=float(summary["T2_max"]),
                                wall_time=wall, scheme_choice=choice)
     res.__dict__["summary"] = summary  # the saved summary, unchanged (versions, wall time)

@@ -74,6 +74,7 @@ from .maneuver import (
     func_target_exact,
 )
 from .comm import CC_ON, func_comm_residuals, func_comm_step, i32_2
+from .records import func_record_components
 from .stages import (
     func_agent_dynamics,
     func_control_law,
@@ -152,7 +153,7 @@ def func_agent(src: ti.template(), dst: ti.template(), tsrc: ti.template(), tdst
                rec_target: ti.template(), rec_agents: ti.template(), rec_u: ti.template(),
                rec_s: ti.template(), rec_terr: ti.template(), rec_lerr: ti.template(),
                b, i, h, first, j, acc: ti.template(), man: ti.template(), t, held: ti.template(),
-               noise: ti.template(), deliv: ti.template(), comm_on):
+               noise: ti.template(), deliv: ti.template(), comm_on, rec_comp: ti.template()):
     """Everything one (sub-)step does for agent ``i`` (the leader also advances the target).
 
     Neighbour sums (9), (16) -> stiffness -> (first sub-step of a step) observer errors and the
@@ -175,6 +176,7 @@ def func_agent(src: ti.template(), dst: ti.template(), tsrc: ti.template(), tdst
             if j >= 0:
                 rec_terr[b, j, i - 1] = ti.sqrt(et2)
                 rec_lerr[b, j, i - 1] = ti.sqrt(el2)
+                func_record_components(src, tsrc, rec_comp, b, j, i)  # output.observer_components
     if first == 1 and j >= 0:
         for c in ti.static(range(6)):
             rec_agents[b, j, i, c] = src[b, i, c]
@@ -203,7 +205,7 @@ def func_pass_range(src: ti.template(), dst: ti.template(), tsrc: ti.template(),
                      rec_u: ti.template(), rec_s: ti.template(), rec_terr: ti.template(),
                      rec_lerr: ti.template(), b, h, first, j, i0, i1, acc: ti.template(),
                      man: ti.template(), t, held: ti.template(), noise: ti.template(),
-                     deliv: ti.template(), comm_on):
+                     deliv: ti.template(), comm_on, rec_comp: ti.template()):
     """One (sub-)step of agents ``i0 <= i < i1`` of member b in turn; returns the maxima over them."""
     rho = 0.0
     et2 = 0.0
@@ -214,7 +216,7 @@ def func_pass_range(src: ti.template(), dst: ti.template(), tsrc: ti.template(),
         r_i, et_i, el_i, u_i, bad_i = func_agent(
             src, dst, tsrc, tdst, params, leader_offset, indptr, indices, a0, scal,
             rec_target, rec_agents, rec_u, rec_s, rec_terr, rec_lerr, b, i, h, first, j, acc, man, t,
-            held, noise, deliv, comm_on)
+            held, noise, deliv, comm_on, rec_comp)
         rho = ti.max(rho, r_i)
         et2 = ti.max(et2, et_i)
         el2 = ti.max(el2, el_i)
@@ -234,6 +236,7 @@ def kernel_run_fused(
     man: f64_1,
     cctrl: i64_1, cscal: f64_1, members: i64_1, held: f64_3, noise: f64_3, deliv: i32_2, ge: i32_2,
     ccount: f64_2, ring: f64_4,
+    rec_comp: f64_4,
 ):
     """Advance every member over outer steps ``ctrl[C_K_START] <= k < ctrl[C_K_END]``.
 
@@ -300,13 +303,13 @@ def kernel_run_fused(
                             state_a, state_b, target_a, target_b, params, leader_offset, indptr,
                             indices, a0, scal, rec_target, rec_agents, rec_u, rec_s, rec_terr,
                             rec_lerr, b, h, first, j, 0, state_a.shape[1], px_acc, man, t, held,
-                            noise, deliv, comm_on)
+                            noise, deliv, comm_on, rec_comp)
                     else:
                         rho, et2, el2, umax, bad = func_pass_range(
                             state_b, state_a, target_b, target_a, params, leader_offset, indptr,
                             indices, a0, scal, rec_target, rec_agents, rec_u, rec_s, rec_terr,
                             rec_lerr, b, h, first, j, 0, state_a.shape[1], px_acc, man, t, held,
-                            noise, deliv, comm_on)
+                            noise, deliv, comm_on, rec_comp)
                     stats[b, ST_PEAK_U] = ti.max(stats[b, ST_PEAK_U], umax)
                     redo = 0
                     if first == 1:
@@ -355,6 +358,7 @@ def kernel_step(
     man: f64_1,
     cctrl: i64_1, cscal: f64_1, members: i64_1, held: f64_3, noise: f64_3, deliv: i32_2, ge: i32_2,
     ccount: f64_2, ring: f64_4,
+    rec_comp: f64_4,
 ):
     """One explicit (sub-)step of h = dt / ctrl[C_SUB_N] from ``src`` to ``dst``, parallel over agents.
 
@@ -379,7 +383,8 @@ def kernel_step(
         rho, et2, el2, umax, bad = func_pass_range(
             src, dst, tsrc, tdst, params, leader_offset, indptr, indices, a0, scal, rec_target,
             rec_agents, rec_u, rec_s, rec_terr, rec_lerr, b, h, first, j, blk * block,
-            ti.min(n, (blk + 1) * block), px_acc, man, man[M_T], held, noise, deliv, comm_on)
+            ti.min(n, (blk + 1) * block), px_acc, man, man[M_T], held, noise, deliv, comm_on,
+            rec_comp)
         ti.atomic_max(stats[b, ST_RHO], rho)
         ti.atomic_max(stats[b, ST_MAX_ET2], et2)
         ti.atomic_max(stats[b, ST_MAX_EL2], el2)

@@ -65,6 +65,7 @@ from .maneuver import (
     func_target_exact,
 )
 from .observer_solve import func_newton_cg, func_observer_sweep
+from .records import func_record_components
 from .stages import (
     func_agent_dynamics,
     func_control_law,
@@ -158,7 +159,8 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
                        scal: ti.template(), ctrl: ti.template(), stats: ti.template(),
                        work: ti.template(), rec_target: ti.template(), rec_agents: ti.template(), rec_u: ti.template(),
                        rec_s: ti.template(), rec_terr: ti.template(), rec_lerr: ti.template(),
-                       b, h, j, final, warm_start, acc: ti.template(), man: ti.template(), t):
+                       b, h, j, final, warm_start, acc: ti.template(), man: ti.template(), t,
+                       rec_comp: ti.template()):
     """One implicit step of member b: target (2) -> leader SMC -> observers (9), (16) by sweeps
     (and, with ``ctrl[C_NEWTON_AFTER] > 0``, Newton-CG steps after that many sweeps) ->
     followers' SMC. Returns (et2, el2, umax, bad) as func_pass_range. With ``final`` = 1 the
@@ -311,6 +313,7 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
                 rec_s[b, j, i, c] = s_i[c]
             rec_terr[b, j, i - 1] = ti.sqrt(et_i)
             rec_lerr[b, j, i - 1] = ti.sqrt(el_i)
+            func_record_components(src, tsrc, rec_comp, b, j, i)  # output.observer_components
     bad = ti.select(ti.abs(total) <= OVERFLOW, 0, 1)
     return et2, el2, umax, bad
 
@@ -323,7 +326,7 @@ def kernel_run_fused_implicit(
     rec_target: f64_3, rec_agents: f64_4, rec_u: f64_4, rec_s: f64_4, rec_terr: f64_3, rec_lerr: f64_3,
     work: f64_3,
     px_prm: f64_1, px_bucket: i32_2, px_counts: i32_2, px_start: i32_2, px_order: i32_2,
-    px_acc: f64_3, px_out: f64_2, px_pos: f64_3, px_tgt: f64_2, man: f64_1,
+    px_acc: f64_3, px_out: f64_2, px_pos: f64_3, px_tgt: f64_2, man: f64_1, rec_comp: f64_4,
 ):
     """The implicit scheme over outer steps ``ctrl[C_K_START] <= k < ctrl[C_K_END]``.
 
@@ -348,7 +351,7 @@ def kernel_run_fused_implicit(
                     state_a, state_b, target_a, target_b, params, leader_offset, indptr,
                     indices, a0, scal, ctrl, stats, work, rec_target, rec_agents, rec_u, rec_s,
                     rec_terr, rec_lerr, b, h, j, final, ti.select(k > 0, 1, 0), px_acc, man,
-                    ti.cast(k, ti.f64) * dt)
+                    ti.cast(k, ti.f64) * dt, rec_comp)
                 stats[b, ST_PEAK_U] = ti.max(stats[b, ST_PEAK_U], umax)
                 if et2 > tol2:
                     stats[b, ST_LAST_T] = ti.cast(k, ti.f64)

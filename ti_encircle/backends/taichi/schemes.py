@@ -18,6 +18,7 @@ from .collisions import ProximityBuffers
 from .maneuver import maneuver_array
 from .comm_buffers import CommBuffers
 from .observer_solve import N_WORK
+from .records import component_buffer
 
 #: Agents per parallel task of the per-step kernel (one atomic merge per block).
 PER_STEP_BLOCK = 512
@@ -75,6 +76,8 @@ class RunBuffers:
         self.prox.set_flags(self.scal, self.stats)
         self.man = maneuver_array(pb)  # target input and rotation (.maneuver), the last argument
         self.comm = CommBuffers(pb)  # issue 13 (placeholders without a communication section)
+        # output.observer_components: the kernels' last argument (.records)
+        self.rec_comp = component_buffer(b, r, m, pb.observer_components)
 
     def args(self, src, dst, tsrc, tdst) -> tuple:
         """Kernel arguments, in the order every kernel takes them."""
@@ -132,11 +135,12 @@ class ExplicitScheme:
 
     def fused_args(self, buf: RunBuffers) -> tuple:
         return (buf.args(buf.state_a, buf.state_b, buf.target_a, buf.target_b) + buf.prox.args()
-                + (buf.man,) + buf.comm.args())
+                + (buf.man,) + buf.comm.args() + (buf.rec_comp,))
 
     def step_args(self, buf: RunBuffers, src, dst, tsrc, tdst) -> tuple:
         """The per-step kernel's arguments."""
-        return buf.args(src, dst, tsrc, tdst) + buf.prox.args() + (buf.man,) + buf.comm.args()
+        return (buf.args(src, dst, tsrc, tdst) + buf.prox.args() + (buf.man,) + buf.comm.args()
+                + (buf.rec_comp,))
 
     def compile_settings(self):
         return contextlib.nullcontext()
@@ -166,7 +170,7 @@ class ImplicitScheme:
 
     def fused_args(self, buf: RunBuffers) -> tuple:
         return (buf.args(buf.state_a, buf.state_b, buf.target_a, buf.target_b) + (buf.work,)
-                + buf.prox.args() + (buf.man,))
+                + buf.prox.args() + (buf.man,) + (buf.rec_comp,))
 
     def compile_settings(self):
         from .implicit import compile_settings
