@@ -76,20 +76,21 @@ def paper() -> dict[str, Any]:
                         "record_interval": 10},
         "metrics": {"settle_tol": 1e-2, "min_dwell": "auto", "formation_distance_tol": 0.05,
                     "formation_angle_tol_deg": 1.0},
-        "output": {"dir": "out/paper"},
+        "output": {"dir": "out/paper", "observer_components": True},  # the paper's Figs. 3-4 per level, axis
     }
 
 
 def paper_line() -> dict[str, Any]:
     """:func:`paper` on the line 1-2-3-4 (``configs/paper_line.yaml``)."""
-    return with_changes(paper(), {"topology.kind": "path", "output.dir": "out/paper_line"})
+    return with_changes(paper(), {"topology.kind": "path", "output.dir": "out/paper_line",
+                                  "output.observer_components": False})
 
 
 def compare_base() -> dict[str, Any]:
     """:func:`paper` with :data:`COMPARE_CHANGES` (explicit ``followers.p0`` dropped), writing to
     ``out/compare``: the default base of ``ti-encircle compare``."""
     return with_changes(paper(), {"followers.p0": None, **COMPARE_CHANGES,
-                                  "output.dir": "out/compare"})
+                                  "output.dir": "out/compare", "output.observer_components": False})
 
 
 def random_swarm(m: int, kind: str = "random_geometric", seed: int = 0) -> dict[str, Any]:
