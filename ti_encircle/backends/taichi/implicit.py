@@ -87,7 +87,8 @@ def compile_settings():
     Taichi's control-flow-graph optimisation (``cfg_optimization``) took most of this kernel's
     compile time (measured side by side, fresh offline caches, the machine loaded by other jobs:
     44 s without it against 138 s with it) and changed its run time little (docs/model.md,
-    "Compile time"). The explicit kernels keep it. The setting is restored afterwards.
+    "Compile time"). The explicit kernels compile without it too (their ``compile_settings``).
+    The setting is restored afterwards.
     """
     from taichi.lang import impl
 

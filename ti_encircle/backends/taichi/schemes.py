@@ -7,7 +7,6 @@
 
 from __future__ import annotations
 
-import contextlib
 
 import numpy as np
 
@@ -143,7 +142,13 @@ class ExplicitScheme:
                 + (buf.rec_comp,))
 
     def compile_settings(self):
-        return contextlib.nullcontext()
+        """Without Taichi's control-flow-graph optimisation, as the implicit kernel: the kernels
+        with proximity, maneuver, communication and component records compiled in 248 s with it
+        against 59 s without (fresh offline caches, side by side), and ran the 5-agent paper
+        scenario 1.35x slower without it (README, "Compile time")."""
+        from .implicit import compile_settings
+
+        return compile_settings()
 
     def solver_stats(self, buf: RunBuffers) -> SolverStats | None:
         return None
