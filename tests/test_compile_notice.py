@@ -57,3 +57,42 @@ def test_lighter_position_note_keeps_file_line_and_source():
     node = SimpleNamespace(lineno=2)
     note = ASTTransformerContext.get_pos_info(ctx, node)
     assert note == 'File "k.py", line 12, in k:\n    x = 1\n'
+
+
+def test_lighter_class_check_answers_as_taichis():
+    """The decorators' inside-a-class check: same answer as Taichi's own, frame by frame."""
+    import taichi as ti
+    from taichi.lang import kernel_impl
+
+    from ti_encircle import taichi_frontend
+
+    assert taichi_frontend.install_class_check() and taichi_frontend.install_class_check()
+    new = kernel_impl._inside_class
+    old = new.original
+    seen = {}
+
+    def probe(fn):  # the frame two levels up from a check called here is where fn is defined
+        seen[fn.__name__] = (new(2), old(2))
+        return fn
+
+    @probe
+    def plain():
+        pass
+
+    class Holder:
+        @probe
+        def method(self):
+            pass
+
+    class OneLine: one_line = probe(lambda: None)  # noqa: E701 - the line starts with "class "
+
+    @ti.data_oriented
+    class Oriented:
+        @probe
+        def oriented(self):
+            pass
+
+    assert set(seen) == {"plain", "method", "<lambda>", "oriented"}
+    assert all(a == b for a, b in seen.values()), seen
+    assert seen["<lambda>"] == (True, True) and seen["plain"] == (False, False)
+    assert new(10_000) is False and old(10_000) is False  # no such frame

@@ -12,6 +12,10 @@ Importing these modules defines kernels but compiles nothing and never calls ``t
 
 import importlib as _importlib
 
+from ...taichi_frontend import install_class_check as _install_class_check
+
+_install_class_check()  # a lighter check at each decoration: seconds off importing the kernels
+
 _SUBMODULES = ("collisions", "comm", "comm_buffers", "explicit", "implicit", "layout",
                "observer_solve", "proximity", "proximity_kernels", "schemes", "stages", "streams")
 
