@@ -40,6 +40,8 @@ class CommSpec:
         into chunks keeps every member's streams).
     delay_steps : int
         D = tau / dt: neighbour and leader terms use broadcasts D steps old.
+    dropout : DropoutSpec or None
+        Follower dropout (:mod:`ti_encircle.dropout`); None without it.
     """
 
     noise_std: np.ndarray
@@ -49,6 +51,7 @@ class CommSpec:
     loss_seed: int = 0
     member_offset: int = 0
     delay_steps: int = 0
+    dropout: object = None
 
     @property
     def noisy(self) -> bool:
@@ -58,6 +61,14 @@ class CommSpec:
     def members(self, batch: int) -> np.ndarray:
         """(B,) int64 stream member numbers of the problem's B members."""
         return self.member_offset + np.arange(batch, dtype=np.int64)
+
+    def drop_steps(self, batch: int, n_agents: int) -> np.ndarray:
+        """(B, N) int64 first silent step of every agent (``dropout.NEVER``: never)."""
+        if self.dropout is None:
+            from .dropout import NEVER
+
+            return np.full((batch, n_agents), NEVER, np.int64)
+        return self.dropout.drop_steps(self.members(batch))
 
     def for_members(self, start: int) -> CommSpec:
         """The same spec for a chunk of an ensemble that starts at member ``start``."""
@@ -76,13 +87,15 @@ def comm_spec(cfg, scheme: str) -> CommSpec | None:
     Raises
     ------
     ConfigError
-        Where the implicit scheme is asked to run imperfect communication (not wired yet).
+        Where the implicit scheme is asked to run imperfect communication (noise, delay, loss or
+        dropout; not wired yet).
     """
     comm = getattr(cfg, "communication", None)
     if comm is None or comm.is_perfect():
         return None
     if scheme != "explicit":
-        raise ConfigError(["communication: noise, delay and packet loss run with the explicit scheme "
+        raise ConfigError(["communication: noise, delay, packet loss and dropout run with the explicit "
+                           "scheme "
                            f"only (this run resolved integration.scheme to {scheme}); set "
                            "integration.scheme: explicit, or remove the section"])
     std = comm.noise.levels() if comm.noise is not None else np.zeros(3)
@@ -96,9 +109,13 @@ def comm_spec(cfg, scheme: str) -> CommSpec | None:
             model = LOSS_GILBERT_ELLIOTT
             params = (0.0, float(loss.p_gb), float(loss.p_bg), float(loss.loss_good),
                       float(loss.loss_bad))
+    from .dropout import dropout_spec
     from .topology.links import delay_steps
 
+    integ = cfg.integration
     return CommSpec(noise_std=np.asarray(std, np.float64),
                     noise_seed=int(comm.noise.seed) if comm.noise is not None else 0,
                     loss_model=model, loss=params, loss_seed=lseed,
-                    delay_steps=delay_steps(comm.delay, float(cfg.integration.dt)))
+                    delay_steps=delay_steps(comm.delay, float(integ.dt)),
+                    dropout=dropout_spec(comm, int(cfg.followers.count), float(integ.dt),
+                                         float(integ.t_final)))

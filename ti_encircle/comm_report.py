@@ -30,7 +30,10 @@ def communication_summary(config, stats: dict) -> dict:
         ``perfect`` (bool), ``noise_std`` ({p, v, a}, m, m/s, m/s^2), ``loss`` (the model and
         its parameters, or None), ``expected_delivered_fraction`` (1 - the stationary loss
         rate), ``delivered_fraction`` (measured; for an ensemble its mean, min and max over the
-        members) and ``packets`` ({delivered, sent}, summed over the members).
+        members), ``packets`` ({delivered, sent}, summed over the members) and, with dropout,
+        ``dropout``: per dropout time the followers that dropped, whether the remaining graph is
+        connected and pinned, the followers cut off from the leader and lambda_min(H); per member
+        for an ensemble, with the count of members where Assumption 2.1 broke.
     """
     comm = getattr(config, "communication", None)
     if comm is None:
@@ -53,7 +56,70 @@ def communication_summary(config, stats: dict) -> dict:
         out["packets"] = {"delivered": int(d.sum()), "sent": int(s.sum())}
     else:
         out["delivered_fraction"] = 1.0
+    drop = _dropout_block(config, comm, stats)
+    if drop is not None:
+        out["dropout"] = drop
     return {"communication": out}
+
+
+def _dropout_block(config, comm, stats: dict) -> dict | None:
+    """``communication.dropout`` of ``summary.json``: the dropouts and what is left of
+    Assumption 2.1 after each (:func:`ti_encircle.dropout.dropout_report`)."""
+    from .dropout import dropout_report, dropout_spec, graph_edges
+    from .topology.matrix import build_topology
+
+    integ = config.integration
+    spec = dropout_spec(comm, int(config.followers.count), float(integ.dt), float(integ.t_final))
+    if spec is None:
+        return None
+    n = np.atleast_1d(np.asarray(stats.get("links_sent", 0))).size
+    top = build_topology(config)
+    reports = dropout_report(spec, graph_edges(top.indptr, top.indices), top.a0, range(n))
+    members = []
+    for rep in reports:
+        broken = next((e for e in rep if not (e["connected"] and e["pinned"])), None)
+        members.append({
+            "dropped": sum(len(e["followers"]) for e in rep),
+            "assumption_2_1_held": broken is None,
+            "first_break": None if broken is None else {
+                "t": broken["t"], "connected": broken["connected"],
+                "cut_off": broken["cut_off"], "components": broken["components"]},
+            "events": rep})
+    block = {"slots": "reassigned evenly" if spec.reassign else "kept",
+             "form": "random" if spec.rate > 0 else "list"}
+    if spec.rate > 0:
+        block.update(rate=spec.rate, seed=spec.seed)
+    if n == 1:
+        block.update(members[0])
+    else:
+        counts = np.array([m["dropped"] for m in members], np.float64)
+        block.update(members=n, dropped={"mean": float(counts.mean()), "min": int(counts.min()),
+                                         "max": int(counts.max())},
+                     members_assumption_2_1_broken=sum(not m["assumption_2_1_held"]
+                                                       for m in members),
+                     per_member=members)
+    return block
+
+
+def _dropout_lines(d: dict) -> list[str]:
+    """The printed summary's dropout lines."""
+    slots = f"the remaining followers' slots {d['slots']}"
+    if "per_member" not in d:
+        lines = [f"  dropout: {d['dropped']} follower(s) dropped; {slots}"]
+        for e in d["events"]:
+            who = ", ".join(str(f) for f in e["followers"])
+            state = ("graph connected and pinned" if e["connected"] and e["pinned"] else
+                     ("graph DISCONNECTED" if not e["connected"] else "graph connected")
+                     + (f"; followers cut off from the leader: "
+                        f"{', '.join(str(f) for f in e['cut_off'])}" if e["cut_off"] else ""))
+            lines.append(f"    t = {e['t']:g} s: follower {who} dropped, {e['remaining']} left, "
+                         f"{state} (lambda_min(H) = {e['lambda_min_h']:.4g})")
+        return lines
+    first = [m["first_break"]["t"] for m in d["per_member"] if m["first_break"] is not None]
+    dr = d["dropped"]
+    return [f"  dropout: {dr['mean']:g} followers dropped per member ({dr['min']} .. {dr['max']})"
+            f"; Assumption 2.1 broken in {d['members_assumption_2_1_broken']} of {d['members']} "
+            f"members" + (f" (first at t = {min(first):g} s)" if first else "") + f"; {slots}"]
 
 
 def summary_lines(summary: dict) -> list[str]:
@@ -70,4 +136,5 @@ def summary_lines(summary: dict) -> list[str]:
         f"{frac['mean']:.4f} (members {frac['min']:.4f} .. {frac['max']:.4f})")
     return [f"  communication: noise sigma p/v/a = {std['p']:g}/{std['v']:g}/{std['a']:g}, "
             f"loss {loss['model'] if loss else 'none'}; delivered {got} of the packets "
-            f"(expected {c['expected_delivered_fraction']:.4f})"]
+            f"(expected {c['expected_delivered_fraction']:.4f})"] + (
+        _dropout_lines(c["dropout"]) if "dropout" in c else [])

@@ -211,6 +211,7 @@ class Engine:
         if self.precision not in scheme.precisions:
             raise ConfigError([f"integration.precision: {self.precision} is available for the explicit scheme only"])
         buf = scheme.buffers(problem, PRECISIONS[self.precision])
+        buf.comm.own_params(buf)  # issue 13: dropout with reassign changes the slots
         if choose_launch(problem, self.launch) == "fused_loop":
             final = self._run_fused(problem, scheme, buf, progress)
         else:
@@ -229,7 +230,8 @@ class Engine:
         t0 = time.perf_counter()
         k = 0
         while k <= pb.n_steps:
-            k_end = min(k + chunk, pb.n_steps + 1)
+            k_end = buf.comm.chunk_end(k, min(k + chunk, pb.n_steps + 1))  # issue 13: reassign
+            buf.comm.apply_slots(k, buf.params)
             buf.ctrl[K.C_K_START] = k
             buf.ctrl[K.C_K_END] = k_end
             kernel(*args)
@@ -281,6 +283,7 @@ class Engine:
             if prox.on:  # proximity (and the push) of the state at t_k, merged as step k
                 prox.per_step(*bufs[cur], stats, k, merge=True)
             if buf.comm.on:  # issue 13: the links of step k, from the state at its start
+                buf.comm.apply_slots(k, buf.params)
                 comm_step(bufs[cur][0], bufs[cur][1])
             launch(0 if final else n_guess, 1)
             rho = float(stats[0, K.ST_RHO])

@@ -223,7 +223,7 @@ def _whole_steps(path: str, what: str, value: float, dt: float) -> str | None:
 
 
 #: The parts of the section the engines run (the others are refused by :func:`check_communication`).
-WIRED = ("noise", "loss", "delay")
+WIRED = ("noise", "loss", "delay", "dropout")
 
 
 def not_wired(comm: CommunicationConfig, prefix: str = "communication") -> list[str]:
@@ -236,9 +236,6 @@ def not_wired(comm: CommunicationConfig, prefix: str = "communication") -> list[
     later = "is validated but not yet run by the engines (docs/communication.md, Status); remove it"
     if comm.switching is not None:
         errs.append(f"{prefix}.switching: switching graphs {later}")
-    d = comm.dropout
-    if d is not None and (comm.dropout_events() or (isinstance(d, DropoutRandom) and d.rate > 0)):
-        errs.append(f"{prefix}.dropout: follower dropout {later}")
     return errs
 
 

@@ -228,11 +228,22 @@ class ReferenceLinks:
         self.sent = 0
         self.delay = int(spec.delay_steps)
         self.ring = None  # (L, N, 12), L = D + 1: broadcast of step k in slot k mod L
+        # dropout: agent i is silent from step drop[i] on; its links (and pin) leave H
+        drop = spec.dropout
+        self.drop = None if drop is None else drop.drop_steps([self.member])[0]  # (N,)
+        self.slots = [] if drop is None else list(drop.slot_changes(self.member))
+        self.alive = np.ones(len(self.slot), bool)
+        self._all_rows = self.rows
 
     def step(self, k: int, x: np.ndarray, target: np.ndarray, count: bool) -> None:
         """Noise, loss and hold of outer step k from the state ``x`` (N, 20), ``target`` (6,) at
         its start; ``count``: add the step's packets to :attr:`delivered` and :attr:`sent`."""
         sp_ = self.spec
+        if self.drop is not None:  # the links whose receiver and sender both still talk
+            alive = (k < self.drop[self.recv]) & (k < self.drop[self.send])
+            if not np.array_equal(alive, self.alive):
+                self.alive = alive
+                self.rows = self._all_rows[:, np.flatnonzero(alive)]
         now = broadcast(x[None], target[None])[0]  # (N, 12)
         sent = now[self.send]  # (E', 12)
         if self.delay > 0:  # the broadcast of step k - D (step 0 before that: ring_init)
@@ -257,14 +268,32 @@ class ReferenceLinks:
                                          self.send, *sp_.loss[1:])
         hold((sent + self.noise)[None], self.held[None], self.lost[None])  # in place
         if count:
-            self.delivered += int(np.count_nonzero(~self.lost))
-            self.sent += len(self.lost)
+            self.delivered += int(np.count_nonzero(~self.lost & self.alive))
+            self.sent += int(np.count_nonzero(self.alive))
 
     def residuals(self, x: np.ndarray, target: np.ndarray) -> np.ndarray:
         """(M, 12) neighbour sums of (9), (16) with the received values: the live broadcast plus
         the step's noise over a delivered link, the held value over a lost one."""
+        a = np.flatnonzero(self.alive) if self.drop is not None else slice(None)
         if self.delay > 0:  # every link gives its packet, D steps old, fixed over the step
-            return self.rows @ (x[self.recv, 6:18] - self.held)
-        live = broadcast(x[None], target[None])[0][self.send] + self.noise
-        got = np.where(self.lost[:, None], self.held, live)
-        return self.rows @ (x[self.recv, 6:18] - got)
+            return self.rows @ (x[self.recv[a], 6:18] - self.held[a])
+        live = broadcast(x[None], target[None])[0][self.send[a]] + self.noise[a]
+        got = np.where(self.lost[a, None], self.held[a], live)
+        return self.rows @ (x[self.recv[a], 6:18] - got)
+
+    def drop_errors(self, k: int, terr: np.ndarray, lerr: np.ndarray) -> None:
+        """Zero, in place, the (M,) observer errors of the followers silent at step k: a
+        dropped follower is left out of the max-based metrics."""
+        if self.drop is not None:
+            gone = self.drop[1:] <= k
+            terr[gone] = 0.0
+            lerr[gone] = 0.0
+
+    def apply_slots(self, k: int, co) -> None:
+        """With ``reassign``: give the reference's step terms ``co`` (cos6, sin6 of (19) and the
+        rotating slots' ``maneuver.turn``) the slots of every dropout step <= k not yet applied."""
+        while self.slots and self.slots[0][0] <= k:
+            _, c, s = self.slots.pop(0)
+            co.cos6 = np.repeat(c[1:, None], 6, axis=1)
+            co.sin6 = s[1:, None] * np.tile([-1.0, 1.0], 3)
+            co.maneuver.turn = c[1:] + 1j * s[1:]

@@ -153,10 +153,13 @@ def run_explicit(problem: Problem, progress: Callable[[int], None] | None = None
         for k in range(n_steps + 1):
             push = prox.measure(x, target, k) if prox is not None else None
             if links is not None:
+                links.apply_slots(k, co)  # dropout with reassign
                 links.step(k, x, target, count=k < n_steps)
             dx, dtg, u, s, z, ref = evaluate(x, target, co, push, k * dt, links)
             peak_u = max(peak_u, float(np.max(np.abs(u))))
             terr, lerr = observer_errors(x, ref)
+            if links is not None:
+                links.drop_errors(k, terr, lerr)  # a dropped follower leaves the metrics
             if m and terr.max() > tol:
                 last_t = k
             if m and lerr.max() > tol:

@@ -1,5 +1,5 @@
 """Taichi device helpers of imperfect communication (issue 13): loss draws, the links of a step,
-the received neighbour sums, the delay ring's slots.
+the received neighbour sums, the delay ring's slots, dropout.
 
 Per link and step, the rules of :mod:`ti_encircle.backends.numpy.comm` (written separately) on the
 streams of :mod:`.streams`. Link slots and layouts are those of :mod:`ti_encircle.topology.links`.
@@ -49,9 +49,14 @@ def func_ring_read_slot(k, depth):
 
 # ----------------------------------------------------------------------------- the step's links
 #: ``cctrl`` (int64): on (1: imperfect links), noisy, loss model, noise seed, loss seed, the
-#: delay D in steps and the ring's depth L (0 without delay).
-CC_ON, CC_NOISY, CC_LOSS, CC_NOISE_SEED, CC_LOSS_SEED, CC_DELAY, CC_DEPTH = 0, 1, 2, 3, 4, 5, 6
-N_CCTRL = 7
+#: delay D in steps, the ring's depth L (0 without delay) and dropout (1: on). With dropout the
+#: (B, N) first silent steps of every agent follow, ``cctrl[N_CCTRL + b N + i]``
+#: (:meth:`ti_encircle.comm_problem.CommSpec.drop_steps`).
+CC_ON, CC_NOISY, CC_LOSS, CC_NOISE_SEED, CC_LOSS_SEED, CC_DELAY, CC_DEPTH, CC_DROP = range(8)
+N_CCTRL = 8
+#: ``deliv`` of a link that is gone (its receiver or sender dropped out); the leader slot
+#: ``nnz + q`` of a dropped follower q + 1 always holds it (:func:`func_comm_gone`).
+DEAD = 2
 #: ``cscal`` (float64): sigma p, v, a; Bernoulli p; GE p_gb, p_bg, loss_good, loss_bad, pi_bad.
 CS_STD, CS_P, CS_PGB, CS_PBG, CS_LG, CS_LB, CS_PI_BAD = 0, 3, 4, 5, 6, 7, 8
 N_CSCAL = 9
@@ -97,7 +102,8 @@ def func_comm_step(src: ti.template(), tsrc: ti.template(), indptr: ti.template(
     Gilbert-Elliott, whose state ``ge[b, e]`` starts in the stationary law at k = 0), and the hold
     rule: ``held[b, e] = sent + noise`` where delivered (``deliv[b, e] = 1``), unchanged where lost.
     At k = 0 ``held`` first takes the sent value. With ``count`` the packets are counted in
-    ``ccount[b]``. Returns nothing.
+    ``ccount[b]``. With dropout (``cctrl[CC_DROP]``) a link whose receiver or sender is silent at
+    step k is gone: ``deliv[b, e] = DEAD``, no draw, not counted. Returns nothing.
     """
     i = q + 1
     nnz = indptr[indptr.shape[0] - 1]
@@ -117,6 +123,10 @@ def func_comm_step(src: ti.template(), tsrc: ti.template(), indptr: ti.template(
                 if q == 0:
                     ring[b, slot, 0, c] = func_sent_value(src, tsrc, b, 0, c)
     read = func_ring_read_slot(k, ti.max(depth, 1))
+    nag = src.shape[1]
+    i_gone = 0
+    if cctrl[CC_DROP] == 1:  # dropout: follower i is silent from its drop step on
+        i_gone = ti.select(k >= cctrl[N_CCTRL + b * nag + i], 1, 0)
     for s in range(start, stop + 1):
         e = s
         j = 0
@@ -124,7 +134,14 @@ def func_comm_step(src: ti.template(), tsrc: ti.template(), indptr: ti.template(
             j = indices[s] + 1
         else:
             e = nnz + q
-        if s < stop or a0[q] > 0.0:
+        gone = i_gone
+        if cctrl[CC_DROP] == 1:
+            if j > 0:
+                if k >= cctrl[N_CCTRL + b * nag + j]:
+                    gone = 1
+        if gone == 1:  # the link is removed from H (and the pin, for the leader slot)
+            deliv[b, e] = DEAD
+        elif s < stop or a0[q] > 0.0:
             nz = ti.Vector.zero(ti.f64, 12)
             if cctrl[CC_NOISY] == 1:
                 nz = func_link_noise(cctrl[CC_NOISE_SEED], mem, k, i, j, cscal[CS_STD],
@@ -171,17 +188,33 @@ def func_comm_residuals(state: ti.template(), target: ti.template(), indptr: ti.
     z = ti.Vector.zero(ti.f64, 12)
     for e in range(indptr[q], indptr[q + 1]):
         j = indices[e] + 1
-        for c in ti.static(range(12)):
-            got = held[b, e, c]
-            if deliv[b, e] == 1:
-                got = state[b, j, 6 + c] + noise[b, e, c]
-            z[c] += state[b, i, 6 + c] - got
+        if deliv[b, e] != DEAD:  # dropout: a removed link adds nothing
+            for c in ti.static(range(12)):
+                got = held[b, e, c]
+                if deliv[b, e] == 1:
+                    got = state[b, j, 6 + c] + noise[b, e, c]
+                z[c] += state[b, i, 6 + c] - got
     pin = a0[q]
     if pin > 0.0:
         e = nnz + q
-        for c in ti.static(range(12)):
-            got = held[b, e, c]
-            if deliv[b, e] == 1:
-                got = func_sent_value(state, target, b, 0, c) + noise[b, e, c]
-            z[c] += pin * (state[b, i, 6 + c] - got)
+        if deliv[b, e] != DEAD:
+            for c in ti.static(range(12)):
+                got = held[b, e, c]
+                if deliv[b, e] == 1:
+                    got = func_sent_value(state, target, b, 0, c) + noise[b, e, c]
+                z[c] += pin * (state[b, i, 6 + c] - got)
     return z
+
+
+@ti.func
+def func_comm_drop_errors(deliv: ti.template(), indptr: ti.template(), b, i, et2, el2):
+    """The observer errors (squared) that enter the run's metrics: 0 for a follower that has
+    dropped out (its leader slot is ``DEAD``), so it is left out of the max-based settling and
+    band metrics; unchanged otherwise."""
+    nnz = indptr[indptr.shape[0] - 1]
+    a = et2
+    c = el2
+    if deliv[b, nnz + i - 1] == DEAD:
+        a = 0.0
+        c = 0.0
+    return a, c

@@ -37,7 +37,9 @@ class CommBuffers:
         self.deliv = np.ones((nb, e), dtype=np.int32)
         self.ge = np.zeros((nb, e), dtype=np.int32)
         self.ccount = np.zeros((b, 2))
-        self.cctrl = np.zeros(C.N_CCTRL, dtype=np.int64)
+        drop = spec is not None and spec.dropout is not None
+        self.cctrl = np.zeros(C.N_CCTRL + (b * pb.n_agents if drop else 0), dtype=np.int64)
+        self._slots: list = []  # with reassign: per member, its (step, cos, sin) still to apply
         self.cscal = np.zeros(C.N_CSCAL)
         self.members = np.arange(b, dtype=np.int64)
         depth = spec.delay_steps + 1 if self.on and spec.delay_steps > 0 else 0
@@ -56,6 +58,35 @@ class CommBuffers:
             self.cscal[[C.CS_P, C.CS_PGB, C.CS_PBG, C.CS_LG, C.CS_LB]] = p, p_gb, p_bg, lg, lb
             if spec.loss_model == LOSS_GILBERT_ELLIOTT:
                 self.cscal[C.CS_PI_BAD] = p_gb / (p_gb + p_bg)  # as topology.links.ge_stationary_bad
+            if drop:
+                self.cctrl[C.CC_DROP] = 1
+                self.cctrl[C.N_CCTRL:] = spec.drop_steps(b, pb.n_agents).reshape(-1)
+                self._slots = [list(spec.dropout.slot_changes(int(mem))) for mem in self.members]
+        self._params_owned = False
+
+    # -- reassign: the slots of the remaining followers (dropout.DropoutSpec.slot_changes) ----
+    def own_params(self, buffers) -> None:
+        """Give ``buffers.params`` its own copy when the slots will change (so that the
+        problem's ``params`` stay as they were); call before the kernels' arguments are built."""
+        if any(self._slots) and not self._params_owned:
+            buffers.params = np.array(buffers.params, dtype=np.float64)
+            self._params_owned = True
+
+    def chunk_end(self, k: int, k_end: int) -> int:
+        """``k_end`` cut at the next slot change after step k (a fused launch must stop there)."""
+        nxt = [c[0] for ch in self._slots for c in ch if c[0] > k]
+        return min([k_end] + nxt)
+
+    def apply_slots(self, k: int, params: np.ndarray) -> None:
+        """Write into ``params`` (B, N, 18) the slots of every change at a step <= k not yet
+        applied (before step k runs); nothing without reassign."""
+        from ...problem import COS, SIN
+
+        for b, changes in enumerate(self._slots):
+            while changes and changes[0][0] <= k:
+                _, co, si = changes.pop(0)
+                params[b, :, COS] = co
+                params[b, :, SIN] = si
 
     def args(self) -> tuple:
         """The arguments every explicit kernel takes after its others, in this order."""

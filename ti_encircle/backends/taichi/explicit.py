@@ -73,7 +73,7 @@ from .maneuver import (
     func_leader_errors_rotating,
     func_target_exact,
 )
-from .comm import CC_ON, func_comm_residuals, func_comm_step, i32_2
+from .comm import CC_ON, func_comm_drop_errors, func_comm_residuals, func_comm_step, i32_2
 from .records import func_record_components
 from .stages import (
     func_agent_dynamics,
@@ -173,6 +173,8 @@ def func_agent(src: ti.template(), dst: ti.template(), tsrc: ti.template(), tdst
         rho = func_observer_stiffness(params, b, i, z)
         if first == 1:
             et2, el2 = func_observer_errors(src, tsrc, b, i)
+            if comm_on == 1:  # issue 13: a dropped follower is left out of the metrics
+                et2, el2 = func_comm_drop_errors(deliv, indptr, b, i, et2, el2)
             if j >= 0:
                 rec_terr[b, j, i - 1] = ti.sqrt(et2)
                 rec_lerr[b, j, i - 1] = ti.sqrt(el2)
