@@ -100,3 +100,19 @@ def test_a_run_past_the_stream_step_counter_is_refused():
     assert msg.startswith("communication: t_final/dt = 1e+10 steps is past the 4294967295 steps")
     assert _ok(None) is not None  # the perfect graph has no such limit
     validate_communication({"noise": {"std": 0}}, dt=1e-6, t_final=1e4, n_followers=4)
+
+
+def test_the_memory_estimate_counts_the_communication_arrays():
+    """Held values and noise (E, 12) float64, deliv and GE states (E,) int32, E = 2 edges + M;
+    the delay ring (D + 1, N, 12) float64: a ring of 1000 followers, D = 10, 8 members."""
+    from ti_encircle.comm_problem import comm_memory_per_member
+    from ti_encircle.memory import estimate_memory
+
+    comm = _ok({"noise": {"std": 0.01}, "delay": 0.01})
+    per = comm_memory_per_member(comm, 1000, 1000, 1e-3)
+    assert per == 3000 * (2 * 96 + 8) + 11 * 1001 * 96
+    assert comm_memory_per_member(_ok({"noise": {"std": 0.0}}), 1000, 1000, 1e-3) == 0.0
+    base = estimate_memory(1000, "ring", n_steps=1000, record_interval=10, batch=8)
+    est = estimate_memory(1000, "ring", n_steps=1000, record_interval=10, batch=8,
+                          comm_per_member=per)
+    assert est.parts["communication"] == 8 * per and est.total == base.total + 8 * per

@@ -15,7 +15,8 @@ import numpy as np
 
 from .errors import ConfigError
 
-__all__ = ["CommSpec", "comm_spec", "LOSS_NONE", "LOSS_BERNOULLI", "LOSS_GILBERT_ELLIOTT"]
+__all__ = ["CommSpec", "comm_spec", "comm_memory_per_member", "LOSS_NONE", "LOSS_BERNOULLI",
+           "LOSS_GILBERT_ELLIOTT"]
 
 #: ``CommSpec.loss_model`` codes (also the Taichi kernels').
 LOSS_NONE, LOSS_BERNOULLI, LOSS_GILBERT_ELLIOTT = 0, 1, 2
@@ -119,3 +120,30 @@ def comm_spec(cfg, scheme: str) -> CommSpec | None:
                     delay_steps=delay_steps(comm.delay, float(integ.dt)),
                     dropout=dropout_spec(comm, int(cfg.followers.count), float(integ.dt),
                                          float(integ.t_final)))
+
+
+def comm_memory_per_member(comm, n_followers: float, n_edges: float, dt: float) -> float:
+    """Bytes per ensemble member of the communication arrays (for :mod:`ti_encircle.memory`).
+
+    The engine's per-link arrays (``backends/taichi/comm_buffers.CommBuffers``) with
+    ``E = 2 n_edges + M`` link slots: held values and the step's noise (E, 12) float64 each,
+    ``deliv`` and the Gilbert-Elliott states (E,) int32 each; the delay ring (D + 1, N, 12)
+    float64 with D = tau / dt (none without delay); the drop steps (N,) int64 with dropout.
+    0 for an absent or perfect section (the engine then allocates one-element placeholders).
+
+    Parameters
+    ----------
+    comm : CommunicationConfig or None
+    n_followers, n_edges : float
+        M and the follower graph's (undirected) edges.
+    dt : float
+        ``integration.dt``, s.
+    """
+    if comm is None or comm.is_perfect():
+        return 0.0
+    m = float(n_followers)
+    n = m + 1.0
+    e = 2.0 * float(n_edges) + m
+    ring = (round(float(comm.delay) / dt) + 1.0) * n * 12 * 8.0 if comm.delay > 0 else 0.0
+    drop = n * 8.0 if comm.dropout is not None else 0.0
+    return e * (2 * 12 * 8.0 + 2 * 4.0) + ring + drop

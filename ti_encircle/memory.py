@@ -163,7 +163,8 @@ def estimate_edges(kind: str, m: float, params: Mapping[str, Any] | None = None,
 def estimate_memory(n_followers: float, kind: str, params=None, edges=None, *, n_steps: float,
                     record_interval: float, batch: int = 1, backend: str = "taichi",
                     scheme: str = "explicit", solver: str = "newton_cg",
-                    observer_components: bool = False) -> MemoryEstimate:
+                    observer_components: bool = False,
+                    comm_per_member: float = 0.0) -> MemoryEstimate:
     """Peak memory of a run, from the configuration's numbers.
 
     Parameters
@@ -184,6 +185,9 @@ def estimate_memory(n_followers: float, kind: str, params=None, edges=None, *, n
     observer_components : bool
         ``output.observer_components``: 12 more values per follower and record (two observers'
         p, v, a errors in x and y).
+    comm_per_member : float
+        Bytes per member of the ``communication`` arrays (issue 13,
+        :func:`ti_encircle.comm_problem.comm_memory_per_member`); 0 without the section.
 
     Returns
     -------
@@ -208,13 +212,15 @@ def estimate_memory(n_followers: float, kind: str, params=None, edges=None, *, n
     records = RECORD_FACTOR * b * n_rec * per_record * 8.0
     process = PROCESS_BYTES + (TAICHI_BYTES if backend == "taichi" else 0)
     parts = {"process": float(process), "graph": graph, "state": state, "records": records}
+    if comm_per_member:  # issue 13: held values, noise, delay ring (the key to change: its own)
+        parts["communication"] = b * float(comm_per_member)
     dense = n_edges > 10 * m
     keys = {"graph": "topology.kind" if dense and kind == "complete" else
             "topology.params" if dense and params else "followers.count",
             "state": "ensemble.size" if b > 1 else "followers.count",
             "records": "ensemble.size" if b > 1 and records / b < 2**30 else
             "integration.record_interval",
-            "process": "followers.count"}
+            "process": "followers.count", "communication": "communication.delay"}
     return MemoryEstimate(sum(parts.values()), parts, n_edges, n_rec, int(b), keys)
 
 

@@ -193,8 +193,21 @@ def memory_check(sec: dict[str, Any]) -> str | None:
                           record_interval=g.record_interval,
                           batch=ens.size if ens is not None else 1, backend=g.backend,
                           scheme=g.scheme, solver=g.implicit_solver,
-                          observer_components=getattr(sec.get("output"), "observer_components", False))
+                          observer_components=getattr(sec.get("output"), "observer_components", False),
+                          comm_per_member=_comm_bytes(sec, f, t, g))  # issue 13
     return memory_error(est, lim.max_memory if lim is not None else None)
+
+
+def _comm_bytes(sec: dict[str, Any], f, t, g) -> float:
+    """Bytes per member of the communication arrays (issue 13)."""
+    from ..comm_problem import comm_memory_per_member
+    from ..memory import estimate_edges
+
+    comm = sec.get("communication")
+    if comm is None:
+        return 0.0
+    return comm_memory_per_member(comm, f.count, estimate_edges(t.kind, f.count, t.params, t.edges),
+                                  g.dt)
 
 
 def cross_checks(sec: dict[str, Any], build: bool = True) -> list[str]:
