@@ -34,7 +34,9 @@ def main(path: str) -> int:
     fits = {}
     latest = data["settings"]["t_final"] - data.get("window", 1.0)
     for graph in sorted({p["graph"] for p in pts}):
-        rows = [p for p in pts if p["graph"] == graph]
+        order = ("perfect", "sigma", "delay", "loss", "dropout")
+        rows = sorted((p for p in pts if p["graph"] == graph),
+                      key=lambda p: (order.index(p["axis"]), p["value"]))
         base = next(p for p in rows if p["axis"] == "perfect")
         b0 = np.median(base["target"]["band"])
         print(f"### {graph}\n")
@@ -46,7 +48,9 @@ def main(path: str) -> int:
             extra = ""
             if "dropped" in p:
                 extra = (f"dropped {np.mean(p['dropped']):.1f} ({min(p['dropped'])}-"
-                         f"{max(p['dropped'])}); A2.1 broken in {p['assumption_2_1_broken']}")
+                         f"{max(p['dropped'])}); A2.1 broken in {p['assumption_2_1_broken']},"
+                         f" followers cut off in {p.get('members_cut_off', '?')} (at most "
+                         f"{max(p.get('cut_off', [0]))})")
             elif isinstance(p.get("delivered_fraction"), dict) and p["axis"] == "loss":
                 extra = f"delivered {p['delivered_fraction']['mean']:.3f}"
             print(f"| {p['axis']} | {p['value']:g} | {np.median(b):.3g} | "
@@ -70,11 +74,19 @@ def main(path: str) -> int:
                   f"sigma^{f['a_medians']:.3f} through the medians; per member a = "
                   f"{f['a_members_median']:.3f} (10-90 %: {f['a_members_10']:.3f}-"
                   f"{f['a_members_90']:.3f})\n")
+            med_b = [np.median(p["target"]["band"]) for p in noise]
+            local = [f"{noise[i]['value']:g}-{noise[i + 1]['value']:g}: "
+                     f"{np.log(med_b[i + 1] / med_b[i]) / np.log(noise[i + 1]['value'] / noise[i]['value']):.2f}"
+                     for i in range(len(noise) - 1)]
+            f["local_slopes"] = local
+            print(f"local slopes d log band / d log sigma ({graph}, medians): {'; '.join(local)}\n")
         else:
             print(f"fit ({graph}): fewer than 2 noise points with a band >= {MIN_RATIO}x the "
                   "perfect graph's\n")
     total = sum(p["wall_s"] for p in pts)
     print(f"wall time of the runs: {total:.0f} s")
+    if len(sys.argv) > 2:  # the fits as JSON
+        open(sys.argv[2], "w").write(json.dumps(fits, indent=1))
     return 0
 
 

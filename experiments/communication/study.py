@@ -26,13 +26,16 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 
 #: What the quick study runs (the full one in brackets, ``--full``).
-QUICK = {"members": 64, "t_final": 2.0, "sigma": [0.01, 0.03, 0.1], "delay_steps": [2, 5, 20],
-         "loss": [0.3, 0.7], "dropouts": [4, 16]}
-FULL = {"members": 256, "t_final": 4.0, "sigma": [0.003, 0.01, 0.03, 0.1, 0.3],
-        "delay_steps": [1, 2, 5, 10, 20, 50], "loss": [0.1, 0.3, 0.5, 0.7, 0.9],
-        "dropouts": [1, 2, 4, 8, 16, 32]}
+QUICK = {"members": 64, "t_final": 2.0,
+         "ring": {"sigma": [0.01, 0.03, 0.1, 0.3], "delay_steps": [2, 5, 20], "loss": [0.3, 0.7],
+                  "dropouts": [4, 16]},
+         # the random geometric graph has 3.1x the ring's links (a noisy point costs 3x): fewer
+         "rgg": {"sigma": [0.1, 0.3], "delay_steps": [5], "loss": [0.7], "dropouts": [16]}}
+_ALL = {"sigma": [0.003, 0.01, 0.03, 0.1, 0.3, 1.0], "delay_steps": [1, 2, 5, 10, 20, 50],
+        "loss": [0.1, 0.3, 0.5, 0.7, 0.9], "dropouts": [1, 2, 4, 8, 16, 32]}
+FULL = {"members": 256, "t_final": 4.0, "ring": _ALL, "rgg": _ALL}
 GRAPHS = {"ring": {"kind": "ring", "pinned": {"evenly_spaced": 50}},
-          "rgg": {"kind": "random_geometric", "params": {"radius": 0.25, "seed": 3},
+          "rgg": {"kind": "random_geometric", "params": {"radius": 0.15, "seed": 1},
                   "pinned": {"evenly_spaced": 50}}}
 DT = 1e-3
 TOLS = (1e-2, 1e-1)  # settling tolerances of the observer errors (m, m/s, m/s^2): the
@@ -68,14 +71,15 @@ def points(q: dict) -> list[tuple[str, str, float, dict | None]]:
     """(axis, graph, value, communication section) of every point."""
     out = []
     for g in GRAPHS:
+        a = q[g]
         out.append(("perfect", g, 0.0, None))
-        out += [("sigma", g, s, {"noise": {"std": s, "seed": 11}}) for s in q["sigma"]]
-        out += [("delay", g, d * DT, {"delay": d * DT}) for d in q["delay_steps"]]
+        out += [("sigma", g, s, {"noise": {"std": s, "seed": 11}}) for s in a["sigma"]]
+        out += [("delay", g, d * DT, {"delay": d * DT}) for d in a["delay_steps"]]
         out += [("loss", g, p, {"loss": {"model": "bernoulli", "p": p, "seed": 7}})
-                for p in q["loss"]]
+                for p in a["loss"]]
         # dropout: random failures with n expected by t_final (M (1 - e^(-rate T)) = n)
         out += [("dropout", g, n, {"dropout": {"rate": -math.log(1 - n / 100) / q["t_final"],
-                                               "seed": 13}}) for n in q["dropouts"]]
+                                               "seed": 13}}) for n in a["dropouts"]]
     return out
 
 
@@ -125,6 +129,10 @@ def main(argv=None) -> int:
             d = c["dropout"]
             row["dropped"] = [m["dropped"] for m in d["per_member"]]
             row["assumption_2_1_broken"] = d["members_assumption_2_1_broken"]
+            row["members_cut_off"] = sum(any(e["cut_off"] for e in m["events"])
+                                         for m in d["per_member"])  # some follower unpinned
+            row["cut_off"] = [max((len(e["cut_off"]) for e in m["events"]), default=0)
+                              for m in d["per_member"]]
         if "delivered_fraction" in c:
             row["delivered_fraction"] = c["delivered_fraction"]
         done["points"].append(row)
