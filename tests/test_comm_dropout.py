@@ -149,8 +149,14 @@ def test_random_dropout_members_draw_independent_reproducible_failures():
     assert np.array_equal(chunk.final_state, ens.final_state[2:4])
     from ti_encircle.simulation import simulate
 
-    d = simulate(cfg).summary["communication"]["dropout"]
+    from ti_encircle.ensemble import format_ensemble_summary
+
+    summary = simulate(cfg).summary
+    d = summary["communication"]["dropout"]
     assert d["members"] == 4 and len(d["per_member"]) == 4 and d["form"] == "random"
+    broken = sum(not m["assumption_2_1_held"] for m in d["per_member"])
+    assert d["members_assumption_2_1_broken"] == broken
+    assert f"Assumption 2.1 broken in {broken} of 4 members" in format_ensemble_summary(summary)
     n = [m["dropped"] for m in d["per_member"]]
     assert n == [int(np.sum(r < NEVER)) for r in steps]
     assert d["dropped"]["mean"] == pytest.approx(np.mean(n))
