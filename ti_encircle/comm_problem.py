@@ -15,7 +15,8 @@ import numpy as np
 
 from .errors import ConfigError
 
-__all__ = ["CommSpec", "comm_spec", "LOSS_NONE", "LOSS_BERNOULLI", "LOSS_GILBERT_ELLIOTT"]
+__all__ = ["CommSpec", "comm_spec", "comm_memory_per_member", "LOSS_NONE", "LOSS_BERNOULLI",
+           "LOSS_GILBERT_ELLIOTT"]
 
 #: ``CommSpec.loss_model`` codes (also the Taichi kernels').
 LOSS_NONE, LOSS_BERNOULLI, LOSS_GILBERT_ELLIOTT = 0, 1, 2
@@ -40,6 +41,8 @@ class CommSpec:
         into chunks keeps every member's streams).
     delay_steps : int
         D = tau / dt: neighbour and leader terms use broadcasts D steps old.
+    dropout : DropoutSpec or None
+        Follower dropout (:mod:`ti_encircle.dropout`); None without it.
     """
 
     noise_std: np.ndarray
@@ -49,6 +52,7 @@ class CommSpec:
     loss_seed: int = 0
     member_offset: int = 0
     delay_steps: int = 0
+    dropout: object = None
 
     @property
     def noisy(self) -> bool:
@@ -58,6 +62,14 @@ class CommSpec:
     def members(self, batch: int) -> np.ndarray:
         """(B,) int64 stream member numbers of the problem's B members."""
         return self.member_offset + np.arange(batch, dtype=np.int64)
+
+    def drop_steps(self, batch: int, n_agents: int) -> np.ndarray:
+        """(B, N) int64 first silent step of every agent (``dropout.NEVER``: never)."""
+        if self.dropout is None:
+            from .dropout import NEVER
+
+            return np.full((batch, n_agents), NEVER, np.int64)
+        return self.dropout.drop_steps(self.members(batch))
 
     def for_members(self, start: int) -> CommSpec:
         """The same spec for a chunk of an ensemble that starts at member ``start``."""
@@ -76,13 +88,15 @@ def comm_spec(cfg, scheme: str) -> CommSpec | None:
     Raises
     ------
     ConfigError
-        Where the implicit scheme is asked to run imperfect communication (not wired yet).
+        Where the implicit scheme is asked to run imperfect communication (noise, delay, loss or
+        dropout; not wired yet).
     """
     comm = getattr(cfg, "communication", None)
     if comm is None or comm.is_perfect():
         return None
     if scheme != "explicit":
-        raise ConfigError(["communication: noise, delay and packet loss run with the explicit scheme "
+        raise ConfigError(["communication: noise, delay, packet loss and dropout run with the explicit "
+                           "scheme "
                            f"only (this run resolved integration.scheme to {scheme}); set "
                            "integration.scheme: explicit, or remove the section"])
     std = comm.noise.levels() if comm.noise is not None else np.zeros(3)
@@ -96,9 +110,40 @@ def comm_spec(cfg, scheme: str) -> CommSpec | None:
             model = LOSS_GILBERT_ELLIOTT
             params = (0.0, float(loss.p_gb), float(loss.p_bg), float(loss.loss_good),
                       float(loss.loss_bad))
+    from .dropout import dropout_spec
     from .topology.links import delay_steps
 
+    integ = cfg.integration
     return CommSpec(noise_std=np.asarray(std, np.float64),
                     noise_seed=int(comm.noise.seed) if comm.noise is not None else 0,
                     loss_model=model, loss=params, loss_seed=lseed,
-                    delay_steps=delay_steps(comm.delay, float(cfg.integration.dt)))
+                    delay_steps=delay_steps(comm.delay, float(integ.dt)),
+                    dropout=dropout_spec(comm, int(cfg.followers.count), float(integ.dt),
+                                         float(integ.t_final)))
+
+
+def comm_memory_per_member(comm, n_followers: float, n_edges: float, dt: float) -> float:
+    """Bytes per ensemble member of the communication arrays (for :mod:`ti_encircle.memory`).
+
+    The engine's per-link arrays (``backends/taichi/comm_buffers.CommBuffers``) with
+    ``E = 2 n_edges + M`` link slots: held values and the step's noise (E, 12) float64 each,
+    ``deliv`` and the Gilbert-Elliott states (E,) int32 each; the delay ring (D + 1, N, 12)
+    float64 with D = tau / dt (none without delay); the drop steps (N,) int64 with dropout.
+    0 for an absent or perfect section (the engine then allocates one-element placeholders).
+
+    Parameters
+    ----------
+    comm : CommunicationConfig or None
+    n_followers, n_edges : float
+        M and the follower graph's (undirected) edges.
+    dt : float
+        ``integration.dt``, s.
+    """
+    if comm is None or comm.is_perfect():
+        return 0.0
+    m = float(n_followers)
+    n = m + 1.0
+    e = 2.0 * float(n_edges) + m
+    ring = (round(float(comm.delay) / dt) + 1.0) * n * 12 * 8.0 if comm.delay > 0 else 0.0
+    drop = n * 8.0 if comm.dropout is not None else 0.0
+    return e * (2 * 12 * 8.0 + 2 * 4.0) + ring + drop
