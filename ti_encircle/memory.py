@@ -34,7 +34,7 @@ from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-__all__ = ["MemoryEstimate", "estimate_memory", "estimate_edges", "available_memory",
+__all__ = ["MemoryEstimate", "estimate_memory", "grid_bytes", "estimate_edges", "available_memory",
            "parse_size", "format_size", "limit_override", "memory_limit", "memory_error",
            "DEFAULT_FRACTION"]
 
@@ -160,10 +160,23 @@ def estimate_edges(kind: str, m: float, params: Mapping[str, Any] | None = None,
     return pairs  # unknown kinds: the schema refuses them; assume the worst
 
 
+def grid_bytes(n_agents: float, batch: float = 1) -> float:
+    """Bytes of the proximity grid's buffers (issue #11) for B members of N agents.
+
+    Per member (``backends.taichi.proximity.allocate_workspace`` and the fused kernels' copy of
+    positions and velocities): bucket, order, near_j, n_close (int32) and near_d2 (f64), 24 N;
+    the push (N, 2) f64, 16 N; the copy (N, 4) f64, 32 N; counts and start (int32) over the T
+    buckets, 8 T, T the smallest power of two >= 2 N (up to 32 N).
+    """
+    n = max(float(n_agents), 1.0)
+    t = float(1 << max(4, (2 * max(1, int(n)) - 1).bit_length()))
+    return float(max(batch, 1)) * (72.0 * n + 8.0 * t + 64.0)
+
+
 def estimate_memory(n_followers: float, kind: str, params=None, edges=None, *, n_steps: float,
                     record_interval: float, batch: int = 1, backend: str = "taichi",
                     scheme: str = "explicit", solver: str = "newton_cg",
-                    observer_components: bool = False) -> MemoryEstimate:
+                    observer_components: bool = False, proximity: bool = False) -> MemoryEstimate:
     """Peak memory of a run, from the configuration's numbers.
 
     Parameters
@@ -184,6 +197,9 @@ def estimate_memory(n_followers: float, kind: str, params=None, edges=None, *, n
     observer_components : bool
         ``output.observer_components``: 12 more values per follower and record (two observers'
         p, v, a errors in x and y).
+    proximity : bool
+        Proximity measured every step (a ``vehicle`` or ``safety`` section, issue #11): the
+        grid's buffers (:func:`grid_bytes`).
 
     Returns
     -------
@@ -208,13 +224,15 @@ def estimate_memory(n_followers: float, kind: str, params=None, edges=None, *, n
     records = RECORD_FACTOR * b * n_rec * per_record * 8.0
     process = PROCESS_BYTES + (TAICHI_BYTES if backend == "taichi" else 0)
     parts = {"process": float(process), "graph": graph, "state": state, "records": records}
+    if proximity:  # issue #11: the spatial grid, one per member
+        parts["proximity"] = grid_bytes(n, b)
     dense = n_edges > 10 * m
     keys = {"graph": "topology.kind" if dense and kind == "complete" else
             "topology.params" if dense and params else "followers.count",
             "state": "ensemble.size" if b > 1 else "followers.count",
             "records": "ensemble.size" if b > 1 and records / b < 2**30 else
             "integration.record_interval",
-            "process": "followers.count"}
+            "process": "followers.count", "proximity": "followers.count"}
     return MemoryEstimate(sum(parts.values()), parts, n_edges, n_rec, int(b), keys)
 
 

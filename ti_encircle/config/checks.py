@@ -193,7 +193,8 @@ def memory_check(sec: dict[str, Any]) -> str | None:
                           record_interval=g.record_interval,
                           batch=ens.size if ens is not None else 1, backend=g.backend,
                           scheme=g.scheme, solver=g.implicit_solver,
-                          observer_components=getattr(sec.get("output"), "observer_components", False))
+                          observer_components=getattr(sec.get("output"), "observer_components", False),
+                          proximity=sec.get("vehicle") is not None or sec.get("safety") is not None)
     return memory_error(est, lim.max_memory if lim is not None else None)
 
 

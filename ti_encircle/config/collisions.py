@@ -5,7 +5,7 @@ YAML path), and the checks between them (docs/collisions.md):
 
 * ``vehicle: {radius: 0.1}`` (:class:`VehicleConfig`): the vehicles' radius rho, m; two agents
   closer than 2 rho have collided.
-* ``safety: {radius: d_s, gain: k, max_accel: cap, avoid_target: true}`` (:class:`SafetyConfig`):
+* ``safety: {radius: d_s, gain: k, damping: c, max_accel: cap, avoid_target: true}`` (:class:`SafetyConfig`):
   the repulsive term added to the control (21); absent (the default) means no avoidance.
 * ``controller.l``: a number (the ring radius, m) or ``{slot_spacing: d}`` (:class:`SlotSpacing`),
   the radius that puts neighbouring slots d metres apart along the ring, l = N d / (2 pi), N the
@@ -28,7 +28,7 @@ from typing import Annotated, Any, Optional, Union
 from pydantic import Discriminator, Tag
 
 from ..messages import number
-from .fields import PosFloat, StrictModel
+from .fields import NonNegFloat, PosFloat, StrictModel
 
 __all__ = ["VehicleConfig", "SafetyConfig", "SlotSpacing", "RingRadius", "CollisionSections",
            "ring_radius", "slot_gap", "interaction_radius", "check_collision_config", "resolve_ring",
@@ -48,13 +48,15 @@ class VehicleConfig(StrictModel):
 class SafetyConfig(StrictModel):
     """``safety``: the repulsion added to the control (21) (docs/collisions.md, "Avoidance").
 
-    Each agent within ``radius`` (d_s, m) pushes with k (1 - d / d_s)^2 (m/s^2, ``gain`` = k);
-    an agent's summed push is capped at ``max_accel`` (m/s^2, default ``gain``) in norm.
-    ``avoid_target``: whether the target repels too.
+    Each agent within ``radius`` (d_s, m) pushes with k (1 - d / d_s)^2 (m/s^2, ``gain`` = k)
+    and damps the pair's relative velocity along their line with c (1 - d / d_s) (``damping`` =
+    c, 1/s, default 0); an agent's summed push is capped at ``max_accel`` (m/s^2, default
+    ``gain``) in norm. ``avoid_target``: whether the target repels too.
     """
 
     radius: PosFloat
     gain: PosFloat
+    damping: NonNegFloat = 0.0
     max_accel: Optional[PosFloat] = None
     avoid_target: bool = True
 
@@ -226,8 +228,8 @@ class ProximitySpec:
         m, :func:`interaction_radius`.
     collision_distance : float
         ``2 vehicle.radius``, m.
-    safety_radius, gain, max_accel : float
-        d_s (m), k and the cap (m/s^2) of the push; all 0 without ``safety``.
+    safety_radius, gain, max_accel, damping : float
+        d_s (m), k and the cap (m/s^2), c (1/s) of the push; all 0 without ``safety``.
     include_target : bool
         Whether the target is an obstacle (``safety.avoid_target``; True without ``safety``).
     avoid : bool
@@ -241,12 +243,13 @@ class ProximitySpec:
     max_accel: float = 0.0
     include_target: bool = True
     avoid: bool = False
+    damping: float = 0.0
 
     def kwargs(self) -> dict:
         """The keyword arguments of both backends' ``proximity`` functions."""
         return dict(search_radius=self.search_radius, collision_distance=self.collision_distance,
                     safety_radius=self.safety_radius, gain=self.gain, max_accel=self.max_accel,
-                    include_target=self.include_target)
+                    include_target=self.include_target, damping=self.damping)
 
 
 def proximity_spec(cfg) -> Optional[ProximitySpec]:
@@ -261,7 +264,8 @@ def proximity_spec(cfg) -> Optional[ProximitySpec]:
     if s is None:
         return ProximitySpec(**base)
     return ProximitySpec(**base, safety_radius=float(s.radius), gain=float(s.gain),
-                         max_accel=s.cap, include_target=bool(s.avoid_target), avoid=True)
+                         max_accel=s.cap, include_target=bool(s.avoid_target), avoid=True,
+                         damping=float(s.damping))
 
 
 def sections_of(cfg) -> CollisionSections:
@@ -286,3 +290,4 @@ def collision_warnings(cfg) -> list[str]:
     sigma_min = float(min(sigma)) if isinstance(sigma, list) else float(sigma)
     return check_collision_config(sections_of(cfg), cfg.n_agents, r=float(cfg.model.r),
                                   sigma_min=sigma_min)[1]
+

@@ -39,7 +39,7 @@ class ProximityTracker:
         self.first_step = -1
 
     def _query(self, x: np.ndarray, target: np.ndarray) -> dict:
-        return proximity_reference(x[None, :, :2], target[None, :2], **self._kw)
+        return proximity_reference(x[None, :, :4], target[None, :4], **self._kw)  # p, v
 
     def measure(self, x: np.ndarray, target: np.ndarray, k: int):
         """Outer step k's state (x (N, 20), target (6,)): merged into the statistics. Returns

@@ -14,8 +14,9 @@ Definitions (both sides)
   is that close.
 * collisions: the number of pairs (agent-agent, and agent-target where the target is included)
   with d_ij < collision distance.
-* repulsion on agent i: ``f_i = sum_j k (1 - d_ij / d_s)^2 (p_i - p_j) / d_ij`` over j with
-  d_ij < d_s (coincident agents push along x, the larger index to +x), then capped:
+* repulsion on agent i: ``f_i = sum_j [k (1 - d_ij / d_s)^2 - c (1 - d_ij / d_s) (v_i - v_j) . n_ij]
+  n_ij``, ``n_ij = (p_i - p_j) / d_ij``, over j with d_ij < d_s (c = ``damping``; coincident
+  agents push along x, the larger index to +x, undamped), then capped:
   ``f_i max(1, |f_i| / cap)^-1``.
 """
 
@@ -40,26 +41,31 @@ def pair_repulsion(d: np.ndarray, safety_radius: float, gain: float) -> np.ndarr
     return gain * w * w
 
 
-def _push(dx, dy, d2, i_idx, j_idx, safety_radius, gain):
-    """Push (fx, fy) of j on i for arrays of pairs (zero where d >= d_s)."""
+def _push(dx, dy, d2, i_idx, j_idx, safety_radius, gain, damping=0.0, dvx=None, dvy=None):
+    """Push (fx, fy) of j on i for arrays of pairs (zero where d >= d_s): the repulsion, and
+    with ``damping`` c > 0 the damping -c (1 - d / d_s) ((v_i - v_j) . n) n of the relative
+    velocity (dvx, dvy) = v_i - v_j along n = (p_i - p_j) / d (none at d = 0)."""
     near = d2 < safety_radius * safety_radius
     d = np.sqrt(d2)
     mag = np.where(near, pair_repulsion(d, safety_radius, gain), 0.0)
     with np.errstate(invalid="ignore", divide="ignore"):
         ux = np.where(d2 > 0, dx / np.where(d2 > 0, d, 1.0), np.where(i_idx > j_idx, 1.0, -1.0))
         uy = np.where(d2 > 0, dy / np.where(d2 > 0, d, 1.0), 0.0)
+    if damping > 0.0:
+        closing = np.where(near & (d2 > 0), (1.0 - d / safety_radius) * (dvx * ux + dvy * uy), 0.0)
+        mag = mag - damping * closing
     return mag * ux, mag * uy
 
 
 def _member(pos, tgt, search_radius, collision_distance, safety_radius, gain, cap,
-            include_target):
+            include_target, damping=0.0, vel=None, tvel=None):
     with np.errstate(over="ignore"):  # squared distances of points 1e300 m apart: inf, i.e. far
         return _member_terms(pos, tgt, search_radius, collision_distance, safety_radius, gain,
-                             cap, include_target)
+                             cap, include_target, damping, vel, tvel)
 
 
 def _member_terms(pos, tgt, search_radius, collision_distance, safety_radius, gain, cap,
-                  include_target):
+                  include_target, damping, vel, tvel):
     n = pos.shape[0]
     acc = np.zeros((n, 2))
     tree = cKDTree(pos)
@@ -76,7 +82,9 @@ def _member_terms(pos, tgt, search_radius, collision_distance, safety_radius, ga
     n_coll = int(np.count_nonzero(within & (d2 < collision_distance ** 2)))
     cand_i, cand_j, cand_d2 = i[within], j[within], d2[within]
     if safety_radius > 0 and gain > 0:
-        fx, fy = _push(dx, dy, d2, i, j, safety_radius, gain)
+        dv = (vel[i] - vel[j]) if damping > 0.0 else (None, None)
+        fx, fy = _push(dx, dy, d2, i, j, safety_radius, gain, damping, dv[:, 0] if damping > 0.0
+                       else None, dv[:, 1] if damping > 0.0 else None)
         np.add.at(acc[:, 0], i, fx)
         np.add.at(acc[:, 1], i, fy)
         np.add.at(acc[:, 0], j, -fx)  # j's push from i: the opposite (exact, also at d = 0)
@@ -92,7 +100,9 @@ def _member_terms(pos, tgt, search_radius, collision_distance, safety_radius, ga
         cand_j = np.concatenate([cand_j, np.full(int(tw.sum()), n)])
         cand_d2 = np.concatenate([cand_d2, t2[tw]])
         if safety_radius > 0 and gain > 0:
-            fx, fy = _push(tx, ty, t2, ids, np.full(n, n), safety_radius, gain)
+            tv = (vel - tvel[None, :]) if damping > 0.0 else None
+            fx, fy = _push(tx, ty, t2, ids, np.full(n, n), safety_radius, gain, damping,
+                           tv[:, 0] if tv is not None else None, tv[:, 1] if tv is not None else None)
             acc[:, 0] += fx
             acc[:, 1] += fy
     norm = np.hypot(acc[:, 0], acc[:, 1])
@@ -106,21 +116,25 @@ def _member_terms(pos, tgt, search_radius, collision_distance, safety_radius, ga
 
 def proximity_reference(pos, target, *, search_radius: float, collision_distance: float,
                         safety_radius: float = 0.0, gain: float = 0.0,
-                        max_accel: float | None = None, include_target: bool = True) -> dict:
+                        max_accel: float | None = None, include_target: bool = True,
+                        damping: float = 0.0) -> dict:
     """One step's proximity of B members (the reference of :func:`ti_encircle.backends.taichi.proximity.proximity`).
 
     Parameters
     ----------
     pos : ndarray, shape (B, N, >= 2)
-        Agent positions, m (columns 0, 1).
+        Agent positions, m (columns 0, 1); with ``damping`` > 0 also velocities, m/s (columns
+        2, 3).
     target : ndarray, shape (B, >= 2)
-        Target positions, m.
+        Target positions, m (and, with damping, velocities in columns 2, 3).
     search_radius, collision_distance, safety_radius : float
         m (see the module docstring).
     gain, max_accel : float
         k and the cap on an agent's summed repulsion, m/s^2 (cap default: ``gain``).
     include_target : bool
         Whether the target is an obstacle (index N).
+    damping : float
+        c, 1/s: the damping of a close pair's relative velocity (module docstring).
 
     Returns
     -------
@@ -136,7 +150,9 @@ def proximity_reference(pos, target, *, search_radius: float, collision_distance
     for b in range(n_b):
         d, pair, nc, acc = _member(pos[b, :, :2], target[b, :2], float(search_radius),
                                    float(collision_distance), float(safety_radius), float(gain),
-                                   cap, include_target)
+                                   cap, include_target, float(damping),
+                                   pos[b, :, 2:4] if damping > 0 else None,
+                                   target[b, 2:4] if damping > 0 else None)
         res["min_distance"][b] = d
         res["pair"][b] = pair
         res["n_collisions"][b] = nc

@@ -47,8 +47,9 @@ class ProximityBuffers:
         if self.on:
             self.prm = pack_params(pb.n_agents, **spec.kwargs())
             self.ws = allocate_workspace(pb.batch, pb.n_agents)
-            self.pos = np.zeros((pb.batch, pb.n_agents, 2))  # the fused kernel's copy
-            self.tgt = np.zeros((pb.batch, 2))
+            # the fused kernel's copy: positions and velocities (the damping term reads them)
+            self.pos = np.zeros((pb.batch, pb.n_agents, 4))
+            self.tgt = np.zeros((pb.batch, 4))
         else:  # never read: the kernels branch on scal[S_PROX]
             self.prm = np.zeros(16)
             self.ws = allocate_workspace(1, 1)
@@ -58,7 +59,7 @@ class ProximityBuffers:
 
     def args(self) -> tuple:
         """The step kernels' trailing arguments: prm, bucket, counts, start, order, acc, out and
-        the positions' copy (pos (B, N, 2), target (B, 2), m)."""
+        the positions' copy (pos (B, N, 4), target (B, 4): positions, m, and velocities, m/s)."""
         w = self.ws
         return (self.prm, w["bucket"], w["counts"], w["start"], w["order"], w["acc"], w["out"],
                 self.pos, self.tgt)
@@ -113,11 +114,12 @@ def func_proximity_merge(out: ti.template(), stats: ti.template(), b, k):
 @ti.func
 def func_copy_positions(state: ti.template(), target: ti.template(), pos: ti.template(),
                         tgt: ti.template(), b):
-    """Copy member b's positions (columns 0, 1 of the state and the target) into ``pos``, ``tgt``."""
+    """Copy member b's positions and velocities (columns 0..3 of the state and the target) into
+    ``pos``, ``tgt``."""
     for i in range(state.shape[1]):
-        for c in ti.static(range(2)):
+        for c in ti.static(range(4)):
             pos[b, i, c] = ti.cast(state[b, i, c], ti.f64)
-    for c in ti.static(range(2)):
+    for c in ti.static(range(4)):
         tgt[b, c] = ti.cast(target[b, c], ti.f64)
 
 

@@ -71,8 +71,10 @@ os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "False")
 import numpy as np  # noqa: E402
 import taichi as ti  # noqa: E402
 
+from .repulsion import func_pair_terms  # noqa: E402
+
 __all__ = [
-    "CELL_MARGIN", "table_size", "pack_params", "allocate_workspace", "func_repulsion_pair",
+    "CELL_MARGIN", "table_size", "pack_params", "allocate_workspace",
     "func_grid_build_member", "func_query_member", "func_grid_assign", "func_grid_prefix_member",
     "func_grid_scatter", "func_grid_sort_bucket", "func_query_agent",
 ]
@@ -85,7 +87,8 @@ HASH_X, HASH_Y = 73856093, 19349663  # the primes of Teschner et al. (2003)
 
 # ``prm`` (float64): the query's constants.
 P_INV_H, P_SEARCH2, P_COLL2, P_DS, P_GAIN, P_CAP, P_TARGET, P_MASK, P_BLOCK, P_WX, P_WY = range(11)
-N_PRM = 11
+P_DAMP = 11  # c of the damping term, 1/s (docs/collisions.md, "Avoidance")
+N_PRM = 12
 # ``out`` (B, N_OUT) float64: the step's result per member.
 O_MIN_D, O_MIN_I, O_MIN_J, O_N_COLL = range(4)
 N_OUT = 4
@@ -110,7 +113,8 @@ def table_size(n_agents: int) -> int:
 
 def pack_params(n_agents: int, *, search_radius: float, collision_distance: float,
                 safety_radius: float = 0.0, gain: float = 0.0, max_accel: float | None = None,
-                include_target: bool = True, block: int = 256) -> np.ndarray:
+                include_target: bool = True, damping: float = 0.0,
+                block: int = 256) -> np.ndarray:
     """The ``prm`` array of the kernels.
 
     Parameters
@@ -131,6 +135,9 @@ def pack_params(n_agents: int, *, search_radius: float, collision_distance: floa
         m/s^2: the cap on the norm of an agent's summed repulsion (default ``gain``).
     include_target : bool
         Whether the target counts as an obstacle (agent index N).
+    damping : float
+        c, 1/s: the damping of the relative velocity of pairs closer than d_s (0: none; then the
+        positions' arrays need only columns 0, 1; else columns 2, 3 are the velocities, m/s).
     block : int
         Agents per parallel task of the per-step passes.
     """
@@ -148,6 +155,7 @@ def pack_params(n_agents: int, *, search_radius: float, collision_distance: floa
     prm[P_GAIN] = float(gain)
     prm[P_CAP] = float(gain if max_accel is None else max_accel)
     prm[P_TARGET] = 1.0 if include_target else 0.0
+    prm[P_DAMP] = float(damping)
     t = table_size(n_agents)
     prm[P_MASK] = float(t - 1)
     bits = t.bit_length() - 1
@@ -215,43 +223,6 @@ def func_hash(cx, cy, prm: ti.template()):
 
 
 @ti.func
-def func_repulsion_pair(d2, ds, gain):
-    """Magnitude of one pair's repulsion at squared distance d2 (m^2): k (1 - d / d_s)^2 for d < d_s.
-
-    The negative gradient of the potential U(d) = (k d_s / 3) (1 - d / d_s)^3, which is C^2 at
-    d_s: the force and its derivative vanish there; bounded by k (reached at d = 0).
-    """
-    mag = 0.0
-    if d2 < ds * ds:
-        w = 1.0 - ti.sqrt(d2) / ds
-        mag = gain * w * w
-    return mag
-
-
-@ti.func
-def func_pair_terms(xi, yi, xj, yj, i, j, prm: ti.template()):
-    """(d2, fx, fy) of agent i against a point j: squared distance (m^2) and j's push on i (m/s^2).
-
-    Coincident points (d = 0) push along x, i away from j by index (the larger index to +x), so
-    that two coincident agents separate and the pair's forces stay equal and opposite.
-    """
-    dx = xi - xj
-    dy = yi - yj
-    d2 = dx * dx + dy * dy
-    fx = 0.0
-    fy = 0.0
-    mag = func_repulsion_pair(d2, prm[P_DS], prm[P_GAIN])
-    if mag > 0.0:
-        if d2 > 0.0:
-            d = ti.sqrt(d2)
-            fx = mag * dx / d
-            fy = mag * dy / d
-        else:
-            fx = ti.select(i > j, mag, -mag)
-    return d2, fx, fy
-
-
-@ti.func
 def func_visit(pos: ti.template(), prm: ti.template(), order: ti.template(), b, i, xi, yi, lo, hi,
                best_d2_in, best_j_in, n_close_in, ax_in, ay_in):
     """Agent i (at xi, yi) against the agents in slots lo..hi-1 of ``order``: the running
@@ -263,11 +234,23 @@ def func_visit(pos: ti.template(), prm: ti.template(), order: ti.template(), b, 
     ay = ay_in
     search2 = prm[P_SEARCH2]
     coll2 = prm[P_COLL2]
+    damp = prm[P_DAMP]
+    vxi = 0.0
+    vyi = 0.0
+    if damp > 0.0:
+        vxi = ti.cast(pos[b, i, 2], ti.f64)
+        vyi = ti.cast(pos[b, i, 3], ti.f64)
     for s in range(lo, hi):
         j = order[b, s]
         if j != i:
+            dvx = 0.0
+            dvy = 0.0
+            if damp > 0.0:  # velocities in columns 2, 3 (read only with damping)
+                dvx = vxi - ti.cast(pos[b, j, 2], ti.f64)
+                dvy = vyi - ti.cast(pos[b, j, 3], ti.f64)
             d2, fx, fy = func_pair_terms(xi, yi, ti.cast(pos[b, j, 0], ti.f64),
-                                         ti.cast(pos[b, j, 1], ti.f64), i, j, prm)
+                                         ti.cast(pos[b, j, 1], ti.f64), dvx, dvy, i, j,
+                                         prm[P_DS], prm[P_GAIN], damp)
             ax += fx
             ay += fy
             if j > i and d2 <= search2:
@@ -334,8 +317,20 @@ def func_query_agent(pos: ti.template(), target: ti.template(), prm: ti.template
     search2 = prm[P_SEARCH2]
     coll2 = prm[P_COLL2]
     if prm[P_TARGET] > 0.0:
+        damp = prm[P_DAMP]
+        vxi = 0.0
+        vyi = 0.0
+        if damp > 0.0:
+            vxi = ti.cast(pos[b, i, 2], ti.f64)
+            vyi = ti.cast(pos[b, i, 3], ti.f64)
+        dvx = 0.0
+        dvy = 0.0
+        if damp > 0.0:
+            dvx = vxi - ti.cast(target[b, 2], ti.f64)
+            dvy = vyi - ti.cast(target[b, 3], ti.f64)
         d2, fx, fy = func_pair_terms(xi, yi, ti.cast(target[b, 0], ti.f64),
-                                     ti.cast(target[b, 1], ti.f64), i, n, prm)
+                                     ti.cast(target[b, 1], ti.f64), dvx, dvy, i, n, prm[P_DS],
+                                     prm[P_GAIN], damp)
         ax += fx
         ay += fy
         if d2 <= search2:
