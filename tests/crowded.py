@@ -10,12 +10,17 @@ import numpy as np
 from ti_encircle.config import load_config, read_yaml
 
 
+#: the safety section of the crowded start's collision-free run (slots 0.8 m apart)
+AVOIDING = {"radius": 0.5, "gain": 20.0, "damping": 60.0}
+
+
 def crowded_raw(safety: bool, t_final: float = 8.0, scheme: str = "implicit", count: int = 60,
-                **extra) -> dict:
+                spacing: float = 0.4, **extra) -> dict:
     """The scenario mapping: 8 x 8 lattice points 0.4 m apart in [-1.4, 1.4]^2, jittered by at
     most 0.05 m (seeded): the leader on one, 60 followers on 60 others, the target at the centre
     (0.28 m from the nearest points); every pair starts at least 0.3 m apart (no collision at
-    t = 0, vehicle.radius 0.1 m). Ring: slots 0.4 m apart (l = 61 x 0.4 / 2 pi = 3.88 m)."""
+    t = 0, vehicle.radius 0.1 m). Ring: slots ``spacing`` apart (0.4 m: l = 61 x 0.4 / 2 pi = 3.88 m;
+    :data:`AVOIDING` reaches the ring without a collision at 0.8 m)."""
     rng = np.random.default_rng(11)
     g = -1.4 + 0.4 * np.arange(8)
     pts = np.array([[x, y] for y in g for x in g]) + rng.uniform(-0.05, 0.05, size=(64, 2))
@@ -25,7 +30,7 @@ def crowded_raw(safety: bool, t_final: float = 8.0, scheme: str = "implicit", co
     raw["leader"] = {"p0": pts[order[0]].tolist()}
     raw["followers"] = {"count": count, "p0": pts[order[1:count + 1]].tolist()}
     raw["topology"] = {"kind": "ring", "pinned": [1]}
-    raw["controller"]["l"] = {"slot_spacing": 0.4}
+    raw["controller"]["l"] = {"slot_spacing": spacing}
     raw["integration"].update(scheme=scheme, t_final=t_final, record_interval=50)
     raw["vehicle"] = {"radius": 0.1}
     if safety:

@@ -51,12 +51,14 @@ class SafetyConfig(StrictModel):
     Each agent within ``radius`` (d_s, m) pushes with k (1 - d / d_s)^2 (m/s^2, ``gain`` = k)
     and damps the pair's relative velocity along their line with c (1 - d / d_s) (``damping`` =
     c, 1/s, default 0); an agent's summed push is capped at ``max_accel`` (m/s^2, default
-    ``gain``) in norm. ``avoid_target``: whether the target repels too.
+    ``gain``) in norm. ``avoid_target``: whether the target repels too. ``hold_integral``: the
+    integral of the sliding surface (20) is held while the agent is pushed (default true).
     """
 
     radius: PosFloat
     gain: PosFloat
     damping: NonNegFloat = 0.0
+    hold_integral: bool = True
     max_accel: Optional[PosFloat] = None
     avoid_target: bool = True
 
@@ -234,6 +236,8 @@ class ProximitySpec:
         Whether the target is an obstacle (``safety.avoid_target``; True without ``safety``).
     avoid : bool
         Whether the push enters the control (21): a ``safety`` section is given.
+    hold_integral : bool
+        Whether the integral of (20) is held while an agent is pushed (``safety.hold_integral``).
     """
 
     search_radius: float
@@ -244,6 +248,7 @@ class ProximitySpec:
     include_target: bool = True
     avoid: bool = False
     damping: float = 0.0
+    hold_integral: bool = False
 
     def kwargs(self) -> dict:
         """The keyword arguments of both backends' ``proximity`` functions."""
@@ -265,7 +270,7 @@ def proximity_spec(cfg) -> Optional[ProximitySpec]:
         return ProximitySpec(**base)
     return ProximitySpec(**base, safety_radius=float(s.radius), gain=float(s.gain),
                          max_accel=s.cap, include_target=bool(s.avoid_target), avoid=True,
-                         damping=float(s.damping))
+                         damping=float(s.damping), hold_integral=bool(s.hold_integral))
 
 
 def sections_of(cfg) -> CollisionSections:

@@ -30,6 +30,8 @@ class ProximityTracker:
     def __init__(self, spec):
         self.spec = spec
         self.avoid = bool(spec.avoid)
+        #: hold the integral of (20) while an agent is pushed (``safety.hold_integral``)
+        self.hold = bool(spec.avoid and spec.hold_integral)
         self._kw = spec.kwargs()
         self.min_distance = math.inf
         self.pair = (-1, -1)

@@ -44,7 +44,7 @@ from .stages import (
 
 
 def evaluate(x: np.ndarray, target: np.ndarray, co: Coefficients, push=None, t: float = 0.0,
-             links=None):
+             links=None, hold: bool = False):
     """One evaluation of the right-hand side ``f(X, T)`` of the whole system.
 
     Parameters
@@ -60,6 +60,9 @@ def evaluate(x: np.ndarray, target: np.ndarray, co: Coefficients, push=None, t: 
     links : ReferenceLinks, optional
         Imperfect communication (issue 13): the neighbour sums use what each follower received
         (:meth:`.comm.ReferenceLinks.residuals`).
+    hold : bool
+        Hold the integral of (20) of every agent whose push is not zero (``safety.hold_integral``,
+        issue #11).
 
     Returns
     -------
@@ -96,6 +99,8 @@ def evaluate(x: np.ndarray, target: np.ndarray, co: Coefficients, push=None, t: 
     # Integrate: (1), (3), (4) and dI = w; target (2).
     agent_dynamics(x, u, co.r, dx)
     dx[:, INTEGRAL : INTEGRAL + 2] = w
+    if hold and push is not None:  # issue #11: held while the agent is pushed
+        dx[np.any(push != 0.0, axis=1), INTEGRAL : INTEGRAL + 2] = 0.0
     return dx, target_dynamics(target, co.r), u, s, z, ref
 
 
@@ -154,7 +159,8 @@ def run_explicit(problem: Problem, progress: Callable[[int], None] | None = None
             push = prox.measure(x, target, k) if prox is not None else None
             if links is not None:
                 links.step(k, x, target, count=k < n_steps)
-            dx, dtg, u, s, z, ref = evaluate(x, target, co, push, k * dt, links)
+            hold = prox is not None and prox.hold
+            dx, dtg, u, s, z, ref = evaluate(x, target, co, push, k * dt, links, hold)
             peak_u = max(peak_u, float(np.max(np.abs(u))))
             terr, lerr = observer_errors(x, ref)
             if m and terr.max() > tol:
@@ -181,7 +187,8 @@ def run_explicit(problem: Problem, progress: Callable[[int], None] | None = None
             for j in range(1, n + 1):
                 if j > 1:
                     push = prox.push(x, target) if prox is not None else None
-                    dx, dtg, u, _, _, _ = evaluate(x, target, co, push, k * dt + (j - 1) * h, links)
+                    dx, dtg, u, _, _, _ = evaluate(x, target, co, push, k * dt + (j - 1) * h, links,
+                                                   hold)
                     peak_u = max(peak_u, float(np.max(np.abs(u))))
                 x += h * dx
                 if co.maneuver.forced:  # (2) with input: the exact step (docs/maneuver.md)

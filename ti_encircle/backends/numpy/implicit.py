@@ -78,7 +78,7 @@ def project_sliding(s_tilde: np.ndarray, h: float, sigma: np.ndarray) -> np.ndar
 
 
 def implicit_step(x: np.ndarray, target: np.ndarray, co: Coefficients, solver: ObserverSolver,
-                  h: float, push=None, t: float = 0.0):
+                  h: float, push=None, t: float = 0.0, hold: bool = False):
     """One outer step of the implicit scheme from ``(X, T)`` at t_k.
 
     Parameters
@@ -97,6 +97,8 @@ def implicit_step(x: np.ndarray, target: np.ndarray, co: Coefficients, solver: O
         nominal control (so the projection of (21) sees it) (docs/collisions.md).
     t : float
         Time of step k, ``k dt``, s (the forced target's exact step and the rotating slots).
+    hold : bool
+        Hold the integral of (20) of every agent whose push is not zero (``safety.hold_integral``).
 
     Returns
     -------
@@ -129,6 +131,8 @@ def implicit_step(x: np.ndarray, target: np.ndarray, co: Coefficients, solver: O
     acc = x[:, 4:6]
     a_nom = acc + h * (-r * acc + r * u_nom)  # (4) without the sign term
     integral_new = integral + h * w
+    if hold and push is not None:  # issue #11: held while the agent is pushed
+        integral_new = np.where(np.any(push != 0.0, axis=1)[:, None], integral, integral_new)
     x_new = np.empty_like(x)
     x_new[:, 0:4] = x[:, 0:4] + h * x[:, 2:6]  # (1), (3): p+ = p + h v, v+ = v + h a
     x_new[:, INTEGRAL : INTEGRAL + 2] = integral_new
@@ -225,7 +229,8 @@ def run_implicit(problem: Problem, progress: Callable[[int], None] | None = None
     with np.errstate(over="ignore", invalid="ignore"):  # overflow is reported by check_finite
         for k in range(n_steps + 1):
             push = prox.measure(x, target, k) if prox is not None else None
-            x_new, target_new, info = implicit_step(x, target, co, osolver, dt, push, k * dt)
+            x_new, target_new, info = implicit_step(x, target, co, osolver, dt, push, k * dt,
+                                                    prox is not None and prox.hold)
             u = info["u"]
             peak_u = max(peak_u, float(np.max(np.abs(u))))
             ref = reference_state(target, x[0])

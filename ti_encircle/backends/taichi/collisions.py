@@ -27,7 +27,7 @@ from .proximity import (O_MIN_D, O_MIN_I, O_MIN_J, O_N_COLL, allocate_workspace,
                         func_grid_build_member, func_query_member, pack_params)
 from .proximity_kernels import kernel_proximity_step
 
-__all__ = ["ProximityBuffers", "func_proximity_merge", "func_member_proximity", "func_copy_positions",
+__all__ = ["ProximityBuffers", "func_integral_rate", "func_proximity_merge", "func_member_proximity", "func_copy_positions",
            "kernel_proximity_merge"]
 
 
@@ -44,6 +44,7 @@ class ProximityBuffers:
         spec = pb.proximity
         self.on = spec is not None
         self.avoid = bool(self.on and spec.avoid)
+        self.freeze = bool(self.avoid and spec.hold_integral)
         if self.on:
             self.prm = pack_params(pb.n_agents, **spec.kwargs())
             self.ws = allocate_workspace(pb.batch, pb.n_agents)
@@ -67,7 +68,8 @@ class ProximityBuffers:
     def set_flags(self, scal: np.ndarray, stats: np.ndarray) -> None:
         """Switch the kernels' branches (``scal[S_PROX]``, ``scal[S_AVOID]``); reset the statistics."""
         scal[L.S_PROX] = 1.0 if self.on else 0.0
-        scal[L.S_AVOID] = 1.0 if self.avoid else 0.0
+        # 1: the push enters (21); 2: and the integral of (20) is held while an agent is pushed
+        scal[L.S_AVOID] = (2.0 if self.freeze else 1.0) if self.avoid else 0.0
         stats[:, ST_PX_MIN_D] = math.inf
         stats[:, [ST_PX_I, ST_PX_J, ST_PX_K, ST_PX_FIRST]] = -1.0
         stats[:, [ST_PX_STEPS, ST_PX_MAX]] = 0.0
@@ -109,6 +111,18 @@ def func_proximity_merge(out: ti.template(), stats: ti.template(), b, k):
         stats[b, ST_PX_MAX] = ti.max(stats[b, ST_PX_MAX], nc)
         if stats[b, ST_PX_FIRST] < 0.0:
             stats[b, ST_PX_FIRST] = ti.cast(k, ti.f64)
+
+
+@ti.func
+def func_integral_rate(acc: ti.template(), scal: ti.template(), b, i, w):
+    """The rate of the integral of (20) for agent i: w, or 0 while agent i is pushed
+    (``safety.hold_integral``, ``scal[S_AVOID]`` = 2: any pair within d_s), so that the integral
+    does not wind up against the push (docs/collisions.md, "Avoidance")."""
+    rate = w
+    if scal[L.S_AVOID] > 1.5:
+        if acc[b, i, 0] != 0.0 or acc[b, i, 1] != 0.0:
+            rate = 0.0
+    return rate
 
 
 @ti.func

@@ -63,7 +63,7 @@ from .layout import (
     state_2,
     state_3,
 )
-from .collisions import func_copy_positions, func_member_proximity
+from .collisions import func_copy_positions, func_integral_rate, func_member_proximity
 from .proximity import i32_2
 from .maneuver import (
     M_KIND,
@@ -142,7 +142,8 @@ def func_advance_agent(src: ti.template(), dst: ti.template(), target: ti.templa
             u[c] += acc[b, i, c]
         if rotating:
             u[c] = u[c] + ff[c]  # (21) with the rotation's feed-forward f
-        total += func_agent_dynamics(src, dst, b, i, c, u[c], integral + h * w, r, h)
+        total += func_agent_dynamics(src, dst, b, i, c, u[c],
+                                     integral + h * func_integral_rate(acc, scal, b, i, w), r, h)
     return u, s, total
 
 

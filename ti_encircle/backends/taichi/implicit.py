@@ -54,7 +54,7 @@ from .layout import (
     i32_1,
     i64_1,
 )
-from .collisions import func_member_proximity
+from .collisions import func_integral_rate, func_member_proximity
 from .proximity import i32_2
 from .maneuver import (
     M_KIND,
@@ -141,7 +141,7 @@ def func_implicit_smc(src: ti.template(), dst: ti.template(), params: ti.templat
         if rotating == 1:
             u_nom = u_nom + ff[c]
         a = src[b, i, 4 + c]
-        new_i = integral + h * w
+        new_i = integral + h * func_integral_rate(acc, scal, b, i, w)  # issue #11: held
         s_pred = a + h * (-r * a + r * u_nom) - ea_next_offset[c] + new_i
         zeta = func_clip_unit(s_pred / (h * sigma))
         u[c] = func_control_law(e[4 + c], w, r, sigma, zeta)  # (21), sign(s) -> zeta
