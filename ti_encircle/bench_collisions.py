@@ -4,7 +4,8 @@ For each size, the bench's case (:func:`ti_encircle.bench.bench_config`: explici
 dt = 1e-4 s) is run in one process three ways, interleaved (off, proximity only, avoidance;
 ``--repeat`` rounds, the median reported): without proximity (the scenario as is), with
 ``vehicle: {radius: 0.1}`` (proximity measured every step, no push), and with
-``safety: {radius: 0.4, gain: 1}`` (proximity and the push in (21)), in each launch style the
+``safety: {radius: 0.4, gain: 1, damping: 3}`` (proximity, the push with its damping term in (21)
+and the held integral of (20)), in each launch style the
 engine has. The ratios of the step times, measured side by side, are the costs
 (docs/collisions.md, "Cost").
 """
@@ -17,8 +18,8 @@ from dataclasses import replace
 
 __all__ = ["run_collision_bench", "collision_table", "VARIANTS"]
 
-#: The three runs of a case: (name, vehicle radius or None, safety (radius, gain) or None).
-VARIANTS = (("off", None, None), ("proximity", 0.1, None), ("avoidance", 0.1, (0.4, 1.0)))
+#: The three runs of a case: (name, vehicle radius or None, safety (radius, gain, damping) or None).
+VARIANTS = (("off", None, None), ("proximity", 0.1, None), ("avoidance", 0.1, (0.4, 1.0, 3.0)))
 
 
 def _spec(radius, safety):
@@ -28,9 +29,10 @@ def _spec(radius, safety):
         return None
     if safety is None:
         return ProximitySpec(search_radius=2 * radius, collision_distance=2 * radius)
-    ds, gain = safety
+    ds, gain, damping = safety
     return ProximitySpec(search_radius=max(2 * radius, ds), collision_distance=2 * radius,
-                         safety_radius=ds, gain=gain, max_accel=gain, avoid=True)
+                         safety_radius=ds, gain=gain, max_accel=gain, avoid=True,
+                         damping=damping, hold_integral=True)
 
 
 def run_collision_bench(sizes, kind: str = "ring", repeat: int = 3, agent_steps: float = 2e6,
