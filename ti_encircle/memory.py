@@ -170,7 +170,7 @@ def grid_bytes(n_agents: float, batch: float = 1) -> float:
     """
     n = max(float(n_agents), 1.0)
     t = float(1 << max(4, (2 * max(1, int(n)) - 1).bit_length()))
-    return float(max(batch, 1)) * (72.0 * n + 8.0 * t + 64.0)
+    return float(max(batch, 1)) * (72.0 * n + 8.0 * t + 80.0)  # + out, keys, the target copy
 
 
 def estimate_memory(n_followers: float, kind: str, params=None, edges=None, *, n_steps: float,
