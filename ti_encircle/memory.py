@@ -34,7 +34,7 @@ from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-__all__ = ["MemoryEstimate", "estimate_memory", "estimate_edges", "available_memory",
+__all__ = ["MemoryEstimate", "estimate_memory", "grid_bytes", "estimate_edges", "available_memory",
            "parse_size", "format_size", "limit_override", "memory_limit", "memory_error",
            "DEFAULT_FRACTION"]
 
@@ -160,11 +160,24 @@ def estimate_edges(kind: str, m: float, params: Mapping[str, Any] | None = None,
     return pairs  # unknown kinds: the schema refuses them; assume the worst
 
 
+def grid_bytes(n_agents: float, batch: float = 1) -> float:
+    """Bytes of the proximity grid's buffers (issue #11) for B members of N agents.
+
+    Per member (``backends.taichi.proximity.allocate_workspace`` and the fused kernels' copy of
+    positions and velocities): bucket, order, near_j, n_close (int32) and near_d2 (f64), 24 N;
+    the push (N, 2) f64, 16 N; the copy (N, 4) f64, 32 N; counts and start (int32) over the T
+    buckets, 8 T, T the smallest power of two >= 2 N (up to 32 N).
+    """
+    n = max(float(n_agents), 1.0)
+    t = float(1 << max(4, (2 * max(1, int(n)) - 1).bit_length()))
+    return float(max(batch, 1)) * (72.0 * n + 8.0 * t + 80.0)  # + out, keys, the target copy
+
+
 def estimate_memory(n_followers: float, kind: str, params=None, edges=None, *, n_steps: float,
                     record_interval: float, batch: int = 1, backend: str = "taichi",
                     scheme: str = "explicit", solver: str = "newton_cg",
-                    observer_components: bool = False,
-                    comm_per_member: float = 0.0) -> MemoryEstimate:
+                    observer_components: bool = False, comm_per_member: float = 0.0,
+                    proximity: bool = False) -> MemoryEstimate:
     """Peak memory of a run, from the configuration's numbers.
 
     Parameters
@@ -188,6 +201,9 @@ def estimate_memory(n_followers: float, kind: str, params=None, edges=None, *, n
     comm_per_member : float
         Bytes per member of the ``communication`` arrays (issue 13,
         :func:`ti_encircle.comm_problem.comm_memory_per_member`); 0 without the section.
+    proximity : bool
+        Proximity measured every step (a ``vehicle`` or ``safety`` section, issue #11): the
+        grid's buffers (:func:`grid_bytes`).
 
     Returns
     -------
@@ -214,13 +230,16 @@ def estimate_memory(n_followers: float, kind: str, params=None, edges=None, *, n
     parts = {"process": float(process), "graph": graph, "state": state, "records": records}
     if comm_per_member:  # issue 13: held values, noise, delay ring (the key to change: its own)
         parts["communication"] = b * float(comm_per_member)
+    if proximity:  # issue #11: the spatial grid, one per member
+        parts["proximity"] = grid_bytes(n, b)
     dense = n_edges > 10 * m
     keys = {"graph": "topology.kind" if dense and kind == "complete" else
             "topology.params" if dense and params else "followers.count",
             "state": "ensemble.size" if b > 1 else "followers.count",
             "records": "ensemble.size" if b > 1 and records / b < 2**30 else
             "integration.record_interval",
-            "process": "followers.count", "communication": "communication.delay"}
+            "process": "followers.count", "communication": "communication.delay",
+            "proximity": "followers.count"}
     return MemoryEstimate(sum(parts.values()), parts, n_edges, n_rec, int(b), keys)
 
 

@@ -27,7 +27,7 @@ from .proximity import (O_MIN_D, O_MIN_I, O_MIN_J, O_N_COLL, allocate_workspace,
                         func_grid_build_member, func_query_member, pack_params)
 from .proximity_kernels import kernel_proximity_step
 
-__all__ = ["ProximityBuffers", "func_proximity_merge", "func_member_proximity", "func_copy_positions",
+__all__ = ["ProximityBuffers", "func_integral_rate", "func_proximity_merge", "func_member_proximity", "func_copy_positions",
            "kernel_proximity_merge"]
 
 
@@ -44,11 +44,13 @@ class ProximityBuffers:
         spec = pb.proximity
         self.on = spec is not None
         self.avoid = bool(self.on and spec.avoid)
+        self.freeze = bool(self.avoid and spec.hold_integral)
         if self.on:
             self.prm = pack_params(pb.n_agents, **spec.kwargs())
             self.ws = allocate_workspace(pb.batch, pb.n_agents)
-            self.pos = np.zeros((pb.batch, pb.n_agents, 2))  # the fused kernel's copy
-            self.tgt = np.zeros((pb.batch, 2))
+            # the fused kernel's copy: positions and velocities (the damping term reads them)
+            self.pos = np.zeros((pb.batch, pb.n_agents, 4))
+            self.tgt = np.zeros((pb.batch, 4))
         else:  # never read: the kernels branch on scal[S_PROX]
             self.prm = np.zeros(16)
             self.ws = allocate_workspace(1, 1)
@@ -58,7 +60,7 @@ class ProximityBuffers:
 
     def args(self) -> tuple:
         """The step kernels' trailing arguments: prm, bucket, counts, start, order, acc, out and
-        the positions' copy (pos (B, N, 2), target (B, 2), m)."""
+        the positions' copy (pos (B, N, 4), target (B, 4): positions, m, and velocities, m/s)."""
         w = self.ws
         return (self.prm, w["bucket"], w["counts"], w["start"], w["order"], w["acc"], w["out"],
                 self.pos, self.tgt)
@@ -66,7 +68,8 @@ class ProximityBuffers:
     def set_flags(self, scal: np.ndarray, stats: np.ndarray) -> None:
         """Switch the kernels' branches (``scal[S_PROX]``, ``scal[S_AVOID]``); reset the statistics."""
         scal[L.S_PROX] = 1.0 if self.on else 0.0
-        scal[L.S_AVOID] = 1.0 if self.avoid else 0.0
+        # 1: the push enters (21); 2: and the integral of (20) is held while an agent is pushed
+        scal[L.S_AVOID] = (2.0 if self.freeze else 1.0) if self.avoid else 0.0
         stats[:, ST_PX_MIN_D] = math.inf
         stats[:, [ST_PX_I, ST_PX_J, ST_PX_K, ST_PX_FIRST]] = -1.0
         stats[:, [ST_PX_STEPS, ST_PX_MAX]] = 0.0
@@ -111,13 +114,26 @@ def func_proximity_merge(out: ti.template(), stats: ti.template(), b, k):
 
 
 @ti.func
+def func_integral_rate(acc: ti.template(), scal: ti.template(), b, i, w):
+    """The rate of the integral of (20) for agent i: w, or 0 while agent i is pushed
+    (``safety.hold_integral``, ``scal[S_AVOID]`` = 2: any pair within d_s), so that the integral
+    does not wind up against the push (docs/collisions.md, "Avoidance")."""
+    rate = w
+    if scal[L.S_AVOID] > 1.5:
+        if acc[b, i, 0] != 0.0 or acc[b, i, 1] != 0.0:
+            rate = 0.0
+    return rate
+
+
+@ti.func
 def func_copy_positions(state: ti.template(), target: ti.template(), pos: ti.template(),
                         tgt: ti.template(), b):
-    """Copy member b's positions (columns 0, 1 of the state and the target) into ``pos``, ``tgt``."""
+    """Copy member b's positions and velocities (columns 0..3 of the state and the target) into
+    ``pos``, ``tgt``."""
     for i in range(state.shape[1]):
-        for c in ti.static(range(2)):
+        for c in ti.static(range(4)):
             pos[b, i, c] = ti.cast(state[b, i, c], ti.f64)
-    for c in ti.static(range(2)):
+    for c in ti.static(range(4)):
         tgt[b, c] = ti.cast(target[b, c], ti.f64)
 
 
