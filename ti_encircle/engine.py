@@ -168,13 +168,14 @@ class Engine:
         self.arch = ensure_taichi(arch)
 
     @staticmethod
-    def _compile(name: str, scheme, launch_once) -> float:
+    def _compile(name: str, scheme, buf: RunBuffers, launch_once) -> float:
         """Compile a kernel by a launch that changes nothing; returns the seconds it took."""
+        name = f"{name}-{scheme.variant(buf)}"  # the plain or full instance (schemes.py)
         if name in _TI_STATE["compiled"]:
             return 0.0
         t0 = time.perf_counter()
-        quiet = _f32_stores_quiet() if name.endswith("f32") else contextlib.nullcontext()
-        with compile_notice(scheme.notice), scheme.compile_settings(), quiet:
+        quiet = _f32_stores_quiet() if "f32" in name else contextlib.nullcontext()
+        with compile_notice(scheme.notice), scheme.compile_settings(buf), quiet:
             launch_once()
         _TI_STATE["compiled"].add(name)
         return time.perf_counter() - t0
@@ -224,7 +225,8 @@ class Engine:
         args = scheme.fused_args(buf)
         buf.ctrl[K.C_K_START] = buf.ctrl[K.C_K_END] = 0
         kernel = scheme.fused_kernel()
-        self.compile_s = self._compile(f"{scheme.name}-{self.precision}", scheme, lambda: kernel(*args))
+        self.compile_s = self._compile(f"{scheme.name}-{self.precision}", scheme, buf,
+                                       lambda: kernel(*args))
         chunk = max(1, FUSED_CHUNK_AGENT_STEPS // (pb.n_agents * pb.batch))
         t0 = time.perf_counter()
         k = 0
@@ -268,7 +270,8 @@ class Engine:
             stats[:, K.ST_FAIL_SUB] = sub
             stats[:, K.ST_FAIL_RHO] = rho
 
-        self.compile_s = self._compile(f"step-{self.precision}", scheme, lambda: launch(0, 0))  # h = 0: changes nothing
+        self.compile_s = self._compile(f"step-{self.precision}", scheme, buf,
+                                       lambda: launch(0, 0))  # h = 0: changes nothing
         comm_step = comm_launcher(buf)
         stats[:, K.ST_PEAK_U] = 0.0
         scale = pb.dt * pb.row_abs_sum_max / pb.substep_limit

@@ -13,6 +13,10 @@ is the one written out in the README ("Numerical scheme") and mirrored, independ
   and writing ``dst`` (double-buffered: the engine swaps the two, nothing is copied). For huge
   swarms.
 
+Each piece of a step appears at one call site of each kernel (Taichi inlines every ``ti.func``
+where it is called, and compile time grows faster than the code), and each kernel has a plain
+and a full instance (the template argument ``full``).
+
 Importing this module defines the kernels but compiles nothing and does not call ``ti.init``.
 """
 
@@ -62,7 +66,9 @@ from .layout import (
     i64_1,
     state_2,
     state_3,
+    state_4,
 )
+from .double_buffer import Half
 from .collisions import func_copy_positions, func_member_proximity
 from .proximity import i32_2
 from .maneuver import (
@@ -94,7 +100,8 @@ from .stages import (
 @ti.func
 def func_advance_agent(src: ti.template(), dst: ti.template(), target: ti.template(),
                        params: ti.template(), leader_offset: ti.template(), scal: ti.template(),
-                       b, i, z, h, acc: ti.template(), man: ti.template(), t):
+                       b, i, z, h, acc: ti.template(), man: ti.template(), t,
+                       full: ti.template()):
     """One explicit Euler (sub-)step of agent ``i``, reading ``src`` and writing ``dst``.
 
     Stages in the paper's order: observers (9), (16) (followers only), errors (18) (leader) or
@@ -103,14 +110,17 @@ def func_advance_agent(src: ti.template(), dst: ti.template(), target: ti.templa
     and total the sum of every value written (non-finite if any of them is). With
     ``scal[S_AVOID]`` set, the push ``acc[b, i]`` (m/s^2, :mod:`.collisions`) is added to (21).
     With ``man[M_OMEGA] != 0`` the leader's errors are against its rotating slot and (21) adds the
-    rotation's feed-forward at the step's time t (:mod:`.maneuver`).
+    rotation's feed-forward at the step's time t (:mod:`.maneuver`). With ``full`` False (a
+    compile-time flag: the plain kernels) neither the push nor the rotation is compiled in.
     """
     r = scal[S_R]
     total = 0.0
     e = ti.Vector.zero(ti.f64, 6)  # e_p, e_v, e_a, each (x, y)
     rotating = man[M_OMEGA] != 0.0
     if i == 0:
-        if rotating:
+        if ti.static(not full):
+            e = func_leader_errors(src, target, leader_offset, b)
+        elif rotating:
             e = func_leader_errors_rotating(src, target, leader_offset, man, b, t)
         else:
             e = func_leader_errors(src, target, leader_offset, b)
@@ -133,15 +143,17 @@ def func_advance_agent(src: ti.template(), dst: ti.template(), target: ti.templa
     u = ti.Vector.zero(ti.f64, 2)
     s = ti.Vector.zero(ti.f64, 2)
     ff = ti.Vector.zero(ti.f64, 2)
-    if rotating:
-        ff = func_feedforward(src, params, leader_offset, man, r, b, i, t)
+    if ti.static(full):
+        if rotating:
+            ff = func_feedforward(src, params, leader_offset, man, r, b, i, t)
     for c in ti.static(range(2)):
         w, integral, s[c] = func_sliding_surface(src, params, b, i, e, c)
         u[c] = func_control_law(e[4 + c], w, r, sigma, func_sign(s[c]))  # (21)
-        if scal[S_AVOID] > 0.0:  # + the push (docs/collisions.md); a branch: off, bit-identical
-            u[c] += acc[b, i, c]
-        if rotating:
-            u[c] = u[c] + ff[c]  # (21) with the rotation's feed-forward f
+        if ti.static(full):
+            if scal[S_AVOID] > 0.0:  # + the push (docs/collisions.md); off: bit-identical
+                u[c] += acc[b, i, c]
+            if rotating:
+                u[c] = u[c] + ff[c]  # (21) with the rotation's feed-forward f
         total += func_agent_dynamics(src, dst, b, i, c, u[c], integral + h * w, r, h)
     return u, s, total
 
@@ -153,20 +165,24 @@ def func_agent(src: ti.template(), dst: ti.template(), tsrc: ti.template(), tdst
                rec_target: ti.template(), rec_agents: ti.template(), rec_u: ti.template(),
                rec_s: ti.template(), rec_terr: ti.template(), rec_lerr: ti.template(),
                b, i, h, first, j, acc: ti.template(), man: ti.template(), t, held: ti.template(),
-               noise: ti.template(), deliv: ti.template(), comm_on, rec_comp: ti.template()):
+               noise: ti.template(), deliv: ti.template(), comm_on, rec_comp: ti.template(),
+               full: ti.template()):
     """Everything one (sub-)step does for agent ``i`` (the leader also advances the target).
 
     Neighbour sums (9), (16) -> stiffness -> (first sub-step of a step) observer errors and the
     record at index ``j`` (if ``j >= 0``) -> :func:`func_advance_agent`. Returns
     (rho_i, et2_i, el2_i, |u_i|_inf, bad_i) with bad_i = 1 if a written value is non-finite or
-    beyond :data:`OVERFLOW`.
+    beyond :data:`OVERFLOW`. With ``full`` False the features (communication, the target's
+    input, the push, the rotation) are not compiled in.
     """
     rho = 0.0
     et2 = 0.0
     el2 = 0.0
     z = ti.Vector.zero(ti.f64, 12)
     if i > 0:
-        if comm_on == 1:  # issue 13: what follower i received (backends/taichi/comm.py)
+        if ti.static(not full):
+            z = func_observer_residuals(src, tsrc, indptr, indices, a0, b, i)
+        elif comm_on == 1:  # issue 13: what follower i received (backends/taichi/comm.py)
             z = func_comm_residuals(src, tsrc, indptr, indices, a0, held, noise, deliv, b, i)
         else:
             z = func_observer_residuals(src, tsrc, indptr, indices, a0, b, i)
@@ -181,7 +197,7 @@ def func_agent(src: ti.template(), dst: ti.template(), tsrc: ti.template(), tdst
         for c in ti.static(range(6)):
             rec_agents[b, j, i, c] = src[b, i, c]
     u, s, total = func_advance_agent(src, dst, tsrc, params, leader_offset, scal, b, i, z, h, acc,
-                                     man, t)
+                                     man, t, full)
     if first == 1 and j >= 0:
         for c in ti.static(range(2)):
             rec_u[b, j, i, c] = u[c]
@@ -191,8 +207,9 @@ def func_agent(src: ti.template(), dst: ti.template(), tsrc: ti.template(), tdst
             for c in ti.static(range(6)):
                 rec_target[b, j, c] = tsrc[b, c]
         total += func_target_dynamics(tsrc, tdst, scal[S_R], b, h)
-        if man[M_KIND] != 0.0:
-            func_target_exact(tsrc, tdst, man, scal[S_R], b, h, t)  # (2) with input, exactly
+        if ti.static(full):
+            if man[M_KIND] != 0.0:
+                func_target_exact(tsrc, tdst, man, scal[S_R], b, h, t)  # (2) with input, exactly
     bad = ti.select(ti.abs(total) <= OVERFLOW, 0, 1)  # NaN fails the comparison too
     return rho, et2, el2, ti.max(ti.abs(u[0]), ti.abs(u[1])), bad
 
@@ -205,7 +222,7 @@ def func_pass_range(src: ti.template(), dst: ti.template(), tsrc: ti.template(),
                      rec_u: ti.template(), rec_s: ti.template(), rec_terr: ti.template(),
                      rec_lerr: ti.template(), b, h, first, j, i0, i1, acc: ti.template(),
                      man: ti.template(), t, held: ti.template(), noise: ti.template(),
-                     deliv: ti.template(), comm_on, rec_comp: ti.template()):
+                     deliv: ti.template(), comm_on, rec_comp: ti.template(), full: ti.template()):
     """One (sub-)step of agents ``i0 <= i < i1`` of member b in turn; returns the maxima over them."""
     rho = 0.0
     et2 = 0.0
@@ -216,7 +233,7 @@ def func_pass_range(src: ti.template(), dst: ti.template(), tsrc: ti.template(),
         r_i, et_i, el_i, u_i, bad_i = func_agent(
             src, dst, tsrc, tdst, params, leader_offset, indptr, indices, a0, scal,
             rec_target, rec_agents, rec_u, rec_s, rec_terr, rec_lerr, b, i, h, first, j, acc, man, t,
-            held, noise, deliv, comm_on, rec_comp)
+            held, noise, deliv, comm_on, rec_comp, full)
         rho = ti.max(rho, r_i)
         et2 = ti.max(et2, et_i)
         el2 = ti.max(el2, el_i)
@@ -227,7 +244,7 @@ def func_pass_range(src: ti.template(), dst: ti.template(), tsrc: ti.template(),
 
 @ti.kernel
 def kernel_run_fused(
-    state_a: state_3, state_b: state_3, target_a: state_2, target_b: state_2,
+    state: state_4, target: state_3,
     params: f64_3, leader_offset: f64_2, indptr: i32_1, indices: i32_1, a0: f64_1,
     scal: f64_1, ctrl: i64_1, stats: f64_2,
     rec_target: f64_3, rec_agents: f64_4, rec_u: f64_4, rec_s: f64_4, rec_terr: f64_3, rec_lerr: f64_3,
@@ -237,16 +254,25 @@ def kernel_run_fused(
     cctrl: i64_1, cscal: f64_1, members: i64_1, held: f64_3, noise: f64_3, deliv: i32_2, ge: i32_2,
     ccount: f64_2, ring: f64_4,
     rec_comp: f64_4,
+    full: ti.template(),
 ):
     """Advance every member over outer steps ``ctrl[C_K_START] <= k < ctrl[C_K_END]``.
 
-    The outer loop is parallel over members b; each member's time loop is serial. The state
-    alternates between the ``_a`` and ``_b`` buffers (``stats[b, ST_PARITY]`` says which holds
-    it; nothing is copied). Each outer step first runs a pass with the previous step's sub-step
+    The outer loop is parallel over members b; each member's time loop is serial. ``state``
+    (2, B, N, 20) and ``target`` (2, B, 6) are double buffers: the state alternates between
+    their halves 0 and 1 (``stats[b, ST_PARITY]`` says which holds it; nothing is copied), and
+    the pass, the communication update and the position copy each have one call site, reading
+    the half ``par`` chosen at run time (:class:`~.double_buffer.Half`). Each outer step first runs a pass with the previous step's sub-step
     count n; the pass also yields the stiffness rho of the state it started from, and if the rule
     ``n_k = max(1, ceil(dt rho rowsum / limit))`` asks for another count the pass is redone from
     the untouched buffer. n_k - 1 further sub-steps follow. Step ``k = n_steps`` is evaluated with
     h = 0 (recorded, not advanced).
+
+    ``full`` (compile time; Taichi compiles one instance per value) compiles in the features of
+    issues 11-13 (proximity and the push, the target's input and the rotating ring,
+    communication), each behind its run-time switch; the plain instance
+    (``full`` False) has none of them, a fraction of the code, and is what runs without them
+    (``RunBuffers.features_on``): its arithmetic is the full instance's with the switches off.
     """
     dt = scal[S_DT]
     tol2 = scal[S_TOL] * scal[S_TOL]
@@ -255,24 +281,21 @@ def kernel_run_fused(
     rec_interval = ctrl[C_REC_INTERVAL]
     max_sub = ti.cast(ctrl[C_MAX_SUB], ti.f64)
     comm_on = ti.cast(cctrl[CC_ON], ti.i32)
+    n = state.shape[2]
     ti.loop_config(block_dim=1)  # one member per task (see engine.ensure_taichi)
-    for b in range(state_a.shape[0]):
+    for b in range(state.shape[1]):
         par = ti.cast(stats[b, ST_PARITY], ti.i32)
         n_sub = ti.cast(stats[b, ST_N_GUESS], ti.i64)
         for k in range(ti.cast(ctrl[C_K_START], ti.i32), ti.cast(ctrl[C_K_END], ti.i32)):
             if stats[b, ST_FAIL] == 0.0:
                 j = func_record_index(k, n_steps, rec_interval)
                 final = k == n_steps
-                if comm_on == 1:  # issue 13: the links of step k, from the state at its start
-                    for q in range(state_a.shape[1] - 1):
-                        if par == 0:
-                            func_comm_step(state_a, target_a, indptr, indices, a0, cctrl, cscal,
-                                           members, held, noise, deliv, ge, ccount, b, q, k,
-                                           ti.select(final, 0, 1), ring)
-                        else:
-                            func_comm_step(state_b, target_b, indptr, indices, a0, cctrl, cscal,
-                                           members, held, noise, deliv, ge, ccount, b, q, k,
-                                           ti.select(final, 0, 1), ring)
+                if ti.static(full):
+                    if comm_on == 1:  # issue 13: the links of step k, from the state at its start
+                        for q in range(n - 1):
+                            func_comm_step(Half(state, par), Half(target, par), indptr, indices,
+                                           a0, cctrl, cscal, members, held, noise, deliv, ge,
+                                           ccount, b, q, k, ti.select(final, 0, 1), ring)
                 sub = ti.cast(0, ti.i64)
                 measured = 0
                 while sub < n_sub:
@@ -280,15 +303,13 @@ def kernel_run_fused(
                     # issue #11: proximity of the state at t_k (once, merged as step k; a redo
                     # keeps it) and, with avoidance, the push of each later sub-step's state.
                     # Positions are copied out so that the grid has one call site (compile time)
-                    if scal[S_PROX] > 0.0 and (measured == 0 or (first == 0 and scal[S_AVOID] > 0.0)):
-                        if par == 0:
-                            func_copy_positions(state_a, target_a, px_pos, px_tgt, b)
-                        else:
-                            func_copy_positions(state_b, target_b, px_pos, px_tgt, b)
-                        func_member_proximity(px_pos, px_tgt, px_prm, px_bucket, px_counts,
-                                              px_start, px_order, px_acc, px_out, stats, b, k,
-                                              1 - measured)
-                        measured = 1
+                    if ti.static(full):
+                        if scal[S_PROX] > 0.0 and (measured == 0 or (first == 0 and scal[S_AVOID] > 0.0)):
+                            func_copy_positions(Half(state, par), Half(target, par), px_pos, px_tgt, b)
+                            func_member_proximity(px_pos, px_tgt, px_prm, px_bucket, px_counts,
+                                                  px_start, px_order, px_acc, px_out, stats, b, k,
+                                                  1 - measured)
+                            measured = 1
                     h = dt / ti.cast(n_sub, ti.f64)
                     t = ti.cast(k, ti.f64) * dt + ti.cast(sub, ti.f64) * h  # step time (maneuver)
                     if final:
@@ -298,18 +319,13 @@ def kernel_run_fused(
                     el2 = 0.0
                     umax = 0.0
                     bad = 0
-                    if par == 0:
-                        rho, et2, el2, umax, bad = func_pass_range(
-                            state_a, state_b, target_a, target_b, params, leader_offset, indptr,
-                            indices, a0, scal, rec_target, rec_agents, rec_u, rec_s, rec_terr,
-                            rec_lerr, b, h, first, j, 0, state_a.shape[1], px_acc, man, t, held,
-                            noise, deliv, comm_on, rec_comp)
-                    else:
-                        rho, et2, el2, umax, bad = func_pass_range(
-                            state_b, state_a, target_b, target_a, params, leader_offset, indptr,
-                            indices, a0, scal, rec_target, rec_agents, rec_u, rec_s, rec_terr,
-                            rec_lerr, b, h, first, j, 0, state_a.shape[1], px_acc, man, t, held,
-                            noise, deliv, comm_on, rec_comp)
+                    p_src = par
+                    p_dst = 1 - par
+                    rho, et2, el2, umax, bad = func_pass_range(
+                        Half(state, p_src), Half(state, p_dst), Half(target, p_src),
+                        Half(target, p_dst), params, leader_offset, indptr, indices, a0, scal,
+                        rec_target, rec_agents, rec_u, rec_s, rec_terr, rec_lerr, b, h, first, j,
+                        0, n, px_acc, man, t, held, noise, deliv, comm_on, rec_comp, full)
                     stats[b, ST_PEAK_U] = ti.max(stats[b, ST_PEAK_U], umax)
                     redo = 0
                     if first == 1:
@@ -359,6 +375,7 @@ def kernel_step(
     cctrl: i64_1, cscal: f64_1, members: i64_1, held: f64_3, noise: f64_3, deliv: i32_2, ge: i32_2,
     ccount: f64_2, ring: f64_4,
     rec_comp: f64_4,
+    full: ti.template(),
 ):
     """One explicit (sub-)step of h = dt / ctrl[C_SUB_N] from ``src`` to ``dst``, parallel over agents.
 
@@ -367,7 +384,7 @@ def kernel_step(
     do not depend on thread scheduling). Writes the pass's rho, squared observer errors and bad
     flag to stats[b, ST_RHO..ST_BAD] (zeroed by the engine), and on the first sub-step of a step
     (ctrl[C_FIRST] = 1) records step ctrl[C_K_START] where :func:`func_record_index` says. ``ctrl[C_SUB_N] = 0`` evaluates
-    without advancing (the final step).
+    without advancing (the final step). ``full`` as in :func:`kernel_run_fused`.
     """
     n = src.shape[1]
     first = ti.cast(ctrl[C_FIRST], ti.i32)
@@ -384,7 +401,7 @@ def kernel_step(
             src, dst, tsrc, tdst, params, leader_offset, indptr, indices, a0, scal, rec_target,
             rec_agents, rec_u, rec_s, rec_terr, rec_lerr, b, h, first, j, blk * block,
             ti.min(n, (blk + 1) * block), px_acc, man, man[M_T], held, noise, deliv, comm_on,
-            rec_comp)
+            rec_comp, full)
         ti.atomic_max(stats[b, ST_RHO], rho)
         ti.atomic_max(stats[b, ST_MAX_ET2], et2)
         ti.atomic_max(stats[b, ST_MAX_EL2], el2)

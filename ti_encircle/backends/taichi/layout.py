@@ -20,6 +20,7 @@ f64_4 = ti.types.ndarray(dtype=ti.f64, ndim=4)
 i32_1 = ti.types.ndarray(dtype=ti.i32, ndim=1)
 #: The state and target buffers of the explicit kernels: float64 or float32 (``integration.precision``;
 #: Taichi compiles one instance per dtype). Arithmetic is float64 either way.
+state_4 = ti.types.ndarray(ndim=4)  # (2, B, N, 20): both halves of a double buffer
 state_3 = ti.types.ndarray(ndim=3)
 state_2 = ti.types.ndarray(ndim=2)
 i64_1 = ti.types.ndarray(dtype=ti.i64, ndim=1)

@@ -7,6 +7,7 @@
 
 from __future__ import annotations
 
+import contextlib
 
 import numpy as np
 
@@ -14,7 +15,7 @@ from ...problem import NEWTON_AFTER, NEWTON_MAX, Problem
 from ..contract import NewtonStats, SolverStats, StepStats
 from . import layout as L
 from .collisions import ProximityBuffers
-from .maneuver import maneuver_array
+from .maneuver import M_KIND, M_OMEGA, maneuver_array
 from .comm_buffers import CommBuffers
 from .observer_solve import N_WORK
 from .records import component_buffer
@@ -30,10 +31,12 @@ class RunBuffers:
 
     def __init__(self, pb: Problem, dtype=np.float64, newton: bool = False):
         b, n, m, r = pb.batch, pb.n_agents, pb.n_followers, len(pb.record_steps)
-        self.state_a = np.ascontiguousarray(pb.state0, dtype=dtype).copy()
-        self.state_b = self.state_a.copy()  # the leader row's unused columns stay 0 in both
-        self.target_a = np.ascontiguousarray(pb.target0, dtype=dtype).copy()
-        self.target_b = self.target_a.copy()
+        # both halves of the double buffer in one array (the fused explicit kernel picks a half
+        # at run time, .double_buffer); state_a, state_b are the halves (contiguous views)
+        self.state = np.stack([pb.state0, pb.state0]).astype(dtype)  # (2, B, N, 20)
+        self.target = np.stack([pb.target0, pb.target0]).astype(dtype)  # (2, B, 6)
+        self.state_a, self.state_b = self.state[0], self.state[1]  # leader's unused columns: 0
+        self.target_a, self.target_b = self.target[0], self.target[1]
         self.params = np.ascontiguousarray(pb.params, dtype=np.float64)
         self.leader_offset = np.ascontiguousarray(pb.leader_offset, dtype=np.float64)
         self.indptr = np.ascontiguousarray(pb.indptr, dtype=np.int32)
@@ -79,10 +82,25 @@ class RunBuffers:
         self.rec_comp = component_buffer(b, r, m, pb.observer_components)
 
     def args(self, src, dst, tsrc, tdst) -> tuple:
-        """Kernel arguments, in the order every kernel takes them."""
-        return (src, dst, tsrc, tdst, self.params, self.leader_offset, self.indptr, self.indices,
-                self.a0, self.scal, self.ctrl, self.stats, self.rec_target, self.rec_agents,
-                self.rec_u, self.rec_s, self.rec_terr, self.rec_lerr)
+        """Kernel arguments, in the order every kernel takes them (the fused explicit kernel
+        takes ``state, target`` in place of the first four: :meth:`pair_args`)."""
+        return (src, dst, tsrc, tdst) + self._shared_args()
+
+    def pair_args(self) -> tuple:
+        """:meth:`args` with the double buffers ``state``, ``target`` as the first two."""
+        return (self.state, self.target) + self._shared_args()
+
+    def _shared_args(self) -> tuple:
+        return (self.params, self.leader_offset, self.indptr, self.indices, self.a0, self.scal,
+                self.ctrl, self.stats, self.rec_target, self.rec_agents, self.rec_u, self.rec_s,
+                self.rec_terr, self.rec_lerr)
+
+    def features_on(self) -> bool:
+        """Whether the run uses a feature compiled out of the plain explicit kernels: proximity
+        (and avoidance), communication, a target input or a rotating ring (component records
+        are in both)."""
+        return bool(self.prox.on or self.comm.on or self.man[M_KIND] != 0.0
+                    or self.man[M_OMEGA] != 0.0)
 
     def member_state(self, b: int, which: int) -> tuple[np.ndarray, np.ndarray]:
         """(state (N, 20), target (6,)) of member b in buffer ``which`` (0: a, 1: b)."""
@@ -133,19 +151,26 @@ class ExplicitScheme:
         return kernel_step
 
     def fused_args(self, buf: RunBuffers) -> tuple:
-        return (buf.args(buf.state_a, buf.state_b, buf.target_a, buf.target_b) + buf.prox.args()
-                + (buf.man,) + buf.comm.args() + (buf.rec_comp,))
+        return (buf.pair_args() + buf.prox.args() + (buf.man,) + buf.comm.args() + (buf.rec_comp,)
+                + (buf.features_on(),))
 
     def step_args(self, buf: RunBuffers, src, dst, tsrc, tdst) -> tuple:
-        """The per-step kernel's arguments."""
+        """The per-step kernel's arguments (the last one, ``full``, is a compile-time flag)."""
         return (buf.args(src, dst, tsrc, tdst) + buf.prox.args() + (buf.man,) + buf.comm.args()
-                + (buf.rec_comp,))
+                + (buf.rec_comp, buf.features_on()))
 
-    def compile_settings(self):
-        """Without Taichi's control-flow-graph optimisation, as the implicit kernel: the kernels
-        with proximity, maneuver, communication and component records compiled in 248 s with it
-        against 59 s without (fresh offline caches, side by side), and ran the 5-agent paper
-        scenario 1.35x slower without it (README, "Compile time")."""
+    def variant(self, buf: RunBuffers) -> str:
+        """Which instance of the kernels a run uses: "full" (features compiled in) or "plain"."""
+        return "full" if buf.features_on() else "plain"
+
+    def compile_settings(self, buf: RunBuffers):
+        """Taichi's defaults for the plain kernels; the full ones (:meth:`variant`) without its
+        control-flow-graph optimisation, as the implicit kernel. With every stage and feature at
+        one call site (:mod:`.double_buffer`) a fresh compile of both full kernels took 23 s of
+        CPU without it and 134 s with it; the plain ones compile in seconds with it and run
+        faster (README, "Compile time")."""
+        if not buf.features_on():
+            return contextlib.nullcontext()
         from .implicit import compile_settings
 
         return compile_settings()
@@ -177,7 +202,10 @@ class ImplicitScheme:
         return (buf.args(buf.state_a, buf.state_b, buf.target_a, buf.target_b) + (buf.work,)
                 + buf.prox.args() + (buf.man,) + (buf.rec_comp,))
 
-    def compile_settings(self):
+    def variant(self, buf: RunBuffers) -> str:
+        return "full"  # one instance: features are run-time branches
+
+    def compile_settings(self, buf: RunBuffers):
         from .implicit import compile_settings
 
         return compile_settings()

@@ -1,0 +1,130 @@
+"""A/B of one code tree (the one on PYTHONPATH) for the double-buffer change (issue 18).
+
+python ab.py compile LABEL            first launch of the fused explicit kernel (and the per-step
+                                      one), in seconds: run with TI_OFFLINE_CACHE_FILE_PATH set to
+                                      an empty folder for a fresh compile
+python ab.py speed LABEL REPEATS      the 5-agent paper scenario, 100,000 steps: µs/step median
+A LABEL ending in "cfgoff" ("cfgon") compiles the explicit kernels without (with) Taichi's CFG
+optimisation, whatever the tree's own setting.
+
+python ab.py arrays LABEL OUT.npz     every array of a set of runs (features on and off, both
+                                      launches, f32, an ensemble) into OUT.npz, for np.array_equal
+"""
+
+import copy
+import statistics
+import sys
+import time
+
+import numpy as np
+
+from ti_encircle.config import load_config, read_yaml
+from ti_encircle.engine import Engine
+from ti_encircle.ensemble import batch_problem
+from ti_encircle.problem import build_problem
+from ti_encircle.topology import build_topology
+
+ARRAYS = ("target", "agents", "u", "s", "target_obs_error", "leader_obs_error", "final_state",
+          "final_target")
+
+
+def problem(raw_or_path, overrides=()):
+    cfg = load_config(raw_or_path, list(overrides))
+    pb = build_problem(cfg, build_topology(cfg))
+    if cfg.ensemble is not None:
+        pb = batch_problem(pb, cfg.ensemble)
+    return pb
+
+
+def crowded(t_final=1.0):
+    """60 followers in a 3 m box (the collision tests' start), safety push on."""
+    rng = np.random.default_rng(11)
+    g = -1.4 + 0.4 * np.arange(8)
+    pts = np.array([[x, y] for y in g for x in g]) + rng.uniform(-0.05, 0.05, size=(64, 2))
+    order = rng.permutation(64)
+    raw = copy.deepcopy(read_yaml("configs/paper.yaml"))
+    raw["target"] = {"p0": [0.0, 0.0], "v0": [0.0, 0.0], "a0": [0.0, 0.0]}
+    raw["leader"] = {"p0": pts[order[0]].tolist()}
+    raw["followers"] = {"count": 60, "p0": pts[order[1:61]].tolist()}
+    raw["topology"] = {"kind": "ring", "pinned": [1]}
+    raw["controller"]["l"] = {"slot_spacing": 0.4}
+    raw["integration"].update(scheme="explicit", t_final=t_final, record_interval=50)
+    raw["vehicle"] = {"radius": 0.1}
+    raw["safety"] = {"radius": 0.3, "gain": 2.0}
+    raw.pop("output", None)
+    return raw
+
+
+P = "configs/paper.yaml"
+E = ["integration.scheme=explicit"]
+CASES = {
+    "paper": (P, E),
+    "paper_f32": (P, E + ["integration.precision=f32"]),
+    "paper_components": (P, E + ["integration.t_final=5", "output.observer_components=true"]),
+    "comm": (P, E + ["integration.t_final=2", "integration.dt=1e-3",
+                     "communication={noise: {std: {p: 0.02, v: 0.01, a: 0.005}, seed: 11}, "
+                     "loss: {model: bernoulli, p: 0.25, seed: 5}, delay: 0.003}"]),
+    "maneuver": (P, E + ["integration.t_final=2",
+                         "target.input={sinusoid: {amplitude: [0.1, 0.05], omega: 1.0}}",
+                         "controller.omega=0.15"]),
+    "ensemble": (P, E + ["integration.t_final=2", "ensemble={size: 6, seed: 2, perturb: "
+                         "{observer_error: [0.01, 1000.0], follower_offset: 0.5}}"]),
+    "crowded": (None, ()),
+    "implicit": (P, ["integration.scheme=implicit", "integration.t_final=3"]),
+}
+
+
+def main():
+    mode, label = sys.argv[1], sys.argv[2]
+    if label.endswith("cfgoff"):  # this tree's explicit kernels without the CFG optimisation
+        from ti_encircle.backends.taichi import implicit, schemes
+
+        schemes.ExplicitScheme.compile_settings = lambda self: implicit.compile_settings()
+    elif label.endswith("cfgon"):  # ... with it (Taichi's default)
+        import contextlib
+
+        from ti_encircle.backends.taichi import schemes
+
+        schemes.ExplicitScheme.compile_settings = lambda self: contextlib.nullcontext()
+    if mode == "compile":
+        pb = problem(P, E + ["integration.t_final=0.01"])
+        e = Engine(launch="fused_loop")
+        e.run(pb)
+        fused = e.compile_s
+        e = Engine(launch="per_step")
+        e.run(pb)
+        print(label, f"compile fused {fused:.1f} s per_step {e.compile_s:.1f} s")
+    elif mode == "speed":
+        pb = problem(P, E + ["integration.t_final=10", "integration.dt=1e-4",
+                             "integration.record_interval=100000"])
+        e = Engine(launch="fused_loop")
+        e.run(pb)
+        ts, cs = [], []
+        for _ in range(int(sys.argv[3])):
+            t0, c0 = time.perf_counter(), time.process_time()
+            e.run(pb)
+            ts.append((time.perf_counter() - t0) / pb.n_steps * 1e6)
+            cs.append((time.process_time() - c0) / pb.n_steps * 1e6)
+        print(label, "paper us/step median wall", round(statistics.median(ts), 3), "cpu",
+              round(statistics.median(cs), 3), "min wall", round(min(ts), 3))
+    elif mode == "arrays":
+        out = {}
+        for name, (src, ov) in CASES.items():
+            pb = problem(crowded() if src is None else src, ov)
+            launches = ["fused_loop"] if "implicit" in name else ["fused_loop", "per_step"]
+            for launch in launches:
+                if launch == "per_step" and pb.batch > 1:
+                    continue
+                raw = Engine(launch=launch, precision="f32" if "f32" in name else "f64").run_raw(pb)
+                for k in ARRAYS:
+                    out[f"{name}/{launch}/{k}"] = np.asarray(getattr(raw, k))
+                st = raw.stats
+                for k in ("last_exceed_target", "last_exceed_leader", "peak_abs_u",
+                          "substeps_total", "substeps_max"):
+                    out[f"{name}/{launch}/stats.{k}"] = np.asarray(getattr(st, k))
+        np.savez(sys.argv[3], **out)
+        print(label, "arrays", len(out))
+
+
+if __name__ == "__main__":
+    main()
