@@ -2,7 +2,9 @@
 
 python ab.py compile LABEL            first launch of the fused explicit kernel (and the per-step
                                       one), in seconds: run with TI_OFFLINE_CACHE_FILE_PATH set to
-                                      an empty folder for a fresh compile
+                                      an empty folder for a fresh compile (the paper scenario: the
+                                      plain instance on this branch)
+python ab.py compile_full LABEL       the same with proximity measured (the full instance)
 python ab.py speed LABEL REPEATS      the 5-agent paper scenario, 100,000 steps: µs/step median
 A LABEL ending in "cfgoff" ("cfgon") compiles the explicit kernels without (with) Taichi's CFG
 optimisation, whatever the tree's own setting.
@@ -86,8 +88,9 @@ def main():
         from ti_encircle.backends.taichi import schemes
 
         schemes.ExplicitScheme.compile_settings = lambda self: contextlib.nullcontext()
-    if mode == "compile":
-        pb = problem(P, E + ["integration.t_final=0.01"])
+    if mode in ("compile", "compile_full"):  # the plain instance / the full one (proximity on)
+        pb = problem(P, E + ["integration.t_final=0.01"]
+                     + (["vehicle.radius=0.1"] if mode == "compile_full" else []))
         e = Engine(launch="fused_loop")
         e.run(pb)
         fused = e.compile_s

@@ -33,8 +33,10 @@ class RunBuffers:
         b, n, m, r = pb.batch, pb.n_agents, pb.n_followers, len(pb.record_steps)
         # both halves of the double buffer in one array (the fused explicit kernel picks a half
         # at run time, .double_buffer); state_a, state_b are the halves (contiguous views)
-        self.state = np.stack([pb.state0, pb.state0]).astype(dtype)  # (2, B, N, 20)
-        self.target = np.stack([pb.target0, pb.target0]).astype(dtype)  # (2, B, 6)
+        self.state = np.empty((2,) + pb.state0.shape, dtype=dtype)  # (2, B, N, 20)
+        self.state[:] = pb.state0
+        self.target = np.empty((2,) + pb.target0.shape, dtype=dtype)  # (2, B, 6)
+        self.target[:] = pb.target0
         self.state_a, self.state_b = self.state[0], self.state[1]  # leader's unused columns: 0
         self.target_a, self.target_b = self.target[0], self.target[1]
         self.params = np.ascontiguousarray(pb.params, dtype=np.float64)
