@@ -1,6 +1,7 @@
 #!/bin/sh
 # The recorded benchmarks of issue 18, run from the repository root on a quiet machine.
-# BASE: a checkout of the code before this change (main), for the 5-agent A/B.
+# BASE: a checkout of the code before this change (main), for the 5-agent A/B; BASE_CACHE: an
+# offline cache its kernels are already in (else they compile first, minutes).
 # Writes experiments/bench/{peer_small,peer_large,threads/t1,threads/t2}/ and prints the A/B.
 set -e
 : "${BASE:?set BASE to a checkout of main}"
@@ -9,7 +10,7 @@ TI=${TI:-ti-encircle}
 echo "start $(date -u +%H:%M:%S) load $(cut -d' ' -f1-3 /proc/loadavg)"
 # 1. the 5-agent paper scenario, 100,000 steps, against main, alternating trees (median of 5 each)
 for r in 1 2 3; do
-  PYTHONPATH=$BASE $PY experiments/bench/double_buffer/ab.py speed main 5
+  TI_OFFLINE_CACHE_FILE_PATH=${BASE_CACHE:-$HOME/.cache/taichi/ticache} PYTHONPATH=$BASE $PY experiments/bench/double_buffer/ab.py speed main 5
   $PY experiments/bench/double_buffer/ab.py speed branch 5
   echo "  load $(cut -d' ' -f1 /proc/loadavg)"
 done

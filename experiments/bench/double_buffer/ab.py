@@ -5,7 +5,8 @@ python ab.py compile LABEL            first launch of the fused explicit kernel 
                                       an empty folder for a fresh compile (the paper scenario: the
                                       plain instance on this branch)
 python ab.py compile_full LABEL       the same with proximity measured (the full instance)
-python ab.py speed LABEL REPEATS      the 5-agent paper scenario, 100,000 steps: µs/step median
+python ab.py speed LABEL REPEATS [M]  the 5-agent paper scenario, 100,000 steps (or the bench's
+                                      ring of M followers, 5e6 agent-steps): µs/step median
 A LABEL ending in "cfgoff" ("cfgon") compiles the explicit kernels without (with) Taichi's CFG
 optimisation, whatever the tree's own setting.
 
@@ -98,8 +99,14 @@ def main():
         e.run(pb)
         print(label, f"compile fused {fused:.1f} s per_step {e.compile_s:.1f} s")
     elif mode == "speed":
-        pb = problem(P, E + ["integration.t_final=10", "integration.dt=1e-4",
-                             "integration.record_interval=100000"])
+        m = int(sys.argv[4]) if len(sys.argv) > 4 else 4
+        if m == 4:
+            pb = problem(P, E + ["integration.t_final=10", "integration.dt=1e-4",
+                                 "integration.record_interval=100000"])
+        else:  # the bench's swarm of m followers on a ring, 5e6 agent-steps
+            from ti_encircle.bench import bench_config
+
+            pb = problem(bench_config(m, "ring", max(1, int(5e6 / (m + 1)))))
         e = Engine(launch="fused_loop")
         e.run(pb)
         ts, cs = [], []
@@ -108,7 +115,7 @@ def main():
             e.run(pb)
             ts.append((time.perf_counter() - t0) / pb.n_steps * 1e6)
             cs.append((time.process_time() - c0) / pb.n_steps * 1e6)
-        print(label, "paper us/step median wall", round(statistics.median(ts), 3), "cpu",
+        print(label, f"M={m} us/step median wall", round(statistics.median(ts), 3), "cpu",
               round(statistics.median(cs), 3), "min wall", round(min(ts), 3))
     elif mode == "arrays":
         out = {}
