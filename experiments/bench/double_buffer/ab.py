@@ -5,8 +5,9 @@ python ab.py compile LABEL            first launch of the fused explicit kernel 
                                       an empty folder for a fresh compile (the paper scenario: the
                                       plain instance on this branch)
 python ab.py compile_full LABEL       the same with proximity measured (the full instance)
-python ab.py speed LABEL REPEATS [M]  the 5-agent paper scenario, 100,000 steps (or the bench's
-                                      ring of M followers, 5e6 agent-steps): µs/step median
+python ab.py speed LABEL REPEATS [M [full]]  the 5-agent paper scenario, 100,000 steps (or the
+                                      bench's ring of M followers, 5e6 agent-steps): µs/step
+                                      median; "full": M = 4 with proximity measured
 A LABEL ending in "cfgoff" ("cfgon") compiles the explicit kernels without (with) Taichi's CFG
 optimisation, whatever the tree's own setting.
 
@@ -100,9 +101,11 @@ def main():
         print(label, f"compile fused {fused:.1f} s per_step {e.compile_s:.1f} s")
     elif mode == "speed":
         m = int(sys.argv[4]) if len(sys.argv) > 4 else 4
+        full = sys.argv[5:] == ["full"]  # with proximity measured: the full instance
         if m == 4:
             pb = problem(P, E + ["integration.t_final=10", "integration.dt=1e-4",
-                                 "integration.record_interval=100000"])
+                                 "integration.record_interval=100000"]
+                         + (["vehicle.radius=0.1"] if full else []))
         else:  # the bench's swarm of m followers on a ring, 5e6 agent-steps
             from ti_encircle.bench import bench_config
 
