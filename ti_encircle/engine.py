@@ -248,7 +248,7 @@ class Engine:
         The kernel records step ``ctrl[C_K_START]`` on a step's first pass, where
         ``func_record_index`` says."""
         ctrl, stats = buf.ctrl, buf.stats
-        kernel_step = scheme.step_kernel()
+        kernel_step = scheme.step_kernel(buf)
         bufs = [(buf.state_a, buf.target_a), (buf.state_b, buf.target_b)]
         cur = 0
         prox = buf.prox  # issue #11: the grid before the step kernel (parallel passes)

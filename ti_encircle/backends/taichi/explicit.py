@@ -386,6 +386,23 @@ def kernel_step(
     (ctrl[C_FIRST] = 1) records step ctrl[C_K_START] where :func:`func_record_index` says. ``ctrl[C_SUB_N] = 0`` evaluates
     without advancing (the final step). ``full`` as in :func:`kernel_run_fused`.
     """
+    func_step_blocks(src, dst, tsrc, tdst, params, leader_offset, indptr, indices, a0, scal, ctrl,
+                     stats, rec_target, rec_agents, rec_u, rec_s, rec_terr, rec_lerr, px_acc, man,
+                     held, noise, deliv, ti.cast(cctrl[CC_ON], ti.i32), rec_comp, full)
+
+
+@ti.func
+def func_step_blocks(src: ti.template(), dst: ti.template(), tsrc: ti.template(),
+                     tdst: ti.template(), params: ti.template(), leader_offset: ti.template(),
+                     indptr: ti.template(), indices: ti.template(), a0: ti.template(),
+                     scal: ti.template(), ctrl: ti.template(), stats: ti.template(),
+                     rec_target: ti.template(), rec_agents: ti.template(), rec_u: ti.template(),
+                     rec_s: ti.template(), rec_terr: ti.template(), rec_lerr: ti.template(),
+                     acc: ti.template(), man: ti.template(), held: ti.template(),
+                     noise: ti.template(), deliv: ti.template(), comm_on, rec_comp: ti.template(),
+                     full: ti.template()):
+    """The body of :func:`kernel_step` (and of ``step_plain.kernel_step_plain``): its parallel
+    loop over (member, block of agents) is the kernel's outermost loop."""
     n = src.shape[1]
     first = ti.cast(ctrl[C_FIRST], ti.i32)
     j = func_record_index(ctrl[C_K_START], ctrl[C_N_STEPS], ctrl[C_REC_INTERVAL])
@@ -393,14 +410,13 @@ def kernel_step(
     if ctrl[C_SUB_N] > 0:
         h = scal[S_DT] / ti.cast(ctrl[C_SUB_N], ti.f64)
     block = ti.cast(ctrl[C_BLOCK], ti.i32)
-    comm_on = ti.cast(cctrl[CC_ON], ti.i32)
     n_blocks = (n + block - 1) // block
     ti.loop_config(block_dim=1)  # one block of agents per task (see engine.ensure_taichi)
     for b, blk in ti.ndrange(src.shape[0], n_blocks):
         rho, et2, el2, umax, bad = func_pass_range(
             src, dst, tsrc, tdst, params, leader_offset, indptr, indices, a0, scal, rec_target,
             rec_agents, rec_u, rec_s, rec_terr, rec_lerr, b, h, first, j, blk * block,
-            ti.min(n, (blk + 1) * block), px_acc, man, man[M_T], held, noise, deliv, comm_on,
+            ti.min(n, (blk + 1) * block), acc, man, man[M_T], held, noise, deliv, comm_on,
             rec_comp, full)
         ti.atomic_max(stats[b, ST_RHO], rho)
         ti.atomic_max(stats[b, ST_MAX_ET2], et2)

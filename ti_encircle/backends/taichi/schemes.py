@@ -147,7 +147,12 @@ class ExplicitScheme:
 
         return kernel_run_fused
 
-    def step_kernel(self):
+    def step_kernel(self, buf: RunBuffers):
+        """The per-step kernel: the full one, or the plain one with its short argument list."""
+        if not buf.features_on():
+            from .step_plain import kernel_step_plain
+
+            return kernel_step_plain
         from .explicit import kernel_step
 
         return kernel_step
@@ -157,9 +162,12 @@ class ExplicitScheme:
                 + (buf.features_on(),))
 
     def step_args(self, buf: RunBuffers, src, dst, tsrc, tdst) -> tuple:
-        """The per-step kernel's arguments (the last one, ``full``, is a compile-time flag)."""
+        """The arguments of :meth:`step_kernel` (of the full one, the last, ``full``, is a
+        compile-time flag)."""
+        if not buf.features_on():
+            return buf.args(src, dst, tsrc, tdst) + (buf.man, buf.rec_comp)
         return (buf.args(src, dst, tsrc, tdst) + buf.prox.args() + (buf.man,) + buf.comm.args()
-                + (buf.rec_comp, buf.features_on()))
+                + (buf.rec_comp, True))
 
     def variant(self, buf: RunBuffers) -> str:
         """Which instance of the kernels a run uses: "full" (features compiled in) or "plain"."""
