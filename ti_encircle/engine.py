@@ -33,9 +33,11 @@ _TI_STATE: dict = {"initialised": False, "compiled": set(), "arch_request": None
 #: Agent-steps per launch of the fused kernel (about 0.2 s of work on one core).
 FUSED_CHUNK_AGENT_STEPS = 10_000_000
 #: With one member, swarms of at least this many agents use one parallel launch per step. Chosen
-#: when the per-step kernel still ran on one core (about 1.1x from two threads, a launch costs
-#: about 200 us); since :func:`ensure_taichi` lets it use both, per-step launches should pay
-#: from about 10^4 agents on an idle 2-core machine, not re-measured under a quiet load yet.
+#: when the per-step kernel still ran on one core. Measured since on the idle 2-core machine
+#: (README, "Performance"): at 10^4 followers the fused loop is faster (2.2 against 2.9 ms/step:
+#: a per-step launch costs about 0.75 ms of Taichi argument handling), at 10^5 per-step launches
+#: are (17.2 against 26.1 ms/step, two cores against one); left here, since the fused loop leaves
+#: the second core to other jobs on a shared machine.
 PER_STEP_MIN_AGENTS = 200_000
 
 
