@@ -33,9 +33,11 @@ _TI_STATE: dict = {"initialised": False, "compiled": set(), "arch_request": None
 #: Agent-steps per launch of the fused kernel (about 0.2 s of work on one core).
 FUSED_CHUNK_AGENT_STEPS = 10_000_000
 #: With one member, swarms of at least this many agents use one parallel launch per step. Chosen
-#: when the per-step kernel still ran on one core (about 1.1x from two threads, a launch costs
-#: about 200 us); since :func:`ensure_taichi` lets it use both, per-step launches should pay
-#: from about 10^4 agents on an idle 2-core machine, not re-measured under a quiet load yet.
+#: when the per-step kernel still ran on one core. Measured since on the idle 2-core machine
+#: (README, "Performance"): at 10^4 followers the fused loop is faster (2.2 against 2.9 ms/step:
+#: a per-step launch costs about 0.75 ms of Taichi argument handling), at 10^5 per-step launches
+#: are (17.2 against 26.1 ms/step, two cores against one); left here, since the fused loop leaves
+#: the second core to other jobs on a shared machine.
 PER_STEP_MIN_AGENTS = 200_000
 
 
@@ -168,13 +170,14 @@ class Engine:
         self.arch = ensure_taichi(arch)
 
     @staticmethod
-    def _compile(name: str, scheme, launch_once) -> float:
+    def _compile(name: str, scheme, buf: RunBuffers, launch_once) -> float:
         """Compile a kernel by a launch that changes nothing; returns the seconds it took."""
+        name = f"{name}-{scheme.variant(buf)}"  # the plain or full instance (schemes.py)
         if name in _TI_STATE["compiled"]:
             return 0.0
         t0 = time.perf_counter()
-        quiet = _f32_stores_quiet() if name.endswith("f32") else contextlib.nullcontext()
-        with compile_notice(scheme.notice), scheme.compile_settings(), quiet:
+        quiet = _f32_stores_quiet() if "f32" in name else contextlib.nullcontext()
+        with compile_notice(scheme.notice), scheme.compile_settings(buf), quiet:
             launch_once()
         _TI_STATE["compiled"].add(name)
         return time.perf_counter() - t0
@@ -225,7 +228,8 @@ class Engine:
         args = scheme.fused_args(buf)
         buf.ctrl[K.C_K_START] = buf.ctrl[K.C_K_END] = 0
         kernel = scheme.fused_kernel()
-        self.compile_s = self._compile(f"{scheme.name}-{self.precision}", scheme, lambda: kernel(*args))
+        self.compile_s = self._compile(f"{scheme.name}-{self.precision}", scheme, buf,
+                                       lambda: kernel(*args))
         chunk = max(1, FUSED_CHUNK_AGENT_STEPS // (pb.n_agents * pb.batch))
         t0 = time.perf_counter()
         k = 0
@@ -248,7 +252,7 @@ class Engine:
         The kernel records step ``ctrl[C_K_START]`` on a step's first pass, where
         ``func_record_index`` says."""
         ctrl, stats = buf.ctrl, buf.stats
-        kernel_step = scheme.step_kernel()
+        kernel_step = scheme.step_kernel(buf)
         bufs = [(buf.state_a, buf.target_a), (buf.state_b, buf.target_b)]
         cur = 0
         prox = buf.prox  # issue #11: the grid before the step kernel (parallel passes)
@@ -270,7 +274,8 @@ class Engine:
             stats[:, K.ST_FAIL_SUB] = sub
             stats[:, K.ST_FAIL_RHO] = rho
 
-        self.compile_s = self._compile(f"step-{self.precision}", scheme, lambda: launch(0, 0))  # h = 0: changes nothing
+        self.compile_s = self._compile(f"step-{self.precision}", scheme, buf,
+                                       lambda: launch(0, 0))  # h = 0: changes nothing
         comm_step = comm_launcher(buf)
         stats[:, K.ST_PEAK_U] = 0.0
         scale = pb.dt * pb.row_abs_sum_max / pb.substep_limit
