@@ -1,4 +1,4 @@
-# Eight cases of about 3 s each (the paper scenario's gains and explicit Euler at dt = 1e-4, 90 s,
+# Eight cases of about 3 s each (the paper scenario's gains and explicit Euler at dt = 1e-4, 180 s,
 # on a ring of 16 followers, eight draws of the initial positions): the same sweep in this
 # process and on a LocalCluster of two worker processes, side by side (README.md here).
 #
@@ -11,7 +11,7 @@ base:
     followers.count: 16
     followers.p0: null
     followers.init: {distribution: uniform_box, box: [[-5, 5], [-5, 5]], seed: 0}
-    integration.t_final: 90.0
+    integration.t_final: 180.0
     integration.record_interval: 100
 cases:
   - {followers.init.seed: 1}
