@@ -6,8 +6,29 @@ from __future__ import annotations
 import copy
 
 import numpy as np
+import pytest
 
 from ti_encircle.config import load_config, read_yaml
+from ti_encircle.problem import build_problem
+from ti_encircle.topology import build_topology
+
+#: the collision statistics of the backend contract, as the tests compare them
+COLL_KEYS = ("collision_min_distance", "collision_pair_i", "collision_pair_j", "collision_min_step",
+             "collision_steps", "collision_max_pairs", "collision_first_step")
+
+
+@pytest.fixture(scope="module")
+def engine_cls():
+    """The Taichi engine class (imported inside the test session)."""
+    from ti_encircle.engine import Engine
+
+    return Engine
+
+
+def problem_of(raw):
+    """(config, problem) of a scenario mapping."""
+    cfg = load_config(raw)
+    return cfg, build_problem(cfg, build_topology(cfg))
 
 
 #: the safety section of the crowded start's collision-free run (slots 0.8 m apart)

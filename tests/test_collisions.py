@@ -20,22 +20,7 @@ from ti_encircle.config import load_config
 from ti_encircle.problem import build_problem
 from ti_encircle.topology import build_topology
 
-from crowded import crowded_raw
-
-COLL_KEYS = ("collision_min_distance", "collision_pair_i", "collision_pair_j", "collision_min_step",
-             "collision_steps", "collision_max_pairs", "collision_first_step")
-
-
-@pytest.fixture(scope="module")
-def engine_cls():
-    from ti_encircle.engine import Engine
-
-    return Engine
-
-
-def _problem(raw):
-    cfg = load_config(raw)
-    return cfg, build_problem(cfg, build_topology(cfg))
+from crowded import COLL_KEYS, crowded_raw, engine_cls, problem_of as _problem  # noqa: F401
 
 
 def _coll(stats):
