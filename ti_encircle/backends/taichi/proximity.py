@@ -223,6 +223,17 @@ def func_hash(cx, cy, prm: ti.template()):
 
 
 @ti.func
+def func_velocity(pos: ti.template(), b, i, damp):
+    """Agent i's velocity (columns 2, 3 of ``pos``, m/s), read only with damping (else zeros)."""
+    vx = 0.0
+    vy = 0.0
+    if damp > 0.0:
+        vx = ti.cast(pos[b, i, 2], ti.f64)
+        vy = ti.cast(pos[b, i, 3], ti.f64)
+    return vx, vy
+
+
+@ti.func
 def func_visit(pos: ti.template(), prm: ti.template(), order: ti.template(), b, i, xi, yi, lo, hi,
                best_d2_in, best_j_in, n_close_in, ax_in, ay_in):
     """Agent i (at xi, yi) against the agents in slots lo..hi-1 of ``order``: the running
@@ -235,11 +246,7 @@ def func_visit(pos: ti.template(), prm: ti.template(), order: ti.template(), b, 
     search2 = prm[P_SEARCH2]
     coll2 = prm[P_COLL2]
     damp = prm[P_DAMP]
-    vxi = 0.0
-    vyi = 0.0
-    if damp > 0.0:
-        vxi = ti.cast(pos[b, i, 2], ti.f64)
-        vyi = ti.cast(pos[b, i, 3], ti.f64)
+    vxi, vyi = func_velocity(pos, b, i, damp)
     for s in range(lo, hi):
         j = order[b, s]
         if j != i:
@@ -318,11 +325,7 @@ def func_query_agent(pos: ti.template(), target: ti.template(), prm: ti.template
     coll2 = prm[P_COLL2]
     if prm[P_TARGET] > 0.0:
         damp = prm[P_DAMP]
-        vxi = 0.0
-        vyi = 0.0
-        if damp > 0.0:
-            vxi = ti.cast(pos[b, i, 2], ti.f64)
-            vyi = ti.cast(pos[b, i, 3], ti.f64)
+        vxi, vyi = func_velocity(pos, b, i, damp)
         dvx = 0.0
         dvy = 0.0
         if damp > 0.0:
