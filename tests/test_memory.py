@@ -167,3 +167,16 @@ def test_parse_size_and_limits():
     with memory.limit_override(123):
         assert memory.memory_limit(456) == (123, "--max-memory")
     assert memory.memory_limit(456) == (456, "limits.max_memory")
+
+
+def test_a_refusal_names_the_communication_part_when_it_dominates():
+    """A delay ring of 10^5 steps (about 9 GiB) is what to shorten; the message says so."""
+    cfg = _scenario(1000, "ring", steps=200_000, rec=1000)
+    cfg["communication"] = {"delay": 10.0}
+    cfg["limits"] = {"max_memory": "4GiB"}
+    with pytest.raises(ConfigError) as info:
+        load_config(cfg)
+    (msg,) = info.value.errors
+    assert msg.startswith("communication.delay: this run needs about"), msg
+    assert "mostly the communication arrays" in msg and "a shorter communication.delay" in msg
+

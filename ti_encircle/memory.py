@@ -367,17 +367,23 @@ def memory_error(est: MemoryEstimate, config_limit: int | None = None) -> str | 
     limit, origin = memory_limit(config_limit)
     if limit is None or est.total <= limit:
         return None
-    big = max(("graph", "state", "records"), key=lambda k: est.parts[k])
+    # the proximity grid is a few integers per agent: never the largest part
+    sized = [k for k in ("graph", "state", "records", "communication") if k in est.parts]
+    big = max(sized, key=lambda k: est.parts[k])
     if big == "records" and est.total - est.parts["records"] > limit:  # not enough to record less
-        big = max(("graph", "state"), key=lambda k: est.parts[k])
+        big = max((k for k in sized if k != "records"), key=lambda k: est.parts[k])
     avail = available_memory()
     what = {"graph": f"the follower graph (about {est.n_edges:.3g} edges)",
             "state": f"the state of {est.batch:,} member(s)",
-            "records": f"the recording ({est.n_records:.3g} samples x {est.batch:,} member(s))"}[big]
+            "records": f"the recording ({est.n_records:.3g} samples x {est.batch:,} member(s))",
+            "communication": f"the communication arrays of {est.batch:,} member(s) (held values, "
+                             "noise, the delay ring)"}[big]
     todo = {"graph": "fewer followers or a sparser topology (kind or topology.params)",
             "state": "fewer followers or a smaller ensemble.size",
             "records": "a larger integration.record_interval, a shorter t_final, a smaller "
-                       "ensemble.size or fewer followers"}[big]
+                       "ensemble.size or fewer followers",
+            "communication": "a shorter communication.delay, a sparser topology, a smaller "
+                             "ensemble.size or fewer followers"}[big]
     have = f"{format_size(avail)} available" if avail is not None else "available memory unknown"
     return (f"{est.keys[big]}: this run needs about {format_size(est.total)} ({est.describe()}; "
             f"mostly {what}) but the limit is {format_size(limit)} ({origin}; {have}); use {todo}, "
