@@ -41,7 +41,7 @@ print(json.dumps({"rc": rc, "maxrss_kb": peak_kb()}))
 
 
 def _scenario(m: int, kind: str, params=None, steps: int = 2, rec: int = 1, batch: int = 0,
-              backend: str = "numpy") -> dict:
+              backend: str = "numpy", scheme: str = "auto") -> dict:
     cfg = {"leader": {"p0": [-3.0, 2.0]},
            "followers": {"count": m, "init": {"distribution": "uniform_disk", "radius": 5.0}},
            "topology": {"kind": kind, "pinned": {"first": 1}, "params": dict(params or {})},
@@ -49,18 +49,21 @@ def _scenario(m: int, kind: str, params=None, steps: int = 2, rec: int = 1, batc
            "observers": {"target": {"alpha": 1.0, "beta": 1.0},
                          "leader": {"gamma": 1.0, "kappa": 1.0}},
            "integration": {"dt": 1e-4, "t_final": steps * 1e-4, "record_interval": rec,
-                           "backend": backend}}
+                           "backend": backend, "scheme": scheme}}
     if batch:
         cfg["ensemble"] = {"size": batch}
     return cfg
 
 
-def _estimate(cfg: dict) -> memory.MemoryEstimate:
+def _estimate(cfg: dict, stage: str = "validate") -> memory.MemoryEstimate:
+    """The estimate of a run of ``cfg``; a validation builds no solver, so its scheme's work
+    space (the NumPy implicit scheme's colouring) is left out there."""
     g, t = cfg["integration"], cfg["topology"]
     return memory.estimate_memory(cfg["followers"]["count"], t["kind"], t.get("params"),
                                   n_steps=round(g["t_final"] / g["dt"]),
                                   record_interval=g["record_interval"],
-                                  batch=cfg.get("ensemble", {}).get("size", 1), backend=g["backend"])
+                                  batch=cfg.get("ensemble", {}).get("size", 1), backend=g["backend"],
+                                  scheme=g["scheme"] if stage == "run" else "explicit")
 
 
 def _child(cfg: dict, stage: str) -> dict:
@@ -84,7 +87,9 @@ SLOW_SIZES = {
     "erdos_renyi 2500 p=0.5, validate": (_scenario(2500, "erdos_renyi", {"p": 0.5}), "validate"),
     "barabasi_albert 30000 m=10, validate": (_scenario(30000, "barabasi_albert", {"m": 10}), "validate"),
     "watts_strogatz 10^5 k=20, validate": (_scenario(100_000, "watts_strogatz", {"k": 20}), "validate"),
-    "ring 1000, 2000 records, run": (_scenario(1000, "ring", steps=2000), "run"),
+    # explicit: the recording is what is measured (auto picks the implicit scheme here, whose
+    # NumPy sweeps on a ring of 1,000 take many minutes)
+    "ring 1000, 2000 records, run": (_scenario(1000, "ring", steps=2000, scheme="explicit"), "run"),
     "ring 10^5, run": (_scenario(100_000, "ring", steps=4), "run"),
     "ensemble 2000 x 4 followers, taichi run": (_scenario(4, "ring", steps=100, batch=2000,
                                                           backend="taichi"), "run"),
@@ -92,7 +97,7 @@ SLOW_SIZES = {
 
 
 def _check_within_2x(cfg, stage):
-    est = _estimate(cfg)
+    est = _estimate(cfg, stage)
     got = _child(cfg, stage)
     assert got["rc"] == "ok", got["rc"]
     peak = got["maxrss_kb"] * 1024

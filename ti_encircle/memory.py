@@ -222,6 +222,8 @@ def estimate_memory(n_followers: float, kind: str, params=None, edges=None, *, n
     # ``auto`` may resolve to the implicit scheme, which is only known once the graph is built:
     # plan for its work space.
     implicit = scheme in ("implicit", "auto")
+    if implicit and backend == "numpy":  # the reference colours the graph with networkx
+        graph = max(graph, n_edges * EDGE_BYTES["networkx"] + m * NODE_BYTES)
     values = STATE_VALUES + (NEWTON_VALUES if implicit and solver == "newton_cg" else 0)
     state = b * n * values * 8.0
     per_record = 6.0 + 10.0 * n + 2.0 * m + (COMPONENT_VALUES * m if observer_components else 0.0)
