@@ -43,6 +43,8 @@ class CommSpec:
         D = tau / dt: neighbour and leader terms use broadcasts D steps old.
     dropout : DropoutSpec or None
         Follower dropout (:mod:`ti_encircle.dropout`); None without it.
+    switching : SwitchingSpec or None
+        Switching graphs (:mod:`ti_encircle.switching`); None without them.
     """
 
     noise_std: np.ndarray
@@ -53,6 +55,7 @@ class CommSpec:
     member_offset: int = 0
     delay_steps: int = 0
     dropout: object = None
+    switching: object = None
 
     @property
     def noisy(self) -> bool:
@@ -94,6 +97,10 @@ def comm_spec(cfg, scheme: str) -> CommSpec | None:
     comm = getattr(cfg, "communication", None)
     if comm is None or comm.is_perfect():
         return None
+    if scheme != "explicit" and comm.switching is not None:
+        raise ConfigError([f"communication.switching: switching graphs run with the explicit "
+                           f"scheme only (this run resolved integration.scheme to {scheme}); set "
+                           "integration.scheme: explicit, or remove communication.switching"])
     if scheme != "explicit":
         raise ConfigError(["communication: noise, delay, packet loss and dropout run with the explicit "
                            "scheme "
@@ -111,6 +118,7 @@ def comm_spec(cfg, scheme: str) -> CommSpec | None:
             params = (0.0, float(loss.p_gb), float(loss.p_bg), float(loss.loss_good),
                       float(loss.loss_bad))
     from .dropout import dropout_spec
+    from .switching import switching_spec
     from .topology.links import delay_steps
 
     integ = cfg.integration
@@ -119,7 +127,8 @@ def comm_spec(cfg, scheme: str) -> CommSpec | None:
                     loss_model=model, loss=params, loss_seed=lseed,
                     delay_steps=delay_steps(comm.delay, float(integ.dt)),
                     dropout=dropout_spec(comm, int(cfg.followers.count), float(integ.dt),
-                                         float(integ.t_final)))
+                                         float(integ.t_final)),
+                    switching=switching_spec(comm, cfg))
 
 
 def comm_memory_per_member(comm, n_followers: float, n_edges: float, dt: float) -> float:

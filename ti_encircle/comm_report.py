@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["communication_summary", "summary_lines"]
+__all__ = ["communication_summary", "summary_lines", "switching_block"]
 
 
 def communication_summary(config, stats: dict) -> dict:
@@ -59,7 +59,108 @@ def communication_summary(config, stats: dict) -> dict:
     drop = _dropout_block(config, comm, stats)
     if drop is not None:
         out["dropout"] = drop
+    sw = switching_block(comm, stats) if "switching_log" in stats else None
+    if sw is not None:
+        out["switching"] = sw
+    held = _assumption_held(out)
+    if held is not None:
+        out["assumption_2_1_held"] = held
     return {"communication": out}
+
+
+def _assumption_held(out: dict):
+    """``communication.assumption_2_1_held``: whether Assumption 2.1 held throughout (one run:
+    a bool; an ensemble: the fraction of members in which it did), from the switching record
+    (which includes the dropouts) or else the dropout report; None without either."""
+    sw, drop = out.get("switching"), out.get("dropout")
+    if sw is not None:
+        return sw["assumption_2_1_held"] if "per_member" not in sw else (
+            sw["members_assumption_2_1_held"] / sw["members"])
+    if drop is not None:
+        return drop["assumption_2_1_held"] if "per_member" not in drop else (
+            1.0 - drop["members_assumption_2_1_broken"] / drop["members"])
+    return None
+
+
+def _member_switching(rec: dict) -> dict:
+    ev = rec["events"]
+    broken = next((e for e in ev if not e["connected"] or e["cut_off"]), None)
+    n = max(rec["n_steps"], 1)
+    out = {"assumption_2_1_held": broken is None,
+           "fraction_of_time_held": rec["steps_held"] / n,
+           "graph_changes": rec["changes"],
+           "first_break": None if broken is None else {
+               k: broken[k] for k in ("t", "connected", "components", "cut_off")},
+           "events": ev}
+    return out
+
+
+def switching_block(comm, stats: dict) -> dict:
+    """``communication.switching`` of ``summary.json`` from the backends' graph records
+    (:class:`ti_encircle.switching.GraphLog`, the ``switching_log`` statistic).
+
+    One run: ``kind`` and its parameters, ``assumption_2_1_held`` (throughout),
+    ``fraction_of_time_held`` (of the steps 0 .. n - 1), ``graph_changes`` (switch steps at
+    which the edge set changed), ``first_break``, ``events`` (each time the graph's state of
+    Assumption 2.1 changed: ``t``, ``step``, ``connected``, ``components``, ``cut_off``,
+    ``lambda_min_h``) and ``samples`` (at the recorded samples: ``connected``, ``components``,
+    ``cut_off`` (count), ``lambda_min_h``). An ensemble: ``per_member`` (the same without
+    ``samples``), ``members``, ``members_assumption_2_1_held`` and, per sample, the fraction of
+    members whose graph was connected and pinned (``samples.fraction_held``) and the smallest
+    lambda_min(H) (``samples.lambda_min_h_min``).
+    """
+    import json
+
+    sw = comm.switching
+    logs = [json.loads(str(v)) for v in np.atleast_1d(np.asarray(stats["switching_log"]))]
+    head = {"kind": sw.kind}
+    head.update({"radius": sw.radius, "every": sw.every} if sw.kind == "proximity" else
+                {"dwell": sw.dwell, "graphs": [g.kind for g in sw.graphs]})
+    if len(logs) == 1:
+        return {**head, **_member_switching(logs[0]), "samples": logs[0]["samples"]}
+    per = [_member_switching(r) for r in logs]
+    conn = np.array([r["samples"]["connected"] for r in logs], np.float64)
+    cut = np.array([r["samples"]["cut_off"] for r in logs], np.float64)
+    lam = np.array([[np.nan if v is None else v for v in r["samples"]["lambda_min_h"]]
+                    for r in logs], np.float64)
+    ok = (conn > 0) & (cut == 0)
+    frac = np.array([p["fraction_of_time_held"] for p in per])
+    with np.errstate(all="ignore"):
+        lmin = np.nanmin(lam, axis=0) if lam.size else lam
+    return {**head, "members": len(logs),
+            "members_assumption_2_1_held": int(sum(p["assumption_2_1_held"] for p in per)),
+            "fraction_of_time_held": {"mean": float(frac.mean()), "min": float(frac.min()),
+                                      "max": float(frac.max())},
+            "samples": {"fraction_held": ok.mean(axis=0).tolist(),
+                        "lambda_min_h_min": [None if not np.isfinite(v) else float(v)
+                                             for v in np.atleast_1d(lmin)]},
+            "per_member": per}
+
+
+def _switching_lines(d: dict) -> list[str]:
+    """The printed summary's switching lines."""
+    what = (f"proximity R_c = {d['radius']:g} m every {d['every']} steps" if d["kind"] ==
+            "proximity" else f"schedule of {len(d['graphs'])} graphs, dwell {d['dwell']:g} s")
+    if "per_member" not in d:
+        lines = [f"  switching: {what}; {d['graph_changes']} graph changes; Assumption 2.1 "
+                 f"{'held throughout' if d['assumption_2_1_held'] else 'BROKEN'} (held "
+                 f"{100 * d['fraction_of_time_held']:.1f} % of the time)"]
+        for e in d["events"][:12]:
+            state = ("connected and pinned" if e["connected"] and not e["cut_off"] else
+                     ("DISCONNECTED" if not e["connected"] else "connected")
+                     + f", {e['components']} components"
+                     + (f"; cut off from the leader: {', '.join(map(str, e['cut_off'][:10]))}"
+                        + (" ..." if len(e["cut_off"]) > 10 else "") if e["cut_off"] else ""))
+            lines.append(f"    t = {e['t']:g} s: graph {state} (lambda_min(H) = "
+                         f"{e['lambda_min_h']:.4g})")
+        if len(d["events"]) > 12:
+            lines.append(f"    ... {len(d['events']) - 12} more changes (summary.json)")
+        return lines
+    f = d["fraction_of_time_held"]
+    return [f"  switching: {what}; Assumption 2.1 held throughout in "
+            f"{d['members_assumption_2_1_held']} of {d['members']} members; held "
+            f"{100 * f['mean']:.1f} % of the time on average ({100 * f['min']:.1f} .. "
+            f"{100 * f['max']:.1f} %)"]
 
 
 def _dropout_block(config, comm, stats: dict) -> dict | None:
@@ -137,4 +238,5 @@ def summary_lines(summary: dict) -> list[str]:
     return [f"  communication: noise sigma p/v/a = {std['p']:g}/{std['v']:g}/{std['a']:g}, "
             f"loss {loss['model'] if loss else 'none'}; delivered {got} of the packets "
             f"(expected {c['expected_delivered_fraction']:.4f})"] + (
-        _dropout_lines(c["dropout"]) if "dropout" in c else [])
+        _dropout_lines(c["dropout"]) if "dropout" in c else []) + (
+        _switching_lines(c["switching"]) if "switching" in c else [])

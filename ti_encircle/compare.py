@@ -247,7 +247,8 @@ ROW_METRICS = ("n_followers", "topology.n_edges", "topology.max_degree", "topolo
                "settling_time.formation", "scheme", "unsettled", "final.distance_error_max",
                "final.slot_angle_error_max_deg", "min_inter_agent_distance", "peak_abs_u",
                "wall_time.compile_s", "wall_time.run_s",
-               "communication.delivered_fraction") + COLLISION_METRICS  # issue 13 (empty without the section)
+               "communication.delivered_fraction",  # issue 13 (empty without the section)
+               "communication.assumption_2_1_held") + COLLISION_METRICS
 _ROW_DEFAULTS = {"wall_time.compile_s": 0.0, "wall_time.run_s": 0.0}
 
 

@@ -236,6 +236,8 @@ class Engine:
         while k <= pb.n_steps:
             k_end = buf.comm.chunk_end(k, min(k + chunk, pb.n_steps + 1))  # issue 13: reassign
             buf.comm.apply_slots(k, buf.params)
+            if buf.comm.switch_graph(k, buf, buf.stats[:, K.ST_PARITY]):  # issue 13: switching
+                args = scheme.fused_args(buf)
             buf.ctrl[K.C_K_START] = k
             buf.ctrl[K.C_K_END] = k_end
             kernel(*args)
@@ -289,6 +291,8 @@ class Engine:
                 prox.per_step(*bufs[cur], stats, k, merge=True)
             if buf.comm.on:  # issue 13: the links of step k, from the state at its start
                 buf.comm.apply_slots(k, buf.params)
+                buf.comm.switch_graph(k, buf, [cur] * pb.batch)  # switching graphs
+                scale = pb.dt * buf.scal[K.S_ROWSUM] / pb.substep_limit
                 comm_step(bufs[cur][0], bufs[cur][1])
             launch(0 if final else n_guess, 1)
             rho = float(stats[0, K.ST_RHO])
@@ -428,6 +432,7 @@ def _raw_run(pb: Problem, scheme, buf: RunBuffers, final: list[int]) -> RawRun:
         solver=scheme.solver_stats(buf),
         collisions=buf.collision_stats(),
         links=buf.comm.counts(),
+        switching=buf.comm.switch_log(),
         target_obs_components=t_comp,
         leader_obs_components=l_comp,
     )

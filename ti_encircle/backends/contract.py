@@ -25,6 +25,8 @@ __all__ = ["CollisionStats", "NewtonStats", "RawRun", "SolverStats", "StepStats"
 
 def _member(value: np.ndarray, b: int):
     v = np.asarray(value)[b]
+    if v.dtype.kind == "U":  # the switching graph record (issue 13)
+        return str(v)
     return float(v) if v.dtype.kind == "f" else int(v)
 
 
@@ -177,6 +179,9 @@ class RawRun:
     collisions: CollisionStats | None = None
     #: imperfect communication (issue 13): (delivered, sent) packets per member, (B,) int64 each
     links: tuple | None = None
+    #: switching graphs (issue 13): per member its graph record, (B,) str
+    #: (:meth:`ti_encircle.switching.GraphLog.to_json`); None without switching
+    switching: np.ndarray | None = None
     target_obs_components: np.ndarray | None = None
     leader_obs_components: np.ndarray | None = None
 
@@ -208,6 +213,8 @@ class RawRun:
             out.update({f.name: getattr(self.collisions, f.name) for f in fields(CollisionStats)})
         if self.links is not None:
             out["links_delivered"], out["links_sent"] = self.links
+        if self.switching is not None:
+            out["switching_log"] = self.switching
         if member is None:
             return out
         return {k: _member(v, member) for k, v in out.items()}

@@ -222,20 +222,24 @@ def _whole_steps(path: str, what: str, value: float, dt: float) -> str | None:
             f"({what} / {n}) so that {what} = {n} dt")
 
 
-#: The parts of the section the engines run (the others are refused by :func:`check_communication`).
-WIRED = ("noise", "loss", "delay", "dropout")
+#: The parts of the section the engines run (all of them, with the explicit scheme).
+WIRED = ("noise", "loss", "delay", "dropout", "switching")
 
 
-def not_wired(comm: CommunicationConfig, prefix: str = "communication") -> list[str]:
-    """Errors for the imperfections the engines do not run yet (docs/communication.md, "Status").
+def not_wired(comm: CommunicationConfig, prefix: str = "communication",
+              scheme: str | None = None) -> list[str]:
+    """Errors for the parts the engines do not run with ``scheme`` (docs/communication.md,
+    "Status"): switching graphs with the implicit scheme (its observer solve assumes one H).
 
     A part set to its zero value (``delay: 0``, an empty dropout list, ``rate: 0``) is accepted:
-    it changes nothing.
+    it changes nothing. ``scheme: auto`` is checked once it is resolved
+    (:func:`ti_encircle.comm_problem.comm_spec`).
     """
     errs = []
-    later = "is validated but not yet run by the engines (docs/communication.md, Status); remove it"
-    if comm.switching is not None:
-        errs.append(f"{prefix}.switching: switching graphs {later}")
+    if comm.switching is not None and scheme == "implicit":
+        errs.append(f"{prefix}.switching: switching graphs run with the explicit scheme only "
+                    "(integration.scheme is implicit); set integration.scheme: explicit, or "
+                    "remove communication.switching")
     return errs
 
 
@@ -280,12 +284,11 @@ def check_communication(comm: CommunicationConfig, *, dt: float, t_final: float,
         msg = _whole_steps(f"{prefix}.switching.dwell", "dwell", sw.dwell, dt)
         if msg:
             errs.append(msg)
-        for n, g in enumerate(sw.graphs):
-            if g.kind == "edges" and g.edges:
-                bad = [e for e in g.edges if not all(1 <= x <= n_followers for x in e)]
-                if bad:
-                    errs.append(f"{prefix}.switching.graphs[{n}].edges: {bad[0]} names a follower "
-                                f"outside 1..{n_followers}")
+        if not msg and sw.dwell > t_final:
+            errs.append(f"{prefix}.switching.dwell: {sw.dwell:g} s is longer than "
+                        f"integration.t_final = {t_final:g} s: the first graph would never switch;"
+                        " give a shorter dwell (or a fixed topology)")
+        errs += _schedule_graph_errors(sw, n_followers, f"{prefix}.switching.graphs")
     d = comm.dropout
     where = f"{prefix}.dropout" if isinstance(d, list) else f"{prefix}.dropout.events"
     seen: dict[int, int] = {}
@@ -303,7 +306,33 @@ def check_communication(comm: CommunicationConfig, *, dt: float, t_final: float,
     if len(seen) and len(seen) >= n_followers:
         errs.append(f"{where}: every follower drops out; leave at least one")
     if scheme is not None:
-        errs += not_wired(comm, prefix)
+        errs += not_wired(comm, prefix, scheme)
+    return errs
+
+
+def _schedule_graph_errors(sw: ScheduleSwitching, n_followers: int, where: str) -> list[str]:
+    """The graphs of a schedule: followers that exist, parameters that fit M, no own pinning."""
+    errs = []
+    for n, g in enumerate(sw.graphs):
+        if g.kind == "edges" and g.edges:
+            bad = [e for e in g.edges if not all(1 <= x <= n_followers for x in e)]
+            if bad:
+                errs.append(f"{where}[{n}].edges: {bad[0]} names a follower outside "
+                            f"1..{n_followers}")
+                continue
+        if "pinned" in g.model_fields_set:
+            errs.append(f"{where}[{n}].pinned: pinning is kept fixed under switching "
+                        "(docs/communication.md, Switching graphs); give it once in "
+                        "topology.pinned and remove it here")
+        try:
+            from ..topology.families import cached_edges
+
+            cached_edges(g.kind, n_followers, g.resolved_params(n_followers), g.edges)
+        except Exception as exc:  # the builders' messages name the parameter that is wrong
+            text = "; ".join(getattr(exc, "errors", None) or [str(exc)]) if not isinstance(
+                exc, ValidationError) else str(exc).splitlines()[0]
+            errs.append(f"{where}[{n}]: this graph cannot be built for {n_followers} followers: "
+                        f"{text}")
     return errs
 
 

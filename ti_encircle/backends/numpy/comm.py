@@ -234,11 +234,55 @@ class ReferenceLinks:
         self.slots = [] if drop is None else list(drop.slot_changes(self.member))
         self.alive = np.ones(len(self.slot), bool)
         self._all_rows = self.rows
+        self.m = m
+        self.a0 = np.asarray(problem.a0, np.float64)
+        self._pending = None  # switching: the links of the next graph (:meth:`rewire`)
+        self._fresh = None
+
+    def rewire(self, edges) -> None:
+        """Switching graphs: the follower graph from the next :meth:`step` on, (E, 2) follower
+        numbers 1..M; the pinned followers keep their leader links (pinning is fixed)."""
+        e = np.asarray(edges, np.int64).reshape(-1, 2)
+        r = np.concatenate([e[:, 0], e[:, 1]])
+        s = np.concatenate([e[:, 1], e[:, 0]])
+        order = np.lexsort((s, r))
+        pins = np.flatnonzero(self.a0 > 0) + 1
+        recv = np.concatenate([r[order], pins])
+        send = np.concatenate([s[order], np.zeros(len(pins), np.int64)])
+        weight = np.concatenate([np.ones(len(r)), self.a0[pins - 1]])
+        self._pending = (recv, send, weight)
+
+    def _switch(self, k: int) -> None:
+        """Apply a pending :meth:`rewire` at step k: persisting links keep their held values
+        and GE states (by their (receiver, sender) pair), new ones are marked fresh."""
+        import scipy.sparse as sp
+
+        from ...topology.links import carry_link_state
+
+        recv, send, weight = self._pending
+        self._pending = None
+        n = len(recv)
+        if self.held is not None:
+            fresh = ~carry_link_state(self.recv, self.send, recv, send,
+                                      np.ones((1, len(self.recv)), bool), False)[0]
+            self.held = carry_link_state(self.recv, self.send, recv, send, self.held[None],
+                                         0.0)[0]
+            if self.ge is not None:
+                self.ge = carry_link_state(self.recv, self.send, recv, send, self.ge[None], 0)[0]
+            self._fresh = fresh
+        self.recv, self.send, self.weight = recv, send, weight
+        self.rows = sp.csr_matrix((weight, (recv - 1, np.arange(n))), shape=(self.m, n))
+        self._all_rows = self.rows
+        self.alive = np.ones(n, bool)
+        self.noise = np.zeros((n, 12))
+        self.lost = np.zeros(n, bool)
 
     def step(self, k: int, x: np.ndarray, target: np.ndarray, count: bool) -> None:
         """Noise, loss and hold of outer step k from the state ``x`` (N, 20), ``target`` (6,) at
         its start; ``count``: add the step's packets to :attr:`delivered` and :attr:`sent`."""
         sp_ = self.spec
+        if self._pending is not None:  # switching graphs
+            self._switch(k)
         if self.drop is not None:  # the links whose receiver and sender both still talk
             alive = (k < self.drop[self.recv]) & (k < self.drop[self.send])
             if not np.array_equal(alive, self.alive):
@@ -254,6 +298,14 @@ class ReferenceLinks:
             sent = self.ring[(k + 1) % depth][self.send]
         if self.held is None:  # k = 0: every link starts from the sender's value
             self.held = sent.copy()
+        elif self._fresh is not None:  # switching: a link that appears starts as at k = 0
+            f = self._fresh
+            self.held[f] = sent[f]
+            if self.ge is not None and f.any():
+                u = uniform_pair(sp_.loss_seed, self.member, k, self.recv[f], self.send[f],
+                                 CH_GE_INITIAL)[..., 0]
+                self.ge[f] = (u < ge_stationary_bad(*sp_.loss[1:3])).astype(np.int8)
+            self._fresh = None
         if sp_.noisy:
             self.noise = link_noise(sp_.noise_seed, self.member, k, self.recv, self.send,
                                     sp_.noise_std)

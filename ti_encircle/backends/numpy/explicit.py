@@ -26,6 +26,7 @@ from ...problem import INTEGRAL, PHI, STATE_WIDTH, Problem
 from ..contract import RawRun
 from .collisions import ProximityTracker
 from .comm import ReferenceLinks
+from .switching import ReferenceSwitching
 from .driver import PROGRESS_EVERY, check_finite, finish_records, raw_run
 from .records import ComponentRecorder
 from .stages import (
@@ -153,12 +154,16 @@ def run_explicit(problem: Problem, progress: Callable[[int], None] | None = None
 
     prox = ProximityTracker(problem.proximity) if problem.proximity is not None else None
     links = ReferenceLinks(problem) if problem.comm is not None else None  # issue 13
+    switch = None if links is None or problem.comm.switching is None else \
+        ReferenceSwitching(problem, links)  # switching graphs
     check_finite(x, target, 0, dt, 0, 0)
     with np.errstate(over="ignore", invalid="ignore"):  # overflow is reported by check_finite
         for k in range(n_steps + 1):
             push = prox.measure(x, target, k) if prox is not None else None
             if links is not None:
                 links.apply_slots(k, co)  # dropout with reassign
+                if switch is not None:  # switching graphs
+                    switch.apply(k, x, co)
                 links.step(k, x, target, count=k < n_steps)
             hold = prox is not None and prox.hold
             dx, dtg, u, s, z, ref = evaluate(x, target, co, push, k * dt, links, hold)
@@ -214,5 +219,6 @@ def run_explicit(problem: Problem, progress: Callable[[int], None] | None = None
         "substeps_max": int(sub_max),
     }, collisions=prox.stats() if prox is not None else None)
     if links is not None:
-        raw = raw.replace(links=(np.array([links.delivered]), np.array([links.sent])))
+        raw = raw.replace(links=(np.array([links.delivered]), np.array([links.sent])),
+                          switching=None if switch is None else switch.record())
     return raw

@@ -57,6 +57,11 @@ N_CCTRL = 8
 #: ``deliv`` of a link that is gone (its receiver or sender dropped out); the leader slot
 #: ``nnz + q`` of a dropped follower q + 1 always holds it (:func:`func_comm_gone`).
 DEAD = 2
+#: ``deliv`` of a link of the (union) CSR that is not in the member's active graph (switching:
+#: written by the host at a switch step, left alone by :func:`func_comm_step`), and of a link
+#: that has just (re)appeared: it starts as at k = 0 (held = the sent value, a fresh
+#: stationary Gilbert-Elliott state drawn at step k). ``.switching``, docs/communication.md.
+OFF, FRESH = 3, 4
 #: ``cscal`` (float64): sigma p, v, a; Bernoulli p; GE p_gb, p_bg, loss_good, loss_bad, pi_bad.
 CS_STD, CS_P, CS_PGB, CS_PBG, CS_LG, CS_LB, CS_PI_BAD = 0, 3, 4, 5, 6, 7, 8
 N_CSCAL = 9
@@ -103,7 +108,9 @@ def func_comm_step(src: ti.template(), tsrc: ti.template(), indptr: ti.template(
     rule: ``held[b, e] = sent + noise`` where delivered (``deliv[b, e] = 1``), unchanged where lost.
     At k = 0 ``held`` first takes the sent value. With ``count`` the packets are counted in
     ``ccount[b]``. With dropout (``cctrl[CC_DROP]``) a link whose receiver or sender is silent at
-    step k is gone: ``deliv[b, e] = DEAD``, no draw, not counted. Returns nothing.
+    step k is gone: ``deliv[b, e] = DEAD``, no draw, not counted. With switching a link the host
+    marked ``OFF`` is skipped likewise, and one marked ``FRESH`` starts as at k = 0. Returns
+    nothing.
     """
     i = q + 1
     nnz = indptr[indptr.shape[0] - 1]
@@ -139,8 +146,12 @@ def func_comm_step(src: ti.template(), tsrc: ti.template(), indptr: ti.template(
             if j > 0:
                 if k >= cctrl[N_CCTRL + b * nag + j]:
                     gone = 1
+        was = deliv[b, e]
+        fresh = ti.select((k == 0) | (was == FRESH), 1, 0)  # switching: a link that (re)appears
         if gone == 1:  # the link is removed from H (and the pin, for the leader slot)
             deliv[b, e] = DEAD
+        elif was == OFF:  # switching: not in the member's graph now
+            pass
         elif s < stop or a0[q] > 0.0:
             nz = ti.Vector.zero(ti.f64, 12)
             if cctrl[CC_NOISY] == 1:
@@ -151,8 +162,8 @@ def func_comm_step(src: ti.template(), tsrc: ti.template(), indptr: ti.template(
                 lost = ti.select(func_bernoulli_lost(cctrl[CC_LOSS_SEED], mem, k, i, j, cscal[CS_P]), 1, 0)
             elif model == 2:
                 st = ge[b, e]
-                if k == 0:
-                    u0 = func_uniform_pair(cctrl[CC_LOSS_SEED], mem, 0, i, j, CH_GE_INITIAL)[0]
+                if fresh == 1:  # k = 0, or a link switched on at step k
+                    u0 = func_uniform_pair(cctrl[CC_LOSS_SEED], mem, k, i, j, CH_GE_INITIAL)[0]
                     st = ti.select(u0 < cscal[CS_PI_BAD], 1, 0)
                 lost, st = func_ge_step(st, cctrl[CC_LOSS_SEED], mem, k, i, j, cscal[CS_PGB],
                                         cscal[CS_PBG], cscal[CS_LG], cscal[CS_LB])
@@ -162,7 +173,7 @@ def func_comm_step(src: ti.template(), tsrc: ti.template(), indptr: ti.template(
                 if delay > 0 and k > 0:
                     v = ring[b, read, j, c]
                 noise[b, e, c] = nz[c]
-                if k == 0:
+                if fresh == 1:
                     held[b, e, c] = v
                 if lost == 0:
                     held[b, e, c] = v + nz[c]
@@ -188,7 +199,7 @@ def func_comm_residuals(state: ti.template(), target: ti.template(), indptr: ti.
     z = ti.Vector.zero(ti.f64, 12)
     for e in range(indptr[q], indptr[q + 1]):
         j = indices[e] + 1
-        if deliv[b, e] != DEAD:  # dropout: a removed link adds nothing
+        if deliv[b, e] < DEAD:  # dropout, switching: a removed (DEAD, OFF) link adds nothing
             for c in ti.static(range(12)):
                 got = held[b, e, c]
                 if deliv[b, e] == 1:

@@ -30,7 +30,7 @@ class CommBuffers:
         spec = pb.comm
         self.on = spec is not None
         b = pb.batch
-        e = len(pb.indices) + pb.n_followers if self.on else 1
+        e = int(pb.indptr[-1]) + pb.n_followers if self.on else 1
         nb = b if self.on else 1
         self.held = np.zeros((nb, e, 12))
         self.noise = np.zeros((nb, e, 12))
@@ -63,6 +63,11 @@ class CommBuffers:
                 self.cctrl[C.N_CCTRL:] = spec.drop_steps(b, pb.n_agents).reshape(-1)
                 self._slots = [list(spec.dropout.slot_changes(int(mem))) for mem in self.members]
         self._params_owned = False
+        self.switch = None  # issue 13, switching graphs (.switching)
+        if self.on and spec.switching is not None:
+            from .switching import EngineSwitching
+
+            self.switch = EngineSwitching(pb)
 
     # -- reassign: the slots of the remaining followers (dropout.DropoutSpec.slot_changes) ----
     def own_params(self, buffers) -> None:
@@ -75,7 +80,19 @@ class CommBuffers:
     def chunk_end(self, k: int, k_end: int) -> int:
         """``k_end`` cut at the next slot change after step k (a fused launch must stop there)."""
         nxt = [c[0] for ch in self._slots for c in ch if c[0] > k]
+        if self.switch is not None:  # and at the next switch step
+            k_end = self.switch.chunk_end(k, k_end)
         return min([k_end] + nxt)
+
+    def switch_graph(self, k: int, buf, which) -> bool:
+        """Switching graphs: at a switch step k, the members' graphs into ``buf``
+        (:meth:`.switching.EngineSwitching.apply`; ``which`` (B,): the half of the double buffer
+        that holds each member's state). True where the kernels' arrays were replaced."""
+        return self.switch is not None and self.switch.apply(k, buf, which)
+
+    def switch_log(self):
+        """(B,) str graph records of a switching run (``RawRun.switching``), else None."""
+        return None if self.switch is None else self.switch.logs_json()
 
     def apply_slots(self, k: int, params: np.ndarray) -> None:
         """Write into ``params`` (B, N, 18) the slots of every change at a step <= k not yet
