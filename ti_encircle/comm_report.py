@@ -97,7 +97,7 @@ def _member_switching(rec: dict) -> dict:
 
 def switching_block(comm, stats: dict) -> dict:
     """``communication.switching`` of ``summary.json`` from the backends' graph records
-    (:class:`ti_encircle.switching.GraphLog`, the ``switching_log`` statistic).
+    (:class:`ti_encircle.switching.GraphLogs`, the ``switching_log`` statistic).
 
     One run: ``kind`` and its parameters, ``assumption_2_1_held`` (throughout),
     ``fraction_of_time_held`` (of the steps 0 .. n - 1), ``graph_changes`` (switch steps at

@@ -14,11 +14,11 @@ schedule, which graph is active:
 Pinning is kept fixed (``a0``, from ``topology.pinned``): the leader's links are not proximity
 links (docs/communication.md explains why).
 
-:class:`GraphLog` is the record of one member's graph over the run, fed by the backend at every
+:class:`GraphLogs` is the record of one member's graph over the run, fed by the backend at every
 switch step with the member's edges (both backends build the edges independently and feed the
-same record): the events at which the state of Assumption 2.1 changes (connected, components,
-the followers cut off from the leader; with lambda_min(H)) and, at the recorded samples, the
-active graph's connectivity and lambda_min(H). :meth:`GraphLog.to_json` gives it as the
+same record): the events at which the follower graph's connectivity or the set of followers
+cut off from the leader changes (each with the component count and lambda_min(H)) and, at the recorded samples, the
+active graph's connectivity and lambda_min(H). :meth:`GraphLogs.to_json` gives it as the
 (B,) string statistic ``switching_log`` that :mod:`ti_encircle.comm_report` reads.
 """
 
@@ -33,7 +33,8 @@ from scipy.sparse.csgraph import connected_components
 
 from .topology.links import check_graph
 
-__all__ = ["SwitchingSpec", "switching_spec", "GraphLog", "graph_state", "row_abs_sum"]
+__all__ = ["SwitchingSpec", "switching_spec", "GraphLogs", "graph_states", "lambda_min",
+           "row_abs_sum", "DENSE_LIMIT"]
 
 
 @dataclass(frozen=True)
@@ -114,27 +115,87 @@ def row_abs_sum(n_followers: int, edges, a0) -> float:
     return float(np.max(2.0 * deg + np.asarray(a0))) if n_followers else 0.0
 
 
-def graph_state(n_followers: int, edges, a0, dropped=()) -> tuple:
-    """(connected, components, cut_off) of the follower graph without ``dropped``: cheap (no
-    eigenvalue), what :class:`GraphLog` compares between switch steps."""
+#: Largest M for which lambda_min(H) is taken from a batched dense eigenvalue solve; above
+#: it, per member, :func:`ti_encircle.topology.links.check_graph` (shift-invert).
+DENSE_LIMIT = 400
+
+
+def graph_states(n_followers: int, edge_sets, a0, dropped_sets) -> list[tuple]:
+    """(connected, components, cut_off) of several follower graphs at once (no eigenvalue): one
+    connected-components pass over their block-diagonal union.
+
+    Parameters
+    ----------
+    n_followers : int
+        M.
+    edge_sets : list of array_like
+        Per graph its (E, 2) follower edges, numbers 1..M.
+    a0 : array_like
+        (M,) pinning weights.
+    dropped_sets : list of tuple of int
+        Per graph the followers removed.
+
+    Returns
+    -------
+    list of tuple
+        Per graph ``(connected, components, cut_off)``, ``cut_off`` a tuple of follower numbers
+        with no path to the leader.
+    """
+    m, nb = n_followers, len(edge_sets)
+    alive = np.ones((nb, m), bool)
+    for b, d in enumerate(dropped_sets):
+        if len(d):
+            alive[b, np.asarray(d, np.int64) - 1] = False
+    rows, cols = [], []
+    for b, e in enumerate(edge_sets):
+        e = np.asarray(e, np.int64).reshape(-1, 2) - 1
+        ok = alive[b, e[:, 0]] & alive[b, e[:, 1]]
+        rows.append(e[ok, 0] + b * m)
+        cols.append(e[ok, 1] + b * m)
+    r = np.concatenate(rows) if rows else np.zeros(0, np.int64)
+    c = np.concatenate(cols) if cols else np.zeros(0, np.int64)
+    adj = sp.csr_matrix((np.ones(len(r)), (r, c)), shape=(nb * m, nb * m))
+    _, label = connected_components(adj, directed=False)
+    label = label.reshape(nb, m)
+    pins = alive & (np.asarray(a0)[None, :] > 0)
+    pinned = np.zeros(nb * m, bool)
+    pinned[label[pins]] = True
+    cut = alive & ~pinned[label]
+    out = []
+    for b in range(nb):
+        comps = np.unique(label[b, alive[b]]).size
+        out.append((comps <= 1, int(comps), tuple((np.flatnonzero(cut[b]) + 1).tolist())))
+    return out
+
+
+def lambda_min(n_followers: int, graphs, a0) -> list[float]:
+    """lambda_min(H) = lambda_min(L + diag(a_i0)) on the remaining followers of several graphs,
+    each ``(edges, dropped)``; batched dense eigenvalues up to :data:`DENSE_LIMIT` followers (a
+    dropped follower's row and column are decoupled with a large diagonal, so they do not enter
+    the smallest eigenvalue)."""
     m = n_followers
-    alive = np.ones(m, bool)
-    d = np.asarray(list(dropped), np.int64)
-    alive[d - 1] = False
-    e = np.asarray(edges, np.int64).reshape(-1, 2)
-    e = e[alive[e[:, 0] - 1] & alive[e[:, 1] - 1]]
-    adj = sp.coo_matrix((np.ones(len(e)), (e[:, 0] - 1, e[:, 1] - 1)), shape=(m, m)).tocsr()
-    n, label = connected_components(adj, directed=False)
-    keep = np.flatnonzero(alive)
-    comps = np.unique(label[keep]).size
-    pinned = np.zeros(n, bool)
-    pinned[label[keep[np.asarray(a0)[keep] > 0]]] = True
-    cut = (keep[~pinned[label[keep]]] + 1).tolist()
-    return comps <= 1, comps, tuple(cut)
+    if not graphs:
+        return []
+    if m > DENSE_LIMIT:
+        return [float(check_graph(m, e, a0, d).lambda_min_h) for e, d in graphs]
+    h = np.zeros((len(graphs), m, m))
+    big = 1e9
+    for b, (e, d) in enumerate(graphs):
+        e = np.asarray(e, np.int64).reshape(-1, 2) - 1
+        alive = np.ones(m, bool)
+        if len(d):
+            alive[np.asarray(d, np.int64) - 1] = False
+        e = e[alive[e[:, 0]] & alive[e[:, 1]]]
+        hb = h[b]
+        np.add.at(hb, (e[:, 0], e[:, 1]), -1.0)
+        np.add.at(hb, (e[:, 1], e[:, 0]), -1.0)
+        deg = -hb.sum(axis=1)
+        hb[np.arange(m), np.arange(m)] = np.where(alive, deg + np.asarray(a0), big)
+    return [float(v) for v in np.linalg.eigvalsh(h)[:, 0]]
 
 
-class GraphLog:
-    """The record of one member's follower graph over a run (see the module docstring).
+class GraphLogs:
+    """The record of every member's follower graph over a run (see the module docstring).
 
     Parameters
     ----------
@@ -143,94 +204,126 @@ class GraphLog:
         (R,) the recorded outer steps.
     n_steps : int
         The run's outer steps (the record covers steps 0 .. n_steps).
+    batch : int
+        B, the members.
     drop_steps : array_like, optional
-        (N,) the member's first silent step per agent (``CommSpec.drop_steps``); a dropped
+        (B, N) each member's first silent step per agent (``CommSpec.drop_steps``); a dropped
         follower leaves the graph (and its pin) from that step on.
     """
 
-    def __init__(self, spec: SwitchingSpec, record_steps, n_steps: int, drop_steps=None):
+    def __init__(self, spec: SwitchingSpec, record_steps, n_steps: int, batch: int,
+                 drop_steps=None):
         self.spec = spec
         self.n_steps = int(n_steps)
         self.rec = np.asarray(record_steps, np.int64)
         self.drop = None if drop_steps is None else np.asarray(drop_steps, np.int64)
-        r = len(self.rec)
-        self.s_conn = np.ones(r, bool)
-        self.s_comp = np.ones(r, np.int64)
-        self.s_cut = np.zeros(r, np.int64)
-        self.s_lam = np.full(r, np.nan)
-        self.events: list[dict] = []
-        self.changes = 0  # switch steps at which the edge set changed
-        self.steps_held = 0  # outer steps 0 .. n_steps - 1 on which Assumption 2.1 held
-        self._cur = None  # (k, edges, dropped, state)
-        self._key = None
+        b, r = int(batch), len(self.rec)
+        self.batch = b
+        self.s_conn = np.ones((b, r), bool)
+        self.s_comp = np.ones((b, r), np.int64)
+        self.s_cut = np.zeros((b, r), np.int64)
+        self.s_lam = np.full((b, r), np.nan)
+        self.events: list[list[dict]] = [[] for _ in range(b)]
+        self.changes = np.zeros(b, np.int64)  # switch steps at which the edge set changed
+        self.steps_held = np.zeros(b, np.int64)  # steps 0 .. n_steps - 1 with Assumption 2.1
+        self.cur: list = [None] * b  # per member [k, edges, dropped, state, lam]
+        self.keys: list = [None] * b
 
-    def _dropped(self, k: int) -> tuple:
+    def _dropped(self, b: int, k: int) -> tuple:
         if self.drop is None:
             return ()
-        return tuple((np.flatnonzero(self.drop[1:] <= k) + 1).tolist())
+        return tuple((np.flatnonzero(self.drop[b, 1:] <= k) + 1).tolist())
 
-    def _epoch(self, k: int, edges, dropped) -> None:
-        state = graph_state(self.spec.n_followers, edges, self.spec.a0, dropped)
-        prev = self._cur
-        if prev is not None:
-            self._close(k)
-        lam = None
-        if prev is None or prev[3] != state:
-            g = check_graph(self.spec.n_followers, edges, self.spec.a0, dropped)
-            lam = float(g.lambda_min_h)
-            self.events.append({"t": k * self.spec.dt, "step": int(k), "connected": bool(state[0]),
-                                "components": int(state[1]), "cut_off": list(state[2]),
-                                "lambda_min_h": lam})
-        self._cur = (k, edges, dropped, state, lam)
+    def _lams(self, members) -> None:
+        """lambda_min(H) of the given members' current graphs (where not yet known)."""
+        need = [b for b in members if self.cur[b][4] is None]
+        cut = [b for b in need if self.cur[b][3][2]]
+        for b in cut:  # some follower has no path to the leader: H is singular
+            self.cur[b][4] = 0.0
+        rest = [b for b in need if not self.cur[b][3][2]]
+        for b, v in zip(rest, lambda_min(self.spec.n_followers,
+                                          [(self.cur[b][1], self.cur[b][2]) for b in rest],
+                                          self.spec.a0)):
+            self.cur[b][4] = v
 
-    def _close(self, k_next: int) -> None:
-        k, edges, dropped, state, lam = self._cur
-        held = state[0] and not state[2]
-        self.steps_held += max(0, min(k_next, self.n_steps) - k) if held else 0
-        at = (self.rec >= k) & (self.rec < k_next)
-        if at.any():
-            if lam is None:
-                lam = float(check_graph(self.spec.n_followers, edges, self.spec.a0,
-                                        dropped).lambda_min_h)
-            self.s_conn[at] = state[0]
-            self.s_comp[at] = state[1]
-            self.s_cut[at] = len(state[2])
-            self.s_lam[at] = lam
+    def _close(self, members, k_next) -> None:
+        """End the current epochs of ``members`` at step ``k_next`` (one value or per member)."""
+        ends = np.broadcast_to(np.asarray(k_next, np.int64), (len(members),))
+        with_samples = []
+        for b, kn in zip(members, ends):
+            k = self.cur[b][0]
+            if (self.rec >= k).any() and ((self.rec >= k) & (self.rec < kn)).any():
+                with_samples.append(b)
+        self._lams(with_samples)
+        for b, kn in zip(members, ends):
+            k, _, _, state, lam = self.cur[b]
+            if state[0] and not state[2]:
+                self.steps_held[b] += max(0, min(int(kn), self.n_steps) - k)
+            at = (self.rec >= k) & (self.rec < kn)
+            if at.any():
+                self.s_conn[b, at] = state[0]
+                self.s_comp[b, at] = state[1]
+                self.s_cut[b, at] = len(state[2])
+                self.s_lam[b, at] = lam
 
-    def switch(self, k: int, edges) -> None:
-        """The member's graph from switch step k on: (E, 2) follower edges 1..M (i < j)."""
-        e = np.asarray(edges, np.int64).reshape(-1, 2)
-        if self._cur is not None:
-            self._drops_until(k)
-        key = e.tobytes()
-        if self._key is not None and key != self._key:
-            self.changes += 1
-        self._key = key
-        self._epoch(k, e, self._dropped(k))
+    def _open(self, members, k: int, edges, dropped) -> None:
+        """New epochs of ``members`` from step k on (their previous ones closed)."""
+        states = graph_states(self.spec.n_followers, edges, self.spec.a0, dropped)
+        changed = []
+        for b, e, d, st in zip(members, edges, dropped, states):
+            prev = self.cur[b]
+            self.cur[b] = [k, e, d, st, None]
+            if prev is None or (prev[3][0], prev[3][2]) != (st[0], st[2]):  # connected, cut off
+                changed.append(b)
+        self._lams(changed)
+        for b in changed:
+            _, _, _, st, lam = self.cur[b]
+            self.events[b].append({"t": k * self.spec.dt, "step": int(k),
+                                   "connected": bool(st[0]), "components": int(st[1]),
+                                   "cut_off": list(st[2]), "lambda_min_h": float(lam)})
 
     def _drops_until(self, k_end: int) -> None:
-        """Epochs of the dropouts after the current epoch's start and before step k_end."""
+        """Per member, the epochs of its dropouts after its current epoch began and before
+        ``k_end`` (the graph stays, the remaining followers change)."""
         if self.drop is None:
             return
-        k0, edges = self._cur[0], self._cur[1]
-        for d in sorted(set(int(s) for s in self.drop[1:] if k0 < s < k_end)):
-            self._epoch(d, edges, self._dropped(d))
+        for b in range(self.batch):
+            if self.cur[b] is None:
+                continue
+            for d in sorted(set(int(s) for s in self.drop[b, 1:] if self.cur[b][0] < s < k_end)):
+                e = self.cur[b][1]
+                self._close([b], d)
+                self._open([b], d, [e], [self._dropped(b, d)])
 
-    def finish(self) -> str:
-        """Close the record at the run's end (step n_steps); returns :meth:`to_json`."""
+    def switch(self, k: int, edge_sets) -> None:
+        """Every member's graph from switch step k on: per member (E_b, 2) follower edges 1..M."""
+        members = list(range(self.batch))
+        sets = [np.asarray(e, np.int64).reshape(-1, 2) for e in edge_sets]
+        if self.cur[0] is not None:
+            self._drops_until(k)
+            self._close(members, k)
+        for b, e in enumerate(sets):
+            key = e.tobytes()
+            if self.keys[b] is not None and key != self.keys[b]:
+                self.changes[b] += 1
+            self.keys[b] = key
+        self._open(members, k, sets, [self._dropped(b, k) for b in members])
+
+    def finish(self) -> np.ndarray:
+        """Close the record at the run's end; (B,) str, :meth:`to_json` per member."""
         self._drops_until(self.n_steps + 1)
-        self._close(self.n_steps + 1)
-        return self.to_json()
+        self._close(list(range(self.batch)), self.n_steps + 1)
+        return np.array([self.to_json(b) for b in range(self.batch)])
 
-    def to_json(self) -> str:
-        """The record as one JSON string: ``events`` (as above), ``changes`` (switch steps at
-        which the edge set changed), ``steps_held`` (outer steps 0 .. n_steps - 1 on which
-        Assumption 2.1 held) and ``n_steps``, and per recorded sample ``samples``:
+    def to_json(self, b: int) -> str:
+        """Member b's record as one JSON string: ``events`` (as above), ``changes`` (switch
+        steps at which the edge set changed), ``steps_held`` (outer steps 0 .. n_steps - 1 on
+        which Assumption 2.1 held) and ``n_steps``, and per recorded sample ``samples``:
         ``connected`` (0/1), ``components``, ``cut_off`` (count), ``lambda_min_h``."""
         return json.dumps({
-            "events": self.events, "changes": int(self.changes),
-            "steps_held": int(self.steps_held), "n_steps": self.n_steps,
-            "samples": {"connected": self.s_conn.astype(int).tolist(),
-                        "components": self.s_comp.tolist(), "cut_off": self.s_cut.tolist(),
+            "events": self.events[b], "changes": int(self.changes[b]),
+            "steps_held": int(self.steps_held[b]), "n_steps": self.n_steps,
+            "samples": {"connected": self.s_conn[b].astype(int).tolist(),
+                        "components": self.s_comp[b].tolist(), "cut_off": self.s_cut[b].tolist(),
                         "lambda_min_h": [None if not np.isfinite(v) else float(v)
-                                         for v in self.s_lam]}})
+                                         for v in self.s_lam[b]]}})

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...switching import GraphLog
+from ...switching import GraphLogs
 
 __all__ = ["ReferenceSwitching", "dense_proximity_edges"]
 
@@ -43,7 +43,8 @@ class ReferenceSwitching:
         self.spec = problem.comm.switching
         self.links = links
         drop = links.drop
-        self.log = GraphLog(self.spec, problem.record_steps, problem.n_steps, drop)
+        self.log = GraphLogs(self.spec, problem.record_steps, problem.n_steps, 1,
+                             None if drop is None else drop[None])
         self.a0 = np.asarray(problem.a0, np.float64)
 
     def edges(self, k: int, x: np.ndarray) -> np.ndarray:
@@ -58,7 +59,7 @@ class ReferenceSwitching:
         if k % self.spec.period:
             return
         e = self.edges(k, x)
-        self.log.switch(k, e)
+        self.log.switch(k, [e])
         self.links.rewire(e)
         deg = np.zeros(len(self.a0))
         np.add.at(deg, e.reshape(-1) - 1, 1.0)
@@ -66,4 +67,4 @@ class ReferenceSwitching:
 
     def record(self) -> np.ndarray:
         """(1,) str: the graph record (``RawRun.switching``)."""
-        return np.array([self.log.finish()])
+        return self.log.finish()

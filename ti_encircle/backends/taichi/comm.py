@@ -65,8 +65,10 @@ OFF, FRESH = 3, 4
 #: ``cscal`` (float64): sigma p, v, a; Bernoulli p; GE p_gb, p_bg, loss_good, loss_bad, pi_bad.
 CS_STD, CS_P, CS_PGB, CS_PBG, CS_LG, CS_LB, CS_PI_BAD = 0, 3, 4, 5, 6, 7, 8
 N_CSCAL = 9
-#: ``ccount`` (B, 2) float64: packets delivered and sent over the steps 0 .. n_steps - 1.
-CN_DELIVERED, CN_SENT = 0, 1
+#: ``ccount`` (B, 3) float64: packets delivered and sent over the steps 0 .. n_steps - 1, and
+#: the member's row sum bound max_i (2 d_i + a_i0) of the sub-step rule (its own graph under
+#: switching; ``scal[S_ROWSUM]`` otherwise), read by the fused kernel.
+CN_DELIVERED, CN_SENT, CN_ROWSUM = 0, 1, 2
 
 i32_2 = ti.types.ndarray(dtype=ti.i32, ndim=2)
 

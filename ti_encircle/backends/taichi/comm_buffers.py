@@ -21,8 +21,8 @@ __all__ = ["CommBuffers", "kernel_comm_step"]
 class CommBuffers:
     """Per-link arrays of one run: ``held``, ``noise`` (B, E, 12) float64; ``deliv`` (B, E) int32,
     1 where the link gives the sender's live value plus the step's noise (delivered, undelayed),
-    0 where it gives ``held``; ``ge`` (B, E) int32 Gilbert-Elliott states; ``ccount`` (B, 2)
-    packets delivered / sent; ``members`` (B,) int64 stream member numbers; ``ring``
+    0 where it gives ``held``; ``ge`` (B, E) int32 Gilbert-Elliott states; ``ccount`` (B, 3)
+    packets delivered / sent and the member's row sum bound; ``members`` (B,) int64 stream member numbers; ``ring``
     (B, L, N, 12) the delay ring (L = D + 1); ``cctrl`` and ``cscal`` (:mod:`.comm`); E = nnz + M
     link slots."""
 
@@ -36,7 +36,8 @@ class CommBuffers:
         self.noise = np.zeros((nb, e, 12))
         self.deliv = np.ones((nb, e), dtype=np.int32)
         self.ge = np.zeros((nb, e), dtype=np.int32)
-        self.ccount = np.zeros((b, 2))
+        self.ccount = np.zeros((b, 3))
+        self.ccount[:, C.CN_ROWSUM] = pb.row_abs_sum_max
         drop = spec is not None and spec.dropout is not None
         self.cctrl = np.zeros(C.N_CCTRL + (b * pb.n_agents if drop else 0), dtype=np.int64)
         self._slots: list = []  # with reassign: per member, its (step, cos, sin) still to apply

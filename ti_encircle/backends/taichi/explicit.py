@@ -79,7 +79,8 @@ from .maneuver import (
     func_leader_errors_rotating,
     func_target_exact,
 )
-from .comm import CC_ON, func_comm_drop_errors, func_comm_residuals, func_comm_step, i32_2
+from .comm import (CC_ON, CN_ROWSUM, func_comm_drop_errors, func_comm_residuals, func_comm_step,
+                   i32_2)
 from .records import func_record_components
 from .stages import (
     func_agent_dynamics,
@@ -291,6 +292,10 @@ def kernel_run_fused(
     for b in range(state.shape[1]):
         par = ti.cast(stats[b, ST_PARITY], ti.i32)
         n_sub = ti.cast(stats[b, ST_N_GUESS], ti.i64)
+        rho_b = rho_scale
+        if ti.static(full):
+            if comm_on == 1:  # issue 13: the row sum bound of the member's own graph (switching)
+                rho_b = dt * ccount[b, CN_ROWSUM] / scal[S_LIMIT]
         for k in range(ti.cast(ctrl[C_K_START], ti.i32), ti.cast(ctrl[C_K_END], ti.i32)):
             if stats[b, ST_FAIL] == 0.0:
                 j = func_record_index(k, n_steps, rec_interval)
@@ -339,7 +344,7 @@ def kernel_run_fused(
                         if el2 > tol2:
                             stats[b, ST_LAST_L] = ti.cast(k, ti.f64)
                         if not final:
-                            n_f = ti.max(1.0, ti.ceil(rho * rho_scale))
+                            n_f = ti.max(1.0, ti.ceil(rho * rho_b))
                             if not n_f <= max_sub:  # also catches a NaN rho
                                 stats[b, ST_FAIL] = FAIL_SUBSTEPS
                                 stats[b, ST_FAIL_STEP] = ti.cast(k, ti.f64)

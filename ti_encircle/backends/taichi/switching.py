@@ -12,15 +12,17 @@ keep their held values, Gilbert-Elliott states and ``deliv`` (carried to the new
 their (receiver, sender) pair, :func:`ti_encircle.topology.links.carry_link_state`). The
 kernels are unchanged between switches, so each member sums over its own graph
 (:func:`.comm.func_comm_residuals` skips ``OFF`` links) while the CSR arrays stay shared.
-The sub-step rule's row sum bound ``scal[S_ROWSUM]`` becomes the largest ``2 d_i + a_i0`` over
-the members' active graphs.
+The sub-step rule's row sum bound becomes each member's own ``max_i (2 d_i + a_i0)`` in the
+fused launch (``ccount[b, CN_ROWSUM]``), so that member b of an ensemble takes the sub-steps of
+its single run, and the largest over the members in the per-step launch (``scal[S_ROWSUM]``;
+that launch takes one sub-step count for all members).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ...switching import GraphLog, row_abs_sum
+from ...switching import GraphLogs, row_abs_sum
 from ...topology.links import carry_link_state, link_endpoints, proximity_edges
 from . import comm as C
 from .layout import S_ROWSUM
@@ -61,8 +63,7 @@ class EngineSwitching:
         self.batch, self.m = pb.batch, pb.n_followers
         self.a0 = np.asarray(pb.a0, np.float64)
         drop = pb.comm.drop_steps(pb.batch, pb.n_agents) if pb.comm.dropout is not None else None
-        self.logs = [GraphLog(self.spec, pb.record_steps, pb.n_steps,
-                              None if drop is None else drop[b]) for b in range(pb.batch)]
+        self.logs = GraphLogs(self.spec, pb.record_steps, pb.n_steps, pb.batch, drop)
         self.active = None  # (B, E) bool: slot e in member b's graph (leader slots: True)
         self.rebuilds = 0
 
@@ -95,8 +96,7 @@ class EngineSwitching:
             return False
         cb = buf.comm
         edges = self.member_edges(k, buf.state, which)
-        for b, e in enumerate(edges):
-            self.logs[b].switch(k, e)
+        self.logs.switch(k, edges)
         m = self.m
         indptr, indices = union_csr(m, edges)
         nnz = int(indptr[-1])
@@ -106,9 +106,11 @@ class EngineSwitching:
         csr_part = np.arange(len(new_r)) < nnz
         slot_key = _pair_keys(m, new_r, new_s)
         active = np.ones((self.batch, len(new_r)), bool)
-        for b, e in enumerate(edges):
-            e = np.asarray(e, np.int64).reshape(-1, 2)
-            active[b, :nnz] = np.isin(slot_key[:nnz], _pair_keys(m, e[:, 0], e[:, 1]))
+        span = (m + 1) ** 2  # one key range per member: all members in one search
+        mine = np.concatenate([b * span + _pair_keys(m, e[:, 0], e[:, 1])
+                               for b, e in enumerate(edges)])
+        slots = (np.arange(self.batch)[:, None] * span + slot_key[None, :nnz]).ravel()
+        active[:, :nnz] = np.isin(slots, mine).reshape(self.batch, nnz)
         same = (len(indptr) == len(buf.indptr) and np.array_equal(indptr, buf.indptr)
                 and np.array_equal(indices[:nnz], buf.indices[:old_nnz]))
         if self.active is None:
@@ -131,9 +133,11 @@ class EngineSwitching:
         d[active & ~was] = C.FRESH
         d[~active] = C.OFF
         self.active = active
-        buf.scal[S_ROWSUM] = max(row_abs_sum(m, e, self.a0) for e in edges)
+        rows = [row_abs_sum(m, e, self.a0) for e in edges]
+        cb.ccount[:, C.CN_ROWSUM] = rows  # the fused launch: each member its own
+        buf.scal[S_ROWSUM] = max(rows)  # the per-step launch: the largest
         return not same
 
     def logs_json(self) -> np.ndarray:
-        """(B,) str: each member's :meth:`ti_encircle.switching.GraphLog.finish`."""
-        return np.array([log.finish() for log in self.logs])
+        """(B,) str: each member's graph record (:meth:`ti_encircle.switching.GraphLogs.finish`)."""
+        return self.logs.finish()
