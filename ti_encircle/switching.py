@@ -191,7 +191,20 @@ def lambda_min(n_followers: int, graphs, a0) -> list[float]:
         np.add.at(hb, (e[:, 1], e[:, 0]), -1.0)
         deg = -hb.sum(axis=1)
         hb[np.arange(m), np.arange(m)] = np.where(alive, deg + np.asarray(a0), big)
-    return [float(v) for v in np.linalg.eigvalsh(h)[:, 0]]
+    with _one_blas_thread():
+        return [float(v) for v in np.linalg.eigvalsh(h)[:, 0]]
+
+
+def _one_blas_thread():
+    """One BLAS thread for the small eigenvalue problems: beside the engine's own threads a
+    threaded OpenBLAS was measured 17x slower on (16, 100, 100) matrices (2 loaded cores)."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # pragma: no cover - the dependency is declared
+        import contextlib
+
+        return contextlib.nullcontext()
+    return threadpool_limits(1, user_api="blas")
 
 
 class GraphLogs:
