@@ -203,7 +203,7 @@ def test_summary_reports_the_delivered_fraction(tmp_path):
 
 
 @pytest.mark.parametrize("comm, scheme, path", [
-    ({"switching": {"kind": "proximity", "radius": 2.0}}, "explicit", "communication.switching"),
+    ({"switching": {"kind": "proximity", "radius": 2.0}}, "implicit", "communication.switching"),
     ({"noise": {"std": 0.01}}, "implicit", "communication"),
 ])
 def test_parts_not_run_yet_are_refused_by_path(comm, scheme, path):
