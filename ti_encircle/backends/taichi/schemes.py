@@ -101,7 +101,8 @@ class RunBuffers:
         """Whether the run uses a feature compiled out of the plain explicit kernels: proximity
         (and avoidance), communication, a target input or a rotating ring (component records
         are in both)."""
-        return bool(self.prox.on or self.comm.on or self.man[M_KIND] != 0.0
+        return bool(self.prox.on or self.comm.on or self.comm.switch is not None  # + switching
+                    or self.man[M_KIND] != 0.0
                     or self.man[M_OMEGA] != 0.0)
 
     def member_state(self, b: int, which: int) -> tuple[np.ndarray, np.ndarray]:
