@@ -91,8 +91,8 @@ def comm_spec(cfg, scheme: str) -> CommSpec | None:
     Raises
     ------
     ConfigError
-        Where the implicit scheme is asked to run imperfect communication (noise, delay, loss or
-        dropout; not wired yet).
+        Where the implicit scheme is asked to run imperfect communication (noise, delay, loss,
+        dropout or switching graphs; not wired yet), switching with its own YAML path.
     """
     comm = getattr(cfg, "communication", None)
     if comm is None or comm.is_perfect():
