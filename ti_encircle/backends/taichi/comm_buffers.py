@@ -21,8 +21,8 @@ __all__ = ["CommBuffers", "kernel_comm_step"]
 class CommBuffers:
     """Per-link arrays of one run: ``held``, ``noise`` (B, E, 12) float64; ``deliv`` (B, E) int32,
     1 where the link gives the sender's live value plus the step's noise (delivered, undelayed),
-    0 where it gives ``held``; ``ge`` (B, E) int32 Gilbert-Elliott states; ``ccount`` (B, 2)
-    packets delivered / sent; ``members`` (B,) int64 stream member numbers; ``ring``
+    0 where it gives ``held``; ``ge`` (B, E) int32 Gilbert-Elliott states; ``ccount`` (B, 3)
+    packets delivered / sent and the member's row sum bound; ``members`` (B,) int64 stream member numbers; ``ring``
     (B, L, N, 12) the delay ring (L = D + 1); ``cctrl`` and ``cscal`` (:mod:`.comm`); E = nnz + M
     link slots."""
 
@@ -30,13 +30,14 @@ class CommBuffers:
         spec = pb.comm
         self.on = spec is not None
         b = pb.batch
-        e = len(pb.indices) + pb.n_followers if self.on else 1
+        e = int(pb.indptr[-1]) + pb.n_followers if self.on else 1
         nb = b if self.on else 1
         self.held = np.zeros((nb, e, 12))
         self.noise = np.zeros((nb, e, 12))
         self.deliv = np.ones((nb, e), dtype=np.int32)
         self.ge = np.zeros((nb, e), dtype=np.int32)
-        self.ccount = np.zeros((b, 2))
+        self.ccount = np.zeros((b, 3))
+        self.ccount[:, C.CN_ROWSUM] = pb.row_abs_sum_max
         drop = spec is not None and spec.dropout is not None
         self.cctrl = np.zeros(C.N_CCTRL + (b * pb.n_agents if drop else 0), dtype=np.int64)
         self._slots: list = []  # with reassign: per member, its (step, cos, sin) still to apply
@@ -63,6 +64,11 @@ class CommBuffers:
                 self.cctrl[C.N_CCTRL:] = spec.drop_steps(b, pb.n_agents).reshape(-1)
                 self._slots = [list(spec.dropout.slot_changes(int(mem))) for mem in self.members]
         self._params_owned = False
+        self.switch = None  # issue 13, switching graphs (.switching)
+        if self.on and spec.switching is not None:
+            from .switching import EngineSwitching
+
+            self.switch = EngineSwitching(pb)
 
     # -- reassign: the slots of the remaining followers (dropout.DropoutSpec.slot_changes) ----
     def own_params(self, buffers) -> None:
@@ -75,7 +81,19 @@ class CommBuffers:
     def chunk_end(self, k: int, k_end: int) -> int:
         """``k_end`` cut at the next slot change after step k (a fused launch must stop there)."""
         nxt = [c[0] for ch in self._slots for c in ch if c[0] > k]
+        if self.switch is not None:  # and at the next switch step
+            k_end = self.switch.chunk_end(k, k_end)
         return min([k_end] + nxt)
+
+    def switch_graph(self, k: int, buf, which) -> bool:
+        """Switching graphs: at a switch step k, the members' graphs into ``buf``
+        (:meth:`.switching.EngineSwitching.apply`; ``which`` (B,): the half of the double buffer
+        that holds each member's state). True where the kernels' arrays were replaced."""
+        return self.switch is not None and self.switch.apply(k, buf, which)
+
+    def switch_log(self):
+        """(B,) str graph records of a switching run (``RawRun.switching``), else None."""
+        return None if self.switch is None else self.switch.logs_json()
 
     def apply_slots(self, k: int, params: np.ndarray) -> None:
         """Write into ``params`` (B, N, 18) the slots of every change at a step <= k not yet
