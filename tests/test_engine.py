@@ -53,6 +53,25 @@ def test_fused_and_per_step_launches_agree_bitwise(kind, m):
     assert a["stats"] == b["stats"]
 
 
+def test_per_step_ensemble_members_keep_their_own_settling_and_substeps():
+    """One per-step launch advances every member with one h: the stiffest member's sub-steps are
+    taken by all (so that member equals its fused-loop run), and each member's settling time is
+    its own (they were all member 0's)."""
+    cfg = scenario(integration__t_final=3.0, metrics__settle_tol=0.2,
+                   ensemble={"size": 4, "seed": 3, "perturb": {"observer_error": [0.01, 30.0]}})
+    runs = {}
+    for launch in ("fused_loop", "per_step"):
+        c = copy.deepcopy(cfg)
+        c["integration"]["launch"] = launch
+        runs[launch] = simulate(load_config(c))
+    fused, per_step = runs["fused_loop"], runs["per_step"]
+    settle = fused.member_settling("target_observer")
+    assert len(set(settle)) > 1, settle  # the members settle at different times
+    assert per_step.member_settling("target_observer") == settle
+    stiff = [b for b in range(4) if np.array_equal(fused.agents[b], per_step.agents[b])]
+    assert stiff, "the stiffest member takes its own sub-steps in both launches"
+
+
 def test_record_interval_is_honoured_and_final_state_recorded():
     res = simulate(scenario(integration={"dt": 1e-3, "t_final": 0.105, "record_interval": 10}))
     # steps 0, 10, ..., 100 and the final step 105

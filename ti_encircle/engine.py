@@ -295,7 +295,8 @@ class Engine:
                 scale = pb.dt * buf.scal[K.S_ROWSUM] / pb.substep_limit
                 comm_step(bufs[cur][0], bufs[cur][1])
             launch(0 if final else n_guess, 1)
-            rho = float(stats[0, K.ST_RHO])
+            # one launch steps every member with one h: the stiffest member sets the sub-steps
+            rho = float(np.max(stats[:, K.ST_RHO]))
             if not final:
                 n_need = max(1.0, math.ceil(rho * scale)) if math.isfinite(rho) else math.inf
                 if n_need > pb.max_substeps:
@@ -304,10 +305,8 @@ class Engine:
                 n_need = int(n_need)
                 if n_need != n_guess:  # the guess was wrong: redo the step from the untouched src
                     launch(n_need, 1)
-            if stats[0, K.ST_MAX_ET2] > tol2:
-                stats[:, K.ST_LAST_T] = k
-            if stats[0, K.ST_MAX_EL2] > tol2:
-                stats[:, K.ST_LAST_L] = k
+            stats[stats[:, K.ST_MAX_ET2] > tol2, K.ST_LAST_T] = k  # per member
+            stats[stats[:, K.ST_MAX_EL2] > tol2, K.ST_LAST_L] = k
             if final:
                 break
             stats[:, K.ST_SUB_TOTAL] += n_need
@@ -315,7 +314,7 @@ class Engine:
             for sub in range(n_need):
                 if sub > 0:
                     launch(n_need, 0, sub)
-                if stats[0, K.ST_BAD] != 0.0:
+                if np.any(stats[:, K.ST_BAD] != 0.0):
                     fail(K.FAIL_NONFINITE, k, sub)
                     break
                 cur = 1 - cur
