@@ -106,9 +106,39 @@ def test_f32_state_is_close_to_f64_and_settles_within_one_percent():
         assert t64 is not None and t32 is not None, key
         assert abs(t32 - t64) <= 0.01 * t64, (key, t64, t32)
     # stored in float32, computed in float64: the sliding-mode chattering amplifies the rounding
-    # (about 4 mm at most over 12 s, README "Precision")
+    # (README "Precision")
     np.testing.assert_allclose(f32.agents[:, :, :2], base.agents[:, :, :2], rtol=0, atol=1e-2)
     assert f32.final_state.dtype == np.float64
+
+
+def test_f32_keeps_the_target_in_float64():
+    # the target has no feedback: a float32 store would drop part of every increment dt v_T for
+    # good (5 cm over the paper's 30 s; frozen 1e4 m from the origin, experiments/precision/)
+    from ti_encircle.backends.taichi.schemes import RunBuffers
+
+    buf = RunBuffers(problem_of(scenario()), np.float32)
+    assert buf.state.dtype == np.float32 and buf.target.dtype == np.float64
+    over = ["integration.precision=f32", "integration.t_final=0.05"]
+    f32 = simulate(scenario(), overrides=over)
+    f64 = simulate(scenario(), overrides=over[1:])
+    np.testing.assert_array_equal(f32.target, f64.target)  # its motion is exact, not rounded
+
+
+@pytest.mark.parametrize("shift,dt,warned", [(0.0, 1e-4, False), (0.0, 1e-5, True), (1e3, 1e-4, True)])
+def test_f32_warns_where_float32_spacing_meets_the_step_increment(shift, dt, warned):
+    from ti_encircle.scheme_choice import choose_scheme
+
+    cfg = scenario(integration={"dt": dt, "t_final": 30.0, "record_interval": 100,
+                                "precision": "f32"},
+                   target={**PAPER["target"], "p0": [shift, shift]})
+    cfg = load_config(cfg)
+    text = [w for w in choose_scheme(cfg, build_topology(cfg)).warnings if "float32's spacing" in w]
+    assert bool(text) == warned, text
+    if warned:
+        assert text[0].startswith("integration.precision: f32")
+    f64 = load_config({**scenario(target={**PAPER["target"], "p0": [shift, shift]}),
+                       "integration": {"scheme": "explicit", "dt": dt, "t_final": 30.0}})
+    assert not [w for w in choose_scheme(f64, build_topology(f64)).warnings if "float32" in w]
 
 
 def test_f32_launches_agree_and_differ_from_f64():

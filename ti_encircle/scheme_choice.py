@@ -109,10 +109,12 @@ def choose_scheme(cfg, topology) -> SchemeChoice:
     SchemeChoice
     """
     from .config.maneuver import maneuver_warnings
+    from .precision_limits import f32_warnings
     from .problem import observer_gains
 
     choice = _choose(cfg, topology)
     choice.warnings = list(choice.warnings) + maneuver_warnings(cfg, observer_gains(cfg))
+    choice.warnings += f32_warnings(cfg)  # issue 18: where float32 storage decides the result
     return choice
 
 

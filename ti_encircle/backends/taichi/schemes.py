@@ -35,7 +35,11 @@ class RunBuffers:
         # at run time, .double_buffer); state_a, state_b are the halves (contiguous views)
         self.state = np.empty((2,) + pb.state0.shape, dtype=dtype)  # (2, B, N, 20)
         self.state[:] = pb.state0
-        self.target = np.empty((2,) + pb.target0.shape, dtype=dtype)  # (2, B, 6)
+        # the target's (2, B, 6) stays float64 whatever ``dtype``: it has no feedback, so a
+        # float32 store would lose part of every Euler increment dt v for good (its position
+        # drifted 5 cm over the paper's 30 s at f32, and froze 1e4 m from the origin;
+        # experiments/precision/), and its 6 numbers per member are no traffic
+        self.target = np.empty((2,) + pb.target0.shape, dtype=np.float64)
         self.target[:] = pb.target0
         self.state_a, self.state_b = self.state[0], self.state[1]  # leader's unused columns: 0
         self.target_a, self.target_b = self.target[0], self.target[1]
