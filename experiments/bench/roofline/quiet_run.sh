@@ -19,6 +19,9 @@ log "roofline, 1 thread, second round"
 $PY $R/roofline.py --threads 1 --out $R/threads1_round2.json
 log "roofline, 2 threads, second round"
 $PY $R/roofline.py --threads 2 --out $R/threads2_round2.json
+log "lanes against one agent per iteration"
+$PY $R/lanes.py --threads 1
+$PY $R/lanes.py --threads 2
 log "implicit sweeps"
 $PY experiments/bench/implicit/per_sweep.py --sizes 1000,100000 --out experiments/bench/implicit/per_sweep.json
 log "f32 against f64, engine"
