@@ -98,3 +98,20 @@ def test_shared_offset_settling_does_not_depend_on_the_ring_size():
         assert r.stats["unconverged_steps"] == 0
         times[m] = r.settling_time["target_observer"]
     assert times[32] == times[64] == pytest.approx(35.44, abs=0.011)
+
+
+def test_auto_over_relaxation_is_estimated_for_the_implicit_scheme_only(monkeypatch):
+    """``implicit_omega: auto`` needs lambda_min(H), an eigen-solve of minutes at 10^5-10^6
+    followers: an explicit run never reads it, so it must not pay for it."""
+    from ti_encircle import problem as problem_mod
+    from ti_encircle.config import load_config
+    from ti_encircle.topology import build_topology
+
+    calls = []
+    real = problem_mod.sor_omega
+    monkeypatch.setattr(problem_mod, "sor_omega", lambda topo: calls.append(1) or real(topo))
+    for scheme, expected in (("explicit", 0), ("implicit", 1)):
+        cfg = load_config(hard_ring(16, 0.1, scheme=scheme))
+        pb = problem_mod.build_problem(cfg, build_topology(cfg))
+        assert len(calls) == expected and pb.scheme == scheme
+    assert pb.implicit_omega == real(build_topology(cfg)) > 1.0

@@ -65,11 +65,9 @@ def bench_config(n_followers: int, kind: str, n_steps: int) -> dict:
 
     dt = 1e-4
     base = paper() if (n_followers == 4 and kind == "ring") else random_swarm(n_followers, kind)
-    # the benchmark times explicit Euler (integration.scheme: auto would pick implicit here);
-    # a fixed implicit_omega, which explicit Euler never reads: `auto` estimates lambda_min(H)
-    # with ARPACK in build_problem, about a minute at 10^5 followers and three at 10^6 here
+    # the benchmark times explicit Euler (integration.scheme: auto would pick implicit here)
     base["integration"] = {"scheme": "explicit", "dt": dt, "t_final": n_steps * dt,
-                           "record_interval": max(1, n_steps), "implicit_omega": 1.0}
+                           "record_interval": max(1, n_steps)}
     base["output"] = {"dir": "bench"}
     return base
 

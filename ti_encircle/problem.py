@@ -340,8 +340,10 @@ def build_problem(cfg, topology, scheme: str | None = None) -> Problem:
         scheme=str(scheme),
         implicit_tol=float(getattr(integ, "implicit_tol", 1e-12)),
         implicit_max_sweeps=int(getattr(integ, "implicit_max_sweeps", 1000)),
-        implicit_omega=sor_omega(topology) if getattr(integ, "implicit_omega", "auto") == "auto"
-        else float(integ.implicit_omega),
+        # ``auto`` needs lambda_min(H) (an eigen-solve, a minute at 10^5): the implicit scheme only
+        implicit_omega=(1.0 if scheme != "implicit" else sor_omega(topology)
+                        if getattr(integ, "implicit_omega", "auto") == "auto"
+                        else float(integ.implicit_omega)),
         implicit_solver=str(getattr(integ, "implicit_solver", "newton_cg")),
         proximity=_proximity_spec(cfg),
         input_kind=int(enc.kind),
