@@ -14,7 +14,7 @@ def test_grid_bytes_covers_the_allocated_buffers(n, batch):
     from ti_encircle.backends.taichi.proximity import allocate_workspace
 
     ws = allocate_workspace(batch, n)
-    copy = np.zeros((batch, n, 4)).nbytes + np.zeros((batch, 4)).nbytes  # the fused kernels' copy
+    copy = np.zeros((batch, 4)).nbytes  # the fused kernels' target copy (positions: ws["spos"])
     allocated = sum(a.nbytes for a in ws.values()) + copy
     assert allocated <= grid_bytes(n, batch) <= 1.1 * allocated + 256
 

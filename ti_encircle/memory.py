@@ -164,7 +164,7 @@ def grid_bytes(n_agents: float, batch: float = 1) -> float:
     """Bytes of the proximity grid's buffers (issue #11) for B members of N agents.
 
     Per member (``backends.taichi.proximity.allocate_workspace`` and the fused kernels' copy of
-    positions and velocities): bucket, order, near_j, n_close (int32) and near_d2 (f64), 24 N;
+    positions and velocities): bucket, order, rank, near_j (int32) and near_d2 (f64), 24 N;
     the push (N, 2) f64, 16 N; the copy (N, 4) f64, 32 N; counts and start (int32) over the T
     buckets, 8 T, T the smallest power of two >= 2 N (up to 32 N).
     """

@@ -6,7 +6,7 @@ step k (the state at t_k) and, with avoidance on, again before every further sub
 ``out`` (B, 4) is merged into the run's statistics (``stats[b, ST_PX_*]``) once per outer step by
 :func:`func_proximity_merge`. Two launch styles, as the grid's: inside the fused kernels
 (:func:`func_member_proximity`, serial for member b) and, for the per-step launch,
-:func:`kernel_proximity_step` + :func:`kernel_proximity_merge` before the step kernel.
+:func:`.proximity_passes.kernel_proximity_step` (its last pass merges) before the step kernel.
 
 :class:`ProximityBuffers` holds the parameters and work arrays of one run (placeholders of size 1
 where the problem measures no proximity: the kernels then never touch them).
@@ -22,13 +22,12 @@ import taichi as ti
 
 from ..contract import CollisionStats
 from . import layout as L
-from .layout import ST_PX_FIRST, ST_PX_I, ST_PX_J, ST_PX_K, ST_PX_MAX, ST_PX_MIN_D, ST_PX_STEPS, f64_2
-from .proximity import (O_MIN_D, O_MIN_I, O_MIN_J, O_N_COLL, allocate_workspace,
-                        func_grid_build_member, func_query_member, pack_params)
-from .proximity_kernels import kernel_proximity_step
+from .layout import ST_PX_FIRST, ST_PX_I, ST_PX_J, ST_PX_K, ST_PX_MAX, ST_PX_MIN_D, ST_PX_STEPS
+from .proximity import allocate_workspace, func_grid_build_member, func_query_member, pack_params
+from .proximity_passes import func_proximity_merge, kernel_proximity_step
 
-__all__ = ["ProximityBuffers", "func_integral_rate", "func_proximity_merge", "func_member_proximity", "func_copy_positions",
-           "kernel_proximity_merge"]
+__all__ = ["ProximityBuffers", "func_integral_rate", "func_proximity_merge", "func_member_proximity",
+           "func_copy_positions"]
 
 
 class ProximityBuffers:
@@ -48,8 +47,9 @@ class ProximityBuffers:
         if self.on:
             self.prm = pack_params(pb.n_agents, **spec.kwargs())
             self.ws = allocate_workspace(pb.batch, pb.n_agents)
-            # the fused kernel's copy: positions and velocities (the damping term reads them)
-            self.pos = np.zeros((pb.batch, pb.n_agents, 4))
+            # the fused kernel's copy of positions and velocities (the damping term reads them),
+            # by agent; the per-step passes fill the same array by slot (a run uses one style)
+            self.pos = self.ws["spos"]
             self.tgt = np.zeros((pb.batch, 4))
         else:  # never read: the kernels branch on scal[S_PROX]
             self.prm = np.zeros(16)
@@ -78,10 +78,9 @@ class ProximityBuffers:
         """The per-step launch's proximity of the state in ``src`` (all members, parallel passes);
         merged into ``stats`` as outer step k where ``merge``."""
         w = self.ws
-        kernel_proximity_step(src, tsrc, self.prm, w["bucket"], w["counts"], w["start"], w["order"],
-                          w["near_d2"], w["near_j"], w["n_close"], w["acc"], w["out"], w["keys"])
-        if merge:
-            kernel_proximity_merge(w["out"], stats, k)
+        kernel_proximity_step(src, tsrc, self.prm, w["bucket"], w["rank"], w["counts"], w["start"],
+                              w["order"], w["spos"], w["near_d2"], w["near_j"], w["acc"], w["out"],
+                              w["keys"], stats, k, 1 if merge else 0)
 
     @staticmethod
     def collision_stats(stats: np.ndarray) -> CollisionStats:
@@ -92,25 +91,6 @@ class ProximityBuffers:
             collision_pair_i=i64(ST_PX_I), collision_pair_j=i64(ST_PX_J),
             collision_min_step=i64(ST_PX_K), collision_steps=i64(ST_PX_STEPS),
             collision_max_pairs=i64(ST_PX_MAX), collision_first_step=i64(ST_PX_FIRST))
-
-
-@ti.func
-def func_proximity_merge(out: ti.template(), stats: ti.template(), b, k):
-    """Merge member b's query of outer step k (``out[b]``) into its run statistics: the closest
-    pair (strictly closer replaces, so the first step keeps a tie), steps with a collision, the
-    most colliding pairs, the first step with one."""
-    d = out[b, O_MIN_D]
-    if d < stats[b, ST_PX_MIN_D]:
-        stats[b, ST_PX_MIN_D] = d
-        stats[b, ST_PX_I] = out[b, O_MIN_I]
-        stats[b, ST_PX_J] = out[b, O_MIN_J]
-        stats[b, ST_PX_K] = ti.cast(k, ti.f64)
-    nc = out[b, O_N_COLL]
-    if nc > 0.0:
-        stats[b, ST_PX_STEPS] += 1.0
-        stats[b, ST_PX_MAX] = ti.max(stats[b, ST_PX_MAX], nc)
-        if stats[b, ST_PX_FIRST] < 0.0:
-            stats[b, ST_PX_FIRST] = ti.cast(k, ti.f64)
 
 
 @ti.func
@@ -149,9 +129,3 @@ def func_member_proximity(pos: ti.template(), target: ti.template(), prm: ti.tem
     if merge == 1:
         func_proximity_merge(out, stats, b, k)
 
-
-@ti.kernel
-def kernel_proximity_merge(out: f64_2, stats: f64_2, k: ti.i64):
-    """:func:`func_proximity_merge` for every member (the per-step launch)."""
-    for b in range(out.shape[0]):
-        func_proximity_merge(out, stats, b, k)

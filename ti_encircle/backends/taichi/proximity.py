@@ -42,21 +42,25 @@ Two launch styles
 (a) Inside a fused kernel whose outermost parallel loop runs over members (and a serial time loop
     inside): :func:`func_grid_build_member` and :func:`func_query_member` run as serial inner loops
     for member b (:func:`.proximity_kernels.kernel_proximity_fused` shows the call sequence).
-(b) As top-level parallel passes of a per-step kernel: :func:`func_grid_assign`,
-    :func:`func_grid_prefix_member`, :func:`func_grid_scatter`, :func:`func_grid_sort_bucket`,
-    :func:`func_query_agent`, then a reduction (:func:`.proximity_kernels.kernel_proximity_step`).
+(b) As top-level parallel passes of a per-step kernel (:mod:`.proximity_passes`): assign,
+    :func:`func_grid_prefix_member`, a scatter that also copies each agent's position and
+    velocity into ``spos`` in bucket order, a sort of each bucket, :func:`func_query_slot`, then
+    a reduction.
 Both give bit-identical results: the scatter of (b) is followed by a sort of each bucket by agent
-index, so a bucket holds its agents in the same order as the serial scatter of (a), and every
-sum is taken in the same order.
+index, so a bucket holds its agents in the same order as the serial scatter of (a), the same
+values are read (from ``pos`` by agent in (a), from ``spos`` by slot in (b)), and every sum is
+taken in the same order.
 
 Arrays (batch first; all ndarrays, no fields)
 ---------------------------------------------
 ``pos`` (B, N, >= 2): agent positions in columns 0, 1, m (a (B, N, 2) array or the engine's state
 (B, N, 20), float64 or float32). ``target`` (B, >= 2): the target position in columns 0, 1 (the
 engine's (B, 6) target). Workspace (:func:`allocate_workspace`): ``bucket`` (B, N) i32, ``counts``
-(B, T) i32, ``start`` (B, T + 1) i32, ``order`` (B, N) i32; per-agent results ``near_d2`` (B, N)
-f64 (m^2), ``near_j`` (B, N) i32, ``n_close`` (B, N) i32, ``acc`` (B, N, 2) f64 (m/s^2); per member
-``out`` (B, N_OUT) f64 (layout ``O_*``) and ``keys`` (B,) i64. Parameters ``prm`` (N_PRM,) f64
+(B, T) i32 (all zero between calls), ``start`` (B, T + 1) i32, ``order`` (B, N) i32, ``rank``
+(B, N) i32, ``spos`` (B, N, 4) f64 (positions, m, and velocities, m/s: by agent for the fused
+kernels, by slot for (b)); per-slot results ``near_d2`` (B, N) f64 (m^2), ``near_j`` (B, N) i32;
+``acc`` (B, N, 2) f64 (m/s^2) by agent; per member ``out`` (B, N_OUT) f64 (layout ``O_*``) and
+``keys`` (B,) i64. Parameters ``prm`` (N_PRM,) f64
 (layout ``P_*``, :func:`pack_params`).
 
 Importing this module defines the kernels but compiles nothing and does not call ``ti.init``.
@@ -75,8 +79,8 @@ from .repulsion import func_pair_terms  # noqa: E402
 
 __all__ = [
     "CELL_MARGIN", "table_size", "pack_params", "allocate_workspace",
-    "func_grid_build_member", "func_query_member", "func_grid_assign", "func_grid_prefix_member",
-    "func_grid_scatter", "func_grid_sort_bucket", "func_query_agent",
+    "func_grid_build_member", "func_query_member", "func_grid_prefix_member", "func_query_agent",
+    "func_query_slot",
 ]
 
 #: Relative margin of the cell size over the search radius (see the module docstring).
@@ -177,16 +181,18 @@ def allocate_workspace(batch: int, n_agents: int, make=np.zeros) -> dict:
     Returns
     -------
     dict
-        ``bucket``, ``counts``, ``start``, ``order``, ``near_d2``, ``near_j``, ``n_close``, ``acc``,
-        ``out``, ``keys`` (shapes in the module docstring).
+        ``bucket``, ``counts`` (zeros: the kernels expect and leave it so), ``start``, ``order``,
+        ``rank``, ``spos``, ``near_d2``, ``near_j``, ``acc``, ``out``, ``keys`` (shapes in the
+        module docstring).
     """
     t = table_size(n_agents)
     b, n = int(batch), int(n_agents)
     return {
         "bucket": make((b, n), np.int32), "counts": make((b, t), np.int32),
         "start": make((b, t + 1), np.int32), "order": make((b, n), np.int32),
+        "rank": make((b, n), np.int32), "spos": make((b, n, 4), np.float64),
         "near_d2": make((b, n), np.float64), "near_j": make((b, n), np.int32),
-        "n_close": make((b, n), np.int32), "acc": make((b, n, 2), np.float64),
+        "acc": make((b, n, 2), np.float64),
         "out": make((b, N_OUT), np.float64), "keys": make((b,), np.int64),
     }
 
@@ -195,11 +201,16 @@ def allocate_workspace(batch: int, n_agents: int, make=np.zeros) -> dict:
 @ti.func
 def func_cell(pos: ti.template(), b, i, prm: ti.template()):
     """Cell coordinates (cx, cy) (int64) of agent i of member b, relative to its leader (row 0)."""
+    return func_cell_at(ti.cast(pos[b, i, 0], ti.f64), ti.cast(pos[b, i, 1], ti.f64),
+                        ti.cast(pos[b, 0, 0], ti.f64), ti.cast(pos[b, 0, 1], ti.f64), prm)
+
+
+@ti.func
+def func_cell_at(x, y, x0, y0, prm: ti.template()):
+    """Cell coordinates (cx, cy) (int64) of the point (x, y) relative to the leader at (x0, y0)."""
     inv_h = prm[P_INV_H]
-    cx = ti.floor(ti.min(ti.max((ti.cast(pos[b, i, 0], ti.f64) - ti.cast(pos[b, 0, 0], ti.f64))
-                                * inv_h, -CLAMP), CLAMP))
-    cy = ti.floor(ti.min(ti.max((ti.cast(pos[b, i, 1], ti.f64) - ti.cast(pos[b, 0, 1], ti.f64))
-                                * inv_h, -CLAMP), CLAMP))
+    cx = ti.floor(ti.min(ti.max((x - x0) * inv_h, -CLAMP), CLAMP))
+    cy = ti.floor(ti.min(ti.max((y - y0) * inv_h, -CLAMP), CLAMP))
     return ti.cast(cx, ti.i64), ti.cast(cy, ti.i64)
 
 
@@ -234,10 +245,11 @@ def func_velocity(pos: ti.template(), b, i, damp):
 
 
 @ti.func
-def func_visit(pos: ti.template(), prm: ti.template(), order: ti.template(), b, i, xi, yi, lo, hi,
-               best_d2_in, best_j_in, n_close_in, ax_in, ay_in):
-    """Agent i (at xi, yi) against the agents in slots lo..hi-1 of ``order``: the running
-    (best_d2, best_j, n_close, ax, ay) of :func:`func_query_agent`, updated."""
+def func_visit(pos: ti.template(), prm: ti.template(), order: ti.template(), b, i, xi, yi, vxi,
+               vyi, lo, hi, by_slot: ti.template(), best_d2_in, best_j_in, n_close_in, ax_in,
+               ay_in):
+    """Agent i (at xi, yi, velocity vxi, vyi) against the agents in slots lo..hi-1 of ``order``
+    (rows of ``pos``: slots where ``by_slot``, else agents): the running results, updated."""
     best_d2 = best_d2_in
     best_j = best_j_in
     n_close = n_close_in
@@ -246,17 +258,19 @@ def func_visit(pos: ti.template(), prm: ti.template(), order: ti.template(), b, 
     search2 = prm[P_SEARCH2]
     coll2 = prm[P_COLL2]
     damp = prm[P_DAMP]
-    vxi, vyi = func_velocity(pos, b, i, damp)
     for s in range(lo, hi):
         j = order[b, s]
         if j != i:
+            r = j
+            if ti.static(by_slot):
+                r = s
             dvx = 0.0
             dvy = 0.0
             if damp > 0.0:  # velocities in columns 2, 3 (read only with damping)
-                dvx = vxi - ti.cast(pos[b, j, 2], ti.f64)
-                dvy = vyi - ti.cast(pos[b, j, 3], ti.f64)
-            d2, fx, fy = func_pair_terms(xi, yi, ti.cast(pos[b, j, 0], ti.f64),
-                                         ti.cast(pos[b, j, 1], ti.f64), dvx, dvy, i, j,
+                dvx = vxi - ti.cast(pos[b, r, 2], ti.f64)
+                dvy = vyi - ti.cast(pos[b, r, 3], ti.f64)
+            d2, fx, fy = func_pair_terms(xi, yi, ti.cast(pos[b, r, 0], ti.f64),
+                                         ti.cast(pos[b, r, 1], ti.f64), dvx, dvy, i, j,
                                          prm[P_DS], prm[P_GAIN], damp)
             ax += fx
             ay += fy
@@ -272,7 +286,24 @@ def func_visit(pos: ti.template(), prm: ti.template(), order: ti.template(), b, 
 @ti.func
 def func_query_agent(pos: ti.template(), target: ti.template(), prm: ti.template(),
                      start: ti.template(), order: ti.template(), b, i):
-    """Query of agent i of member b over the 3 x 3 cells around it (the grid built).
+    """:func:`func_query_point` of agent i, ``pos`` by agent (row 0 the leader)."""
+    return func_query_point(pos, target, prm, start, order, b, i, i, ti.cast(pos[b, 0, 0], ti.f64),
+                            ti.cast(pos[b, 0, 1], ti.f64), False)
+
+
+@ti.func
+def func_query_slot(spos: ti.template(), target: ti.template(), prm: ti.template(),
+                    start: ti.template(), order: ti.template(), b, s, x0, y0):
+    """:func:`func_query_point` of the agent in slot s, ``spos`` by slot, the leader at (x0, y0)."""
+    return func_query_point(spos, target, prm, start, order, b, order[b, s], s, x0, y0, True)
+
+
+@ti.func
+def func_query_point(pos: ti.template(), target: ti.template(), prm: ti.template(),
+                     start: ti.template(), order: ti.template(), b, i, r, x0, y0,
+                     by_slot: ti.template()):
+    """Query of agent i of member b (row r of ``pos``: agents, r = i, or slots of ``order`` where
+    ``by_slot``) over the 3 x 3 cells around it, cells relative to the leader at (x0, y0) (m).
 
     Returns
     -------
@@ -282,10 +313,12 @@ def func_query_agent(pos: ti.template(), target: ti.template(), prm: ti.template
         those j closer than the collision distance; agent i's summed repulsion (m/s^2) from every
         agent (and the target) closer than d_s, its norm capped at ``prm[P_CAP]``.
     """
-    n = pos.shape[1]
-    xi = ti.cast(pos[b, i, 0], ti.f64)
-    yi = ti.cast(pos[b, i, 1], ti.f64)
-    cx, cy = func_cell(pos, b, i, prm)
+    n = order.shape[1]
+    xi = ti.cast(pos[b, r, 0], ti.f64)
+    yi = ti.cast(pos[b, r, 1], ti.f64)
+    damp = prm[P_DAMP]
+    vxi, vyi = func_velocity(pos, b, r, damp)
+    cx, cy = func_cell_at(xi, yi, x0, y0, prm)
     best_d2 = ti.math.inf
     best_j = NO_PAIR
     n_close = 0
@@ -305,8 +338,8 @@ def func_query_agent(pos: ti.template(), target: ti.template(), prm: ti.template
         for dy in ti.static(range(-1, 2)):
             t = ti.cast(tc + dy * wx, ti.i32)
             best_d2, best_j, n_close, ax, ay = func_visit(
-                pos, prm, order, b, i, xi, yi, start[b, t - 1], start[b, t + 2], best_d2, best_j,
-                n_close, ax, ay)
+                pos, prm, order, b, i, xi, yi, vxi, vyi, start[b, t - 1], start[b, t + 2], by_slot,
+                best_d2, best_j, n_close, ax, ay)
     else:
         buckets = ti.Vector([0] * 9, dt=ti.i32)
         for k in ti.static(range(9)):
@@ -319,13 +352,11 @@ def func_query_agent(pos: ti.template(), target: ti.template(), prm: ti.template
             if seen == 0:
                 t = buckets[k]
                 best_d2, best_j, n_close, ax, ay = func_visit(
-                    pos, prm, order, b, i, xi, yi, start[b, t], start[b, t + 1], best_d2, best_j,
-                    n_close, ax, ay)
+                    pos, prm, order, b, i, xi, yi, vxi, vyi, start[b, t], start[b, t + 1], by_slot,
+                    best_d2, best_j, n_close, ax, ay)
     search2 = prm[P_SEARCH2]
     coll2 = prm[P_COLL2]
     if prm[P_TARGET] > 0.0:
-        damp = prm[P_DAMP]
-        vxi, vyi = func_velocity(pos, b, i, damp)
         dvx = 0.0
         dvy = 0.0
         if damp > 0.0:
@@ -358,11 +389,9 @@ def func_grid_build_member(pos: ti.template(), prm: ti.template(), bucket: ti.te
     """Build member b's grid serially: buckets, counts, prefix sum, scatter in agent order.
 
     Call from inside a loop over members (the fused kernel): every loop here is serial.
+    ``counts[b]`` must be zero on entry and is on exit (as the per-step passes need it).
     """
     n = pos.shape[1]
-    t_size = counts.shape[1]
-    for t in range(t_size):
-        counts[b, t] = 0
     for i in range(n):
         cx, cy = func_cell(pos, b, i, prm)
         c = func_hash(cx, cy, prm)
@@ -373,6 +402,8 @@ def func_grid_build_member(pos: ti.template(), prm: ti.template(), bucket: ti.te
         c = bucket[b, i]
         order[b, start[b, c] + counts[b, c]] = i
         counts[b, c] += 1
+    for t in range(counts.shape[1]):
+        counts[b, t] = 0
 
 
 @ti.func
@@ -401,21 +432,10 @@ def func_query_member(pos: ti.template(), target: ti.template(), prm: ti.templat
     out[b, O_N_COLL] = ti.cast(total, ti.f64)
 
 
-# --- style (b): the parallel passes -------------------------------------------------------------
-@ti.func
-def func_grid_assign(pos: ti.template(), prm: ti.template(), bucket: ti.template(),
-                     counts: ti.template(), b, i):
-    """Pass 2 (parallel over agents, ``counts`` zeroed): agent i's bucket and its count (atomic)."""
-    cx, cy = func_cell(pos, b, i, prm)
-    c = func_hash(cx, cy, prm)
-    bucket[b, i] = c
-    ti.atomic_add(counts[b, c], 1)
-
-
 @ti.func
 def func_grid_prefix_member(counts: ti.template(), start: ti.template(), b):
-    """Pass 3 (serial for member b): ``start[b, t]`` = sum of counts before t; zeroes ``counts[b]``
-    for use as the scatter's fill cursor."""
+    """Serially for member b (both styles): ``start[b, t]`` = sum of counts before t; zeroes
+    ``counts[b]`` (the serial scatter's fill cursor; zero again for the next per-step build)."""
     run = 0
     for t in range(counts.shape[1]):
         start[b, t] = run
@@ -423,24 +443,3 @@ def func_grid_prefix_member(counts: ti.template(), start: ti.template(), b):
         counts[b, t] = 0
     start[b, counts.shape[1]] = run
 
-
-@ti.func
-def func_grid_scatter(bucket: ti.template(), counts: ti.template(), start: ti.template(),
-                      order: ti.template(), b, i):
-    """Pass 4 (parallel over agents): agent i into a free slot of its bucket (atomic cursor)."""
-    c = bucket[b, i]
-    order[b, start[b, c] + ti.atomic_add(counts[b, c], 1)] = i
-
-
-@ti.func
-def func_grid_sort_bucket(start: ti.template(), order: ti.template(), b, t):
-    """Pass 5 (parallel over buckets): insertion sort of bucket t by agent index, so that the grid
-    equals the serial build's whatever order the atomic scatter took."""
-    lo = start[b, t]
-    for s in range(lo + 1, start[b, t + 1]):
-        v = order[b, s]
-        q = s - 1
-        while q >= lo and order[b, q] > v:
-            order[b, q + 1] = order[b, q]
-            q -= 1
-        order[b, q + 1] = v

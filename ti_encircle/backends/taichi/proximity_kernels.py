@@ -1,5 +1,5 @@
 """The proximity grid's kernels and host wrappers (issue #11): the two launch styles as
-stand-alone kernels, the pair listing for tests, and :func:`proximity`, one step's proximity of B
+stand-alone kernels (style (b)'s is :func:`.proximity_passes.kernel_proximity_step`), the pair listing for tests, and :func:`proximity`, one step's proximity of B
 members from NumPy arrays. The device functions and layouts are in :mod:`.proximity`; the engine
 calls the same functions inside its own kernels (:mod:`.collisions`).
 
@@ -10,11 +10,11 @@ import numpy as np
 import taichi as ti
 
 from .proximity import (
-    KEY_NONE, NO_PAIR, O_MIN_D, O_MIN_I, O_MIN_J, O_N_COLL, P_BLOCK, P_SEARCH2,
-    allocate_workspace, f64_1, f64_2, f64_3, func_cell, func_grid_assign, func_grid_build_member,
-    func_grid_prefix_member, func_grid_scatter, func_grid_sort_bucket, func_hash,
-    func_query_agent, func_query_member, i32_2, i64_1, pack_params, pos_3, tgt_2,
+    O_MIN_D, O_MIN_I, O_MIN_J, O_N_COLL, P_SEARCH2, allocate_workspace, f64_1, f64_2, f64_3,
+    func_cell, func_grid_build_member, func_hash, func_query_member, i32_2, pack_params, pos_3,
+    tgt_2,
 )
+from .proximity_passes import kernel_proximity_step
 
 __all__ = ["kernel_proximity_fused", "kernel_proximity_step", "kernel_pairs_within",
            "pairs_within", "proximity"]
@@ -29,81 +29,6 @@ def kernel_proximity_fused(pos: pos_3, target: tgt_2, prm: f64_1, bucket: i32_2,
     for b in range(pos.shape[0]):
         func_grid_build_member(pos, prm, bucket, counts, start, order, b)
         func_query_member(pos, target, prm, start, order, acc, out, b)
-
-
-@ti.kernel
-def kernel_proximity_step(pos: pos_3, target: tgt_2, prm: f64_1, bucket: i32_2, counts: i32_2,
-                          start: i32_2, order: i32_2, near_d2: f64_2, near_j: i32_2,
-                          n_close: i32_2, acc: f64_3, out: f64_2, keys: i64_1):
-    """Style (b): the grid and its query as top-level parallel passes (the per-step launch's way).
-
-    Passes: zero counts; assign (atomic counts); prefix per member; scatter (atomic cursor); sort
-    each bucket; query each agent; reduce per block (atomic min of d^2, atomic sum of collisions);
-    tie-break (atomic min of i (N + 1) + j among the agents at the minimum); write ``out``.
-    """
-    n = pos.shape[1]
-    n_b = pos.shape[0]
-    t_size = counts.shape[1]
-    block = ti.cast(prm[P_BLOCK], ti.i32)
-    n_blocks = (n + block - 1) // block
-    t_blocks = (t_size + block - 1) // block
-    ti.loop_config(block_dim=1)
-    for b, blk in ti.ndrange(n_b, t_blocks):
-        for t in range(blk * block, ti.min(t_size, (blk + 1) * block)):
-            counts[b, t] = 0
-        if blk == 0:
-            out[b, O_MIN_D] = ti.math.inf
-            out[b, O_N_COLL] = 0.0
-            keys[b] = ti.i64(KEY_NONE)
-    ti.loop_config(block_dim=1)
-    for b, blk in ti.ndrange(n_b, n_blocks):
-        for i in range(blk * block, ti.min(n, (blk + 1) * block)):
-            func_grid_assign(pos, prm, bucket, counts, b, i)
-    ti.loop_config(block_dim=1)
-    for b in range(n_b):
-        func_grid_prefix_member(counts, start, b)
-    ti.loop_config(block_dim=1)
-    for b, blk in ti.ndrange(n_b, n_blocks):
-        for i in range(blk * block, ti.min(n, (blk + 1) * block)):
-            func_grid_scatter(bucket, counts, start, order, b, i)
-    ti.loop_config(block_dim=1)
-    for b, blk in ti.ndrange(n_b, t_blocks):
-        for t in range(blk * block, ti.min(t_size, (blk + 1) * block)):
-            func_grid_sort_bucket(start, order, b, t)
-    ti.loop_config(block_dim=1)
-    for b, blk in ti.ndrange(n_b, n_blocks):
-        low = ti.math.inf
-        total = 0
-        for s in range(blk * block, ti.min(n, (blk + 1) * block)):  # in bucket order (cache)
-            i = order[b, s]
-            d2, j, nc, ax, ay = func_query_agent(pos, target, prm, start, order, b, i)
-            near_d2[b, i] = d2
-            near_j[b, i] = j
-            n_close[b, i] = nc
-            acc[b, i, 0] = ax
-            acc[b, i, 1] = ay
-            low = ti.min(low, d2)
-            total += nc
-        ti.atomic_min(out[b, O_MIN_D], low)
-        ti.atomic_add(out[b, O_N_COLL], ti.cast(total, ti.f64))
-    ti.loop_config(block_dim=1)
-    for b, blk in ti.ndrange(n_b, n_blocks):
-        best = out[b, O_MIN_D]
-        if best < ti.math.inf:
-            key = ti.i64(KEY_NONE)
-            for i in range(blk * block, ti.min(n, (blk + 1) * block)):
-                if near_d2[b, i] == best:
-                    key = ti.min(key, ti.cast(i, ti.i64) * (n + 1) + near_j[b, i])
-            ti.atomic_min(keys[b], key)
-    for b in range(n_b):
-        key = keys[b]
-        if key < ti.i64(KEY_NONE):
-            out[b, O_MIN_I] = ti.cast(key // (n + 1), ti.f64)
-            out[b, O_MIN_J] = ti.cast(key % (n + 1), ti.f64)
-        else:
-            out[b, O_MIN_I] = ti.cast(NO_PAIR, ti.f64)
-            out[b, O_MIN_J] = ti.cast(NO_PAIR, ti.f64)
-        out[b, O_MIN_D] = ti.sqrt(out[b, O_MIN_D])
 
 
 @ti.kernel
@@ -208,9 +133,9 @@ def proximity(pos, target, *, search_radius: float, collision_distance: float,
         kernel_proximity_fused(pos, target, prm, ws["bucket"], ws["counts"], ws["start"],
                                ws["order"], ws["acc"], ws["out"])
     elif style == "per_step":
-        kernel_proximity_step(pos, target, prm, ws["bucket"], ws["counts"], ws["start"],
-                              ws["order"], ws["near_d2"], ws["near_j"], ws["n_close"], ws["acc"],
-                              ws["out"], ws["keys"])
+        kernel_proximity_step(pos, target, prm, ws["bucket"], ws["rank"], ws["counts"],
+                              ws["start"], ws["order"], ws["spos"], ws["near_d2"], ws["near_j"],
+                              ws["acc"], ws["out"], ws["keys"], np.zeros((1, 1)), 0, 0)
     else:
         raise ValueError(f"style must be 'per_step' or 'fused', got {style!r}")
     out = ws["out"].to_numpy() if hasattr(ws["out"], "to_numpy") else np.asarray(ws["out"])

@@ -19,6 +19,7 @@ from .maneuver import M_KIND, M_OMEGA, maneuver_array
 from .comm_buffers import CommBuffers
 from .observer_solve import N_WORK
 from .records import component_buffer
+from .step_push import launch_step_push, push_args, uses_push_kernel
 
 #: Agents per parallel task of the per-step kernel (one atomic merge per block).
 PER_STEP_BLOCK = 512
@@ -153,6 +154,8 @@ class ExplicitScheme:
             from .step_plain import kernel_step_plain
 
             return kernel_step_plain
+        if uses_push_kernel(buf):  # issue #11: proximity only, a lean instance (.step_push)
+            return launch_step_push
         from .explicit import kernel_step
 
         return kernel_step
@@ -166,12 +169,14 @@ class ExplicitScheme:
         compile-time flag)."""
         if not buf.features_on():
             return buf.args(src, dst, tsrc, tdst) + (buf.man, buf.rec_comp)
+        if uses_push_kernel(buf):  # issue #11
+            return push_args(buf, src, dst, tsrc, tdst)
         return (buf.args(src, dst, tsrc, tdst) + buf.prox.args() + (buf.man,) + buf.comm.args()
                 + (buf.rec_comp, True))
 
     def variant(self, buf: RunBuffers) -> str:
         """Which instance of the kernels a run uses: "full" (features compiled in) or "plain"."""
-        return "full" if buf.features_on() else "plain"
+        return ("push" if uses_push_kernel(buf) else "full") if buf.features_on() else "plain"
 
     def compile_settings(self, buf: RunBuffers):
         """Taichi's defaults for the plain kernels; the full ones (:meth:`variant`) without its
