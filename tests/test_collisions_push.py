@@ -42,3 +42,22 @@ def test_another_feature_keeps_the_full_instance():
     buf = schemes.SCHEMES["explicit"].buffers(pb, np.float64)
     assert not schemes.uses_push_kernel(buf)
     assert schemes.SCHEMES["explicit"].variant(buf) == "full"
+
+
+def test_auto_launch_takes_the_per_step_launch_for_a_large_proximity_run(monkeypatch):
+    from ti_encircle.backends.taichi import step_push
+    from ti_encircle.engine import choose_launch
+
+    monkeypatch.setattr(step_push, "PROXIMITY_PER_STEP_MIN_AGENTS", 31)  # stands in for 5e4
+    _, small = problem_of(crowded_raw(True, t_final=0.1, scheme="explicit", count=20))
+    _, pb = problem_of(crowded_raw(True, t_final=0.1, scheme="explicit", count=30))
+    _, off = problem_of({**crowded_raw(False, t_final=0.1, scheme="explicit", count=30),
+                         "vehicle": None})
+    rot = crowded_raw(True, t_final=0.1, scheme="explicit", count=30)
+    rot["controller"]["omega"] = 0.1
+    _, rot = problem_of(rot)
+    assert choose_launch(pb) == "per_step"
+    assert choose_launch(pb, "fused_loop") == "fused_loop"
+    assert choose_launch(small) == choose_launch(off) == choose_launch(rot) == "fused_loop"
+    _, imp = problem_of(crowded_raw(True, t_final=0.1, scheme="implicit", count=30))
+    assert choose_launch(imp) == "fused_loop"  # the implicit scheme has the fused loop only

@@ -24,6 +24,7 @@ from .backends.taichi import layout as K
 from .backends.taichi.maneuver import M_T, step_time
 from .backends.taichi.records import split_components
 from .backends.taichi.schemes import SCHEMES, RunBuffers
+from .backends.taichi.step_push import prefers_per_step
 from .compile_notice import compile_notice
 from .errors import ConfigError, SimulationError
 from .problem import STATE_COLUMNS, Problem
@@ -129,6 +130,8 @@ def choose_launch(problem: Problem, launch: str = "auto") -> str:
     if launch != "auto":
         return launch
     if problem.batch == 1 and problem.n_agents >= PER_STEP_MIN_AGENTS:
+        return "per_step"
+    if prefers_per_step(problem):  # issue #11: proximity only, from 5e4 agents (.step_push)
         return "per_step"
     return "fused_loop"
 

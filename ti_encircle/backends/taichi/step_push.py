@@ -23,7 +23,16 @@ from .layout import f64_1, f64_2, f64_3, f64_4, i32_1, i64_1, state_2, state_3
 from .maneuver import M_KIND, M_OMEGA
 from .proximity import i32_2
 
-__all__ = ["kernel_step_push", "launch_step_push", "push_args", "uses_push_kernel"]
+__all__ = ["kernel_step_push", "launch_step_push", "push_args", "uses_push_kernel",
+           "prefers_per_step", "PROXIMITY_PER_STEP_MIN_AGENTS"]
+
+#: ``integration.launch: auto`` runs one swarm (no ensemble) with proximity and no other feature
+#: from this many agents on in the per-step launch (with this kernel and the grid's parallel
+#: passes), below :data:`ti_encircle.engine.PER_STEP_MIN_AGENTS`. Measured (the bench's ring
+#: case, avoidance, the machine shared, 2026-12-15): 8.8 ms/step fused against 13.0 per-step at
+#: 10^4 followers, 226 against 53 at 10^5 (the fused loop runs the full instance, compiled
+#: without the optimisation, and its grid serially on one core); between them not measured.
+PROXIMITY_PER_STEP_MIN_AGENTS = 50_000
 
 
 @ti.kernel
@@ -47,6 +56,14 @@ def uses_push_kernel(buf) -> bool:
     communication, no target input, no rotating ring."""
     return bool(buf.prox.on and not buf.comm.on and buf.man[M_KIND] == 0.0
                 and buf.man[M_OMEGA] == 0.0)
+
+
+def prefers_per_step(problem) -> bool:
+    """Whether ``launch: auto`` takes the per-step launch for a problem because of its proximity
+    (:data:`PROXIMITY_PER_STEP_MIN_AGENTS`); the explicit scheme only (the engine checks)."""
+    return bool(problem.proximity is not None and problem.batch == 1 and problem.comm is None
+                and problem.input_kind == 0 and problem.omega == 0.0
+                and problem.n_agents >= PROXIMITY_PER_STEP_MIN_AGENTS)
 
 
 def push_args(buf, src, dst, tsrc, tdst) -> tuple:
