@@ -5,9 +5,10 @@
 #
 #   ti-encircle sweep experiments/collisions/study.yaml --out out/collisions_study
 #
-# Cut for time (2-core machine; it ran in 73 s): M up to 300 (not 1,000), t_final 40 s,
-# dt = 1e-2 (proximity is measured at every 10 ms step). The full version: set followers.count
-# below to [4, 20, 100, 300, 1000] and integration.dt to 1.0e-3, and run the same command.
+# Cut for time (2-core machine; it ran in 73 s): M up to 300 (not 1,000: its four cases are
+# study_1000.yaml, 12 min), t_final 40 s, dt = 1e-2 (proximity is measured at every 10 ms step;
+# study_dt.yaml reruns M = 100 at dt = 1e-3). The full version: set followers.count below to
+# [4, 20, 100, 300, 1000] and integration.dt to 1.0e-3, and run the same command.
 description: collisions against M, l = 2 m vs slot spacing 0.4 m, with and without avoidance
 base:
   config: ../../configs/paper.yaml
