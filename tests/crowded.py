@@ -33,6 +33,8 @@ def problem_of(raw):
 
 #: the safety section of the crowded start's collision-free run (slots 0.8 m apart)
 AVOIDING = {"radius": 0.5, "gain": 20.0, "damping": 60.0}
+#: the same with the issue's slots 0.4 m apart (4 vehicle radii): a smaller d_s, a stronger push
+AVOIDING_04 = {"radius": 0.35, "gain": 40.0, "damping": 100.0}
 
 
 def crowded_raw(safety: bool, t_final: float = 8.0, scheme: str = "implicit", count: int = 60,

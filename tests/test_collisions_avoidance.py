@@ -1,9 +1,10 @@
 """Avoidance that works on the crowded start of issue #11 (docs/collisions.md, "What avoidance does").
 
 The crowded start (60 followers and the leader on a jittered lattice 0.4 m apart in a 3 m box,
-the target at its centre, observers started at zero, implicit scheme, slots 0.8 m apart) with
-``safety: {radius: 0.5, gain: 20, damping: 60}`` (the integral of (20) held while pushed, the
-default) has no collision at any step, while the same run without ``safety`` collides. The quick
+the target at its centre, observers started at zero, implicit scheme) has no collision at any
+step with slots 0.8 m apart and ``safety: {radius: 0.5, gain: 20, damping: 60}``, and with the
+issue's slots 0.4 m apart and ``{radius: 0.35, gain: 40, damping: 100}`` (the integral of (20)
+held while pushed, the default), while the same runs without ``safety`` collide. The quick
 variant stops at 8 s (the run without avoidance collides from 0.6 s on); the slow one runs to
 60 s and checks that the ring is reached. Taichi (both launches) and the NumPy reference agree
 on runs with the damping term and the held integral.
@@ -16,11 +17,11 @@ import pytest
 
 from ti_encircle.backends.numpy.driver import run_reference_raw
 
-from crowded import AVOIDING, COLL_KEYS, crowded_raw, engine_cls, problem_of as _problem  # noqa: F401
+from crowded import AVOIDING, AVOIDING_04, COLL_KEYS, crowded_raw, engine_cls, problem_of as _problem  # noqa: F401
 
 
-def _crowded(safety, t_final):
-    raw = crowded_raw(safety is not None, t_final=t_final, spacing=0.8)
+def _crowded(safety, t_final, spacing=0.8):
+    raw = crowded_raw(safety is not None, t_final=t_final, spacing=spacing)
     if safety is not None:
         raw["safety"] = dict(safety)
     return _problem(raw)
@@ -32,12 +33,14 @@ def _ring_error(cfg, run):
     return float(np.abs(np.hypot(fs[:, 0] - tg[0], fs[:, 1] - tg[1]) - cfg.controller.l).max())
 
 
+@pytest.mark.parametrize("spacing, safety", [(0.8, AVOIDING), (0.4, AVOIDING_04)])
 @pytest.mark.parametrize("t_final", [8.0, pytest.param(60.0, marks=pytest.mark.slow)])
-def test_crowded_start_collides_without_avoidance_and_not_with_it(engine_cls, t_final):
-    cfg, pb = _crowded(None, t_final)
+def test_crowded_start_collides_without_avoidance_and_not_with_it(engine_cls, t_final, spacing,
+                                                                 safety):
+    cfg, pb = _crowded(None, t_final, spacing)
     off = engine_cls().run_raw(pb).stats_dict(0)
     assert off["collision_steps"] > 100 and off["collision_first_step"] > 0
-    cfg, pb = _crowded(AVOIDING, t_final)
+    cfg, pb = _crowded(safety, t_final, spacing)
     run = engine_cls().run_raw(pb)
     on = run.stats_dict(0)
     assert on["collision_steps"] == 0 and on["collision_first_step"] == -1
