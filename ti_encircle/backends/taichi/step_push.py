@@ -53,9 +53,9 @@ def kernel_step_push(
 
 def uses_push_kernel(buf) -> bool:
     """Whether a run's per-step launch takes :func:`kernel_step_push`: proximity measured, no
-    communication, no target input, no rotating ring."""
-    return bool(buf.prox.on and not buf.comm.on and buf.man[M_KIND] == 0.0
-                and buf.man[M_OMEGA] == 0.0)
+    communication (nor switching graphs, issue #13), no target input, no rotating ring."""
+    return bool(buf.prox.on and not buf.comm.on and getattr(buf.comm, "switch", None) is None
+                and buf.man[M_KIND] == 0.0 and buf.man[M_OMEGA] == 0.0)
 
 
 def prefers_per_step(problem) -> bool:
