@@ -3,13 +3,11 @@ the collision tests."""
 
 from __future__ import annotations
 
-import copy
-
-import numpy as np
 import pytest
 
-from ti_encircle.config import load_config, read_yaml
+from ti_encircle.config import load_config
 from ti_encircle.problem import build_problem
+from ti_encircle.scenarios import crowded_start
 from ti_encircle.topology import build_topology
 
 #: the collision statistics of the backend contract, as the tests compare them
@@ -39,26 +37,11 @@ AVOIDING_04 = {"radius": 0.35, "gain": 40.0, "damping": 100.0}
 
 def crowded_raw(safety: bool, t_final: float = 8.0, scheme: str = "implicit", count: int = 60,
                 spacing: float = 0.4, **extra) -> dict:
-    """The scenario mapping: 8 x 8 lattice points 0.4 m apart in [-1.4, 1.4]^2, jittered by at
-    most 0.05 m (seeded): the leader on one, 60 followers on 60 others, the target at the centre
-    (0.28 m from the nearest points); every pair starts at least 0.3 m apart (no collision at
-    t = 0, vehicle.radius 0.1 m). Ring: slots ``spacing`` apart (0.4 m: l = 61 x 0.4 / 2 pi = 3.88 m;
-    :data:`AVOIDING` reaches the ring without a collision at 0.8 m)."""
-    rng = np.random.default_rng(11)
-    g = -1.4 + 0.4 * np.arange(8)
-    pts = np.array([[x, y] for y in g for x in g]) + rng.uniform(-0.05, 0.05, size=(64, 2))
-    order = rng.permutation(64)
-    raw = copy.deepcopy(read_yaml("configs/paper.yaml"))
-    raw["target"] = {"p0": [0.0, 0.0], "v0": [0.0, 0.0], "a0": [0.0, 0.0]}
-    raw["leader"] = {"p0": pts[order[0]].tolist()}
-    raw["followers"] = {"count": count, "p0": pts[order[1:count + 1]].tolist()}
-    raw["topology"] = {"kind": "ring", "pinned": [1]}
-    raw["controller"]["l"] = {"slot_spacing": spacing}
-    raw["integration"].update(scheme=scheme, t_final=t_final, record_interval=50)
-    raw["vehicle"] = {"radius": 0.1}
-    if safety:
-        raw["safety"] = {"radius": 0.3, "gain": 2.0}
-    raw.pop("output", None)
+    """:func:`ti_encircle.scenarios.crowded_start` with the tests' weak push (``safety``: d_s
+    0.3 m, gain 2) or none, and ``extra`` top-level sections. :data:`AVOIDING` reaches the ring
+    without a collision at 0.8 m slots, :data:`AVOIDING_04` at 0.4 m."""
+    raw = crowded_start(count, spacing, t_final, scheme,
+                        {"radius": 0.3, "gain": 2.0} if safety else None)
     raw.update(extra)
     return raw
 

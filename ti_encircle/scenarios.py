@@ -9,7 +9,9 @@
 - :func:`random_swarm` -- M followers in a box growing with sqrt(M), uniform gains, sqrt(M)
   followers pinned evenly (``ti-encircle bench``'s large cases);
 - :func:`ring_in_disk` -- a ring of M followers in a 5 m disk, observers at 0, uniform gains
-  (the implicit-vs-explicit accuracy bench).
+  (the implicit-vs-explicit accuracy bench);
+- :func:`crowded_start` -- the paper's gains with 60 followers, the leader and the target inside a
+  3 m box (the collision-avoidance tests and benchmarks, ``docs/collisions.md``).
 
 Edit the returned dict freely (or pass overrides to :func:`ti_encircle.load_config`): every call
 builds a new one.
@@ -22,7 +24,7 @@ import math
 from typing import Any
 
 __all__ = ["paper", "paper_line", "compare_base", "COMPARE_CHANGES", "random_swarm",
-           "ring_in_disk", "with_changes"]
+           "ring_in_disk", "crowded_start", "with_changes"]
 
 #: What ``ti-encircle compare`` changes in :func:`paper` (dotted key -> value): followers in a
 #: seeded uniform box [-5, 5]^2 (so that M can vary), observers started off the truth (seeded, per
@@ -131,3 +133,46 @@ def ring_in_disk(m: int, pinned=None, gains: float | str = 1.0) -> dict[str, Any
         "observers": {"target": {"alpha": gains, "beta": gains},
                       "leader": {"gamma": gains, "kappa": gains}},
     }
+
+
+def crowded_start(count: int = 60, spacing: float = 0.4, t_final: float = 8.0,
+                  scheme: str = "implicit", safety: dict | None = None) -> dict[str, Any]:
+    """The crowded start: :func:`paper` with its agents packed into a 3 m box.
+
+    8 x 8 lattice points 0.4 m apart in [-1.4, 1.4]^2, jittered by at most 0.05 m (seeded): the
+    leader on one, ``count`` (at most 63) followers on others, the target at rest at the centre
+    (0.28 m from the nearest points); every pair starts at least 0.3 m apart, so nothing collides
+    at t = 0 with ``vehicle.radius`` 0.1 m. A ring pinned at follower 1 with slots ``spacing`` m
+    apart (``controller.l: {slot_spacing: spacing}``; 0.4 m gives l = 61 x 0.4 / 2 pi = 3.88 m),
+    records every 50 steps.
+
+    Parameters
+    ----------
+    count : int
+        Followers M.
+    spacing : float
+        Slot spacing on the ring, m.
+    t_final : float
+        Horizon, s.
+    scheme : {"implicit", "explicit", "auto"}
+    safety : dict, optional
+        The ``safety`` section (avoidance); absent by default.
+    """
+    import numpy as np
+
+    rng = np.random.default_rng(11)
+    g = -1.4 + 0.4 * np.arange(8)
+    pts = np.array([[x, y] for y in g for x in g]) + rng.uniform(-0.05, 0.05, size=(64, 2))
+    order = rng.permutation(64)
+    raw = paper()
+    raw["target"] = {"p0": [0.0, 0.0], "v0": [0.0, 0.0], "a0": [0.0, 0.0]}
+    raw["leader"] = {"p0": pts[order[0]].tolist()}
+    raw["followers"] = {"count": count, "p0": pts[order[1:count + 1]].tolist()}
+    raw["topology"] = {"kind": "ring", "pinned": [1]}
+    raw["controller"]["l"] = {"slot_spacing": spacing}
+    raw["integration"].update(scheme=scheme, t_final=t_final, record_interval=50)
+    raw["vehicle"] = {"radius": 0.1}
+    if safety is not None:
+        raw["safety"] = dict(safety)
+    raw.pop("output", None)
+    return raw

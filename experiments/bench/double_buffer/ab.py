@@ -15,17 +15,17 @@ python ab.py arrays LABEL OUT.npz     every array of a set of runs (features on 
                                       launches, f32, an ensemble) into OUT.npz, for np.array_equal
 """
 
-import copy
 import statistics
 import sys
 import time
 
 import numpy as np
 
-from ti_encircle.config import load_config, read_yaml
+from ti_encircle.config import load_config
 from ti_encircle.engine import Engine
 from ti_encircle.ensemble import batch_problem
 from ti_encircle.problem import build_problem
+from ti_encircle.scenarios import crowded_start
 from ti_encircle.topology import build_topology
 
 ARRAYS = ("target", "agents", "u", "s", "target_obs_error", "leader_obs_error", "final_state",
@@ -42,21 +42,7 @@ def problem(raw_or_path, overrides=()):
 
 def crowded(t_final=1.0):
     """60 followers in a 3 m box (the collision tests' start), safety push on."""
-    rng = np.random.default_rng(11)
-    g = -1.4 + 0.4 * np.arange(8)
-    pts = np.array([[x, y] for y in g for x in g]) + rng.uniform(-0.05, 0.05, size=(64, 2))
-    order = rng.permutation(64)
-    raw = copy.deepcopy(read_yaml("configs/paper.yaml"))
-    raw["target"] = {"p0": [0.0, 0.0], "v0": [0.0, 0.0], "a0": [0.0, 0.0]}
-    raw["leader"] = {"p0": pts[order[0]].tolist()}
-    raw["followers"] = {"count": 60, "p0": pts[order[1:61]].tolist()}
-    raw["topology"] = {"kind": "ring", "pinned": [1]}
-    raw["controller"]["l"] = {"slot_spacing": 0.4}
-    raw["integration"].update(scheme="explicit", t_final=t_final, record_interval=50)
-    raw["vehicle"] = {"radius": 0.1}
-    raw["safety"] = {"radius": 0.3, "gain": 2.0}
-    raw.pop("output", None)
-    return raw
+    return crowded_start(t_final=t_final, scheme="explicit", safety={"radius": 0.3, "gain": 2.0})
 
 
 P = "configs/paper.yaml"
