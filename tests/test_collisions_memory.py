@@ -11,9 +11,9 @@ from ti_encircle.memory import estimate_memory, grid_bytes
 
 @pytest.mark.parametrize("n, batch", [(1, 1), (5, 1), (1001, 1), (100001, 1), (300, 4)])
 def test_grid_bytes_covers_the_allocated_buffers(n, batch):
-    from ti_encircle.backends.taichi.proximity import allocate_workspace
+    from ti_encircle.backends.taichi.proximity import allocate_lists, allocate_workspace
 
-    ws = allocate_workspace(batch, n)
+    ws = {**allocate_workspace(batch, n), **allocate_lists(batch, n)}
     copy = np.zeros((batch, 4)).nbytes  # the fused kernels' target copy (positions: ws["spos"])
     allocated = sum(a.nbytes for a in ws.values()) + copy
     assert allocated <= grid_bytes(n, batch) <= 1.1 * allocated + 256

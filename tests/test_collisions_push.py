@@ -61,3 +61,32 @@ def test_auto_launch_takes_the_per_step_launch_for_a_large_proximity_run(monkeyp
     assert choose_launch(small) == choose_launch(off) == choose_launch(rot) == "fused_loop"
     _, imp = problem_of(crowded_raw(True, t_final=0.1, scheme="implicit", count=30))
     assert choose_launch(imp) == "fused_loop"  # the implicit scheme has the fused loop only
+
+
+def test_the_grid_skin_and_the_lists_change_no_number(engine_cls, monkeypatch):
+    """The grid and its lists are reused between steps while they hold (``SKIN_FRACTION``): a
+    run equals, bit for bit, the same run with no skin (a build at every step) and the same run
+    whose lists start too small (queried over the cells until they are grown), in both launches
+    and in the implicit scheme."""
+    from ti_encircle.backends.taichi import proximity
+
+    variants = {"default": (proximity.SKIN_FRACTION, proximity.LIST_ENTRIES_PER_AGENT),
+                "no skin": (0.0, proximity.LIST_ENTRIES_PER_AGENT),
+                "small lists": (proximity.SKIN_FRACTION, 1)}
+    runs = {}
+    for name, (skin, entries) in variants.items():
+        monkeypatch.setattr(proximity, "SKIN_FRACTION", skin)
+        monkeypatch.setattr(proximity, "LIST_ENTRIES_PER_AGENT", entries)
+        for scheme, launch in (("explicit", "per_step"), ("explicit", "fused_loop"),
+                               ("implicit", "fused_loop")):
+            raw = crowded_raw(True, t_final=0.4, scheme=scheme, count=30)
+            raw["safety"] = {"radius": 0.38, "gain": 20.0, "damping": 60.0}
+            _, pb = problem_of(raw)
+            runs[name, scheme, launch] = engine_cls(launch=launch).run_raw(pb)
+    for (name, scheme, launch), run in runs.items():
+        base = runs["default", scheme, launch]
+        assert run.stats_dict(0)["collision_min_distance"] < 0.38  # pairs within d_s: pushed
+        for array in run.ARRAYS:
+            np.testing.assert_array_equal(getattr(run, array), getattr(base, array),
+                                          err_msg=f"{name} {scheme} {launch} {array}")
+        assert run.stats == base.stats

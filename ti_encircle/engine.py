@@ -245,6 +245,8 @@ class Engine:
             buf.ctrl[K.C_K_END] = k_end
             kernel(*args)
             k = k_end
+            if buf.prox.grow_lists():  # issue #11: a crowd outgrew the neighbour lists
+                args = scheme.fused_args(buf)
             if progress is not None:
                 progress(min(k, pb.n_steps))
             if np.any(buf.stats[:, K.ST_FAIL] != 0.0):

@@ -163,14 +163,18 @@ def estimate_edges(kind: str, m: float, params: Mapping[str, Any] | None = None,
 def grid_bytes(n_agents: float, batch: float = 1) -> float:
     """Bytes of the proximity grid's buffers (issue #11) for B members of N agents.
 
-    Per member (``backends.taichi.proximity.allocate_workspace`` and the fused kernels' copy of
-    positions and velocities): bucket, order, rank, near_j (int32) and near_d2 (f64), 24 N;
-    the push (N, 2) f64, 16 N; the copy (N, 4) f64, 32 N; counts and start (int32) over the T
-    buckets, 8 T, T the smallest power of two >= 2 N (up to 32 N).
+    Per member (``backends.taichi.proximity.allocate_workspace``, ``allocate_lists`` and the fused
+    kernels' target copy): bucket, order, rank, near_j (int32) and near_d2 (f64), 24 N; the push
+    (N, 2) f64, 16 N; the positions' copy and the grid's reference positions (N, 6) f64, 48 N;
+    counts and start (int32) over the T buckets, 8 T, T the smallest power of two >= 2 N (up to
+    32 N); the per-step launch's neighbour lists at their starting size, 4 (N + 1) + 4 C with
+    C = ``LIST_ENTRIES_PER_AGENT`` N (16 N). A crowd whose lists need more grows them during the
+    run (4 bytes for each agent of each pair within the search radius plus the skin).
     """
     n = max(float(n_agents), 1.0)
     t = float(1 << max(4, (2 * max(1, int(n)) - 1).bit_length()))
-    return float(max(batch, 1)) * (72.0 * n + 8.0 * t + 80.0)  # + out, keys, the target copy
+    lists = 4.0 * (n + 1) + 4.0 * max(16.0, 16.0 * n)
+    return float(max(batch, 1)) * (88.0 * n + 8.0 * t + lists + 120.0)  # + out, keys, the target
 
 
 def estimate_memory(n_followers: float, kind: str, params=None, edges=None, *, n_steps: float,

@@ -1,6 +1,6 @@
 """Micro-benchmark: the proximity grid's build + query per step, beside a paper step (issue #11).
 
-Times :func:`ti_encircle.backends.taichi.proximity.proximity` (one step's grid build and query: closest pair,
+Times :func:`ti_encircle.backends.taichi.proximity_kernels.proximity` (one step's grid build and query: closest pair,
 collisions and repulsion) in both launch styles at N = 10^3, 10^4, 10^5 agents, on two layouts:
 
 * ``bench_box``: the start of ``ti-encircle bench``'s case of that size (followers uniform in a box
@@ -14,8 +14,12 @@ topology), as ``ti-encircle bench`` times it. Not a test; run from the repositor
 
     PYTHONPATH=$PWD python experiments/collisions/bench_grid.py --out experiments/collisions
 
-The grid is timed with its arrays kept between calls (as the engine would), excluding compilation.
-The per-step engine timing uses the bench's own launch choice (fused loop at these sizes).
+The grid is timed with its arrays kept between calls (as the engine would), excluding compilation,
+and built at every call: since the grid and its neighbour lists are reused while no agent has
+moved half the skin (``backends/taichi/proximity.py``), this times a run's building steps; the
+steps between builds cost what ``ti-encircle bench --collisions`` measures (docs/collisions.md,
+"Cost"). The per-step engine timing uses the bench's own launch choice (fused loop at these
+sizes). The recorded ``bench_grid.md`` predates the reuse (a build at every step).
 """
 
 
@@ -54,6 +58,7 @@ def time_grid(grid, pos, tgt, style: str, repeat: int) -> tuple[float, float]:
     kernels.proximity(pos, tgt, **kw)
     wall, cpu = [], []
     for _ in range(repeat):
+        ws["out"][:, grid.O_VALID] = 0.0  # a build at every call
         c0, t0 = time.process_time(), time.perf_counter()
         kernels.proximity(pos, tgt, **kw)
         wall.append(time.perf_counter() - t0)
@@ -68,22 +73,27 @@ def make_inkernel_timer(grid):
     import taichi as ti
 
     @ti.kernel
+    from ti_encircle.backends.taichi.proximity_query import func_proximity_member
+
+    @ti.kernel
     def kernel_repeat_fused(pos: grid.pos_3, target: grid.tgt_2, prm: grid.f64_1,
                             bucket: grid.i32_2, counts: grid.i32_2, start: grid.i32_2,
-                            order: grid.i32_2, acc: grid.f64_3, out: grid.f64_2, reps: ti.i32):
+                            order: grid.i32_2, ref: grid.f64_3, lists: grid.i32_2,
+                            acc: grid.f64_3, out: grid.f64_2, reps: ti.i32):
         ti.loop_config(block_dim=1)
         for b in range(pos.shape[0]):
             for _ in range(reps):
-                grid.func_grid_build_member(pos, prm, bucket, counts, start, order, b)
-                grid.func_query_member(pos, target, prm, start, order, acc, out, b)
+                out[b, grid.O_VALID] = 0.0  # a build at every repetition
+                func_proximity_member(pos, target, prm, bucket, counts, start, order, ref, lists,
+                                      acc, out, b)
 
     def timed(pos, tgt, reps: int) -> tuple[float, float]:
         n = pos.shape[1]
-        ws = grid.allocate_workspace(pos.shape[0], n)
+        ws = {**grid.allocate_workspace(pos.shape[0], n), **grid.allocate_lists(pos.shape[0], n)}
         prm = grid.pack_params(n, search_radius=0.4, collision_distance=0.2, safety_radius=0.4,
                                gain=1.0)
-        args = (pos, tgt, prm, ws["bucket"], ws["counts"], ws["start"], ws["order"], ws["acc"],
-                ws["out"])
+        args = (pos, tgt, prm, ws["bucket"], ws["counts"], ws["start"], ws["order"], ws["spos"],
+                ws["lists"], ws["acc"], ws["out"])
         kernel_repeat_fused(*args, 1)
         c0, t0 = time.process_time(), time.perf_counter()
         kernel_repeat_fused(*args, reps)

@@ -23,7 +23,8 @@ import taichi as ti
 from ..contract import CollisionStats
 from . import layout as L
 from .layout import ST_PX_FIRST, ST_PX_I, ST_PX_J, ST_PX_K, ST_PX_MAX, ST_PX_MIN_D, ST_PX_STEPS
-from .proximity import allocate_workspace, func_grid_build_member, func_query_member, pack_params
+from .proximity import allocate_lists, allocate_workspace, grow_lists, pack_params
+from .proximity_query import func_proximity_member
 from .proximity_passes import func_proximity_merge, kernel_proximity_step
 
 __all__ = ["ProximityBuffers", "func_integral_rate", "func_proximity_merge", "func_member_proximity",
@@ -47,23 +48,26 @@ class ProximityBuffers:
         if self.on:
             self.prm = pack_params(pb.n_agents, **spec.kwargs())
             self.ws = allocate_workspace(pb.batch, pb.n_agents)
+            self.ws.update(allocate_lists(pb.batch, pb.n_agents))
             # the fused kernel's copy of positions and velocities (the damping term reads them),
-            # by agent; the per-step passes fill the same array by slot (a run uses one style)
+            # by agent, and the reference positions of the grid's last build (columns 4, 5)
             self.pos = self.ws["spos"]
             self.tgt = np.zeros((pb.batch, 4))
         else:  # never read: the kernels branch on scal[S_PROX]
             self.prm = np.zeros(16)
             self.ws = allocate_workspace(1, 1)
+            self.ws["lists"] = np.zeros((1, 2), np.int32)
             self.ws["acc"] = np.zeros((1, 1, 2))
             self.pos = np.zeros((1, 1, 2))
             self.tgt = np.zeros((1, 2))
 
     def args(self) -> tuple:
-        """The step kernels' trailing arguments: prm, bucket, counts, start, order, acc, out and
-        the positions' copy (pos (B, N, 4), target (B, 4): positions, m, and velocities, m/s)."""
+        """The step kernels' trailing arguments: prm, bucket, counts, start, order, lists, acc,
+        out and the positions' copy (pos (B, N, 6): positions, m, velocities, m/s, and the grid's
+        reference positions, m; target (B, 4): position and velocity)."""
         w = self.ws
-        return (self.prm, w["bucket"], w["counts"], w["start"], w["order"], w["acc"], w["out"],
-                self.pos, self.tgt)
+        return (self.prm, w["bucket"], w["counts"], w["start"], w["order"], w["lists"], w["acc"],
+                w["out"], self.pos, self.tgt)
 
     def set_flags(self, scal: np.ndarray, stats: np.ndarray) -> None:
         """Switch the kernels' branches (``scal[S_PROX]``, ``scal[S_AVOID]``); reset the statistics."""
@@ -79,8 +83,13 @@ class ProximityBuffers:
         merged into ``stats`` as outer step k where ``merge``."""
         w = self.ws
         kernel_proximity_step(src, tsrc, self.prm, w["bucket"], w["rank"], w["counts"], w["start"],
-                              w["order"], w["spos"], w["near_d2"], w["near_j"], w["acc"], w["out"],
-                              w["keys"], stats, k, 1 if merge else 0)
+                              w["order"], w["spos"], w["lists"], w["near_d2"], w["near_j"],
+                              w["acc"], w["out"], w["keys"], stats, k, 1 if merge else 0)
+        self.grow_lists()
+
+    def grow_lists(self) -> bool:
+        """:func:`.proximity.grow_lists` of this run's workspace (False where proximity is off)."""
+        return bool(self.on and grow_lists(self.ws))
 
     @staticmethod
     def collision_stats(stats: np.ndarray) -> CollisionStats:
@@ -120,12 +129,13 @@ def func_copy_positions(state: ti.template(), target: ti.template(), pos: ti.tem
 @ti.func
 def func_member_proximity(pos: ti.template(), target: ti.template(), prm: ti.template(),
                           bucket: ti.template(), counts: ti.template(), start: ti.template(),
-                          order: ti.template(), acc: ti.template(), out: ti.template(),
-                          stats: ti.template(), b, k, merge):
-    """Member b's grid built and queried serially (fused kernels): ``acc[b]`` (the push, m/s^2)
-    and ``out[b]``; merged into ``stats[b]`` as outer step k where ``merge`` is 1."""
-    func_grid_build_member(pos, prm, bucket, counts, start, order, b)
-    func_query_member(pos, target, prm, start, order, acc, out, b)
+                          order: ti.template(), lists: ti.template(), ref: ti.template(),
+                          acc: ti.template(), out: ti.template(), stats: ti.template(), b, k,
+                          merge):
+    """Member b's proximity, serially (fused kernels; the grid rebuilt where it no longer holds,
+    :func:`.proximity_query.func_proximity_member`): ``acc[b]`` (the push, m/s^2) and ``out[b]``;
+    merged into ``stats[b]`` as outer step k where ``merge`` is 1. ``ref`` holds the reference
+    positions (columns 4, 5)."""
+    func_proximity_member(pos, target, prm, bucket, counts, start, order, ref, lists, acc, out, b)
     if merge == 1:
         func_proximity_merge(out, stats, b, k)
-

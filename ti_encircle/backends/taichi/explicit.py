@@ -255,7 +255,7 @@ def kernel_run_fused(
     scal: f64_1, ctrl: i64_1, stats: f64_2,
     rec_target: f64_3, rec_agents: f64_4, rec_u: f64_4, rec_s: f64_4, rec_terr: f64_3, rec_lerr: f64_3,
     px_prm: f64_1, px_bucket: i32_2, px_counts: i32_2, px_start: i32_2, px_order: i32_2,
-    px_acc: f64_3, px_out: f64_2, px_pos: f64_3, px_tgt: f64_2,
+    px_lists: i32_2, px_acc: f64_3, px_out: f64_2, px_pos: f64_3, px_tgt: f64_2,
     man: f64_1,
     cctrl: i64_1, cscal: f64_1, members: i64_1, held: f64_3, noise: f64_3, deliv: i32_2, ge: i32_2,
     ccount: f64_2, ring: f64_4,
@@ -317,8 +317,8 @@ def kernel_run_fused(
                         if scal[S_PROX] > 0.0 and (measured == 0 or (first == 0 and scal[S_AVOID] > 0.0)):
                             func_copy_positions(Half(state, par), Half(target, par), px_pos, px_tgt, b)
                             func_member_proximity(px_pos, px_tgt, px_prm, px_bucket, px_counts,
-                                                  px_start, px_order, px_acc, px_out, stats, b, k,
-                                                  1 - measured)
+                                                  px_start, px_order, px_lists, px_pos, px_acc,
+                                                  px_out, stats, b, k, 1 - measured)
                             measured = 1
                     h = dt / ti.cast(n_sub, ti.f64)
                     t = ti.cast(k, ti.f64) * dt + ti.cast(sub, ti.f64) * h  # step time (maneuver)
@@ -380,7 +380,7 @@ def kernel_step(
     scal: f64_1, ctrl: i64_1, stats: f64_2,
     rec_target: f64_3, rec_agents: f64_4, rec_u: f64_4, rec_s: f64_4, rec_terr: f64_3, rec_lerr: f64_3,
     px_prm: f64_1, px_bucket: i32_2, px_counts: i32_2, px_start: i32_2, px_order: i32_2,
-    px_acc: f64_3, px_out: f64_2, px_pos: f64_3, px_tgt: f64_2,
+    px_lists: i32_2, px_acc: f64_3, px_out: f64_2, px_pos: f64_3, px_tgt: f64_2,
     man: f64_1,
     cctrl: i64_1, cscal: f64_1, members: i64_1, held: f64_3, noise: f64_3, deliv: i32_2, ge: i32_2,
     ccount: f64_2, ring: f64_4,

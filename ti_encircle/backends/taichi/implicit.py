@@ -327,7 +327,7 @@ def kernel_run_fused_implicit(
     rec_target: f64_3, rec_agents: f64_4, rec_u: f64_4, rec_s: f64_4, rec_terr: f64_3, rec_lerr: f64_3,
     work: f64_3,
     px_prm: f64_1, px_bucket: i32_2, px_counts: i32_2, px_start: i32_2, px_order: i32_2,
-    px_acc: f64_3, px_out: f64_2, px_pos: f64_3, px_tgt: f64_2, man: f64_1, rec_comp: f64_4,
+    px_lists: i32_2, px_acc: f64_3, px_out: f64_2, px_pos: f64_3, px_tgt: f64_2, man: f64_1, rec_comp: f64_4,
 ):
     """The implicit scheme over outer steps ``ctrl[C_K_START] <= k < ctrl[C_K_END]``.
 
@@ -347,7 +347,8 @@ def kernel_run_fused_implicit(
                 h = dt  # also for k = n_steps: that step is computed for its u, not taken
                 if scal[S_PROX] > 0.0:  # proximity (and the push) of the state at t_k (issue #11)
                     func_member_proximity(state_a, target_a, px_prm, px_bucket, px_counts,
-                                          px_start, px_order, px_acc, px_out, stats, b, k, 1)
+                                          px_start, px_order, px_lists, px_pos, px_acc,
+                                          px_out, stats, b, k, 1)
                 et2, el2, umax, bad = func_pass_implicit(
                     state_a, state_b, target_a, target_b, params, leader_offset, indptr,
                     indices, a0, scal, ctrl, stats, work, rec_target, rec_agents, rec_u, rec_s,

@@ -1,34 +1,49 @@
-"""All-pairs proximity of the agents on a hashed uniform grid, in Taichi (issue #11).
+"""All-pairs proximity of the agents: a hashed uniform grid and a neighbour list with a skin (issue #11).
 
-Every (sub-)step, for each ensemble member b, a uniform 2-D grid of cell size ``h`` (at least
-every interaction radius) is built over the member's N agents by a counting sort (bucket of each
-agent, bucket counts, prefix sum, scatter) and queried per agent over the 3 x 3 cells around it.
-One query gives, per step: the closest pair (i, j) within the search radius, the number of pairs
-closer than the collision distance ``2 vehicle.radius``, and each agent's repulsive acceleration
-from every agent closer than the safety radius d_s (:mod:`ti_encircle.backends.numpy.proximity` computes
-the same with SciPy's k-d tree, sharing no code with this module; docs/collisions.md).
+Every (sub-)step, for each ensemble member b, the engine needs the closest pair within the search
+radius, the number of pairs closer than the collision distance ``2 vehicle.radius`` and each
+agent's repulsive acceleration from every agent closer than the safety radius d_s
+(:mod:`ti_encircle.backends.numpy.proximity` computes the same with SciPy's k-d tree, sharing no
+code with this module; docs/collisions.md).
+
+A grid rebuilt only when it has to be
+-------------------------------------
+The grid is built over the member's N agents by a counting sort (bucket of each agent, bucket
+counts, prefix sum, scatter), with a cell size ``h`` of the search radius s plus a skin k
+(``k = SKIN_FRACTION s``). Each build keeps every agent's position at build time (the reference,
+``spos[b, :, 4:6]``). While no agent has moved more than k / 2 from its reference, every pair now
+within s was within s + k at the build (triangle inequality), so it is found from the build's
+cells; the first query of a step checks that and rebuilds otherwise (or on the run's first step).
+Each build also keeps, per agent, the list of agents within s + k (a Verlet list, as
+molecular-dynamics codes do), so that a step between builds reads one short list per agent, in
+agent order. Where the lists do not fit in their array, the build's 3 x 3 cells are queried
+instead until the next build, and the host grows the array (the per-step launch at once, by
+launching the step's proximity again; the fused loop after its chunk of steps). Every query
+visits an agent's candidates in increasing index (:mod:`.proximity_query`), so every sum is taken
+in the same order whatever the grid, the skin, the lists or the build times: the results do not
+depend on when the grid was built, are those of a grid built every step, and the two launch
+styles (:mod:`.proximity_passes` for the per-step launch, :mod:`.proximity_query` serially for the
+fused kernels) agree bit for bit. Candidates beyond d_s add an exact zero.
 
 Domain: a hashed grid
 ---------------------
 Positions are unbounded (the swarm follows a moving target, and a diverging run may fly off), so
 cells are not laid out over a bounding box: cell coordinates ``(floor(x / h), floor(y / h))``,
-taken relative to the member's leader (row 0) and clamped to +-2^30, are hashed into a table of
-``T`` buckets (the smallest power of two >= 2 N, :func:`table_size`), as Warp's HashGrid does.
-The hash (:func:`func_hash`) keeps locality: the table is a Wx x Wy block of cells laid out row by
-row, and each block of the plane is shifted by a spatial hash of its block coordinates, so
-neighbouring cells are neighbouring buckets (the 3 x 3 query of a cell inside its block reads 3
-contiguous runs) while a swarm spread over many blocks (a long line, a wide ring) still fills the
-table evenly. Memory is O(N) whatever the spread, no per-step bounding-box reduction is needed,
-and an outlier far away costs nothing. Two cells that share a bucket only add candidates, which
-the distance test rejects; a bucket that two of the 3 x 3 cells share is visited once. So every
-pair within ``h`` is found exactly once. Taking coordinates relative to the leader keeps
-``x / h`` small for a swarm far from the origin (e.g. at 1e12 m); clamping is monotone, so agents
-beyond 2^30 cells from the leader share a border cell and are still all compared (correct, only
-slower).
+taken relative to the member's leader (row 0) at the build and clamped to +-2^30, are hashed into a
+table of ``T`` buckets (the smallest power of two >= 2 N, :func:`table_size`), as Warp's HashGrid
+does. The hash (:func:`func_hash`) keeps locality: the table is a Wx x Wy block of cells laid out
+row by row, and each block of the plane is shifted by a spatial hash of its block coordinates, so
+neighbouring cells are neighbouring buckets while a swarm spread over many blocks (a long line, a
+wide ring) still fills the table evenly. Memory is O(N) whatever the spread, no per-step
+bounding-box reduction is needed, and an outlier far away costs nothing. Two cells that share a
+bucket only add candidates, which the distance test rejects; a bucket that two of the 3 x 3 cells
+share is visited once. Taking coordinates relative to the leader keeps ``x / h`` small for a swarm
+far from the origin (e.g. at 1e12 m); clamping is monotone, so agents beyond 2^30 cells from the
+leader share a border cell and are still all compared (correct, only slower).
 
-Cell size: ``h = search_radius * (1 + 1e-6)`` (:data:`CELL_MARGIN`), so that rounding of
-``x / h`` can never put two agents at distance <= ``search_radius`` two cells apart while the
-swarm's extent is below about 1e9 cells.
+Cell size: ``h = (s + k) (1 + CELL_MARGIN)``, and a list keeps the agents with
+``d^2 <= (s + k)^2 (1 + CELL_MARGIN)`` (:data:`P_LIST2`), so that rounding of ``x / h`` or of a
+distance can never lose a pair while the swarm's extent is below about 1e9 cells.
 
 The target
 ----------
@@ -37,33 +52,24 @@ directly (O(1) per agent). Where ``include_target`` is set, it counts as an obst
 size as a vehicle: it is reported as agent index ``N`` in a closest pair, counted in the
 collisions, and repels agents closer than d_s like an agent (it is not itself pushed).
 
-Two launch styles
------------------
-(a) Inside a fused kernel whose outermost parallel loop runs over members (and a serial time loop
-    inside): :func:`func_grid_build_member` and :func:`func_query_member` run as serial inner loops
-    for member b (:func:`.proximity_kernels.kernel_proximity_fused` shows the call sequence).
-(b) As top-level parallel passes of a per-step kernel (:mod:`.proximity_passes`): assign,
-    :func:`func_grid_prefix_member`, a scatter that also copies each agent's position and
-    velocity into ``spos`` in bucket order, a sort of each bucket, :func:`func_query_slot`, then
-    a reduction.
-Both give bit-identical results: the scatter of (b) is followed by a sort of each bucket by agent
-index, so a bucket holds its agents in the same order as the serial scatter of (a), the same
-values are read (from ``pos`` by agent in (a), from ``spos`` by slot in (b)), and every sum is
-taken in the same order.
-
 Arrays (batch first; all ndarrays, no fields)
 ---------------------------------------------
 ``pos`` (B, N, >= 2): agent positions in columns 0, 1, m (a (B, N, 2) array or the engine's state
-(B, N, 20), float64 or float32). ``target`` (B, >= 2): the target position in columns 0, 1 (the
-engine's (B, 6) target). Workspace (:func:`allocate_workspace`): ``bucket`` (B, N) i32, ``counts``
-(B, T) i32 (all zero between calls), ``start`` (B, T + 1) i32, ``order`` (B, N) i32, ``rank``
-(B, N) i32, ``spos`` (B, N, 4) f64 (positions, m, and velocities, m/s: by agent for the fused
-kernels, by slot for (b)); per-slot results ``near_d2`` (B, N) f64 (m^2), ``near_j`` (B, N) i32;
-``acc`` (B, N, 2) f64 (m/s^2) by agent; per member ``out`` (B, N_OUT) f64 (layout ``O_*``) and
-``keys`` (B,) i64. Parameters ``prm`` (N_PRM,) f64
-(layout ``P_*``, :func:`pack_params`).
+(B, N, 20), float64 or float32; columns 2, 3 the velocities, m/s, read only with damping).
+``target`` (B, >= 2): the target position in columns 0, 1 (the engine's (B, 6) target).
+Workspace (:func:`allocate_workspace`): ``bucket`` (B, N) i32, ``counts`` (B, T) i32 (all zero
+between calls), ``start`` (B, T + 1) i32, ``order`` (B, N) i32, ``rank`` (B, N) i32, ``spos``
+(B, N, 6) f64 (columns 0..3: the fused kernels' copy of positions, m, and velocities, m/s; 4, 5:
+the reference positions of the last build, m); per-agent results ``near_d2`` (B, N) f64 (m^2),
+``near_j`` (B, N) i32; ``acc`` (B, N, 2) f64 (m/s^2); per member ``out`` (B, N_OUT) f64 (layout
+``O_*``: the step's results and the build's bookkeeping; all zero before a run's first step) and
+``keys`` (B + 1,) i64. The lists (:func:`allocate_lists`): ``lists`` (B, N + 1 + C) i32, agent i's
+list in ``lists[b, lists[b, i]:lists[b, i + 1]]`` (its first N + 1 columns hold where each list
+starts, the C columns after them the entries).
+Parameters ``prm`` (N_PRM,) f64 (layout ``P_*``, :func:`pack_params`).
 
-Importing this module defines the kernels but compiles nothing and does not call ``ti.init``.
+Importing this module defines the device functions but compiles nothing and does not call
+``ti.init``.
 """
 
 
@@ -75,12 +81,10 @@ os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "False")
 import numpy as np  # noqa: E402
 import taichi as ti  # noqa: E402
 
-from .repulsion import func_pair_terms  # noqa: E402
-
 __all__ = [
-    "CELL_MARGIN", "table_size", "pack_params", "allocate_workspace",
-    "func_grid_build_member", "func_query_member", "func_grid_prefix_member", "func_query_agent",
-    "func_query_slot",
+    "CELL_MARGIN", "SKIN_FRACTION", "LIST_ENTRIES_PER_AGENT", "table_size", "pack_params",
+    "allocate_workspace", "allocate_lists", "grow_lists", "func_cell", "func_cell_at", "func_hash",
+    "func_grid_build_member", "func_grid_prefix_member",
 ]
 
 #: Relative margin of the cell size over the search radius (see the module docstring).
@@ -92,10 +96,26 @@ HASH_X, HASH_Y = 73856093, 19349663  # the primes of Teschner et al. (2003)
 # ``prm`` (float64): the query's constants.
 P_INV_H, P_SEARCH2, P_COLL2, P_DS, P_GAIN, P_CAP, P_TARGET, P_MASK, P_BLOCK, P_WX, P_WY = range(11)
 P_DAMP = 11  # c of the damping term, 1/s (docs/collisions.md, "Avoidance")
-N_PRM = 12
-# ``out`` (B, N_OUT) float64: the step's result per member.
+P_LIST2 = 12  # (s + k)^2 (1 + CELL_MARGIN), m^2: a list keeps the agents this close at the build
+P_MOVE2 = 13  # (k / 2)^2, m^2: the build holds while no agent has moved farther from its reference
+N_PRM = 14
+# ``out`` (B, N_OUT) float64: the step's result per member, then the build's bookkeeping.
 O_MIN_D, O_MIN_I, O_MIN_J, O_N_COLL = range(4)
-N_OUT = 4
+O_VALID = 4  # 0: no build holds (before the first step); 1: the last build and its lists hold;
+# 2 (NO_LISTS): the last build holds but its lists did not fit (the cells are queried)
+O_BUILDS = 5  # builds so far this run
+O_NEED = 6  # list entries the last build of the per-step launch needed (all agents)
+O_REBUILD = 7  # the per-step kernel rebuilds member b's grid in this launch
+N_OUT = 8
+#: ``out[b, O_VALID]`` where the last build's lists did not fit in ``lists``.
+NO_LISTS = 2.0
+#: Reference positions of the last build: columns of ``spos``.
+REF_X, REF_Y = 4, 5
+#: The skin k as a fraction of the search radius s (the module docstring): a larger skin means
+#: fewer builds and longer lists. The results do not depend on it.
+SKIN_FRACTION = 0.5
+#: The lists' capacity at the start of a run, entries per agent (it grows where a build needs more).
+LIST_ENTRIES_PER_AGENT = 16
 #: ``out[b, O_MIN_I]`` and ``O_MIN_J`` where no pair is within the search radius.
 NO_PAIR = -1
 #: ``keys[b]`` before the tie-break pass (larger than any i (N + 1) + j).
@@ -118,7 +138,7 @@ def table_size(n_agents: int) -> int:
 def pack_params(n_agents: int, *, search_radius: float, collision_distance: float,
                 safety_radius: float = 0.0, gain: float = 0.0, max_accel: float | None = None,
                 include_target: bool = True, damping: float = 0.0,
-                block: int = 256) -> np.ndarray:
+                block: int = 256, skin: float | None = None) -> np.ndarray:
     """The ``prm`` array of the kernels.
 
     Parameters
@@ -144,6 +164,9 @@ def pack_params(n_agents: int, *, search_radius: float, collision_distance: floa
         positions' arrays need only columns 0, 1; else columns 2, 3 are the velocities, m/s).
     block : int
         Agents per parallel task of the per-step passes.
+    skin : float, optional
+        k, m (default ``SKIN_FRACTION search_radius``): the grid's cells and lists reach s + k,
+        and hold while no agent has moved k / 2 (0: a build at every step where anything moved).
     """
     search = float(search_radius)
     if not (search > 0 and math.isfinite(search)):
@@ -151,8 +174,13 @@ def pack_params(n_agents: int, *, search_radius: float, collision_distance: floa
     if collision_distance > search or safety_radius > search:
         raise ValueError(f"search_radius {search:g} m is below collision_distance "
                          f"{collision_distance:g} m or safety_radius {safety_radius:g} m")
+    k = SKIN_FRACTION * search if skin is None else float(skin)
+    if not (k >= 0 and math.isfinite(k)):
+        raise ValueError(f"skin must be a finite number >= 0, got {skin!r}")
     prm = np.zeros(N_PRM)
-    prm[P_INV_H] = 1.0 / (search * (1.0 + CELL_MARGIN))
+    prm[P_INV_H] = 1.0 / ((search + k) * (1.0 + CELL_MARGIN))
+    prm[P_LIST2] = (search + k) ** 2 * (1.0 + CELL_MARGIN)
+    prm[P_MOVE2] = (0.5 * k) ** 2
     prm[P_SEARCH2] = search * search
     prm[P_COLL2] = float(collision_distance) ** 2
     prm[P_DS] = float(safety_radius)
@@ -182,19 +210,46 @@ def allocate_workspace(batch: int, n_agents: int, make=np.zeros) -> dict:
     -------
     dict
         ``bucket``, ``counts`` (zeros: the kernels expect and leave it so), ``start``, ``order``,
-        ``rank``, ``spos``, ``near_d2``, ``near_j``, ``acc``, ``out``, ``keys`` (shapes in the
-        module docstring).
+        ``rank``, ``spos``, ``near_d2``, ``near_j``, ``acc``, ``out`` (zeros: no build yet),
+        ``keys`` (shapes in the module docstring).
     """
     t = table_size(n_agents)
     b, n = int(batch), int(n_agents)
     return {
         "bucket": make((b, n), np.int32), "counts": make((b, t), np.int32),
         "start": make((b, t + 1), np.int32), "order": make((b, n), np.int32),
-        "rank": make((b, n), np.int32), "spos": make((b, n, 4), np.float64),
+        "rank": make((b, n), np.int32), "spos": make((b, n, 6), np.float64),
         "near_d2": make((b, n), np.float64), "near_j": make((b, n), np.int32),
         "acc": make((b, n, 2), np.float64),
-        "out": make((b, N_OUT), np.float64), "keys": make((b,), np.int64),
+        "out": make((b, N_OUT), np.float64), "keys": make((b + 1,), np.int64),
     }
+
+
+def allocate_lists(batch: int, n_agents: int, capacity: int | None = None, make=np.zeros) -> dict:
+    """The neighbour lists: ``lists`` (B, N + 1 + C) int32 (layout in the module docstring),
+    C = ``capacity`` (default ``LIST_ENTRIES_PER_AGENT N``) entries per member."""
+    b, n = int(batch), int(n_agents)
+    cap = max(16, int(capacity if capacity is not None else LIST_ENTRIES_PER_AGENT * n))
+    return {"lists": make((b, n + 1 + cap), np.int32)}
+
+
+def grow_lists(ws: dict) -> bool:
+    """Grow ``ws["lists"]`` where a build's lists did not fit (``out[b, O_VALID]`` =
+    :data:`NO_LISTS`: those members were queried over their cells, with the same results), so
+    that they rebuild with lists at their next step; the other members keep theirs. Returns
+    whether the array was replaced (kernels launched with the old one take the new one)."""
+    out = ws["out"]
+    short = out[:, O_VALID] == NO_LISTS
+    if not short.any():
+        return False
+    old = ws["lists"]
+    n = ws["acc"].shape[1]
+    need = int(out[short, O_NEED].max())
+    new = allocate_lists(old.shape[0], n, capacity=need + need // 4 + 16)["lists"]
+    new[:, :old.shape[1]] = old  # the lists' starts are absolute columns: they stay valid
+    ws["lists"] = new
+    out[short, O_VALID] = 0.0
+    return True
 
 
 # ----------------------------------------------------------------------------- device helpers
@@ -233,155 +288,6 @@ def func_hash(cx, cy, prm: ti.template()):
     return ti.cast((local + ((sx * HASH_X) ^ (sy * HASH_Y))) & mask, ti.i32)
 
 
-@ti.func
-def func_velocity(pos: ti.template(), b, i, damp):
-    """Agent i's velocity (columns 2, 3 of ``pos``, m/s), read only with damping (else zeros)."""
-    vx = 0.0
-    vy = 0.0
-    if damp > 0.0:
-        vx = ti.cast(pos[b, i, 2], ti.f64)
-        vy = ti.cast(pos[b, i, 3], ti.f64)
-    return vx, vy
-
-
-@ti.func
-def func_visit(pos: ti.template(), prm: ti.template(), order: ti.template(), b, i, xi, yi, vxi,
-               vyi, lo, hi, by_slot: ti.template(), best_d2_in, best_j_in, n_close_in, ax_in,
-               ay_in):
-    """Agent i (at xi, yi, velocity vxi, vyi) against the agents in slots lo..hi-1 of ``order``
-    (rows of ``pos``: slots where ``by_slot``, else agents): the running results, updated."""
-    best_d2 = best_d2_in
-    best_j = best_j_in
-    n_close = n_close_in
-    ax = ax_in
-    ay = ay_in
-    search2 = prm[P_SEARCH2]
-    coll2 = prm[P_COLL2]
-    damp = prm[P_DAMP]
-    for s in range(lo, hi):
-        j = order[b, s]
-        if j != i:
-            r = j
-            if ti.static(by_slot):
-                r = s
-            dvx = 0.0
-            dvy = 0.0
-            if damp > 0.0:  # velocities in columns 2, 3 (read only with damping)
-                dvx = vxi - ti.cast(pos[b, r, 2], ti.f64)
-                dvy = vyi - ti.cast(pos[b, r, 3], ti.f64)
-            d2, fx, fy = func_pair_terms(xi, yi, ti.cast(pos[b, r, 0], ti.f64),
-                                         ti.cast(pos[b, r, 1], ti.f64), dvx, dvy, i, j,
-                                         prm[P_DS], prm[P_GAIN], damp)
-            ax += fx
-            ay += fy
-            if j > i and d2 <= search2:
-                if d2 < best_d2 or (d2 == best_d2 and j < best_j):
-                    best_d2 = d2
-                    best_j = j
-                if d2 < coll2:
-                    n_close += 1
-    return best_d2, best_j, n_close, ax, ay
-
-
-@ti.func
-def func_query_agent(pos: ti.template(), target: ti.template(), prm: ti.template(),
-                     start: ti.template(), order: ti.template(), b, i):
-    """:func:`func_query_point` of agent i, ``pos`` by agent (row 0 the leader)."""
-    return func_query_point(pos, target, prm, start, order, b, i, i, ti.cast(pos[b, 0, 0], ti.f64),
-                            ti.cast(pos[b, 0, 1], ti.f64), False)
-
-
-@ti.func
-def func_query_slot(spos: ti.template(), target: ti.template(), prm: ti.template(),
-                    start: ti.template(), order: ti.template(), b, s, x0, y0):
-    """:func:`func_query_point` of the agent in slot s, ``spos`` by slot, the leader at (x0, y0)."""
-    return func_query_point(spos, target, prm, start, order, b, order[b, s], s, x0, y0, True)
-
-
-@ti.func
-def func_query_point(pos: ti.template(), target: ti.template(), prm: ti.template(),
-                     start: ti.template(), order: ti.template(), b, i, r, x0, y0,
-                     by_slot: ti.template()):
-    """Query of agent i of member b (row r of ``pos``: agents, r = i, or slots of ``order`` where
-    ``by_slot``) over the 3 x 3 cells around it, cells relative to the leader at (x0, y0) (m).
-
-    Returns
-    -------
-    (best_d2, best_j, n_close, ax, ay)
-        The smallest squared distance (m^2) to an agent j > i (or the target, j = N) within the
-        search radius and that j (ties: the smallest j; ``inf``, -1 if none); the number of
-        those j closer than the collision distance; agent i's summed repulsion (m/s^2) from every
-        agent (and the target) closer than d_s, its norm capped at ``prm[P_CAP]``.
-    """
-    n = order.shape[1]
-    xi = ti.cast(pos[b, r, 0], ti.f64)
-    yi = ti.cast(pos[b, r, 1], ti.f64)
-    damp = prm[P_DAMP]
-    vxi, vyi = func_velocity(pos, b, r, damp)
-    cx, cy = func_cell_at(xi, yi, x0, y0, prm)
-    best_d2 = ti.math.inf
-    best_j = NO_PAIR
-    n_close = 0
-    ax = 0.0
-    ay = 0.0
-    # Fast path: a cell inside its block (not on its edge, no wrap of the table) has its 3 x 3
-    # cells in 3 runs of 3 consecutive, distinct buckets: 3 ranges of ``order``. Both paths
-    # visit the buckets in the same order (rows dy = -1, 0, 1, each left to right).
-    wx = ti.cast(1, ti.i64) << ti.cast(prm[P_WX], ti.i64)
-    wy = ti.cast(1, ti.i64) << ti.cast(prm[P_WY], ti.i64)
-    lx = cx & (wx - 1)
-    ly = cy & (wy - 1)
-    tc = ti.cast(func_hash(cx, cy, prm), ti.i64)
-    last = ti.cast(prm[P_MASK], ti.i64)
-    if lx >= 1 and lx <= wx - 2 and ly >= 1 and ly <= wy - 2 and tc - 1 - wx >= 0 \
-            and tc + 1 + wx <= last:
-        for dy in ti.static(range(-1, 2)):
-            t = ti.cast(tc + dy * wx, ti.i32)
-            best_d2, best_j, n_close, ax, ay = func_visit(
-                pos, prm, order, b, i, xi, yi, vxi, vyi, start[b, t - 1], start[b, t + 2], by_slot,
-                best_d2, best_j, n_close, ax, ay)
-    else:
-        buckets = ti.Vector([0] * 9, dt=ti.i32)
-        for k in ti.static(range(9)):
-            buckets[k] = func_hash(cx + (k % 3 - 1), cy + (k // 3 - 1), prm)
-        for k in ti.static(range(9)):
-            seen = 0
-            for m in ti.static(range(k)):
-                if buckets[m] == buckets[k]:
-                    seen = 1
-            if seen == 0:
-                t = buckets[k]
-                best_d2, best_j, n_close, ax, ay = func_visit(
-                    pos, prm, order, b, i, xi, yi, vxi, vyi, start[b, t], start[b, t + 1], by_slot,
-                    best_d2, best_j, n_close, ax, ay)
-    search2 = prm[P_SEARCH2]
-    coll2 = prm[P_COLL2]
-    if prm[P_TARGET] > 0.0:
-        dvx = 0.0
-        dvy = 0.0
-        if damp > 0.0:
-            dvx = vxi - ti.cast(target[b, 2], ti.f64)
-            dvy = vyi - ti.cast(target[b, 3], ti.f64)
-        d2, fx, fy = func_pair_terms(xi, yi, ti.cast(target[b, 0], ti.f64),
-                                     ti.cast(target[b, 1], ti.f64), dvx, dvy, i, n, prm[P_DS],
-                                     prm[P_GAIN], damp)
-        ax += fx
-        ay += fy
-        if d2 <= search2:
-            if d2 < best_d2:  # ties: j = N is the largest index
-                best_d2 = d2
-                best_j = n
-            if d2 < coll2:
-                n_close += 1
-    norm2 = ax * ax + ay * ay
-    cap = prm[P_CAP]
-    if norm2 > cap * cap:
-        scale = cap / ti.sqrt(norm2)
-        ax *= scale
-        ay *= scale
-    return best_d2, best_j, n_close, ax, ay
-
-
 # --- style (a): serial inner loops for member b ------------------------------------------------
 @ti.func
 def func_grid_build_member(pos: ti.template(), prm: ti.template(), bucket: ti.template(),
@@ -404,32 +310,6 @@ def func_grid_build_member(pos: ti.template(), prm: ti.template(), bucket: ti.te
         counts[b, c] += 1
     for t in range(counts.shape[1]):
         counts[b, t] = 0
-
-
-@ti.func
-def func_query_member(pos: ti.template(), target: ti.template(), prm: ti.template(),
-                      start: ti.template(), order: ti.template(), acc: ti.template(),
-                      out: ti.template(), b):
-    """Query every agent of member b serially: writes ``acc[b]`` and ``out[b]`` (``O_*``)."""
-    n = pos.shape[1]
-    best_d2 = ti.math.inf
-    best_i = NO_PAIR
-    best_j = NO_PAIR
-    total = 0
-    for s in range(n):  # agents in bucket order: neighbouring queries share cells (cache)
-        i = order[b, s]
-        d2, j, nc, ax, ay = func_query_agent(pos, target, prm, start, order, b, i)
-        acc[b, i, 0] = ax
-        acc[b, i, 1] = ay
-        total += nc
-        if d2 < best_d2 or (d2 == best_d2 and i < best_i):  # ties: the smallest i
-            best_d2 = d2
-            best_i = i
-            best_j = j
-    out[b, O_MIN_D] = ti.sqrt(best_d2)
-    out[b, O_MIN_I] = ti.cast(best_i, ti.f64)
-    out[b, O_MIN_J] = ti.cast(best_j, ti.f64)
-    out[b, O_N_COLL] = ti.cast(total, ti.f64)
 
 
 @ti.func

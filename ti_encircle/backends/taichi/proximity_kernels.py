@@ -1,7 +1,9 @@
-"""The proximity grid's kernels and host wrappers (issue #11): the two launch styles as
-stand-alone kernels (style (b)'s is :func:`.proximity_passes.kernel_proximity_step`), the pair listing for tests, and :func:`proximity`, one step's proximity of B
-members from NumPy arrays. The device functions and layouts are in :mod:`.proximity`; the engine
-calls the same functions inside its own kernels (:mod:`.collisions`).
+"""The proximity grid's kernels and host wrappers (issue #11): the fused kernels' way as a
+stand-alone kernel (the per-step launch's is :func:`.proximity_passes.kernel_proximity_step`),
+the pair listing for tests, and :func:`proximity`, the proximity of B members from NumPy arrays
+(one step, or a sequence of steps sharing a workspace, so that the grid is reused between them as
+in a run). The device functions and layouts are in :mod:`.proximity` and :mod:`.proximity_query`;
+the engine calls the same functions inside its own kernels (:mod:`.collisions`).
 
 Importing this module defines the kernels but compiles nothing and does not call ``ti.init``.
 """
@@ -10,11 +12,12 @@ import numpy as np
 import taichi as ti
 
 from .proximity import (
-    O_MIN_D, O_MIN_I, O_MIN_J, O_N_COLL, P_SEARCH2, allocate_workspace, f64_1, f64_2, f64_3,
-    func_cell, func_grid_build_member, func_hash, func_query_member, i32_2, pack_params, pos_3,
-    tgt_2,
+    O_BUILDS, O_MIN_D, O_MIN_I, O_MIN_J, O_N_COLL, P_SEARCH2, allocate_lists, allocate_workspace,
+    f64_1, f64_2, f64_3, func_cell, func_grid_build_member, func_hash, grow_lists, i32_2,
+    pack_params, pos_3, tgt_2,
 )
 from .proximity_passes import kernel_proximity_step
+from .proximity_query import func_proximity_member
 
 __all__ = ["kernel_proximity_fused", "kernel_proximity_step", "kernel_pairs_within",
            "pairs_within", "proximity"]
@@ -23,12 +26,14 @@ __all__ = ["kernel_proximity_fused", "kernel_proximity_step", "kernel_pairs_with
 # ----------------------------------------------------------------------------- kernels
 @ti.kernel
 def kernel_proximity_fused(pos: pos_3, target: tgt_2, prm: f64_1, bucket: i32_2, counts: i32_2,
-                           start: i32_2, order: i32_2, acc: f64_3, out: f64_2):
-    """Style (a): one task per member builds and queries its grid serially (the fused loop's way)."""
+                           start: i32_2, order: i32_2, ref: f64_3, lists: i32_2, acc: f64_3,
+                           out: f64_2):
+    """The fused kernels' way: one task per member checks, rebuilds where needed and queries its
+    grid serially (:func:`.proximity_query.func_proximity_member`)."""
     ti.loop_config(block_dim=1)
     for b in range(pos.shape[0]):
-        func_grid_build_member(pos, prm, bucket, counts, start, order, b)
-        func_query_member(pos, target, prm, start, order, acc, out, b)
+        func_proximity_member(pos, target, prm, bucket, counts, start, order, ref, lists, acc,
+                              out, b)
 
 
 @ti.kernel
@@ -36,7 +41,8 @@ def kernel_pairs_within(pos: pos_3, prm: f64_1, bucket: i32_2, counts: i32_2, st
                         order: i32_2, pairs: i32_2, n_pairs: i32_2):
     """Every pair (b, i, j), i < j, with d^2 <= ``prm[P_SEARCH2]``, listed from the grid.
 
-    For tests and diagnostics (the step needs only :func:`func_query_agent`'s reductions).
+    For tests and diagnostics (the step needs only the queries' reductions). ``prm`` with no
+    skin (``pack_params(..., skin=0)``): the cells are the search radius.
     ``pairs`` (P, 3) receives (b, i, j) rows in an arbitrary order; ``n_pairs[0, 0]`` the number
     found (rows beyond P are counted but not written). The grid is built serially per member.
     """
@@ -76,7 +82,7 @@ def pairs_within(pos, radius: float) -> list:
     (i, j), i < j (Taichi must be initialised). For tests and diagnostics."""
     pos = np.ascontiguousarray(pos)
     n_b, n = pos.shape[0], pos.shape[1]
-    prm = pack_params(n, search_radius=radius, collision_distance=0.0)
+    prm = pack_params(n, search_radius=radius, collision_distance=0.0, skin=0.0)
     ws = allocate_workspace(n_b, n)
     cap = max(16, 4 * n_b * n)
     while True:
@@ -96,20 +102,25 @@ def pairs_within(pos, radius: float) -> list:
 # ----------------------------------------------------------------------------- host wrapper
 def proximity(pos, target, *, search_radius: float, collision_distance: float,
               safety_radius: float = 0.0, gain: float = 0.0, max_accel: float | None = None,
-              include_target: bool = True, style: str = "per_step", block: int = 256,
+              include_target: bool = True, damping: float = 0.0, style: str = "per_step",
+              block: int = 256, skin: float | None = None,
               workspace: dict | None = None) -> dict:
-    """One step's proximity of B members on the Taichi grid (Taichi must be initialised).
+    """The proximity of B members on the Taichi grid (Taichi must be initialised).
 
     Parameters
     ----------
     pos : ndarray, shape (B, N, 2) or (B, N, >= 2)
-        Agent positions, m (columns 0, 1); row 0 is the leader.
+        Agent positions, m (columns 0, 1; with damping, velocities in columns 2, 3, m/s); row 0
+        is the leader.
     target : ndarray, shape (B, >= 2)
-        Target positions, m (columns 0, 1).
+        Target positions, m (columns 0, 1; with damping, its velocity in 2, 3).
     style : {"per_step", "fused"}
-        Launch style (b) or (a) of the module docstring.
+        The per-step launch's passes, or the fused kernels' serial query.
     workspace : dict, optional
-        From :func:`allocate_workspace` (reused between calls; allocated if not given).
+        From :func:`allocate_workspace` (the lists of :func:`allocate_lists` are added to it
+        where missing, and grown where a build needs more room). Not given: a fresh one, so the
+        grid is built. Given: the grid of the last call with it is reused where it still holds,
+        as between the steps of a run (the results are the same either way).
     Other parameters : see :func:`pack_params`.
 
     Returns
@@ -117,7 +128,8 @@ def proximity(pos, target, *, search_radius: float, collision_distance: float,
     dict
         ``min_distance`` (B,) m (``inf`` where no pair is within ``search_radius``), ``pair`` (B, 2)
         int (i < j, j = N for the target; -1 where none), ``n_collisions`` (B,) int (pairs closer
-        than ``collision_distance``), ``acc`` (B, N, 2) m/s^2 (the repulsion).
+        than ``collision_distance``), ``acc`` (B, N, 2) m/s^2 (the repulsion), ``builds`` (B,)
+        int (builds of the grid with this workspace so far).
     """
     pos = np.ascontiguousarray(pos)
     target = np.ascontiguousarray(target)
@@ -127,22 +139,26 @@ def proximity(pos, target, *, search_radius: float, collision_distance: float,
     n_b, n = pos.shape[0], pos.shape[1]
     prm = pack_params(n, search_radius=search_radius, collision_distance=collision_distance,
                       safety_radius=safety_radius, gain=gain, max_accel=max_accel,
-                      include_target=include_target, block=block)
+                      include_target=include_target, damping=damping, block=block, skin=skin)
     ws = workspace if workspace is not None else allocate_workspace(n_b, n)
+    if "lists" not in ws:
+        ws.update(allocate_lists(n_b, n))
     if style == "fused":
         kernel_proximity_fused(pos, target, prm, ws["bucket"], ws["counts"], ws["start"],
-                               ws["order"], ws["acc"], ws["out"])
+                               ws["order"], ws["spos"], ws["lists"], ws["acc"], ws["out"])
     elif style == "per_step":
         kernel_proximity_step(pos, target, prm, ws["bucket"], ws["rank"], ws["counts"],
-                              ws["start"], ws["order"], ws["spos"], ws["near_d2"], ws["near_j"],
-                              ws["acc"], ws["out"], ws["keys"], np.zeros((1, 1)), 0, 0)
+                              ws["start"], ws["order"], ws["spos"], ws["lists"], ws["near_d2"],
+                              ws["near_j"], ws["acc"], ws["out"], ws["keys"], np.zeros((1, 1)), 0,
+                              0)
     else:
         raise ValueError(f"style must be 'per_step' or 'fused', got {style!r}")
-    out = ws["out"].to_numpy() if hasattr(ws["out"], "to_numpy") else np.asarray(ws["out"])
-    acc = ws["acc"].to_numpy() if hasattr(ws["acc"], "to_numpy") else np.array(ws["acc"])
+    grow_lists(ws)
+    out = np.asarray(ws["out"])
     return {
         "min_distance": out[:, O_MIN_D].copy(),
         "pair": out[:, [O_MIN_I, O_MIN_J]].astype(np.int64),
         "n_collisions": out[:, O_N_COLL].astype(np.int64),
-        "acc": acc.copy(),
+        "acc": np.array(ws["acc"]),
+        "builds": out[:, O_BUILDS].astype(np.int64),
     }
