@@ -72,7 +72,6 @@ def make_inkernel_timer(grid):
     :func:`~ti_encircle.backends.taichi.proximity_kernels.proximity`."""
     import taichi as ti
 
-    @ti.kernel
     from ti_encircle.backends.taichi.proximity_query import func_proximity_member
 
     @ti.kernel

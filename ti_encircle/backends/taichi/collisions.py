@@ -1,10 +1,10 @@
 """Proximity and avoidance inside the engine's step (issue #11, docs/collisions.md).
 
-The grid of :mod:`.proximity` is built and queried for every member at the start of each outer
-step k (the state at t_k) and, with avoidance on, again before every further sub-step; its
-``acc`` (B, N, 2), m/s^2, is the push added to the control (21) by the step kernels, and its
-``out`` (B, 4) is merged into the run's statistics (``stats[b, ST_PX_*]``) once per outer step by
-:func:`func_proximity_merge`. Two launch styles, as the grid's: inside the fused kernels
+The grid of :mod:`.proximity` is queried for every member at the start of each outer step k (the
+state at t_k) and, with avoidance on, again before every further sub-step, and rebuilt where it no
+longer holds; its ``acc`` (B, N, 2), m/s^2, is the push added to the control (21) by the step
+kernels, and its ``out`` (B, N_OUT) is merged into the run's statistics (``stats[b, ST_PX_*]``)
+once per outer step by :func:`func_proximity_merge`. Two launch styles, as the grid's: inside the fused kernels
 (:func:`func_member_proximity`, serial for member b) and, for the per-step launch,
 :func:`.proximity_passes.kernel_proximity_step` (its last pass merges) before the step kernel.
 

@@ -104,7 +104,7 @@ O_MIN_D, O_MIN_I, O_MIN_J, O_N_COLL = range(4)
 O_VALID = 4  # 0: no build holds (before the first step); 1: the last build and its lists hold;
 # 2 (NO_LISTS): the last build holds but its lists did not fit (the cells are queried)
 O_BUILDS = 5  # builds so far this run
-O_NEED = 6  # list entries the last build of the per-step launch needed (all agents)
+O_NEED = 6  # list entries the last build needed (all agents)
 O_REBUILD = 7  # the per-step kernel rebuilds member b's grid in this launch
 N_OUT = 8
 #: ``out[b, O_VALID]`` where the last build's lists did not fit in ``lists``.

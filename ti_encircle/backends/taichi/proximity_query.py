@@ -245,9 +245,9 @@ def func_moved_beyond_skin(pos: ti.template(), ref: ti.template(), prm: ti.templ
 
 
 @ti.func
-def func_build_lists_member(pos: ti.template(), target: ti.template(), prm: ti.template(),
-                            start: ti.template(), order: ti.template(), ref: ti.template(),
-                            lists: ti.template(), out: ti.template(), b):
+def func_build_lists_member(pos: ti.template(), prm: ti.template(), start: ti.template(),
+                            order: ti.template(), ref: ti.template(), lists: ti.template(),
+                            out: ti.template(), b):
     """Member b's lists from its new grid, serially: where they fit, ``out[b, O_VALID]`` = 1, else
     :data:`~.proximity.NO_LISTS`; ``out[b, O_NEED]`` the entries they need."""
     n = pos.shape[1]
@@ -286,7 +286,7 @@ def func_proximity_member(pos: ti.template(), target: ti.template(), prm: ti.tem
             xi, yi = func_xy(pos, b, i)
             ref[b, i, REF_X] = xi
             ref[b, i, REF_Y] = yi
-        func_build_lists_member(pos, target, prm, start, order, ref, lists, out, b)
+        func_build_lists_member(pos, prm, start, order, ref, lists, out, b)
         out[b, O_BUILDS] += 1.0
     best_d2 = ti.math.inf
     best_i = NO_PAIR
