@@ -22,6 +22,7 @@ import taichi as ti
 
 from ..contract import CollisionStats
 from . import layout as L
+from .cfg_setting import cfg_optimization
 from .layout import ST_PX_FIRST, ST_PX_I, ST_PX_J, ST_PX_K, ST_PX_MAX, ST_PX_MIN_D, ST_PX_STEPS
 from .proximity import allocate_lists, allocate_workspace, grow_lists, pack_params
 from .proximity_query import func_proximity_member
@@ -82,9 +83,11 @@ class ProximityBuffers:
         """The per-step launch's proximity of the state in ``src`` (all members, parallel passes);
         merged into ``stats`` as outer step k where ``merge``."""
         w = self.ws
-        kernel_proximity_step(src, tsrc, self.prm, w["bucket"], w["rank"], w["counts"], w["start"],
-                              w["order"], w["spos"], w["lists"], w["near_d2"], w["near_j"],
-                              w["acc"], w["out"], w["keys"], stats, k, 1 if merge else 0)
+        with cfg_optimization(True):  # compiled with it, whatever the step kernels' settings
+            kernel_proximity_step(src, tsrc, self.prm, w["bucket"], w["rank"], w["counts"],
+                                  w["start"], w["order"], w["spos"], w["lists"], w["near_d2"],
+                                  w["near_j"], w["acc"], w["out"], w["keys"], stats, k,
+                                  1 if merge else 0)
         self.grow_lists()
 
     def grow_lists(self) -> bool:

@@ -8,7 +8,6 @@ update and, where those are slow, damped semismooth Newton steps solved by conju
 :mod:`.layout` with the explicit kernels.
 """
 
-import contextlib
 
 import taichi as ti
 
@@ -54,6 +53,7 @@ from .layout import (
     i32_1,
     i64_1,
 )
+from .cfg_setting import cfg_optimization
 from .collisions import func_integral_rate, func_member_proximity
 from .proximity import i32_2
 from .maneuver import (
@@ -80,7 +80,6 @@ from .stages import (
 )
 
 
-@contextlib.contextmanager
 def compile_settings():
     """Compile options of :func:`kernel_run_fused_implicit`, applied while it compiles.
 
@@ -88,17 +87,9 @@ def compile_settings():
     compile time (measured side by side, fresh offline caches, the machine loaded by other jobs:
     44 s without it against 138 s with it) and changed its run time little (docs/model.md,
     "Compile time"). The explicit kernels compile without it too (their ``compile_settings``).
-    The setting is restored afterwards.
+    The setting is restored afterwards (:func:`.cfg_setting.cfg_optimization`).
     """
-    from taichi.lang import impl
-
-    cfg = impl.current_cfg()
-    old = cfg.cfg_optimization
-    cfg.cfg_optimization = False
-    try:
-        yield
-    finally:
-        cfg.cfg_optimization = old
+    return cfg_optimization(False)
 
 
 #: Sweeps between two checks that over-relaxation still shrinks the change.

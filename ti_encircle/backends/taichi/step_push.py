@@ -18,6 +18,7 @@ Importing this module compiles nothing and does not call ``ti.init``.
 
 import taichi as ti
 
+from .cfg_setting import cfg_optimization
 from .explicit import func_step_blocks
 from .layout import f64_1, f64_2, f64_3, f64_4, i32_1, i64_1, state_2, state_3
 from .maneuver import M_KIND, M_OMEGA
@@ -76,20 +77,5 @@ def push_args(buf, src, dst, tsrc, tdst) -> tuple:
 def launch_step_push(*args) -> None:
     """Launch :func:`kernel_step_push`, compiling it (on its first launch) with Taichi's
     control-flow-graph optimisation on, whatever the engine's compile settings."""
-    with cfg_optimization():
+    with cfg_optimization(True):
         kernel_step_push(*args)
-
-
-class cfg_optimization:
-    """Context: Taichi's ``cfg_optimization`` on while a kernel first compiles (restored after)."""
-
-    def __enter__(self):
-        from taichi.lang import impl
-
-        self.cfg = impl.current_cfg()
-        self.old = self.cfg.cfg_optimization
-        self.cfg.cfg_optimization = True
-
-    def __exit__(self, *exc):
-        self.cfg.cfg_optimization = self.old
-        return False
