@@ -28,7 +28,7 @@ from .proximity import (
 )
 from .repulsion import func_pair_terms
 
-__all__ = ["func_candidate", "func_finish", "func_cell_ranges", "func_scan_cells",
+__all__ = ["func_point", "func_candidate", "func_finish", "func_cell_ranges", "func_scan_cells",
            "func_list_agent", "func_query_list", "func_moved_beyond_skin",
            "func_build_lists_member", "func_proximity_member"]
 
@@ -51,20 +51,18 @@ def func_velocity(pos: ti.template(), b, i, damp):
 
 
 @ti.func
-def func_candidate(pos: ti.template(), prm: ti.template(), b, i, xi, yi, vxi, vyi, j,
-                   best_d2_in, best_j_in, n_close_in, ax_in, ay_in):
-    """Agent i (at xi, yi, velocity vxi, vyi) against agent j != i, the next in increasing j:
-    the running results (closest j > i within the search radius, collisions, the push), updated."""
+def func_point(prm: ti.template(), i, xi, yi, vxi, vyi, j, xj, yj, vxj, vyj, best_d2_in,
+               best_j_in, n_close_in, ax_in, ay_in):
+    """Agent i (at xi, yi, velocity vxi, vyi) against point j > i or j < i (at xj, yj, velocity
+    vxj, vyj), the next in increasing j: the running results (closest j > i within the search
+    radius, collisions, the push), updated."""
     best_d2 = best_d2_in
     best_j = best_j_in
     n_close = n_close_in
     ax = ax_in
     ay = ay_in
-    damp = prm[P_DAMP]
-    xj, yj = func_xy(pos, b, j)
-    vxj, vyj = func_velocity(pos, b, j, damp)
     d2, fx, fy = func_pair_terms(xi, yi, xj, yj, vxi - vxj, vyi - vyj, i, j, prm[P_DS],
-                                 prm[P_GAIN], damp)
+                                 prm[P_GAIN], prm[P_DAMP])
     ax += fx
     ay += fy
     if j > i and d2 <= prm[P_SEARCH2]:
@@ -77,9 +75,20 @@ def func_candidate(pos: ti.template(), prm: ti.template(), b, i, xi, yi, vxi, vy
 
 
 @ti.func
+def func_candidate(pos: ti.template(), prm: ti.template(), b, i, xi, yi, vxi, vyi, j,
+                   best_d2, best_j, n_close, ax, ay):
+    """:func:`func_point` of agent j != i (row j of ``pos``)."""
+    xj, yj = func_xy(pos, b, j)
+    vxj, vyj = func_velocity(pos, b, j, prm[P_DAMP])
+    return func_point(prm, i, xi, yi, vxi, vyi, j, xj, yj, vxj, vyj, best_d2, best_j, n_close,
+                      ax, ay)
+
+
+@ti.func
 def func_finish(target: ti.template(), prm: ti.template(), b, i, n, xi, yi, vxi, vyi, best_d2_in,
                 best_j_in, n_close_in, ax_in, ay_in):
-    """The target as obstacle N (where ``prm[P_TARGET]``) and the cap on the push's norm.
+    """The target as obstacle N (where ``prm[P_TARGET]``; N is larger than every agent's index)
+    and the cap on the push's norm.
 
     Returns
     -------
@@ -94,24 +103,15 @@ def func_finish(target: ti.template(), prm: ti.template(), b, i, n, xi, yi, vxi,
     n_close = n_close_in
     ax = ax_in
     ay = ay_in
-    damp = prm[P_DAMP]
     if prm[P_TARGET] > 0.0:
-        dvx = 0.0
-        dvy = 0.0
-        if damp > 0.0:
-            dvx = vxi - ti.cast(target[b, 2], ti.f64)
-            dvy = vyi - ti.cast(target[b, 3], ti.f64)
-        d2, fx, fy = func_pair_terms(xi, yi, ti.cast(target[b, 0], ti.f64),
-                                     ti.cast(target[b, 1], ti.f64), dvx, dvy, i, n, prm[P_DS],
-                                     prm[P_GAIN], damp)
-        ax += fx
-        ay += fy
-        if d2 <= prm[P_SEARCH2]:
-            if d2 < best_d2:  # ties: j = N is the largest index
-                best_d2 = d2
-                best_j = n
-            if d2 < prm[P_COLL2]:
-                n_close += 1
+        vxt = 0.0
+        vyt = 0.0
+        if prm[P_DAMP] > 0.0:
+            vxt = ti.cast(target[b, 2], ti.f64)
+            vyt = ti.cast(target[b, 3], ti.f64)
+        best_d2, best_j, n_close, ax, ay = func_point(
+            prm, i, xi, yi, vxi, vyi, n, ti.cast(target[b, 0], ti.f64),
+            ti.cast(target[b, 1], ti.f64), vxt, vyt, best_d2, best_j, n_close, ax, ay)
     norm2 = ax * ax + ay * ay
     cap = prm[P_CAP]
     if norm2 > cap * cap:
