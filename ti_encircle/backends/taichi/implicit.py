@@ -319,12 +319,15 @@ def kernel_run_fused_implicit(
     work: f64_3,
     px_prm: f64_1, px_bucket: i32_2, px_counts: i32_2, px_start: i32_2, px_order: i32_2,
     px_lists: i32_2, px_acc: f64_3, px_out: f64_2, px_pos: f64_3, px_tgt: f64_2, man: f64_1, rec_comp: f64_4,
+    prox: ti.template(),
 ):
     """The implicit scheme over outer steps ``ctrl[C_K_START] <= k < ctrl[C_K_END]``.
 
     Parallel over members b, serial in time; the state is in ``state_a``, each step is computed
     into ``state_b`` (which holds the previous step, for the warm start) and the two swapped. One implicit step per outer step (no sub-steps). Step ``k = n_steps`` is computed into the spare
-    buffer for the u it records, and not taken.
+    buffer for the u it records, and not taken. ``prox`` (compile time; one instance per value)
+    compiles in the proximity grid of issue #11 (then behind ``scal[S_PROX]``): a run without
+    proximity compiles the kernel without it, in about half the time (README, "Compile time").
     """
     dt = scal[S_DT]
     tol2 = scal[S_TOL] * scal[S_TOL]
@@ -336,10 +339,11 @@ def kernel_run_fused_implicit(
                 j = func_record_index(k, n_steps, rec_interval)
                 final = ti.select(k == n_steps, 1, 0)
                 h = dt  # also for k = n_steps: that step is computed for its u, not taken
-                if scal[S_PROX] > 0.0:  # proximity (and the push) of the state at t_k (issue #11)
-                    func_member_proximity(state_a, target_a, px_prm, px_bucket, px_counts,
-                                          px_start, px_order, px_lists, px_pos, px_acc,
-                                          px_out, stats, b, k, 1)
+                if ti.static(prox):  # proximity (and the push) of the state at t_k (issue #11)
+                    if scal[S_PROX] > 0.0:
+                        func_member_proximity(state_a, target_a, px_prm, px_bucket, px_counts,
+                                              px_start, px_order, px_lists, px_pos, px_acc,
+                                              px_out, stats, b, k, 1)
                 et2, el2, umax, bad = func_pass_implicit(
                     state_a, state_b, target_a, target_b, params, leader_offset, indptr,
                     indices, a0, scal, ctrl, stats, work, rec_target, rec_agents, rec_u, rec_s,

@@ -220,10 +220,12 @@ class ImplicitScheme:
 
     def fused_args(self, buf: RunBuffers) -> tuple:
         return (buf.args(buf.state_a, buf.state_b, buf.target_a, buf.target_b) + (buf.work,)
-                + buf.prox.args() + (buf.man,) + (buf.rec_comp,))
+                + buf.prox.args() + (buf.man,) + (buf.rec_comp,) + (buf.prox.on,))
 
     def variant(self, buf: RunBuffers) -> str:
-        return "full"  # one instance: features are run-time branches
+        # two instances: with the proximity grid compiled in or not (the other features are
+        # run-time branches in both)
+        return "full" if buf.prox.on else "plain"
 
     def compile_settings(self, buf: RunBuffers):
         from .implicit import compile_settings
