@@ -155,13 +155,13 @@ def kernel_proximity_step(pos: pos_3, target: tgt_2, prm: f64_1, bucket: i32_2, 
     t_size = counts.shape[1]
     block = ti.cast(prm[P_BLOCK], ti.i32)
     n_blocks = (n + block - 1) // block
-    keys[n_b] = 0  # 1 where any member rebuilds (else the build's passes run no iteration)
+    keys[n_b] = 0  # 1 where any member rebuilds or has no lists (else passes a-f, 2 run no iteration)
     for b in range(n_b):
         out[b, O_MIN_D] = ti.math.inf
         out[b, O_N_COLL] = 0.0
         keys[b] = ti.i64(KEY_NONE)
         out[b, O_REBUILD] = ti.select(out[b, O_VALID] > 0.0, 0.0, 1.0)
-        if out[b, O_REBUILD] > 0.0:
+        if out[b, O_VALID] != 1.0:  # pass 2 runs (the build's passes only where O_REBUILD)
             keys[n_b] = 1
     ti.loop_config(block_dim=1)
     for b, blk in ti.ndrange(n_b, n_blocks):  # 1: query, and check that the build holds
@@ -171,13 +171,13 @@ def kernel_proximity_step(pos: pos_3, target: tgt_2, prm: f64_1, bucket: i32_2, 
         if out[b, O_VALID] == 1.0:
             moved = func_query_block(pos, target, prm, start, order, spos, lists, near_d2,
                                      near_j, acc, out, b, lo, hi, False)
-        elif out[b, O_VALID] == NO_LISTS:
-            moved = func_query_block(pos, target, prm, start, order, spos, lists, near_d2,
-                                     near_j, acc, out, b, lo, hi, True)
+        elif out[b, O_VALID] == NO_LISTS:  # queried over the cells in pass 2
+            for i in range(lo, hi):
+                moved |= func_moved_beyond_skin(pos, spos, prm, b, i)
         if moved == 1:
             out[b, O_REBUILD] = 1.0
             keys[n_b] = 1
-    n_r = ti.cast(keys[n_b], ti.i32) * n_b  # members the build's passes run over (0 or all)
+    n_r = ti.cast(keys[n_b], ti.i32) * n_b  # members passes a-f and 2 run over (0 or all)
     ti.loop_config(block_dim=1)
     for b, blk in ti.ndrange(n_r, n_blocks):  # a
         if out[b, O_REBUILD] > 0.0:
@@ -208,7 +208,7 @@ def kernel_proximity_step(pos: pos_3, target: tgt_2, prm: f64_1, bucket: i32_2, 
             for s in range(blk * block, ti.min(n, (blk + 1) * block)):
                 i = order[b, s]
                 lists[b, i + 1] = func_list_agent(spos, prm, start, order, spos, lists, b, i, s,
-                                                  0, False, True)
+                                                  0, 0, True)
     for b in range(n_r):  # e: where each list starts
         if out[b, O_REBUILD] > 0.0:
             lists[b, 0] = n + 1
@@ -222,19 +222,18 @@ def kernel_proximity_step(pos: pos_3, target: tgt_2, prm: f64_1, bucket: i32_2, 
         if out[b, O_REBUILD] > 0.0 and out[b, O_VALID] == 1.0:
             for s in range(blk * block, ti.min(n, (blk + 1) * block)):
                 i = order[b, s]
-                func_list_agent(spos, prm, start, order, spos, lists, b, i, s, lists[b, i], True,
+                func_list_agent(spos, prm, start, order, spos, lists, b, i, s, lists[b, i], 1,
                                 True)
     ti.loop_config(block_dim=1)
     for b, blk in ti.ndrange(n_r, n_blocks):  # 2: the query of a member just rebuilt
-        if out[b, O_REBUILD] > 0.0:
-            lo = blk * block
-            hi = ti.min(n, (blk + 1) * block)
-            if out[b, O_VALID] == 1.0:
-                func_query_block(pos, target, prm, start, order, spos, lists, near_d2, near_j,
-                                 acc, out, b, lo, hi, False)
-            else:
-                func_query_block(pos, target, prm, start, order, spos, lists, near_d2, near_j,
-                                 acc, out, b, lo, hi, True)
+        lo = blk * block
+        hi = ti.min(n, (blk + 1) * block)
+        if out[b, O_REBUILD] > 0.0 and out[b, O_VALID] == 1.0:
+            func_query_block(pos, target, prm, start, order, spos, lists, near_d2, near_j, acc,
+                             out, b, lo, hi, False)
+        elif out[b, O_VALID] == NO_LISTS:  # no lists: over the cells (the one call site)
+            func_query_block(pos, target, prm, start, order, spos, lists, near_d2, near_j, acc,
+                             out, b, lo, hi, True)
     ti.loop_config(block_dim=1)
     for b, blk in ti.ndrange(n_b, n_blocks):  # 3: tie-break
         best = out[b, O_MIN_D]

@@ -183,10 +183,11 @@ def func_scan_cells(pos: ti.template(), target: ti.template(), prm: ti.template(
 @ti.func
 def func_list_agent(pos: ti.template(), prm: ti.template(), start: ti.template(),
                     order: ti.template(), ref: ti.template(), lists: ti.template(), b, i, r, w,
-                    fill: ti.template(), by_slot: ti.template()):
+                    fill, by_slot: ti.template()):
     """The number of agents j != i of the build's 3 x 3 cells around agent i with
-    ``d^2 <= prm[P_LIST2]``; where ``fill`` (compile time), also written to ``lists[b, w:]`` in
-    increasing j (gathered bucket by bucket, then sorted: lists are short).
+    ``d^2 <= prm[P_LIST2]``; where ``fill`` is 1, also written to ``lists[b, w:]`` in increasing j
+    (gathered bucket by bucket, then sorted: lists are short). ``fill`` is a run-time value, so
+    that the counting and the filling can share one call site (compile time).
 
     Called at a build, so the positions are the reference ones: agent i is row r of ``pos``
     (rows by agent, r = i; or by slot of ``order`` where ``by_slot``, the per-step passes' copy,
@@ -205,7 +206,7 @@ def func_list_agent(pos: ti.template(), prm: ti.template(), start: ti.template()
                 dx = xi - xj
                 dy = yi - yj
                 if dx * dx + dy * dy <= prm[P_LIST2]:
-                    if ti.static(fill):
+                    if fill == 1:
                         v = j  # insertion into the sorted entries before it
                         q = w + count - 1
                         while q >= w and lists[b, q] > v:
@@ -252,16 +253,21 @@ def func_build_lists_member(pos: ti.template(), prm: ti.template(), start: ti.te
     :data:`~.proximity.NO_LISTS`; ``out[b, O_NEED]`` the entries they need."""
     n = pos.shape[1]
     run = n + 1
-    for i in range(n):
-        lists[b, i] = run
-        run += func_list_agent(pos, prm, start, order, ref, lists, b, i, i, 0, False, False)
-    lists[b, n] = run
-    out[b, O_NEED] = ti.cast(run - (n + 1), ti.f64)
-    out[b, O_VALID] = NO_LISTS
-    if run <= lists.shape[1]:
-        for i in range(n):
-            func_list_agent(pos, prm, start, order, ref, lists, b, i, i, lists[b, i], True, False)
-        out[b, O_VALID] = 1.0
+    fits = 1
+    for phase in range(2):  # 0: count (where each list starts), 1: fill; one call site
+        if phase == 0 or fits == 1:
+            for i in range(n):
+                if phase == 0:
+                    lists[b, i] = run
+                c = func_list_agent(pos, prm, start, order, ref, lists, b, i, i, lists[b, i],
+                                    phase, False)
+                if phase == 0:
+                    run += c
+            if phase == 0:
+                lists[b, n] = run
+                out[b, O_NEED] = ti.cast(run - (n + 1), ti.f64)
+                fits = ti.select(run <= lists.shape[1], 1, 0)
+    out[b, O_VALID] = ti.select(fits == 1, 1.0, NO_LISTS)
 
 
 @ti.func
