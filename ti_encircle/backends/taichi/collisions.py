@@ -6,7 +6,7 @@ longer holds; its ``acc`` (B, N, 2), m/s^2, is the push added to the control (21
 kernels, and its ``out`` (B, N_OUT) is merged into the run's statistics (``stats[b, ST_PX_*]``)
 once per outer step by :func:`func_proximity_merge`. Two launch styles, as the grid's: inside the fused kernels
 (:func:`func_member_proximity`, serial for member b) and, for the per-step launch,
-:func:`.proximity_passes.kernel_proximity_step` (its last pass merges) before the step kernel.
+:func:`.proximity_passes.launch_proximity_step` (its last pass merges) before the step kernel.
 
 :class:`ProximityBuffers` holds the parameters and work arrays of one run (placeholders of size 1
 where the problem measures no proximity: the kernels then never touch them).
@@ -22,11 +22,10 @@ import taichi as ti
 
 from ..contract import CollisionStats
 from . import layout as L
-from .cfg_setting import cfg_optimization
 from .layout import ST_PX_FIRST, ST_PX_I, ST_PX_J, ST_PX_K, ST_PX_MAX, ST_PX_MIN_D, ST_PX_STEPS
 from .proximity import allocate_lists, allocate_workspace, grow_lists, pack_params
 from .proximity_query import func_proximity_member
-from .proximity_passes import func_proximity_merge, kernel_proximity_step
+from .proximity_passes import func_proximity_merge, launch_proximity_step
 
 __all__ = ["ProximityBuffers", "func_integral_rate", "func_proximity_merge", "func_member_proximity",
            "func_copy_positions"]
@@ -82,13 +81,7 @@ class ProximityBuffers:
     def per_step(self, src, tsrc, stats, k: int, merge: bool) -> None:
         """The per-step launch's proximity of the state in ``src`` (all members, parallel passes);
         merged into ``stats`` as outer step k where ``merge``."""
-        w = self.ws
-        with cfg_optimization(True):  # compiled with it, whatever the step kernels' settings
-            kernel_proximity_step(src, tsrc, self.prm, w["bucket"], w["rank"], w["counts"],
-                                  w["start"], w["order"], w["spos"], w["lists"], w["near_d2"],
-                                  w["near_j"], w["acc"], w["out"], w["keys"], stats, k,
-                                  1 if merge else 0)
-        self.grow_lists()
+        launch_proximity_step(src, tsrc, self.prm, self.ws, stats, k, merge)
 
     def grow_lists(self) -> bool:
         """:func:`.proximity.grow_lists` of this run's workspace (False where proximity is off)."""

@@ -17,8 +17,8 @@ cells; the first query of a step checks that and rebuilds otherwise (or on the r
 Each build also keeps, per agent, the list of agents within s + k (a Verlet list, as
 molecular-dynamics codes do), so that a step between builds reads one short list per agent, in
 agent order. Where the lists do not fit in their array, the build's 3 x 3 cells are queried
-instead until the next build, and the host grows the array (the per-step launch at once, by
-launching the step's proximity again; the fused loop after its chunk of steps). Every query
+instead until the next build, and the host grows the array (:func:`grow_lists`: the per-step
+launch after that step's launch, the fused loop after its chunk of steps). Every query
 visits an agent's candidates in increasing index (:mod:`.proximity_query`), so every sum is taken
 in the same order whatever the grid, the skin, the lists or the build times: the results do not
 depend on when the grid was built, are those of a grid built every step, and the two launch

@@ -16,7 +16,7 @@ from .proximity import (
     f64_1, f64_2, f64_3, func_cell, func_grid_build_member, func_hash, grow_lists, i32_2,
     pack_params, pos_3, tgt_2,
 )
-from .proximity_passes import kernel_proximity_step
+from .proximity_passes import kernel_proximity_step, launch_proximity_step
 from .proximity_query import func_proximity_member
 
 __all__ = ["kernel_proximity_fused", "kernel_proximity_step", "kernel_pairs_within",
@@ -146,14 +146,11 @@ def proximity(pos, target, *, search_radius: float, collision_distance: float,
     if style == "fused":
         kernel_proximity_fused(pos, target, prm, ws["bucket"], ws["counts"], ws["start"],
                                ws["order"], ws["spos"], ws["lists"], ws["acc"], ws["out"])
+        grow_lists(ws)
     elif style == "per_step":
-        kernel_proximity_step(pos, target, prm, ws["bucket"], ws["rank"], ws["counts"],
-                              ws["start"], ws["order"], ws["spos"], ws["lists"], ws["near_d2"],
-                              ws["near_j"], ws["acc"], ws["out"], ws["keys"], np.zeros((1, 1)), 0,
-                              0)
+        launch_proximity_step(pos, target, prm, ws)
     else:
         raise ValueError(f"style must be 'per_step' or 'fused', got {style!r}")
-    grow_lists(ws)
     out = np.asarray(ws["out"])
     return {
         "min_distance": out[:, O_MIN_D].copy(),

@@ -36,17 +36,19 @@ outer step k (:func:`func_proximity_merge`).
 Importing this module defines the kernel but compiles nothing and does not call ``ti.init``.
 """
 
+import numpy as np
 import taichi as ti
 
+from .cfg_setting import cfg_optimization
 from .layout import ST_PX_FIRST, ST_PX_I, ST_PX_J, ST_PX_K, ST_PX_MAX, ST_PX_MIN_D, ST_PX_STEPS
 from .proximity import (
     KEY_NONE, NO_LISTS, NO_PAIR, O_BUILDS, O_MIN_D, O_MIN_I, O_MIN_J, O_N_COLL, O_NEED, O_REBUILD,
     O_VALID, P_BLOCK, REF_X, REF_Y, f64_1, f64_2, f64_3, func_cell, func_grid_prefix_member,
-    func_hash, i32_2, i64_1, pos_3, tgt_2,
+    func_hash, grow_lists, i32_2, i64_1, pos_3, tgt_2,
 )
 from .proximity_query import func_list_agent, func_moved_beyond_skin, func_query_list, func_scan_cells
 
-__all__ = ["kernel_proximity_step", "func_grid_assign", "func_grid_sort_bucket",
+__all__ = ["kernel_proximity_step", "launch_proximity_step", "func_grid_assign", "func_grid_sort_bucket",
            "func_proximity_merge"]
 
 
@@ -254,3 +256,20 @@ def kernel_proximity_step(pos: pos_3, target: tgt_2, prm: f64_1, bucket: i32_2, 
         out[b, O_MIN_D] = ti.sqrt(out[b, O_MIN_D])
         if merge == 1:
             func_proximity_merge(out, stats, b, k)
+
+
+def launch_proximity_step(pos, target, prm, ws: dict, stats=None, k: int = 0,
+                          merge: bool = False) -> bool:
+    """:func:`kernel_proximity_step` on the workspace ``ws`` (:func:`.proximity.allocate_workspace`
+    with :func:`.proximity.allocate_lists`), compiled (on its first launch) with Taichi's
+    control-flow-graph optimisation whatever the step kernels' settings
+    (:mod:`.cfg_setting`); then :func:`.proximity.grow_lists`, whose result it returns.
+    ``stats`` (B, N_STATS) receives the step where ``merge`` (else it may be None)."""
+    if stats is None:
+        stats = np.zeros((1, 1))
+    with cfg_optimization(True):
+        kernel_proximity_step(pos, target, prm, ws["bucket"], ws["rank"], ws["counts"],
+                              ws["start"], ws["order"], ws["spos"], ws["lists"], ws["near_d2"],
+                              ws["near_j"], ws["acc"], ws["out"], ws["keys"], stats, k,
+                              1 if merge else 0)
+    return grow_lists(ws)
