@@ -25,8 +25,10 @@ def test_writes_replace_whole_files_with_ordinary_permissions(tmp_path):
 def test_a_failed_write_keeps_the_old_file_and_leaves_no_temporary(tmp_path):
     p = tmp_path / "s.json"
     write_json(p, {"ok": 1})
-    with pytest.raises(ValueError):
-        write_json(p, {"bad": math.nan})  # strict JSON: refused before anything is written
+    with pytest.warns(UserWarning, match="bad"):  # strict JSON: NaN written as null, named
+        write_json(tmp_path / "n.json", {"bad": math.nan})
+    assert json.loads((tmp_path / "n.json").read_text()) == {"bad": None}
+    os.unlink(tmp_path / "n.json")
     with pytest.raises(RuntimeError):
         with atomic_output(p) as tmp:
             with open(tmp, "w") as fh:

@@ -100,15 +100,24 @@ def test_a_metric_turned_into_a_string(resume):
     assert isinstance(rows[2]["final.distance_error_max"], float)
 
 
-def test_rows_without_digests_are_checked_by_their_contents(resume):
-    def edit(d):
+def test_rows_without_digests_are_not_trusted(resume):
+    def edit(d):  # issue 32: a missing digest is a mismatch, whatever the row holds
         d.pop("row_digests")
+        d["rows"][0]["lambda_min_H"] = 0.5
+    calls, err, _, _ = resume(_edit_json(edit))
+    assert calls == [4, 5, 6]
+    assert err.count("it has no digest (row_digests)") == 3
+
+
+def test_rows_with_consistent_digests_are_checked_by_their_contents(resume):
+    def edit(d):
         d["rows"][0]["lambda_min_H"] = "abc"
         d["rows"][1].pop("settling_time.target_observer")
         d["rows"][2]["followers.count"] = 7  # a swept value that is not the case's
+        d["row_digests"] = {r["case_key"]: row_digest(r) for r in d["rows"]}
     calls, err, _, _ = resume(_edit_json(edit))
     assert calls == [4, 5, 6]
-    assert "lambda_min_H is 'abc', not a finite number" in err
+    assert "lambda_min_H is 'abc', not a number or null" in err
     assert "settling_time.target_observer is missing, not a number or null" in err
     assert "followers.count is 7, the case has 6" in err
 

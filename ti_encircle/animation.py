@@ -394,6 +394,9 @@ def run_animate_cli(args) -> int:
     name = "animation.gif" if args.member is None else f"animation_member{args.member}.gif"
     out = Path(args.out) if args.out else run_dir / name
     _check_options(out, args.fps, args.every, args.trail)  # before anything is loaded
+    from .outpaths import check_output_file
+
+    check_output_file(out, "--out")
     if args.dpi < 10 or args.dpi > 600:
         raise AnimationError(f"--dpi {args.dpi}: choose between 10 and 600")
     if not (math.isfinite(args.collision_radius) and args.collision_radius >= 0):

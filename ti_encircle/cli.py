@@ -7,6 +7,7 @@ file, a failed run), printing a message that says what was wrong and where, neve
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -14,6 +15,7 @@ from pathlib import Path
 from .collision_summary import collision_line
 from .comm_report import summary_lines
 from .errors import TiEncircleError
+from .messages import plain
 
 
 def _fmt_time(value: float | None, dwell: float | None = None) -> str:
@@ -99,16 +101,19 @@ def _cmd_run(args) -> int:
 
     out_dir = check_output_dir(args.out if args.out else cfg.output.dir,
                                "--out" if args.out else "output.dir", OUTPUT_FILES)
-    if args.workers is not None or args.scheduler is not None:  # an ensemble's members, split
-        from .ensemble_split import check_splittable, simulate_split
-        from .executors import executor_from_args
+    from .locks import folder_lock
 
-        check_splittable(cfg)
-        with executor_from_args(args) as executor:
-            result = simulate_split(cfg, executor)
-    else:
-        result = simulate(cfg, progress=not args.quiet)
-    written = result.save(out_dir, figures=not args.no_figures, **fig_opts)
+    with folder_lock(out_dir, f"run {args.config}", "--out" if args.out else "output.dir"):
+        if args.workers is not None or args.scheduler is not None:  # an ensemble's members, split
+            from .ensemble_split import check_splittable, simulate_split
+            from .executors import executor_from_args
+
+            check_splittable(cfg)
+            with executor_from_args(args) as executor:
+                result = simulate_split(cfg, executor)
+        else:
+            result = simulate(cfg, progress=not args.quiet)
+        written = result.save(out_dir, figures=not args.no_figures, **fig_opts)
     if cfg.ensemble is not None:
         from .ensemble import format_ensemble_summary
 
@@ -254,6 +259,19 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+@contextlib.contextmanager
+def _warnings_as_lines(command: str):
+    """Warnings while a command runs as ``ti-encircle CMD: warning: ...`` lines (no source line)."""
+    import warnings
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        print(f"ti-encircle {command}: warning: {plain(message)}", file=sys.stderr)
+
+    with warnings.catch_warnings():
+        warnings.showwarning = show
+        yield
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``ti-encircle``. Returns the exit code (0 ok, 2 bad input or failed run)."""
     parser = build_parser()
@@ -270,10 +288,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"ti-encircle {args.command}: error: --max-memory: {exc}", file=sys.stderr)
         return 2
     try:
-        with limit_override(limit):
+        with limit_override(limit), _warnings_as_lines(args.command):
             return int(args.func(args))
-    except TiEncircleError as exc:
-        print(f"ti-encircle {args.command}: error: {exc}", file=sys.stderr)
+    except TiEncircleError as exc:  # control characters of echoed values escaped
+        print(f"ti-encircle {args.command}: error: {plain(exc)}", file=sys.stderr)
         return 2
     except MemoryError:
         print(f"ti-encircle {args.command}: error: out of memory (the estimate of "

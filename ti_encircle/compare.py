@@ -39,7 +39,6 @@ import numpy as np
 
 from .errors import ConfigError
 from .scenarios import COMPARE_CHANGES, compare_base
-from .io import atomic_write_bytes, write_json
 from .studies.cases import case_key, problem_lines, validate_cases
 from .compare_table import METRICS, aggregate, format_table  # noqa: F401
 from .collision_summary import COLLISION_METRICS
@@ -388,14 +387,20 @@ def write_outputs(result: CompareResult, out_dir: str | Path, figures: bool = Tr
     from .plots.run import save_figures
 
 
+    from .io import StagedFiles
+    from .locks import folder_lock
+    from .plots.style import check_dpi, parse_formats
+
+    formats = parse_formats(formats)
+    dpi = None if dpi is None else check_dpi(dpi)
     out = check_output_dir(out_dir, "out_dir", COMPARE_FILES)
-    out.mkdir(parents=True, exist_ok=True)
-    atomic_write_bytes(out / "compare.csv", csv_text(result).encode())
-    written = [out / "compare.csv", write_json(out / "compare.json", json_report(result))]
-    if figures:
-        written += save_figures({"compare_observer_errors": plot_observer_errors(result),
-                                 "compare_settling": plot_settling(result)}, out,
-                                formats=formats, dpi=dpi)
+    with folder_lock(out, "compare", "out_dir"), StagedFiles(out) as stage:  # all or nothing
+        written = [stage.write_bytes("compare.csv", csv_text(result).encode()),
+                   stage.write_json("compare.json", json_report(result))]
+        if figures:
+            written += save_figures({"compare_observer_errors": plot_observer_errors(result),
+                                     "compare_settling": plot_settling(result)}, out,
+                                    formats=formats, dpi=dpi, stage=stage)
     return written
 
 
@@ -413,10 +418,12 @@ def run_compare_cli(args) -> int:
     runs = build_runs(args.base, specs, args.followers, pinned, args.seeds, list(args.set or []))
     log = None if args.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
     from .executors import executor_from_args
+    from .locks import folder_lock
 
-    with executor_from_args(args) as executor:
-        result = run_compare(runs, log=log, executor=executor)
-    written = write_outputs(result, args.out, figures=not args.no_figures, **fig_opts)
+    with folder_lock(args.out, "compare"):  # one writer a folder, from before the first run
+        with executor_from_args(args) as executor:
+            result = run_compare(runs, log=log, executor=executor)
+        written = write_outputs(result, args.out, figures=not args.no_figures, **fig_opts)
     print(format_table(result))
     print(f"wrote {args.out}/: " + ", ".join(p.name for p in written))
     return 0

@@ -27,7 +27,6 @@ from . import metrics
 from .comm_report import communication_summary, summary_lines
 from .problem import PHI, PSI, Problem
 from .results import package_versions, settling_from_last_exceed
-from .io import atomic_write_bytes, write_json
 
 #: Quantiles of the settling times reported in the summary.
 QUANTILES = (0.05, 0.5, 0.95)
@@ -219,27 +218,11 @@ class EnsembleResult:
 
     def save(self, out_dir: str | os.PathLike, figures: bool = True, formats=("png",),
              dpi: float | None = None) -> dict[str, Path]:
-        """Write ``timeseries.npz`` (batch-first arrays), ``summary.json`` and the figures."""
-        import io
+        """Write ``timeseries.npz`` (batch-first arrays), ``summary.json`` and the figures, all or
+        nothing (:func:`ti_encircle.run_output.save_run`)."""
+        from .run_output import save_run
 
-        from .plots import run as plotting
-        from .results_io import stats_arrays
-        from .outpaths import check_output_dir
-        from .results import OPTIONAL_ARRAYS, OUTPUT_FILES
-
-        out = check_output_dir(out_dir, "save(out_dir)", OUTPUT_FILES)
-        out.mkdir(parents=True, exist_ok=True)
-        buf = io.BytesIO()
-        np.savez_compressed(buf, t=self.t, target=self.target, agents=self.agents, u=self.u, s=self.s,
-                            target_obs_error=self.target_obs_error, leader_obs_error=self.leader_obs_error,
-                            final_state=self.final_state, **stats_arrays(self.stats),
-                            **{k: getattr(self, k) for k in OPTIONAL_ARRAYS if getattr(self, k) is not None})
-        atomic_write_bytes(out / "timeseries.npz", buf.getvalue())
-        written = {"timeseries": out / "timeseries.npz", "summary": write_json(out / "summary.json", self.summary)}
-        if figures:
-            written.update({p.stem if p.suffix == ".png" else p.name: p
-                            for p in plotting.save_figures(self.plot(), out, formats=formats, dpi=dpi)})
-        return written
+        return save_run(self, out_dir, figures, formats, dpi)
 
 
 def format_ensemble_summary(summary: dict, out_dir: Path | None = None, files=()) -> str:

@@ -19,18 +19,21 @@ class ConfigError(TiEncircleError, ValueError):
     Parameters
     ----------
     errors : iterable of str
-        One message per problem, each starting with the YAML path it concerns,
+        One message per problem (control characters escaped, :func:`ti_encircle.messages.one_line`), each starting with the YAML path it concerns,
         e.g. ``"topology.pinned[2]: follower 9 does not exist (4 followers)"``.
     source : str, optional
         Where the configuration came from (a file path, ``"<dict>"``).
     """
 
     def __init__(self, errors: Iterable[str] | str, source: str | None = None):
+        from .messages import one_line
+
         if isinstance(errors, str):
             errors = [errors]
-        self.errors: list[str] = list(errors)
+        # one line each: a key holding a newline or an escape code cannot forge a problem line
+        self.errors: list[str] = [one_line(e) for e in errors]
         self.source = source
-        where = f" ({source})" if source else ""
+        where = f" ({one_line(source)})" if source else ""
         lines = "\n".join(f"  - {e}" for e in self.errors)
         super().__init__(f"invalid configuration{where}:\n{lines}")
 

@@ -13,7 +13,6 @@ import numpy as np
 from . import __version__, metrics
 from .comm_report import communication_summary
 from .backends.contract import RawRun, SolverStats
-from .io import atomic_output, write_json
 from .settling import diagnose_unsettled, formation_settling, settling_from_last_exceed  # noqa: F401
 
 #: File names :meth:`SimulationResult.save` writes, figures included.
@@ -378,25 +377,14 @@ class SimulationResult:
         ``timeseries.npz`` holds :meth:`arrays` and the backend statistics (``stats.<name>``), so
         :meth:`load` gives the run back.
 
-        Every file is written to a temporary name and renamed, so an interrupted save leaves the
-        previous files whole. ``formats`` and ``dpi``: of the figures
-        (:func:`ti_encircle.plots.run.save_figures`). Returns the written paths by name (a figure
-        by its stem for PNG, by its file name for the other formats).
+        All or nothing: the formats, dpi and folder are checked first, every file is written to
+        a temporary name, and only when the last is complete are they moved into place (an
+        error, a full disk, leaves the folder as it was). The folder is locked meanwhile
+        (:mod:`ti_encircle.locks`). A non-finite metric is written as ``null``, with a warning.
+        ``formats`` and ``dpi``: of the figures (:func:`ti_encircle.plots.run.save_figures`).
+        Returns the written paths by name (a figure by its stem for PNG, by its file name for
+        the other formats).
         """
-        from .plots import run as plotting
-        from .outpaths import check_output_dir
+        from .run_output import save_run
 
-        out = check_output_dir(out_dir, "save(out_dir)", OUTPUT_FILES)
-        out.mkdir(parents=True, exist_ok=True)
-        written: dict[str, Path] = {}
-        from .results_io import stats_arrays
-
-        with atomic_output(out / "timeseries.npz", suffix=".npz") as tmp:
-            np.savez_compressed(tmp, **self.arrays(), **stats_arrays(self.stats))
-        written["timeseries"] = out / "timeseries.npz"
-        written["summary"] = write_json(out / "summary.json", self.summary)
-        if figures:
-            figs = self.plot()
-            paths = plotting.save_figures(figs, out, formats=formats, dpi=dpi)
-            written.update({p.stem if p.suffix == ".png" else p.name: p for p in paths})
-        return written
+        return save_run(self, out_dir, figures, formats, dpi)

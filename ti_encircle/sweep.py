@@ -54,10 +54,12 @@ The cases are validated, keyed, run and written by the study core (:mod:`ti_enci
 
 from __future__ import annotations
 
+import hashlib
 import itertools
 import math
 import os
 import sys
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -67,9 +69,9 @@ from pydantic import Field, ValidationError
 
 from .config import NonNegInt, ScenarioConfig
 from .errors import ConfigError
-from .messages import number
+from .messages import number, one_line
 from .config import StrictModel, read_yaml, translate_errors
-from .io import atomic_write_bytes, write_json
+from .io import NonFiniteWarning, atomic_write_bytes, finite_json, write_json
 from .studies.cases import case_key, duplicate_lines, experiment_key as _keys_hash, problem_lines, validate_cases
 from .studies.resume import (MANIFEST, RESULTS_CSV, RESULTS_JSON, RESULTS_MD, TIMESERIES_DIR,  # noqa: F401
                              persist_rows, prepare_folder)
@@ -260,7 +262,11 @@ def _row(case: SweepCase, swept: Sequence[str], summary: Mapping | None, total_s
             row[f"summary.{k}" if k in row else k] = v
     row["wall_time.total_s"] = total_s
     row["error"] = error
-    return row
+    clean, found = finite_json(row)  # strict JSON: a NaN metric (all followers dropped) as null
+    if found:
+        warnings.warn(f"{case.label}: {', '.join(found[:5])} not a finite number (NaN or "
+                      "infinity); recorded as null", NonFiniteWarning, stacklevel=2)
+    return clean
 
 
 # ----------------------------------------------------------------------------- the directory
@@ -307,33 +313,43 @@ def run_sweep(exp: Experiment, exp_path, cases: Sequence[SweepCase], out_dir: st
     ------
     ConfigError
         ``out_dir`` holds another experiment (and not ``force``).
+    FolderBusyError
+        Another process writes into ``out_dir`` (:mod:`ti_encircle.locks`).
     KeyboardInterrupt
         Passed on after the finished cases are saved.
     """
+    from .locks import folder_lock
+    from .outpaths import check_output_dir
+    from .plots.style import check_dpi, parse_formats
+
+    formats = parse_formats(formats)  # before anything is read, run or written
+    dpi = None if dpi is None else check_dpi(dpi)
+    out = check_output_dir(out_dir, "--out")  # a path below a file, no permission, a broken link
+    with folder_lock(out, f"sweep {exp_path}"):  # one sweep a folder: taken before it is read
+        return _run_locked(exp, exp_path, cases, out, force, quiet, figures, formats, dpi, executor)
+
+
+def _run_locked(exp, exp_path, cases, out: Path, force, quiet, figures, formats, dpi, executor) -> dict:
     from tqdm import tqdm
 
     from .studies.runner import case_specs, run_cases
 
-    out = Path(out_dir)
     swept = _swept_keys(exp)
     key = experiment_key(cases)
     found, digests, warns = prepare_folder(out, key, force, MANIFEST, OWN_FILES, RESULTS_JSON,
                                            own_dir=TIMESERIES_DIR)
-    from .outpaths import check_output_dir
-
-    check_output_dir(out, "--out")  # a path below a file, no permission: before any run
     known = {c.key: c for c in cases}
     from .studies.trust import trusted_rows
 
-    kept, untrusted = trusted_rows(found, digests, known, swept)
+    kept, untrusted = trusted_rows(found, digests, known, swept, out,
+                                   TIMESERIES_DIR if exp.keeps_timeseries else None)
     warns = warns + untrusted
     for w in warns:  # said even with --quiet: results are being discarded
-        print(f"ti-encircle sweep: warning: {w}", file=sys.stderr)
+        print(f"ti-encircle sweep: warning: {one_line(w)}", file=sys.stderr)
     by_key = {r["case_key"]: r for r in kept}
     # a case is finished when it has an ok row; failed rows are kept until the case reruns
+    # (with keep: timeseries, trusted_rows kept an ok row only with its file intact)
     done = {k for k, r in by_key.items() if r.get("status") == "ok"}
-    if exp.keeps_timeseries:  # ... and, with keep: timeseries, its file
-        done = {k for k in done if (out / TIMESERIES_DIR / f"{k}.npz").is_file()}
     for k, r in by_key.items():
         r["case_index"] = known[k].index  # row order follows the experiment
     out.mkdir(parents=True, exist_ok=True)
@@ -350,8 +366,10 @@ def run_sweep(exp: Experiment, exp_path, cases: Sequence[SweepCase], out_dir: st
             row = _row(case, swept, outcome.value["summary"], outcome.value["total_s"])
             if exp.keeps_timeseries:  # written (atomically) before the row that names it
                 (out / TIMESERIES_DIR).mkdir(exist_ok=True)
-                atomic_write_bytes(out / TIMESERIES_DIR / f"{case.key}.npz", outcome.value["timeseries"])
+                data = outcome.value["timeseries"]
+                atomic_write_bytes(out / TIMESERIES_DIR / f"{case.key}.npz", data)
                 row["timeseries"] = f"{TIMESERIES_DIR}/{case.key}.npz"
+                row["timeseries_sha256"] = hashlib.sha256(data).hexdigest()  # checked on resume
         else:
             row = _row(case, swept, None, outcome.elapsed_s, error=outcome.error)
         by_key[case.key] = row
@@ -378,13 +396,18 @@ def run_sweep(exp: Experiment, exp_path, cases: Sequence[SweepCase], out_dir: st
             "written": written, "warnings": warns}
 
 
+def _g(v, spec: str = ".3g") -> str:
+    """A metric of a row: ``None`` (not finite when written) as ``n/a``."""
+    return "n/a" if v is None else format(v, spec)
+
+
 def _progress(row: Mapping) -> str:
     if row["status"] != "ok":
-        return f"FAILED: {row['error']}"
-    return (f"lambda_min(H) = {row['lambda_min_H']:.4g}, settled (9) "
+        return f"FAILED: {one_line(row['error'])}"
+    return (f"lambda_min(H) = {_g(row['lambda_min_H'], '.4g')}, settled (9) "
             f"{fmt_time(row['settling_time.target_observer'])}, (16) "
             f"{fmt_time(row['settling_time.leader_observer'])}, final distance error "
-            f"{row['final.distance_error_max']:.3g} m, run {row['wall_time.total_s']:.2f} s")
+            f"{_g(row['final.distance_error_max'])} m, run {row['wall_time.total_s']:.2f} s")
 
 
 def markdown_table(rows: Sequence[Mapping], swept: Sequence[str]) -> str:
@@ -403,16 +426,16 @@ def markdown_table(rows: Sequence[Mapping], swept: Sequence[str]) -> str:
     for r in rows:
         cells = [compact(r.get(k)) for k in swept] + ([str(r.get("seed"))] if seeded else [])
         if r.get("status") != "ok":
-            cells += ["failed: " + str(r.get("error", "")).replace("|", "/").splitlines()[0]]
+            cells += ["failed: " + one_line((str(r.get("error", "")).replace("|", "/").splitlines() or [""])[0])]
             cells += [""] * (len(head) - len(cells))
         else:
             unconv = r.get("implicit.unconverged_steps")
-            cells += [f"{r['lambda_min_H']:.3g}", f"{r['T1_max']:.3g}",
-                      fmt_time(r["settling_time.target_observer"], unit=""), f"{r['T2_max']:.3g}",
+            cells += [_g(r['lambda_min_H']), _g(r['T1_max']),
+                      fmt_time(r["settling_time.target_observer"], unit=""), _g(r['T2_max']),
                       fmt_time(r["settling_time.leader_observer"], unit=""),
                       # rows recorded before settling_time.formation existed leave it blank
                       fmt_time(r["settling_time.formation"], unit="") if "settling_time.formation" in r else "",
-                      f"{r['final.distance_error_max']:.3g}",
+                      _g(r['final.distance_error_max']),
                       "" if unconv is None else str(unconv), f"{r['wall_time.total_s']:.1f}"]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
@@ -428,5 +451,9 @@ def _swept_keys(exp: Experiment) -> list[str]:
 def sweep_figures(rows: Sequence[Mapping], swept: Sequence[str]) -> dict:
     """The sweep's figures from its finished rows (:func:`ti_encircle.plots.sweep.sweep_figures`)."""
     from .plots.sweep import sweep_figures as figures
+    from .studies.trust import NUMBER_OR_NULL
+    from .studies.rows import NEVER_METRICS
 
-    return figures(rows, swept)
+    blank = [k for k in NUMBER_OR_NULL if k not in NEVER_METRICS]  # null: not finite, drawn as a gap
+    return figures([{k: (math.nan if v is None and k in blank else v) for k, v in r.items()}
+                    for r in rows], swept)

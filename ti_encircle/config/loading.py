@@ -148,9 +148,15 @@ def load_config(source: str | os.PathLike | Mapping[str, Any],
         for name, info in ScenarioConfig.model_fields.items():
             if name in bad or (name not in raw and info.is_required()):
                 continue
-            cls = models_in(info.annotation)[0]
-            sections[name] = cls.model_validate(raw[name]) if name in raw else info.get_default(
-                call_default_factory=True)
+            if name not in raw:
+                sections[name] = info.get_default(call_default_factory=True)
+            elif raw[name] is None:  # an optional section set to null: absent
+                sections[name] = None
+            else:
+                try:
+                    sections[name] = models_in(info.annotation)[0].model_validate(raw[name])
+                except ValidationError:  # reported above, under its own path
+                    continue
     mem = memory_check(sections)
     errs += cross_checks(sections, build=mem is None)
     if mem is not None:

@@ -377,7 +377,8 @@ def plot_formation_errors(t, distance_error, slot_angle_error, max_lines: int = 
 
 
 def save_figures(figs: Mapping[str, Figure], out_dir: str | os.PathLike,
-                 formats: Sequence[str] = ("png",), dpi: float | None = None) -> list[Path]:
+                 formats: Sequence[str] = ("png",), dpi: float | None = None,
+                 stage=None) -> list[Path]:
     """Write figures as PNG (and/or PDF, SVG) files, each atomically.
 
     Each figure is rendered (Agg for PNG) to a temporary file in ``out_dir`` and moved to
@@ -395,16 +396,19 @@ def save_figures(figs: Mapping[str, Figure], out_dir: str | os.PathLike,
         Any of ``png``, ``pdf``, ``svg`` (:data:`ti_encircle.plots.style.FORMATS`).
     dpi : float, optional
         Resolution (dots per inch) of PNGs; default ``DPI``.
+    stage : ti_encircle.io.StagedFiles, optional
+        Write into this stage (the files move into place with the others written beside them)
+        instead of renaming each one as soon as it is complete.
 
     Returns
     -------
     list of pathlib.Path
         The written files, figure by figure in the order of ``figs``, formats in the given order.
     """
-    from .style import parse_formats
+    from .style import check_dpi, parse_formats
 
     formats = parse_formats(formats)
-    dpi = DPI if dpi is None else float(dpi)
+    dpi = DPI if dpi is None else check_dpi(dpi)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
@@ -419,7 +423,11 @@ def save_figures(figs: Mapping[str, Figure], out_dir: str | os.PathLike,
             raise TypeError(f"figs[{name!r}] is {type(fig).__name__}, not a matplotlib Figure")
         for fmt in formats:
             final = out / f"{stem}.{fmt}"
-            with atomic_output(final) as tmp, open(tmp, "wb") as fh:
-                fig.savefig(fh, format=fmt, dpi=dpi, bbox_inches="tight", pad_inches=0.04)
+            if stage is not None:
+                with open(stage.path(final.name), "wb") as fh:
+                    fig.savefig(fh, format=fmt, dpi=dpi, bbox_inches="tight", pad_inches=0.04)
+            else:
+                with atomic_output(final) as tmp, open(tmp, "wb") as fh:
+                    fig.savefig(fh, format=fmt, dpi=dpi, bbox_inches="tight", pad_inches=0.04)
             written.append(final)
     return written

@@ -12,6 +12,8 @@
 
 from __future__ import annotations
 
+import math
+
 import contextlib
 from collections.abc import Sequence
 
@@ -19,7 +21,7 @@ from ..errors import TiEncircleError
 
 __all__ = ["ONE_COLUMN_IN", "TWO_COLUMN_IN", "PALETTE", "LEADER_COLOUR", "LEADER_RGBA", "TARGET_COLOUR",
            "FORMATS", "DEFAULT_DPI", "figsize", "follower_colour", "label", "rc", "context",
-           "FigureOptionError", "parse_formats", "add_figure_arguments", "figure_options"]
+           "FigureOptionError", "parse_formats", "check_dpi", "add_figure_arguments", "figure_options"]
 
 #: Width of one column / of the full text of a two-column paper (in).
 ONE_COLUMN_IN = 3.5
@@ -128,13 +130,22 @@ def add_figure_arguments(p) -> None:
                    help=f"resolution of PNG figures in dots per inch (default {DEFAULT_DPI})")
 
 
+def check_dpi(dpi) -> float:
+    """``dpi`` as a float between 10 and 2400 dots per inch; raises :class:`FigureOptionError`."""
+    try:
+        value = float(dpi)
+    except (TypeError, ValueError):
+        value = math.nan
+    if isinstance(dpi, bool) or not (10 <= value <= 2400):
+        from ..messages import show
+
+        raise FigureOptionError(f"--dpi {show(dpi, 30)}: choose a resolution between 10 and 2400 dots per inch")
+    return value
+
+
 def figure_options(args) -> dict:
     """``{"formats": (...), "dpi": float}`` from parsed ``--format``/``--dpi``, checked."""
-    formats = parse_formats(args.format)
-    dpi = float(args.dpi)
-    if not (10 <= dpi <= 2400):
-        raise FigureOptionError(f"--dpi {args.dpi:g}: choose a resolution between 10 and 2400 dots per inch")
-    return {"formats": formats, "dpi": dpi}
+    return {"formats": parse_formats(args.format), "dpi": check_dpi(args.dpi)}
 
 
 def styled(fn):

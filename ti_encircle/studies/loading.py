@@ -9,7 +9,8 @@ from pathlib import Path
 import numpy as np
 
 from ..results_io import ResultsFormatError, read_timeseries
-from .resume import MANIFEST, RESULTS_JSON
+from ..messages import one_line, show
+from .resume import MANIFEST, RESULTS_JSON, TIMESERIES_DIR
 
 __all__ = ["load_results", "load_case_timeseries"]
 
@@ -93,9 +94,18 @@ def load_case_timeseries(sweep_dir: str | os.PathLike, case) -> dict[str, np.nda
     match = [r for r in rows if r.get(field) == case]
     if not match:
         raise ResultsFormatError(f"{sweep_dir}: no finished case with {field} {case!r}")
-    rel = match[0].get("timeseries")
+    row = match[0]
+    rel = row.get("timeseries")
     if not rel:
         raise ResultsFormatError(f"{sweep_dir}: case {case!r} has no kept time series; add "
                                  "`keep: timeseries` to the experiment file and run the sweep again "
                                  "(finished cases rerun to write theirs)")
-    return read_timeseries(sweep_dir / rel)
+    from .trust import timeseries_problem
+
+    # only the case's own file, inside the folder, intact (a sweep from before the file digests
+    # has none to check)
+    why = timeseries_problem(row, sweep_dir, TIMESERIES_DIR)
+    if why is not None and "has no digest" not in why:
+        raise ResultsFormatError(f"{sweep_dir / RESULTS_JSON}: case {one_line(show(case))}: "
+                                 f"{one_line(why)}; run the sweep again to rewrite it")
+    return read_timeseries(sweep_dir / TIMESERIES_DIR / f"{row['case_key']}.npz")

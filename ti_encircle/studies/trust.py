@@ -8,12 +8,18 @@ which the sweep then runs again:
 
 - the row is a mapping whose ``case_key`` is one of the experiment's cases, given once;
 - its digest matches the one written with it (``row_digests`` of ``results.json``: SHA-256 of the
-  row as canonical JSON, ``case_index`` left out) -- a row edited by hand no longer matches;
-- a finished row (``status: ok``) holds its swept values and seed as the case has them, and the
-  headline metrics (:data:`REQUIRED_NUMBERS`) as finite numbers; no other value is a string
-  unless it is one of :data:`STRING_KEYS`.
+  row as canonical JSON, ``case_index`` left out) -- a row edited by hand no longer matches, and a
+  row without a digest (the digests deleted, or a row added) is not trusted either;
+- a finished row (``status: ok``) holds its swept values and seed as the case has them, the
+  counts of :data:`REQUIRED_NUMBERS` as finite numbers and the metrics of
+  :data:`NUMBER_OR_NULL` as numbers or null (null: not finite when written, e.g. λmin(H) of a
+  run whose every follower dropped out, or never settled); no other value is a string unless it
+  is one of :data:`STRING_KEYS`, and no value is NaN or infinite;
+- with ``keep: timeseries``, its file is ``timeseries/<case_key>.npz`` inside the folder (no other
+  path is followed) and has the SHA-256 written in the row (``timeseries_sha256``): a truncated,
+  replaced or deleted file is named and its case runs again.
 
-Rows written before digests existed are checked by the last rule alone.
+A row that cannot be trusted is never a crash: whatever it holds, it is named and rerun.
 """
 
 from __future__ import annotations
@@ -29,17 +35,52 @@ from typing import Any
 from .cases import canonical
 
 __all__ = ["REQUIRED_NUMBERS", "STRING_KEYS", "row_digest", "row_digests", "read_results",
-           "trusted_rows"]
+           "trusted_rows", "file_digest", "timeseries_problem"]
 
-#: Metrics a finished row must hold as finite numbers (results.md, the figures and the log use them).
-REQUIRED_NUMBERS = ("n_followers", "lambda_min_H", "lambda_max_H", "T1_max", "T2_max", "settle_tol",
-                    "final.distance_error_max", "wall_time.total_s")
-#: Metrics that are a number or null (null: never settled).
-NUMBER_OR_NULL = ("settling_time.target_observer", "settling_time.leader_observer")
+#: Entries a finished row must hold as finite numbers.
+REQUIRED_NUMBERS = ("n_followers", "settle_tol", "wall_time.total_s")
+#: Metrics that are a number or null (settling times: never settled; the others: not finite when
+#: the row was written, e.g. λmin(H) with every follower dropped out).
+NUMBER_OR_NULL = ("settling_time.target_observer", "settling_time.leader_observer",
+                  "lambda_min_H", "lambda_max_H", "T1_max", "T2_max", "final.distance_error_max")
+#: Where a kept time series may be, relative to the folder; the row's SHA-256 of the file.
+TIMESERIES_KEY, TIMESERIES_DIGEST = "timeseries", "timeseries_sha256"
 #: Row entries that are strings.
 STRING_KEYS = ("case_key", "status", "error", "backend", "scheme", "topology.kind",
                "summary.topology.kind", "implicit.solver", "scheme_choice.requested",
-               "scheme_choice.scheme", "scheme_choice.reason", "unsettled", "timeseries")
+               "scheme_choice.scheme", "scheme_choice.reason", "unsettled", "timeseries",
+               "timeseries_sha256")
+
+
+def file_digest(path: Path) -> str:
+    """SHA-256 (hex) of a file's bytes, read in pieces."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def timeseries_problem(row: Mapping, folder: Path, ts_dir: str) -> str | None:
+    """What is wrong with a finished row's kept time series (None: its file is there, intact)."""
+    key = row.get("case_key")
+    want = f"{ts_dir}/{key}.npz"
+    rel = row.get(TIMESERIES_KEY)
+    if rel != want:  # only the case's own file, inside the folder, is ever read
+        return (f"its time series is {'not named' if rel is None else repr(str(rel)[:60])}, not "
+                f"{want}")
+    path = folder / ts_dir / f"{key}.npz"
+    if not path.is_file() or path.is_symlink():
+        return f"its time series {want} is missing (or not a plain file)"
+    digest = row.get(TIMESERIES_DIGEST)
+    if not isinstance(digest, str):
+        return f"its time series {want} has no digest ({TIMESERIES_DIGEST})"
+    try:
+        if file_digest(path) != digest:
+            return f"its time series {want} does not match its digest (truncated or replaced)"
+    except OSError as exc:
+        return f"its time series {want} is unreadable ({exc.strerror or exc})"
+    return None
 
 
 def row_digest(row: Mapping[str, Any]) -> str:
@@ -77,14 +118,15 @@ def read_results(path: Path, manifest_found: bool) -> tuple[list, dict | None, l
         return [], None, []
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
+    except (OSError, ValueError, RecursionError) as exc:
         bad = path.with_name(path.name + ".bad")
         try:
             os.replace(path, bad)
             kept = f"; the file is kept as {bad.name}"
         except OSError:
             kept = ""
-        why = "not valid JSON (truncated?)" if isinstance(exc, ValueError) else f"unreadable ({exc})"
+        why = ("not valid JSON (truncated?)" if isinstance(exc, (ValueError, RecursionError))
+               else f"unreadable ({exc})")
         return [], None, [f"{path} is {why}{kept}: no finished case is known, so every case runs "
                           "again"]
     if not isinstance(data, dict):
@@ -101,6 +143,16 @@ def read_results(path: Path, manifest_found: bool) -> tuple[list, dict | None, l
                      "contents alone")
         digests = None
     return rows, digests, warns
+
+
+def _finite_everywhere(v, depth: int = 0) -> bool:
+    if isinstance(v, float):
+        return math.isfinite(v)
+    if depth > 8:
+        return False
+    if isinstance(v, list):
+        return all(_finite_everywhere(x, depth + 1) for x in v)
+    return True
 
 
 def _is_number(v) -> bool:
@@ -124,6 +176,8 @@ def _problem(row: Mapping, case, swept: Sequence[str]) -> str | None:
         if k not in row or not (row[k] is None or _is_number(row[k])):
             return f"{k} is {'missing' if k not in row else repr(row[k])[:30]}, not a number or null"
     for k, v in row.items():
+        if not _finite_everywhere(v):
+            return f"{str(k)[:40]} is not a finite number (NaN or infinity)"
         if isinstance(v, str) and k not in STRING_KEYS and k not in swept:
             return f"{k} is the string {v[:30]!r}, not a number"
         if isinstance(v, (dict,)):
@@ -132,7 +186,8 @@ def _problem(row: Mapping, case, swept: Sequence[str]) -> str | None:
 
 
 def trusted_rows(rows: list, digests: Mapping[str, str] | None, cases: Mapping[str, Any],
-                 swept: Sequence[str]) -> tuple[list[dict], list[str]]:
+                 swept: Sequence[str], folder: Path | None = None,
+                 ts_dir: str | None = None) -> tuple[list[dict], list[str]]:
     """The rows a resumed sweep keeps, and a warning for each one it does not.
 
     Parameters
@@ -145,6 +200,9 @@ def trusted_rows(rows: list, digests: Mapping[str, str] | None, cases: Mapping[s
         The experiment's cases by ``case_key``.
     swept : sequence of str
         The swept keys.
+    folder, ts_dir : Path and str, optional
+        With ``keep: timeseries``: the sweep's folder and its time-series folder; a finished row
+        is kept only with its file intact (:func:`timeseries_problem`).
 
     Returns
     -------
@@ -172,15 +230,29 @@ def trusted_rows(rows: list, digests: Mapping[str, str] | None, cases: Mapping[s
                          "runs again")
             kept[key] = None  # type: ignore[assignment]
             continue
-        if digests is not None and key in digests and digests[key] != row_digest(row):
-            warns.append(f"{where} ({label}): edited after it was written (its digest does not "
-                         "match); it runs again")
-            kept[key] = None  # type: ignore[assignment]
-            continue
-        why = _problem(row, cases[key], swept)
+        try:
+            why = _untrusted(row, key, digests, cases[key], swept, folder, ts_dir)
+        except (TypeError, ValueError, KeyError, AttributeError, RecursionError) as exc:
+            why = f"unreadable ({type(exc).__name__})"
         if why:
             warns.append(f"{where} ({label}): {why}; it runs again")
             kept[key] = None  # type: ignore[assignment]
             continue
         kept[key] = row
     return [r for r in kept.values() if r is not None], warns
+
+
+def _untrusted(row: dict, key: str, digests, case, swept, folder, ts_dir) -> str | None:
+    """Why a row is not kept (None: kept)."""
+    if digests is None or key not in digests:
+        return "it has no digest (row_digests), so it cannot be checked"
+    try:
+        mine = row_digest(row)
+    except ValueError:
+        return "it holds a value that is not strict JSON (NaN or infinity)"
+    if digests[key] != mine:
+        return "edited after it was written (its digest does not match)"
+    why = _problem(row, case, swept)
+    if why is None and folder is not None and ts_dir is not None and row.get("status") == "ok":
+        why = timeseries_problem(row, folder, ts_dir)
+    return why
