@@ -290,6 +290,9 @@ def write_animation(view: RunView, out: str | os.PathLike, fps: float = 20.0, ev
     out = Path(out)
     fmt = _check_options(out, fps, every, trail)
     every = default_every(len(view.t)) if every is None else int(every)
+    err = frames_memory_error(len(frame_indices(len(view.t), every)), dpi, fmt)
+    if err:  # before a frame is drawn
+        raise AnimationError(err)
     out.parent.mkdir(parents=True, exist_ok=True)
     with atomic_output(out, suffix=f".{fmt}") as tmp:
         if fmt == "gif":
@@ -297,6 +300,39 @@ def write_animation(view: RunView, out: str | os.PathLike, fps: float = 20.0, ev
         else:
             _write_mp4(view, every, trail, collision_radius, dpi, tmp, fps)
     return out
+
+
+#: Largest frame, inches (6 wide, at most 7 tall: :class:`_Frames`).
+FRAME_INCHES = (6.0, 7.0)
+
+
+def frames_bytes(n_frames: int, dpi: float, fmt: str = "gif") -> float:
+    """Peak bytes of the frames of an animation (:mod:`ti_encircle.memory` leaves them out).
+
+    A GIF holds every frame twice before it is written (the RGB frames, 3 bytes a pixel, and the
+    palette images Pillow keeps, 1 byte a pixel, plus a mosaic of up to 8 frames for the
+    palette); an MP4 streams them to ffmpeg, one or two frames at a time. Frames are at most
+    :data:`FRAME_INCHES` at ``dpi`` pixels per inch.
+    """
+    pixels = FRAME_INCHES[0] * FRAME_INCHES[1] * float(dpi) ** 2
+    if fmt == "mp4":
+        return 4 * 3 * pixels
+    return (float(n_frames) * 4 + 8 * 3 * 2) * pixels
+
+
+def frames_memory_error(n_frames: int, dpi: float, fmt: str) -> str | None:
+    """The refusal of an animation whose frames do not fit the memory limit, or None."""
+    from .memory import format_size, memory_limit
+
+    need = frames_bytes(n_frames, dpi, fmt)
+    limit, origin = memory_limit()
+    if limit is None or need <= limit:
+        return None
+    return (f"--dpi {dpi:g}: {n_frames} frames of up to {FRAME_INCHES[0] * dpi:.0f} x "
+            f"{FRAME_INCHES[1] * dpi:.0f} pixels need about {format_size(need)} held at once "
+            f"(a GIF keeps every frame), but the limit is {format_size(limit)} ({origin}); use a "
+            "lower --dpi, a larger --every (fewer frames), an .mp4 (streamed), or raise the limit "
+            "deliberately with --max-memory SIZE")
 
 
 def _write_gif(frames, path: str, fps: float) -> None:
@@ -405,6 +441,7 @@ def run_animate_cli(args) -> int:
     view = RunView.of(res, args.member)
     every = default_every(len(view.t)) if args.every is None else args.every
     n = len(frame_indices(len(view.t), every))
+
     write_animation(view, out, fps=args.fps, every=every, trail=args.trail,
                     collision_radius=args.collision_radius, dpi=args.dpi)
     print(f"wrote {out}: {n} frames at {args.fps:g} fps (every {every} recorded samples, "

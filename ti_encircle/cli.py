@@ -246,16 +246,15 @@ def build_parser() -> argparse.ArgumentParser:
     w = sub.add_parser("sweep", help="run a parameter study from an experiment YAML (resumable)")
     add_sweep_arguments(w)
     w.set_defaults(func=_cmd_sweep)
-    for sp in (r, v, b, c, w):
-        sp.add_argument("--max-memory", metavar="SIZE",
-                        help="let a run plan up to SIZE of memory, e.g. 16GiB or 500MB (default: "
-                             "90%% of the memory available; limits.max_memory in a config)")
-
     from .animation import add_animate_arguments
 
     a = sub.add_parser("animate", help="animate a saved run (GIF through Pillow, MP4 with ffmpeg)")
     add_animate_arguments(a)
     a.set_defaults(func=_cmd_animate)
+    for sp in (r, v, b, c, w, a):
+        sp.add_argument("--max-memory", metavar="SIZE",
+                        help="let a run plan up to SIZE of memory, e.g. 16GiB or 500MB (default: "
+                             "90%% of the memory available; limits.max_memory in a config)")
     return p
 
 

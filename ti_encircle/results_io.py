@@ -18,16 +18,20 @@ back) and its ``summary`` the saved one, unchanged; plots, metrics, ``to_datafra
 from __future__ import annotations
 
 import json
+import math
 import os
 from pathlib import Path
 
 import numpy as np
 
 from .errors import TiEncircleError
+from .messages import show
 
 __all__ = ["FORMAT_VERSION", "ResultsFormatError", "load", "stats_arrays", "timeseries_bytes",
            "write_timeseries", "read_timeseries"]
 
+#: Largest summary.json :func:`load` reads (a run's summary is a few KiB; its config may hold p0).
+MAX_SUMMARY_BYTES = 64 * 2**20
 #: The format :meth:`SimulationResult.save` writes. 0: files without a number (ti_encircle 0.1.0).
 FORMAT_VERSION = 1
 
@@ -76,17 +80,22 @@ def timeseries_bytes(res) -> bytes:
 
 
 def read_timeseries(path: str | os.PathLike) -> dict[str, np.ndarray]:
-    """The arrays of a file :func:`write_timeseries` wrote (``stats.*`` entries included)."""
+    """The arrays of a file :func:`write_timeseries` wrote (``stats.*`` entries included).
+
+    Bounded (:func:`ti_encircle.npz_check.read_bounded_npz`): an entry that declares more bytes
+    than its shape holds, or arrays past the memory limit, are refused unread; a truncated or
+    corrupt file is a :class:`ResultsFormatError` naming it and the entry.
+    """
+    from .memory import memory_limit
+    from .npz_check import read_bounded_npz
+
     path = Path(path)
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            out = {k: data[k] for k in data.files}
-    except (OSError, ValueError) as exc:
-        raise ResultsFormatError(f"{path}: not readable as a NumPy .npz archive ({exc})") from None
-    version = int(out.pop("format_version", 0))
+    out = read_bounded_npz(path, memory_limit()[0])
+    fv = out.pop("format_version", np.asarray(0))
+    version = int(fv) if fv.ndim == 0 and fv.dtype.kind in "iu" else FORMAT_VERSION + 1
     if version > FORMAT_VERSION:
-        raise ResultsFormatError(f"{path}: results format {version}; this ti_encircle reads formats 0 to "
-                                 f"{FORMAT_VERSION}; upgrade ti_encircle")
+        raise ResultsFormatError(f"{path}: results format {show(fv)}; this ti_encircle reads formats "
+                                 f"0 to {FORMAT_VERSION}; upgrade ti_encircle")
     return out
 
 
@@ -129,8 +138,8 @@ def _stats_from_summary(summary: dict, n_steps: int, dt: float) -> dict:
     return stats
 
 
-def _read(run_dir: Path) -> tuple[dict, dict[str, np.ndarray], dict]:
-    """summary, arrays and npz statistics of a run folder, with every check."""
+def _read_summary(run_dir: Path) -> tuple[Path, Path, dict, int]:
+    """The paths, the summary and its format number of a run folder, with the file checks."""
     if not run_dir.is_dir():
         raise ResultsFormatError(f"{run_dir}: no such run folder (expected the --out folder of "
                                  "`ti-encircle run`, holding summary.json and timeseries.npz)")
@@ -140,34 +149,117 @@ def _read(run_dir: Path) -> tuple[dict, dict[str, np.ndarray], dict]:
         raise ResultsFormatError(f"{run_dir}: {' and '.join(missing)} missing; a saved run has both "
                                  "(was it run with `ti-encircle run`, or is this a sweep or compare folder?)")
     try:
-        summary = json.loads(spath.read_text())
-    except (OSError, ValueError) as exc:
-        raise ResultsFormatError(f"{spath}: not readable as JSON ({exc})") from None
-    if not isinstance(summary, dict) or "config" not in summary:
-        raise ResultsFormatError(f"{spath}: not a run summary (no 'config' key)")
+        if spath.stat().st_size > MAX_SUMMARY_BYTES:
+            raise ResultsFormatError(f"{spath}: {spath.stat().st_size:,} bytes; a run's summary is "
+                                     f"at most {MAX_SUMMARY_BYTES // 2**20} MiB")
+        summary = json.loads(spath.read_text(encoding="utf-8"))
+    except (OSError, ValueError, RecursionError) as exc:
+        raise ResultsFormatError(f"{spath}: not readable as JSON ({str(exc)[:100]})") from None
+    if not isinstance(summary, dict) or not isinstance(summary.get("config"), dict):
+        raise ResultsFormatError(f"{spath}: not a run summary (no 'config' mapping)")
     version = summary.get("format_version", 0)
     if not isinstance(version, int) or isinstance(version, bool) or version < 0:
-        raise ResultsFormatError(f"{spath}: format_version {version!r} is not a format number")
+        raise ResultsFormatError(f"{spath}: format_version {show(version)} is not a format number")
     if version > FORMAT_VERSION:
-        written = summary.get("versions", {}).get("ti_encircle", "a newer version")
+        written = summary.get("versions", {}).get("ti_encircle", "a newer version") if isinstance(
+            summary.get("versions"), dict) else "a newer version"
         raise ResultsFormatError(
-            f"{spath}: results format {version}, written by ti_encircle {written}; this ti_encircle "
+            f"{spath}: results format {version}, written by ti_encircle {show(written)}; this ti_encircle "
             f"reads formats 0 to {FORMAT_VERSION}. Upgrade ti_encircle, or rerun the scenario "
             "(its config is in summary.json) with this one")
-    try:
-        with np.load(npath, allow_pickle=False) as data:
-            arrays = {k: data[k] for k in data.files if not k.startswith("stats.")}
-            stats = _stats_from_npz(data)
-    except (OSError, ValueError) as exc:
-        raise ResultsFormatError(f"{npath}: not readable as a NumPy .npz archive ({exc})") from None
-    names = _ENSEMBLE_ARRAYS if "ensemble_size" in summary else _SINGLE_ARRAYS
-    lacking = [k for k in names if k not in arrays]
-    if lacking:
-        raise ResultsFormatError(f"{npath}: arrays {lacking} missing (has {sorted(arrays)}); "
-                                 "the file is incomplete or from another program")
+    return spath, npath, summary, version
+
+
+def _number_or_null(summary: dict, key: str, spath: Path, required: bool = True) -> float:
+    if key not in summary:
+        if required:
+            raise ResultsFormatError(f"{spath}: field {key} missing; the summary is incomplete")
+        return math.nan
+    v = summary[key]
+    if v is None:  # not finite when it was written
+        return math.nan
+    if not isinstance(v, (int, float)) or isinstance(v, bool):
+        raise ResultsFormatError(f"{spath}: field {key} is {show(v, 40)}, not a number or null")
+    return float(v)
+
+
+def _check_summary(summary: dict, cfg, spath: Path) -> int:
+    """The fields :func:`load` reads, checked against the saved config; returns the step count."""
+    steps = int(round(cfg.integration.t_final / cfg.integration.dt))
+    n_steps = summary.get("n_steps", steps)
+    if not isinstance(n_steps, int) or isinstance(n_steps, bool) or n_steps != steps:
+        raise ResultsFormatError(f"{spath}: field n_steps is {show(n_steps, 30)}, but the saved config "
+                                 f"gives {steps} steps (t_final / dt)")
+    if "n_followers" in summary and summary["n_followers"] != cfg.followers.count:
+        raise ResultsFormatError(f"{spath}: field n_followers is {show(summary['n_followers'], 30)}, "
+                                 f"but the saved config has {cfg.followers.count} followers")
+    size = cfg.ensemble.size if cfg.ensemble is not None else None
+    if ("ensemble_size" in summary) != (size is not None) or (
+            size is not None and summary["ensemble_size"] != size):
+        raise ResultsFormatError(f"{spath}: field ensemble_size is "
+                                 f"{show(summary.get('ensemble_size'), 30) if 'ensemble_size' in summary else 'missing'}"
+                                 f", but the saved config has {size if size else 'no ensemble'}")
+    for key in ("T1_max", "T2_max"):
+        _number_or_null(summary, key, spath)
+    for key, kind in (("wall_time", dict), ("scheme_choice", (dict, type(None))),
+                      ("warnings", list), ("scheme", str)):
+        if key in summary and not isinstance(summary[key], kind):
+            raise ResultsFormatError(f"{spath}: field {key} is {type(summary[key]).__name__}, not a "
+                                     f"{'mapping' if kind is dict else getattr(kind, '__name__', 'mapping or null')}")
+    if not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+               for v in dict(summary.get("wall_time", {})).values()):
+        raise ResultsFormatError(f"{spath}: field wall_time holds a value that is not a number")
+    sc = summary.get("scheme_choice")
+    if isinstance(sc, dict) and sc.get("scheme") not in ("explicit", "implicit"):
+        raise ResultsFormatError(f"{spath}: field scheme_choice.scheme is {show(sc.get('scheme'), 30)}, "
+                                 "not explicit or implicit")
+    return steps
+
+
+def _samples(cfg, n_steps: int) -> tuple[int, int]:
+    """The least and most recorded samples R a run of ``n_steps`` steps holds."""
+    r = n_steps // max(1, int(cfg.integration.record_interval)) + 1
+    return r, r + 1
+
+
+def _read(run_dir: Path, cfg=None) -> tuple[dict, dict[str, np.ndarray], dict]:
+    """summary, arrays and npz statistics of a run folder, with every check."""
+    from .config import load_config
+    from .memory import memory_limit
+    from .npz_check import check_finite_records, read_checked_npz
+
+    spath, npath, summary, version = _read_summary(run_dir)
+    if cfg is None:
+        from .errors import ConfigError
+
+        try:
+            cfg = load_config(summary["config"])
+        except ConfigError as exc:  # name the file the config came from
+            raise ConfigError(exc.errors, source=f"{spath}, field config") from None
+    n_steps = _check_summary(summary, cfg, spath)
+    batch = cfg.ensemble.size if cfg.ensemble is not None else None
+    names = _ENSEMBLE_ARRAYS if batch is not None else _SINGLE_ARRAYS
+    data = read_checked_npz(npath, cfg.followers.count, batch, _samples(cfg, n_steps), names,
+                            _OPTIONAL_ARRAYS, memory_limit(getattr(cfg.limits, "max_memory", None))[0])
+    check_finite_records(data, npath)
+    arrays = {k: v for k, v in data.items() if not k.startswith("stats.") and k != "format_version"}
+    stats = {k[6:]: (v if v.ndim else v.item()) for k, v in data.items() if k.startswith("stats.")}
     if version >= 1 and not stats:
         raise ResultsFormatError(f"{npath}: no stats.* entries, which format {version} has")
-    return summary, arrays, stats
+    return summary, arrays, stats, cfg
+
+
+#: Statistics every run's backend records (the implicit and communication ones only some).
+SINGLE_STATS = ("last_exceed_target", "last_exceed_leader", "peak_abs_u", "substeps_total",
+                "substeps_max")
+
+
+def _check_stats(stats: dict, names, batch: int | None, npath: Path) -> None:
+    """The statistics the metrics read are there (one value, or one per member)."""
+    lacking = [k for k in names if k not in stats]
+    if lacking:
+        raise ResultsFormatError(f"{npath}: statistics {['stats.' + k for k in lacking]} missing; "
+                                 "the file is incomplete")
 
 
 def _scheme_choice(summary: dict):
@@ -202,17 +294,17 @@ def load(run_dir: str | os.PathLike):
     ConfigError
         The saved configuration is not valid for this version of ti_encircle.
     """
-    from .config import load_config
     from .topology import build_topology
 
     run_dir = Path(run_dir)
-    summary, arrays, stats = _read(run_dir)
-    cfg = load_config(summary["config"])
+    summary, arrays, stats, cfg = _read(run_dir)
+    spath = run_dir / "summary.json"
     topology = build_topology(cfg)
-    n_steps = int(summary.get("n_steps", int(round(cfg.integration.t_final / cfg.integration.dt))))
+    n_steps = int(round(cfg.integration.t_final / cfg.integration.dt))
     dt = float(cfg.integration.dt)
     wall = dict(summary.get("wall_time", {}))
     choice = _scheme_choice(summary)
+    t1, t2 = _number_or_null(summary, "T1_max", spath), _number_or_null(summary, "T2_max", spath)
     if "ensemble_size" in summary:
         from .ensemble import EnsembleResult, batch_problem
         from .problem import build_problem
@@ -220,22 +312,27 @@ def load(run_dir: str | os.PathLike):
         if not stats:
             raise ResultsFormatError(f"{run_dir}: an ensemble saved before format 1 has no per-member "
                                      "statistics; rerun it to load it")
+        _check_stats(stats, SINGLE_STATS, cfg.ensemble.size, run_dir / "timeseries.npz")
         scheme = choice.scheme if choice is not None else summary.get("scheme")
         problem = batch_problem(build_problem(cfg, topology, scheme=scheme), cfg.ensemble)
         res = EnsembleResult(config=cfg, topology=topology, problem=problem,
                              **{k: arrays[k] for k in _ENSEMBLE_ARRAYS + _OPTIONAL_ARRAYS if k in arrays},
                              stats=stats,
-                             t1_max=float(summary["T1_max"]), t2_max=float(summary["T2_max"]),
-                             wall_time=wall, scheme_choice=choice)
+                             t1_max=t1, t2_max=t2, wall_time=wall, scheme_choice=choice)
     else:
         from .results import SimulationResult
 
         if not stats:
-            stats = _stats_from_summary(summary, n_steps, dt)
+            try:
+                stats = _stats_from_summary(summary, n_steps, dt)
+            except (KeyError, TypeError, ValueError, AttributeError, OverflowError) as exc:
+                raise ResultsFormatError(f"{spath}: a format-0 summary without the fields its "
+                                         f"statistics are rebuilt from ({type(exc).__name__}: "
+                                         f"{str(exc)[:60]}); rerun the scenario") from None
+        _check_stats(stats, SINGLE_STATS, None, run_dir / "timeseries.npz")
         res = SimulationResult(config=cfg, topology=topology, n_steps=n_steps, dt=dt,
                                **{k: arrays[k] for k in _SINGLE_ARRAYS + _OPTIONAL_ARRAYS if k in arrays},
                                stats=stats,
-                               t1_max=float(summary["T1_max"]), t2_max=float(summary["T2_max"]),
-                               wall_time=wall, scheme_choice=choice)
+                               t1_max=t1, t2_max=t2, wall_time=wall, scheme_choice=choice)
     res.__dict__["summary"] = summary  # the saved summary, unchanged (versions, wall time)
     return res

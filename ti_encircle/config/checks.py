@@ -189,6 +189,7 @@ def memory_check(sec: dict[str, Any]) -> str | None:
     if f is None or t is None or g is None or not g.t_final / g.dt <= MAX_STEPS:
         return None
     ens, lim = sec.get("ensemble"), sec.get("limits")
+    t, where = _largest_graph(sec, f, t)  # a switching schedule builds each of its graphs in turn
     est = estimate_memory(f.count, t.kind, t.params, t.edges, n_steps=round(g.t_final / g.dt),
                           record_interval=g.record_interval,
                           batch=ens.size if ens is not None else 1, backend=g.backend,
@@ -196,7 +197,28 @@ def memory_check(sec: dict[str, Any]) -> str | None:
                           observer_components=getattr(sec.get("output"), "observer_components", False),
                           comm_per_member=_comm_bytes(sec, f, t, g),  # issue 13
                           proximity=sec.get("vehicle") is not None or sec.get("safety") is not None)
-    return memory_error(est, lim.max_memory if lim is not None else None)
+    msg = memory_error(est, lim.max_memory if lim is not None else None)
+    if msg and where and msg.startswith("topology."):
+        msg = where + msg[len("topology"):]
+    elif msg and where and msg.startswith("communication.delay:") and not sec["communication"].delay:
+        msg = f"{where}.kind" + msg[len("communication.delay"):]  # no delay: the graph's links
+    return msg
+
+
+def _largest_graph(sec: dict[str, Any], f, t):
+    """The topology section, or the graph of a ``communication.switching`` schedule with the most
+    edges (each is built and checked in full, one after the other, before the run)."""
+    from ..memory import estimate_edges
+    from .communication import ScheduleSwitching
+
+    comm = sec.get("communication")
+    sw = getattr(comm, "switching", None)
+    if not isinstance(sw, ScheduleSwitching):
+        return t, None
+    graphs = [t, *sw.graphs]
+    i = max(range(len(graphs)), key=lambda i: estimate_edges(graphs[i].kind, f.count,
+                                                             graphs[i].params, graphs[i].edges))
+    return graphs[i], (None if i == 0 else f"communication.switching.graphs[{i - 1}]")
 
 
 def _comm_bytes(sec: dict[str, Any], f, t, g) -> float:
@@ -258,5 +280,5 @@ def cross_checks(sec: dict[str, Any], build: bool = True) -> list[str]:
 
         g = sec["integration"]
         errs += check_communication(sec["communication"], dt=g.dt, t_final=g.t_final,
-                                    n_followers=f.count, scheme=g.scheme)
+                                    n_followers=f.count, scheme=g.scheme, build=build)
     return errs

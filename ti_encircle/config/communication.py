@@ -245,7 +245,7 @@ def not_wired(comm: CommunicationConfig, prefix: str = "communication",
 
 def check_communication(comm: CommunicationConfig, *, dt: float, t_final: float,
                         n_followers: int, prefix: str = "communication",
-                        scheme: str | None = None) -> list[str]:
+                        scheme: str | None = None, build: bool = True) -> list[str]:
     """Cross-field checks against the rest of the scenario.
 
     Parameters
@@ -288,7 +288,7 @@ def check_communication(comm: CommunicationConfig, *, dt: float, t_final: float,
             errs.append(f"{prefix}.switching.dwell: {sw.dwell:g} s is longer than "
                         f"integration.t_final = {t_final:g} s: the first graph would never switch;"
                         " give a shorter dwell (or a fixed topology)")
-        errs += _schedule_graph_errors(sw, n_followers, f"{prefix}.switching.graphs")
+        errs += _schedule_graph_errors(sw, n_followers, f"{prefix}.switching.graphs", build)
     d = comm.dropout
     where = f"{prefix}.dropout" if isinstance(d, list) else f"{prefix}.dropout.events"
     seen: dict[int, int] = {}
@@ -310,8 +310,10 @@ def check_communication(comm: CommunicationConfig, *, dt: float, t_final: float,
     return errs
 
 
-def _schedule_graph_errors(sw: ScheduleSwitching, n_followers: int, where: str) -> list[str]:
-    """The graphs of a schedule: followers that exist, parameters that fit M, no own pinning."""
+def _schedule_graph_errors(sw: ScheduleSwitching, n_followers: int, where: str,
+                           build: bool = True) -> list[str]:
+    """The graphs of a schedule: followers that exist, parameters that fit M, no own pinning
+    (each graph built only with ``build``: not where the memory estimate refused the run)."""
     errs = []
     for n, g in enumerate(sw.graphs):
         if g.kind == "edges" and g.edges:
@@ -324,6 +326,8 @@ def _schedule_graph_errors(sw: ScheduleSwitching, n_followers: int, where: str) 
             errs.append(f"{where}[{n}].pinned: pinning is kept fixed under switching "
                         "(docs/communication.md, Switching graphs); give it once in "
                         "topology.pinned and remove it here")
+        if not build:
+            continue
         try:
             from ..topology.families import cached_edges
 
