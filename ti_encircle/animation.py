@@ -255,6 +255,11 @@ def _check_options(out: Path, fps: float, every: int | None, trail: float) -> st
         raise AnimationError(f"--fps {fps}: frames per second must be a number > 0")
     if every is not None and every < 1:
         raise AnimationError(f"--every {every}: the frame step must be a whole number >= 1")
+    from .cli_bounds import count_problem
+
+    bad = count_problem("--fps", fps) or count_problem("--every", every)
+    if bad:
+        raise AnimationError(bad)
     if not (math.isfinite(trail) and trail >= 0):
         raise AnimationError(f"--trail {trail}: the trail length must be >= 0 seconds")
     if fmt == "mp4" and shutil.which("ffmpeg") is None:

@@ -86,8 +86,15 @@ def run_bench_cli(args) -> int:
     bad = [k for k in kinds if k not in valid]
     if bad:
         raise ConfigError([f"--topologies: unknown {bad}; valid: {', '.join(valid)}"])
-    if args.repeat < 1:
-        raise ConfigError(["--repeat: must be >= 1"])
+    from .cli_bounds import check_counts, count_problem
+
+    errs = [e for e in (count_problem("--sizes (entries)", len(sizes)),
+                        count_problem("--topologies (entries)", len(kinds))) if e]
+    if errs:
+        raise ConfigError(errs[:3])
+    check_counts(repeat=args.repeat, agent_steps=args.agent_steps, numpy_seconds=args.numpy_seconds,
+                 ensemble=args.ensemble, members=args.members, threads=args.threads,
+                 accuracy_followers=args.accuracy_followers)
     import math
 
     for name in ("agent_steps", "numpy_seconds"):

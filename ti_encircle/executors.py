@@ -426,6 +426,9 @@ def executor_from_args(args) -> Executor:
         return InProcessExecutor()
     if workers is not None and workers < 1:
         raise ConfigError([f"--workers: need at least 1 worker process, got {workers}"])
+    from .cli_bounds import check_counts
+
+    check_counts(workers=workers)
     if scheduler is not None and not str(scheduler).strip():
         raise ConfigError(["--scheduler: empty address; give e.g. tcp://127.0.0.1:8786"])
     return DaskExecutor(workers=workers, scheduler=scheduler)

@@ -44,7 +44,7 @@ def check_output_dir(path: str | os.PathLike, key: str, files: Iterable[str] = (
     """
     p = Path(path)
     text = os.fspath(path) if isinstance(path, (str, os.PathLike)) else str(path)
-    shown = one_line(show(text, 120))
+    shown = _shown(text)
     if not text or "\x00" in text:
         raise OutputError(f"{key}: {shown} is not a usable path; give a directory name")
     _check_lengths(p, key, shown)
@@ -64,15 +64,21 @@ def check_output_dir(path: str | os.PathLike, key: str, files: Iterable[str] = (
         for name in files:
             q = p / name
             if q.is_dir():
-                raise OutputError(f"{key}: {one_line(q)} is a directory, but a file of that name is to be "
+                raise OutputError(f"{key}: {_shown(q)} is a directory, but a file of that name is to be "
                                   "written; remove it or choose another directory")
         return p
     parent = _existing_parent(p, key, shown)
     if not os.access(parent, os.W_OK | os.X_OK):
-        raise OutputError(f"{key}: {shown} cannot be created: {one_line(parent)} is not writable; choose a "
+        raise OutputError(f"{key}: {shown} cannot be created: {_shown(parent)} is not writable; choose a "
                           "directory you can write to")
     _probe(parent, key, shown)
     return p
+
+
+def _shown(text: str) -> str:
+    """A path for a message: control characters escaped, a very long one cut in the middle."""
+    text = str(text)
+    return one_line(text if len(text) <= 300 else f"{text[:150]}...{text[-100:]}")
 
 
 def _existing_parent(p: Path, key: str, shown: str) -> Path:
@@ -80,10 +86,10 @@ def _existing_parent(p: Path, key: str, shown: str) -> Path:
     while not os.path.lexists(parent):
         parent = parent.parent
     if parent.is_symlink() and not parent.exists():
-        raise OutputError(f"{key}: {shown} lies below {one_line(parent)}, a symbolic link that leads "
+        raise OutputError(f"{key}: {shown} lies below {_shown(parent)}, a symbolic link that leads "
                           "nowhere (broken, or a loop of links); fix the link or choose another directory")
     if not parent.is_dir():
-        raise OutputError(f"{key}: {shown} lies below {one_line(parent)}, which is a file, not a directory; "
+        raise OutputError(f"{key}: {shown} lies below {_shown(parent)}, which is a file, not a directory; "
                           "choose another directory")
     return parent
 
@@ -114,7 +120,7 @@ def _check_links(p: Path, key: str, shown: str) -> None:
             try:
                 q.resolve(strict=True)
             except (OSError, RuntimeError):
-                raise OutputError(f"{key}: {shown}: {one_line(q)} is a symbolic link that leads nowhere "
+                raise OutputError(f"{key}: {shown}: {_shown(q)} is a symbolic link that leads nowhere "
                                   "(broken, or a loop of links); fix the link or choose another "
                                   "directory") from None
 
@@ -127,7 +133,7 @@ def _probe(folder: Path, key: str, shown: str) -> None:
         fd, tmp = tempfile.mkstemp(dir=folder, prefix=".ti-encircle-probe.", suffix=".tmp")
     except OSError as exc:
         raise OutputError(f"{key}: {shown} cannot be written: nothing can be created in "
-                          f"{one_line(folder)} ({exc.strerror or exc}); choose a directory you can "
+                          f"{_shown(folder)} ({exc.strerror or exc}); choose a directory you can "
                           "write to") from None
     os.close(fd)
     os.unlink(tmp)
@@ -151,7 +157,7 @@ def check_output_file(path: str | os.PathLike, key: str) -> Path:
     OutputError
     """
     p = Path(path)
-    shown = one_line(show(os.fspath(path), 120))
+    shown = _shown(os.fspath(path))
     if not os.fspath(path) or "\x00" in os.fspath(path):
         raise OutputError(f"{key}: {shown} is not a usable path; give a file name")
     _check_lengths(p, key, shown)

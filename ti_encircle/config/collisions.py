@@ -124,7 +124,9 @@ def resolve_ring(controller, n_agents: int) -> None:
     (``controller.slot_spacing``); a radius is left as it is."""
     if isinstance(controller.l, SlotSpacing):
         d = float(controller.l.slot_spacing)
-        controller.l = ring_radius(controller.l, n_agents)
+        from .fields import set_validated
+
+        set_validated(controller, "l", ring_radius(controller.l, n_agents))
         controller._slot_spacing = d
 
 

@@ -117,9 +117,32 @@ FollowerVec = tagged_union({"one": Vec2, "each": list[Vec2]},
 
 
 class StrictModel(BaseModel):
-    """A pydantic model that refuses unknown keys (every section, and sweep experiments)."""
+    """A pydantic model that refuses unknown keys (every section, and sweep experiments), and
+    refuses changes after validation.
+
+    A configuration is checked as a whole (cross-field checks, the memory estimate), so setting one
+    field of a loaded one (``cfg.integration.dt = float("nan")``, ``cfg.followers.count = 10**7``)
+    would bypass every check: it raises :class:`~ti_encircle.errors.ConfigError`, pointing at
+    :meth:`ScenarioConfig.replace`, which validates the changed configuration again.
+    """
 
     model_config = ConfigDict(extra="forbid")
+
+    def __setattr__(self, name, value):
+        if name in type(self).model_fields:
+            from ..errors import ConfigError
+
+            raise ConfigError([f"{type(self).__name__}.{name}: a validated configuration cannot be "
+                               "changed in place (that would bypass its checks and the memory "
+                               "estimate); make a changed copy with cfg.replace({'section.key': "
+                               "value}), which validates it again, or load_config(source, "
+                               "overrides)"])
+        super().__setattr__(name, value)
+
+
+def set_validated(model: BaseModel, name: str, value) -> None:
+    """Set a field while a model is being validated (a resolved value; never after)."""
+    BaseModel.__setattr__(model, name, value)
 
 
 class GainLevels(StrictModel):

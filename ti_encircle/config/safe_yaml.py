@@ -12,6 +12,13 @@ and what to do:
   "billion laughs" file expands to 10^9 values) and recursive aliases;
 - a key given twice in one mapping, block or flow (``{r: 1, r: 2}``), instead of keeping the last.
 
+Long lists of numbers: YAML is read by a pure-Python parser, about 10,000 values a second, so
+a document (not JSON) of more than :data:`MAX_YAML_BYTES` or :data:`MAX_YAML_NODES` values is
+refused at once, with the advice to use ``followers.init`` (a seeded layout) instead of listing
+positions. A file that is JSON (a subset of YAML: ``{"followers": {"p0": [[0, 1], ...]}}``) takes
+a fast path, parsed by the JSON reader in C with the same checks (duplicate keys, depth, the
+64 MiB size), so positions computed elsewhere can still be given in full.
+
 YAML merge keys (``<<: *defaults``) are supported: the mapping takes the merged keys, and keys
 given explicitly win over merged ones (YAML 1.1 merge rules). Floats written without a dot
 (``1e-3``, ``2E+5``), which YAML 1.1 reads as strings, are read as numbers.
@@ -29,7 +36,8 @@ from yaml.nodes import MappingNode, SequenceNode
 
 from ..errors import ConfigError
 
-__all__ = ["MAX_FILE_BYTES", "MAX_DEPTH", "MAX_ALIAS_EXPANSION", "MAX_PY_NODES", "read_yaml_file",
+__all__ = ["MAX_FILE_BYTES", "MAX_DEPTH", "MAX_ALIAS_EXPANSION", "MAX_PY_NODES", "MAX_YAML_BYTES",
+           "MAX_YAML_NODES", "read_yaml_file",
            "load_yaml_text", "check_structure"]
 
 #: Largest scenario or experiment file read (bytes).
@@ -40,6 +48,14 @@ MAX_DEPTH = 64
 MAX_ALIAS_EXPANSION = 100_000
 #: Most values (containers and scalars, shared ones counted each time) of a dict given to the API.
 MAX_PY_NODES = 10_000_000
+#: Largest document read by the YAML parser (JSON documents take the fast path, up to
+#: :data:`MAX_FILE_BYTES`).
+MAX_YAML_BYTES = 4 * 2**20
+#: Most nodes (values, lists, mappings) the YAML parser composes: about 3 s of parsing.
+MAX_YAML_NODES = 25_000
+_LONG_LIST_ADVICE = ("for a large swarm use followers.init (a seeded layout, e.g. {distribution: "
+                     "uniform_disk, radius: 20, seed: 1}) instead of listing positions, or write "
+                     "the file as JSON, which is read fast")
 
 _MERGE_TAG = "tag:yaml.org,2002:merge"
 _FLOAT_NO_DOT = re.compile(r"^[-+]?[0-9][0-9_]*[eE][-+]?[0-9]+$")
@@ -51,18 +67,69 @@ class _TooDeep(Exception):
         self.mark = mark
 
 
+class _TooMany(_TooDeep):
+    pass
+
+
+def _json_fast_path(text: str, where: str):
+    """The document parsed as JSON, or ``_NOT_JSON`` (then YAML reads it). Duplicate keys and
+    nesting past :data:`MAX_DEPTH` are refused as YAML would refuse them."""
+    import json
+
+    head = text.lstrip()[:1]
+    if head not in ("{", "["):
+        return _NOT_JSON
+
+    def pairs(items):
+        keys = [k for k, _ in items]
+        if len(set(keys)) != len(keys):
+            dup = next(k for k in keys if keys.count(k) > 1)
+            raise ConfigError([f"{where}: YAML syntax error: found duplicate key {dup[:40]!r}"],
+                              source=where)
+        return dict(items)
+
+    if _json_depth(text) > MAX_DEPTH:
+        raise ConfigError([f"{where}: nested more than {MAX_DEPTH} levels deep; a scenario needs "
+                           "at most a few levels, check the brackets"], source=where)
+    try:
+        return json.loads(text, object_pairs_hook=pairs)  # no aliases: nothing shared, no cycles
+    except ConfigError:
+        raise
+    except (ValueError, RecursionError):
+        return _NOT_JSON
+
+
+_JSON_STRING = re.compile(r'"(?:[^"\\]|\\.)*"')
+
+
+def _json_depth(text: str) -> int:
+    """Deepest bracket nesting of a JSON text (strings left out), in C-speed steps."""
+    import numpy as np
+
+    b = np.frombuffer(_JSON_STRING.sub("", text).encode("utf-8", "replace"), dtype=np.uint8)
+    step = (b == 0x5B).astype(np.int32) + (b == 0x7B) - (b == 0x5D) - (b == 0x7D)
+    return int(np.cumsum(step).max(initial=0))
+
+
+_NOT_JSON = object()
+
+
 class _Loader(yaml.SafeLoader):
     """SafeLoader with a depth limit, strict keys and dot-less floats (``1e-3``)."""
 
     def __init__(self, stream):
         super().__init__(stream)
         self._depth = 0
+        self._nodes = 0
 
     def compose_node(self, parent, index):  # noqa: D102 - the composer's recursion, counted
         self._depth += 1
+        self._nodes += 1
         try:
             if self._depth > MAX_DEPTH:
                 raise _TooDeep(self.peek_event().start_mark)
+            if self._nodes > MAX_YAML_NODES:
+                raise _TooMany(self.peek_event().start_mark)
             return super().compose_node(parent, index)
         finally:
             self._depth -= 1
@@ -158,11 +225,21 @@ def load_yaml_text(text: str, where: str) -> Any:
     ConfigError
         Bad syntax, a duplicate key, too deep, an alias bomb; the message names ``where``.
     """
+    doc = _json_fast_path(text, where)
+    if doc is not _NOT_JSON:
+        return doc
+    if len(text) > MAX_YAML_BYTES:
+        raise ConfigError([f"{where}: {len(text) / 2**20:.1f} MiB of YAML; the YAML reader takes "
+                           f"minutes past {MAX_YAML_BYTES // 2**20} MiB: {_LONG_LIST_ADVICE}"],
+                          source=where)
     loader = None
     try:
         loader = _Loader(text)  # its reader refuses control characters at once
         try:
             node = loader.get_single_node()
+        except _TooMany as exc:
+            raise ConfigError([f"{where}: {_mark(exc.mark)}: more than {MAX_YAML_NODES:,} values; "
+                               f"{_LONG_LIST_ADVICE}"], source=where) from None
         except _TooDeep as exc:
             raise ConfigError([f"{where}: {_mark(exc.mark)}: nested more than {MAX_DEPTH} levels "
                                "deep; a scenario needs at most a few levels, check the brackets"],

@@ -56,6 +56,38 @@ class ScenarioConfig(StrictModel):
         """Where the configuration was read from (file path or ``"<dict>"``)."""
         return self._source
 
+    def replace(self, overrides=(), **sections) -> "ScenarioConfig":
+        """A copy with some values changed, validated again as a whole (every check and the
+        memory estimate, as :func:`~ti_encircle.config.load_config`).
+
+        Parameters
+        ----------
+        overrides : mapping or sequence of str
+            ``{"integration.dt": 1e-3}`` or ``["integration.dt=1e-3"]``.
+        **sections
+            Whole sections, ``replace(integration={...})`` (merged into the overrides).
+
+        Returns
+        -------
+        ScenarioConfig
+
+        Raises
+        ------
+        ConfigError
+            With every problem of the changed configuration.
+        """
+        from collections.abc import Mapping
+
+        from .loading import load_config
+
+        items = dict(overrides) if isinstance(overrides, Mapping) else None
+        if items is None:
+            new = load_config({**self.to_dict(), **sections}, list(overrides))
+        else:
+            new = load_config({**self.to_dict(), **sections}, items)
+        new._source = self._source
+        return new
+
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON-able dict, topology params resolved (the values the graph is built with, see
         :meth:`TopologyConfig.resolved_params`); ``load_config`` accepts it back.
