@@ -10,9 +10,9 @@ with :class:`FolderBusyError`, which quotes that record, before it has read or w
 
 Stale locks cannot block anyone: the operating system releases the lock when its process ends,
 however it ends (a crash, ``kill -9``), so a lock file left behind by a dead process is simply
-taken over (the record it holds is reported as :attr:`FolderLock.previous`). The lock file stays
-in the folder (removing it would let a process that opened it a moment before lock a file
-nobody else sees); an empty or stale record means free.
+taken over (the record it holds is reported as :attr:`FolderLock.previous`). The holder removes
+the file while it still holds the lock; a process that opened it a moment before and locks it
+after finds that the path no longer names its file and starts again on the new one.
 
 The lock is re-entrant within a process: ``ti-encircle run`` locks ``--out`` for the whole run,
 and :meth:`SimulationResult.save` inside it takes the same lock again without waiting for itself.
@@ -73,12 +73,14 @@ def lock_holder(folder: str | os.PathLike) -> dict | None:
 def _describe(rec: dict | None) -> str:
     if not rec:
         return "another process (it left no record)"
-    from .messages import one_line, show
+    from .messages import one_line
+
+    def field(name, width=60):
+        return one_line(str(rec.get(name, "?"))[:width])
 
     here = rec.get("host") == socket.gethostname()
-    return (f"`ti-encircle {one_line(show(rec.get('command', '?'), 40))}` (pid {show(rec.get('pid'), 12)} "
-            f"on {'this host' if here else 'host ' + one_line(show(rec.get('host'), 60))}, started "
-            f"{one_line(show(rec.get('started'), 40))})")
+    return (f"`ti-encircle {field('command')}` (pid {field('pid', 12)} on "
+            f"{'this host' if here else 'host ' + field('host')}, started {field('started', 40)})")
 
 
 def _try_lock(fd: int) -> bool:
@@ -116,6 +118,15 @@ def _unlock(fd: int) -> None:
 
         os.lseek(fd, 0, os.SEEK_SET)
         msvcrt.locking(fd, msvcrt.LK_UNLCK, 1)
+
+
+def _same_file(fd: int, path: Path) -> bool:
+    """Whether ``path`` still names the file open as ``fd``."""
+    try:
+        a, b = os.fstat(fd), os.stat(path, follow_symlinks=False)
+    except OSError:
+        return False
+    return (a.st_dev, a.st_ino) == (b.st_dev, b.st_ino)
 
 
 @contextmanager
@@ -158,17 +169,22 @@ def folder_lock(folder: str | os.PathLike, command: str, key: str = "--out") -> 
             _HELD[real][1] -= 1
         return
     path = folder / LOCK_NAME
-    try:
-        fd = os.open(path, os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o644)
-    except OSError as exc:
-        raise OutputError(f"{key}: cannot create the lock file {path} ({exc.strerror or exc}); "
-                          "choose a directory you can write to") from None
-    try:
-        locked = _try_lock(fd)
-    except OSError as exc:  # a file system without locks (some network mounts): go on, say so
-        warnings.warn(f"{folder}: the file system does not support locks ({exc.strerror or exc}); "
-                      "make sure no other command writes into this folder meanwhile", stacklevel=3)
-        locked = True
+    for _ in range(100):
+        try:
+            fd = os.open(path, os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o644)
+        except OSError as exc:
+            raise OutputError(f"{key}: cannot create the lock file {path} ({exc.strerror or exc}); "
+                              "choose a directory you can write to") from None
+        try:
+            locked = _try_lock(fd)
+        except OSError as exc:  # a file system without locks (some network mounts): go on, say so
+            warnings.warn(f"{folder}: the file system does not support locks ({exc.strerror or exc}); "
+                          "make sure no other command writes into this folder meanwhile", stacklevel=3)
+            locked = True
+        if locked and not _same_file(fd, path):  # the holder removed it meanwhile: take the new one
+            os.close(fd)
+            continue
+        break
     if not locked:
         os.close(fd)
         raise FolderBusyError(
@@ -185,15 +201,11 @@ def folder_lock(folder: str | os.PathLike, command: str, key: str = "--out") -> 
         yield FolderLock(folder, path, created, previous or None)
     finally:
         del _HELD[real]
-        try:
-            os.ftruncate(fd, 0)  # free: an empty record
+        try:  # removed while held: a process that opened it meanwhile finds it gone and retries
+            path.unlink()
+            if created and not any(folder.iterdir()):
+                folder.rmdir()  # nothing was written: leave no folder behind
         except OSError:
             pass
-        if created and {p.name for p in folder.iterdir()} == {LOCK_NAME}:
-            try:  # nothing was written: leave no folder behind
-                path.unlink()
-                folder.rmdir()
-            except OSError:
-                pass
         _unlock(fd)
         os.close(fd)

@@ -51,8 +51,8 @@ MAX_PY_NODES = 10_000_000
 #: Largest document read by the YAML parser (JSON documents take the fast path, up to
 #: :data:`MAX_FILE_BYTES`).
 MAX_YAML_BYTES = 4 * 2**20
-#: Most nodes (values, lists, mappings) the YAML parser composes: about 3 s of parsing.
-MAX_YAML_NODES = 25_000
+#: Most nodes (values, lists, mappings) the YAML parser composes: a few seconds of parsing.
+MAX_YAML_NODES = 20_000
 _LONG_LIST_ADVICE = ("for a large swarm use followers.init (a seeded layout, e.g. {distribution: "
                      "uniform_disk, radius: 20, seed: 1}) instead of listing positions, or write "
                      "the file as JSON, which is read fast")

@@ -14,7 +14,7 @@ which the sweep then runs again:
   counts of :data:`REQUIRED_NUMBERS` as finite numbers and the metrics of
   :data:`NUMBER_OR_NULL` as numbers or null (null: not finite when written, e.g. λmin(H) of a
   run whose every follower dropped out, or never settled); no other value is a string unless it
-  is one of :data:`STRING_KEYS`, and no value is NaN or infinite;
+  is one of :data:`STRING_KEYS` (or under :data:`STRING_PREFIXES`), and no value is NaN or infinite;
 - with ``keep: timeseries``, its file is ``timeseries/<case_key>.npz`` inside the folder (no other
   path is followed) and has the SHA-256 written in the row (``timeseries_sha256``): a truncated,
   replaced or deleted file is named and its case runs again.
@@ -50,6 +50,10 @@ STRING_KEYS = ("case_key", "status", "error", "backend", "scheme", "topology.kin
                "summary.topology.kind", "implicit.solver", "scheme_choice.requested",
                "scheme_choice.scheme", "scheme_choice.reason", "unsettled", "timeseries",
                "timeseries_sha256")
+
+
+#: Row entries under these prefixes may be strings (the communication report names its models).
+STRING_PREFIXES = ("communication.",)
 
 
 def file_digest(path: Path) -> str:
@@ -178,7 +182,8 @@ def _problem(row: Mapping, case, swept: Sequence[str]) -> str | None:
     for k, v in row.items():
         if not _finite_everywhere(v):
             return f"{str(k)[:40]} is not a finite number (NaN or infinity)"
-        if isinstance(v, str) and k not in STRING_KEYS and k not in swept:
+        if isinstance(v, str) and k not in STRING_KEYS and k not in swept and not str(k).startswith(
+                STRING_PREFIXES):
             return f"{k} is the string {v[:30]!r}, not a number"
         if isinstance(v, (dict,)):
             return f"{k} is a mapping, not a value"
