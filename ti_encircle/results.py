@@ -303,6 +303,8 @@ class SimulationResult:
 
         trajectories (the paper's Fig. 2), target_observer_errors (Fig. 3),
         leader_observer_errors (Fig. 4) and formation_errors (distance and slot-angle errors);
+        the observer figures have one panel per level (m, m/s, m/s^2) where the components were
+        recorded, else one panel of the largest level's norm, labelled as such;
         with ``output.observer_components`` also target_observer_components and
         leader_observer_components (Figs. 3-4 per level and axis, :mod:`ti_encircle.plots.components`).
         ``snapshots`` (times in s) adds ``snapshots``, every agent at those times, and
@@ -323,11 +325,11 @@ class SimulationResult:
             "trajectories": plotting.plot_trajectories(self.target, self.agents, c.l, theta_end,
                                                        columns=columns),
             "target_observer_errors": plotting.plot_observer_errors(
-                self.t, self.target_obs_error, "Target observer (9): max over p, v, a of the error norm",
-                tol=tol, bound=self.t1_max, columns=columns),
+                self.t, self.target_obs_error, "Target observer (9): error norm per follower",
+                tol=tol, bound=self.t1_max, columns=columns, components=self.target_obs_components),
             "leader_observer_errors": plotting.plot_observer_errors(
-                self.t, self.leader_obs_error, "Leader observer (16): max over p, v, a of the error norm",
-                tol=tol, bound=self.t2_max, columns=columns),
+                self.t, self.leader_obs_error, "Leader observer (16): error norm per follower",
+                tol=tol, bound=self.t2_max, columns=columns, components=self.leader_obs_components),
             "formation_errors": plotting.plot_formation_errors(
                 self.t, f["distance_error"], f["slot_angle_error"], columns=columns),
             **self._component_figures(columns),

@@ -5,9 +5,9 @@
 Prints, per graph and point, the target observer's ultimate band (median and 10-90 % range over
 the members), its ratio to the perfect graph's band at the same dt (explicit Euler's own
 chattering band), and the settling times to 1e-2 and 1e-1 (median over the members that settled
-and stayed within the tolerance over the band window, and how many did); then the fit band = c sigma^a over the noise points whose band is at least
-3x the perfect graph's: a least-squares line in log-log per member (the spread of a over the
-members) and through the medians.
+and stayed within the tolerance over the band window, and how many did); then, over the noise points whose band is at least 3x the perfect graph's,
+a power law band = c sigma^a with its 95 % interval where there are at least 5 such sigma
+(ti_encircle.fits), else those points as a table with the local slopes between them.
 """
 
 from __future__ import annotations
@@ -16,6 +16,8 @@ import json
 import sys
 
 import numpy as np
+
+from ti_encircle.fits import power_law_or_table
 
 MIN_RATIO = 3.0  # a band attributed to an imperfection must be >= 3x the dt-band
 
@@ -60,29 +62,30 @@ def main(path: str) -> int:
         noise = sorted((p for p in rows if p["axis"] == "sigma"), key=lambda p: p["value"])
         use = [p for p in noise if np.median(p["target"]["band"]) >= MIN_RATIO * b0]
         print()
-        if len(use) >= 2:
-            x = np.log([p["value"] for p in use])
-            y = np.log(np.array([p["target"]["band"] for p in use]))  # (S, B)
-            per = np.array([np.polyfit(x, y[:, b], 1)[0] for b in range(y.shape[1])])
-            med = np.polyfit(x, np.median(y, axis=1), 1)
-            fits[graph] = {"sigma_used": [p["value"] for p in use], "a_medians": med[0],
-                           "c_medians": float(np.exp(med[1])), "a_members_median":
-                           float(np.median(per)), "a_members_10": float(np.quantile(per, 0.1)),
-                           "a_members_90": float(np.quantile(per, 0.9))}
-            f = fits[graph]
-            print(f"fit ({graph}, sigma in {f['sigma_used']}): band = {f['c_medians']:.3g} "
-                  f"sigma^{f['a_medians']:.3f} through the medians; per member a = "
-                  f"{f['a_members_median']:.3f} (10-90 %: {f['a_members_10']:.3f}-"
-                  f"{f['a_members_90']:.3f})\n")
-            med_b = [np.median(p["target"]["band"]) for p in noise]
-            local = [f"{noise[i]['value']:g}-{noise[i + 1]['value']:g}: "
-                     f"{np.log(med_b[i + 1] / med_b[i]) / np.log(noise[i + 1]['value'] / noise[i]['value']):.2f}"
-                     for i in range(len(noise) - 1)]
-            f["local_slopes"] = local
-            print(f"local slopes d log band / d log sigma ({graph}, medians): {'; '.join(local)}\n")
+        if use:
+            # a fit only where the data carry one (ti_encircle.fits: >= 5 distinct sigma and a
+            # confidence interval); with fewer, the points and the local slopes as a table
+            res = power_law_or_table([p["value"] for p in use],
+                                     [np.median(p["target"]["band"]) for p in use])
+            res["sigma_used"] = [p["value"] for p in use]
+            res["band_10_90"] = [[float(np.quantile(p["target"]["band"], q)) for q in (0.1, 0.9)]
+                                 for p in use]
+            fits[graph] = res
+            if res["fit"] is None:
+                print(f"no power-law fit ({graph}): {res['reason']}\n")
+                print("| sigma | band median (m) | 10-90 % over members |\n|---:|---:|---|")
+                for (x, y), (q1, q9) in zip(res["points"], res["band_10_90"]):
+                    print(f"| {x:g} | {y:.3g} | {q1:.3g}-{q9:.3g} |")
+                print()
+            else:
+                f = res["fit"]
+                print(f"fit ({graph}): band = {f['prefactor']:.3g} sigma^{f['exponent']:.3f}, exponent "
+                      f"{f['exponent_ci'][0]:.3f} to {f['exponent_ci'][1]:.3f} "
+                      f"({100 * f['confidence']:g} %, {f['n_points']} points)\n")
+            local = "; ".join(f"{a['x'][0]:g}-{a['x'][1]:g}: {a['slope']:.2f}" for a in res["local_slopes"])
+            print(f"local slopes d log band / d log sigma ({graph}, medians above 3x): {local}\n")
         else:
-            print(f"fit ({graph}): fewer than 2 noise points with a band >= {MIN_RATIO}x the "
-                  "perfect graph's\n")
+            print(f"fit ({graph}): no noise point with a band >= {MIN_RATIO}x the perfect graph's\n")
     total = sum(p["wall_s"] for p in pts)
     print(f"wall time of the runs: {total:.0f} s")
     if len(sys.argv) > 2:  # the fits as JSON

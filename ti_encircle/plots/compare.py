@@ -64,7 +64,7 @@ def _plot_observer_errors(result):
                 ax.fill_between(t, data.min(axis=0), data.max(axis=0), color=colour, alpha=0.15, lw=0)
         ax.axhline(tol, color="black", lw=0.9, ls="-.", label=f"tol = {tol:g}")
         ax.set_yscale("log")
-        ax.set_ylabel("max over followers of the error (m)")
+        ax.set_ylabel("largest error over followers\n$\\max(\\|e_p\\|, \\|e_v\\|, \\|e_a\\|)$ (m, m/s, m/s$^2$)")
         ax.set_title(title + (f", median over {k} seeds (band: min-max)" if k > 1 else ""),
                      fontsize="medium")
         ax.grid(True, which="both", alpha=0.25)

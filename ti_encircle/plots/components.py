@@ -7,8 +7,11 @@ Drawn when a run recorded ``output.observer_components`` (``target_obs_component
 ``max_lines`` followers a panel shows the min-max band over followers, the median and a few evenly
 chosen followers, and the title says so (the convention of :mod:`ti_encircle.plots.scale` and
 :mod:`ti_encircle.plots.run`). Where the followers' observers agree their curves lie on top of
-each other (the last follower's drawn over the others); a panel that is exactly zero throughout
-says so.
+each other (the last follower's drawn over the others): the legend and a note in the panel name
+the followers that coincide; a panel that is exactly zero throughout says so. Where the
+transient ends before 15 % of the run, the time axis is logarithmic beyond the first sample
+(:func:`ti_encircle.plots.annotate.transient_xscale`), so the transient is not squeezed into
+the left edge.
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
+from .annotate import coincident_groups, declare_coincident, transient_xscale
 from .style import BOUND_COLOUR, LEADER_COLOUR, figsize, follower_colour, label, styled
 
 __all__ = ["plot_observer_components", "LEVELS"]
@@ -86,8 +90,13 @@ def plot_observer_components(t, components, title: str, symbol: str = r"\hat{x} 
             if m == 0:
                 ax.text(0.5, 0.5, "no followers", transform=ax.transAxes, ha="center", va="center")
             elif m <= max_lines:
+                lines = []
                 for q in range(m):
-                    ax.plot(t, data[:, q], color=_line_colour(q, m), lw=1.0, label=f"follower {q + 1}")
+                    lines += ax.plot(t, data[:, q], color=_line_colour(q, m), lw=1.0,
+                                     label=f"follower {q + 1}")
+                if np.any(data):  # a panel of zeros says so below
+                    declare_coincident(ax, lines, coincident_groups(data, log=False),
+                                       list(range(1, m + 1)), note_xy=(0.02, 0.04))
             else:
                 with np.errstate(all="ignore"):
                     lo, hi = np.nanmin(data, axis=1), np.nanmax(data, axis=1)
@@ -108,6 +117,12 @@ def plot_observer_components(t, components, title: str, symbol: str = r"\hat{x} 
             ax.grid(True, alpha=0.25)
             if lvl == 2:
                 ax.set_xlabel(label("t", "s"))
+    with np.errstate(all="ignore"):
+        envelope = np.nanmax(np.abs(comp.reshape(comp.shape[0], -1)), axis=1) if m else np.zeros(t.size)
+    log_time = transient_xscale(axes, t, envelope)
+    if log_time:
+        for ax in axes[2]:
+            ax.set_xlabel("$t$ (s), logarithmic beyond the first sample")
     full = title
     if m > max_lines:
         full += f"\n({m} followers: min-max band, median and {few.size} drawn)"

@@ -8,7 +8,12 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["ensemble_figures"]
+__all__ = ["ensemble_figures", "ENSEMBLE_ERROR_LABEL"]
+
+#: The y label of the ensemble's error panels: each member's worst follower, the largest of the
+#: three levels' norms (so m, m/s or m/s^2, whichever level is largest).
+ENSEMBLE_ERROR_LABEL = ("worst follower's error\n$\\max(\\|e_p\\|, \\|e_v\\|, \\|e_a\\|)$\n"
+                        "(m, m/s, m/s$^2$: the largest level)")
 
 
 def ensemble_figures(res) -> dict:
@@ -36,22 +41,31 @@ def _figures(res) -> dict:
 
     from .style import TOL_COLOUR, log_limits
 
+    from .annotate import add_transient_inset
     figs = {}
-    fig = Figure(figsize=(8, 6), layout="constrained")
+    fig = Figure(figsize=(8, 6.5), layout="constrained")
     for k, (arr, name, bound) in enumerate(((res.target_obs_error, "target observer (9)", res.t1_max),
                                             (res.leader_obs_error, "leader observer (16)", res.t2_max))):
         ax = fig.add_subplot(2, 1, k + 1)
         tol = res.config.metrics.settle_tol
-        lo, hi = log_limits(arr.max(axis=2), extra=(tol, tol / 100.0))
-        worst = np.clip(arr.max(axis=2), lo, None)  # (B, R); zeros drawn on the axis floor
-        ax.fill_between(res.t, worst.min(axis=0), worst.max(axis=0), alpha=0.3, label="min-max over members")
-        ax.plot(res.t, np.median(worst, axis=0), label="median member")
-        ax.axhline(tol, ls="-.", c=TOL_COLOUR, label=f"settle tol {tol:g}")
+        raw = arr.max(axis=2)  # (B, R): each member's worst follower
+        lo, hi = log_limits(raw, extra=(tol, tol / 100.0))
+        worst = np.clip(raw, lo, None)  # zeros drawn on the axis floor
+        ax.fill_between(res.t, worst.min(axis=0), worst.max(axis=0), alpha=0.3,
+                        label="min-max over members")
+        (med,) = ax.plot(res.t, np.median(worst, axis=0), label="median member")
+        tol_kw = dict(ls="-.", c=TOL_COLOUR)
+        ax.axhline(tol, label=f"settle tol {tol:g}", **tol_kw)
+        if np.any(raw[np.isfinite(raw)] < lo):  # the floor holds data: say what it is
+            ax.axhline(lo, ls=":", c="0.35", lw=1.0,
+                       label=f"axis floor {lo:.0e}: smaller values and exact zeros drawn here")
         ax.set_yscale("log")
         ax.set_ylim(lo, hi)
-        ax.set_ylabel("max error over\nfollowers (m)")
+        ax.set_ylabel(ENSEMBLE_ERROR_LABEL, fontsize=8)
         ax.set_title(f"{name}, {res.size} members (fixed-time bound {bound:.3g} s)", fontsize=9)
-        ax.legend(fontsize=8)
+        ax.legend(fontsize=8, loc="upper right")
+        add_transient_inset(ax, res.t, worst.max(axis=0), [med], floor=lo, hlines=[(tol, tol_kw)],
+                            bounds=(0.45, 0.22, 0.3, 0.5))
     ax.set_xlabel("t (s)")
     figs["ensemble_observer_errors"] = fig
     fig = Figure(figsize=(8, 3.5), layout="constrained")

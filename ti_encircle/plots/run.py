@@ -25,6 +25,8 @@ from .style import (BOUND_COLOUR, LEADER_COLOUR, TARGET_COLOUR, TOL_COLOUR, figs
 
 __all__ = [
     "LOG_FLOOR",
+    "LEVEL_UNITS",
+    "MIXED_LEVEL_LABEL",
     "plot_trajectories",
     "plot_observer_errors",
     "plot_formation_errors",
@@ -201,9 +203,18 @@ def plot_trajectories(target, agents, l: float, theta0: float, max_followers: in
     return fig
 
 
+#: (symbol, unit) of the observers' levels p, v, a.
+LEVEL_UNITS = (("p", "m"), ("v", "m/s"), ("a", "m/s$^2$"))
+
+#: The y label of an error that is the largest of the three levels' norms (mixed units).
+MIXED_LEVEL_LABEL = ("observer error $\\max(\\|e_p\\|, \\|e_v\\|, \\|e_a\\|)$\n"
+                     "(m, m/s, m/s$^2$: the largest level)")
+
+
 @styled
 def plot_observer_errors(t, error, title: str, tol: float | None = None,
-                         bound: float | None = None, max_lines: int = 20, columns: int = 2) -> Figure:
+                         bound: float | None = None, max_lines: int = 20, columns: int = 2,
+                         components=None) -> Figure:
     """Observer error per follower over time on a log axis (the paper's Figures 3 and 4).
 
     Parameters
@@ -212,10 +223,11 @@ def plot_observer_errors(t, error, title: str, tol: float | None = None,
         Sample times (s).
     error : array_like, shape (T, M) or (T,)
         Observer error of each follower, e.g. ``target_obs_error`` (Fig. 3) or
-        ``leader_obs_error`` (Fig. 4) of a raw run (m; max over the levels p, v, a of the
-        2-norm). The log axis spans the data's meaningful range
-        (:func:`ti_encircle.plots.style.log_limits`); values below its floor (zeros included) are drawn
-        on the floor, and the axes say so.
+        ``leader_obs_error`` (Fig. 4) of a raw run: the largest over the levels p, v, a of the
+        error's 2-norm, so a number in m, m/s or m/s^2, whichever level is largest (the y label
+        says so). The log axis spans the data's meaningful range
+        (:func:`ti_encircle.plots.style.log_limits`); values below its floor (zeros included) are
+        drawn on the floor, and the axes say so.
     title : str
         Axes title.
     tol : float, optional
@@ -228,13 +240,57 @@ def plot_observer_errors(t, error, title: str, tol: float | None = None,
         and a few evenly chosen followers, and the title says so.
     columns : {1, 2}
         Width of a one- or two-column paper figure.
+    components : array_like, shape (T, M, 3, 2), optional
+        The error's components per level (p, v, a) and axis (``output.observer_components``).
+        Given, the figure has one panel per level, each the level's norm in its own unit (m,
+        m/s, m/s^2), instead of the one panel of the mixed maximum.
 
     Returns
     -------
     matplotlib.figure.Figure
-        One axes.
+        One axes (three with ``components``). Where the transient ends before 15 % of the time
+        axis, an inset (:func:`ti_encircle.plots.annotate.add_transient_inset`) zooms onto it;
+        followers whose curves coincide are named in the legend and in a note.
     """
     t, error = _check_time_series(t, error, "error")
+    if components is None:
+        fig = Figure(figsize=figsize(columns, 0.6), layout="constrained")
+        ax = fig.add_subplot()
+        panels = [(ax, error, MIXED_LEVEL_LABEL)]
+    else:
+        comp = np.asarray(components, dtype=np.float64)
+        if comp.ndim != 4 or comp.shape[:2] != error.shape or comp.shape[2:] != (3, 2):
+            raise ValueError(f"components must have shape (T, M, 3, 2) = {(*error.shape, 3, 2)}; "
+                             f"got {comp.shape}")
+        norms = np.hypot(comp[..., 0], comp[..., 1])  # (T, M, 3)
+        fig = Figure(figsize=figsize(columns, 1.05), layout="constrained")
+        axes = fig.subplots(3, 1, sharex=True)
+        panels = [(axes[k], norms[:, :, k], rf"$\|e_{sym}\|$ ({unit})")
+                  for k, (sym, unit) in enumerate(LEVEL_UNITS)]
+    n_followers = error.shape[1]
+    for k, (ax, data, ylabel) in enumerate(panels):
+        _error_panel(ax, t, data, tol, bound if k == 0 else None, max_lines, columns)
+        ax.set_ylabel(ylabel)
+        if bound is not None and k > 0 and t[0] <= float(bound) <= t[-1]:
+            ax.axvline(float(bound), color=BOUND_COLOUR, lw=1.2, ls=":")
+    panels[-1][0].set_xlabel(label("t", "s"))
+    full_title = title if n_followers <= max_lines else (
+        f"{title}\n({n_followers} followers: max, median and "
+        f"{_even_choice(0, n_followers - 1, _FEW_LINES).size} drawn)")
+    if components is not None:
+        full_title += "\n(per level: the norm of each level's error, in its unit)"
+    panels[0][0].set_title(full_title)
+    handles, labels = panels[0][0].get_legend_handles_labels()
+    n_entries = len(handles)
+    fig.legend(handles, labels, loc="outside lower center", fontsize="small", frameon=False,
+               ncol=min(n_entries, 5 if columns == 2 else 3) if n_entries <= 10 else 4)
+    return fig
+
+
+def _error_panel(ax, t, error, tol, bound, max_lines, columns) -> None:
+    """One log panel of per-follower errors: lines (or envelope), tolerance, bound, notes, inset."""
+    from .annotate import add_transient_inset, coincident_groups, declare_coincident
+
     n_followers = error.shape[1]
     few = _even_choice(0, n_followers - 1, _FEW_LINES)
     drawn = error if n_followers <= max_lines else np.concatenate(
@@ -244,25 +300,28 @@ def plot_observer_errors(t, error, title: str, tol: float | None = None,
     finite = drawn[np.isfinite(drawn)]
     below = finite[finite < lo]
     shown = np.clip(error, lo, None)  # NaN stays NaN (a gap), zeros sit on the floor
-
-    fig = Figure(figsize=figsize(columns, 0.6), layout="constrained")
-    ax = fig.add_subplot()
+    curves = []
     if n_followers <= max_lines:
         for q in range(n_followers):
-            ax.plot(t, shown[:, q], color=_line_colour(q, n_followers), lw=1.2, label=f"follower {q + 1}")
-        full_title = title
+            curves += ax.plot(t, shown[:, q], color=_line_colour(q, n_followers), lw=1.2,
+                              label=f"follower {q + 1}")
+        declare_coincident(ax, curves, coincident_groups(shown, log=True, lo=lo),
+                           list(range(1, n_followers + 1)), note_xy=(0.02, 0.1))
     else:
         for k, q in enumerate(few):
-            ax.plot(t, shown[:, q], color=follower_colour(k), lw=0.7, alpha=0.7, label=f"follower {q + 1}")
-        ax.plot(t, _nan_stat(np.nanmax, shown), color="black", lw=1.8,
-                label="max over followers")
-        ax.plot(t, _nan_stat(np.nanmedian, shown), color=_LEADER_COLOUR, lw=1.5, ls="--",
-                label="median over followers")
-        full_title = f"{title}\n({n_followers} followers: max, median and {few.size} drawn)"
+            curves += ax.plot(t, shown[:, q], color=follower_colour(k), lw=0.7, alpha=0.7,
+                              label=f"follower {q + 1}")
+        curves += ax.plot(t, _nan_stat(np.nanmax, shown), color="black", lw=1.8,
+                          label="max over followers")
+        curves += ax.plot(t, _nan_stat(np.nanmedian, shown), color=_LEADER_COLOUR, lw=1.5, ls="--",
+                          label="median over followers")
     ax.set_yscale("log")
     ax.set_ylim(lo, hi)
+    hlines = []
     if tol is not None:
-        ax.axhline(float(tol), color=TOL_COLOUR, lw=1.0, ls="-.", label=f"tol = {tol:g}")
+        kw = dict(color=TOL_COLOUR, lw=1.0, ls="-.")
+        ax.axhline(float(tol), label=f"tol = {tol:g}", **kw)
+        hlines.append((float(tol), kw))
     if bound is not None:
         bound = float(bound)
         if t[0] <= bound <= t[-1]:
@@ -276,16 +335,11 @@ def plot_observer_errors(t, error, title: str, tol: float | None = None,
                     bbox=dict(boxstyle="round", fc="white", ec=BOUND_COLOUR, alpha=0.8))
     if below.size:
         what = "exact zeros" if not below.any() else f"values below {lo:.0e}"
-        ax.text(0.98, 0.03, f"{what} drawn on the axis floor", transform=ax.transAxes,
+        ax.text(0.98, 0.03, f"{what} drawn on the axis floor ({lo:.0e})", transform=ax.transAxes,
                 ha="right", va="bottom", fontsize="x-small", color="0.35")
-    ax.set_xlabel(label("t", "s"))
-    ax.set_ylabel(r"observer error $\max_{p,v,a}\,\|\hat{x} - x\|$ (m)")
-    ax.set_title(full_title)
     ax.grid(True, which="both", alpha=0.25)
-    n_entries = len(ax.get_legend_handles_labels()[0])
-    fig.legend(loc="outside lower center", fontsize="small", frameon=False,
-               ncol=min(n_entries, 5 if columns == 2 else 3) if n_entries <= 10 else 4)
-    return fig
+    add_transient_inset(ax, t, _nan_stat(np.nanmax, shown), curves, floor=lo, hlines=hlines,
+                        bounds=(0.5, 0.3, 0.47, 0.52) if columns == 2 else (0.45, 0.3, 0.52, 0.52))
 
 
 def unwrap_from_end(angle) -> np.ndarray:
@@ -345,10 +399,16 @@ def plot_formation_errors(t, distance_error, slot_angle_error, max_lines: int = 
     fig = Figure(figsize=figsize(columns, 0.8), layout="constrained")
     ax_d, ax_a = fig.subplots(2, 1, sharex=True)
     if n_agents <= max_lines:
+        from .annotate import coincident_groups, declare_coincident
+
+        d_lines, a_lines = [], []
         for i in range(1, n_agents):
             c = _line_colour(i - 1, n_agents - 1)
-            ax_d.plot(t, dist_abs[:, i], color=c, lw=1.0, label=f"follower {i}")
-            ax_a.plot(t, ang_deg[:, i], color=c, lw=1.0)
+            d_lines += ax_d.plot(t, dist_abs[:, i], color=c, lw=1.0, label=f"follower {i}")
+            a_lines += ax_a.plot(t, ang_deg[:, i], color=c, lw=1.0)
+        numbers = list(range(1, n_agents))
+        declare_coincident(ax_d, d_lines, coincident_groups(dist_abs[:, 1:], log=True, lo=lo), numbers)
+        declare_coincident(ax_a, a_lines, coincident_groups(ang_deg[:, 1:], log=False), numbers)
         suffix = ""
     else:
         f_d, f_a = dist_abs[:, 1:], ang_deg[:, 1:]

@@ -3,7 +3,8 @@
 
 With ``followers.count`` swept: ``sweep_settling`` (each observer's settling time against M beside
 its bound T1max (11) / T2max (17), log axes), ``sweep_lambda_min``, ``sweep_distance_error`` and
-``sweep_wall_time``, one line per combination of the other swept values (the median over seeds,
+``sweep_wall_time`` (the simulation alone: the process' Taichi start-up and compiles, which
+the first case of a process pays, are left out and named), one line per combination of the other swept values (the median over seeds,
 every run a dot); otherwise ``sweep_settling`` against the first swept key. matplotlib is
 imported inside the functions.
 """
@@ -14,9 +15,43 @@ from collections.abc import Mapping, Sequence
 
 from ..studies.tabulate import compact, show
 
-__all__ = ["sweep_figures", "group_rows"]
+__all__ = ["sweep_figures", "group_rows", "axis_label", "AXIS_LABELS", "run_seconds"]
 
 _COUNT_KEY = "followers.count"
+
+
+#: Plain-language axis labels of swept keys (a key not listed is spelled out by :func:`axis_label`).
+AXIS_LABELS = {
+    _COUNT_KEY: "followers M",
+    "topology.kind": "follower graph",
+    "topology": "follower graph",
+    "topology.pinned": "followers that hear the leader (pinned)",
+    "topology.pinned.evenly_spaced": "followers that hear the leader (pinned, evenly spaced)",
+    "topology.pinned.count": "followers that hear the leader (pinned)",
+    "integration.dt": "time step (s)",
+    "integration.scheme": "integration scheme",
+    "integration.t_final": "horizon (s)",
+    "controller.l": "desired distance to the target (m)",
+    "controller.omega": "ring's rotation rate (rad/s)",
+    "controller.sigma": "controller gain sigma",
+    "observers.leader.kappa": "leader-observer gain kappa",
+    "observers.leader.gamma": "leader-observer gain gamma",
+    "observers.target.alpha": "target-observer gain alpha",
+    "observers.target.beta": "target-observer gain beta",
+    "observers.init.error": "initial observer error (m)",
+    "observers.init.seed": "seed of the initial observer errors",
+    "safety": "collision avoidance",
+    "vehicle.radius": "vehicle radius (m)",
+}
+
+
+def axis_label(key: str) -> str:
+    """A plain-language label for a swept config key (never the dotted key itself)."""
+    if key in AXIS_LABELS:
+        return AXIS_LABELS[key]
+    parts = [p for p in key.split(".") if p]
+    words = " ".join(p.replace("_", " ") for p in parts[1:] or parts)
+    return f"{words} ({parts[0].replace('_', ' ')})" if len(parts) > 1 else words
 
 
 def _group_label(row: Mapping, keys: Sequence[str]) -> str:
@@ -93,7 +128,7 @@ def _settling_figure(rows, x_key, groups, categorical=False):
             ax.set_xticks(range(len(xs_all)), xs_all, rotation=30, fontsize="small")
         else:
             ax.set_xscale("log" if all(r[x_key] > 0 for r in rows) else "linear")
-        ax.set_xlabel("followers M" if x_key == _COUNT_KEY else x_key)
+        ax.set_xlabel(axis_label(x_key))
         ax.set_title(f"{title}: settling time (solid), {bound.replace('_', '')} "
                      f"({'11' if bound == 'T1_max' else '17'}) (dashed)", fontsize="medium")
         ax.grid(True, which="both", alpha=0.25)
@@ -101,12 +136,12 @@ def _settling_figure(rows, x_key, groups, categorical=False):
     handles, labels = axes[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=ncol, fontsize="small", frameon=False)
     fig.suptitle(f"Settling time (< {rows[0]['settle_tol']:g}) against "
-                 f"{'M' if x_key == _COUNT_KEY else x_key}", fontsize="medium")
+                 f"{'M' if x_key == _COUNT_KEY else axis_label(x_key)}", fontsize="medium")
     fig.tight_layout(rect=(0, 0.06 * legend_rows / (1 + 0.05 * legend_rows), 1, 1))
     return fig
 
 
-def _metric_figure(rows, groups, key, ylabel, title, logy=True):
+def _metric_figure(rows, groups, key, ylabel, title, logy=True, value=None):
     from matplotlib.figure import Figure
 
     from .style import line_colours
@@ -116,8 +151,9 @@ def _metric_figure(rows, groups, key, ylabel, title, logy=True):
     floor = 1e-16
     for colour, (label, grp) in zip(line_colours(len(groups)), groups.items()):
         grp = sorted(grp, key=lambda r: r[_COUNT_KEY])
+        ys = [value(r) if value is not None else r[key] for r in grp]
         _median_line(ax, [r[_COUNT_KEY] for r in grp],
-                     [max(r[key], floor) if logy else r[key] for r in grp], colour, label)
+                     [max(y, floor) if logy else y for y in ys], colour, label)
     ax.set_xscale("log")
     if logy:
         ax.set_yscale("log")
@@ -127,6 +163,33 @@ def _metric_figure(rows, groups, key, ylabel, title, logy=True):
     ax.grid(True, which="both", alpha=0.25)
     ax.legend(loc="best", fontsize="small")
     fig.tight_layout()
+    return fig
+
+
+def run_seconds(row: Mapping) -> float:
+    """A case's simulation wall time (s), without the process' Taichi start-up and compiles.
+
+    ``wall_time.run_s`` where the row has it; else the total less ``wall_time.compile_s``.
+    """
+    if row.get("wall_time.run_s") is not None:
+        return float(row["wall_time.run_s"])
+    return float(row["wall_time.total_s"]) - float(row.get("wall_time.compile_s") or 0.0)
+
+
+def _wall_time_figure(rows, groups):
+    """The simulation's wall time against M; the cases that paid the start-up are named."""
+    by_case = {id(r): r for r in rows}
+    fig = _metric_figure(
+        rows, groups, None, "wall time of the simulation (s)",
+        "Wall time of a run against M\n(simulation only: Taichi start-up and kernel compiles excluded)",
+        value=run_seconds)
+    paid = [r for r in by_case.values() if (r.get("wall_time.compile_s") or 0.0) > 0.0]
+    if paid:
+        worst = max(paid, key=lambda r: r["wall_time.total_s"] - run_seconds(r))
+        fig.axes[0].text(
+            0.02, 0.98, f"start-up (Taichi init and compiles) paid by {len(paid)} case(s), the first "
+            f"of each process, up to {worst['wall_time.total_s'] - run_seconds(worst):.2g} s: not drawn",
+            transform=fig.axes[0].transAxes, ha="left", va="top", fontsize="x-small", color="0.3")
     return fig
 
 
@@ -174,8 +237,7 @@ def _sweep_figures(rows: Sequence[Mapping], swept: Sequence[str]) -> dict:
             "sweep_distance_error": _metric_figure(
                 rows, groups, "final.distance_error_max", "max_i | |p_i - p_T| - l | (m)",
                 "Final distance error against M"),
-            "sweep_wall_time": _metric_figure(rows, groups, "wall_time.total_s", "wall time (s)",
-                                              "Wall time of a run (simulate, compile included) against M"),
+            "sweep_wall_time": _wall_time_figure(rows, groups),
         }
     x_key = swept[0]
     numeric = all(isinstance(r.get(x_key), (int, float)) and not isinstance(r.get(x_key), bool)
