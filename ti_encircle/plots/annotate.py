@@ -142,7 +142,7 @@ def transient_xscale(axes, t, envelope, floor: float | None = None) -> bool:
         return False
     dt = float(np.median(np.diff(t)))
     for ax in np.ravel(axes):
-        ax.set_xscale("symlog", linthresh=max(dt, 1e-12), linscale=0.3)
+        ax.set_xscale("symlog", linthresh=max(dt, 1e-12), linscale=1.0)
         ax.set_xlim(t[0], t[-1])
     return True
 
