@@ -333,6 +333,9 @@ def _error_panel(ax, t, error, tol, bound, max_lines, columns) -> None:
                     transform=ax.transAxes, ha="right", va="top", fontsize="small",
                     color=BOUND_COLOUR,
                     bbox=dict(boxstyle="round", fc="white", ec=BOUND_COLOUR, alpha=0.8))
+    if finite.size and not finite.any():  # e.g. the implicit scheme's exact consensus
+        ax.text(0.5, 0.5, "exactly 0 at every sample", transform=ax.transAxes, ha="center",
+                va="center", fontsize="small", color="0.35")
     if below.size:
         what = "exact zeros" if not below.any() else f"values below {lo:.0e}"
         ax.text(0.98, 0.03, f"{what} drawn on the axis floor ({lo:.0e})", transform=ax.transAxes,
