@@ -15,7 +15,7 @@ import sys
 from pathlib import Path
 
 from ti_encircle.plots.run import save_figures
-from ti_encircle.sweep import sweep_figures
+from ti_encircle.plots.sweep import sweep_figures
 
 
 def replot(folder: Path) -> list[Path]:
