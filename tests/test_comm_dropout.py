@@ -13,6 +13,7 @@ import pytest
 
 from test_comm_run import ARRAYS, NOISY_LOSSY, _problem, _raw, _same, _taichi
 from ti_encircle.backends.numpy.driver import run_reference_raw
+from ti_encircle import simulate
 from ti_encircle.config import validate_config
 from ti_encircle.dropout import NEVER, dropout_spec
 from ti_encircle.errors import ConfigError
@@ -177,3 +178,21 @@ def test_dropout_with_the_implicit_scheme_is_refused_by_path():
     with pytest.raises(ConfigError) as exc:
         _problem(_raw({"dropout": [{"follower": 2, "t": 0.1}]}, scheme="implicit"))
     assert any(e.startswith("communication:") and "explicit" in e for e in exc.value.errors)
+
+
+def test_the_final_errors_leave_out_the_followers_that_dropped_out():
+    """Follower 2 of 4 drops out at t = 0 and drifts away: the summary's ``final`` errors are
+    those of the agents still flying, measured against their (kept or reassigned) slots, and
+    name the dropped follower; the printed line says so."""
+    from ti_encircle.cli import format_summary
+
+    for reassign in (False, True):
+        res = simulate(validate_config(_raw({"dropout": {"events": [{"follower": 2, "t": 0.0}],
+                                                         "reassign": reassign}}, t_final=15.0)))
+        fin = res.summary["final"]
+        assert fin["dropped_followers"] == [2]
+        assert fin["slot_angle_error_max_deg"] < 5.0, (reassign, fin)
+        assert fin["distance_error_max"] < 0.2, (reassign, fin)  # the dropped one: metres off
+        assert "follower 2 dropped out, not counted" in format_summary(res.summary)
+    plain = simulate(validate_config(_raw(None, t_final=0.2)))
+    assert "dropped_followers" not in plain.summary["final"]

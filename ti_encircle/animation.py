@@ -77,7 +77,9 @@ class RunView:
                 raise AnimationError(f"--member {member}: this run is not an ensemble (it has one member)")
             target, agents, who = res.target, res.agents, ""
         m = agents.shape[1] - 1
-        title = f"{who}{m} followers, {res.topology.kind}, {integ.scheme}"
+        # the scheme that ran (``auto`` resolved), as the summary says
+        scheme = getattr(res, "scheme", None) or integ.scheme
+        title = f"{who}{m} followers, {res.topology.kind}, {scheme}"
         return cls(np.asarray(res.t), np.asarray(target), np.asarray(agents), float(c.l), float(c.theta0), title)
 
 

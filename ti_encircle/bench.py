@@ -68,7 +68,7 @@ def bench_config(n_followers: int, kind: str, n_steps: int) -> dict:
     # the benchmark times explicit Euler (integration.scheme: auto would pick implicit here)
     base["integration"] = {"scheme": "explicit", "dt": dt, "t_final": n_steps * dt,
                            "record_interval": max(1, n_steps)}
-    base["output"] = {"dir": "bench"}
+    base["output"] = {"dir": "out/bench"}
     return base
 
 
@@ -176,11 +176,11 @@ def markdown_table(report: dict) -> str:
             f"{ti['agent_steps_per_s']:.3g} | {ti['compile_s']:.2f} | {np_cells} | "
             f"{r['taichi_over_floor']:.2f} | {ti['peak_traced_mb']:.1f} |"
         )
-    exps = report.get("exponents", {})
-    if exps:
+    exps = {k: v for k, v in report.get("exponents", {}).items() if v is not None}
+    if exps:  # none without two sizes of at least 1,000 followers on a topology
         lines.append("")
         lines.append("Exponent of time per step against N (M >= 1,000): " + ", ".join(
-            f"{k} {v:.2f}" for k, v in exps.items() if v is not None))
+            f"{k} {v:.2f}" for k, v in exps.items()))
     return "\n".join(lines) + "\n"
 
 

@@ -50,7 +50,8 @@ def add_bench_arguments(p) -> None:
                    help="instead: the cost of proximity and of avoidance per step, off / proximity / "
                         "avoidance interleaved, per size of --sizes (first topology), both launches; "
                         "writes collisions.json and collisions.md")
-    p.add_argument("--out", default="bench", metavar="DIR", help="where bench.json and bench.md go")
+    p.add_argument("--out", default="out/bench", metavar="DIR",
+                   help="where bench.json and bench.md go (default out/bench)")
 
 
 def _write_report(out: Path, stem: str, report: dict, table: str | None = None) -> None:

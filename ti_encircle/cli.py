@@ -23,6 +23,15 @@ def _fmt_time(value: float | None, dwell: float | None = None) -> str:
                     f"never (not below it for min_dwell = {dwell:.3g} s before t_final)")
 
 
+def _dropped_note(final: dict) -> str:
+    """`` (the N agents still flying; followers ... dropped out)`` after a dropout, else ``""``."""
+    gone = final.get("dropped_followers")
+    if not gone:
+        return ""
+    shown = ", ".join(str(i) for i in gone[:8]) + (", ..." if len(gone) > 8 else "")
+    return f" (agents still flying; follower{'s' if len(gone) > 1 else ''} {shown} dropped out, not counted)"
+
+
 def format_summary(summary: dict, out_dir: Path | None = None, files=()) -> str:
     """The short human summary ``ti-encircle run`` prints at the end of a run."""
     cfg = summary["config"]
@@ -45,7 +54,7 @@ def format_summary(summary: dict, out_dir: Path | None = None, files=()) -> str:
         *([f"  formation settled (distance < {summary['formation_tol']['distance_m']:g} m, slot "
            f"< {summary['formation_tol']['angle_deg']:g} deg) at {_fmt_time(st['formation'], dwell)}"]
           if "formation" in st else []),
-        f"  final: distance error {fin['distance_error_max']:.3g} m, slot angle error "
+        f"  final{_dropped_note(fin)}: distance error {fin['distance_error_max']:.3g} m, slot angle error "
         f"{fin['slot_angle_error_max_deg']:.3g} deg, leader angle {fin['leader_angle_deg']:.4f} deg, "
         f"velocity error {fin['velocity_error_max']:.3g} m/s, acceleration error "
         f"{fin['acceleration_error_max']:.3g} m/s^2",
@@ -132,11 +141,8 @@ def _is_experiment(path: str) -> bool:
 def _cmd_validate_experiment(args) -> int:
     from .sweep import build_cases, load_experiment
 
-    if args.set:
-        raise TiEncircleError(f"{args.config} is an experiment file (base plus axes or cases): --set "
-                              "does not apply to it; put overrides in its base.overrides")
     exp = load_experiment(args.config)
-    cases = build_cases(exp, args.config)  # every case validated, all problems at once
+    cases = build_cases(exp, args.config, list(args.set or []))  # every case, all problems at once
     print(f"{args.config}: an experiment file (base {exp.base.config}), not a scenario: all "
           f"{len(cases)} cases valid; run them with ti-encircle sweep {args.config}")
     return 0

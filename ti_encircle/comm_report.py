@@ -163,6 +163,17 @@ def _switching_lines(d: dict) -> list[str]:
             f"{100 * f['max']:.1f} %)"]
 
 
+def flying_at_end(config, n_steps: int) -> tuple[np.ndarray, np.ndarray] | None:
+    """A single run's agents still flying after ``n_steps`` and their slot offsets
+    (:meth:`ti_encircle.dropout.DropoutSpec.flying_at`); None without dropout."""
+    from .dropout import dropout_spec
+
+    integ = config.integration
+    spec = dropout_spec(getattr(config, "communication", None), int(config.followers.count),
+                        float(integ.dt), float(integ.t_final))
+    return None if spec is None else spec.flying_at(0, int(n_steps))
+
+
 def _dropout_block(config, comm, stats: dict) -> dict | None:
     """``communication.dropout`` of ``summary.json``: the dropouts and what is left of
     Assumption 2.1 after each (:func:`ti_encircle.dropout.dropout_report`)."""

@@ -86,6 +86,27 @@ class DropoutSpec:
                 out[b, ev.follower] = dropout_step(ev.t, self.dt)
         return out
 
+    def flying_at(self, member: int, step: int) -> tuple[np.ndarray, np.ndarray]:
+        """The agents still flying at ``step`` and their slots then.
+
+        Returns
+        -------
+        active : numpy.ndarray of bool, shape (N,)
+            Agents not silent at ``step`` (the leader always).
+        offsets : numpy.ndarray, shape (N,)
+            Each agent's slot relative to the leader's (rad): ``2 pi i / N``, or with
+            ``reassign`` the remaining followers evenly spaced again (the dropped keep theirs).
+        """
+        steps = self.drop_steps([member])[0]
+        active = steps > int(step)
+        active[0] = True
+        m = self.n_followers
+        offsets = 2 * math.pi * np.arange(m + 1) / (m + 1)
+        if self.reassign and not active.all():
+            alive = np.flatnonzero(active[1:]) + 1
+            offsets[alive] = 2 * math.pi * np.arange(1, len(alive) + 1) / (len(alive) + 1)
+        return active, offsets
+
     def slot_changes(self, member: int) -> list[tuple[int, np.ndarray, np.ndarray]]:
         """With ``reassign``: ``(step, cos, sin)`` per distinct dropout step, (N,) each, the
         slot angles every agent has from that step on ([] without reassign)."""

@@ -100,7 +100,7 @@ def _check_run_arrays(target, agents):
 
 
 def formation_errors(target, agents, l: float, theta0: float, omega: float = 0.0,
-                     t=None) -> dict[str, np.ndarray]:
+                     t=None, offsets=None) -> dict[str, np.ndarray]:
     """Time series of the encirclement errors of Definition 2.1, (5).
 
     Parameters
@@ -118,6 +118,10 @@ def formation_errors(target, agents, l: float, theta0: float, omega: float = 0.0
         omega t`` (docs/maneuver.md, 3.1); 0 gives the fixed ring.
     t : array_like, shape (T,), optional
         Sample times, s (needed when ``omega != 0``).
+    offsets : array_like, shape (N,), optional
+        Each agent's slot relative to the leader's (rad): agent i's slot is at ``theta0 +
+        offsets[i]``. Default ``2 pi i / N``; given for a subset of the agents (the ones still
+        flying after a dropout) or slots reassigned after one.
 
     Returns
     -------
@@ -142,7 +146,9 @@ def formation_errors(target, agents, l: float, theta0: float, omega: float = 0.0
     distance_error = np.hypot(rel[..., 0], rel[..., 1]) - float(l)
     angle = wrap_to_pi(np.arctan2(rel[..., 1], rel[..., 0]))  # atan2 gives -pi for (-x, -0.0)
     # (18)-(19), erratum 5: agent i's slot at theta0 + 2 pi i / N; (5), last line
-    slot_angle_error = wrap_to_pi(angle - slot_angles(theta0, n_agents)[None, :])
+    slots = (slot_angles(theta0, n_agents) if offsets is None
+             else float(theta0) + np.asarray(offsets, dtype=np.float64).reshape(n_agents))
+    slot_angle_error = wrap_to_pi(angle - slots[None, :])
     # (5), second and third lines: v_i - v_T -> 0, a_i - a_T -> 0
     velocity_error = np.hypot(rel[..., 2], rel[..., 3])
     acceleration_error = np.hypot(rel[..., 4], rel[..., 5])
@@ -150,7 +156,7 @@ def formation_errors(target, agents, l: float, theta0: float, omega: float = 0.0
         # reference's relative velocity omega J (p_i - p_T), acceleration -omega^2 (p_i - p_T)
         w = float(omega)
         turn = w * np.asarray(t, dtype=np.float64).reshape(-1, 1)
-        slot_angle_error = wrap_to_pi(angle - slot_angles(theta0, n_agents)[None, :] - turn)
+        slot_angle_error = wrap_to_pi(angle - slots[None, :] - turn)
         velocity_error = np.hypot(rel[..., 2] + w * rel[..., 1], rel[..., 3] - w * rel[..., 0])
         acceleration_error = np.hypot(rel[..., 4] + w * w * rel[..., 0],
                                       rel[..., 5] + w * w * rel[..., 1])
@@ -300,7 +306,7 @@ def min_inter_agent_distance(agents) -> tuple[float, int, tuple[int, int]]:
 
 
 def final_metrics(target, agents, l: float, theta0: float, omega: float = 0.0,
-                  t_final: float = 0.0) -> dict[str, float]:
+                  t_final: float = 0.0, offsets=None) -> dict[str, float]:
     """Encirclement errors of Definition 2.1, (5), at the last recorded sample.
 
     Parameters
@@ -316,6 +322,10 @@ def final_metrics(target, agents, l: float, theta0: float, omega: float = 0.0,
     omega, t_final : float
         Rotation rate (rad/s) and the last sample's time (s): the slots have turned by
         ``omega t_final`` (see :func:`formation_errors`).
+    offsets : array_like, shape (N,), optional
+        The agents' slots relative to the leader's (rad; :func:`formation_errors`), for a subset
+        of the agents or reassigned slots; the neighbour spacing is then measured against the
+        offsets' own spacing.
 
     Returns
     -------
@@ -338,12 +348,16 @@ def final_metrics(target, agents, l: float, theta0: float, omega: float = 0.0,
             max over agents of ``||a_i - a_T||`` (m/s^2).
     """
     target, agents = _check_run_arrays(target, agents)
-    err = formation_errors(target[-1:], agents[-1:], l, theta0, omega, [t_final])
+    err = formation_errors(target[-1:], agents[-1:], l, theta0, omega, [t_final], offsets)
     n_agents = agents.shape[1]
     angle = err["angle"][0]  # (N,)
-    # (5), last line, neighbouring slots: theta_{i+1} - theta_i -> 2 pi / N
+    # (5), last line, neighbouring slots: theta_{i+1} - theta_i -> 2 pi / N (or the offsets' step)
     spacing = np.roll(angle, -1) - angle
-    spacing_error = wrap_to_pi(spacing - 2.0 * np.pi / n_agents)
+    if offsets is None:
+        spacing_error = wrap_to_pi(spacing - 2.0 * np.pi / n_agents)
+    else:
+        off = np.asarray(offsets, dtype=np.float64).reshape(n_agents)
+        spacing_error = wrap_to_pi(spacing - (np.roll(off, -1) - off))
     leader_deg = float(_wrap_deg(np.degrees(angle[0])))
     return {
         "distance_error_max": float(np.max(np.abs(err["distance_error"][0]))),

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__, metrics
-from .comm_report import communication_summary
+from .comm_report import communication_summary, flying_at_end
 from .backends.contract import RawRun, SolverStats
 from .io import atomic_output, write_json
 from .settling import diagnose_unsettled, formation_settling, settling_from_last_exceed  # noqa: F401
@@ -185,14 +185,35 @@ class SimulationResult:
         from .config.collisions import collision_warnings
 
         numerics = list(self.scheme_choice.warnings) if self.scheme_choice is not None else []
-        return numerics + collision_warnings(self.config)
+        return numerics + collision_warnings(self.config) + self._close_approach_warning()
+
+    def _close_approach_warning(self) -> list[str]:
+        """A close approach in a run that measured no proximity (no ``vehicle`` section): two
+        agents nearer than two default vehicle radii at a recorded sample."""
+        from .config.collisions import DEFAULT_RADIUS
+
+        if getattr(self.config, "vehicle", None) is not None or self.agents.ndim != 3:
+            return []
+        dmin, k, (i, j) = self.closest_approach
+        if not dmin < 2 * DEFAULT_RADIUS:
+            return []
+        return [f"agents {i} and {j} came within {dmin:.3g} m of each other at t = {self.t[k]:.4g} s, "
+                f"closer than two radii of a small quadrotor (2 x {DEFAULT_RADIUS:g} m); the run "
+                "models point agents: add a vehicle section (vehicle.radius) to count collisions at "
+                "every step, and a safety section to avoid them"]
+
+    @cached_property
+    def closest_approach(self) -> tuple[float, int, tuple[int, int]]:
+        """``(distance (m), sample index, (i, j))`` of the closest two agents over the recorded
+        samples (:func:`ti_encircle.metrics.min_inter_agent_distance`)."""
+        return metrics.min_inter_agent_distance(self.agents)
 
     @cached_property
     def summary(self) -> dict:
         """Everything ``summary.json`` holds (JSON-able)."""
         c = self.config.controller
         topo = self.topology
-        dmin, k_min, pair = metrics.min_inter_agent_distance(self.agents)
+        dmin, k_min, pair = self.closest_approach
         from .results_io import FORMAT_VERSION
 
         return {
@@ -220,8 +241,7 @@ class SimulationResult:
                               "angle_deg": float(self.config.metrics.formation_angle_tol_deg)},
             "settling_time": self.settling_time,
             "unsettled": diagnose_unsettled(self),
-            "final": metrics.final_metrics(self.target, self.agents, c.l, c.theta0,
-                                           getattr(c, "omega", 0.0), float(self.t[-1])),
+            "final": self._final_metrics(),
             # the observers' largest error at t_final (m): explicit Euler's chattering band shows here
             "final_observer_error": {
                 "target_observer": float(np.max(self.target_obs_error[-1])) if self.target_obs_error.size else 0.0,
@@ -243,6 +263,20 @@ class SimulationResult:
             "config": self.config.to_dict(),
             "versions": package_versions(),
         }
+
+    def _final_metrics(self) -> dict:
+        """``final`` of the summary: the errors (5) at t_final over the agents still flying; after
+        a dropout ``dropped_followers`` lists the ones left out (their errors say nothing of the
+        formation)."""
+        c = self.config.controller
+        args = (c.l, c.theta0, getattr(c, "omega", 0.0), float(self.t[-1]))
+        flying = flying_at_end(self.config, self.n_steps)
+        if flying is None or flying[0].all():
+            return metrics.final_metrics(self.target, self.agents, *args)
+        active, offsets = flying
+        fin = metrics.final_metrics(self.target, self.agents[:, active], *args, offsets=offsets[active])
+        fin["dropped_followers"] = [int(i) for i in np.flatnonzero(~active)]
+        return fin
 
     def _collision_summary(self) -> dict:
         """``controller_l`` (the ring radius used, m) where ``controller.l`` was a slot spacing,

@@ -151,15 +151,19 @@ def _label(n: int, values: Mapping[str, Any], seed) -> str:
     return f"case {n}" + (f" ({', '.join(parts)})" if parts else "")
 
 
-def load_experiment(path: str | os.PathLike) -> Experiment:
-    """Read and check an experiment file (every problem at once, each with its YAML path).
+def load_experiment(path: str | os.PathLike | Mapping[str, Any]) -> Experiment:
+    """Read and check an experiment file, or its mapping (every problem at once, each with its
+    YAML path).
 
     Raises
     ------
     ConfigError
     """
-    src = os.fspath(path)
-    raw = read_yaml(src)
+    if isinstance(path, Mapping):
+        src, raw = "<dict>", dict(path)
+    else:
+        src = os.fspath(path)
+        raw = read_yaml(src)
     if not isinstance(raw, dict):
         raise ConfigError([f"<root>: expected a mapping with base and axes or cases, got "
                            f"{type(raw).__name__ if raw is not None else 'an empty file'}"], source=src)
@@ -199,18 +203,36 @@ def experiment_key(cases: Sequence[SweepCase]) -> str:
     return _keys_hash([c.key for c in cases])
 
 
-def build_cases(exp: Experiment, exp_path: str | os.PathLike) -> list[SweepCase]:
+def build_cases(exp: Experiment, exp_path: str | os.PathLike,
+                sets: Sequence[str] | Mapping[str, Any] = ()) -> list[SweepCase]:
     """Every case of the experiment, each validated; all problems at once, naming the case.
 
     Cases are in axis order (the first axis outermost) or list order, seeds innermost.
+
+    Parameters
+    ----------
+    exp : Experiment
+    exp_path : str or os.PathLike
+        The experiment file; ``base.config`` is relative to its folder.
+    sets : sequence of str or mapping, optional
+        ``--set`` overrides (``"key=value"``), applied to every case after ``base.overrides``, the
+        case's values and the seeds. A swept or seeded key cannot be set.
 
     Raises
     ------
     ConfigError
     """
-    from .config import load_config
+    from .config import load_config, parse_overrides
 
     exp_path = Path(exp_path)
+    extra = parse_overrides(sets)
+    swept = set(exp.axes or {}) | {k for c in exp.cases or [] for k in c} | set(
+        exp.repeat.keys if exp.repeat is not None else ())
+    clash = [k for k in extra if k in swept]
+    if clash:
+        raise ConfigError([f"--set {k}: the experiment sweeps or seeds this key; change its axis, "
+                           "cases or repeat in the experiment file instead" for k in clash],
+                          source=str(exp_path))
     base = Path(exp.base.config)
     if not base.is_absolute():
         base = exp_path.parent / base
@@ -231,6 +253,7 @@ def build_cases(exp: Experiment, exp_path: str | os.PathLike) -> list[SweepCase]
                 over = {**exp.base.overrides, **values}
                 if seed is not None:
                     over.update({k: seed for k in exp.repeat.keys})
+                over.update(extra)
                 label = _label(n, values, seed)
                 yield label, (lambda n=n, values=values, seed=seed, over=over, label=label:
                               _case(n, values, seed, load_config(base, over), label))

@@ -21,6 +21,10 @@ def add_sweep_arguments(p) -> None:
                      "cases, optionally repeated over seeds); one row per run in results.csv and "
                      "results.json, figures at the end. Resumable: a rerun skips finished cases.")
     p.add_argument("experiment", help="experiment YAML file")
+    p.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override a config key of every case, after the experiment's base overrides, "
+                        "e.g. --set integration.t_final=5 (repeatable; value parsed as YAML; not a "
+                        "swept or seeded key)")
     p.add_argument("--out", metavar="DIR",
                    help="output directory (default: the experiment's output.dir, else "
                         "out/sweep/<file stem>)")
@@ -47,7 +51,7 @@ def run_sweep_cli(args) -> int:
 
     fig_opts = figure_options(args)
     exp = load_experiment(args.experiment)
-    cases = build_cases(exp, args.experiment)
+    cases = build_cases(exp, args.experiment, list(args.set or []))
     stem = Path(args.experiment).stem
     out = Path(args.out or exp.output.dir or Path("out/sweep") / stem)
     from .executors import InProcessExecutor, executor_from_args

@@ -20,7 +20,7 @@ from .collisions import RingRadius, SafetyConfig, SlotSpacing, VehicleConfig
 from .fields import (INT_LIMIT, AgentNum, AgentPos, Box, FollowerVec, Gain, GainLevels, Int,
                      LevelGain, NonNegFloat, NonNegInt, Num, PinCount, PinRule, Pinned, PosFloat,
                      PosInt, StrictModel, Vec2)
-from .loading import load_config, read_yaml, validate_config
+from .loading import load_config, parse_overrides, read_yaml, validate_config
 from .run import (EnsembleConfig, EnsemblePerturb, IntegrationConfig, LimitsConfig, MetricsConfig,
                   OutputConfig)
 from .scenario import (ControllerConfig, FollowerInit, FollowersConfig, LeaderConfig,
@@ -30,7 +30,7 @@ from .schema import ScenarioConfig
 from .wording import translate_errors
 
 __all__ = [
-    "ScenarioConfig", "load_config", "validate_config", "read_yaml", "translate_errors",
+    "ScenarioConfig", "load_config", "validate_config", "parse_overrides", "read_yaml", "translate_errors",
     "StrictModel", "ConfigError", "FollowerInit", "GainLevels", "PinRule", "ModelSection",
     "TargetConfig", "LeaderConfig", "FollowersConfig", "TopologyConfig", "TargetObserverConfig",
     "LeaderObserverConfig", "ObserverInitError", "ObserversConfig", "ControllerConfig",

@@ -18,7 +18,7 @@ from .safe_yaml import check_structure, load_yaml_text, read_yaml_file
 from .schema import ScenarioConfig
 from .wording import models_in, translate_errors, yaml_path
 
-__all__ = ["read_yaml", "load_config", "validate_config"]
+__all__ = ["read_yaml", "load_config", "validate_config", "parse_overrides"]
 
 
 def read_yaml(path: str | os.PathLike) -> Any:
@@ -96,6 +96,20 @@ def _parse_overrides(overrides) -> tuple[list[tuple[str, Any, str]], list[str]]:
     return items, errs
 
 
+def parse_overrides(overrides: Sequence[str] | Mapping[str, Any]) -> dict[str, Any]:
+    """``--set`` overrides as a mapping ``{"a.b.c": value}`` (values parsed as YAML).
+
+    Raises
+    ------
+    ConfigError
+        Every override without ``=`` or whose value is not readable YAML.
+    """
+    items, errs = _parse_overrides(overrides)
+    if errs:
+        raise ConfigError(errs, source="--set")
+    return {key: value for key, value, _ in items}
+
+
 def load_config(source: str | os.PathLike | Mapping[str, Any],
                 overrides: Sequence[str] | Mapping[str, Any] = ()) -> ScenarioConfig:
     """Load, override, validate and cross-check a scenario configuration.
@@ -132,6 +146,10 @@ def load_config(source: str | os.PathLike | Mapping[str, Any],
     if not isinstance(raw, dict):
         raise ConfigError([f"<root>: expected a mapping of sections, got {type(raw).__name__}"],
                           source=src)
+    if "base" in raw and ("axes" in raw or "cases" in raw):
+        raise ConfigError([f"<root>: this is an experiment (base plus {'axes' if 'axes' in raw else 'cases'}), "
+                           "not a scenario; run it with `ti-encircle sweep` (or ti_encircle.sweep() "
+                           "from Python)"], source=src)
     items, errs = _parse_overrides(overrides)
     for key, value, text in items:
         e = _apply_override(raw, key, value, text)
