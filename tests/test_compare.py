@@ -9,7 +9,7 @@ import math
 import pytest
 import yaml
 
-from ti_encircle import compare, compare_args
+from ti_encircle.studies import compare, compare_args
 from ti_encircle.cli import main
 from ti_encircle.errors import ConfigError, SimulationError
 

@@ -26,8 +26,8 @@ import yaml
 distributed = pytest.importorskip("distributed")
 
 from ti_encircle import load_config, simulate  # noqa: E402
-from ti_encircle import sweep  # noqa: E402
-from ti_encircle.compare import build_runs, parse_topologies, run_compare  # noqa: E402
+from ti_encircle.studies import sweep  # noqa: E402
+from ti_encircle.studies.compare import build_runs, parse_topologies, run_compare  # noqa: E402
 from ti_encircle.ensemble_split import simulate_split  # noqa: E402
 from ti_encircle.executors import CaseSpec, DaskExecutor, InProcessExecutor  # noqa: E402
 

@@ -46,7 +46,7 @@ def test_shipped_config_ends_encircled(path):
 def _short_cases(path: Path):
     """A few cases of an experiment file: one per distinct topology (the smallest M, first seed),
     with M capped at MAX_M (and a pinning count capped to fit)."""
-    from ti_encircle.sweep import build_cases, load_experiment
+    from ti_encircle.studies.sweep import build_cases, load_experiment
 
     cases = build_cases(load_experiment(path), path)
     picked: dict[str, object] = {}
@@ -88,7 +88,7 @@ def test_experiment_examples_end_encircled(path):
 
 def test_compare_help_example_settles_every_graph_and_ranks_complete_above_ring():
     """The example of ``ti-encircle compare --help`` (one seed instead of three)."""
-    from ti_encircle import compare, compare_args
+    from ti_encircle.studies import compare, compare_args
 
     assert "--followers 32 --topologies ring,complete,watts_strogatz" in compare_args.defaults_text()
     specs = compare.parse_topologies("ring,complete,watts_strogatz")
@@ -116,3 +116,14 @@ def test_the_200_follower_paper_command_settles():
     assert s["settling_time"]["target_observer"] is not None
     assert s["settling_time"]["leader_observer"] is not None
     assert s["final"]["distance_error_max"] < 0.05
+
+
+def test_the_notebook_uses_the_python_api_not_the_command_line():
+    """examples/quickstart.ipynb studies through ti_encircle.sweep/compare (it runs end to end in
+    tests/test_notebook.py, with the notebook extra)."""
+    import json
+
+    nb = json.loads((ROOT / "examples" / "quickstart.ipynb").read_text())
+    code = "\n".join("".join(c["source"]) for c in nb["cells"] if c["cell_type"] == "code")
+    assert "ti_encircle.cli" not in code and "from ti_encircle.studies.compare" not in code
+    assert "ti_encircle.sweep(" in code and "ti_encircle.compare(" in code

@@ -15,8 +15,7 @@ PKG = ROOT / "ti_encircle"
 
 #: The modules of the study core, the scenarios, the figures and the commands built on them.
 STUDY_MODULES = sorted({*(PKG / "studies").glob("*.py"), *(PKG / "plots").glob("*.py"),
-                        *(PKG / n for n in ("scenarios.py", "sweep.py", "sweep_cli.py", "compare.py",
-                                            "compare_args.py", "compare_table.py", "bench.py",
+                        *(PKG / n for n in ("scenarios.py", "bench.py",
                                             "bench_cli.py", "bench_peer.py", "executors.py",
                                             "tasks.py", "ensemble_split.py", "cli.py", "tables.py"))})
 
@@ -88,7 +87,7 @@ def test_no_private_name_imported_across_modules(path):
 def test_importing_the_studies_and_plots_loads_no_matplotlib():
     """Only plots.run and plots.scale import matplotlib at their top (as plotting did); every
     caller imports those inside the function that draws."""
-    code = ("import sys; import ti_encircle.sweep, ti_encircle.sweep_cli, ti_encircle.compare, "
+    code = ("import sys; import ti_encircle.studies.sweep, ti_encircle.studies.sweep_cli, ti_encircle.studies.compare, "
             "ti_encircle.bench, ti_encircle.bench_cli, ti_encircle.cli, ti_encircle.ensemble, "
             "ti_encircle.results, ti_encircle.plots, ti_encircle.plots.sweep, "
             "ti_encircle.plots.compare, ti_encircle.plots.ensemble, ti_encircle.plots.style, "

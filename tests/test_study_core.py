@@ -78,7 +78,7 @@ def test_one_metric_row_with_dotted_names():
 
 def test_compare_rows_use_the_sweeps_names():
     """Every metric a compare row holds is named as in a sweep's row (or is compare's own)."""
-    from ti_encircle.compare import ROW_METRICS
+    from ti_encircle.studies.compare import ROW_METRICS
 
     sweep_names = set(flatten_summary({**SUMMARY, "n_followers": 4, "final": {"distance_error_max": 0.1}}))
     shared = {"settling_time.target_observer", "settling_time.leader_observer", "lambda_min_H",

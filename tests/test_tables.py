@@ -61,3 +61,23 @@ def test_xarray_dims_values_and_config(paper_runs):
     assert ds.attrs["scheme"] == res.scheme == "implicit" and ds.attrs["n_followers"] == 4  # auto resolved
     assert ds.attrs["settling_time_target_observer"] == res.settling_time["target_observer"] or (
         res.settling_time["target_observer"] is None)
+
+
+def test_study_results_from_python_as_dataframes(tmp_path):
+    """``ti_encircle.sweep(...).to_dataframe()`` is the folder's table; ``compare``'s table and
+    runs come as DataFrames too."""
+    import ti_encircle
+    from ti_encircle import studies
+
+    from helpers import PAPER, TINY
+
+    exp = {"base": {"config": str(PAPER), "overrides": dict(TINY)},
+           "axes": {"topology.kind": ["ring", "path"]}}
+    sw = ti_encircle.sweep(exp, tmp_path / "sw", figures=False)
+    df = sw.to_dataframe()
+    assert list(df["topology.kind"]) == ["ring", "path"]
+    assert df.equals(studies.load_results(tmp_path / "sw"))
+    cmp = ti_encircle.compare(["ring", "complete"], followers=4, seeds=2, overrides={
+        "integration.t_final": 0.5, "integration.dt": 1e-2, "integration.scheme": "implicit"})
+    assert sorted(cmp.to_dataframe()["topology"]) == ["complete", "ring"]
+    assert len(cmp.to_dataframe(per_run=True)) == 4

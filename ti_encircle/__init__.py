@@ -8,13 +8,17 @@ Taichi):
 - :class:`SimulationResult` -- named arrays, ``summary``, ``save(dir)``, ``plot()``,
   ``animate()``, ``to_dataframe()``, ``to_xarray()``;
 - :func:`load` -- a saved run folder back as the result that was saved;
+- :func:`sweep` -- a parameter study (``ti-encircle sweep``), a :class:`~ti_encircle.studies.api.SweepResult`
+  with ``to_dataframe()`` and ``plot()``;
+- :func:`compare` -- one scenario on several graphs (``ti-encircle compare``), a
+  :class:`~ti_encircle.studies.compare.CompareResult` with ``to_dataframe()`` and ``plot()``;
 - :mod:`studies` -- sweep results as tables (``studies.load_results(SWEEP_DIR)``).
 """
 
 __version__ = "0.1.0"
 
-__all__ = ["load_config", "simulate", "load", "SimulationResult", "ConfigError", "SimulationError",
-           "studies", "__version__"]
+__all__ = ["load_config", "simulate", "load", "sweep", "compare", "SimulationResult", "ConfigError",
+           "SimulationError", "studies", "__version__"]
 
 
 def __getattr__(name):
@@ -30,6 +34,10 @@ def __getattr__(name):
         from .results_io import load
 
         return load
+    if name in ("sweep", "compare"):
+        from .studies import api
+
+        return getattr(api, name)
     if name == "SimulationResult":
         from .results import SimulationResult
 

@@ -139,7 +139,7 @@ def _is_experiment(path: str) -> bool:
 
 
 def _cmd_validate_experiment(args) -> int:
-    from .sweep import build_cases, load_experiment
+    from .studies.sweep import build_cases, load_experiment
 
     exp = load_experiment(args.config)
     cases = build_cases(exp, args.config, list(args.set or []))  # every case, all problems at once
@@ -182,13 +182,13 @@ def _cmd_bench(args) -> int:
 
 
 def _cmd_compare(args) -> int:
-    from .compare import run_compare_cli
+    from .studies.compare import run_compare_cli
 
     return run_compare_cli(args)
 
 
 def _cmd_sweep(args) -> int:
-    from .sweep_cli import run_sweep_cli
+    from .studies.sweep_cli import run_sweep_cli
 
     return run_sweep_cli(args)
 
@@ -236,13 +236,13 @@ def build_parser() -> argparse.ArgumentParser:
     add_bench_arguments(b)
     b.set_defaults(func=_cmd_bench)
 
-    from .compare import add_compare_arguments
+    from .studies.compare import add_compare_arguments
 
     c = sub.add_parser("compare", help="run one scenario on several topologies and compare them")
     add_compare_arguments(c)
     c.set_defaults(func=_cmd_compare)
 
-    from .sweep_cli import add_sweep_arguments
+    from .studies.sweep_cli import add_sweep_arguments
 
     w = sub.add_parser("sweep", help="run a parameter study from an experiment YAML (resumable)")
     add_sweep_arguments(w)

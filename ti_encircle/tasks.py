@@ -84,7 +84,7 @@ def compare_case(config: dict) -> dict:
 
 
 class CompareRan:
-    """A finished compare run as :mod:`ti_encircle.compare` reads it into its row (driver side).
+    """A finished compare run as :mod:`ti_encircle.studies.compare` reads it into its row (driver side).
 
     Attributes ``summary``, ``config`` (the driver's validated configuration), ``topology``
     (``params`` and ``diameter``), ``t``, ``target_error_max``, ``leader_error_max``.

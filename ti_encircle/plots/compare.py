@@ -1,4 +1,4 @@
-"""The figures of ``ti-encircle compare``, from its :class:`~ti_encircle.compare.CompareResult`.
+"""The figures of ``ti-encircle compare``, from its :class:`~ti_encircle.studies.compare.CompareResult`.
 
 - :func:`plot_observer_errors` -- both observers' errors (max over followers) against time, one
   line per topology (the median over seeds, the band their min-max);

@@ -37,17 +37,17 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ConfigError
-from .scenarios import COMPARE_CHANGES, compare_base
-from .io import atomic_write_bytes, write_json
-from .studies.cases import case_key, problem_lines, validate_cases
+from ..errors import ConfigError
+from ..scenarios import COMPARE_CHANGES, compare_base
+from ..io import atomic_write_bytes, write_json
+from .cases import case_key, problem_lines, validate_cases
 from .compare_table import METRICS, aggregate, format_table  # noqa: F401
-from .collision_summary import COLLISION_METRICS
-from .studies.rows import metric_row
-from .studies.tabulate import csv_text as _csv, fmt_time
+from ..collision_summary import COLLISION_METRICS
+from .rows import metric_row
+from .tabulate import csv_text as _csv, fmt_time
 from .compare_args import (DEFAULT_TOPOLOGIES, VALID_KINDS, TopologySpec, add_compare_arguments,  # noqa: F401
                            parse_pinned, parse_topologies)
-from .topology import RANDOM_KINDS
+from ..topology import RANDOM_KINDS
 
 __all__ = [
     "VALID_KINDS",
@@ -112,6 +112,30 @@ class CompareResult:
     def order(self) -> list[str]:
         """Topology labels in table order (fastest leader observer first)."""
         return [r["topology"] for r in self.table]
+
+    @property
+    def table_text(self) -> str:
+        """The per-topology table as ``ti-encircle compare`` prints it."""
+        return format_table(self)
+
+    def to_dataframe(self, per_run: bool = False):
+        """The per-topology table (or, with ``per_run``, one row per run) as a
+        ``pandas.DataFrame`` (needs the ``tables`` extra)."""
+        from ..tables import need_extra
+
+        pd = need_extra("pandas")
+        return pd.DataFrame.from_records([dict(r.row) for r in self.runs] if per_run else
+                                         [dict(r) for r in self.table])
+
+    def plot(self) -> dict:
+        """The figures ``ti-encircle compare`` writes, ``{name: matplotlib.figure.Figure}``."""
+        from ..plots.compare import plot_observer_errors, plot_settling
+
+        return {"compare_observer_errors": plot_observer_errors(self),
+                "compare_settling": plot_settling(self)}
+
+    def __repr__(self) -> str:
+        return f"<CompareResult {len(self.runs)} runs on {', '.join(self.order)}>"
 
 
 def _dig(d: Mapping, dotted: str):
@@ -193,7 +217,7 @@ def build_runs(base: Mapping | str | None, specs: Sequence[TopologySpec], n_foll
         Every problem of every run at once, each said once, with the topology (and seed) it
         concerns unless it concerns all of them.
     """
-    from .config import load_config
+    from ..config import load_config
 
     if base is None:
         raw_base, source = paper_base(), "default base: configs/paper.yaml, followers in a seeded box"
@@ -203,7 +227,7 @@ def build_runs(base: Mapping | str | None, specs: Sequence[TopologySpec], n_foll
         if isinstance(base, Mapping):
             raw_base = copy.deepcopy(dict(base))
         else:  # valid, so readable YAML without duplicate keys
-            from .config import read_yaml as read_yaml_file
+            from ..config import read_yaml as read_yaml_file
 
             raw_base = read_yaml_file(source)
     errs: list[str] = []
@@ -287,9 +311,9 @@ def run_compare(runs: list[CompareRun], log=None, executor=None) -> CompareResul
     SimulationError, ConfigError
         The first run that fails, its message prefixed with the topology and seed.
     """
-    from .errors import SimulationError
-    from .studies.runner import case_specs, run_cases
-    from .tasks import CompareRan
+    from ..errors import SimulationError
+    from .runner import case_specs, run_cases
+    from ..tasks import CompareRan
 
     n_seeds = max(r.seed_index for r in runs) + 1
     by_key = {}
@@ -360,7 +384,7 @@ def csv_text(result: CompareResult) -> str:
 
 def json_report(result: CompareResult) -> dict:
     """``compare.json``: the setup, the sorted table (median/min/max per metric) and every run."""
-    from .results import package_versions
+    from ..results import package_versions
 
     return {
         **result.setup,
@@ -383,9 +407,8 @@ def write_outputs(result: CompareResult, out_dir: str | Path, figures: bool = Tr
 
     Every file goes to a temporary name in ``out_dir`` first and is renamed (``os.replace``).
     """
-    from .outpaths import check_output_dir
-    from .plots.compare import plot_observer_errors, plot_settling
-    from .plots.run import save_figures
+    from ..outpaths import check_output_dir
+    from ..plots.run import save_figures
 
 
     out = check_output_dir(out_dir, "out_dir", COMPARE_FILES)
@@ -393,26 +416,24 @@ def write_outputs(result: CompareResult, out_dir: str | Path, figures: bool = Tr
     atomic_write_bytes(out / "compare.csv", csv_text(result).encode())
     written = [out / "compare.csv", write_json(out / "compare.json", json_report(result))]
     if figures:
-        written += save_figures({"compare_observer_errors": plot_observer_errors(result),
-                                 "compare_settling": plot_settling(result)}, out,
-                                formats=formats, dpi=dpi)
+        written += save_figures(result.plot(), out, formats=formats, dpi=dpi)
     return written
 
 
 # ----------------------------------------------------------------------------- command line
 def run_compare_cli(args) -> int:
     """``ti-encircle compare``: validate every run, run them, print the table, write the files."""
-    from .plots.style import figure_options
+    from ..plots.style import figure_options
 
     fig_opts = figure_options(args)
     specs = parse_topologies(args.topologies or [",".join(DEFAULT_TOPOLOGIES)])
     pinned = parse_pinned(args.pinned) if args.pinned is not None else None
-    from .outpaths import check_output_dir
+    from ..outpaths import check_output_dir
 
     check_output_dir(args.out, "--out", COMPARE_FILES)
     runs = build_runs(args.base, specs, args.followers, pinned, args.seeds, list(args.set or []))
     log = None if args.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
-    from .executors import executor_from_args
+    from ..executors import executor_from_args
 
     with executor_from_args(args) as executor:
         result = run_compare(runs, log=log, executor=executor)

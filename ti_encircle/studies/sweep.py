@@ -65,19 +65,20 @@ from typing import Any, Literal, Optional
 
 from pydantic import Field, ValidationError
 
-from .config import NonNegInt, ScenarioConfig
-from .errors import ConfigError
-from .messages import number
-from .config import StrictModel, read_yaml, translate_errors
-from .io import atomic_write_bytes, write_json
-from .studies.cases import case_key, duplicate_lines, experiment_key as _keys_hash, problem_lines, validate_cases
-from .studies.resume import (MANIFEST, RESULTS_CSV, RESULTS_JSON, RESULTS_MD, TIMESERIES_DIR,  # noqa: F401
+from ..config import NonNegInt, ScenarioConfig
+from ..errors import ConfigError
+from ..messages import number
+from ..config import StrictModel, read_yaml, translate_errors
+from ..io import atomic_write_bytes, write_json
+from .cases import case_key, duplicate_lines, experiment_key as _keys_hash, problem_lines, validate_cases
+from .resume import (MANIFEST, RESULTS_CSV, RESULTS_JSON, RESULTS_MD, TIMESERIES_DIR,  # noqa: F401
                              persist_rows, prepare_folder)
-from .studies.rows import flatten_summary
-from .studies.tabulate import compact, fmt_time, show
+from .rows import flatten_summary
+from .tabulate import compact, fmt_time, show
 
 __all__ = [
     "Experiment",
+    "swept_keys",
     "SweepCase",
     "load_experiment",
     "build_cases",
@@ -222,7 +223,7 @@ def build_cases(exp: Experiment, exp_path: str | os.PathLike,
     ------
     ConfigError
     """
-    from .config import load_config, parse_overrides
+    from ..config import load_config, parse_overrides
 
     exp_path = Path(exp_path)
     extra = parse_overrides(sets)
@@ -297,7 +298,7 @@ def _persist(out: Path, key: str, rows: list[dict]) -> None:
 
 
 def _manifest(exp: Experiment, exp_path, cases: Sequence[SweepCase], key: str) -> dict:
-    from .results import package_versions
+    from ..results import package_versions
 
     return {
         "experiment_key": key,
@@ -335,18 +336,18 @@ def run_sweep(exp: Experiment, exp_path, cases: Sequence[SweepCase], out_dir: st
     """
     from tqdm import tqdm
 
-    from .studies.runner import case_specs, run_cases
+    from .runner import case_specs, run_cases
 
     out = Path(out_dir)
-    swept = _swept_keys(exp)
+    swept = swept_keys(exp)
     key = experiment_key(cases)
     found, digests, warns = prepare_folder(out, key, force, MANIFEST, OWN_FILES, RESULTS_JSON,
                                            own_dir=TIMESERIES_DIR)
-    from .outpaths import check_output_dir
+    from ..outpaths import check_output_dir
 
     check_output_dir(out, "--out")  # a path below a file, no permission: before any run
     known = {c.key: c for c in cases}
-    from .studies.trust import trusted_rows
+    from .trust import trusted_rows
 
     kept, untrusted = trusted_rows(found, digests, known, swept)
     warns = warns + untrusted
@@ -394,7 +395,7 @@ def run_sweep(exp: Experiment, exp_path, cases: Sequence[SweepCase], out_dir: st
     atomic_write_bytes(out / RESULTS_MD, markdown_table(rows, swept).encode())
     written = [out / MANIFEST, out / RESULTS_JSON, out / RESULTS_CSV, out / RESULTS_MD]
     if figures and any(r["status"] == "ok" for r in rows):
-        from .plots.run import save_figures
+        from ..plots.run import save_figures
 
         written += save_figures(sweep_figures(rows, swept), out, formats=formats, dpi=dpi)
     return {"rows": rows, "ran": len(todo), "skipped": len(cases) - len(todo), "failed": failed,
@@ -442,7 +443,7 @@ def markdown_table(rows: Sequence[Mapping], swept: Sequence[str]) -> str:
 
 
 # ----------------------------------------------------------------------------- figures
-def _swept_keys(exp: Experiment) -> list[str]:
+def swept_keys(exp: Experiment) -> list[str]:
     if exp.axes is not None:
         return list(exp.axes)
     return list(dict.fromkeys(k for c in exp.cases for k in c))
@@ -450,6 +451,6 @@ def _swept_keys(exp: Experiment) -> list[str]:
 
 def sweep_figures(rows: Sequence[Mapping], swept: Sequence[str]) -> dict:
     """The sweep's figures from its finished rows (:func:`ti_encircle.plots.sweep.sweep_figures`)."""
-    from .plots.sweep import sweep_figures as figures
+    from ..plots.sweep import sweep_figures as figures
 
     return figures(rows, swept)

@@ -12,8 +12,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from .errors import ConfigError
-from .topology import KINDS, default_params
+from ..errors import ConfigError
+from ..topology import KINDS, default_params
 
 __all__ = ["VALID_KINDS", "DEFAULT_TOPOLOGIES", "PIN_RULES", "TopologySpec", "parse_topologies",
            "parse_pinned", "defaults_text", "add_compare_arguments"]
@@ -218,9 +218,9 @@ def add_compare_arguments(p) -> None:
                    help="where compare.csv, compare.json and the figures go (default: %(default)s)")
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
-    from .plots.style import add_figure_arguments
+    from ..plots.style import add_figure_arguments
 
     add_figure_arguments(p)
-    from .executors import add_executor_arguments
+    from ..executors import add_executor_arguments
 
     add_executor_arguments(p, "runs")

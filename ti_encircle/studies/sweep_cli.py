@@ -9,7 +9,7 @@ import signal
 import sys
 from pathlib import Path
 
-from .studies.resume import read_json
+from .resume import read_json
 from .sweep import RESULTS_JSON, build_cases, load_experiment, run_sweep
 
 __all__ = ["add_sweep_arguments", "run_sweep_cli"]
@@ -33,10 +33,10 @@ def add_sweep_arguments(p) -> None:
                         "other files), discarding the previous sweep files and starting over")
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
     p.add_argument("--quiet", action="store_true", help="no progress bar and no per-case lines")
-    from .plots.style import add_figure_arguments
+    from ..plots.style import add_figure_arguments
 
     add_figure_arguments(p)
-    from .executors import add_executor_arguments
+    from ..executors import add_executor_arguments
 
     add_executor_arguments(p, "cases")
 
@@ -47,14 +47,14 @@ def _sigterm_as_interrupt(signum, frame):  # pragma: no cover - exercised by a r
 
 def run_sweep_cli(args) -> int:
     """``ti-encircle sweep``: validate every case, run the unfinished ones, write the files."""
-    from .plots.style import figure_options
+    from ..plots.style import figure_options
 
     fig_opts = figure_options(args)
     exp = load_experiment(args.experiment)
     cases = build_cases(exp, args.experiment, list(args.set or []))
     stem = Path(args.experiment).stem
     out = Path(args.out or exp.output.dir or Path("out/sweep") / stem)
-    from .executors import InProcessExecutor, executor_from_args
+    from ..executors import InProcessExecutor, executor_from_args
 
     executor = executor_from_args(args)
     if not args.quiet and not isinstance(executor, InProcessExecutor):

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import math
 
-from .studies.rows import NEVER_METRICS
-from .studies.tabulate import NO_STATS, fmt_time, stats
+from .rows import NEVER_METRICS
+from .tabulate import NO_STATS, fmt_time, stats
 
 __all__ = ["METRICS", "aggregate", "format_table"]
 
