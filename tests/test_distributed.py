@@ -222,7 +222,7 @@ def _free_port() -> int:
 
 @pytest.mark.slow
 def test_a_separately_started_scheduler_and_two_workers(reference, tmp_path):
-    """The README's cluster recipe on loopback: dask scheduler, two dask worker, --scheduler."""
+    """docs/distributed.md's cluster recipe on loopback: dask scheduler, two dask worker, --scheduler."""
     exp, ref = reference
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"

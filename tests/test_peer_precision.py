@@ -106,7 +106,7 @@ def test_f32_state_is_close_to_f64_and_settles_within_one_percent():
         assert t64 is not None and t32 is not None, key
         assert abs(t32 - t64) <= 0.01 * t64, (key, t64, t32)
     # stored in float32, computed in float64: the sliding-mode chattering amplifies the rounding
-    # (README "Precision")
+    # (docs/model.md, "Precision")
     np.testing.assert_allclose(f32.agents[:, :, :2], base.agents[:, :, :2], rtol=0, atol=1e-2)
     assert f32.final_state.dtype == np.float64
 

@@ -157,7 +157,7 @@ def fit_exponent(rows: list[dict], kind: str, min_followers: int = 1000) -> floa
 
 
 def markdown_table(report: dict) -> str:
-    """The bench report as a Markdown table (the README shows the latest one)."""
+    """The bench report as a Markdown table (experiments/bench/README.md records the latest one)."""
     m = report["machine"]
     lines = [
         f"Machine: {m['cpu']}, {m['cores']} cores; taichi {m['taichi']}, numpy {m['numpy']}, "

@@ -35,10 +35,10 @@ _TI_STATE: dict = {"initialised": False, "compiled": set(), "arch_request": None
 FUSED_CHUNK_AGENT_STEPS = 10_000_000
 #: With one member, swarms of at least this many agents use one parallel launch per step. Chosen
 #: when the per-step kernel still ran on one core. Measured since on the idle 2-core machine
-#: (README, "Performance"): at 10^4 followers the fused loop is faster (2.2 against 2.9 ms/step:
-#: a per-step launch costs about 0.75 ms of Taichi argument handling), at 10^5 per-step launches
-#: are (17.2 against 26.1 ms/step, two cores against one); left here, since the fused loop leaves
-#: the second core to other jobs on a shared machine.
+#: (experiments/bench/README.md, "Performance"): at 10^4 followers the fused loop is faster
+#: (2.2 against 2.9 ms/step: a per-step launch costs about 0.75 ms of Taichi argument handling),
+#: at 10^5 per-step launches are (17.2 against 26.1 ms/step, two cores against one); left here,
+#: since the fused loop leaves the second core to other jobs on a shared machine.
 PER_STEP_MIN_AGENTS = 200_000
 
 

@@ -3,8 +3,8 @@
 It exists to keep the Taichi engine honest: ``ti-encircle bench --peer numba`` times it side by
 side with the engine on the same :class:`~ti_encircle.problem.Problem`. It shares the
 ``Problem`` arrays (the inputs) and the column layout of :mod:`ti_encircle.problem` with the
-engine, and no step code: it is written here from the paper's equations and the README's
-"Numerical scheme", the way a user would write it by hand in Numba:
+engine, and no step code: it is written here from the paper's equations and docs/model.md's
+"The discrete schemes", the way a user would write it by hand in Numba:
 
 * one swarm: the whole time loop in one ``@njit`` function; each (sub-)step is a ``prange`` over
   chunks of agents (each chunk reduces its own maxima, a serial loop merges the chunks), so both

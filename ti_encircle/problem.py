@@ -78,7 +78,7 @@ class Problem:
     settle_tol : float
         Observer settling tolerance, m (and m/s, m/s^2).
     scheme : {"explicit", "implicit"}
-        The discrete scheme (README, "Numerical scheme").
+        The discrete scheme (docs/model.md, "The discrete schemes").
     implicit_tol, implicit_max_sweeps : float, int
         Implicit scheme: the observer solve stops when no state changes by more than
         ``implicit_tol`` over a sweep, or after ``implicit_max_sweeps`` sweeps.

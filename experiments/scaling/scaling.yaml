@@ -29,7 +29,7 @@ base:
     integration.t_final: 40.0
     integration.record_interval: 10
 axes:
-  topology:            # default generator parameters (README), the random graphs with seed 1
+  topology:            # default generator parameters (compare --help), the random graphs with seed 1
     - {kind: ring}
     - {kind: path}
     - {kind: watts_strogatz, params: {seed: 1}}     # k = 4, p = 0.1

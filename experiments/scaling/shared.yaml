@@ -20,7 +20,7 @@ base:
     topology.pinned: [1]
     integration.record_interval: 10
 axes:
-  topology:            # default generator parameters (README), the random graphs with seed 1
+  topology:            # default generator parameters (compare --help), the random graphs with seed 1
     - {kind: ring}
     - {kind: random_geometric, params: {seed: 1}}   # radius 1.5 sqrt(2 ln M / (pi M)), connected
   followers.count: [4, 8, 16, 32, 64, 128, 256, 512, 1000]

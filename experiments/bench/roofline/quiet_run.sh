@@ -1,6 +1,7 @@
 #!/bin/bash
 # Issue 18's recorded runs of the roofline, the thread scaling, the implicit sweeps, f32's speed
-# and the ring rows of the README's first bench table, in that order (about 10 minutes here).
+# and the ring rows of the first bench table of experiments/bench/README.md, in that order
+# (about 10 minutes here).
 # From the repository root, the machine otherwise idle: sh experiments/bench/roofline/quiet_run.sh
 # Log: experiments/bench/roofline/quiet_run.txt (the load before each part).
 set -u

@@ -2,7 +2,7 @@
 
 Kernels (``kernel_*``) are entry points; ``func_*`` are device helpers; the stages of a step, one
 per paper equation, are in :mod:`.stages` (shared with the implicit kernel). The discrete scheme
-is the one written out in the README ("Numerical scheme") and mirrored, independently, by
+is the one written out in docs/model.md ("The discrete schemes") and mirrored, independently, by
 :mod:`ti_encircle.backends.numpy.explicit`. Two launch strategies, chosen by
 :mod:`ti_encircle.engine`:
 

@@ -1,7 +1,7 @@
 """Taichi kernel of the implicit scheme (``integration.scheme = "implicit"``).
 
 Backward Euler on the set-valued sign and the sig^2 terms, the smooth cascade terms explicit
-(README, "Numerical scheme"): the sliding modes of (20)-(21) by a closed-form projection, the
+(docs/model.md, "The discrete schemes"): the sliding modes of (20)-(21) by a closed-form projection, the
 observer levels of (9) and (16) by over-relaxed Gauss-Seidel sweeps of a closed-form per-follower
 update and, where those are slow, damped semismooth Newton steps solved by conjugate gradients
 (:mod:`.observer_solve`). Shares the stages of :mod:`.stages`, the array layouts and statistics of
@@ -327,7 +327,8 @@ def kernel_run_fused_implicit(
     into ``state_b`` (which holds the previous step, for the warm start) and the two swapped. One implicit step per outer step (no sub-steps). Step ``k = n_steps`` is computed into the spare
     buffer for the u it records, and not taken. ``prox`` (compile time; one instance per value)
     compiles in the proximity grid of issue #11 (then behind ``scal[S_PROX]``): a run without
-    proximity compiles the kernel without it, in about half the time (README, "Compile time").
+    proximity compiles the kernel without it, in about half the time (experiments/bench/README.md,
+    "Compile time").
     """
     dt = scal[S_DT]
     tol2 = scal[S_TOL] * scal[S_TOL]

@@ -188,7 +188,7 @@ class ExplicitScheme:
         control-flow-graph optimisation, as the implicit kernel. With every stage and feature at
         one call site (:mod:`.double_buffer`) a fresh compile of both full kernels took 23 s of
         CPU without it and 134 s with it; the plain ones compile in seconds with it and run
-        faster (README, "Compile time")."""
+        faster (experiments/bench/README.md, "Compile time")."""
         if not buf.features_on():
             return contextlib.nullcontext()
         from .implicit import compile_settings
