@@ -26,8 +26,8 @@ import yaml
 distributed = pytest.importorskip("distributed")
 
 from ti_encircle import load_config, simulate  # noqa: E402
-from ti_encircle import sweep  # noqa: E402
-from ti_encircle.compare import build_runs, parse_topologies, run_compare  # noqa: E402
+from ti_encircle.studies import sweep  # noqa: E402
+from ti_encircle.studies.compare import build_runs, parse_topologies, run_compare  # noqa: E402
 from ti_encircle.ensemble_split import simulate_split  # noqa: E402
 from ti_encircle.executors import CaseSpec, DaskExecutor, InProcessExecutor  # noqa: E402
 
@@ -222,7 +222,7 @@ def _free_port() -> int:
 
 @pytest.mark.slow
 def test_a_separately_started_scheduler_and_two_workers(reference, tmp_path):
-    """The README's cluster recipe on loopback: dask scheduler, two dask worker, --scheduler."""
+    """docs/distributed.md's cluster recipe on loopback: dask scheduler, two dask worker, --scheduler."""
     exp, ref = reference
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
