@@ -210,7 +210,7 @@ def test_the_communication_study_reports_no_power_law_from_its_two_or_three_poin
 # ------------------------------------------------------------------ the studies
 STUDIES = sorted(p.name for p in (ROOT / "experiments").iterdir() if p.is_dir())
 # folders that hold benchmarks or reruns of another study's data, not a study with figures
-NOT_FIGURED = {"bench", "distributed", "band_calibration", "precision", "implicit_vs_explicit_ring500"}
+NOT_FIGURED = {"bench", "distributed"}
 
 
 @pytest.mark.parametrize("name", [s for s in STUDIES if s not in NOT_FIGURED])

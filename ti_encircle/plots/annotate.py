@@ -114,7 +114,7 @@ def add_transient_inset(ax, t, envelope, curves: Sequence, floor: float | None =
     win = transient_window(t, envelope, floor)
     if win is None:
         return None
-    ins = ax.inset_axes(bounds)
+    ins = ax.inset_axes(_free_bounds(ax, t, envelope, win, bounds))
     ins.set_label(INSET_LABEL)
     for ln in curves:
         ins.plot(ln.get_xdata(), ln.get_ydata(), color=ln.get_color(), lw=ln.get_linewidth(),
@@ -129,6 +129,36 @@ def add_transient_inset(ax, t, envelope, curves: Sequence, floor: float | None =
     ins.grid(True, which="both", alpha=0.25)
     ax.indicate_inset_zoom(ins, edgecolor="0.4")
     return ins
+
+
+def _free_bounds(ax, t, envelope, win, bounds):
+    """``bounds`` moved up or down so that the inset sits clear of the curves after the transient.
+
+    The curves' largest value after the window, as a fraction of the (log or linear) y axis,
+    decides: the inset goes above it where there is room (below a strip kept for notes at the
+    top), else below it, else where ``bounds`` says.
+    """
+    x0, _, w, _ = bounds
+    t = np.asarray(t, dtype=np.float64)
+    e = np.abs(np.asarray(envelope, dtype=np.float64))[t > win[1]]
+    e = e[np.isfinite(e)]
+    lo, hi = ax.get_ylim()
+    if not e.size or hi <= lo:
+        return bounds
+    late = float(e.max())
+    if ax.get_yscale() == "log":
+        late = max(late, lo)
+        f = (np.log10(late) - np.log10(lo)) / (np.log10(hi) - np.log10(lo))
+    else:
+        f = (late - lo) / (hi - lo)
+    f = float(np.clip(f, 0.0, 1.0))
+    top = 0.86  # the strip above is kept for notes (a bound beyond the axis)
+    if top - max(f + 0.06, 0.12) >= 0.3:
+        y0 = max(f + 0.06, 0.12)  # clear of the notes along the bottom
+        return (x0, y0, w, min(0.52, top - y0))
+    if f - 0.1 >= 0.3:
+        return (x0, 0.05, w, min(0.52, f - 0.1))
+    return bounds
 
 
 def transient_xscale(axes, t, envelope, floor: float | None = None) -> bool:
