@@ -80,7 +80,7 @@ def test_the_settling_time_is_read_from_the_data():
 
 
 def test_component_figure_takes_a_log_time_axis_when_the_transient_is_squeezed():
-    t = np.linspace(0.0, 30.0, 3001)
+    t = np.linspace(0.0, 30.0, 1201)
     comp = np.zeros((t.size, 2, 3, 2))
     comp[:, :, 1, 0] = fast_decay(t, 2)
     fig = plot_observer_components(t, comp, "fast")
