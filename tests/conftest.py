@@ -29,3 +29,20 @@ def paper_runs():
         return cache[key]
 
     return get
+
+
+def pytest_collection_modifyitems(config, items):
+    """Mark the tests of ``slow_tier.SLOW_TESTS`` slow (the default run leaves them out); a
+    collection of the whole suite that misses an entry is an error, so the list stays true."""
+    from slow_tier import SLOW_TESTS
+
+    found = set()
+    for item in items:
+        if item.nodeid in SLOW_TESTS:
+            item.add_marker(pytest.mark.slow)
+            found.add(item.nodeid)
+    whole = {Path(str(a)).resolve() for a in config.args} == {Path(__file__).resolve().parent}
+    missing = sorted(set(SLOW_TESTS) - found)
+    if whole and missing:
+        raise pytest.UsageError("tests/slow_tier.py names tests that do not exist (renamed?): "
+                                + ", ".join(missing))

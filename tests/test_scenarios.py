@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from ti_encircle.studies import compare, scenarios
+from ti_encircle import scenarios
+from ti_encircle.studies import compare
 from ti_encircle.config import load_config
 
 from conftest import CONFIGS
