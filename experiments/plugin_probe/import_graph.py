@@ -9,6 +9,7 @@ import of it sits inside a function, and prints:
   edge inside a component and the names it takes, lazy edges marked;
 * the edges that climb against the intended flow (config -> topology -> problem -> backend ->
   results -> metrics/plots/CLI), by the layer table ``LAYER`` below;
+* the private names (one leading underscore) that a module takes from another;
 * the modules at the package's top level, with their line counts.
 
 Run from the repository root::
@@ -172,6 +173,11 @@ def main():
             tag = "lazy" if d["lazy"] else "top "
             print(f"   {tag} {a[len(PKG) + 1:]} (layer {la}) -> {b[len(PKG) + 1:]} (layer {lb}):"
                   f" {', '.join(sorted(d['names']))}")
+    print("\n== private names taken from another module")
+    for (a, b), d in sorted(detail.items()):
+        priv = sorted(x for x in d["names"] if x.startswith("_") and not x.startswith("__"))
+        if priv:
+            print(f"   {a[len(PKG) + 1:]} -> {b[len(PKG) + 1:] or PKG}: {', '.join(priv)}")
     tops = sorted(m for m in MODULES if m.count(".") == 1 and not is_package(m))
     print(f"\n== top-level modules: {len(tops)}")
     for m in tops:

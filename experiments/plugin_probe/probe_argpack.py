@@ -33,6 +33,10 @@ Checks (the names printed):
   ndarray. Taichi 1.7.4 declares the nested pack's arrays first but binds the arrays at launch
   in member order, so the arrays are bound to the wrong members.
 * ``mixed-nesting-other-ndim``: the same with a 2-d inner array, run in a child process.
+* ``dataclass-arg``: a ``ti.dataclass`` of scalars as a kernel argument (one slot, however many
+  fields), its values changed between launches without a new instance.
+* ``dataclass-in-pack``: the same struct as a member of an argpack beside ndarrays.
+* ``empty-pack``: an argpack type with no members as a kernel argument.
 * ``arg-limit``: how many arguments a kernel takes, counting argpack members (Taichi 1.7.4's
   launcher counts every element, packs and their members included, against 64 on CPU).
 """
@@ -433,6 +437,67 @@ def _():
         raise RuntimeError(f"child process exit status {r.returncode}"
                            + (" (SIGSEGV)" if r.returncode in (-11, 139) else ""))
     return "child printed " + r.stdout.strip().splitlines()[-1]
+
+
+@ti.dataclass
+class SafetyParams:
+    radius: ti.f64
+    gain: ti.f64
+    damping: ti.f64
+    max_accel: ti.f64
+    avoid_target: ti.i32
+
+
+@ti.kernel
+def k_dataclass(x: f64_1, sp: SafetyParams):
+    for i in range(x.shape[0]):
+        x[i] = sp.gain * sp.radius + ti.cast(sp.avoid_target, ti.f64)
+
+
+@check("dataclass-arg")
+def _():
+    x = np.zeros(3)
+    seen = []
+    for g in (2.0, 3.0):
+        k_dataclass(x, SafetyParams(radius=0.5, gain=g, damping=0.0, max_accel=1.0, avoid_target=1))
+        seen.append(float(x[0]))
+    assert seen == [2.0, 2.5], seen
+    return f"values seen {seen}; instances {n_instances(k_dataclass)}"
+
+
+PS = ti.types.argpack(x=f64_1, sp=SafetyParams)
+
+
+@ti.kernel
+def k_dataclass_pack(p: PS):
+    for i in range(p.x.shape[0]):
+        p.x[i] = p.sp.gain * p.sp.radius
+
+
+@check("dataclass-in-pack")
+def _():
+    x = np.zeros(3)
+    pack = PS(x=x, sp=SafetyParams(radius=0.5, gain=4.0, damping=0.0, max_accel=1.0, avoid_target=0))
+    k_dataclass_pack(pack)
+    first = float(x[0])
+    pack.sp = SafetyParams(radius=0.5, gain=6.0, damping=0.0, max_accel=1.0, avoid_target=0)
+    k_dataclass_pack(pack)
+    assert (first, float(x[0])) == (2.0, 3.0), (first, x[0])
+    return f"struct member of a pack: {first} then {float(x[0])}; instances {n_instances(k_dataclass_pack)}"
+
+
+@check("empty-pack")
+def _():
+    PEmpty = ti.types.argpack()  # the type alone (Taichi 1.7.4 raises here)
+
+    @ti.kernel
+    def k_empty(x: f64_1, e: PEmpty):
+        x[0] = 1.0
+
+    x = np.zeros(1)
+    k_empty(x, PEmpty())
+    assert x[0] == 1.0
+    return "an argpack without members is accepted"
 
 
 def limit_kernel(n_pos, n_pack):

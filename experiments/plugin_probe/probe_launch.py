@@ -5,6 +5,10 @@ launch, not the work, is timed) and takes NumPy arrays (what the engine passes t
 each with 10 and with 40 one-dimensional f64 arrays:
 
 * ``positional``: ``k(a0, ..., a{n-1})``, as ``kernel_step`` takes them today;
+* ``positional+dummy``: the n positional arrays and a pack of one unused i32 (what a step
+  without features would take if the feature pack were always in the signature);
+* ``positional+feat10``: n - 10 positional arrays and the last 10 in one root pack holding one
+  nested feature pack (the proposed signature: core positional, features packed);
 * ``one-pack``: ``k(p)`` with one argpack of n ndarray members, the pack built once;
 * ``packs-of-10``: ``k(p0, ..., p{n/10-1})``, one pack per (pretend) feature of 10 members
   (member names distinct across the packs: Taichi 1.7.4 needs that, see ``probe_argpack.py``);
@@ -16,7 +20,10 @@ each with 10 and with 40 one-dimensional f64 arrays:
 
 The time is the median over ``--repeats`` repeats (default 9) of the mean over ``--launches``
 launches (default 300), variants interleaved in each repeat so that load drifts hit all of
-them alike. ``uptime`` is printed before and after (the machine is shared). Run from the
+them alike; beside the wall time, the process's CPU time per launch (``time.process_time``,
+with Taichi held to one thread), which a loaded machine disturbs less since a launch is
+single-threaded Python and C++ work. ``uptime`` is printed before and after (the machine is
+shared). Run from the
 repository root::
 
     python experiments/plugin_probe/probe_launch.py > experiments/plugin_probe/probe_launch.txt
@@ -49,6 +56,11 @@ def load_kernels(n):
     lines.append(body.format(first="p.a0"))
     lines.append("def k_packs_of_10(" + ", ".join(f"p{j}: P10_{j}" for j in range(packs)) + "):")
     lines.append(body.format(first="p0.f0_a0"))
+    lines.append("def k_positional_dummy(" + ", ".join(f"{x}: f64_1" for x in names) + ", d: P_DUMMY):")
+    lines.append(body.format(first="a0"))
+    lines.append("def k_positional_feat(" + ", ".join([f"{x}: f64_1" for x in names[:n - 10]]
+                                                      + ["f: P_FEAT"]) + "):")
+    lines.append(body.format(first="a0" if n > 10 else "f.feature.a0"))
     lines.append("def k_nested(p: P_NEST):")
     lines.append(body.format(first="p.f0.a0"))
     src = "\n".join(lines)
@@ -65,9 +77,12 @@ def load_kernels(n):
     for q in range(packs):
         setattr(mod, f"P10_{q}", ti.types.argpack(**{f"f{q}_a{j}": f64_1 for j in range(10)}))
     mod.P_NEST = ti.types.argpack(**{f"f{j}": mod.P10 for j in range(packs)})
+    mod.P_DUMMY = ti.types.argpack(none=ti.i32)  # Taichi 1.7.4 cannot make an empty pack type
+    mod.P_FEAT = ti.types.argpack(feature=mod.P10)
     spec.loader.exec_module(mod)
     return mod, {k: ti.kernel(getattr(mod, k)) for k in
-                 ("k_positional", "k_one_pack", "k_packs_of_10", "k_nested")}
+                 ("k_positional", "k_one_pack", "k_packs_of_10", "k_nested",
+                  "k_positional_dummy", "k_positional_feat")}
 
 
 def variants(n):
@@ -80,6 +95,8 @@ def variants(n):
            for q in range(n // 10)]
     inner = [mod.P10(**{f"a{j}": arrs[10 * q + j] for j in range(10)}) for q in range(n // 10)]
     nest = mod.P_NEST(**{f"f{q}": inner[q] for q in range(n // 10)})
+    dummy = mod.P_DUMMY(none=0)
+    feat = mod.P_FEAT(feature=mod.P10(**{f"a{j}": arrs[n - 10 + j] for j in range(10)}))
     tarrs = [ti.ndarray(ti.f64, 4) for _ in range(n)]
     tone = mod.P_ALL(**dict(zip(names, tarrs)))
     state = {"par": 0}
@@ -95,6 +112,8 @@ def variants(n):
 
     return {
         "positional": lambda: k["k_positional"](*arrs),
+        "positional+dummy": lambda: k["k_positional_dummy"](*arrs, dummy),
+        "positional+feat10": lambda: k["k_positional_feat"](*arrs[:n - 10], feat),
         "one-pack": lambda: k["k_one_pack"](one),
         "packs-of-10": lambda: k["k_packs_of_10"](*p10),
         "nested": lambda: k["k_nested"](nest),
@@ -122,17 +141,22 @@ def main():
                 fn()
         ti.sync()
         times = {name: [] for name in v}
+        cpu = {name: [] for name in v}
         for _ in range(args.repeats):
             for name, fn in v.items():
+                c0 = time.process_time()
                 t0 = time.perf_counter()
                 for _ in range(args.launches):
                     fn()
                 times[name].append((time.perf_counter() - t0) / args.launches)
+                cpu[name].append((time.process_time() - c0) / args.launches)
         base = statistics.median(times["positional"])
+        cbase = statistics.median(cpu["positional"])
         for name, ts in times.items():
             med = statistics.median(ts)
-            print(f"n={n:2d} {name:18s} {med * 1e6:8.1f} us/launch  "
-                  f"(x{med / base:4.2f} of positional; min {min(ts) * 1e6:.1f}, max {max(ts) * 1e6:.1f})")
+            cmed = statistics.median(cpu[name])
+            print(f"n={n:2d} {name:18s} wall {med * 1e6:7.1f} us (x{med / base:4.2f}; min {min(ts) * 1e6:6.1f})"
+                  f"   cpu {cmed * 1e6:7.1f} us (x{cmed / cbase:4.2f}; min {min(cpu[name]) * 1e6:6.1f})")
     print("uptime after: ", subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip())
 
 
