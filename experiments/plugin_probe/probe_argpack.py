@@ -29,6 +29,9 @@ Checks (the names printed):
   ``"__argpack_" + member`` without the pack's name, so the second overwrites the first.
 * ``nested-one-type-twice``: a root pack holding two packs of one type (names are prefixed
   there: this works).
+* ``nested-internal-name-clash``: a root pack of pack ``a`` with member ``b_c`` and pack ``a_b``
+  with member ``c``, names that would coincide if Taichi joined pack and member names with one
+  ``_`` (it names them ``__argpack_a_a_b_c`` and ``__argpack_a_b_a_b_c``: no clash).
 * ``mixed-nesting-order``: a pack holding an ndarray, then a pack with an ndarray, then an
   ndarray. Taichi 1.7.4 declares the nested pack's arrays first but binds the arrays at launch
   in member order, so the arrays are bound to the wrong members.
@@ -382,6 +385,27 @@ def _():
     k_nested_twice(PN(f0=PA(x=x, s=1.0), f1=PA(x=y, s=2.0)))
     assert (x[0], y[0]) == (2.0, 1.0), (x[0], y[0])
     return "root pack of two packs of one type: each member bound to its own array"
+
+
+PClash1 = ti.types.argpack(b_c=f64_1)
+PClash2 = ti.types.argpack(c=f64_1)
+PClash = ti.types.argpack(a=PClash1, a_b=PClash2)
+
+
+@ti.kernel
+def k_clash(r: PClash):
+    r.a.b_c[0] += 1.0
+    r.a_b.c[0] += 2.0
+
+
+@check("nested-internal-name-clash")
+def _():
+    x, y = np.zeros(1), np.zeros(1)
+    k_clash(PClash(a=PClash1(b_c=x), a_b=PClash2(c=y)))
+    got = (float(x[0]), float(y[0]))
+    if got != (1.0, 2.0):
+        raise RuntimeError(f"arrays misbound: want (1.0, 2.0), got {got}")
+    return f"x, y = {got}"
 
 
 PInner = ti.types.argpack(b=f64_1)
