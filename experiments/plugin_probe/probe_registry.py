@@ -23,7 +23,8 @@ Variants (``--variant``):
   ``ti.template()`` flag per feature (``ti.static(if)``), all arrays in argpacks.
 
 Each run prints the first launch's wall time (the compile, or the offline cache's load), the
-offline cache's size and a checksum of the result; ``--driver`` runs every variant and feature set
+offline cache's size and a checksum of the result, and whether the second process found the
+kernel in the cache (``hit``: no kernel file added or rewritten); ``--driver`` runs every variant and feature set
 in child processes, each twice on one fresh cache folder (the second run is the cache's hit), and
 checks that the three variants give identical arrays::
 
@@ -284,6 +285,12 @@ def cache_bytes(path):
     return sum(os.path.getsize(os.path.join(d, f)) for d, _, fs in os.walk(path) for f in fs)
 
 
+def cache_kernels(path):
+    """The compiled-kernel files of an offline cache folder and their modification times."""
+    return {os.path.join(d, f): os.path.getmtime(os.path.join(d, f))
+            for d, _, fs in os.walk(path) for f in fs if f.endswith(".tic")}
+
+
 def driver():
     sets = [(), ("prox",), ("comm",), ("prox", "comm", "noise")]
     print("uptime before:", subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip())
@@ -304,14 +311,18 @@ def driver():
                     continue
                 out = json.loads(r.stdout.strip().splitlines()[-1])
                 out["cache_kib"] = round(cache_bytes(cache) / 1024)
+                out["kernels"] = cache_kernels(cache)
                 runs.append(out)
             rows.append((active, variant, runs))
             fresh, cached = runs
             if "error" in fresh:
                 print(f"{'+'.join(active) or 'none':18s} {variant:13s} FAILS {fresh['error']}")
                 continue
+            n_k = len(fresh["kernels"])
+            hit = (f"hit: {n_k} kernel file(s), none added or rewritten"
+                   if cached.get("kernels") == fresh["kernels"] else "MISS")
             print(f"{'+'.join(active) or 'none':18s} {variant:13s} fresh {fresh['first_launch_s']:6.2f} s"
-                  f"  cached {cached.get('first_launch_s', float('nan')):5.2f} s"
+                  f"  cached {cached.get('first_launch_s', float('nan')):5.2f} s ({hit})"
                   f"  cache {fresh['cache_kib']:5d} KiB  state {fresh['state_sha']}")
     print("\nsame state across the variants of each feature set:")
     for active in sets:
