@@ -263,3 +263,33 @@ def test_an_unreachable_scheduler_is_a_clear_error():
     with pytest.raises(ClusterError, match="cannot reach a Dask scheduler"):
         list(ex.run([CaseSpec("k", "sweep_case", {})]))
     ex.close()
+
+
+@pytest.mark.slow
+def test_a_case_on_a_worker_after_others_gives_the_bits_of_a_fresh_process():
+    """Issue 28, item 6: a case whose lambda_min(H) comes from ARPACK, run on a Dask worker
+    after other such cases, gives the summary and arrays it gives alone in a fresh process."""
+    import io
+
+    from determinism_case import OVERRIDES
+    from test_determinism import _run
+
+    alone = _run(2050)[0]
+    cfgs = [load_config(PAPER, {**OVERRIDES, "followers.count": m}).to_dict()
+            for m in (2100, 2080, 2050)]
+    specs = [CaseSpec(f"c{m}", "sweep_case", c, (True,), cost=1.0)
+             for m, c in zip((2100, 2080, 2050), cfgs)]
+    single = DaskExecutor(workers=1)  # one worker: the three cases in one process, in order
+    single.start()
+    try:
+        out = {o.key: o.value for o in single.run(specs)}
+    finally:
+        single.close()
+    summ = out["c2050"]["summary"]
+    assert repr(summ["lambda_min_H"]) == alone["lambda_min_H"]
+    assert repr(summ["lambda_max_H"]) == alone["lambda_max_H"]
+    import hashlib
+
+    with np.load(io.BytesIO(out["c2050"]["timeseries"])) as z:
+        for name in ("agents", "u", "s", "final_state"):
+            assert hashlib.sha256(z[name].tobytes()).hexdigest() == alone[name], name

@@ -350,7 +350,10 @@ def check_graph(n_followers: int, edges, pinned, dropped=(), eig_limit: int = 20
         lam = float(np.linalg.eigvalsh(h.toarray())[0])
     else:
         from scipy.sparse.linalg import eigsh
-        lam = float(eigsh(h.tocsc(), k=1, sigma=0, which="LM", return_eigenvectors=False)[0])
+
+        from .matrix import arpack_start_vector  # the same H, the same bits in any process
+        lam = float(eigsh(h.tocsc(), k=1, sigma=0, which="LM", return_eigenvectors=False,
+                          v0=arpack_start_vector(r))[0])
     return GraphCheck((keep + 1).tolist(), n_comp == 1, comps, cut, lam)
 
 

@@ -23,12 +23,28 @@ from .families import (adjacency_matrix, cached_edges, disconnected_message, gra
                        normalise_edges)
 from .pinning import resolve_pinned
 
-__all__ = ["DENSE_EIG_MAX", "DIAMETER_MAX", "Topology", "topology_from_edges", "build_topology"]
+__all__ = ["DENSE_EIG_MAX", "DIAMETER_MAX", "arpack_start_vector", "Topology", "topology_from_edges", "build_topology"]
 
 DENSE_EIG_MAX = 2000  # dense eigvalsh up to this many followers, sparse eigsh above
 DIAMETER_MAX = 5000  # diameter is computed (BFS from every node) up to this many followers
 
 _ARPACK_STAGES = ((1e-10, 50), (1e-4, 500))
+#: Seed of ARPACK's start vector (:func:`arpack_start_vector`).
+ARPACK_V0_SEED = 20220101
+
+
+def arpack_start_vector(n: int) -> np.ndarray:
+    """The start vector every ARPACK call of the project uses: (n,) float64, entries in [0.5, 1.5).
+
+    Without one, ARPACK draws its start vector from a generator whose state lives in the process
+    and advances with every call, so the same H gave a lambda_min(H) that depended on what ran
+    before it in the process (measured: 1e-12 relative between an in-process sweep and the same
+    sweep on Dask workers), and through it the bounds (11), (17) and the implicit scheme's
+    over-relaxation factor. This one depends on n only. Its entries are positive, so it is not
+    orthogonal to the Perron vector of H^-1 (the eigenvector of lambda_min(H), positive for a
+    connected graph), and being drawn at random it is almost surely not orthogonal to any other.
+    """
+    return np.random.default_rng(ARPACK_V0_SEED).uniform(0.5, 1.5, size=int(n))
 
 
 def _arpack_extreme(op, which: str, stages=_ARPACK_STAGES) -> float:
@@ -42,7 +58,7 @@ def _arpack_extreme(op, which: str, stages=_ARPACK_STAGES) -> float:
     for n, (tol, maxiter) in enumerate(stages):
         try:
             return float(sla.eigsh(op, k=1, which=which, return_eigenvectors=False, tol=tol,
-                                   maxiter=maxiter)[0])
+                                   maxiter=maxiter, v0=arpack_start_vector(op.shape[0]))[0])
         except sla.ArpackNoConvergence:
             if n == len(stages) - 1:
                 raise
