@@ -23,6 +23,15 @@ def _fmt_time(value: float | None, dwell: float | None = None) -> str:
                     f"never (not below it for min_dwell = {dwell:.3g} s before t_final)")
 
 
+def _bound_lines(summary: dict, key: str) -> list[str]:
+    """``    T2max (17) does not apply: ...`` (or ``applies (...)``) under a bound's line (issue 28)."""
+    from .bound_checks import bound_text
+
+    note = bound_text(summary, key)
+    name = {"T1_max": "T1max (11)", "T2_max": "T2max (17)"}[key]
+    return [f"    {name} {note}"] if note else []
+
+
 def format_summary(summary: dict, out_dir: Path | None = None, files=()) -> str:
     """The short human summary ``ti-encircle run`` prints at the end of a run."""
     cfg = summary["config"]
@@ -40,8 +49,10 @@ def format_summary(summary: dict, out_dir: Path | None = None, files=()) -> str:
         f"  lambda_min(H) = {summary['lambda_min_H']:.4g}, lambda_max(H) = {summary['lambda_max_H']:.4g}",
         f"  target observer (9) settled (< {summary['settle_tol']:g}) at {_fmt_time(st['target_observer'], dwell)}"
         f"   bound T1max (11) = {summary['T1_max']:.4g} s",
+        *_bound_lines(summary, "T1_max"),
         f"  leader observer (16) settled (< {summary['settle_tol']:g}) at {_fmt_time(st['leader_observer'], dwell)}"
         f"   bound T2max (17) = {summary['T2_max']:.4g} s",
+        *_bound_lines(summary, "T2_max"),
         *([f"  formation settled (distance < {summary['formation_tol']['distance_m']:g} m, slot "
            f"< {summary['formation_tol']['angle_deg']:g} deg) at {_fmt_time(st['formation'], dwell)}"]
           if "formation" in st else []),

@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from . import metrics
+from .bound_checks import bound_checks, bound_text
 from .comm_report import communication_summary, summary_lines
 from .problem import PHI, PSI, Problem
 from .results import package_versions, settling_from_last_exceed
@@ -192,6 +193,9 @@ class EnsembleResult:
             "lambda_max_H": float(self.topology.lambda_max_h),
             "T1_max": float(self.t1_max),
             "T2_max": float(self.t2_max),
+            # whether each bound's hypotheses hold (sup|u_0| over every member; ti_encircle.bound_checks)
+            "bounds": bound_checks(self.config, float(self.topology.lambda_min_h), self.t1_max,
+                                   self.t2_max, self.u[:, :, 0, :]),
             "settle_tol": float(self.config.metrics.settle_tol),
             "min_dwell": float(self.config.metrics.dwell(self.problem.n_steps * self.problem.dt)),
             **({"scheme": self.scheme_choice.scheme, "scheme_choice": self.scheme_choice.to_dict(),
@@ -252,6 +256,9 @@ def format_ensemble_summary(summary: dict, out_dir: Path | None = None, files=()
                 if "q50" in st else "no member settled")
         lines.append(f"  {which.replace('_', ' ')}: {st['settled_fraction']:.0%} settled; {body}; "
                      f"bound {summary[bound]:.4g} s")
+        note = bound_text(summary, bound)  # issue 28: whether the bound's hypotheses hold
+        if note:
+            lines.append(f"    {bound.replace('_', '')} {note}")
     lines.append(f"  converged (both observers): {summary['fraction_converged']:.0%}; worst final distance "
                  f"error {summary['worst_final_distance_error']:.3g} m (member {summary['worst_member']})")
     wt = summary["wall_time"]

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__, metrics
+from .bound_checks import bound_checks
 from .comm_report import communication_summary
 from .backends.contract import RawRun, SolverStats
 from .io import atomic_output, write_json
@@ -213,7 +214,12 @@ class SimulationResult:
             "lambda_max_H": float(topo.lambda_max_h),
             "T1_max": float(self.t1_max),
             "T2_max": float(self.t2_max),
-            "bounds_note": "T1_max (11) and T2_max (17) as printed, with N = all agents (docs/model.md erratum 4)",
+            # whether each bound's hypotheses hold on this run (ti_encircle.bound_checks)
+            "bounds": bound_checks(self.config, float(topo.lambda_min_h), self.t1_max, self.t2_max,
+                                   self.u[:, 0, :]),
+            "bounds_note": ("T1_max (11) and T2_max (17) as printed, with N = all agents (docs/model.md "
+                            "erratum 4); a bound whose hypotheses fail on the run is kept as a number "
+                            "and flagged in bounds.<name>.applies / reason"),
             "settle_tol": float(self.config.metrics.settle_tol),
             "min_dwell": float(self.min_dwell),
             "formation_tol": {"distance_m": float(self.config.metrics.formation_distance_tol),
@@ -319,21 +325,40 @@ class SimulationResult:
         f = self.formation
         omega = float(getattr(c, "omega", 0.0))
         theta_end = c.theta0 + omega * float(self.t[-1]) if omega != 0.0 else c.theta0  # the ring drawn at t_final
+        (t1, t1_note), (t2, t2_note) = self._drawn_bound("T1_max"), self._drawn_bound("T2_max")
         return {
             "trajectories": plotting.plot_trajectories(self.target, self.agents, c.l, theta_end,
                                                        columns=columns),
             "target_observer_errors": plotting.plot_observer_errors(
-                self.t, self.target_obs_error, "Target observer (9): max over p, v, a of the error norm",
-                tol=tol, bound=self.t1_max, columns=columns),
+                self.t, self.target_obs_error,
+                "Target observer (9): max over p, v, a of the error norm" + t1_note,
+                tol=tol, bound=t1, columns=columns),
             "leader_observer_errors": plotting.plot_observer_errors(
-                self.t, self.leader_obs_error, "Leader observer (16): max over p, v, a of the error norm",
-                tol=tol, bound=self.t2_max, columns=columns),
+                self.t, self.leader_obs_error,
+                "Leader observer (16): max over p, v, a of the error norm" + t2_note,
+                tol=tol, bound=t2, columns=columns),
             "formation_errors": plotting.plot_formation_errors(
                 self.t, f["distance_error"], f["slot_angle_error"], columns=columns),
             **self._component_figures(columns),
             **self._scale_figures(snapshots, density, columns),
             **self._rotation_figure(omega, columns),
         }
+
+    def _drawn_bound(self, key: str) -> tuple[float | None, str]:
+        """A bound as a figure draws it: (value, "") where it applies; (None, a title note saying
+        that it does not and why, in short) where its hypotheses fail (issue 28)."""
+        b = self.summary["bounds"][key]
+        if b["applies"]:
+            return b["value"], ""
+        name = "T1max (11)" if key == "T1_max" else "T2max (17)"
+        if b.get("input_margin") is not None and b["input_margin"] <= 1.0 and "sign gain" in b["reason"]:
+            sym = "beta" if key == "T1_max" else "kappa"
+            gain = "$\\" + sym + "_{a,\\min}$"
+            short = (f"{gain} = {b[sym + '_a_min']:.3g} <= r sup|{b['input']}| = "
+                     f"{b['r_sup_input']:.3g}")
+        else:
+            short = b["reason"].split(": ")[1]
+        return None, f"\n{name} = {b['value']:.3g} s not drawn: it does not apply ({short})"
 
     def _rotation_figure(self, omega: float, columns: int) -> dict:
         """``slot_angles`` (:func:`ti_encircle.plots.maneuver.plot_slot_angles`) for omega != 0."""
@@ -352,9 +377,11 @@ class SimulationResult:
         out = {}
         for name, arr, title, sym, bound in (
                 (COMPONENT_FIGURE_NAMES[0], self.target_obs_components,
-                 "Target observer (9): error components per follower", r"\phi - x_T", self.t1_max),
+                 "Target observer (9): error components per follower", r"\phi - x_T",
+                 self._drawn_bound("T1_max")[0]),
                 (COMPONENT_FIGURE_NAMES[1], self.leader_obs_components,
-                 "Leader observer (16): error components per follower", r"\hat{x} - x_0", self.t2_max)):
+                 "Leader observer (16): error components per follower", r"\hat{x} - x_0",
+                 self._drawn_bound("T2_max")[0])):
             if arr is not None:
                 out[name] = plot_observer_components(self.t, arr, title, sym, bound=bound, columns=columns)
         return out

@@ -387,11 +387,18 @@ def _progress(row: Mapping) -> str:
             f"{row['final.distance_error_max']:.3g} m, run {row['wall_time.total_s']:.2f} s")
 
 
+def _bound_cell(row: Mapping, key: str) -> str:
+    """A bound's cell: its value, and "(does not apply)" where its hypotheses fail (issue 28)."""
+    cell = f"{row[key]:.3g}"
+    return cell + " (does not apply)" if row.get(f"bounds.{key}.applies") is False else cell
+
+
 def markdown_table(rows: Sequence[Mapping], swept: Sequence[str]) -> str:
     """``results.md``: one line per run, the swept values and the headline metrics.
 
     Columns: the swept keys, the seed (if any), lambda_min(H), T1max (11) and the target
-    observer's settling time (9), T2max (17) and the leader observer's (16), the formation's
+    observer's settling time (9), T2max (17) and the leader observer's (16) (a bound whose
+    hypotheses fail on the case marked "does not apply", ``bounds.<name>.reason`` in the row), the formation's
     (s; ``never``: not settled for ``metrics.min_dwell`` before t_final), the final distance error (m), the implicit solve's unconverged steps
     and the wall time (s).
     """
@@ -407,8 +414,8 @@ def markdown_table(rows: Sequence[Mapping], swept: Sequence[str]) -> str:
             cells += [""] * (len(head) - len(cells))
         else:
             unconv = r.get("implicit.unconverged_steps")
-            cells += [f"{r['lambda_min_H']:.3g}", f"{r['T1_max']:.3g}",
-                      fmt_time(r["settling_time.target_observer"], unit=""), f"{r['T2_max']:.3g}",
+            cells += [f"{r['lambda_min_H']:.3g}", _bound_cell(r, "T1_max"),
+                      fmt_time(r["settling_time.target_observer"], unit=""), _bound_cell(r, "T2_max"),
                       fmt_time(r["settling_time.leader_observer"], unit=""),
                       # rows recorded before settling_time.formation existed leave it blank
                       fmt_time(r["settling_time.formation"], unit="") if "settling_time.formation" in r else "",

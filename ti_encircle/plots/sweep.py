@@ -86,16 +86,21 @@ def _settling_figure(rows, x_key, groups, categorical=False):
             never = [(xv(r), s) for r, (s, nv) in zip(grp, shown) if nv]
             if never:
                 ax.plot(*zip(*never), ls="none", marker="x", ms=8, color=colour)
-            _median_line(ax, [xv(r) for r in grp], [r[bound] for r in grp], colour, "_nolegend_",
-                         marker="s", ls="--", alpha=0.6)
+            held = [r for r in grp if r.get(f"bounds.{bound}.applies", True) is not False]
+            if held:  # issue 28: a bound is drawn only for the cases where its hypotheses hold
+                _median_line(ax, [xv(r) for r in held], [r[bound] for r in held], colour,
+                             "_nolegend_", marker="s", ls="--", alpha=0.6)
         ax.set_yscale("log")
         if categorical:
             ax.set_xticks(range(len(xs_all)), xs_all, rotation=30, fontsize="small")
         else:
             ax.set_xscale("log" if all(r[x_key] > 0 for r in rows) else "linear")
         ax.set_xlabel("followers M" if x_key == _COUNT_KEY else x_key)
+        n_out = sum(r.get(f"bounds.{bound}.applies", True) is False for r in rows)
         ax.set_title(f"{title}: settling time (solid), {bound.replace('_', '')} "
-                     f"({'11' if bound == 'T1_max' else '17'}) (dashed)", fontsize="medium")
+                     f"({'11' if bound == 'T1_max' else '17'}) (dashed)"
+                     + (f"\nthe bound does not apply to {n_out} of {len(rows)} cases (not drawn)"
+                        if n_out else ""), fontsize="medium")
         ax.grid(True, which="both", alpha=0.25)
     axes[0].set_ylabel("time (s); x: not settled by t_final (drawn there)")
     handles, labels = axes[0].get_legend_handles_labels()
