@@ -76,7 +76,9 @@ def format_summary(summary: dict, out_dir: Path | None = None, files=()) -> str:
                          + (f"; {imp['newton_steps_mean']:.2f} Newton steps and "
                             f"{imp['cg_iterations_mean']:.1f} CG iterations per step, final omega "
                             f"{imp['omega_final']:.3g}" if "newton_steps_mean" in imp else ""))
-        if imp["unconverged_steps"]:
+        # summaries written before issue 28 lack the warning in summary["warnings"]
+        if imp["unconverged_steps"] and not any("implicit_max_sweeps" in w
+                                                for w in summary.get("warnings", [])):
             lines.insert(-1, f"  WARNING: {imp['unconverged_steps']} steps stopped at "
                              f"integration.implicit_max_sweeps before the tolerance (largest last change "
                              f"{imp['unconverged_max_change']:.3g}); raise implicit_max_sweeps or the tolerance")

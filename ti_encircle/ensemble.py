@@ -25,6 +25,7 @@ import numpy as np
 
 from . import metrics
 from .bound_checks import bound_checks, bound_text
+from .scheme_choice import solver_warnings
 from .comm_report import communication_summary, summary_lines
 from .problem import PHI, PSI, Problem
 from .results import package_versions, settling_from_last_exceed
@@ -199,7 +200,10 @@ class EnsembleResult:
             "settle_tol": float(self.config.metrics.settle_tol),
             "min_dwell": float(self.config.metrics.dwell(self.problem.n_steps * self.problem.dt)),
             **({"scheme": self.scheme_choice.scheme, "scheme_choice": self.scheme_choice.to_dict(),
-                "warnings": list(self.scheme_choice.warnings)} if self.scheme_choice is not None else {}),
+                "warnings": list(self.scheme_choice.warnings) + solver_warnings(  # issue 28
+                    self.stats, float(self.config.integration.implicit_tol),
+                    int(self.config.integration.implicit_max_sweeps))}
+               if self.scheme_choice is not None else {}),
             "settling_time": {"target_observer": _stats_summary(st_t), "leader_observer": _stats_summary(st_l)},
             "fraction_converged": float(np.mean(converged)),
             "worst_final_distance_error": float(max(dist)),

@@ -181,11 +181,16 @@ class SimulationResult:
 
     @property
     def warnings(self) -> list[str]:
-        """Warnings about the run's numerics (an explicit run near its chattering band) and the
-        vehicles' spacing (docs/collisions.md)."""
+        """Warnings about the run's numerics (an explicit run near its chattering band, implicit
+        steps stopped at ``implicit_max_sweeps``) and the vehicles' spacing (docs/collisions.md)."""
         from .config.collisions import collision_warnings
 
+        from .scheme_choice import solver_warnings
+
         numerics = list(self.scheme_choice.warnings) if self.scheme_choice is not None else []
+        integ = self.config.integration
+        numerics += solver_warnings(self.stats, float(integ.implicit_tol),  # issue 28
+                                    int(integ.implicit_max_sweeps))
         return numerics + collision_warnings(self.config)
 
     @cached_property

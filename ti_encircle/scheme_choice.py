@@ -20,7 +20,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["C_BAND", "BAND_MARGIN", "SchemeChoice", "chattering_band", "choose_scheme"]
+__all__ = ["C_BAND", "BAND_MARGIN", "SchemeChoice", "chattering_band", "choose_scheme",
+           "solver_warnings"]
 
 #: Constant of the band estimate, fitted to explicit runs (docs/model.md, "Choosing the scheme").
 C_BAND = 0.9
@@ -145,3 +146,38 @@ def _choose(cfg, topology) -> SchemeChoice:
     return SchemeChoice(requested, "implicit",
                         f"auto: {text}, not below settle_tol / {BAND_MARGIN:g} = {limit:.2g}; the "
                         "implicit scheme has no band", band)
+
+
+def solver_warnings(stats, implicit_tol: float, max_sweeps: int) -> list[str]:
+    """A warning where implicit steps stopped at ``integration.implicit_max_sweeps`` (issue 28).
+
+    Such a step's observers are not the implicit scheme's solution: the run may be far from the
+    one it claims to be (measured: a ring of 1,000 followers whose every step stopped at the cap
+    ended 9.7e-2 m from the converged run). ``summary.json``'s ``warnings`` (and so the sweep rows)
+    carry it, not only the printed summary.
+
+    Parameters
+    ----------
+    stats : mapping
+        The run's statistics (``unconverged_steps``, ``unconverged_max_change``: scalars for one
+        run, (B,) arrays for an ensemble); explicit runs have none.
+    implicit_tol : float
+    max_sweeps : int
+
+    Returns
+    -------
+    list of str
+        Empty where every step converged (and for explicit runs).
+    """
+    if "unconverged_steps" not in stats:
+        return []
+    steps = np.asarray(stats["unconverged_steps"], dtype=np.int64)
+    n = int(steps.sum())
+    if n == 0:
+        return []
+    change = float(np.max(np.asarray(stats["unconverged_max_change"], dtype=np.float64)))
+    members = f" (in {int(np.count_nonzero(steps))} of {steps.size} members)" if steps.ndim else ""
+    return [f"implicit scheme: {n} steps{members} stopped at integration.implicit_max_sweeps = "
+            f"{max_sweeps} before integration.implicit_tol = {implicit_tol:g} (largest last change "
+            f"{change:.3g}): their observers are not the scheme's solution; raise "
+            "implicit_max_sweeps or implicit_tol"]

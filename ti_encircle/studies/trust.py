@@ -39,7 +39,10 @@ NUMBER_OR_NULL = ("settling_time.target_observer", "settling_time.leader_observe
 #: Row entries that are strings.
 STRING_KEYS = ("case_key", "status", "error", "backend", "scheme", "topology.kind",
                "summary.topology.kind", "implicit.solver", "scheme_choice.requested",
-               "scheme_choice.scheme", "scheme_choice.reason", "unsettled", "timeseries")
+               "scheme_choice.scheme", "scheme_choice.reason", "unsettled", "timeseries",
+               # issue 28: whether each bound applies, and why (ti_encircle.bound_checks)
+               "bounds.T1_max.reason", "bounds.T1_max.input", "bounds.T2_max.reason",
+               "bounds.T2_max.input")
 
 
 def row_digest(row: Mapping[str, Any]) -> str:

@@ -14,6 +14,8 @@ import math
 import numpy as np
 import scipy.sparse as sp
 
+from .observer_newton import NEWTON_AFTER_SWEEPS, NEWTON_MAX_STEPS, NewtonStep
+
 __all__ = ["SOLVERS", "local_inclusion_solve", "colour_classes", "ObserverSolver"]
 
 #: Observer solvers of the NumPy reference (the ``solver`` keyword of ``run_reference``).
@@ -91,7 +93,11 @@ class ObserverSolver:
     ``method = "coloured"`` updates one colour class of :func:`colour_classes` at a time, in
     place (Gauss-Seidel by colours: a class has no internal edges, so its update is exact
     Gauss-Seidel for its members). A solve starts from ``o+ = w`` and stops when the largest
-    change of any entry over one sweep is ``<= tol``, or after ``max_sweeps`` sweeps.
+    change of any entry over one sweep is ``<= tol``, or after ``max_sweeps`` sweeps. With
+    ``newton`` (the default), a step whose sweeps have not converged after
+    :data:`.observer_newton.NEWTON_AFTER_SWEEPS` puts a damped semismooth Newton step
+    (:class:`.observer_newton.NewtonStep`, sparse direct solves) before each further sweep, so
+    that a long ring pinned once converges in a few steps where the sweeps alone need O(M^2).
 
     Parameters
     ----------
@@ -107,9 +113,12 @@ class ObserverSolver:
     tol : float
         Stopping tolerance on the sweep change (m, m/s, m/s^2).
     max_sweeps : int
+    newton : bool, default True
+        Newton steps after the first sweeps (issue 28); False: the sweeps alone.
     """
 
-    def __init__(self, indptr, indices, a0, gain_sig2, gain_sign, h, method, tol, max_sweeps):
+    def __init__(self, indptr, indices, a0, gain_sig2, gain_sign, h, method, tol, max_sweeps,
+                 newton: bool = True):
         if method not in SOLVERS:
             raise ValueError(f"unknown implicit observer solver {method!r}; use one of {SOLVERS}")
         if int(max_sweeps) < 1:
@@ -127,6 +136,7 @@ class ObserverSolver:
         self.a0 = a0
         h_g1, h_g2 = h * np.asarray(gain_sig2), h * np.asarray(gain_sign)
         self.h_g2 = h_g2
+        self.newton = NewtonStep(indptr, indices, a0, gain_sig2, gain_sign, h) if newton and m else None
         groups = [np.arange(m)] if method == "jacobi" else colour_classes(indptr, indices)
         #: per block: (rows, adjacency rows, a0 (K,1), d (K,1), h g1, h g2)
         self.blocks = [
@@ -175,7 +185,12 @@ class ObserverSolver:
                   for g, a, a0g, d, g1, g2 in self.blocks]
         jacobi = self.method == "jacobi"
         change = math.inf
+        newton_steps = 0
         for sweep in range(1, self.max_sweeps + 1):
+            if (self.newton is not None and sweep > NEWTON_AFTER_SWEEPS
+                    and newton_steps < NEWTON_MAX_STEPS):  # the sweeps are slow here: Newton
+                o = self.newton.step(o, w, ref, cols)
+                newton_steps += 1
             change = 0.0
             for g, a, a0ref, d, g1, g2, wg in blocks:
                 c = a @ o + a0ref  # sum_{j in nbrs(i)} o_j + a_i0 ref+
