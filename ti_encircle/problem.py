@@ -147,6 +147,8 @@ class Problem:
     comm: object = None
     #: ``output.observer_components``: also record the observers' per-level, per-axis errors.
     observer_components: bool = False
+    #: ``controller.leader_feedforward``: the followers' (21) adds ``R_i u_0^`` (issue 28)
+    leader_feedforward: bool = False
 
     @property
     def n_agents(self) -> int:
@@ -352,6 +354,7 @@ def build_problem(cfg, topology, scheme: str | None = None) -> Problem:
         omega=float(getattr(ctl, "omega", 0.0)),
         comm=comm_spec(cfg, str(scheme)),
         observer_components=bool(getattr(cfg.output, "observer_components", False)),
+        leader_feedforward=bool(getattr(ctl, "leader_feedforward", False)),
     )
 
 

@@ -74,6 +74,10 @@ def _check_controller(c: ControllerConfig, n: int) -> list[str]:
                         f"(N = {n}: leader first, then {n - 1} followers) or a single number")
     if errs:
         return errs
+    if c.leader_feedforward and c.omega != 0.0:
+        return ["controller.leader_feedforward: not available with a rotating ring (controller.omega "
+                f"= {c.omega:g}): the followers would need the slot's clock for the leader's errors; "
+                "set controller.omega: 0 or controller.leader_feedforward: false"]
     ks = [c.k1, c.k2, c.k3]
     if not any(isinstance(k, list) for k in ks):
         reason = hurwitz_reason(*ks)

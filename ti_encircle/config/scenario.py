@@ -228,3 +228,7 @@ class ControllerConfig(StrictModel):
         """d of ``l: {slot_spacing: d}``, m; None where ``l`` was given as a radius."""
         return self._slot_spacing
     omega: Num = 0.0  # rad/s: the slots turn, theta_i(t) = theta_i + omega t (docs/maneuver.md)
+    #: issue 28: the followers' (21) adds R_i u_0^, the leader's control (21) without its switching
+    #: term as the follower computes it from its two observers (docs/maneuver.md, section 3.3); off:
+    #: the paper's (21), bit-identical
+    leader_feedforward: bool = False

@@ -28,15 +28,24 @@ def canonical(obj) -> bytes:
     return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False).encode()
 
 
+#: Configuration keys added after studies were recorded, left out of :func:`case_key` at their
+#: default so that those studies' keys (and their resumes) are unchanged: (section, key, default).
+NEW_DEFAULTS = (("controller", "leader_feedforward", False),)  # issue 28
+
+
 def case_key(cfg) -> str:
     """Hash of a resolved configuration: SHA-256 of ``to_dict()`` as canonical JSON (16 hex).
 
     The ``output`` and ``limits`` sections are left out: they say where ``ti-encircle run`` writes
-    and how much memory it may plan, not what runs.
+    and how much memory it may plan, not what runs; so are the keys of :data:`NEW_DEFAULTS` at
+    their default.
     """
     d = cfg.to_dict()
     d.pop("output", None)
     d.pop("limits", None)
+    for section, key, default in NEW_DEFAULTS:  # keys of the studies recorded before them
+        if d.get(section, {}).get(key, default) == default:
+            d.get(section, {}).pop(key, None)
     return hashlib.sha256(canonical(d)).hexdigest()[:16]
 
 

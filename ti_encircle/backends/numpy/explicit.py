@@ -25,6 +25,7 @@ from ...errors import SimulationError
 from ...problem import INTEGRAL, PHI, STATE_WIDTH, Problem
 from ..contract import RawRun
 from .collisions import ProximityTracker
+from .leader_feedforward import leader_feedforward
 from .comm import ReferenceLinks
 from .switching import ReferenceSwitching
 from .driver import PROGRESS_EVERY, check_finite, finish_records, raw_run
@@ -97,6 +98,8 @@ def evaluate(x: np.ndarray, target: np.ndarray, co: Coefficients, push=None, t: 
         u = u + push
     if man.rotating:  # (21) with the rotation's feed-forward
         u = u + man.feedforward(x, t)
+    if co.leader_ff:  # issue 28: the followers' (21) with R_i u^_0
+        u[1:] = u[1:] + leader_feedforward(x, co)
     # Integrate: (1), (3), (4) and dI = w; target (2).
     agent_dynamics(x, u, co.r, dx)
     dx[:, INTEGRAL : INTEGRAL + 2] = w

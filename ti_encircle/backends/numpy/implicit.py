@@ -34,6 +34,7 @@ import numpy as np
 from ...problem import INTEGRAL, PHI, STATE_WIDTH, Problem
 from ..contract import RawRun
 from .collisions import ProximityTracker
+from .leader_feedforward import leader_feedforward
 from .driver import PROGRESS_EVERY, check_finite, finish_records, raw_run
 from .records import ComponentRecorder
 from .observer_solve import SOLVERS, ObserverSolver
@@ -128,6 +129,8 @@ def implicit_step(x: np.ndarray, target: np.ndarray, co: Coefficients, solver: O
         u_nom = u_nom + push
     if man.rotating:  # (21) with the rotation's feed-forward
         u_nom = u_nom + man.feedforward(x, t)
+    if co.leader_ff:  # issue 28: the followers' (21) with R_i u^_0, from the observers at step k
+        u_nom[1:] = u_nom[1:] + leader_feedforward(x, co)
     acc = x[:, 4:6]
     a_nom = acc + h * (-r * acc + r * u_nom)  # (4) without the sign term
     integral_new = integral + h * w

@@ -357,5 +357,7 @@ class Coefficients:
         self.leader_offset6[0:2] = problem.leader_offset[0]
         self.drift_coef = drift_coefficients(self.r, self.leader_r_sign)
         self.maneuver = ManeuverTerms(problem)  # target input, rotating slots (.maneuver)
+        #: ``controller.leader_feedforward`` (issue 28, :mod:`.leader_feedforward`)
+        self.leader_ff = bool(getattr(problem, "leader_feedforward", False))
 
 

@@ -38,6 +38,7 @@ from .layout import (
     S_DT,
     S_LIMIT,
     S_AVOID,
+    S_LEADER_FF,
     S_PROX,
     S_R,
     S_R_SIGN,
@@ -87,6 +88,7 @@ from .stages import (
     func_control_law,
     func_follower_errors,
     func_leader_errors,
+    func_leader_feedforward,
     func_observer_drift,
     func_observer_errors,
     func_observer_residuals,
@@ -144,9 +146,13 @@ def func_advance_agent(src: ti.template(), dst: ti.template(), target: ti.templa
     u = ti.Vector.zero(ti.f64, 2)
     s = ti.Vector.zero(ti.f64, 2)
     ff = ti.Vector.zero(ti.f64, 2)
+    lff = False  # issue 28: controller.leader_feedforward, the followers' R_i u^_0 in (21)
     if ti.static(full):
         if rotating:
             ff = func_feedforward(src, params, leader_offset, man, r, b, i, t)
+        lff = i > 0 and scal[S_LEADER_FF] > 0.0
+        if lff:
+            ff = ff + func_leader_feedforward(src, params, leader_offset, r, b, i)
     for c in ti.static(range(2)):
         w, integral, s[c] = func_sliding_surface(src, params, b, i, e, c)
         u[c] = func_control_law(e[4 + c], w, r, sigma, func_sign(s[c]))  # (21)
@@ -154,8 +160,8 @@ def func_advance_agent(src: ti.template(), dst: ti.template(), target: ti.templa
         if ti.static(full):
             if scal[S_AVOID] > 0.0:  # + the push (docs/collisions.md); off: bit-identical
                 u[c] += acc[b, i, c]
-            if rotating:
-                u[c] = u[c] + ff[c]  # (21) with the rotation's feed-forward f
+            if rotating or lff:
+                u[c] = u[c] + ff[c]  # (21) with the rotation's feed-forward f (and R_i u^_0)
             rate = func_integral_rate(acc, scal, b, i, w)
         total += func_agent_dynamics(src, dst, b, i, c, u[c], integral + h * rate, r, h)
     return u, s, total

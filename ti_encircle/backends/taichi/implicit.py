@@ -26,6 +26,7 @@ from .layout import (
     S_DT,
     S_IMPLICIT_TOL,
     S_AVOID,
+    S_LEADER_FF,
     S_PROX,
     S_R,
     S_R_SIGN,
@@ -71,6 +72,7 @@ from .stages import (
     func_control_law,
     func_follower_errors,
     func_leader_errors,
+    func_leader_feedforward,
     func_observer_drift,
     func_observer_errors,
     func_record_index,
@@ -290,7 +292,11 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
         ff_i = ti.Vector.zero(ti.f64, 2)
         if rotating == 1:
             ff_i = func_feedforward(src, params, leader_offset, man, scal[S_R], b, i, t)
-        u_i, s_i, tot_i = func_implicit_smc(src, dst, params, scal, b, i, e_i, off, h, acc, rotating,
+        with_ff = rotating
+        if scal[S_LEADER_FF] > 0.0:  # issue 28: R_i u^_0 from the observers at step k
+            ff_i = ff_i + func_leader_feedforward(src, params, leader_offset, scal[S_R], b, i)
+            with_ff = 1
+        u_i, s_i, tot_i = func_implicit_smc(src, dst, params, scal, b, i, e_i, off, h, acc, with_ff,
                                             ff_i)
         for c in range(12):
             total += dst[b, i, PHI + c]

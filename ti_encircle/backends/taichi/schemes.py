@@ -60,6 +60,7 @@ class RunBuffers:
         self.scal[L.S_TOL] = pb.settle_tol
         self.scal[L.S_IMPLICIT_TOL] = pb.implicit_tol
         self.scal[L.S_OMEGA] = pb.implicit_omega
+        self.scal[L.S_LEADER_FF] = 1.0 if getattr(pb, "leader_feedforward", False) else 0.0
         self.ctrl = np.zeros(L.N_CTRL, dtype=np.int64)
         self.ctrl[L.C_N_STEPS] = pb.n_steps
         self.ctrl[L.C_REC_INTERVAL] = int(pb.record_steps[1] if len(pb.record_steps) > 1 else 1)
@@ -104,11 +105,12 @@ class RunBuffers:
 
     def features_on(self) -> bool:
         """Whether the run uses a feature compiled out of the plain explicit kernels: proximity
-        (and avoidance), communication, a target input or a rotating ring (component records
-        are in both)."""
+        (and avoidance), communication, a target input, a rotating ring or the followers'
+        feed-forward of the leader's input (component records are in both)."""
         return bool(self.prox.on or self.comm.on or self.comm.switch is not None  # + switching
                     or self.man[M_KIND] != 0.0
-                    or self.man[M_OMEGA] != 0.0)
+                    or self.man[M_OMEGA] != 0.0
+                    or self.scal[L.S_LEADER_FF] != 0.0)  # issue 28
 
     def member_state(self, b: int, which: int) -> tuple[np.ndarray, np.ndarray]:
         """(state (N, 20), target (6,)) of member b in buffer ``which`` (0: a, 1: b)."""

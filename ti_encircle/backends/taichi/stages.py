@@ -134,6 +134,29 @@ def func_follower_errors(src: ti.template(), params: ti.template(), b, i):
 
 
 @ti.func
+def func_leader_feedforward(src: ti.template(), params: ti.template(), leader_offset: ti.template(),
+                            r, b, i):
+    """``R_i u^_0`` of follower i (``controller.leader_feedforward``, issue 28), a 2-vector, m/s^2:
+    the leader's control (21) without its switching term, ``u^_0 = e^_a0 - (k3_0 e^_a0 + k2_0 e^_v0
+    + k1_0 e^_p0) / r``, from the follower's estimates ``e^_p0 = (p^ - phi_p) - l (cos theta0,
+    sin theta0)``, ``e^_v0 = v^ - phi_v``, ``e^_a0 = a^ - phi_a``, turned to its slot. The same
+    operations as :func:`ti_encircle.backends.numpy.leader_feedforward.leader_feedforward`."""
+    u0 = ti.Vector.zero(ti.f64, 2)
+    for c in ti.static(range(2)):
+        ep = (ti.cast(src[b, i, PSI + c], ti.f64) - ti.cast(src[b, i, PHI + c], ti.f64)) - leader_offset[b, c]
+        ev = ti.cast(src[b, i, PSI + 2 + c], ti.f64) - ti.cast(src[b, i, PHI + 2 + c], ti.f64)
+        ea = ti.cast(src[b, i, PSI + 4 + c], ti.f64) - ti.cast(src[b, i, PHI + 4 + c], ti.f64)
+        w = params[b, 0, K3] * ea + params[b, 0, K2] * ev + params[b, 0, K1] * ep
+        u0[c] = ea - w / r
+    co = params[b, i, COS]
+    si = params[b, i, SIN]
+    f = ti.Vector.zero(ti.f64, 2)
+    f[0] = co * u0[0] - si * u0[1]
+    f[1] = si * u0[0] + co * u0[1]
+    return f
+
+
+@ti.func
 def func_sliding_surface(src: ti.template(), params: ti.template(), b, i, e, c: ti.template()):
     """Coordinate c of the sliding surface (20) of agent i: (w, I, s) with the integrand
     ``w = k3 e_a + k2 e_v + k1 e_p``, the integral I so far and ``s = e_a + I``."""
