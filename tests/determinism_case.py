@@ -18,6 +18,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from helpers import PAPER  # noqa: E402
 
 from ti_encircle import simulate  # noqa: E402
+from ti_encircle.problem import sor_omega  # noqa: E402
 
 #: The case: a ring pinned at 300 evenly spaced followers, 2,050 and more, a few explicit steps on the reference.
 OVERRIDES = {
@@ -35,7 +36,9 @@ def digest(res) -> dict:
     summ = {k: v for k, v in res.summary.items() if k not in ("wall_time", "versions")}
     out = {"summary": hashlib.sha256(json.dumps(summ, sort_keys=True).encode()).hexdigest(),
            "lambda_min_H": repr(res.summary["lambda_min_H"]),
-           "lambda_max_H": repr(res.summary["lambda_max_H"])}
+           "lambda_max_H": repr(res.summary["lambda_max_H"]),
+           # the implicit scheme's over-relaxation factor (integration.implicit_omega: auto)
+           "implicit_omega": repr(sor_omega(res.topology))}
     for name, arr in res.arrays().items():
         out[name] = hashlib.sha256(arr.tobytes()).hexdigest()
     return out

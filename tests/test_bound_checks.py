@@ -70,3 +70,19 @@ def test_sweep_rows_and_table_flag_the_bound(paper_short):
     assert "75.6 (does not apply)" in table and "37.8 (does not apply)" not in table
     assert does_not_apply(paper_short.summary, "T2_max")
     assert bound_text({}, "T2_max") == ""
+
+
+def test_compare_marks_a_bound_that_does_not_apply():
+    from ti_encircle import compare
+    from ti_encircle.compare_table import format_table
+
+    sets = ["integration.backend=numpy", "integration.t_final=0.05", "integration.dt=1e-3"]
+    runs = compare.build_runs(None, compare.parse_topologies("ring"), n_followers=4, n_seeds=1,
+                              sets=sets + ["observers.leader.kappa=0.5"])
+    res = compare.run_compare(runs)
+    assert res.runs[0].row["bounds.T2_max.applies"] is False
+    assert res.table[0]["bounds_apply"] == {"T1_max": True, "T2_max": False}
+    line = format_table(res).splitlines()[3]
+    t2 = f"{res.table[0]['T2_max']['median']:.4g}"
+    assert f"{t2}*" in line
+    assert "* where the bound does not apply" in format_table(res)

@@ -51,6 +51,9 @@ def aggregate(runs) -> list[dict]:
                 else dict(NO_STATS)
         row["n_settled_leader_observer"] = sum(r.row["settling_time.leader_observer"] is not None for r in group)
         row["n_settled_target_observer"] = sum(r.row["settling_time.target_observer"] is not None for r in group)
+        # issue 28: whether each bound's hypotheses held on every seed (ti_encircle.bound_checks)
+        row["bounds_apply"] = {k: all(r.row.get(f"bounds.{k}.applies", True) is not False for r in group)
+                               for k in ("T1_max", "T2_max")}
         table.append(row)
 
     def inf(v):
@@ -87,7 +90,10 @@ def format_table(result) -> str:
     for row in result.table:
         cells = [str(row["rank"]), row["topology"]]
         for key, _, fmt in METRICS:
-            cells.append(_cell_stats(row[key], fmt, row["n_seeds"], key))
+            cell = _cell_stats(row[key], fmt, row["n_seeds"], key)
+            if not row.get("bounds_apply", {}).get(key, True):
+                cell += "*"  # the bound's hypotheses fail (issue 28)
+            cells.append(cell)
         body.append(cells)
     widths = [max(len(h), *(len(r[i]) for r in body)) for i, h in enumerate(headers)]
 
@@ -103,7 +109,8 @@ def format_table(result) -> str:
     out.append(f"sorted by settle(16), then settle(9), then lmin(H). settle(9)/settle(16): first time "
                f"after which the target/leader observer error stays < {setup['settle_tol']:g}; "
                "settle(f): the formation's (distance and slot errors within metrics.formation_*_tol); "
-               "never: not below it for metrics.min_dwell before t_final; T1max (11), T2max (17) as printed (N = all agents); "
+               "never: not below it for metrics.min_dwell before t_final; T1max (11), T2max (17) as printed (N = all agents), "
+               "* where the bound does not apply (its hypotheses fail: bounds.<name>.reason in the rows); "
                "dist err (m), slot err (deg): final; min dist (m): closest approach of two agents; "
                "times in s.")
     return "\n".join(out)

@@ -37,6 +37,9 @@ def _figures(res) -> dict:
     from .style import TOL_COLOUR, log_limits
 
     figs = {}
+    # issue 28: a bound whose hypotheses fail on the run is named, not drawn (ti_encircle.bound_checks)
+    held = {v: (res.summary.get("bounds") or {}).get(k, {}).get("applies", True)
+            for k, v in (("T1_max", res.t1_max), ("T2_max", res.t2_max))}
     fig = Figure(figsize=(8, 6), layout="constrained")
     for k, (arr, name, bound) in enumerate(((res.target_obs_error, "target observer (9)", res.t1_max),
                                             (res.leader_obs_error, "leader observer (16)", res.t2_max))):
@@ -50,7 +53,8 @@ def _figures(res) -> dict:
         ax.set_yscale("log")
         ax.set_ylim(lo, hi)
         ax.set_ylabel("max error over\nfollowers (m)")
-        ax.set_title(f"{name}, {res.size} members (fixed-time bound {bound:.3g} s)", fontsize=9)
+        ax.set_title(f"{name}, {res.size} members (fixed-time bound {bound:.3g} s"
+                     + ("" if held[bound] else ": does not apply, see bounds in summary.json") + ")", fontsize=9)
         ax.legend(fontsize=8)
     ax.set_xlabel("t (s)")
     figs["ensemble_observer_errors"] = fig
@@ -61,7 +65,7 @@ def _figures(res) -> dict:
         if vals:
             ax.hist(vals, bins=min(30, max(5, len(vals) // 10)))
             bound = res.t1_max if which == "target_observer" else res.t2_max
-            if bound <= 1.5 * max(vals):  # the bound only where it does not squash the bars
+            if held[bound] and bound <= 1.5 * max(vals):  # only where it does not squash the bars
                 ax.axvline(bound, ls="--", c="0.3", label=f"bound {bound:.3g} s")
                 ax.legend(fontsize=8)
         ax.set_xlabel(f"{which.replace('_', ' ')} settling time (s)")
@@ -76,7 +80,8 @@ def _figures(res) -> dict:
                                      ("leader_observer", res.t2_max, "C1")):
             st = np.array([np.nan if v is None else v for v in res.member_settling(which)])
             ax.scatter(err, st, s=6, c=colour, label=which.replace("_", " "))
-            ax.axhline(bound, c=colour, ls="--", lw=1, label=f"bound {bound:.3g} s")
+            if held[bound]:
+                ax.axhline(bound, c=colour, ls="--", lw=1, label=f"bound {bound:.3g} s")
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("initial observer error (m)")
