@@ -86,3 +86,11 @@ def test_compare_marks_a_bound_that_does_not_apply():
     t2 = f"{res.table[0]['T2_max']['median']:.4g}"
     assert f"{t2}*" in line
     assert "* where the bound does not apply" in format_table(res)
+
+
+def test_validate_says_the_bound_is_checked_on_the_run(capsys):
+    from ti_encircle.cli import main
+
+    assert main(["validate", str(PAPER)]) == 0
+    out = capsys.readouterr().out
+    assert "T2max (17) applies only if kappa_a,min = 0.5 > r sup|u_0|" in out

@@ -175,6 +175,12 @@ def _cmd_validate(args) -> int:
 
     choice = choose_scheme(cfg, topo)
     print(f"  scheme: {choice.scheme} ({choice.reason})")
+    from .problem import observer_gains
+
+    kappa_a = float(observer_gains(cfg)["kappa"][2].min())  # issue 28: T2max's input margin
+    print(f"  the bounds as printed; T2max (17) applies only if kappa_a,min = {kappa_a:.3g} > "
+          f"r sup|u_0| (Assumption 2.2; r = {float(cfg.model.r):.4g}), checked on the run "
+          "(summary.json: bounds)")
     from .config.collisions import collision_warnings
 
     for w in list(choice.warnings) + collision_warnings(cfg):
