@@ -94,3 +94,14 @@ def test_validate_says_the_bound_is_checked_on_the_run(capsys):
     assert main(["validate", str(PAPER)]) == 0
     out = capsys.readouterr().out
     assert "T2max (17) applies only if kappa_a,min = 0.5 > r sup|u_0|" in out
+
+
+def test_the_compare_figure_names_a_bound_that_does_not_apply():
+    from ti_encircle import compare
+    from ti_encircle.plots.compare import _plot_settling
+
+    sets = ["integration.backend=numpy", "integration.t_final=0.05", "integration.dt=1e-3"]
+    runs = compare.build_runs(None, compare.parse_topologies("ring"), n_followers=4, n_seeds=1,
+                              sets=sets + ["observers.leader.kappa=0.5"])
+    fig = _plot_settling(compare.run_compare(runs))
+    assert any(t.get_text() == "does not apply" for t in fig.axes[0].texts)

@@ -100,3 +100,11 @@ def test_the_switch_off_leaves_every_recorded_case_key_as_it_was():
     paper = load_config(PAPER)
     assert case_key(paper) == "45a0aad20e3cf38d"  # the key before the switch existed
     assert case_key(load_config(PAPER, {"controller.leader_feedforward": True})) != case_key(paper)
+
+
+def test_the_docs_no_longer_call_the_dropped_term_harmless():
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parent.parent / "docs" / "maneuver.md").read_text(encoding="utf-8")
+    assert "harmless there" not in text
+    assert "controller.leader_feedforward" in text and "17.2 s instead of 22.2 s" in text

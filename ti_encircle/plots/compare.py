@@ -105,8 +105,13 @@ def _plot_settling(result):
     width = 0.2
     for b, (key, name, colour, alpha) in enumerate(bars):
         for i, label in enumerate(labels):
-            st = next(r for r in result.table if r["topology"] == label)[key]
+            trow = next(r for r in result.table if r["topology"] == label)
+            st = trow[key]
             never = st["median"] is None
+            if not trow.get("bounds_apply", {}).get(key, True):  # issue 28: hypotheses fail
+                ax.text(x[i] + (b - 1.5) * width, t_final, "does not apply", rotation=90,
+                        ha="center", va="top", fontsize="x-small", color=colour)
+                continue
 
             def shown(v):
                 return t_final if v is None else max(v, dt)
