@@ -105,3 +105,11 @@ def test_the_compare_figure_names_a_bound_that_does_not_apply():
                               sets=sets + ["observers.leader.kappa=0.5"])
     fig = _plot_settling(compare.run_compare(runs))
     assert any(t.get_text() == "does not apply" for t in fig.axes[0].texts)
+
+
+def test_imperfect_communication_flags_both_bounds():
+    cfg = load_config(PAPER, {"observers.leader.kappa": 20.0, "integration.scheme": "explicit",
+                              "communication": {"delay": 0.002}})
+    b = bound_checks(cfg, 0.1864, 37.8, 10.0, np.zeros((3, 2)))
+    for key in ("T1_max", "T2_max"):
+        assert b[key]["applies"] is False and "Assumption 2.1" in b[key]["reason"]
