@@ -110,7 +110,11 @@ def bound_checks(cfg, lambda_min_h: float, t1: float, t2: float, u_leader) -> di
         elif key == "T2_max" and cfg.observers.leader.printed_plus_r:
             ok, why = False, ("observers.leader.printed_plus_r: the printed +r of (16) (docs/model.md "
                               "erratum 2) does not converge")
-        why = f"applies: {why}" if ok else f"does not apply: {why}"
+        if ok:  # say every hypothesis that held, not only the input margin
+            why = (f"applies: {why}; lambda_min(H) = {lambda_min_h:.3g} > 0 on a fixed graph "
+                   "(Assumption 2.1)")
+        else:
+            why = f"does not apply: {why}"
         out[key] = {"value": float(value), "applies": bool(ok), "reason": why,
                     "lambda_min_H": float(lambda_min_h), **facts}
     return out
