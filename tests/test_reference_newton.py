@@ -30,8 +30,9 @@ def test_a_ring_of_200_pinned_once_converges_at_every_step():
     assert not any("implicit_max_sweeps" in w for w in res.summary["warnings"])
 
 
-def test_an_unconverged_step_is_in_the_warnings_and_the_sweep_row():
-    res = simulate(PAPER, overrides={**TINY, "integration.backend": "numpy",
+@pytest.mark.parametrize("backend", ["numpy", "taichi"])
+def test_an_unconverged_step_is_in_the_warnings_and_the_sweep_row(backend):
+    res = simulate(PAPER, overrides={**TINY, "integration.backend": backend,
                                      "integration.implicit_max_sweeps": 2,
                                      "integration.t_final": 0.05})
     assert res.summary["implicit"]["unconverged_steps"] > 0
