@@ -29,10 +29,14 @@ def _run(*counts: int) -> list[dict]:
 
 
 def test_a_case_alone_and_after_others_gives_the_same_bits():
-    alone = _run(2050)[0]
-    after = _run(2100, 2080, 2050)[-1]
-    assert after["count"] == alone["count"] == 2050
+    from determinism_case import digest, run_case
+
+    alone = _run(2050)[0]  # a fresh process
+    for m in (2100, 2080):  # this process: other eigen-solves first (and whatever ran before)
+        run_case(m)
+    after = {"count": 2050, **digest(run_case(2050))}
     assert after["lambda_min_H"] == alone["lambda_min_H"]
+    assert after["implicit_omega"] == alone["implicit_omega"]
     assert after == alone
 
 

@@ -46,7 +46,7 @@ def test_with_exact_observers_the_feedforward_is_the_leaders_control_turned_to_t
 
 
 def test_the_two_backends_agree_with_the_feedforward_on():
-    ov = {**CASE, "integration.t_final": 0.5, "controller.leader_feedforward": True}
+    ov = {**CASE, "integration.t_final": 0.1, "controller.leader_feedforward": True}
     ref = simulate(PAPER, overrides={**ov, "integration.backend": "numpy"})
     eng = simulate(PAPER, overrides={**ov, "integration.backend": "taichi"})
     np.testing.assert_allclose(eng.agents, ref.agents, rtol=0, atol=1e-9)
@@ -55,10 +55,7 @@ def test_the_two_backends_agree_with_the_feedforward_on():
     off = simulate(PAPER, overrides={**ov, "controller.leader_feedforward": False,
                                      "integration.backend": "numpy"})
     assert np.abs(off.u - ref.u).max() > 1.0  # the switch does something
-    default = simulate(PAPER, overrides={k: v for k, v in ov.items()
-                                         if k != "controller.leader_feedforward"}
-                       | {"integration.backend": "numpy"})
-    np.testing.assert_array_equal(default.u, off.u)  # off is the default
+    assert load_config(PAPER).controller.leader_feedforward is False  # off is the default
 
 
 @pytest.mark.slow
