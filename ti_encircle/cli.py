@@ -32,6 +32,15 @@ def _dropped_note(final: dict) -> str:
     return f" (agents still flying; follower{'s' if len(gone) > 1 else ''} {shown} dropped out, not counted)"
 
 
+def _bound_lines(summary: dict, key: str) -> list[str]:
+    """``    T2max (17) does not apply: ...`` (or ``applies (...)``) under a bound's line (issue 28)."""
+    from .bound_checks import bound_text
+
+    note = bound_text(summary, key)
+    name = {"T1_max": "T1max (11)", "T2_max": "T2max (17)"}[key]
+    return [f"    {name} {note}"] if note else []
+
+
 def format_summary(summary: dict, out_dir: Path | None = None, files=()) -> str:
     """The short human summary ``ti-encircle run`` prints at the end of a run."""
     cfg = summary["config"]
@@ -49,8 +58,10 @@ def format_summary(summary: dict, out_dir: Path | None = None, files=()) -> str:
         f"  lambda_min(H) = {summary['lambda_min_H']:.4g}, lambda_max(H) = {summary['lambda_max_H']:.4g}",
         f"  target observer (9) settled (< {summary['settle_tol']:g}) at {_fmt_time(st['target_observer'], dwell)}"
         f"   bound T1max (11) = {summary['T1_max']:.4g} s",
+        *_bound_lines(summary, "T1_max"),
         f"  leader observer (16) settled (< {summary['settle_tol']:g}) at {_fmt_time(st['leader_observer'], dwell)}"
         f"   bound T2max (17) = {summary['T2_max']:.4g} s",
+        *_bound_lines(summary, "T2_max"),
         *([f"  formation settled (distance < {summary['formation_tol']['distance_m']:g} m, slot "
            f"< {summary['formation_tol']['angle_deg']:g} deg) at {_fmt_time(st['formation'], dwell)}"]
           if "formation" in st else []),
@@ -74,7 +85,9 @@ def format_summary(summary: dict, out_dir: Path | None = None, files=()) -> str:
                          + (f"; {imp['newton_steps_mean']:.2f} Newton steps and "
                             f"{imp['cg_iterations_mean']:.1f} CG iterations per step, final omega "
                             f"{imp['omega_final']:.3g}" if "newton_steps_mean" in imp else ""))
-        if imp["unconverged_steps"]:
+        # summaries written before issue 28 lack the warning in summary["warnings"]
+        if imp["unconverged_steps"] and not any("implicit_max_sweeps" in w
+                                                for w in summary.get("warnings", [])):
             lines.insert(-1, f"  WARNING: {imp['unconverged_steps']} steps stopped at "
                              f"integration.implicit_max_sweeps before the tolerance (largest last change "
                              f"{imp['unconverged_max_change']:.3g}); raise implicit_max_sweeps or the tolerance")
@@ -168,6 +181,12 @@ def _cmd_validate(args) -> int:
 
     choice = choose_scheme(cfg, topo)
     print(f"  scheme: {choice.scheme} ({choice.reason})")
+    from .problem import observer_gains
+
+    kappa_a = float(observer_gains(cfg)["kappa"][2].min())  # issue 28: T2max's input margin
+    print(f"  the bounds as printed; T2max (17) applies only if kappa_a,min = {kappa_a:.3g} > "
+          f"r sup|u_0| (Assumption 2.2; r = {float(cfg.model.r):.4g}), checked on the run "
+          "(summary.json: bounds)")
     from .config.collisions import collision_warnings
 
     for w in list(choice.warnings) + collision_warnings(cfg):

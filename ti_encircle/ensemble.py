@@ -24,6 +24,8 @@ from pathlib import Path
 import numpy as np
 
 from . import metrics
+from .bound_checks import bound_checks, bound_text
+from .scheme_choice import solver_warnings
 from .comm_report import communication_summary, summary_lines
 from .problem import PHI, PSI, Problem
 from .results import package_versions, settling_from_last_exceed
@@ -192,10 +194,16 @@ class EnsembleResult:
             "lambda_max_H": float(self.topology.lambda_max_h),
             "T1_max": float(self.t1_max),
             "T2_max": float(self.t2_max),
+            # whether each bound's hypotheses hold (sup|u_0| over every member; ti_encircle.bound_checks)
+            "bounds": bound_checks(self.config, float(self.topology.lambda_min_h), self.t1_max,
+                                   self.t2_max, self.u[:, :, 0, :]),
             "settle_tol": float(self.config.metrics.settle_tol),
             "min_dwell": float(self.config.metrics.dwell(self.problem.n_steps * self.problem.dt)),
             **({"scheme": self.scheme_choice.scheme, "scheme_choice": self.scheme_choice.to_dict(),
-                "warnings": list(self.scheme_choice.warnings)} if self.scheme_choice is not None else {}),
+                "warnings": list(self.scheme_choice.warnings) + solver_warnings(  # issue 28
+                    self.stats, float(self.config.integration.implicit_tol),
+                    int(self.config.integration.implicit_max_sweeps))}
+               if self.scheme_choice is not None else {}),
             "settling_time": {"target_observer": _stats_summary(st_t), "leader_observer": _stats_summary(st_l)},
             "fraction_converged": float(np.mean(converged)),
             "worst_final_distance_error": float(max(dist)),
@@ -252,6 +260,9 @@ def format_ensemble_summary(summary: dict, out_dir: Path | None = None, files=()
                 if "q50" in st else "no member settled")
         lines.append(f"  {which.replace('_', ' ')}: {st['settled_fraction']:.0%} settled; {body}; "
                      f"bound {summary[bound]:.4g} s")
+        note = bound_text(summary, bound)  # issue 28: whether the bound's hypotheses hold
+        if note:
+            lines.append(f"    {bound.replace('_', '')} {note}")
     lines.append(f"  converged (both observers): {summary['fraction_converged']:.0%}; worst final distance "
                  f"error {summary['worst_final_distance_error']:.3g} m (member {summary['worst_member']})")
     wt = summary["wall_time"]
