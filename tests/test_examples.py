@@ -40,7 +40,10 @@ def test_shipped_config_ends_encircled(path):
     assert FAILURE_NOTE not in path.read_text()
     res = simulate(path)
     assert_encircled(res, path.name)
-    assert not res.summary["warnings"], res.summary["warnings"]
+    # the paper's law has no collision avoidance: a close approach of point agents is said, and
+    # is the only warning a shipped example may have
+    others = [w for w in res.summary["warnings"] if "came within" not in w]
+    assert not others, others
 
 
 def _short_cases(path: Path):

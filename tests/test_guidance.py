@@ -38,8 +38,10 @@ def test_validate_on_an_experiment_validates_its_cases(capsys, tmp_path):
     assert main(["validate", str(bad)]) == 2
     err = capsys.readouterr().err
     assert "followers.count" in err and "case" in err and "Traceback" not in err
-    assert main(["validate", str(exp), "--set", "integration.dt=1e-3"]) == 2
-    assert "base.overrides" in capsys.readouterr().err
+    assert main(["validate", str(exp), "--set", "integration.t_final=5"]) == 0  # every case
+    assert "all 8 cases valid" in capsys.readouterr().out
+    assert main(["validate", str(exp), "--set", "followers.count=3"]) == 2  # a swept key
+    assert "the experiment sweeps" in capsys.readouterr().err
 
 
 def test_validate_says_which_scheme_auto_picks(configs_dir, capsys):
