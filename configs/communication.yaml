@@ -12,20 +12,23 @@
 # "The imperfections and what they do to the observers"), so metrics.settle_tol is raised from
 # 1e-2 to 5e-2, above that band; the formation tolerances are the paper's.
 #
-# The scheme: integration.scheme is set to `explicit`, because noise, delay, loss and dropout run
-# with the explicit scheme only. `auto` would pick the implicit scheme here (explicit Euler's
-# chattering band at dt = 1e-4 is about 3e-3, within 10x of a 1e-2 tolerance), and a run would
-# then be refused ("communication: noise, delay, packet loss and dropout run with the explicit
-# scheme only"), although `validate` accepts it. dt = 1e-4 keeps explicit Euler's own band (about
-# 3e-3) well below the tolerance, so the band is the imperfections', not the integrator's.
-# Dropout is not shown here: the summary's formation errors still count a dropped follower (and
-# the original slots under `reassign`), so such a run never reads as encircled.
+# The scheme: integration.scheme is set to `explicit` because noise, delay, loss and dropout run
+# with the explicit scheme only. `auto` is not safe here: it picks explicit with this file's
+# settle_tol (explicit Euler's estimated band at dt = 1e-4, 3.1e-3, is below settle_tol / 10),
+# but the implicit scheme with the paper's 1e-2, and a run is then refused ("communication:
+# noise, delay, packet loss and dropout run with the explicit scheme only") although `validate`
+# accepts the file. dt = 1e-4 keeps explicit Euler's own band (about 3e-3) well below the
+# tolerance, so the band is the imperfections', not the integrator's.
+# Dropout is not shown here: the summary's formation errors still count a dropped follower, so
+# such a run does not read as encircled (a trial with follower 3 dropped at 15 s and `reassign:
+# true` ended "not on the ring": distance error 0.41 m, slot error 36 deg).
 #
-# Expected outcome (measured): the target observer settles (to 5e-2) at about 0.45 s, the leader
-# observer at about 10.7 s, the formation at about 23.4 s; final distance error about 0.015 m,
-# slot error about 0.4 deg; delivered fraction 0.800.
+# Expected outcome (measured): the observers' errors stay within about 0.02 m over the last
+# quarter of the run (the ultimate band); the target observer settles (to 5e-2) at about 0.45 s,
+# the leader observer at about 10.7 s, the formation at about 23.4 s; final distance error about
+# 0.015 m, slot error about 0.4 deg; delivered fraction 0.800.
 #
-# Run time: about 5 s on 2 cores (300,000 explicit steps of 5 agents, 10 links each step).
+# Run time: about 5 s on 2 cores (300,000 explicit steps of 5 agents).
 model:
   r: 5.6956
 target:
