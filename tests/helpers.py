@@ -33,3 +33,15 @@ def peak_kb():
         pass
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 '''
+
+#: The feature examples of configs/ (issue 29): file name -> the capability it shows. Each runs
+#: for about a minute, so tests/test_configs_examples.py runs them in the slow tier, and
+#: tests/test_examples.py leaves them out of its default-tier runs of configs/.
+FEATURE_CONFIGS = {
+    "avoidance.yaml": "collision avoidance (vehicle radius, safety push)",
+    "maneuver.yaml": "a maneuvering target (target.input: circle)",
+    "rotation.yaml": "a rotating formation (controller.omega)",
+    "communication.yaml": "imperfect communication (noise, delay, packet loss)",
+    "ensemble.yaml": "an ensemble of 256 members",
+    "swarm_10k.yaml": "10^4 followers",
+}

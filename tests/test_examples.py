@@ -1,8 +1,9 @@
 """Every shipped example ends in an encirclement: both observers settled and the followers on the
 ring (the formation settled), unless its file says it demonstrates a failure.
 
-Covers configs/*.yaml, every experiment file (experiments/*.yaml, experiments/*/*.yaml; each
-shortened to a few of its cases, at most 64 followers, first seed only) and the examples of the
+Covers configs/*.yaml but the feature examples (tests/helpers.FEATURE_CONFIGS, about a minute
+each: tests/test_configs_examples.py runs them in the slow tier), every experiment file
+(experiments/*.yaml, experiments/*/*.yaml; each shortened to a few of its cases, at most 64 followers, first seed only) and the examples of the
 --help texts. A run counts as encircled when ``settling_time`` of the target observer, the leader
 observer and the formation are all set (each then held for ``metrics.min_dwell`` before t_final)
 and the final distance error is within ``metrics.formation_distance_tol``.
@@ -17,8 +18,10 @@ import pytest
 from ti_encircle import simulate
 from ti_encircle.config import load_config
 
+from helpers import FEATURE_CONFIGS
+
 ROOT = Path(__file__).resolve().parent.parent
-CONFIGS = sorted((ROOT / "configs").glob("*.yaml"))
+CONFIGS = [p for p in sorted((ROOT / "configs").glob("*.yaml")) if p.name not in FEATURE_CONFIGS]
 EXPERIMENTS = sorted((ROOT / "experiments").glob("*.yaml")) + sorted((ROOT / "experiments").glob("*/*.yaml"))
 #: the most followers a shortened experiment case runs with
 MAX_M = 64
