@@ -26,7 +26,9 @@
 # Expected outcome (measured): the observers' errors stay within about 0.02 m over the last
 # quarter of the run (the ultimate band); the target observer settles (to 5e-2) at about 0.45 s,
 # the leader observer at about 10.7 s, the formation at about 23.4 s; final distance error about
-# 0.015 m, slot error about 0.4 deg; delivered fraction 0.800.
+# 0.015 m, slot error about 0.4 deg; delivered fraction 0.800. The scenario has no avoidance:
+# followers 1 and 4 pass 0.036 m apart at 3.2 s (0.11 m in configs/paper.yaml); add `vehicle`
+# and `safety` sections (configs/avoidance.yaml) to measure and avoid that.
 #
 # Run time: about 5 s on 2 cores (300,000 explicit steps of 5 agents).
 model:
