@@ -19,8 +19,9 @@
 # thin (closest approach 16 mm above contact): the agents arrive on the ring out of angular order
 # and pass each other there; neighbouring settings (d_s 0.6 m, slots 0.6 m) collide late.
 #
-# Run time: about 15 s on 2 cores (60,001 implicit steps of 61 agents, the proximity grid at
-# every step).
+# Run time: `ti-encircle run` took 28.5 s of wall time (compile 3.8 s, run 9.1 s, the rest start-up
+# and figures; 12 s of CPU) on a 2-core machine shared with other jobs (load average 5.5):
+# 60,000 implicit steps of 61 agents, the proximity grid at every step.
 model:
   r: 5.6956
 target:                     # at rest in the middle of the crowd; it repels too (avoid_target)

@@ -30,7 +30,9 @@
 # followers 1 and 4 pass 0.036 m apart at 3.2 s (0.11 m in configs/paper.yaml); add `vehicle`
 # and `safety` sections (configs/avoidance.yaml) to measure and avoid that.
 #
-# Run time: about 5 s on 2 cores (300,000 explicit steps of 5 agents).
+# Run time: `ti-encircle run` took 39 s of wall time (compile 8.3 s, run 5.4 s, the rest start-up
+# and figures; 9 s of CPU) on a 2-core machine shared with other jobs (load average 6.0-6.6):
+# 300,000 explicit steps of 5 agents.
 model:
   r: 5.6956
 target:

@@ -15,12 +15,15 @@
 # Expected outcome (measured): every member's observers settle (fraction converged 1.0): the
 # target observer at 0.3 s (median; 95 % by 1.8 s, all by 2.5 s, far inside T1max = 37.8 s), the
 # leader observer at 11.0 s in every member (it is set by the leader's own transient, not by the
-# initial error; T2max = 75.6 s); every member's formation settles by about 24 s, worst final
-# distance error about 3.5e-4 m. The summary has no formation settling time per member; the test
-# (tests/test_configs_examples.py) computes it from the recorded agents.
+# initial error; T2max = 75.6 s); every member's formation settles, at 19.6 s (median; all by
+# 24.1 s); worst final distance error 3.5e-4 m (member 149). The summary has no formation
+# settling time per member; the test (tests/test_configs_examples.py) computes it from the
+# recorded agents.
 #
-# Run time: about 20-60 s on 2 cores (256 members x 40,000 implicit steps of 5 agents, parallel
-# over the members).
+# Run time: 79 s of wall time, 55 s of it the run (32 s of CPU), measured on a 2-core machine
+# shared with other jobs (load average 6.6): 256 members x 40,000 implicit steps of 5 agents,
+# parallel over the members. On a quiet machine expect well under a minute
+# (experiments/fixed_time/ ran 1,024 members of 30 s in 34 s).
 model:
   r: 5.6956
 target:

@@ -17,7 +17,9 @@
 # about 11 s, the formation (distance within 0.05 m and slot angles within 1 deg of the ring that
 # moves with the target) at about 20 s; final distance error about 2e-4 m.
 #
-# Run time: a few seconds on 2 cores (40,000 implicit steps of 5 agents).
+# Run time: `ti-encircle run` took 26 s of wall time (compile 3.1 s, run 0.4 s, the rest start-up
+# and figures; 6 s of CPU) on a 2-core machine shared with other jobs (load average 5.5-5.8):
+# 40,000 implicit steps of 5 agents.
 model:
   r: 5.6956
 target:

@@ -16,7 +16,9 @@
 # turning slots) at about 19 s; at 40 s the leader sits at 36 + 0.15 x 40 rad = 19.8 deg (mod
 # 360), final distance error about 2e-4 m.
 #
-# Run time: a few seconds on 2 cores (40,000 implicit steps of 5 agents).
+# Run time: `ti-encircle run` took 31 s of wall time (compile 4.4 s, run 0.5 s, the rest start-up
+# and figures; 7 s of CPU) on a 2-core machine shared with other jobs (load average 5.8-6.0):
+# 40,000 implicit steps of 5 agents.
 model:
   r: 5.6956
 target:
