@@ -29,11 +29,15 @@
 #   observer's kappa must dominate) stays small.
 #
 # Expected outcome (measured): the target observer settles at 0.5 s, the leader observer at 5.0 s,
-# the formation (every agent within 0.05 m of the ring and 1 deg of its slot) at about 13.4 s;
-# at 25 s both observers are exact (the implicit scheme) and the final distance error is 4e-7 m.
+# the formation (every agent within 0.05 m of the ring and 1 deg of its slot) at 13.4 s; at
+# 25 s both observers are exact (the implicit scheme) and the final distance error is 4e-7 m.
+# The model is idealised: the followers fly about 400 m in some 10 s (peak |u| = 145 m/s^2) and
+# pass through each other on the way (closest approach 1.4 mm at 7.2 s; there is no `vehicle`
+# or `safety` section, see configs/avoidance.yaml).
 #
-# Run time: about 40 s of CPU on 2 cores (2,500 implicit steps of 10,001 agents; 2.5 min of wall
-# time measured on a machine shared with other jobs, load average 7).
+# Run time: `ti-encircle run` took 119 s of wall time (compile 1.6 s, run 83 s, the rest start-up
+# and figures; 58 s of CPU) on a 2-core machine shared with other jobs (load average 5-6.7):
+# 2,500 implicit steps of 10,001 agents, 2.0 solver sweeps per step on average.
 model:
   r: 5.6956
 target:
