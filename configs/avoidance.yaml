@@ -10,14 +10,15 @@
 # 0.5 m of another agent or of the target). Slots 0.8 m apart along the ring (l = 61 x 0.8 / 2 pi
 # = 7.77 m) leave room for the 0.5 m safety disks on the ring.
 #
-# Expected outcome (measured): no collision at any of the 60,001 steps (summary `collisions`:
+# Expected outcome (measured): no collision at any of the 60,000 steps (summary `collisions`:
 # steps 0, closest approach about 0.216 m, agent 19 and the target, against the 0.2 m of a
 # contact); the leader observer settles at about 23 s and the formation at about 37 s, every
 # agent within 1e-4 m of the ring at 60 s. The target observer reads "settled at 0 s": the
-# observers start at zero, which is the resting target's exact state. Without avoidance (`--set safety=null`) the same start collides from 0.5 s on (about
-# 2,700 steps in collision, closest 1 mm) although the ring then forms sooner (23 s). The margin is
-# thin (closest approach 16 mm above contact): the agents arrive on the ring out of angular order
-# and pass each other there; neighbouring settings (d_s 0.6 m, slots 0.6 m) collide late.
+# observers start at zero, which is the resting target's exact state. Without avoidance
+# (`--set safety=null`) the same start collides from 0.5 s on (about 2,700 steps in collision,
+# closest 1 mm) although the ring then forms sooner (23 s). The margin is thin (closest approach
+# 16 mm above contact): the agents arrive on the ring out of angular order and pass each other
+# there; neighbouring settings (d_s 0.6 m, slots 0.6 m) collide late (docs/collisions.md).
 #
 # Run time: `ti-encircle run` took 28.5 s of wall time (compile 3.8 s, run 9.1 s, the rest start-up
 # and figures; 12 s of CPU) on a 2-core machine shared with other jobs (load average 5.5):
