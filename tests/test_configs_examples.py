@@ -44,7 +44,8 @@ def test_every_feature_has_its_config():
 @pytest.mark.parametrize("path", FEATURES, ids=lambda p: p.name)
 def test_feature_config_says_what_it_shows_expects_and_costs(path):
     text = path.read_text()
-    for heading in ("What it shows", "Expected outcome", "Run time", f"ti-encircle run configs/{path.name}"):
+    for heading in ("What it shows", "Expected outcome", "Run time",
+                    f"ti-encircle run configs/{path.name}"):
         assert heading in text, (path.name, heading)
 
 
