@@ -44,7 +44,7 @@ def _figures(res) -> dict:
     from .annotate import add_transient_inset
     figs = {}
     # issue 28: a bound whose hypotheses fail on the run is named, not drawn (ti_encircle.bound_checks)
-    held = {v: (res.summary.get("bounds") or {}).get(k, {}).get("applies", True)
+    held = {v: ((getattr(res, "summary", None) or {}).get("bounds") or {}).get(k, {}).get("applies", True)
             for k, v in (("T1_max", res.t1_max), ("T2_max", res.t2_max))}
     fig = Figure(figsize=(8, 6.5), layout="constrained")
     for k, (arr, name, bound) in enumerate(((res.target_obs_error, "target observer (9)", res.t1_max),
