@@ -67,3 +67,13 @@ def test_a_close_approach_is_flagged_without_a_vehicle_section(paper_runs):
     assert "agents 1 and 4 came within 0.111 m" in w and "vehicle section" in w
     far = paper_runs("paper.yaml", "integration.t_final=1")  # not yet close by 1 s
     assert not [w for w in far.summary["warnings"] if "came within" in w]
+
+
+def test_validate_refuses_what_run_refuses(configs_dir, capsys):
+    """A communication section under a scheme that refuses it: validate says so, as run does."""
+    argv = [str(configs_dir / "paper.yaml"), "--set", "communication={noise: {std: 0.01}}",
+            "--set", "integration.scheme=implicit", "--set", "integration.t_final=0.1"]
+    assert main(["validate", *argv]) == 2
+    said = capsys.readouterr().err
+    assert main(["run", *argv, "--out", "/nonexistent-never-written", "--quiet"]) == 2
+    assert "explicit scheme" in said and said.split("error: ")[1] == capsys.readouterr().err.split("error: ")[1]

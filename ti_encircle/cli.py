@@ -180,6 +180,9 @@ def _cmd_validate(args) -> int:
     from .scheme_choice import choose_scheme
 
     choice = choose_scheme(cfg, topo)
+    from .comm_problem import comm_spec
+
+    comm_spec(cfg, choice.scheme)  # a section the resolved scheme refuses: the error run gives
     print(f"  scheme: {choice.scheme} ({choice.reason})")
     from .problem import observer_gains
 
