@@ -181,18 +181,25 @@ def test_dropout_with_the_implicit_scheme_is_refused_by_path():
 
 
 def test_the_final_errors_leave_out_the_followers_that_dropped_out():
-    """Follower 2 of 4 drops out at t = 0 and drifts away: the summary's ``final`` errors are
-    those of the agents still flying, measured against their (kept or reassigned) slots, and
-    name the dropped follower; the printed line says so."""
+    """Follower 2 of 4 drops out at t = 0 and drifts away (30 s, explicit at dt = 1e-4): the
+    summary's ``final`` errors are those of the agents still flying, measured against their (kept
+    or reassigned) slots, and name the dropped follower; the printed line says so; the formation
+    settles without it."""
     from ti_encircle.cli import format_summary
 
     for reassign in (False, True):
-        res = simulate(validate_config(_raw({"dropout": {"events": [{"follower": 2, "t": 0.0}],
-                                                         "reassign": reassign}}, t_final=15.0)))
+        raw = _raw({"dropout": {"events": [{"follower": 2, "t": 0.0}], "reassign": reassign}},
+                   t_final=30.0)
+        raw["integration"].update(dt=1e-4, record_interval=100)  # explicit Euler's band < 1e-2
+        res = simulate(validate_config(raw))
         fin = res.summary["final"]
         assert fin["dropped_followers"] == [2]
         assert fin["slot_angle_error_max_deg"] < 5.0, (reassign, fin)
-        assert fin["distance_error_max"] < 0.2, (reassign, fin)  # the dropped one: metres off
+        assert fin["distance_error_max"] < 0.05, (reassign, fin)  # the dropped one: metres off
         assert "follower 2 dropped out, not counted" in format_summary(res.summary)
+        # the formation's errors leave it out from its dropout on, and the others settle
+        assert np.isnan(res.formation["distance_error"][:, 2]).all()
+        assert not np.isnan(np.delete(res.formation["distance_error"], 2, axis=1)).any()
+        assert res.settling_time["formation"] is not None, (reassign, res.summary["unsettled"])
     plain = simulate(validate_config(_raw(None, t_final=0.2)))
     assert "dropped_followers" not in plain.summary["final"]

@@ -174,6 +174,34 @@ def flying_at_end(config, n_steps: int) -> tuple[np.ndarray, np.ndarray] | None:
     return None if spec is None else spec.flying_at(0, int(n_steps))
 
 
+def flying_by_sample(config, t, dt: float) -> tuple[np.ndarray, np.ndarray] | None:
+    """A single run's agents still flying at each recorded time and their slot offsets then.
+
+    Returns
+    -------
+    (numpy.ndarray of bool, numpy.ndarray) or None
+        ``active`` and ``offsets`` (rad, relative to the leader's slot), shape (R, N) each, from
+        :meth:`ti_encircle.dropout.DropoutSpec.flying_at`; None without dropout.
+    """
+    from .dropout import dropout_spec
+
+    integ = config.integration
+    spec = dropout_spec(getattr(config, "communication", None), int(config.followers.count),
+                        float(integ.dt), float(integ.t_final))
+    if spec is None:
+        return None
+    steps = np.rint(np.asarray(t, np.float64) / float(dt)).astype(np.int64)  # (R,) sample steps
+    drops = spec.drop_steps([0])[0]  # (N,)
+    # the agents still flying change only at a dropout: one lookup per stretch of samples
+    key = drops[None, :] > steps[:, None]  # (R, N)
+    active = np.empty_like(key)
+    offsets = np.empty(key.shape, np.float64)
+    starts = np.flatnonzero(np.r_[True, np.any(key[1:] != key[:-1], axis=1)])
+    for a, b in zip(starts, np.r_[starts[1:], len(steps)]):
+        active[a:b], offsets[a:b] = spec.flying_at(0, int(steps[a]))
+    return active, offsets
+
+
 def _dropout_block(config, comm, stats: dict) -> dict | None:
     """``communication.dropout`` of ``summary.json``: the dropouts and what is left of
     Assumption 2.1 after each (:func:`ti_encircle.dropout.dropout_report`)."""

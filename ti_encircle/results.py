@@ -12,7 +12,7 @@ import numpy as np
 
 from . import __version__, metrics
 from .bound_checks import bound_checks
-from .comm_report import communication_summary, flying_at_end
+from .comm_report import communication_summary, flying_at_end, flying_by_sample
 from .backends.contract import RawRun, SolverStats
 from .io import atomic_output, write_json
 from .settling import diagnose_unsettled, formation_settling, settling_from_last_exceed  # noqa: F401
@@ -147,10 +147,23 @@ class SimulationResult:
 
     @cached_property
     def formation(self) -> dict[str, np.ndarray]:
-        """Time series of the formation errors (see :func:`ti_encircle.metrics.formation_errors`)."""
+        """Time series of the formation errors (see :func:`ti_encircle.metrics.formation_errors`).
+
+        After a dropout a dropped follower's errors are NaN from its dropout on (it is no longer
+        part of the formation), and with ``reassign`` the others are measured against their new
+        slots."""
         c = self.config.controller
-        return metrics.formation_errors(self.target, self.agents, c.l, c.theta0,
-                                        getattr(c, "omega", 0.0), self.t)
+        omega = getattr(c, "omega", 0.0)
+        f = metrics.formation_errors(self.target, self.agents, c.l, c.theta0, omega, self.t)
+        flying = flying_by_sample(self.config, self.t, self.dt)
+        if flying is None:
+            return f
+        active, offsets = flying  # (R, N) each
+        turn = omega * np.asarray(self.t, np.float64)[:, None]
+        f["slot_angle_error"] = metrics.wrap_to_pi(f["angle"] - (c.theta0 + offsets) - turn)
+        for k in ("distance_error", "slot_angle_error", "velocity_error", "acceleration_error"):
+            f[k] = np.where(active, f[k], np.nan)
+        return f
 
     @property
     def min_dwell(self) -> float:

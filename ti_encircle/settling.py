@@ -75,8 +75,9 @@ def formation_settling(t, formation: dict, distance_tol: float, angle_tol_deg: f
         The first recorded time after which both stay within tolerance, if that leaves at least
         ``min_dwell`` before the last sample; else None. Resolution: the record interval.
     """
-    dist = np.max(np.abs(formation["distance_error"]), axis=1) / float(distance_tol)
-    ang = np.degrees(np.max(np.abs(formation["slot_angle_error"]), axis=1)) / float(angle_tol_deg)
+    # NaN: an agent no longer in the formation (dropped out); the leader always is
+    dist = np.nanmax(np.abs(formation["distance_error"]), axis=1) / float(distance_tol)
+    ang = np.degrees(np.nanmax(np.abs(formation["slot_angle_error"]), axis=1)) / float(angle_tol_deg)
     return metrics.settling_time(t, np.maximum(dist, ang), 1.0, min_dwell=min_dwell)
 
 
@@ -190,8 +191,8 @@ def diagnose_unsettled(result) -> str | None:
         else:
             mt = cfg.metrics
             f = result.formation
-            dist = np.max(np.abs(f["distance_error"]), axis=1)
-            ang = np.degrees(np.max(np.abs(f["slot_angle_error"]), axis=1))
+            dist = np.nanmax(np.abs(f["distance_error"]), axis=1)
+            ang = np.degrees(np.nanmax(np.abs(f["slot_angle_error"]), axis=1))
             worst = np.maximum(dist / mt.formation_distance_tol, ang / mt.formation_angle_tol_deg)
             cause = _observer_cause("formation", result.t, worst, 1.0, dwell, False, 0.0, 0.0, 0.0)
             cause = cause.replace(", tolerance 1", "")
