@@ -33,9 +33,11 @@ def test_the_paper_scenario_says_t2max_does_not_apply_and_why(paper_short):
 
 
 def test_the_figure_leaves_a_bound_that_does_not_apply_undrawn(paper_short):
-    value, note = paper_short._drawn_bound("T2_max")
+    from ti_encircle.plots.result_figures import drawn_bound
+
+    value, note = drawn_bound(paper_short, "T2_max")
     assert value is None and "does not apply" in note
-    assert paper_short._drawn_bound("T1_max") == (paper_short.t1_max, "")
+    assert drawn_bound(paper_short, "T1_max") == (paper_short.t1_max, "")
     fig = paper_short.plot()["leader_observer_errors"]
     assert "does not apply" in fig.axes[0].get_title()
 
@@ -61,7 +63,7 @@ def test_other_hypotheses_flag_both_bounds():
 
 def test_sweep_rows_and_table_flag_the_bound(paper_short):
     from ti_encircle.studies.rows import flatten_summary
-    from ti_encircle.sweep import markdown_table
+    from ti_encircle.studies.sweep import markdown_table
 
     row = {"status": "ok", **flatten_summary(paper_short.summary), "wall_time.total_s": 1.0}
     assert row["bounds.T2_max.applies"] is False and row["bounds.T1_max.applies"] is True
@@ -73,8 +75,8 @@ def test_sweep_rows_and_table_flag_the_bound(paper_short):
 
 
 def test_compare_marks_a_bound_that_does_not_apply():
-    from ti_encircle import compare
-    from ti_encircle.compare_table import format_table
+    from ti_encircle.studies import compare
+    from ti_encircle.studies.compare_table import format_table
 
     sets = ["integration.backend=numpy", "integration.t_final=0.05", "integration.dt=1e-3"]
     runs = compare.build_runs(None, compare.parse_topologies("ring"), n_followers=4, n_seeds=1,
@@ -97,7 +99,7 @@ def test_validate_says_the_bound_is_checked_on_the_run(capsys):
 
 
 def test_the_compare_figure_names_a_bound_that_does_not_apply():
-    from ti_encircle import compare
+    from ti_encircle.studies import compare
     from ti_encircle.plots.compare import _plot_settling
 
     sets = ["integration.backend=numpy", "integration.t_final=0.05", "integration.dt=1e-3"]

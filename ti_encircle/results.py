@@ -16,11 +16,9 @@ from .comm_report import communication_summary, flying_at_end, flying_by_sample
 from .backends.contract import RawRun, SolverStats
 from .io import atomic_output, write_json
 from .settling import diagnose_unsettled, formation_settling, settling_from_last_exceed  # noqa: F401
+# the figures a run draws, and those it adds with ``output.observer_components``
+from .plots.result_figures import COMPONENT_FIGURE_NAMES, FIGURE_NAMES  # noqa: F401
 
-#: File names :meth:`SimulationResult.save` writes, figures included.
-FIGURE_NAMES = ("trajectories", "target_observer_errors", "leader_observer_errors", "formation_errors")
-#: Figures a run adds with ``output.observer_components`` (the paper's Figs. 3-4 as components).
-COMPONENT_FIGURE_NAMES = ("target_observer_components", "leader_observer_components")
 #: Arrays a run holds only with ``output.observer_components`` (None otherwise).
 OPTIONAL_ARRAYS = RawRun.OPTIONAL_ARRAYS
 #: Every file name a run may write in its output directory.
@@ -230,7 +228,6 @@ class SimulationResult:
     @cached_property
     def summary(self) -> dict:
         """Everything ``summary.json`` holds (JSON-able)."""
-        c = self.config.controller
         topo = self.topology
         dmin, k_min, pair = self.closest_approach
         from .results_io import FORMAT_VERSION
@@ -372,83 +369,9 @@ class SimulationResult:
         ``controller.omega != 0`` the trajectories draw the ring's slots at t_final and
         ``slot_angles`` shows every agent's angle about the target against its turning slot.
         """
-        from .plots import run as plotting
+        from .plots.result_figures import run_figures
 
-        c = self.config.controller
-        tol = self.config.metrics.settle_tol
-        f = self.formation
-        omega = float(getattr(c, "omega", 0.0))
-        theta_end = c.theta0 + omega * float(self.t[-1]) if omega != 0.0 else c.theta0  # the ring drawn at t_final
-        (t1, t1_note), (t2, t2_note) = self._drawn_bound("T1_max"), self._drawn_bound("T2_max")
-        return {
-            "trajectories": plotting.plot_trajectories(self.target, self.agents, c.l, theta_end,
-                                                       columns=columns),
-            "target_observer_errors": plotting.plot_observer_errors(
-                self.t, self.target_obs_error, "Target observer (9): error norm per follower" + t1_note,
-                tol=tol, bound=t1, columns=columns, components=self.target_obs_components),
-            "leader_observer_errors": plotting.plot_observer_errors(
-                self.t, self.leader_obs_error, "Leader observer (16): error norm per follower" + t2_note,
-                tol=tol, bound=t2, columns=columns, components=self.leader_obs_components),
-            "formation_errors": plotting.plot_formation_errors(
-                self.t, f["distance_error"], f["slot_angle_error"], columns=columns),
-            **self._component_figures(columns),
-            **self._scale_figures(snapshots, density, columns),
-            **self._rotation_figure(omega, columns),
-        }
-
-    def _drawn_bound(self, key: str) -> tuple[float | None, str]:
-        """A bound as a figure draws it: (value, "") where it applies; (None, a title note saying
-        that it does not and why, in short) where its hypotheses fail (issue 28)."""
-        b = self.summary["bounds"][key]
-        if b["applies"]:
-            return b["value"], ""
-        name = "T1max (11)" if key == "T1_max" else "T2max (17)"
-        if b.get("input_margin") is not None and b["input_margin"] <= 1.0 and "sign gain" in b["reason"]:
-            sym = "beta" if key == "T1_max" else "kappa"
-            gain = "$\\" + sym + "_{a,\\min}$"
-            short = (f"{gain} = {b[sym + '_a_min']:.3g} <= r sup|{b['input']}| = "
-                     f"{b['r_sup_input']:.3g}")
-        else:
-            short = b["reason"].split(": ")[1]
-        return None, f"\n{name} = {b['value']:.3g} s not drawn: it does not apply ({short})"
-
-    def _rotation_figure(self, omega: float, columns: int) -> dict:
-        """``slot_angles`` (:func:`ti_encircle.plots.maneuver.plot_slot_angles`) for omega != 0."""
-        if omega == 0.0:
-            return {}
-        from .plots.maneuver import plot_slot_angles
-
-        return {"slot_angles": plot_slot_angles(self.t, self.target, self.agents,
-                                                self.config.controller.theta0, omega,
-                                                columns=columns)}
-
-    def _component_figures(self, columns: int) -> dict:
-        """The error components of both observers (:data:`COMPONENT_FIGURE_NAMES`), where recorded."""
-        from .plots.components import plot_observer_components
-
-        out = {}
-        for name, arr, title, sym, bound in (
-                (COMPONENT_FIGURE_NAMES[0], self.target_obs_components,
-                 "Target observer (9): error components per follower", r"\phi - x_T",
-                 self._drawn_bound("T1_max")[0]),
-                (COMPONENT_FIGURE_NAMES[1], self.leader_obs_components,
-                 "Leader observer (16): error components per follower", r"\hat{x} - x_0",
-                 self._drawn_bound("T2_max")[0])):
-            if arr is not None:
-                out[name] = plot_observer_components(self.t, arr, title, sym, bound=bound, columns=columns)
-        return out
-
-    def _scale_figures(self, snapshots, density: bool, columns: int) -> dict:
-        from .plots import scale as plotting_scale
-
-        c = self.config.controller
-        out = {}
-        if snapshots is not None:
-            out["snapshots"] = plotting_scale.plot_snapshots(self.t, self.target, self.agents, c.l, c.theta0,
-                                                             snapshots, columns=columns)
-        if density:
-            out["density"] = plotting_scale.plot_density(self.target, self.agents, columns=columns)
-        return out
+        return run_figures(self, snapshots, density, columns)
 
     def save(self, out_dir: str | os.PathLike, figures: bool = True, formats=("png",),
              dpi: float | None = None) -> dict[str, Path]:

@@ -3,7 +3,7 @@ options and their help (with the generators' default parameters).
 
 :func:`parse_topologies` and :func:`parse_pinned` turn the option strings into
 :class:`TopologySpec` entries and a ``topology.pinned`` value; the configuration schema checks the
-values later, per run (:func:`ti_encircle.compare.build_runs`).
+values later, per run (:func:`ti_encircle.studies.compare.build_runs`).
 """
 
 from __future__ import annotations
