@@ -183,7 +183,11 @@ class Engine:
         with compile_notice(scheme.notice), scheme.compile_settings(buf), quiet:
             launch_once()
         _TI_STATE["compiled"].add(name)
-        return time.perf_counter() - t0
+        seconds = time.perf_counter() - t0
+        from .compile_record import record_compiled
+
+        record_compiled(name, seconds)  # for the time estimate's compile part (.estimate)
+        return seconds
 
     def run(self, problem: Problem, progress: Callable[[int], None] | None = None) -> dict:
         """:meth:`run_raw` in its plain-mapping form (:meth:`RawRun.as_dict`: one member without

@@ -79,8 +79,21 @@ def _size(v):
         raise PydanticCustomError("bad_size", str(exc)) from None
 
 
+def _hours(v):
+    from ..estimate import parse_hours
+
+    try:
+        return parse_hours(v)
+    except ValueError as exc:
+        raise PydanticCustomError("bad_hours", str(exc)) from None
+
+
 class LimitsConfig(StrictModel):
     """Resource limits: ``max_memory`` (e.g. ``16GiB``) is the most a run may plan to use
-    (default: 90% of the memory available when it is validated); see :mod:`ti_encircle.memory`."""
+    (default: 90% of the memory available when it is validated); see :mod:`ti_encircle.memory`.
+    ``max_hours`` (e.g. ``2``, ``90min``) is the longest a run may be estimated to take (default
+    24 h); see :mod:`ti_encircle.estimate`."""
 
     max_memory: Optional[Annotated[int, BeforeValidator(_size)]] = None
+    # the longest a run may be estimated to take, hours (default 24; ti_encircle.estimate)
+    max_hours: Optional[Annotated[float, BeforeValidator(_hours)]] = None
