@@ -139,6 +139,15 @@ def _cmd_validate_experiment(args) -> int:
     cases = build_cases(exp, args.config)  # every case validated, all problems at once
     print(f"{args.config}: an experiment file (base {exp.base.config}), not a scenario: all "
           f"{len(cases)} cases valid; run them with ti-encircle sweep {args.config}")
+    from .estimate import format_duration
+    from .sweep import estimate_cases
+
+    ests = estimate_cases(cases, args.config)  # exit 2 where a case is above the time limit
+    steps = sum(e.n_steps for e in ests.values())
+    longest = max(cases, key=lambda c: ests[c.index].total)
+    print(f"  {steps:,} steps in all; estimated wall time {format_duration(sum(e.total for e in ests.values()))} "
+          f"one after another in one process (the longest, {longest.label}: "
+          f"{format_duration(ests[longest.index].total)}, {ests[longest.index].n_steps:,} steps)")
     return 0
 
 
@@ -162,6 +171,10 @@ def _cmd_validate(args) -> int:
 
     choice = choose_scheme(cfg, topo)
     print(f"  scheme: {choice.scheme} ({choice.reason})")
+    from .estimate import check_time
+
+    est = check_time(cfg, topo, choice.scheme, startup=True, output=True)  # exit 2 above the limit
+    print(f"  {est.line()}; {est.n_records:,} records (ti-encircle run, with its files)")
     from .config.collisions import collision_warnings
 
     for w in list(choice.warnings) + collision_warnings(cfg):
@@ -245,6 +258,11 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--max-memory", metavar="SIZE",
                         help="let a run plan up to SIZE of memory, e.g. 16GiB or 500MB (default: "
                              "90%% of the memory available; limits.max_memory in a config)")
+    for sp in (r, v, c, w):
+        sp.add_argument("--max-hours", metavar="H",
+                        help="let a run be estimated to take up to H hours, e.g. 48 or 90min "
+                             "(default 24; limits.max_hours in a config, or the environment "
+                             "variable TI_ENCIRCLE_MAX_HOURS)")
 
     from .animation import add_animate_arguments
 
@@ -269,8 +287,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as exc:
         print(f"ti-encircle {args.command}: error: --max-memory: {exc}", file=sys.stderr)
         return 2
+    from .estimate import limit_override as time_override, parse_hours
+
     try:
-        with limit_override(limit):
+        max_hours = getattr(args, "max_hours", None)
+        hours = parse_hours(max_hours) if max_hours is not None else None
+    except ValueError as exc:
+        print(f"ti-encircle {args.command}: error: --max-hours: {exc}", file=sys.stderr)
+        return 2
+    try:
+        with limit_override(limit), time_override(hours):
             return int(args.func(args))
     except TiEncircleError as exc:
         print(f"ti-encircle {args.command}: error: {exc}", file=sys.stderr)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import sys
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -58,6 +59,13 @@ def simulate(
         cfg = load_config(config, overrides)
     topology = build_topology(cfg)
     choice = choose_scheme(cfg, topology)  # integration.scheme: auto resolved here
+    from .estimate import ANNOUNCE_AFTER_S, check_time
+
+    est = check_time(cfg, topology, choice.scheme)  # refused above the time limit, before the run
+    if progress and est.total > ANNOUNCE_AFTER_S:
+        from tqdm import tqdm
+
+        tqdm.write(f"ti-encircle: {est.line()}", file=sys.stderr)
     problem = build_problem(cfg, topology, scheme=choice.scheme)
     if cfg.ensemble is not None:
         if cfg.integration.backend == "numpy":

@@ -317,6 +317,7 @@ def run_sweep(exp: Experiment, exp_path, cases: Sequence[SweepCase], out_dir: st
     out = Path(out_dir)
     swept = _swept_keys(exp)
     key = experiment_key(cases)
+    estimates = estimate_cases(cases, exp_path)  # a case above the time limit: refused here
     found, digests, warns = prepare_folder(out, key, force, MANIFEST, OWN_FILES, RESULTS_JSON,
                                            own_dir=TIMESERIES_DIR)
     from .outpaths import check_output_dir
@@ -341,6 +342,18 @@ def run_sweep(exp: Experiment, exp_path, cases: Sequence[SweepCase], out_dir: st
     _persist(out, key, list(by_key.values()))
 
     todo = [c for c in cases if c.key not in done]
+    from .estimate import ANNOUNCE_AFTER_S, format_duration
+
+    left = sum(estimates[c.index].total for c in todo)
+    if not quiet and left > ANNOUNCE_AFTER_S:
+        longest = max(todo, key=lambda c: estimates[c.index].total)
+        print(f"ti-encircle sweep: {len(todo)} case{'s' if len(todo) != 1 else ''} to run, "
+              f"estimated {format_duration(left)} one after another (the longest, "
+              f"{longest.label}, {format_duration(estimates[longest.index].total)})",
+              file=sys.stderr)
+    from .executors import InProcessExecutor
+
+    inner = not quiet and (executor is None or isinstance(executor, InProcessExecutor))
     bar = tqdm(total=len(cases), initial=len(cases) - len(todo), unit="case", disable=quiet,
                file=sys.stderr, dynamic_ncols=True, desc="sweep")
 
@@ -362,7 +375,7 @@ def run_sweep(exp: Experiment, exp_path, cases: Sequence[SweepCase], out_dir: st
 
     try:
         failures = run_cases(case_specs(((c.key, c.config) for c in todo), "sweep_case",
-                                        args=(exp.keeps_timeseries,)), record, executor,
+                                        args=(exp.keeps_timeseries, inner)), record, executor,
                              on_failure="continue")
     finally:
         bar.close()
@@ -376,6 +389,30 @@ def run_sweep(exp: Experiment, exp_path, cases: Sequence[SweepCase], out_dir: st
         written += save_figures(sweep_figures(rows, swept), out, formats=formats, dpi=dpi)
     return {"rows": rows, "ran": len(todo), "skipped": len(cases) - len(todo), "failed": failed,
             "written": written, "warnings": warns}
+
+
+def estimate_cases(cases: Sequence[SweepCase], exp_path=None) -> dict:
+    """Each case's :class:`~ti_encircle.estimate.TimeEstimate` by case index, run one after
+    another in one process (a kernel compiles once); ``integration.scheme: auto`` resolved on the
+    case's graph.
+
+    Raises
+    ------
+    ConfigError
+        Naming every case estimated above the time limit (``--max-hours``, ``limits.max_hours``).
+    """
+    from .estimate import config_hours, estimate_sweep, time_error
+    from .topology import build_topology
+
+    topos = [build_topology(c.config) if c.config.integration.scheme == "auto" else None
+             for c in cases]
+    _, ests = estimate_sweep([c.config for c in cases], topos)
+    errs = [f"{c.label}: {e}" for c, est in zip(cases, ests)
+            if (e := time_error(est, config_hours(c.config), what="this case"))]
+    if errs:
+        raise ConfigError(errs[:10] + ([f"... and {len(errs) - 10} more cases"] if len(errs) > 10 else []),
+                          source=str(exp_path) if exp_path is not None else None)
+    return {c.index: est for c, est in zip(cases, ests)}
 
 
 def _progress(row: Mapping) -> str:

@@ -29,7 +29,7 @@ def _load(config: dict):
     return load_config(config)
 
 
-def sweep_case(config: dict, keep_timeseries: bool = False) -> dict:
+def sweep_case(config: dict, keep_timeseries: bool = False, progress: bool = False) -> dict:
     """Simulate one sweep case.
 
     Parameters
@@ -38,6 +38,9 @@ def sweep_case(config: dict, keep_timeseries: bool = False) -> dict:
         The case's resolved configuration.
     keep_timeseries : bool
         Also send back the run's arrays (the experiment's ``keep: timeseries``).
+    progress : bool
+        Show the run's progress bar (in the driver's process: ``sweep`` without ``--quiet``, in
+        process), and its time estimate when it is over a minute.
 
     Returns
     -------
@@ -51,7 +54,7 @@ def sweep_case(config: dict, keep_timeseries: bool = False) -> dict:
 
     cfg = _load(config)
     t0 = time.perf_counter()
-    res = simulation.simulate(cfg)
+    res = simulation.simulate(cfg, progress=progress)
     out = {"summary": res.summary, "total_s": time.perf_counter() - t0}
     if keep_timeseries:
         from .results_io import timeseries_bytes
