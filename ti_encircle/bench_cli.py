@@ -6,6 +6,7 @@ themselves are :mod:`ti_encircle.bench` and :mod:`ti_encircle.bench_peer`.
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 from .bench import (DEFAULT_SIZES, LARGE_SIZE, machine_info, markdown_table, run_accuracy_bench,
@@ -50,6 +51,14 @@ def add_bench_arguments(p) -> None:
                    help="instead: the cost of proximity and of avoidance per step, off / proximity / "
                         "avoidance interleaved, per size of --sizes (first topology), both launches; "
                         "writes collisions.json and collisions.md")
+    p.add_argument("--calibrate", action="store_true",
+                   help="instead: measure the coefficients of the time estimate (validate, run and "
+                        "sweep print it; docs/estimate.md) with short runs (1-3 minutes); writes "
+                        "calibration.json and calibration.md into --out and installs the file as "
+                        "this machine's calibration")
+    p.add_argument("--no-install", action="store_true",
+                   help="with --calibrate: write the files only (use one with the environment "
+                        "variable TI_ENCIRCLE_CALIBRATION=FILE)")
     p.add_argument("--out", default="bench", metavar="DIR", help="where bench.json and bench.md go")
 
 
@@ -106,6 +115,8 @@ def run_bench_cli(args) -> int:
                 err = memory_error(estimate_memory(m, kind, n_steps=2, record_interval=1))
                 if err:
                     raise ConfigError([f"--sizes: M = {m:,} on {kind}: " + err.split(": ", 1)[1]])
+    if getattr(args, "calibrate", False):  # issue 29: the time estimate's coefficients
+        return _calibrate(out, args)
     if getattr(args, "collisions", False):  # issue #11
         from .bench_collisions import collision_table, run_collision_bench
 
@@ -142,4 +153,37 @@ def run_bench_cli(args) -> int:
         return 0
     report = run_bench(sizes, kinds, args.repeat, args.agent_steps, args.numpy_seconds, not args.no_numpy)
     _write_report(out, "bench", report, markdown_table(report))
+    return 0
+
+
+def _calibrate(out: Path, args) -> int:
+    """``bench --calibrate``: measure, write calibration.json / .md, install it for this machine."""
+    import datetime
+    import shutil
+
+    from .bench_calibrate import calibration_table, run_calibration
+    from .calibration import user_calibration_path, write_calibration
+
+    rep = run_calibration(repeat=min(args.repeat, 5))
+    when = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+    path = write_calibration(out / "calibration.json", rep["coefficients"], machine_info(), when,
+                             rep["cases"])
+    table = calibration_table(rep)
+    from .io import atomic_write_bytes
+
+    atomic_write_bytes(out / "calibration.md", table.encode())
+    print()
+    print(table)
+    print(f"wrote {path} and {out / 'calibration.md'}")
+    if not args.no_install:
+        dest = user_calibration_path()
+        try:
+            dest.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(path, dest)
+        except OSError as exc:
+            print(f"ti-encircle bench: warning: could not install the calibration as {dest} "
+                  f"({exc.strerror or exc}); use TI_ENCIRCLE_CALIBRATION={path}", file=sys.stderr)
+        else:
+            print(f"installed it as this machine's calibration: {dest} (the time estimates of "
+                  "validate, run and sweep use it)")
     return 0
