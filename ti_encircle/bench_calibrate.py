@@ -1,8 +1,9 @@
 """``ti-encircle bench --calibrate``: measure the time estimate's coefficients on this machine.
 
 Short timed runs, each about a quarter to half a second of engine time after its kernels are
-compiled (the compile times are recorded too, fresh or from Taichi's offline cache), each
-coefficient solved from them by least squares (clamped at 0):
+compiled (the compile times are recorded too, fresh or from Taichi's offline cache), the fastest
+of ``--repeat`` runs kept, each coefficient solved from them by least squares in relative terms
+(clamped at 0):
 
 ==============================  ===================================================================
 coefficients                    from
@@ -13,15 +14,18 @@ per_step_{step,agent}           the per-step launch on rings of 1,000 and 20,000
 full_agent_step_s, <feature>    the ring of 1,000 with a rotating ring (maneuver), noise, a delay,
                                 packet loss, dropout, a switching schedule, proximity, avoidance
 ensemble_factor                 64 members of the paper scenario in one batch
-implicit_{step,agent}           the implicit scheme on the paper scenario and on 200 followers of a
-                                random geometric graph (observers started off the truth)
-record_*, save_agent_s          a 200-follower run recorded every step and every 1,000 steps,
-figures_s                       its files written with and without figures
+implicit_{agent,exponent}       the implicit scheme over whole horizons: the paper scenario (30 s)
+                                and 100 followers of a random geometric graph (30 s, observers
+                                started 10 m off the truth): a N^p through both
+metrics_s, record_agent_s,      the paper scenario (3,001 records) and a ring of 200 (2,001
+save_*, figure*, components_*   records), each with and without the observer components: the
+                                metrics, the arrays written, the figures
 setup_*, startup_s              graph and problem built for 10^4 followers; a fresh interpreter
                                 importing the package and initialising Taichi
 ==============================  ===================================================================
 
-The whole bench takes one to three minutes (the first time on a machine, most of it compiling).
+The whole bench takes about three minutes on an idle 2-core machine, more under load or the
+first time (fresh compiles).
 """
 
 from __future__ import annotations
@@ -61,7 +65,8 @@ def _problem(cfg, scheme: str):
 
 
 def _time_engine(cfg, scheme: str, repeat: int, launch: str | None = None) -> dict:
-    """Compile (timed, fresh or cached) and time ``repeat`` runs; the median per step."""
+    """Compile (timed, fresh or cached) and time ``repeat`` runs; the fastest per step (on a
+    shared machine the other jobs' bursts only ever add time)."""
     from .bench import short_problem
     from .compile_record import instance_state
     from .engine import Engine, choose_launch
@@ -81,7 +86,7 @@ def _time_engine(cfg, scheme: str, repeat: int, launch: str | None = None) -> di
     nnz = 2.0 * topo.n_edges + len(topo.pinned)
     return {"n_agents": pb.n_agents, "batch": pb.batch, "nnz": nnz, "steps": pb.n_steps,
             "launch": ln, "instances": state, "compile_s": compile_s,
-            "s_per_step": statistics.median(times) / pb.n_steps, "run_s": times}
+            "s_per_step": min(times) / pb.n_steps, "run_s": times}
 
 
 def _steps_for(agent_steps: float, n: int, lo: int = 50, hi: int = 400_000) -> int:
@@ -105,14 +110,34 @@ def _lstsq(rows: list[list[float]], y: list[float]) -> list[float]:
     return [float(v) for v in x]
 
 
-def _startup_s(repeat: int = 2) -> float:
-    code = ("import ti_encircle.cli, ti_encircle.simulation, ti_encircle.results; "
-            "from ti_encircle.engine import ensure_taichi; ensure_taichi()")
-    best = math.inf
+_STARTUP = """
+import json, time
+t0 = time.perf_counter()
+from ti_encircle import simulate
+from ti_encircle.scenarios import paper
+res = simulate(paper(), {"integration.scheme": "explicit", "integration.dt": 1e-4,
+                         "integration.t_final": 1e-3, "integration.record_interval": 10})
+print(json.dumps({"after_import": time.perf_counter() - t0,
+                  "compile": res.summary["wall_time"]["compile_s"]}))
+"""
+
+
+def _startup_s(repeat: int = 2) -> tuple[float, float]:
+    """A fresh interpreter: (start-up, the first kernel's load from the offline cache), s.
+
+    Start-up is the process's wall time less the kernel's load (a 10-step scenario); the first load
+    from the offline cache in a process costs more than a later one (Taichi's runtime starts).
+    """
+    import json
+
+    best = (math.inf, math.inf)
     for _ in range(repeat):
         t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)
-        best = min(best, time.perf_counter() - t0)
+        proc = subprocess.run([sys.executable, "-c", _STARTUP], check=True, capture_output=True,
+                              text=True)
+        wall = time.perf_counter() - t0
+        got = json.loads(proc.stdout.strip().splitlines()[-1])
+        best = min(best, (wall - got["compile"], got["compile"]))  # imports, ti.init, 10 steps
     return best
 
 
@@ -133,7 +158,7 @@ def run_calibration(repeat: int = 3, agent_steps: float = 4e6, log=print) -> dic
     coef = default_calibration().coefficients
     cases: list[dict] = []
     fresh: dict[str, list[float]] = {}
-    cached: list[float] = []
+    cached: dict[str, list[float]] = {}
 
     def timed(name: str, raw: dict, over: dict, scheme: str = "explicit", launch=None,
               work: float = agent_steps, repeat_: int | None = None) -> dict:
@@ -155,7 +180,7 @@ def run_calibration(repeat: int = 3, agent_steps: float = 4e6, log=print) -> dic
             if row["instances"].get(inst) == "fresh":
                 fresh.setdefault(inst.split("-")[0] + "-" + inst.split("-")[-1], []).append(row["compile_s"])
             else:
-                cached.append(row["compile_s"])
+                cached.setdefault(inst.split("-")[0] + "-" + inst.split("-")[-1], []).append(row["compile_s"])
         row["case"] = name
         cases.append(row)
         log(f"{name:>34}: N = {row['n_agents']:>6,} x {row['batch']:<3} {row['launch']:>10} "
@@ -222,8 +247,8 @@ def run_calibration(repeat: int = 3, agent_steps: float = 4e6, log=print) -> dic
                work=5 * 30_000, repeat_=1)
     rgg = with_changes(random_swarm(100, "random_geometric", seed=1),
                        {"observers.init": {"error": 10.0, "seed": 2}})
-    i2 = timed("implicit rgg 100, 10 s", rgg, {"integration.dt": 1e-3}, scheme="implicit",
-               work=101 * 10_000, repeat_=1)
+    i2 = timed("implicit rgg 100, 30 s", rgg, {"integration.dt": 1e-3}, scheme="implicit",
+               work=101 * 30_000, repeat_=1)
     (n1, y1), (n2, y2) = [(r["n_agents"], r["s_per_step"]) for r in (i1, i2)]
     p = math.log(y2 / y1) / math.log(n2 / n1) if y2 > y1 > 0 else 1.0
     coef.update(implicit_step_s=0.0, implicit_exponent=p, implicit_agent_step_s=y1 / n1**p,
@@ -232,12 +257,16 @@ def run_calibration(repeat: int = 3, agent_steps: float = 4e6, log=print) -> dic
     # -- recording, saving, figures, setup, start-up
     coef.update(_recording(log))
     coef.update(_setup(log))
-    coef["startup_s"] = _startup_s()
-    log(f"{'start-up (interpreter, imports, ti.init)':>34}: {coef['startup_s']:.2f} s")
+    coef["startup_s"], first_load = _startup_s()
+    log(f"{'start-up (interpreter, imports, ti.init)':>34}: {coef['startup_s']:.2f} s, first "
+        f"kernel from the offline cache {first_load:.2f} s")
     for k, v in fresh.items():
         coef["compile_fresh_s"][k] = max(v)
-    if cached:
-        coef["compile_cached_s"] = statistics.median(cached)
+    # a run's process loads its kernels once from the offline cache, the first load the dearest;
+    # a larger instance (the full one) takes longer
+    loads = {k: statistics.median(v) for k, v in cached.items()}
+    coef["compile_cached_s"] = {"default": max([first_load] + list(loads.values())),
+                                **{k: max(first_load, v) for k, v in loads.items()}}
     return {"coefficients": coef, "cases": cases,
             "compile": {"fresh": fresh, "cached": cached}}
 

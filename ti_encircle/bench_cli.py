@@ -53,7 +53,7 @@ def add_bench_arguments(p) -> None:
                         "writes collisions.json and collisions.md")
     p.add_argument("--calibrate", action="store_true",
                    help="instead: measure the coefficients of the time estimate (validate, run and "
-                        "sweep print it; docs/estimate.md) with short runs (1-3 minutes); writes "
+                        "sweep print it; docs/estimate.md) with short runs (3-6 minutes); writes "
                         "calibration.json and calibration.md into --out and installs the file as "
                         "this machine's calibration")
     p.add_argument("--no-install", action="store_true",

@@ -295,6 +295,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as exc:
         print(f"ti-encircle {args.command}: error: --max-hours: {exc}", file=sys.stderr)
         return 2
+    import os
+
+    from .estimate import ENV_MAX_HOURS
+
+    saved = os.environ.get(ENV_MAX_HOURS)
+    if hours is not None:  # Dask workers this command starts inherit it
+        os.environ[ENV_MAX_HOURS] = repr(hours)
     try:
         with limit_override(limit), time_override(hours):
             return int(args.func(args))
@@ -309,6 +316,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"ti-encircle {args.command}: interrupted", file=sys.stderr)
         return 130
+    finally:
+        if hours is not None:
+            if saved is None:
+                os.environ.pop(ENV_MAX_HOURS, None)
+            else:
+                os.environ[ENV_MAX_HOURS] = saved
 
 
 def main_exit() -> None:  # pragma: no cover - the console-script wrapper

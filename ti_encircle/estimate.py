@@ -319,9 +319,10 @@ def estimate_time(cfg, topology=None, scheme: str | None = None, *, startup: boo
         if st == "fresh":
             comp += fresh.get(_compile_key(inst), fresh["default"])
         elif st == "cached":
-            comp += c["compile_cached_s"]
+            comp += _cached_s(c, _compile_key(inst))
     if "proximity" in features and launch == "per_step":  # the grid's own kernels
-        comp += c["compile_cached_s"] if all(s != "fresh" for s in state.values()) else fresh["proximity_passes"]
+        comp += (_cached_s(c, "proximity_passes") if all(s != "fresh" for s in state.values())
+                 else fresh["proximity_passes"])
 
     parts = {
         "startup": c["startup_s"] if startup else 0.0,
@@ -339,6 +340,12 @@ def estimate_time(cfg, topology=None, scheme: str | None = None, *, startup: boo
                 parts["output"] += c["components_figures_s"] + n_rec * m * c["components_agent_s"]
     return TimeEstimate(sum(parts.values()), parts, n_steps, n_rec, n, b, scheme, launch,
                         features, state, cal.source)
+
+
+def _cached_s(c: dict, key: str) -> float:
+    """Seconds to load a kernel instance from Taichi's offline cache (a number, or per instance)."""
+    v = c["compile_cached_s"]
+    return float(v.get(key, v["default"])) if isinstance(v, dict) else float(v)
 
 
 def n_records(n_steps: int, record_interval: int) -> int:
