@@ -90,12 +90,12 @@ def measure(config: str, overrides: list[str]) -> dict:
 
 def table(rows: list[dict]) -> str:
     head = ("| case | steps | scheme, launch | compile (est.) | estimated s | measured s | "
-            "ratio est./meas. | engine run: est. / meas. s |")
-    lines = [head, "|---|---:|---|---|---:|---:|---:|---:|"]
+            "ratio est./meas. | engine run: est. / meas. s | load |")
+    lines = [head, "|---|---:|---|---|---:|---:|---:|---:|---:|"]
     for r in rows:
         e, m = r["estimate"], r["measured"]
         if "error" in m:
-            lines.append(f"| {r['name']} | {e['n_steps']:,} | | | {e['total_s']:.1f} | failed | | |")
+            lines.append(f"| {r['name']} | {e['n_steps']:,} | | | {e['total_s']:.1f} | failed | | | |")
             continue
         comp = "/".join(sorted(set(e["compile"].values()))) or "-"
         run_m = m.get("engine_run_s")
@@ -103,7 +103,7 @@ def table(rows: list[dict]) -> str:
             f"| {r['name']} | {e['n_steps']:,} | {e['scheme']}, {e['launch']} | "
             f"{comp} {e['parts_s']['compile']:.1f} s | {e['total_s']:.1f} | {m['wall_s']:.1f} | "
             f"{e['total_s'] / m['wall_s']:.2f} | {e['parts_s']['run']:.2f} / "
-            f"{run_m if run_m is None else f'{run_m:.2f}'} |")
+            f"{run_m if run_m is None else f'{run_m:.2f}'} | {r.get('load_before', float('nan')):.1f} |")
     return "\n".join(lines) + "\n"
 
 
