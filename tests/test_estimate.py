@@ -282,3 +282,12 @@ def test_sweep_refused_before_anything_is_written(tmp_path, capsys):
     assert main(["validate", str(exp)]) == 2
     assert main(["validate", str(exp), "--max-hours", "1e9"]) == 0
     assert "estimated wall time" in capsys.readouterr().out
+
+
+def test_refusal_names_the_key_to_change():
+    e = est(["ensemble={size: 1000, seed: 1}", "integration.scheme=explicit"])
+    with E.limit_override(1e-6):
+        assert E.time_error(e).startswith("ensemble.size: this run is estimated to take")
+        assert "a smaller ensemble.size" in E.time_error(e)
+        assert E.time_error(est(HUGE)).startswith("integration.dt: ")
+    assert E.time_error(est()) is None  # the paper scenario, under the default 24 h

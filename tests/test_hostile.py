@@ -255,7 +255,9 @@ def test_merge_keys_are_supported(tmp_path):
 
 def test_max_memory_raises_the_limit_deliberately(work, capsys, monkeypatch):
     monkeypatch.chdir(work)
-    assert main(["validate", "p.yaml", "--set", "ensemble.size=3000000", "--max-memory", "100TiB"]) == 0
+    # (3e6 members for 30 s are estimated at days: the time limit is raised too, issue 32 item 5)
+    assert main(["validate", "p.yaml", "--set", "ensemble.size=3000000", "--max-memory", "100TiB",
+                 "--max-hours", "1000"]) == 0
     from ti_encircle.memory import limit_override
 
     with limit_override(100 * 2**40):

@@ -473,15 +473,23 @@ def time_error(est: TimeEstimate, config_hours: float | None = None, what: str =
     hours, origin = time_limit(config_hours)
     if est.total <= hours * 3600.0:
         return None
-    key = ("integration.dt" if est.parts["run"] >= 0.5 * est.total else "integration.record_interval"
-           if est.parts["recording"] >= 0.5 * est.total else "followers.count")
+    if est.batch > 1:
+        key = "ensemble.size"
+    elif est.parts["run"] >= 0.5 * est.total:
+        key = "integration.dt"
+    elif est.parts["recording"] + est.parts["output"] >= 0.5 * est.total:
+        key = "integration.record_interval"
+    else:
+        key = "followers.count"
+    todo = ("a larger integration.dt, a shorter integration.t_final, fewer followers"
+            + (" or a smaller ensemble.size" if est.batch > 1 else "")
+            + (" or a larger integration.record_interval" if key == "integration.record_interval" else ""))
     return (f"{key}: {what} is estimated to take {format_duration(est.total)} "
             f"({est.n_steps:,} steps of {est.n_agents:,} agents"
             + (f" x {est.batch:,} members" if est.batch > 1 else "") +
             f"; {est.describe()}), more than the limit of {format_duration(hours * 3600.0)} "
-            f"({origin}); use a larger integration.dt, a shorter integration.t_final or fewer "
-            f"followers, or raise the limit deliberately with --max-hours H (limits.max_hours in "
-            f"the config, or the environment variable {ENV_MAX_HOURS})")
+            f"({origin}); use {todo}, or raise the limit deliberately with --max-hours H "
+            f"(limits.max_hours in the config, or the environment variable {ENV_MAX_HOURS})")
 
 
 def config_hours(cfg) -> float | None:
