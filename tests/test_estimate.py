@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 
 from ti_encircle import estimate as E
+from ti_encircle import time_limit as L
 from ti_encircle.calibration import default_calibration
 from ti_encircle.cli import main
 from ti_encircle.config import load_config
@@ -27,7 +28,7 @@ HUGE = ["integration.dt=1e-12", "integration.record_interval=1000000000000"]
 def default_only(monkeypatch, tmp_path):
     """The shipped calibration and the default limit, whatever this machine has installed."""
     monkeypatch.delenv("TI_ENCIRCLE_CALIBRATION", raising=False)
-    monkeypatch.delenv(E.ENV_MAX_HOURS, raising=False)
+    monkeypatch.delenv(L.ENV_MAX_HOURS, raising=False)
     monkeypatch.setenv("XDG_CONFIG_HOME", str(tmp_path / "config"))
 
 
@@ -240,14 +241,14 @@ def test_limit_raised_by_option_config_and_environment(monkeypatch, capsys):
     assert main(["validate", str(PAPER), *huge, "--max-hours", "1e9"]) == 0
     assert "30,000,000,000,000 steps" in capsys.readouterr().out
     assert main(["validate", str(PAPER), *huge, "--set", "limits.max_hours=1e9"]) == 0
-    monkeypatch.setenv(E.ENV_MAX_HOURS, "1e9")
+    monkeypatch.setenv(L.ENV_MAX_HOURS, "1e9")
     assert main(["validate", str(PAPER), *huge]) == 0
     # ... and lowered: the paper scenario is refused under a limit of a tenth of a second
-    monkeypatch.setenv(E.ENV_MAX_HOURS, "0.1s")
+    monkeypatch.setenv(L.ENV_MAX_HOURS, "0.1s")
     assert main(["validate", str(PAPER)]) == 2
-    assert E.ENV_MAX_HOURS in capsys.readouterr().err
+    assert L.ENV_MAX_HOURS in capsys.readouterr().err
     assert main(["validate", str(PAPER), "--max-hours", "1"]) == 0  # the option wins
-    monkeypatch.setenv(E.ENV_MAX_HOURS, "soon")
+    monkeypatch.setenv(L.ENV_MAX_HOURS, "soon")
     assert main(["validate", str(PAPER)]) == 2
     assert "TI_ENCIRCLE_MAX_HOURS: expected a number of hours" in capsys.readouterr().err
 
@@ -265,7 +266,7 @@ def test_python_api_refuses():
 
     with pytest.raises(ConfigError, match="estimated to take"):
         simulate(PAPER, overrides=HUGE)
-    with E.limit_override(1e-9):
+    with L.limit_override(1e-9):
         with pytest.raises(ConfigError, match="--max-hours"):
             simulate(PAPER, overrides=["integration.t_final=0.01"])
 
@@ -286,8 +287,8 @@ def test_sweep_refused_before_anything_is_written(tmp_path, capsys):
 
 def test_refusal_names_the_key_to_change():
     e = est(["ensemble={size: 1000, seed: 1}", "integration.scheme=explicit"])
-    with E.limit_override(1e-6):
-        assert E.time_error(e).startswith("ensemble.size: this run is estimated to take")
-        assert "a smaller ensemble.size" in E.time_error(e)
-        assert E.time_error(est(HUGE)).startswith("integration.dt: ")
-    assert E.time_error(est()) is None  # the paper scenario, under the default 24 h
+    with L.limit_override(1e-6):
+        assert L.time_error(e).startswith("ensemble.size: this run is estimated to take")
+        assert "a smaller ensemble.size" in L.time_error(e)
+        assert L.time_error(est(HUGE)).startswith("integration.dt: ")
+    assert L.time_error(est()) is None  # the paper scenario, under the default 24 h

@@ -171,7 +171,7 @@ def _cmd_validate(args) -> int:
 
     choice = choose_scheme(cfg, topo)
     print(f"  scheme: {choice.scheme} ({choice.reason})")
-    from .estimate import check_time
+    from .time_limit import check_time
 
     est = check_time(cfg, topo, choice.scheme, startup=True, output=True)  # exit 2 above the limit
     print(f"  {est.line()}; {est.n_records:,} records (ti-encircle run, with its files)")
@@ -287,7 +287,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as exc:
         print(f"ti-encircle {args.command}: error: --max-memory: {exc}", file=sys.stderr)
         return 2
-    from .estimate import limit_override as time_override, parse_hours
+    from .time_limit import limit_override as time_override, parse_hours
 
     try:
         max_hours = getattr(args, "max_hours", None)
@@ -297,7 +297,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     import os
 
-    from .estimate import ENV_MAX_HOURS
+    from .time_limit import ENV_MAX_HOURS
 
     saved = os.environ.get(ENV_MAX_HOURS)
     if hours is not None:  # Dask workers this command starts inherit it

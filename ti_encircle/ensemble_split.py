@@ -73,7 +73,7 @@ def simulate_split(cfg, executor: Executor, n_chunks: int | None = None):
     check_splittable(cfg)  # its memory was estimated when cfg was validated (ti_encircle.memory)
     topology = build_topology(cfg)
     choice = choose_scheme(cfg, topology)  # integration.scheme: auto, as simulate resolves it
-    from .estimate import check_time
+    from .time_limit import check_time
 
     check_time(cfg, topology, choice.scheme)  # refused above the time limit (one process's time)
     problem = batch_problem(build_problem(cfg, topology, scheme=choice.scheme), cfg.ensemble)

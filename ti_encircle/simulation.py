@@ -59,7 +59,7 @@ def simulate(
         cfg = load_config(config, overrides)
     topology = build_topology(cfg)
     choice = choose_scheme(cfg, topology)  # integration.scheme: auto resolved here
-    from .estimate import ANNOUNCE_AFTER_S, check_time
+    from .time_limit import ANNOUNCE_AFTER_S, check_time
 
     est = check_time(cfg, topology, choice.scheme)  # refused above the time limit, before the run
     if progress and est.total > ANNOUNCE_AFTER_S:

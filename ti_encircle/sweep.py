@@ -342,7 +342,8 @@ def run_sweep(exp: Experiment, exp_path, cases: Sequence[SweepCase], out_dir: st
     _persist(out, key, list(by_key.values()))
 
     todo = [c for c in cases if c.key not in done]
-    from .estimate import ANNOUNCE_AFTER_S, format_duration
+    from .estimate import format_duration
+    from .time_limit import ANNOUNCE_AFTER_S
 
     left = sum(estimates[c.index].total for c in todo)
     if not quiet and left > ANNOUNCE_AFTER_S:
@@ -401,7 +402,8 @@ def estimate_cases(cases: Sequence[SweepCase], exp_path=None) -> dict:
     ConfigError
         Naming every case estimated above the time limit (``--max-hours``, ``limits.max_hours``).
     """
-    from .estimate import config_hours, estimate_sweep, time_error
+    from .estimate import estimate_sweep
+    from .time_limit import config_hours, time_error
     from .topology import build_topology
 
     topos = [build_topology(c.config) if c.config.integration.scheme == "auto" else None

@@ -80,7 +80,7 @@ def _size(v):
 
 
 def _hours(v):
-    from ..estimate import parse_hours
+    from ..time_limit import parse_hours
 
     try:
         return parse_hours(v)
