@@ -162,7 +162,7 @@ def run_calibration(repeat: int = 3, agent_steps: float = 4e6, log=print) -> dic
 
     def timed(name: str, raw: dict, over: dict, scheme: str = "explicit", launch=None,
               work: float = agent_steps, repeat_: int | None = None) -> dict:
-        from .engine import _TI_STATE
+        from .engine import compiled_instances
 
         m = raw["followers"]["count"]
         b = int(over.get("ensemble", {}).get("size", 1)) if isinstance(over.get("ensemble"), dict) else 1
@@ -172,11 +172,11 @@ def run_calibration(repeat: int = 3, agent_steps: float = 4e6, log=print) -> dic
                 "integration.t_final": steps * dt, "integration.record_interval": steps,
                 "output.observer_components": False, **over}
         cfg = _cfg(raw, over)
-        before = set(_TI_STATE["compiled"])
+        before = compiled_instances()
         row = _time_engine(cfg, scheme, repeat if repeat_ is None else repeat_, launch)
         from .compile_record import canonical
 
-        for inst in {canonical(i) for i in set(_TI_STATE["compiled"]) - before}:  # compiled here
+        for inst in {canonical(i) for i in compiled_instances() - before}:  # compiled here
             if row["instances"].get(inst) == "fresh":
                 fresh.setdefault(inst.split("-")[0] + "-" + inst.split("-")[-1], []).append(row["compile_s"])
             else:

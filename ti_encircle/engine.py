@@ -100,6 +100,12 @@ def ensure_taichi(arch: str = "cpu", threads: int | None = None) -> str:
     return _TI_STATE["arch"]
 
 
+def compiled_instances() -> set[str]:
+    """The kernel instances this process has compiled (or loaded from the offline cache) since
+    Taichi was initialised, by name."""
+    return set(_TI_STATE.get("compiled") or ())
+
+
 @contextlib.contextmanager
 def _f32_stores_quiet():
     """Silence Taichi's warning at every float64 -> float32 store while an f32 kernel compiles.
