@@ -1,8 +1,9 @@
 """Every shipped example ends in an encirclement: both observers settled and the followers on the
 ring (the formation settled), unless its file says it demonstrates a failure.
 
-Covers configs/*.yaml, every experiment file (experiments/*.yaml, experiments/*/*.yaml; each
-shortened to a few of its cases, at most 64 followers, first seed only) and the examples of the
+Covers configs/*.yaml but the feature examples (tests/helpers.FEATURE_CONFIGS, about a minute
+each: tests/test_configs_examples.py runs them in the slow tier), every experiment file
+(experiments/*.yaml, experiments/*/*.yaml; each shortened to a few of its cases, at most 64 followers, first seed only) and the examples of the
 --help texts. A run counts as encircled when ``settling_time`` of the target observer, the leader
 observer and the formation are all set (each then held for ``metrics.min_dwell`` before t_final)
 and the final distance error is within ``metrics.formation_distance_tol``.
@@ -17,8 +18,10 @@ import pytest
 from ti_encircle import simulate
 from ti_encircle.config import load_config
 
+from helpers import FEATURE_CONFIGS
+
 ROOT = Path(__file__).resolve().parent.parent
-CONFIGS = sorted((ROOT / "configs").glob("*.yaml"))
+CONFIGS = [p for p in sorted((ROOT / "configs").glob("*.yaml")) if p.name not in FEATURE_CONFIGS]
 EXPERIMENTS = sorted((ROOT / "experiments").glob("*.yaml")) + sorted((ROOT / "experiments").glob("*/*.yaml"))
 #: the most followers a shortened experiment case runs with
 MAX_M = 64
@@ -40,13 +43,16 @@ def test_shipped_config_ends_encircled(path):
     assert FAILURE_NOTE not in path.read_text()
     res = simulate(path)
     assert_encircled(res, path.name)
-    assert not res.summary["warnings"], res.summary["warnings"]
+    # the paper's law has no collision avoidance: a close approach of point agents is said, and
+    # is the only warning a shipped example may have
+    others = [w for w in res.summary["warnings"] if "came within" not in w]
+    assert not others, others
 
 
 def _short_cases(path: Path):
     """A few cases of an experiment file: one per distinct topology (the smallest M, first seed),
     with M capped at MAX_M (and a pinning count capped to fit)."""
-    from ti_encircle.sweep import build_cases, load_experiment
+    from ti_encircle.studies.sweep import build_cases, load_experiment
 
     cases = build_cases(load_experiment(path), path)
     picked: dict[str, object] = {}
@@ -88,7 +94,7 @@ def test_experiment_examples_end_encircled(path):
 
 def test_compare_help_example_settles_every_graph_and_ranks_complete_above_ring():
     """The example of ``ti-encircle compare --help`` (one seed instead of three)."""
-    from ti_encircle import compare, compare_args
+    from ti_encircle.studies import compare, compare_args
 
     assert "--followers 32 --topologies ring,complete,watts_strogatz" in compare_args.defaults_text()
     specs = compare.parse_topologies("ring,complete,watts_strogatz")
@@ -116,3 +122,14 @@ def test_the_200_follower_paper_command_settles():
     assert s["settling_time"]["target_observer"] is not None
     assert s["settling_time"]["leader_observer"] is not None
     assert s["final"]["distance_error_max"] < 0.05
+
+
+def test_the_notebook_uses_the_python_api_not_the_command_line():
+    """examples/quickstart.ipynb studies through ti_encircle.sweep/compare (it runs end to end in
+    tests/test_notebook.py, with the notebook extra)."""
+    import json
+
+    nb = json.loads((ROOT / "examples" / "quickstart.ipynb").read_text())
+    code = "\n".join("".join(c["source"]) for c in nb["cells"] if c["cell_type"] == "code")
+    assert "ti_encircle.cli" not in code and "from ti_encircle.studies.compare" not in code
+    assert "ti_encircle.sweep(" in code and "ti_encircle.compare(" in code

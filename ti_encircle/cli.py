@@ -25,6 +25,24 @@ def _fmt_time(value: float | None, dwell: float | None = None) -> str:
                     f"never (not below it for min_dwell = {dwell:.3g} s before t_final)")
 
 
+def _dropped_note(final: dict) -> str:
+    """`` (the N agents still flying; followers ... dropped out)`` after a dropout, else ``""``."""
+    gone = final.get("dropped_followers")
+    if not gone:
+        return ""
+    shown = ", ".join(str(i) for i in gone[:8]) + (", ..." if len(gone) > 8 else "")
+    return f" (agents still flying; follower{'s' if len(gone) > 1 else ''} {shown} dropped out, not counted)"
+
+
+def _bound_lines(summary: dict, key: str) -> list[str]:
+    """``    T2max (17) does not apply: ...`` (or ``applies (...)``) under a bound's line (issue 28)."""
+    from .bound_checks import bound_text
+
+    note = bound_text(summary, key)
+    name = {"T1_max": "T1max (11)", "T2_max": "T2max (17)"}[key]
+    return [f"    {name} {note}"] if note else []
+
+
 def format_summary(summary: dict, out_dir: Path | None = None, files=()) -> str:
     """The short human summary ``ti-encircle run`` prints at the end of a run."""
     cfg = summary["config"]
@@ -42,12 +60,14 @@ def format_summary(summary: dict, out_dir: Path | None = None, files=()) -> str:
         f"  lambda_min(H) = {summary['lambda_min_H']:.4g}, lambda_max(H) = {summary['lambda_max_H']:.4g}",
         f"  target observer (9) settled (< {summary['settle_tol']:g}) at {_fmt_time(st['target_observer'], dwell)}"
         f"   bound T1max (11) = {summary['T1_max']:.4g} s",
+        *_bound_lines(summary, "T1_max"),
         f"  leader observer (16) settled (< {summary['settle_tol']:g}) at {_fmt_time(st['leader_observer'], dwell)}"
         f"   bound T2max (17) = {summary['T2_max']:.4g} s",
+        *_bound_lines(summary, "T2_max"),
         *([f"  formation settled (distance < {summary['formation_tol']['distance_m']:g} m, slot "
            f"< {summary['formation_tol']['angle_deg']:g} deg) at {_fmt_time(st['formation'], dwell)}"]
           if "formation" in st else []),
-        f"  final: distance error {fin['distance_error_max']:.3g} m, slot angle error "
+        f"  final{_dropped_note(fin)}: distance error {fin['distance_error_max']:.3g} m, slot angle error "
         f"{fin['slot_angle_error_max_deg']:.3g} deg, leader angle {fin['leader_angle_deg']:.4f} deg, "
         f"velocity error {fin['velocity_error_max']:.3g} m/s, acceleration error "
         f"{fin['acceleration_error_max']:.3g} m/s^2",
@@ -67,7 +87,9 @@ def format_summary(summary: dict, out_dir: Path | None = None, files=()) -> str:
                          + (f"; {imp['newton_steps_mean']:.2f} Newton steps and "
                             f"{imp['cg_iterations_mean']:.1f} CG iterations per step, final omega "
                             f"{imp['omega_final']:.3g}" if "newton_steps_mean" in imp else ""))
-        if imp["unconverged_steps"]:
+        # summaries written before issue 28 lack the warning in summary["warnings"]
+        if imp["unconverged_steps"] and not any("implicit_max_sweeps" in w
+                                                for w in summary.get("warnings", [])):
             lines.insert(-1, f"  WARNING: {imp['unconverged_steps']} steps stopped at "
                              f"integration.implicit_max_sweeps before the tolerance (largest last change "
                              f"{imp['unconverged_max_change']:.3g}); raise implicit_max_sweeps or the tolerance")
@@ -135,15 +157,21 @@ def _is_experiment(path: str) -> bool:
 
 
 def _cmd_validate_experiment(args) -> int:
-    from .sweep import build_cases, load_experiment
+    from .studies.sweep import build_cases, load_experiment
 
-    if args.set:
-        raise TiEncircleError(f"{args.config} is an experiment file (base plus axes or cases): --set "
-                              "does not apply to it; put overrides in its base.overrides")
     exp = load_experiment(args.config)
-    cases = build_cases(exp, args.config)  # every case validated, all problems at once
+    cases = build_cases(exp, args.config, list(args.set or []))  # every case, all problems at once
     print(f"{args.config}: an experiment file (base {exp.base.config}), not a scenario: all "
           f"{len(cases)} cases valid; run them with ti-encircle sweep {args.config}")
+    from .estimate import format_duration
+    from .studies.sweep import estimate_cases
+
+    ests = estimate_cases(cases, args.config)  # exit 2 where a case is above the time limit
+    steps = sum(e.n_steps for e in ests.values())
+    longest = max(cases, key=lambda c: ests[c.index].total)
+    print(f"  {steps:,} steps in all; estimated wall time {format_duration(sum(e.total for e in ests.values()))} "
+          f"one after another in one process (the longest, {longest.label}: "
+          f"{format_duration(ests[longest.index].total)}, {ests[longest.index].n_steps:,} steps)")
     return 0
 
 
@@ -166,7 +194,20 @@ def _cmd_validate(args) -> int:
     from .scheme_choice import choose_scheme
 
     choice = choose_scheme(cfg, topo)
+    from .comm_problem import comm_spec
+
+    comm_spec(cfg, choice.scheme)  # a section the resolved scheme refuses: the error run gives
     print(f"  scheme: {choice.scheme} ({choice.reason})")
+    from .problem import observer_gains
+
+    kappa_a = float(observer_gains(cfg)["kappa"][2].min())  # issue 28: T2max's input margin
+    print(f"  the bounds as printed; T2max (17) applies only if kappa_a,min = {kappa_a:.3g} > "
+          f"r sup|u_0| (Assumption 2.2; r = {float(cfg.model.r):.4g}), checked on the run "
+          "(summary.json: bounds)")
+    from .time_limit import check_time
+
+    est = check_time(cfg, topo, choice.scheme, startup=True, output=True)  # exit 2 above the limit
+    print(f"  {est.line()}; {est.n_records:,} records (ti-encircle run, with its files)")
     from .config.collisions import collision_warnings
 
     for w in list(choice.warnings) + collision_warnings(cfg):
@@ -181,13 +222,13 @@ def _cmd_bench(args) -> int:
 
 
 def _cmd_compare(args) -> int:
-    from .compare import run_compare_cli
+    from .studies.compare import run_compare_cli
 
     return run_compare_cli(args)
 
 
 def _cmd_sweep(args) -> int:
-    from .sweep_cli import run_sweep_cli
+    from .studies.sweep_cli import run_sweep_cli
 
     return run_sweep_cli(args)
 
@@ -235,13 +276,13 @@ def build_parser() -> argparse.ArgumentParser:
     add_bench_arguments(b)
     b.set_defaults(func=_cmd_bench)
 
-    from .compare import add_compare_arguments
+    from .studies.compare import add_compare_arguments
 
     c = sub.add_parser("compare", help="run one scenario on several topologies and compare them")
     add_compare_arguments(c)
     c.set_defaults(func=_cmd_compare)
 
-    from .sweep_cli import add_sweep_arguments
+    from .studies.sweep_cli import add_sweep_arguments
 
     w = sub.add_parser("sweep", help="run a parameter study from an experiment YAML (resumable)")
     add_sweep_arguments(w)
@@ -255,6 +296,11 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--max-memory", metavar="SIZE",
                         help="let a run plan up to SIZE of memory, e.g. 16GiB or 500MB (default: "
                              "90%% of the memory available; limits.max_memory in a config)")
+    for sp in (r, v, c, w):
+        sp.add_argument("--max-hours", metavar="H",
+                        help="let a run be estimated to take up to H hours, e.g. 48 or 90min "
+                             "(default 24; limits.max_hours in a config, or the environment "
+                             "variable TI_ENCIRCLE_MAX_HOURS)")
     return p
 
 
@@ -286,8 +332,23 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as exc:
         print(f"ti-encircle {args.command}: error: --max-memory: {exc}", file=sys.stderr)
         return 2
+    from .time_limit import limit_override as time_override, parse_hours
+
     try:
-        with limit_override(limit), _warnings_as_lines(args.command):
+        max_hours = getattr(args, "max_hours", None)
+        hours = parse_hours(max_hours) if max_hours is not None else None
+    except ValueError as exc:
+        print(f"ti-encircle {args.command}: error: --max-hours: {exc}", file=sys.stderr)
+        return 2
+    import os
+
+    from .time_limit import ENV_MAX_HOURS
+
+    saved = os.environ.get(ENV_MAX_HOURS)
+    if hours is not None:  # Dask workers this command starts inherit it
+        os.environ[ENV_MAX_HOURS] = repr(hours)
+    try:
+        with limit_override(limit), time_override(hours), _warnings_as_lines(args.command):
             return int(args.func(args))
     except TiEncircleError as exc:  # control characters of echoed values escaped
         print(f"ti-encircle {args.command}: error: {plain(exc)}", file=sys.stderr)
@@ -300,6 +361,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"ti-encircle {args.command}: interrupted", file=sys.stderr)
         return 130
+    finally:
+        if hours is not None:
+            if saved is None:
+                os.environ.pop(ENV_MAX_HOURS, None)
+            else:
+                os.environ[ENV_MAX_HOURS] = saved
 
 
 def main_exit() -> None:  # pragma: no cover - the console-script wrapper

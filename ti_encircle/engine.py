@@ -35,10 +35,10 @@ _TI_STATE: dict = {"initialised": False, "compiled": set(), "arch_request": None
 FUSED_CHUNK_AGENT_STEPS = 10_000_000
 #: With one member, swarms of at least this many agents use one parallel launch per step. Chosen
 #: when the per-step kernel still ran on one core. Measured since on the idle 2-core machine
-#: (README, "Performance"): at 10^4 followers the fused loop is faster (2.2 against 2.9 ms/step:
-#: a per-step launch costs about 0.75 ms of Taichi argument handling), at 10^5 per-step launches
-#: are (17.2 against 26.1 ms/step, two cores against one); left here, since the fused loop leaves
-#: the second core to other jobs on a shared machine.
+#: (experiments/bench/README.md, "Performance"): at 10^4 followers the fused loop is faster
+#: (2.2 against 2.9 ms/step: a per-step launch costs about 0.75 ms of Taichi argument handling),
+#: at 10^5 per-step launches are (17.2 against 26.1 ms/step, two cores against one); left here,
+#: since the fused loop leaves the second core to other jobs on a shared machine.
 PER_STEP_MIN_AGENTS = 200_000
 
 
@@ -98,6 +98,12 @@ def ensure_taichi(arch: str = "cpu", threads: int | None = None) -> str:
     _TI_STATE.update(initialised=True, compiled=set(), arch_request=arch,
                      arch="cpu" if name in ("x64", "arm64") else name)
     return _TI_STATE["arch"]
+
+
+def compiled_instances() -> set[str]:
+    """The kernel instances this process has compiled (or loaded from the offline cache) since
+    Taichi was initialised, by name."""
+    return set(_TI_STATE.get("compiled") or ())
 
 
 @contextlib.contextmanager
@@ -183,7 +189,11 @@ class Engine:
         with compile_notice(scheme.notice), scheme.compile_settings(buf), quiet:
             launch_once()
         _TI_STATE["compiled"].add(name)
-        return time.perf_counter() - t0
+        seconds = time.perf_counter() - t0
+        from .compile_record import record_compiled
+
+        record_compiled(name, seconds)  # for the time estimate's compile part (.estimate)
+        return seconds
 
     def run(self, problem: Problem, progress: Callable[[int], None] | None = None) -> dict:
         """:meth:`run_raw` in its plain-mapping form (:meth:`RawRun.as_dict`: one member without

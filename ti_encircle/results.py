@@ -11,14 +11,13 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__, metrics
-from .comm_report import communication_summary
+from .bound_checks import bound_checks
+from .comm_report import communication_summary, flying_at_end, flying_by_sample
 from .backends.contract import RawRun, SolverStats
 from .settling import diagnose_unsettled, formation_settling, settling_from_last_exceed  # noqa: F401
+# the figures a run draws, and those it adds with ``output.observer_components``
+from .plots.result_figures import COMPONENT_FIGURE_NAMES, FIGURE_NAMES  # noqa: F401
 
-#: File names :meth:`SimulationResult.save` writes, figures included.
-FIGURE_NAMES = ("trajectories", "target_observer_errors", "leader_observer_errors", "formation_errors")
-#: Figures a run adds with ``output.observer_components`` (the paper's Figs. 3-4 as components).
-COMPONENT_FIGURE_NAMES = ("target_observer_components", "leader_observer_components")
 #: Arrays a run holds only with ``output.observer_components`` (None otherwise).
 OPTIONAL_ARRAYS = RawRun.OPTIONAL_ARRAYS
 #: Every file name a run may write in its output directory.
@@ -145,10 +144,23 @@ class SimulationResult:
 
     @cached_property
     def formation(self) -> dict[str, np.ndarray]:
-        """Time series of the formation errors (see :func:`ti_encircle.metrics.formation_errors`)."""
+        """Time series of the formation errors (see :func:`ti_encircle.metrics.formation_errors`).
+
+        After a dropout a dropped follower's errors are NaN from its dropout on (it is no longer
+        part of the formation), and with ``reassign`` the others are measured against their new
+        slots."""
         c = self.config.controller
-        return metrics.formation_errors(self.target, self.agents, c.l, c.theta0,
-                                        getattr(c, "omega", 0.0), self.t)
+        omega = getattr(c, "omega", 0.0)
+        f = metrics.formation_errors(self.target, self.agents, c.l, c.theta0, omega, self.t)
+        flying = flying_by_sample(self.config, self.t, self.dt)
+        if flying is None:
+            return f
+        active, offsets = flying  # (R, N) each
+        turn = omega * np.asarray(self.t, np.float64)[:, None]
+        f["slot_angle_error"] = metrics.wrap_to_pi(f["angle"] - (c.theta0 + offsets) - turn)
+        for k in ("distance_error", "slot_angle_error", "velocity_error", "acceleration_error"):
+            f[k] = np.where(active, f[k], np.nan)
+        return f
 
     @property
     def min_dwell(self) -> float:
@@ -179,19 +191,44 @@ class SimulationResult:
 
     @property
     def warnings(self) -> list[str]:
-        """Warnings about the run's numerics (an explicit run near its chattering band) and the
-        vehicles' spacing (docs/collisions.md)."""
+        """Warnings about the run's numerics (an explicit run near its chattering band, implicit
+        steps stopped at ``implicit_max_sweeps``) and the vehicles' spacing (docs/collisions.md)."""
         from .config.collisions import collision_warnings
 
+        from .scheme_choice import solver_warnings
+
         numerics = list(self.scheme_choice.warnings) if self.scheme_choice is not None else []
-        return numerics + collision_warnings(self.config)
+        integ = self.config.integration
+        numerics += solver_warnings(self.stats, float(integ.implicit_tol),  # issue 28
+                                    int(integ.implicit_max_sweeps))
+        return numerics + collision_warnings(self.config) + self._close_approach_warning()
+
+    def _close_approach_warning(self) -> list[str]:
+        """A close approach in a run that measured no proximity (no ``vehicle`` section): two
+        agents nearer than two default vehicle radii at a recorded sample."""
+        from .config.collisions import DEFAULT_RADIUS
+
+        if getattr(self.config, "vehicle", None) is not None or self.agents.ndim != 3:
+            return []
+        dmin, k, (i, j) = self.closest_approach
+        if not dmin < 2 * DEFAULT_RADIUS:
+            return []
+        return [f"agents {i} and {j} came within {dmin:.3g} m of each other at t = {self.t[k]:.4g} s, "
+                f"closer than two radii of a small quadrotor (2 x {DEFAULT_RADIUS:g} m); the run "
+                "models point agents: add a vehicle section (vehicle.radius) to count collisions at "
+                "every step, and a safety section to avoid them"]
+
+    @cached_property
+    def closest_approach(self) -> tuple[float, int, tuple[int, int]]:
+        """``(distance (m), sample index, (i, j))`` of the closest two agents over the recorded
+        samples (:func:`ti_encircle.metrics.min_inter_agent_distance`)."""
+        return metrics.min_inter_agent_distance(self.agents)
 
     @cached_property
     def summary(self) -> dict:
         """Everything ``summary.json`` holds (JSON-able)."""
-        c = self.config.controller
         topo = self.topology
-        dmin, k_min, pair = metrics.min_inter_agent_distance(self.agents)
+        dmin, k_min, pair = self.closest_approach
         from .results_io import FORMAT_VERSION
 
         return {
@@ -212,15 +249,19 @@ class SimulationResult:
             "lambda_max_H": float(topo.lambda_max_h),
             "T1_max": float(self.t1_max),
             "T2_max": float(self.t2_max),
-            "bounds_note": "T1_max (11) and T2_max (17) as printed, with N = all agents (docs/model.md erratum 4)",
+            # whether each bound's hypotheses hold on this run (ti_encircle.bound_checks)
+            "bounds": bound_checks(self.config, float(topo.lambda_min_h), self.t1_max, self.t2_max,
+                                   self.u[:, 0, :]),
+            "bounds_note": ("T1_max (11) and T2_max (17) as printed, with N = all agents (docs/model.md "
+                            "erratum 4); a bound whose hypotheses fail on the run is kept as a number "
+                            "and flagged in bounds.<name>.applies / reason"),
             "settle_tol": float(self.config.metrics.settle_tol),
             "min_dwell": float(self.min_dwell),
             "formation_tol": {"distance_m": float(self.config.metrics.formation_distance_tol),
                               "angle_deg": float(self.config.metrics.formation_angle_tol_deg)},
             "settling_time": self.settling_time,
             "unsettled": diagnose_unsettled(self),
-            "final": metrics.final_metrics(self.target, self.agents, c.l, c.theta0,
-                                           getattr(c, "omega", 0.0), float(self.t[-1])),
+            "final": self._final_metrics(),
             # the observers' largest error at t_final (m): explicit Euler's chattering band shows here
             "final_observer_error": {
                 "target_observer": float(np.max(self.target_obs_error[-1])) if self.target_obs_error.size else 0.0,
@@ -242,6 +283,20 @@ class SimulationResult:
             "config": self.config.to_dict(),
             "versions": package_versions(),
         }
+
+    def _final_metrics(self) -> dict:
+        """``final`` of the summary: the errors (5) at t_final over the agents still flying; after
+        a dropout ``dropped_followers`` lists the ones left out (their errors say nothing of the
+        formation)."""
+        c = self.config.controller
+        args = (c.l, c.theta0, getattr(c, "omega", 0.0), float(self.t[-1]))
+        flying = flying_at_end(self.config, self.n_steps)
+        if flying is None or flying[0].all():
+            return metrics.final_metrics(self.target, self.agents, *args)
+        active, offsets = flying
+        fin = metrics.final_metrics(self.target, self.agents[:, active], *args, offsets=offsets[active])
+        fin["dropped_followers"] = [int(i) for i in np.flatnonzero(~active)]
+        return fin
 
     def _collision_summary(self) -> dict:
         """``controller_l`` (the ring radius used, m) where ``controller.l`` was a slot spacing,
@@ -302,6 +357,8 @@ class SimulationResult:
 
         trajectories (the paper's Fig. 2), target_observer_errors (Fig. 3),
         leader_observer_errors (Fig. 4) and formation_errors (distance and slot-angle errors);
+        the observer figures have one panel per level (m, m/s, m/s^2) where the components were
+        recorded, else one panel of the largest level's norm, labelled as such;
         with ``output.observer_components`` also target_observer_components and
         leader_observer_components (Figs. 3-4 per level and axis, :mod:`ti_encircle.plots.components`).
         ``snapshots`` (times in s) adds ``snapshots``, every agent at those times, and
@@ -311,64 +368,9 @@ class SimulationResult:
         ``controller.omega != 0`` the trajectories draw the ring's slots at t_final and
         ``slot_angles`` shows every agent's angle about the target against its turning slot.
         """
-        from .plots import run as plotting
+        from .plots.result_figures import run_figures
 
-        c = self.config.controller
-        tol = self.config.metrics.settle_tol
-        f = self.formation
-        omega = float(getattr(c, "omega", 0.0))
-        theta_end = c.theta0 + omega * float(self.t[-1]) if omega != 0.0 else c.theta0  # the ring drawn at t_final
-        return {
-            "trajectories": plotting.plot_trajectories(self.target, self.agents, c.l, theta_end,
-                                                       columns=columns),
-            "target_observer_errors": plotting.plot_observer_errors(
-                self.t, self.target_obs_error, "Target observer (9): max over p, v, a of the error norm",
-                tol=tol, bound=self.t1_max, columns=columns),
-            "leader_observer_errors": plotting.plot_observer_errors(
-                self.t, self.leader_obs_error, "Leader observer (16): max over p, v, a of the error norm",
-                tol=tol, bound=self.t2_max, columns=columns),
-            "formation_errors": plotting.plot_formation_errors(
-                self.t, f["distance_error"], f["slot_angle_error"], columns=columns),
-            **self._component_figures(columns),
-            **self._scale_figures(snapshots, density, columns),
-            **self._rotation_figure(omega, columns),
-        }
-
-    def _rotation_figure(self, omega: float, columns: int) -> dict:
-        """``slot_angles`` (:func:`ti_encircle.plots.maneuver.plot_slot_angles`) for omega != 0."""
-        if omega == 0.0:
-            return {}
-        from .plots.maneuver import plot_slot_angles
-
-        return {"slot_angles": plot_slot_angles(self.t, self.target, self.agents,
-                                                self.config.controller.theta0, omega,
-                                                columns=columns)}
-
-    def _component_figures(self, columns: int) -> dict:
-        """The error components of both observers (:data:`COMPONENT_FIGURE_NAMES`), where recorded."""
-        from .plots.components import plot_observer_components
-
-        out = {}
-        for name, arr, title, sym, bound in (
-                (COMPONENT_FIGURE_NAMES[0], self.target_obs_components,
-                 "Target observer (9): error components per follower", r"\phi - x_T", self.t1_max),
-                (COMPONENT_FIGURE_NAMES[1], self.leader_obs_components,
-                 "Leader observer (16): error components per follower", r"\hat{x} - x_0", self.t2_max)):
-            if arr is not None:
-                out[name] = plot_observer_components(self.t, arr, title, sym, bound=bound, columns=columns)
-        return out
-
-    def _scale_figures(self, snapshots, density: bool, columns: int) -> dict:
-        from .plots import scale as plotting_scale
-
-        c = self.config.controller
-        out = {}
-        if snapshots is not None:
-            out["snapshots"] = plotting_scale.plot_snapshots(self.t, self.target, self.agents, c.l, c.theta0,
-                                                             snapshots, columns=columns)
-        if density:
-            out["density"] = plotting_scale.plot_density(self.target, self.agents, columns=columns)
-        return out
+        return run_figures(self, snapshots, density, columns)
 
     def save(self, out_dir: str | os.PathLike, figures: bool = True, formats=("png",),
              dpi: float | None = None) -> dict[str, Path]:

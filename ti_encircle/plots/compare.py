@@ -1,4 +1,4 @@
-"""The figures of ``ti-encircle compare``, from its :class:`~ti_encircle.compare.CompareResult`.
+"""The figures of ``ti-encircle compare``, from its :class:`~ti_encircle.studies.compare.CompareResult`.
 
 - :func:`plot_observer_errors` -- both observers' errors (max over followers) against time, one
   line per topology (the median over seeds, the band their min-max);
@@ -64,7 +64,7 @@ def _plot_observer_errors(result):
                 ax.fill_between(t, data.min(axis=0), data.max(axis=0), color=colour, alpha=0.15, lw=0)
         ax.axhline(tol, color="black", lw=0.9, ls="-.", label=f"tol = {tol:g}")
         ax.set_yscale("log")
-        ax.set_ylabel("max over followers of the error (m)")
+        ax.set_ylabel("largest error over followers\n$\\max(\\|e_p\\|, \\|e_v\\|, \\|e_a\\|)$ (m, m/s, m/s$^2$)")
         ax.set_title(title + (f", median over {k} seeds (band: min-max)" if k > 1 else ""),
                      fontsize="medium")
         ax.grid(True, which="both", alpha=0.25)
@@ -105,8 +105,13 @@ def _plot_settling(result):
     width = 0.2
     for b, (key, name, colour, alpha) in enumerate(bars):
         for i, label in enumerate(labels):
-            st = next(r for r in result.table if r["topology"] == label)[key]
+            trow = next(r for r in result.table if r["topology"] == label)
+            st = trow[key]
             never = st["median"] is None
+            if not trow.get("bounds_apply", {}).get(key, True):  # issue 28: hypotheses fail
+                ax.text(x[i] + (b - 1.5) * width, t_final, "does not apply", rotation=90,
+                        ha="center", va="top", fontsize="x-small", color=colour)
+                continue
 
             def shown(v):
                 return t_final if v is None else max(v, dt)

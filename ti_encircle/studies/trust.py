@@ -49,7 +49,10 @@ TIMESERIES_KEY, TIMESERIES_DIGEST = "timeseries", "timeseries_sha256"
 STRING_KEYS = ("case_key", "status", "error", "backend", "scheme", "topology.kind",
                "summary.topology.kind", "implicit.solver", "scheme_choice.requested",
                "scheme_choice.scheme", "scheme_choice.reason", "unsettled", "timeseries",
-               "timeseries_sha256")
+               "timeseries_sha256",
+               # issue 28: whether each bound applies, and why (ti_encircle.bound_checks)
+               "bounds.T1_max.reason", "bounds.T1_max.input", "bounds.T2_max.reason",
+               "bounds.T2_max.input")
 
 
 #: Row entries under these prefixes may be strings (the communication report names its models).

@@ -1,7 +1,7 @@
 """Taichi kernel of the implicit scheme (``integration.scheme = "implicit"``).
 
 Backward Euler on the set-valued sign and the sig^2 terms, the smooth cascade terms explicit
-(README, "Numerical scheme"): the sliding modes of (20)-(21) by a closed-form projection, the
+(docs/model.md, "The discrete schemes"): the sliding modes of (20)-(21) by a closed-form projection, the
 observer levels of (9) and (16) by over-relaxed Gauss-Seidel sweeps of a closed-form per-follower
 update and, where those are slow, damped semismooth Newton steps solved by conjugate gradients
 (:mod:`.observer_solve`). Shares the stages of :mod:`.stages`, the array layouts and statistics of
@@ -26,6 +26,7 @@ from .layout import (
     S_DT,
     S_IMPLICIT_TOL,
     S_AVOID,
+    S_LEADER_FF,
     S_PROX,
     S_R,
     S_R_SIGN,
@@ -71,6 +72,7 @@ from .stages import (
     func_control_law,
     func_follower_errors,
     func_leader_errors,
+    func_leader_feedforward,
     func_observer_drift,
     func_observer_errors,
     func_record_index,
@@ -290,7 +292,11 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
         ff_i = ti.Vector.zero(ti.f64, 2)
         if rotating == 1:
             ff_i = func_feedforward(src, params, leader_offset, man, scal[S_R], b, i, t)
-        u_i, s_i, tot_i = func_implicit_smc(src, dst, params, scal, b, i, e_i, off, h, acc, rotating,
+        with_ff = rotating
+        if scal[S_LEADER_FF] > 0.0:  # issue 28: R_i u^_0 from the observers at step k
+            ff_i = ff_i + func_leader_feedforward(src, params, leader_offset, scal[S_R], b, i)
+            with_ff = 1
+        u_i, s_i, tot_i = func_implicit_smc(src, dst, params, scal, b, i, e_i, off, h, acc, with_ff,
                                             ff_i)
         for c in range(12):
             total += dst[b, i, PHI + c]
@@ -327,7 +333,8 @@ def kernel_run_fused_implicit(
     into ``state_b`` (which holds the previous step, for the warm start) and the two swapped. One implicit step per outer step (no sub-steps). Step ``k = n_steps`` is computed into the spare
     buffer for the u it records, and not taken. ``prox`` (compile time; one instance per value)
     compiles in the proximity grid of issue #11 (then behind ``scal[S_PROX]``): a run without
-    proximity compiles the kernel without it, in about half the time (README, "Compile time").
+    proximity compiles the kernel without it, in about half the time (experiments/bench/README.md,
+    "Compile time").
     """
     dt = scal[S_DT]
     tol2 = scal[S_TOL] * scal[S_TOL]

@@ -67,19 +67,20 @@ from typing import Any, Literal, Optional
 
 from pydantic import Field, ValidationError
 
-from .config import NonNegInt, ScenarioConfig
-from .errors import ConfigError
-from .messages import number, one_line
-from .config import StrictModel, read_yaml, translate_errors
-from .io import NonFiniteWarning, atomic_write_bytes, finite_json, write_json
-from .studies.cases import case_key, duplicate_lines, experiment_key as _keys_hash, problem_lines, validate_cases
-from .studies.resume import (MANIFEST, RESULTS_CSV, RESULTS_JSON, RESULTS_MD, TIMESERIES_DIR,  # noqa: F401
+from ..config import NonNegInt, ScenarioConfig
+from ..errors import ConfigError
+from ..messages import number, one_line
+from ..config import StrictModel, read_yaml, translate_errors
+from ..io import NonFiniteWarning, atomic_write_bytes, finite_json, write_json
+from .cases import case_key, duplicate_lines, experiment_key as _keys_hash, problem_lines, validate_cases
+from .resume import (MANIFEST, RESULTS_CSV, RESULTS_JSON, RESULTS_MD, TIMESERIES_DIR,  # noqa: F401
                              persist_rows, prepare_folder)
-from .studies.rows import flatten_summary
-from .studies.tabulate import compact, fmt_time, show
+from .rows import flatten_summary
+from .tabulate import compact, fmt_time, show
 
 __all__ = [
     "Experiment",
+    "swept_keys",
     "SweepCase",
     "load_experiment",
     "build_cases",
@@ -153,15 +154,19 @@ def _label(n: int, values: Mapping[str, Any], seed) -> str:
     return f"case {n}" + (f" ({', '.join(parts)})" if parts else "")
 
 
-def load_experiment(path: str | os.PathLike) -> Experiment:
-    """Read and check an experiment file (every problem at once, each with its YAML path).
+def load_experiment(path: str | os.PathLike | Mapping[str, Any]) -> Experiment:
+    """Read and check an experiment file, or its mapping (every problem at once, each with its
+    YAML path).
 
     Raises
     ------
     ConfigError
     """
-    src = os.fspath(path)
-    raw = read_yaml(src)
+    if isinstance(path, Mapping):
+        src, raw = "<dict>", dict(path)
+    else:
+        src = os.fspath(path)
+        raw = read_yaml(src)
     if not isinstance(raw, dict):
         raise ConfigError([f"<root>: expected a mapping with base and axes or cases, got "
                            f"{type(raw).__name__ if raw is not None else 'an empty file'}"], source=src)
@@ -201,18 +206,36 @@ def experiment_key(cases: Sequence[SweepCase]) -> str:
     return _keys_hash([c.key for c in cases])
 
 
-def build_cases(exp: Experiment, exp_path: str | os.PathLike) -> list[SweepCase]:
+def build_cases(exp: Experiment, exp_path: str | os.PathLike,
+                sets: Sequence[str] | Mapping[str, Any] = ()) -> list[SweepCase]:
     """Every case of the experiment, each validated; all problems at once, naming the case.
 
     Cases are in axis order (the first axis outermost) or list order, seeds innermost.
+
+    Parameters
+    ----------
+    exp : Experiment
+    exp_path : str or os.PathLike
+        The experiment file; ``base.config`` is relative to its folder.
+    sets : sequence of str or mapping, optional
+        ``--set`` overrides (``"key=value"``), applied to every case after ``base.overrides``, the
+        case's values and the seeds. A swept or seeded key cannot be set.
 
     Raises
     ------
     ConfigError
     """
-    from .config import load_config
+    from ..config import load_config, parse_overrides
 
     exp_path = Path(exp_path)
+    extra = parse_overrides(sets)
+    swept = set(exp.axes or {}) | {k for c in exp.cases or [] for k in c} | set(
+        exp.repeat.keys if exp.repeat is not None else ())
+    clash = [k for k in extra if k in swept]
+    if clash:
+        raise ConfigError([f"--set {k}: the experiment sweeps or seeds this key; change its axis, "
+                           "cases or repeat in the experiment file instead" for k in clash],
+                          source=str(exp_path))
     base = Path(exp.base.config)
     if not base.is_absolute():
         base = exp_path.parent / base
@@ -233,6 +256,7 @@ def build_cases(exp: Experiment, exp_path: str | os.PathLike) -> list[SweepCase]
                 over = {**exp.base.overrides, **values}
                 if seed is not None:
                     over.update({k: seed for k in exp.repeat.keys})
+                over.update(extra)
                 label = _label(n, values, seed)
                 yield label, (lambda n=n, values=values, seed=seed, over=over, label=label:
                               _case(n, values, seed, load_config(base, over), label))
@@ -280,7 +304,7 @@ def _persist(out: Path, key: str, rows: list[dict]) -> None:
 
 
 def _manifest(exp: Experiment, exp_path, cases: Sequence[SweepCase], key: str) -> dict:
-    from .results import package_versions
+    from ..results import package_versions
 
     return {
         "experiment_key": key,
@@ -318,9 +342,9 @@ def run_sweep(exp: Experiment, exp_path, cases: Sequence[SweepCase], out_dir: st
     KeyboardInterrupt
         Passed on after the finished cases are saved.
     """
-    from .locks import folder_lock
-    from .outpaths import check_output_dir
-    from .plots.style import check_dpi, parse_formats
+    from ..locks import folder_lock
+    from ..outpaths import check_output_dir
+    from ..plots.style import check_dpi, parse_formats
 
     formats = parse_formats(formats)  # before anything is read, run or written
     dpi = None if dpi is None else check_dpi(dpi)
@@ -332,14 +356,15 @@ def run_sweep(exp: Experiment, exp_path, cases: Sequence[SweepCase], out_dir: st
 def _run_locked(exp, exp_path, cases, out: Path, force, quiet, figures, formats, dpi, executor) -> dict:
     from tqdm import tqdm
 
-    from .studies.runner import case_specs, run_cases
+    from .runner import case_specs, run_cases
 
-    swept = _swept_keys(exp)
+    swept = swept_keys(exp)
     key = experiment_key(cases)
+    estimates = estimate_cases(cases, exp_path)  # a case above the time limit: refused here
     found, digests, warns = prepare_folder(out, key, force, MANIFEST, OWN_FILES, RESULTS_JSON,
                                            own_dir=TIMESERIES_DIR)
     known = {c.key: c for c in cases}
-    from .studies.trust import trusted_rows
+    from .trust import trusted_rows
 
     kept, untrusted = trusted_rows(found, digests, known, swept, out,
                                    TIMESERIES_DIR if exp.keeps_timeseries else None)
@@ -357,6 +382,19 @@ def _run_locked(exp, exp_path, cases, out: Path, force, quiet, figures, formats,
     _persist(out, key, list(by_key.values()))
 
     todo = [c for c in cases if c.key not in done]
+    from ..estimate import format_duration
+    from ..time_limit import ANNOUNCE_AFTER_S
+
+    left = sum(estimates[c.index].total for c in todo)
+    if not quiet and left > ANNOUNCE_AFTER_S:
+        longest = max(todo, key=lambda c: estimates[c.index].total)
+        print(f"ti-encircle sweep: {len(todo)} case{'s' if len(todo) != 1 else ''} to run, "
+              f"estimated {format_duration(left)} one after another (the longest, "
+              f"{longest.label}, {format_duration(estimates[longest.index].total)})",
+              file=sys.stderr)
+    from ..executors import InProcessExecutor
+
+    inner = not quiet and (executor is None or isinstance(executor, InProcessExecutor))
     bar = tqdm(total=len(cases), initial=len(cases) - len(todo), unit="case", disable=quiet,
                file=sys.stderr, dynamic_ncols=True, desc="sweep")
 
@@ -380,7 +418,7 @@ def _run_locked(exp, exp_path, cases, out: Path, force, quiet, figures, formats,
 
     try:
         failures = run_cases(case_specs(((c.key, c.config) for c in todo), "sweep_case",
-                                        args=(exp.keeps_timeseries,)), record, executor,
+                                        args=(exp.keeps_timeseries, inner)), record, executor,
                              on_failure="continue")
     finally:
         bar.close()
@@ -389,11 +427,36 @@ def _run_locked(exp, exp_path, cases, out: Path, force, quiet, figures, formats,
     atomic_write_bytes(out / RESULTS_MD, markdown_table(rows, swept).encode())
     written = [out / MANIFEST, out / RESULTS_JSON, out / RESULTS_CSV, out / RESULTS_MD]
     if figures and any(r["status"] == "ok" for r in rows):
-        from .plots.run import save_figures
+        from ..plots.run import save_figures
 
         written += save_figures(sweep_figures(rows, swept), out, formats=formats, dpi=dpi)
     return {"rows": rows, "ran": len(todo), "skipped": len(cases) - len(todo), "failed": failed,
             "written": written, "warnings": warns}
+
+
+def estimate_cases(cases: Sequence[SweepCase], exp_path=None) -> dict:
+    """Each case's :class:`~ti_encircle.estimate.TimeEstimate` by case index, run one after
+    another in one process (a kernel compiles once); ``integration.scheme: auto`` resolved on the
+    case's graph.
+
+    Raises
+    ------
+    ConfigError
+        Naming every case estimated above the time limit (``--max-hours``, ``limits.max_hours``).
+    """
+    from ..estimate import estimate_sweep
+    from ..time_limit import config_hours, time_error
+    from ..topology import build_topology
+
+    topos = [build_topology(c.config) if c.config.integration.scheme == "auto" else None
+             for c in cases]
+    _, ests = estimate_sweep([c.config for c in cases], topos)
+    errs = [f"{c.label}: {e}" for c, est in zip(cases, ests)
+            if (e := time_error(est, config_hours(c.config), what="this case"))]
+    if errs:
+        raise ConfigError(errs[:10] + ([f"... and {len(errs) - 10} more cases"] if len(errs) > 10 else []),
+                          source=str(exp_path) if exp_path is not None else None)
+    return {c.index: est for c, est in zip(cases, ests)}
 
 
 def _g(v, spec: str = ".3g") -> str:
@@ -410,11 +473,18 @@ def _progress(row: Mapping) -> str:
             f"{_g(row['final.distance_error_max'])} m, run {row['wall_time.total_s']:.2f} s")
 
 
+def _bound_cell(row: Mapping, key: str) -> str:
+    """A bound's cell: its value, and "(does not apply)" where its hypotheses fail (issue 28)."""
+    cell = _g(row[key])
+    return cell + " (does not apply)" if row.get(f"bounds.{key}.applies") is False else cell
+
+
 def markdown_table(rows: Sequence[Mapping], swept: Sequence[str]) -> str:
     """``results.md``: one line per run, the swept values and the headline metrics.
 
     Columns: the swept keys, the seed (if any), lambda_min(H), T1max (11) and the target
-    observer's settling time (9), T2max (17) and the leader observer's (16), the formation's
+    observer's settling time (9), T2max (17) and the leader observer's (16) (a bound whose
+    hypotheses fail on the case marked "does not apply", ``bounds.<name>.reason`` in the row), the formation's
     (s; ``never``: not settled for ``metrics.min_dwell`` before t_final), the final distance error (m), the implicit solve's unconverged steps
     and the wall time (s).
     """
@@ -430,8 +500,8 @@ def markdown_table(rows: Sequence[Mapping], swept: Sequence[str]) -> str:
             cells += [""] * (len(head) - len(cells))
         else:
             unconv = r.get("implicit.unconverged_steps")
-            cells += [_g(r['lambda_min_H']), _g(r['T1_max']),
-                      fmt_time(r["settling_time.target_observer"], unit=""), _g(r['T2_max']),
+            cells += [_g(r['lambda_min_H']), _bound_cell(r, "T1_max"),
+                      fmt_time(r["settling_time.target_observer"], unit=""), _bound_cell(r, "T2_max"),
                       fmt_time(r["settling_time.leader_observer"], unit=""),
                       # rows recorded before settling_time.formation existed leave it blank
                       fmt_time(r["settling_time.formation"], unit="") if "settling_time.formation" in r else "",
@@ -442,7 +512,7 @@ def markdown_table(rows: Sequence[Mapping], swept: Sequence[str]) -> str:
 
 
 # ----------------------------------------------------------------------------- figures
-def _swept_keys(exp: Experiment) -> list[str]:
+def swept_keys(exp: Experiment) -> list[str]:
     if exp.axes is not None:
         return list(exp.axes)
     return list(dict.fromkeys(k for c in exp.cases for k in c))
@@ -450,9 +520,9 @@ def _swept_keys(exp: Experiment) -> list[str]:
 
 def sweep_figures(rows: Sequence[Mapping], swept: Sequence[str]) -> dict:
     """The sweep's figures from its finished rows (:func:`ti_encircle.plots.sweep.sweep_figures`)."""
-    from .plots.sweep import sweep_figures as figures
-    from .studies.trust import NUMBER_OR_NULL
-    from .studies.rows import NEVER_METRICS
+    from ..plots.sweep import sweep_figures as figures
+    from .rows import NEVER_METRICS
+    from .trust import NUMBER_OR_NULL
 
     blank = [k for k in NUMBER_OR_NULL if k not in NEVER_METRICS]  # null: not finite, drawn as a gap
     return figures([{k: (math.nan if v is None and k in blank else v) for k, v in r.items()}

@@ -3,7 +3,7 @@ options and their help (with the generators' default parameters).
 
 :func:`parse_topologies` and :func:`parse_pinned` turn the option strings into
 :class:`TopologySpec` entries and a ``topology.pinned`` value; the configuration schema checks the
-values later, per run (:func:`ti_encircle.compare.build_runs`).
+values later, per run (:func:`ti_encircle.studies.compare.build_runs`).
 """
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from .errors import ConfigError
-from .topology import KINDS, default_params
+from ..errors import ConfigError
+from ..topology import KINDS, default_params
 
 __all__ = ["VALID_KINDS", "DEFAULT_TOPOLOGIES", "PIN_RULES", "TopologySpec", "parse_topologies",
            "parse_pinned", "defaults_text", "add_compare_arguments"]
@@ -218,9 +218,9 @@ def add_compare_arguments(p) -> None:
                    help="where compare.csv, compare.json and the figures go (default: %(default)s)")
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
-    from .plots.style import add_figure_arguments
+    from ..plots.style import add_figure_arguments
 
     add_figure_arguments(p)
-    from .executors import add_executor_arguments
+    from ..executors import add_executor_arguments
 
     add_executor_arguments(p, "runs")
