@@ -262,16 +262,22 @@ def _check_stats(stats: dict, names, batch: int | None, npath: Path) -> None:
                                  "the file is incomplete")
 
 
-def _scheme_choice(summary: dict):
+def _scheme_choice(summary: dict, spath: Path):
     """The saved run's :class:`~ti_encircle.scheme_choice.SchemeChoice` (None before it existed)."""
     from .scheme_choice import SchemeChoice
 
     sc = summary.get("scheme_choice")
     if not isinstance(sc, dict):
         return None
+    band = sc.get("explicit_band_estimate") or {}
+    warns = summary.get("warnings") or []
+    if not isinstance(band, dict):
+        raise ResultsFormatError(f"{spath}: field scheme_choice.explicit_band_estimate is "
+                                 f"{type(band).__name__}, not a mapping")
+    if not isinstance(warns, list):
+        raise ResultsFormatError(f"{spath}: field warnings is {type(warns).__name__}, not a list")
     return SchemeChoice(str(sc.get("requested")), str(sc.get("scheme")), str(sc.get("reason")),
-                        dict(sc.get("explicit_band_estimate") or {}),
-                        list(summary.get("warnings") or []))
+                        dict(band), [str(w) for w in warns])
 
 
 def load(run_dir: str | os.PathLike):
@@ -294,16 +300,29 @@ def load(run_dir: str | os.PathLike):
     ConfigError
         The saved configuration is not valid for this version of ti_encircle.
     """
-    from .topology import build_topology
-
     run_dir = Path(run_dir)
     summary, arrays, stats, cfg = _read(run_dir)
     spath = run_dir / "summary.json"
+    try:
+        return _build(run_dir, spath, summary, arrays, stats, cfg)
+    except TiEncircleError:
+        raise
+    except (KeyError, TypeError, ValueError, AttributeError, IndexError, OverflowError) as exc:
+        # every field load reads is checked above; whatever slipped through is named, not a traceback
+        raise ResultsFormatError(f"{spath}: a field is not what a saved run holds "
+                                 f"({type(exc).__name__}: {str(exc)[:80]}); rerun the scenario "
+                                 "(its config is in summary.json)") from None
+
+
+def _build(run_dir: Path, spath: Path, summary: dict, arrays: dict, stats: dict, cfg):
+    """The result object of a checked run folder."""
+    from .topology import build_topology
+
     topology = build_topology(cfg)
     n_steps = int(round(cfg.integration.t_final / cfg.integration.dt))
     dt = float(cfg.integration.dt)
     wall = dict(summary.get("wall_time", {}))
-    choice = _scheme_choice(summary)
+    choice = _scheme_choice(summary, spath)
     t1, t2 = _number_or_null(summary, "T1_max", spath), _number_or_null(summary, "T2_max", spath)
     if "ensemble_size" in summary:
         from .ensemble import EnsembleResult, batch_problem

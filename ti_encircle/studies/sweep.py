@@ -59,7 +59,6 @@ import itertools
 import math
 import os
 import sys
-import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -71,12 +70,13 @@ from ..config import NonNegInt, ScenarioConfig
 from ..errors import ConfigError
 from ..messages import number, one_line
 from ..config import StrictModel, read_yaml, translate_errors
-from ..io import NonFiniteWarning, atomic_write_bytes, finite_json, write_json
+from ..io import atomic_write_bytes, write_json
 from .cases import case_key, duplicate_lines, experiment_key as _keys_hash, problem_lines, validate_cases
 from .resume import (MANIFEST, RESULTS_CSV, RESULTS_JSON, RESULTS_MD, TIMESERIES_DIR,  # noqa: F401
                              persist_rows, prepare_folder)
 from .rows import flatten_summary
-from .tabulate import compact, fmt_time, show
+from .sweep_records import case_row, manifest_record, markdown_table, progress_line  # noqa: F401
+from .tabulate import show
 
 __all__ = [
     "Experiment",
@@ -274,25 +274,6 @@ def _case(n, values, seed, cfg, label) -> SweepCase:
     return SweepCase(n, values, seed, cfg, case_key(cfg), label)
 
 
-# ----------------------------------------------------------------------------- rows
-def _row(case: SweepCase, swept: Sequence[str], summary: Mapping | None, total_s: float,
-         error: str | None = None) -> dict:
-    row: dict[str, Any] = {"case_index": case.index, "case_key": case.key,
-                           "status": "ok" if error is None else "failed"}
-    row.update({k: case.values.get(k) for k in swept})  # None: a case of the list leaves it be
-    row["seed"] = case.seed
-    if summary is not None:
-        for k, v in flatten_summary(summary).items():
-            row[f"summary.{k}" if k in row else k] = v
-    row["wall_time.total_s"] = total_s
-    row["error"] = error
-    clean, found = finite_json(row)  # strict JSON: a NaN metric (all followers dropped) as null
-    if found:
-        warnings.warn(f"{case.label}: {', '.join(found[:5])} not a finite number (NaN or "
-                      "infinity); recorded as null", NonFiniteWarning, stacklevel=2)
-    return clean
-
-
 # ----------------------------------------------------------------------------- the directory
 #: The files a sweep writes in its folder (``--force`` removes these, and only these).
 OWN_FILES = (MANIFEST, RESULTS_JSON, RESULTS_CSV, RESULTS_MD,
@@ -301,20 +282,6 @@ OWN_FILES = (MANIFEST, RESULTS_JSON, RESULTS_CSV, RESULTS_MD,
 
 def _persist(out: Path, key: str, rows: list[dict]) -> None:
     persist_rows(out, key, rows, RESULTS_JSON, RESULTS_CSV)
-
-
-def _manifest(exp: Experiment, exp_path, cases: Sequence[SweepCase], key: str) -> dict:
-    from ..results import package_versions
-
-    return {
-        "experiment_key": key,
-        "experiment_file": str(exp_path),
-        "experiment": exp.model_dump(mode="json", exclude_none=True),
-        "n_cases": len(cases),
-        "cases": [{"case_index": c.index, "case_key": c.key, "values": c.values, "seed": c.seed}
-                  for c in cases],
-        "versions": package_versions(),
-    }
 
 
 # ----------------------------------------------------------------------------- running
@@ -378,7 +345,7 @@ def _run_locked(exp, exp_path, cases, out: Path, force, quiet, figures, formats,
     for k, r in by_key.items():
         r["case_index"] = known[k].index  # row order follows the experiment
     out.mkdir(parents=True, exist_ok=True)
-    write_json(out / MANIFEST, _manifest(exp, exp_path, cases, key))
+    write_json(out / MANIFEST, manifest_record(exp, exp_path, cases, key))
     _persist(out, key, list(by_key.values()))
 
     todo = [c for c in cases if c.key not in done]
@@ -401,7 +368,7 @@ def _run_locked(exp, exp_path, cases, out: Path, force, quiet, figures, formats,
     def record(outcome) -> None:  # one row per case, on disk before the next case is read
         case = known[outcome.key]
         if outcome.ok:
-            row = _row(case, swept, outcome.value["summary"], outcome.value["total_s"])
+            row = case_row(case, swept, outcome.value["summary"], outcome.value["total_s"])
             if exp.keeps_timeseries:  # written (atomically) before the row that names it
                 (out / TIMESERIES_DIR).mkdir(exist_ok=True)
                 data = outcome.value["timeseries"]
@@ -409,12 +376,12 @@ def _run_locked(exp, exp_path, cases, out: Path, force, quiet, figures, formats,
                 row["timeseries"] = f"{TIMESERIES_DIR}/{case.key}.npz"
                 row["timeseries_sha256"] = hashlib.sha256(data).hexdigest()  # checked on resume
         else:
-            row = _row(case, swept, None, outcome.elapsed_s, error=outcome.error)
+            row = case_row(case, swept, None, outcome.elapsed_s, error=outcome.error)
         by_key[case.key] = row
         _persist(out, key, list(by_key.values()))
         bar.update(1)
         if not quiet:
-            bar.write(f"[{case.index + 1}/{len(cases)}] {case.label}: " + _progress(row), file=sys.stderr)
+            bar.write(f"[{case.index + 1}/{len(cases)}] {case.label}: " + progress_line(row), file=sys.stderr)
 
     try:
         failures = run_cases(case_specs(((c.key, c.config) for c in todo), "sweep_case",
@@ -457,58 +424,6 @@ def estimate_cases(cases: Sequence[SweepCase], exp_path=None) -> dict:
         raise ConfigError(errs[:10] + ([f"... and {len(errs) - 10} more cases"] if len(errs) > 10 else []),
                           source=str(exp_path) if exp_path is not None else None)
     return {c.index: est for c, est in zip(cases, ests)}
-
-
-def _g(v, spec: str = ".3g") -> str:
-    """A metric of a row: ``None`` (not finite when written) as ``n/a``."""
-    return "n/a" if v is None else format(v, spec)
-
-
-def _progress(row: Mapping) -> str:
-    if row["status"] != "ok":
-        return f"FAILED: {one_line(row['error'])}"
-    return (f"lambda_min(H) = {_g(row['lambda_min_H'], '.4g')}, settled (9) "
-            f"{fmt_time(row['settling_time.target_observer'])}, (16) "
-            f"{fmt_time(row['settling_time.leader_observer'])}, final distance error "
-            f"{_g(row['final.distance_error_max'])} m, run {row['wall_time.total_s']:.2f} s")
-
-
-def _bound_cell(row: Mapping, key: str) -> str:
-    """A bound's cell: its value, and "(does not apply)" where its hypotheses fail (issue 28)."""
-    cell = _g(row[key])
-    return cell + " (does not apply)" if row.get(f"bounds.{key}.applies") is False else cell
-
-
-def markdown_table(rows: Sequence[Mapping], swept: Sequence[str]) -> str:
-    """``results.md``: one line per run, the swept values and the headline metrics.
-
-    Columns: the swept keys, the seed (if any), lambda_min(H), T1max (11) and the target
-    observer's settling time (9), T2max (17) and the leader observer's (16) (a bound whose
-    hypotheses fail on the case marked "does not apply", ``bounds.<name>.reason`` in the row), the formation's
-    (s; ``never``: not settled for ``metrics.min_dwell`` before t_final), the final distance error (m), the implicit solve's unconverged steps
-    and the wall time (s).
-    """
-    seeded = any(r.get("seed") is not None for r in rows)
-    head = [*swept, *(["seed"] if seeded else []), "λmin(H)", "T1max (11)", "settled (9)",
-            "T2max (17)", "settled (16)", "formation settled", "final distance error",
-            "unconverged steps", "wall s"]
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    for r in rows:
-        cells = [compact(r.get(k)) for k in swept] + ([str(r.get("seed"))] if seeded else [])
-        if r.get("status") != "ok":
-            cells += ["failed: " + one_line((str(r.get("error", "")).replace("|", "/").splitlines() or [""])[0])]
-            cells += [""] * (len(head) - len(cells))
-        else:
-            unconv = r.get("implicit.unconverged_steps")
-            cells += [_g(r['lambda_min_H']), _bound_cell(r, "T1_max"),
-                      fmt_time(r["settling_time.target_observer"], unit=""), _bound_cell(r, "T2_max"),
-                      fmt_time(r["settling_time.leader_observer"], unit=""),
-                      # rows recorded before settling_time.formation existed leave it blank
-                      fmt_time(r["settling_time.formation"], unit="") if "settling_time.formation" in r else "",
-                      _g(r['final.distance_error_max']),
-                      "" if unconv is None else str(unconv), f"{r['wall_time.total_s']:.1f}"]
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"
 
 
 # ----------------------------------------------------------------------------- figures
