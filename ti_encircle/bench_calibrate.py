@@ -251,8 +251,9 @@ def run_calibration(repeat: int = 3, agent_steps: float = 4e6, log=print) -> dic
                work=101 * 30_000, repeat_=1)
     (n1, y1), (n2, y2) = [(r["n_agents"], r["s_per_step"]) for r in (i1, i2)]
     p = math.log(y2 / y1) / math.log(n2 / n1) if y2 > y1 > 0 else 1.0
+    # the exponent holds over the calibrated sizes only; beyond n2 the estimate grows linearly
     coef.update(implicit_step_s=0.0, implicit_exponent=p, implicit_agent_step_s=y1 / n1**p,
-                implicit_nnz_step_s=0.0)
+                implicit_nnz_step_s=0.0, implicit_calibrated_agents=float(n2))
 
     # -- recording, saving, figures, setup, start-up
     coef.update(_recording(log))

@@ -275,8 +275,13 @@ def estimate_time(cfg, topology=None, scheme: str | None = None, *, startup: boo
 
     # -- the steps
     if scheme == "implicit":
-        # the observer solve's sweeps and CG iterations grow with the graph: N^p
-        per_step = c["implicit_step_s"] + b * (c["implicit_agent_step_s"] * n ** c["implicit_exponent"]
+        # the observer solve's sweeps and CG iterations grow with the graph: N^p over the sizes
+        # the calibration measured; beyond them linearly in N (the sweeps a step needs depend on
+        # lambda_min(H) and the start, which the two calibration runs do not extrapolate: N^p
+        # from N = 5 and 101 overestimated 10^4 followers 8x)
+        n_cal = c.get("implicit_calibrated_agents", 101.0)
+        scale = n ** c["implicit_exponent"] if n <= n_cal else n_cal ** c["implicit_exponent"] * (n / n_cal)
+        per_step = c["implicit_step_s"] + b * (c["implicit_agent_step_s"] * scale
                                                + nnz * c["implicit_nnz_step_s"])
     elif launch == "per_step":
         per_step = c["per_step_step_s"] + b * (n * c["per_step_agent_step_s"] + nnz * c["per_step_nnz_step_s"])
