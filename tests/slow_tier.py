@@ -60,4 +60,17 @@ SLOW_TESTS: dict[str, str] = {
     "tests/test_topology.py::test_sparse_matches_dense_above_threshold": "test_topology.py's other tests",
     "tests/test_topology.py::test_large_graphs_build": "test_topology.py's other tests",
     "tests/test_sweep.py::test_resume_runs_only_the_missing_case": "test_api.py's resume, test_sweep_trust.py",
+    # second round (the fast tier at 262 s of pytest from a clean clone, over the 5 minutes with the install)
+    "tests/test_collisions_avoidance.py::test_held_integral_is_what_lets_the_ring_form": "test_collisions_avoidance.py's agreement and crowded-start tests",
+    "tests/test_collisions_avoidance.py::test_taichi_and_numpy_agree_with_damping[True]": "[False]",
+    "tests/test_collisions_avoidance.py::test_crowded_start_collides_without_avoidance_and_not_with_it[8.0-0.4-safety1]": "[8.0-0.8-safety0]",
+    "tests/test_maneuver_runs.py::test_target_matches_the_exact_solution[explicit-per_step-taichi-piecewise]": "test_target_input.py, test_backends_agree_on_maneuvers",
+    "tests/test_observer_components.py::test_taichi_and_numpy_record_the_same_components[explicit-per_step]": "[implicit-auto]",
+    "tests/test_observer_components.py::test_off_is_bit_identical_and_records_nothing[numpy-implicit-auto]": "its other cases",
+    "tests/test_comm_links.py::test_gilbert_elliott_loss_rate_matches_the_stationary_rate[params1]": "[params0]",
+    "tests/test_comm_dropout.py::test_taichi_equals_numpy_on_a_dropout_run[dropout]": "[noisy-lossy-delayed-dropout]",
+    "tests/test_sweep.py::test_whole_section_axis_values_get_short_labels": "test_sweep.py's other tests",
+    "tests/test_memory.py::test_estimate_within_2x_of_the_measured_peak[random_geometric 3000 r=0.4, validate]": "its other cases",
+    "tests/test_animation.py::test_many_agents_and_collision_markers": "test_animate_a_run_writes_the_expected_frames",
+    "tests/test_collisions_push.py::test_push_kernel_equals_the_full_instance": "test_the_grid_skin_and_the_lists_change_no_number",
 }

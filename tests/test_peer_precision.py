@@ -180,8 +180,8 @@ def test_a_missing_gpu_arch_is_a_clear_cli_error(tmp_path):
 
 
 @pytest.mark.parametrize("argv,msg", [
-    (["--members", "-1"], "--members: must be >= 0"),
-    (["--threads", "0"], "--threads: must be >= 1"),
+    (["--members", "-1"], "--members: -1 is out of range; give a value from 0"),
+    (["--threads", "0"], "--threads: 0 is out of range; give a value from 1"),
 ])
 def test_bench_peer_refuses_bad_options(argv, msg, capsys, tmp_path):
     from ti_encircle.cli import main

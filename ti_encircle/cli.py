@@ -234,7 +234,7 @@ def _cmd_sweep(args) -> int:
 
 
 def _cmd_animate(args) -> int:
-    from .animation import run_animate_cli
+    from .animation_cli import run_animate_cli
 
     return run_animate_cli(args)
 
@@ -287,7 +287,7 @@ def build_parser() -> argparse.ArgumentParser:
     w = sub.add_parser("sweep", help="run a parameter study from an experiment YAML (resumable)")
     add_sweep_arguments(w)
     w.set_defaults(func=_cmd_sweep)
-    from .animation import add_animate_arguments
+    from .animation_cli import add_animate_arguments
 
     a = sub.add_parser("animate", help="animate a saved run (GIF through Pillow, MP4 with ffmpeg)")
     add_animate_arguments(a)

@@ -101,9 +101,8 @@ def ensure_taichi(arch: str = "cpu", threads: int | None = None) -> str:
 
 
 def compiled_instances() -> set[str]:
-    """The kernel instances this process has compiled (or loaded from the offline cache) since
-    Taichi was initialised, by name."""
-    return set(_TI_STATE.get("compiled") or ())
+    """The kernel instances this process has compiled (or loaded from its offline cache)."""
+    return set(_TI_STATE["compiled"])
 
 
 @contextlib.contextmanager
