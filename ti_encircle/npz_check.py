@@ -167,24 +167,7 @@ def read_checked_npz(path: str | Path, m: int, batch: int | None, samples: tuple
                 raise _fail(path, f"entry {key!r}: declares {info.file_size:,} bytes, more than its "
                                   f"shape holds ({limit:,}); refused unread")
             total += info.file_size
-        if memory_limit is not None and total > memory_limit:
-            from .memory import format_size
-
-            raise _fail(path, f"the arrays take {format_size(total)}, over the memory limit of "
-                              f"{format_size(memory_limit)}; raise it deliberately with "
-                              "--max-memory SIZE")
-        out = {}
-        for key, info in infos.items():
-            try:
-                with zf.open(info) as fh:
-                    arr = np.lib.format.read_array(fh, allow_pickle=False,
-                                                   max_header_size=HEADER_SLACK)
-            except (ValueError, OSError, EOFError, zlib.error, zipfile.BadZipFile,
-                    RuntimeError) as exc:
-                raise _fail(path, f"entry {key!r}: unreadable ({type(exc).__name__}: "
-                                  f"{str(exc)[:80]}); the file is truncated or corrupt") from None
-            out[key] = arr
-    return out
+        return _read_entries(zf, infos, total, memory_limit, path)
 
 
 def check_finite_records(arrays: Mapping[str, np.ndarray], path) -> None:
@@ -228,20 +211,27 @@ def read_bounded_npz(path: str | Path, memory_limit: int | None = None) -> dict[
                                   f"its shape {tuple(shape)} holds; refused unread")
             total += limit
             infos[key] = info
-        if memory_limit is not None and total > memory_limit:
-            from .memory import format_size
+        return _read_entries(zf, infos, total, memory_limit, path)
 
-            raise _fail(path, f"the arrays take {format_size(total)}, over the memory limit of "
-                              f"{format_size(memory_limit)}; raise it deliberately with "
-                              "--max-memory SIZE")
-        out = {}
-        for key, info in infos.items():
-            try:
-                with zf.open(info) as fh:
-                    out[key] = np.lib.format.read_array(fh, allow_pickle=False,
-                                                        max_header_size=HEADER_SLACK)
-            except (ValueError, OSError, EOFError, zlib.error, zipfile.BadZipFile,
-                    RuntimeError) as exc:
-                raise _fail(path, f"entry {key[:60]!r}: unreadable ({type(exc).__name__}); the "
-                                  "file is truncated or corrupt") from None
+
+def _read_entries(zf: zipfile.ZipFile, infos: Mapping, total: int, memory_limit: int | None,
+                  path) -> dict[str, np.ndarray]:
+    """The checked entries ``{key: ZipInfo}`` read as arrays, once their ``total`` declared bytes
+    are within ``memory_limit``."""
+    if memory_limit is not None and total > memory_limit:
+        from .memory import format_size
+
+        raise _fail(path, f"the arrays take {format_size(total)}, over the memory limit of "
+                          f"{format_size(memory_limit)}; raise it deliberately with "
+                          "--max-memory SIZE")
+    out = {}
+    for key, info in infos.items():
+        try:
+            with zf.open(info) as fh:
+                out[key] = np.lib.format.read_array(fh, allow_pickle=False,
+                                                    max_header_size=HEADER_SLACK)
+        except (ValueError, OSError, EOFError, zlib.error, zipfile.BadZipFile,
+                RuntimeError) as exc:
+            raise _fail(path, f"entry {key[:60]!r}: unreadable ({type(exc).__name__}: "
+                              f"{str(exc)[:80]}); the file is truncated or corrupt") from None
     return out
