@@ -69,7 +69,10 @@ def assert_encircled(res, where: str) -> None:
         assert st[key] is not None, f"{where}: {key} did not settle: {s['unsettled']}"
     assert s["unsettled"] is None, where
     assert s["final"]["distance_error_max"] <= res.config.metrics.formation_distance_tol, where
-    assert not s["warnings"], (where, s["warnings"])
+    # the paper's law has no collision avoidance: a close approach of point agents is said (the
+    # configs' comments say where), and is the only warning an example may have
+    others = [w for w in s["warnings"] if "came within" not in w]
+    assert not others, (where, others)
 
 
 def assert_ensemble_encircled(res, where: str) -> None:
@@ -93,7 +96,10 @@ def assert_ensemble_encircled(res, where: str) -> None:
                               dwell) is None:
             unsettled.append(b)
     assert not unsettled, f"{where}: the formation of members {unsettled} did not settle"
-    assert not s["warnings"], (where, s["warnings"])
+    # the paper's law has no collision avoidance: a close approach of point agents is said (the
+    # configs' comments say where), and is the only warning an example may have
+    others = [w for w in s["warnings"] if "came within" not in w]
+    assert not others, (where, others)
 
 
 @pytest.mark.slow

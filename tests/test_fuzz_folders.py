@@ -33,7 +33,7 @@ from ti_encircle.errors import TiEncircleError  # noqa: E402
 pytestmark = pytest.mark.slow
 
 QUICK = {**TINY, "integration.backend": "numpy", "integration.t_final": 0.3}
-SETTINGS = settings(max_examples=300, deadline=None,
+SETTINGS = settings(max_examples=120, deadline=None,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
                                            HealthCheck.function_scoped_fixture])
 

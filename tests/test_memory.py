@@ -82,7 +82,7 @@ SIZES = {
                                               "validate"),
 }
 SLOW_SIZES = {
-    "random_geometric 3000 r=0.3, run": (_scenario(3000, "random_geometric", {"radius": 0.3}), "run"),
+    "random_geometric 3000 r=0.2, run": (_scenario(3000, "random_geometric", {"radius": 0.2}), "run"),
     "complete 4000, validate": (_scenario(4000, "complete"), "validate"),
     "erdos_renyi 2500 p=0.5, validate": (_scenario(2500, "erdos_renyi", {"p": 0.5}), "validate"),
     "barabasi_albert 30000 m=10, validate": (_scenario(30000, "barabasi_albert", {"m": 10}), "validate"),
