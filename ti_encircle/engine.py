@@ -2,10 +2,9 @@
 
 Taichi is initialised (``integration.arch``, CPU by default; float64 arithmetic, fast-math off so
 that results are reproducible and comparable with the NumPy reference) the first time an engine
-runs, never at import. All arrays
-are NumPy arrays handed to the kernels as ``ndarray`` arguments (zero-copy on the CPU backend), so
-no Taichi field or SNode tree is ever created: a process can run any number of scenarios of any
-sizes with the kernels compiled once. What differs between the schemes is held by their objects in
+runs, never at import. All arrays are NumPy arrays handed to the kernels as ``ndarray`` arguments
+(zero-copy on the CPU backend), so no Taichi field or SNode tree is ever created: a process can run
+any number of scenarios of any sizes with the kernels compiled once. What differs between the schemes is held by their objects in
 :mod:`ti_encircle.backends.taichi.schemes`; a run returns a :class:`~ti_encircle.backends.contract.RawRun`.
 """
 
