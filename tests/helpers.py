@@ -45,3 +45,21 @@ FEATURE_CONFIGS = {
     "ensemble.yaml": "an ensemble of 256 members",
     "swarm_10k.yaml": "10^4 followers",
 }
+
+
+def finished_sweep(d: Path, overrides: dict, counts, keep: bool = False) -> tuple[Path, Path]:
+    """Write an experiment over ``followers.count`` (the paper file with ``overrides``) into
+    ``d``, run ``ti-encircle sweep`` on it, and return (experiment file, sweep folder)."""
+    import yaml
+
+    from ti_encircle.cli import main
+
+    exp = d / "e.yaml"
+    body = {"base": {"config": str(PAPER), "overrides": overrides},
+            "axes": {"followers.count": list(counts)}}
+    if keep:
+        body["keep"] = "timeseries"
+    exp.write_text(yaml.safe_dump(body, sort_keys=False))
+    out = d / "out"
+    assert main(["sweep", str(exp), "--out", str(out), "--quiet", "--no-figures"]) == 0
+    return exp, out

@@ -27,7 +27,7 @@ from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 import ti_encircle.simulation as simulation_module  # noqa: E402
-from helpers import PAPER, TINY  # noqa: E402
+from helpers import PAPER, TINY, finished_sweep  # noqa: E402
 from ti_encircle.errors import TiEncircleError  # noqa: E402
 
 pytestmark = pytest.mark.slow
@@ -175,17 +175,7 @@ def test_mutated_run_folders_load_or_say_why(run_dir, data):
 # ----------------------------------------------------------------------------- sweep folders
 @pytest.fixture(scope="module")
 def sweep_dir(tmp_path_factory):
-    import yaml
-
-    from ti_encircle.cli import main
-
-    d = tmp_path_factory.mktemp("sweep")
-    exp = d / "e.yaml"
-    exp.write_text(yaml.safe_dump({"base": {"config": str(PAPER), "overrides": QUICK},
-                                   "axes": {"followers.count": [4, 5]}, "keep": "timeseries"}))
-    out = d / "out"
-    assert main(["sweep", str(exp), "--out", str(out), "--quiet", "--no-figures"]) == 0
-    return exp, out
+    return finished_sweep(tmp_path_factory.mktemp("sweep"), QUICK, [4, 5], keep=True)
 
 
 @st.composite

@@ -8,13 +8,12 @@ import shutil
 from pathlib import Path
 
 import pytest
-import yaml
 
 import ti_encircle.simulation as simulation_module
 from ti_encircle.cli import main
 from ti_encircle.studies.trust import row_digest
 
-from helpers import PAPER, ROOT
+from helpers import finished_sweep
 from helpers import TINY as BASE_TINY
 TINY = {**BASE_TINY, "integration.backend": "numpy", "integration.t_final": 0.5}
 
@@ -22,13 +21,7 @@ TINY = {**BASE_TINY, "integration.backend": "numpy", "integration.t_final": 0.5}
 @pytest.fixture(scope="module")
 def finished(tmp_path_factory):
     """A finished three-case sweep (experiment file, output directory)."""
-    d = tmp_path_factory.mktemp("sweep")
-    exp = d / "e.yaml"
-    exp.write_text(yaml.safe_dump({"base": {"config": str(PAPER), "overrides": TINY},
-                                   "axes": {"followers.count": [4, 5, 6]}}, sort_keys=False))
-    out = d / "out"
-    assert main(["sweep", str(exp), "--out", str(out), "--quiet", "--no-figures"]) == 0
-    return exp, out
+    return finished_sweep(tmp_path_factory.mktemp("sweep"), TINY, [4, 5, 6])
 
 
 @pytest.fixture

@@ -15,7 +15,7 @@ import pytest
 import yaml
 
 import ti_encircle.simulation as simulation_module
-from helpers import PAPER, TINY
+from helpers import PAPER, TINY, finished_sweep
 from ti_encircle import load
 from ti_encircle.cli import main
 from ti_encircle.errors import ConfigError, TiEncircleError
@@ -28,13 +28,7 @@ QUICK = {**TINY, "integration.backend": "numpy", "integration.t_final": 0.3}
 @pytest.fixture(scope="module")
 def kept_sweep(tmp_path_factory):
     """A finished two-case sweep with keep: timeseries."""
-    d = tmp_path_factory.mktemp("kept")
-    exp = d / "e.yaml"
-    exp.write_text(yaml.safe_dump({"base": {"config": str(PAPER), "overrides": QUICK},
-                                   "axes": {"followers.count": [4, 5]}, "keep": "timeseries"}))
-    out = d / "out"
-    assert main(["sweep", str(exp), "--out", str(out), "--quiet", "--no-figures"]) == 0
-    return exp, out
+    return finished_sweep(tmp_path_factory.mktemp("kept"), QUICK, [4, 5], keep=True)
 
 
 @pytest.fixture

@@ -105,12 +105,7 @@ def read_checked_npz(path: str | Path, m: int, batch: int | None, samples: tuple
         shape that does not fit the configuration, more data than its shape, over the limit.
     """
     path = Path(path)
-    try:
-        zf = zipfile.ZipFile(path)
-    except (OSError, zipfile.BadZipFile, EOFError, ValueError) as exc:
-        raise _fail(path, f"not readable as a NumPy .npz archive ({type(exc).__name__}: "
-                          f"{str(exc)[:80]}); the file is truncated or not a saved run's") from None
-    with zf:
+    with _open_npz(path, "; the file is truncated or not a saved run's") as zf:
         infos: dict[str, zipfile.ZipInfo] = {}
         for info in zf.infolist():
             name = info.filename
@@ -188,12 +183,7 @@ def read_bounded_npz(path: str | Path, memory_limit: int | None = None) -> dict[
         Naming the file and the entry.
     """
     path = Path(path)
-    try:
-        zf = zipfile.ZipFile(path)
-    except (OSError, zipfile.BadZipFile, EOFError, ValueError) as exc:
-        raise _fail(path, f"not readable as a NumPy .npz archive ({type(exc).__name__}: "
-                          f"{str(exc)[:80]})") from None
-    with zf:
+    with _open_npz(path) as zf:
         total, infos = 0, {}
         for info in zf.infolist():
             key = info.filename[:-4] if info.filename.endswith(".npy") else info.filename
@@ -235,3 +225,13 @@ def _read_entries(zf: zipfile.ZipFile, infos: Mapping, total: int, memory_limit:
             raise _fail(path, f"entry {key[:60]!r}: unreadable ({type(exc).__name__}: "
                               f"{str(exc)[:80]}); the file is truncated or corrupt") from None
     return out
+
+
+def _open_npz(path: Path, hint: str = "") -> zipfile.ZipFile:
+    """``path`` opened as a zip archive, or a :class:`ResultsFormatError` naming it (``hint``
+    ends the message)."""
+    try:
+        return zipfile.ZipFile(path)
+    except (OSError, zipfile.BadZipFile, EOFError, ValueError) as exc:
+        raise _fail(path, f"not readable as a NumPy .npz archive ({type(exc).__name__}: "
+                          f"{str(exc)[:80]}){hint}") from None
