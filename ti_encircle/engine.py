@@ -20,12 +20,11 @@ import numpy as np
 
 from .backends.contract import RawRun
 from .backends.taichi import layout as K
-from .backends.taichi.maneuver import M_T, step_time
-from .backends.taichi.records import split_components
+from .backends.taichi.maneuver import step_time
 from .backends.taichi.schemes import SCHEMES, RunBuffers
-from .backends.taichi.step_push import prefers_per_step
 from .compile_notice import compile_notice
 from .errors import ConfigError, SimulationError
+from .features import registry
 from .problem import STATE_COLUMNS, Problem
 
 _TI_STATE: dict = {"initialised": False, "compiled": set(), "arch_request": None, "arch": None}
@@ -135,9 +134,8 @@ def choose_launch(problem: Problem, launch: str = "auto") -> str:
         return launch
     if problem.batch == 1 and problem.n_agents >= PER_STEP_MIN_AGENTS:
         return "per_step"
-    if prefers_per_step(problem):  # issue #11: proximity only, from 5e4 agents (.step_push)
-        return "per_step"
-    return "fused_loop"
+    preferred = registry.prefer_launch(problem)  # e.g. proximity alone, from 5e4 agents
+    return preferred if preferred in scheme.launches else "fused_loop"
 
 
 #: ``integration.precision``: the NumPy dtype of the stored state.
@@ -224,9 +222,9 @@ class Engine:
         scheme = SCHEMES[problem.scheme]
         if self.precision not in scheme.precisions:
             raise ConfigError([f"integration.precision: {self.precision} is available for the explicit scheme only"])
-        buf = scheme.buffers(problem, PRECISIONS[self.precision])
-        buf.comm.own_params(buf)  # issue 13: dropout with reassign changes the slots
-        if choose_launch(problem, self.launch) == "fused_loop":
+        launch = choose_launch(problem, self.launch)
+        buf = scheme.buffers(problem, PRECISIONS[self.precision], launch)
+        if launch == "fused_loop":
             final = self._run_fused(problem, scheme, buf, progress)
         else:
             final = self._run_per_step(problem, scheme, buf, progress)
@@ -236,24 +234,27 @@ class Engine:
     # -- the two launch strategies ---------------------------------------------------------
     def _run_fused(self, pb: Problem, scheme, buf: RunBuffers, progress) -> list[int]:
         """Many steps per launch. Returns, per member, the buffer that holds its state."""
+        kernel = scheme.fused_kernel(buf)
         args = scheme.fused_args(buf)
         buf.ctrl[K.C_K_START] = buf.ctrl[K.C_K_END] = 0
-        kernel = scheme.fused_kernel()
         self.compile_s = self._compile(f"{scheme.name}-{self.precision}", scheme, buf,
                                        lambda: kernel(*args))
         chunk = max(1, FUSED_CHUNK_AGENT_STEPS // (pb.n_agents * pb.batch))
         t0 = time.perf_counter()
         k = 0
         while k <= pb.n_steps:
-            k_end = buf.comm.chunk_end(k, min(k + chunk, pb.n_steps + 1))  # issue 13: reassign
-            buf.comm.apply_slots(k, buf.params)
-            if buf.comm.switch_graph(k, buf, buf.stats[:, K.ST_PARITY]):  # issue 13: switching
+            k_end = min(k + chunk, pb.n_steps + 1)
+            for st in buf.stages:  # a feature acting between steps cuts the chunk there
+                k_end = st.chunk_end(k, k_end)
+            if _any([st.before_chunk(k, buf, buf.stats[:, K.ST_PARITY]) for st in buf.stages]):
+                scheme.refresh(buf)  # a host hook replaced an array (e.g. a switching graph)
                 args = scheme.fused_args(buf)
             buf.ctrl[K.C_K_START] = k
             buf.ctrl[K.C_K_END] = k_end
             kernel(*args)
             k = k_end
-            if buf.prox.grow_lists():  # issue #11: a crowd outgrew the neighbour lists
+            if _any([st.after_chunk(buf) for st in buf.stages]):  # e.g. neighbour lists grown
+                scheme.refresh(buf)
                 args = scheme.fused_args(buf)
             if progress is not None:
                 progress(min(k, pb.n_steps))
@@ -270,17 +271,18 @@ class Engine:
         kernel_step = scheme.step_kernel(buf)
         bufs = [(buf.state_a, buf.target_a), (buf.state_b, buf.target_b)]
         cur = 0
-        prox = buf.prox  # issue #11: the grid before the step kernel (parallel passes)
+        stages = buf.stages
 
         def launch(sub_n: int, first: int, sub: int = 0) -> None:
             (src, tsrc), (dst, tdst) = bufs[cur], bufs[1 - cur]
-            if prox.avoid and first == 0:  # the push of a later sub-step's state
-                prox.per_step(src, tsrc, stats, 0, merge=False)
+            if first == 0:
+                for st in stages:  # e.g. the push of a later sub-step's state
+                    st.before_substep(buf, src, tsrc)
             ctrl[K.C_SUB_N] = sub_n
             ctrl[K.C_FIRST] = first
             stats[:, K.ST_RHO] = stats[:, K.ST_MAX_ET2] = stats[:, K.ST_MAX_EL2] = 0.0
             stats[:, K.ST_BAD] = 0.0
-            buf.man[M_T] = step_time(int(ctrl[K.C_K_START]), pb.dt, sub, sub_n)  # the step's time
+            buf.scal[K.S_TIME] = step_time(int(ctrl[K.C_K_START]), pb.dt, sub, sub_n)
             kernel_step(*scheme.step_args(buf, src, dst, tsrc, tdst))
 
         def fail(code: float, k: int, sub: int = 0, rho: float = 0.0) -> None:
@@ -291,7 +293,6 @@ class Engine:
 
         self.compile_s = self._compile(f"step-{self.precision}", scheme, buf,
                                        lambda: launch(0, 0))  # h = 0: changes nothing
-        comm_step = comm_launcher(buf)
         stats[:, K.ST_PEAK_U] = 0.0
         scale = pb.dt * pb.row_abs_sum_max / pb.substep_limit
         tol2 = pb.settle_tol**2
@@ -300,13 +301,10 @@ class Engine:
         for k in range(pb.n_steps + 1):
             ctrl[K.C_K_START] = k
             final = k == pb.n_steps
-            if prox.on:  # proximity (and the push) of the state at t_k, merged as step k
-                prox.per_step(*bufs[cur], stats, k, merge=True)
-            if buf.comm.on:  # issue 13: the links of step k, from the state at its start
-                buf.comm.apply_slots(k, buf.params)
-                buf.comm.switch_graph(k, buf, [cur] * pb.batch)  # switching graphs
-                scale = pb.dt * buf.scal[K.S_ROWSUM] / pb.substep_limit
-                comm_step(bufs[cur][0], bufs[cur][1])
+            # the features before step k (proximity, the links of step k, a new graph ...)
+            if _any([st.before_step(k, buf, [cur] * pb.batch, *bufs[cur]) for st in stages]):
+                scheme.refresh(buf)
+            scale = pb.dt * buf.scal[K.S_ROWSUM] / pb.substep_limit  # a switching graph's own
             launch(0 if final else n_guess, 1)
             # one launch steps every member with one h: the stiffest member sets the sub-steps
             rho = float(np.max(stats[:, K.ST_RHO]))
@@ -343,14 +341,10 @@ class Engine:
         return [cur] * pb.batch
 
 
-def comm_launcher(buf: RunBuffers):
-    """``comm_step(src, tsrc)``: the per-step launch's link update of step ``ctrl[C_K_START]``
-    (:func:`~ti_encircle.backends.taichi.comm_buffers.kernel_comm_step`)."""
-    from .backends.taichi.comm_buffers import kernel_comm_step
-
-    c = buf.comm
-    return lambda src, tsrc: kernel_comm_step(src, tsrc, buf.indptr, buf.indices, buf.a0, buf.ctrl,
-                                              *c.args())
+def _any(flags: list) -> bool:
+    """Whether any host hook said it replaced an array (every hook has run: a list, not a
+    short-circuit)."""
+    return any(flags)
 
 
 def first_bad_entry(state: np.ndarray, target: np.ndarray) -> str:
@@ -429,7 +423,6 @@ def _raw_run(pb: Problem, scheme, buf: RunBuffers, final: list[int]) -> RawRun:
     """The run's records and statistics, batch-first; ``final[b]`` is the buffer holding member b."""
     m = pb.n_followers
     states = [buf.member_state(b, w) for b, w in enumerate(final)]
-    t_comp, l_comp = split_components(buf.rec_comp, m)  # None, None unless output.observer_components
     return RawRun(
         t=pb.record_steps * pb.dt,
         target=buf.rec_target,
@@ -442,9 +435,5 @@ def _raw_run(pb: Problem, scheme, buf: RunBuffers, final: list[int]) -> RawRun:
         final_target=np.stack([tg for _, tg in states]).astype(np.float64),
         stats=buf.step_stats(),
         solver=scheme.solver_stats(buf),
-        collisions=buf.collision_stats(),
-        links=buf.comm.counts(),
-        switching=buf.comm.switch_log(),
-        target_obs_components=t_comp,
-        leader_obs_components=l_comp,
+        **buf.raw_fields(),  # the features' (collisions, links, switching, records)
     )

@@ -83,6 +83,9 @@ def batch_problem(problem: Problem, ensemble, members: range | None = None) -> P
         params=np.repeat(problem.params, b, axis=0),
         leader_offset=np.repeat(problem.leader_offset, b, axis=0), extra=extra,
         comm=None if problem.comm is None else problem.comm.for_members(sel.start),  # issue 13
+        # every feature whose draws are keyed by the member keeps each member's stream
+        features={name: (spec.for_members(sel.start) if hasattr(spec, "for_members") else spec)
+                  for name, spec in problem.features.items()},
     )
 
 

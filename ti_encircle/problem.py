@@ -149,6 +149,10 @@ class Problem:
     observer_components: bool = False
     #: ``controller.leader_feedforward``: the followers' (21) adds ``R_i u_0^`` (issue 28)
     leader_feedforward: bool = False
+    #: ``{name: spec}`` of the registered features the configuration turns on
+    #: (:func:`ti_encircle.features.registry.specs`); the features older than the registry also
+    #: keep the fields above, which they read (:meth:`~ti_encircle.features.base.Feature.spec_of`)
+    features: dict = field(default_factory=dict)
 
     @property
     def n_agents(self) -> int:
@@ -316,9 +320,10 @@ def build_problem(cfg, topology, scheme: str | None = None) -> Problem:
         state0[0, 1:, PSI:INTEGRAL] = leader0[None, :] + offs[:, 1].reshape(m, 6)
 
     from .config.maneuver import input_encoding
+    from .features.registry import specs
 
     enc = input_encoding(cfg)
-    return Problem(
+    pb = Problem(
         n_followers=m,
         batch=1,
         r=float(cfg.model.r),
@@ -356,6 +361,8 @@ def build_problem(cfg, topology, scheme: str | None = None) -> Problem:
         observer_components=bool(getattr(cfg.output, "observer_components", False)),
         leader_feedforward=bool(getattr(ctl, "leader_feedforward", False)),
     )
+    pb.features = specs(cfg, pb)
+    return pb
 
 
 def _proximity_spec(cfg):

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 from typing import Any, Optional
 
-from pydantic import Field, PrivateAttr, model_validator
+from pydantic import Field, PrivateAttr, create_model, model_validator
 
 from .collisions import SafetyConfig, VehicleConfig, resolve_ring
 from .communication import CommunicationConfig
+from ..features.registry import sections
 from .fields import StrictModel
 from .run import EnsembleConfig, IntegrationConfig, LimitsConfig, MetricsConfig, OutputConfig
 from .scenario import (ControllerConfig, FollowersConfig, LeaderConfig, ModelSection,
@@ -16,8 +17,8 @@ from .scenario import (ControllerConfig, FollowersConfig, LeaderConfig, ModelSec
 __all__ = ["ScenarioConfig"]
 
 
-class ScenarioConfig(StrictModel):
-    """A whole scenario. Build it with :func:`load_config`, which also runs the cross checks."""
+class _Scenario(StrictModel):
+    """The sections written here; :class:`ScenarioConfig` adds the features' own."""
 
     model: ModelSection = Field(default_factory=ModelSection)
     target: TargetConfig = Field(default_factory=TargetConfig)
@@ -56,7 +57,7 @@ class ScenarioConfig(StrictModel):
         """Where the configuration was read from (file path or ``"<dict>"``)."""
         return self._source
 
-    def replace(self, overrides=(), **sections) -> "ScenarioConfig":
+    def replace(self, overrides=(), **sections) -> "_Scenario":
         """A copy with some values changed, validated again as a whole (every check and the
         memory estimate, as :func:`~ti_encircle.config.load_config`).
 
@@ -106,3 +107,13 @@ class ScenarioConfig(StrictModel):
             for key in unused:
                 init.pop(key, None)
         return out
+
+
+#: A whole scenario. Build it with :func:`load_config`, which also runs the cross checks. Its
+#: sections are those of :class:`_Scenario` and, optional (absent: off), every top-level section a
+#: registered feature owns (:func:`ti_encircle.features.registry.sections`).
+ScenarioConfig = create_model(
+    "ScenarioConfig", __base__=_Scenario, __module__=__name__,
+    **{name: (Optional[model], None) for name, model in sections().items()})
+ScenarioConfig.__doc__ = ("A whole scenario (its sections and the registered features'). Build it "
+                          "with :func:`load_config`, which also runs the cross checks.")

@@ -100,8 +100,9 @@ def evaluate(x: np.ndarray, target: np.ndarray, co: Coefficients, push=None, t: 
         u = u + man.feedforward(x, t)
     if co.leader_ff:  # issue 28: the followers' (21) with R_i u^_0
         u[1:] = u[1:] + leader_feedforward(x, co)
-    # Integrate: (1), (3), (4) and dI = w; target (2).
-    agent_dynamics(x, u, co.r, dx)
+    # Integrate: (1), (3), (4) (the plant receives u through the features' plant_input, e.g. a
+    # disturbance) and dI = w; target (2).
+    agent_dynamics(x, co.plant_input(t, u), co.r, dx)
     dx[:, INTEGRAL : INTEGRAL + 2] = w
     if hold and push is not None:  # issue #11: held while the agent is pushed
         dx[np.any(push != 0.0, axis=1), INTEGRAL : INTEGRAL + 2] = 0.0

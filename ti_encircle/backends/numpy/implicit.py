@@ -150,9 +150,9 @@ def implicit_step(x: np.ndarray, target: np.ndarray, co: Coefficients, solver: O
     # 4. Observers (9), (16): explicit cascade w, implicit sig^2 and sign.
     obs = x[1:, PHI:INTEGRAL]
     obs_w = obs + h * observer_drift(obs, co.drift_coef)
-    u = np.empty_like(s)
+    u = np.zeros_like(s)
     u[0] = u_nom[0] - co.sigma_over_r[0] * zeta[0]
-    x_new[0, 4:6] = acc[0] + h * (-r * acc[0] + r * u[0])  # (4)
+    x_new[0, 4:6] = acc[0] + h * (-r * acc[0] + r * co.plant_input(t, u)[0])  # (4)
     ref_new = reference_state(target_new, x_new[0])  # (10): T+ and the NEW leader state
     obs_new, sweeps, change, converged = solver.solve(obs_w, ref_new)
     x_new[1:, PHI:INTEGRAL] = obs_new
@@ -163,7 +163,7 @@ def implicit_step(x: np.ndarray, target: np.ndarray, co: Coefficients, solver: O
     s_tilde[1:] = (a_nom[1:] - phi_a - rot) + integral_new[1:]
     zeta[1:] = project_sliding(s_tilde[1:], h, co.sigma[1:])
     u[1:] = u_nom[1:] - co.sigma_over_r[1:] * zeta[1:]
-    x_new[1:, 4:6] = acc[1:] + h * (-r * acc[1:] + r * u[1:])  # (4)
+    x_new[1:, 4:6] = acc[1:] + h * (-r * acc[1:] + r * co.plant_input(t, u)[1:])  # (4)
     info = {
         "u": u, "s": s, "s_tilde": s_tilde, "zeta": zeta, "obs_w": obs_w, "ref_new": ref_new,
         "sweeps": sweeps, "change": change, "converged": converged,

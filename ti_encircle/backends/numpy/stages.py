@@ -16,6 +16,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ...problem import ALPHA, BETA, COS, GAMMA, INTEGRAL, K1, K2, K3, KAPPA, PHI, PSI, SIGMA, SIN, Problem
+from ...features import registry
 from .maneuver import ManeuverTerms
 
 #: Observer column whose value drives each observer column linearly in (9) and (16):
@@ -359,5 +360,17 @@ class Coefficients:
         self.maneuver = ManeuverTerms(problem)  # target input, rotating slots (.maneuver)
         #: ``controller.leader_feedforward`` (issue 28, :mod:`.leader_feedforward`)
         self.leader_ff = bool(getattr(problem, "leader_feedforward", False))
+        #: the NumPy stages of the active features that have one (registry order; the features
+        #: older than the registry are still written into the stages above)
+        self.stages = [f.numpy_stage()(problem) for f in registry.active(problem) if f.numpy]
+
+    def plant_input(self, t: float, u: np.ndarray) -> np.ndarray:
+        """What the plant (1) receives at time t from the control ``u`` (N, 2), m/s^2: ``u``
+        through every stage's ``plant_input`` hook (e.g. plus a disturbance); ``u`` itself
+        without one."""
+        for st in self.stages:
+            if hasattr(st, "plant_input"):
+                u = st.plant_input(t, u)
+        return u
 
 

@@ -89,7 +89,7 @@ class CommBuffers:
         """Switching graphs: at a switch step k, the members' graphs into ``buf``
         (:meth:`.switching.EngineSwitching.apply`; ``which`` (B,): the half of the double buffer
         that holds each member's state). True where the kernels' arrays were replaced."""
-        return self.switch is not None and self.switch.apply(k, buf, which)
+        return self.switch is not None and self.switch.apply(k, buf, which, self)
 
     def switch_log(self):
         """(B,) str graph records of a switching run (``RawRun.switching``), else None."""

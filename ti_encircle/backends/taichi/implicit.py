@@ -25,9 +25,6 @@ from .layout import (
     OVERFLOW,
     S_DT,
     S_IMPLICIT_TOL,
-    S_AVOID,
-    S_LEADER_FF,
-    S_PROX,
     S_R,
     S_R_SIGN,
     S_TOL,
@@ -55,24 +52,13 @@ from .layout import (
     i64_1,
 )
 from .cfg_setting import cfg_optimization
-from .collisions import func_integral_rate, func_member_proximity
-from .proximity import i32_2
-from .maneuver import (
-    M_KIND,
-    M_OMEGA,
-    func_feedforward,
-    func_leader_errors_rotating,
-    func_slot_reference,
-    func_target_exact,
-)
 from .observer_solve import func_newton_cg, func_observer_sweep
-from .records import func_record_components
+from .stage import pack_of
 from .stages import (
     func_agent_dynamics,
     func_control_law,
     func_follower_errors,
     func_leader_errors,
-    func_leader_feedforward,
     func_observer_drift,
     func_observer_errors,
     func_record_index,
@@ -107,7 +93,8 @@ def func_clip_unit(x):
 
 @ti.func
 def func_implicit_smc(src: ti.template(), dst: ti.template(), params: ti.template(), scal: ti.template(),
-                      b, i, e, ea_next_offset, h, acc: ti.template(), rotating, ff):
+                      b, i, e, ea_next_offset, h, with_ff: ti.template(), ff, t, fs: ti.template(),
+                      fp: ti.template()):
     """Implicit sliding-mode step of agent ``i`` (closed form), writing p, v, a, I of ``dst``.
 
     With ``u_nom = e_a - w / r`` (21) without its switching term, the sliding variable (20) at
@@ -116,9 +103,10 @@ def func_implicit_smc(src: ti.template(), dst: ti.template(), params: ti.templat
     and ``u = u_nom - (sigma / r) zeta``, so that ``s+ = s~ - h sigma zeta`` (0 when
     |s~| <= h sigma). ``ea_next_offset`` is what e_a+ subtracts from a+: the target's new
     acceleration (18) or the new observers' ``phi_a + R (a_hat - phi_a)`` (19). With
-    ``rotating`` = 1 the rotation's feed-forward ``ff`` is part of ``u_nom`` (docs/maneuver.md).
-    With ``scal[S_AVOID]`` set, the push ``acc[b, i]`` (m/s^2, from the positions at step k) is an
-    explicit input: added to ``u_nom`` (so the projection sees it) and to u (docs/collisions.md).
+    ``with_ff`` (compile time) the feed-forward ``ff`` (rotation, R_i u^_0) is part of ``u_nom``
+    (docs/maneuver.md). The features' ``control`` hooks (the push, from the positions at step k:
+    docs/collisions.md) act on ``u_nom`` (so that the projection sees them) and on u; their
+    ``integral_rate`` on the integral's rate; ``plant_input`` on what the plant receives.
     Returns (u, s, total).
     """
     r = scal[S_R]
@@ -129,20 +117,26 @@ def func_implicit_smc(src: ti.template(), dst: ti.template(), params: ti.templat
     for c in ti.static(range(2)):
         w, integral, s[c] = func_sliding_surface(src, params, b, i, e, c)  # (20) at step k
         u_nom = func_control_law(e[4 + c], w, r, sigma, 0.0)  # (21) without its switching term
-        if scal[S_AVOID] > 0.0:  # the push, explicit (issue #11); a branch: off, bit-identical
-            u_nom += acc[b, i, c]
-        if rotating == 1:
+        for S in ti.static(fs.control):
+            u_nom = S.control(pack_of(fp, S), b, i, c, u_nom)
+        if ti.static(with_ff):
             u_nom = u_nom + ff[c]
         a = src[b, i, 4 + c]
-        new_i = integral + h * func_integral_rate(acc, scal, b, i, w)  # issue #11: held
+        rate = w
+        for S in ti.static(fs.integral_rate):
+            rate = S.integral_rate(pack_of(fp, S), b, i, rate)
+        new_i = integral + h * rate
         s_pred = a + h * (-r * a + r * u_nom) - ea_next_offset[c] + new_i
         zeta = func_clip_unit(s_pred / (h * sigma))
         u[c] = func_control_law(e[4 + c], w, r, sigma, zeta)  # (21), sign(s) -> zeta
-        if scal[S_AVOID] > 0.0:
-            u[c] += acc[b, i, c]
-        if rotating == 1:
+        for S in ti.static(fs.control):
+            u[c] = S.control(pack_of(fp, S), b, i, c, u[c])
+        if ti.static(with_ff):
             u[c] = u[c] + ff[c]
-        total += func_agent_dynamics(src, dst, b, i, c, u[c], new_i, r, h)
+        u_plant = u[c]
+        for S in ti.static(fs.plant_input):
+            u_plant = S.plant_input(pack_of(fp, S), b, i, c, t, u_plant)
+        total += func_agent_dynamics(src, dst, b, i, c, u_plant, new_i, r, h)
     return u, s, total
 
 
@@ -153,8 +147,7 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
                        scal: ti.template(), ctrl: ti.template(), stats: ti.template(),
                        work: ti.template(), rec_target: ti.template(), rec_agents: ti.template(), rec_u: ti.template(),
                        rec_s: ti.template(), rec_terr: ti.template(), rec_lerr: ti.template(),
-                       b, h, j, final, warm_start, acc: ti.template(), man: ti.template(), t,
-                       rec_comp: ti.template()):
+                       b, h, j, final, warm_start, t, fs: ti.template(), fp: ti.template()):
     """One implicit step of member b: target (2) -> leader SMC -> observers (9), (16) by sweeps
     (and, with ``ctrl[C_NEWTON_AFTER] > 0``, Newton-CG steps after that many sweeps) ->
     followers' SMC. Returns (et2, el2, umax, bad) as func_pass_range. With ``final`` = 1 the
@@ -174,22 +167,21 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
                 rec_agents[b, j, i, c] = src[b, i, c]
     # 1. target (2), explicit
     total += func_target_dynamics(tsrc, tdst, scal[S_R], b, h)
-    if man[M_KIND] != 0.0:
-        func_target_exact(tsrc, tdst, man, scal[S_R], b, h, t)  # (2) with input, exactly
+    for S in ti.static(fs.target_step):  # e.g. (2) with input, exactly
+        S.target_step(pack_of(fp, S), tsrc, tdst, scal[S_R], b, h, t)
     # 2. leader: errors (18) at k, implicit SMC against the target's new acceleration (and,
     # rotating, the slot's d''(t + h): s~_0 = a_nom - a_T+ - d''(t + h) + I+)
-    rotating = ti.select(man[M_OMEGA] != 0.0, 1, 0)
     e = ti.Vector.zero(ti.f64, 6)
     off0 = ti.Vector([tdst[b, 4], tdst[b, 5]])
     ff = ti.Vector.zero(ti.f64, 2)
-    if rotating == 1:
-        e = func_leader_errors_rotating(src, tsrc, leader_offset, man, b, t)
-        d_next = func_slot_reference(leader_offset, man, b, t + h)
-        off0 = ti.Vector([tdst[b, 4] + d_next[4], tdst[b, 5] + d_next[5]])
-        ff = func_feedforward(src, params, leader_offset, man, scal[S_R], b, 0, t)
+    if ti.static(fs.has_leader_implicit):  # e.g. the rotating slot
+        e, off0, ff = fs.leader_implicit.leader_implicit(
+            pack_of(fp, fs.leader_implicit), src, tsrc, tdst, params, leader_offset, scal[S_R],
+            b, t, h)
     else:
         e = func_leader_errors(src, tsrc, leader_offset, b)
-    u, s, tot = func_implicit_smc(src, dst, params, scal, b, 0, e, off0, h, acc, rotating, ff)
+    u, s, tot = func_implicit_smc(src, dst, params, scal, b, 0, e, off0, h,
+                                  ti.static(fs.has_leader_implicit), ff, t, fs, fp)
     total += tot
     umax = ti.max(umax, ti.max(ti.abs(u[0]), ti.abs(u[1])))
     if j >= 0:
@@ -289,15 +281,12 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
         dy = dst[b, i, PSI + 5] - dst[b, i, PHI + 5]
         off[0] = dst[b, i, PHI + 4] + (co * dx - si * dy)
         off[1] = dst[b, i, PHI + 5] + (si * dx + co * dy)
-        ff_i = ti.Vector.zero(ti.f64, 2)
-        if rotating == 1:
-            ff_i = func_feedforward(src, params, leader_offset, man, scal[S_R], b, i, t)
-        with_ff = rotating
-        if scal[S_LEADER_FF] > 0.0:  # issue 28: R_i u^_0 from the observers at step k
-            ff_i = ff_i + func_leader_feedforward(src, params, leader_offset, scal[S_R], b, i)
-            with_ff = 1
-        u_i, s_i, tot_i = func_implicit_smc(src, dst, params, scal, b, i, e_i, off, h, acc, with_ff,
-                                            ff_i)
+        ff_i = ti.Vector.zero(ti.f64, 2)  # rotation, R_i u^_0 (from the observers at step k)
+        for S in ti.static(fs.feedforward):
+            ff_i = ff_i + S.feedforward(pack_of(fp, S), src, params, leader_offset, scal[S_R], b,
+                                        i, t)
+        u_i, s_i, tot_i = func_implicit_smc(src, dst, params, scal, b, i, e_i, off, h,
+                                            ti.static(fs.has_feedforward), ff_i, t, fs, fp)
         for c in range(12):
             total += dst[b, i, PHI + c]
         total += tot_i
@@ -311,30 +300,29 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
                 rec_s[b, j, i, c] = s_i[c]
             rec_terr[b, j, i - 1] = ti.sqrt(et_i)
             rec_lerr[b, j, i - 1] = ti.sqrt(el_i)
-            func_record_components(src, tsrc, rec_comp, b, j, i)  # output.observer_components
+            for S in ti.static(fs.record):  # e.g. output.observer_components
+                S.record(pack_of(fp, S), src, tsrc, b, j, i)
     bad = ti.select(ti.abs(total) <= OVERFLOW, 0, 1)
     return et2, el2, umax, bad
 
 
-@ti.kernel
-def kernel_run_fused_implicit(
-    state_a: f64_3, state_b: f64_3, target_a: f64_2, target_b: f64_2,
-    params: f64_3, leader_offset: f64_2, indptr: i32_1, indices: i32_1, a0: f64_1,
-    scal: f64_1, ctrl: i64_1, stats: f64_2,
-    rec_target: f64_3, rec_agents: f64_4, rec_u: f64_4, rec_s: f64_4, rec_terr: f64_3, rec_lerr: f64_3,
-    work: f64_3,
-    px_prm: f64_1, px_bucket: i32_2, px_counts: i32_2, px_start: i32_2, px_order: i32_2,
-    px_lists: i32_2, px_acc: f64_3, px_out: f64_2, px_pos: f64_3, px_tgt: f64_2, man: f64_1, rec_comp: f64_4,
-    prox: ti.template(),
-):
+@ti.func
+def func_implicit_steps(state_a: ti.template(), state_b: ti.template(), target_a: ti.template(),
+                        target_b: ti.template(), params: ti.template(),
+                        leader_offset: ti.template(), indptr: ti.template(),
+                        indices: ti.template(), a0: ti.template(), scal: ti.template(),
+                        ctrl: ti.template(), stats: ti.template(), rec_target: ti.template(),
+                        rec_agents: ti.template(), rec_u: ti.template(), rec_s: ti.template(),
+                        rec_terr: ti.template(), rec_lerr: ti.template(), work: ti.template(),
+                        fs: ti.template(), fp: ti.template()):
     """The implicit scheme over outer steps ``ctrl[C_K_START] <= k < ctrl[C_K_END]``.
 
     Parallel over members b, serial in time; the state is in ``state_a``, each step is computed
     into ``state_b`` (which holds the previous step, for the warm start) and the two swapped. One implicit step per outer step (no sub-steps). Step ``k = n_steps`` is computed into the spare
-    buffer for the u it records, and not taken. ``prox`` (compile time; one instance per value)
-    compiles in the proximity grid of issue #11 (then behind ``scal[S_PROX]``): a run without
-    proximity compiles the kernel without it, in about half the time (experiments/bench/README.md,
-    "Compile time").
+    buffer for the u it records, and not taken. The body of the implicit kernel (:mod:`.pipeline`,
+    one instance per set of active features): its loop over members is the outermost, parallel
+    loop; the hook ``implicit_step_start`` (e.g. proximity and the push of the state at t_k) runs
+    before each step.
     """
     dt = scal[S_DT]
     tol2 = scal[S_TOL] * scal[S_TOL]
@@ -346,16 +334,13 @@ def kernel_run_fused_implicit(
                 j = func_record_index(k, n_steps, rec_interval)
                 final = ti.select(k == n_steps, 1, 0)
                 h = dt  # also for k = n_steps: that step is computed for its u, not taken
-                if ti.static(prox):  # proximity (and the push) of the state at t_k (issue #11)
-                    if scal[S_PROX] > 0.0:
-                        func_member_proximity(state_a, target_a, px_prm, px_bucket, px_counts,
-                                              px_start, px_order, px_lists, px_pos, px_acc,
-                                              px_out, stats, b, k, 1)
+                for S in ti.static(fs.implicit_step_start):
+                    S.implicit_step_start(pack_of(fp, S), state_a, target_a, stats, b, k)
                 et2, el2, umax, bad = func_pass_implicit(
                     state_a, state_b, target_a, target_b, params, leader_offset, indptr,
                     indices, a0, scal, ctrl, stats, work, rec_target, rec_agents, rec_u, rec_s,
-                    rec_terr, rec_lerr, b, h, j, final, ti.select(k > 0, 1, 0), px_acc, man,
-                    ti.cast(k, ti.f64) * dt, rec_comp)
+                    rec_terr, rec_lerr, b, h, j, final, ti.select(k > 0, 1, 0),
+                    ti.cast(k, ti.f64) * dt, fs, fp)
                 stats[b, ST_PEAK_U] = ti.max(stats[b, ST_PEAK_U], umax)
                 if et2 > tol2:
                     stats[b, ST_LAST_T] = ti.cast(k, ti.f64)

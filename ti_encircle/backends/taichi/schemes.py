@@ -2,7 +2,9 @@
 
 :class:`ExplicitScheme` and :class:`ImplicitScheme` hold what differs between the schemes, so that
 :class:`ti_encircle.engine.Engine` has no branch on the scheme; :data:`SCHEMES` maps
-``problem.scheme`` to them. :class:`RunBuffers` owns the arrays of one run.
+``problem.scheme`` to them. :class:`RunBuffers` owns the core arrays of one run and the Taichi
+stages of its active features (:mod:`.stage`; which ones: the registry,
+:mod:`ti_encircle.features.registry`), whose packs the kernels of :mod:`.pipeline` take.
 """
 
 from __future__ import annotations
@@ -11,15 +13,13 @@ import contextlib
 
 import numpy as np
 
+from ...features import registry
 from ...problem import NEWTON_AFTER, NEWTON_MAX, Problem
 from ..contract import NewtonStats, SolverStats, StepStats
 from . import layout as L
-from .collisions import ProximityBuffers
-from .maneuver import M_KIND, M_OMEGA, maneuver_array
-from .comm_buffers import CommBuffers
+from .cfg_setting import cfg_optimization
 from .observer_solve import N_WORK
-from .records import component_buffer
-from .step_push import launch_step_push, push_args, uses_push_kernel
+from .pipeline import fill_root, kernel_for
 
 #: Agents per parallel task of the per-step kernel (one atomic merge per block).
 PER_STEP_BLOCK = 512
@@ -28,9 +28,12 @@ PER_STEP_BLOCK = 512
 class RunBuffers:
     """The arrays of one run (all NumPy, float64 unless stated); the state is double-buffered
     and stored in ``dtype`` (``integration.precision``). ``work`` holds the Newton-CG work
-    vectors where the scheme uses them (else a (1, 1, N_WORK) placeholder)."""
+    vectors where the scheme uses them (else a (1, 1, N_WORK) placeholder). ``stages`` are the
+    Taichi stages of the run's active features (registry order), built for ``launch``;
+    ``features`` the active features themselves (:func:`~ti_encircle.features.registry.active`)."""
 
-    def __init__(self, pb: Problem, dtype=np.float64, newton: bool = False):
+    def __init__(self, pb: Problem, dtype=np.float64, newton: bool = False,
+                 launch: str = "fused_loop"):
         b, n, m, r = pb.batch, pb.n_agents, pb.n_followers, len(pb.record_steps)
         # both halves of the double buffer in one array (the fused explicit kernel picks a half
         # at run time, .double_buffer); state_a, state_b are the halves (contiguous views)
@@ -82,16 +85,26 @@ class RunBuffers:
         self.rec_s = np.zeros((b, r, n, 2))
         self.rec_terr = np.zeros((b, r, max(m, 1)))
         self.rec_lerr = np.zeros((b, r, max(m, 1)))
-        self.prox = ProximityBuffers(pb)  # issue #11: placeholders where not measured
-        self.prox.set_flags(self.scal, self.stats)
-        self.man = maneuver_array(pb)  # target input and rotation (.maneuver), the last argument
-        self.comm = CommBuffers(pb)  # issue 13 (placeholders without a communication section)
-        # output.observer_components: the kernels' last argument (.records)
-        self.rec_comp = component_buffer(b, r, m, pb.observer_components)
+        self.launch = launch
+        self.features = registry.active(pb)
+        self.stages = [f.taichi_stage()(pb, self, launch) for f in self.features if f.taichi]
+        self.key = tuple(type(st) for st in self.stages)  # the kernel instance's key
+        for st in self.stages:
+            st.prepare(self)
+        self.root = None  # the filled root pack (:meth:`refresh`)
+
+    def refresh(self, kind: str) -> None:
+        """(Re)fill the root pack of the features' arrays for a kernel of ``kind`` (after a host
+        hook replaced an array)."""
+        self.root = fill_root(kind, self.stages, self.launch)
+
+    def packs(self) -> tuple:
+        """The kernels' trailing argument: the root pack, or nothing without one."""
+        return () if self.root is None else (self.root,)
 
     def args(self, src, dst, tsrc, tdst) -> tuple:
-        """Kernel arguments, in the order every kernel takes them (the fused explicit kernel
-        takes ``state, target`` in place of the first four: :meth:`pair_args`)."""
+        """Core kernel arguments, in the order every kernel takes them (the fused explicit
+        kernel takes ``state, target`` in place of the first four: :meth:`pair_args`)."""
         return (src, dst, tsrc, tdst) + self._shared_args()
 
     def pair_args(self) -> tuple:
@@ -102,15 +115,6 @@ class RunBuffers:
         return (self.params, self.leader_offset, self.indptr, self.indices, self.a0, self.scal,
                 self.ctrl, self.stats, self.rec_target, self.rec_agents, self.rec_u, self.rec_s,
                 self.rec_terr, self.rec_lerr)
-
-    def features_on(self) -> bool:
-        """Whether the run uses a feature compiled out of the plain explicit kernels: proximity
-        (and avoidance), communication, a target input, a rotating ring or the followers'
-        feed-forward of the leader's input (component records are in both)."""
-        return bool(self.prox.on or self.comm.on or self.comm.switch is not None  # + switching
-                    or self.man[M_KIND] != 0.0
-                    or self.man[M_OMEGA] != 0.0
-                    or self.scal[L.S_LEADER_FF] != 0.0)  # issue 28
 
     def member_state(self, b: int, which: int) -> tuple[np.ndarray, np.ndarray]:
         """(state (N, 20), target (6,)) of member b in buffer ``which`` (0: a, 1: b)."""
@@ -129,9 +133,12 @@ class RunBuffers:
             substeps_max=st[:, L.ST_SUB_MAX].astype(np.int64),
         )
 
-    def collision_stats(self):
-        """The proximity over every step (:class:`CollisionStats`), or None where not measured."""
-        return self.prox.collision_stats(self.stats) if self.prox.on else None
+    def raw_fields(self) -> dict:
+        """The features' fields of the run's ``RawRun`` (collisions, links, records, ...)."""
+        out = {}
+        for st in self.stages:
+            out.update(st.raw_fields(self))
+        return out
 
 
 class ExplicitScheme:
@@ -147,55 +154,43 @@ class ExplicitScheme:
     remedy = ("The explicit scheme became unstable; use a smaller integration.dt or "
               "integration.substep_limit, or smaller gains or initial errors.")
 
-    def buffers(self, pb: Problem, dtype) -> RunBuffers:
-        return RunBuffers(pb, dtype)
+    def buffers(self, pb: Problem, dtype, launch: str) -> RunBuffers:
+        return RunBuffers(pb, dtype, launch=launch)
 
-    def fused_kernel(self):
-        from .explicit import kernel_run_fused
-
-        return kernel_run_fused
+    def fused_kernel(self, buf: RunBuffers):
+        """The fused kernel of the run's feature set (:func:`.pipeline.kernel_for`)."""
+        buf.refresh("fused_loop")
+        return kernel_for("fused_loop", buf.key, "fused_loop")
 
     def step_kernel(self, buf: RunBuffers):
-        """The per-step kernel: the full one, or the plain one with its short argument list."""
-        if not buf.features_on():
-            from .step_plain import kernel_step_plain
+        """The per-step kernel of the run's feature set."""
+        buf.refresh("per_step")
+        return kernel_for("per_step", buf.key, "per_step")
 
-            return kernel_step_plain
-        if uses_push_kernel(buf):  # issue #11: proximity only, a lean instance (.step_push)
-            return launch_step_push
-        from .explicit import kernel_step
-
-        return kernel_step
+    def refresh(self, buf: RunBuffers) -> None:
+        """Refill the features' packs after a host hook replaced an array."""
+        buf.refresh(buf.launch)
 
     def fused_args(self, buf: RunBuffers) -> tuple:
-        return (buf.pair_args() + buf.prox.args() + (buf.man,) + buf.comm.args() + (buf.rec_comp,)
-                + (buf.features_on(),))
+        return buf.pair_args() + buf.packs()
 
     def step_args(self, buf: RunBuffers, src, dst, tsrc, tdst) -> tuple:
-        """The arguments of :meth:`step_kernel` (of the full one, the last, ``full``, is a
-        compile-time flag)."""
-        if not buf.features_on():
-            return buf.args(src, dst, tsrc, tdst) + (buf.man, buf.rec_comp)
-        if uses_push_kernel(buf):  # issue #11
-            return push_args(buf, src, dst, tsrc, tdst)
-        return (buf.args(src, dst, tsrc, tdst) + buf.prox.args() + (buf.man,) + buf.comm.args()
-                + (buf.rec_comp, True))
+        """The arguments of :meth:`step_kernel` for one (sub-)step from ``src`` to ``dst``."""
+        return buf.args(src, dst, tsrc, tdst) + buf.packs()
 
     def variant(self, buf: RunBuffers) -> str:
-        """Which instance of the kernels a run uses: "full" (features compiled in) or "plain"."""
-        return ("push" if uses_push_kernel(buf) else "full") if buf.features_on() else "plain"
+        """Which instance of the kernels a run uses: "plain", or its features joined by "+"."""
+        return registry.instance_name(buf.key)
 
     def compile_settings(self, buf: RunBuffers):
-        """Taichi's defaults for the plain kernels; the full ones (:meth:`variant`) without its
-        control-flow-graph optimisation, as the implicit kernel. With every stage and feature at
-        one call site (:mod:`.double_buffer`) a fresh compile of both full kernels took 23 s of
-        CPU without it and 134 s with it; the plain ones compile in seconds with it and run
-        faster (experiments/bench/README.md, "Compile time")."""
-        if not buf.features_on():
+        """Taichi's defaults (the control-flow-graph optimisation on) where every feature of the
+        instance allows it (:func:`~ti_encircle.features.registry.cfg_optimization`: the plain
+        kernels, proximity alone per step), else without it, as the implicit kernel. With every
+        feature at one call site a fresh compile of the fused kernel took 23 s of CPU without it
+        and 134 s with it (experiments/bench/README.md, "Compile time")."""
+        if registry.cfg_optimization(buf.features, self.name, buf.launch):
             return contextlib.nullcontext()
-        from .implicit import compile_settings
-
-        return compile_settings()
+        return cfg_optimization(False)
 
     def solver_stats(self, buf: RunBuffers) -> SolverStats | None:
         return None
@@ -211,23 +206,23 @@ class ImplicitScheme:
     precisions = ("f64",)
     remedy = ExplicitScheme.remedy  # the engine's message names the explicit scheme (unchanged)
 
-    def buffers(self, pb: Problem, dtype) -> RunBuffers:
+    def buffers(self, pb: Problem, dtype, launch: str) -> RunBuffers:
         newton = pb.implicit_solver == "newton_cg" and pb.n_followers > 1
-        return RunBuffers(pb, dtype, newton=newton)
+        return RunBuffers(pb, dtype, newton=newton, launch=launch)
 
-    def fused_kernel(self):
-        from .implicit import kernel_run_fused_implicit
+    def fused_kernel(self, buf: RunBuffers):
+        buf.refresh("implicit")
+        return kernel_for("implicit", buf.key, "fused_loop")
 
-        return kernel_run_fused_implicit
+    def refresh(self, buf: RunBuffers) -> None:
+        buf.refresh("implicit")
 
     def fused_args(self, buf: RunBuffers) -> tuple:
         return (buf.args(buf.state_a, buf.state_b, buf.target_a, buf.target_b) + (buf.work,)
-                + buf.prox.args() + (buf.man,) + (buf.rec_comp,) + (buf.prox.on,))
+                + buf.packs())
 
     def variant(self, buf: RunBuffers) -> str:
-        # two instances: with the proximity grid compiled in or not (the other features are
-        # run-time branches in both)
-        return "full" if buf.prox.on else "plain"
+        return registry.instance_name(buf.key)
 
     def compile_settings(self, buf: RunBuffers):
         from .implicit import compile_settings

@@ -88,13 +88,13 @@ class EngineSwitching:
         return [proximity_edges(np.asarray(state[int(w), b, 1:, 0:2], np.float64), sp_.radius)
                 for b, w in enumerate(which)]
 
-    def apply(self, k: int, buf, which) -> bool:
+    def apply(self, k: int, buf, which, cb) -> bool:
         """At a switch step k, the members' graphs into ``buf`` (its ``indptr``, ``indices``,
         ``scal[S_ROWSUM]`` and the communication arrays); True where the arrays were replaced
-        (a fused launch must rebuild its argument tuple), False at other steps."""
+        (a fused launch must rebuild its argument tuple), False at other steps. ``cb``: the run's
+        :class:`~.comm_buffers.CommBuffers`."""
         if not self.spec.is_switch(k):
             return False
-        cb = buf.comm
         edges = self.member_edges(k, buf.state, which)
         self.logs.switch(k, edges)
         m = self.m

@@ -1,0 +1,1 @@
+"""Features as plug-ins: the registry and one folder a feature (docs/architecture.md)."""

@@ -1,0 +1,1 @@
+"""The communication feature (its registry entry: feature.py)."""

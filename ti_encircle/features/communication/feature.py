@@ -1,0 +1,37 @@
+"""``communication``: noise, delay and packet loss on the links (and, through their own
+registry entries, dropout and switching graphs)."""
+
+from __future__ import annotations
+
+from ..base import Feature
+
+__all__ = ["Communication"]
+
+
+class Communication(Feature):
+    """Each follower's neighbour sums (9), (16) read what the links delivered
+    (docs/communication.md)."""
+
+    name = "communication"
+    schemes = ("explicit",)
+    taichi = "ti_encircle.features.communication.hooks"
+
+    @classmethod
+    def describe(cls) -> str:
+        return "communication"
+
+    @classmethod
+    def spec(cls, cfg, problem):
+        return cls.spec_of(problem)
+
+    @classmethod
+    def spec_of(cls, problem):
+        return problem.comm
+
+    @classmethod
+    def refusal(cls, spec, scheme, launch):
+        if scheme != "explicit":
+            return ("communication: noise, delay, packet loss and dropout run with the explicit "
+                    f"scheme only (this run resolved integration.scheme to {scheme}); set "
+                    "integration.scheme: explicit, or remove the section")
+        return None

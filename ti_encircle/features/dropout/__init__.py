@@ -1,0 +1,1 @@
+"""The dropout feature (its registry entry: feature.py)."""

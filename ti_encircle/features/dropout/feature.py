@@ -1,0 +1,29 @@
+"""``communication.dropout``: followers leaving (and the slots reassigned)."""
+
+from __future__ import annotations
+
+from ..base import Feature
+
+__all__ = ["Dropout"]
+
+
+class Dropout(Feature):
+    """Followers drop out at given times; their links carry nothing from then on. Its device
+    work is inside the communication stage (the per-link delivery), its host work the slot
+    reassignment between chunks (:mod:`ti_encircle.features.communication.hooks`)."""
+
+    name = "dropout"
+    requires = ("communication",)
+    schemes = ("explicit",)
+
+    @classmethod
+    def describe(cls) -> str:
+        return "communication.dropout"
+
+    @classmethod
+    def spec(cls, cfg, problem):
+        return cls.spec_of(problem)
+
+    @classmethod
+    def spec_of(cls, problem):
+        return None if problem.comm is None else problem.comm.dropout

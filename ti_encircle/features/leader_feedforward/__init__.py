@@ -1,0 +1,1 @@
+"""The leader feedforward feature (its registry entry: feature.py)."""

@@ -1,0 +1,29 @@
+"""``controller.leader_feedforward``: the followers' (21) adds R_i u^_0."""
+
+from __future__ import annotations
+
+from ..base import Feature
+
+__all__ = ["LeaderFeedforward"]
+
+
+class LeaderFeedforward(Feature):
+    """Each follower adds its slot's rotation of the leader-observer's acceleration estimate to
+    (21) (docs/model.md, "Leader feed-forward")."""
+
+    name = "leader_feedforward"
+    # a few lines of (21): the per-step instance keeps the optimisation on
+    cfg_optimization = {"fused_loop": False, "per_step": True}
+    taichi = "ti_encircle.features.leader_feedforward.hooks"
+
+    @classmethod
+    def describe(cls) -> str:
+        return "controller.leader_feedforward"
+
+    @classmethod
+    def spec(cls, cfg, problem):
+        return cls.spec_of(problem)
+
+    @classmethod
+    def spec_of(cls, problem):
+        return True if problem.leader_feedforward else None

@@ -1,0 +1,1 @@
+"""The observer components feature (its registry entry: feature.py)."""

@@ -1,0 +1,28 @@
+"""``output.observer_components``: the observers' per-level, per-axis errors recorded."""
+
+from __future__ import annotations
+
+from ..base import Feature
+
+__all__ = ["ObserverComponents"]
+
+
+class ObserverComponents(Feature):
+    """Records (9) phi - x_T and (16) hat - x_0 per level and axis at every recorded step."""
+
+    name = "observer_components"
+    # a short record hook: the instance keeps Taichi's optimisation on (as the plain kernels)
+    cfg_optimization = {"fused_loop": True, "per_step": True}
+    taichi = "ti_encircle.features.observer_components.hooks"
+
+    @classmethod
+    def describe(cls) -> str:
+        return "output.observer_components"
+
+    @classmethod
+    def spec(cls, cfg, problem):
+        return cls.spec_of(problem)
+
+    @classmethod
+    def spec_of(cls, problem):
+        return True if problem.observer_components else None

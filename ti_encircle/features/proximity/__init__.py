@@ -1,0 +1,1 @@
+"""The proximity feature (its registry entry: feature.py)."""

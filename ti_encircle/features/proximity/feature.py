@@ -1,0 +1,42 @@
+"""``vehicle`` and ``safety``: distances measured every step, and the avoidance push."""
+
+from __future__ import annotations
+
+from ..base import Feature
+
+__all__ = ["Proximity", "PROXIMITY_PER_STEP_MIN_AGENTS"]
+
+#: ``integration.launch: auto`` runs one swarm (no ensemble) whose only launch-relevant feature is
+#: proximity in the per-step launch from this many agents on (with the grid's parallel passes).
+#: Measured (the bench's ring case, avoidance, the machine shared, 2026-12-15): 8.8 ms/step fused
+#: against 13.0 per-step at 10^4 followers, 226 against 53 at 10^5; between them not measured.
+PROXIMITY_PER_STEP_MIN_AGENTS = 50_000
+
+
+class Proximity(Feature):
+    """The closest approaches over every step and, with ``safety``, the push added to (21)
+    (docs/collisions.md)."""
+
+    name = "proximity"
+    # the fused kernels hold the whole grid (its compile with the optimisation took minutes); the
+    # per-step kernel holds only the push, the grid running in its own parallel passes
+    cfg_optimization = {"fused_loop": False, "per_step": True}
+    taichi = "ti_encircle.features.proximity.hooks"
+
+    @classmethod
+    def describe(cls) -> str:
+        return "vehicle/safety"
+
+    @classmethod
+    def spec(cls, cfg, problem):
+        return cls.spec_of(problem)
+
+    @classmethod
+    def spec_of(cls, problem):
+        return problem.proximity
+
+    @classmethod
+    def prefers_launch(cls, problem):
+        if problem.batch == 1 and problem.n_agents >= PROXIMITY_PER_STEP_MIN_AGENTS:
+            return "per_step"
+        return None

@@ -1,0 +1,121 @@
+"""The one list of features, and everything computed from it (docs/architecture.md).
+
+:data:`FEATURES` is in hook order: where several features act at one point of the step they act
+in this order (the push of (21) before the feed-forward terms, as the arithmetic always was).
+Adding a feature is one line here and one folder under ``features/``.
+
+The functions replace what used to be hand-kept and had to agree: which kernel instance a run
+compiles (:func:`active`, :func:`instance_name`), with which compile settings
+(:func:`cfg_optimization`), which launch ``auto`` takes for a feature (:func:`prefer_launch`), what
+a scheme or launch refuses (:func:`refusals`, the same words from ``validate`` and ``run``), and
+the optional sections of the configuration (:func:`sections`).
+"""
+
+from __future__ import annotations
+
+from .base import Feature
+from .communication.feature import Communication
+from .dropout.feature import Dropout
+from .leader_feedforward.feature import LeaderFeedforward
+from .observer_components.feature import ObserverComponents
+from .proximity.feature import Proximity
+from .rotation.feature import Rotation
+from .switching.feature import Switching
+from .target_input.feature import TargetInput
+
+__all__ = ["FEATURES", "by_name", "specs", "active", "active_specs", "instance_name", "cfg_optimization",
+           "prefer_launch", "refusals", "sections"]
+
+#: Every feature, in hook order.
+FEATURES: tuple[type[Feature], ...] = (
+    ObserverComponents,
+    Communication,
+    Dropout,
+    Switching,
+    Proximity,
+    TargetInput,
+    Rotation,
+    LeaderFeedforward,
+)
+
+
+def by_name(name: str) -> type[Feature]:
+    """The registered feature called ``name``; KeyError naming the registered ones."""
+    for f in FEATURES:
+        if f.name == name:
+            return f
+    raise KeyError(f"no feature '{name}'; registered: {', '.join(f.name for f in FEATURES)}")
+
+
+def specs(cfg, problem) -> dict:
+    """``{name: spec}`` of the features a configuration turns on (its problem built so far)."""
+    out = {}
+    for f in FEATURES:
+        s = f.spec(cfg, problem)
+        if s is not None:
+            out[f.name] = s
+    return out
+
+
+def active(problem) -> tuple[type[Feature], ...]:
+    """The features a problem runs with, in hook order: the key of its kernel instance."""
+    return tuple(f for f in FEATURES if f.spec_of(problem) is not None)
+
+
+def active_specs(problem) -> dict:
+    """``{name: spec}`` of the features a built problem runs with."""
+    return {f.name: f.spec_of(problem) for f in active(problem)}
+
+
+def instance_name(key) -> str:
+    """How compile notices and the time estimate name an instance: ``plain`` without features,
+    else the features joined by ``+`` (``proximity+rotation``)."""
+    return "+".join(f.name for f in key) or "plain"
+
+
+def cfg_optimization(key, scheme: str, launch: str) -> bool:
+    """Whether the instance of ``key`` compiles with Taichi's control-flow-graph optimisation:
+    never for the implicit kernel; for the explicit ones where every feature in it allows it
+    (:attr:`Feature.cfg_optimization`), so the plain kernels always do."""
+    if scheme != "explicit":
+        return False
+    return all(f.cfg_optimization.get(launch, False) for f in key)
+
+
+def prefer_launch(problem) -> str | None:
+    """The launch ``integration.launch: auto`` takes because of the features (None: by size).
+
+    A preference holds where every active feature that changes a step's cost has it (observer
+    records and the leader feed-forward do not count); today only proximity states one."""
+    weighed = [f for f in active(problem) if f not in (ObserverComponents, LeaderFeedforward)]
+    prefs = {f.prefers_launch(problem) for f in weighed}
+    return prefs.pop() if weighed and len(prefs) == 1 else None
+
+
+def refusals(problem_or_specs, scheme: str, launch: str | None = None) -> list[str]:
+    """What the active features refuse with ``scheme`` and ``launch``, one message each (empty:
+    none). ``problem_or_specs``: a problem, or the ``{name: spec}`` of :func:`specs`."""
+    feats = problem_or_specs if isinstance(problem_or_specs, dict) else \
+        active_specs(problem_or_specs)
+    out = []
+    for f in FEATURES:
+        if f.name not in feats:
+            continue
+        missing = [r for r in f.requires if r not in feats]
+        if missing:
+            out.append(f"{f.describe()} needs {', '.join(missing)} (internal: a spec without it)")
+        msg = f.refusal(feats[f.name], scheme, launch)
+        if msg is not None and msg not in out:
+            out.append(msg)
+    return out
+
+
+def sections() -> dict[str, type]:
+    """The optional top-level configuration sections the features own (name -> model)."""
+    out: dict[str, type] = {}
+    for f in FEATURES:
+        for name, model in f.sections.items():
+            if name in out:
+                raise ValueError(f"config section '{name}' is claimed twice")
+            out[name] = model
+    return out

@@ -1,0 +1,1 @@
+"""The rotation feature (its registry entry: feature.py)."""

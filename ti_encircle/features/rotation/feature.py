@@ -1,0 +1,27 @@
+"""``controller.omega``: the ring of slots turns."""
+
+from __future__ import annotations
+
+from ..base import Feature
+
+__all__ = ["Rotation"]
+
+
+class Rotation(Feature):
+    """Rotating slots: the leader's errors (18) against its turning slot, and the rotation's
+    feed-forward in (21) (docs/maneuver.md)."""
+
+    name = "rotation"
+    taichi = "ti_encircle.features.rotation.hooks"
+
+    @classmethod
+    def describe(cls) -> str:
+        return "controller.omega"
+
+    @classmethod
+    def spec(cls, cfg, problem):
+        return cls.spec_of(problem)
+
+    @classmethod
+    def spec_of(cls, problem):
+        return float(problem.omega) if problem.omega != 0.0 else None

@@ -1,0 +1,1 @@
+"""The switching feature (its registry entry: feature.py)."""

@@ -1,0 +1,36 @@
+"""``communication.switching``: the graph switching during a run."""
+
+from __future__ import annotations
+
+from ..base import Feature
+
+__all__ = ["Switching"]
+
+
+class Switching(Feature):
+    """The graph changes at switch times; the kernels' CSR arrays are replaced between chunks
+    by the communication stage's host hook."""
+
+    name = "switching"
+    requires = ("communication",)
+    schemes = ("explicit",)
+
+    @classmethod
+    def describe(cls) -> str:
+        return "communication.switching"
+
+    @classmethod
+    def spec(cls, cfg, problem):
+        return cls.spec_of(problem)
+
+    @classmethod
+    def spec_of(cls, problem):
+        return None if problem.comm is None else problem.comm.switching
+
+    @classmethod
+    def refusal(cls, spec, scheme, launch):
+        if scheme != "explicit":
+            return ("communication.switching: switching graphs run with the explicit scheme only "
+                    f"(this run resolved integration.scheme to {scheme}); set integration.scheme: "
+                    "explicit, or remove communication.switching")
+        return None

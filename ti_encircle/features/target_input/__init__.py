@@ -1,0 +1,1 @@
+"""The target input feature (its registry entry: feature.py)."""
