@@ -1,54 +1,54 @@
-"""The per-step launch's lean kernel for runs whose only feature is proximity (issue #11,
-``backends/taichi/step_push.py``): it is the one such runs take, and its results are bit for bit
-those of the full instance of ``kernel_step`` (and of the fused loop), with the push, its
-damping and the held integral on; a run with another feature keeps the full instance."""
+"""The per-step launch of runs whose only feature is proximity (issue #11): the registry gives
+them their own instance (the push and the held integral, no other feature's code), compiled with
+Taichi's control-flow-graph optimisation, and its results are bit for bit those of the fused loop;
+a run with another feature has both in its instance, compiled without the optimisation."""
 
 from __future__ import annotations
+
+import contextlib
 
 import numpy as np
 
 from crowded import COLL_KEYS, crowded_raw, engine_cls, problem_of  # noqa: F401
 
 
-def test_push_kernel_equals_the_full_instance(engine_cls, monkeypatch):
+def test_proximity_per_step_instance_equals_the_fused_loop(engine_cls):
     from ti_encircle.backends.taichi import schemes
-    from ti_encircle.backends.taichi.step_push import launch_step_push
 
     raw = crowded_raw(True, t_final=0.4, scheme="explicit", count=30)
     raw["safety"] = {"radius": 0.38, "gain": 20.0, "damping": 60.0}
     _, pb = problem_of(raw)
-    buf = schemes.SCHEMES["explicit"].buffers(pb, np.float64)
-    assert schemes.SCHEMES["explicit"].step_kernel(buf) is launch_step_push
+    ex = schemes.SCHEMES["explicit"]
+    buf = ex.buffers(pb, np.float64, "per_step")
+    assert ex.variant(buf) == "proximity"
+    assert isinstance(ex.compile_settings(buf), contextlib.nullcontext)  # the optimisation on
     lean = engine_cls(launch="per_step").run_raw(pb)
     fused = engine_cls(launch="fused_loop").run_raw(pb)
-    monkeypatch.setattr(schemes, "uses_push_kernel", lambda buf: False)
-    assert schemes.SCHEMES["explicit"].step_kernel(buf) is not launch_step_push
-    full = engine_cls(launch="per_step").run_raw(pb)
     assert lean.stats_dict(0)["collision_min_distance"] < 0.38  # pairs within d_s: pushed
-    for other in (full, fused):
-        for name in lean.ARRAYS:
-            np.testing.assert_array_equal(getattr(lean, name), getattr(other, name), err_msg=name)
-        assert lean.stats == other.stats
-        for key in COLL_KEYS:
-            assert lean.stats_dict(0)[key] == other.stats_dict(0)[key], key
+    for name in lean.ARRAYS:
+        np.testing.assert_array_equal(getattr(lean, name), getattr(fused, name), err_msg=name)
+    assert lean.stats == fused.stats
+    for key in COLL_KEYS:
+        assert lean.stats_dict(0)[key] == fused.stats_dict(0)[key], key
 
 
-def test_another_feature_keeps_the_full_instance():
+def test_another_feature_joins_the_instance():
     from ti_encircle.backends.taichi import schemes
 
     raw = crowded_raw(True, t_final=0.1, scheme="explicit", count=5)
-    raw["controller"]["omega"] = 0.1  # a rotating ring: a feature the lean kernel leaves out
+    raw["controller"]["omega"] = 0.1  # a rotating ring
     _, pb = problem_of(raw)
-    buf = schemes.SCHEMES["explicit"].buffers(pb, np.float64)
-    assert not schemes.uses_push_kernel(buf)
-    assert schemes.SCHEMES["explicit"].variant(buf) == "full"
+    ex = schemes.SCHEMES["explicit"]
+    buf = ex.buffers(pb, np.float64, "per_step")
+    assert ex.variant(buf) == "proximity+rotation"
+    assert not isinstance(ex.compile_settings(buf), contextlib.nullcontext)
 
 
 def test_auto_launch_takes_the_per_step_launch_for_a_large_proximity_run(monkeypatch):
-    from ti_encircle.backends.taichi import step_push
     from ti_encircle.engine import choose_launch
+    from ti_encircle.features.proximity import feature
 
-    monkeypatch.setattr(step_push, "PROXIMITY_PER_STEP_MIN_AGENTS", 31)  # stands in for 5e4
+    monkeypatch.setattr(feature, "PROXIMITY_PER_STEP_MIN_AGENTS", 31)  # stands in for 5e4
     _, small = problem_of(crowded_raw(True, t_final=0.1, scheme="explicit", count=20))
     _, pb = problem_of(crowded_raw(True, t_final=0.1, scheme="explicit", count=30))
     _, off = problem_of({**crowded_raw(False, t_final=0.1, scheme="explicit", count=30),

@@ -67,11 +67,9 @@ def test_steps_and_records_are_those_of_the_run(t_final, interval):
 
 def test_launch_thresholds_mirror_the_engine():
     from ti_encircle import engine
-    from ti_encircle.backends.taichi import step_push
 
     assert E.PER_STEP_MIN_AGENTS == engine.PER_STEP_MIN_AGENTS
     assert E.FUSED_CHUNK_AGENT_STEPS == engine.FUSED_CHUNK_AGENT_STEPS
-    assert E.PROXIMITY_PER_STEP_MIN_AGENTS == step_push.PROXIMITY_PER_STEP_MIN_AGENTS
 
 
 # ----------------------------------------------------------------------------- the formula
@@ -149,8 +147,9 @@ def test_compile_fresh_cached_loaded(monkeypatch):
     from ti_encircle import compile_record
 
     cfg = load_config(PAPER, ["integration.scheme=explicit"])
-    inst = E.kernel_instances("explicit", "fused_loop", "f64", [])
-    assert inst == ["explicit-f64-plain"]
+    inst = E.kernel_instances("explicit", "fused_loop", "f64", ["observer_components"])
+    assert inst == ["explicit-f64-observer_components"]  # the paper records the components
+    assert E.kernel_instances("explicit", "per_step", "f64", []) == ["step-f64-plain"]
     monkeypatch.setattr(compile_record, "compiled_on_machine", lambda: {})
     fresh = E.estimate_time(cfg, compiled=[])
     monkeypatch.setattr(compile_record, "compiled_on_machine", lambda: {inst[0]: 3.0})

@@ -70,12 +70,14 @@ def _time_engine(cfg, scheme: str, repeat: int, launch: str | None = None) -> di
     from .bench import short_problem
     from .compile_record import instance_state
     from .engine import Engine, choose_launch
-    from .estimate import kernel_instances, run_features
+    from .estimate import kernel_instances
+    from .features import registry
 
     topo, pb = _problem(cfg, scheme)
     eng = Engine(launch=launch or cfg.integration.launch, precision=cfg.integration.precision)
     ln = choose_launch(pb, eng.launch)
-    inst = kernel_instances(scheme, ln, cfg.integration.precision, run_features(cfg))
+    inst = kernel_instances(scheme, ln, cfg.integration.precision,
+                            [f.name for f in registry.config_features(cfg)])
     state = instance_state(inst)
     eng.run(short_problem(pb, 2))
     compile_s = eng.compile_s

@@ -41,14 +41,16 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
+from .features import registry
+from .features.proximity.feature import PROXIMITY_PER_STEP_MIN_AGENTS
+
 __all__ = ["TimeEstimate", "estimate_time", "estimate_sweep", "run_features", "kernel_instances",
-           "n_records", "format_duration"]
+           "n_records", "format_duration", "PROXIMITY_PER_STEP_MIN_AGENTS"]
 
 
 #: Mirrors of the engine's launch choice (:func:`ti_encircle.engine.choose_launch`), kept here so
 #: that an estimate imports no Taichi; ``tests/test_estimate.py`` checks they agree.
 PER_STEP_MIN_AGENTS = 200_000
-PROXIMITY_PER_STEP_MIN_AGENTS = 50_000
 FUSED_CHUNK_AGENT_STEPS = 10_000_000
 
 _FEATURES = ("proximity", "avoidance", "maneuver", "noise", "delay", "loss", "dropout",
@@ -189,25 +191,24 @@ def choose_launch(scheme: str, launch: str, n_agents: int, batch: int, features:
 
 def kernel_instances(scheme: str, launch: str, precision: str, features: Sequence[str]) -> list[str]:
     """The kernel instances a run compiles, named as :class:`ti_encircle.engine.Engine` names them
-    (``explicit-f64-plain``, ``step-f64-push``, ``implicit-f64-full``, ...)."""
-    feats = set(features)
-    if scheme == "implicit":
-        return [f"implicit-{precision}-{'full' if 'proximity' in feats else 'plain'}"]
-    if not feats:
-        variant = "plain"
-    elif feats <= {"proximity", "avoidance"}:
-        variant = "push"
-    else:
-        variant = "full"
-    if launch == "fused_loop" and variant == "push":  # one fused kernel with the features
-        variant = "full"
-    return [f"{'explicit' if launch == 'fused_loop' else 'step'}-{precision}-{variant}"]
+    (``explicit-f64-plain``, ``step-f64-proximity``, ``implicit-f64-proximity+rotation``, ...).
+    ``features``: the registry names of the run's features (:func:`registry.config_features`)."""
+    kind = "implicit" if scheme == "implicit" else ("explicit" if launch == "fused_loop" else "step")
+    key = tuple(f for f in registry.FEATURES if f.name in set(features))
+    return [f"{kind}-{precision}-{registry.instance_name(key)}"]
 
 
 def _compile_key(instance: str) -> str:
-    """``explicit-f64-plain`` -> ``explicit-plain`` (the calibration's key: precision aside)."""
-    parts = instance.split("-")
-    return f"{parts[0]}-{parts[-1]}"
+    """The calibration's key of an instance (precision aside): ``explicit-plain`` for the plain
+    kernels and those with only short hooks (records, the leader feed-forward), ``step-push`` for
+    the per-step kernel whose heavy feature is proximity alone, else ``<kind>-full``."""
+    kind, _, variant = instance.split("-", 2)
+    heavy = set(variant.split("+")) - {"plain", "observer_components", "leader_feedforward"}
+    if not heavy:
+        return f"{kind}-plain"
+    if kind == "step" and heavy == {"proximity"}:
+        return "step-push"
+    return f"{kind}-full"
 
 
 def estimate_time(cfg, topology=None, scheme: str | None = None, *, startup: bool = False,
@@ -303,7 +304,8 @@ def estimate_time(cfg, topology=None, scheme: str | None = None, *, startup: boo
         run += _n_switches(cfg, n_steps) * (c["switch_s"] + nnz * c["switch_nnz_s"])
 
     # -- compile
-    instances = kernel_instances(scheme, launch, g.precision, features)
+    instances = kernel_instances(scheme, launch, g.precision,
+                                 [f.name for f in registry.config_features(cfg)])
     state = instance_state(instances, compiled)
     fresh = c["compile_fresh_s"]
     comp = 0.0

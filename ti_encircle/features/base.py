@@ -76,6 +76,12 @@ class Feature:
         return None
 
     @classmethod
+    def in_config(cls, cfg) -> bool:
+        """Whether a configuration turns the feature on, read from the configuration alone
+        (``validate`` and the time estimate, before a problem is built)."""
+        return cls.spec(cfg, None) is not None
+
+    @classmethod
     def spec_of(cls, problem) -> Any:
         """The feature's spec in a built problem (None: off): ``problem.features[name]``. The
         features older than the registry read their own fields of the problem instead."""

@@ -23,7 +23,7 @@ from .rotation.feature import Rotation
 from .switching.feature import Switching
 from .target_input.feature import TargetInput
 
-__all__ = ["FEATURES", "by_name", "specs", "active", "active_specs", "instance_name", "cfg_optimization",
+__all__ = ["FEATURES", "by_name", "specs", "active", "active_specs", "config_features", "instance_name", "cfg_optimization",
            "prefer_launch", "refusals", "sections"]
 
 #: Every feature, in hook order.
@@ -67,10 +67,16 @@ def active_specs(problem) -> dict:
     return {f.name: f.spec_of(problem) for f in active(problem)}
 
 
+def config_features(cfg) -> tuple[type[Feature], ...]:
+    """The features a configuration turns on, read from it alone (:meth:`Feature.in_config`)."""
+    return tuple(f for f in FEATURES if f.in_config(cfg))
+
+
 def instance_name(key) -> str:
     """How compile notices and the time estimate name an instance: ``plain`` without features,
-    else the features joined by ``+`` (``proximity+rotation``)."""
-    return "+".join(f.name for f in key) or "plain"
+    else the names of the features with a Taichi stage joined by ``+`` (``proximity+rotation``).
+    ``key``: feature classes or their Taichi stage classes."""
+    return "+".join(f.name for f in key if getattr(f, "taichi", True)) or "plain"
 
 
 def cfg_optimization(key, scheme: str, launch: str) -> bool:

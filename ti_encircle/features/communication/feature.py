@@ -21,6 +21,11 @@ class Communication(Feature):
         return "communication"
 
     @classmethod
+    def in_config(cls, cfg) -> bool:
+        comm = cfg.communication
+        return comm is not None and not comm.is_perfect()
+
+    @classmethod
     def spec(cls, cfg, problem):
         return cls.spec_of(problem)
 

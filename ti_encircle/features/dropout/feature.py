@@ -21,6 +21,11 @@ class Dropout(Feature):
         return "communication.dropout"
 
     @classmethod
+    def in_config(cls, cfg) -> bool:
+        comm = cfg.communication
+        return comm is not None and not comm.is_perfect() and comm.dropout is not None
+
+    @classmethod
     def spec(cls, cfg, problem):
         return cls.spec_of(problem)
 

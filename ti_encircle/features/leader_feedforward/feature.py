@@ -21,6 +21,10 @@ class LeaderFeedforward(Feature):
         return "controller.leader_feedforward"
 
     @classmethod
+    def in_config(cls, cfg) -> bool:
+        return bool(getattr(cfg.controller, "leader_feedforward", False))
+
+    @classmethod
     def spec(cls, cfg, problem):
         return cls.spec_of(problem)
 

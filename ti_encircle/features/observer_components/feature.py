@@ -20,6 +20,10 @@ class ObserverComponents(Feature):
         return "output.observer_components"
 
     @classmethod
+    def in_config(cls, cfg) -> bool:
+        return bool(getattr(cfg.output, "observer_components", False))
+
+    @classmethod
     def spec(cls, cfg, problem):
         return cls.spec_of(problem)
 

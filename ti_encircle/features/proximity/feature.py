@@ -28,6 +28,10 @@ class Proximity(Feature):
         return "vehicle/safety"
 
     @classmethod
+    def in_config(cls, cfg) -> bool:
+        return cfg.vehicle is not None or cfg.safety is not None
+
+    @classmethod
     def spec(cls, cfg, problem):
         return cls.spec_of(problem)
 

@@ -19,6 +19,10 @@ class Rotation(Feature):
         return "controller.omega"
 
     @classmethod
+    def in_config(cls, cfg) -> bool:
+        return float(getattr(cfg.controller, "omega", 0.0)) != 0.0
+
+    @classmethod
     def spec(cls, cfg, problem):
         return cls.spec_of(problem)
 

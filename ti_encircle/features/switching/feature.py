@@ -20,6 +20,11 @@ class Switching(Feature):
         return "communication.switching"
 
     @classmethod
+    def in_config(cls, cfg) -> bool:
+        comm = cfg.communication
+        return comm is not None and comm.switching is not None
+
+    @classmethod
     def spec(cls, cfg, problem):
         return cls.spec_of(problem)
 

@@ -18,6 +18,10 @@ class TargetInput(Feature):
         return "target.input"
 
     @classmethod
+    def in_config(cls, cfg) -> bool:
+        return cfg.target.input is not None
+
+    @classmethod
     def spec(cls, cfg, problem):
         return cls.spec_of(problem)
 
