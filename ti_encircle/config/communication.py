@@ -235,11 +235,11 @@ def not_wired(comm: CommunicationConfig, prefix: str = "communication",
     it changes nothing. ``scheme: auto`` is checked once it is resolved
     (:func:`ti_encircle.comm_problem.comm_spec`).
     """
+    from ..features.switching.feature import Switching  # the registry's wording, once
+
     errs = []
     if comm.switching is not None and scheme == "implicit":
-        errs.append(f"{prefix}.switching: switching graphs run with the explicit scheme only "
-                    "(integration.scheme is implicit); set integration.scheme: explicit, or "
-                    "remove communication.switching")
+        errs.append(Switching.refusal(comm.switching, scheme, None))
     return errs
 
 

@@ -104,7 +104,8 @@ def refusals(problem_or_specs, scheme: str, launch: str | None = None) -> list[s
     feats = problem_or_specs if isinstance(problem_or_specs, dict) else \
         active_specs(problem_or_specs)
     out = []
-    for f in FEATURES:
+    # a feature that needs another speaks first: its message is the more specific one
+    for f in sorted(FEATURES, key=lambda f: not f.requires):
         if f.name not in feats:
             continue
         missing = [r for r in f.requires if r not in feats]

@@ -32,3 +32,7 @@ class Dropout(Feature):
     @classmethod
     def spec_of(cls, problem):
         return None if problem.comm is None else problem.comm.dropout
+
+    @classmethod
+    def refusal(cls, spec, scheme, launch):
+        return None  # communication's message names dropout
