@@ -81,7 +81,7 @@ def test_taichi_equals_numpy_with_the_feature_on(feature, scheme, launch):
     cfg = _cfg(feature, scheme, launch)
     ti_res = simulate(cfg)
     np_res = simulate(_cfg(feature, scheme, launch, ["integration.backend=numpy"]))
-    assert feature in ti_res.summary.get("features", [feature])
+    assert feature in ti_res.summary["features"]  # the summary names what ran
     for k, a in _arrays(ti_res).items():
         np.testing.assert_allclose(a, _arrays(np_res)[k], rtol=0, atol=1e-9, err_msg=k)
 

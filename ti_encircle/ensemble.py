@@ -26,6 +26,7 @@ import numpy as np
 from . import metrics
 from .bound_checks import bound_checks, bound_text
 from .scheme_choice import solver_warnings
+from .features.registry import config_features
 from .comm_report import communication_summary, summary_lines
 from .problem import PHI, PSI, Problem
 from .results import package_versions, settling_from_last_exceed
@@ -200,6 +201,7 @@ class EnsembleResult:
             "bounds": bound_checks(self.config, float(self.topology.lambda_min_h), self.t1_max,
                                    self.t2_max, self.u[:, :, 0, :]),
             "settle_tol": float(self.config.metrics.settle_tol),
+            "features": [f.name for f in config_features(self.config)],
             "min_dwell": float(self.config.metrics.dwell(self.problem.n_steps * self.problem.dt)),
             **({"scheme": self.scheme_choice.scheme, "scheme_choice": self.scheme_choice.to_dict(),
                 "warnings": list(self.scheme_choice.warnings) + solver_warnings(  # issue 28

@@ -12,6 +12,7 @@ import numpy as np
 
 from . import __version__, metrics
 from .bound_checks import bound_checks
+from .features.registry import config_features
 from .comm_report import communication_summary, flying_at_end, flying_by_sample
 from .backends.contract import RawRun, SolverStats
 from .settling import diagnose_unsettled, formation_settling, settling_from_last_exceed  # noqa: F401
@@ -239,6 +240,8 @@ class SimulationResult:
             "scheme": self.scheme,
             **({"scheme_choice": self.scheme_choice.to_dict()} if self.scheme_choice is not None else {}),
             "warnings": self.warnings,
+            # the registered features the run has on (ti_encircle.features.registry)
+            "features": [f.name for f in config_features(self.config)],
             "topology": {
                 "kind": topo.kind,
                 "n_edges": int(topo.n_edges),
