@@ -6,8 +6,8 @@ from __future__ import annotations
 import pytest
 
 from ti_encircle.config import load_config
-from ti_encircle.problem import build_problem
-from ti_encircle.scenarios import crowded_start
+from ti_encircle.problem.build import build_problem
+from ti_encircle.config.scenarios import crowded_start
 from ti_encircle.topology import build_topology
 
 #: the collision statistics of the backend contract, as the tests compare them
@@ -18,7 +18,7 @@ COLL_KEYS = ("collision_min_distance", "collision_pair_i", "collision_pair_j", "
 @pytest.fixture(scope="module")
 def engine_cls():
     """The Taichi engine class (imported inside the test session)."""
-    from ti_encircle.engine import Engine
+    from ti_encircle.backends.taichi.engine import Engine
 
     return Engine
 
@@ -37,7 +37,7 @@ AVOIDING_04 = {"radius": 0.35, "gain": 40.0, "damping": 100.0}
 
 def crowded_raw(safety: bool, t_final: float = 8.0, scheme: str = "implicit", count: int = 60,
                 spacing: float = 0.4, **extra) -> dict:
-    """:func:`ti_encircle.scenarios.crowded_start` with the tests' weak push (``safety``: d_s
+    """:func:`ti_encircle.config.scenarios.crowded_start` with the tests' weak push (``safety``: d_s
     0.3 m, gain 2) or none, and ``extra`` top-level sections. :data:`AVOIDING` reaches the ring
     without a collision at 0.8 m slots, :data:`AVOIDING_04` at 0.4 m."""
     raw = crowded_start(count, spacing, t_final, scheme,

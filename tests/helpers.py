@@ -52,7 +52,7 @@ def finished_sweep(d: Path, overrides: dict, counts, keep: bool = False) -> tupl
     ``d``, run ``ti-encircle sweep`` on it, and return (experiment file, sweep folder)."""
     import yaml
 
-    from ti_encircle.cli import main
+    from ti_encircle.cli.main import main
 
     exp = d / "e.yaml"
     body = {"base": {"config": str(PAPER), "overrides": overrides},

@@ -7,8 +7,8 @@ import pytest
 from PIL import Image
 
 import ti_encircle
-from ti_encircle import animation
-from ti_encircle.cli import main
+from ti_encircle.plots import animation
+from ti_encircle.cli.main import main
 
 SHORT = ["integration.t_final=1.0", "integration.dt=1e-3", "integration.record_interval=10"]
 ENSEMBLE = "ensemble={size: 3, seed: 2, perturb: {observer_error: [0.01, 10.0], follower_offset: 0.3}}"

@@ -8,7 +8,11 @@ import pytest
 
 PKG = Path(__file__).resolve().parent.parent / "ti_encircle"
 BACKENDS = PKG / "backends"
-MODULES = sorted(BACKENDS.rglob("*.py")) + [PKG / "engine.py", PKG / "simulation.py", PKG / "results.py"]
+FEATURES = PKG / "features"
+MODULES = sorted(BACKENDS.rglob("*.py")) + sorted(FEATURES.rglob("*.py")) + [
+    PKG / "simulation.py", PKG / "results" / "single.py"]
+#: the NumPy reference: its backend folder and each feature's NumPy code
+NUMPY_MODULES = sorted((BACKENDS / "numpy").glob("*.py")) + sorted(FEATURES.glob("*/numpy*.py"))
 
 
 def _imports(path: Path):
@@ -25,11 +29,14 @@ def _imports(path: Path):
                 yield a.name, []
 
 
-@pytest.mark.parametrize("path", sorted((BACKENDS / "numpy").glob("*.py")), ids=lambda p: p.name)
+@pytest.mark.parametrize("path", NUMPY_MODULES, ids=lambda p: str(p.relative_to(PKG)))
 def test_numpy_reference_is_independent_of_the_taichi_side(path):
     for mod, names in _imports(path):
-        assert not mod.startswith(("taichi", "ti_encircle.backends.taichi", "ti_encircle.engine")), (
+        assert not mod.startswith(("taichi", "ti_encircle.backends.taichi")), f"{path.name} imports {mod}"
+        assert not (mod.startswith("ti_encircle.features.") and mod.rpartition(".")[2].startswith("taichi")), (
             f"{path.name} imports {mod}")
+        if mod.startswith("ti_encircle.features.") and mod.count(".") == 2:  # from ..x import taichi
+            assert not any(n.startswith("taichi") for n in names), f"{path.name} imports {mod}.{names}"
         if mod == "ti_encircle.backends":
             assert "taichi" not in names, f"{path.name} imports the Taichi backend"
 

@@ -7,8 +7,8 @@ import pytest
 
 from helpers import PAPER
 from ti_encircle import load_config, simulate
-from ti_encircle.bound_checks import bound_checks, bound_text, does_not_apply
-from ti_encircle.cli import format_summary
+from ti_encircle.problem.bound_checks import bound_checks, bound_text, does_not_apply
+from ti_encircle.cli.main import format_summary
 
 SHORT = {"integration.backend": "numpy", "integration.scheme": "implicit",
          "integration.dt": 1e-3, "integration.t_final": 0.05, "integration.record_interval": 5}
@@ -91,7 +91,7 @@ def test_compare_marks_a_bound_that_does_not_apply():
 
 
 def test_validate_says_the_bound_is_checked_on_the_run(capsys):
-    from ti_encircle.cli import main
+    from ti_encircle.cli.main import main
 
     assert main(["validate", str(PAPER)]) == 0
     out = capsys.readouterr().out

@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from ti_encircle.cli import main
+from ti_encircle.cli.main import main
 
 # configs/paper.yaml: dt = 1e-3, so 500 steps
 SHORT = ["--set", "integration.t_final=0.5", "--set", "integration.record_interval=5", "--quiet"]
@@ -121,7 +121,7 @@ def test_bench_smoke(tmp_path, capsys):
 
 
 def test_bench_ensemble_and_accuracy_smoke(tmp_path, monkeypatch):
-    import ti_encircle.bench as bench
+    import ti_encircle.bench.engine as bench
 
     out = tmp_path / "b"
     assert main(["bench", "--ensemble", "8", "--out", str(out)]) == 0

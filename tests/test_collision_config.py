@@ -12,9 +12,9 @@ import math
 import pytest
 
 from ti_encircle.config import SlotSpacing, load_config, read_yaml
-from ti_encircle.config.collisions import (check_collision_config, collision_warnings,
-                                           interaction_radius, proximity_enabled, ring_radius,
-                                           sections_of, slot_gap)
+from ti_encircle.features.proximity.config import (check_collision_config, collision_warnings,
+                                                   interaction_radius, proximity_enabled,
+                                                   ring_radius, sections_of, slot_gap)
 from ti_encircle.errors import ConfigError
 
 PAPER = read_yaml("configs/paper.yaml")

@@ -14,10 +14,10 @@ import math
 import numpy as np
 import pytest
 
-from ti_encircle import metrics
+from ti_encircle.results import metrics
 from ti_encircle.backends.numpy.driver import run_reference_raw
 from ti_encircle.config import load_config
-from ti_encircle.problem import build_problem
+from ti_encircle.problem.build import build_problem
 from ti_encircle.topology import build_topology
 
 from crowded import COLL_KEYS, crowded_raw, engine_cls, problem_of as _problem  # noqa: F401
@@ -112,7 +112,7 @@ def test_ensemble_has_one_grid_per_member(engine_cls):
 
 
 def test_summary_and_printed_line(tmp_path):
-    from ti_encircle.cli import format_summary
+    from ti_encircle.cli.main import format_summary
     from ti_encircle.simulation import simulate
 
     raw = crowded_raw(True, t_final=0.6, scheme="explicit", count=20)

@@ -6,12 +6,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ti_encircle.memory import estimate_memory, grid_bytes
+from ti_encircle.problem.memory import estimate_memory, grid_bytes
 
 
 @pytest.mark.parametrize("n, batch", [(1, 1), (5, 1), (1001, 1), (100001, 1), (300, 4)])
 def test_grid_bytes_covers_the_allocated_buffers(n, batch):
-    from ti_encircle.backends.taichi.proximity import allocate_lists, allocate_workspace
+    from ti_encircle.features.proximity.grid import allocate_lists, allocate_workspace
 
     ws = {**allocate_workspace(batch, n), **allocate_lists(batch, n)}
     copy = np.zeros((batch, 4)).nbytes  # the fused kernels' target copy (positions: ws["spos"])
@@ -32,7 +32,7 @@ def test_validation_plans_the_grid_where_a_section_turns_it_on(monkeypatch):
     from ti_encircle.config import checks, load_config
 
     seen = []
-    import ti_encircle.memory as mem
+    import ti_encircle.problem.memory as mem
 
     real = mem.estimate_memory
     monkeypatch.setattr(mem, "estimate_memory", lambda *a, **k: seen.append(k) or real(*a, **k))

@@ -46,7 +46,7 @@ def test_another_feature_keeps_the_full_instance():
 
 def test_auto_launch_takes_the_per_step_launch_for_a_large_proximity_run(monkeypatch):
     from ti_encircle.backends.taichi import step_push
-    from ti_encircle.engine import choose_launch
+    from ti_encircle.backends.taichi.engine import choose_launch
 
     monkeypatch.setattr(step_push, "PROXIMITY_PER_STEP_MIN_AGENTS", 31)  # stands in for 5e4
     _, small = problem_of(crowded_raw(True, t_final=0.1, scheme="explicit", count=20))
@@ -68,7 +68,7 @@ def test_the_grid_skin_and_the_lists_change_no_number(engine_cls, monkeypatch):
     run equals, bit for bit, the same run with no skin (a build at every step) and the same run
     whose lists start too small (queried over the cells until they are grown), in both launches
     and in the implicit scheme."""
-    from ti_encircle.backends.taichi import proximity
+    from ti_encircle.features.proximity import grid as proximity
 
     variants = {"default": (proximity.SKIN_FRACTION, proximity.LIST_ENTRIES_PER_AGENT),
                 "no skin": (0.0, proximity.LIST_ENTRIES_PER_AGENT),

@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
-from ti_encircle.config.communication import (BernoulliLoss, DropoutRandom, GilbertElliottLoss,
-                                     ScheduleSwitching, validate_communication)
+from ti_encircle.features.communication.config import (BernoulliLoss, DropoutRandom,
+                                                       GilbertElliottLoss, ScheduleSwitching,
+                                                       validate_communication)
 from ti_encircle.errors import ConfigError
 
 
@@ -105,8 +106,8 @@ def test_a_run_past_the_stream_step_counter_is_refused():
 def test_the_memory_estimate_counts_the_communication_arrays():
     """Held values and noise (E, 12) float64, deliv and GE states (E,) int32, E = 2 edges + M;
     the delay ring (D + 1, N, 12) float64: a ring of 1000 followers, D = 10, 8 members."""
-    from ti_encircle.comm_problem import comm_memory_per_member
-    from ti_encircle.memory import estimate_memory
+    from ti_encircle.features.communication.spec import comm_memory_per_member
+    from ti_encircle.problem.memory import estimate_memory
 
     comm = _ok({"noise": {"std": 0.01}, "delay": 0.01})
     per = comm_memory_per_member(comm, 1000, 1000, 1e-3)

@@ -15,9 +15,9 @@ from test_comm_run import ARRAYS, NOISY_LOSSY, _problem, _raw, _same, _taichi
 from ti_encircle.backends.numpy.driver import run_reference_raw
 from ti_encircle import simulate
 from ti_encircle.config import validate_config
-from ti_encircle.dropout import NEVER, dropout_spec
+from ti_encircle.features.dropout.spec import NEVER, dropout_spec
 from ti_encircle.errors import ConfigError
-from ti_encircle.problem import build_problem
+from ti_encircle.problem.build import build_problem
 from ti_encircle.topology import build_topology
 
 #: Followers 2 and 4 leave the ring at t = 0.2 s: 1 and 3 are no longer linked, 3 is cut off.
@@ -25,7 +25,7 @@ SPLIT = {"dropout": [{"follower": 2, "t": 0.2}, {"follower": 4, "t": 0.2}]}
 
 
 def test_a_dropout_that_disconnects_the_graph_is_reported_with_time_and_followers(tmp_path):
-    from ti_encircle.cli import format_summary
+    from ti_encircle.cli.main import format_summary
     from ti_encircle.simulation import simulate
 
     res = simulate(validate_config(_raw(SPLIT, t_final=0.4)))
@@ -47,7 +47,7 @@ def test_a_dropout_that_disconnects_the_graph_is_reported_with_time_and_follower
 
 
 def test_a_dropout_that_keeps_the_graph_connected_and_pinned_says_so():
-    from ti_encircle.cli import format_summary
+    from ti_encircle.cli.main import format_summary
     from ti_encircle.simulation import simulate
 
     res = simulate(validate_config(_raw({"dropout": [{"follower": 3, "t": 0.1}]}, t_final=0.2)))
@@ -133,7 +133,7 @@ def test_reassign_spreads_the_remaining_followers_evenly_over_the_ring():
 def test_random_dropout_members_draw_independent_reproducible_failures():
     """{rate, seed}: member b of an ensemble fails as the single run with stream member b, also
     when the ensemble is split into chunks; members differ; the summary reports every member."""
-    from ti_encircle.ensemble import batch_problem
+    from ti_encircle.results.ensemble import batch_problem
 
     raw = _raw({"dropout": {"rate": 1.0, "seed": 4}}, t_final=0.5)
     raw["ensemble"] = {"size": 4}
@@ -150,7 +150,7 @@ def test_random_dropout_members_draw_independent_reproducible_failures():
     assert np.array_equal(chunk.final_state, ens.final_state[2:4])
     from ti_encircle.simulation import simulate
 
-    from ti_encircle.ensemble import format_ensemble_summary
+    from ti_encircle.results.ensemble import format_ensemble_summary
 
     summary = simulate(cfg).summary
     d = summary["communication"]["dropout"]
@@ -185,7 +185,7 @@ def test_the_final_errors_leave_out_the_followers_that_dropped_out():
     summary's ``final`` errors are those of the agents still flying, measured against their (kept
     or reassigned) slots, and name the dropped follower; the printed line says so; the formation
     settles without it."""
-    from ti_encircle.cli import format_summary
+    from ti_encircle.cli.main import format_summary
 
     for reassign in (False, True):
         raw = _raw({"dropout": {"events": [{"follower": 2, "t": 0.0}], "reassign": reassign}},

@@ -12,9 +12,9 @@ import pytest
 
 import types
 
-from ti_encircle.backends.numpy import comm as _np_comm
-from ti_encircle.backends.taichi import comm as _ti_comm
-from ti_encircle.topology import links as _links
+from ti_encircle.features.communication import numpy as _np_comm
+from ti_encircle.features.communication import taichi as _ti_comm
+from ti_encircle.features.communication import links as _links
 
 #: The link rules of the three modules under one name.
 cl = types.SimpleNamespace(**{**vars(_links), **vars(_np_comm), **vars(_ti_comm)})
@@ -111,7 +111,7 @@ def test_gilbert_elliott_bad_spells_last_one_over_p_bg():
 def test_taichi_loss_rules_match_numpy():
     import taichi as ti
 
-    from ti_encircle.engine import ensure_taichi
+    from ti_encircle.backends.taichi.engine import ensure_taichi
 
     ensure_taichi("cpu")
 
@@ -207,7 +207,7 @@ def test_ring_lag_per_scheme():
 def test_taichi_ring_slots_match():
     import taichi as ti
 
-    from ti_encircle.engine import ensure_taichi
+    from ti_encircle.backends.taichi.engine import ensure_taichi
 
     ensure_taichi("cpu")
 
@@ -308,7 +308,7 @@ def test_schedule_index_cycles_with_the_dwell():
 
 
 def test_deliver_one_step_noise_loss_and_hold():
-    from ti_encircle.streams import link_noise
+    from ti_encircle.core.streams import link_noise
 
     recv, send = cl.link_endpoints([0, 1, 3, 4], [1, 0, 2, 1])  # path 1-2-3 plus leader slots
     e = len(recv)

@@ -17,12 +17,12 @@ import pytest
 import yaml
 
 from ti_encircle.backends.numpy.driver import run_reference_raw
-from ti_encircle.comm_problem import CommSpec
+from ti_encircle.features.communication.spec import CommSpec
 from ti_encircle.config import validate_config
 from ti_encircle.errors import ConfigError
-from ti_encircle.problem import build_problem
+from ti_encircle.problem.build import build_problem
 from ti_encircle.topology import build_topology
-from ti_encircle.topology.links import ge_rate_variance, ge_stationary_loss
+from ti_encircle.features.communication.links import ge_rate_variance, ge_stationary_loss
 
 ROOT = Path(__file__).resolve().parent.parent
 Z = 3.29  # 99.9 % two-sided
@@ -47,7 +47,7 @@ def _problem(raw):
 
 
 def _taichi(pb, launch="fused_loop"):
-    from ti_encircle.engine import Engine
+    from ti_encircle.backends.taichi.engine import Engine
 
     return Engine(launch=launch).run_raw(pb)
 
@@ -108,7 +108,7 @@ def test_noisy_lossy_run_does_not_depend_on_the_launch(noisy_runs):
 _CHILD = r"""
 import json, sys
 sys.path.insert(0, {tests!r})
-from ti_encircle.engine import Engine, ensure_taichi
+from ti_encircle.backends.taichi.engine import Engine, ensure_taichi
 ensure_taichi("cpu", threads={threads})
 import test_comm_run as t
 run = Engine(launch={launch!r}).run_raw(t._problem(t._raw(t.NOISY_LOSSY)))
@@ -171,7 +171,7 @@ def test_gilbert_elliott_loss_rate_of_a_run_matches_its_stationary_rate():
 def test_ensemble_members_draw_independent_streams():
     """Member b of an ensemble is the single run whose stream key is b: members of identical
     initial states diverge only through their draws."""
-    from ti_encircle.ensemble import batch_problem
+    from ti_encircle.results.ensemble import batch_problem
 
     raw = _raw(NOISY_LOSSY, t_final=0.5)
     raw["ensemble"] = {"size": 3}
@@ -196,7 +196,7 @@ def test_summary_reports_the_delivered_fraction(tmp_path):
     assert c["delivered_fraction"] == c["packets"]["delivered"] / c["packets"]["sent"]
     assert c["expected_delivered_fraction"] == 0.75
     json.dumps(res.summary)
-    from ti_encircle.cli import format_summary
+    from ti_encircle.cli.main import format_summary
 
     assert f"delivered {c['delivered_fraction']:.4f} of the packets (expected 0.7500)" in \
         format_summary(res.summary)

@@ -17,8 +17,8 @@ from scipy import stats
 
 import types
 
-from ti_encircle import streams as _np_streams
-from ti_encircle.backends.taichi import streams as _ti_streams
+from ti_encircle.core import streams as _np_streams
+from ti_encircle.features.communication import taichi_streams as _ti_streams
 
 #: The NumPy and the Taichi streams under one name (the tests compare the two).
 cs = types.SimpleNamespace(**{**vars(_np_streams), **vars(_ti_streams)})
@@ -66,7 +66,7 @@ def test_uniforms_lie_strictly_inside_the_unit_interval():
 def _taichi_draws(c: np.ndarray, chunks: int = 1) -> np.ndarray:
     """(n, 16): uniforms (2), normals (2), link noise (12) from the ti.funcs, in ``chunks``
     launches over consecutive slices."""
-    from ti_encircle.engine import ensure_taichi
+    from ti_encircle.backends.taichi.engine import ensure_taichi
 
     ensure_taichi("cpu")
     kernel = _kernel()
@@ -135,7 +135,7 @@ _CHILD = r"""
 import json, sys
 import numpy as np
 sys.path.insert(0, {tests!r})
-from ti_encircle.engine import ensure_taichi
+from ti_encircle.backends.taichi.engine import ensure_taichi
 ensure_taichi("cpu", threads=1)
 import test_comm_streams as t
 c = t._counters(20_000, seed=9)
@@ -234,7 +234,7 @@ def test_link_noise_has_the_standard_deviation_of_its_level():
 def test_taichi_philox_reproduces_the_known_answers():
     import taichi as ti
 
-    from ti_encircle.engine import ensure_taichi
+    from ti_encircle.backends.taichi.engine import ensure_taichi
 
     ensure_taichi("cpu")
 

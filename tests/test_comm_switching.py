@@ -16,7 +16,7 @@ import yaml
 
 from test_comm_run import ARRAYS, _problem, _raw, _same, _taichi
 from ti_encircle.backends.numpy.driver import run_reference_raw
-from ti_encircle.comm_problem import CommSpec
+from ti_encircle.features.communication.spec import CommSpec
 from ti_encircle.config import validate_config
 from ti_encircle.errors import ConfigError
 
@@ -113,7 +113,7 @@ def proximity_problem():
 
 
 def test_a_proximity_run_that_joins_up_is_reported_with_the_times(proximity_problem):
-    from ti_encircle.cli import format_summary
+    from ti_encircle.cli.main import format_summary
     from ti_encircle.simulation import simulate
 
     runs = {launch: _taichi(proximity_problem, launch) for launch in ("fused_loop", "per_step")}
@@ -140,7 +140,7 @@ def test_an_ensemble_member_is_its_single_run_and_the_reference(proximity_proble
     """Followers offset per member: each member its own proximity graph in one union CSR,
     equal to its single run bit for bit and to the reference at the cross-validation tolerance;
     the summary aggregates the members."""
-    from ti_encircle.ensemble import batch_problem, format_ensemble_summary
+    from ti_encircle.results.ensemble import batch_problem, format_ensemble_summary
     from ti_encircle.simulation import simulate
 
     raw = _raw({"switching": {"kind": "proximity", "radius": 3.0, "every": 10},
@@ -184,7 +184,7 @@ def test_bad_switching_input_names_its_yaml_path(section, path, words):
 
 
 def test_switching_with_the_implicit_scheme_is_refused(tmp_path, capsys):
-    from ti_encircle.cli import main
+    from ti_encircle.cli.main import main
 
     sw = {"switching": {"kind": "proximity", "radius": 2.0, "every": 5}}
     with pytest.raises(ConfigError) as exc:

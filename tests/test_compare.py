@@ -9,8 +9,9 @@ import math
 import pytest
 import yaml
 
-from ti_encircle.studies import compare, compare_args
-from ti_encircle.cli import main
+from ti_encircle.studies import compare
+from ti_encircle.cli import compare as compare_args
+from ti_encircle.cli.main import main
 from ti_encircle.errors import ConfigError, SimulationError
 
 # Short, chattering-free runs (the implicit scheme). Uniform observer gains and observers started

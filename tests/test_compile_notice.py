@@ -6,7 +6,7 @@ from __future__ import annotations
 import io
 import threading
 
-from ti_encircle import compile_notice as cn
+from ti_encircle.backends.taichi import compile_notice as cn
 
 
 class _Tty(io.StringIO):
@@ -49,7 +49,7 @@ def test_lighter_position_note_keeps_file_line_and_source():
 
     from taichi.lang.ast.ast_transformer_utils import ASTTransformerContext
 
-    from ti_encircle import taichi_frontend
+    from ti_encircle.backends.taichi import taichi_frontend
 
     assert taichi_frontend.install() and taichi_frontend.install()  # idempotent
     ctx = SimpleNamespace(src=["def k():", "    x = 1"], file="k.py", lineno_offset=10,
@@ -64,7 +64,7 @@ def test_lighter_class_check_answers_as_taichis():
     import taichi as ti
     from taichi.lang import kernel_impl
 
-    from ti_encircle import taichi_frontend
+    from ti_encircle.backends.taichi import taichi_frontend
 
     assert taichi_frontend.install_class_check() and taichi_frontend.install_class_check()
     new = kernel_impl._inside_class

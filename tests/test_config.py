@@ -9,11 +9,11 @@ import yaml
 
 from ti_encircle.config import ScenarioConfig, load_config, validate_config
 from ti_encircle.errors import ConfigError
-from ti_encircle.scenarios import paper
+from ti_encircle.config.scenarios import paper
 from ti_encircle.topology import build_topology
 
 # The paper scenario of docs/model.md: ring 1-2-3-4-1, follower 1 pinned.
-# (ti_encircle.scenarios.paper without its integration and output sections: their defaults here)
+# (ti_encircle.config.scenarios.paper without its integration and output sections: their defaults here)
 PAPER = {k: v for k, v in paper().items() if k not in ("integration", "output")}
 
 

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from ti_encircle import simulate
-from ti_encircle.cli import main
+from ti_encircle.cli.main import main
 from ti_encircle.config import load_config
 
 from helpers import FEATURE_CONFIGS
@@ -79,8 +79,8 @@ def assert_ensemble_encircled(res, where: str) -> None:
     """Every member: both observers settled, the formation settled (computed from the recorded
     agents: the ensemble summary has no formation settling time), the final distance error
     within the tolerance."""
-    from ti_encircle.metrics import formation_errors
-    from ti_encircle.settling import formation_settling
+    from ti_encircle.results.metrics import formation_errors
+    from ti_encircle.results.settling import formation_settling
 
     s = res.summary
     assert s["fraction_converged"] == 1.0, where

@@ -28,8 +28,8 @@ distributed = pytest.importorskip("distributed")
 from ti_encircle import load_config, simulate  # noqa: E402
 from ti_encircle.studies import sweep  # noqa: E402
 from ti_encircle.studies.compare import build_runs, parse_topologies, run_compare  # noqa: E402
-from ti_encircle.ensemble_split import simulate_split  # noqa: E402
-from ti_encircle.executors import CaseSpec, DaskExecutor, InProcessExecutor  # noqa: E402
+from ti_encircle.studies.ensemble_split import simulate_split  # noqa: E402
+from ti_encircle.studies.executors import CaseSpec, DaskExecutor, InProcessExecutor  # noqa: E402
 
 pytestmark = pytest.mark.distributed
 
@@ -178,7 +178,7 @@ def test_a_case_that_kills_every_worker_is_reported_failed(cluster):
 
 def _cli(*args, **kw):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    return subprocess.Popen([sys.executable, "-m", "ti_encircle.cli", *args], env=env,
+    return subprocess.Popen([sys.executable, "-m", "ti_encircle.cli.main", *args], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
 
 
@@ -257,7 +257,7 @@ def test_a_separately_started_scheduler_and_two_workers(reference, tmp_path):
 
 
 def test_an_unreachable_scheduler_is_a_clear_error():
-    from ti_encircle.executors import ClusterError
+    from ti_encircle.studies.executors import ClusterError
 
     ex = DaskExecutor(scheduler=f"tcp://127.0.0.1:{_free_port()}", connect_timeout=2)
     with pytest.raises(ClusterError, match="cannot reach a Dask scheduler"):

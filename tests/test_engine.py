@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from ti_encircle import load_config, simulate
-from ti_encircle.engine import Engine
+from ti_encircle.backends.taichi.engine import Engine
 from ti_encircle.errors import SimulationError
-from ti_encircle.problem import build_problem
-from ti_encircle.scenarios import paper
+from ti_encircle.problem.build import build_problem
+from ti_encircle.config.scenarios import paper
 from ti_encircle.topology import build_topology
 
 PAPER = {**paper(), "integration": {"dt": 1e-4, "t_final": 0.2, "record_interval": 10}}
@@ -147,7 +147,7 @@ def test_six_hundred_scenarios_in_one_process():
 
 @pytest.mark.parametrize("shared", [False, True])
 def test_observer_init_error_per_follower_or_shared(shared):
-    from ti_encircle.problem import PHI, PSI
+    from ti_encircle.problem.build import PHI, PSI
 
     pb = problem_of(scenario(followers={"count": 30, "init": {"distribution": "uniform_box", "seed": 3}},
                              topology={"kind": "ring", "pinned": [1]},

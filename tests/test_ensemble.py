@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from ti_encircle import load_config, simulate
-from ti_encircle.cli import main
-from ti_encircle.engine import Engine
-from ti_encircle.ensemble import batch_problem
-from ti_encircle.problem import build_problem
+from ti_encircle.cli.main import main
+from ti_encircle.backends.taichi.engine import Engine
+from ti_encircle.results.ensemble import batch_problem
+from ti_encircle.problem.build import build_problem
 from ti_encircle.topology import build_topology
 
 ENSEMBLE = "ensemble={size: 6, seed: 2, perturb: {observer_error: [0.01, 1000.0], follower_offset: 0.5}}"

@@ -1,4 +1,4 @@
-"""The time estimate (:mod:`ti_encircle.estimate`): its step and record counts against a short
+"""The time estimate (:mod:`ti_encircle.problem.estimate`): its step and record counts against a short
 real run, how its formula responds to N, dt, t_final, the scheme and each feature, its
 calibration files, and the refusal of a run estimated above the time limit (issue 29 item 3,
 issue 32 item 5). Not a timed test: docs/estimate.md holds the measured ratios of estimate to run.
@@ -11,10 +11,10 @@ from pathlib import Path
 
 import pytest
 
-from ti_encircle import estimate as E
-from ti_encircle import time_limit as L
-from ti_encircle.calibration import default_calibration
-from ti_encircle.cli import main
+from ti_encircle.problem import estimate as E
+from ti_encircle.problem import time_limit as L
+from ti_encircle.problem.calibration import default_calibration
+from ti_encircle.cli.main import main
 from ti_encircle.config import load_config
 from ti_encircle.errors import ConfigError
 
@@ -66,7 +66,7 @@ def test_steps_and_records_are_those_of_the_run(t_final, interval):
 
 
 def test_launch_thresholds_mirror_the_engine():
-    from ti_encircle import engine
+    from ti_encircle.backends.taichi import engine
     from ti_encircle.backends.taichi import step_push
 
     assert E.PER_STEP_MIN_AGENTS == engine.PER_STEP_MIN_AGENTS
@@ -146,7 +146,7 @@ def test_ensemble_costs_more_than_one_member_and_less_than_b_runs():
 
 
 def test_compile_fresh_cached_loaded(monkeypatch):
-    from ti_encircle import compile_record
+    from ti_encircle.problem import compile_record
 
     cfg = load_config(PAPER, ["integration.scheme=explicit"])
     inst = E.kernel_instances("explicit", "fused_loop", "f64", [])
@@ -161,7 +161,7 @@ def test_compile_fresh_cached_loaded(monkeypatch):
 
 
 def test_compile_record_round_trip(monkeypatch, tmp_path):
-    from ti_encircle import compile_record
+    from ti_encircle.problem import compile_record
 
     monkeypatch.setenv("TI_OFFLINE_CACHE_FILE_PATH", str(tmp_path / "ticache"))
     assert compile_record.compiled_on_machine() == {}
@@ -189,7 +189,7 @@ def test_sweep_compiles_each_instance_once():
 
 # ----------------------------------------------------------------------------- calibration
 def test_calibration_file_overrides_and_bad_files(monkeypatch, tmp_path):
-    from ti_encircle.calibration import load_calibration
+    from ti_encircle.problem.calibration import load_calibration
 
     f = tmp_path / "cal.json"
     f.write_text(json.dumps({"format": 1, "coefficients": {"explicit_agent_step_s": 1e-3}}))

@@ -94,7 +94,8 @@ def test_experiment_examples_end_encircled(path):
 
 def test_compare_help_example_settles_every_graph_and_ranks_complete_above_ring():
     """The example of ``ti-encircle compare --help`` (one seed instead of three)."""
-    from ti_encircle.studies import compare, compare_args
+    from ti_encircle.studies import compare
+    from ti_encircle.cli import compare as compare_args
 
     assert "--followers 32 --topologies ring,complete,watts_strogatz" in compare_args.defaults_text()
     specs = compare.parse_topologies("ring,complete,watts_strogatz")
@@ -131,5 +132,5 @@ def test_the_notebook_uses_the_python_api_not_the_command_line():
 
     nb = json.loads((ROOT / "examples" / "quickstart.ipynb").read_text())
     code = "\n".join("".join(c["source"]) for c in nb["cells"] if c["cell_type"] == "code")
-    assert "ti_encircle.cli" not in code and "from ti_encircle.studies.compare" not in code
+    assert "ti_encircle.cli.main" not in code and "from ti_encircle.studies.compare" not in code
     assert "ti_encircle.sweep(" in code and "ti_encircle.compare(" in code

@@ -11,10 +11,11 @@ import numpy as np
 import pytest
 
 from ti_encircle import load_config, simulate
-from ti_encircle.cli import main
-from ti_encircle.ensemble_split import member_chunks, simulate_split
-from ti_encircle.executors import (CHUNKS_PER_WORKER, MAX_CHUNK_COST, CaseSpec, InProcessExecutor,
-                                   MissingDependencyError, executor_from_args, plan_chunks)
+from ti_encircle.cli.main import main
+from ti_encircle.studies.ensemble_split import member_chunks, simulate_split
+from ti_encircle.studies.executors import (CHUNKS_PER_WORKER, MAX_CHUNK_COST, CaseSpec,
+                                           InProcessExecutor, MissingDependencyError,
+                                           executor_from_args, plan_chunks)
 
 ENSEMBLE = "ensemble={size: 7, seed: 2, perturb: {observer_error: [0.01, 1000.0], follower_offset: 0.5}}"
 SHORT = ["integration.t_final=1.0", "integration.dt=1e-3", "integration.record_interval=20"]

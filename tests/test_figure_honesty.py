@@ -12,9 +12,9 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from ti_encircle.fits import MIN_POINTS, TooFewPoints, fit_power_law, power_law_or_table
+from ti_encircle.studies.fits import MIN_POINTS, TooFewPoints, fit_power_law, power_law_or_table
 from ti_encircle.plots.annotate import INSET_LABEL, coincident_groups, settle_time
-from ti_encircle.plots.components import plot_observer_components
+from ti_encircle.features.observer_components.figures import plot_observer_components
 from ti_encircle.plots.run import plot_formation_errors, plot_observer_errors
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -8,7 +8,7 @@ import json
 
 import yaml
 
-from ti_encircle.cli import build_parser, main
+from ti_encircle.cli.main import build_parser, main
 
 from helpers import PAPER, ROOT, TINY
 
@@ -40,7 +40,7 @@ def test_sweep_and_validate_take_set_for_every_case(tmp_path, capsys):
 
 
 def test_bench_writes_under_out_and_prints_no_empty_exponent_line():
-    from ti_encircle.bench import markdown_table
+    from ti_encircle.bench.engine import markdown_table
 
     args = build_parser().parse_args(["bench"])
     assert args.out == "out/bench"
@@ -52,7 +52,7 @@ def test_bench_writes_under_out_and_prints_no_empty_exponent_line():
 
 
 def test_the_animation_title_names_the_scheme_that_ran(paper_runs):
-    from ti_encircle.animation import RunView
+    from ti_encircle.plots.animation import RunView
 
     res = paper_runs("paper.yaml", "integration.t_final=0.5")
     assert res.config.integration.scheme == "auto"

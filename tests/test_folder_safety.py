@@ -16,10 +16,10 @@ import yaml
 
 import ti_encircle.simulation as simulation_module
 from helpers import PAPER, ROOT, TINY
-from ti_encircle.cli import main
+from ti_encircle.cli.main import main
 from ti_encircle.errors import OutputError, TiEncircleError
 
-LOCK_NAME = ".ti-encircle.lock"  # ti_encircle.locks.LOCK_NAME (imported in the tests, so that
+LOCK_NAME = ".ti-encircle.lock"  # ti_encircle.results.locks.LOCK_NAME (imported in the tests, so that
 #                                  each test of this file fails on its own without the module)
 
 QUICK = {**TINY, "integration.backend": "numpy", "integration.t_final": 0.3}
@@ -84,7 +84,7 @@ def test_run_and_compare_lock_their_out(tmp_path, held, monkeypatch, capsys, com
 
 
 def test_a_stale_lock_is_taken_over(tmp_path):
-    from ti_encircle.locks import FolderBusyError, folder_lock  # noqa: F401
+    from ti_encircle.results.locks import FolderBusyError, folder_lock  # noqa: F401
 
     out = tmp_path / "out"
     out.mkdir()
@@ -99,10 +99,10 @@ def test_a_stale_lock_is_taken_over(tmp_path):
 
 
 def test_the_lock_of_a_process_is_released_when_it_is_killed(tmp_path):
-    from ti_encircle.locks import FolderBusyError, folder_lock  # noqa: F401
+    from ti_encircle.results.locks import FolderBusyError, folder_lock  # noqa: F401
 
     out = tmp_path / "out"
-    code = ("import sys, time; from ti_encircle.locks import folder_lock\n"
+    code = ("import sys, time; from ti_encircle.results.locks import folder_lock\n"
             f"with folder_lock({str(out)!r}, 'child'):\n    print('held', flush=True); time.sleep(60)\n")
     child = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True,
                              env={**os.environ, "PYTHONPATH": str(ROOT)})
@@ -119,7 +119,7 @@ def test_the_lock_of_a_process_is_released_when_it_is_killed(tmp_path):
 
 
 def test_a_run_folder_it_created_is_not_left_behind_when_refused(tmp_path):
-    from ti_encircle.locks import FolderBusyError, folder_lock  # noqa: F401
+    from ti_encircle.results.locks import FolderBusyError, folder_lock  # noqa: F401
 
     out = tmp_path / "new"
     with pytest.raises(RuntimeError):
@@ -135,7 +135,7 @@ def test_two_sweeps_racing_into_one_folder_lose_nothing(tmp_path):
     out = tmp_path / "out"
     exps = [_experiment(tmp_path, "a", [4, 5]), _experiment(tmp_path, "b", [6, 7])]
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    procs = [subprocess.Popen([sys.executable, "-m", "ti_encircle.cli", "sweep", str(e), "--out",
+    procs = [subprocess.Popen([sys.executable, "-m", "ti_encircle.cli.main", "sweep", str(e), "--out",
                                str(out), "--quiet", "--no-figures"], env=env, text=True,
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE) for e in exps]
     results = [(p.wait(timeout=300), p.stderr.read()) for p in procs]
@@ -162,13 +162,13 @@ def dropped():
 
 def test_non_finite_metrics_are_written_as_null_with_a_warning(dropped, tmp_path):
     from ti_encircle import load
-    from ti_encircle.io import NonFiniteWarning
+    from ti_encircle.results.files import NonFiniteWarning
 
     with pytest.warns(NonFiniteWarning, match="not a finite number"):
         dropped.save(tmp_path / "run", figures=False)
     text = (tmp_path / "run" / "summary.json").read_text()
     assert "NaN" not in text and "Infinity" not in text
-    from ti_encircle.io import finite_json
+    from ti_encircle.results.files import finite_json
 
     clean, found = finite_json(dropped.summary)
     assert found  # NaN somewhere in the summary ...
@@ -259,14 +259,14 @@ def test_animate_checks_its_out_before_loading(tmp_path, capsys, which):
 
 def test_check_output_dir_escapes_control_characters():
     with pytest.raises(OutputError) as exc:
-        from ti_encircle.outpaths import check_output_dir
+        from ti_encircle.results.outpaths import check_output_dir
 
         check_output_dir("/proc/\x1b[2J\nforged", "--out")
     assert "\x1b" not in str(exc.value) and "\n" not in str(exc.value)
 
 
 def test_lock_waits_for_nothing(tmp_path, held):
-    from ti_encircle.locks import FolderBusyError, folder_lock  # noqa: F401
+    from ti_encircle.results.locks import FolderBusyError, folder_lock  # noqa: F401
 
     out = tmp_path / "o"
     held(out)

@@ -116,7 +116,7 @@ def _small_enough(cfg) -> bool:
 
 
 def _run_or_error(cfg, tmp_path: Path) -> None:
-    from ti_encircle.io import write_json
+    from ti_encircle.results.files import write_json
     from ti_encircle.simulation import simulate
 
     try:

@@ -140,7 +140,7 @@ def _check_loaded(res, cfg_m: int):
     r = len(res.t)
     assert res.agents.shape == (r, n, 6) and res.u.shape == (r, n, 2)
     assert res.target.shape == (r, 6) and res.final_state.shape == (n, 20)
-    from ti_encircle.animation import RunView
+    from ti_encircle.plots.animation import RunView
 
     RunView.of(res)  # what animate reads first
 
@@ -232,7 +232,7 @@ def _apply_results(out: Path, mutation):
 @SETTINGS
 @given(data=st.data())
 def test_mutated_sweep_folders_resume_and_trust_nothing_changed(sweep_dir, data, monkeypatch, capsys):
-    from ti_encircle.cli import main
+    from ti_encircle.cli.main import main
 
     exp, src = sweep_dir
     original = json.loads((src / "results.json").read_text())

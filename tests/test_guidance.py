@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from ti_encircle.cli import main
+from ti_encircle.cli.main import main
 from ti_encircle.config import load_config
 from ti_encircle.errors import ConfigError
 

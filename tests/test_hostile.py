@@ -19,7 +19,7 @@ import pytest
 import yaml
 
 from helpers import PEAK_KB_SOURCE
-from ti_encircle.cli import main
+from ti_encircle.cli.main import main
 from ti_encircle.config import load_config
 from ti_encircle.errors import ConfigError, OutputError, TiEncircleError
 
@@ -32,7 +32,7 @@ INIT = ["--set", "followers.p0=null", "--set", "followers.init={distribution: un
 # runs each argv of a JSON list in turn; after each, the exit code, stderr and the peak RSS so far
 _DRIVER = PEAK_KB_SOURCE + """
 import contextlib, io, json, os, resource, sys
-from ti_encircle.cli import main
+from ti_encircle.cli.main import main
 
 out = []
 for argv in json.loads(sys.argv[1]):
@@ -258,7 +258,7 @@ def test_max_memory_raises_the_limit_deliberately(work, capsys, monkeypatch):
     # (3e6 members for 30 s are estimated at days: the time limit is raised too, issue 32 item 5)
     assert main(["validate", "p.yaml", "--set", "ensemble.size=3000000", "--max-memory", "100TiB",
                  "--max-hours", "1000"]) == 0
-    from ti_encircle.memory import limit_override
+    from ti_encircle.problem.memory import limit_override
 
     with limit_override(100 * 2**40):
         assert load_config(PAPER, ["ensemble.size=3000000"]).ensemble.size == 3_000_000
@@ -322,7 +322,7 @@ def test_api_save_refuses_a_file_before_writing(tmp_path):
 
 # ------------------------------------------------------------------ messages
 def test_overflow_messages_name_agent_quantity_and_number():
-    from ti_encircle.engine import first_bad_entry
+    from ti_encircle.backends.taichi.engine import first_bad_entry
 
     state = np.zeros((3, 20))
     state[2, 7] = 3.96e300
@@ -340,7 +340,7 @@ def test_overflow_messages_name_agent_quantity_and_number():
 
 def test_numpy_substep_message_has_no_300_digit_number():
     from ti_encircle.errors import SimulationError
-    from ti_encircle.problem import build_problem
+    from ti_encircle.problem.build import build_problem
     from ti_encircle.backends.numpy.explicit import substeps as _substeps
     from ti_encircle.topology import build_topology
 
@@ -353,7 +353,7 @@ def test_numpy_substep_message_has_no_300_digit_number():
 
 
 def test_shown_values_are_bounded():
-    from ti_encircle.messages import number, show
+    from ti_encircle.core.messages import number, show
 
     assert number(np.float64(3.96e300)) == "3.96e+300"
     assert number(2**1000).startswith("1.072e+301")

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ti_encircle import simulate
-from ti_encircle.scenarios import ring_in_disk
+from ti_encircle.config.scenarios import ring_in_disk
 
 
 def swarm(m: int, scheme: str, dt: float, t_final: float, pinned, gains=1.0, record_dt=0.005) -> dict:

@@ -103,7 +103,7 @@ def test_shared_offset_settling_does_not_depend_on_the_ring_size():
 def test_auto_over_relaxation_is_estimated_for_the_implicit_scheme_only(monkeypatch):
     """``implicit_omega: auto`` needs lambda_min(H), an eigen-solve of minutes at 10^5-10^6
     followers: an explicit run never reads it, so it must not pay for it."""
-    from ti_encircle import problem as problem_mod
+    from ti_encircle.problem import build as problem_mod
     from ti_encircle.config import load_config
     from ti_encircle.topology import build_topology
 

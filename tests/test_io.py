@@ -1,4 +1,4 @@
-"""ti_encircle.io: atomic writes leave the old file or the new one, and no temporary file."""
+"""ti_encircle.results.files: atomic writes leave the old file or the new one, and no temporary file."""
 
 import json
 import math
@@ -6,7 +6,8 @@ import os
 
 import pytest
 
-from ti_encircle.io import atomic_output, atomic_write_bytes, atomic_write_text, write_json
+from ti_encircle.results.files import (atomic_output, atomic_write_bytes, atomic_write_text,
+                                       write_json)
 
 
 def test_writes_replace_whole_files_with_ordinary_permissions(tmp_path):

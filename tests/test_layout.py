@@ -135,7 +135,7 @@ def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
 
 def test_the_walk_sees_the_package():
     graph = _graph()
-    assert "ti_encircle.cli" in graph and graph["ti_encircle.cli"], "the walk found no imports"
+    assert "ti_encircle.cli.main" in graph and graph["ti_encircle.cli.main"], "the walk found no imports"
 
 
 def test_the_cycle_finder_finds_cycles():

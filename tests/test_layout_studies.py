@@ -15,9 +15,8 @@ PKG = ROOT / "ti_encircle"
 
 #: The modules of the study core, the scenarios, the figures and the commands built on them.
 STUDY_MODULES = sorted({*(PKG / "studies").glob("*.py"), *(PKG / "plots").glob("*.py"),
-                        *(PKG / n for n in ("scenarios.py", "bench.py",
-                                            "bench_cli.py", "bench_peer.py", "executors.py",
-                                            "tasks.py", "ensemble_split.py", "cli.py", "tables.py"))})
+                        *(PKG / "bench").glob("*.py"), *(PKG / "cli").glob("*.py"),
+                        *(PKG / n for n in ("config/scenarios.py", "results/tables.py"))})
 
 
 def _name(path: Path) -> str:
@@ -87,11 +86,11 @@ def test_no_private_name_imported_across_modules(path):
 def test_importing_the_studies_and_plots_loads_no_matplotlib():
     """Only plots.run and plots.scale import matplotlib at their top (as plotting did); every
     caller imports those inside the function that draws."""
-    code = ("import sys; import ti_encircle.studies.sweep, ti_encircle.studies.sweep_cli, ti_encircle.studies.compare, "
-            "ti_encircle.bench, ti_encircle.bench_cli, ti_encircle.cli, ti_encircle.ensemble, "
-            "ti_encircle.results, ti_encircle.plots, ti_encircle.plots.sweep, "
+    code = ("import sys; import ti_encircle.studies.sweep, ti_encircle.cli.sweep, ti_encircle.studies.compare, "
+            "ti_encircle.bench.engine, ti_encircle.cli.bench, ti_encircle.cli.main, ti_encircle.results.ensemble, "
+            "ti_encircle.results.single, ti_encircle.plots, ti_encircle.plots.sweep, "
             "ti_encircle.plots.compare, ti_encircle.plots.ensemble, ti_encircle.plots.style, "
-            "ti_encircle.scenarios, ti_encircle.studies.runner; "
+            "ti_encircle.config.scenarios, ti_encircle.studies.runner; "
             "print(any(m == 'matplotlib' or m.startswith('matplotlib.') for m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True)
     assert out.stdout.strip() == "False"

@@ -17,7 +17,7 @@ from ti_encircle import load_config, simulate
 from ti_encircle.backends.numpy.leader_feedforward import leader_feedforward
 from ti_encircle.backends.numpy.stages import Coefficients, sliding_surface, tracking_errors
 from ti_encircle.errors import ConfigError
-from ti_encircle.problem import INTEGRAL, PHI, PSI, build_problem
+from ti_encircle.problem.build import INTEGRAL, PHI, PSI, build_problem
 from ti_encircle.topology import build_topology
 
 #: The issue's case: the paper scenario with the studies' leader-observer gain kappa = 20.

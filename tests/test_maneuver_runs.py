@@ -25,8 +25,8 @@ import pytest
 import yaml
 
 from ti_encircle import simulate
-from ti_encircle.model.rotating_slots import wrap_angle
-from ti_encircle.model.target_input import encode_input, target_trajectory
+from ti_encircle.features.rotation.model import wrap_angle
+from ti_encircle.features.target_input.model import encode_input, target_trajectory
 
 FIELDS = ("target", "agents", "u", "s", "target_obs_error", "leader_obs_error", "final_state")
 R = 5.6956
@@ -197,9 +197,9 @@ def test_ensemble_members_equal_their_own_runs(configs_dir):
     """An ensemble with a sinusoidal target and a rotating ring: each member equals its own
     single run bit for bit (the input arrays and omega are shared by the members)."""
     from ti_encircle.config import load_config
-    from ti_encircle.engine import Engine
-    from ti_encircle.ensemble import batch_problem
-    from ti_encircle.problem import build_problem
+    from ti_encircle.backends.taichi.engine import Engine
+    from ti_encircle.results.ensemble import batch_problem
+    from ti_encircle.problem.build import build_problem
     from ti_encircle.topology import build_topology
 
     cfg = load_config(configs_dir / "paper.yaml", [

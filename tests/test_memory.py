@@ -1,7 +1,7 @@
 """The memory estimate: within 2x of the measured peak, and a refusal before anything is built.
 
 Peaks are the ``VmHWM`` (peak resident set) of a child process that validates (or runs) one configuration; the
-estimate is :func:`ti_encircle.memory.estimate_memory` of the same configuration.
+estimate is :func:`ti_encircle.problem.memory.estimate_memory` of the same configuration.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from helpers import PEAK_KB_SOURCE
-from ti_encircle import memory
+from ti_encircle.problem import memory
 from ti_encircle.config import load_config
 from ti_encircle.errors import ConfigError
 
@@ -24,7 +24,7 @@ ROOT = Path(__file__).resolve().parent.parent
 _CHILD = PEAK_KB_SOURCE + """
 import json, resource, sys
 from ti_encircle.config import load_config
-from ti_encircle.memory import limit_override
+from ti_encircle.problem.memory import limit_override
 
 cfg, stage = json.loads(sys.argv[1]), sys.argv[2]
 rc = "ok"

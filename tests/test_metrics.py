@@ -1,4 +1,4 @@
-"""Tests of ti_encircle.metrics on hand-made arrays with known answers."""
+"""Tests of ti_encircle.results.metrics on hand-made arrays with known answers."""
 
 from __future__ import annotations
 
@@ -8,14 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from ti_encircle.metrics import (
-    final_metrics,
-    formation_errors,
-    min_inter_agent_distance,
-    settling_time,
-    slot_angles,
-    wrap_to_pi,
-)
+from ti_encircle.results.metrics import (final_metrics, formation_errors, min_inter_agent_distance,
+                                         settling_time, slot_angles, wrap_to_pi)
 
 L = 2.0
 THETA0 = math.pi / 5

@@ -15,7 +15,7 @@ import pytest
 import yaml
 
 from ti_encircle import simulate
-from ti_encircle.results_io import load
+from ti_encircle.results.store import load
 
 FIELDS = ("target", "agents", "u", "s", "target_obs_error", "leader_obs_error", "final_state",
           "final_target")
@@ -146,7 +146,7 @@ def test_saved_loaded_tabled_and_drawn(tmp_path, configs_dir):
 
 
 def test_component_figure_at_scale_draws_a_band_and_says_so():
-    from ti_encircle.plots.components import plot_observer_components
+    from ti_encircle.features.observer_components.figures import plot_observer_components
 
     rng = np.random.default_rng(0)
     t = np.linspace(0.0, 2.0, 50)
@@ -165,7 +165,7 @@ def test_component_figure_at_scale_draws_a_band_and_says_so():
 
 
 def test_memory_estimate_counts_the_components():
-    from ti_encircle.memory import estimate_memory
+    from ti_encircle.problem.memory import estimate_memory
 
     kw = dict(n_steps=30000, record_interval=10)
     off = estimate_memory(10**5, "ring", **kw)
@@ -183,7 +183,7 @@ def test_the_key_is_checked(configs_dir):
 
 
 def test_cli_run_of_the_paper_writes_the_component_figures_in_every_format(tmp_path, configs_dir):
-    from ti_encircle.cli import main
+    from ti_encircle.cli.main import main
 
     out = tmp_path / "paper"
     assert main(["run", str(configs_dir / "paper.yaml"), "--out", str(out), "--quiet",

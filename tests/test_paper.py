@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ti_encircle.metrics import formation_errors
+from ti_encircle.results.metrics import formation_errors
 
 
 @pytest.mark.parametrize("name", ["paper.yaml", "paper_line.yaml"])

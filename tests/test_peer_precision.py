@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 
 from ti_encircle import load_config, simulate
-from ti_encircle.engine import Engine
+from ti_encircle.backends.taichi.engine import Engine
 from ti_encircle.errors import ConfigError, SimulationError
 
-from ti_encircle.problem import build_problem
-from ti_encircle.scenarios import paper
+from ti_encircle.problem.build import build_problem
+from ti_encircle.config.scenarios import paper
 from ti_encircle.topology import build_topology
 
 from conftest import CONFIGS
@@ -48,7 +48,7 @@ def _substep_case(m=40, kind="watts_strogatz"):
 @pytest.mark.parametrize("case", ["paper", "substeps", "parallel_ring"])
 def test_numba_peer_computes_the_engines_step(case):
     pytest.importorskip("numba")
-    from ti_encircle.peer_numba import PARALLEL_MIN_AGENTS, run_peer
+    from ti_encircle.bench.peer_numba import PARALLEL_MIN_AGENTS, run_peer
 
     if case == "paper":
         cfg = scenario(integration={"dt": 1e-4, "t_final": 0.6, "record_interval": 6000})
@@ -74,8 +74,8 @@ def test_numba_peer_computes_the_engines_step(case):
 
 def test_numba_peer_ensemble_matches_the_engine_batch():
     pytest.importorskip("numba")
-    from ti_encircle.bench_peer import members_problem
-    from ti_encircle.peer_numba import run_peer
+    from ti_encircle.bench.peer import members_problem
+    from ti_encircle.bench.peer_numba import run_peer
 
     pb = members_problem(3, 3 * 5 * 200)
     eng = Engine().run(pb)
@@ -87,7 +87,7 @@ def test_numba_peer_ensemble_matches_the_engine_batch():
 
 def test_numba_peer_reports_failure():
     pytest.importorskip("numba")
-    from ti_encircle.peer_numba import run_peer
+    from ti_encircle.bench.peer_numba import run_peer
 
     pb = problem_of(scenario(observers={"init": {"error": 300.0, "seed": 0}},
                              integration={"dt": 1e-3, "t_final": 0.1, "substep_limit": 2.0,
@@ -126,7 +126,7 @@ def test_f32_keeps_the_target_in_float64():
 
 @pytest.mark.parametrize("shift,dt,warned", [(0.0, 1e-4, False), (0.0, 1e-5, True), (1e3, 1e-4, True)])
 def test_f32_warns_where_float32_spacing_meets_the_step_increment(shift, dt, warned):
-    from ti_encircle.scheme_choice import choose_scheme
+    from ti_encircle.problem.scheme_choice import choose_scheme
 
     cfg = scenario(integration={"dt": dt, "t_final": 30.0, "record_interval": 100,
                                 "precision": "f32"},
@@ -169,7 +169,7 @@ def test_precision_and_arch_are_checked_before_running(changes, where):
 
 def test_a_missing_gpu_arch_is_a_clear_cli_error(tmp_path):
     # a fresh process: asking Taichi for an arch re-initialises it (every kernel recompiles)
-    cmd = [sys.executable, "-m", "ti_encircle.cli", "run", str(CONFIGS / "paper.yaml"), "--quiet", "--no-figures",
+    cmd = [sys.executable, "-m", "ti_encircle.cli.main", "run", str(CONFIGS / "paper.yaml"), "--quiet", "--no-figures",
            "--out", str(tmp_path), "--set", "integration.t_final=0.01", "--set", "integration.arch=cuda"]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     if proc.returncode == 0:
@@ -184,7 +184,7 @@ def test_a_missing_gpu_arch_is_a_clear_cli_error(tmp_path):
     (["--threads", "0"], "--threads: 0 is out of range; give a value from 1"),
 ])
 def test_bench_peer_refuses_bad_options(argv, msg, capsys, tmp_path):
-    from ti_encircle.cli import main
+    from ti_encircle.cli.main import main
 
     assert main(["bench", "--peer", "numba", "--sizes", "4", "--out", str(tmp_path), *argv]) == 2
     err = capsys.readouterr().err

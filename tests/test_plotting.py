@@ -12,7 +12,7 @@ import pytest
 from matplotlib.figure import Figure
 
 from ti_encircle.plots import run as plotting
-from ti_encircle.metrics import formation_errors, slot_angles
+from ti_encircle.results.metrics import formation_errors, slot_angles
 from ti_encircle.plots.run import (
     plot_formation_errors,
     plot_observer_errors,

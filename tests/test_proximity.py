@@ -3,7 +3,7 @@
 Exactness, not speed: the grid must find exactly the pairs an O(N^2) check finds (cell borders,
 coincident agents, shared hash buckets, huge coordinates), its two launch styles must agree bit
 for bit, and its closest pair, collision count and repulsion must equal
-:mod:`ti_encircle.backends.numpy.proximity` (which shares no code with it; the repulsion to rounding,
+:mod:`ti_encircle.features.proximity.numpy_pairs` (which shares no code with it; the repulsion to rounding,
 since the two sum a agent's pushes in different orders).
 """
 
@@ -14,16 +14,16 @@ import math
 import numpy as np
 import pytest
 
-from ti_encircle.backends.numpy import proximity as ref
-from ti_encircle.backends.taichi import proximity as P
+from ti_encircle.features.proximity import numpy_pairs as ref
+from ti_encircle.features.proximity import grid as P
 
 
 @pytest.fixture(scope="module")
 def grid():
-    from ti_encircle.engine import ensure_taichi  # the one place the tests start Taichi
+    from ti_encircle.backends.taichi.engine import ensure_taichi  # the one place the tests start Taichi
 
     ensure_taichi("cpu")
-    from ti_encircle.backends.taichi import proximity_kernels
+    from ti_encircle.features.proximity import grid_kernels as proximity_kernels
 
     return proximity_kernels
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ti_encircle.backends.taichi import proximity as P
+from ti_encircle.features.proximity import grid as P
 
 KW = dict(search_radius=0.5, collision_distance=0.2, safety_radius=0.4, gain=2.0, max_accel=3.0,
           damping=1.5)
@@ -21,10 +21,10 @@ KW = dict(search_radius=0.5, collision_distance=0.2, safety_radius=0.4, gain=2.0
 
 @pytest.fixture(scope="module")
 def grid():
-    from ti_encircle.engine import ensure_taichi  # the one place the tests start Taichi
+    from ti_encircle.backends.taichi.engine import ensure_taichi  # the one place the tests start Taichi
 
     ensure_taichi("cpu")
-    from ti_encircle.backends.taichi import proximity_kernels
+    from ti_encircle.features.proximity import grid_kernels as proximity_kernels
 
     return proximity_kernels
 

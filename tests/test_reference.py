@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from ti_encircle.errors import SimulationError
-from ti_encircle.problem import STATE_COLUMNS, Problem
+from ti_encircle.problem.build import STATE_COLUMNS, Problem
 from ti_encircle.backends.numpy.driver import run_reference
 from ti_encircle.backends.numpy.stages import pinning_matrix
 

@@ -15,7 +15,7 @@ import math
 import numpy as np
 import pytest
 
-from ti_encircle.problem import Problem
+from ti_encircle.problem.build import Problem
 from ti_encircle.backends.numpy.driver import run_reference
 from ti_encircle.backends.numpy.implicit import implicit_step
 from ti_encircle.backends.numpy.observer_solve import ObserverSolver, colour_classes, local_inclusion_solve

@@ -1,10 +1,10 @@
-"""The named base scenarios of ti_encircle.scenarios: the same configurations as the YAML files."""
+"""The named base scenarios of ti_encircle.config.scenarios: the same configurations as the YAML files."""
 
 from __future__ import annotations
 
 import pytest
 
-from ti_encircle import scenarios
+from ti_encircle.config import scenarios
 from ti_encircle.studies import compare
 from ti_encircle.config import load_config
 

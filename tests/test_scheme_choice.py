@@ -11,7 +11,7 @@ import pytest
 
 from ti_encircle import simulate
 from ti_encircle.config import load_config
-from ti_encircle.scheme_choice import BAND_MARGIN, chattering_band, choose_scheme
+from ti_encircle.problem.scheme_choice import BAND_MARGIN, chattering_band, choose_scheme
 from ti_encircle.topology import build_topology
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -83,7 +83,7 @@ def test_explicit_near_its_band_warns(configs_dir):
 
 
 def test_summary_says_which_scheme_and_why(configs_dir, capsys):
-    from ti_encircle.cli import format_summary
+    from ti_encircle.cli.main import format_summary
 
     res = simulate(configs_dir / "paper.yaml", overrides=[
         "integration.scheme=explicit", "integration.dt=1e-4",

@@ -9,8 +9,8 @@ import pytest
 from ti_encircle import simulate
 from ti_encircle.config import load_config
 from ti_encircle.errors import ConfigError
-from ti_encircle.metrics import settling_time
-from ti_encircle.settling import formation_settling, settling_from_last_exceed
+from ti_encircle.results.metrics import settling_time
+from ti_encircle.results.settling import formation_settling, settling_from_last_exceed
 
 # explicit Euler on the paper scenario (its kernels compile once per session)
 EXPLICIT = ["integration.scheme=explicit"]

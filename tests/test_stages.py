@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 from ti_encircle.backends.numpy import stages as S
-from ti_encircle.engine import ensure_taichi
-from ti_encircle.problem import INTEGRAL, PHI, SIGMA, build_problem
+from ti_encircle.backends.taichi.engine import ensure_taichi
+from ti_encircle.problem.build import INTEGRAL, PHI, SIGMA, build_problem
 from ti_encircle.topology import build_topology
 from ti_encircle.config import load_config
 

@@ -7,7 +7,7 @@ import math
 import pytest
 
 from ti_encircle.errors import ConfigError, SimulationError
-from ti_encircle.executors import CaseSpec
+from ti_encircle.studies.executors import CaseSpec
 from ti_encircle.studies.cases import duplicate_lines, problem_lines, validate_cases
 from ti_encircle.studies.rows import flatten_summary, metric_row
 from ti_encircle.studies.runner import run_cases, run_local

@@ -11,7 +11,7 @@ import yaml
 
 import ti_encircle.simulation as simulation_module
 from ti_encircle.studies import sweep
-from ti_encircle.cli import main
+from ti_encircle.cli.main import main
 from ti_encircle.errors import ConfigError
 from ti_encircle.plots.sweep import group_rows
 

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 import ti_encircle.simulation as simulation_module
-from ti_encircle.cli import main
+from ti_encircle.cli.main import main
 from ti_encircle.studies.trust import row_digest
 
 from helpers import finished_sweep

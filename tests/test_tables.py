@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from ti_encircle.tables import COMPONENT_QUANTITIES, QUANTITIES, TARGET_AGENT
+from ti_encircle.results.tables import COMPONENT_QUANTITIES, QUANTITIES, TARGET_AGENT
 
 pd = pytest.importorskip("pandas")
 SHORT = ["integration.t_final=0.5", "integration.dt=1e-3", "integration.record_interval=10"]

@@ -1,6 +1,6 @@
-"""Tests of the maneuvering target (ti_encircle.model.target_input), the rotating slots
-(ti_encircle.model.rotating_slots), the gain margins (ti_encircle.model.maneuver_margins) and the
-configuration pieces (ti_encircle.config.maneuver); docs/maneuver.md derives what they check."""
+"""Tests of the maneuvering target (ti_encircle.features.target_input.model), the rotating slots
+(ti_encircle.features.rotation.model), the gain margins (ti_encircle.features.target_input.margins) and the
+configuration pieces (ti_encircle.features.target_input.config); docs/maneuver.md derives what they check."""
 
 from __future__ import annotations
 
@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from ti_encircle.model import maneuver_margins as mm
-from ti_encircle.model import rotating_slots as rs
-from ti_encircle.model import target_input as ti
+from ti_encircle.features.target_input import margins as mm
+from ti_encircle.features.rotation import model as rs
+from ti_encircle.features.target_input import model as ti
 from ti_encircle.backends.numpy.stages import target_dynamics as target_derivative
 
 R_PAPER = 5.6956
@@ -206,7 +206,7 @@ def test_rotating_offset_derivatives_and_feedforward():
     ang = rs.slot_angles_at(th0, 5, w, t)
     np.testing.assert_allclose(np.diff(ang, axis=1), 2 * math.pi / 5)
     np.testing.assert_allclose(ang[:, 0], th0 + w * t)
-    from ti_encircle.theory import slot_angles
+    from ti_encircle.core.theory import slot_angles
 
     assert np.array_equal(rs.slot_angles_at(th0, 5, 0.0, t)[7], slot_angles(th0, 5))
 
@@ -250,7 +250,7 @@ def test_margin_values():
 
 
 def test_forced_fixed_time_bound():
-    from ti_encircle.theory import t1_max
+    from ti_encircle.core.theory import t1_max
 
     alpha = np.ones((3, 4))
     beta = np.full((3, 4), 2.0)
@@ -304,7 +304,7 @@ PAPER_YAML = str(__import__("pathlib").Path(__file__).resolve().parent.parent / 
 
 def test_config_models_and_messages():
     from ti_encircle.config import load_config
-    from ti_encircle.config.maneuver import TargetInput
+    from ti_encircle.features.target_input.config import TargetInput
 
     cfg = load_config(PAPER_YAML, overrides=[
         "target.input={sinusoid: {amplitude: [0.1, 0.2], omega: 1.0}}"])
@@ -332,7 +332,7 @@ def test_config_models_and_messages():
 
 def test_validate_prints_the_margin_warning(capsys):
     """The margin warnings reach ``validate`` (and the run's summary, through the scheme choice)."""
-    from ti_encircle.cli import main
+    from ti_encircle.cli.main import main
 
     rc = main(["validate", PAPER_YAML, "--set",
                "target.input={sinusoid: {amplitude: [0.5, 0.5], omega: 1.0}}"])
@@ -343,7 +343,7 @@ def test_validate_prints_the_margin_warning(capsys):
 
 
 def test_margin_warnings():
-    from ti_encircle.config import maneuver as mc
+    from ti_encircle.features.target_input import config as mc
 
     beta = np.ones((3, 4))
     kappa = np.full((3, 4), 0.5)
@@ -366,7 +366,7 @@ def test_margin_warnings():
 
 def test_circle_start_warning():
     from ti_encircle.config import load_config
-    from ti_encircle.config import maneuver as mc
+    from ti_encircle.features.target_input import config as mc
 
     circle = "target.input={circle: {speed: 1.0, radius: 5.0}}"
     tgt = load_config(PAPER_YAML, overrides=["target.v0=[1.0, 0.0]", circle]).target
@@ -404,7 +404,7 @@ def test_maneuver_md_names_exist():
 def test_exact_step_composes_to_the_exact_solution():
     """``target_step.advance_target`` over 4,000 steps of 1e-3 s (a knot inside a step
     included) equals ``target_trajectory`` to rounding; its phi functions match expm1."""
-    from ti_encircle.model.target_step import advance_target, phi12
+    from ti_encircle.features.target_input.step import advance_target, phi12
 
     for x in (0.0, 1e-9, 1e-4, 0.0999, 0.1, 0.5, 3.0):
         assert phi12(x)[0] == pytest.approx(-np.expm1(-x), rel=1e-14, abs=1e-300)

@@ -1,11 +1,11 @@
-"""Tests of ti_encircle.theory: nonlinearities, fixed-time bounds (11)/(17), Hurwitz test, slots."""
+"""Tests of ti_encircle.core.theory: nonlinearities, fixed-time bounds (11)/(17), Hurwitz test, slots."""
 
 import math
 
 import numpy as np
 import pytest
 
-from ti_encircle import theory
+from ti_encircle.core import theory
 from ti_encircle.topology import topology_from_edges
 
 

@@ -17,9 +17,9 @@ import yaml
 import ti_encircle.simulation as simulation_module
 from helpers import PAPER, TINY, finished_sweep
 from ti_encircle import load
-from ti_encircle.cli import main
+from ti_encircle.cli.main import main
 from ti_encircle.errors import ConfigError, TiEncircleError
-from ti_encircle.results_io import ResultsFormatError
+from ti_encircle.results.store import ResultsFormatError
 
 QUICK = {**TINY, "integration.backend": "numpy", "integration.t_final": 0.3}
 
@@ -224,8 +224,8 @@ def test_animate_on_a_damaged_run_is_one_message(run_dir, tmp_path, capsys, name
 
 
 def test_the_loader_refuses_arrays_past_the_memory_limit(run_dir):
-    from ti_encircle.npz_check import read_bounded_npz, read_checked_npz
-    from ti_encircle.results_io import _OPTIONAL_ARRAYS, _SINGLE_ARRAYS
+    from ti_encircle.results.npz_check import read_bounded_npz, read_checked_npz
+    from ti_encircle.results.store import _OPTIONAL_ARRAYS, _SINGLE_ARRAYS
 
     npz = run_dir / "timeseries.npz"
     with pytest.raises(ResultsFormatError, match="over the memory limit"):
@@ -390,7 +390,7 @@ def test_a_switching_schedule_with_a_complete_graph_is_refused_at_once():
 
 
 def test_animation_frames_are_in_the_estimate(run_dir, tmp_path, capsys):
-    from ti_encircle.animation import frames_bytes
+    from ti_encircle.plots.animation import frames_bytes
 
     assert frames_bytes(200, 600) > 10 * 2**30  # the default 200 frames at dpi 600: about 12 GiB
     need = frames_bytes(11, 600)

@@ -31,7 +31,7 @@ def __getattr__(name):
 
         return simulate
     if name == "load":
-        from .results_io import load
+        from .results.store import load
 
         return load
     if name in ("sweep", "compare"):
@@ -39,7 +39,7 @@ def __getattr__(name):
 
         return getattr(api, name)
     if name == "SimulationResult":
-        from .results import SimulationResult
+        from .results.single import SimulationResult
 
         return SimulationResult
     if name in ("ConfigError", "SimulationError"):

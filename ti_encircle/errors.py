@@ -19,14 +19,14 @@ class ConfigError(TiEncircleError, ValueError):
     Parameters
     ----------
     errors : iterable of str
-        One message per problem (control characters escaped, :func:`ti_encircle.messages.one_line`), each starting with the YAML path it concerns,
+        One message per problem (control characters escaped, :func:`ti_encircle.core.messages.one_line`), each starting with the YAML path it concerns,
         e.g. ``"topology.pinned[2]: follower 9 does not exist (4 followers)"``.
     source : str, optional
         Where the configuration came from (a file path, ``"<dict>"``).
     """
 
     def __init__(self, errors: Iterable[str] | str, source: str | None = None):
-        from .messages import one_line
+        from .core.messages import one_line
 
         if isinstance(errors, str):
             errors = [errors]

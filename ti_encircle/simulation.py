@@ -9,9 +9,9 @@ from typing import Any
 
 from .config import ScenarioConfig, load_config
 from .errors import ConfigError
-from .problem import build_problem, fixed_time_bounds
-from .results import SimulationResult
-from .scheme_choice import choose_scheme
+from .problem.build import build_problem, fixed_time_bounds
+from .results.single import SimulationResult
+from .problem.scheme_choice import choose_scheme
 from .topology import build_topology
 
 def simulate(
@@ -34,7 +34,7 @@ def simulate(
     Returns
     -------
     SimulationResult
-        Or an :class:`~ti_encircle.ensemble.EnsembleResult` when the scenario has an
+        Or an :class:`~ti_encircle.results.ensemble.EnsembleResult` when the scenario has an
         ``ensemble`` section.
 
     Raises
@@ -59,7 +59,7 @@ def simulate(
         cfg = load_config(config, overrides)
     topology = build_topology(cfg)
     choice = choose_scheme(cfg, topology)  # integration.scheme: auto resolved here
-    from .time_limit import ANNOUNCE_AFTER_S, check_time
+    from .problem.time_limit import ANNOUNCE_AFTER_S, check_time
 
     est = check_time(cfg, topology, choice.scheme)  # refused above the time limit, before the run
     if progress and est.total > ANNOUNCE_AFTER_S:
@@ -71,7 +71,7 @@ def simulate(
         if cfg.integration.backend == "numpy":
             raise ConfigError(["integration.backend: the numpy reference runs one member at a time; "
                                "an ensemble needs backend taichi (or remove the ensemble section)"])
-        from .ensemble import batch_problem
+        from .results.ensemble import batch_problem
 
         problem = batch_problem(problem, cfg.ensemble)
     t1, t2 = fixed_time_bounds(cfg, topology)
@@ -97,7 +97,7 @@ def simulate(
             raw = run_reference_raw(problem, progress=callback)
             wall = {"compile_s": 0.0, "run_s": time.perf_counter() - t0}
         else:
-            from .engine import Engine
+            from .backends.taichi.engine import Engine
 
             engine = Engine(launch=cfg.integration.launch, precision=cfg.integration.precision,
                             arch=cfg.integration.arch)
@@ -108,7 +108,7 @@ def simulate(
             bar.close()
 
     if problem.batch > 1 or cfg.ensemble is not None:
-        from .ensemble import EnsembleResult
+        from .results.ensemble import EnsembleResult
 
         return EnsembleResult(
             config=cfg, topology=topology, problem=problem, t=raw.t, target=raw.target,

@@ -3,7 +3,7 @@
     PYTHONPATH=$PWD python experiments/band_calibration/figures.py
 
 writes ``band_measured_vs_estimated.png`` beside this file: every measured chattering band (target
-and leader observer, 72 runs) against the estimate ``ti_encircle.scheme_choice.chattering_band``
+and leader observer, 72 runs) against the estimate ``ti_encircle.problem.scheme_choice.chattering_band``
 that ``scheme: auto`` compares with tol / 10, coloured by dt, with the line measured = estimated,
 the factors 1/4 and 4 about it, and the 0.1 below which the estimate is calibrated (README.md).
 """
@@ -19,7 +19,7 @@ from matplotlib.figure import Figure
 from ti_encircle.config import load_config
 from ti_encircle.plots.run import save_figures
 from ti_encircle.plots.style import context
-from ti_encircle.scheme_choice import chattering_band
+from ti_encircle.problem.scheme_choice import chattering_band
 from ti_encircle.topology import build_topology
 
 HERE = Path(__file__).resolve().parent

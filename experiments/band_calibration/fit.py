@@ -1,4 +1,4 @@
-"""Fit and check the band estimate of ti_encircle.scheme_choice against bands.json.
+"""Fit and check the band estimate of ti_encircle.problem.scheme_choice against bands.json.
 
 Run from the repository root: python experiments/band_calibration/fit.py experiments/band_calibration/bands.json
 """
@@ -7,7 +7,7 @@ rows = json.load(open(sys.argv[1]))
 sys.path.insert(0, '.')
 from ti_encircle.config import load_config
 from ti_encircle.topology import build_topology
-from ti_encircle.scheme_choice import chattering_band
+from ti_encircle.problem.scheme_choice import chattering_band
 out=[]
 for r in rows:
     ov = {"followers.count": r["m"], "followers.p0": None,
@@ -30,8 +30,8 @@ print("all: ratio median %.2f min %.2f max %.2f" % (np.median(rat), rat.min(), r
 print("meas<0.1: n=%d ratio median %.2f min %.2f max %.2f" % (sel.sum(), np.median(rat[sel]), rat[sel].min(), rat[sel].max()))
 
 # fit log(meas / (dt g_eff / lam)) = c + q log(rho_mean)
-from ti_encircle.scheme_choice import _effective_gain
-from ti_encircle.problem import observer_gains
+from ti_encircle.problem.scheme_choice import _effective_gain
+from ti_encircle.problem.build import observer_gains
 X=[];Y=[];lab=[]
 for r in rows:
     for w, key in (("target","beta"),("leader","kappa")):

@@ -1,6 +1,6 @@
 """Micro-benchmark: the proximity grid's build + query per step, beside a paper step (issue #11).
 
-Times :func:`ti_encircle.backends.taichi.proximity_kernels.proximity` (one step's grid build and query: closest pair,
+Times :func:`ti_encircle.features.proximity.grid_kernels.proximity` (one step's grid build and query: closest pair,
 collisions and repulsion) in both launch styles at N = 10^3, 10^4, 10^5 agents, on two layouts:
 
 * ``bench_box``: the start of ``ti-encircle bench``'s case of that size (followers uniform in a box
@@ -50,7 +50,7 @@ def _layout(kind: str, n_followers: int, rng) -> tuple[np.ndarray, np.ndarray]:
 def time_grid(grid, pos, tgt, style: str, repeat: int) -> tuple[float, float]:
     """Median wall and process-CPU seconds of one build + query (workspace reused), after one
     untimed call. CPU time (all threads) is the steadier of the two on a shared machine."""
-    from ti_encircle.backends.taichi import proximity_kernels as kernels
+    from ti_encircle.features.proximity import grid_kernels as kernels
 
     ws = grid.allocate_workspace(pos.shape[0], pos.shape[1])
     kw = dict(search_radius=0.4, collision_distance=0.2, safety_radius=0.4, gain=1.0,
@@ -69,10 +69,10 @@ def time_grid(grid, pos, tgt, style: str, repeat: int) -> tuple[float, float]:
 def make_inkernel_timer(grid):
     """A kernel running the fused style's build + query ``reps`` times in one launch: the grid's
     cost inside a fused time loop, without the per-call launch and host overhead of
-    :func:`~ti_encircle.backends.taichi.proximity_kernels.proximity`."""
+    :func:`~ti_encircle.features.proximity.grid_kernels.proximity`."""
     import taichi as ti
 
-    from ti_encircle.backends.taichi.proximity_query import func_proximity_member
+    from ti_encircle.features.proximity.grid_query import func_proximity_member
 
     @ti.kernel
     def kernel_repeat_fused(pos: grid.pos_3, target: grid.tgt_2, prm: grid.f64_1,
@@ -109,11 +109,11 @@ def main(argv=None) -> int:
     p.add_argument("--out", default=None, help="folder for bench_grid.json / bench_grid.md")
     args = p.parse_args(argv)
 
-    from ti_encircle.engine import ensure_taichi  # the one place this script names the engine
+    from ti_encircle.backends.taichi.engine import ensure_taichi  # the one place this script names the engine
 
     ensure_taichi("cpu")
-    from ti_encircle import bench as tb
-    from ti_encircle.backends.taichi import proximity as grid
+    from ti_encircle.bench import engine as tb
+    from ti_encircle.features.proximity import grid
 
     rng = np.random.default_rng(0)
     inkernel = make_inkernel_timer(grid)

@@ -7,7 +7,7 @@ the members), its ratio to the perfect graph's band at the same dt (explicit Eul
 chattering band), and the settling times to 1e-2 and 1e-1 (median over the members that settled
 and stayed within the tolerance over the band window, and how many did); then, over the noise points whose band is at least 3x the perfect graph's,
 a power law band = c sigma^a with its 95 % interval where there are at least 5 such sigma
-(ti_encircle.fits), else those points as a table with the local slopes between them.
+(ti_encircle.studies.fits), else those points as a table with the local slopes between them.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import sys
 
 import numpy as np
 
-from ti_encircle.fits import power_law_or_table
+from ti_encircle.studies.fits import power_law_or_table
 
 MIN_RATIO = 3.0  # a band attributed to an imperfection must be >= 3x the dt-band
 
@@ -63,7 +63,7 @@ def main(path: str) -> int:
         use = [p for p in noise if np.median(p["target"]["band"]) >= MIN_RATIO * b0]
         print()
         if use:
-            # a fit only where the data carry one (ti_encircle.fits: >= 5 distinct sigma and a
+            # a fit only where the data carry one (ti_encircle.studies.fits: >= 5 distinct sigma and a
             # confidence interval); with fewer, the points and the local slopes as a table
             res = power_law_or_table([p["value"] for p in use],
                                      [np.median(p["target"]["band"]) for p in use])

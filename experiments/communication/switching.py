@@ -13,7 +13,7 @@ member; ``switching.npz``: per member and recorded sample), printed: the table o
     python experiments/communication/switching.py out/switching_full.json --members 256 --t-final 8
 
 Also ``--cost`` measures the host's rebuild cost at 100 and 1,000 followers (wall time of the
-engine's switch steps, :meth:`ti_encircle.backends.taichi.switching.EngineSwitching.apply`).
+engine's switch steps, :meth:`ti_encircle.features.switching.taichi.EngineSwitching.apply`).
 """
 
 from __future__ import annotations
@@ -142,7 +142,7 @@ def cost(sizes=((100, 1), (100, 64), (1000, 1), (1000, 8)), t_final: float = 0.5
     """Host seconds of the switch steps and the run's wall time: with proximity switching, on
     the fixed ring (the plain kernels), and on the fixed ring through the communication path
     (a schedule of one graph: the kernels the switching run uses, without its rebuilds)."""
-    import ti_encircle.backends.taichi.switching as S
+    import ti_encircle.features.switching.taichi as S
 
     spent = {"s": 0.0, "n": 0}
     orig = S.EngineSwitching.apply

@@ -23,7 +23,7 @@ def cpu(t=None) -> float:
 
 def main() -> None:
     from ti_encircle.studies import sweep
-    from ti_encircle.executors import DaskExecutor, InProcessExecutor
+    from ti_encircle.studies.executors import DaskExecutor, InProcessExecutor
 
     root = Path(sys.argv[1] if len(sys.argv) > 1 else "out/distributed/cpu_eight")
     exp_path = Path(__file__).with_name("eight.yaml")

@@ -3,7 +3,7 @@
 For every scenario in ``configs/*.yaml`` (experiment files are skipped) and every extra case of
 ``--extras`` (the shipped configs with overrides, see EXTRAS), this script
 
-1. estimates the run as ``ti-encircle validate`` does (``ti_encircle.estimate.estimate_time`` with
+1. estimates the run as ``ti-encircle validate`` does (``ti_encircle.problem.estimate.estimate_time`` with
    the start-up and the files counted; the calibration in force, the compile state of this
    machine's offline cache at that moment);
 2. runs ``python -m ti_encircle.cli run CONFIG --quiet --out TMP`` in a fresh process and times it
@@ -59,8 +59,8 @@ def is_scenario(path: Path) -> bool:
 
 def estimate(config: str, overrides: list[str]) -> dict:
     from ti_encircle.config import load_config
-    from ti_encircle.estimate import estimate_time
-    from ti_encircle.scheme_choice import choose_scheme
+    from ti_encircle.problem.estimate import estimate_time
+    from ti_encircle.problem.scheme_choice import choose_scheme
     from ti_encircle.topology import build_topology
 
     cfg = load_config(ROOT / config, overrides)
@@ -72,7 +72,7 @@ def estimate(config: str, overrides: list[str]) -> dict:
 
 def measure(config: str, overrides: list[str]) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
-        cmd = [sys.executable, "-m", "ti_encircle.cli", "run", str(ROOT / config), "--quiet",
+        cmd = [sys.executable, "-m", "ti_encircle.cli.main", "run", str(ROOT / config), "--quiet",
                "--out", tmp, "--max-hours", "100"]
         for o in overrides:
             cmd += ["--set", o]
@@ -136,7 +136,7 @@ def main(argv=None) -> int:
         rows.append(row)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    from ti_encircle.calibration import load_calibration
+    from ti_encircle.problem.calibration import load_calibration
 
     doc = {"calibration": load_calibration().source, "rows": rows}
     (out / f"{args.stem}.json").write_text(json.dumps(doc, indent=1) + "\n")

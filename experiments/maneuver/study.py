@@ -25,12 +25,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ti_encircle import scenarios, simulate
-from ti_encircle.config.maneuver import input_encoding
-from ti_encircle.model.maneuver_margins import (controller_margin, leader_observer_margin,
-                                                target_observer_margin)
-from ti_encircle.model.target_input import circle_initial_state, input_sup
-from ti_encircle.problem import observer_gains
+from ti_encircle.config import scenarios
+from ti_encircle import simulate
+from ti_encircle.features.target_input.config import input_encoding
+from ti_encircle.features.target_input.margins import (controller_margin, leader_observer_margin,
+                                                       target_observer_margin)
+from ti_encircle.features.target_input.model import circle_initial_state, input_sup
+from ti_encircle.problem.build import observer_gains
 
 HERE = Path(__file__).resolve().parent
 R = 5.6956

@@ -28,7 +28,7 @@ import numpy as np
 import yaml
 
 from ti_encircle import simulate
-from ti_encircle.bench import machine_info
+from ti_encircle.bench.engine import machine_info
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent.parent

@@ -2,7 +2,7 @@
 
 Run from the repository root: ``python experiments/precision/speed.py M STEPS LAUNCH`` (e.g.
 ``1000 2000 fused_loop``, ``100000 50 per_step``): the bench's ring scenario
-(``ti_encircle.bench.bench_config``), both engines compiled first, then three runs each,
+(``ti_encircle.bench.engine.bench_config``), both engines compiled first, then three runs each,
 alternating; prints the median µs per step and the process's CPU time over wall time.
 """
 
@@ -11,10 +11,10 @@ import statistics
 import sys
 import time
 
-from ti_encircle.bench import bench_config, short_problem
+from ti_encircle.bench.engine import bench_config, short_problem
 from ti_encircle.config import load_config
-from ti_encircle.engine import Engine
-from ti_encircle.problem import build_problem
+from ti_encircle.backends.taichi.engine import Engine
+from ti_encircle.problem.build import build_problem
 from ti_encircle.topology import build_topology
 
 

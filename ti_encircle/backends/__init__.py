@@ -1,6 +1,6 @@
-"""The two backends that advance a :class:`~ti_encircle.problem.Problem` in time.
+"""The two backends that advance a :class:`~ti_encircle.problem.build.Problem` in time.
 
-* :mod:`ti_encircle.backends.taichi`: the Taichi kernels (driven by :mod:`ti_encircle.engine`).
+* :mod:`ti_encircle.backends.taichi`: the Taichi kernels (driven by :mod:`ti_encircle.backends.taichi.engine`).
 * :mod:`ti_encircle.backends.numpy`: the independent NumPy/SciPy reference (``backend: numpy``).
 * :mod:`ti_encircle.backends.contract`: what both return, :class:`~.contract.RawRun`.
 

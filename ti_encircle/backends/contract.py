@@ -2,7 +2,7 @@
 
 Both backends (the Taichi engine and the NumPy reference) return a :class:`RawRun` whose arrays
 all carry a leading ensemble axis B (B = 1 for one run; the NumPy reference always runs B = 1).
-:mod:`ti_encircle.results` and :mod:`ti_encircle.ensemble` consume it. The statistics are typed:
+:mod:`ti_encircle.results.single` and :mod:`ti_encircle.results.ensemble` consume it. The statistics are typed:
 :class:`StepStats` for every run, :class:`SolverStats` for the implicit scheme's observer solve
 (``None`` for the explicit scheme), with :class:`NewtonStats` for the Taichi engine's Newton-CG
 solver (``None`` for the NumPy reference, whose solver has no Newton steps).
@@ -150,7 +150,7 @@ class RawRun:
     target_obs_error, leader_obs_error : ndarray, shape (B, R, M)
         max over levels of ||observer - truth||, m.
     final_state : ndarray, shape (B, N, 20)
-        The last state, layout of :mod:`ti_encircle.problem`.
+        The last state, layout of :mod:`ti_encircle.problem.build`.
     final_target : ndarray, shape (B, 6)
     stats : StepStats
     solver : SolverStats or None
@@ -180,7 +180,7 @@ class RawRun:
     #: imperfect communication (issue 13): (delivered, sent) packets per member, (B,) int64 each
     links: tuple | None = None
     #: switching graphs (issue 13): per member its graph record, (B,) str
-    #: (:meth:`ti_encircle.switching.GraphLog.to_json`); None without switching
+    #: (:meth:`ti_encircle.features.switching.spec.GraphLog.to_json`); None without switching
     switching: np.ndarray | None = None
     target_obs_components: np.ndarray | None = None
     leader_obs_components: np.ndarray | None = None

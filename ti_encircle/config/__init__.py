@@ -8,26 +8,38 @@ values"``.
 
 The modules, in the order a scenario passes through them: :mod:`.safe_yaml` (bounded, strict YAML
 reading), :mod:`.loading` (:func:`load_config`, overrides), :mod:`.fields`, :mod:`.scenario`,
-:mod:`.run`, :mod:`.collisions` and :mod:`.schema` (the pydantic models), :mod:`.wording` (pydantic's errors reworded
-with YAML paths) and :mod:`.checks` (the cross-field checks).
+:mod:`.run` and :mod:`.schema` (the pydantic models, with the features' sections from
+``ti_encircle/features/<name>/config.py``), :mod:`.wording` (pydantic's errors reworded with YAML
+paths) and :mod:`.checks` (the cross-field checks). The names below are imported on first access:
+a feature's config section imports :mod:`.fields`, and the schema imports the sections.
 """
 
 from __future__ import annotations
 
-from ..errors import ConfigError
-from .checks import MAX_STEPS
-from .collisions import RingRadius, SafetyConfig, SlotSpacing, VehicleConfig
-from .fields import (INT_LIMIT, AgentNum, AgentPos, Box, FollowerVec, Gain, GainLevels, Int,
-                     LevelGain, NonNegFloat, NonNegInt, Num, PinCount, PinRule, Pinned, PosFloat,
-                     PosInt, StrictModel, Vec2)
-from .loading import load_config, parse_overrides, read_yaml, validate_config
-from .run import (EnsembleConfig, EnsemblePerturb, IntegrationConfig, LimitsConfig, MetricsConfig,
-                  OutputConfig)
-from .scenario import (ControllerConfig, FollowerInit, FollowersConfig, LeaderConfig,
-                       LeaderObserverConfig, ModelSection, ObserverInitError, ObserversConfig,
-                       TargetConfig, TargetObserverConfig, TopologyConfig)
-from .schema import ScenarioConfig
-from .wording import translate_errors
+import importlib as _importlib
+
+#: where each name of the package is defined (imported on first access)
+_HOMES = {
+    "ConfigError": "..errors",
+    "MAX_STEPS": ".checks",
+    "RingRadius": "..features.proximity.config", "SafetyConfig": "..features.proximity.config",
+    "SlotSpacing": "..features.proximity.config", "VehicleConfig": "..features.proximity.config",
+    "INT_LIMIT": ".fields", "AgentNum": ".fields", "AgentPos": ".fields", "Box": ".fields",
+    "FollowerVec": ".fields", "Gain": ".fields", "GainLevels": ".fields", "Int": ".fields",
+    "LevelGain": ".fields", "NonNegFloat": ".fields", "NonNegInt": ".fields", "Num": ".fields",
+    "PinCount": ".fields", "PinRule": ".fields", "Pinned": ".fields", "PosFloat": ".fields",
+    "PosInt": ".fields", "StrictModel": ".fields", "Vec2": ".fields",
+    "load_config": ".loading", "parse_overrides": ".loading", "read_yaml": ".loading",
+    "validate_config": ".loading",
+    "EnsembleConfig": ".run", "EnsemblePerturb": ".run", "IntegrationConfig": ".run",
+    "LimitsConfig": ".run", "MetricsConfig": ".run", "OutputConfig": ".run",
+    "ControllerConfig": ".scenario", "FollowerInit": ".scenario", "FollowersConfig": ".scenario",
+    "LeaderConfig": ".scenario", "LeaderObserverConfig": ".scenario", "ModelSection": ".scenario",
+    "ObserverInitError": ".scenario", "ObserversConfig": ".scenario", "TargetConfig": ".scenario",
+    "TargetObserverConfig": ".scenario", "TopologyConfig": ".scenario",
+    "ScenarioConfig": ".schema",
+    "translate_errors": ".wording",
+}
 
 __all__ = [
     "ScenarioConfig", "load_config", "validate_config", "parse_overrides", "read_yaml", "translate_errors",
@@ -39,3 +51,10 @@ __all__ = [
     "LevelGain", "AgentNum", "AgentPos", "FollowerVec", "Gain", "PinCount", "Pinned", "INT_LIMIT",
     "MAX_STEPS", "VehicleConfig", "SafetyConfig", "SlotSpacing", "RingRadius",
 ]
+
+
+def __getattr__(name: str):
+    """Import a name's module on first access."""
+    if name in _HOMES:
+        return getattr(_importlib.import_module(_HOMES[name], __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

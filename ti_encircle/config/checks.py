@@ -10,12 +10,12 @@ from typing import Any
 
 from pydantic import ValidationError
 
-from ..messages import number
-from ..theory import hurwitz_reason
+from ..core.messages import number
+from ..core.theory import hurwitz_reason
 from ..topology import cached_edges, check_pinned, connectivity_error, resolve_params
-from .collisions import collision_errors
+from ..features.proximity.config import collision_errors
 from .fields import GainLevels
-from .maneuver import knot_errors
+from ..features.target_input.config import knot_errors
 from .run import EnsembleConfig, IntegrationConfig
 from .scenario import ControllerConfig, FollowersConfig, TopologyConfig, params_errors
 
@@ -186,8 +186,8 @@ def _check_ensemble(e: EnsembleConfig | None) -> list[str]:
 
 
 def memory_check(sec: dict[str, Any]) -> str | None:
-    """The memory estimate's refusal (see :mod:`ti_encircle.memory`), before anything is built."""
-    from ..memory import estimate_memory, memory_error
+    """The memory estimate's refusal (see :mod:`ti_encircle.problem.memory`), before anything is built."""
+    from ..problem.memory import estimate_memory, memory_error
 
     f, t, g = sec.get("followers"), sec.get("topology"), sec.get("integration")
     if f is None or t is None or g is None or not g.t_final / g.dt <= MAX_STEPS:
@@ -212,8 +212,8 @@ def memory_check(sec: dict[str, Any]) -> str | None:
 def _largest_graph(sec: dict[str, Any], f, t):
     """The topology section, or the graph of a ``communication.switching`` schedule with the most
     edges (each is built and checked in full, one after the other, before the run)."""
-    from ..memory import estimate_edges
-    from .communication import ScheduleSwitching
+    from ..problem.memory import estimate_edges
+    from ..features.communication.config import ScheduleSwitching
 
     comm = sec.get("communication")
     sw = getattr(comm, "switching", None)
@@ -227,8 +227,8 @@ def _largest_graph(sec: dict[str, Any], f, t):
 
 def _comm_bytes(sec: dict[str, Any], f, t, g) -> float:
     """Bytes per member of the communication arrays (issue 13)."""
-    from ..comm_problem import comm_memory_per_member
-    from ..memory import estimate_edges
+    from ..features.communication.spec import comm_memory_per_member
+    from ..problem.memory import estimate_edges
 
     comm = sec.get("communication")
     if comm is None:
@@ -280,7 +280,7 @@ def cross_checks(sec: dict[str, Any], build: bool = True) -> list[str]:
     if sec.get("target") is not None:
         errs += knot_errors(sec["target"])  # target.input.piecewise (docs/maneuver.md)
     if sec.get("communication") is not None and "integration" in sec and f is not None:
-        from .communication import check_communication  # issue 13
+        from ..features.communication.config import check_communication  # issue 13
 
         g = sec["integration"]
         errs += check_communication(sec["communication"], dt=g.dt, t_final=g.t_final,

@@ -15,7 +15,7 @@ from pydantic import (AllowInfNan, BaseModel, BeforeValidator, ConfigDict, Discr
                       Tag, model_validator)
 from pydantic_core import PydanticCustomError
 
-from ..messages import number
+from ..core.messages import number
 
 __all__ = ["INT_LIMIT", "Num", "PosFloat", "NonNegFloat", "Int", "PosInt", "NonNegInt", "Vec2",
            "Box", "LevelGain", "AgentNum", "AgentPos", "FollowerVec", "Gain", "PinCount", "Pinned",

@@ -12,7 +12,7 @@ from typing import Any
 from pydantic import ValidationError
 
 from ..errors import ConfigError
-from ..messages import show
+from ..core.messages import show
 from .checks import cross_checks, memory_check
 from .safe_yaml import check_structure, load_yaml_text, read_yaml_file
 from .schema import ScenarioConfig

@@ -19,7 +19,7 @@ class IntegrationConfig(StrictModel):
     t_final: PosFloat = 30.0
     record_interval: PosInt = 100
     # auto: explicit Euler only where its estimated chattering band is well below
-    # metrics.settle_tol, else implicit (ti_encircle.scheme_choice; docs/model.md)
+    # metrics.settle_tol, else implicit (ti_encircle.problem.scheme_choice; docs/model.md)
     scheme: Literal["auto", "explicit", "implicit"] = "auto"
     backend: Literal["taichi", "numpy"] = "taichi"
     substep_limit: Annotated[Num, Field(gt=0, le=2)] = 0.5
@@ -71,7 +71,7 @@ class EnsembleConfig(StrictModel):
 
 
 def _size(v):
-    from ..memory import parse_size
+    from ..problem.memory import parse_size
 
     try:
         return parse_size(v)
@@ -80,7 +80,7 @@ def _size(v):
 
 
 def _hours(v):
-    from ..time_limit import parse_hours
+    from ..problem.time_limit import parse_hours
 
     try:
         return parse_hours(v)
@@ -90,10 +90,10 @@ def _hours(v):
 
 class LimitsConfig(StrictModel):
     """Resource limits: ``max_memory`` (e.g. ``16GiB``) is the most a run may plan to use
-    (default: 90% of the memory available when it is validated); see :mod:`ti_encircle.memory`.
+    (default: 90% of the memory available when it is validated); see :mod:`ti_encircle.problem.memory`.
     ``max_hours`` (e.g. ``2``, ``90min``) is the longest a run may be estimated to take (default
-    24 h); see :mod:`ti_encircle.estimate`."""
+    24 h); see :mod:`ti_encircle.problem.estimate`."""
 
     max_memory: Optional[Annotated[int, BeforeValidator(_size)]] = None
-    # the longest a run may be estimated to take, hours (default 24; ti_encircle.estimate)
+    # the longest a run may be estimated to take, hours (default 24; ti_encircle.problem.estimate)
     max_hours: Optional[Annotated[float, BeforeValidator(_hours)]] = None

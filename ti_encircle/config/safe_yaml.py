@@ -154,7 +154,7 @@ def _construct_mapping(loader, node, deep=False):
             except TypeError:  # an unhashable key: the base constructor says so
                 continue
             if first is not key_node:
-                from ..messages import show
+                from ..core.messages import show
 
                 raise yaml.constructor.ConstructorError(
                     "while constructing a mapping", node.start_mark,

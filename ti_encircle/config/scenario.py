@@ -17,8 +17,8 @@ from ..errors import ConfigError
 from ..topology import KINDS, resolve_params
 from .fields import (AgentNum, AgentPos, Box, FollowerVec, Gain, Int, Num, NonNegFloat, NonNegInt,
                      Pinned, PosFloat, PosInt, StrictModel, Vec2, is_map, tagged_union, tagger)
-from .collisions import RingRadius
-from .maneuver import TargetInput
+from ..features.proximity.config import RingRadius
+from ..features.target_input.config import TargetInput
 from .wording import translate_errors
 
 __all__ = ["ModelSection", "TargetConfig", "LeaderConfig", "FollowerInit", "FollowersConfig",

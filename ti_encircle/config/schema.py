@@ -6,8 +6,8 @@ from typing import Any, Optional
 
 from pydantic import Field, PrivateAttr, model_validator
 
-from .collisions import SafetyConfig, VehicleConfig, resolve_ring
-from .communication import CommunicationConfig
+from ..features.proximity.config import SafetyConfig, VehicleConfig, resolve_ring
+from ..features.communication.config import CommunicationConfig
 from .fields import StrictModel
 from .run import EnsembleConfig, IntegrationConfig, LimitsConfig, MetricsConfig, OutputConfig
 from .scenario import (ControllerConfig, FollowersConfig, LeaderConfig, ModelSection,

@@ -1,7 +1,7 @@
 """The pydantic errors reworded: ``"yaml.path: what was wrong, what to do"``.
 
 :func:`translate_errors` turns a :class:`pydantic.ValidationError` into messages that name the
-YAML path, quote the value (bounded, :func:`ti_encircle.messages.show`), list the valid keys or
+YAML path, quote the value (bounded, :func:`ti_encircle.core.messages.show`), list the valid keys or
 values and suggest the closest key for a misspelt one.
 """
 
@@ -14,7 +14,7 @@ from collections.abc import Sequence
 
 from pydantic import BaseModel, ValidationError
 
-from ..messages import show
+from ..core.messages import show
 from ..topology import KINDS
 from .fields import GainLevels
 

@@ -1,4 +1,4 @@
-"""The figures of an ensemble (:class:`~ti_encircle.ensemble.EnsembleResult`): the spread of the
+"""The figures of an ensemble (:class:`~ti_encircle.results.ensemble.EnsembleResult`): the spread of the
 observer errors over members, histograms of the settling times beside the bounds (11) / (17), and,
 where the members start with drawn observer errors, settling time against that error (the
 fixed-time property). matplotlib is imported inside the functions.
@@ -43,7 +43,7 @@ def _figures(res) -> dict:
 
     from .annotate import add_transient_inset
     figs = {}
-    # issue 28: a bound whose hypotheses fail on the run is named, not drawn (ti_encircle.bound_checks)
+    # issue 28: a bound whose hypotheses fail on the run is named, not drawn (ti_encircle.problem.bound_checks)
     held = {v: ((getattr(res, "summary", None) or {}).get("bounds") or {}).get(k, {}).get("applies", True)
             for k, v in (("T1_max", res.t1_max), ("T2_max", res.t2_max))}
     fig = Figure(figsize=(8, 6.5), layout="constrained")

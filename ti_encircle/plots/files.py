@@ -8,7 +8,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from ..io import atomic_output
+from ..results.files import atomic_output
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -39,7 +39,7 @@ def save_figures(figs: Mapping[str, Figure], out_dir: str | os.PathLike,
         Any of ``png``, ``pdf``, ``svg`` (:data:`ti_encircle.plots.style.FORMATS`).
     dpi : float, optional
         Resolution (dots per inch) of PNGs; default ``DPI``.
-    stage : ti_encircle.io.StagedFiles, optional
+    stage : ti_encircle.results.files.StagedFiles, optional
         Write into this stage (the files move into place with the others written beside them)
         instead of renaming each one as soon as it is complete.
 

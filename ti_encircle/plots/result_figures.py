@@ -1,4 +1,4 @@
-"""A run's figures: what :meth:`ti_encircle.results.SimulationResult.plot` draws, assembled from
+"""A run's figures: what :meth:`ti_encircle.results.single.SimulationResult.plot` draws, assembled from
 the drawing functions of :mod:`~ti_encircle.plots.run`, ``components``, ``scale`` and
 ``maneuver`` (imported where they draw: this module loads no matplotlib)."""
 
@@ -13,7 +13,7 @@ COMPONENT_FIGURE_NAMES = ("target_observer_components", "leader_observer_compone
 
 
 def run_figures(res, snapshots=None, density: bool = False, columns: int = 2) -> dict:
-    """The figures of a :class:`~ti_encircle.results.SimulationResult` (see its ``plot``)."""
+    """The figures of a :class:`~ti_encircle.results.single.SimulationResult` (see its ``plot``)."""
     from . import run as plotting
 
     c = res.config.controller
@@ -57,10 +57,10 @@ def drawn_bound(res, key: str) -> tuple[float | None, str]:
 
 
 def _rotation_figure(res, omega: float, columns: int) -> dict:
-    """``slot_angles`` (:func:`ti_encircle.plots.maneuver.plot_slot_angles`) for omega != 0."""
+    """``slot_angles`` (:func:`ti_encircle.features.rotation.figures.plot_slot_angles`) for omega != 0."""
     if omega == 0.0:
         return {}
-    from .maneuver import plot_slot_angles
+    from ..features.rotation.figures import plot_slot_angles
 
     return {"slot_angles": plot_slot_angles(res.t, res.target, res.agents,
                                             res.config.controller.theta0, omega,
@@ -69,7 +69,7 @@ def _rotation_figure(res, omega: float, columns: int) -> dict:
 
 def _component_figures(res, columns: int) -> dict:
     """The error components of both observers (:data:`COMPONENT_FIGURE_NAMES`), where recorded."""
-    from .components import plot_observer_components
+    from ..features.observer_components.figures import plot_observer_components
 
     out = {}
     for name, arr, title, sym, bound in (

@@ -15,7 +15,7 @@ import warnings
 import numpy as np
 from matplotlib.figure import Figure
 
-from ..metrics import slot_angles
+from ..results.metrics import slot_angles
 from .files import DPI, save_figures  # noqa: F401  (callers take them from here too)
 from .style import (BOUND_COLOUR, LEADER_COLOUR, TARGET_COLOUR, TOL_COLOUR, figsize, follower_colour, label,
                     log_limits, styled)

@@ -14,7 +14,7 @@ from collections.abc import Sequence
 import numpy as np
 from matplotlib.figure import Figure
 
-from ..metrics import slot_angles
+from ..results.metrics import slot_angles
 from .style import LEADER_COLOUR, TARGET_COLOUR, figsize, label, styled
 
 __all__ = ["snapshot_indices", "plot_snapshots", "plot_density"]

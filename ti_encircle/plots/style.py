@@ -137,7 +137,7 @@ def check_dpi(dpi) -> float:
     except (TypeError, ValueError):
         value = math.nan
     if isinstance(dpi, bool) or not (10 <= value <= 2400):
-        from ..messages import show
+        from ..core.messages import show
 
         raise FigureOptionError(f"--dpi {show(dpi, 30)}: choose a resolution between 10 and 2400 dots per inch")
     return value

@@ -141,7 +141,7 @@ def compare(topologies: str | Sequence[str] | None = None, *, base: str | os.Pat
     ----------
     topologies : str or sequence of str, optional
         As ``--topologies``: ``"ring,path,watts_strogatz:k=4:p=0.2"`` or a list of such labels;
-        default the command's (:data:`ti_encircle.studies.compare_args.DEFAULT_TOPOLOGIES`).
+        default the command's (:data:`ti_encircle.cli.compare.DEFAULT_TOPOLOGIES`).
     base : path or mapping, optional
         The base scenario; default the paper scenario with the compare changes.
     followers : int, optional
@@ -176,7 +176,7 @@ def compare(topologies: str | Sequence[str] | None = None, *, base: str | os.Pat
 
         sets = [f"{k}={json.dumps(v)}" for k, v in sets.items()]
     if out is not None:
-        from ..outpaths import check_output_dir
+        from ..results.outpaths import check_output_dir
         from .compare import COMPARE_FILES
 
         check_output_dir(out, "out", COMPARE_FILES)
@@ -193,7 +193,7 @@ def _executor(workers: int | None):
     """The executor of ``workers`` (None: in this process), a context manager."""
     from types import SimpleNamespace
 
-    from ..executors import executor_from_args
+    from .executors import executor_from_args
 
     return executor_from_args(SimpleNamespace(workers=None if workers is None else int(workers),
                                               scheduler=None))

@@ -22,8 +22,8 @@ The metrics carry the names of a sweep's rows (:mod:`ti_encircle.studies.rows`:
 ``settling_time.leader_observer``, ``final.distance_error_max``, ``topology.n_edges``,
 ``wall_time.run_s``, ...) in the CSV, the JSON and the table. The runs are validated and run by the
 study core (:mod:`ti_encircle.studies`; ``on_failure="abort"``); the options are parsed in
-:mod:`ti_encircle.studies.compare_args`, the per-topology table is :mod:`ti_encircle.studies.compare_table`, the
-figures :mod:`ti_encircle.plots.compare`, the default base :func:`ti_encircle.scenarios.compare_base`.
+:mod:`ti_encircle.cli.compare`, the per-topology table is :mod:`ti_encircle.studies.compare_table`, the
+figures :mod:`ti_encircle.plots.compare`, the default base :func:`ti_encircle.config.scenarios.compare_base`.
 """
 
 from __future__ import annotations
@@ -38,13 +38,13 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError
-from ..scenarios import COMPARE_CHANGES, compare_base
+from ..config.scenarios import COMPARE_CHANGES, compare_base
 from .cases import case_key, problem_lines, validate_cases
 from .compare_table import METRICS, aggregate, format_table  # noqa: F401
-from ..collision_summary import COLLISION_METRICS
+from ..features.proximity.report import COLLISION_METRICS
 from .rows import metric_row
 from .tabulate import csv_text as _csv, fmt_time
-from .compare_args import (DEFAULT_TOPOLOGIES, VALID_KINDS, TopologySpec, add_compare_arguments,  # noqa: F401
+from ..cli.compare import (DEFAULT_TOPOLOGIES, VALID_KINDS, TopologySpec, add_compare_arguments,
                            parse_pinned, parse_topologies)
 from ..topology import RANDOM_KINDS
 
@@ -67,7 +67,7 @@ __all__ = [
     "run_compare_cli",
 ]
 
-#: What the default base changes in the paper scenario (:data:`ti_encircle.scenarios.COMPARE_CHANGES`).
+#: What the default base changes in the paper scenario (:data:`ti_encircle.config.scenarios.COMPARE_CHANGES`).
 BASE_CHANGES = COMPARE_CHANGES
 
 # keys compare sets itself; --set on them would defeat the comparison
@@ -80,7 +80,7 @@ _OWN_KEYS = {
 
 
 def paper_base() -> dict[str, Any]:
-    """The default base scenario (a fresh dict, :func:`ti_encircle.scenarios.compare_base`): the
+    """The default base scenario (a fresh dict, :func:`ti_encircle.config.scenarios.compare_base`): the
     paper scenario with :data:`BASE_CHANGES`."""
     return compare_base()
 
@@ -120,7 +120,7 @@ class CompareResult:
     def to_dataframe(self, per_run: bool = False):
         """The per-topology table (or, with ``per_run``, one row per run) as a
         ``pandas.DataFrame`` (needs the ``tables`` extra)."""
-        from ..tables import need_extra
+        from ..results.tables import need_extra
 
         pd = need_extra("pandas")
         return pd.DataFrame.from_records([dict(r.row) for r in self.runs] if per_run else
@@ -300,7 +300,7 @@ def run_compare(runs: list[CompareRun], log=None, executor=None) -> CompareResul
     log : callable, optional
         Called with one progress line per run.
     executor : Executor, optional
-        Runs the simulations (:mod:`ti_encircle.executors`; default: in this process, one after
+        Runs the simulations (:mod:`ti_encircle.studies.executors`; default: in this process, one after
         another). The table is the same whatever runs them.
 
     Returns
@@ -314,7 +314,7 @@ def run_compare(runs: list[CompareRun], log=None, executor=None) -> CompareResul
     """
     from ..errors import SimulationError
     from .runner import case_specs, run_cases
-    from ..tasks import CompareRan
+    from .tasks import CompareRan
 
     n_seeds = max(r.seed_index for r in runs) + 1
     by_key = {}
@@ -385,7 +385,7 @@ def csv_text(result: CompareResult) -> str:
 
 def json_report(result: CompareResult) -> dict:
     """``compare.json``: the setup, the sorted table (median/min/max per metric) and every run."""
-    from ..results import package_versions
+    from ..results.single import package_versions
 
     return {
         **result.setup,
@@ -408,9 +408,9 @@ def write_outputs(result: CompareResult, out_dir: str | Path, figures: bool = Tr
 
     Every file goes to a temporary name in ``out_dir`` first and is renamed (``os.replace``).
     """
-    from ..outpaths import check_output_dir
-    from ..io import StagedFiles
-    from ..locks import folder_lock
+    from ..results.outpaths import check_output_dir
+    from ..results.files import StagedFiles
+    from ..results.locks import folder_lock
     from ..plots.run import save_figures
     from ..plots.style import check_dpi, parse_formats
 
@@ -433,13 +433,13 @@ def run_compare_cli(args) -> int:
     fig_opts = figure_options(args)
     specs = parse_topologies(args.topologies or [",".join(DEFAULT_TOPOLOGIES)])
     pinned = parse_pinned(args.pinned) if args.pinned is not None else None
-    from ..outpaths import check_output_dir
+    from ..results.outpaths import check_output_dir
 
     check_output_dir(args.out, "--out", COMPARE_FILES)
     runs = build_runs(args.base, specs, args.followers, pinned, args.seeds, list(args.set or []))
     log = None if args.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
-    from ..executors import executor_from_args
-    from ..locks import folder_lock
+    from .executors import executor_from_args
+    from ..results.locks import folder_lock
 
     with folder_lock(args.out, "compare"):  # one writer a folder, from before the first run
         with executor_from_args(args) as executor:

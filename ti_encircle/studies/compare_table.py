@@ -51,7 +51,7 @@ def aggregate(runs) -> list[dict]:
                 else dict(NO_STATS)
         row["n_settled_leader_observer"] = sum(r.row["settling_time.leader_observer"] is not None for r in group)
         row["n_settled_target_observer"] = sum(r.row["settling_time.target_observer"] is not None for r in group)
-        # issue 28: whether each bound's hypotheses held on every seed (ti_encircle.bound_checks)
+        # issue 28: whether each bound's hypotheses held on every seed (ti_encircle.problem.bound_checks)
         row["bounds_apply"] = {k: all(r.row.get(f"bounds.{k}.applies", True) is not False for r in group)
                                for k in ("T1_max", "T2_max")}
         table.append(row)

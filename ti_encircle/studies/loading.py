@@ -8,8 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..results_io import ResultsFormatError, read_timeseries
-from ..messages import one_line, show
+from ..results.store import ResultsFormatError, read_timeseries
+from ..core.messages import one_line, show
 from .resume import MANIFEST, RESULTS_JSON, TIMESERIES_DIR
 
 __all__ = ["load_results", "load_case_timeseries"]
@@ -58,7 +58,7 @@ def load_results(sweep_dir: str | os.PathLike):
     ResultsFormatError
         Not a sweep folder, or its ``results.json`` unreadable.
     """
-    from ..tables import need_extra
+    from ..results.tables import need_extra
 
     pd = need_extra("pandas")
     cols, rows = _rows(Path(sweep_dir))

@@ -14,7 +14,7 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 from ..errors import ConfigError
-from ..io import atomic_write_bytes, write_json
+from ..results.files import atomic_write_bytes, write_json
 from .tabulate import columns, csv_text
 
 __all__ = ["MANIFEST", "RESULTS_JSON", "RESULTS_CSV", "RESULTS_MD", "TIMESERIES_DIR", "read_json",

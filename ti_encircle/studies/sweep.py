@@ -68,9 +68,9 @@ from pydantic import Field, ValidationError
 
 from ..config import NonNegInt, ScenarioConfig
 from ..errors import ConfigError
-from ..messages import number, one_line
+from ..core.messages import number, one_line
 from ..config import StrictModel, read_yaml, translate_errors
-from ..io import atomic_write_bytes, write_json
+from ..results.files import atomic_write_bytes, write_json
 from .cases import case_key, duplicate_lines, experiment_key as _keys_hash, problem_lines, validate_cases
 from .resume import (MANIFEST, RESULTS_CSV, RESULTS_JSON, RESULTS_MD, TIMESERIES_DIR,  # noqa: F401
                              persist_rows, prepare_folder)
@@ -291,7 +291,7 @@ def run_sweep(exp: Experiment, exp_path, cases: Sequence[SweepCase], out_dir: st
     """Run the cases not finished yet in ``out_dir``, persisting after each one.
 
     ``formats`` and ``dpi``: of the figures (:func:`ti_encircle.plots.run.save_figures`).
-    ``executor`` (:mod:`ti_encircle.executors`; default in this process) runs the cases; the rows
+    ``executor`` (:mod:`ti_encircle.studies.executors`; default in this process) runs the cases; the rows
     are written here, one per case as each finishes, whatever runs them.
 
     Returns
@@ -305,12 +305,12 @@ def run_sweep(exp: Experiment, exp_path, cases: Sequence[SweepCase], out_dir: st
     ConfigError
         ``out_dir`` holds another experiment (and not ``force``).
     FolderBusyError
-        Another process writes into ``out_dir`` (:mod:`ti_encircle.locks`).
+        Another process writes into ``out_dir`` (:mod:`ti_encircle.results.locks`).
     KeyboardInterrupt
         Passed on after the finished cases are saved.
     """
-    from ..locks import folder_lock
-    from ..outpaths import check_output_dir
+    from ..results.locks import folder_lock
+    from ..results.outpaths import check_output_dir
     from ..plots.style import check_dpi, parse_formats
 
     formats = parse_formats(formats)  # before anything is read, run or written
@@ -349,8 +349,8 @@ def _run_locked(exp, exp_path, cases, out: Path, force, quiet, figures, formats,
     _persist(out, key, list(by_key.values()))
 
     todo = [c for c in cases if c.key not in done]
-    from ..estimate import format_duration
-    from ..time_limit import ANNOUNCE_AFTER_S
+    from ..problem.estimate import format_duration
+    from ..problem.time_limit import ANNOUNCE_AFTER_S
 
     left = sum(estimates[c.index].total for c in todo)
     if not quiet and left > ANNOUNCE_AFTER_S:
@@ -359,7 +359,7 @@ def _run_locked(exp, exp_path, cases, out: Path, force, quiet, figures, formats,
               f"estimated {format_duration(left)} one after another (the longest, "
               f"{longest.label}, {format_duration(estimates[longest.index].total)})",
               file=sys.stderr)
-    from ..executors import InProcessExecutor
+    from .executors import InProcessExecutor
 
     inner = not quiet and (executor is None or isinstance(executor, InProcessExecutor))
     bar = tqdm(total=len(cases), initial=len(cases) - len(todo), unit="case", disable=quiet,
@@ -402,7 +402,7 @@ def _run_locked(exp, exp_path, cases, out: Path, force, quiet, figures, formats,
 
 
 def estimate_cases(cases: Sequence[SweepCase], exp_path=None) -> dict:
-    """Each case's :class:`~ti_encircle.estimate.TimeEstimate` by case index, run one after
+    """Each case's :class:`~ti_encircle.problem.estimate.TimeEstimate` by case index, run one after
     another in one process (a kernel compiles once); ``integration.scheme: auto`` resolved on the
     case's graph.
 
@@ -411,8 +411,8 @@ def estimate_cases(cases: Sequence[SweepCase], exp_path=None) -> dict:
     ConfigError
         Naming every case estimated above the time limit (``--max-hours``, ``limits.max_hours``).
     """
-    from ..estimate import estimate_sweep
-    from ..time_limit import config_hours, time_error
+    from ..problem.estimate import estimate_sweep
+    from ..problem.time_limit import config_hours, time_error
     from ..topology import build_topology
 
     topos = [build_topology(c.config) if c.config.integration.scheme == "auto" else None

@@ -9,8 +9,8 @@ import warnings
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from ..io import NonFiniteWarning, finite_json
-from ..messages import one_line
+from ..results.files import NonFiniteWarning, finite_json
+from ..core.messages import one_line
 from .rows import flatten_summary
 from .tabulate import compact, fmt_time
 
@@ -41,7 +41,7 @@ def case_row(case, swept: Sequence[str], summary: Mapping | None, total_s: float
 
 def manifest_record(exp, exp_path, cases, key: str) -> dict:
     """``sweep.json``: the experiment, its key and its cases (values, seed, key), the versions."""
-    from ..results import package_versions
+    from ..results.single import package_versions
 
     return {
         "experiment_key": key,

@@ -50,7 +50,7 @@ STRING_KEYS = ("case_key", "status", "error", "backend", "scheme", "topology.kin
                "summary.topology.kind", "implicit.solver", "scheme_choice.requested",
                "scheme_choice.scheme", "scheme_choice.reason", "unsettled", "timeseries",
                "timeseries_sha256",
-               # issue 28: whether each bound applies, and why (ti_encircle.bound_checks)
+               # issue 28: whether each bound applies, and why (ti_encircle.problem.bound_checks)
                "bounds.T1_max.reason", "bounds.T1_max.input", "bounds.T2_max.reason",
                "bounds.T2_max.input")
 

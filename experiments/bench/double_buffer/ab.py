@@ -22,10 +22,10 @@ import time
 import numpy as np
 
 from ti_encircle.config import load_config
-from ti_encircle.engine import Engine
-from ti_encircle.ensemble import batch_problem
-from ti_encircle.problem import build_problem
-from ti_encircle.scenarios import crowded_start
+from ti_encircle.backends.taichi.engine import Engine
+from ti_encircle.results.ensemble import batch_problem
+from ti_encircle.problem.build import build_problem
+from ti_encircle.config.scenarios import crowded_start
 from ti_encircle.topology import build_topology
 
 ARRAYS = ("target", "agents", "u", "s", "target_obs_error", "leader_obs_error", "final_state",
@@ -93,7 +93,7 @@ def main():
                                  "integration.record_interval=100000"]
                          + (["vehicle.radius=0.1"] if full else []))
         else:  # the bench's swarm of m followers on a ring, 5e6 agent-steps
-            from ti_encircle.bench import bench_config
+            from ti_encircle.bench.engine import bench_config
 
             pb = problem(bench_config(m, "ring", max(1, int(5e6 / (m + 1)))))
         e = Engine(launch="fused_loop")

@@ -4,7 +4,7 @@ Run from the repository root::
 
     python experiments/bench/implicit/per_sweep.py --sizes 1000,100000 --out experiments/bench/implicit/per_sweep.json
 
-For each size: the bench's ring scenario (``ti_encircle.bench.bench_config``: observers started
+For each size: the bench's ring scenario (``ti_encircle.bench.engine.bench_config``: observers started
 at 0, so the first steps are a transient with many sweeps) at dt = 1e-4, run for ``steps``
 steps with the implicit scheme (fused kernel: the only launch it has; Newton-CG, the default,
 and sweeps alone, ``implicit_solver: gauss_seidel``) and the explicit one
@@ -21,10 +21,10 @@ import statistics
 import time
 from pathlib import Path
 
-from ti_encircle.bench import bench_config, machine_info, short_problem
+from ti_encircle.bench.engine import bench_config, machine_info, short_problem
 from ti_encircle.config import load_config
-from ti_encircle.engine import Engine
-from ti_encircle.problem import build_problem
+from ti_encircle.backends.taichi.engine import Engine
+from ti_encircle.problem.build import build_problem
 from ti_encircle.topology import build_topology
 
 STEPS = {1000: 300, 100000: 3}  # an implicit step at 10^5 took 40 s here (load 5): 3 steps, 1 run

@@ -30,7 +30,7 @@ from ti_encircle.backends.taichi.layout import (
 from ti_encircle.backends.taichi.stages import (
     func_observer_drift, func_observer_residuals, func_observer_stiffness, func_sign,
 )
-from ti_encircle.problem import BETA, PHI
+from ti_encircle.problem.build import BETA, PHI
 
 BLOCK = 512  # agents per parallel task, as PER_STEP_BLOCK
 any_2 = ti.types.ndarray(ndim=2)

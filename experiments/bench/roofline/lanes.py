@@ -19,7 +19,7 @@ import time
 import numpy as np
 import taichi as ti
 
-from ti_encircle.engine import ensure_taichi
+from ti_encircle.backends.taichi.engine import ensure_taichi
 
 LANES = 8
 BLOCK = 512

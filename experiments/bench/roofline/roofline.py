@@ -8,7 +8,7 @@ fixed at ``ti.init``)::
 
 For each size (default 10^5 and 10^6 followers on a ring, the bench's scenario) it measures, the
 kernels interleaved round by round (median of ``--repeat`` launches each; kernels in
-``kernels.py``): the copy bandwidth (``ti_encircle.bench.copy_bandwidth``, as the bench); the
+``kernels.py``): the copy bandwidth (``ti_encircle.bench.engine.copy_bandwidth``, as the bench); the
 streaming kernels (rows, rows + the per-agent coefficients, struct-of-arrays, rows in float32);
 the engine's per-step body in rows and in struct-of-arrays form; the observer stage alone in
 both layouts; the engine's per-agent arithmetic on a cache-resident state. It checks that the two
@@ -29,15 +29,16 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
-from ti_encircle.bench import BYTES_PER_AGENT_STEP, bench_config, copy_bandwidth, machine_info  # noqa: E402
-from ti_encircle.engine import ensure_taichi  # noqa: E402
+from ti_encircle.bench.engine import (BYTES_PER_AGENT_STEP, bench_config, copy_bandwidth,  # noqa: E402
+                                      machine_info)
+from ti_encircle.backends.taichi.engine import ensure_taichi  # noqa: E402
 
 
 def problem(m):
     from ti_encircle.backends.taichi import layout as L
     from ti_encircle.backends.taichi.schemes import RunBuffers
     from ti_encircle.config import load_config
-    from ti_encircle.problem import build_problem
+    from ti_encircle.problem.build import build_problem
     from ti_encircle.topology import build_topology
 
     cfg = load_config(bench_config(m, "ring", 10))

@@ -24,7 +24,7 @@ def main():
     import numpy as np
     import taichi as ti
 
-    from ti_encircle.taichi_frontend import install
+    from ti_encircle.backends.taichi.taichi_frontend import install
 
     tmp = tempfile.mkdtemp()
     install()

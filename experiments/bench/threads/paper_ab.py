@@ -1,10 +1,10 @@
 # A/B at the paper size: this process runs one code tree (PYTHONPATH), 3 runs of 100k steps, prints the median
 import sys, time, statistics
-from ti_encircle.bench import bench_config, short_problem
+from ti_encircle.bench.engine import bench_config, short_problem
 from ti_encircle.config import load_config
 from ti_encircle.topology import build_topology
-from ti_encircle.problem import build_problem
-from ti_encircle.engine import Engine
+from ti_encircle.problem.build import build_problem
+from ti_encircle.backends.taichi.engine import Engine
 cfg = load_config(bench_config(4, "ring", 100000)); pb = build_problem(cfg, build_topology(cfg))
 e = Engine(); e.run(short_problem(pb, 2)); ts = []
 for _ in range(int(sys.argv[1])):

@@ -1,9 +1,9 @@
 import sys, time, statistics, os
-from ti_encircle.bench import bench_config, short_problem
+from ti_encircle.bench.engine import bench_config, short_problem
 from ti_encircle.config import load_config
 from ti_encircle.topology import build_topology
-from ti_encircle.problem import build_problem
-from ti_encircle.engine import Engine
+from ti_encircle.problem.build import build_problem
+from ti_encircle.backends.taichi.engine import Engine
 m = int(sys.argv[1]); launch = sys.argv[2]; steps = int(sys.argv[3]); rep = int(sys.argv[4]) if len(sys.argv) > 4 else 5
 cfg = load_config(bench_config(m, "ring", steps))
 pb = build_problem(cfg, build_topology(cfg))

@@ -4,15 +4,15 @@ An implementation of the same discrete schemes as the Taichi kernels, written in
 them (it shares their inputs, never their step code), so that each checks the other.
 :mod:`.stages` holds one function per paper equation (used by both schemes), :mod:`.explicit`
 and :mod:`.implicit` the schemes, :mod:`.observer_solve` the implicit observer inclusion,
-:mod:`.driver` the entry point :func:`~.driver.run_reference` and the checks both schemes share;
-:mod:`.proximity` (k-d tree) and :mod:`.collisions` the proximity and avoidance of issue #11;
-:mod:`.comm` imperfect communication (noise, loss, hold).
+:mod:`.driver` the entry point :func:`~.driver.run_reference` and the checks both schemes share.
+The features' NumPy code (proximity, communication, switching, the target's input, the observer
+components) lives in their folders, ``ti_encircle/features/<name>/numpy*.py``.
 """
 
 import importlib as _importlib
 
-_SUBMODULES = ("collisions", "comm", "driver", "explicit", "implicit", "observer_solve",
-               "proximity", "stages")
+_SUBMODULES = ("driver", "explicit", "implicit", "leader_feedforward", "observer_newton",
+               "observer_solve", "stages")
 
 
 def __getattr__(name: str):

@@ -13,7 +13,7 @@ from collections.abc import Callable
 import numpy as np
 
 from ...errors import SimulationError
-from ...problem import STATE_COLUMNS, Problem
+from ...problem.build import STATE_COLUMNS, Problem
 from ..contract import CollisionStats, RawRun, SolverStats, StepStats
 
 #: ``progress(steps_done)`` is called every this many outer steps (and once at the end).

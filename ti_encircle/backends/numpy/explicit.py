@@ -1,7 +1,7 @@
 """The NumPy reference's explicit scheme, stage by stage (``integration.scheme = "explicit"``).
 
 An independent implementation of the explicit scheme that the Taichi engine also implements: it
-shares the engine's inputs (a :class:`~ti_encircle.problem.Problem`) but none of its step code, so
+shares the engine's inputs (a :class:`~ti_encircle.problem.build.Problem`) but none of its step code, so
 the two can check each other. The stages are those of :mod:`.stages`. Per outer step k of ``dt``:
 
 1. evaluate ``f(X_k, T_k)``; the stiffness ``rho`` gives the number of sub-steps
@@ -22,14 +22,14 @@ from collections.abc import Callable
 import numpy as np
 
 from ...errors import SimulationError
-from ...problem import INTEGRAL, PHI, STATE_WIDTH, Problem
+from ...problem.build import INTEGRAL, PHI, STATE_WIDTH, Problem
 from ..contract import RawRun
-from .collisions import ProximityTracker
+from ...features.proximity.numpy import ProximityTracker
 from .leader_feedforward import leader_feedforward
-from .comm import ReferenceLinks
-from .switching import ReferenceSwitching
+from ...features.communication.numpy import ReferenceLinks
+from ...features.switching.numpy import ReferenceSwitching
 from .driver import PROGRESS_EVERY, check_finite, finish_records, raw_run
-from .records import ComponentRecorder
+from ...features.observer_components.numpy import ComponentRecorder
 from .stages import (
     Coefficients,
     agent_dynamics,

@@ -31,12 +31,12 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ...problem import INTEGRAL, PHI, STATE_WIDTH, Problem
+from ...problem.build import INTEGRAL, PHI, STATE_WIDTH, Problem
 from ..contract import RawRun
-from .collisions import ProximityTracker
+from ...features.proximity.numpy import ProximityTracker
 from .leader_feedforward import leader_feedforward
 from .driver import PROGRESS_EVERY, check_finite, finish_records, raw_run
-from .records import ComponentRecorder
+from ...features.observer_components.numpy import ComponentRecorder
 from .observer_solve import SOLVERS, ObserverSolver
 from .stages import (
     Coefficients,

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...problem import PHI, PSI
+from ...problem.build import PHI, PSI
 
 __all__ = ["leader_feedforward"]
 
@@ -35,7 +35,7 @@ def leader_feedforward(x: np.ndarray, co) -> np.ndarray:
     Parameters
     ----------
     x : ndarray, shape (N, 20)
-        State (agents, observers, integrals), layout of :mod:`ti_encircle.problem`.
+        State (agents, observers, integrals), layout of :mod:`ti_encircle.problem.build`.
     co : Coefficients
         The problem's coefficients (:class:`.stages.Coefficients`): r, the leader's k1..k3, the
         leader's offset and the followers' rotations R_i.

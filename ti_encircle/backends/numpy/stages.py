@@ -7,7 +7,7 @@ observers (6 columns each: levels p, v, a times coordinates x, y). Each function
 its Taichi counterpart (``func_x`` in :mod:`ti_encircle.backends.taichi.stages`), written
 independently of it. Notation (docs/model.md): agent 0 is the leader, rows 1..M of the state the
 followers, N = M + 1; a state row is ``(p, v, a, phi_p, phi_v, phi_a, p_hat, v_hat, a_hat, I)``,
-every entry a 2-vector (x, y) (:mod:`ti_encircle.problem`). Units: m, m/s, m/s^2, s.
+every entry a 2-vector (x, y) (:mod:`ti_encircle.problem.build`). Units: m, m/s, m/s^2, s.
 """
 
 from __future__ import annotations
@@ -15,8 +15,9 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from ...problem import ALPHA, BETA, COS, GAMMA, INTEGRAL, K1, K2, K3, KAPPA, PHI, PSI, SIGMA, SIN, Problem
-from .maneuver import ManeuverTerms
+from ...problem.build import (ALPHA, BETA, COS, GAMMA, INTEGRAL, K1, K2, K3, KAPPA, PHI, PSI, SIGMA,
+                              SIN, Problem)
+from ...features.target_input.numpy import ManeuverTerms
 
 #: Observer column whose value drives each observer column linearly in (9) and (16):
 #: phi_p <- phi_v, phi_v <- phi_a, phi_a <- phi_a (times -r); the same for the leader observer.

@@ -2,22 +2,21 @@
 
 :mod:`.layout` (array layouts and kernel argument types), :mod:`.stages` (one ``ti.func`` per
 paper equation, shared by both schemes), :mod:`.explicit`, :mod:`.implicit` and
-:mod:`.observer_solve` (the kernels), :mod:`.schemes` (one object per scheme, for the engine);
-:mod:`.proximity`, :mod:`.proximity_kernels` (the hashed grid) and :mod:`.collisions` (the grid
-inside the step: issue #11); :mod:`.streams`, :mod:`.comm` and :mod:`.comm_buffers` (imperfect
-communication).
-The engine that owns a run's arrays and launches the kernels is :mod:`ti_encircle.engine`.
+:mod:`.observer_solve` (the kernels), :mod:`.schemes` (one object per scheme, for the engine).
+The features' Taichi code (the proximity grid and avoidance, imperfect communication, switching,
+the target's input, the observer components) lives in their folders,
+``ti_encircle/features/<name>/taichi*.py``. The engine that owns a run's arrays and launches the
+kernels is :mod:`.engine`.
 Importing these modules defines kernels but compiles nothing and never calls ``ti.init``.
 """
 
 import importlib as _importlib
 
-from ...taichi_frontend import install_class_check as _install_class_check
+from .taichi_frontend import install_class_check as _install_class_check
 
 _install_class_check()  # a lighter check at each decoration: seconds off importing the kernels
 
-_SUBMODULES = ("collisions", "comm", "comm_buffers", "explicit", "implicit", "layout",
-               "observer_solve", "proximity", "proximity_kernels", "schemes", "stages", "streams")
+_SUBMODULES = ("explicit", "implicit", "layout", "observer_solve", "schemes", "stages")
 
 
 def __getattr__(name: str):

@@ -4,7 +4,7 @@ Kernels (``kernel_*``) are entry points; ``func_*`` are device helpers; the stag
 per paper equation, are in :mod:`.stages` (shared with the implicit kernel). The discrete scheme
 is the one written out in docs/model.md ("The discrete schemes") and mirrored, independently, by
 :mod:`ti_encircle.backends.numpy.explicit`. Two launch strategies, chosen by
-:mod:`ti_encircle.engine`:
+:mod:`ti_encircle.backends.taichi.engine`:
 
 * :func:`kernel_run_fused` advances many steps per launch. Its outermost loop runs in parallel
   over ensemble members; each member's time loop is serial inside the kernel (no launch cost per
@@ -22,7 +22,7 @@ Importing this module defines the kernels but compiles nothing and does not call
 
 import taichi as ti
 
-from ...problem import BETA, PHI, SIGMA
+from ...problem.build import BETA, PHI, SIGMA
 from .layout import (
     C_BLOCK,
     C_FIRST,
@@ -70,19 +70,14 @@ from .layout import (
     state_4,
 )
 from .double_buffer import Half
-from .collisions import func_copy_positions, func_integral_rate, func_member_proximity
-from .proximity import i32_2
-from .maneuver import (
-    M_KIND,
-    M_OMEGA,
-    M_T,
-    func_feedforward,
-    func_leader_errors_rotating,
-    func_target_exact,
-)
-from .comm import (CC_ON, CN_ROWSUM, func_comm_drop_errors, func_comm_residuals, func_comm_step,
-                   i32_2)
-from .records import func_record_components
+from ...features.proximity.taichi import (func_copy_positions, func_integral_rate,
+                                          func_member_proximity)
+from ...features.proximity.grid import i32_2
+from ...features.target_input.taichi import (M_KIND, M_OMEGA, M_T, func_feedforward,
+                                             func_leader_errors_rotating, func_target_exact)
+from ...features.communication.taichi import (CC_ON, CN_ROWSUM, func_comm_drop_errors,
+                                              func_comm_residuals, func_comm_step, i32_2)
+from ...features.observer_components.taichi import func_record_components
 from .stages import (
     func_agent_dynamics,
     func_control_law,

@@ -11,7 +11,7 @@ update and, where those are slow, damped semismooth Newton steps solved by conju
 
 import taichi as ti
 
-from ...problem import BETA, COS, PHI, PSI, SIGMA, SIN, STATE_WIDTH
+from ...problem.build import BETA, COS, PHI, PSI, SIGMA, SIN, STATE_WIDTH
 from .layout import (
     C_CG_MAX,
     C_K_END,
@@ -55,18 +55,13 @@ from .layout import (
     i64_1,
 )
 from .cfg_setting import cfg_optimization
-from .collisions import func_integral_rate, func_member_proximity
-from .proximity import i32_2
-from .maneuver import (
-    M_KIND,
-    M_OMEGA,
-    func_feedforward,
-    func_leader_errors_rotating,
-    func_slot_reference,
-    func_target_exact,
-)
+from ...features.proximity.taichi import func_integral_rate, func_member_proximity
+from ...features.proximity.grid import i32_2
+from ...features.target_input.taichi import (M_KIND, M_OMEGA, func_feedforward,
+                                             func_leader_errors_rotating, func_slot_reference,
+                                             func_target_exact)
 from .observer_solve import func_newton_cg, func_observer_sweep
-from .records import func_record_components
+from ...features.observer_components.taichi import func_record_components
 from .stages import (
     func_agent_dynamics,
     func_control_law,

@@ -2,7 +2,7 @@
 
 Every array comes into a kernel as an argument (NumPy arrays or ``ti.ndarray``), so one compiled
 kernel serves every scenario of a process, whatever its size, and no SNode tree is ever allocated.
-The state columns are those of :mod:`ti_encircle.problem`. Importing this module imports Taichi
+The state columns are those of :mod:`ti_encircle.problem.build`. Importing this module imports Taichi
 (without its banner) but never calls ``ti.init``.
 """
 

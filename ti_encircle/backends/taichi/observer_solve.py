@@ -38,7 +38,7 @@ search direction p (2), A p (3), the values before the step (4) and the precondi
 
 import taichi as ti
 
-from ...problem import BETA, PHI
+from ...problem.build import BETA, PHI
 from .stages import func_observer_drift, func_reference_state, func_sign
 
 #: The Newton step's D_i is capped here. With a huge D_i the row's step is just its one-follower

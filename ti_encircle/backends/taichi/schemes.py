@@ -1,7 +1,7 @@
 """One object per scheme for the engine: its kernel, launches, arrays, compile settings, statistics.
 
 :class:`ExplicitScheme` and :class:`ImplicitScheme` hold what differs between the schemes, so that
-:class:`ti_encircle.engine.Engine` has no branch on the scheme; :data:`SCHEMES` maps
+:class:`ti_encircle.backends.taichi.engine.Engine` has no branch on the scheme; :data:`SCHEMES` maps
 ``problem.scheme`` to them. :class:`RunBuffers` owns the arrays of one run.
 """
 
@@ -11,14 +11,14 @@ import contextlib
 
 import numpy as np
 
-from ...problem import NEWTON_AFTER, NEWTON_MAX, Problem
+from ...problem.build import NEWTON_AFTER, NEWTON_MAX, Problem
 from ..contract import NewtonStats, SolverStats, StepStats
 from . import layout as L
-from .collisions import ProximityBuffers
-from .maneuver import M_KIND, M_OMEGA, maneuver_array
-from .comm_buffers import CommBuffers
+from ...features.proximity.taichi import ProximityBuffers
+from ...features.target_input.taichi import M_KIND, M_OMEGA, maneuver_array
+from ...features.communication.host import CommBuffers
 from .observer_solve import N_WORK
-from .records import component_buffer
+from ...features.observer_components.taichi import component_buffer
 from .step_push import launch_step_push, push_args, uses_push_kernel
 
 #: Agents per parallel task of the per-step kernel (one atomic merge per block).
@@ -139,7 +139,7 @@ class ExplicitScheme:
     storage allowed, no solver statistics."""
 
     name = "explicit"
-    #: What :func:`ti_encircle.compile_notice.compile_notice` names while it compiles.
+    #: What :func:`ti_encircle.backends.taichi.compile_notice.compile_notice` names while it compiles.
     notice = "explicit"
     launches = ("fused_loop", "per_step")
     precisions = ("f64", "f32")

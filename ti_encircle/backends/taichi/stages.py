@@ -3,13 +3,13 @@
 Each is named like its NumPy counterpart in :mod:`ti_encircle.backends.numpy.stages` (``func_x``
 here, ``x`` there; docs/equations.md maps them). Arguments are the kernels' ndarrays (``b`` the
 ensemble member, ``i`` the agent: 0 the leader, 1..M the followers) in the column layout of
-:mod:`ti_encircle.problem`. Observer columns ``c`` run 0..11: (phi_p, phi_v, phi_a) of the target
+:mod:`ti_encircle.problem.build`. Observer columns ``c`` run 0..11: (phi_p, phi_v, phi_a) of the target
 observer (9), then (p_hat, v_hat, a_hat) of the leader observer (16), each (x, y).
 """
 
 import taichi as ti
 
-from ...problem import INTEGRAL, K1, K2, K3, PHI, PSI, COS, SIN
+from ...problem.build import INTEGRAL, K1, K2, K3, PHI, PSI, COS, SIN
 
 
 @ti.func

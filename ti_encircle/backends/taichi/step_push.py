@@ -21,15 +21,15 @@ import taichi as ti
 from .cfg_setting import cfg_optimization
 from .explicit import func_step_blocks
 from .layout import f64_1, f64_2, f64_3, f64_4, i32_1, i64_1, state_2, state_3
-from .maneuver import M_KIND, M_OMEGA
-from .proximity import i32_2
+from ...features.target_input.taichi import M_KIND, M_OMEGA
+from ...features.proximity.grid import i32_2
 
 __all__ = ["kernel_step_push", "launch_step_push", "push_args", "uses_push_kernel",
            "prefers_per_step", "PROXIMITY_PER_STEP_MIN_AGENTS"]
 
 #: ``integration.launch: auto`` runs one swarm (no ensemble) with proximity and no other feature
 #: from this many agents on in the per-step launch (with this kernel and the grid's parallel
-#: passes), below :data:`ti_encircle.engine.PER_STEP_MIN_AGENTS`. Measured (the bench's ring
+#: passes), below :data:`ti_encircle.backends.taichi.engine.PER_STEP_MIN_AGENTS`. Measured (the bench's ring
 #: case, avoidance, the machine shared, 2026-12-15): 8.8 ms/step fused against 13.0 per-step at
 #: 10^4 followers, 226 against 53 at 10^5 (the fused loop runs the full instance, compiled
 #: without the optimisation, and its grid serially on one core); between them not measured.

@@ -1,0 +1,450 @@
+"""The Taichi engine: owns the run's arrays and calls the kernels of :mod:`ti_encircle.backends.taichi`.
+
+Taichi is initialised (``integration.arch``, CPU by default; float64 arithmetic, fast-math off so
+that results are reproducible and comparable with the NumPy reference) the first time an engine
+runs, never at import. All arrays are NumPy arrays handed to the kernels as ``ndarray`` arguments
+(zero-copy on the CPU backend), so no Taichi field or SNode tree is ever created: a process can run
+any number of scenarios of any sizes with the kernels compiled once. What differs between the schemes is held by their objects in
+:mod:`ti_encircle.backends.taichi.schemes`; a run returns a :class:`~ti_encircle.backends.contract.RawRun`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import math
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from ..contract import RawRun
+from . import layout as K
+from ...features.target_input.taichi import M_T, step_time
+from ...features.observer_components.taichi import split_components
+from .schemes import SCHEMES, RunBuffers
+from .step_push import prefers_per_step
+from .compile_notice import compile_notice
+from ...errors import ConfigError, SimulationError
+from ...problem.build import STATE_COLUMNS, Problem
+
+_TI_STATE: dict = {"initialised": False, "compiled": set(), "arch_request": None, "arch": None}
+
+#: Agent-steps per launch of the fused kernel (about 0.2 s of work on one core).
+FUSED_CHUNK_AGENT_STEPS = 10_000_000
+#: With one member, swarms of at least this many agents use one parallel launch per step. Chosen
+#: when the per-step kernel still ran on one core. Measured since on the idle 2-core machine
+#: (experiments/bench/README.md, "Performance"): at 10^4 followers the fused loop is faster
+#: (2.2 against 2.9 ms/step: a per-step launch costs about 0.75 ms of Taichi argument handling),
+#: at 10^5 per-step launches are (17.2 against 26.1 ms/step, two cores against one); left here,
+#: since the fused loop leaves the second core to other jobs on a shared machine.
+PER_STEP_MIN_AGENTS = 200_000
+
+
+#: ``integration.arch`` values and the Taichi archs they try, in order (``auto``: a GPU if there is
+#: one, else the CPU).
+ARCHS = {"cpu": ("cpu",), "cuda": ("cuda",), "vulkan": ("vulkan",), "auto": ("cuda", "vulkan", "cpu")}
+
+
+def ensure_taichi(arch: str = "cpu", threads: int | None = None) -> str:
+    """Initialise Taichi once per process (float64, no fast-math); returns the arch it runs on.
+
+    Parameters
+    ----------
+    arch : {"cpu", "cuda", "vulkan", "auto"}
+        ``integration.arch``. A named GPU arch that this machine lacks raises
+        :class:`~ti_encircle.errors.ConfigError`; ``auto`` falls back to the CPU. A later call
+        asking for another arch re-initialises Taichi (every kernel recompiles).
+    threads : int, optional
+        CPU threads (Taichi's ``cpu_max_num_threads``; default all cores). Honoured by the first
+        initialisation only.
+
+    Notes
+    -----
+    Taichi's CPU backend, by default, cuts the outermost parallel loop of a kernel into one piece
+    per thread but never into pieces of fewer than 512 iterations (its
+    ``make_cpu_multithreading_loop`` pass), so a loop over 196 blocks of agents, or over 512 or
+    fewer ensemble members, ran on one core. With that pass off, the runtime hands out
+    ``block_dim`` iterations per task to its thread pool; the kernels set ``block_dim = 1`` on
+    their parallel loops, whose iterations are heavy (a block of agents, a member's time loop).
+    """
+    if arch not in ARCHS:
+        raise ConfigError([f"integration.arch: unknown '{arch}'; valid: {', '.join(ARCHS)}"])
+    if _TI_STATE["initialised"]:
+        cur = _TI_STATE["arch"]
+        if arch in (_TI_STATE["arch_request"], cur) or (arch == "auto" and cur != "cpu"):
+            return cur
+    import taichi as ti
+
+    kwargs = dict(default_fp=ti.f64, default_ip=ti.i32, fast_math=False, log_level=ti.WARN,
+                  make_cpu_multithreading_loop=False)
+    if threads is not None:
+        kwargs["cpu_max_num_threads"] = int(threads)
+    from .taichi_frontend import install
+
+    install()  # a lighter per-statement debug note: seconds off every first launch
+    wanted = [getattr(ti, a) for a in ARCHS[arch]]
+    try:
+        with contextlib.redirect_stdout(io.StringIO()):  # "[Taichi] Starting on arch=x64"
+            ti.init(arch=wanted if len(wanted) > 1 else wanted[0], enable_fallback=False, **kwargs)
+    except RuntimeError as exc:
+        _TI_STATE["initialised"] = False
+        raise ConfigError([f"integration.arch: '{arch}' is not available on this machine (Taichi: "
+                           f"{exc}); use arch cpu, or auto to take a GPU where there is one"]) from None
+    import taichi.lang.impl as impl
+
+    name = impl.current_cfg().arch.name
+    _TI_STATE.update(initialised=True, compiled=set(), arch_request=arch,
+                     arch="cpu" if name in ("x64", "arm64") else name)
+    return _TI_STATE["arch"]
+
+
+def compiled_instances() -> set[str]:
+    """The kernel instances this process has compiled (or loaded from its offline cache)."""
+    return set(_TI_STATE["compiled"])
+
+
+@contextlib.contextmanager
+def _f32_stores_quiet():
+    """Silence Taichi's warning at every float64 -> float32 store while an f32 kernel compiles.
+
+    Those stores are the point of ``integration.precision: f32``; the level is restored after.
+    """
+    import taichi as ti
+
+    ti.set_logging_level(ti.ERROR)
+    try:
+        yield
+    finally:
+        ti.set_logging_level(ti.WARN)
+
+
+def choose_launch(problem: Problem, launch: str = "auto") -> str:
+    """``"fused_loop"`` or ``"per_step"`` for a problem (``launch="auto"`` picks by size).
+
+    Ensembles and swarms below :data:`PER_STEP_MIN_AGENTS` agents run many steps per launch; one
+    huge swarm runs one launch per step, parallel over agents.
+    """
+    scheme = SCHEMES[problem.scheme]
+    if launch in ("fused_loop", "per_step") and launch not in scheme.launches:
+        raise ConfigError([f"integration.launch: '{launch}' is available for the explicit scheme only; "
+                           f"use 'auto' or 'fused_loop' with integration.scheme = {scheme.name}"])
+    if len(scheme.launches) == 1:
+        return scheme.launches[0]
+    if launch != "auto":
+        return launch
+    if problem.batch == 1 and problem.n_agents >= PER_STEP_MIN_AGENTS:
+        return "per_step"
+    if prefers_per_step(problem):  # issue #11: proximity only, from 5e4 agents (.step_push)
+        return "per_step"
+    return "fused_loop"
+
+
+#: ``integration.precision``: the NumPy dtype of the stored state.
+PRECISIONS = {"f64": np.float64, "f32": np.float32}
+
+
+class Engine:
+    """Runs :class:`~ti_encircle.problem.build.Problem` instances on Taichi kernels.
+
+    Parameters
+    ----------
+    launch : {"auto", "fused_loop", "per_step"}
+        Launch strategy (see :func:`choose_launch`).
+    precision : {"f64", "f32"}
+        ``integration.precision``: the dtype the state (and the target's) is stored in between
+        steps. The arithmetic of a step is float64 either way; f32 halves the bytes a step moves.
+        Explicit scheme only (the implicit kernels are float64).
+    arch : {"cpu", "cuda", "vulkan", "auto"}
+        ``integration.arch`` (see :func:`ensure_taichi`). GPU archs are untested: the arrays are
+        NumPy arrays, which Taichi copies to the device and back at every launch.
+
+    Attributes
+    ----------
+    compile_s : float
+        Seconds spent compiling kernels during the last :meth:`run` (0 once they are cached).
+    run_s : float
+        Seconds of the last run after compilation.
+    """
+
+    def __init__(self, launch: str = "auto", precision: str = "f64", arch: str = "cpu"):
+        if precision not in PRECISIONS:
+            raise ConfigError([f"integration.precision: unknown '{precision}'; valid: f64, f32"])
+        self.launch = launch
+        self.precision = precision
+        self.compile_s = 0.0
+        self.run_s = 0.0
+        self.arch = ensure_taichi(arch)
+
+    @staticmethod
+    def _compile(name: str, scheme, buf: RunBuffers, launch_once) -> float:
+        """Compile a kernel by a launch that changes nothing; returns the seconds it took."""
+        name = f"{name}-{scheme.variant(buf)}"  # the plain or full instance (schemes.py)
+        if name in _TI_STATE["compiled"]:
+            return 0.0
+        t0 = time.perf_counter()
+        quiet = _f32_stores_quiet() if "f32" in name else contextlib.nullcontext()
+        with compile_notice(scheme.notice), scheme.compile_settings(buf), quiet:
+            launch_once()
+        _TI_STATE["compiled"].add(name)
+        seconds = time.perf_counter() - t0
+        from ...problem.compile_record import record_compiled
+
+        record_compiled(name, seconds)  # for the time estimate's compile part (.estimate)
+        return seconds
+
+    def run(self, problem: Problem, progress: Callable[[int], None] | None = None) -> dict:
+        """:meth:`run_raw` in its plain-mapping form (:meth:`RawRun.as_dict`: one member without
+        the batch axis, or the batch-first arrays of an ensemble)."""
+        return self.run_raw(problem, progress).as_dict()
+
+    def run_raw(self, problem: Problem, progress: Callable[[int], None] | None = None) -> RawRun:
+        """Simulate a problem with its scheme (``problem.scheme``).
+
+        Parameters
+        ----------
+        problem : Problem
+        progress : callable, optional
+            Called with the number of outer steps done, a few times a second.
+
+        Returns
+        -------
+        RawRun
+            Batch-first (B = ``problem.batch``): ``t`` (R,), ``target`` (B, R, 6), ``agents``
+            (B, R, N, 6), ``u``, ``s`` (B, R, N, 2), ``target_obs_error``, ``leader_obs_error``
+            (B, R, M), ``final_state`` (B, N, 20), ``final_target`` (B, 6), the per-step
+            statistics and (implicit scheme) the observer solver's.
+
+        Raises
+        ------
+        SimulationError
+            If a state becomes non-finite or the sub-step rule asks for more than
+            ``max_substeps`` sub-steps.
+        """
+        scheme = SCHEMES[problem.scheme]
+        if self.precision not in scheme.precisions:
+            raise ConfigError([f"integration.precision: {self.precision} is available for the explicit scheme only"])
+        buf = scheme.buffers(problem, PRECISIONS[self.precision])
+        buf.comm.own_params(buf)  # issue 13: dropout with reassign changes the slots
+        if choose_launch(problem, self.launch) == "fused_loop":
+            final = self._run_fused(problem, scheme, buf, progress)
+        else:
+            final = self._run_per_step(problem, scheme, buf, progress)
+        _raise_on_failure(problem, scheme, buf, final)
+        return _raw_run(problem, scheme, buf, final)
+
+    # -- the two launch strategies ---------------------------------------------------------
+    def _run_fused(self, pb: Problem, scheme, buf: RunBuffers, progress) -> list[int]:
+        """Many steps per launch. Returns, per member, the buffer that holds its state."""
+        args = scheme.fused_args(buf)
+        buf.ctrl[K.C_K_START] = buf.ctrl[K.C_K_END] = 0
+        kernel = scheme.fused_kernel()
+        self.compile_s = self._compile(f"{scheme.name}-{self.precision}", scheme, buf,
+                                       lambda: kernel(*args))
+        chunk = max(1, FUSED_CHUNK_AGENT_STEPS // (pb.n_agents * pb.batch))
+        t0 = time.perf_counter()
+        k = 0
+        while k <= pb.n_steps:
+            k_end = buf.comm.chunk_end(k, min(k + chunk, pb.n_steps + 1))  # issue 13: reassign
+            buf.comm.apply_slots(k, buf.params)
+            if buf.comm.switch_graph(k, buf, buf.stats[:, K.ST_PARITY]):  # issue 13: switching
+                args = scheme.fused_args(buf)
+            buf.ctrl[K.C_K_START] = k
+            buf.ctrl[K.C_K_END] = k_end
+            kernel(*args)
+            k = k_end
+            if buf.prox.grow_lists():  # issue #11: a crowd outgrew the neighbour lists
+                args = scheme.fused_args(buf)
+            if progress is not None:
+                progress(min(k, pb.n_steps))
+            if np.any(buf.stats[:, K.ST_FAIL] != 0.0):
+                break
+        self.run_s = time.perf_counter() - t0
+        return [int(p) for p in buf.stats[:, K.ST_PARITY]]
+
+    def _run_per_step(self, pb: Problem, scheme, buf: RunBuffers, progress) -> list[int]:
+        """One parallel launch per (sub-)step, the host choosing sub-steps; returns the buffers.
+        The kernel records step ``ctrl[C_K_START]`` on a step's first pass, where
+        ``func_record_index`` says."""
+        ctrl, stats = buf.ctrl, buf.stats
+        kernel_step = scheme.step_kernel(buf)
+        bufs = [(buf.state_a, buf.target_a), (buf.state_b, buf.target_b)]
+        cur = 0
+        prox = buf.prox  # issue #11: the grid before the step kernel (parallel passes)
+
+        def launch(sub_n: int, first: int, sub: int = 0) -> None:
+            (src, tsrc), (dst, tdst) = bufs[cur], bufs[1 - cur]
+            if prox.avoid and first == 0:  # the push of a later sub-step's state
+                prox.per_step(src, tsrc, stats, 0, merge=False)
+            ctrl[K.C_SUB_N] = sub_n
+            ctrl[K.C_FIRST] = first
+            stats[:, K.ST_RHO] = stats[:, K.ST_MAX_ET2] = stats[:, K.ST_MAX_EL2] = 0.0
+            stats[:, K.ST_BAD] = 0.0
+            buf.man[M_T] = step_time(int(ctrl[K.C_K_START]), pb.dt, sub, sub_n)  # the step's time
+            kernel_step(*scheme.step_args(buf, src, dst, tsrc, tdst))
+
+        def fail(code: float, k: int, sub: int = 0, rho: float = 0.0) -> None:
+            stats[:, K.ST_FAIL] = code
+            stats[:, K.ST_FAIL_STEP] = k
+            stats[:, K.ST_FAIL_SUB] = sub
+            stats[:, K.ST_FAIL_RHO] = rho
+
+        self.compile_s = self._compile(f"step-{self.precision}", scheme, buf,
+                                       lambda: launch(0, 0))  # h = 0: changes nothing
+        comm_step = comm_launcher(buf)
+        stats[:, K.ST_PEAK_U] = 0.0
+        scale = pb.dt * pb.row_abs_sum_max / pb.substep_limit
+        tol2 = pb.settle_tol**2
+        n_guess = 1
+        last_report = t0 = time.perf_counter()
+        for k in range(pb.n_steps + 1):
+            ctrl[K.C_K_START] = k
+            final = k == pb.n_steps
+            if prox.on:  # proximity (and the push) of the state at t_k, merged as step k
+                prox.per_step(*bufs[cur], stats, k, merge=True)
+            if buf.comm.on:  # issue 13: the links of step k, from the state at its start
+                buf.comm.apply_slots(k, buf.params)
+                buf.comm.switch_graph(k, buf, [cur] * pb.batch)  # switching graphs
+                scale = pb.dt * buf.scal[K.S_ROWSUM] / pb.substep_limit
+                comm_step(bufs[cur][0], bufs[cur][1])
+            launch(0 if final else n_guess, 1)
+            # one launch steps every member with one h: the stiffest member sets the sub-steps
+            rho = float(np.max(stats[:, K.ST_RHO]))
+            if not final:
+                n_need = max(1.0, math.ceil(rho * scale)) if math.isfinite(rho) else math.inf
+                if n_need > pb.max_substeps:
+                    fail(K.FAIL_SUBSTEPS, k, rho=rho * pb.row_abs_sum_max)
+                    break
+                n_need = int(n_need)
+                if n_need != n_guess:  # the guess was wrong: redo the step from the untouched src
+                    launch(n_need, 1)
+            stats[stats[:, K.ST_MAX_ET2] > tol2, K.ST_LAST_T] = k  # per member
+            stats[stats[:, K.ST_MAX_EL2] > tol2, K.ST_LAST_L] = k
+            if final:
+                break
+            stats[:, K.ST_SUB_TOTAL] += n_need
+            stats[:, K.ST_SUB_MAX] = np.maximum(stats[:, K.ST_SUB_MAX], n_need)
+            for sub in range(n_need):
+                if sub > 0:
+                    launch(n_need, 0, sub)
+                if np.any(stats[:, K.ST_BAD] != 0.0):
+                    fail(K.FAIL_NONFINITE, k, sub)
+                    break
+                cur = 1 - cur
+            if stats[0, K.ST_FAIL] != 0.0:
+                break
+            n_guess = n_need
+            if progress is not None and time.perf_counter() - last_report > 0.25:
+                progress(k + 1)
+                last_report = time.perf_counter()
+        if progress is not None:
+            progress(pb.n_steps)
+        self.run_s = time.perf_counter() - t0
+        return [cur] * pb.batch
+
+
+def comm_launcher(buf: RunBuffers):
+    """``comm_step(src, tsrc)``: the per-step launch's link update of step ``ctrl[C_K_START]``
+    (:func:`~ti_encircle.features.communication.host.kernel_comm_step`)."""
+    from ...features.communication.host import kernel_comm_step
+
+    c = buf.comm
+    return lambda src, tsrc: kernel_comm_step(src, tsrc, buf.indptr, buf.indices, buf.a0, buf.ctrl,
+                                              *c.args())
+
+
+def first_bad_entry(state: np.ndarray, target: np.ndarray) -> str:
+    """Where a state first left the finite range (non-finite or beyond ``layout.OVERFLOW``).
+
+    The kernels test each agent's sum of written values against ``layout.OVERFLOW``, so an agent
+    may fail with every entry finite; then its largest entry is named.
+
+    Parameters
+    ----------
+    state : ndarray, shape (N, 20)
+    target : ndarray, shape (6,)
+
+    Returns
+    -------
+    str
+        ``"follower 3, target-observer phi_v[x] = 3.96e+300"`` and what was wrong with it.
+    """
+    def bad(a):
+        return ~(np.abs(a) <= K.OVERFLOW)
+
+    def who(i):
+        return "leader" if i == 0 else f"follower {i}"
+
+    def what(v):
+        v = float(v)
+        return "non-finite" if not np.isfinite(v) else f"past the overflow guard |x| <= {K.OVERFLOW:g}"
+
+    rows, cols = np.nonzero(bad(state))
+    if rows.size:
+        i, c = int(rows[0]), int(cols[0])
+        return f"{who(i)}, {STATE_COLUMNS[c]} = {float(state[i, c]):.4g} ({what(state[i, c])})"
+    (cols,) = np.nonzero(bad(target))
+    if cols.size:
+        c = int(cols[0])
+        return (f"target {('p', 'v', 'a')[c // 2]}[{'xy'[c % 2]}] = {float(target[c]):.4g} "
+                f"({what(target[c])})")
+    with np.errstate(over="ignore", invalid="ignore"):
+        sums = np.abs(state).sum(axis=1)
+    over = np.nonzero(bad(sums))[0]
+    i = int(over[0]) if over.size else int(np.argmax(np.abs(state).max(axis=1)))
+    c = int(np.argmax(np.abs(state[i])))
+    return (f"{who(i)}: its values sum past the overflow guard {K.OVERFLOW:g} (largest "
+            f"{STATE_COLUMNS[c]} = {float(state[i, c]):.4g})")
+
+
+def _raise_on_failure(pb: Problem, scheme, buf: RunBuffers, final: list[int]) -> None:
+    stats = buf.stats
+    for b in range(stats.shape[0]):
+        code = stats[b, K.ST_FAIL]
+        if code == 0.0:
+            continue
+        member = f" (ensemble member {b})" if stats.shape[0] > 1 else ""
+        k = int(stats[b, K.ST_FAIL_STEP])
+        t = k * pb.dt
+        if code == K.FAIL_SUBSTEPS:
+            rho = stats[b, K.ST_FAIL_RHO]
+            need = rho * pb.dt / pb.substep_limit
+            raise SimulationError(
+                f"at t = {t:.6g} s (step {k}){member} the stability rule needs about {need:.3g} "
+                f"sub-steps (stiffness 2*gain*|z|*rowsum = {rho:.3g} 1/s), more than "
+                f"integration.max_substeps = {pb.max_substeps}. Use a smaller integration.dt, a "
+                "larger integration.max_substeps, or smaller initial observer errors or gains."
+            )
+        # the failing pass wrote into the buffer that does not hold the accepted state
+        where = first_bad_entry(*buf.member_state(b, 1 - final[b]))
+        sub = int(stats[b, K.ST_FAIL_SUB])
+        raise SimulationError(
+            f"{'non-finite state' if '(non-finite)' in where else 'state out of range'} at "
+            f"t = {t:.6g} s (step {k}, sub-step {sub}){member}: {where}. "
+            f"{scheme.remedy}"
+        )
+
+
+def _raw_run(pb: Problem, scheme, buf: RunBuffers, final: list[int]) -> RawRun:
+    """The run's records and statistics, batch-first; ``final[b]`` is the buffer holding member b."""
+    m = pb.n_followers
+    states = [buf.member_state(b, w) for b, w in enumerate(final)]
+    t_comp, l_comp = split_components(buf.rec_comp, m)  # None, None unless output.observer_components
+    return RawRun(
+        t=pb.record_steps * pb.dt,
+        target=buf.rec_target,
+        agents=buf.rec_agents,
+        u=buf.rec_u,
+        s=buf.rec_s,
+        target_obs_error=buf.rec_terr[:, :, :m],
+        leader_obs_error=buf.rec_lerr[:, :, :m],
+        final_state=np.stack([st for st, _ in states]).astype(np.float64),
+        final_target=np.stack([tg for _, tg in states]).astype(np.float64),
+        stats=buf.step_stats(),
+        solver=scheme.solver_stats(buf),
+        collisions=buf.collision_stats(),
+        links=buf.comm.counts(),
+        switching=buf.comm.switch_log(),
+        target_obs_components=t_comp,
+        leader_obs_components=l_comp,
+    )

@@ -1,0 +1,1 @@
+"""Benchmarks of the engine: the bench cases, the calibration of the time estimate and the peer implementations."""

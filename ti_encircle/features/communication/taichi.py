@@ -1,0 +1,233 @@
+"""Taichi device helpers of imperfect communication (issue 13): loss draws, the links of a step,
+the received neighbour sums, the delay ring's slots, dropout.
+
+Per link and step, the rules of :mod:`ti_encircle.features.communication.numpy` (written separately) on the
+streams of :mod:`.streams`. Link slots and layouts are those of :mod:`ti_encircle.features.communication.links`.
+"""
+
+import taichi as ti
+
+from ...core.streams import CH_GE_INITIAL, CH_GE_TRANSITION, CH_LOSS
+from .links import BAD
+from .taichi_streams import func_link_noise, func_uniform_pair
+
+
+@ti.func
+def func_bernoulli_lost(seed, member, step, receiver, sender, p):
+    """Taichi :func:`bernoulli_lost` for one link: True iff its packet of ``step`` is lost."""
+    u = func_uniform_pair(seed, member, step, receiver, sender, CH_LOSS)
+    return u[0] < p
+
+
+@ti.func
+def func_ge_step(state, seed, member, step, receiver, sender, p_gb, p_bg, loss_good, loss_bad):
+    """Taichi :func:`ge_step` for one link: returns (lost as i32 0/1, next state as i32)."""
+    u_loss = func_uniform_pair(seed, member, step, receiver, sender, CH_LOSS)[0]
+    u_move = func_uniform_pair(seed, member, step, receiver, sender, CH_GE_TRANSITION)[0]
+    lost = 0
+    new = 0
+    if state == BAD:
+        lost = ti.select(u_loss < loss_bad, 1, 0)
+        new = ti.select(u_move >= p_bg, 1, 0)
+    else:
+        lost = ti.select(u_loss < loss_good, 1, 0)
+        new = ti.select(u_move < p_gb, 1, 0)
+    return lost, new
+
+
+@ti.func
+def func_ring_write_slot(k, depth):
+    """Taichi :func:`ring_write_slot`."""
+    return k % depth
+
+
+@ti.func
+def func_ring_read_slot(k, depth):
+    """Taichi :func:`ring_read_slot`."""
+    return (k + 1) % depth
+
+
+# ----------------------------------------------------------------------------- the step's links
+#: ``cctrl`` (int64): on (1: imperfect links), noisy, loss model, noise seed, loss seed, the
+#: delay D in steps, the ring's depth L (0 without delay) and dropout (1: on). With dropout the
+#: (B, N) first silent steps of every agent follow, ``cctrl[N_CCTRL + b N + i]``
+#: (:meth:`ti_encircle.features.communication.spec.CommSpec.drop_steps`).
+CC_ON, CC_NOISY, CC_LOSS, CC_NOISE_SEED, CC_LOSS_SEED, CC_DELAY, CC_DEPTH, CC_DROP = range(8)
+N_CCTRL = 8
+#: ``deliv`` of a link that is gone (its receiver or sender dropped out); the leader slot
+#: ``nnz + q`` of a dropped follower q + 1 always holds it (:func:`func_comm_gone`).
+DEAD = 2
+#: ``deliv`` of a link of the (union) CSR that is not in the member's active graph (switching:
+#: written by the host at a switch step, left alone by :func:`func_comm_step`), and of a link
+#: that has just (re)appeared: it starts as at k = 0 (held = the sent value, a fresh
+#: stationary Gilbert-Elliott state drawn at step k). ``.switching``, docs/communication.md.
+OFF, FRESH = 3, 4
+#: ``cscal`` (float64): sigma p, v, a; Bernoulli p; GE p_gb, p_bg, loss_good, loss_bad, pi_bad.
+CS_STD, CS_P, CS_PGB, CS_PBG, CS_LG, CS_LB, CS_PI_BAD = 0, 3, 4, 5, 6, 7, 8
+N_CSCAL = 9
+#: ``ccount`` (B, 3) float64: packets delivered and sent over the steps 0 .. n_steps - 1, and
+#: the member's row sum bound max_i (2 d_i + a_i0) of the sub-step rule (its own graph under
+#: switching; ``scal[S_ROWSUM]`` otherwise), read by the fused kernel.
+CN_DELIVERED, CN_SENT, CN_ROWSUM = 0, 1, 2
+
+i32_2 = ti.types.ndarray(dtype=ti.i32, ndim=2)
+
+
+@ti.func
+def func_sent_value(src: ti.template(), tsrc: ti.template(), b, j, c: ti.template()):
+    """Broadcast column c of agent j (topology.links, "Broadcast columns"): a follower's observer
+    column, the leader's measured target state x_T (c < 6) or its own state (c >= 6)."""
+    v = 0.0
+    if j == 0:
+        if ti.static(c < 6):
+            v = tsrc[b, c]
+        else:
+            v = src[b, 0, c - 6]
+    else:
+        v = src[b, j, 6 + c]
+    return v
+
+
+@ti.func
+def func_comm_step(src: ti.template(), tsrc: ti.template(), indptr: ti.template(),
+                   indices: ti.template(), a0: ti.template(), cctrl: ti.template(),
+                   cscal: ti.template(), members: ti.template(), held: ti.template(),
+                   noise: ti.template(), deliv: ti.template(), ge: ti.template(),
+                   ccount: ti.template(), b, q, k, count, ring: ti.template()):
+    """Steps 1-4 of docs/communication.md ("How this plugs into the step") for the links into
+    follower i = q + 1 at outer step k, from the state ``src`` at the start of the step.
+
+    With a delay of D >= 1 steps (``cctrl[CC_DELAY]``) follower i first writes its broadcast of
+    step k to its row of the ring (``ring[b, k mod L, i]``, L = D + 1; the call for q = 0 writes
+    the leader's row too; at k = 0 every slot, the constant history before t = 0), and every link
+    sends the broadcast of step k - D (``ring[b, (k + 1) mod L, j]``, which no call of this step
+    writes; at k = 0 the step-0 broadcast, read from ``src``). A delayed link then always gives
+    the held value (``deliv[b, e] = 0``): the packet, fixed over the step's sub-steps.
+
+    Per link slot e (its CSR entries, then the leader's slot nnz + q where a_i0 > 0): the noise of
+    step k into ``noise[b, e]`` (:func:`.streams.func_link_noise`), the loss draw (Bernoulli or
+    Gilbert-Elliott, whose state ``ge[b, e]`` starts in the stationary law at k = 0), and the hold
+    rule: ``held[b, e] = sent + noise`` where delivered (``deliv[b, e] = 1``), unchanged where lost.
+    At k = 0 ``held`` first takes the sent value. With ``count`` the packets are counted in
+    ``ccount[b]``. With dropout (``cctrl[CC_DROP]``) a link whose receiver or sender is silent at
+    step k is gone: ``deliv[b, e] = DEAD``, no draw, not counted. With switching a link the host
+    marked ``OFF`` is skipped likewise, and one marked ``FRESH`` starts as at k = 0. Returns
+    nothing.
+    """
+    i = q + 1
+    nnz = indptr[indptr.shape[0] - 1]
+    mem = members[b]
+    model = cctrl[CC_LOSS]
+    start = indptr[q]
+    stop = indptr[q + 1]
+    n_sent = 0.0
+    n_deliv = 0.0
+    delay = cctrl[CC_DELAY]
+    depth = cctrl[CC_DEPTH]
+    if delay > 0:
+        for w in range(ti.cast(ti.select(k == 0, depth, 1), ti.i32)):
+            slot = ti.select(k == 0, w, func_ring_write_slot(k, depth))
+            for c in ti.static(range(12)):
+                ring[b, slot, i, c] = func_sent_value(src, tsrc, b, i, c)
+                if q == 0:
+                    ring[b, slot, 0, c] = func_sent_value(src, tsrc, b, 0, c)
+    read = func_ring_read_slot(k, ti.max(depth, 1))
+    nag = src.shape[1]
+    i_gone = 0
+    if cctrl[CC_DROP] == 1:  # dropout: follower i is silent from its drop step on
+        i_gone = ti.select(k >= cctrl[N_CCTRL + b * nag + i], 1, 0)
+    for s in range(start, stop + 1):
+        e = s
+        j = 0
+        if s < stop:
+            j = indices[s] + 1
+        else:
+            e = nnz + q
+        gone = i_gone
+        if cctrl[CC_DROP] == 1:
+            if j > 0:
+                if k >= cctrl[N_CCTRL + b * nag + j]:
+                    gone = 1
+        was = deliv[b, e]
+        fresh = ti.select((k == 0) | (was == FRESH), 1, 0)  # switching: a link that (re)appears
+        if gone == 1:  # the link is removed from H (and the pin, for the leader slot)
+            deliv[b, e] = DEAD
+        elif was == OFF:  # switching: not in the member's graph now
+            pass
+        elif s < stop or a0[q] > 0.0:
+            nz = ti.Vector.zero(ti.f64, 12)
+            if cctrl[CC_NOISY] == 1:
+                nz = func_link_noise(cctrl[CC_NOISE_SEED], mem, k, i, j, cscal[CS_STD],
+                                     cscal[CS_STD + 1], cscal[CS_STD + 2])
+            lost = 0
+            if model == 1:
+                lost = ti.select(func_bernoulli_lost(cctrl[CC_LOSS_SEED], mem, k, i, j, cscal[CS_P]), 1, 0)
+            elif model == 2:
+                st = ge[b, e]
+                if fresh == 1:  # k = 0, or a link switched on at step k
+                    u0 = func_uniform_pair(cctrl[CC_LOSS_SEED], mem, k, i, j, CH_GE_INITIAL)[0]
+                    st = ti.select(u0 < cscal[CS_PI_BAD], 1, 0)
+                lost, st = func_ge_step(st, cctrl[CC_LOSS_SEED], mem, k, i, j, cscal[CS_PGB],
+                                        cscal[CS_PBG], cscal[CS_LG], cscal[CS_LB])
+                ge[b, e] = st
+            for c in ti.static(range(12)):
+                v = func_sent_value(src, tsrc, b, j, c)
+                if delay > 0 and k > 0:
+                    v = ring[b, read, j, c]
+                noise[b, e, c] = nz[c]
+                if fresh == 1:
+                    held[b, e, c] = v
+                if lost == 0:
+                    held[b, e, c] = v + nz[c]
+            deliv[b, e] = ti.select(delay > 0, 0, 1 - lost)
+            n_sent += 1.0
+            n_deliv += ti.cast(1 - lost, ti.f64)
+    if count == 1:
+        ti.atomic_add(ccount[b, CN_DELIVERED], n_deliv)  # whole numbers: exact in any order
+        ti.atomic_add(ccount[b, CN_SENT], n_sent)
+
+
+@ti.func
+def func_comm_residuals(state: ti.template(), target: ti.template(), indptr: ti.template(),
+                        indices: ti.template(), a0: ti.template(), held: ti.template(),
+                        noise: ti.template(), deliv: ti.template(), b, i):
+    """The neighbour sums of (9) and (16) for follower i with what it received, a 12-vector:
+    ``z_i = sum_j a_ij (o_i - o~_ij) + a_i0 (o_i - r~_i)``, the received value o~ the sender's
+    live broadcast plus the noise of the step where the packet was delivered, the held value
+    where it was lost (docs/communication.md, "Explicit scheme"). Same summation order as
+    :func:`.stages.func_observer_residuals`."""
+    q = i - 1
+    nnz = indptr[indptr.shape[0] - 1]
+    z = ti.Vector.zero(ti.f64, 12)
+    for e in range(indptr[q], indptr[q + 1]):
+        j = indices[e] + 1
+        if deliv[b, e] < DEAD:  # dropout, switching: a removed (DEAD, OFF) link adds nothing
+            for c in ti.static(range(12)):
+                got = held[b, e, c]
+                if deliv[b, e] == 1:
+                    got = state[b, j, 6 + c] + noise[b, e, c]
+                z[c] += state[b, i, 6 + c] - got
+    pin = a0[q]
+    if pin > 0.0:
+        e = nnz + q
+        if deliv[b, e] != DEAD:
+            for c in ti.static(range(12)):
+                got = held[b, e, c]
+                if deliv[b, e] == 1:
+                    got = func_sent_value(state, target, b, 0, c) + noise[b, e, c]
+                z[c] += pin * (state[b, i, 6 + c] - got)
+    return z
+
+
+@ti.func
+def func_comm_drop_errors(deliv: ti.template(), indptr: ti.template(), b, i, et2, el2):
+    """The observer errors (squared) that enter the run's metrics: 0 for a follower that has
+    dropped out (its leader slot is ``DEAD``), so it is left out of the max-based settling and
+    band metrics; unchanged otherwise."""
+    nnz = indptr[indptr.shape[0] - 1]
+    a = et2
+    c = el2
+    if deliv[b, nnz + i - 1] == DEAD:
+        a = 0.0
+        c = 0.0
+    return a, c

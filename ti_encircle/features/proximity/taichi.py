@@ -1,0 +1,138 @@
+"""Proximity and avoidance inside the engine's step (issue #11, docs/collisions.md).
+
+The grid of :mod:`.proximity` is queried for every member at the start of each outer step k (the
+state at t_k) and, with avoidance on, again before every further sub-step, and rebuilt where it no
+longer holds; its ``acc`` (B, N, 2), m/s^2, is the push added to the control (21) by the step
+kernels, and its ``out`` (B, N_OUT) is merged into the run's statistics (``stats[b, ST_PX_*]``)
+once per outer step by :func:`func_proximity_merge`. Two launch styles, as the grid's: inside the fused kernels
+(:func:`func_member_proximity`, serial for member b) and, for the per-step launch,
+:func:`.proximity_passes.launch_proximity_step` (its last pass merges) before the step kernel.
+
+:class:`ProximityBuffers` holds the parameters and work arrays of one run (placeholders of size 1
+where the problem measures no proximity: the kernels then never touch them).
+
+Importing this module defines the kernels but compiles nothing and does not call ``ti.init``.
+"""
+
+
+import math
+
+import numpy as np
+import taichi as ti
+
+from ...backends.contract import CollisionStats
+from ...backends.taichi import layout as L
+from ...backends.taichi.layout import (ST_PX_FIRST, ST_PX_I, ST_PX_J, ST_PX_K, ST_PX_MAX,
+                                       ST_PX_MIN_D, ST_PX_STEPS)
+from .grid import allocate_lists, allocate_workspace, grow_lists, pack_params
+from .grid_query import func_proximity_member
+from .grid_passes import func_proximity_merge, launch_proximity_step
+
+__all__ = ["ProximityBuffers", "func_integral_rate", "func_proximity_merge", "func_member_proximity",
+           "func_copy_positions"]
+
+
+class ProximityBuffers:
+    """The proximity parameters and work arrays of one run (NumPy arrays, kernel arguments).
+
+    Parameters
+    ----------
+    pb : Problem
+        ``pb.proximity`` (a :class:`~ti_encircle.features.proximity.config.ProximitySpec`) or None.
+    """
+
+    def __init__(self, pb):
+        spec = pb.proximity
+        self.on = spec is not None
+        self.avoid = bool(self.on and spec.avoid)
+        self.freeze = bool(self.avoid and spec.hold_integral)
+        if self.on:
+            self.prm = pack_params(pb.n_agents, **spec.kwargs())
+            self.ws = allocate_workspace(pb.batch, pb.n_agents)
+            self.ws.update(allocate_lists(pb.batch, pb.n_agents))
+            # the fused kernel's copy of positions and velocities (the damping term reads them),
+            # by agent, and the reference positions of the grid's last build (columns 4, 5)
+            self.pos = self.ws["spos"]
+            self.tgt = np.zeros((pb.batch, 4))
+        else:  # never read: the kernels branch on scal[S_PROX]
+            self.prm = np.zeros(16)
+            self.ws = allocate_workspace(1, 1)
+            self.ws["lists"] = np.zeros((1, 2), np.int32)
+            self.ws["acc"] = np.zeros((1, 1, 2))
+            self.pos = np.zeros((1, 1, 2))
+            self.tgt = np.zeros((1, 2))
+
+    def args(self) -> tuple:
+        """The step kernels' trailing arguments: prm, bucket, counts, start, order, lists, acc,
+        out and the positions' copy (pos (B, N, 6): positions, m, velocities, m/s, and the grid's
+        reference positions, m; target (B, 4): position and velocity)."""
+        w = self.ws
+        return (self.prm, w["bucket"], w["counts"], w["start"], w["order"], w["lists"], w["acc"],
+                w["out"], self.pos, self.tgt)
+
+    def set_flags(self, scal: np.ndarray, stats: np.ndarray) -> None:
+        """Switch the kernels' branches (``scal[S_PROX]``, ``scal[S_AVOID]``); reset the statistics."""
+        scal[L.S_PROX] = 1.0 if self.on else 0.0
+        # 1: the push enters (21); 2: and the integral of (20) is held while an agent is pushed
+        scal[L.S_AVOID] = (2.0 if self.freeze else 1.0) if self.avoid else 0.0
+        stats[:, ST_PX_MIN_D] = math.inf
+        stats[:, [ST_PX_I, ST_PX_J, ST_PX_K, ST_PX_FIRST]] = -1.0
+        stats[:, [ST_PX_STEPS, ST_PX_MAX]] = 0.0
+
+    def per_step(self, src, tsrc, stats, k: int, merge: bool) -> None:
+        """The per-step launch's proximity of the state in ``src`` (all members, parallel passes);
+        merged into ``stats`` as outer step k where ``merge``."""
+        launch_proximity_step(src, tsrc, self.prm, self.ws, stats, k, merge)
+
+    def grow_lists(self) -> bool:
+        """:func:`.proximity.grow_lists` of this run's workspace (False where proximity is off)."""
+        return bool(self.on and grow_lists(self.ws))
+
+    @staticmethod
+    def collision_stats(stats: np.ndarray) -> CollisionStats:
+        """The run's :class:`CollisionStats` from ``stats`` (B, N_STATS)."""
+        i64 = lambda c: stats[:, c].astype(np.int64)  # noqa: E731
+        return CollisionStats(
+            collision_min_distance=stats[:, ST_PX_MIN_D].copy(),
+            collision_pair_i=i64(ST_PX_I), collision_pair_j=i64(ST_PX_J),
+            collision_min_step=i64(ST_PX_K), collision_steps=i64(ST_PX_STEPS),
+            collision_max_pairs=i64(ST_PX_MAX), collision_first_step=i64(ST_PX_FIRST))
+
+
+@ti.func
+def func_integral_rate(acc: ti.template(), scal: ti.template(), b, i, w):
+    """The rate of the integral of (20) for agent i: w, or 0 while agent i is pushed
+    (``safety.hold_integral``, ``scal[S_AVOID]`` = 2: any pair within d_s), so that the integral
+    does not wind up against the push (docs/collisions.md, "Avoidance")."""
+    rate = w
+    if scal[L.S_AVOID] > 1.5:
+        if acc[b, i, 0] != 0.0 or acc[b, i, 1] != 0.0:
+            rate = 0.0
+    return rate
+
+
+@ti.func
+def func_copy_positions(state: ti.template(), target: ti.template(), pos: ti.template(),
+                        tgt: ti.template(), b):
+    """Copy member b's positions and velocities (columns 0..3 of the state and the target) into
+    ``pos``, ``tgt``."""
+    for i in range(state.shape[1]):
+        for c in ti.static(range(4)):
+            pos[b, i, c] = ti.cast(state[b, i, c], ti.f64)
+    for c in ti.static(range(4)):
+        tgt[b, c] = ti.cast(target[b, c], ti.f64)
+
+
+@ti.func
+def func_member_proximity(pos: ti.template(), target: ti.template(), prm: ti.template(),
+                          bucket: ti.template(), counts: ti.template(), start: ti.template(),
+                          order: ti.template(), lists: ti.template(), ref: ti.template(),
+                          acc: ti.template(), out: ti.template(), stats: ti.template(), b, k,
+                          merge):
+    """Member b's proximity, serially (fused kernels; the grid rebuilt where it no longer holds,
+    :func:`.proximity_query.func_proximity_member`): ``acc[b]`` (the push, m/s^2) and ``out[b]``;
+    merged into ``stats[b]`` as outer step k where ``merge`` is 1. ``ref`` holds the reference
+    positions (columns 4, 5)."""
+    func_proximity_member(pos, target, prm, bucket, counts, start, order, ref, lists, acc, out, b)
+    if merge == 1:
+        func_proximity_merge(out, stats, b, k)

@@ -1,0 +1,1 @@
+"""Switching topologies: the graph sequence a run switches through, in both backends."""

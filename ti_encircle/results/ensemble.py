@@ -1,0 +1,256 @@
+"""Batched ensembles: B members that share the graph and gains, advanced together in one kernel.
+
+``ensemble: {size: B, seed: S, perturb: {observer_error: [lo, hi], follower_offset: R}}`` in a
+scenario makes :func:`ti_encircle.simulate` build B members from the scenario's initial state:
+
+- ``observer_error``: every member's observers start at the truth plus an offset of magnitude
+  ``E_b`` (drawn log-uniformly in [lo, hi] m, once per member) in a uniformly drawn direction,
+  per follower, level and observer; this replaces ``observers.init``;
+- ``follower_offset``: every follower's initial position moves by a vector drawn uniformly in a
+  disk of radius R (m), per member.
+
+The fused kernel's outermost loop runs over members in parallel (each member's time loop serial),
+so the batch costs one launch per chunk of steps. Results are batch-first, ``(B, ...)``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, replace
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+
+from . import metrics
+from ..problem.bound_checks import bound_checks, bound_text
+from ..problem.scheme_choice import solver_warnings
+from ..features.communication.report import communication_summary, summary_lines
+from ..problem.build import PHI, PSI, Problem
+from .single import package_versions, settling_from_last_exceed
+
+#: Quantiles of the settling times reported in the summary.
+QUANTILES = (0.05, 0.5, 0.95)
+
+
+def batch_problem(problem: Problem, ensemble, members: range | None = None) -> Problem:
+    """B perturbed copies of a single-member problem (see the module docstring).
+
+    Parameters
+    ----------
+    problem : Problem
+        With ``batch == 1``.
+    ensemble : EnsembleConfig
+    members : range, optional
+        Only these members (a chunk of an ensemble split across workers). Every member's draws are
+        those of the whole ensemble (all ``ensemble.size`` members are drawn, then the chunk is
+        taken), so member b starts from the same state however the ensemble is split.
+
+    Returns
+    -------
+    Problem
+        ``batch = ensemble.size`` (``len(members)``); ``state0`` (B, N, 20), ``params``
+        (B, N, 18), ``leader_offset`` (B, 2), ``target0`` (B, 6); ``extra["observer_error"]``
+        (B,) the drawn magnitudes (m) when observer errors are perturbed.
+    """
+    size = int(ensemble.size)
+    sel = range(size) if members is None else members
+    if sel.step != 1 or not 0 <= sel.start < sel.stop <= size:
+        raise ValueError(f"members: need a contiguous range within 0..{size}, got {sel}")
+    b = len(sel)
+    rng = np.random.default_rng(ensemble.seed)
+    m = problem.n_followers
+    state0 = np.repeat(problem.state0, b, axis=0)
+    target0 = np.repeat(problem.target0, b, axis=0)
+    extra = dict(problem.extra)
+    pert = ensemble.perturb
+    if pert.observer_error is not None:
+        lo, hi = (float(v) for v in pert.observer_error)
+        mag = np.exp(rng.uniform(math.log(lo), math.log(hi), size=size))[sel.start:sel.stop]
+        ang = rng.uniform(0.0, 2 * math.pi, size=(size, m, 2, 3))[sel.start:sel.stop]
+        offs = mag[:, None, None, None, None] * np.stack([np.cos(ang), np.sin(ang)], axis=-1)
+        state0[:, 1:, PHI:PSI] = target0[:, None, :] + offs[:, :, 0].reshape(b, m, 6)
+        state0[:, 1:, PSI:PSI + 6] = state0[:, :1, 0:6] + offs[:, :, 1].reshape(b, m, 6)
+        extra["observer_error"] = mag
+    if pert.follower_offset:
+        rad = pert.follower_offset * np.sqrt(rng.uniform(size=(size, m))[sel.start:sel.stop])
+        ang = rng.uniform(0.0, 2 * math.pi, size=(size, m))[sel.start:sel.stop]
+        state0[:, 1:, 0] += rad * np.cos(ang)
+        state0[:, 1:, 1] += rad * np.sin(ang)
+    return replace(
+        problem, batch=b, state0=state0, target0=target0,
+        params=np.repeat(problem.params, b, axis=0),
+        leader_offset=np.repeat(problem.leader_offset, b, axis=0), extra=extra,
+        comm=None if problem.comm is None else problem.comm.for_members(sel.start),  # issue 13
+    )
+
+
+def _stats_summary(values: list[float | None]) -> dict:
+    """mean, max and quantiles over the members that settled; how many did."""
+    ok = np.array([v for v in values if v is not None], dtype=np.float64)
+    out = {"settled_fraction": float(len(ok) / len(values)) if values else 0.0}
+    if ok.size:
+        out.update(mean=float(ok.mean()), max=float(ok.max()), min=float(ok.min()),
+                   **{f"q{int(q * 100):02d}": float(np.quantile(ok, q)) for q in QUANTILES})
+    return out
+
+
+@dataclass
+class EnsembleResult:
+    """The members of one ensemble run, batch-first.
+
+    Arrays: ``t`` (R,); ``target`` (B, R, 6); ``agents`` (B, R, N, 6); ``u``, ``s`` (B, R, N, 2);
+    ``target_obs_error``, ``leader_obs_error`` (B, R, M); ``final_state`` (B, N, 20). ``stats``
+    holds per-member arrays (B,) of the backend statistics.
+    """
+
+    config: object
+    topology: object
+    problem: Problem
+    t: np.ndarray
+    target: np.ndarray
+    agents: np.ndarray
+    u: np.ndarray
+    s: np.ndarray
+    target_obs_error: np.ndarray
+    leader_obs_error: np.ndarray
+    final_state: np.ndarray
+    stats: dict
+    t1_max: float
+    t2_max: float
+    wall_time: dict
+    scheme_choice: object = None
+    #: ``output.observer_components``: (B, R, M, 3, 2) each, as :class:`SimulationResult`'s; else None
+    target_obs_components: np.ndarray | None = None
+    leader_obs_components: np.ndarray | None = None
+
+    @property
+    def size(self) -> int:
+        """B, the number of members."""
+        return self.agents.shape[0]
+
+    def member_settling(self, which: str) -> list[float | None]:
+        """Settling time (s) of every member for ``which`` = "target_observer" or "leader_observer"."""
+        key = "last_exceed_target" if which == "target_observer" else "last_exceed_leader"
+        dwell = self.config.metrics.dwell(self.problem.n_steps * self.problem.dt)
+        return [settling_from_last_exceed(int(v), self.problem.n_steps, self.problem.dt, dwell)
+                for v in self.stats[key]]
+
+    def member_final(self) -> list[dict]:
+        """:func:`ti_encircle.results.metrics.final_metrics` of every member."""
+        c = self.config.controller
+        omega, t_end = float(getattr(c, "omega", 0.0)), float(self.t[-1])  # rotating slots
+        return [metrics.final_metrics(self.target[b], self.agents[b], c.l, c.theta0, omega, t_end)
+                for b in range(self.size)]
+
+    @property
+    def scheme(self) -> str:
+        """The scheme the members used, ``explicit`` or ``implicit`` (``auto`` resolved)."""
+        return self.scheme_choice.scheme if self.scheme_choice is not None else self.config.integration.scheme
+
+    def __repr__(self) -> str:
+        st = self.summary["settling_time"]
+        med = {k: (f"{v['q50']:.4g} s" if "q50" in v else "none") for k, v in st.items()}
+        return (f"<EnsembleResult: {self.size} members x {self.agents.shape[2] - 1} followers, "
+                f"{self.topology.kind}, {self.scheme}, {len(self.t)} samples to "
+                f"t={self.t[-1]:g} s; median settling: target observer {med['target_observer']}, "
+                f"leader observer {med['leader_observer']}; converged {self.summary['fraction_converged']:.0%}>")
+
+    def animate(self, member: int = 0, **kwargs):
+        """An HTML5/JS animation of one member; see :func:`ti_encircle.plots.animation.html_animation`."""
+        from ..plots.animation import html_animation
+
+        return html_animation(self, member=member, **kwargs)
+
+    @cached_property
+    def summary(self) -> dict:
+        """Per-member metrics and their aggregates (JSON-able)."""
+        fin = self.member_final()
+        st_t = self.member_settling("target_observer")
+        st_l = self.member_settling("leader_observer")
+        dist = [f["distance_error_max"] for f in fin]
+        members = [{"settling_time": {"target_observer": a, "leader_observer": b},
+                    "final": f, "peak_abs_u": float(self.stats["peak_abs_u"][i])}
+                   for i, (a, b, f) in enumerate(zip(st_t, st_l, fin))]
+        if "observer_error" in self.problem.extra:
+            for i, e in enumerate(self.problem.extra["observer_error"]):
+                members[i]["initial_observer_error"] = float(e)
+        converged = [a is not None and b is not None for a, b in zip(st_t, st_l)]
+        from ..features.proximity.report import ensemble_collisions
+        from .store import FORMAT_VERSION
+
+        col = ensemble_collisions(self.stats, self.config, self.problem.dt)  # issue #11
+        if col is not None:
+            for i, c in enumerate(col[0]):
+                members[i]["collisions"] = c
+
+        return {
+            "format_version": FORMAT_VERSION,  # of the saved files, checked by ti_encircle.load
+            "ensemble_size": self.size,
+            "n_followers": self.agents.shape[2] - 1,
+            "lambda_min_H": float(self.topology.lambda_min_h),
+            "lambda_max_H": float(self.topology.lambda_max_h),
+            "T1_max": float(self.t1_max),
+            "T2_max": float(self.t2_max),
+            # whether each bound's hypotheses hold (sup|u_0| over every member; ti_encircle.problem.bound_checks)
+            "bounds": bound_checks(self.config, float(self.topology.lambda_min_h), self.t1_max,
+                                   self.t2_max, self.u[:, :, 0, :]),
+            "settle_tol": float(self.config.metrics.settle_tol),
+            "min_dwell": float(self.config.metrics.dwell(self.problem.n_steps * self.problem.dt)),
+            **({"scheme": self.scheme_choice.scheme, "scheme_choice": self.scheme_choice.to_dict(),
+                "warnings": list(self.scheme_choice.warnings) + solver_warnings(  # issue 28
+                    self.stats, float(self.config.integration.implicit_tol),
+                    int(self.config.integration.implicit_max_sweeps))}
+               if self.scheme_choice is not None else {}),
+            "settling_time": {"target_observer": _stats_summary(st_t), "leader_observer": _stats_summary(st_l)},
+            "fraction_converged": float(np.mean(converged)),
+            "worst_final_distance_error": float(max(dist)),
+            "worst_member": int(np.argmax(dist)),
+            "members": members,
+            **({"collisions": col[1]} if col is not None else {}),
+            **communication_summary(self.config, self.stats),  # issue 13
+            "wall_time": {k: float(v) for k, v in self.wall_time.items()},
+            "agent_steps_per_s": float(self.size * self.agents.shape[2] * self.problem.n_steps
+                                       / max(self.wall_time.get("run_s", 0.0), 1e-12)),
+            "config": self.config.to_dict(),
+            "versions": package_versions(),
+        }
+
+    def plot(self) -> dict:
+        """Figures of the spread over members: observer errors (median and min-max band of each
+        member's worst follower) and histograms of the settling times beside the bounds."""
+        from ..plots.ensemble import ensemble_figures
+
+        return ensemble_figures(self)
+
+    def save(self, out_dir: str | os.PathLike, figures: bool = True, formats=("png",),
+             dpi: float | None = None) -> dict[str, Path]:
+        """Write ``timeseries.npz`` (batch-first arrays), ``summary.json`` and the figures, all or
+        nothing (:func:`ti_encircle.results.run_output.save_run`)."""
+        from .run_output import save_run
+
+        return save_run(self, out_dir, figures, formats, dpi)
+
+
+def format_ensemble_summary(summary: dict, out_dir: Path | None = None, files=()) -> str:
+    """The short human summary ``ti-encircle run`` prints for an ensemble."""
+    lines = [f"ensemble of {summary['ensemble_size']} members, {summary['n_followers']} followers each, "
+             f"{summary['agent_steps_per_s']:.3g} agent-steps/s"]
+    for which, bound in (("target_observer", "T1_max"), ("leader_observer", "T2_max")):
+        st = summary["settling_time"][which]
+        body = (f"median {st['q50']:.4g} s, 95% {st['q95']:.4g} s, max {st['max']:.4g} s"
+                if "q50" in st else "no member settled")
+        lines.append(f"  {which.replace('_', ' ')}: {st['settled_fraction']:.0%} settled; {body}; "
+                     f"bound {summary[bound]:.4g} s")
+        note = bound_text(summary, bound)  # issue 28: whether the bound's hypotheses hold
+        if note:
+            lines.append(f"    {bound.replace('_', '')} {note}")
+    lines.append(f"  converged (both observers): {summary['fraction_converged']:.0%}; worst final distance "
+                 f"error {summary['worst_final_distance_error']:.3g} m (member {summary['worst_member']})")
+    wt = summary["wall_time"]
+    lines += summary_lines(summary)  # issue 13
+    lines.append(f"  wall time: compile {wt.get('compile_s', 0):.2f} s, run {wt.get('run_s', 0):.3f} s")
+    if out_dir is not None:
+        lines.append(f"  wrote {out_dir}/: " + ", ".join(sorted(Path(f).name for f in files)))
+    return "\n".join(lines)
