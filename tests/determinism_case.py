@@ -18,7 +18,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from helpers import PAPER  # noqa: E402
 
 from ti_encircle import simulate  # noqa: E402
-from ti_encircle.problem.build import sor_omega  # noqa: E402
+from ti_encircle.core.gains import sor_omega  # noqa: E402
 
 #: The case: a ring pinned at 300 evenly spaced followers, 2,050 and more, a few explicit steps on the reference.
 OVERRIDES = {

@@ -133,7 +133,7 @@ def test_reassign_spreads_the_remaining_followers_evenly_over_the_ring():
 def test_random_dropout_members_draw_independent_reproducible_failures():
     """{rate, seed}: member b of an ensemble fails as the single run with stream member b, also
     when the ensemble is split into chunks; members differ; the summary reports every member."""
-    from ti_encircle.results.ensemble import batch_problem
+    from ti_encircle.problem.batch import batch_problem
 
     raw = _raw({"dropout": {"rate": 1.0, "seed": 4}}, t_final=0.5)
     raw["ensemble"] = {"size": 4}

@@ -171,7 +171,7 @@ def test_gilbert_elliott_loss_rate_of_a_run_matches_its_stationary_rate():
 def test_ensemble_members_draw_independent_streams():
     """Member b of an ensemble is the single run whose stream key is b: members of identical
     initial states diverge only through their draws."""
-    from ti_encircle.results.ensemble import batch_problem
+    from ti_encircle.problem.batch import batch_problem
 
     raw = _raw(NOISY_LOSSY, t_final=0.5)
     raw["ensemble"] = {"size": 3}

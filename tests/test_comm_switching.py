@@ -140,7 +140,8 @@ def test_an_ensemble_member_is_its_single_run_and_the_reference(proximity_proble
     """Followers offset per member: each member its own proximity graph in one union CSR,
     equal to its single run bit for bit and to the reference at the cross-validation tolerance;
     the summary aggregates the members."""
-    from ti_encircle.results.ensemble import batch_problem, format_ensemble_summary
+    from ti_encircle.problem.batch import batch_problem
+    from ti_encircle.results.ensemble import format_ensemble_summary
     from ti_encircle.simulation import simulate
 
     raw = _raw({"switching": {"kind": "proximity", "radius": 3.0, "every": 10},

@@ -11,7 +11,7 @@ import pytest
 from ti_encircle import load_config, simulate
 from ti_encircle.cli.main import main
 from ti_encircle.backends.taichi.engine import Engine
-from ti_encircle.results.ensemble import batch_problem
+from ti_encircle.problem.batch import batch_problem
 from ti_encircle.problem.build import build_problem
 from ti_encircle.topology import build_topology
 

@@ -1,10 +1,10 @@
 """The package's architecture, read from its source: no import cycle, no private name used across
-modules, no module over the size a reader can hold in mind.
+modules, no module over the size a reader can hold in mind, few modules at the top level.
 
 These walk the source with :mod:`ast` (nothing is imported), so they are quick. An import cycle is
-one among the imports a module runs when it is imported (its top level); the imports inside
-functions are the deliberate late hooks (``SimulationResult.plot`` reaching the figures,
-``load`` reaching the backends) and are checked for private names only.
+one among all the imports a module makes, those inside functions included (a late import hides a
+cycle, it does not break it); only the imports under ``if TYPE_CHECKING:`` (annotations) are left
+out.
 """
 
 from __future__ import annotations
@@ -17,6 +17,8 @@ import pytest
 PKG = Path(__file__).resolve().parent.parent / "ti_encircle"
 #: The most lines a module may have ("modules of a few hundred lines").
 MAX_LINES = 450
+#: The most modules at the package's top level, ``__init__.py`` included (the rest in packages).
+MAX_TOP_LEVEL = 10
 
 
 def _modules() -> dict[str, Path]:
@@ -89,10 +91,11 @@ def _imports(name: str, top_level: bool = False) -> list[tuple[str, str, int]]:
 
 
 def _graph() -> dict[str, set[str]]:
+    """Each module's ti_encircle imports, those inside functions included."""
     graph = {}
     for name in MODULES:
         deps = set()
-        for mod, _, _ in _imports(name, top_level=True):
+        for mod, _, _ in _imports(name):
             # Importing a.b.c runs a and a.b first; count the deepest module that exists.
             while mod and mod not in MODULES:
                 mod = mod.rpartition(".")[0]
@@ -143,8 +146,19 @@ def test_the_cycle_finder_finds_cycles():
     assert _cycles(graph) == [["a", "b", "c"]]
 
 
+def test_the_walk_sees_imports_inside_functions():
+    # ``SimulationResult.plot`` imports the figures inside the method
+    assert "ti_encircle.plots.result_figures" in _graph()["ti_encircle.results.single"]
+
+
+#: The one cycle left, each member named: ``ScenarioConfig.with_changes`` (config/schema.py) calls
+#: ``load_config`` (config/loading.py), which validates into ``ScenarioConfig``. It goes when the
+#: schema's rewrite (issue #25) moves ``with_changes`` beside ``load_config``.
+KNOWN_CYCLES = [["ti_encircle.config.loading", "ti_encircle.config.schema"]]
+
+
 def test_no_import_cycle():
-    cycles = _cycles(_graph())
+    cycles = [c for c in _cycles(_graph()) if c not in KNOWN_CYCLES]
     assert not cycles, "import cycles (each line a set of modules that import each other): " + "; ".join(
         " <-> ".join(c) for c in cycles)
 
@@ -176,3 +190,10 @@ def test_no_private_name_across_modules():
 def test_module_size(name):
     n = len(MODULES[name].read_text().splitlines())
     assert n <= MAX_LINES, f"{MODULES[name].relative_to(PKG.parent)} has {n} lines (> {MAX_LINES}): split it by concern"
+
+
+def test_few_modules_at_the_top_level():
+    top = sorted(p.name for p in PKG.glob("*.py"))
+    assert len(top) <= MAX_TOP_LEVEL, (
+        f"{len(top)} modules at the top of ti_encircle/ (> {MAX_TOP_LEVEL}): {', '.join(top)}; "
+        "put each in the package of its concept")

@@ -198,7 +198,7 @@ def test_ensemble_members_equal_their_own_runs(configs_dir):
     single run bit for bit (the input arrays and omega are shared by the members)."""
     from ti_encircle.config import load_config
     from ti_encircle.backends.taichi.engine import Engine
-    from ti_encircle.results.ensemble import batch_problem
+    from ti_encircle.problem.batch import batch_problem
     from ti_encircle.problem.build import build_problem
     from ti_encircle.topology import build_topology
 

@@ -15,7 +15,7 @@ import pytest
 import yaml
 
 from ti_encircle import simulate
-from ti_encircle.results.store import load
+from ti_encircle.results.load import load
 
 FIELDS = ("target", "agents", "u", "s", "target_obs_error", "leader_obs_error", "final_state",
           "final_target")

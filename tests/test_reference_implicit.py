@@ -18,7 +18,8 @@ import pytest
 from ti_encircle.problem.build import Problem
 from ti_encircle.backends.numpy.driver import run_reference
 from ti_encircle.backends.numpy.implicit import implicit_step
-from ti_encircle.backends.numpy.observer_solve import ObserverSolver, colour_classes, local_inclusion_solve
+from ti_encircle.backends.numpy.observer_solve import ObserverSolver, colour_classes
+from ti_encircle.backends.numpy.inclusion import local_inclusion_solve
 from ti_encircle.backends.numpy.stages import Coefficients as _Coefficients
 from ti_encircle.backends.numpy.stages import pinning_matrix, tracking_errors
 

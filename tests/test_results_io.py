@@ -10,7 +10,8 @@ import pytest
 import ti_encircle
 from ti_encircle.cli.main import main
 from ti_encircle.results.single import SimulationResult
-from ti_encircle.results.store import FORMAT_VERSION, ResultsFormatError
+from ti_encircle.results.fields import FORMAT_VERSION
+from ti_encircle.errors import ResultsFormatError
 
 SHORT = ["integration.t_final=1.0", "integration.dt=1e-3", "integration.record_interval=10"]
 ENSEMBLE = "ensemble={size: 3, seed: 2, perturb: {observer_error: [0.01, 10.0], follower_offset: 0.3}}"

@@ -12,7 +12,7 @@ import yaml
 import ti_encircle
 from ti_encircle import studies
 from ti_encircle.cli.main import main
-from ti_encircle.results.store import ResultsFormatError
+from ti_encircle.errors import ResultsFormatError
 
 from helpers import PAPER, ROOT, TINY
 

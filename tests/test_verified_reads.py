@@ -19,7 +19,7 @@ from helpers import PAPER, TINY, finished_sweep
 from ti_encircle import load
 from ti_encircle.cli.main import main
 from ti_encircle.errors import ConfigError, TiEncircleError
-from ti_encircle.results.store import ResultsFormatError
+from ti_encircle.errors import ResultsFormatError
 
 QUICK = {**TINY, "integration.backend": "numpy", "integration.t_final": 0.3}
 

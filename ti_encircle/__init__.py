@@ -15,7 +15,7 @@ Taichi):
 - :mod:`studies` -- sweep results as tables (``studies.load_results(SWEEP_DIR)``).
 """
 
-__version__ = "0.1.0"
+from .version import __version__
 
 __all__ = ["load_config", "simulate", "load", "sweep", "compare", "SimulationResult", "ConfigError",
            "SimulationError", "studies", "__version__"]
@@ -31,7 +31,7 @@ def __getattr__(name):
 
         return simulate
     if name == "load":
-        from .results.store import load
+        from .results.load import load
 
         return load
     if name in ("sweep", "compare"):

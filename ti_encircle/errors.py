@@ -44,3 +44,7 @@ class SimulationError(TiEncircleError, RuntimeError):
 
 class OutputError(TiEncircleError, ValueError):
     """An output path that cannot be written (a file where a directory is needed, no permission)."""
+
+
+class ResultsFormatError(TiEncircleError, ValueError):
+    """A run folder that cannot be loaded: files missing, unreadable or of another format."""

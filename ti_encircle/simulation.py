@@ -9,7 +9,8 @@ from typing import Any
 
 from .config import ScenarioConfig, load_config
 from .errors import ConfigError
-from .problem.build import build_problem, fixed_time_bounds
+from .problem.build import build_problem
+from .core.gains import fixed_time_bounds
 from .results.single import SimulationResult
 from .problem.scheme_choice import choose_scheme
 from .topology import build_topology
@@ -71,7 +72,7 @@ def simulate(
         if cfg.integration.backend == "numpy":
             raise ConfigError(["integration.backend: the numpy reference runs one member at a time; "
                                "an ensemble needs backend taichi (or remove the ensemble section)"])
-        from .results.ensemble import batch_problem
+        from .problem.batch import batch_problem
 
         problem = batch_problem(problem, cfg.ensemble)
     t1, t2 = fixed_time_bounds(cfg, topology)

@@ -31,7 +31,7 @@ print("meas<0.1: n=%d ratio median %.2f min %.2f max %.2f" % (sel.sum(), np.medi
 
 # fit log(meas / (dt g_eff / lam)) = c + q log(rho_mean)
 from ti_encircle.problem.scheme_choice import _effective_gain
-from ti_encircle.problem.build import observer_gains
+from ti_encircle.core.gains import observer_gains
 X=[];Y=[];lab=[]
 for r in rows:
     for w, key in (("target","beta"),("leader","kappa")):

@@ -31,7 +31,7 @@ from ti_encircle.features.target_input.config import input_encoding
 from ti_encircle.features.target_input.margins import (controller_margin, leader_observer_margin,
                                                        target_observer_margin)
 from ti_encircle.features.target_input.model import circle_initial_state, input_sup
-from ti_encircle.problem.build import observer_gains
+from ti_encircle.core.gains import observer_gains
 
 HERE = Path(__file__).resolve().parent
 R = 5.6956

@@ -20,6 +20,8 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from ..results.fields import BATCH_ARRAYS, OPTIONAL_ARRAYS
+
 __all__ = ["CollisionStats", "NewtonStats", "RawRun", "SolverStats", "StepStats"]
 
 
@@ -185,11 +187,10 @@ class RawRun:
     target_obs_components: np.ndarray | None = None
     leader_obs_components: np.ndarray | None = None
 
-    #: The recorded arrays with a batch axis, in the order of :class:`RawRun`.
-    ARRAYS = ("target", "agents", "u", "s", "target_obs_error", "leader_obs_error", "final_state",
-              "final_target")
+    #: The recorded arrays with a batch axis, in the order of :class:`RawRun` (:mod:`ti_encircle.results.fields`).
+    ARRAYS = BATCH_ARRAYS
     #: Arrays a run records only when asked (None otherwise), batch-first like :data:`ARRAYS`.
-    OPTIONAL_ARRAYS = ("target_obs_components", "leader_obs_components")
+    OPTIONAL_ARRAYS = OPTIONAL_ARRAYS
 
     def optional_arrays(self) -> tuple[str, ...]:
         """The names of :data:`OPTIONAL_ARRAYS` this run holds."""

@@ -58,7 +58,7 @@ def _problem(cfg, scheme: str):
     topo = build_topology(cfg)
     pb = build_problem(cfg, topo, scheme=scheme)
     if cfg.ensemble is not None:
-        from ..results.ensemble import batch_problem
+        from ..problem.batch import batch_problem
 
         pb = batch_problem(pb, cfg.ensemble)
     return topo, pb

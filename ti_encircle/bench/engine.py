@@ -38,7 +38,7 @@ def machine_info() -> dict:
                     break
     except OSError:
         pass
-    from ..results.single import package_versions
+    from ..results.fields import package_versions
 
     return {"cpu": model, "cores": os.cpu_count(), "platform": platform.platform(), **package_versions()}
 
@@ -259,7 +259,7 @@ def run_ensemble_bench(size: int, sequential_sample: int = 64, log=print) -> dic
 
     from ..config import load_config
     from ..backends.taichi.engine import Engine
-    from ..results.ensemble import batch_problem
+    from ..problem.batch import batch_problem
     from ..problem.build import build_problem
     from ..simulation import simulate
     from ..topology import build_topology

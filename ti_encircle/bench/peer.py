@@ -107,7 +107,7 @@ def ring_problem(n_followers: int, agent_steps: float, kind: str = "ring"):
 def members_problem(size: int, agent_steps: float):
     """``size`` members of the paper scenario (observer errors 1 cm to 1 m) as one batch."""
     from ..config import load_config
-    from ..results.ensemble import batch_problem
+    from ..problem.batch import batch_problem
     from ..problem.build import build_problem
     from ..topology import build_topology
 

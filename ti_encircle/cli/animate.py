@@ -30,7 +30,7 @@ def add_animate_arguments(p) -> None:
 
 def run_animate_cli(args) -> int:
     """``ti-encircle animate``: load RUN_DIR, write the animation, print what was written."""
-    from ..results.store import load
+    from ..results.load import load
 
     run_dir = Path(args.run_dir)
     name = "animation.gif" if args.member is None else f"animation_member{args.member}.gif"

@@ -119,7 +119,7 @@ def _cmd_run(args) -> int:
         overrides.append(f"integration.backend={args.backend}")
     cfg = load_config(args.config, overrides)
     from ..results.outpaths import check_output_dir
-    from ..results.single import OUTPUT_FILES
+    from ..results.fields import OUTPUT_FILES
 
     out_dir = check_output_dir(args.out if args.out else cfg.output.dir,
                                "--out" if args.out else "output.dir", OUTPUT_FILES)
@@ -177,7 +177,7 @@ def _cmd_validate_experiment(args) -> int:
 
 def _cmd_validate(args) -> int:
     from ..config import load_config
-    from ..problem.build import fixed_time_bounds
+    from ..core.gains import fixed_time_bounds
     from ..topology import build_topology
 
     if _is_experiment(args.config):
@@ -198,7 +198,7 @@ def _cmd_validate(args) -> int:
 
     comm_spec(cfg, choice.scheme)  # a section the resolved scheme refuses: the error run gives
     print(f"  scheme: {choice.scheme} ({choice.reason})")
-    from ..problem.build import observer_gains
+    from ..core.gains import observer_gains
 
     kappa_a = float(observer_gains(cfg)["kappa"][2].min())  # issue 28: T2max's input margin
     print(f"  the bounds as printed; T2max (17) applies only if kappa_a,min = {kappa_a:.3g} > "

@@ -4,12 +4,9 @@ the drawing functions of :mod:`~ti_encircle.plots.run`, ``components``, ``scale`
 
 from __future__ import annotations
 
-__all__ = ["FIGURE_NAMES", "COMPONENT_FIGURE_NAMES", "run_figures", "drawn_bound"]
+from ..results.fields import COMPONENT_FIGURE_NAMES
 
-#: The figures of every run (:meth:`SimulationResult.plot`, ``save``).
-FIGURE_NAMES = ("trajectories", "target_observer_errors", "leader_observer_errors", "formation_errors")
-#: Figures a run adds with ``output.observer_components`` (the paper's Figs. 3-4 as components).
-COMPONENT_FIGURE_NAMES = ("target_observer_components", "leader_observer_components")
+__all__ = ["run_figures", "drawn_bound"]
 
 
 def run_figures(res, snapshots=None, density: bool = False, columns: int = 2) -> dict:

@@ -85,7 +85,7 @@ def bound_checks(cfg, lambda_min_h: float, t1: float, t2: float, u_leader) -> di
     """
     from ..features.target_input.config import input_encoding
     from ..features.target_input.model import input_sup
-    from .build import observer_gains
+    from ..core.gains import observer_gains
 
     r = float(cfg.model.r)
     g = observer_gains(cfg)

@@ -52,7 +52,7 @@ def coordinate_scale(cfg) -> float:
 
 def f32_increment_ratio(cfg) -> float:
     """q of the module docstring: float32's spacing at X over the per-step increment dt V."""
-    from .build import observer_gains
+    from ..core.gains import observer_gains
 
     speed = float(np.hypot(*cfg.target.v0))
     if speed == 0.0:  # a target at rest: the observers' sign steps are what must move

@@ -80,7 +80,7 @@ def chattering_band(cfg, topology) -> dict[str, float]:
         estimated largest observer error (max over followers and levels) explicit Euler settles
         to at ``integration.dt``, once the observers have converged.
     """
-    from .build import observer_gains
+    from ..core.gains import observer_gains
 
     g = observer_gains(cfg)
     dt = float(cfg.integration.dt)
@@ -111,7 +111,7 @@ def choose_scheme(cfg, topology) -> SchemeChoice:
     """
     from ..features.target_input.config import maneuver_warnings
     from .precision_limits import f32_warnings
-    from .build import observer_gains
+    from ..core.gains import observer_gains
 
     choice = _choose(cfg, topology)
     choice.warnings = list(choice.warnings) + maneuver_warnings(cfg, observer_gains(cfg))

@@ -15,9 +15,8 @@ so the batch costs one launch per chunk of steps. Results are batch-first, ``(B,
 
 from __future__ import annotations
 
-import math
 import os
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
 
@@ -25,65 +24,14 @@ import numpy as np
 
 from . import metrics
 from ..problem.bound_checks import bound_checks, bound_text
+from ..problem.build import Problem
 from ..problem.scheme_choice import solver_warnings
 from ..features.communication.report import communication_summary, summary_lines
-from ..problem.build import PHI, PSI, Problem
-from .single import package_versions, settling_from_last_exceed
+from .fields import package_versions
+from .settling import settling_from_last_exceed
 
 #: Quantiles of the settling times reported in the summary.
 QUANTILES = (0.05, 0.5, 0.95)
-
-
-def batch_problem(problem: Problem, ensemble, members: range | None = None) -> Problem:
-    """B perturbed copies of a single-member problem (see the module docstring).
-
-    Parameters
-    ----------
-    problem : Problem
-        With ``batch == 1``.
-    ensemble : EnsembleConfig
-    members : range, optional
-        Only these members (a chunk of an ensemble split across workers). Every member's draws are
-        those of the whole ensemble (all ``ensemble.size`` members are drawn, then the chunk is
-        taken), so member b starts from the same state however the ensemble is split.
-
-    Returns
-    -------
-    Problem
-        ``batch = ensemble.size`` (``len(members)``); ``state0`` (B, N, 20), ``params``
-        (B, N, 18), ``leader_offset`` (B, 2), ``target0`` (B, 6); ``extra["observer_error"]``
-        (B,) the drawn magnitudes (m) when observer errors are perturbed.
-    """
-    size = int(ensemble.size)
-    sel = range(size) if members is None else members
-    if sel.step != 1 or not 0 <= sel.start < sel.stop <= size:
-        raise ValueError(f"members: need a contiguous range within 0..{size}, got {sel}")
-    b = len(sel)
-    rng = np.random.default_rng(ensemble.seed)
-    m = problem.n_followers
-    state0 = np.repeat(problem.state0, b, axis=0)
-    target0 = np.repeat(problem.target0, b, axis=0)
-    extra = dict(problem.extra)
-    pert = ensemble.perturb
-    if pert.observer_error is not None:
-        lo, hi = (float(v) for v in pert.observer_error)
-        mag = np.exp(rng.uniform(math.log(lo), math.log(hi), size=size))[sel.start:sel.stop]
-        ang = rng.uniform(0.0, 2 * math.pi, size=(size, m, 2, 3))[sel.start:sel.stop]
-        offs = mag[:, None, None, None, None] * np.stack([np.cos(ang), np.sin(ang)], axis=-1)
-        state0[:, 1:, PHI:PSI] = target0[:, None, :] + offs[:, :, 0].reshape(b, m, 6)
-        state0[:, 1:, PSI:PSI + 6] = state0[:, :1, 0:6] + offs[:, :, 1].reshape(b, m, 6)
-        extra["observer_error"] = mag
-    if pert.follower_offset:
-        rad = pert.follower_offset * np.sqrt(rng.uniform(size=(size, m))[sel.start:sel.stop])
-        ang = rng.uniform(0.0, 2 * math.pi, size=(size, m))[sel.start:sel.stop]
-        state0[:, 1:, 0] += rad * np.cos(ang)
-        state0[:, 1:, 1] += rad * np.sin(ang)
-    return replace(
-        problem, batch=b, state0=state0, target0=target0,
-        params=np.repeat(problem.params, b, axis=0),
-        leader_offset=np.repeat(problem.leader_offset, b, axis=0), extra=extra,
-        comm=None if problem.comm is None else problem.comm.for_members(sel.start),  # issue 13
-    )
 
 
 def _stats_summary(values: list[float | None]) -> dict:
@@ -178,7 +126,7 @@ class EnsembleResult:
                 members[i]["initial_observer_error"] = float(e)
         converged = [a is not None and b is not None for a, b in zip(st_t, st_l)]
         from ..features.proximity.report import ensemble_collisions
-        from .store import FORMAT_VERSION
+        from .fields import FORMAT_VERSION
 
         col = ensemble_collisions(self.stats, self.config, self.problem.dt)  # issue #11
         if col is not None:

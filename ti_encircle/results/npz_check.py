@@ -8,7 +8,7 @@ members, :func:`expected_shapes`), and each entry's declared size against that s
 that decompresses to far more than its shape, a "zip bomb", is refused unread; reading an entry
 never yields more than its declared size). The bytes to be read are then compared with the
 memory limit of :mod:`ti_encircle.problem.memory`. Every refusal is a
-:class:`~ti_encircle.results.store.ResultsFormatError` naming the file and the entry; a truncated or
+:class:`~ti_encircle.errors.ResultsFormatError` naming the file and the entry; a truncated or
 corrupt archive (``BadZipFile``, a CRC error, ``EOFError``, zlib) is one too, never a traceback.
 """
 
@@ -60,7 +60,7 @@ def expected_shapes(m: int, batch: int | None, n_samples: int) -> dict[str, tupl
 
 
 def _fail(path, msg):
-    from .store import ResultsFormatError
+    from ..errors import ResultsFormatError
 
     return ResultsFormatError(f"{path}: {msg}")
 

@@ -50,7 +50,7 @@ def save_run(res, out_dir: str | os.PathLike, figures: bool = True, formats=("pn
     from .locks import folder_lock
     from .outpaths import check_output_dir
     from ..plots.style import check_dpi, parse_formats
-    from .single import OUTPUT_FILES
+    from .fields import OUTPUT_FILES
     from .store import timeseries_bytes
 
     formats = parse_formats(formats)  # before anything is computed

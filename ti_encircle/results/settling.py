@@ -136,7 +136,7 @@ def _maneuver_cause(cfg, name: str) -> str | None:
     from ..features.target_input.config import input_encoding
     from ..features.target_input.margins import leader_observer_margin, target_observer_margin
     from ..features.target_input.model import input_sup
-    from ..problem.build import observer_gains
+    from ..core.gains import observer_gains
 
     g = observer_gains(cfg)
     r = float(cfg.model.r)
@@ -172,7 +172,7 @@ def diagnose_unsettled(result) -> str | None:
     choice = result.scheme_choice
     explicit = choice is not None and choice.scheme == "explicit"
     band = choice.band if choice is not None else {}
-    from ..problem.build import observer_gains
+    from ..core.gains import observer_gains
 
     kappa_a = observer_gains(cfg)["kappa"][2]
     kappa_min = float(np.min(kappa_a)) if kappa_a.size else 0.0

@@ -3,40 +3,19 @@
 from __future__ import annotations
 
 import os
-import platform
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
 
 import numpy as np
 
-from .. import __version__
+from ..errors import ResultsFormatError
 from . import metrics
 from ..problem.bound_checks import bound_checks
 from ..features.communication.report import communication_summary, flying_at_end, flying_by_sample
 from ..backends.contract import RawRun, SolverStats
-from .settling import diagnose_unsettled, formation_settling, settling_from_last_exceed  # noqa: F401
-# the figures a run draws, and those it adds with ``output.observer_components``
-from ..plots.result_figures import COMPONENT_FIGURE_NAMES, FIGURE_NAMES  # noqa: F401
-
-#: Arrays a run holds only with ``output.observer_components`` (None otherwise).
-OPTIONAL_ARRAYS = RawRun.OPTIONAL_ARRAYS
-#: Every file name a run may write in its output directory.
-OUTPUT_FILES = ("timeseries.npz", "summary.json",
-                *(f"{n}.png" for n in FIGURE_NAMES + COMPONENT_FIGURE_NAMES))
-
-
-def package_versions() -> dict[str, str]:
-    """Versions of ti_encircle, Python and the numerical packages a result depends on."""
-    import importlib.metadata as md
-
-    out = {"ti_encircle": __version__, "python": platform.python_version()}
-    for name in ("taichi", "numpy", "scipy", "networkx"):
-        try:
-            out[name] = md.version(name)
-        except md.PackageNotFoundError:  # pragma: no cover - all are dependencies
-            out[name] = "not installed"
-    return out
+from .fields import OPTIONAL_ARRAYS, package_versions
+from .settling import diagnose_unsettled, formation_settling, settling_from_last_exceed
 
 
 @dataclass
@@ -107,13 +86,15 @@ class SimulationResult:
 
     @classmethod
     def load(cls, run_dir: str | os.PathLike) -> "SimulationResult":
-        """A run folder written by :meth:`save` loaded back (see :func:`ti_encircle.results.store.load`)."""
-        from .store import ResultsFormatError, load
+        """A run folder written by :meth:`save` loaded back (see :func:`ti_encircle.results.load.load`)."""
+        from .store import read_run
 
-        res = load(run_dir)
-        if not isinstance(res, cls):
-            raise ResultsFormatError(f"{run_dir}: holds an ensemble; load it with ti_encircle.load")
-        return res
+        def make(kind, fields):
+            if kind != "single":
+                raise ResultsFormatError(f"{run_dir}: holds an ensemble; load it with ti_encircle.load")
+            return cls(**fields)
+
+        return read_run(run_dir, make)
 
     def to_dataframe(self, quantities=None):
         """Long-form table (t, agent, quantity, value); see :func:`ti_encircle.results.tables.to_dataframe`."""
@@ -230,7 +211,7 @@ class SimulationResult:
         """Everything ``summary.json`` holds (JSON-able)."""
         topo = self.topology
         dmin, k_min, pair = self.closest_approach
-        from .store import FORMAT_VERSION
+        from .fields import FORMAT_VERSION
 
         return {
             "format_version": FORMAT_VERSION,  # of the saved files, checked by ti_encircle.load

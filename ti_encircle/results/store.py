@@ -1,4 +1,4 @@
-"""A saved run loaded back: :func:`load` reads ``summary.json`` and ``timeseries.npz`` of a run folder.
+"""A saved run folder read back: :func:`read_run` reads ``summary.json`` and ``timeseries.npz`` of a run folder.
 
 :meth:`SimulationResult.save` (and :meth:`EnsembleResult.save`) write the format
 :data:`FORMAT_VERSION`: ``summary.json`` carries ``"format_version"`` and ``timeseries.npz`` holds,
@@ -24,27 +24,14 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import TiEncircleError
+from ..errors import ResultsFormatError, TiEncircleError
 from ..core.messages import show
+from .fields import ENSEMBLE_ARRAYS, FORMAT_VERSION, OPTIONAL_ARRAYS, SINGLE_ARRAYS
 
-__all__ = ["FORMAT_VERSION", "ResultsFormatError", "load", "stats_arrays", "timeseries_bytes",
-           "write_timeseries", "read_timeseries"]
+__all__ = ["read_run", "stats_arrays", "timeseries_bytes", "write_timeseries", "read_timeseries"]
 
 #: Largest summary.json :func:`load` reads (a run's summary is a few KiB; its config may hold p0).
 MAX_SUMMARY_BYTES = 64 * 2**20
-#: The format :meth:`SimulationResult.save` writes. 0: files without a number (ti_encircle 0.1.0).
-FORMAT_VERSION = 1
-
-_SINGLE_ARRAYS = ("t", "target", "agents", "u", "s", "target_obs_error", "leader_obs_error",
-                  "final_state", "final_target")
-_ENSEMBLE_ARRAYS = _SINGLE_ARRAYS[:-1]
-#: Arrays written only where the run recorded them (``output.observer_components``); a file
-#: without them loads as a run without them (the format number is unchanged).
-_OPTIONAL_ARRAYS = ("target_obs_components", "leader_obs_components")
-
-
-class ResultsFormatError(TiEncircleError, ValueError):
-    """A run folder that cannot be loaded: files missing, unreadable or of another format."""
 
 
 def stats_arrays(stats: dict) -> dict[str, np.ndarray]:
@@ -71,8 +58,8 @@ def timeseries_bytes(res) -> bytes:
     """The bytes of the compressed ``.npz`` :func:`write_timeseries` writes (sent by workers)."""
     import io
 
-    names = _ENSEMBLE_ARRAYS if res.agents.ndim == 4 else _SINGLE_ARRAYS
-    names += tuple(k for k in _OPTIONAL_ARRAYS if getattr(res, k, None) is not None)
+    names = ENSEMBLE_ARRAYS if res.agents.ndim == 4 else SINGLE_ARRAYS
+    names += tuple(k for k in OPTIONAL_ARRAYS if getattr(res, k, None) is not None)
     buf = io.BytesIO()
     np.savez_compressed(buf, format_version=np.asarray(FORMAT_VERSION),
                         **{k: getattr(res, k) for k in names}, **stats_arrays(res.stats))
@@ -109,7 +96,7 @@ def _stats_from_npz(data) -> dict:
 
 
 def _last_exceed(settle, n_steps: int, dt: float) -> int:
-    """Inverse of :func:`ti_encircle.results.single.settling_from_last_exceed`."""
+    """Inverse of :func:`ti_encircle.results.settling.settling_from_last_exceed`."""
     if settle is None:
         return n_steps
     return int(round(float(settle) / dt)) - 1
@@ -238,9 +225,9 @@ def _read(run_dir: Path, cfg=None) -> tuple[dict, dict[str, np.ndarray], dict]:
             raise ConfigError(exc.errors, source=f"{spath}, field config") from None
     n_steps = _check_summary(summary, cfg, spath)
     batch = cfg.ensemble.size if cfg.ensemble is not None else None
-    names = _ENSEMBLE_ARRAYS if batch is not None else _SINGLE_ARRAYS
+    names = ENSEMBLE_ARRAYS if batch is not None else SINGLE_ARRAYS
     data = read_checked_npz(npath, cfg.followers.count, batch, _samples(cfg, n_steps), names,
-                            _OPTIONAL_ARRAYS, memory_limit(getattr(cfg.limits, "max_memory", None))[0])
+                            OPTIONAL_ARRAYS, memory_limit(getattr(cfg.limits, "max_memory", None))[0])
     check_finite_records(data, npath)
     arrays = {k: v for k, v in data.items() if not k.startswith("stats.") and k != "format_version"}
     stats = {k[6:]: (v if v.ndim else v.item()) for k, v in data.items() if k.startswith("stats.")}
@@ -280,31 +267,20 @@ def _scheme_choice(summary: dict, spath: Path):
                         dict(band), [str(w) for w in warns])
 
 
-def load(run_dir: str | os.PathLike):
-    """Load a saved run folder back as the object that was saved.
+def read_run(run_dir: str | os.PathLike, make):
+    """A saved run folder checked and read, and ``make(kind, fields)`` of its parts.
 
-    Parameters
-    ----------
-    run_dir : str or os.PathLike
-        A folder written by ``ti-encircle run`` / :meth:`SimulationResult.save`.
-
-    Returns
-    -------
-    SimulationResult or EnsembleResult
-        Arrays as saved (bit-identical), ``summary`` the saved ``summary.json``.
-
-    Raises
-    ------
-    ResultsFormatError
-        Files missing or unreadable, or a format newer than :data:`FORMAT_VERSION`.
-    ConfigError
-        The saved configuration is not valid for this version of ti_encircle.
+    ``kind`` is ``"single"`` or ``"ensemble"``; ``fields`` the keyword arguments of the result's
+    class (configuration validated again, topology and, for an ensemble, the batched problem
+    rebuilt, arrays as saved, statistics); the object ``make`` returns gets the saved summary.
+    A field that is not what a saved run holds is a :class:`ResultsFormatError`, not a traceback.
     """
     run_dir = Path(run_dir)
     summary, arrays, stats, cfg = _read(run_dir)
     spath = run_dir / "summary.json"
     try:
-        return _build(run_dir, spath, summary, arrays, stats, cfg)
+        kind, fields = _parts(run_dir, spath, summary, arrays, stats, cfg)
+        res = make(kind, fields)
     except TiEncircleError:
         raise
     except (KeyError, TypeError, ValueError, AttributeError, IndexError, OverflowError) as exc:
@@ -312,10 +288,12 @@ def load(run_dir: str | os.PathLike):
         raise ResultsFormatError(f"{spath}: a field is not what a saved run holds "
                                  f"({type(exc).__name__}: {str(exc)[:80]}); rerun the scenario "
                                  "(its config is in summary.json)") from None
+    res.__dict__["summary"] = summary  # the saved summary, unchanged (versions, wall time)
+    return res
 
 
-def _build(run_dir: Path, spath: Path, summary: dict, arrays: dict, stats: dict, cfg):
-    """The result object of a checked run folder."""
+def _parts(run_dir: Path, spath: Path, summary: dict, arrays: dict, stats: dict, cfg):
+    """The kind and the fields of the result of a checked run folder."""
     from ..topology import build_topology
 
     topology = build_topology(cfg)
@@ -325,7 +303,7 @@ def _build(run_dir: Path, spath: Path, summary: dict, arrays: dict, stats: dict,
     choice = _scheme_choice(summary, spath)
     t1, t2 = _number_or_null(summary, "T1_max", spath), _number_or_null(summary, "T2_max", spath)
     if "ensemble_size" in summary:
-        from .ensemble import EnsembleResult, batch_problem
+        from ..problem.batch import batch_problem
         from ..problem.build import build_problem
 
         if not stats:
@@ -334,24 +312,17 @@ def _build(run_dir: Path, spath: Path, summary: dict, arrays: dict, stats: dict,
         _check_stats(stats, SINGLE_STATS, cfg.ensemble.size, run_dir / "timeseries.npz")
         scheme = choice.scheme if choice is not None else summary.get("scheme")
         problem = batch_problem(build_problem(cfg, topology, scheme=scheme), cfg.ensemble)
-        res = EnsembleResult(config=cfg, topology=topology, problem=problem,
-                             **{k: arrays[k] for k in _ENSEMBLE_ARRAYS + _OPTIONAL_ARRAYS if k in arrays},
-                             stats=stats,
-                             t1_max=t1, t2_max=t2, wall_time=wall, scheme_choice=choice)
-    else:
-        from .single import SimulationResult
-
-        if not stats:
-            try:
-                stats = _stats_from_summary(summary, n_steps, dt)
-            except (KeyError, TypeError, ValueError, AttributeError, OverflowError) as exc:
-                raise ResultsFormatError(f"{spath}: a format-0 summary without the fields its "
-                                         f"statistics are rebuilt from ({type(exc).__name__}: "
-                                         f"{str(exc)[:60]}); rerun the scenario") from None
-        _check_stats(stats, SINGLE_STATS, None, run_dir / "timeseries.npz")
-        res = SimulationResult(config=cfg, topology=topology, n_steps=n_steps, dt=dt,
-                               **{k: arrays[k] for k in _SINGLE_ARRAYS + _OPTIONAL_ARRAYS if k in arrays},
-                               stats=stats,
-                               t1_max=t1, t2_max=t2, wall_time=wall, scheme_choice=choice)
-    res.__dict__["summary"] = summary  # the saved summary, unchanged (versions, wall time)
-    return res
+        return "ensemble", dict(config=cfg, topology=topology, problem=problem,
+                                **{k: arrays[k] for k in ENSEMBLE_ARRAYS + OPTIONAL_ARRAYS if k in arrays},
+                                stats=stats, t1_max=t1, t2_max=t2, wall_time=wall, scheme_choice=choice)
+    if not stats:
+        try:
+            stats = _stats_from_summary(summary, n_steps, dt)
+        except (KeyError, TypeError, ValueError, AttributeError, OverflowError) as exc:
+            raise ResultsFormatError(f"{spath}: a format-0 summary without the fields its "
+                                     f"statistics are rebuilt from ({type(exc).__name__}: "
+                                     f"{str(exc)[:60]}); rerun the scenario") from None
+    _check_stats(stats, SINGLE_STATS, None, run_dir / "timeseries.npz")
+    return "single", dict(config=cfg, topology=topology, n_steps=n_steps, dt=dt,
+                          **{k: arrays[k] for k in SINGLE_ARRAYS + OPTIONAL_ARRAYS if k in arrays},
+                          stats=stats, t1_max=t1, t2_max=t2, wall_time=wall, scheme_choice=choice)

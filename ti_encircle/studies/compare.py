@@ -385,7 +385,7 @@ def csv_text(result: CompareResult) -> str:
 
 def json_report(result: CompareResult) -> dict:
     """``compare.json``: the setup, the sorted table (median/min/max per metric) and every run."""
-    from ..results.single import package_versions
+    from ..results.fields import package_versions
 
     return {
         **result.setup,

@@ -4,7 +4,7 @@ The members of an ensemble are independent: each chunk of members runs as one ca
 :mod:`ti_encircle.studies.executors` (task :func:`ti_encircle.studies.tasks.ensemble_members`), and the driver
 joins the chunks in member order into one :class:`~ti_encircle.results.ensemble.EnsembleResult`. Member b
 starts from the state the whole ensemble gives it (every member's draws are the whole ensemble's,
-:func:`~ti_encircle.results.ensemble.batch_problem`) and runs with the same launch, so the result is the
+:func:`~ti_encircle.problem.batch.batch_problem`) and runs with the same launch, so the result is the
 unsplit run's, member for member, however the members are split (wall times aside: ``run_s`` is
 the driver's wall time over all chunks, ``compile_s`` the largest of the chunks').
 """
@@ -62,10 +62,12 @@ def simulate_split(cfg, executor: Executor, n_chunks: int | None = None):
     ConfigError, SimulationError
         As :func:`ti_encircle.simulate` (the first failed chunk's error).
     """
-    from ..results.ensemble import EnsembleResult, batch_problem
-    from ..results.single import OPTIONAL_ARRAYS
+    from ..results.ensemble import EnsembleResult
+    from ..problem.batch import batch_problem
+    from ..results.fields import OPTIONAL_ARRAYS
     from ..errors import ConfigError, SimulationError
-    from ..problem.build import build_problem, fixed_time_bounds
+    from ..problem.build import build_problem
+    from ..core.gains import fixed_time_bounds
     from ..problem.scheme_choice import choose_scheme
     from .cases import case_key
     from ..topology import build_topology

@@ -8,7 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..results.store import ResultsFormatError, read_timeseries
+from ..errors import ResultsFormatError
+from ..results.store import read_timeseries
 from ..core.messages import one_line, show
 from .resume import MANIFEST, RESULTS_JSON, TIMESERIES_DIR
 

@@ -41,7 +41,7 @@ def case_row(case, swept: Sequence[str], summary: Mapping | None, total_s: float
 
 def manifest_record(exp, exp_path, cases, key: str) -> dict:
     """``sweep.json``: the experiment, its key and its cases (values, seed, key), the versions."""
-    from ..results.single import package_versions
+    from ..results.fields import package_versions
 
     return {
         "experiment_key": key,

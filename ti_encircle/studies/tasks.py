@@ -115,7 +115,7 @@ def ensemble_members(config: dict, lo: int, hi: int) -> dict:
     """Run members ``lo .. hi - 1`` of the configuration's ensemble.
 
     The members start from the states the whole ensemble would give them
-    (:func:`ti_encircle.results.ensemble.batch_problem` with ``members``) and run with the launch the
+    (:func:`ti_encircle.problem.batch.batch_problem` with ``members``) and run with the launch the
     whole ensemble would use, so every member's result is the one of the unsplit run.
 
     Returns
@@ -132,7 +132,7 @@ def ensemble_members(config: dict, lo: int, hi: int) -> dict:
         A member failed; the message names its member number in the whole ensemble.
     """
     from ..backends.taichi.engine import Engine
-    from ..results.ensemble import batch_problem
+    from ..problem.batch import batch_problem
     from ..errors import SimulationError
     from ..problem.build import build_problem
     from ..topology import build_topology

@@ -23,7 +23,7 @@ import numpy as np
 
 from ti_encircle.config import load_config
 from ti_encircle.backends.taichi.engine import Engine
-from ti_encircle.results.ensemble import batch_problem
+from ti_encircle.problem.batch import batch_problem
 from ti_encircle.problem.build import build_problem
 from ti_encircle.config.scenarios import crowded_start
 from ti_encircle.topology import build_topology

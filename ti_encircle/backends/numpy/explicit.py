@@ -28,7 +28,7 @@ from ...features.proximity.numpy import ProximityTracker
 from .leader_feedforward import leader_feedforward
 from ...features.communication.numpy import ReferenceLinks
 from ...features.switching.numpy import ReferenceSwitching
-from .driver import PROGRESS_EVERY, check_finite, finish_records, raw_run
+from .loop import PROGRESS_EVERY, check_finite, finish_records, raw_run
 from ...features.observer_components.numpy import ComponentRecorder
 from .stages import (
     Coefficients,

@@ -35,7 +35,7 @@ from ...problem.build import INTEGRAL, PHI, STATE_WIDTH, Problem
 from ..contract import RawRun
 from ...features.proximity.numpy import ProximityTracker
 from .leader_feedforward import leader_feedforward
-from .driver import PROGRESS_EVERY, check_finite, finish_records, raw_run
+from .loop import PROGRESS_EVERY, check_finite, finish_records, raw_run
 from ...features.observer_components.numpy import ComponentRecorder
 from .observer_solve import SOLVERS, ObserverSolver
 from .stages import (

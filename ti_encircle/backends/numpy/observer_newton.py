@@ -24,6 +24,8 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as sla
 
+from .inclusion import local_inclusion_solve
+
 __all__ = ["NEWTON_AFTER_SWEEPS", "NEWTON_MAX_STEPS", "D_MAX", "MAX_HALVINGS", "NewtonStep"]
 
 #: Sweeps of a step before its first Newton step. Every step of the paper scenario converges
@@ -67,8 +69,6 @@ class NewtonStep:
 
     def update(self, o, w, ref, cols):
         """The Jacobi pass ``T(o)``, the local roots z^ and ``c = A o + a0 ref``, each (M, K)."""
-        from .observer_solve import local_inclusion_solve
-
         c = self.adj @ o + self.a0[:, None] * ref[None, :]
         new, z = local_inclusion_solve(w, c, self.d[:, None], self.h * self.g1[:, cols],
                                        self.h * self.g2[:, cols])

@@ -131,7 +131,7 @@ def maneuver_warnings(cfg, gains: dict) -> list[str]:
     ----------
     cfg : ScenarioConfig
     gains : dict
-        ``beta``, ``kappa`` (3, M) as :func:`ti_encircle.problem.build.observer_gains` resolves them.
+        ``beta``, ``kappa`` (3, M) as :func:`ti_encircle.core.gains.observer_gains` resolves them.
 
     Returns
     -------

@@ -1,0 +1,45 @@
+"""The fields of a result, defined once: the arrays of a run and of an ensemble, those recorded
+only when asked, the files a run writes, the format number, and the versions a result records.
+
+:class:`~ti_encircle.backends.contract.RawRun`, :mod:`.single`, :mod:`.ensemble` and :mod:`.store`
+read them from here.
+"""
+
+from __future__ import annotations
+
+import platform
+
+from ..version import __version__
+
+#: The format :meth:`SimulationResult.save` writes. 0: files without a number (ti_encircle 0.1.0).
+FORMAT_VERSION = 1
+#: The arrays of a single run's ``timeseries.npz``: ``t`` (R,) s, then the recorded arrays.
+SINGLE_ARRAYS = ("t", "target", "agents", "u", "s", "target_obs_error", "leader_obs_error",
+                 "final_state", "final_target")
+#: The arrays of an ensemble's ``timeseries.npz`` (each with the member axis first but ``t``).
+ENSEMBLE_ARRAYS = SINGLE_ARRAYS[:-1]
+#: The arrays a backend returns with a batch axis (:class:`~ti_encircle.backends.contract.RawRun`).
+BATCH_ARRAYS = SINGLE_ARRAYS[1:]
+#: Arrays a run holds only with ``output.observer_components`` (None otherwise); a file without
+#: them loads as a run without them (the format number is unchanged).
+OPTIONAL_ARRAYS = ("target_obs_components", "leader_obs_components")
+#: The figures a run draws.
+FIGURE_NAMES = ("trajectories", "target_observer_errors", "leader_observer_errors", "formation_errors")
+#: The figures a run adds with ``output.observer_components``.
+COMPONENT_FIGURE_NAMES = ("target_observer_components", "leader_observer_components")
+#: Every file name a run may write in its output directory.
+OUTPUT_FILES = ("timeseries.npz", "summary.json",
+                *(f"{n}.png" for n in FIGURE_NAMES + COMPONENT_FIGURE_NAMES))
+
+
+def package_versions() -> dict[str, str]:
+    """Versions of ti_encircle, Python and the numerical packages a result depends on."""
+    import importlib.metadata as md
+
+    out = {"ti_encircle": __version__, "python": platform.python_version()}
+    for name in ("taichi", "numpy", "scipy", "networkx"):
+        try:
+            out[name] = md.version(name)
+        except md.PackageNotFoundError:  # pragma: no cover - all are dependencies
+            out[name] = "not installed"
+    return out
