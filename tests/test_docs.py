@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import ast
 import importlib
+import importlib.util
 import re
 from pathlib import Path
 
@@ -15,11 +16,18 @@ DOCS = ROOT / "docs"
 
 
 def _names(text: str) -> tuple[set[str], set[str]]:
-    code = set(re.findall(r"`((?:theory|topology|metrics|backends\.taichi\.\w+|backends\.numpy\.\w+|"
-                          r"scheme_choice|settling)\.[A-Za-z_][\w.]*)`",
+    code = set(re.findall(r"`((?:core\.\w+|topology|results\.\w+|problem\.\w+|features\.\w+\.\w+|"
+                          r"backends\.taichi\.\w+|backends\.numpy\.\w+)\.[A-Za-z_][\w.]*)`",
                           text))
     tests = set(re.findall(r"`(tests/test_\w+\.py::\w+)`", text))
     return code, tests
+
+
+def _is_module(name: str) -> bool:
+    try:
+        return importlib.util.find_spec(name) is not None
+    except ModuleNotFoundError:  # a parent that is not a package
+        return False
 
 
 def test_equations_md_names_exist():
@@ -27,9 +35,11 @@ def test_equations_md_names_exist():
     code, tests = _names(text)
     assert len(code) > 30 and len(tests) > 15
     for name in sorted(code):
-        mod, *attrs = name.split(".")
-        obj = importlib.import_module(f"ti_encircle.{mod}")
-        for a in attrs:
+        parts = name.split(".")
+        # the longest module prefix, then attributes (``topology.Topology.H``)
+        i = next(i for i in range(len(parts), 0, -1) if _is_module(f"ti_encircle.{'.'.join(parts[:i])}"))
+        obj = importlib.import_module(f"ti_encircle.{'.'.join(parts[:i])}")
+        for a in parts[i:]:
             assert hasattr(obj, a), f"docs/equations.md names {name}, which does not exist"
             obj = getattr(obj, a)
     for ref in sorted(tests):

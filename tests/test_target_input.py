@@ -386,18 +386,22 @@ def test_maneuver_md_names_exist():
     from pathlib import Path
 
     text = (Path(__file__).resolve().parent.parent / "docs" / "maneuver.md").read_text()
-    where = {"target_input": "model.target_input", "rotating_slots": "model.rotating_slots",
-             "maneuver_margins": "model.maneuver_margins", "maneuver": "config.maneuver"}
-    names = set(re.findall(r"\b(target_input|rotating_slots|maneuver_margins|config\.maneuver)"
+    where = {"target_input.model": "features.target_input.model",
+             "target_input.step": "features.target_input.step",
+             "target_input.margins": "features.target_input.margins",
+             "target_input.config": "features.target_input.config",
+             "target_input.taichi": "features.target_input.taichi",
+             "rotation.model": "features.rotation.model"}
+    names = set(re.findall(r"\b(target_input\.(?:model|step|margins|config|taichi)|rotation\.model)"
                            r"\.(\w+)", text))
     assert len(names) > 10
     for mod, name in names:
         if name == "py":
             continue
-        m = importlib.import_module(f"ti_encircle.{where[mod.split('.')[-1]]}")
+        m = importlib.import_module(f"ti_encircle.{where[mod]}")
         assert hasattr(m, name), f"docs/maneuver.md names {mod}.{name}, which does not exist"
-    for mod in ("target_input", "rotating_slots", "maneuver_margins"):
-        m = importlib.import_module(f"ti_encircle.model.{mod}")
+    for mod in ("target_input.model", "target_input.step", "target_input.margins", "rotation.model"):
+        m = importlib.import_module(f"ti_encircle.features.{mod}")
         assert all(hasattr(m, n) for n in m.__all__)
 
 

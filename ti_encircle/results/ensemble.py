@@ -10,7 +10,8 @@ scenario makes :func:`ti_encircle.simulate` build B members from the scenario's 
   disk of radius R (m), per member.
 
 The fused kernel's outermost loop runs over members in parallel (each member's time loop serial),
-so the batch costs one launch per chunk of steps. Results are batch-first, ``(B, ...)``.
+so the batch costs one launch per chunk of steps. Results are batch-first, ``(B, ...)``. The
+members' problem is drawn by :func:`ti_encircle.problem.batch.batch_problem`.
 """
 
 from __future__ import annotations

@@ -49,7 +49,7 @@ T2max (17), log axes), ``sweep_lambda_min.png``, ``sweep_distance_error.png`` an
 
 The cases are validated, keyed, run and written by the study core (:mod:`ti_encircle.studies`:
 ``cases``, ``runner``, ``resume``, ``rows``, ``tabulate``); the command line is
-:mod:`ti_encircle.sweep_cli`.
+:mod:`ti_encircle.cli.sweep`.
 """
 
 from __future__ import annotations

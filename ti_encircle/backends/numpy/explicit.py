@@ -61,7 +61,7 @@ def evaluate(x: np.ndarray, target: np.ndarray, co: Coefficients, push=None, t: 
         depend on it; nothing else does (a forced target is stepped exactly by the loop).
     links : ReferenceLinks, optional
         Imperfect communication (issue 13): the neighbour sums use what each follower received
-        (:meth:`.comm.ReferenceLinks.residuals`).
+        (:meth:`ti_encircle.features.communication.numpy.ReferenceLinks.residuals`).
     hold : bool
         Hold the integral of (20) of every agent whose push is not zero (``safety.hold_integral``,
         issue #11).

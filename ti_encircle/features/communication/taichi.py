@@ -2,7 +2,7 @@
 the received neighbour sums, the delay ring's slots, dropout.
 
 Per link and step, the rules of :mod:`ti_encircle.features.communication.numpy` (written separately) on the
-streams of :mod:`.streams`. Link slots and layouts are those of :mod:`ti_encircle.features.communication.links`.
+streams of :mod:`ti_encircle.features.communication.taichi_streams`. Link slots and layouts are those of :mod:`ti_encircle.features.communication.links`.
 """
 
 import taichi as ti
@@ -105,7 +105,7 @@ def func_comm_step(src: ti.template(), tsrc: ti.template(), indptr: ti.template(
     the held value (``deliv[b, e] = 0``): the packet, fixed over the step's sub-steps.
 
     Per link slot e (its CSR entries, then the leader's slot nnz + q where a_i0 > 0): the noise of
-    step k into ``noise[b, e]`` (:func:`.streams.func_link_noise`), the loss draw (Bernoulli or
+    step k into ``noise[b, e]`` (:func:`ti_encircle.features.communication.taichi_streams.func_link_noise`), the loss draw (Bernoulli or
     Gilbert-Elliott, whose state ``ge[b, e]`` starts in the stationary law at k = 0), and the hold
     rule: ``held[b, e] = sent + noise`` where delivered (``deliv[b, e] = 1``), unchanged where lost.
     At k = 0 ``held`` first takes the sent value. With ``count`` the packets are counted in
@@ -195,7 +195,7 @@ def func_comm_residuals(state: ti.template(), target: ti.template(), indptr: ti.
     ``z_i = sum_j a_ij (o_i - o~_ij) + a_i0 (o_i - r~_i)``, the received value o~ the sender's
     live broadcast plus the noise of the step where the packet was delivered, the held value
     where it was lost (docs/communication.md, "Explicit scheme"). Same summation order as
-    :func:`.stages.func_observer_residuals`."""
+    :func:`ti_encircle.backends.taichi.stages.func_observer_residuals`."""
     q = i - 1
     nnz = indptr[indptr.shape[0] - 1]
     z = ti.Vector.zero(ti.f64, 12)

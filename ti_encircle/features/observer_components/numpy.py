@@ -44,7 +44,7 @@ class ComponentRecorder:
 
     def record(self, ri: int, x: np.ndarray, ref: np.ndarray) -> None:
         """Record ``ri``: ``x`` (N, 20) the state, ``ref`` (12,) = (x_T, x_0[0:6]), what the two
-        observers estimate (the arguments of :func:`.stages.observer_errors`)."""
+        observers estimate (the arguments of :func:`ti_encircle.backends.numpy.stages.observer_errors`)."""
         m = x.shape[0] - 1
         d = (x[1:, PHI:INTEGRAL] - ref[None, :]).reshape(m, 2, 3, 2)  # follower, observer, level, axis
         self.target[ri] = d[:, 0]

@@ -1,6 +1,6 @@
 """Proximity and avoidance in the NumPy reference's step (issue #11, docs/collisions.md).
 
-:class:`ProximityTracker` measures, with :func:`.proximity.proximity_reference` (SciPy's k-d
+:class:`ProximityTracker` measures, with :func:`ti_encircle.features.proximity.numpy_pairs.proximity_reference` (SciPy's k-d
 tree; no code shared with the Taichi grid), the state at the start of every outer step k and
 keeps the run's statistics (closest pair over all steps with its step, steps with a collision,
 the most colliding pairs at one step, the first such step); with avoidance on it also gives the

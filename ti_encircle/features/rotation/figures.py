@@ -1,7 +1,7 @@
 """The rotating ring's figure: every agent's angle about the target against time, beside its
 turning slot ``theta0 + 2 pi i / N + omega t`` (docs/maneuver.md, 3.1).
 
-Headless like :mod:`.run` (``matplotlib.figure.Figure``, no pyplot).
+Headless like :mod:`ti_encircle.plots.run` (``matplotlib.figure.Figure``, no pyplot).
 """
 
 from __future__ import annotations

@@ -4,7 +4,7 @@
 The reference runs one member at a time, so it keeps that member's own graph: at every switch
 step k it computes the member's edges (the schedule's active graph, or, for proximity, every
 follower pair closer than R_c from a dense distance matrix of the positions at the start of step
-k; the engine uses a k-d tree) and gives them to :meth:`.comm.ReferenceLinks.rewire`, which
+k; the engine uses a k-d tree) and gives them to :meth:`ti_encircle.features.communication.numpy.ReferenceLinks.rewire`, which
 rebuilds its link list: links that persist keep their held value and Gilbert-Elliott state,
 links that appear start as at k = 0. The sub-step rule's row sum bound becomes
 ``max_i (2 d_i + a_i0)`` of the new graph.

@@ -11,7 +11,7 @@ now and was not at the previous switch is marked ``FRESH`` (it starts as at k = 
 keep their held values, Gilbert-Elliott states and ``deliv`` (carried to the new slots by
 their (receiver, sender) pair, :func:`ti_encircle.features.communication.links.carry_link_state`). The
 kernels are unchanged between switches, so each member sums over its own graph
-(:func:`.comm.func_comm_residuals` skips ``OFF`` links) while the CSR arrays stay shared.
+(:func:`ti_encircle.features.communication.taichi.func_comm_residuals` skips ``OFF`` links) while the CSR arrays stay shared.
 The sub-step rule's row sum bound becomes each member's own ``max_i (2 d_i + a_i0)`` in the
 fused launch (``ccount[b, CN_ROWSUM]``), so that member b of an ensemble takes the sub-steps of
 its single run, and the largest over the members in the per-step launch (``scal[S_ROWSUM]``;
@@ -50,7 +50,7 @@ def _pair_keys(m: int, a, b) -> np.ndarray:
 
 
 class EngineSwitching:
-    """The switching state of one engine run (one per :class:`.comm_buffers.CommBuffers`).
+    """The switching state of one engine run (one per :class:`ti_encircle.features.communication.host.CommBuffers`).
 
     Parameters
     ----------
