@@ -178,7 +178,7 @@ def test_a_case_that_kills_every_worker_is_reported_failed(cluster):
 
 def _cli(*args, **kw):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    return subprocess.Popen([sys.executable, "-m", "ti_encircle.cli.main", *args], env=env,
+    return subprocess.Popen([sys.executable, "-m", "ti_encircle.cli", *args], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
 
 

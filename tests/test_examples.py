@@ -132,5 +132,5 @@ def test_the_notebook_uses_the_python_api_not_the_command_line():
 
     nb = json.loads((ROOT / "examples" / "quickstart.ipynb").read_text())
     code = "\n".join("".join(c["source"]) for c in nb["cells"] if c["cell_type"] == "code")
-    assert "ti_encircle.cli.main" not in code and "from ti_encircle.studies.compare" not in code
+    assert "ti_encircle.cli" not in code and "from ti_encircle.studies.compare" not in code
     assert "ti_encircle.sweep(" in code and "ti_encircle.compare(" in code

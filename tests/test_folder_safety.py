@@ -135,7 +135,7 @@ def test_two_sweeps_racing_into_one_folder_lose_nothing(tmp_path):
     out = tmp_path / "out"
     exps = [_experiment(tmp_path, "a", [4, 5]), _experiment(tmp_path, "b", [6, 7])]
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    procs = [subprocess.Popen([sys.executable, "-m", "ti_encircle.cli.main", "sweep", str(e), "--out",
+    procs = [subprocess.Popen([sys.executable, "-m", "ti_encircle.cli", "sweep", str(e), "--out",
                                str(out), "--quiet", "--no-figures"], env=env, text=True,
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE) for e in exps]
     results = [(p.wait(timeout=300), p.stderr.read()) for p in procs]

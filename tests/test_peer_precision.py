@@ -169,7 +169,7 @@ def test_precision_and_arch_are_checked_before_running(changes, where):
 
 def test_a_missing_gpu_arch_is_a_clear_cli_error(tmp_path):
     # a fresh process: asking Taichi for an arch re-initialises it (every kernel recompiles)
-    cmd = [sys.executable, "-m", "ti_encircle.cli.main", "run", str(CONFIGS / "paper.yaml"), "--quiet", "--no-figures",
+    cmd = [sys.executable, "-m", "ti_encircle.cli", "run", str(CONFIGS / "paper.yaml"), "--quiet", "--no-figures",
            "--out", str(tmp_path), "--set", "integration.t_final=0.01", "--set", "integration.arch=cuda"]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     if proc.returncode == 0:

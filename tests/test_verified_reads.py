@@ -225,11 +225,11 @@ def test_animate_on_a_damaged_run_is_one_message(run_dir, tmp_path, capsys, name
 
 def test_the_loader_refuses_arrays_past_the_memory_limit(run_dir):
     from ti_encircle.results.npz_check import read_bounded_npz, read_checked_npz
-    from ti_encircle.results.store import _OPTIONAL_ARRAYS, _SINGLE_ARRAYS
+    from ti_encircle.results.fields import OPTIONAL_ARRAYS, SINGLE_ARRAYS
 
     npz = run_dir / "timeseries.npz"
     with pytest.raises(ResultsFormatError, match="over the memory limit"):
-        read_checked_npz(npz, 4, None, (7, 8), _SINGLE_ARRAYS, _OPTIONAL_ARRAYS, memory_limit=1000)
+        read_checked_npz(npz, 4, None, (7, 8), SINGLE_ARRAYS, OPTIONAL_ARRAYS, memory_limit=1000)
     with pytest.raises(ResultsFormatError, match="over the memory limit"):
         read_bounded_npz(npz, memory_limit=1000)
     assert "agents" in read_bounded_npz(npz, memory_limit=10**8)

@@ -72,7 +72,7 @@ def estimate(config: str, overrides: list[str]) -> dict:
 
 def measure(config: str, overrides: list[str]) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
-        cmd = [sys.executable, "-m", "ti_encircle.cli.main", "run", str(ROOT / config), "--quiet",
+        cmd = [sys.executable, "-m", "ti_encircle.cli", "run", str(ROOT / config), "--quiet",
                "--out", tmp, "--max-hours", "100"]
         for o in overrides:
             cmd += ["--set", o]

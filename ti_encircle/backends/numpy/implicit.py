@@ -13,7 +13,7 @@ It has no sub-steps: every outer step of length ``h = dt`` is
 4. the observers (9) and (16), 12 independent columns, each the inclusion
    ``o+ + h (g1 sig^2(z+) + g2 Sgn(z+)) ∋ w``, ``z+ = H o+ - a0 ref+``, with
    ``w = o + h drift(o)``; solved by sweeps of the closed-form one-follower update
-   (:func:`local_inclusion_solve`): Jacobi or Gauss-Seidel by colours (:class:`ObserverSolver`);
+   (:func:`~.inclusion.local_inclusion_solve`): Jacobi or Gauss-Seidel by colours (:class:`ObserverSolver`);
 5. the followers' controllers (21) like step 3, with the tracking error (19) at k+1 built from
    the NEW observers of step 4.
 

@@ -9,7 +9,7 @@ does; the linear systems are solved here by a sparse direct factorisation (Super
 so the two backends share only the equation.
 
 The step. Write ``T(o)`` for every follower's closed-form update with its neighbours held
-(:func:`.observer_solve.local_inclusion_solve`, all followers at once, i.e. a Jacobi pass) and
+(:func:`.inclusion.local_inclusion_solve`, all followers at once, i.e. a Jacobi pass) and
 ``z^_i`` for its local root. The solution is the fixed point ``o = T(o)``. Linearising each row at
 its local root: a dead row (``z^_i = 0``) keeps ``(H o)_i = a_i0 ref+``; a live row becomes
 ``(H o)_i + D_i o_i = a_i0 ref+ + z^_i + D_i (w_i - h F(z^_i))`` with

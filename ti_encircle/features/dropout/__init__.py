@@ -1,1 +1,1 @@
-"""Follower dropout: agents leaving the swarm at given times and the slot changes that follow."""
+"""Follower dropout (issue 13): who stops communicating when, the slots after it, and its report."""

@@ -1,1 +1,1 @@
-"""The observer components recorded per step (the observers' terms), in both backends, and their figures."""
+"""The observers' error components (``output.observer_components``): both backends' records and figures."""

@@ -1,1 +1,1 @@
-"""A rotating formation: the rotating offset d(t) of (18), its feed-forward and its figures."""
+"""A rotating formation: the turning slots of (18), their feed-forward of (21) and their figure."""

@@ -1,1 +1,1 @@
-"""A maneuvering target: its input u_T(t) of (2), its exact step, the sign-gain margins, both backends."""
+"""A maneuvering target: its input u_T(t) of (2), exact step, gain margins; the step code of both backends."""
