@@ -1,7 +1,7 @@
 """``ti-encircle bench --peer numba``: the engine against an independent Numba implementation.
 
 Each case (a ring of M followers, or B members of the paper scenario) is built once; the engine
-and the peer (:mod:`ti_encircle.bench.peer_numba`) are compiled first (compile time apart), then run
+and the peer (:mod:`.peer_numba`) are compiled first (compile time apart), then run
 ``--repeat`` times each, interleaved (engine, peer, peer, engine, ...), so that both see the
 same load on a shared machine. The median per backend is reported with the throughput ratio
 (engine over peer), the engine's time over the single-pass bandwidth floor, the 1-minute load
@@ -94,7 +94,7 @@ def peer_case(problem, label: str, repeat: int, launch: str, precision: str, ban
 
 
 def ring_problem(n_followers: int, agent_steps: float, kind: str = "ring"):
-    """The bench scenario of :func:`ti_encircle.bench.engine.bench_config` as a Problem."""
+    """The bench scenario of :func:`.engine.bench_config` as a Problem."""
     from ..config import load_config
     from ..problem.build import build_problem
     from ..topology import build_topology

@@ -1,4 +1,4 @@
-"""The coefficients of the time estimate (:mod:`ti_encircle.problem.estimate`): where they are read from.
+"""The coefficients of the time estimate (:mod:`.estimate`): where they are read from.
 
 :func:`load_calibration` takes the first of
 

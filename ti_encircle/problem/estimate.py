@@ -1,7 +1,7 @@
 """How long a run will take, estimated from its configuration before anything runs.
 
 :func:`estimate_time` adds up, from the configuration's numbers and the coefficients of a
-calibration (:mod:`ti_encircle.problem.calibration`: measured by ``ti-encircle bench --calibrate`` on this
+calibration (:mod:`.calibration`: measured by ``ti-encircle bench --calibrate`` on this
 machine, else the default shipped with the package):
 
 ==========  =====================================================================================
@@ -10,7 +10,7 @@ part        what
 startup     the interpreter, the imports and ``ti.init`` (command-line runs only)
 setup       building the graph and the problem: per follower and per edge
 compile     each kernel instance the run uses (:func:`kernel_instances`) that is not compiled yet:
-            a fresh compile, or a load from Taichi's offline cache (:mod:`ti_encircle.problem.compile_record`
+            a fresh compile, or a load from Taichi's offline cache (:mod:`.compile_record`
             knows which instances this machine has compiled with the current kernel sources), or
             nothing when this process already holds it
 run         S steps of N agents and B members (S = t_final / dt): per step, per agent-step of the
@@ -32,7 +32,7 @@ observer solve's sweeps and conjugate-gradient iterations, which the transient d
 with slow consensus modes, e.g. a long ring with few pinned followers, takes many more; see
 docs/estimate.md for the measured ratios of estimate to run).
 
-The limit a run is refused above is :mod:`ti_encircle.problem.time_limit`'s.
+The limit a run is refused above is :mod:`.time_limit`'s.
 """
 
 from __future__ import annotations
@@ -220,10 +220,10 @@ def estimate_time(cfg, topology=None, scheme: str | None = None, *, startup: boo
     cfg : ScenarioConfig
     topology : Topology, optional
         The built graph: its edge count, and ``integration.scheme: auto`` resolved with it. Without
-        it the edges are estimated from ``topology.kind`` (:func:`ti_encircle.problem.memory.estimate_edges`)
+        it the edges are estimated from ``topology.kind`` (:func:`.memory.estimate_edges`)
         and ``auto`` is planned as ``implicit`` (the dearer), unless ``scheme`` says.
     scheme : {"explicit", "implicit"}, optional
-        The resolved scheme (:func:`ti_encircle.problem.scheme_choice.choose_scheme`).
+        The resolved scheme (:func:`.scheme_choice.choose_scheme`).
     startup : bool
         Count the interpreter, imports and ``ti.init`` (a command-line run).
     output : bool
@@ -232,7 +232,7 @@ def estimate_time(cfg, topology=None, scheme: str | None = None, *, startup: boo
         Kernel instances already compiled in this process (default: those of the engine's
         process state, if it is loaded).
     calibration : Calibration, optional
-        Default :func:`ti_encircle.problem.calibration.load_calibration`.
+        Default :func:`.calibration.load_calibration`.
 
     Returns
     -------
@@ -341,7 +341,7 @@ def _cached_s(c: dict, key: str) -> float:
 
 
 def n_records(n_steps: int, record_interval: int) -> int:
-    """Recorded samples: steps 0, k, 2k, ... and the last (:func:`ti_encircle.problem.build.build_problem`)."""
+    """Recorded samples: steps 0, k, 2k, ... and the last (:func:`.build.build_problem`)."""
     k = max(int(record_interval), 1)
     return n_steps // k + 1 + (1 if n_steps % k else 0)
 

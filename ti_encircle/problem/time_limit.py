@@ -1,4 +1,4 @@
-"""The time limit: a run estimated (:mod:`ti_encircle.problem.estimate`) above it is refused before it runs.
+"""The time limit: a run estimated (:mod:`.estimate`) above it is refused before it runs.
 
 The limit in force (:func:`time_limit`) is ``--max-hours`` on the command line
 (:func:`limit_override`), else ``limits.max_hours`` of the configuration, else the environment

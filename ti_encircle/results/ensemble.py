@@ -87,7 +87,7 @@ class EnsembleResult:
                 for v in self.stats[key]]
 
     def member_final(self) -> list[dict]:
-        """:func:`ti_encircle.results.metrics.final_metrics` of every member."""
+        """:func:`.metrics.final_metrics` of every member."""
         c = self.config.controller
         omega, t_end = float(getattr(c, "omega", 0.0)), float(self.t[-1])  # rotating slots
         return [metrics.final_metrics(self.target[b], self.agents[b], c.l, c.theta0, omega, t_end)
@@ -176,7 +176,7 @@ class EnsembleResult:
     def save(self, out_dir: str | os.PathLike, figures: bool = True, formats=("png",),
              dpi: float | None = None) -> dict[str, Path]:
         """Write ``timeseries.npz`` (batch-first arrays), ``summary.json`` and the figures, all or
-        nothing (:func:`ti_encircle.results.run_output.save_run`)."""
+        nothing (:func:`.run_output.save_run`)."""
         from .run_output import save_run
 
         return save_run(self, out_dir, figures, formats, dpi)

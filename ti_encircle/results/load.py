@@ -1,8 +1,8 @@
 """A saved run folder loaded back as the result that was saved: :func:`load` (``ti_encircle.load``).
 
-It reads the folder through :func:`~ti_encircle.results.store.read_run` and builds a
-:class:`~ti_encircle.results.single.SimulationResult` or an
-:class:`~ti_encircle.results.ensemble.EnsembleResult`, whichever the folder holds.
+It reads the folder through :func:`~.store.read_run` and builds a
+:class:`~.single.SimulationResult` or an
+:class:`~.ensemble.EnsembleResult`, whichever the folder holds.
 """
 
 from __future__ import annotations

@@ -136,7 +136,7 @@ def folder_lock(folder: str | os.PathLike, command: str, key: str = "--out") -> 
     Parameters
     ----------
     folder : str or os.PathLike
-        The output folder; check it first (:func:`ti_encircle.results.outpaths.check_output_dir`).
+        The output folder; check it first (:func:`.outpaths.check_output_dir`).
     command : str
         What holds it, for the message another process gets (``"sweep e.yaml"``).
     key : str

@@ -3,10 +3,10 @@
 :func:`save_run` (behind :meth:`SimulationResult.save` and :meth:`EnsembleResult.save`) checks
 everything it can before it writes: the figure formats and dpi, the folder (a file in the way, a
 broken link, a name too long, no permission) and takes the folder's lock
-(:mod:`ti_encircle.results.locks`). It then renders the summary (non-finite numbers as ``null``, with a
+(:mod:`.locks`). It then renders the summary (non-finite numbers as ``null``, with a
 warning: a run whose every follower dropped out has no λmin(H)), the time series and the figures
 to temporary names, and only when the last is complete moves them all into place
-(:class:`ti_encircle.results.files.StagedFiles`): a full disk or a failing figure leaves the folder as it was.
+(:class:`.files.StagedFiles`): a full disk or a failing figure leaves the folder as it was.
 """
 
 from __future__ import annotations

@@ -61,7 +61,7 @@ def formation_settling(t, formation: dict, distance_tol: float, angle_tol_deg: f
     t : array_like, shape (R,)
         Recorded times, s.
     formation : dict
-        :func:`ti_encircle.results.metrics.formation_errors` of the run (arrays of shape (R, N)).
+        :func:`.metrics.formation_errors` of the run (arrays of shape (R, N)).
     distance_tol : float
         Tolerance of ``max_i | ||p_i - p_T|| - l |``, m.
     angle_tol_deg : float

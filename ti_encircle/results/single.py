@@ -86,7 +86,7 @@ class SimulationResult:
 
     @classmethod
     def load(cls, run_dir: str | os.PathLike) -> "SimulationResult":
-        """A run folder written by :meth:`save` loaded back (see :func:`ti_encircle.results.load.load`)."""
+        """A run folder written by :meth:`save` loaded back (see :func:`.load.load`)."""
         from .store import read_run
 
         def make(kind, fields):
@@ -97,13 +97,13 @@ class SimulationResult:
         return read_run(run_dir, make)
 
     def to_dataframe(self, quantities=None):
-        """Long-form table (t, agent, quantity, value); see :func:`ti_encircle.results.tables.to_dataframe`."""
+        """Long-form table (t, agent, quantity, value); see :func:`.tables.to_dataframe`."""
         from .tables import to_dataframe
 
         return to_dataframe(self, quantities)
 
     def to_xarray(self):
-        """``xarray.Dataset`` (time x agent x component); see :func:`ti_encircle.results.tables.to_xarray`."""
+        """``xarray.Dataset`` (time x agent x component); see :func:`.tables.to_xarray`."""
         from .tables import to_xarray
 
         return to_xarray(self)
@@ -126,7 +126,7 @@ class SimulationResult:
 
     @cached_property
     def formation(self) -> dict[str, np.ndarray]:
-        """Time series of the formation errors (see :func:`ti_encircle.results.metrics.formation_errors`).
+        """Time series of the formation errors (see :func:`.metrics.formation_errors`).
 
         After a dropout a dropped follower's errors are NaN from its dropout on (it is no longer
         part of the formation), and with ``reassign`` the others are measured against their new
@@ -203,7 +203,7 @@ class SimulationResult:
     @cached_property
     def closest_approach(self) -> tuple[float, int, tuple[int, int]]:
         """``(distance (m), sample index, (i, j))`` of the closest two agents over the recorded
-        samples (:func:`ti_encircle.results.metrics.min_inter_agent_distance`)."""
+        samples (:func:`.metrics.min_inter_agent_distance`)."""
         return metrics.min_inter_agent_distance(self.agents)
 
     @cached_property
@@ -364,7 +364,7 @@ class SimulationResult:
         All or nothing: the formats, dpi and folder are checked first, every file is written to
         a temporary name, and only when the last is complete are they moved into place (an
         error, a full disk, leaves the folder as it was). The folder is locked meanwhile
-        (:mod:`ti_encircle.results.locks`). A non-finite metric is written as ``null``, with a warning.
+        (:mod:`.locks`). A non-finite metric is written as ``null``, with a warning.
         ``formats`` and ``dpi``: of the figures (:func:`ti_encircle.plots.run.save_figures`).
         Returns the written paths by name (a figure by its stem for PNG, by its file name for
         the other formats).

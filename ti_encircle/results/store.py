@@ -69,7 +69,7 @@ def timeseries_bytes(res) -> bytes:
 def read_timeseries(path: str | os.PathLike) -> dict[str, np.ndarray]:
     """The arrays of a file :func:`write_timeseries` wrote (``stats.*`` entries included).
 
-    Bounded (:func:`ti_encircle.results.npz_check.read_bounded_npz`): an entry that declares more bytes
+    Bounded (:func:`.npz_check.read_bounded_npz`): an entry that declares more bytes
     than its shape holds, or arrays past the memory limit, are refused unread; a truncated or
     corrupt file is a :class:`ResultsFormatError` naming it and the entry.
     """
@@ -96,7 +96,7 @@ def _stats_from_npz(data) -> dict:
 
 
 def _last_exceed(settle, n_steps: int, dt: float) -> int:
-    """Inverse of :func:`ti_encircle.results.settling.settling_from_last_exceed`."""
+    """Inverse of :func:`.settling.settling_from_last_exceed`."""
     if settle is None:
         return n_steps
     return int(round(float(settle) / dt)) - 1

@@ -13,7 +13,7 @@ u_x, u_y                  m/s^2    ``u`` the control (21)
 s_x, s_y                  --       ``s`` the sliding variable (20)
 target_obs_error          m        ``target_obs_error`` (followers only), observer (9)
 leader_obs_error          m        ``leader_obs_error`` (followers only), observer (16)
-distance_error            m        ``||p_i - p_T|| - l`` (:func:`ti_encircle.results.metrics.formation_errors`)
+distance_error            m        ``||p_i - p_T|| - l`` (:func:`.metrics.formation_errors`)
 slot_angle_error          rad      the slot angle error, wrapped to (-pi, pi]
 target_obs_x, ..._ay      m, m/s,  ``target_obs_components`` (followers only): phi - x_T of
                           m/s^2    observer (9) per level and axis

@@ -22,7 +22,7 @@ The metrics carry the names of a sweep's rows (:mod:`ti_encircle.studies.rows`:
 ``settling_time.leader_observer``, ``final.distance_error_max``, ``topology.n_edges``,
 ``wall_time.run_s``, ...) in the CSV, the JSON and the table. The runs are validated and run by the
 study core (:mod:`ti_encircle.studies`; ``on_failure="abort"``); the options are parsed in
-:mod:`ti_encircle.cli.compare`, the per-topology table is :mod:`ti_encircle.studies.compare_table`, the
+:mod:`ti_encircle.cli.compare`, the per-topology table is :mod:`.compare_table`, the
 figures :mod:`ti_encircle.plots.compare`, the default base :func:`ti_encircle.config.scenarios.compare_base`.
 """
 
@@ -300,7 +300,7 @@ def run_compare(runs: list[CompareRun], log=None, executor=None) -> CompareResul
     log : callable, optional
         Called with one progress line per run.
     executor : Executor, optional
-        Runs the simulations (:mod:`ti_encircle.studies.executors`; default: in this process, one after
+        Runs the simulations (:mod:`.executors`; default: in this process, one after
         another). The table is the same whatever runs them.
 
     Returns

@@ -1,7 +1,7 @@
 """An ensemble split into chunks of members, run by an executor (``ti-encircle run --workers N``).
 
 The members of an ensemble are independent: each chunk of members runs as one case of
-:mod:`ti_encircle.studies.executors` (task :func:`ti_encircle.studies.tasks.ensemble_members`), and the driver
+:mod:`.executors` (task :func:`.tasks.ensemble_members`), and the driver
 joins the chunks in member order into one :class:`~ti_encircle.results.ensemble.EnsembleResult`. Member b
 starts from the state the whole ensemble gives it (every member's draws are the whole ensemble's,
 :func:`~ti_encircle.problem.batch.batch_problem`) and runs with the same launch, so the result is the

@@ -2,7 +2,7 @@
 
 A study (``ti-encircle sweep``, ``compare``, an ensemble split into member chunks) hands an
 executor a list of :class:`CaseSpec` -- plain, picklable data: a key, the name of a task of
-:mod:`ti_encircle.studies.tasks` and the case's resolved configuration as a dict -- and reads back one
+:mod:`.tasks` and the case's resolved configuration as a dict -- and reads back one
 :class:`Outcome` per case, in the order the cases finish. Writing the results (atomically, one
 row per case, resumable) stays with the driver; workers only compute.
 
@@ -102,7 +102,7 @@ class CaseSpec:
         Unique within a submission: the case's ``case_key`` (or ``case_key:lo-hi`` for a chunk of
         an ensemble's members).
     task : str or callable
-        The name of a function of :mod:`ti_encircle.studies.tasks` (or ``"module:function"``) called as
+        The name of a function of :mod:`.tasks` (or ``"module:function"``) called as
         ``task(config, *args)``; a callable is accepted for tests and library use.
     config : dict
         The resolved configuration (``ScenarioConfig.to_dict()``).

@@ -1,6 +1,6 @@
 """Running a study's cases: on an executor, one outcome at a time, going on or stopping at a failure.
 
-The executors of :mod:`ti_encircle.studies.executors` (in this process, or a Dask cluster with
+The executors of :mod:`.executors` (in this process, or a Dask cluster with
 ``--workers`` / ``--scheduler``) run the cases; :func:`run_cases` hands each outcome to the study's
 ``record`` as it finishes (``ti-encircle sweep`` writes a row per case there, atomically, so that a
 rerun resumes by case key, :mod:`ti_encircle.studies.resume`), and either records failures and goes
@@ -17,7 +17,7 @@ __all__ = ["run_cases", "case_specs", "run_local"]
 
 
 def case_specs(keyed_configs: Iterable[tuple[str, object]], task: str, args: tuple = ()) -> list:
-    """One :class:`~ti_encircle.studies.executors.CaseSpec` per (key, validated config), cost estimated."""
+    """One :class:`~.executors.CaseSpec` per (key, validated config), cost estimated."""
     from .executors import CaseSpec, estimate_cost
 
     return [CaseSpec(k, task, cfg.to_dict(), args=args, cost=estimate_cost(cfg))
@@ -36,7 +36,7 @@ def run_cases(specs: Sequence, record: Callable, executor=None, *,
         ``record(outcome)``, called in the order the cases finish (a failed outcome too, unless
         ``on_failure="abort"``).
     executor : Executor, optional
-        Default: :class:`~ti_encircle.studies.executors.InProcessExecutor`.
+        Default: :class:`~.executors.InProcessExecutor`.
     on_failure : {"continue", "abort"}
         ``"abort"``: the first failed outcome raises ``abort(outcome)`` (default a
         :class:`~ti_encircle.errors.SimulationError` with its message); the others are cancelled.

@@ -291,7 +291,7 @@ def run_sweep(exp: Experiment, exp_path, cases: Sequence[SweepCase], out_dir: st
     """Run the cases not finished yet in ``out_dir``, persisting after each one.
 
     ``formats`` and ``dpi``: of the figures (:func:`ti_encircle.plots.run.save_figures`).
-    ``executor`` (:mod:`ti_encircle.studies.executors`; default in this process) runs the cases; the rows
+    ``executor`` (:mod:`.executors`; default in this process) runs the cases; the rows
     are written here, one per case as each finishes, whatever runs them.
 
     Returns

@@ -3,7 +3,7 @@
 Every task takes the case's resolved configuration as a dict (``ScenarioConfig.to_dict()``),
 validates it again where it runs (the same schema, so the same configuration: the round trip is
 exact) and returns JSON-able values and NumPy arrays. The executors of
-:mod:`ti_encircle.studies.executors` call them by name (``CaseSpec.task``), in this process or on a Dask
+:mod:`.executors` call them by name (``CaseSpec.task``), in this process or on a Dask
 worker, so a study gets the same values whatever runs it.
 
 - :func:`sweep_case`: one row's worth of ``ti-encircle sweep`` (the summary and the wall time).

@@ -2,7 +2,7 @@
 
 Every observer column is the inclusion ``o+ + h (g1 sig^2(z+) + g2 Sgn(z+)) ∋ w``,
 ``z+ = H o+ - a0 ref+``, over the M followers at once; :class:`ObserverSolver` solves it by sweeps of
-the closed-form one-follower update (:func:`~ti_encircle.backends.numpy.inclusion.local_inclusion_solve`): Jacobi, or Gauss-Seidel by
+the closed-form one-follower update (:func:`~.inclusion.local_inclusion_solve`): Jacobi, or Gauss-Seidel by
 colour classes (:func:`colour_classes`). Written independently of the Taichi solver
 (:mod:`ti_encircle.backends.taichi.observer_solve`).
 """

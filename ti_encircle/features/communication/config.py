@@ -233,7 +233,7 @@ def not_wired(comm: CommunicationConfig, prefix: str = "communication",
 
     A part set to its zero value (``delay: 0``, an empty dropout list, ``rate: 0``) is accepted:
     it changes nothing. ``scheme: auto`` is checked once it is resolved
-    (:func:`ti_encircle.features.communication.spec.comm_spec`).
+    (:func:`.spec.comm_spec`).
     """
     errs = []
     if comm.switching is not None and scheme == "implicit":

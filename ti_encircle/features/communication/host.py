@@ -1,7 +1,7 @@
 """The engine's arrays of imperfect communication (issue 13) and its per-step kernel.
 
-:class:`CommBuffers` owns the per-link arrays of one run (layouts in :mod:`ti_encircle.features.communication.links`)
-and the small control arrays of :mod:`ti_encircle.features.communication.taichi`; without a ``communication`` section (``problem.comm
+:class:`CommBuffers` owns the per-link arrays of one run (layouts in :mod:`.links`)
+and the small control arrays of :mod:`.taichi`; without a ``communication`` section (``problem.comm
 is None``) they are one-element placeholders and ``cctrl[CC_ON] = 0``, which keeps every kernel on
 today's path. :func:`kernel_comm_step` is the per-step launch's link update (the fused kernels do
 the same inside their time loop).
@@ -24,7 +24,7 @@ class CommBuffers:
     1 where the link gives the sender's live value plus the step's noise (delivered, undelayed),
     0 where it gives ``held``; ``ge`` (B, E) int32 Gilbert-Elliott states; ``ccount`` (B, 3)
     packets delivered / sent and the member's row sum bound; ``members`` (B,) int64 stream member numbers; ``ring``
-    (B, L, N, 12) the delay ring (L = D + 1); ``cctrl`` and ``cscal`` (:mod:`ti_encircle.features.communication.taichi`); E = nnz + M
+    (B, L, N, 12) the delay ring (L = D + 1); ``cctrl`` and ``cscal`` (:mod:`.taichi`); E = nnz + M
     link slots."""
 
     def __init__(self, pb: Problem):
@@ -125,7 +125,7 @@ def kernel_comm_step(src: state_3, tsrc: state_2, indptr: i32_1, indices: i32_1,
                      ctrl: i64_1, cctrl: i64_1, cscal: f64_1, members: i64_1, held: f64_3,
                      noise: f64_3, deliv: C.i32_2, ge: C.i32_2, ccount: f64_2, ring: f64_4):
     """The links of outer step ``ctrl[C_K_START]`` from the state ``src`` at its start
-    (:func:`ti_encircle.features.communication.taichi.func_comm_step`), parallel over members and receiving followers; nothing
+    (:func:`.taichi.func_comm_step`), parallel over members and receiving followers; nothing
     when ``cctrl[CC_ON] = 0``."""
     k = ctrl[C_K_START]
     count = ti.select(k < ctrl[C_N_STEPS], 1, 0)

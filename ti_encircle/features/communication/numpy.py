@@ -3,7 +3,7 @@
 The per-step rules of docs/communication.md ("How this plugs into the step") for all members and
 links at once, drawn from :mod:`ti_encircle.core.streams` (the same streams the Taichi side draws on the
 device, written independently). Link slots and array layouts are those of
-:mod:`ti_encircle.features.communication.links`.
+:mod:`.links`.
 """
 
 from __future__ import annotations
@@ -189,7 +189,7 @@ class ReferenceLinks:
     outer step :meth:`step`, per evaluation
     :meth:`residuals` (docs/communication.md, "How this plugs into the step", explicit scheme).
 
-    Link slots are those of :mod:`ti_encircle.features.communication.links` (the CSR entries, then one leader
+    Link slots are those of :mod:`.links` (the CSR entries, then one leader
     slot per follower), of which only the live ones (CSR entries and the pinned followers'
     leader slots) carry packets. Drawn from :mod:`ti_encircle.core.streams` with the member number
     ``problem.comm.members(1)[0]`` as key word 1.
@@ -197,7 +197,7 @@ class ReferenceLinks:
     Parameters
     ----------
     problem : Problem
-        With ``problem.comm`` set (a :class:`ti_encircle.features.communication.spec.CommSpec`).
+        With ``problem.comm`` set (a :class:`.spec.CommSpec`).
     """
 
     def __init__(self, problem):

@@ -1,9 +1,9 @@
 """The numeric form of the ``communication`` section (issue 13): what the backends are given.
 
-:func:`comm_spec` turns a validated :class:`~ti_encircle.features.communication.config.CommunicationConfig`
+:func:`comm_spec` turns a validated :class:`~.config.CommunicationConfig`
 into a :class:`CommSpec` of plain numbers, the :attr:`Problem.comm <ti_encircle.problem.build.Problem>`
 field both backends read. An absent section, or one whose imperfections are all zero
-(:meth:`~ti_encircle.features.communication.config.CommunicationConfig.is_perfect`), gives ``None``: the
+(:meth:`~.config.CommunicationConfig.is_perfect`), gives ``None``: the
 backends then take exactly today's code path (bit-identical results).
 """
 

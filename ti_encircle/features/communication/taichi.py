@@ -1,8 +1,8 @@
 """Taichi device helpers of imperfect communication (issue 13): loss draws, the links of a step,
 the received neighbour sums, the delay ring's slots, dropout.
 
-Per link and step, the rules of :mod:`ti_encircle.features.communication.numpy` (written separately) on the
-streams of :mod:`ti_encircle.features.communication.taichi_streams`. Link slots and layouts are those of :mod:`ti_encircle.features.communication.links`.
+Per link and step, the rules of :mod:`.numpy` (written separately) on the
+streams of :mod:`.taichi_streams`. Link slots and layouts are those of :mod:`.links`.
 """
 
 import taichi as ti
@@ -51,7 +51,7 @@ def func_ring_read_slot(k, depth):
 #: ``cctrl`` (int64): on (1: imperfect links), noisy, loss model, noise seed, loss seed, the
 #: delay D in steps, the ring's depth L (0 without delay) and dropout (1: on). With dropout the
 #: (B, N) first silent steps of every agent follow, ``cctrl[N_CCTRL + b N + i]``
-#: (:meth:`ti_encircle.features.communication.spec.CommSpec.drop_steps`).
+#: (:meth:`.spec.CommSpec.drop_steps`).
 CC_ON, CC_NOISY, CC_LOSS, CC_NOISE_SEED, CC_LOSS_SEED, CC_DELAY, CC_DEPTH, CC_DROP = range(8)
 N_CCTRL = 8
 #: ``deliv`` of a link that is gone (its receiver or sender dropped out); the leader slot
@@ -105,7 +105,7 @@ def func_comm_step(src: ti.template(), tsrc: ti.template(), indptr: ti.template(
     the held value (``deliv[b, e] = 0``): the packet, fixed over the step's sub-steps.
 
     Per link slot e (its CSR entries, then the leader's slot nnz + q where a_i0 > 0): the noise of
-    step k into ``noise[b, e]`` (:func:`ti_encircle.features.communication.taichi_streams.func_link_noise`), the loss draw (Bernoulli or
+    step k into ``noise[b, e]`` (:func:`.taichi_streams.func_link_noise`), the loss draw (Bernoulli or
     Gilbert-Elliott, whose state ``ge[b, e]`` starts in the stationary law at k = 0), and the hold
     rule: ``held[b, e] = sent + noise`` where delivered (``deliv[b, e] = 1``), unchanged where lost.
     At k = 0 ``held`` first takes the sent value. With ``count`` the packets are counted in

@@ -2,7 +2,7 @@
 
 :class:`ComponentRecorder` holds, for every record, each follower's target-observer (9) error
 phi - x_T and leader-observer (16) error hat - x_0 per level (p, v, a) and axis (x, y). Written
-independently of the Taichi engine's :mod:`ti_encircle.features.observer_components.taichi`; the schemes call
+independently of the Taichi engine's :mod:`.taichi`; the schemes call
 :meth:`ComponentRecorder.record` where they record the error norms, with the same state.
 """
 

@@ -155,7 +155,7 @@ def slot_gap(l_m: float, n_agents: int) -> float:
 
 def interaction_radius(vehicle: VehicleConfig, safety: Optional[SafetyConfig]) -> float:
     """The grid's search radius, m: max(2 vehicle.radius, safety.radius) (the cell size, up to
-    :data:`ti_encircle.features.proximity.grid.CELL_MARGIN`)."""
+    :data:`.grid.CELL_MARGIN`)."""
     r = 2.0 * float(vehicle.radius)
     return max(r, float(safety.radius)) if safety is not None else r
 

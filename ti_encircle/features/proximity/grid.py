@@ -3,7 +3,7 @@
 Every (sub-)step, for each ensemble member b, the engine needs the closest pair within the search
 radius, the number of pairs closer than the collision distance ``2 vehicle.radius`` and each
 agent's repulsive acceleration from every agent closer than the safety radius d_s
-(:mod:`ti_encircle.features.proximity.numpy_pairs` computes the same with SciPy's k-d tree, sharing no
+(:mod:`.numpy_pairs` computes the same with SciPy's k-d tree, sharing no
 code with this module; docs/collisions.md).
 
 A grid rebuilt only when it has to be
@@ -19,10 +19,10 @@ molecular-dynamics codes do), so that a step between builds reads one short list
 agent order. Where the lists do not fit in their array, the build's 3 x 3 cells are queried
 instead until the next build, and the host grows the array (:func:`grow_lists`: the per-step
 launch after that step's launch, the fused loop after its chunk of steps). Every query
-visits an agent's candidates in increasing index (:mod:`ti_encircle.features.proximity.grid_query`), so every sum is taken
+visits an agent's candidates in increasing index (:mod:`.grid_query`), so every sum is taken
 in the same order whatever the grid, the skin, the lists or the build times: the results do not
 depend on when the grid was built, are those of a grid built every step, and the two launch
-styles (:mod:`ti_encircle.features.proximity.grid_passes` for the per-step launch, :mod:`ti_encircle.features.proximity.grid_query` serially for the
+styles (:mod:`.grid_passes` for the per-step launch, :mod:`.grid_query` serially for the
 fused kernels) agree bit for bit. Candidates beyond d_s add an exact zero.
 
 Domain: a hashed grid

@@ -1,9 +1,9 @@
 """The proximity grid's kernels and host wrappers (issue #11): the fused kernels' way as a
-stand-alone kernel (the per-step launch's is :func:`ti_encircle.features.proximity.grid_passes.kernel_proximity_step`),
+stand-alone kernel (the per-step launch's is :func:`.grid_passes.kernel_proximity_step`),
 the pair listing for tests, and :func:`proximity`, the proximity of B members from NumPy arrays
 (one step, or a sequence of steps sharing a workspace, so that the grid is reused between them as
-in a run). The device functions and layouts are in :mod:`.proximity` and :mod:`ti_encircle.features.proximity.grid_query`;
-the engine calls the same functions inside its own kernels (:mod:`ti_encircle.features.proximity.taichi`).
+in a run). The device functions and layouts are in :mod:`.proximity` and :mod:`.grid_query`;
+the engine calls the same functions inside its own kernels (:mod:`.taichi`).
 
 Importing this module defines the kernels but compiles nothing and does not call ``ti.init``.
 """
@@ -27,7 +27,7 @@ def kernel_proximity_fused(pos: pos_3, target: tgt_2, prm: f64_1, bucket: i32_2,
                            start: i32_2, order: i32_2, ref: f64_3, lists: i32_2, acc: f64_3,
                            out: f64_2):
     """The fused kernels' way: one task per member checks, rebuilds where needed and queries its
-    grid serially (:func:`ti_encircle.features.proximity.grid_query.func_proximity_member`)."""
+    grid serially (:func:`.grid_query.func_proximity_member`)."""
     ti.loop_config(block_dim=1)
     for b in range(pos.shape[0]):
         func_proximity_member(pos, target, prm, bucket, counts, start, order, ref, lists, acc,

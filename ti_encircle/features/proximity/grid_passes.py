@@ -3,10 +3,10 @@
 One kernel, :func:`kernel_proximity_step`, whose top-level loops are the passes, each over blocks
 of ``prm[P_BLOCK]`` agents or buckets (one task per block, so that both cores work; the engine's
 runtime hands out ``block_dim`` = 1 iteration per task). A step between builds (most steps: see
-:mod:`ti_encircle.features.proximity.grid`) runs three streaming passes in agent order:
+:mod:`.grid`) runs three streaming passes in agent order:
 
 1. check (over agents): whether any agent has moved more than k / 2 from its reference position
-   (:func:`ti_encircle.features.proximity.grid_query.func_moved_beyond_skin`); then, only for a member that must rebuild:
+   (:func:`.grid_query.func_moved_beyond_skin`); then, only for a member that must rebuild:
 
    a. assign (over agents): agent i's bucket, its rank in the bucket (an atomic increment of
       ``counts``) and its reference position;
@@ -15,15 +15,15 @@ runtime hands out ``block_dim`` = 1 iteration per task). A step between builds (
       i's position copied to ``spos[b, s, 0:2]`` (the per-step launch does not use these columns
       otherwise), so that the lists are built from positions in bucket order;
    d. sort (over buckets): each bucket by agent index (the copy moved along), so that the 3 x 3
-      merge of :func:`ti_encircle.features.proximity.grid_query.func_scan_cells` visits agents in increasing index;
+      merge of :func:`.grid_query.func_scan_cells` visits agents in increasing index;
    e. count (over slots) and a prefix over agents: where each list starts in ``lists``; where
       the lists need more than its C entries, the member is left without lists
-      (``out[b, O_VALID]`` = :data:`~ti_encircle.features.proximity.grid.NO_LISTS`, the entries needed in ``O_NEED``;
-      the host grows ``lists`` after the launch, :meth:`ti_encircle.features.proximity.taichi.ProximityBuffers.grow_lists`);
+      (``out[b, O_VALID]`` = :data:`~.grid.NO_LISTS`, the entries needed in ``O_NEED``;
+      the host grows ``lists`` after the launch, :meth:`.taichi.ProximityBuffers.grow_lists`);
    f. fill (over slots): each agent's list in increasing index;
 
-2. query (over agents): :func:`ti_encircle.features.proximity.grid_query.func_query_list` (or, for a member without lists,
-   :func:`ti_encircle.features.proximity.grid_query.func_scan_cells` over its cells: the same numbers); the push and the
+2. query (over agents): :func:`.grid_query.func_query_list` (or, for a member without lists,
+   :func:`.grid_query.func_scan_cells` over its cells: the same numbers); the push and the
    closest candidate are written by agent, and each block merges its minimum and collision count
    atomically;
 3. tie-break (over agents): the smallest key i (N + 1) + j among the agents at the minimum;
@@ -260,10 +260,10 @@ def kernel_proximity_step(pos: pos_3, target: tgt_2, prm: f64_1, bucket: i32_2, 
 
 def launch_proximity_step(pos, target, prm, ws: dict, stats=None, k: int = 0,
                           merge: bool = False) -> bool:
-    """:func:`kernel_proximity_step` on the workspace ``ws`` (:func:`ti_encircle.features.proximity.grid.allocate_workspace`
-    with :func:`ti_encircle.features.proximity.grid.allocate_lists`), compiled (on its first launch) with Taichi's
+    """:func:`kernel_proximity_step` on the workspace ``ws`` (:func:`.grid.allocate_workspace`
+    with :func:`.grid.allocate_lists`), compiled (on its first launch) with Taichi's
     control-flow-graph optimisation whatever the step kernels' settings
-    (:mod:`ti_encircle.backends.taichi.cfg_setting`); then :func:`ti_encircle.features.proximity.grid.grow_lists`, whose result it returns.
+    (:mod:`ti_encircle.backends.taichi.cfg_setting`); then :func:`.grid.grow_lists`, whose result it returns.
     ``stats`` (B, N_STATS) receives the step where ``merge`` (else it may be None)."""
     if stats is None:
         stats = np.zeros((1, 1))

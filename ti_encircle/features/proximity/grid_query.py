@@ -1,6 +1,6 @@
 """The proximity queries: one agent's candidates in increasing index (issue #11).
 
-Agent i's step result (:mod:`ti_encircle.features.proximity.grid`, "A grid rebuilt only when it has to be") is summed over
+Agent i's step result (:mod:`.grid`, "A grid rebuilt only when it has to be") is summed over
 its candidates j in increasing j, whichever way they are found:
 
 * :func:`func_scan_cells` merges the build's 3 x 3 cells around agent i's reference position (each
@@ -248,7 +248,7 @@ def func_build_lists_member(pos: ti.template(), prm: ti.template(), start: ti.te
                             order: ti.template(), ref: ti.template(), lists: ti.template(),
                             out: ti.template(), b):
     """Member b's lists from its new grid, serially: where they fit, ``out[b, O_VALID]`` = 1, else
-    :data:`~ti_encircle.features.proximity.grid.NO_LISTS`; ``out[b, O_NEED]`` the entries they need."""
+    :data:`~.grid.NO_LISTS`; ``out[b, O_NEED]`` the entries they need."""
     n = pos.shape[1]
     run = n + 1
     fits = 1
@@ -274,7 +274,7 @@ def func_proximity_member(pos: ti.template(), target: ti.template(), prm: ti.tem
                           order: ti.template(), ref: ti.template(), lists: ti.template(),
                           acc: ti.template(), out: ti.template(), b):
     """Member b's proximity, serially (the fused kernels): the grid and its lists rebuilt where
-    they no longer hold (:mod:`ti_encircle.features.proximity.grid`), then every agent queried from its list (or, where
+    they no longer hold (:mod:`.grid`), then every agent queried from its list (or, where
     the lists did not fit, over its cells); writes ``acc[b]`` (the push, m/s^2) and ``out[b]``
     (``O_*``)."""
     n = pos.shape[1]

@@ -1,6 +1,6 @@
 """Proximity and avoidance in the NumPy reference's step (issue #11, docs/collisions.md).
 
-:class:`ProximityTracker` measures, with :func:`ti_encircle.features.proximity.numpy_pairs.proximity_reference` (SciPy's k-d
+:class:`ProximityTracker` measures, with :func:`.numpy_pairs.proximity_reference` (SciPy's k-d
 tree; no code shared with the Taichi grid), the state at the start of every outer step k and
 keeps the run's statistics (closest pair over all steps with its step, steps with a collision,
 the most colliding pairs at one step, the first such step); with avoidance on it also gives the
@@ -24,7 +24,7 @@ class ProximityTracker:
     Parameters
     ----------
     spec : ProximitySpec
-        ``problem.proximity`` (:class:`ti_encircle.features.proximity.config.ProximitySpec`).
+        ``problem.proximity`` (:class:`.config.ProximitySpec`).
     """
 
     def __init__(self, spec):

@@ -1,6 +1,6 @@
 """All-pairs proximity of the agents with SciPy's k-d tree: the NumPy reference (issue #11).
 
-The same per-step quantities as :mod:`ti_encircle.features.proximity.grid`, computed independently (no
+The same per-step quantities as :mod:`.grid`, computed independently (no
 code shared): the closest pair within a search radius, the number of pairs closer than the
 collision distance, and each agent's summed repulsion from every agent closer than the safety
 radius d_s (docs/collisions.md). Candidate pairs come from ``cKDTree.query_pairs``; the distance
@@ -118,7 +118,7 @@ def proximity_reference(pos, target, *, search_radius: float, collision_distance
                         safety_radius: float = 0.0, gain: float = 0.0,
                         max_accel: float | None = None, include_target: bool = True,
                         damping: float = 0.0) -> dict:
-    """One step's proximity of B members (the reference of :func:`ti_encircle.features.proximity.grid.proximity`).
+    """One step's proximity of B members (the reference of :func:`.grid.proximity`).
 
     Parameters
     ----------

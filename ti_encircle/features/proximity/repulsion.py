@@ -9,7 +9,7 @@ and its derivative vanish there, bounded by k) plus a damping of the pair's rela
 along n (c = ``safety.damping``, 1/s; it vanishes at d_s too). The damping is what makes the push
 work on a crowded start (docs/collisions.md, "What avoidance does"): without it the push enters
 the third-order loop of (18)-(21) as a jerk and excites its slow, lightly damped mode. The pair
-terms are equal and opposite (f_ji = -f_ij). :mod:`ti_encircle.features.proximity.numpy_pairs`
+terms are equal and opposite (f_ji = -f_ij). :mod:`.numpy_pairs`
 computes the same independently.
 
 Importing this module compiles nothing and does not call ``ti.init``.

@@ -1,12 +1,12 @@
 """Proximity and avoidance inside the engine's step (issue #11, docs/collisions.md).
 
-The grid of :mod:`ti_encircle.features.proximity.grid` is queried for every member at the start of each outer step k (the
+The grid of :mod:`.grid` is queried for every member at the start of each outer step k (the
 state at t_k) and, with avoidance on, again before every further sub-step, and rebuilt where it no
 longer holds; its ``acc`` (B, N, 2), m/s^2, is the push added to the control (21) by the step
 kernels, and its ``out`` (B, N_OUT) is merged into the run's statistics (``stats[b, ST_PX_*]``)
 once per outer step by :func:`func_proximity_merge`. Two launch styles, as the grid's: inside the fused kernels
 (:func:`func_member_proximity`, serial for member b) and, for the per-step launch,
-:func:`ti_encircle.features.proximity.grid_passes.launch_proximity_step` (its last pass merges) before the step kernel.
+:func:`.grid_passes.launch_proximity_step` (its last pass merges) before the step kernel.
 
 :class:`ProximityBuffers` holds the parameters and work arrays of one run (placeholders of size 1
 where the problem measures no proximity: the kernels then never touch them).
@@ -38,7 +38,7 @@ class ProximityBuffers:
     Parameters
     ----------
     pb : Problem
-        ``pb.proximity`` (a :class:`~ti_encircle.features.proximity.config.ProximitySpec`) or None.
+        ``pb.proximity`` (a :class:`~.config.ProximitySpec`) or None.
     """
 
     def __init__(self, pb):
@@ -85,7 +85,7 @@ class ProximityBuffers:
         launch_proximity_step(src, tsrc, self.prm, self.ws, stats, k, merge)
 
     def grow_lists(self) -> bool:
-        """:func:`ti_encircle.features.proximity.grid.grow_lists` of this run's workspace (False where proximity is off)."""
+        """:func:`.grid.grow_lists` of this run's workspace (False where proximity is off)."""
         return bool(self.on and grow_lists(self.ws))
 
     @staticmethod
@@ -130,7 +130,7 @@ def func_member_proximity(pos: ti.template(), target: ti.template(), prm: ti.tem
                           acc: ti.template(), out: ti.template(), stats: ti.template(), b, k,
                           merge):
     """Member b's proximity, serially (fused kernels; the grid rebuilt where it no longer holds,
-    :func:`ti_encircle.features.proximity.grid_query.func_proximity_member`): ``acc[b]`` (the push, m/s^2) and ``out[b]``;
+    :func:`.grid_query.func_proximity_member`): ``acc[b]`` (the push, m/s^2) and ``out[b]``;
     merged into ``stats[b]`` as outer step k where ``merge`` is 1. ``ref`` holds the reference
     positions (columns 4, 5)."""
     func_proximity_member(pos, target, prm, bucket, counts, start, order, ref, lists, acc, out, b)

@@ -1,5 +1,5 @@
 """The NumPy reference's switching graphs (issue 13), written apart from the engine's
-(:mod:`ti_encircle.features.switching.taichi`).
+(:mod:`.taichi`).
 
 The reference runs one member at a time, so it keeps that member's own graph: at every switch
 step k it computes the member's edges (the schedule's active graph, or, for proximity, every

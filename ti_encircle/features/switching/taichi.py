@@ -1,7 +1,7 @@
 """The engine's switching graphs (issue 13): the follower graph rebuilt on the host between
 segments of a run (docs/communication.md, "Switching graphs").
 
-At every switch step k (:meth:`ti_encircle.features.switching.spec.SwitchingSpec.is_switch`) the host stops
+At every switch step k (:meth:`.spec.SwitchingSpec.is_switch`) the host stops
 the run (the fused launch ends its chunk there, :meth:`EngineSwitching.chunk_end`), takes each
 member's graph (the schedule's active graph, or the proximity graph of the member's follower
 positions at the start of step k, :func:`ti_encircle.features.communication.links.proximity_edges`) and
@@ -139,5 +139,5 @@ class EngineSwitching:
         return not same
 
     def logs_json(self) -> np.ndarray:
-        """(B,) str: each member's graph record (:meth:`ti_encircle.features.switching.spec.GraphLogs.finish`)."""
+        """(B,) str: each member's graph record (:meth:`.spec.GraphLogs.finish`)."""
         return self.logs.finish()

@@ -80,7 +80,7 @@ class TargetInput(StrictModel):
         return next(k for k in INPUT_KINDS if getattr(self, k) is not None)
 
     def spec(self) -> dict:
-        """``{kind: body}`` as :func:`ti_encircle.features.target_input.model.encode_input` takes it."""
+        """``{kind: body}`` as :func:`.model.encode_input` takes it."""
         return self.model_dump(mode="json", exclude_none=True)
 
 

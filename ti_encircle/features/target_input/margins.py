@@ -46,7 +46,7 @@ def target_observer_margin(beta, r: float, u_sup) -> float:
     r : float
         1/s.
     u_sup : array_like, shape (2,)
-        ``sup|u_T,c|`` per axis, m/s^2 (:func:`ti_encircle.features.target_input.model.input_sup`).
+        ``sup|u_T,c|`` per axis, m/s^2 (:func:`.model.input_sup`).
 
     Returns
     -------

@@ -1,10 +1,10 @@
 """The NumPy reference's maneuvering target and rotating slots (docs/maneuver.md).
 
-Written independently of the Taichi kernels (:mod:`ti_encircle.features.target_input.taichi`): the
+Written independently of the Taichi kernels (:mod:`.taichi`): the
 rotation in complex form, the leader's offset ``z(t) = z0 e^(i omega t)`` with
 ``z0 = l e^(i theta0)`` and its derivatives ``(i omega)^k z``, follower i's slot turned by
 ``e^(2 pi i i / N)``; the forced target advanced by the model's exact step
-:func:`ti_encircle.features.target_input.step.advance_target` (model mathematics, as
+:func:`.step.advance_target` (model mathematics, as
 :mod:`ti_encircle.core.theory` is, not step code; the kernels have their own ``ti.func``). The schemes call these behind ``forced`` / ``rotating`` so that a run without
 ``target.input`` and with ``controller.omega = 0`` evaluates the paper's expressions unchanged.
 """
@@ -44,7 +44,7 @@ class ManeuverTerms:
 
     def advance_target(self, target: np.ndarray, t: float, h: float) -> np.ndarray:
         """The forced target's state (6,) at ``t + h``: the exact step of
-        :func:`ti_encircle.features.target_input.step.advance_target` (model mathematics)."""
+        :func:`.step.advance_target` (model mathematics)."""
         return advance_target(self.enc, self.r, target, float(t), float(h))
 
     def slot_reference(self, t: float) -> np.ndarray:

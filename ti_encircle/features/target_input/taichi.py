@@ -127,7 +127,7 @@ def func_sine_particular(man: ti.template(), r, t):
 
 @ti.func
 def func_target_exact(tsrc: ti.template(), tdst: ti.template(), man: ti.template(), r, b, h, t):
-    """The forced target's exact step from t to t + h (:mod:`ti_encircle.features.target_input.step`
+    """The forced target's exact step from t to t + h (:mod:`.step`
     derives it), written over the explicit Euler step of (2) in ``tdst``: the harmonic input's
     bias held plus its sine's particular solution; the piecewise input held between knots, a
     knot strictly inside the step splitting it (a linear scan of the knots)."""
