@@ -187,7 +187,8 @@ class RawRun:
     target_obs_components: np.ndarray | None = None
     leader_obs_components: np.ndarray | None = None
 
-    #: The recorded arrays with a batch axis, in the order of :class:`RawRun` (:mod:`ti_encircle.results.fields`).
+    #: The recorded arrays with a batch axis, in the order of :class:`RawRun`
+    #: (:mod:`ti_encircle.results.fields`).
     ARRAYS = BATCH_ARRAYS
     #: Arrays a run records only when asked (None otherwise), batch-first like :data:`ARRAYS`.
     OPTIONAL_ARRAYS = OPTIONAL_ARRAYS

@@ -1,1 +1,1 @@
-"""Benchmarks of the engine: the bench cases, the calibration of the time estimate and the peer implementations."""
+"""Benchmarks of the engine: its cases, the time estimate's calibration, the Numba peer."""

@@ -1,1 +1,1 @@
-"""The model's optional features, one folder each: config section, spec, model, report, figures and backend code."""
+"""The model's optional features, one folder each: config, spec, model, backend code, report, figures."""

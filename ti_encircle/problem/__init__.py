@@ -1,1 +1,1 @@
-"""From a validated configuration to the arrays a backend runs: the problem, its scheme, memory and time estimates."""
+"""A validated configuration as the arrays a backend runs: problem, scheme, memory and time estimates."""

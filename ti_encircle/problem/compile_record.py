@@ -5,7 +5,8 @@ Taichi keeps compiled kernels in its offline cache (``TI_OFFLINE_CACHE_FILE_PATH
 does not expose. The engine therefore notes each instance it compiles
 (:func:`record_compiled`) in ``ti_encircle_compiled.json`` in that folder, under a key made of
 the Taichi version and a hash of the kernels' sources (``ti_encircle/backends/taichi/*.py`` and
-``ti_encircle/features/*/*.py``): a change to the kernels, another Taichi or an emptied cache makes every instance ``fresh`` again.
+``ti_encircle/features/*/*.py``): a change to the kernels, another Taichi or an emptied cache makes
+every instance ``fresh`` again.
 Reading it imports no Taichi. Nothing here ever fails a run: an unwritable cache folder is
 silently skipped (the estimate then plans fresh compiles).
 """

@@ -1,4 +1,4 @@
-"""A saved run folder read back: :func:`read_run` reads ``summary.json`` and ``timeseries.npz`` of a run folder.
+"""A saved run folder read back: :func:`read_run` reads its ``summary.json`` and ``timeseries.npz``.
 
 :meth:`SimulationResult.save` (and :meth:`EnsembleResult.save`) write the format
 :data:`FORMAT_VERSION`: ``summary.json`` carries ``"format_version"`` and ``timeseries.npz`` holds,
