@@ -107,7 +107,7 @@ def test_ensemble_member_equals_the_single_run(feature):
 @pytest.mark.parametrize("feature", sorted(f.name for f in registry.FEATURES
                                            if "implicit" not in f.schemes))
 def test_a_refused_combination_says_the_same_from_validate_and_run(feature, tmp_path, capsys):
-    from ti_encircle.cli import main
+    from ti_encircle.cli.main import main
 
     on, _ = CASES[feature]
     expected = _refusal(feature, "implicit")[0]

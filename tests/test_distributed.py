@@ -28,8 +28,8 @@ distributed = pytest.importorskip("distributed")
 from ti_encircle import load_config, simulate  # noqa: E402
 from ti_encircle.studies import sweep  # noqa: E402
 from ti_encircle.studies.compare import build_runs, parse_topologies, run_compare  # noqa: E402
-from ti_encircle.ensemble_split import simulate_split  # noqa: E402
-from ti_encircle.executors import CaseSpec, DaskExecutor, InProcessExecutor  # noqa: E402
+from ti_encircle.studies.ensemble_split import simulate_split  # noqa: E402
+from ti_encircle.studies.executors import CaseSpec, DaskExecutor, InProcessExecutor  # noqa: E402
 
 pytestmark = pytest.mark.distributed
 
@@ -257,7 +257,7 @@ def test_a_separately_started_scheduler_and_two_workers(reference, tmp_path):
 
 
 def test_an_unreachable_scheduler_is_a_clear_error():
-    from ti_encircle.executors import ClusterError
+    from ti_encircle.studies.executors import ClusterError
 
     ex = DaskExecutor(scheduler=f"tcp://127.0.0.1:{_free_port()}", connect_timeout=2)
     with pytest.raises(ClusterError, match="cannot reach a Dask scheduler"):

@@ -1,1 +1,1 @@
-"""Features as plug-ins: the registry and one folder a feature (docs/architecture.md)."""
+"""The model's optional features, one folder each: config, spec, model, backend code, report, figures."""

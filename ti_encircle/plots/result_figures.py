@@ -1,19 +1,16 @@
-"""A run's figures: what :meth:`ti_encircle.results.SimulationResult.plot` draws, assembled from
+"""A run's figures: what :meth:`ti_encircle.results.single.SimulationResult.plot` draws, assembled from
 the drawing functions of :mod:`~ti_encircle.plots.run`, ``components``, ``scale`` and
 ``maneuver`` (imported where they draw: this module loads no matplotlib)."""
 
 from __future__ import annotations
 
-__all__ = ["FIGURE_NAMES", "COMPONENT_FIGURE_NAMES", "run_figures", "drawn_bound"]
+from ..results.fields import COMPONENT_FIGURE_NAMES
 
-#: The figures of every run (:meth:`SimulationResult.plot`, ``save``).
-FIGURE_NAMES = ("trajectories", "target_observer_errors", "leader_observer_errors", "formation_errors")
-#: Figures a run adds with ``output.observer_components`` (the paper's Figs. 3-4 as components).
-COMPONENT_FIGURE_NAMES = ("target_observer_components", "leader_observer_components")
+__all__ = ["run_figures", "drawn_bound"]
 
 
 def run_figures(res, snapshots=None, density: bool = False, columns: int = 2) -> dict:
-    """The figures of a :class:`~ti_encircle.results.SimulationResult` (see its ``plot``)."""
+    """The figures of a :class:`~ti_encircle.results.single.SimulationResult` (see its ``plot``)."""
     from . import run as plotting
 
     c = res.config.controller
@@ -57,10 +54,10 @@ def drawn_bound(res, key: str) -> tuple[float | None, str]:
 
 
 def _rotation_figure(res, omega: float, columns: int) -> dict:
-    """``slot_angles`` (:func:`ti_encircle.plots.maneuver.plot_slot_angles`) for omega != 0."""
+    """``slot_angles`` (:func:`ti_encircle.features.rotation.figures.plot_slot_angles`) for omega != 0."""
     if omega == 0.0:
         return {}
-    from .maneuver import plot_slot_angles
+    from ..features.rotation.figures import plot_slot_angles
 
     return {"slot_angles": plot_slot_angles(res.t, res.target, res.agents,
                                             res.config.controller.theta0, omega,
@@ -69,7 +66,7 @@ def _rotation_figure(res, omega: float, columns: int) -> dict:
 
 def _component_figures(res, columns: int) -> dict:
     """The error components of both observers (:data:`COMPONENT_FIGURE_NAMES`), where recorded."""
-    from .components import plot_observer_components
+    from ..features.observer_components.figures import plot_observer_components
 
     out = {}
     for name, arr, title, sym, bound in (

@@ -9,7 +9,7 @@ does; the linear systems are solved here by a sparse direct factorisation (Super
 so the two backends share only the equation.
 
 The step. Write ``T(o)`` for every follower's closed-form update with its neighbours held
-(:func:`.observer_solve.local_inclusion_solve`, all followers at once, i.e. a Jacobi pass) and
+(:func:`.inclusion.local_inclusion_solve`, all followers at once, i.e. a Jacobi pass) and
 ``z^_i`` for its local root. The solution is the fixed point ``o = T(o)``. Linearising each row at
 its local root: a dead row (``z^_i = 0``) keeps ``(H o)_i = a_i0 ref+``; a live row becomes
 ``(H o)_i + D_i o_i = a_i0 ref+ + z^_i + D_i (w_i - h F(z^_i))`` with
@@ -23,6 +23,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as sla
+
+from .inclusion import local_inclusion_solve
 
 __all__ = ["NEWTON_AFTER_SWEEPS", "NEWTON_MAX_STEPS", "D_MAX", "MAX_HALVINGS", "NewtonStep"]
 
@@ -67,8 +69,6 @@ class NewtonStep:
 
     def update(self, o, w, ref, cols):
         """The Jacobi pass ``T(o)``, the local roots z^ and ``c = A o + a0 ref``, each (M, K)."""
-        from .observer_solve import local_inclusion_solve
-
         c = self.adj @ o + self.a0[:, None] * ref[None, :]
         new, z = local_inclusion_solve(w, c, self.d[:, None], self.h * self.g1[:, cols],
                                        self.h * self.g2[:, cols])

@@ -20,7 +20,7 @@ grows faster than the code). Importing this module compiles nothing and does not
 
 import taichi as ti
 
-from ...problem import BETA, PHI, SIGMA
+from ...problem.build import BETA, PHI, SIGMA
 from .layout import (
     C_BLOCK,
     C_FIRST,

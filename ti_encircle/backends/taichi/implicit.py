@@ -11,7 +11,7 @@ update and, where those are slow, damped semismooth Newton steps solved by conju
 
 import taichi as ti
 
-from ...problem import BETA, COS, PHI, PSI, SIGMA, SIN, STATE_WIDTH
+from ...problem.build import BETA, COS, PHI, PSI, SIGMA, SIN, STATE_WIDTH
 from .layout import (
     C_CG_MAX,
     C_K_END,

@@ -1,7 +1,7 @@
 """One object per scheme for the engine: its kernel, launches, arrays, compile settings, statistics.
 
 :class:`ExplicitScheme` and :class:`ImplicitScheme` hold what differs between the schemes, so that
-:class:`ti_encircle.engine.Engine` has no branch on the scheme; :data:`SCHEMES` maps
+:class:`ti_encircle.backends.taichi.engine.Engine` has no branch on the scheme; :data:`SCHEMES` maps
 ``problem.scheme`` to them. :class:`RunBuffers` owns the core arrays of one run and the Taichi
 stages of its active features (:mod:`.stage`; which ones: the registry,
 :mod:`ti_encircle.features.registry`), whose packs the kernels of :mod:`.pipeline` take.
@@ -14,7 +14,7 @@ import contextlib
 import numpy as np
 
 from ...features import registry
-from ...problem import NEWTON_AFTER, NEWTON_MAX, Problem
+from ...problem.build import NEWTON_AFTER, NEWTON_MAX, Problem
 from ..contract import NewtonStats, SolverStats, StepStats
 from . import layout as L
 from .cfg_setting import cfg_optimization
@@ -146,7 +146,7 @@ class ExplicitScheme:
     storage allowed, no solver statistics."""
 
     name = "explicit"
-    #: What :func:`ti_encircle.compile_notice.compile_notice` names while it compiles.
+    #: What :func:`ti_encircle.backends.taichi.compile_notice.compile_notice` names while it compiles.
     notice = "explicit"
     launches = ("fused_loop", "per_step")
     precisions = ("f64", "f32")

@@ -1,1 +1,1 @@
-"""The communication feature (its registry entry: feature.py)."""
+"""Imperfect communication: noise, delay, loss and hold over the links, in both backends, and its report."""

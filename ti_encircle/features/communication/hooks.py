@@ -1,13 +1,13 @@
 """The communication feature's Taichi stage: what each follower received, the links' update.
 
-The pack holds the per-link arrays of :class:`~ti_encircle.backends.taichi.comm_buffers.
+The pack holds the per-link arrays of :class:`~ti_encircle.features.communication.host.
 CommBuffers`. Dropout and switching graphs act through this stage: dropout in the links' update
 (the dropped followers' links deliver nothing) and the slot reassignment between chunks, switching
 by replacing the CSR arrays between chunks (host hooks). Importing this module compiles nothing.
 """
 
-from ...backends.taichi import comm as C
-from ...backends.taichi.comm_buffers import CommBuffers, kernel_comm_step
+from . import taichi as C
+from .host import CommBuffers, kernel_comm_step
 from ...backends.taichi.layout import f64_1, f64_2, f64_3, f64_4, i64_1, ti
 from ...backends.taichi.stage import TaichiStage
 

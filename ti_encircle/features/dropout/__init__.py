@@ -1,1 +1,1 @@
-"""The dropout feature (its registry entry: feature.py)."""
+"""Follower dropout (issue 13): who stops communicating when, the slots after it, and its report."""

@@ -1,1 +1,1 @@
-"""The observer components feature (its registry entry: feature.py)."""
+"""The observers' error components (``output.observer_components``): both backends' records and figures."""

@@ -1,11 +1,11 @@
 """The observer components' Taichi stage: the per-level, per-axis observer errors recorded.
 
 Its pack holds the record array (B, R, max(M, 1), 12) of
-:mod:`ti_encircle.backends.taichi.records`. Importing this module compiles nothing.
+:mod:`ti_encircle.features.observer_components.taichi`. Importing this module compiles nothing.
 """
 
 from ...backends.taichi.layout import f64_4, ti
-from ...backends.taichi.records import component_buffer, func_record_components, split_components
+from .taichi import component_buffer, func_record_components, split_components
 from ...backends.taichi.stage import TaichiStage
 
 __all__ = ["Stage"]

@@ -1,1 +1,1 @@
-"""The proximity feature (its registry entry: feature.py)."""
+"""Proximity and collision avoidance (issue #11): the safety section, the hashed grid, repulsion, summary."""

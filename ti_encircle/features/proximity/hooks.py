@@ -7,10 +7,9 @@ and the flag only: there the grid runs in its own parallel passes, before each p
 (host hooks). Importing this module compiles nothing.
 """
 
-from ...backends.taichi.collisions import (ProximityBuffers, func_copy_positions,
-                                           func_member_proximity)
+from .taichi import ProximityBuffers, func_copy_positions, func_member_proximity
 from ...backends.taichi.layout import f64_1, f64_2, f64_3, ti
-from ...backends.taichi.proximity import i32_2
+from .grid import i32_2
 from ...backends.taichi.stage import TaichiStage
 
 __all__ = ["Stage"]

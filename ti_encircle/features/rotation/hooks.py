@@ -1,12 +1,12 @@
 """The rotation's Taichi stage: errors (18) against the turning slot and the feed-forward of (21).
 
-Its pack holds the maneuver array (omega at ``M_OMEGA``; :mod:`ti_encircle.backends.taichi.maneuver`).
+Its pack holds the maneuver array (omega at ``M_OMEGA``; :mod:`ti_encircle.features.target_input.taichi`).
 Importing this module compiles nothing.
 """
 
 from ...backends.taichi.layout import f64_1, ti
-from ...backends.taichi.maneuver import (func_feedforward, func_leader_errors_rotating,
-                                         func_slot_reference, maneuver_array)
+from ..target_input.taichi import (func_feedforward, func_leader_errors_rotating,
+                                   func_slot_reference, maneuver_array)
 from ...backends.taichi.stage import TaichiStage
 
 __all__ = ["Stage"]

@@ -1,1 +1,1 @@
-"""The switching feature (its registry entry: feature.py)."""
+"""Switching topologies: the graph sequence a run switches through, in both backends."""

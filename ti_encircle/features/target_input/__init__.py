@@ -1,1 +1,1 @@
-"""The target input feature (its registry entry: feature.py)."""
+"""A maneuvering target: its input u_T(t) of (2), exact step, gain margins; the step code of both backends."""

@@ -1,11 +1,11 @@
 """The target input's Taichi stage: the target's exact step under u_T (docs/maneuver.md).
 
-Its pack holds the maneuver array (:func:`~ti_encircle.backends.taichi.maneuver.maneuver_array`:
+Its pack holds the maneuver array (:func:`~ti_encircle.features.target_input.taichi.maneuver_array`:
 the input's kind, coefficients and knots). Importing this module compiles nothing.
 """
 
 from ...backends.taichi.layout import f64_1, ti
-from ...backends.taichi.maneuver import func_target_exact, maneuver_array
+from .taichi import func_target_exact, maneuver_array
 from ...backends.taichi.stage import TaichiStage
 
 __all__ = ["Stage"]

@@ -1,0 +1,1 @@
+"""A validated configuration as the arrays a backend runs: problem, scheme, memory and time estimates."""
