@@ -18,7 +18,7 @@ from scipy import stats
 import types
 
 from ti_encircle.core import streams as _np_streams
-from ti_encircle.features.communication import taichi_streams as _ti_streams
+from ti_encircle.backends.taichi import streams as _ti_streams
 
 #: The NumPy and the Taichi streams under one name (the tests compare the two).
 cs = types.SimpleNamespace(**{**vars(_np_streams), **vars(_ti_streams)})

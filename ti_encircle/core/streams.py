@@ -36,7 +36,7 @@ one side and LLVM's on the other, and neither promises correctly rounded results
 differences are a few units in the last place (tests/test_comm_streams.py). The largest |g| a
 52-bit uniform allows is sqrt(-2 ln 2^-53) = 8.57.
 
-The same rounds as Taichi ``ti.func`` helpers are in :mod:`ti_encircle.features.communication.taichi_streams`
+The same rounds as Taichi ``ti.func`` helpers are in :mod:`ti_encircle.backends.taichi.streams`
 (written separately: the reference backend shares no code with the Taichi side).
 """
 

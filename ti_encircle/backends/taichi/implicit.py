@@ -44,12 +44,6 @@ from .layout import (
     ST_SWEEPS_TOTAL,
     ST_UNCONVERGED,
     ST_UNCONVERGED_MAX,
-    f64_1,
-    f64_2,
-    f64_3,
-    f64_4,
-    i32_1,
-    i64_1,
 )
 from .cfg_setting import cfg_optimization
 from .observer_solve import func_newton_cg, func_observer_sweep

@@ -27,10 +27,8 @@ i64_1 = ti.types.ndarray(dtype=ti.i64, ndim=1)
 
 # ``scal`` (float64): the run's constants.
 S_R, S_R_SIGN, S_DT, S_LIMIT, S_ROWSUM, S_TOL, S_IMPLICIT_TOL, S_OMEGA = 0, 1, 2, 3, 4, 5, 6, 7
-S_PROX, S_AVOID = 8, 9  # issue #11: proximity measured (1.0) / the push in (21) (1.0)
-S_LEADER_FF = 10  # issue 28: controller.leader_feedforward (1.0), the followers' R_i u^_0 in (21)
-S_TIME = 11  # the per-step launch: the (sub-)step's start time, s, written by the engine
-N_SCAL = 12
+S_TIME = 8  # the per-step launch: the (sub-)step's start time, s, written by the engine
+N_SCAL = 9  # (the features' switches and constants are in their own packs: features/<name>/)
 # ``ctrl`` (int64): the step window and recording of one launch.
 C_K_START, C_K_END, C_N_STEPS, C_REC_INTERVAL, C_MAX_SUB = 0, 1, 2, 3, 4
 C_SUB_N, C_FIRST, C_BLOCK = 5, 6, 8  # used by kernel_step only (7: unused)

@@ -63,7 +63,6 @@ class RunBuffers:
         self.scal[L.S_TOL] = pb.settle_tol
         self.scal[L.S_IMPLICIT_TOL] = pb.implicit_tol
         self.scal[L.S_OMEGA] = pb.implicit_omega
-        self.scal[L.S_LEADER_FF] = 1.0 if getattr(pb, "leader_feedforward", False) else 0.0
         self.ctrl = np.zeros(L.N_CTRL, dtype=np.int64)
         self.ctrl[L.C_N_STEPS] = pb.n_steps
         self.ctrl[L.C_REC_INTERVAL] = int(pb.record_steps[1] if len(pb.record_steps) > 1 else 1)

@@ -235,7 +235,7 @@ def not_wired(comm: CommunicationConfig, prefix: str = "communication",
     it changes nothing. ``scheme: auto`` is checked once it is resolved
     (:func:`.spec.comm_spec`).
     """
-    from ..features.switching.feature import Switching  # the registry's wording, once
+    from ..switching.feature import Switching  # the registry's wording, once
 
     errs = []
     if comm.switching is not None and scheme == "implicit":

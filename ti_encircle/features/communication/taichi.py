@@ -2,14 +2,14 @@
 the received neighbour sums, the delay ring's slots, dropout.
 
 Per link and step, the rules of :mod:`.numpy` (written separately) on the
-streams of :mod:`.taichi_streams`. Link slots and layouts are those of :mod:`.links`.
+streams of :mod:`ti_encircle.backends.taichi.streams`. Link slots and layouts are those of :mod:`.links`.
 """
 
 import taichi as ti
 
 from ...core.streams import CH_GE_INITIAL, CH_GE_TRANSITION, CH_LOSS
 from .links import BAD
-from .taichi_streams import func_link_noise, func_uniform_pair
+from ...backends.taichi.streams import func_link_noise, func_uniform_pair
 
 
 @ti.func
@@ -105,7 +105,7 @@ def func_comm_step(src: ti.template(), tsrc: ti.template(), indptr: ti.template(
     the held value (``deliv[b, e] = 0``): the packet, fixed over the step's sub-steps.
 
     Per link slot e (its CSR entries, then the leader's slot nnz + q where a_i0 > 0): the noise of
-    step k into ``noise[b, e]`` (:func:`.taichi_streams.func_link_noise`), the loss draw (Bernoulli or
+    step k into ``noise[b, e]`` (:func:`ti_encircle.backends.taichi.streams.func_link_noise`), the loss draw (Bernoulli or
     Gilbert-Elliott, whose state ``ge[b, e]`` starts in the stationary law at k = 0), and the hold
     rule: ``held[b, e] = sent + noise`` where delivered (``deliv[b, e] = 1``), unchanged where lost.
     At k = 0 ``held`` first takes the sent value. With ``count`` the packets are counted in

@@ -71,11 +71,11 @@ class Stage(TaichiStage):
     def __init__(self, pb, buf, launch):
         super().__init__(pb, buf, launch)
         self.prox = ProximityBuffers(pb)
-        self.prox.set_flags(buf.scal, buf.stats)
+        self.prox.reset_stats(buf.stats)
 
     def values(self) -> dict:
         p = self.prox
-        avoid = (2.0 if p.freeze else 1.0) if p.avoid else 0.0
+        avoid = p.avoid_flag()
         if self.launch == "per_step":
             return dict(px_acc=p.ws["acc"], px_avoid=avoid)
         names = [m for m in self._FUSED if m != "px_avoid"]

@@ -21,14 +21,13 @@ import numpy as np
 import taichi as ti
 
 from ...backends.contract import CollisionStats
-from ...backends.taichi import layout as L
 from ...backends.taichi.layout import (ST_PX_FIRST, ST_PX_I, ST_PX_J, ST_PX_K, ST_PX_MAX,
                                        ST_PX_MIN_D, ST_PX_STEPS)
 from .grid import allocate_lists, allocate_workspace, grow_lists, pack_params
 from .grid_query import func_proximity_member
 from .grid_passes import func_proximity_merge, launch_proximity_step
 
-__all__ = ["ProximityBuffers", "func_integral_rate", "func_proximity_merge", "func_member_proximity",
+__all__ = ["ProximityBuffers", "func_proximity_merge", "func_member_proximity",
            "func_copy_positions"]
 
 
@@ -38,29 +37,22 @@ class ProximityBuffers:
     Parameters
     ----------
     pb : Problem
-        ``pb.proximity`` (a :class:`~.config.ProximitySpec`) or None.
+        ``pb.proximity`` (a :class:`~.config.ProximitySpec`): the feature is on (its stage,
+        :mod:`.hooks`, makes these only then).
     """
 
     def __init__(self, pb):
         spec = pb.proximity
-        self.on = spec is not None
-        self.avoid = bool(self.on and spec.avoid)
+        self.on = True
+        self.avoid = bool(spec.avoid)
         self.freeze = bool(self.avoid and spec.hold_integral)
-        if self.on:
-            self.prm = pack_params(pb.n_agents, **spec.kwargs())
-            self.ws = allocate_workspace(pb.batch, pb.n_agents)
-            self.ws.update(allocate_lists(pb.batch, pb.n_agents))
-            # the fused kernel's copy of positions and velocities (the damping term reads them),
-            # by agent, and the reference positions of the grid's last build (columns 4, 5)
-            self.pos = self.ws["spos"]
-            self.tgt = np.zeros((pb.batch, 4))
-        else:  # never read: the kernels branch on scal[S_PROX]
-            self.prm = np.zeros(16)
-            self.ws = allocate_workspace(1, 1)
-            self.ws["lists"] = np.zeros((1, 2), np.int32)
-            self.ws["acc"] = np.zeros((1, 1, 2))
-            self.pos = np.zeros((1, 1, 2))
-            self.tgt = np.zeros((1, 2))
+        self.prm = pack_params(pb.n_agents, **spec.kwargs())
+        self.ws = allocate_workspace(pb.batch, pb.n_agents)
+        self.ws.update(allocate_lists(pb.batch, pb.n_agents))
+        # the fused kernel's copy of positions and velocities (the damping term reads them),
+        # by agent, and the reference positions of the grid's last build (columns 4, 5)
+        self.pos = self.ws["spos"]
+        self.tgt = np.zeros((pb.batch, 4))
 
     def args(self) -> tuple:
         """The step kernels' trailing arguments: prm, bucket, counts, start, order, lists, acc,
@@ -70,11 +62,14 @@ class ProximityBuffers:
         return (self.prm, w["bucket"], w["counts"], w["start"], w["order"], w["lists"], w["acc"],
                 w["out"], self.pos, self.tgt)
 
-    def set_flags(self, scal: np.ndarray, stats: np.ndarray) -> None:
-        """Switch the kernels' branches (``scal[S_PROX]``, ``scal[S_AVOID]``); reset the statistics."""
-        scal[L.S_PROX] = 1.0 if self.on else 0.0
-        # 1: the push enters (21); 2: and the integral of (20) is held while an agent is pushed
-        scal[L.S_AVOID] = (2.0 if self.freeze else 1.0) if self.avoid else 0.0
+    def avoid_flag(self) -> float:
+        """0: distances only; 1: the push enters (21); 2: and the integral of (20) is held while
+        an agent is pushed (the pack's ``px_avoid``)."""
+        return (2.0 if self.freeze else 1.0) if self.avoid else 0.0
+
+    @staticmethod
+    def reset_stats(stats: np.ndarray) -> None:
+        """The proximity statistics' starting values in ``stats`` (B, N_STATS)."""
         stats[:, ST_PX_MIN_D] = math.inf
         stats[:, [ST_PX_I, ST_PX_J, ST_PX_K, ST_PX_FIRST]] = -1.0
         stats[:, [ST_PX_STEPS, ST_PX_MAX]] = 0.0
@@ -85,8 +80,8 @@ class ProximityBuffers:
         launch_proximity_step(src, tsrc, self.prm, self.ws, stats, k, merge)
 
     def grow_lists(self) -> bool:
-        """:func:`.grid.grow_lists` of this run's workspace (False where proximity is off)."""
-        return bool(self.on and grow_lists(self.ws))
+        """:func:`.grid.grow_lists` of this run's workspace (True where it replaced the lists)."""
+        return bool(grow_lists(self.ws))
 
     @staticmethod
     def collision_stats(stats: np.ndarray) -> CollisionStats:
@@ -97,18 +92,6 @@ class ProximityBuffers:
             collision_pair_i=i64(ST_PX_I), collision_pair_j=i64(ST_PX_J),
             collision_min_step=i64(ST_PX_K), collision_steps=i64(ST_PX_STEPS),
             collision_max_pairs=i64(ST_PX_MAX), collision_first_step=i64(ST_PX_FIRST))
-
-
-@ti.func
-def func_integral_rate(acc: ti.template(), scal: ti.template(), b, i, w):
-    """The rate of the integral of (20) for agent i: w, or 0 while agent i is pushed
-    (``safety.hold_integral``, ``scal[S_AVOID]`` = 2: any pair within d_s), so that the integral
-    does not wind up against the push (docs/collisions.md, "Avoidance")."""
-    rate = w
-    if scal[L.S_AVOID] > 1.5:
-        if acc[b, i, 0] != 0.0 or acc[b, i, 1] != 0.0:
-            rate = 0.0
-    return rate
 
 
 @ti.func
