@@ -43,6 +43,8 @@ CASES = {
     "rotation": (["controller.omega=0.15"], ["controller.omega=0"]),
     "leader_feedforward": (["controller.leader_feedforward=true"],
                            ["controller.leader_feedforward=false"]),
+    "disturbance": (["disturbance={kind: random, bound: 0.3, seed: 5, period: 0.05}"],
+                    ["disturbance={kind: constant, bound: 0.0}"]),
 }
 CELLS = [("explicit", "fused_loop"), ("explicit", "per_step"), ("implicit", "auto")]
 KEYS = ("agents", "u", "target", "target_obs_error", "leader_obs_error")

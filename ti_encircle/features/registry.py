@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from .base import Feature
 from .communication.feature import Communication
+from .disturbance.feature import Disturbance
 from .dropout.feature import Dropout
 from .leader_feedforward.feature import LeaderFeedforward
 from .observer_components.feature import ObserverComponents
@@ -36,6 +37,7 @@ FEATURES: tuple[type[Feature], ...] = (
     TargetInput,
     Rotation,
     LeaderFeedforward,
+    Disturbance,
 )
 
 
