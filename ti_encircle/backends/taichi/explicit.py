@@ -75,15 +75,49 @@ from .stages import (
 
 
 @ti.func
+def func_observer_update(src: ti.template(), dst: ti.template(), params: ti.template(),
+                         scal: ti.template(), b, i, z, h):
+    """The observers (9) (obs = 0) and (16) (obs = 1) of follower i over one (sub-)step: the core's
+    ``observer_step``, ``drift - g1 sig^2(z) - g2 sign(z)`` from the residuals z; writes ``dst``
+    and returns the sum of the values written."""
+    r = scal[S_R]
+    total = 0.0
+    for obs in ti.static(range(2)):
+        for lvl in ti.static(range(3)):
+            g_sig = params[b, i, 6 * obs + lvl]
+            g_sgn = params[b, i, 6 * obs + BETA + lvl]
+            for c in ti.static(range(2)):
+                col = 6 * obs + 2 * lvl + c
+                zc = z[col]
+                drift = func_observer_drift(src, r, scal[S_R_SIGN], b, i, col)
+                # sig^2(z) = |z|^2 sign(z) = z |z|
+                new = src[b, i, PHI + col] + h * (drift - g_sig * zc * ti.abs(zc) - g_sgn * func_sign(zc))
+                dst[b, i, PHI + col] = new
+                total += new
+    return total
+
+
+@ti.func
+def func_law(src: ti.template(), params: ti.template(), b, i, e, c: ti.template(), r, sigma):
+    """The core's ``control_law``, coordinate c of agent i: the sliding surface (20) and the
+    control (21). Returns (u_c, s_c, w_c, integral_c): the control, the surface, the integral's
+    rate and the integral's value at ``src``."""
+    w, integral, s_c = func_sliding_surface(src, params, b, i, e, c)
+    u_c = func_control_law(e[4 + c], w, r, sigma, func_sign(s_c))  # (21)
+    return u_c, s_c, w, integral
+
+
+@ti.func
 def func_advance_agent(src: ti.template(), dst: ti.template(), target: ti.template(),
                        params: ti.template(), leader_offset: ti.template(), scal: ti.template(),
                        b, i, z, h, t, fs: ti.template(), fp: ti.template()):
     """One explicit Euler (sub-)step of agent ``i``, reading ``src`` and writing ``dst``.
 
-    Stages in the paper's order: observers (9), (16) (followers only), errors (18) (leader,
-    hook ``leader_errors``) or (19) (followers), sliding surface (20), control (21) (hooks
-    ``feedforward``, ``control``), the integral's rate (hook ``integral_rate``), dynamics (1), (3),
-    (4) (hook ``plant_input``). Every derivative is taken from ``src``; t is the (sub-)step's
+    Stages in the paper's order: observers (9), (16) (followers only; a feature may provide
+    ``observer_step`` instead), errors (18) (leader, hook ``leader_errors``) or (19) (followers),
+    sliding surface (20) and control (21) (a feature may provide ``control_law`` instead; hooks
+    ``feedforward``, ``control``), the integral's rate (hook ``integral_rate``), dynamics (1),
+    (3), (4) (hook ``plant_input``). Every derivative is taken from ``src``; t is the (sub-)step's
     time, s. Returns (u, s, total) with u, s the 2-vectors of (21), (20) at ``src`` and total
     the sum of every value written (non-finite if any of them is).
     """
@@ -98,19 +132,11 @@ def func_advance_agent(src: ti.template(), dst: ti.template(), target: ti.templa
                                                leader_offset, b, t)
     else:
         e = func_follower_errors(src, params, b, i)
-        # Observers (9) (obs = 0) and (16) (obs = 1): drift - g1 sig^2(z) - g2 sign(z).
-        for obs in ti.static(range(2)):
-            for lvl in ti.static(range(3)):
-                g_sig = params[b, i, 6 * obs + lvl]
-                g_sgn = params[b, i, 6 * obs + BETA + lvl]
-                for c in ti.static(range(2)):
-                    col = 6 * obs + 2 * lvl + c
-                    zc = z[col]
-                    drift = func_observer_drift(src, r, scal[S_R_SIGN], b, i, col)
-                    # sig^2(z) = |z|^2 sign(z) = z |z|
-                    new = src[b, i, PHI + col] + h * (drift - g_sig * zc * ti.abs(zc) - g_sgn * func_sign(zc))
-                    dst[b, i, PHI + col] = new
-                    total += new
+        if ti.static(not fs.has_observer_step):
+            total += func_observer_update(src, dst, params, scal, b, i, z, h)
+        else:
+            total += fs.observer_step.observer_step(pack_of(fp, fs.observer_step), src, dst,
+                                                    params, scal, b, i, z, h)
     sigma = params[b, i, SIGMA]
     u = ti.Vector.zero(ti.f64, 2)
     s = ti.Vector.zero(ti.f64, 2)
@@ -118,8 +144,13 @@ def func_advance_agent(src: ti.template(), dst: ti.template(), target: ti.templa
     for S in ti.static(fs.feedforward):
         ff = ff + S.feedforward(pack_of(fp, S), src, params, leader_offset, r, b, i, t)
     for c in ti.static(range(2)):
-        w, integral, s[c] = func_sliding_surface(src, params, b, i, e, c)
-        u[c] = func_control_law(e[4 + c], w, r, sigma, func_sign(s[c]))  # (21)
+        w = 0.0
+        integral = 0.0
+        if ti.static(not fs.has_control_law):
+            u[c], s[c], w, integral = func_law(src, params, b, i, e, c, r, sigma)
+        else:
+            u[c], s[c], w, integral = fs.control_law.control_law(
+                pack_of(fp, fs.control_law), src, params, b, i, e, c, r, sigma)
         for S in ti.static(fs.control):
             u[c] = S.control(pack_of(fp, S), b, i, c, u[c])  # e.g. + the push
         if ti.static(fs.has_feedforward):

@@ -79,6 +79,10 @@ def kernel_for(kind: str, stages: tuple, launch: str):
     then found in the offline cache). Its arguments: the core arrays (``RunBuffers.core_args``),
     then the root pack where :func:`root_pack_type` gives one."""
     fs = feature_set(stages, launch)
+    if kind == "implicit" and (fs.has_observer_step or fs.has_control_law):
+        raise ValueError(f"{(fs.observer_step or fs.control_law).name} replaces the observers or "
+                         "the control law of the explicit scheme only (its feature must say "
+                         "schemes = ('explicit',))")
     root = root_pack_type(stages, launch, kind)
     return _BUILDERS[kind](fs, root)
 

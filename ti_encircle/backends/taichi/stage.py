@@ -40,6 +40,8 @@ PROVIDERS = {
     "row_sum": "the row-sum bound of member b's graph in the sub-step rule",
     "leader_errors": "the leader's errors (18), a 6-vector",
     "leader_implicit": "(errors (18), e_a+ offset, feed-forward) of the implicit leader step",
+    "observer_step": "the observers (9), (16) of follower i over a (sub)step (explicit scheme)",
+    "control_law": "(u_c, s_c, w_c, I_c): the surface (20) and control (21) (explicit scheme)",
 }
 
 
