@@ -24,7 +24,8 @@ from .rotation.feature import Rotation
 from .switching.feature import Switching
 from .target_input.feature import TargetInput
 
-__all__ = ["FEATURES", "by_name", "specs", "active", "active_specs", "config_features", "instance_name", "cfg_optimization",
+__all__ = ["FEATURES", "by_name", "specs", "active", "active_specs", "config_features",
+           "instance_name", "cfg_optimization",
            "prefer_launch", "refusals", "sections"]
 
 #: Every feature, in hook order.

@@ -16,7 +16,8 @@ __all__ = ["Stage"]
 
 @ti.func
 def func_communication_residuals(pk: ti.template(), src: ti.template(), tsrc: ti.template(),
-              indptr: ti.template(), indices: ti.template(), a0: ti.template(), b, i):
+                                 indptr: ti.template(), indices: ti.template(),
+                                 a0: ti.template(), b, i):
     """The neighbour sums of (9), (16) from what follower i received."""
     return C.func_comm_residuals(src, tsrc, indptr, indices, a0, pk.cm_held, pk.cm_noise,
                                  pk.cm_deliv, b, i)
@@ -36,7 +37,8 @@ def func_communication_row_sum(pk: ti.template(), b):
 
 @ti.func
 def func_communication_step_start(pk: ti.template(), state: ti.template(), target: ti.template(),
-               indptr: ti.template(), indices: ti.template(), a0: ti.template(), b, k, count):
+                                  indptr: ti.template(), indices: ti.template(),
+                                  a0: ti.template(), b, k, count):
     """The links of step k, from the state at its start, for every receiving follower."""
     for q in range(state.shape[1] - 1):
         C.func_comm_step(state, target, indptr, indices, a0, pk.cm_ctrl, pk.cm_scal,
@@ -81,7 +83,8 @@ class Stage(TaichiStage):
     def raw_fields(self, buf) -> dict:
         return {"links": self.comm.counts(), "switching": self.comm.switch_log()}
 
-    # device hooks (module-level ti.funcs: Taichi takes a ti.func defined in a class body for a method)
+    # device hooks: module-level ti.funcs (Taichi takes a ti.func defined in a class body
+    # for a method)
     residuals = func_communication_residuals
     observer_metrics = func_communication_observer_metrics
     row_sum = func_communication_row_sum

@@ -1,4 +1,4 @@
-"""The disturbance's Taichi stage: d_i(t) added to what the plant (1) receives (hook ``plant_input``).
+"""The disturbance's Taichi stage: d_i(t) added to what the plant (1) receives (``plant_input``).
 
 Its pack: ``dist_prm`` (kind, bound, omega, period, seed) and ``dist_members`` (B,) the stream
 member numbers. The draws are computed where they are used, from the counter-based streams

@@ -12,8 +12,9 @@ __all__ = ["Stage"]
 
 
 @ti.func
-def func_leader_feedforward_feedforward(pk: ti.template(), src: ti.template(), params: ti.template(),
-                leader_offset: ti.template(), r, b, i, t):
+def func_leader_feedforward_feedforward(pk: ti.template(), src: ti.template(),
+                                        params: ti.template(),
+                                        leader_offset: ti.template(), r, b, i, t):
     """R_i u^_0 from follower i's leader observer (zero for the leader), m/s^2."""
     f = ti.Vector.zero(ti.f64, 2)
     if i > 0:
@@ -31,5 +32,6 @@ class Stage(TaichiStage):
     def values(self) -> dict:
         return {}
 
-    # device hooks (module-level ti.funcs: Taichi takes a ti.func defined in a class body for a method)
+    # device hooks: module-level ti.funcs (Taichi takes a ti.func defined in a class body
+    # for a method)
     feedforward = func_leader_feedforward_feedforward

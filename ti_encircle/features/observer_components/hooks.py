@@ -12,7 +12,8 @@ __all__ = ["Stage"]
 
 
 @ti.func
-def func_observer_components_record(pk: ti.template(), src: ti.template(), tsrc: ti.template(), b, j, i):
+def func_observer_components_record(pk: ti.template(), src: ti.template(), tsrc: ti.template(),
+                                    b, j, i):
     """Follower i's observer errors (9) phi - x_T and (16) hat - x_0 at record j."""
     func_record_components(src, tsrc, pk.rec_comp, b, j, i)
 
@@ -35,5 +36,6 @@ class Stage(TaichiStage):
         t_comp, l_comp = split_components(self.rec, self.pb.n_followers)
         return {"target_obs_components": t_comp, "leader_obs_components": l_comp}
 
-    # device hooks (module-level ti.funcs: Taichi takes a ti.func defined in a class body for a method)
+    # device hooks: module-level ti.funcs (Taichi takes a ti.func defined in a class body
+    # for a method)
     record = func_observer_components_record

@@ -17,7 +17,7 @@ __all__ = ["Stage"]
 
 @ti.func
 def func_proximity_substep_start(pk: ti.template(), state: ti.template(), target: ti.template(),
-                  stats: ti.template(), b, k, first, measured):
+                                 stats: ti.template(), b, k, first, measured):
     """The proximity of the state at t_k (once, merged as step k; a redo keeps it) and, with
     avoidance, the push of each later sub-step's state. Positions are copied out so that the
     grid has one call site (compile time)."""
@@ -31,8 +31,9 @@ def func_proximity_substep_start(pk: ti.template(), state: ti.template(), target
 
 
 @ti.func
-def func_proximity_implicit_step_start(pk: ti.template(), state: ti.template(), target: ti.template(),
-                        stats: ti.template(), b, k):
+def func_proximity_implicit_step_start(pk: ti.template(), state: ti.template(),
+                                       target: ti.template(),
+                                       stats: ti.template(), b, k):
     """The proximity (and the push) of the state at t_k, merged as step k."""
     func_member_proximity(state, target, pk.px_prm, pk.px_bucket, pk.px_counts, pk.px_start,
                           pk.px_order, pk.px_lists, pk.px_pos, pk.px_acc, pk.px_out, stats,
@@ -96,7 +97,8 @@ class Stage(TaichiStage):
     def raw_fields(self, buf) -> dict:
         return {"collisions": self.prox.collision_stats(buf.stats)}
 
-    # device hooks (module-level ti.funcs: Taichi takes a ti.func defined in a class body for a method)
+    # device hooks: module-level ti.funcs (Taichi takes a ti.func defined in a class body
+    # for a method)
     substep_start = func_proximity_substep_start
     implicit_step_start = func_proximity_implicit_step_start
     control = func_proximity_control

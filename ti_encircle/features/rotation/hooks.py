@@ -1,6 +1,7 @@
 """The rotation's Taichi stage: errors (18) against the turning slot and the feed-forward of (21).
 
-Its pack holds the maneuver array (omega at ``M_OMEGA``; :mod:`ti_encircle.features.target_input.taichi`).
+Its pack holds the maneuver array (omega at ``M_OMEGA``;
+:mod:`ti_encircle.features.target_input.taichi`).
 Importing this module compiles nothing.
 """
 
@@ -14,22 +15,23 @@ __all__ = ["Stage"]
 
 @ti.func
 def func_rotation_leader_errors(pk: ti.template(), src: ti.template(), target: ti.template(),
-                  leader_offset: ti.template(), b, t):
+                                leader_offset: ti.template(), b, t):
     """(18) against the leader's rotating slot at t."""
     return func_leader_errors_rotating(src, target, leader_offset, pk.rot_man, b, t)
 
 
 @ti.func
 def func_rotation_feedforward(pk: ti.template(), src: ti.template(), params: ti.template(),
-                leader_offset: ti.template(), r, b, i, t):
+                              leader_offset: ti.template(), r, b, i, t):
     """The rotation's feed-forward of agent i in (21), m/s^2."""
     return func_feedforward(src, params, leader_offset, pk.rot_man, r, b, i, t)
 
 
 @ti.func
 def func_rotation_leader_implicit(pk: ti.template(), src: ti.template(), tsrc: ti.template(),
-                    tdst: ti.template(), params: ti.template(), leader_offset: ti.template(),
-                    r, b, t, h):
+                                  tdst: ti.template(), params: ti.template(),
+                                  leader_offset: ti.template(),
+                                  r, b, t, h):
     """The implicit leader step's (errors (18) at t, what e_a+ subtracts from a+ (the
     target's new acceleration and the slot's d''(t + h)), feed-forward)."""
     e = func_leader_errors_rotating(src, tsrc, leader_offset, pk.rot_man, b, t)
@@ -53,7 +55,8 @@ class Stage(TaichiStage):
     def values(self) -> dict:
         return dict(rot_man=self.man)
 
-    # device hooks (module-level ti.funcs: Taichi takes a ti.func defined in a class body for a method)
+    # device hooks: module-level ti.funcs (Taichi takes a ti.func defined in a class body
+    # for a method)
     leader_errors = func_rotation_leader_errors
     feedforward = func_rotation_feedforward
     leader_implicit = func_rotation_leader_implicit

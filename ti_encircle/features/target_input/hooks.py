@@ -12,7 +12,8 @@ __all__ = ["Stage"]
 
 
 @ti.func
-def func_target_input_target_step(pk: ti.template(), tsrc: ti.template(), tdst: ti.template(), r, b, h, t):
+def func_target_input_target_step(pk: ti.template(), tsrc: ti.template(), tdst: ti.template(),
+                                  r, b, h, t):
     """(2) with input, exactly, over the (sub-)step from t to t + h (over the Euler step)."""
     func_target_exact(tsrc, tdst, pk.tin_man, r, b, h, t)
 
@@ -31,5 +32,6 @@ class Stage(TaichiStage):
     def values(self) -> dict:
         return dict(tin_man=self.man)
 
-    # device hooks (module-level ti.funcs: Taichi takes a ti.func defined in a class body for a method)
+    # device hooks: module-level ti.funcs (Taichi takes a ti.func defined in a class body
+    # for a method)
     target_step = func_target_input_target_step
