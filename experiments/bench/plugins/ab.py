@@ -58,6 +58,10 @@ def case(name):
     if name == "ens1024":
         return problem(P, PLAIN + ["integration.t_final=1", "integration.record_interval=1000"],
                        members=1024), "fused_loop"
+    if name.startswith("implicit"):  # implicit, implicit:proximity
+        extra = FEATURES[name.split(":")[1]] if ":" in name else []
+        return problem(P, ["integration.scheme=implicit", "integration.t_final=1",
+                           "output.observer_components=false"] + extra), "fused_loop"
     if name.startswith("ring"):  # ring1000, ring100000, ring100000ps
         m = int(name[4:].rstrip("ps"))
         launch = "per_step" if name.endswith("ps") else "auto"
