@@ -12,8 +12,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from ..features.proximity.report import collision_line
-from ..features.communication.report import summary_lines
+from ..features.registry import report_order
 from ..errors import TiEncircleError
 from ..core.messages import plain
 
@@ -93,13 +92,14 @@ def format_summary(summary: dict, out_dir: Path | None = None, files=()) -> str:
             lines.insert(-1, f"  WARNING: {imp['unconverged_steps']} steps stopped at "
                              f"integration.implicit_max_sweeps before the tolerance (largest last change "
                              f"{imp['unconverged_max_change']:.3g}); raise implicit_max_sweeps or the tolerance")
-    for line in summary_lines(summary):  # issue 13: imperfect communication
-        lines.insert(-1, line)
+    for f in report_order("conditions"):  # the features' lines (communication: issue 13)
+        for line in f.report_lines(summary):
+            lines.insert(-1, line)
     if summary.get("unsettled"):
         lines.insert(-1, f"  {summary['unsettled']}")
-    col = collision_line(summary)  # issue #11
-    if col:
-        lines.insert(-1, col)
+    for f in report_order("outcomes"):  # (collisions: issue #11)
+        for line in f.report_lines(summary):
+            lines.insert(-1, line)
     for w in summary.get("warnings", []):
         lines.insert(-1, f"  WARNING: {w}")
     if out_dir is not None:
@@ -119,10 +119,10 @@ def _cmd_run(args) -> int:
         overrides.append(f"integration.backend={args.backend}")
     cfg = load_config(args.config, overrides)
     from ..results.outpaths import check_output_dir
-    from ..results.fields import OUTPUT_FILES
+    from ..results.run_output import run_files
 
     out_dir = check_output_dir(args.out if args.out else cfg.output.dir,
-                               "--out" if args.out else "output.dir", OUTPUT_FILES)
+                               "--out" if args.out else "output.dir", run_files())
     from ..results.locks import folder_lock
 
     with folder_lock(out_dir, f"run {args.config}", "--out" if args.out else "output.dir"):

@@ -18,11 +18,13 @@ from __future__ import annotations
 import importlib
 from typing import Any, ClassVar
 
-__all__ = ["Feature", "SCHEMES", "LAUNCHES"]
+__all__ = ["Feature", "SCHEMES", "LAUNCHES", "REPORT_PLACES"]
 
 #: The schemes and launches a feature may support (``integration.scheme``, ``.launch``).
 SCHEMES = ("explicit", "implicit")
 LAUNCHES = ("fused_loop", "per_step")
+#: Where a feature's lines may go in the printed summary (:attr:`Feature.report_place`).
+REPORT_PLACES = ("conditions", "outcomes")
 
 
 class Feature:
@@ -124,3 +126,91 @@ class Feature:
     def numpy_stage(cls):
         """The feature's NumPy ``Stage`` class (:attr:`numpy`), imported on first use."""
         return None if cls.numpy is None else importlib.import_module(cls.numpy).Stage
+
+    # -- the results ---------------------------------------------------------------------------
+    # What a run reports of the feature: its entries of summary.json, its lines of the printed
+    # summary, its figures. Each hook says itself whether the run has anything to report (None,
+    # [] or {} when not): results/ and plots/ ask every registered feature, in the orders below.
+    # The report and figure modules are imported inside the hooks, so that this class (read by the
+    # configuration) loads no matplotlib and nothing of the results.
+
+    #: Where the feature's entries go in ``summary.json`` among the other features' (lower
+    #: first; equal ranks in registry order).
+    summary_rank: ClassVar[int] = 0
+    #: Where the feature's lines go in the printed summary (:data:`REPORT_PLACES`):
+    #: ``"conditions"`` with the run's own lines, before the settling diagnosis; ``"outcomes"``
+    #: after it, beside the warnings.
+    report_place: ClassVar[str] = "conditions"
+    #: The figures the feature may add to a run's (the names of :meth:`figures`), beside
+    #: :data:`ti_encircle.results.fields.FIGURE_NAMES`.
+    figure_names: ClassVar[tuple[str, ...]] = ()
+
+    @classmethod
+    def summary(cls, result) -> dict | None:
+        """The feature's entries of a single run's ``summary.json`` (``{key: block}``, merged
+        into its top level), or None (nothing to report).
+
+        Parameters
+        ----------
+        result : SimulationResult
+        """
+        return None
+
+    @classmethod
+    def member_summary(cls, result, member: int) -> dict | None:
+        """The feature's entries of member ``member``'s block of an ensemble's ``summary.json``
+        (``members[member]``), or None.
+
+        Parameters
+        ----------
+        result : EnsembleResult
+        member : int
+        """
+        return None
+
+    @classmethod
+    def ensemble_summary(cls, result) -> dict | None:
+        """The feature's entries of an ensemble's ``summary.json`` (its top level, after
+        ``members``), or None.
+
+        Parameters
+        ----------
+        result : EnsembleResult
+        """
+        return None
+
+    @classmethod
+    def report_lines(cls, summary: dict) -> list[str]:
+        """The feature's lines of the summary ``ti-encircle run`` prints for a single run (each
+        indented by two spaces), read from its ``summary.json`` (a run's, or one loaded back)."""
+        return []
+
+    @classmethod
+    def ensemble_report_lines(cls, summary: dict) -> list[str]:
+        """The feature's lines of the summary printed for an ensemble, from its ``summary.json``."""
+        return []
+
+    @classmethod
+    def figures(cls, result, columns: int = 2) -> dict:
+        """The feature's figures of a single run: ``{name: draw}``, ``draw()`` returning a
+        matplotlib ``Figure``; names among :attr:`figure_names`. ``columns``: as
+        :meth:`~ti_encircle.results.single.SimulationResult.plot`'s."""
+        return {}
+
+    @classmethod
+    def flying(cls, result, at_end: bool = False):
+        """The agents still part of the formation, where the feature removes some (dropout).
+
+        Parameters
+        ----------
+        result : SimulationResult
+        at_end : bool
+            After the last step instead of at every recorded sample.
+
+        Returns
+        -------
+        (numpy.ndarray of bool, numpy.ndarray) or None
+            ``active`` and the slot ``offsets`` (rad, relative to the leader's slot), shape (R, N)
+            each, or (N,) each with ``at_end``; None: every agent throughout (the default).
+        """
+        return None

@@ -8,12 +8,14 @@ The functions replace what used to be hand-kept and had to agree: which kernel i
 compiles (:func:`active`, :func:`instance_name`), with which compile settings
 (:func:`cfg_optimization`), which launch ``auto`` takes for a feature (:func:`prefer_launch`), what
 a scheme or launch refuses (:func:`refusals`, the same words from ``validate`` and ``run``), and
-the optional sections of the configuration (:func:`sections`).
+the optional sections of the configuration (:func:`sections`), and in which order the features'
+entries of ``summary.json``, lines of the printed summary and figures come (:func:`summary_order`,
+:func:`report_order`, :func:`figure_names`).
 """
 
 from __future__ import annotations
 
-from .base import Feature
+from .base import REPORT_PLACES, Feature
 from .communication.feature import Communication
 from .disturbance.feature import Disturbance
 from .dropout.feature import Dropout
@@ -25,7 +27,7 @@ from .switching.feature import Switching
 from .target_input.feature import TargetInput
 
 __all__ = ["FEATURES", "by_name", "specs", "active", "active_specs", "config_features", "instance_name", "cfg_optimization",
-           "prefer_launch", "refusals", "sections"]
+           "prefer_launch", "refusals", "sections", "summary_order", "report_order", "figure_names"]
 
 #: Every feature, in hook order.
 FEATURES: tuple[type[Feature], ...] = (
@@ -128,3 +130,31 @@ def sections() -> dict[str, type]:
                 raise ValueError(f"config section '{name}' is claimed twice")
             out[name] = model
     return out
+
+
+def summary_order() -> tuple[type[Feature], ...]:
+    """Every feature, in the order of its entries in ``summary.json``
+    (:attr:`Feature.summary_rank`, then hook order).
+
+    Every feature, not only the active ones: each summary hook says itself whether a run has
+    anything to report (a perfect ``communication`` section runs as off, and is reported as
+    perfect)."""
+    return tuple(sorted(FEATURES, key=lambda f: f.summary_rank))
+
+
+def report_order(place: str) -> tuple[type[Feature], ...]:
+    """The features whose printed lines go at ``place`` (:data:`~.base.REPORT_PLACES`), in hook
+    order; every feature, as :func:`summary_order`."""
+    if place not in REPORT_PLACES:
+        raise ValueError(f"no report place '{place}'; the places are {', '.join(REPORT_PLACES)}")
+    bad = [f.name for f in FEATURES if f.report_place not in REPORT_PLACES]
+    if bad:
+        raise ValueError(f"feature {', '.join(bad)}: report_place is none of "
+                         f"{', '.join(REPORT_PLACES)}")
+    return tuple(f for f in FEATURES if f.report_place == place)
+
+
+def figure_names() -> tuple[str, ...]:
+    """The names of every figure a feature may add to a run's (:attr:`Feature.figure_names`),
+    in hook order."""
+    return tuple(n for f in FEATURES for n in f.figure_names)

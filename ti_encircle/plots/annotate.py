@@ -5,7 +5,9 @@
   than :data:`SQUEEZED` of the time axis (and :func:`transient_xscale` the same choice as a
   symmetric-log time axis, for figures of many small panels);
 - :func:`coincident_groups` -- curves that lie on top of each other at the figure's resolution,
-  and :func:`declare_coincident` the legend label and note that name the hidden ones.
+  and :func:`declare_coincident` the legend label and note that name the hidden ones;
+- :func:`drawn_bound` -- a fixed-time bound as a figure draws it, or the title note saying that
+  its hypotheses fail on the run (issue 28).
 
 Every function works on numpy arrays and existing matplotlib axes; nothing here imports pyplot.
 """
@@ -17,7 +19,7 @@ from collections.abc import Sequence
 import numpy as np
 
 __all__ = ["SQUEEZED", "settle_time", "transient_window", "add_transient_inset", "transient_xscale",
-           "coincident_groups", "group_name", "declare_coincident", "INSET_LABEL"]
+           "coincident_groups", "group_name", "declare_coincident", "INSET_LABEL", "drawn_bound"]
 
 #: A transient that ends before this fraction of the time axis gets an inset (or a log time axis).
 SQUEEZED = 0.15
@@ -271,3 +273,20 @@ def declare_coincident(ax, lines: Sequence, groups: list[list[int]], numbers: Se
     ax.text(*note_xy, text, transform=ax.transAxes, ha="left", va="bottom", fontsize="x-small",
             color="0.3", bbox=dict(boxstyle="round", fc="white", ec="0.7", alpha=0.85))
     return text
+
+
+def drawn_bound(res, key: str) -> tuple[float | None, str]:
+    """A bound as a figure draws it: (value, "") where it applies; (None, a title note saying
+    that it does not and why, in short) where its hypotheses fail (issue 28)."""
+    b = res.summary["bounds"][key]
+    if b["applies"]:
+        return b["value"], ""
+    name = "T1max (11)" if key == "T1_max" else "T2max (17)"
+    if b.get("input_margin") is not None and b["input_margin"] <= 1.0 and "sign gain" in b["reason"]:
+        sym = "beta" if key == "T1_max" else "kappa"
+        gain = "$\\" + sym + "_{a,\\min}$"
+        short = (f"{gain} = {b[sym + '_a_min']:.3g} <= r sup|{b['input']}| = "
+                 f"{b['r_sup_input']:.3g}")
+    else:
+        short = b["reason"].split(": ")[1]
+    return None, f"\n{name} = {b['value']:.3g} s not drawn: it does not apply ({short})"

@@ -25,10 +25,10 @@ import numpy as np
 
 from . import metrics
 from ..problem.bound_checks import bound_checks, bound_text
-from ..features.registry import config_features
+from ..features.base import REPORT_PLACES
+from ..features.registry import config_features, report_order, summary_order
 from ..problem.build import Problem
 from ..problem.scheme_choice import solver_warnings
-from ..features.communication.report import communication_summary, summary_lines
 from .fields import package_versions
 from .settling import settling_from_last_exceed
 
@@ -127,13 +127,12 @@ class EnsembleResult:
             for i, e in enumerate(self.problem.extra["observer_error"]):
                 members[i]["initial_observer_error"] = float(e)
         converged = [a is not None and b is not None for a, b in zip(st_t, st_l)]
-        from ..features.proximity.report import ensemble_collisions
         from .fields import FORMAT_VERSION
 
-        col = ensemble_collisions(self.stats, self.config, self.problem.dt)  # issue #11
-        if col is not None:
-            for i, c in enumerate(col[0]):
-                members[i]["collisions"] = c
+        features = summary_order()
+        for f in features:  # the features' entries per member (collisions: issue #11)
+            for i, m in enumerate(members):
+                m.update(f.member_summary(self, i) or {})
 
         return {
             "format_version": FORMAT_VERSION,  # of the saved files, checked by ti_encircle.load
@@ -159,8 +158,8 @@ class EnsembleResult:
             "worst_final_distance_error": float(max(dist)),
             "worst_member": int(np.argmax(dist)),
             "members": members,
-            **({"collisions": col[1]} if col is not None else {}),
-            **communication_summary(self.config, self.stats),  # issue 13
+            # the features' entries (collisions: issue #11, communication: issue 13)
+            **{k: v for f in features for k, v in (f.ensemble_summary(self) or {}).items()},
             "wall_time": {k: float(v) for k, v in self.wall_time.items()},
             "agent_steps_per_s": float(self.size * self.agents.shape[2] * self.problem.n_steps
                                        / max(self.wall_time.get("run_s", 0.0), 1e-12)),
@@ -200,7 +199,9 @@ def format_ensemble_summary(summary: dict, out_dir: Path | None = None, files=()
     lines.append(f"  converged (both observers): {summary['fraction_converged']:.0%}; worst final distance "
                  f"error {summary['worst_final_distance_error']:.3g} m (member {summary['worst_member']})")
     wt = summary["wall_time"]
-    lines += summary_lines(summary)  # issue 13
+    for place in REPORT_PLACES:  # the features' lines (communication: issue 13)
+        for f in report_order(place):
+            lines += f.ensemble_report_lines(summary)
     lines.append(f"  wall time: compile {wt.get('compile_s', 0):.2f} s, run {wt.get('run_s', 0):.3f} s")
     if out_dir is not None:
         lines.append(f"  wrote {out_dir}/: " + ", ".join(sorted(Path(f).name for f in files)))

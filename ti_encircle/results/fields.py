@@ -23,13 +23,12 @@ BATCH_ARRAYS = SINGLE_ARRAYS[1:]
 #: Arrays a run holds only with ``output.observer_components`` (None otherwise); a file without
 #: them loads as a run without them (the format number is unchanged).
 OPTIONAL_ARRAYS = ("target_obs_components", "leader_obs_components")
-#: The figures a run draws.
+#: The figures every run draws (the features add theirs:
+#: :func:`ti_encircle.features.registry.figure_names`).
 FIGURE_NAMES = ("trajectories", "target_observer_errors", "leader_observer_errors", "formation_errors")
-#: The figures a run adds with ``output.observer_components``.
-COMPONENT_FIGURE_NAMES = ("target_observer_components", "leader_observer_components")
-#: Every file name a run may write in its output directory.
-OUTPUT_FILES = ("timeseries.npz", "summary.json",
-                *(f"{n}.png" for n in FIGURE_NAMES + COMPONENT_FIGURE_NAMES))
+#: The file names every run writes in its output directory (with the features' figures:
+#: :func:`ti_encircle.results.run_output.run_files`).
+OUTPUT_FILES = ("timeseries.npz", "summary.json", *(f"{n}.png" for n in FIGURE_NAMES))
 
 
 def package_versions() -> dict[str, str]:

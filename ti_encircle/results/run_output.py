@@ -14,7 +14,16 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-__all__ = ["save_run"]
+__all__ = ["save_run", "run_files"]
+
+
+def run_files() -> tuple[str, ...]:
+    """Every file name a run may write in its output directory: :data:`.fields.OUTPUT_FILES`
+    and the features' figures (:func:`ti_encircle.features.registry.figure_names`), as PNG."""
+    from ..features.registry import figure_names
+    from .fields import OUTPUT_FILES
+
+    return OUTPUT_FILES + tuple(f"{n}.png" for n in figure_names())
 
 
 def save_run(res, out_dir: str | os.PathLike, figures: bool = True, formats=("png",),
@@ -50,12 +59,11 @@ def save_run(res, out_dir: str | os.PathLike, figures: bool = True, formats=("pn
     from .locks import folder_lock
     from .outpaths import check_output_dir
     from ..plots.style import check_dpi, parse_formats
-    from .fields import OUTPUT_FILES
     from .store import timeseries_bytes
 
     formats = parse_formats(formats)  # before anything is computed
     dpi = None if dpi is None else check_dpi(dpi)
-    out = check_output_dir(out_dir, "save(out_dir)", OUTPUT_FILES)
+    out = check_output_dir(out_dir, "save(out_dir)", run_files())
     with folder_lock(out, "save", "save(out_dir)"):
         summary = res.summary
         data = timeseries_bytes(res)

@@ -12,8 +12,7 @@ import numpy as np
 from ..errors import ResultsFormatError
 from . import metrics
 from ..problem.bound_checks import bound_checks
-from ..features.registry import config_features
-from ..features.communication.report import communication_summary, flying_at_end, flying_by_sample
+from ..features.registry import config_features, summary_order
 from ..backends.contract import RawRun, SolverStats
 from .fields import OPTIONAL_ARRAYS, package_versions
 from .settling import diagnose_unsettled, formation_settling, settling_from_last_exceed
@@ -135,7 +134,7 @@ class SimulationResult:
         c = self.config.controller
         omega = getattr(c, "omega", 0.0)
         f = metrics.formation_errors(self.target, self.agents, c.l, c.theta0, omega, self.t)
-        flying = flying_by_sample(self.config, self.t, self.dt)
+        flying = self._flying()
         if flying is None:
             return f
         active, offsets = flying  # (R, N) each
@@ -261,8 +260,10 @@ class SimulationResult:
             "peak_abs_u": float(self.stats["peak_abs_u"]),
             "substeps": {"total": int(self.stats["substeps_total"]), "max": int(self.stats["substeps_max"])},
             **self._implicit_summary(),
-            **self._collision_summary(),
-            **communication_summary(self.config, self.stats),  # issue 13
+            **({"controller_l": float(self.config.controller.l)}  # controller.l was a slot spacing
+               if self.config.controller.slot_spacing is not None else {}),
+            # the features' entries (collisions: issue #11, communication: issue 13)
+            **{k: v for f in summary_order() for k, v in (f.summary(self) or {}).items()},
             "n_steps": int(self.n_steps),
             "wall_time": {k: float(v) for k, v in self.wall_time.items()},
             "config": self.config.to_dict(),
@@ -275,7 +276,7 @@ class SimulationResult:
         formation)."""
         c = self.config.controller
         args = (c.l, c.theta0, getattr(c, "omega", 0.0), float(self.t[-1]))
-        flying = flying_at_end(self.config, self.n_steps)
+        flying = self._flying(at_end=True)
         if flying is None or flying[0].all():
             return metrics.final_metrics(self.target, self.agents, *args)
         active, offsets = flying
@@ -283,18 +284,14 @@ class SimulationResult:
         fin["dropped_followers"] = [int(i) for i in np.flatnonzero(~active)]
         return fin
 
-    def _collision_summary(self) -> dict:
-        """``controller_l`` (the ring radius used, m) where ``controller.l`` was a slot spacing,
-        and ``collisions`` where proximity was measured (docs/collisions.md)."""
-        from ..features.proximity.report import collision_summary
-
-        out = {}
-        if self.config.controller.slot_spacing is not None:
-            out["controller_l"] = float(self.config.controller.l)
-        col = collision_summary(self.stats, self.config, self.dt)
-        if col is not None:
-            out["collisions"] = col
-        return out
+    def _flying(self, at_end: bool = False):
+        """The agents still part of the formation (:meth:`ti_encircle.features.base.Feature.flying`,
+        the first feature on that removes some: dropout); None: every agent throughout."""
+        for f in config_features(self.config):
+            flying = f.flying(self, at_end)
+            if flying is not None:
+                return flying
+        return None
 
     def _implicit_summary(self) -> dict:
         """Sweep statistics of the implicit scheme's observer solve (empty for explicit runs)."""

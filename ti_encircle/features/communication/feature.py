@@ -40,3 +40,29 @@ class Communication(Feature):
                     f"scheme only (this run resolved integration.scheme to {scheme}); set "
                     "integration.scheme: explicit, or remove the section")
         return None
+
+    # -- the results (features/base.py): summary.json's ``communication``, its printed lines ----
+    # A perfect section is off (the plain kernel runs) yet still reported, as perfect.
+    @classmethod
+    def summary(cls, result):
+        from .report import communication_summary
+
+        return communication_summary(result.config, result.stats) or None
+
+    @classmethod
+    def ensemble_summary(cls, result):
+        from .report import communication_summary
+
+        return communication_summary(result.config, result.stats) or None
+
+    @classmethod
+    def report_lines(cls, summary):
+        from .report import summary_lines
+
+        return summary_lines(summary)
+
+    @classmethod
+    def ensemble_report_lines(cls, summary):
+        from .report import summary_lines
+
+        return summary_lines(summary)

@@ -36,3 +36,12 @@ class Dropout(Feature):
     @classmethod
     def refusal(cls, spec, scheme, launch):
         return None  # communication's message names dropout
+
+    # -- the results (features/base.py): the agents still flying; the report is communication's
+    @classmethod
+    def flying(cls, result, at_end=False):
+        from ..communication.report import flying_at_end, flying_by_sample
+
+        if at_end:
+            return flying_at_end(result.config, result.n_steps)
+        return flying_by_sample(result.config, result.t, result.dt)

@@ -30,3 +30,12 @@ class ObserverComponents(Feature):
     @classmethod
     def spec_of(cls, problem):
         return True if problem.observer_components else None
+
+    # -- the results (features/base.py): the component figures (Figs. 3-4 per level and axis) ----
+    figure_names = ("target_observer_components", "leader_observer_components")
+
+    @classmethod
+    def figures(cls, result, columns=2):
+        from .figures import component_figures
+
+        return component_figures(result, cls.figure_names, columns)

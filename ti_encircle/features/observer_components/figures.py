@@ -22,7 +22,7 @@ from matplotlib.figure import Figure
 from ...plots.annotate import coincident_groups, declare_coincident, transient_xscale
 from ...plots.style import BOUND_COLOUR, LEADER_COLOUR, figsize, follower_colour, label, styled
 
-__all__ = ["plot_observer_components", "LEVELS"]
+__all__ = ["plot_observer_components", "component_figures", "LEVELS"]
 
 #: (symbol, unit) of the rows: the p, v, a levels of the observers.
 LEVELS = (("p", "m"), ("v", "m/s"), ("a", "m/s$^2$"))
@@ -135,3 +135,26 @@ def plot_observer_components(t, components, title: str, symbol: str = r"\hat{x} 
         fig.legend(handles, labels, loc="outside lower center", fontsize="small", frameon=False,
                    ncol=min(len(handles), 5 if columns == 2 else 3))
     return fig
+
+
+def component_figures(res, names: tuple[str, str], columns: int = 2) -> dict:
+    """The error components of both observers, where recorded: ``{name: draw}``, ``draw()``
+    drawing :func:`plot_observer_components` of a
+    :class:`~ti_encircle.results.single.SimulationResult`, each with its bound where it applies
+    (:func:`ti_encircle.plots.annotate.drawn_bound`). ``names``: of observer (9)'s figure and of
+    (16)'s (:attr:`ObserverComponents.figure_names
+    <ti_encircle.features.observer_components.feature.ObserverComponents.figure_names>`)."""
+    from functools import partial
+
+    from ...plots.annotate import drawn_bound
+
+    out = {}
+    for name, arr, title, sym, key in (
+            (names[0], res.target_obs_components,
+             "Target observer (9): error components per follower", r"\phi - x_T", "T1_max"),
+            (names[1], res.leader_obs_components,
+             "Leader observer (16): error components per follower", r"\hat{x} - x_0", "T2_max")):
+        if arr is not None:
+            out[name] = partial(plot_observer_components, res.t, arr, title, sym,
+                                bound=drawn_bound(res, key)[0], columns=columns)
+    return out

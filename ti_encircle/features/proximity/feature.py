@@ -44,3 +44,36 @@ class Proximity(Feature):
         if problem.batch == 1 and problem.n_agents >= PROXIMITY_PER_STEP_MIN_AGENTS:
             return "per_step"
         return None
+
+    # -- the results (features/base.py): summary.json's ``collisions``, the printed line --------
+    # collisions before communication in summary.json; the line after the settling diagnosis
+    summary_rank = -1
+    report_place = "outcomes"
+
+    @classmethod
+    def summary(cls, result):
+        from .report import collision_summary
+
+        col = collision_summary(result.stats, result.config, result.dt)
+        return None if col is None else {"collisions": col}
+
+    @classmethod
+    def member_summary(cls, result, member):
+        from .report import member_collisions
+
+        col = member_collisions(result.stats, result.config, result.problem.dt, member)
+        return None if col is None else {"collisions": col}
+
+    @classmethod
+    def ensemble_summary(cls, result):
+        from .report import ensemble_collisions
+
+        col = ensemble_collisions(result.stats, result.config, result.problem.dt)  # issue #11
+        return None if col is None else {"collisions": col[1]}
+
+    @classmethod
+    def report_lines(cls, summary):
+        from .report import collision_line
+
+        line = collision_line(summary)
+        return [line] if line else []

@@ -10,7 +10,8 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 
-__all__ = ["collision_summary", "collision_line", "ensemble_collisions", "COLLISION_METRICS"]
+__all__ = ["collision_summary", "collision_line", "member_collisions", "ensemble_collisions",
+           "COLLISION_METRICS"]
 
 #: The ``collisions.*`` names that studies (compare rows, ensemble aggregates) report.
 COLLISION_METRICS = ("collisions.min_distance", "collisions.steps", "collisions.time_in_collision",
@@ -82,6 +83,15 @@ def collision_line(summary: Mapping) -> str | None:
     return (f"  collisions{' (avoidance on)' if c['avoidance'] else ''}: {coll}; {closest}")
 
 
+def member_collisions(stats: Mapping, cfg, dt: float, member: int) -> dict | None:
+    """Member ``member``'s ``collisions`` (:func:`collision_summary`) of an ensemble's (B,)
+    statistics; None where proximity was not measured."""
+    if "collision_min_distance" not in stats:
+        return None
+    return collision_summary({k: v[member] for k, v in stats.items() if k.startswith("collision_")},
+                             cfg, dt)
+
+
 def ensemble_collisions(stats: Mapping, cfg, dt: float) -> tuple[list, dict] | None:
     """Per-member ``collisions`` (:func:`collision_summary`) and their aggregate for an ensemble.
 
@@ -101,8 +111,7 @@ def ensemble_collisions(stats: Mapping, cfg, dt: float) -> tuple[list, dict] | N
     if "collision_min_distance" not in stats:
         return None
     size = len(stats["collision_min_distance"])
-    members = [collision_summary({k: v[b] for k, v in stats.items()
-                                  if k.startswith("collision_")}, cfg, dt) for b in range(size)]
+    members = [member_collisions(stats, cfg, dt, b) for b in range(size)]
     d = [m["min_distance"] for m in members]
     found = [v for v in d if v is not None]
     steps = [m["steps"] for m in members]

@@ -29,3 +29,12 @@ class Rotation(Feature):
     @classmethod
     def spec_of(cls, problem):
         return float(problem.omega) if problem.omega != 0.0 else None
+
+    # -- the results (features/base.py): the slot angles' figure ----------------------------------
+    figure_names = ("slot_angles",)
+
+    @classmethod
+    def figures(cls, result, columns=2):
+        from .figures import rotation_figures
+
+        return rotation_figures(result, cls.figure_names[0], columns)

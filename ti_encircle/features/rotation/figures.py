@@ -12,7 +12,7 @@ from matplotlib.figure import Figure
 from .model import slot_angles_at
 from ...plots.style import LEADER_COLOUR, figsize, follower_colour, label, styled
 
-__all__ = ["plot_slot_angles"]
+__all__ = ["plot_slot_angles", "rotation_figures"]
 
 
 @styled
@@ -64,3 +64,16 @@ def plot_slot_angles(t, target, agents, theta0: float, omega: float, max_lines: 
     ax.set_title(f"Rotating ring, omega = {omega:g} rad/s: angles (solid) and slots (dashed)")
     ax.legend(loc="best", fontsize="small", ncols=2)
     return fig
+
+
+def rotation_figures(res, name: str = "slot_angles", columns: int = 2) -> dict:
+    """``{name: draw}``, ``draw()`` drawing :func:`plot_slot_angles` of a
+    :class:`~ti_encircle.results.single.SimulationResult`, for ``controller.omega != 0``; else
+    ``{}``."""
+    from functools import partial
+
+    omega = float(getattr(res.config.controller, "omega", 0.0))
+    if omega == 0.0:
+        return {}
+    return {name: partial(plot_slot_angles, res.t, res.target, res.agents,
+                          res.config.controller.theta0, omega, columns=columns)}
