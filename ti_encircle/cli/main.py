@@ -12,7 +12,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from ..features.registry import report_order
+from ..features.registry import config_warnings, report_order
 from ..errors import TiEncircleError
 from ..core.messages import plain
 
@@ -208,9 +208,7 @@ def _cmd_validate(args) -> int:
 
     est = check_time(cfg, topo, choice.scheme, startup=True, output=True)  # exit 2 above the limit
     print(f"  {est.line()}; {est.n_records:,} records (ti-encircle run, with its files)")
-    from ..features.proximity.config import collision_warnings
-
-    for w in list(choice.warnings) + collision_warnings(cfg):
+    for w in list(choice.warnings) + config_warnings(cfg):
         print(f"  WARNING: {w}")
     return 0
 

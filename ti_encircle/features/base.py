@@ -198,6 +198,12 @@ class Feature:
         return {}
 
     @classmethod
+    def config_warnings(cls, cfg) -> list[str]:
+        """Warnings a configuration gives because of the feature (``validate`` prints them, a
+        run's ``summary.json`` lists them in ``warnings``); [] by default."""
+        return []
+
+    @classmethod
     def flying(cls, result, at_end: bool = False):
         """The agents still part of the formation, where the feature removes some (dropout).
 

@@ -27,7 +27,8 @@ from .switching.feature import Switching
 from .target_input.feature import TargetInput
 
 __all__ = ["FEATURES", "by_name", "specs", "active", "active_specs", "config_features", "instance_name", "cfg_optimization",
-           "prefer_launch", "refusals", "sections", "summary_order", "report_order", "figure_names"]
+           "prefer_launch", "refusals", "sections", "summary_order", "report_order", "figure_names",
+           "config_warnings"]
 
 #: Every feature, in hook order.
 FEATURES: tuple[type[Feature], ...] = (
@@ -152,6 +153,12 @@ def report_order(place: str) -> tuple[type[Feature], ...]:
         raise ValueError(f"feature {', '.join(bad)}: report_place is none of "
                          f"{', '.join(REPORT_PLACES)}")
     return tuple(f for f in FEATURES if f.report_place == place)
+
+
+def config_warnings(cfg) -> list[str]:
+    """The warnings every feature gives for a configuration (:meth:`Feature.config_warnings`),
+    in hook order."""
+    return [w for f in FEATURES for w in f.config_warnings(cfg)]
 
 
 def figure_names() -> tuple[str, ...]:

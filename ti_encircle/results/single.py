@@ -12,7 +12,7 @@ import numpy as np
 from ..errors import ResultsFormatError
 from . import metrics
 from ..problem.bound_checks import bound_checks
-from ..features.registry import config_features, summary_order
+from ..features.registry import config_features, config_warnings, summary_order
 from ..backends.contract import RawRun, SolverStats
 from .fields import OPTIONAL_ARRAYS, package_versions
 from .settling import diagnose_unsettled, formation_settling, settling_from_last_exceed
@@ -174,16 +174,16 @@ class SimulationResult:
     @property
     def warnings(self) -> list[str]:
         """Warnings about the run's numerics (an explicit run near its chattering band, implicit
-        steps stopped at ``implicit_max_sweeps``) and the vehicles' spacing (docs/collisions.md)."""
-        from ..features.proximity.config import collision_warnings
-
+        steps stopped at ``implicit_max_sweeps``) and the features' (:meth:`Feature.config_warnings
+        <ti_encircle.features.base.Feature.config_warnings>`: the vehicles' spacing,
+        docs/collisions.md)."""
         from ..problem.scheme_choice import solver_warnings
 
         numerics = list(self.scheme_choice.warnings) if self.scheme_choice is not None else []
         integ = self.config.integration
         numerics += solver_warnings(self.stats, float(integ.implicit_tol),  # issue 28
                                     int(integ.implicit_max_sweeps))
-        return numerics + collision_warnings(self.config) + self._close_approach_warning()
+        return numerics + config_warnings(self.config) + self._close_approach_warning()
 
     def _close_approach_warning(self) -> list[str]:
         """A close approach in a run that measured no proximity (no ``vehicle`` section): two

@@ -72,6 +72,12 @@ class Proximity(Feature):
         return None if col is None else {"collisions": col[1]}
 
     @classmethod
+    def config_warnings(cls, cfg):
+        from .config import collision_warnings
+
+        return collision_warnings(cfg)  # the vehicles' spacing, with or without the sections
+
+    @classmethod
     def report_lines(cls, summary):
         from .report import collision_line
 
