@@ -58,7 +58,7 @@ def time_grid(grid, pos, tgt, style: str, repeat: int) -> tuple[float, float]:
     kernels.proximity(pos, tgt, **kw)
     wall, cpu = [], []
     for _ in range(repeat):
-        ws["out"][:, grid.O_VALID] = 0.0  # a build at every call
+        ws["out"][:, grid.OUT.valid] = 0.0  # a build at every call
         c0, t0 = time.process_time(), time.perf_counter()
         kernels.proximity(pos, tgt, **kw)
         wall.append(time.perf_counter() - t0)
@@ -82,7 +82,7 @@ def make_inkernel_timer(grid):
         ti.loop_config(block_dim=1)
         for b in range(pos.shape[0]):
             for _ in range(reps):
-                out[b, grid.O_VALID] = 0.0  # a build at every repetition
+                out[b, grid.OUT.valid] = 0.0  # a build at every repetition
                 func_proximity_member(pos, target, prm, bucket, counts, start, order, ref, lists,
                                       acc, out, b)
 

@@ -42,7 +42,7 @@ far from the origin (e.g. at 1e12 m); clamping is monotone, so agents beyond 2^3
 leader share a border cell and are still all compared (correct, only slower).
 
 Cell size: ``h = (s + k) (1 + CELL_MARGIN)``, and a list keeps the agents with
-``d^2 <= (s + k)^2 (1 + CELL_MARGIN)`` (:data:`P_LIST2`), so that rounding of ``x / h`` or of a
+``d^2 <= (s + k)^2 (1 + CELL_MARGIN)`` (``PRM.list2``), so that rounding of ``x / h`` or of a
 distance can never lose a pair while the swarm's extent is below about 1e9 cells.
 
 The target
@@ -61,12 +61,12 @@ Workspace (:func:`allocate_workspace`): ``bucket`` (B, N) i32, ``counts`` (B, T)
 between calls), ``start`` (B, T + 1) i32, ``order`` (B, N) i32, ``rank`` (B, N) i32, ``spos``
 (B, N, 6) f64 (columns 0..3: the fused kernels' copy of positions, m, and velocities, m/s; 4, 5:
 the reference positions of the last build, m); per-agent results ``near_d2`` (B, N) f64 (m^2),
-``near_j`` (B, N) i32; ``acc`` (B, N, 2) f64 (m/s^2); per member ``out`` (B, N_OUT) f64 (layout
-``O_*``: the step's results and the build's bookkeeping; all zero before a run's first step) and
+``near_j`` (B, N) i32; ``acc`` (B, N, 2) f64 (m/s^2); per member ``out`` (B, OUT.width) f64 (columns
+:data:`OUT`: the step's results and the build's bookkeeping; all zero before a run's first step) and
 ``keys`` (B + 1,) i64. The lists (:func:`allocate_lists`): ``lists`` (B, N + 1 + C) i32, agent i's
 list in ``lists[b, lists[b, i]:lists[b, i + 1]]`` (its first N + 1 columns hold where each list
 starts, the C columns after them the entries).
-Parameters ``prm`` (N_PRM,) f64 (layout ``P_*``, :func:`pack_params`).
+Parameters ``prm`` (PRM.width,) f64 (named columns :data:`PRM`, :func:`pack_params`).
 
 Importing this module defines the device functions but compiles nothing and does not call
 ``ti.init``.
@@ -81,9 +81,11 @@ os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "False")
 import numpy as np  # noqa: E402
 import taichi as ti  # noqa: E402
 
+from ...core.columns import Columns  # noqa: E402
+
 __all__ = [
-    "CELL_MARGIN", "SKIN_FRACTION", "LIST_ENTRIES_PER_AGENT", "table_size", "pack_params",
-    "allocate_workspace", "allocate_lists", "grow_lists", "func_cell", "func_cell_at", "func_hash",
+    "CELL_MARGIN", "SKIN_FRACTION", "LIST_ENTRIES_PER_AGENT", "PRM", "OUT", "SPOS", "table_size",
+    "pack_params", "allocate_workspace", "allocate_lists", "grow_lists", "func_cell", "func_cell_at", "func_hash",
     "func_grid_build_member", "func_grid_prefix_member",
 ]
 
@@ -93,30 +95,38 @@ CELL_MARGIN = 1e-6
 CLAMP = float(2**30)
 HASH_X, HASH_Y = 73856093, 19349663  # the primes of Teschner et al. (2003)
 
-# ``prm`` (float64): the query's constants.
-P_INV_H, P_SEARCH2, P_COLL2, P_DS, P_GAIN, P_CAP, P_TARGET, P_MASK, P_BLOCK, P_WX, P_WY = range(11)
-P_DAMP = 11  # c of the damping term, 1/s (docs/collisions.md, "Avoidance")
-P_LIST2 = 12  # (s + k)^2 (1 + CELL_MARGIN), m^2: a list keeps the agents this close at the build
-P_MOVE2 = 13  # (k / 2)^2, m^2: the build holds while no agent has moved farther from its reference
-N_PRM = 14
-# ``out`` (B, N_OUT) float64: the step's result per member, then the build's bookkeeping.
-O_MIN_D, O_MIN_I, O_MIN_J, O_N_COLL = range(4)
-O_VALID = 4  # 0: no build holds (before the first step); 1: the last build and its lists hold;
-# 2 (NO_LISTS): the last build holds but its lists did not fit (the cells are queried)
-O_BUILDS = 5  # builds so far this run
-O_NEED = 6  # list entries the last build needed (all agents)
-O_REBUILD = 7  # the per-step kernel rebuilds member b's grid in this launch
-N_OUT = 8
-#: ``out[b, O_VALID]`` where the last build's lists did not fit in ``lists``.
+#: ``prm`` (float64): the query's constants, by name (``prm[PRM.gain]``; :func:`pack_params`).
+#: ``radius``, ``gain``, ``max_accel``, ``damping`` are ``safety.radius`` (d_s, m), ``.gain``
+#: (k, m/s^2), ``.max_accel`` (the cap, m/s^2), ``.damping`` (c, 1/s; docs/collisions.md,
+#: "Avoidance"), as :class:`~.config.SafetyConfig` and :class:`~.config.ProximitySpec` name them;
+#: ``inv_h`` 1 / h (1/m); ``search2``, ``coll2`` the squared search radius and collision distance
+#: (m^2); ``target`` 1 where the target is an obstacle; ``mask`` T - 1, ``wx``, ``wy`` log2 of the
+#: hash block's width and height (:func:`func_hash`); ``block`` agents per task of the per-step
+#: passes; ``list2`` (s + k)^2 (1 + CELL_MARGIN), m^2: a list keeps the agents this close at the
+#: build; ``move2`` (k / 2)^2, m^2: the build holds while no agent has moved farther from its
+#: reference.
+PRM = Columns("safety", ("inv_h", "search2", "coll2", "radius", "gain", "max_accel", "target",
+                         "mask", "block", "wx", "wy", "damping", "list2", "move2"))
+#: ``out`` (B, OUT.width) float64: the step's result per member (``min_d`` the closest pair's
+#: distance, m, ``min_i``, ``min_j`` its agents, ``n_coll`` the pairs closer than the collision
+#: distance), then the build's bookkeeping: ``valid`` 0 where no build holds (before the first
+#: step), 1 where the last build and its lists hold, 2 (:data:`NO_LISTS`) where the last build
+#: holds but its lists did not fit (the cells are queried); ``builds`` so far this run; ``need``
+#: the list entries the last build needed (all agents); ``rebuild`` 1 where the per-step kernel
+#: rebuilds member b's grid in this launch.
+OUT = Columns("proximity results", ("min_d", "min_i", "min_j", "n_coll", "valid", "builds",
+                                    "need", "rebuild"))
+#: ``out[b, OUT.valid]`` where the last build's lists did not fit in ``lists``.
 NO_LISTS = 2.0
-#: Reference positions of the last build: columns of ``spos``.
-REF_X, REF_Y = 4, 5
+#: ``spos`` (B, N, SPOS.width) float64: the fused kernels' copy of the positions (m) and velocities
+#: (m/s), then the reference positions of the last build (``ref_x``, ``ref_y``, m).
+SPOS = Columns("proximity positions", ("x", "y", "vx", "vy", "ref_x", "ref_y"))
 #: The skin k as a fraction of the search radius s (the module docstring): a larger skin means
 #: fewer builds and longer lists. The results do not depend on it.
 SKIN_FRACTION = 0.5
 #: The lists' capacity at the start of a run, entries per agent (it grows where a build needs more).
 LIST_ENTRIES_PER_AGENT = 16
-#: ``out[b, O_MIN_I]`` and ``O_MIN_J`` where no pair is within the search radius.
+#: ``out[b, OUT.min_i]`` and ``OUT.min_j`` where no pair is within the search radius.
 NO_PAIR = -1
 #: ``keys[b]`` before the tie-break pass (larger than any i (N + 1) + j).
 KEY_NONE = 2**62
@@ -177,24 +187,18 @@ def pack_params(n_agents: int, *, search_radius: float, collision_distance: floa
     k = SKIN_FRACTION * search if skin is None else float(skin)
     if not (k >= 0 and math.isfinite(k)):
         raise ValueError(f"skin must be a finite number >= 0, got {skin!r}")
-    prm = np.zeros(N_PRM)
-    prm[P_INV_H] = 1.0 / ((search + k) * (1.0 + CELL_MARGIN))
-    prm[P_LIST2] = (search + k) ** 2 * (1.0 + CELL_MARGIN)
-    prm[P_MOVE2] = (0.5 * k) ** 2
-    prm[P_SEARCH2] = search * search
-    prm[P_COLL2] = float(collision_distance) ** 2
-    prm[P_DS] = float(safety_radius)
-    prm[P_GAIN] = float(gain)
-    prm[P_CAP] = float(gain if max_accel is None else max_accel)
-    prm[P_TARGET] = 1.0 if include_target else 0.0
-    prm[P_DAMP] = float(damping)
     t = table_size(n_agents)
-    prm[P_MASK] = float(t - 1)
     bits = t.bit_length() - 1
-    prm[P_WX] = float((bits + 1) // 2)  # log2 of the block's width Wx = 2^ceil(log2(T) / 2)
-    prm[P_WY] = float(bits // 2)  # log2 of its height Wy = T / Wx
-    prm[P_BLOCK] = float(max(1, int(block)))
-    return prm
+    return PRM.pack(
+        inv_h=1.0 / ((search + k) * (1.0 + CELL_MARGIN)),
+        list2=(search + k) ** 2 * (1.0 + CELL_MARGIN),
+        move2=(0.5 * k) ** 2, search2=search * search, coll2=float(collision_distance) ** 2,
+        radius=float(safety_radius), gain=float(gain),
+        max_accel=float(gain if max_accel is None else max_accel),
+        target=1.0 if include_target else 0.0, damping=float(damping), mask=float(t - 1),
+        wx=float((bits + 1) // 2),  # log2 of the block's width Wx = 2^ceil(log2(T) / 2)
+        wy=float(bits // 2),  # log2 of its height Wy = T / Wx
+        block=float(max(1, int(block))))
 
 
 def allocate_workspace(batch: int, n_agents: int, make=np.zeros) -> dict:
@@ -218,10 +222,10 @@ def allocate_workspace(batch: int, n_agents: int, make=np.zeros) -> dict:
     return {
         "bucket": make((b, n), np.int32), "counts": make((b, t), np.int32),
         "start": make((b, t + 1), np.int32), "order": make((b, n), np.int32),
-        "rank": make((b, n), np.int32), "spos": make((b, n, 6), np.float64),
+        "rank": make((b, n), np.int32), "spos": make((b, n, SPOS.width), np.float64),
         "near_d2": make((b, n), np.float64), "near_j": make((b, n), np.int32),
         "acc": make((b, n, 2), np.float64),
-        "out": make((b, N_OUT), np.float64), "keys": make((b + 1,), np.int64),
+        "out": make((b, OUT.width), np.float64), "keys": make((b + 1,), np.int64),
     }
 
 
@@ -234,21 +238,21 @@ def allocate_lists(batch: int, n_agents: int, capacity: int | None = None, make=
 
 
 def grow_lists(ws: dict) -> bool:
-    """Grow ``ws["lists"]`` where a build's lists did not fit (``out[b, O_VALID]`` =
+    """Grow ``ws["lists"]`` where a build's lists did not fit (``out[b, OUT.valid]`` =
     :data:`NO_LISTS`: those members were queried over their cells, with the same results), so
     that they rebuild with lists at their next step; the other members keep theirs. Returns
     whether the array was replaced (kernels launched with the old one take the new one)."""
     out = ws["out"]
-    short = out[:, O_VALID] == NO_LISTS
+    short = out[:, OUT.valid] == NO_LISTS
     if not short.any():
         return False
     old = ws["lists"]
     n = ws["acc"].shape[1]
-    need = int(out[short, O_NEED].max())
+    need = int(out[short, OUT.need].max())
     new = allocate_lists(old.shape[0], n, capacity=need + need // 4 + 16)["lists"]
     new[:, :old.shape[1]] = old  # the lists' starts are absolute columns: they stay valid
     ws["lists"] = new
-    out[short, O_VALID] = 0.0
+    out[short, OUT.valid] = 0.0
     return True
 
 
@@ -263,7 +267,7 @@ def func_cell(pos: ti.template(), b, i, prm: ti.template()):
 @ti.func
 def func_cell_at(x, y, x0, y0, prm: ti.template()):
     """Cell coordinates (cx, cy) (int64) of the point (x, y) relative to the leader at (x0, y0)."""
-    inv_h = prm[P_INV_H]
+    inv_h = prm[PRM.inv_h]
     cx = ti.floor(ti.min(ti.max((x - x0) * inv_h, -CLAMP), CLAMP))
     cy = ti.floor(ti.min(ti.max((y - y0) * inv_h, -CLAMP), CLAMP))
     return ti.cast(cx, ti.i64), ti.cast(cy, ti.i64)
@@ -279,9 +283,9 @@ def func_hash(cx, cy, prm: ti.template()):
     (sx p1) xor (sy p2) (Teschner's primes), so that a swarm spread over many blocks (a long line,
     a wide ring) still fills the whole table evenly.
     """
-    mask = ti.cast(prm[P_MASK], ti.i64)
-    bx = ti.cast(prm[P_WX], ti.i64)  # log2 Wx
-    by = ti.cast(prm[P_WY], ti.i64)  # log2 Wy
+    mask = ti.cast(prm[PRM.mask], ti.i64)
+    bx = ti.cast(prm[PRM.wx], ti.i64)  # log2 Wx
+    by = ti.cast(prm[PRM.wy], ti.i64)  # log2 Wy
     sx = cx >> bx  # arithmetic shifts: floor(cx / Wx) also for cx < 0
     sy = cy >> by
     local = (cx & ((1 << bx) - 1)) + ((cy & ((1 << by) - 1)) << bx)

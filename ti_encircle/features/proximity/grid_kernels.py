@@ -11,9 +11,8 @@ Importing this module defines the kernels but compiles nothing and does not call
 import numpy as np
 import taichi as ti
 
-from .grid import (O_BUILDS, O_MIN_D, O_MIN_I, O_MIN_J, O_N_COLL, P_SEARCH2, allocate_lists,
-                   allocate_workspace, f64_1, f64_2, f64_3, func_cell, func_grid_build_member,
-                   func_hash, grow_lists, i32_2, pack_params, pos_3, tgt_2)
+from .grid import (OUT, PRM, allocate_lists, allocate_workspace, f64_1, f64_2, f64_3, func_cell,
+                   func_grid_build_member, func_hash, grow_lists, i32_2, pack_params, pos_3, tgt_2)
 from .grid_passes import kernel_proximity_step, launch_proximity_step
 from .grid_query import func_proximity_member
 
@@ -37,7 +36,7 @@ def kernel_proximity_fused(pos: pos_3, target: tgt_2, prm: f64_1, bucket: i32_2,
 @ti.kernel
 def kernel_pairs_within(pos: pos_3, prm: f64_1, bucket: i32_2, counts: i32_2, start: i32_2,
                         order: i32_2, pairs: i32_2, n_pairs: i32_2):
-    """Every pair (b, i, j), i < j, with d^2 <= ``prm[P_SEARCH2]``, listed from the grid.
+    """Every pair (b, i, j), i < j, with d^2 <= ``prm[PRM.search2]``, listed from the grid.
 
     For tests and diagnostics (the step needs only the queries' reductions). ``prm`` with no
     skin (``pack_params(..., skin=0)``): the cells are the search radius.
@@ -67,7 +66,7 @@ def kernel_pairs_within(pos: pos_3, prm: f64_1, bucket: i32_2, counts: i32_2, st
                     if j > i:
                         dx = xi - ti.cast(pos[b, j, 0], ti.f64)
                         dy = yi - ti.cast(pos[b, j, 1], ti.f64)
-                        if dx * dx + dy * dy <= prm[P_SEARCH2]:
+                        if dx * dx + dy * dy <= prm[PRM.search2]:
                             slot = ti.atomic_add(n_pairs[0, 0], 1)
                             if slot < pairs.shape[0]:
                                 pairs[slot, 0] = b
@@ -151,9 +150,9 @@ def proximity(pos, target, *, search_radius: float, collision_distance: float,
         raise ValueError(f"style must be 'per_step' or 'fused', got {style!r}")
     out = np.asarray(ws["out"])
     return {
-        "min_distance": out[:, O_MIN_D].copy(),
-        "pair": out[:, [O_MIN_I, O_MIN_J]].astype(np.int64),
-        "n_collisions": out[:, O_N_COLL].astype(np.int64),
+        "min_distance": out[:, OUT.min_d].copy(),
+        "pair": out[:, [OUT.min_i, OUT.min_j]].astype(np.int64),
+        "n_collisions": out[:, OUT.n_coll].astype(np.int64),
         "acc": np.array(ws["acc"]),
-        "builds": out[:, O_BUILDS].astype(np.int64),
+        "builds": out[:, OUT.builds].astype(np.int64),
     }

@@ -1,7 +1,7 @@
 """The proximity grid and its lists as top-level parallel passes: the per-step launch's way (issue #11).
 
 One kernel, :func:`kernel_proximity_step`, whose top-level loops are the passes, each over blocks
-of ``prm[P_BLOCK]`` agents or buckets (one task per block, so that both cores work; the engine's
+of ``prm[PRM.block]`` agents or buckets (one task per block, so that both cores work; the engine's
 runtime hands out ``block_dim`` = 1 iteration per task). A step between builds (most steps: see
 :mod:`.grid`) runs three streaming passes in agent order:
 
@@ -18,7 +18,7 @@ runtime hands out ``block_dim`` = 1 iteration per task). A step between builds (
       merge of :func:`.grid_query.func_scan_cells` visits agents in increasing index;
    e. count (over slots) and a prefix over agents: where each list starts in ``lists``; where
       the lists need more than its C entries, the member is left without lists
-      (``out[b, O_VALID]`` = :data:`~.grid.NO_LISTS`, the entries needed in ``O_NEED``;
+      (``out[b, OUT.valid]`` = :data:`~.grid.NO_LISTS`, the entries needed in ``OUT.need``;
       the host grows ``lists`` after the launch, :meth:`.taichi.ProximityBuffers.grow_lists`);
    f. fill (over slots): each agent's list in increasing index;
 
@@ -42,10 +42,8 @@ import taichi as ti
 from ...backends.taichi.cfg_setting import cfg_optimization
 from ...backends.taichi.layout import (ST_PX_FIRST, ST_PX_I, ST_PX_J, ST_PX_K, ST_PX_MAX,
                                        ST_PX_MIN_D, ST_PX_STEPS)
-from .grid import (KEY_NONE, NO_LISTS, NO_PAIR, O_BUILDS, O_MIN_D, O_MIN_I, O_MIN_J, O_N_COLL,
-                   O_NEED, O_REBUILD, O_VALID, P_BLOCK, REF_X, REF_Y, f64_1, f64_2, f64_3,
-                   func_cell, func_grid_prefix_member, func_hash, grow_lists, i32_2, i64_1, pos_3,
-                   tgt_2)
+from .grid import (KEY_NONE, NO_LISTS, NO_PAIR, OUT, PRM, SPOS, f64_1, f64_2, f64_3, func_cell,
+                   func_grid_prefix_member, func_hash, grow_lists, i32_2, i64_1, pos_3, tgt_2)
 from .grid_query import func_list_agent, func_moved_beyond_skin, func_query_list, func_scan_cells
 
 __all__ = ["kernel_proximity_step", "launch_proximity_step", "func_grid_assign", "func_grid_sort_bucket",
@@ -61,8 +59,8 @@ def func_grid_assign(pos: ti.template(), prm: ti.template(), bucket: ti.template
     c = func_hash(cx, cy, prm)
     bucket[b, i] = c
     rank[b, i] = ti.atomic_add(counts[b, c], 1)
-    ref[b, i, REF_X] = ti.cast(pos[b, i, 0], ti.f64)
-    ref[b, i, REF_Y] = ti.cast(pos[b, i, 1], ti.f64)
+    ref[b, i, SPOS.ref_x] = ti.cast(pos[b, i, 0], ti.f64)
+    ref[b, i, SPOS.ref_y] = ti.cast(pos[b, i, 1], ti.f64)
 
 
 @ti.func
@@ -90,13 +88,13 @@ def func_proximity_merge(out: ti.template(), stats: ti.template(), b, k):
     """Merge member b's query of outer step k (``out[b]``) into its run statistics: the closest
     pair (strictly closer replaces, so the first step keeps a tie), steps with a collision, the
     most colliding pairs, the first step with one."""
-    d = out[b, O_MIN_D]
+    d = out[b, OUT.min_d]
     if d < stats[b, ST_PX_MIN_D]:
         stats[b, ST_PX_MIN_D] = d
-        stats[b, ST_PX_I] = out[b, O_MIN_I]
-        stats[b, ST_PX_J] = out[b, O_MIN_J]
+        stats[b, ST_PX_I] = out[b, OUT.min_i]
+        stats[b, ST_PX_J] = out[b, OUT.min_j]
         stats[b, ST_PX_K] = ti.cast(k, ti.f64)
-    nc = out[b, O_N_COLL]
+    nc = out[b, OUT.n_coll]
     if nc > 0.0:
         stats[b, ST_PX_STEPS] += 1.0
         stats[b, ST_PX_MAX] = ti.max(stats[b, ST_PX_MAX], nc)
@@ -135,8 +133,8 @@ def func_query_block(pos: ti.template(), target: ti.template(), prm: ti.template
         acc[b, i, 1] = ay
         low = ti.min(low, d2)
         total += nc
-    ti.atomic_min(out[b, O_MIN_D], low)
-    ti.atomic_add(out[b, O_N_COLL], ti.cast(total, ti.f64))
+    ti.atomic_min(out[b, OUT.min_d], low)
+    ti.atomic_add(out[b, OUT.n_coll], ti.cast(total, ti.f64))
     return moved
 
 
@@ -147,81 +145,81 @@ def kernel_proximity_step(pos: pos_3, target: tgt_2, prm: f64_1, bucket: i32_2, 
                           stats: f64_2, k: ti.i64, merge: ti.i32):
     """The grid, its lists and their query as top-level parallel passes (module docstring).
 
-    ``spos`` holds the reference positions (columns 4, 5); ``out`` must be all zero before a
-    run's first launch; ``counts`` must be all zero on entry (it is again on exit). Writes ``acc``
-    (the push, m/s^2) and ``out`` (``O_*``); where ``merge`` is 1, merges ``out`` into ``stats``
-    as outer step k. ``keys`` has B + 1 entries (the last: whether any member rebuilds).
+    ``spos`` holds the reference positions (``SPOS.ref_x``, ``ref_y``); ``out`` must be all zero
+    before a run's first launch; ``counts`` must be all zero on entry (it is again on exit).
+    Writes ``acc`` (the push, m/s^2) and ``out`` (:data:`~.grid.OUT`); where ``merge`` is 1,
+    merges ``out`` into ``stats`` as outer step k. ``keys`` has B + 1 entries (the last: whether any member rebuilds).
     """
     n = pos.shape[1]
     n_b = pos.shape[0]
     t_size = counts.shape[1]
-    block = ti.cast(prm[P_BLOCK], ti.i32)
+    block = ti.cast(prm[PRM.block], ti.i32)
     n_blocks = (n + block - 1) // block
     keys[n_b] = 0  # 1 where any member rebuilds or has no lists (else passes a-f, 2 run no iteration)
     for b in range(n_b):
-        out[b, O_MIN_D] = ti.math.inf
-        out[b, O_N_COLL] = 0.0
+        out[b, OUT.min_d] = ti.math.inf
+        out[b, OUT.n_coll] = 0.0
         keys[b] = ti.i64(KEY_NONE)
-        out[b, O_REBUILD] = ti.select(out[b, O_VALID] > 0.0, 0.0, 1.0)
-        if out[b, O_VALID] != 1.0:  # pass 2 runs (the build's passes only where O_REBUILD)
+        out[b, OUT.rebuild] = ti.select(out[b, OUT.valid] > 0.0, 0.0, 1.0)
+        if out[b, OUT.valid] != 1.0:  # pass 2 runs (the build's passes only where OUT.rebuild)
             keys[n_b] = 1
     ti.loop_config(block_dim=1)
     for b, blk in ti.ndrange(n_b, n_blocks):  # 1: query, and check that the build holds
         lo = blk * block
         hi = ti.min(n, (blk + 1) * block)
         moved = 0
-        if out[b, O_VALID] == 1.0:
+        if out[b, OUT.valid] == 1.0:
             moved = func_query_block(pos, target, prm, start, order, spos, lists, near_d2,
                                      near_j, acc, out, b, lo, hi, False)
-        elif out[b, O_VALID] == NO_LISTS:  # queried over the cells in pass 2
+        elif out[b, OUT.valid] == NO_LISTS:  # queried over the cells in pass 2
             for i in range(lo, hi):
                 moved |= func_moved_beyond_skin(pos, spos, prm, b, i)
         if moved == 1:
-            out[b, O_REBUILD] = 1.0
+            out[b, OUT.rebuild] = 1.0
             keys[n_b] = 1
     n_r = ti.cast(keys[n_b], ti.i32) * n_b  # members passes a-f and 2 run over (0 or all)
     ti.loop_config(block_dim=1)
     for b, blk in ti.ndrange(n_r, n_blocks):  # a
-        if out[b, O_REBUILD] > 0.0:
+        if out[b, OUT.rebuild] > 0.0:
             for i in range(blk * block, ti.min(n, (blk + 1) * block)):
                 func_grid_assign(pos, prm, bucket, rank, counts, spos, b, i)
     for b in range(n_r):  # b
-        if out[b, O_REBUILD] > 0.0:
+        if out[b, OUT.rebuild] > 0.0:
             func_grid_prefix_member(counts, start, b)
-            out[b, O_MIN_D] = ti.math.inf  # the query above is void: it is redone below
-            out[b, O_N_COLL] = 0.0
+            out[b, OUT.min_d] = ti.math.inf  # the query above is void: it is redone below
+            out[b, OUT.n_coll] = 0.0
     ti.loop_config(block_dim=1)
     for b, blk in ti.ndrange(n_r, n_blocks):  # c
-        if out[b, O_REBUILD] > 0.0:
+        if out[b, OUT.rebuild] > 0.0:
             for i in range(blk * block, ti.min(n, (blk + 1) * block)):
                 slot = start[b, bucket[b, i]] + rank[b, i]
                 order[b, slot] = i
-                spos[b, slot, 0] = spos[b, i, REF_X]  # the position, by slot
-                spos[b, slot, 1] = spos[b, i, REF_Y]
+                spos[b, slot, 0] = spos[b, i, SPOS.ref_x]  # the position, by slot
+                spos[b, slot, 1] = spos[b, i, SPOS.ref_y]
     t_blocks = (t_size + block - 1) // block
     ti.loop_config(block_dim=1)
     for b, blk in ti.ndrange(n_r, t_blocks):  # d
-        if out[b, O_REBUILD] > 0.0:
+        if out[b, OUT.rebuild] > 0.0:
             for t in range(blk * block, ti.min(t_size, (blk + 1) * block)):
                 func_grid_sort_bucket(start, order, spos, b, t)
     ti.loop_config(block_dim=1)
     for b, blk in ti.ndrange(n_r, n_blocks):  # e: count, in slot order
-        if out[b, O_REBUILD] > 0.0:
+        if out[b, OUT.rebuild] > 0.0:
             for s in range(blk * block, ti.min(n, (blk + 1) * block)):
                 i = order[b, s]
                 lists[b, i + 1] = func_list_agent(spos, prm, start, order, spos, lists, b, i, s,
                                                   0, 0, True)
     for b in range(n_r):  # e: where each list starts
-        if out[b, O_REBUILD] > 0.0:
+        if out[b, OUT.rebuild] > 0.0:
             lists[b, 0] = n + 1
             for i in range(n):
                 lists[b, i + 1] += lists[b, i]
-            out[b, O_NEED] = ti.cast(lists[b, n] - (n + 1), ti.f64)
-            out[b, O_VALID] = ti.select(lists[b, n] <= lists.shape[1], 1.0, NO_LISTS)
-            out[b, O_BUILDS] += 1.0
+            out[b, OUT.need] = ti.cast(lists[b, n] - (n + 1), ti.f64)
+            out[b, OUT.valid] = ti.select(lists[b, n] <= lists.shape[1], 1.0, NO_LISTS)
+            out[b, OUT.builds] += 1.0
     ti.loop_config(block_dim=1)
     for b, blk in ti.ndrange(n_r, n_blocks):  # f: fill, in slot order
-        if out[b, O_REBUILD] > 0.0 and out[b, O_VALID] == 1.0:
+        if out[b, OUT.rebuild] > 0.0 and out[b, OUT.valid] == 1.0:
             for s in range(blk * block, ti.min(n, (blk + 1) * block)):
                 i = order[b, s]
                 func_list_agent(spos, prm, start, order, spos, lists, b, i, s, lists[b, i], 1,
@@ -230,15 +228,15 @@ def kernel_proximity_step(pos: pos_3, target: tgt_2, prm: f64_1, bucket: i32_2, 
     for b, blk in ti.ndrange(n_r, n_blocks):  # 2: the query of a member just rebuilt
         lo = blk * block
         hi = ti.min(n, (blk + 1) * block)
-        if out[b, O_REBUILD] > 0.0 and out[b, O_VALID] == 1.0:
+        if out[b, OUT.rebuild] > 0.0 and out[b, OUT.valid] == 1.0:
             func_query_block(pos, target, prm, start, order, spos, lists, near_d2, near_j, acc,
                              out, b, lo, hi, False)
-        elif out[b, O_VALID] == NO_LISTS:  # no lists: over the cells (the one call site)
+        elif out[b, OUT.valid] == NO_LISTS:  # no lists: over the cells (the one call site)
             func_query_block(pos, target, prm, start, order, spos, lists, near_d2, near_j, acc,
                              out, b, lo, hi, True)
     ti.loop_config(block_dim=1)
     for b, blk in ti.ndrange(n_b, n_blocks):  # 3: tie-break
-        best = out[b, O_MIN_D]
+        best = out[b, OUT.min_d]
         if best < ti.math.inf:
             key = ti.i64(KEY_NONE)
             for i in range(blk * block, ti.min(n, (blk + 1) * block)):
@@ -248,12 +246,12 @@ def kernel_proximity_step(pos: pos_3, target: tgt_2, prm: f64_1, bucket: i32_2, 
     for b in range(n_b):
         key = keys[b]
         if key < ti.i64(KEY_NONE):
-            out[b, O_MIN_I] = ti.cast(key // (n + 1), ti.f64)
-            out[b, O_MIN_J] = ti.cast(key % (n + 1), ti.f64)
+            out[b, OUT.min_i] = ti.cast(key // (n + 1), ti.f64)
+            out[b, OUT.min_j] = ti.cast(key % (n + 1), ti.f64)
         else:
-            out[b, O_MIN_I] = ti.cast(NO_PAIR, ti.f64)
-            out[b, O_MIN_J] = ti.cast(NO_PAIR, ti.f64)
-        out[b, O_MIN_D] = ti.sqrt(out[b, O_MIN_D])
+            out[b, OUT.min_i] = ti.cast(NO_PAIR, ti.f64)
+            out[b, OUT.min_j] = ti.cast(NO_PAIR, ti.f64)
+        out[b, OUT.min_d] = ti.sqrt(out[b, OUT.min_d])
         if merge == 1:
             func_proximity_merge(out, stats, b, k)
 

@@ -21,9 +21,8 @@ Importing this module defines the device functions but compiles nothing and does
 
 import taichi as ti
 
-from .grid import (NO_LISTS, NO_PAIR, O_BUILDS, O_MIN_D, O_MIN_I, O_MIN_J, O_N_COLL, O_NEED,
-                   O_VALID, P_CAP, P_COLL2, P_DAMP, P_DS, P_GAIN, P_LIST2, P_MOVE2, P_SEARCH2,
-                   P_TARGET, REF_X, REF_Y, func_cell_at, func_grid_build_member, func_hash)
+from .grid import (NO_LISTS, NO_PAIR, OUT, PRM, SPOS, func_cell_at, func_grid_build_member,
+                   func_hash)
 from .repulsion import func_pair_terms
 
 __all__ = ["func_point", "func_candidate", "func_finish", "func_cell_ranges", "func_scan_cells",
@@ -59,15 +58,15 @@ def func_point(prm: ti.template(), i, xi, yi, vxi, vyi, j, xj, yj, vxj, vyj, bes
     n_close = n_close_in
     ax = ax_in
     ay = ay_in
-    d2, fx, fy = func_pair_terms(xi, yi, xj, yj, vxi - vxj, vyi - vyj, i, j, prm[P_DS],
-                                 prm[P_GAIN], prm[P_DAMP])
+    d2, fx, fy = func_pair_terms(xi, yi, xj, yj, vxi - vxj, vyi - vyj, i, j, prm[PRM.radius],
+                                 prm[PRM.gain], prm[PRM.damping])
     ax += fx
     ay += fy
-    if j > i and d2 <= prm[P_SEARCH2]:
+    if j > i and d2 <= prm[PRM.search2]:
         if d2 < best_d2:  # j increases: a tie keeps the smaller j
             best_d2 = d2
             best_j = j
-        if d2 < prm[P_COLL2]:
+        if d2 < prm[PRM.coll2]:
             n_close += 1
     return best_d2, best_j, n_close, ax, ay
 
@@ -77,7 +76,7 @@ def func_candidate(pos: ti.template(), prm: ti.template(), b, i, xi, yi, vxi, vy
                    best_d2, best_j, n_close, ax, ay):
     """:func:`func_point` of agent j != i (row j of ``pos``)."""
     xj, yj = func_xy(pos, b, j)
-    vxj, vyj = func_velocity(pos, b, j, prm[P_DAMP])
+    vxj, vyj = func_velocity(pos, b, j, prm[PRM.damping])
     return func_point(prm, i, xi, yi, vxi, vyi, j, xj, yj, vxj, vyj, best_d2, best_j, n_close,
                       ax, ay)
 
@@ -85,7 +84,7 @@ def func_candidate(pos: ti.template(), prm: ti.template(), b, i, xi, yi, vxi, vy
 @ti.func
 def func_finish(target: ti.template(), prm: ti.template(), b, i, n, xi, yi, vxi, vyi, best_d2_in,
                 best_j_in, n_close_in, ax_in, ay_in):
-    """The target as obstacle N (where ``prm[P_TARGET]``; N is larger than every agent's index)
+    """The target as obstacle N (where ``prm[PRM.target]``; N is larger than every agent's index)
     and the cap on the push's norm.
 
     Returns
@@ -94,24 +93,24 @@ def func_finish(target: ti.template(), prm: ti.template(), b, i, n, xi, yi, vxi,
         The smallest squared distance (m^2) to an agent j > i (or the target, j = N) within the
         search radius and that j (ties: the smallest j; ``inf``, -1 if none); the number of
         those j closer than the collision distance; agent i's summed repulsion (m/s^2) from every
-        agent (and the target) closer than d_s, its norm capped at ``prm[P_CAP]``.
+        agent (and the target) closer than d_s, its norm capped at ``prm[PRM.max_accel]``.
     """
     best_d2 = best_d2_in
     best_j = best_j_in
     n_close = n_close_in
     ax = ax_in
     ay = ay_in
-    if prm[P_TARGET] > 0.0:
+    if prm[PRM.target] > 0.0:
         vxt = 0.0
         vyt = 0.0
-        if prm[P_DAMP] > 0.0:
+        if prm[PRM.damping] > 0.0:
             vxt = ti.cast(target[b, 2], ti.f64)
             vyt = ti.cast(target[b, 3], ti.f64)
         best_d2, best_j, n_close, ax, ay = func_point(
             prm, i, xi, yi, vxi, vyi, n, ti.cast(target[b, 0], ti.f64),
             ti.cast(target[b, 1], ti.f64), vxt, vyt, best_d2, best_j, n_close, ax, ay)
     norm2 = ax * ax + ay * ay
-    cap = prm[P_CAP]
+    cap = prm[PRM.max_accel]
     if norm2 > cap * cap:
         scale = cap / ti.sqrt(norm2)
         ax *= scale
@@ -125,7 +124,7 @@ def func_cell_ranges(prm: ti.template(), start: ti.template(), ref: ti.template(
     position (x, y) (m) of an agent, rows dy = -1, 0, 1, each left to right; a bucket that an
     earlier cell shares has an empty range (lo = hi), so that every agent of those buckets is in
     exactly one range."""
-    cx, cy = func_cell_at(x, y, ref[b, 0, REF_X], ref[b, 0, REF_Y], prm)
+    cx, cy = func_cell_at(x, y, ref[b, 0, SPOS.ref_x], ref[b, 0, SPOS.ref_y], prm)
     buckets = ti.Vector([0] * 9, dt=ti.i32)
     lo = ti.Vector([0] * 9, dt=ti.i32)
     hi = ti.Vector([0] * 9, dt=ti.i32)
@@ -148,8 +147,8 @@ def func_scan_cells(pos: ti.template(), target: ti.template(), prm: ti.template(
     its reference position, in increasing index: a merge of the 9 buckets, each sorted."""
     n = order.shape[1]
     xi, yi = func_xy(pos, b, i)
-    vxi, vyi = func_velocity(pos, b, i, prm[P_DAMP])
-    lo, hi = func_cell_ranges(prm, start, ref, b, ref[b, i, REF_X], ref[b, i, REF_Y])
+    vxi, vyi = func_velocity(pos, b, i, prm[PRM.damping])
+    lo, hi = func_cell_ranges(prm, start, ref, b, ref[b, i, SPOS.ref_x], ref[b, i, SPOS.ref_y])
     head = ti.Vector([0] * 9, dt=ti.i32)  # the agent at lo (n: the bucket is used up)
     for k in ti.static(range(9)):
         head[k] = n
@@ -183,7 +182,7 @@ def func_list_agent(pos: ti.template(), prm: ti.template(), start: ti.template()
                     order: ti.template(), ref: ti.template(), lists: ti.template(), b, i, r, w,
                     fill, by_slot: ti.template()):
     """The number of agents j != i of the build's 3 x 3 cells around agent i with
-    ``d^2 <= prm[P_LIST2]``; where ``fill`` is 1, also written to ``lists[b, w:]`` in increasing j
+    ``d^2 <= prm[PRM.list2]``; where ``fill`` is 1, also written to ``lists[b, w:]`` in increasing j
     (gathered bucket by bucket, then sorted: lists are short). ``fill`` is a run-time value, so
     that the counting and the filling can share one call site (compile time).
 
@@ -203,7 +202,7 @@ def func_list_agent(pos: ti.template(), prm: ti.template(), start: ti.template()
                 xj, yj = func_xy(pos, b, row)
                 dx = xi - xj
                 dy = yi - yj
-                if dx * dx + dy * dy <= prm[P_LIST2]:
+                if dx * dx + dy * dy <= prm[PRM.list2]:
                     if fill == 1:
                         v = j  # insertion into the sorted entries before it
                         q = w + count - 1
@@ -221,7 +220,7 @@ def func_query_list(pos: ti.template(), target: ti.template(), prm: ti.template(
     """Agent i's result (:func:`func_finish`) from its list."""
     n = pos.shape[1]
     xi, yi = func_xy(pos, b, i)
-    vxi, vyi = func_velocity(pos, b, i, prm[P_DAMP])
+    vxi, vyi = func_velocity(pos, b, i, prm[PRM.damping])
     best_d2 = ti.math.inf
     best_j = NO_PAIR
     n_close = 0
@@ -238,17 +237,17 @@ def func_query_list(pos: ti.template(), target: ti.template(), prm: ti.template(
 def func_moved_beyond_skin(pos: ti.template(), ref: ti.template(), prm: ti.template(), b, i):
     """1 where agent i is farther than k / 2 from its reference position (or not finite), else 0."""
     xi, yi = func_xy(pos, b, i)
-    dx = xi - ref[b, i, REF_X]
-    dy = yi - ref[b, i, REF_Y]
-    return ti.select(dx * dx + dy * dy <= prm[P_MOVE2], 0, 1)
+    dx = xi - ref[b, i, SPOS.ref_x]
+    dy = yi - ref[b, i, SPOS.ref_y]
+    return ti.select(dx * dx + dy * dy <= prm[PRM.move2], 0, 1)
 
 
 @ti.func
 def func_build_lists_member(pos: ti.template(), prm: ti.template(), start: ti.template(),
                             order: ti.template(), ref: ti.template(), lists: ti.template(),
                             out: ti.template(), b):
-    """Member b's lists from its new grid, serially: where they fit, ``out[b, O_VALID]`` = 1, else
-    :data:`~.grid.NO_LISTS`; ``out[b, O_NEED]`` the entries they need."""
+    """Member b's lists from its new grid, serially: where they fit, ``out[b, OUT.valid]`` = 1, else
+    :data:`~.grid.NO_LISTS`; ``out[b, OUT.need]`` the entries they need."""
     n = pos.shape[1]
     run = n + 1
     fits = 1
@@ -263,9 +262,9 @@ def func_build_lists_member(pos: ti.template(), prm: ti.template(), start: ti.te
                     run += c
             if phase == 0:
                 lists[b, n] = run
-                out[b, O_NEED] = ti.cast(run - (n + 1), ti.f64)
+                out[b, OUT.need] = ti.cast(run - (n + 1), ti.f64)
                 fits = ti.select(run <= lists.shape[1], 1, 0)
-    out[b, O_VALID] = ti.select(fits == 1, 1.0, NO_LISTS)
+    out[b, OUT.valid] = ti.select(fits == 1, 1.0, NO_LISTS)
 
 
 @ti.func
@@ -276,10 +275,10 @@ def func_proximity_member(pos: ti.template(), target: ti.template(), prm: ti.tem
     """Member b's proximity, serially (the fused kernels): the grid and its lists rebuilt where
     they no longer hold (:mod:`.grid`), then every agent queried from its list (or, where
     the lists did not fit, over its cells); writes ``acc[b]`` (the push, m/s^2) and ``out[b]``
-    (``O_*``)."""
+    (:data:`~.grid.OUT`)."""
     n = pos.shape[1]
     rebuild = 0
-    if out[b, O_VALID] == 0.0:
+    if out[b, OUT.valid] == 0.0:
         rebuild = 1
     else:
         for i in range(n):
@@ -288,15 +287,15 @@ def func_proximity_member(pos: ti.template(), target: ti.template(), prm: ti.tem
         func_grid_build_member(pos, prm, bucket, counts, start, order, b)
         for i in range(n):
             xi, yi = func_xy(pos, b, i)
-            ref[b, i, REF_X] = xi
-            ref[b, i, REF_Y] = yi
+            ref[b, i, SPOS.ref_x] = xi
+            ref[b, i, SPOS.ref_y] = yi
         func_build_lists_member(pos, prm, start, order, ref, lists, out, b)
-        out[b, O_BUILDS] += 1.0
+        out[b, OUT.builds] += 1.0
     best_d2 = ti.math.inf
     best_i = NO_PAIR
     best_j = NO_PAIR
     total = 0
-    if out[b, O_VALID] == 1.0:
+    if out[b, OUT.valid] == 1.0:
         for i in range(n):
             d2, j, nc, ax, ay = func_query_list(pos, target, prm, lists, b, i)
             acc[b, i, 0] = ax
@@ -316,7 +315,7 @@ def func_proximity_member(pos: ti.template(), target: ti.template(), prm: ti.tem
                 best_d2 = d2
                 best_i = i
                 best_j = j
-    out[b, O_MIN_D] = ti.sqrt(best_d2)
-    out[b, O_MIN_I] = ti.cast(best_i, ti.f64)
-    out[b, O_MIN_J] = ti.cast(best_j, ti.f64)
-    out[b, O_N_COLL] = ti.cast(total, ti.f64)
+    out[b, OUT.min_d] = ti.sqrt(best_d2)
+    out[b, OUT.min_i] = ti.cast(best_i, ti.f64)
+    out[b, OUT.min_j] = ti.cast(best_j, ti.f64)
+    out[b, OUT.n_coll] = ti.cast(total, ti.f64)

@@ -3,7 +3,7 @@
 The grid of :mod:`.grid` is queried for every member at the start of each outer step k (the
 state at t_k) and, with avoidance on, again before every further sub-step, and rebuilt where it no
 longer holds; its ``acc`` (B, N, 2), m/s^2, is the push added to the control (21) by the step
-kernels, and its ``out`` (B, N_OUT) is merged into the run's statistics (``stats[b, ST_PX_*]``)
+kernels, and its ``out`` (B, OUT.width) is merged into the run's statistics (``stats[b, ST_PX_*]``)
 once per outer step by :func:`func_proximity_merge`. Two launch styles, as the grid's: inside the fused kernels
 (:func:`func_member_proximity`, serial for member b) and, for the per-step launch,
 :func:`.grid_passes.launch_proximity_step` (its last pass merges) before the step kernel.
