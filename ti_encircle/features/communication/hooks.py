@@ -31,7 +31,7 @@ def func_communication_observer_metrics(pk: ti.template(), indptr: ti.template()
 @ti.func
 def func_communication_row_sum(pk: ti.template(), b):
     """The row-sum bound of member b's own graph (switching)."""
-    return pk.cm_count[b, C.CN_ROWSUM]
+    return pk.cm_count[b, C.LINK_COUNT.row_sum]
 
 
 @ti.func

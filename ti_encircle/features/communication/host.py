@@ -2,8 +2,8 @@
 
 :class:`CommBuffers` owns the per-link arrays of one run (layouts in :mod:`.links`)
 and the small control arrays of :mod:`.taichi`; without a ``communication`` section (``problem.comm
-is None``) they are one-element placeholders and ``cctrl[CC_ON] = 0``, which keeps every kernel on
-today's path. :func:`kernel_comm_step` is the per-step launch's link update (the fused kernels do
+is None``) they are one-element placeholders and ``cctrl[LINK_CTRL.on] = 0``, which keeps every
+kernel on today's path. :func:`kernel_comm_step` is the per-step launch's link update (the fused kernels do
 the same inside their time loop).
 """
 
@@ -23,9 +23,9 @@ class CommBuffers:
     """Per-link arrays of one run: ``held``, ``noise`` (B, E, 12) float64; ``deliv`` (B, E) int32,
     1 where the link gives the sender's live value plus the step's noise (delivered, undelayed),
     0 where it gives ``held``; ``ge`` (B, E) int32 Gilbert-Elliott states; ``ccount`` (B, 3)
-    packets delivered / sent and the member's row sum bound; ``members`` (B,) int64 stream member numbers; ``ring``
-    (B, L, N, 12) the delay ring (L = D + 1); ``cctrl`` and ``cscal`` (:mod:`.taichi`); E = nnz + M
-    link slots."""
+    packets delivered / sent and the member's row sum bound; ``members`` (B,) int64 stream member
+    numbers; ``ring`` (B, L, N, 12) the delay ring (L = D + 1); ``cctrl``, ``cscal`` and ``ccount``
+    by name (:data:`.taichi.LINK_CTRL`, ``LINK_SCAL``, ``LINK_COUNT``); E = nnz + M link slots."""
 
     def __init__(self, pb: Problem):
         spec = pb.comm
@@ -37,32 +37,28 @@ class CommBuffers:
         self.noise = np.zeros((nb, e, 12))
         self.deliv = np.ones((nb, e), dtype=np.int32)
         self.ge = np.zeros((nb, e), dtype=np.int32)
-        self.ccount = np.zeros((b, 3))
-        self.ccount[:, C.CN_ROWSUM] = pb.row_abs_sum_max
+        self.ccount = C.LINK_COUNT.zeros(b)
+        C.LINK_COUNT.view(self.ccount).row_sum = pb.row_abs_sum_max
         drop = spec is not None and spec.dropout is not None
-        self.cctrl = np.zeros(C.N_CCTRL + (b * pb.n_agents if drop else 0), dtype=np.int64)
         self._slots: list = []  # with reassign: per member, its (step, cos, sin) still to apply
-        self.cscal = np.zeros(C.N_CSCAL)
         self.members = np.arange(b, dtype=np.int64)
         depth = spec.delay_steps + 1 if self.on and spec.delay_steps > 0 else 0
         self.ring = np.zeros((nb, depth, pb.n_agents, 12) if depth else (1, 1, 1, 12))
+        self.cctrl = C.LINK_CTRL.zeros()
+        self.cscal = C.LINK_SCAL.zeros()
         if self.on:
-            self.cctrl[C.CC_DELAY] = spec.delay_steps
-            self.cctrl[C.CC_DEPTH] = depth
             self.members = spec.members(b)
-            self.cctrl[C.CC_ON] = 1
-            self.cctrl[C.CC_NOISY] = int(spec.noisy)
-            self.cctrl[C.CC_LOSS] = spec.loss_model
-            self.cctrl[C.CC_NOISE_SEED] = spec.noise_seed
-            self.cctrl[C.CC_LOSS_SEED] = spec.loss_seed
-            self.cscal[C.CS_STD:C.CS_STD + 3] = spec.noise_std
             p, p_gb, p_bg, lg, lb = spec.loss
-            self.cscal[[C.CS_P, C.CS_PGB, C.CS_PBG, C.CS_LG, C.CS_LB]] = p, p_gb, p_bg, lg, lb
-            if spec.loss_model == LOSS_GILBERT_ELLIOTT:
-                self.cscal[C.CS_PI_BAD] = p_gb / (p_gb + p_bg)  # as topology.links.ge_stationary_bad
+            ge = spec.loss_model == LOSS_GILBERT_ELLIOTT
+            self.cctrl = C.LINK_CTRL.pack(
+                on=1, noisy=int(spec.noisy), loss_model=spec.loss_model,
+                noise_seed=spec.noise_seed, loss_seed=spec.loss_seed,
+                delay_steps=spec.delay_steps, depth=depth, dropout=int(drop),
+                drop_steps=spec.drop_steps(b, pb.n_agents) if drop else ())
+            self.cscal = C.LINK_SCAL.pack(
+                noise_std=spec.noise_std, p=p, p_gb=p_gb, p_bg=p_bg, loss_good=lg, loss_bad=lb,
+                pi_bad=p_gb / (p_gb + p_bg) if ge else 0.0)  # as links.ge_stationary_bad
             if drop:
-                self.cctrl[C.CC_DROP] = 1
-                self.cctrl[C.N_CCTRL:] = spec.drop_steps(b, pb.n_agents).reshape(-1)
                 self._slots = [list(spec.dropout.slot_changes(int(mem))) for mem in self.members]
         self._params_owned = False
         self.switch = None  # issue 13, switching graphs (.switching)
@@ -116,8 +112,8 @@ class CommBuffers:
         """(delivered, sent) packets per member, (B,) int64; None without the section."""
         if not self.on:
             return None
-        return (self.ccount[:, C.CN_DELIVERED].astype(np.int64),
-                self.ccount[:, C.CN_SENT].astype(np.int64))
+        v = C.LINK_COUNT.view(self.ccount)
+        return v.delivered.astype(np.int64), v.sent.astype(np.int64)
 
 
 @ti.kernel
@@ -126,10 +122,10 @@ def kernel_comm_step(src: state_3, tsrc: state_2, indptr: i32_1, indices: i32_1,
                      noise: f64_3, deliv: C.i32_2, ge: C.i32_2, ccount: f64_2, ring: f64_4):
     """The links of outer step ``ctrl[C_K_START]`` from the state ``src`` at its start
     (:func:`.taichi.func_comm_step`), parallel over members and receiving followers; nothing
-    when ``cctrl[CC_ON] = 0``."""
+    when ``cctrl[LINK_CTRL.on] = 0``."""
     k = ctrl[C_K_START]
     count = ti.select(k < ctrl[C_N_STEPS], 1, 0)
     for b, q in ti.ndrange(src.shape[0], src.shape[1] - 1):  # the outermost loop: parallel
-        if cctrl[C.CC_ON] == 1:
+        if cctrl[C.LINK_CTRL.on] == 1:
             C.func_comm_step(src, tsrc, indptr, indices, a0, cctrl, cscal, members, held, noise,
                              deliv, ge, ccount, b, q, k, count, ring)

@@ -5,8 +5,10 @@ Per link and step, the rules of :mod:`.numpy` (written separately) on the
 streams of :mod:`ti_encircle.backends.taichi.streams`. Link slots and layouts are those of :mod:`.links`.
 """
 
+import numpy as np
 import taichi as ti
 
+from ...core.columns import Columns
 from ...core.streams import CH_GE_INITIAL, CH_GE_TRANSITION, CH_LOSS
 from .links import BAD
 from ...backends.taichi.streams import func_link_noise, func_uniform_pair
@@ -48,12 +50,14 @@ def func_ring_read_slot(k, depth):
 
 
 # ----------------------------------------------------------------------------- the step's links
-#: ``cctrl`` (int64): on (1: imperfect links), noisy, loss model, noise seed, loss seed, the
-#: delay D in steps, the ring's depth L (0 without delay) and dropout (1: on). With dropout the
-#: (B, N) first silent steps of every agent follow, ``cctrl[N_CCTRL + b N + i]``
-#: (:meth:`.spec.CommSpec.drop_steps`).
-CC_ON, CC_NOISY, CC_LOSS, CC_NOISE_SEED, CC_LOSS_SEED, CC_DELAY, CC_DEPTH, CC_DROP = range(8)
-N_CCTRL = 8
+#: ``cctrl`` (int64), by name: ``on`` (1: imperfect links), ``noisy``, ``loss_model``, the
+#: ``noise_seed`` and ``loss_seed``, ``delay_steps`` (the delay D in steps), ``depth`` (the
+#: ring's depth L, 0 without delay) and ``dropout`` (1: on), as :class:`~.spec.CommSpec` names
+#: them. With dropout the (B, N) first silent steps of every agent follow, from
+#: ``cctrl[LINK_CTRL.drop_steps]`` on (``b N + i``; :meth:`.spec.CommSpec.drop_steps`).
+LINK_CTRL = Columns("communication control", ("on", "noisy", "loss_model", "noise_seed",
+                                              "loss_seed", "delay_steps", "depth", "dropout"),
+                    dtype=np.int64, tail="drop_steps")
 #: ``deliv`` of a link that is gone (its receiver or sender dropped out); the leader slot
 #: ``nnz + q`` of a dropped follower q + 1 always holds it (:func:`func_comm_gone`).
 DEAD = 2
@@ -62,13 +66,16 @@ DEAD = 2
 #: that has just (re)appeared: it starts as at k = 0 (held = the sent value, a fresh
 #: stationary Gilbert-Elliott state drawn at step k). ``.switching``, docs/communication.md.
 OFF, FRESH = 3, 4
-#: ``cscal`` (float64): sigma p, v, a; Bernoulli p; GE p_gb, p_bg, loss_good, loss_bad, pi_bad.
-CS_STD, CS_P, CS_PGB, CS_PBG, CS_LG, CS_LB, CS_PI_BAD = 0, 3, 4, 5, 6, 7, 8
-N_CSCAL = 9
-#: ``ccount`` (B, 3) float64: packets delivered and sent over the steps 0 .. n_steps - 1, and
-#: the member's row sum bound max_i (2 d_i + a_i0) of the sub-step rule (its own graph under
-#: switching; ``scal[S_ROWSUM]`` otherwise), read by the fused kernel.
-CN_DELIVERED, CN_SENT, CN_ROWSUM = 0, 1, 2
+#: ``cscal`` (float64), by name: ``noise_std`` (3 words: sigma of p, v, a); the Bernoulli ``p``;
+#: the Gilbert-Elliott ``p_gb``, ``p_bg``, ``loss_good``, ``loss_bad`` (as
+#: ``communication.loss`` names them) and ``pi_bad``, its stationary probability of the bad state.
+LINK_SCAL = Columns("communication scalars", (("noise_std", 3), "p", "p_gb", "p_bg",
+                                              "loss_good", "loss_bad", "pi_bad"))
+#: ``ccount`` (B, LINK_COUNT.width) float64: packets ``delivered`` and ``sent`` over the steps
+#: 0 .. n_steps - 1, and ``row_sum``, the member's row sum bound max_i (2 d_i + a_i0) of the
+#: sub-step rule (its own graph under switching; ``scal[S_ROWSUM]`` otherwise), read by the
+#: fused kernel.
+LINK_COUNT = Columns("communication counts", ("delivered", "sent", "row_sum"))
 
 i32_2 = ti.types.ndarray(dtype=ti.i32, ndim=2)
 
@@ -97,10 +104,10 @@ def func_comm_step(src: ti.template(), tsrc: ti.template(), indptr: ti.template(
     """Steps 1-4 of docs/communication.md ("How this plugs into the step") for the links into
     follower i = q + 1 at outer step k, from the state ``src`` at the start of the step.
 
-    With a delay of D >= 1 steps (``cctrl[CC_DELAY]``) follower i first writes its broadcast of
-    step k to its row of the ring (``ring[b, k mod L, i]``, L = D + 1; the call for q = 0 writes
-    the leader's row too; at k = 0 every slot, the constant history before t = 0), and every link
-    sends the broadcast of step k - D (``ring[b, (k + 1) mod L, j]``, which no call of this step
+    With a delay of D >= 1 steps (``cctrl[LINK_CTRL.delay_steps]``) follower i first writes its
+    broadcast of step k to its row of the ring (``ring[b, k mod L, i]``, L = D + 1; the call for
+    q = 0 writes the leader's row too; at k = 0 every slot, the constant history before t = 0),
+    and every link sends the broadcast of step k - D (``ring[b, (k + 1) mod L, j]``, which no call of this step
     writes; at k = 0 the step-0 broadcast, read from ``src``). A delayed link then always gives
     the held value (``deliv[b, e] = 0``): the packet, fixed over the step's sub-steps.
 
@@ -109,21 +116,21 @@ def func_comm_step(src: ti.template(), tsrc: ti.template(), indptr: ti.template(
     Gilbert-Elliott, whose state ``ge[b, e]`` starts in the stationary law at k = 0), and the hold
     rule: ``held[b, e] = sent + noise`` where delivered (``deliv[b, e] = 1``), unchanged where lost.
     At k = 0 ``held`` first takes the sent value. With ``count`` the packets are counted in
-    ``ccount[b]``. With dropout (``cctrl[CC_DROP]``) a link whose receiver or sender is silent at
-    step k is gone: ``deliv[b, e] = DEAD``, no draw, not counted. With switching a link the host
+    ``ccount[b]``. With dropout (``cctrl[LINK_CTRL.dropout]``) a link whose receiver or sender
+    is silent at step k is gone: ``deliv[b, e] = DEAD``, no draw, not counted. With switching a link the host
     marked ``OFF`` is skipped likewise, and one marked ``FRESH`` starts as at k = 0. Returns
     nothing.
     """
     i = q + 1
     nnz = indptr[indptr.shape[0] - 1]
     mem = members[b]
-    model = cctrl[CC_LOSS]
+    model = cctrl[LINK_CTRL.loss_model]
     start = indptr[q]
     stop = indptr[q + 1]
     n_sent = 0.0
     n_deliv = 0.0
-    delay = cctrl[CC_DELAY]
-    depth = cctrl[CC_DEPTH]
+    delay = cctrl[LINK_CTRL.delay_steps]
+    depth = cctrl[LINK_CTRL.depth]
     if delay > 0:
         for w in range(ti.cast(ti.select(k == 0, depth, 1), ti.i32)):
             slot = ti.select(k == 0, w, func_ring_write_slot(k, depth))
@@ -134,8 +141,8 @@ def func_comm_step(src: ti.template(), tsrc: ti.template(), indptr: ti.template(
     read = func_ring_read_slot(k, ti.max(depth, 1))
     nag = src.shape[1]
     i_gone = 0
-    if cctrl[CC_DROP] == 1:  # dropout: follower i is silent from its drop step on
-        i_gone = ti.select(k >= cctrl[N_CCTRL + b * nag + i], 1, 0)
+    if cctrl[LINK_CTRL.dropout] == 1:  # dropout: follower i is silent from its drop step on
+        i_gone = ti.select(k >= cctrl[LINK_CTRL.drop_steps + b * nag + i], 1, 0)
     for s in range(start, stop + 1):
         e = s
         j = 0
@@ -144,9 +151,9 @@ def func_comm_step(src: ti.template(), tsrc: ti.template(), indptr: ti.template(
         else:
             e = nnz + q
         gone = i_gone
-        if cctrl[CC_DROP] == 1:
+        if cctrl[LINK_CTRL.dropout] == 1:
             if j > 0:
-                if k >= cctrl[N_CCTRL + b * nag + j]:
+                if k >= cctrl[LINK_CTRL.drop_steps + b * nag + j]:
                     gone = 1
         was = deliv[b, e]
         fresh = ti.select((k == 0) | (was == FRESH), 1, 0)  # switching: a link that (re)appears
@@ -156,19 +163,23 @@ def func_comm_step(src: ti.template(), tsrc: ti.template(), indptr: ti.template(
             pass
         elif s < stop or a0[q] > 0.0:
             nz = ti.Vector.zero(ti.f64, 12)
-            if cctrl[CC_NOISY] == 1:
-                nz = func_link_noise(cctrl[CC_NOISE_SEED], mem, k, i, j, cscal[CS_STD],
-                                     cscal[CS_STD + 1], cscal[CS_STD + 2])
+            if cctrl[LINK_CTRL.noisy] == 1:
+                nz = func_link_noise(cctrl[LINK_CTRL.noise_seed], mem, k, i, j,
+                                     cscal[LINK_SCAL.noise_std], cscal[LINK_SCAL.noise_std + 1],
+                                     cscal[LINK_SCAL.noise_std + 2])
             lost = 0
             if model == 1:
-                lost = ti.select(func_bernoulli_lost(cctrl[CC_LOSS_SEED], mem, k, i, j, cscal[CS_P]), 1, 0)
+                lost = ti.select(func_bernoulli_lost(cctrl[LINK_CTRL.loss_seed], mem, k, i, j,
+                                                     cscal[LINK_SCAL.p]), 1, 0)
             elif model == 2:
                 st = ge[b, e]
                 if fresh == 1:  # k = 0, or a link switched on at step k
-                    u0 = func_uniform_pair(cctrl[CC_LOSS_SEED], mem, k, i, j, CH_GE_INITIAL)[0]
-                    st = ti.select(u0 < cscal[CS_PI_BAD], 1, 0)
-                lost, st = func_ge_step(st, cctrl[CC_LOSS_SEED], mem, k, i, j, cscal[CS_PGB],
-                                        cscal[CS_PBG], cscal[CS_LG], cscal[CS_LB])
+                    u0 = func_uniform_pair(cctrl[LINK_CTRL.loss_seed], mem, k, i, j,
+                                           CH_GE_INITIAL)[0]
+                    st = ti.select(u0 < cscal[LINK_SCAL.pi_bad], 1, 0)
+                lost, st = func_ge_step(st, cctrl[LINK_CTRL.loss_seed], mem, k, i, j,
+                                        cscal[LINK_SCAL.p_gb], cscal[LINK_SCAL.p_bg],
+                                        cscal[LINK_SCAL.loss_good], cscal[LINK_SCAL.loss_bad])
                 ge[b, e] = st
             for c in ti.static(range(12)):
                 v = func_sent_value(src, tsrc, b, j, c)
@@ -183,8 +194,8 @@ def func_comm_step(src: ti.template(), tsrc: ti.template(), indptr: ti.template(
             n_sent += 1.0
             n_deliv += ti.cast(1 - lost, ti.f64)
     if count == 1:
-        ti.atomic_add(ccount[b, CN_DELIVERED], n_deliv)  # whole numbers: exact in any order
-        ti.atomic_add(ccount[b, CN_SENT], n_sent)
+        ti.atomic_add(ccount[b, LINK_COUNT.delivered], n_deliv)  # whole numbers: exact in any order
+        ti.atomic_add(ccount[b, LINK_COUNT.sent], n_sent)
 
 
 @ti.func

@@ -13,8 +13,8 @@ their (receiver, sender) pair, :func:`ti_encircle.features.communication.links.c
 kernels are unchanged between switches, so each member sums over its own graph
 (:func:`ti_encircle.features.communication.taichi.func_comm_residuals` skips ``OFF`` links) while the CSR arrays stay shared.
 The sub-step rule's row sum bound becomes each member's own ``max_i (2 d_i + a_i0)`` in the
-fused launch (``ccount[b, CN_ROWSUM]``), so that member b of an ensemble takes the sub-steps of
-its single run, and the largest over the members in the per-step launch (``scal[S_ROWSUM]``;
+fused launch (``ccount[b, LINK_COUNT.row_sum]``), so that member b of an ensemble takes the
+sub-steps of its single run, and the largest over the members in the per-step launch (``scal[S_ROWSUM]``;
 that launch takes one sub-step count for all members).
 """
 
@@ -134,7 +134,7 @@ class EngineSwitching:
         d[~active] = C.OFF
         self.active = active
         rows = [row_abs_sum(m, e, self.a0) for e in edges]
-        cb.ccount[:, C.CN_ROWSUM] = rows  # the fused launch: each member its own
+        C.LINK_COUNT.view(cb.ccount).row_sum = rows  # the fused launch: each member its own
         buf.scal[S_ROWSUM] = max(rows)  # the per-step launch: the largest
         return not same
 
