@@ -70,3 +70,28 @@ def test_feature_columns_are_packed_as_before():
     assert v.search2 == 0.25 and v.coll2 == pytest.approx(0.04) and v.target == 1.0
     assert (PRM.inv_h, PRM.radius, PRM.gain, PRM.max_accel, PRM.damping, PRM.move2) == \
         (0, 3, 4, 5, 11, 13)
+
+
+def test_maneuver_array_by_name():
+    """``man``: kind, omega, t, n_knots, the 7 harmonic words (bias, amp, w, phase), the knots."""
+    from types import SimpleNamespace
+
+    from ti_encircle.features.target_input.taichi import MAN, maneuver_array
+
+    pb = SimpleNamespace(input_kind=2, omega=0.25, input_coef=np.arange(7.0),
+                         input_knots=np.array([[0.0, 1.0, 2.0], [1.5, 3.0, 4.0]]))
+    man = maneuver_array(pb)
+    assert man.tolist() == [2.0, 0.25, 0.0, 2.0] + list(np.arange(7.0)) + \
+        [0.0, 1.0, 2.0, 1.5, 3.0, 4.0]
+    v = MAN.view(man)
+    assert v.amp.tolist() == [2.0, 3.0] and v.w == 4.0 and v.phase.tolist() == [5.0, 6.0]
+    assert v.knots.tolist() == [0.0, 1.0, 2.0, 1.5, 3.0, 4.0] and MAN.knots == MAN.width == 11
+
+
+def test_communication_columns_keep_their_words():
+    from ti_encircle.features.communication.taichi import LINK_COUNT, LINK_CTRL, LINK_SCAL
+
+    assert LINK_CTRL.dtype == np.int64 and LINK_CTRL.width == LINK_CTRL.drop_steps == 8
+    assert (LINK_CTRL.on, LINK_CTRL.loss_seed, LINK_CTRL.dropout) == (0, 4, 7)
+    assert (LINK_SCAL.noise_std, LINK_SCAL.p, LINK_SCAL.loss_bad, LINK_SCAL.pi_bad) == (0, 3, 7, 8)
+    assert (LINK_COUNT.delivered, LINK_COUNT.sent, LINK_COUNT.row_sum) == (0, 1, 2)

@@ -1,6 +1,7 @@
 """The rotation's Taichi stage: errors (18) against the turning slot and the feed-forward of (21).
 
-Its pack holds the maneuver array (omega at ``M_OMEGA``; :mod:`ti_encircle.features.target_input.taichi`).
+Its pack holds the maneuver array (omega at ``MAN.omega``;
+:mod:`ti_encircle.features.target_input.taichi`).
 Importing this module compiles nothing.
 """
 

@@ -3,18 +3,23 @@
 Device helpers that the explicit and implicit kernels call behind run-time branches on the
 input kind and on omega, so that a run without ``target.input`` and with ``controller.omega = 0``
 executes the paper's expressions unchanged (bit for bit). The run's constants of the feature come
-in one float64 ndarray ``man`` (:func:`maneuver_array`):
+in one float64 ndarray ``man`` (:func:`maneuver_array`), its columns named by :data:`MAN`:
 
-==========  ===========================================================================
-entries     quantity
-==========  ===========================================================================
-M_KIND      the input kind (0 none, 1 harmonic, 2 piecewise; ``Problem.input_kind``)
-M_OMEGA     omega, rad/s (``controller.omega``)
-M_T         the (sub-)step's start time, s, written by the host for the per-step launch
-M_NKNOTS    K, the rows of the knot table
-M_COEF      7 entries ``(bias_x, bias_y, amp_x, amp_y, w, phase_x, phase_y)`` (harmonic)
-M_KNOTS     3 K entries, rows ``(t_k, ux_k, uy_k)`` (piecewise)
-==========  ===========================================================================
+============  =========================================================================
+column        quantity
+============  =========================================================================
+kind          the input kind (0 none, 1 harmonic, 2 piecewise; ``Problem.input_kind``)
+omega         omega, rad/s (``controller.omega``)
+t             not read (the kernels take the step's time as an argument); 0
+n_knots       K, the rows of the knot table
+bias          2 words: the harmonic input's bias (x, y), m/s^2
+amp           2 words: its amplitude (x, y), m/s^2
+w             its angular frequency, rad/s
+phase         2 words: its phase (x, y), rad
+knots         the tail, 3 K words, rows ``(t_k, ux_k, uy_k)`` (piecewise)
+============  =========================================================================
+
+(``bias, amp, w, phase`` are ``Problem.input_coef`` in order.)
 
 A (sub-)step starting at ``t = k dt + (j - 1) (dt / n_k)`` (the fused kernels compute it, the
 host writes it for the per-step kernel; both in float64 the same way, and so does the NumPy
@@ -24,22 +29,22 @@ reference). Importing this module compiles nothing.
 import numpy as np
 import taichi as ti
 
+from ...core.columns import Columns
 from ...problem.build import COS, PHI, PSI, SIN, Problem
 
-M_KIND, M_OMEGA, M_T, M_NKNOTS, M_COEF = 0, 1, 2, 3, 4
-M_KNOTS = M_COEF + 7
+#: The columns of ``man`` (the module docstring); ``man[MAN.omega]`` in a kernel.
+MAN = Columns("maneuver", ("kind", "omega", "t", "n_knots", ("bias", 2), ("amp", 2), "w",
+                           ("phase", 2)), tail="knots")
 
 
 def maneuver_array(pb: Problem) -> np.ndarray:
     """The kernels' ``man`` array of a problem (see the module docstring), float64."""
     knots = np.asarray(getattr(pb, "input_knots", np.zeros((1, 3))), dtype=np.float64).reshape(-1, 3)
-    man = np.zeros(M_KNOTS + knots.size)
-    man[M_KIND] = float(getattr(pb, "input_kind", 0))
-    man[M_OMEGA] = float(getattr(pb, "omega", 0.0))
-    man[M_NKNOTS] = float(len(knots))
-    man[M_COEF:M_KNOTS] = np.asarray(getattr(pb, "input_coef", np.zeros(7)), dtype=np.float64)
-    man[M_KNOTS:] = knots.ravel()
-    return man
+    coef = np.asarray(getattr(pb, "input_coef", np.zeros(7)), dtype=np.float64).reshape(7)
+    return MAN.pack(kind=float(getattr(pb, "input_kind", 0)),
+                    omega=float(getattr(pb, "omega", 0.0)), t=0.0, n_knots=float(len(knots)),
+                    bias=coef[0:2], amp=coef[2:4], w=coef[4], phase=coef[5:7],
+                    knots=knots.ravel())
 
 
 def step_time(k: int, dt: float, sub: int, sub_n: int) -> float:
@@ -54,16 +59,16 @@ def func_target_input(man: ti.template(), t):
     ``bias + amp sin(w t + phase)``, or the piecewise table held from each knot (0 before the
     first; a linear scan, the last knot with ``t_k <= t`` wins)."""
     u = ti.Vector.zero(ti.f64, 2)
-    kind = ti.cast(man[M_KIND], ti.i32)
+    kind = ti.cast(man[MAN.kind], ti.i32)
     if kind == 1:
-        w = man[M_COEF + 4]
+        w = man[MAN.w]
         for c in ti.static(range(2)):
-            u[c] = man[M_COEF + c] + man[M_COEF + 2 + c] * ti.sin(w * t + man[M_COEF + 5 + c])
+            u[c] = man[MAN.bias + c] + man[MAN.amp + c] * ti.sin(w * t + man[MAN.phase + c])
     elif kind == 2:
-        for q in range(ti.cast(man[M_NKNOTS], ti.i32)):
-            if t >= man[M_KNOTS + 3 * q]:
-                u[0] = man[M_KNOTS + 3 * q + 1]
-                u[1] = man[M_KNOTS + 3 * q + 2]
+        for q in range(ti.cast(man[MAN.n_knots], ti.i32)):
+            if t >= man[MAN.knots + 3 * q]:
+                u[0] = man[MAN.knots + 3 * q + 1]
+                u[1] = man[MAN.knots + 3 * q + 2]
     return u
 
 
@@ -108,15 +113,15 @@ def func_sine_particular(man: ti.template(), r, t):
     """The bounded particular solution of the harmonic input's sine at t, a 6-vector:
     a level ``Im(amp G e^(i theta))`` with ``G = r / (r + i w) = (r^2 - i r w) / (r^2 + w^2)``,
     v level ``-Re(.) / w``, p level ``-Im(.) / w^2`` (0 for w = 0)."""
-    w = man[M_COEF + 4]
+    w = man[MAN.w]
     out = ti.Vector.zero(ti.f64, 6)
     if w != 0.0:
         den = r * r + w * w
         g_re = r * r / den
         g_im = -r * w / den
         for c in ti.static(range(2)):
-            th = w * t + man[M_COEF + 5 + c]
-            amp = man[M_COEF + 2 + c]
+            th = w * t + man[MAN.phase + c]
+            amp = man[MAN.amp + c]
             e_re = amp * (g_re * ti.cos(th) - g_im * ti.sin(th))
             e_im = amp * (g_re * ti.sin(th) + g_im * ti.cos(th))
             out[4 + c] = e_im
@@ -134,20 +139,20 @@ def func_target_exact(tsrc: ti.template(), tdst: ti.template(), man: ti.template
     x = ti.Vector.zero(ti.f64, 6)
     for c in ti.static(range(6)):
         x[c] = ti.cast(tsrc[b, c], ti.f64)
-    kind = ti.cast(man[M_KIND], ti.i32)
+    kind = ti.cast(man[MAN.kind], ti.i32)
     if kind == 1:
-        w = man[M_COEF + 4]
-        bias = ti.Vector([man[M_COEF], man[M_COEF + 1]])
+        w = man[MAN.w]
+        bias = ti.Vector([man[MAN.bias], man[MAN.bias + 1]])
         if w == 0.0:
             for c in ti.static(range(2)):
-                bias[c] += man[M_COEF + 2 + c] * ti.sin(man[M_COEF + 5 + c])
+                bias[c] += man[MAN.amp + c] * ti.sin(man[MAN.phase + c])
         x = func_hold_step(x - func_sine_particular(man, r, t), bias, r, h) \
             + func_sine_particular(man, r, t + h)
     else:
         end = t + h
         tau = t
-        for q in range(ti.cast(man[M_NKNOTS], ti.i32)):
-            tk = man[M_KNOTS + 3 * q]
+        for q in range(ti.cast(man[MAN.n_knots], ti.i32)):
+            tk = man[MAN.knots + 3 * q]
             if t < tk and tk < end:
                 x = func_hold_step(x, func_target_input(man, tau), r, tk - tau)
                 tau = tk
@@ -161,7 +166,7 @@ def func_slot_reference(leader_offset: ti.template(), man: ti.template(), b, t):
     """The leader's rotating offset (18) and its derivatives at t, ``(d, d', d'')`` as a
     6-vector: ``d = R(omega t) d0`` with ``d0 = l (cos theta0, sin theta0)``, ``d' = omega J d``,
     ``d'' = -omega^2 d``."""
-    w = man[M_OMEGA]
+    w = man[MAN.omega]
     co = ti.cos(w * t)
     si = ti.sin(w * t)
     dx = co * leader_offset[b, 0] - si * leader_offset[b, 1]
@@ -192,7 +197,7 @@ def func_feedforward(src: ti.template(), params: ti.template(), leader_offset: t
                      man: ti.template(), r, b, i, t):
     """The rotation's feed-forward of agent i in (21): the leader's from its exact offset
     ``d(t)``, follower i's from its estimate ``R_i (p_hat_i - phi_p,i)`` (no clock needed)."""
-    w = man[M_OMEGA]
+    w = man[MAN.omega]
     f = ti.Vector.zero(ti.f64, 2)
     if i == 0:
         d = func_slot_reference(leader_offset, man, b, t)
