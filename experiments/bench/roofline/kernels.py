@@ -23,10 +23,8 @@ import taichi as ti
 from taichi.lang import impl
 
 from ti_encircle.backends.taichi.explicit import func_agent, func_step_blocks
-from ti_encircle.backends.taichi.layout import (
-    f64_1, f64_2, f64_3, f64_4, i32_1, i64_1, state_2, state_3, S_R, S_R_SIGN, ST_RHO, ST_MAX_ET2,
-    ST_PEAK_U, ST_BAD,
-)
+from ti_encircle.backends.taichi.layout import (SCAL, STATS, f64_1, f64_2, f64_3, f64_4, i32_1,
+                                                i64_1, state_2, state_3)
 from ti_encircle.backends.taichi.stages import (
     func_observer_drift, func_observer_residuals, func_observer_stiffness, func_sign,
 )
@@ -119,7 +117,7 @@ def func_observer_stage(src: ti.template(), dst: ti.template(), tsrc: ti.templat
     """The observer update of (9), (16) of follower i, as in ``explicit.func_advance_agent``."""
     z = func_observer_residuals(src, tsrc, indptr, indices, a0, b, i)
     rho = func_observer_stiffness(params, b, i, z)
-    r = scal[S_R]
+    r = scal[SCAL.r]
     for obs in ti.static(range(2)):
         for lvl in ti.static(range(3)):
             g_sig = params[b, i, 6 * obs + lvl]
@@ -127,7 +125,7 @@ def func_observer_stage(src: ti.template(), dst: ti.template(), tsrc: ti.templat
             for c in ti.static(range(2)):
                 col = 6 * obs + 2 * lvl + c
                 zc = z[col]
-                drift = func_observer_drift(src, r, scal[S_R_SIGN], b, i, col)
+                drift = func_observer_drift(src, r, scal[SCAL.r_sign], b, i, col)
                 dst[b, i, PHI + col] = src[b, i, PHI + col] + h * (drift - g_sig * zc * ti.abs(zc) - g_sgn * func_sign(zc))
     return rho
 
@@ -150,7 +148,7 @@ def k_observer_stage(src: state_3, dst: state_3, tsrc: state_2, params: f64_3, i
             else:
                 rho = ti.max(rho, func_observer_stage(src, dst, tsrc, params, indptr, indices,
                                                       a0, scal, h, 0, i))
-        ti.atomic_max(stats[0, ST_RHO], rho)
+        ti.atomic_max(stats[0, STATS.rho], rho)
 
 
 @ti.kernel
@@ -181,7 +179,7 @@ def k_compute_cached(n: ti.i32, src: state_3, dst: state_3, tsrc: state_2, tdst:
             et2 = ti.max(et2, ti.max(et_i, el_i))
             umax = ti.max(umax, u_i)
             bad = bad | bad_i
-        ti.atomic_max(stats[b, ST_RHO], rho)
-        ti.atomic_max(stats[b, ST_MAX_ET2], et2)
-        ti.atomic_max(stats[b, ST_PEAK_U], umax)
-        ti.atomic_max(stats[b, ST_BAD], ti.cast(bad, ti.f64))
+        ti.atomic_max(stats[b, STATS.rho], rho)
+        ti.atomic_max(stats[b, STATS.max_et2], et2)
+        ti.atomic_max(stats[b, STATS.peak_u], umax)
+        ti.atomic_max(stats[b, STATS.bad], ti.cast(bad, ti.f64))

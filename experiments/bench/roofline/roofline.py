@@ -44,11 +44,11 @@ def problem(m):
     cfg = load_config(bench_config(m, "ring", 10))
     pb = build_problem(cfg, build_topology(cfg))
     buf = RunBuffers(pb)
-    buf.ctrl[L.C_SUB_N] = 1
-    buf.ctrl[L.C_FIRST] = 1
-    buf.ctrl[L.C_K_START] = 1  # not a recorded step: nothing recorded
-    buf.ctrl[L.C_N_STEPS] = 10**9
-    buf.ctrl[L.C_REC_INTERVAL] = 10**9
+    buf.ctrl[L.CTRL.sub_n] = 1
+    buf.ctrl[L.CTRL.first] = 1
+    buf.ctrl[L.CTRL.k_start] = 1  # not a recorded step: nothing recorded
+    buf.ctrl[L.CTRL.n_steps] = 10**9
+    buf.ctrl[L.CTRL.rec_interval] = 10**9
     return pb, buf
 
 
@@ -96,7 +96,7 @@ def main():
     tile = lambda a: np.ascontiguousarray(np.repeat(a, n_mem, axis=0))  # noqa: E731
     small = dict(src=tile(bs.state_a), dst=tile(bs.state_b), tsrc=tile(bs.target_a),
                  tdst=tile(bs.target_b), params=tile(bs.params), lo=tile(bs.leader_offset),
-                 stats=np.zeros((n_mem, L.N_STATS)))
+                 stats=np.zeros((n_mem, L.STATS.width)))
     h = 1e-4
     for m in [int(float(s)) for s in args.sizes.split(",")]:
         pb, buf = problem(m)
@@ -111,7 +111,7 @@ def main():
         st = buf.stats
 
         def step(s, d, soa):
-            st[:, L.ST_RHO] = st[:, L.ST_MAX_ET2] = st[:, L.ST_MAX_EL2] = st[:, L.ST_BAD] = 0.0
+            st[:, L.STATS.rho] = st[:, L.STATS.max_et2] = st[:, L.STATS.max_el2] = st[:, L.STATS.bad] = 0.0
             K.k_step_layout(s, d, buf.target_a, buf.target_b, *rest, soa)
 
         def observers(s, d, soa):

@@ -236,7 +236,7 @@ class Engine:
         """Many steps per launch. Returns, per member, the buffer that holds its state."""
         kernel = scheme.fused_kernel(buf)
         args = scheme.fused_args(buf)
-        buf.ctrl[K.C_K_START] = buf.ctrl[K.C_K_END] = 0
+        buf.ctrl[K.CTRL.k_start] = buf.ctrl[K.CTRL.k_end] = 0
         self.compile_s = self._compile(f"{scheme.name}-{self.precision}", scheme, buf,
                                        lambda: kernel(*args))
         chunk = max(1, FUSED_CHUNK_AGENT_STEPS // (pb.n_agents * pb.batch))
@@ -246,11 +246,11 @@ class Engine:
             k_end = min(k + chunk, pb.n_steps + 1)
             for st in buf.stages:  # a feature acting between steps cuts the chunk there
                 k_end = st.chunk_end(k, k_end)
-            if _any([st.before_chunk(k, buf, buf.stats[:, K.ST_PARITY]) for st in buf.stages]):
+            if _any([st.before_chunk(k, buf, buf.stats[:, K.STATS.parity]) for st in buf.stages]):
                 scheme.refresh(buf)  # a host hook replaced an array (e.g. a switching graph)
                 args = scheme.fused_args(buf)
-            buf.ctrl[K.C_K_START] = k
-            buf.ctrl[K.C_K_END] = k_end
+            buf.ctrl[K.CTRL.k_start] = k
+            buf.ctrl[K.CTRL.k_end] = k_end
             kernel(*args)
             k = k_end
             if _any([st.after_chunk(buf) for st in buf.stages]):  # e.g. neighbour lists grown
@@ -258,14 +258,14 @@ class Engine:
                 args = scheme.fused_args(buf)
             if progress is not None:
                 progress(min(k, pb.n_steps))
-            if np.any(buf.stats[:, K.ST_FAIL] != 0.0):
+            if np.any(buf.stats[:, K.STATS.fail] != 0.0):
                 break
         self.run_s = time.perf_counter() - t0
-        return [int(p) for p in buf.stats[:, K.ST_PARITY]]
+        return [int(p) for p in buf.stats[:, K.STATS.parity]]
 
     def _run_per_step(self, pb: Problem, scheme, buf: RunBuffers, progress) -> list[int]:
         """One parallel launch per (sub-)step, the host choosing sub-steps; returns the buffers.
-        The kernel records step ``ctrl[C_K_START]`` on a step's first pass, where
+        The kernel records step ``ctrl[CTRL.k_start]`` on a step's first pass, where
         ``func_record_index`` says."""
         ctrl, stats = buf.ctrl, buf.stats
         kernel_step = scheme.step_kernel(buf)
@@ -278,36 +278,36 @@ class Engine:
             if first == 0:
                 for st in stages:  # e.g. the push of a later sub-step's state
                     st.before_substep(buf, src, tsrc)
-            ctrl[K.C_SUB_N] = sub_n
-            ctrl[K.C_FIRST] = first
-            stats[:, K.ST_RHO] = stats[:, K.ST_MAX_ET2] = stats[:, K.ST_MAX_EL2] = 0.0
-            stats[:, K.ST_BAD] = 0.0
-            buf.scal[K.S_TIME] = step_time(int(ctrl[K.C_K_START]), pb.dt, sub, sub_n)
+            ctrl[K.CTRL.sub_n] = sub_n
+            ctrl[K.CTRL.first] = first
+            stats[:, K.STATS.rho] = stats[:, K.STATS.max_et2] = stats[:, K.STATS.max_el2] = 0.0
+            stats[:, K.STATS.bad] = 0.0
+            buf.scal[K.SCAL.time] = step_time(int(ctrl[K.CTRL.k_start]), pb.dt, sub, sub_n)
             kernel_step(*scheme.step_args(buf, src, dst, tsrc, tdst))
 
         def fail(code: float, k: int, sub: int = 0, rho: float = 0.0) -> None:
-            stats[:, K.ST_FAIL] = code
-            stats[:, K.ST_FAIL_STEP] = k
-            stats[:, K.ST_FAIL_SUB] = sub
-            stats[:, K.ST_FAIL_RHO] = rho
+            stats[:, K.STATS.fail] = code
+            stats[:, K.STATS.fail_step] = k
+            stats[:, K.STATS.fail_sub] = sub
+            stats[:, K.STATS.fail_rho] = rho
 
         self.compile_s = self._compile(f"step-{self.precision}", scheme, buf,
                                        lambda: launch(0, 0))  # h = 0: changes nothing
-        stats[:, K.ST_PEAK_U] = 0.0
+        stats[:, K.STATS.peak_u] = 0.0
         scale = pb.dt * pb.row_abs_sum_max / pb.substep_limit
         tol2 = pb.settle_tol**2
         n_guess = 1
         last_report = t0 = time.perf_counter()
         for k in range(pb.n_steps + 1):
-            ctrl[K.C_K_START] = k
+            ctrl[K.CTRL.k_start] = k
             final = k == pb.n_steps
             # the features before step k (proximity, the links of step k, a new graph ...)
             if _any([st.before_step(k, buf, [cur] * pb.batch, *bufs[cur]) for st in stages]):
                 scheme.refresh(buf)
-            scale = pb.dt * buf.scal[K.S_ROWSUM] / pb.substep_limit  # a switching graph's own
+            scale = pb.dt * buf.scal[K.SCAL.row_sum] / pb.substep_limit  # a switching graph's own
             launch(0 if final else n_guess, 1)
             # one launch steps every member with one h: the stiffest member sets the sub-steps
-            rho = float(np.max(stats[:, K.ST_RHO]))
+            rho = float(np.max(stats[:, K.STATS.rho]))
             if not final:
                 n_need = max(1.0, math.ceil(rho * scale)) if math.isfinite(rho) else math.inf
                 if n_need > pb.max_substeps:
@@ -316,20 +316,20 @@ class Engine:
                 n_need = int(n_need)
                 if n_need != n_guess:  # the guess was wrong: redo the step from the untouched src
                     launch(n_need, 1)
-            stats[stats[:, K.ST_MAX_ET2] > tol2, K.ST_LAST_T] = k  # per member
-            stats[stats[:, K.ST_MAX_EL2] > tol2, K.ST_LAST_L] = k
+            stats[stats[:, K.STATS.max_et2] > tol2, K.STATS.last_t] = k  # per member
+            stats[stats[:, K.STATS.max_el2] > tol2, K.STATS.last_l] = k
             if final:
                 break
-            stats[:, K.ST_SUB_TOTAL] += n_need
-            stats[:, K.ST_SUB_MAX] = np.maximum(stats[:, K.ST_SUB_MAX], n_need)
+            stats[:, K.STATS.sub_total] += n_need
+            stats[:, K.STATS.sub_max] = np.maximum(stats[:, K.STATS.sub_max], n_need)
             for sub in range(n_need):
                 if sub > 0:
                     launch(n_need, 0, sub)
-                if np.any(stats[:, K.ST_BAD] != 0.0):
+                if np.any(stats[:, K.STATS.bad] != 0.0):
                     fail(K.FAIL_NONFINITE, k, sub)
                     break
                 cur = 1 - cur
-            if stats[0, K.ST_FAIL] != 0.0:
+            if stats[0, K.STATS.fail] != 0.0:
                 break
             n_guess = n_need
             if progress is not None and time.perf_counter() - last_report > 0.25:
@@ -394,14 +394,14 @@ def first_bad_entry(state: np.ndarray, target: np.ndarray) -> str:
 def _raise_on_failure(pb: Problem, scheme, buf: RunBuffers, final: list[int]) -> None:
     stats = buf.stats
     for b in range(stats.shape[0]):
-        code = stats[b, K.ST_FAIL]
+        code = stats[b, K.STATS.fail]
         if code == 0.0:
             continue
         member = f" (ensemble member {b})" if stats.shape[0] > 1 else ""
-        k = int(stats[b, K.ST_FAIL_STEP])
+        k = int(stats[b, K.STATS.fail_step])
         t = k * pb.dt
         if code == K.FAIL_SUBSTEPS:
-            rho = stats[b, K.ST_FAIL_RHO]
+            rho = stats[b, K.STATS.fail_rho]
             need = rho * pb.dt / pb.substep_limit
             raise SimulationError(
                 f"at t = {t:.6g} s (step {k}){member} the stability rule needs about {need:.3g} "
@@ -411,7 +411,7 @@ def _raise_on_failure(pb: Problem, scheme, buf: RunBuffers, final: list[int]) ->
             )
         # the failing pass wrote into the buffer that does not hold the accepted state
         where = first_bad_entry(*buf.member_state(b, 1 - final[b]))
-        sub = int(stats[b, K.ST_FAIL_SUB])
+        sub = int(stats[b, K.STATS.fail_sub])
         raise SimulationError(
             f"{'non-finite state' if '(non-finite)' in where else 'state out of range'} at "
             f"t = {t:.6g} s (step {k}, sub-step {sub}){member}: {where}. "

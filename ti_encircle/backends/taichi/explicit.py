@@ -21,41 +21,7 @@ grows faster than the code). Importing this module compiles nothing and does not
 import taichi as ti
 
 from ...problem.build import BETA, PHI, SIGMA
-from .layout import (
-    C_BLOCK,
-    C_FIRST,
-    C_K_END,
-    C_K_START,
-    C_MAX_SUB,
-    C_N_STEPS,
-    C_REC_INTERVAL,
-    C_SUB_N,
-    FAIL_NONFINITE,
-    FAIL_SUBSTEPS,
-    OVERFLOW,
-    S_DT,
-    S_LIMIT,
-    S_R,
-    S_R_SIGN,
-    S_ROWSUM,
-    S_TIME,
-    S_TOL,
-    ST_BAD,
-    ST_FAIL,
-    ST_FAIL_RHO,
-    ST_FAIL_STEP,
-    ST_FAIL_SUB,
-    ST_LAST_L,
-    ST_LAST_T,
-    ST_MAX_EL2,
-    ST_MAX_ET2,
-    ST_N_GUESS,
-    ST_PARITY,
-    ST_PEAK_U,
-    ST_RHO,
-    ST_SUB_MAX,
-    ST_SUB_TOTAL,
-)
+from .layout import CTRL, FAIL_NONFINITE, FAIL_SUBSTEPS, OVERFLOW, SCAL, STATS
 from .double_buffer import Half
 from .stage import pack_of
 from .stages import (
@@ -87,7 +53,7 @@ def func_advance_agent(src: ti.template(), dst: ti.template(), target: ti.templa
     time, s. Returns (u, s, total) with u, s the 2-vectors of (21), (20) at ``src`` and total
     the sum of every value written (non-finite if any of them is).
     """
-    r = scal[S_R]
+    r = scal[SCAL.r]
     total = 0.0
     e = ti.Vector.zero(ti.f64, 6)  # e_p, e_v, e_a, each (x, y)
     if i == 0:
@@ -106,7 +72,7 @@ def func_advance_agent(src: ti.template(), dst: ti.template(), target: ti.templa
                 for c in ti.static(range(2)):
                     col = 6 * obs + 2 * lvl + c
                     zc = z[col]
-                    drift = func_observer_drift(src, r, scal[S_R_SIGN], b, i, col)
+                    drift = func_observer_drift(src, r, scal[SCAL.r_sign], b, i, col)
                     # sig^2(z) = |z|^2 sign(z) = z |z|
                     new = src[b, i, PHI + col] + h * (drift - g_sig * zc * ti.abs(zc) - g_sgn * func_sign(zc))
                     dst[b, i, PHI + col] = new
@@ -182,9 +148,9 @@ def func_agent(src: ti.template(), dst: ti.template(), tsrc: ti.template(), tdst
         if first == 1 and j >= 0:
             for c in ti.static(range(6)):
                 rec_target[b, j, c] = tsrc[b, c]
-        total += func_target_dynamics(tsrc, tdst, scal[S_R], b, h)
+        total += func_target_dynamics(tsrc, tdst, scal[SCAL.r], b, h)
         for S in ti.static(fs.target_step):
-            S.target_step(pack_of(fp, S), tsrc, tdst, scal[S_R], b, h, t)
+            S.target_step(pack_of(fp, S), tsrc, tdst, scal[SCAL.r], b, h, t)
     bad = ti.select(ti.abs(total) <= OVERFLOW, 0, 1)  # NaN fails the comparison too
     return rho, et2, el2, ti.max(ti.abs(u[0]), ti.abs(u[1])), bad
 
@@ -222,12 +188,12 @@ def func_fused_steps(state: ti.template(), target: ti.template(), params: ti.tem
                      stats: ti.template(), rec_target: ti.template(), rec_agents: ti.template(),
                      rec_u: ti.template(), rec_s: ti.template(), rec_terr: ti.template(),
                      rec_lerr: ti.template(), fs: ti.template(), fp: ti.template()):
-    """Advance every member over outer steps ``ctrl[C_K_START] <= k < ctrl[C_K_END]``.
+    """Advance every member over outer steps ``ctrl[CTRL.k_start] <= k < ctrl[CTRL.k_end]``.
 
     The body of the fused explicit kernel (:mod:`.pipeline`): its loop over members b is the
     kernel's outermost, parallel loop; each member's time loop is serial. ``state`` (2, B, N, 20)
     and ``target`` (2, B, 6) are double buffers: the state alternates between their halves 0 and
-    1 (``stats[b, ST_PARITY]`` says which holds it; nothing is copied), and the pass and the
+    1 (``stats[b, STATS.parity]`` says which holds it; nothing is copied), and the pass and the
     features' step hooks each have one call site, reading the half ``par`` chosen at run time
     (:class:`~.double_buffer.Half`). Each outer step first runs the hook ``step_start`` (the
     links of step k), then a pass with the previous step's sub-step count n (hook
@@ -237,22 +203,22 @@ def func_fused_steps(state: ti.template(), target: ti.template(), params: ti.tem
     further sub-steps follow. Step ``k = n_steps`` is evaluated with h = 0 (recorded, not
     advanced).
     """
-    dt = scal[S_DT]
-    tol2 = scal[S_TOL] * scal[S_TOL]
-    rho_scale = dt * scal[S_ROWSUM] / scal[S_LIMIT]
-    n_steps = ctrl[C_N_STEPS]
-    rec_interval = ctrl[C_REC_INTERVAL]
-    max_sub = ti.cast(ctrl[C_MAX_SUB], ti.f64)
+    dt = scal[SCAL.dt]
+    tol2 = scal[SCAL.tol] * scal[SCAL.tol]
+    rho_scale = dt * scal[SCAL.row_sum] / scal[SCAL.limit]
+    n_steps = ctrl[CTRL.n_steps]
+    rec_interval = ctrl[CTRL.rec_interval]
+    max_sub = ti.cast(ctrl[CTRL.max_sub], ti.f64)
     n = state.shape[2]
     ti.loop_config(block_dim=1)  # one member per task (see engine.ensure_taichi)
     for b in range(state.shape[1]):
-        par = ti.cast(stats[b, ST_PARITY], ti.i32)
-        n_sub = ti.cast(stats[b, ST_N_GUESS], ti.i64)
+        par = ti.cast(stats[b, STATS.parity], ti.i32)
+        n_sub = ti.cast(stats[b, STATS.n_guess], ti.i64)
         rho_b = rho_scale
         if ti.static(fs.has_row_sum):  # the row sum bound of the member's own graph
-            rho_b = dt * fs.row_sum.row_sum(pack_of(fp, fs.row_sum), b) / scal[S_LIMIT]
-        for k in range(ti.cast(ctrl[C_K_START], ti.i32), ti.cast(ctrl[C_K_END], ti.i32)):
-            if stats[b, ST_FAIL] == 0.0:
+            rho_b = dt * fs.row_sum.row_sum(pack_of(fp, fs.row_sum), b) / scal[SCAL.limit]
+        for k in range(ti.cast(ctrl[CTRL.k_start], ti.i32), ti.cast(ctrl[CTRL.k_end], ti.i32)):
+            if stats[b, STATS.fail] == 0.0:
                 j = func_record_index(k, n_steps, rec_interval)
                 final = k == n_steps
                 for S in ti.static(fs.step_start):  # e.g. the links of step k
@@ -282,41 +248,41 @@ def func_fused_steps(state: ti.template(), target: ti.template(), params: ti.tem
                         Half(target, p_dst), params, leader_offset, indptr, indices, a0, scal,
                         rec_target, rec_agents, rec_u, rec_s, rec_terr, rec_lerr, b, h, first, j,
                         0, n, t, fs, fp)
-                    stats[b, ST_PEAK_U] = ti.max(stats[b, ST_PEAK_U], umax)
+                    stats[b, STATS.peak_u] = ti.max(stats[b, STATS.peak_u], umax)
                     redo = 0
                     if first == 1:
                         if et2 > tol2:
-                            stats[b, ST_LAST_T] = ti.cast(k, ti.f64)
+                            stats[b, STATS.last_t] = ti.cast(k, ti.f64)
                         if el2 > tol2:
-                            stats[b, ST_LAST_L] = ti.cast(k, ti.f64)
+                            stats[b, STATS.last_l] = ti.cast(k, ti.f64)
                         if not final:
                             n_f = ti.max(1.0, ti.ceil(rho * rho_b))
                             if not n_f <= max_sub:  # also catches a NaN rho
-                                stats[b, ST_FAIL] = FAIL_SUBSTEPS
-                                stats[b, ST_FAIL_STEP] = ti.cast(k, ti.f64)
-                                stats[b, ST_FAIL_RHO] = rho * scal[S_ROWSUM]
+                                stats[b, STATS.fail] = FAIL_SUBSTEPS
+                                stats[b, STATS.fail_step] = ti.cast(k, ti.f64)
+                                stats[b, STATS.fail_rho] = rho * scal[SCAL.row_sum]
                                 redo = 2
                             elif ti.cast(n_f, ti.i64) != n_sub:
                                 n_sub = ti.cast(n_f, ti.i64)
                                 redo = 1
                             else:
-                                stats[b, ST_SUB_TOTAL] += n_f
-                                stats[b, ST_SUB_MAX] = ti.max(stats[b, ST_SUB_MAX], n_f)
+                                stats[b, STATS.sub_total] += n_f
+                                stats[b, STATS.sub_max] = ti.max(stats[b, STATS.sub_max], n_f)
                     if redo == 2:
                         sub = n_sub  # leave the step
                     elif redo == 0:
                         if bad != 0:
-                            stats[b, ST_FAIL] = FAIL_NONFINITE
-                            stats[b, ST_FAIL_STEP] = ti.cast(k, ti.f64)
-                            stats[b, ST_FAIL_SUB] = ti.cast(sub, ti.f64)
+                            stats[b, STATS.fail] = FAIL_NONFINITE
+                            stats[b, STATS.fail_step] = ti.cast(k, ti.f64)
+                            stats[b, STATS.fail_sub] = ti.cast(sub, ti.f64)
                             sub = n_sub  # the bad values stay in the buffer not selected by par
                         elif final:
                             sub = n_sub
                         else:
                             par = 1 - par
                             sub += 1
-        stats[b, ST_PARITY] = ti.cast(par, ti.f64)
-        stats[b, ST_N_GUESS] = ti.cast(n_sub, ti.f64)
+        stats[b, STATS.parity] = ti.cast(par, ti.f64)
+        stats[b, STATS.n_guess] = ti.cast(n_sub, ti.f64)
 
 
 @ti.func
@@ -327,33 +293,33 @@ def func_step_blocks(src: ti.template(), dst: ti.template(), tsrc: ti.template()
                      rec_target: ti.template(), rec_agents: ti.template(), rec_u: ti.template(),
                      rec_s: ti.template(), rec_terr: ti.template(), rec_lerr: ti.template(),
                      fs: ti.template(), fp: ti.template()):
-    """One explicit (sub-)step of h = dt / ctrl[C_SUB_N] from ``src`` to ``dst``, parallel over agents.
+    """One explicit (sub-)step of h = dt / ctrl[CTRL.sub_n] from ``src`` to ``dst``, parallel over agents.
 
     The body of the per-step explicit kernel (:mod:`.pipeline`): its parallel loop over (member,
-    block of ``ctrl[C_BLOCK]`` agents) is the kernel's outermost loop; each block reduces its
+    block of ``ctrl[CTRL.block]`` agents) is the kernel's outermost loop; each block reduces its
     maxima locally and merges them with one atomic max per block (order-independent, so results
     do not depend on thread scheduling). Writes the pass's rho, squared observer errors and bad
-    flag to stats[b, ST_RHO..ST_BAD] (zeroed by the engine), and on the first sub-step of a step
-    (ctrl[C_FIRST] = 1) records step ctrl[C_K_START] where :func:`func_record_index` says.
-    ``ctrl[C_SUB_N] = 0`` evaluates without advancing (the final step). The step's time is
-    ``scal[S_TIME]``, written by the engine.
+    flag to stats[b, STATS.rho .. STATS.bad] (zeroed by the engine), and on the first sub-step of a step
+    (ctrl[CTRL.first] = 1) records step ctrl[CTRL.k_start] where :func:`func_record_index` says.
+    ``ctrl[CTRL.sub_n] = 0`` evaluates without advancing (the final step). The step's time is
+    ``scal[SCAL.time]``, written by the engine.
     """
     n = src.shape[1]
-    first = ti.cast(ctrl[C_FIRST], ti.i32)
-    j = func_record_index(ctrl[C_K_START], ctrl[C_N_STEPS], ctrl[C_REC_INTERVAL])
+    first = ti.cast(ctrl[CTRL.first], ti.i32)
+    j = func_record_index(ctrl[CTRL.k_start], ctrl[CTRL.n_steps], ctrl[CTRL.rec_interval])
     h = 0.0
-    if ctrl[C_SUB_N] > 0:
-        h = scal[S_DT] / ti.cast(ctrl[C_SUB_N], ti.f64)
-    block = ti.cast(ctrl[C_BLOCK], ti.i32)
+    if ctrl[CTRL.sub_n] > 0:
+        h = scal[SCAL.dt] / ti.cast(ctrl[CTRL.sub_n], ti.f64)
+    block = ti.cast(ctrl[CTRL.block], ti.i32)
     n_blocks = (n + block - 1) // block
     ti.loop_config(block_dim=1)  # one block of agents per task (see engine.ensure_taichi)
     for b, blk in ti.ndrange(src.shape[0], n_blocks):
         rho, et2, el2, umax, bad = func_pass_range(
             src, dst, tsrc, tdst, params, leader_offset, indptr, indices, a0, scal, rec_target,
             rec_agents, rec_u, rec_s, rec_terr, rec_lerr, b, h, first, j, blk * block,
-            ti.min(n, (blk + 1) * block), scal[S_TIME], fs, fp)
-        ti.atomic_max(stats[b, ST_RHO], rho)
-        ti.atomic_max(stats[b, ST_MAX_ET2], et2)
-        ti.atomic_max(stats[b, ST_MAX_EL2], el2)
-        ti.atomic_max(stats[b, ST_PEAK_U], umax)
-        ti.atomic_max(stats[b, ST_BAD], ti.cast(bad, ti.f64))
+            ti.min(n, (blk + 1) * block), scal[SCAL.time], fs, fp)
+        ti.atomic_max(stats[b, STATS.rho], rho)
+        ti.atomic_max(stats[b, STATS.max_et2], et2)
+        ti.atomic_max(stats[b, STATS.max_el2], el2)
+        ti.atomic_max(stats[b, STATS.peak_u], umax)
+        ti.atomic_max(stats[b, STATS.bad], ti.cast(bad, ti.f64))

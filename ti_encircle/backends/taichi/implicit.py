@@ -12,39 +12,7 @@ update and, where those are slow, damped semismooth Newton steps solved by conju
 import taichi as ti
 
 from ...problem.build import BETA, COS, PHI, PSI, SIGMA, SIN, STATE_WIDTH
-from .layout import (
-    C_CG_MAX,
-    C_K_END,
-    C_K_START,
-    C_MAX_SWEEPS,
-    C_N_STEPS,
-    C_NEWTON_AFTER,
-    C_NEWTON_MAX,
-    C_REC_INTERVAL,
-    FAIL_NONFINITE,
-    OVERFLOW,
-    S_DT,
-    S_IMPLICIT_TOL,
-    S_R,
-    S_R_SIGN,
-    S_TOL,
-    ST_CG_MAX,
-    ST_CG_TOTAL,
-    ST_FAIL,
-    ST_FAIL_STEP,
-    ST_LAST_L,
-    ST_LAST_T,
-    ST_NEWTON_TOTAL,
-    ST_OMEGA,
-    ST_OMEGA_CUTS,
-    ST_PEAK_U,
-    ST_SUB_MAX,
-    ST_SUB_TOTAL,
-    ST_SWEEPS_MAX,
-    ST_SWEEPS_TOTAL,
-    ST_UNCONVERGED,
-    ST_UNCONVERGED_MAX,
-)
+from .layout import CTRL, FAIL_NONFINITE, OVERFLOW, SCAL, STATS
 from .cfg_setting import cfg_optimization
 from .observer_solve import func_newton_cg, func_observer_sweep
 from .stage import pack_of
@@ -103,7 +71,7 @@ def func_implicit_smc(src: ti.template(), dst: ti.template(), params: ti.templat
     ``integral_rate`` on the integral's rate; ``plant_input`` on what the plant receives.
     Returns (u, s, total).
     """
-    r = scal[S_R]
+    r = scal[SCAL.r]
     sigma = params[b, i, SIGMA]
     u = ti.Vector.zero(ti.f64, 2)
     s = ti.Vector.zero(ti.f64, 2)
@@ -143,7 +111,7 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
                        rec_s: ti.template(), rec_terr: ti.template(), rec_lerr: ti.template(),
                        b, h, j, final, warm_start, t, fs: ti.template(), fp: ti.template()):
     """One implicit step of member b: target (2) -> leader SMC -> observers (9), (16) by sweeps
-    (and, with ``ctrl[C_NEWTON_AFTER] > 0``, Newton-CG steps after that many sweeps) ->
+    (and, with ``ctrl[CTRL.newton_after] > 0``, Newton-CG steps after that many sweeps) ->
     followers' SMC. Returns (et2, el2, umax, bad) as func_pass_range. With ``final`` = 1 the
     step is computed (for the control u recorded at the last state) but counts in no statistic
     (the engine does not take it)."""
@@ -160,9 +128,9 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
             for c in ti.static(range(6)):
                 rec_agents[b, j, i, c] = src[b, i, c]
     # 1. target (2), explicit
-    total += func_target_dynamics(tsrc, tdst, scal[S_R], b, h)
+    total += func_target_dynamics(tsrc, tdst, scal[SCAL.r], b, h)
     for S in ti.static(fs.target_step):  # e.g. (2) with input, exactly
-        S.target_step(pack_of(fp, S), tsrc, tdst, scal[S_R], b, h, t)
+        S.target_step(pack_of(fp, S), tsrc, tdst, scal[SCAL.r], b, h, t)
     # 2. leader: errors (18) at k, implicit SMC against the target's new acceleration (and,
     # rotating, the slot's d''(t + h): s~_0 = a_nom - a_T+ - d''(t + h) + I+)
     e = ti.Vector.zero(ti.f64, 6)
@@ -170,7 +138,7 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
     ff = ti.Vector.zero(ti.f64, 2)
     if ti.static(fs.has_leader_implicit):  # e.g. the rotating slot
         e, off0, ff = fs.leader_implicit.leader_implicit(
-            pack_of(fp, fs.leader_implicit), src, tsrc, tdst, params, leader_offset, scal[S_R],
+            pack_of(fp, fs.leader_implicit), src, tsrc, tdst, params, leader_offset, scal[SCAL.r],
             b, t, h)
     else:
         e = func_leader_errors(src, tsrc, leader_offset, b)
@@ -187,9 +155,9 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
     # k - 1): exact in steady tracking, and close while the leader's unknown input drives (16).
     for i in range(1, n):
         for c in range(12):  # run-time column loops here and below: one copy of the code
-            warm = src[b, i, PHI + c] + h * func_observer_drift(src, scal[S_R], scal[S_R_SIGN], b, i, c)
+            warm = src[b, i, PHI + c] + h * func_observer_drift(src, scal[SCAL.r], scal[SCAL.r_sign], b, i, c)
             if warm_start == 1:
-                warm += (src[b, i, PHI + c] - dst[b, i, PHI + c]) - h * func_observer_drift(dst, scal[S_R], scal[S_R_SIGN], b, i, c)
+                warm += (src[b, i, PHI + c] - dst[b, i, PHI + c]) - h * func_observer_drift(dst, scal[SCAL.r], scal[SCAL.r_sign], b, i, c)
             dst[b, i, PHI + c] = warm
     # A column whose consensus o = ref+ (for which z+ = 0 for every follower) satisfies every
     # follower's inclusion, |ref+ - w_i| <= h g2_i, has that as its unique solution: no sweeps.
@@ -197,7 +165,7 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
     for i in range(1, n):
         for c in range(12):
             ref = func_reference_state(tdst, dst, b, c)
-            w = src[b, i, PHI + c] + h * func_observer_drift(src, scal[S_R], scal[S_R_SIGN], b, i, c)
+            w = src[b, i, PHI + c] + h * func_observer_drift(src, scal[SCAL.r], scal[SCAL.r_sign], b, i, c)
             g2 = params[b, i, 6 * (c // 6) + BETA + (c % 6) // 2]
             if ti.abs(ref - w) > h * g2:
                 active[c] = 2  # consensus fails somewhere: sweep this column
@@ -215,12 +183,12 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
     newton = 0
     cg = 0
     change = 0.0
-    tol = scal[S_IMPLICIT_TOL]
-    max_sweeps = ti.cast(ctrl[C_MAX_SWEEPS], ti.i32)
-    newton_after = ti.cast(ctrl[C_NEWTON_AFTER], ti.i32)
-    newton_max = ti.cast(ctrl[C_NEWTON_MAX], ti.i32)
-    cg_max = ti.cast(ctrl[C_CG_MAX], ti.i32)
-    omega = stats[b, ST_OMEGA]
+    tol = scal[SCAL.implicit_tol]
+    max_sweeps = ti.cast(ctrl[CTRL.max_sweeps], ti.i32)
+    newton_after = ti.cast(ctrl[CTRL.newton_after], ti.i32)
+    newton_max = ti.cast(ctrl[CTRL.newton_max], ti.i32)
+    cg_max = ti.cast(ctrl[CTRL.cg_max], ti.i32)
+    omega = stats[b, STATS.omega]
     if n > 1 and n_active > 0:
         checked = 1.0e300  # the change at the last omega check
         since = 0
@@ -229,7 +197,7 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
             # over-relaxed ones undid its progress (measured: a path of 1,000 pinned once ran 8
             # steps into the cap at omega = 1.475, none at omega = 1, in a quarter of the time)
             change = func_observer_sweep(src, dst, tdst, params, indptr, indices, a0,
-                                         scal[S_R], scal[S_R_SIGN], b, h,
+                                         scal[SCAL.r], scal[SCAL.r_sign], b, h,
                                          ti.select(newton > 0, 1.0, omega), active)
             sweeps += 1
             if change <= tol:
@@ -237,7 +205,7 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
             if (newton_after > 0 and sweeps >= newton_after and newton < newton_max
                     and sweeps < max_sweeps):  # a Newton step is always checked by a sweep
                 it = func_newton_cg(src, dst, tdst, params, indptr, indices, a0, work,
-                                    scal[S_R], scal[S_R_SIGN], b, h, 0.1 * tol, cg_max,
+                                    scal[SCAL.r], scal[SCAL.r_sign], b, h, 0.1 * tol, cg_max,
                                     SSOR_OMEGA, active)
                 if it >= 0:  # -1: no column needed a Newton step
                     cg += it
@@ -252,19 +220,19 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
                         omega = 1.0 + 0.5 * (omega - 1.0)
                         if omega < 1.01:
                             omega = 1.0
-                        stats[b, ST_OMEGA_CUTS] += 1.0
+                        stats[b, STATS.omega_cuts] += 1.0
                     checked = change
                     since = 0
-    stats[b, ST_OMEGA] = omega
+    stats[b, STATS.omega] = omega
     if n > 1 and final == 0:
-        stats[b, ST_SWEEPS_TOTAL] += ti.cast(sweeps, ti.f64)
-        stats[b, ST_SWEEPS_MAX] = ti.max(stats[b, ST_SWEEPS_MAX], ti.cast(sweeps, ti.f64))
-        stats[b, ST_NEWTON_TOTAL] += ti.cast(newton, ti.f64)
-        stats[b, ST_CG_TOTAL] += ti.cast(cg, ti.f64)
-        stats[b, ST_CG_MAX] = ti.max(stats[b, ST_CG_MAX], ti.cast(cg, ti.f64))
+        stats[b, STATS.sweeps_total] += ti.cast(sweeps, ti.f64)
+        stats[b, STATS.sweeps_max] = ti.max(stats[b, STATS.sweeps_max], ti.cast(sweeps, ti.f64))
+        stats[b, STATS.newton_total] += ti.cast(newton, ti.f64)
+        stats[b, STATS.cg_total] += ti.cast(cg, ti.f64)
+        stats[b, STATS.cg_max] = ti.max(stats[b, STATS.cg_max], ti.cast(cg, ti.f64))
         if not change <= tol:
-            stats[b, ST_UNCONVERGED] += 1.0
-            stats[b, ST_UNCONVERGED_MAX] = ti.max(stats[b, ST_UNCONVERGED_MAX], change)
+            stats[b, STATS.unconverged] += 1.0
+            stats[b, STATS.unconverged_max] = ti.max(stats[b, STATS.unconverged_max], change)
     # 4. followers: errors (19) at k, implicit SMC against the new observers
     for i in range(1, n):
         e_i = func_follower_errors(src, params, b, i)
@@ -277,7 +245,7 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
         off[1] = dst[b, i, PHI + 5] + (si * dx + co * dy)
         ff_i = ti.Vector.zero(ti.f64, 2)  # rotation, R_i u^_0 (from the observers at step k)
         for S in ti.static(fs.feedforward):
-            ff_i = ff_i + S.feedforward(pack_of(fp, S), src, params, leader_offset, scal[S_R], b,
+            ff_i = ff_i + S.feedforward(pack_of(fp, S), src, params, leader_offset, scal[SCAL.r], b,
                                         i, t)
         u_i, s_i, tot_i = func_implicit_smc(src, dst, params, scal, b, i, e_i, off, h,
                                             ti.static(fs.has_feedforward), ff_i, t, fs, fp)
@@ -309,7 +277,7 @@ def func_implicit_steps(state_a: ti.template(), state_b: ti.template(), target_a
                         rec_agents: ti.template(), rec_u: ti.template(), rec_s: ti.template(),
                         rec_terr: ti.template(), rec_lerr: ti.template(), work: ti.template(),
                         fs: ti.template(), fp: ti.template()):
-    """The implicit scheme over outer steps ``ctrl[C_K_START] <= k < ctrl[C_K_END]``.
+    """The implicit scheme over outer steps ``ctrl[CTRL.k_start] <= k < ctrl[CTRL.k_end]``.
 
     Parallel over members b, serial in time; the state is in ``state_a``, each step is computed
     into ``state_b`` (which holds the previous step, for the warm start) and the two swapped. One implicit step per outer step (no sub-steps). Step ``k = n_steps`` is computed into the spare
@@ -318,13 +286,13 @@ def func_implicit_steps(state_a: ti.template(), state_b: ti.template(), target_a
     loop; the hook ``implicit_step_start`` (e.g. proximity and the push of the state at t_k) runs
     before each step.
     """
-    dt = scal[S_DT]
-    tol2 = scal[S_TOL] * scal[S_TOL]
-    n_steps = ctrl[C_N_STEPS]
-    rec_interval = ctrl[C_REC_INTERVAL]
+    dt = scal[SCAL.dt]
+    tol2 = scal[SCAL.tol] * scal[SCAL.tol]
+    n_steps = ctrl[CTRL.n_steps]
+    rec_interval = ctrl[CTRL.rec_interval]
     for b in range(state_a.shape[0]):
-        for k in range(ti.cast(ctrl[C_K_START], ti.i32), ti.cast(ctrl[C_K_END], ti.i32)):
-            if stats[b, ST_FAIL] == 0.0:
+        for k in range(ti.cast(ctrl[CTRL.k_start], ti.i32), ti.cast(ctrl[CTRL.k_end], ti.i32)):
+            if stats[b, STATS.fail] == 0.0:
                 j = func_record_index(k, n_steps, rec_interval)
                 final = ti.select(k == n_steps, 1, 0)
                 h = dt  # also for k = n_steps: that step is computed for its u, not taken
@@ -335,19 +303,19 @@ def func_implicit_steps(state_a: ti.template(), state_b: ti.template(), target_a
                     indices, a0, scal, ctrl, stats, work, rec_target, rec_agents, rec_u, rec_s,
                     rec_terr, rec_lerr, b, h, j, final, ti.select(k > 0, 1, 0),
                     ti.cast(k, ti.f64) * dt, fs, fp)
-                stats[b, ST_PEAK_U] = ti.max(stats[b, ST_PEAK_U], umax)
+                stats[b, STATS.peak_u] = ti.max(stats[b, STATS.peak_u], umax)
                 if et2 > tol2:
-                    stats[b, ST_LAST_T] = ti.cast(k, ti.f64)
+                    stats[b, STATS.last_t] = ti.cast(k, ti.f64)
                 if el2 > tol2:
-                    stats[b, ST_LAST_L] = ti.cast(k, ti.f64)
+                    stats[b, STATS.last_l] = ti.cast(k, ti.f64)
                 if final == 1:
                     pass
                 elif bad != 0:
-                    stats[b, ST_FAIL] = FAIL_NONFINITE
-                    stats[b, ST_FAIL_STEP] = ti.cast(k, ti.f64)
+                    stats[b, STATS.fail] = FAIL_NONFINITE
+                    stats[b, STATS.fail_step] = ti.cast(k, ti.f64)
                 else:
-                    stats[b, ST_SUB_TOTAL] += 1.0
-                    stats[b, ST_SUB_MAX] = 1.0
+                    stats[b, STATS.sub_total] += 1.0
+                    stats[b, STATS.sub_max] = 1.0
                     # take the step: swap the buffers' contents, so that state_b keeps step k
                     # for the next warm start (cheap beside the sweeps; one call site of the
                     # pass instead of two halves the compile time)

@@ -54,30 +54,30 @@ class RunBuffers:
         if self.indices.size == 0:  # a kernel argument must not be empty
             self.indices = np.zeros(1, dtype=np.int32)
         self.a0 = np.ascontiguousarray(pb.a0, dtype=np.float64)
-        self.scal = np.zeros(L.N_SCAL)
-        self.scal[L.S_R] = pb.r
-        self.scal[L.S_R_SIGN] = pb.leader_r_sign
-        self.scal[L.S_DT] = pb.dt
-        self.scal[L.S_LIMIT] = pb.substep_limit
-        self.scal[L.S_ROWSUM] = pb.row_abs_sum_max
-        self.scal[L.S_TOL] = pb.settle_tol
-        self.scal[L.S_IMPLICIT_TOL] = pb.implicit_tol
-        self.scal[L.S_OMEGA] = pb.implicit_omega
-        self.ctrl = np.zeros(L.N_CTRL, dtype=np.int64)
-        self.ctrl[L.C_N_STEPS] = pb.n_steps
-        self.ctrl[L.C_REC_INTERVAL] = int(pb.record_steps[1] if len(pb.record_steps) > 1 else 1)
-        self.ctrl[L.C_MAX_SUB] = pb.max_substeps
-        self.ctrl[L.C_BLOCK] = PER_STEP_BLOCK
-        self.ctrl[L.C_MAX_SWEEPS] = pb.implicit_max_sweeps
-        self.ctrl[L.C_NEWTON_AFTER] = NEWTON_AFTER if newton else 0
-        self.ctrl[L.C_NEWTON_MAX] = NEWTON_MAX
-        self.ctrl[L.C_CG_MAX] = 4 * m + 100  # CG is exact after m steps in exact arithmetic
+        self.scal = np.zeros(L.SCAL.width)
+        self.scal[L.SCAL.r] = pb.r
+        self.scal[L.SCAL.r_sign] = pb.leader_r_sign
+        self.scal[L.SCAL.dt] = pb.dt
+        self.scal[L.SCAL.limit] = pb.substep_limit
+        self.scal[L.SCAL.row_sum] = pb.row_abs_sum_max
+        self.scal[L.SCAL.tol] = pb.settle_tol
+        self.scal[L.SCAL.implicit_tol] = pb.implicit_tol
+        self.scal[L.SCAL.omega] = pb.implicit_omega
+        self.ctrl = np.zeros(L.CTRL.width, dtype=np.int64)
+        self.ctrl[L.CTRL.n_steps] = pb.n_steps
+        self.ctrl[L.CTRL.rec_interval] = int(pb.record_steps[1] if len(pb.record_steps) > 1 else 1)
+        self.ctrl[L.CTRL.max_sub] = pb.max_substeps
+        self.ctrl[L.CTRL.block] = PER_STEP_BLOCK
+        self.ctrl[L.CTRL.max_sweeps] = pb.implicit_max_sweeps
+        self.ctrl[L.CTRL.newton_after] = NEWTON_AFTER if newton else 0
+        self.ctrl[L.CTRL.newton_max] = NEWTON_MAX
+        self.ctrl[L.CTRL.cg_max] = 4 * m + 100  # CG is exact after m steps in exact arithmetic
         self.work = np.zeros((b, n, N_WORK) if newton else (1, 1, N_WORK))
-        self.stats = np.zeros((b, L.N_STATS))
-        self.stats[:, L.ST_LAST_T] = -1.0
-        self.stats[:, L.ST_LAST_L] = -1.0
-        self.stats[:, L.ST_N_GUESS] = 1.0
-        self.stats[:, L.ST_OMEGA] = pb.implicit_omega
+        self.stats = np.zeros((b, L.STATS.width))
+        self.stats[:, L.STATS.last_t] = -1.0
+        self.stats[:, L.STATS.last_l] = -1.0
+        self.stats[:, L.STATS.n_guess] = 1.0
+        self.stats[:, L.STATS.omega] = pb.implicit_omega
         self.rec_target = np.zeros((b, r, 6))
         self.rec_agents = np.zeros((b, r, n, 6))
         self.rec_u = np.zeros((b, r, n, 2))
@@ -125,11 +125,11 @@ class RunBuffers:
         """The per-step statistics of every member, (B,) arrays."""
         st = self.stats
         return StepStats(
-            last_exceed_target=st[:, L.ST_LAST_T].astype(np.int64),
-            last_exceed_leader=st[:, L.ST_LAST_L].astype(np.int64),
-            peak_abs_u=st[:, L.ST_PEAK_U].copy(),
-            substeps_total=st[:, L.ST_SUB_TOTAL].astype(np.int64),
-            substeps_max=st[:, L.ST_SUB_MAX].astype(np.int64),
+            last_exceed_target=st[:, L.STATS.last_t].astype(np.int64),
+            last_exceed_leader=st[:, L.STATS.last_l].astype(np.int64),
+            peak_abs_u=st[:, L.STATS.peak_u].copy(),
+            substeps_total=st[:, L.STATS.sub_total].astype(np.int64),
+            substeps_max=st[:, L.STATS.sub_max].astype(np.int64),
         )
 
     def raw_fields(self) -> dict:
@@ -231,16 +231,16 @@ class ImplicitScheme:
     def solver_stats(self, buf: RunBuffers) -> SolverStats | None:
         st = buf.stats
         return SolverStats(
-            sweeps_total=st[:, L.ST_SWEEPS_TOTAL].astype(np.int64),
-            sweeps_max=st[:, L.ST_SWEEPS_MAX].astype(np.int64),
-            unconverged_steps=st[:, L.ST_UNCONVERGED].astype(np.int64),
-            unconverged_max_change=st[:, L.ST_UNCONVERGED_MAX].copy(),
+            sweeps_total=st[:, L.STATS.sweeps_total].astype(np.int64),
+            sweeps_max=st[:, L.STATS.sweeps_max].astype(np.int64),
+            unconverged_steps=st[:, L.STATS.unconverged].astype(np.int64),
+            unconverged_max_change=st[:, L.STATS.unconverged_max].copy(),
             newton=NewtonStats(
-                newton_total=st[:, L.ST_NEWTON_TOTAL].astype(np.int64),
-                cg_total=st[:, L.ST_CG_TOTAL].astype(np.int64),
-                cg_max=st[:, L.ST_CG_MAX].astype(np.int64),
-                omega_final=st[:, L.ST_OMEGA].copy(),
-                omega_cuts=st[:, L.ST_OMEGA_CUTS].astype(np.int64),
+                newton_total=st[:, L.STATS.newton_total].astype(np.int64),
+                cg_total=st[:, L.STATS.cg_total].astype(np.int64),
+                cg_max=st[:, L.STATS.cg_max].astype(np.int64),
+                omega_final=st[:, L.STATS.omega].copy(),
+                omega_cuts=st[:, L.STATS.omega_cuts].astype(np.int64),
             ),
         )
 

@@ -13,8 +13,8 @@ import taichi as ti
 from .spec import LOSS_GILBERT_ELLIOTT
 from ...problem.build import Problem
 from . import taichi as C
-from ...backends.taichi.layout import (C_K_START, C_N_STEPS, f64_1, f64_2, f64_3, f64_4, i32_1,
-                                       i64_1, state_2, state_3)
+from ...backends.taichi.layout import (CTRL, f64_1, f64_2, f64_3, f64_4, i32_1, i64_1, state_2,
+                                       state_3)
 
 __all__ = ["CommBuffers", "kernel_comm_step"]
 
@@ -120,11 +120,11 @@ class CommBuffers:
 def kernel_comm_step(src: state_3, tsrc: state_2, indptr: i32_1, indices: i32_1, a0: f64_1,
                      ctrl: i64_1, cctrl: i64_1, cscal: f64_1, members: i64_1, held: f64_3,
                      noise: f64_3, deliv: C.i32_2, ge: C.i32_2, ccount: f64_2, ring: f64_4):
-    """The links of outer step ``ctrl[C_K_START]`` from the state ``src`` at its start
+    """The links of outer step ``ctrl[CTRL.k_start]`` from the state ``src`` at its start
     (:func:`.taichi.func_comm_step`), parallel over members and receiving followers; nothing
     when ``cctrl[LINK_CTRL.on] = 0``."""
-    k = ctrl[C_K_START]
-    count = ti.select(k < ctrl[C_N_STEPS], 1, 0)
+    k = ctrl[CTRL.k_start]
+    count = ti.select(k < ctrl[CTRL.n_steps], 1, 0)
     for b, q in ti.ndrange(src.shape[0], src.shape[1] - 1):  # the outermost loop: parallel
         if cctrl[C.LINK_CTRL.on] == 1:
             C.func_comm_step(src, tsrc, indptr, indices, a0, cctrl, cscal, members, held, noise,

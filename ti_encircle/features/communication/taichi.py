@@ -73,7 +73,7 @@ LINK_SCAL = Columns("communication scalars", (("noise_std", 3), "p", "p_gb", "p_
                                               "loss_good", "loss_bad", "pi_bad"))
 #: ``ccount`` (B, LINK_COUNT.width) float64: packets ``delivered`` and ``sent`` over the steps
 #: 0 .. n_steps - 1, and ``row_sum``, the member's row sum bound max_i (2 d_i + a_i0) of the
-#: sub-step rule (its own graph under switching; ``scal[S_ROWSUM]`` otherwise), read by the
+#: sub-step rule (its own graph under switching; ``scal[SCAL.row_sum]`` otherwise), read by the
 #: fused kernel.
 LINK_COUNT = Columns("communication counts", ("delivered", "sent", "row_sum"))
 

@@ -40,8 +40,7 @@ import numpy as np
 import taichi as ti
 
 from ...backends.taichi.cfg_setting import cfg_optimization
-from ...backends.taichi.layout import (ST_PX_FIRST, ST_PX_I, ST_PX_J, ST_PX_K, ST_PX_MAX,
-                                       ST_PX_MIN_D, ST_PX_STEPS)
+from ...backends.taichi.layout import STATS
 from .grid import (KEY_NONE, NO_LISTS, NO_PAIR, OUT, PRM, SPOS, f64_1, f64_2, f64_3, func_cell,
                    func_grid_prefix_member, func_hash, grow_lists, i32_2, i64_1, pos_3, tgt_2)
 from .grid_query import func_list_agent, func_moved_beyond_skin, func_query_list, func_scan_cells
@@ -89,17 +88,17 @@ def func_proximity_merge(out: ti.template(), stats: ti.template(), b, k):
     pair (strictly closer replaces, so the first step keeps a tie), steps with a collision, the
     most colliding pairs, the first step with one."""
     d = out[b, OUT.min_d]
-    if d < stats[b, ST_PX_MIN_D]:
-        stats[b, ST_PX_MIN_D] = d
-        stats[b, ST_PX_I] = out[b, OUT.min_i]
-        stats[b, ST_PX_J] = out[b, OUT.min_j]
-        stats[b, ST_PX_K] = ti.cast(k, ti.f64)
+    if d < stats[b, STATS.px_min_d]:
+        stats[b, STATS.px_min_d] = d
+        stats[b, STATS.px_i] = out[b, OUT.min_i]
+        stats[b, STATS.px_j] = out[b, OUT.min_j]
+        stats[b, STATS.px_k] = ti.cast(k, ti.f64)
     nc = out[b, OUT.n_coll]
     if nc > 0.0:
-        stats[b, ST_PX_STEPS] += 1.0
-        stats[b, ST_PX_MAX] = ti.max(stats[b, ST_PX_MAX], nc)
-        if stats[b, ST_PX_FIRST] < 0.0:
-            stats[b, ST_PX_FIRST] = ti.cast(k, ti.f64)
+        stats[b, STATS.px_steps] += 1.0
+        stats[b, STATS.px_max] = ti.max(stats[b, STATS.px_max], nc)
+        if stats[b, STATS.px_first] < 0.0:
+            stats[b, STATS.px_first] = ti.cast(k, ti.f64)
 
 
 @ti.func
@@ -262,7 +261,7 @@ def launch_proximity_step(pos, target, prm, ws: dict, stats=None, k: int = 0,
     with :func:`.grid.allocate_lists`), compiled (on its first launch) with Taichi's
     control-flow-graph optimisation whatever the step kernels' settings
     (:mod:`ti_encircle.backends.taichi.cfg_setting`); then :func:`.grid.grow_lists`, whose result it returns.
-    ``stats`` (B, N_STATS) receives the step where ``merge`` (else it may be None)."""
+    ``stats`` (B, STATS.width) receives the step where ``merge`` (else it may be None)."""
     if stats is None:
         stats = np.zeros((1, 1))
     with cfg_optimization(True):

@@ -3,8 +3,8 @@
 The grid of :mod:`.grid` is queried for every member at the start of each outer step k (the
 state at t_k) and, with avoidance on, again before every further sub-step, and rebuilt where it no
 longer holds; its ``acc`` (B, N, 2), m/s^2, is the push added to the control (21) by the step
-kernels, and its ``out`` (B, OUT.width) is merged into the run's statistics (``stats[b, ST_PX_*]``)
-once per outer step by :func:`func_proximity_merge`. Two launch styles, as the grid's: inside the fused kernels
+kernels, and its ``out`` (B, OUT.width) is merged into the run's statistics
+(``stats[b, STATS.px_*]``) once per outer step by :func:`func_proximity_merge`. Two launch styles, as the grid's: inside the fused kernels
 (:func:`func_member_proximity`, serial for member b) and, for the per-step launch,
 :func:`.grid_passes.launch_proximity_step` (its last pass merges) before the step kernel.
 
@@ -21,8 +21,7 @@ import numpy as np
 import taichi as ti
 
 from ...backends.contract import CollisionStats
-from ...backends.taichi.layout import (ST_PX_FIRST, ST_PX_I, ST_PX_J, ST_PX_K, ST_PX_MAX,
-                                       ST_PX_MIN_D, ST_PX_STEPS)
+from ...backends.taichi.layout import STATS
 from .grid import allocate_lists, allocate_workspace, grow_lists, pack_params
 from .grid_query import func_proximity_member
 from .grid_passes import func_proximity_merge, launch_proximity_step
@@ -69,10 +68,10 @@ class ProximityBuffers:
 
     @staticmethod
     def reset_stats(stats: np.ndarray) -> None:
-        """The proximity statistics' starting values in ``stats`` (B, N_STATS)."""
-        stats[:, ST_PX_MIN_D] = math.inf
-        stats[:, [ST_PX_I, ST_PX_J, ST_PX_K, ST_PX_FIRST]] = -1.0
-        stats[:, [ST_PX_STEPS, ST_PX_MAX]] = 0.0
+        """The proximity statistics' starting values in ``stats`` (B, STATS.width)."""
+        stats[:, STATS.px_min_d] = math.inf
+        stats[:, [STATS.px_i, STATS.px_j, STATS.px_k, STATS.px_first]] = -1.0
+        stats[:, [STATS.px_steps, STATS.px_max]] = 0.0
 
     def per_step(self, src, tsrc, stats, k: int, merge: bool) -> None:
         """The per-step launch's proximity of the state in ``src`` (all members, parallel passes);
@@ -85,13 +84,13 @@ class ProximityBuffers:
 
     @staticmethod
     def collision_stats(stats: np.ndarray) -> CollisionStats:
-        """The run's :class:`CollisionStats` from ``stats`` (B, N_STATS)."""
+        """The run's :class:`CollisionStats` from ``stats`` (B, STATS.width)."""
         i64 = lambda c: stats[:, c].astype(np.int64)  # noqa: E731
         return CollisionStats(
-            collision_min_distance=stats[:, ST_PX_MIN_D].copy(),
-            collision_pair_i=i64(ST_PX_I), collision_pair_j=i64(ST_PX_J),
-            collision_min_step=i64(ST_PX_K), collision_steps=i64(ST_PX_STEPS),
-            collision_max_pairs=i64(ST_PX_MAX), collision_first_step=i64(ST_PX_FIRST))
+            collision_min_distance=stats[:, STATS.px_min_d].copy(),
+            collision_pair_i=i64(STATS.px_i), collision_pair_j=i64(STATS.px_j),
+            collision_min_step=i64(STATS.px_k), collision_steps=i64(STATS.px_steps),
+            collision_max_pairs=i64(STATS.px_max), collision_first_step=i64(STATS.px_first))
 
 
 @ti.func

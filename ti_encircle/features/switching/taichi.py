@@ -14,8 +14,8 @@ kernels are unchanged between switches, so each member sums over its own graph
 (:func:`ti_encircle.features.communication.taichi.func_comm_residuals` skips ``OFF`` links) while the CSR arrays stay shared.
 The sub-step rule's row sum bound becomes each member's own ``max_i (2 d_i + a_i0)`` in the
 fused launch (``ccount[b, LINK_COUNT.row_sum]``), so that member b of an ensemble takes the
-sub-steps of its single run, and the largest over the members in the per-step launch (``scal[S_ROWSUM]``;
-that launch takes one sub-step count for all members).
+sub-steps of its single run, and the largest over the members in the per-step launch
+(``scal[SCAL.row_sum]``; that launch takes one sub-step count for all members).
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ import numpy as np
 from .spec import GraphLogs, row_abs_sum
 from ..communication.links import carry_link_state, link_endpoints, proximity_edges
 from ..communication import taichi as C
-from ...backends.taichi.layout import S_ROWSUM
+from ...backends.taichi.layout import SCAL
 
 __all__ = ["EngineSwitching", "union_csr"]
 
@@ -90,7 +90,7 @@ class EngineSwitching:
 
     def apply(self, k: int, buf, which, cb) -> bool:
         """At a switch step k, the members' graphs into ``buf`` (its ``indptr``, ``indices``,
-        ``scal[S_ROWSUM]`` and the communication arrays); True where the arrays were replaced
+        ``scal[SCAL.row_sum]`` and the communication arrays); True where the arrays were replaced
         (a fused launch must rebuild its argument tuple), False at other steps. ``cb``: the run's
         :class:`~.comm_buffers.CommBuffers`."""
         if not self.spec.is_switch(k):
@@ -135,7 +135,7 @@ class EngineSwitching:
         self.active = active
         rows = [row_abs_sum(m, e, self.a0) for e in edges]
         C.LINK_COUNT.view(cb.ccount).row_sum = rows  # the fused launch: each member its own
-        buf.scal[S_ROWSUM] = max(rows)  # the per-step launch: the largest
+        buf.scal[SCAL.row_sum] = max(rows)  # the per-step launch: the largest
         return not same
 
     def logs_json(self) -> np.ndarray:
