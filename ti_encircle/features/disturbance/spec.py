@@ -6,13 +6,17 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from ...core.columns import Columns
 from .config import KINDS
 
-__all__ = ["DisturbanceSpec", "CH_DISTURBANCE", "spec_from_config"]
+__all__ = ["DisturbanceSpec", "CH_DISTURBANCE", "PRM", "spec_from_config"]
 
 #: The stream channel of the disturbance's draws (word ctr[3] of :mod:`ti_encircle.core.streams`; the
 #: communication channels are 0-11).
 CH_DISTURBANCE = 16
+#: The kernels' parameter array (float64), by the spec's (and the section's) names:
+#: ``dist_prm[PRM.bound]`` in a kernel (:meth:`DisturbanceSpec.params`).
+PRM = Columns("disturbance", ("kind", "bound", "omega", "period", "seed"))
 
 
 @dataclass(frozen=True)
@@ -38,7 +42,8 @@ class DisturbanceSpec:
 
     def params(self) -> np.ndarray:
         """The kernels' parameter array: kind, bound, omega, period, seed (float64)."""
-        return np.array([self.kind, self.bound, self.omega, self.period, self.seed], np.float64)
+        return PRM.pack(kind=self.kind, bound=self.bound, omega=self.omega, period=self.period,
+                        seed=self.seed)
 
 
 def spec_from_config(section) -> DisturbanceSpec | None:
