@@ -14,7 +14,7 @@ import pytest
 
 from helpers import PAPER
 from ti_encircle import load_config, simulate
-from ti_encircle.backends.numpy.leader_feedforward import leader_feedforward
+from ti_encircle.features.leader_feedforward.numpy import leader_feedforward
 from ti_encircle.backends.numpy.stages import Coefficients, sliding_surface, tracking_errors
 from ti_encircle.errors import ConfigError
 from ti_encircle.problem.build import INTEGRAL, PHI, PSI, build_problem

@@ -4,15 +4,15 @@ An implementation of the same discrete schemes as the Taichi kernels, written in
 them (it shares their inputs, never their step code), so that each checks the other.
 :mod:`.stages` holds one function per paper equation (used by both schemes), :mod:`.explicit`
 and :mod:`.implicit` the schemes, :mod:`.observer_solve` the implicit observer inclusion,
-:mod:`.driver` the entry point :func:`~.driver.run_reference` and the checks both schemes share.
-The features' NumPy code (proximity, communication, switching, the target's input, the observer
-components) lives in their folders, ``ti_encircle/features/<name>/numpy*.py``.
+:mod:`.driver` the entry point :func:`~.driver.run_reference`, :mod:`.loop` the checks both schemes
+share. The features' NumPy stages live in their folders, ``ti_encircle/features/<name>/numpy*.py``
+(named by each feature's ``Feature.numpy``); the schemes call them at the points of :mod:`.stage`.
 """
 
 import importlib as _importlib
 
-_SUBMODULES = ("driver", "explicit", "implicit", "leader_feedforward", "observer_newton",
-               "observer_solve", "stages")
+_SUBMODULES = ("driver", "explicit", "implicit", "observer_newton", "observer_solve", "stage",
+               "stages")
 
 
 def __getattr__(name: str):

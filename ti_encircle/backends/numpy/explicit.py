@@ -11,7 +11,11 @@ the two can check each other. The stages are those of :mod:`.stages`. Per outer 
 3. after each sub-step any non-finite entry raises :class:`~ti_encircle.errors.SimulationError`.
 
 Recording happens at the outer steps in ``problem.record_steps`` before step k is advanced; the
-final state (k = n_steps) is evaluated but not advanced. Units: m, m/s, m/s^2, s.
+final state (k = n_steps) is evaluated but not advanced. The features act through their NumPy
+stages (:mod:`.stage`): ``before_step`` at every outer step k (the slots, graph and packets of the
+links, proximity's measure), ``before_substep`` before each later sub-step, the points of
+:func:`evaluate`, ``observer_metrics`` and ``record`` where the errors are measured and recorded,
+``target_step`` on the target's step and ``raw_fields`` at the end. Units: m, m/s, m/s^2, s.
 """
 
 from __future__ import annotations
@@ -24,12 +28,7 @@ import numpy as np
 from ...errors import SimulationError
 from ...problem.build import INTEGRAL, PHI, STATE_WIDTH, Problem
 from ..contract import RawRun
-from ...features.proximity.numpy import ProximityTracker
-from .leader_feedforward import leader_feedforward
-from ...features.communication.numpy import ReferenceLinks
-from ...features.switching.numpy import ReferenceSwitching
 from .loop import PROGRESS_EVERY, check_finite, finish_records, raw_run
-from ...features.observer_components.numpy import ComponentRecorder
 from .stages import (
     Coefficients,
     agent_dynamics,
@@ -45,26 +44,22 @@ from .stages import (
 )
 
 
-def evaluate(x: np.ndarray, target: np.ndarray, co: Coefficients, push=None, t: float = 0.0,
-             links=None, hold: bool = False):
+def evaluate(x: np.ndarray, target: np.ndarray, co: Coefficients, t: float = 0.0):
     """One evaluation of the right-hand side ``f(X, T)`` of the whole system.
+
+    The features act through their NumPy stages (``co.features``, :mod:`.stage`) at the points
+    ``residuals`` (e.g. what imperfect links delivered), ``leader_errors`` (e.g. against a
+    rotating slot), ``control`` (e.g. the avoidance push), ``feedforward``, ``plant_input`` (e.g.
+    a disturbance) and ``integral_rate`` (e.g. held while pushed), in that order.
 
     Parameters
     ----------
     x : ndarray, shape (N, 20)
     target : ndarray, shape (6,)
     co : Coefficients
-    push : ndarray, shape (N, 2), optional
-        The avoidance push, m/s^2, added to the control (21) (docs/collisions.md).
     t : float
-        Time of the evaluation, s (``k dt + (j - 1) h``): the rotating slots (docs/maneuver.md)
-        depend on it; nothing else does (a forced target is stepped exactly by the loop).
-    links : ReferenceLinks, optional
-        Imperfect communication (issue 13): the neighbour sums use what each follower received
-        (:meth:`ti_encircle.features.communication.numpy.ReferenceLinks.residuals`).
-    hold : bool
-        Hold the integral of (20) of every agent whose push is not zero (``safety.hold_integral``,
-        issue #11).
+        Time of the evaluation, s (``k dt + (j - 1) h``): the stages that depend on it (the
+        rotating slots, a disturbance) read it; nothing else does.
 
     Returns
     -------
@@ -78,34 +73,27 @@ def evaluate(x: np.ndarray, target: np.ndarray, co: Coefficients, push=None, t: 
     ref : ndarray, shape (12,)
         ``(x_T, x_0[0:6])``, the true values the observers estimate.
     """
+    fs = co.features
     dx = np.zeros_like(x)
     # Observers (9), (16): one CSR product for both observers, 12 columns.
     ref = reference_state(target, x[0])  # (10): phi_0 = x_T; and p_0, v_0, a_0
     obs = x[1:, PHI:INTEGRAL]
-    if links is None:
-        z = observer_residuals(co.h, co.a0, obs, ref)
-    else:
-        z = links.residuals(x, target)
+    residuals = fs.provider("residuals")
+    z = observer_residuals(co.h, co.a0, obs, ref) if residuals is None else residuals(x, target)
     dx[1:, PHI:INTEGRAL] = observer_derivatives(obs, z, co.gain_sig2, co.gain_sign, co.drift_coef)
     # Errors (18)-(19), surface (20), control (21).
     e = tracking_errors(x, target, co.leader_offset6, co.cos6, co.sin6)
-    man = co.maneuver
-    if man.rotating:  # (18) against the rotating slot
-        e[0] = (x[0, 0:6] - target) - man.slot_reference(t)
+    leader_errors = fs.provider("leader_errors")
+    if leader_errors is not None:
+        e[0] = leader_errors(x, target, t)
     s, w = sliding_surface(e, x[:, INTEGRAL : INTEGRAL + 2], co.k1, co.k2, co.k3)
     u = control_law(e, w, s, co.r, co.sigma_over_r)
-    if push is not None:  # issue #11: the push, only where avoidance is on
-        u = u + push
-    if man.rotating:  # (21) with the rotation's feed-forward
-        u = u + man.feedforward(x, t)
-    if co.leader_ff:  # issue 28: the followers' (21) with R_i u^_0
-        u[1:] = u[1:] + leader_feedforward(x, co)
-    # Integrate: (1), (3), (4) (the plant receives u through the features' plant_input, e.g. a
-    # disturbance) and dI = w; target (2).
+    u = fs.fold("control", u)
+    u = fs.fold("feedforward", co, x, t, u)
+    # Integrate: (1), (3), (4) (the plant receives u through the features' plant_input) and
+    # dI = w; target (2).
     agent_dynamics(x, co.plant_input(t, u), co.r, dx)
-    dx[:, INTEGRAL : INTEGRAL + 2] = w
-    if hold and push is not None:  # issue #11: held while the agent is pushed
-        dx[np.any(push != 0.0, axis=1), INTEGRAL : INTEGRAL + 2] = 0.0
+    dx[:, INTEGRAL : INTEGRAL + 2] = fs.fold("integral_rate", w)
     return dx, target_dynamics(target, co.r), u, s, z, ref
 
 
@@ -147,7 +135,6 @@ def run_explicit(problem: Problem, progress: Callable[[int], None] | None = None
     rec_s = np.empty((n_rec, n_agents, 2))
     rec_terr = np.empty((n_rec, m))
     rec_lerr = np.empty((n_rec, m))
-    comp = ComponentRecorder.for_problem(problem, n_rec)  # output.observer_components (or None)
 
     last_t = last_l = -1
     peak_u = 0.0
@@ -156,25 +143,15 @@ def run_explicit(problem: Problem, progress: Callable[[int], None] | None = None
     ri = 0
     next_rec = rec_list[0] if rec_list else -1
 
-    prox = ProximityTracker(problem.proximity) if problem.proximity is not None else None
-    links = ReferenceLinks(problem) if problem.comm is not None else None  # issue 13
-    switch = None if links is None or problem.comm.switching is None else \
-        ReferenceSwitching(problem, links)  # switching graphs
+    fs = co.features
     check_finite(x, target, 0, dt, 0, 0)
     with np.errstate(over="ignore", invalid="ignore"):  # overflow is reported by check_finite
         for k in range(n_steps + 1):
-            push = prox.measure(x, target, k) if prox is not None else None
-            if links is not None:
-                links.apply_slots(k, co)  # dropout with reassign
-                if switch is not None:  # switching graphs
-                    switch.apply(k, x, co)
-                links.step(k, x, target, count=k < n_steps)
-            hold = prox is not None and prox.hold
-            dx, dtg, u, s, z, ref = evaluate(x, target, co, push, k * dt, links, hold)
+            fs.each("before_step", k, x, target, co)  # e.g. the links, proximity's measure
+            dx, dtg, u, s, z, ref = evaluate(x, target, co, k * dt)
             peak_u = max(peak_u, float(np.max(np.abs(u))))
             terr, lerr = observer_errors(x, ref)
-            if links is not None:
-                links.drop_errors(k, terr, lerr)  # a dropped follower leaves the metrics
+            fs.each("observer_metrics", k, terr, lerr)  # e.g. a dropped follower leaves them
             if m and terr.max() > tol:
                 last_t = k
             if m and lerr.max() > tol:
@@ -186,8 +163,7 @@ def run_explicit(problem: Problem, progress: Callable[[int], None] | None = None
                 rec_s[ri] = s
                 rec_terr[ri] = terr
                 rec_lerr[ri] = lerr
-                if comp is not None:
-                    comp.record(ri, x, ref)
+                fs.each("record", ri, x, ref)
                 ri += 1
                 next_rec = rec_list[ri] if ri < n_rec else -1
             if k == n_steps:
@@ -198,31 +174,23 @@ def run_explicit(problem: Problem, progress: Callable[[int], None] | None = None
             h = dt / n
             for j in range(1, n + 1):
                 if j > 1:
-                    push = prox.push(x, target) if prox is not None else None
-                    dx, dtg, u, _, _, _ = evaluate(x, target, co, push, k * dt + (j - 1) * h, links,
-                                                   hold)
+                    fs.each("before_substep", x, target)  # e.g. the push of this state
+                    dx, dtg, u, _, _, _ = evaluate(x, target, co, k * dt + (j - 1) * h)
                     peak_u = max(peak_u, float(np.max(np.abs(u))))
                 x += h * dx
-                if co.maneuver.forced:  # (2) with input: the exact step (docs/maneuver.md)
-                    target = co.maneuver.advance_target(target, k * dt + (j - 1) * h, h)
-                else:
-                    target += h * dtg
+                # (2), or a feature's step of it (e.g. with input, exactly: docs/maneuver.md)
+                target = fs.fold("target_step", target, k * dt + (j - 1) * h, h, target + h * dtg)
                 check_finite(x, target, k, dt, j, n)
             if progress is not None and (k + 1) % PROGRESS_EVERY == 0 and k + 1 < n_steps:
                 progress(k + 1)
     finish_records(ri, record_steps, n_steps, progress)
 
     rec = {"target": rec_target, "agents": rec_agents, "u": rec_u, "s": rec_s,
-           "target_obs_error": rec_terr, "leader_obs_error": rec_lerr,
-           **(comp.arrays() if comp is not None else {})}
-    raw = raw_run(record_steps.astype(np.float64) * dt, rec, x, target, {
+           "target_obs_error": rec_terr, "leader_obs_error": rec_lerr}
+    return raw_run(record_steps.astype(np.float64) * dt, rec, x, target, {
         "last_exceed_target": int(last_t),
         "last_exceed_leader": int(last_l),
         "peak_abs_u": float(peak_u),
         "substeps_total": int(sub_total),
         "substeps_max": int(sub_max),
-    }, collisions=prox.stats() if prox is not None else None)
-    if links is not None:
-        raw = raw.replace(links=(np.array([links.delivered]), np.array([links.sent])),
-                          switching=None if switch is None else switch.record())
-    return raw
+    }).replace(**fs.raw_fields())

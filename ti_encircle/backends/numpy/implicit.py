@@ -33,10 +33,7 @@ import numpy as np
 
 from ...problem.build import INTEGRAL, PHI, STATE_WIDTH, Problem
 from ..contract import RawRun
-from ...features.proximity.numpy import ProximityTracker
-from .leader_feedforward import leader_feedforward
 from .loop import PROGRESS_EVERY, check_finite, finish_records, raw_run
-from ...features.observer_components.numpy import ComponentRecorder
 from .observer_solve import SOLVERS, ObserverSolver
 from .stages import (
     Coefficients,
@@ -79,8 +76,13 @@ def project_sliding(s_tilde: np.ndarray, h: float, sigma: np.ndarray) -> np.ndar
 
 
 def implicit_step(x: np.ndarray, target: np.ndarray, co: Coefficients, solver: ObserverSolver,
-                  h: float, push=None, t: float = 0.0, hold: bool = False):
+                  h: float, t: float = 0.0):
     """One outer step of the implicit scheme from ``(X, T)`` at t_k.
+
+    The features act through their NumPy stages (``co.features``, :mod:`.stage`): ``target_step``
+    on step 1, ``leader_errors``, ``control`` (an explicit input added to the nominal control, so
+    that the projection of (21) sees it), ``feedforward`` and ``integral_rate`` on step 2,
+    ``leader_implicit`` on step 3 and ``plant_input`` on what the plant (4) receives.
 
     Parameters
     ----------
@@ -93,13 +95,8 @@ def implicit_step(x: np.ndarray, target: np.ndarray, co: Coefficients, solver: O
         Built with the same step ``h``.
     h : float
         Step ``dt``, s.
-    push : ndarray, shape (N, 2), optional
-        The avoidance push, m/s^2, from the positions at step k: an explicit input added to the
-        nominal control (so the projection of (21) sees it) (docs/collisions.md).
     t : float
-        Time of step k, ``k dt``, s (the forced target's exact step and the rotating slots).
-    hold : bool
-        Hold the integral of (20) of every agent whose push is not zero (``safety.hold_integral``).
+        Time of step k, ``k dt``, s (for the stages that depend on it).
 
     Returns
     -------
@@ -112,39 +109,33 @@ def implicit_step(x: np.ndarray, target: np.ndarray, co: Coefficients, solver: O
         ``converged`` (bool) of its solve.
     """
     r = co.r
-    # 1. Target (2), explicit.
-    man = co.maneuver
-    if man.forced:  # (2) with input: the exact step (docs/maneuver.md)
-        target_new = man.advance_target(target, t, h)
-    else:
-        target_new = target + h * target_dynamics(target, r)
+    fs = co.features
+    # 1. Target (2), explicit (or a feature's step of it, e.g. with input, exactly).
+    target_new = fs.fold("target_step", target, t, h, target + h * target_dynamics(target, r))
     # 2. Errors (18), (19), surface (20) and the nominal input at step k.
     e = tracking_errors(x, target, co.leader_offset6, co.cos6, co.sin6)
-    if man.rotating:  # (18) against the rotating slot
-        e[0] = (x[0, 0:6] - target) - man.slot_reference(t)
+    leader_errors = fs.provider("leader_errors")
+    if leader_errors is not None:
+        e[0] = leader_errors(x, target, t)
     integral = x[:, INTEGRAL : INTEGRAL + 2]
     s, w = sliding_surface(e, integral, co.k1, co.k2, co.k3)
     u_nom = e[:, 4:6] - w / r
-    if push is not None:  # issue #11: only where avoidance is on
-        u_nom = u_nom + push
-    if man.rotating:  # (21) with the rotation's feed-forward
-        u_nom = u_nom + man.feedforward(x, t)
-    if co.leader_ff:  # issue 28: the followers' (21) with R_i u^_0, from the observers at step k
-        u_nom[1:] = u_nom[1:] + leader_feedforward(x, co)
+    u_nom = fs.fold("control", u_nom)
+    u_nom = fs.fold("feedforward", co, x, t, u_nom)  # from the observers at step k
     acc = x[:, 4:6]
     a_nom = acc + h * (-r * acc + r * u_nom)  # (4) without the sign term
-    integral_new = integral + h * w
-    if hold and push is not None:  # issue #11: held while the agent is pushed
-        integral_new = np.where(np.any(push != 0.0, axis=1)[:, None], integral, integral_new)
+    integral_new = integral + h * fs.fold("integral_rate", w)
     x_new = np.empty_like(x)
     x_new[:, 0:4] = x[:, 0:4] + h * x[:, 2:6]  # (1), (3): p+ = p + h v, v+ = v + h a
     x_new[:, INTEGRAL : INTEGRAL + 2] = integral_new
     x_new[0, PHI:INTEGRAL] = x[0, PHI:INTEGRAL]  # the leader has no observers
     s_tilde = np.empty_like(s)
     # 3. Leader: (18) at k+1 without the sign term, implicit sign of (21).
-    s_tilde[0] = (a_nom[0] - target_new[4:6]) + integral_new[0]
-    if man.rotating:  # the slot's d''(t + h) too
-        s_tilde[0] = (a_nom[0] - target_new[4:6] - man.slot_reference(t + h)[4:6]) + integral_new[0]
+    leader_implicit = fs.provider("leader_implicit")
+    if leader_implicit is None:
+        s_tilde[0] = (a_nom[0] - target_new[4:6]) + integral_new[0]
+    else:  # e.g. against the rotating slot's d''(t + h)
+        s_tilde[0] = leader_implicit(a_nom[0], target_new, integral_new[0], t, h)
     zeta = np.empty_like(s)
     zeta[0] = project_sliding(s_tilde[0:1], h, co.sigma[0:1])[0]
     # 4. Observers (9), (16): explicit cascade w, implicit sig^2 and sign.
@@ -218,7 +209,6 @@ def run_implicit(problem: Problem, progress: Callable[[int], None] | None = None
         "target_obs_error": np.empty((n_rec, m)),
         "leader_obs_error": np.empty((n_rec, m)),
     }
-    comp = ComponentRecorder.for_problem(problem, n_rec)  # output.observer_components (or None)
     last_t = last_l = -1
     peak_u = 0.0
     sweeps_total = sweeps_max = unconverged = 0
@@ -227,17 +217,17 @@ def run_implicit(problem: Problem, progress: Callable[[int], None] | None = None
     ri = 0
     next_rec = rec_list[0] if rec_list else -1
 
-    prox = ProximityTracker(problem.proximity) if problem.proximity is not None else None
+    fs = co.features
     check_finite(x, target, 0, dt, 0, 0, scheme="implicit")
     with np.errstate(over="ignore", invalid="ignore"):  # overflow is reported by check_finite
         for k in range(n_steps + 1):
-            push = prox.measure(x, target, k) if prox is not None else None
-            x_new, target_new, info = implicit_step(x, target, co, osolver, dt, push, k * dt,
-                                                    prox is not None and prox.hold)
+            fs.each("before_step", k, x, target, co)  # e.g. proximity's measure
+            x_new, target_new, info = implicit_step(x, target, co, osolver, dt, k * dt)
             u = info["u"]
             peak_u = max(peak_u, float(np.max(np.abs(u))))
             ref = reference_state(target, x[0])
             terr, lerr = observer_errors(x, ref)
+            fs.each("observer_metrics", k, terr, lerr)
             if m and terr.max() > tol:
                 last_t = k
             if m and lerr.max() > tol:
@@ -247,8 +237,7 @@ def run_implicit(problem: Problem, progress: Callable[[int], None] | None = None
                                  ("s", info["s"]), ("target_obs_error", terr),
                                  ("leader_obs_error", lerr)):
                     rec[key][ri] = val
-                if comp is not None:
-                    comp.record(ri, x, ref)
+                fs.each("record", ri, x, ref)
                 ri += 1
                 next_rec = rec_list[ri] if ri < n_rec else -1
             if k == n_steps:
@@ -263,8 +252,6 @@ def run_implicit(problem: Problem, progress: Callable[[int], None] | None = None
             if progress is not None and (k + 1) % PROGRESS_EVERY == 0 and k + 1 < n_steps:
                 progress(k + 1)
     finish_records(ri, record_steps, n_steps, progress)
-    if comp is not None:
-        rec.update(comp.arrays())
     return raw_run(record_steps.astype(np.float64) * dt, rec, x, target, {
         "last_exceed_target": int(last_t),
         "last_exceed_leader": int(last_l),
@@ -276,4 +263,4 @@ def run_implicit(problem: Problem, progress: Callable[[int], None] | None = None
         "sweeps_max": int(sweeps_max),
         "unconverged_steps": int(unconverged),
         "unconverged_max_change": float(unconverged_change),
-    }, collisions=prox.stats() if prox is not None else None)
+    }).replace(**fs.raw_fields())

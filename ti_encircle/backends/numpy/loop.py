@@ -12,7 +12,7 @@ import numpy as np
 
 from ...errors import SimulationError
 from ...problem.build import STATE_COLUMNS
-from ..contract import CollisionStats, RawRun, SolverStats, StepStats
+from ..contract import RawRun, SolverStats, StepStats
 
 
 #: ``progress(steps_done)`` is called every this many outer steps (and once at the end).
@@ -71,15 +71,13 @@ def finish_records(ri: int, record_steps: np.ndarray, n_steps: int, progress) ->
 
 
 def raw_run(t: np.ndarray, rec: dict, final_state: np.ndarray, final_target: np.ndarray,
-            stats: dict, solver: dict | None = None, collisions: dict | None = None) -> RawRun:
+            stats: dict, solver: dict | None = None) -> RawRun:
     """A :class:`RawRun` (B = 1) from one run's records ``rec`` (``target``, ``agents``, ``u``,
     ``s``, ``target_obs_error``, ``leader_obs_error``, without the batch axis), its final state
-    and its statistics (names of :class:`StepStats`, :class:`SolverStats` and
-    :class:`CollisionStats`, Python scalars)."""
+    and its statistics (names of :class:`StepStats` and :class:`SolverStats`, Python scalars);
+    the features' fields are added by the caller (their stages' ``raw_fields``)."""
     one = lambda v: np.asarray(v)[None]  # noqa: E731  the batch axis B = 1
     return RawRun(
         t=t, **{k: one(v) for k, v in rec.items()}, final_state=one(final_state),
         final_target=one(final_target), stats=StepStats(**{k: one(v) for k, v in stats.items()}),
-        solver=None if solver is None else SolverStats(**{k: one(v) for k, v in solver.items()}),
-        collisions=None if collisions is None else CollisionStats(
-            **{k: one(v) for k, v in collisions.items()}))
+        solver=None if solver is None else SolverStats(**{k: one(v) for k, v in solver.items()}))

@@ -17,8 +17,7 @@ import scipy.sparse as sp
 
 from ...problem.build import (ALPHA, BETA, COS, GAMMA, INTEGRAL, K1, K2, K3, KAPPA, PHI, PSI, SIGMA,
                               SIN, Problem)
-from ...features import registry
-from ...features.target_input.numpy import ManeuverTerms
+from .stage import FeatureStages
 
 #: Observer column whose value drives each observer column linearly in (9) and (16):
 #: phi_p <- phi_v, phi_v <- phi_a, phi_a <- phi_a (times -r); the same for the leader observer.
@@ -358,20 +357,18 @@ class Coefficients:
         self.leader_offset6 = np.zeros(6)
         self.leader_offset6[0:2] = problem.leader_offset[0]
         self.drift_coef = drift_coefficients(self.r, self.leader_r_sign)
-        self.maneuver = ManeuverTerms(problem)  # target input, rotating slots (.maneuver)
-        #: ``controller.leader_feedforward`` (issue 28, :mod:`.leader_feedforward`)
-        self.leader_ff = bool(getattr(problem, "leader_feedforward", False))
-        #: the NumPy stages of the active features that have one (registry order; the features
-        #: older than the registry are still written into the stages above)
-        self.stages = [f.numpy_stage()(problem) for f in registry.active(problem) if f.numpy]
+        #: the NumPy stages of the active features (:mod:`.stage`), called at their points
+        self.features = FeatureStages(problem)
+
+    def set_slots(self, cos: np.ndarray, sin: np.ndarray) -> None:
+        """New slots R_i of the followers (dropout with ``reassign``): ``cos``, ``sin`` (M,) of
+        their angles into (19)'s ``cos6``, ``sin6``, and to every stage's ``slots_changed``."""
+        self.cos6 = np.repeat(cos[:, None], 6, axis=1)
+        self.sin6 = sin[:, None] * np.tile([-1.0, 1.0], 3)
+        self.features.each("slots_changed", cos, sin)
 
     def plant_input(self, t: float, u: np.ndarray) -> np.ndarray:
         """What the plant (1) receives at time t from the control ``u`` (N, 2), m/s^2: ``u``
         through every stage's ``plant_input`` hook (e.g. plus a disturbance); ``u`` itself
         without one."""
-        for st in self.stages:
-            if hasattr(st, "plant_input"):
-                u = st.plant_input(t, u)
-        return u
-
-
+        return self.features.fold("plant_input", t, u)

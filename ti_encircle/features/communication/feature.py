@@ -15,6 +15,7 @@ class Communication(Feature):
     name = "communication"
     schemes = ("explicit",)
     taichi = "ti_encircle.features.communication.hooks"
+    numpy = "ti_encircle.features.communication.numpy_stage"
 
     @classmethod
     def describe(cls) -> str:

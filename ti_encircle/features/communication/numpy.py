@@ -342,10 +342,10 @@ class ReferenceLinks:
             lerr[gone] = 0.0
 
     def apply_slots(self, k: int, co) -> None:
-        """With ``reassign``: give the reference's step terms ``co`` (cos6, sin6 of (19) and the
-        rotating slots' ``maneuver.turn``) the slots of every dropout step <= k not yet applied."""
+        """With ``reassign``: give the reference's coefficients ``co`` the followers' slots of
+        every dropout step <= k not yet applied (:meth:`Coefficients.set_slots
+        <ti_encircle.backends.numpy.stages.Coefficients.set_slots>`: (19) and the stages that
+        turn with the slots, e.g. the rotating ones)."""
         while self.slots and self.slots[0][0] <= k:
             _, c, s = self.slots.pop(0)
-            co.cos6 = np.repeat(c[1:, None], 6, axis=1)
-            co.sin6 = s[1:, None] * np.tile([-1.0, 1.0], 3)
-            co.maneuver.turn = c[1:] + 1j * s[1:]
+            co.set_slots(c[1:], s[1:])

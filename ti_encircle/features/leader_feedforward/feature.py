@@ -15,6 +15,7 @@ class LeaderFeedforward(Feature):
     # a few lines of (21): the per-step instance keeps the optimisation on
     cfg_optimization = {"fused_loop": False, "per_step": True}
     taichi = "ti_encircle.features.leader_feedforward.hooks"
+    numpy = "ti_encircle.features.leader_feedforward.numpy"
 
     @classmethod
     def describe(cls) -> str:

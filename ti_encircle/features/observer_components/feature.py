@@ -14,6 +14,7 @@ class ObserverComponents(Feature):
     # a short record hook: the instance keeps Taichi's optimisation on (as the plain kernels)
     cfg_optimization = {"fused_loop": True, "per_step": True}
     taichi = "ti_encircle.features.observer_components.hooks"
+    numpy = "ti_encircle.features.observer_components.numpy"
 
     @classmethod
     def describe(cls) -> str:

@@ -1,9 +1,10 @@
-"""Optional records of the NumPy reference: the observers' error components (``output.observer_components``).
+"""The observer components' NumPy stage (``output.observer_components``): the observers' errors
+per level and axis recorded.
 
-:class:`ComponentRecorder` holds, for every record, each follower's target-observer (9) error
-phi - x_T and leader-observer (16) error hat - x_0 per level (p, v, a) and axis (x, y). Written
-independently of the Taichi engine's :mod:`.taichi`; the schemes call
-:meth:`ComponentRecorder.record` where they record the error norms, with the same state.
+:class:`Stage` holds, for every record, each follower's target-observer (9) error phi - x_T and
+leader-observer (16) error hat - x_0 per level (p, v, a) and axis (x, y). Written independently
+of the Taichi engine's :mod:`.taichi`; the schemes call its ``record`` hook where they record the
+error norms, with the same state.
 """
 
 from __future__ import annotations
@@ -12,18 +13,17 @@ import numpy as np
 
 from ...problem.build import INTEGRAL, PHI, Problem
 
-__all__ = ["ComponentRecorder"]
+__all__ = ["Stage"]
 
 
-class ComponentRecorder:
-    """The component records of one run (B = 1).
+class Stage:
+    """The component records of one run (B = 1): hooks ``record``, ``raw_fields``.
 
     Parameters
     ----------
-    n_records : int
-        R, the number of records.
-    n_followers : int
-        M.
+    problem : Problem
+        With ``observer_components`` set; R = ``len(problem.record_steps)`` records of its M
+        followers.
 
     Attributes
     ----------
@@ -31,16 +31,10 @@ class ComponentRecorder:
         phi_l - x_T,l and hat_l - x_0,l, l = p, v, a (m, m/s, m/s^2), axes x, y.
     """
 
-    def __init__(self, n_records: int, n_followers: int):
+    def __init__(self, problem: Problem):
+        n_records, n_followers = len(problem.record_steps), problem.n_followers
         self.target = np.empty((n_records, n_followers, 3, 2))
         self.leader = np.empty((n_records, n_followers, 3, 2))
-
-    @classmethod
-    def for_problem(cls, problem: Problem, n_records: int) -> ComponentRecorder | None:
-        """A recorder if ``problem.observer_components``, else None (nothing recorded)."""
-        if not getattr(problem, "observer_components", False):
-            return None
-        return cls(n_records, problem.n_followers)
 
     def record(self, ri: int, x: np.ndarray, ref: np.ndarray) -> None:
         """Record ``ri``: ``x`` (N, 20) the state, ``ref`` (12,) = (x_T, x_0[0:6]), what the two
@@ -50,6 +44,7 @@ class ComponentRecorder:
         self.target[ri] = d[:, 0]
         self.leader[ri] = d[:, 1]
 
-    def arrays(self) -> dict[str, np.ndarray]:
-        """The :class:`~ti_encircle.backends.contract.RawRun` fields (without the batch axis)."""
-        return {"target_obs_components": self.target, "leader_obs_components": self.leader}
+    def raw_fields(self) -> dict[str, np.ndarray]:
+        """The :class:`~ti_encircle.backends.contract.RawRun` fields (batch axis B = 1)."""
+        return {"target_obs_components": self.target[None],
+                "leader_obs_components": self.leader[None]}

@@ -22,6 +22,7 @@ class Proximity(Feature):
     # per-step kernel holds only the push, the grid running in its own parallel passes
     cfg_optimization = {"fused_loop": False, "per_step": True}
     taichi = "ti_encircle.features.proximity.hooks"
+    numpy = "ti_encircle.features.proximity.numpy"
 
     @classmethod
     def describe(cls) -> str:

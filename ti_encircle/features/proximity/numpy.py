@@ -5,6 +5,8 @@ tree; no code shared with the Taichi grid), the state at the start of every oute
 keeps the run's statistics (closest pair over all steps with its step, steps with a collision,
 the most colliding pairs at one step, the first such step); with avoidance on it also gives the
 push (N, 2), m/s^2, that the schemes add to the control (21), recomputed at every sub-step's state.
+:class:`Stage` is the feature's NumPy stage: it measures in its host hooks and adds the push in
+its ``control`` hook (and holds the integral of (20) in ``integral_rate``).
 """
 
 from __future__ import annotations
@@ -13,9 +15,10 @@ import math
 
 import numpy as np
 
+from ...backends.contract import CollisionStats
 from .numpy_pairs import proximity_reference
 
-__all__ = ["ProximityTracker"]
+__all__ = ["ProximityTracker", "Stage"]
 
 
 class ProximityTracker:
@@ -71,3 +74,44 @@ class ProximityTracker:
                 "collision_pair_i": self.pair[0], "collision_pair_j": self.pair[1],
                 "collision_min_step": self.min_step, "collision_steps": self.steps,
                 "collision_max_pairs": self.max_pairs, "collision_first_step": self.first_step}
+
+
+class Stage:
+    """Proximity's NumPy stage (B = 1): host hooks ``before_step`` (measure outer step k),
+    ``before_substep`` (the push of a later sub-step's state), ``raw_fields``; folds ``control``
+    (the push added to (21)) and ``integral_rate`` (``safety.hold_integral``).
+
+    Parameters
+    ----------
+    problem : Problem
+        With ``problem.proximity`` set.
+    """
+
+    def __init__(self, problem):
+        self.tracker = ProximityTracker(problem.proximity)
+        #: the push (N, 2), m/s^2, of the state being evaluated; None without avoidance
+        self.push = None
+
+    def before_step(self, k: int, x: np.ndarray, target: np.ndarray, co) -> None:
+        """Outer step k's state merged into the statistics; its push kept."""
+        self.push = self.tracker.measure(x, target, k)
+
+    def before_substep(self, x: np.ndarray, target: np.ndarray) -> None:
+        """The push of a later sub-step's state (not merged)."""
+        self.push = self.tracker.push(x, target)
+
+    def control(self, u: np.ndarray) -> np.ndarray:
+        """(21) plus the push, (N, 2), m/s^2 (``u`` itself without avoidance)."""
+        return u if self.push is None else u + self.push
+
+    def integral_rate(self, w: np.ndarray) -> np.ndarray:
+        """The rate of the integral of (20), (N, 2): zero for every agent whose push is not zero
+        where ``safety.hold_integral`` holds it, else ``w`` itself."""
+        if not self.tracker.hold or self.push is None:
+            return w
+        return np.where(np.any(self.push != 0.0, axis=1)[:, None], 0.0, w)
+
+    def raw_fields(self) -> dict:
+        """``collisions``: the run's :class:`~ti_encircle.backends.contract.CollisionStats`."""
+        one = lambda v: np.asarray(v)[None]  # noqa: E731  the batch axis B = 1
+        return {"collisions": CollisionStats(**{k: one(v) for k, v in self.tracker.stats().items()})}

@@ -13,6 +13,7 @@ class Rotation(Feature):
 
     name = "rotation"
     taichi = "ti_encircle.features.rotation.hooks"
+    numpy = "ti_encircle.features.rotation.numpy"
 
     @classmethod
     def describe(cls) -> str:

@@ -12,6 +12,7 @@ class TargetInput(Feature):
 
     name = "target_input"
     taichi = "ti_encircle.features.target_input.hooks"
+    numpy = "ti_encircle.features.target_input.numpy"
 
     @classmethod
     def describe(cls) -> str:

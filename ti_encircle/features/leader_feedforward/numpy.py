@@ -1,4 +1,5 @@
-"""The followers' feed-forward of the leader's input, ``controller.leader_feedforward`` (issue 28).
+"""The leader feed-forward's NumPy stage: the followers' feed-forward of the leader's input,
+``controller.leader_feedforward`` (issue 28).
 
 Differentiating the follower's acceleration error (19) with converged observers gives
 ``e_ai' = -r e_ai + r u_i - r (I - R_i) u_T - r R_i u_0`` (docs/maneuver.md, section 3.3): the
@@ -17,7 +18,8 @@ switching term is zero and u^_0 = u_0 once the observers have converged. With a 
 leader's equivalent switching term carries u_T, which the followers do not know.
 
 The Taichi kernels compute the same (:func:`ti_encircle.backends.taichi.stages.func_leader_feedforward`)
-in the same order of operations. Units: m/s^2.
+in the same order of operations; :class:`Stage` adds it to (21) at the ``feedforward`` point.
+Units: m/s^2.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ import numpy as np
 
 from ...problem.build import PHI, PSI
 
-__all__ = ["leader_feedforward"]
+__all__ = ["leader_feedforward", "Stage"]
 
 
 def leader_feedforward(x: np.ndarray, co) -> np.ndarray:
@@ -37,7 +39,7 @@ def leader_feedforward(x: np.ndarray, co) -> np.ndarray:
     x : ndarray, shape (N, 20)
         State (agents, observers, integrals), layout of :mod:`ti_encircle.problem.build`.
     co : Coefficients
-        The problem's coefficients (:class:`.stages.Coefficients`): r, the leader's k1..k3, the
+        The problem's coefficients (:class:`ti_encircle.backends.numpy.stages.Coefficients`): r, the leader's k1..k3, the
         leader's offset and the followers' rotations R_i.
 
     Returns
@@ -53,3 +55,16 @@ def leader_feedforward(x: np.ndarray, co) -> np.ndarray:
     c, s = co.cos6[:, 0:1], co.sin6[:, 1:2]  # cos(2 pi i / N), sin(2 pi i / N)
     return np.column_stack([c[:, 0] * u0[:, 0] - s[:, 0] * u0[:, 1],
                             s[:, 0] * u0[:, 0] + c[:, 0] * u0[:, 1]])
+
+
+class Stage:
+    """The leader feed-forward of one problem (B = 1): the fold ``feedforward``."""
+
+    def __init__(self, problem):
+        pass
+
+    def feedforward(self, co, x: np.ndarray, t: float, u: np.ndarray) -> np.ndarray:
+        """(21) of every follower plus ``R_i u^_0`` (:func:`leader_feedforward`, with the slots
+        of ``co`` at the evaluation), the leader's unchanged; ``u`` (N, 2) updated in place."""
+        u[1:] = u[1:] + leader_feedforward(x, co)
+        return u
