@@ -53,8 +53,8 @@ class FeatureStages:
 
     Parameters
     ----------
-    problem : Problem
-        Batch 1.
+    stages : sequence
+        The stages, in registry order (:meth:`of` builds them for a problem).
 
     Attributes
     ----------
@@ -62,8 +62,14 @@ class FeatureStages:
         The stages, registry order.
     """
 
-    def __init__(self, problem):
-        self.stages = [f.numpy_stage()(problem) for f in registry.active(problem) if f.numpy]
+    @classmethod
+    def of(cls, problem) -> FeatureStages:
+        """The stages of the features a (batch 1) problem runs with (:func:`registry.active
+        <ti_encircle.features.registry.active>`) that have a NumPy stage, each built from it."""
+        return cls([f.numpy_stage()(problem) for f in registry.active(problem) if f.numpy])
+
+    def __init__(self, stages):
+        self.stages = list(stages)
         self._calls = {p: tuple(getattr(st, p) for st in self.stages if hasattr(st, p))
                        for p in (*FOLDS, *HOST)}
         self._provided = {}

@@ -357,8 +357,9 @@ class Coefficients:
         self.leader_offset6 = np.zeros(6)
         self.leader_offset6[0:2] = problem.leader_offset[0]
         self.drift_coef = drift_coefficients(self.r, self.leader_r_sign)
-        #: the NumPy stages of the active features (:mod:`.stage`), called at their points
-        self.features = FeatureStages(problem)
+        #: the NumPy stages of the active features (:mod:`.stage`), called at their points; they
+        #: hold the run's state (the links, proximity's statistics): one Coefficients per run
+        self.features = FeatureStages.of(problem)
 
     def set_slots(self, cos: np.ndarray, sin: np.ndarray) -> None:
         """New slots R_i of the followers (dropout with ``reassign``): ``cos``, ``sin`` (M,) of
