@@ -48,9 +48,10 @@ def evaluate(x: np.ndarray, target: np.ndarray, co: Coefficients, t: float = 0.0
     """One evaluation of the right-hand side ``f(X, T)`` of the whole system.
 
     The features act through their NumPy stages (``co.features``, :mod:`.stage`) at the points
-    ``residuals`` (e.g. what imperfect links delivered), ``leader_errors`` (e.g. against a
-    rotating slot), ``control`` (e.g. the avoidance push), ``feedforward``, ``plant_input`` (e.g.
-    a disturbance) and ``integral_rate`` (e.g. held while pushed), in that order.
+    ``residuals`` (e.g. what imperfect links delivered), ``observer_step`` (another observer),
+    ``leader_errors`` (e.g. against a rotating slot), ``control_law`` (another law), ``control``
+    (e.g. the avoidance push), ``feedforward``, ``plant_input`` (e.g. a disturbance) and
+    ``integral_rate`` (e.g. held while pushed), in that order.
 
     Parameters
     ----------
@@ -80,14 +81,23 @@ def evaluate(x: np.ndarray, target: np.ndarray, co: Coefficients, t: float = 0.0
     obs = x[1:, PHI:INTEGRAL]
     residuals = fs.provider("residuals")
     z = observer_residuals(co.h, co.a0, obs, ref) if residuals is None else residuals(x, target)
-    dx[1:, PHI:INTEGRAL] = observer_derivatives(obs, z, co.gain_sig2, co.gain_sign, co.drift_coef)
+    observer_step = fs.provider("observer_step")
+    if observer_step is None:
+        dx[1:, PHI:INTEGRAL] = observer_derivatives(obs, z, co.gain_sig2, co.gain_sign,
+                                                    co.drift_coef)
+    else:  # another observer in place of (9), (16)
+        dx[1:, PHI:INTEGRAL] = observer_step(co, x, z)
     # Errors (18)-(19), surface (20), control (21).
     e = tracking_errors(x, target, co.leader_offset6, co.cos6, co.sin6)
     leader_errors = fs.provider("leader_errors")
     if leader_errors is not None:
         e[0] = leader_errors(x, target, t)
-    s, w = sliding_surface(e, x[:, INTEGRAL : INTEGRAL + 2], co.k1, co.k2, co.k3)
-    u = control_law(e, w, s, co.r, co.sigma_over_r)
+    law = fs.provider("control_law")
+    if law is None:
+        s, w = sliding_surface(e, x[:, INTEGRAL : INTEGRAL + 2], co.k1, co.k2, co.k3)
+        u = control_law(e, w, s, co.r, co.sigma_over_r)
+    else:  # another law in place of (20)-(21)
+        u, s, w = law(co, x, e)
     u = fs.fold("control", u)
     u = fs.fold("feedforward", co, x, t, u)
     # Integrate: (1), (3), (4) (the plant receives u through the features' plant_input) and

@@ -82,7 +82,8 @@ def implicit_step(x: np.ndarray, target: np.ndarray, co: Coefficients, solver: O
     The features act through their NumPy stages (``co.features``, :mod:`.stage`): ``target_step``
     on step 1, ``leader_errors``, ``control`` (an explicit input added to the nominal control, so
     that the projection of (21) sees it), ``feedforward`` and ``integral_rate`` on step 2,
-    ``leader_implicit`` on step 3 and ``plant_input`` on what the plant (4) receives.
+    ``leader_implicit`` on step 3 and ``plant_input`` on what the plant (4) receives. A stage
+    providing ``observer_step`` or ``control_law`` (the explicit scheme's) is refused.
 
     Parameters
     ----------
@@ -110,6 +111,7 @@ def implicit_step(x: np.ndarray, target: np.ndarray, co: Coefficients, solver: O
     """
     r = co.r
     fs = co.features
+    fs.refuse(("observer_step", "control_law"), "implicit")  # both solved implicitly below
     # 1. Target (2), explicit (or a feature's step of it, e.g. with input, exactly).
     target_new = fs.fold("target_step", target, t, h, target + h * target_dynamics(target, r))
     # 2. Errors (18), (19), surface (20) and the nominal input at step k.

@@ -12,8 +12,11 @@ without a method for a point is not called there. Three kinds of point:
   active stages providing one point are refused when the set is made;
 * a **host hook** (:data:`HOST`): called between evaluations, in registry order.
 
-The schemes (:mod:`.explicit`, :mod:`.implicit`) call these points and name no feature; a run
-without a feature that has a NumPy stage calls nothing. Units: m, m/s, m/s^2, s.
+The observers (9)/(16) and the law (20)-(21) are the core's own providers of ``observer_step`` and
+``control_law`` (:mod:`.stages`): a feature that provides one replaces them in the explicit scheme
+(the implicit step, which solves both implicitly, refuses it), as on the Taichi side. The schemes
+(:mod:`.explicit`, :mod:`.implicit`) call these points and name no feature; a run without a
+feature that has a NumPy stage calls nothing. Units: m, m/s, m/s^2, s.
 """
 
 from __future__ import annotations
@@ -35,6 +38,11 @@ FOLDS = {
 #: Provider points: ``name -> (arguments, what it replaces)``.
 PROVIDERS = {
     "residuals": ("x (N, 20), target (6,)", "the neighbour sums z (M, 12) of (9), (16)"),
+    "observer_step": ("co, x (N, 20), z (M, 12)",
+                      "the observers' right-hand side (M, 12) of (9), (16) (explicit scheme)"),
+    "control_law": ("co, x (N, 20), e (N, 6)",
+                    "(u, s, w) (N, 2) each: the control (21), the surface (20) and the integral's "
+                    "rate (explicit scheme)"),
     "leader_errors": ("x (N, 20), target (6,), t", "the leader's errors (18), (6,)"),
     "leader_implicit": ("a_nom0 (2,), target_new (6,), integral_new0 (2,), t, h",
                         "the implicit leader's s~ at k + 1 without the sign term, (2,)"),
@@ -97,6 +105,14 @@ class FeatureStages:
     def provider(self, point: str):
         """The bound hook of the stage providing ``point``, or None (the core computes it)."""
         return self._provided[point]
+
+    def refuse(self, points, scheme: str) -> None:
+        """ValueError where a stage provides one of ``points``, which ``scheme`` cannot take."""
+        for point in points:
+            if self._provided[point] is not None:
+                owner = type(self._provided[point].__self__).__module__
+                raise ValueError(f"{owner} provides '{point}', which the {scheme} scheme does not "
+                                 "take (its feature must say schemes = ('explicit',))")
 
     def raw_fields(self) -> dict:
         """The fields of :class:`~ti_encircle.backends.contract.RawRun` the stages give."""

@@ -361,6 +361,11 @@ class Coefficients:
         #: hold the run's state (the links, proximity's statistics): one Coefficients per run
         self.features = FeatureStages.of(problem)
 
+    @property
+    def stages(self) -> list:
+        """The active features' NumPy stages, registry order (``features.stages``)."""
+        return self.features.stages
+
     def set_slots(self, cos: np.ndarray, sin: np.ndarray) -> None:
         """New slots R_i of the followers (dropout with ``reassign``): ``cos``, ``sin`` (M,) of
         their angles into (19)'s ``cos6``, ``sin6``, and to every stage's ``slots_changed``."""
