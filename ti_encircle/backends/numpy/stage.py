@@ -25,7 +25,7 @@ from ...features import registry
 
 __all__ = ["FOLDS", "PROVIDERS", "HOST", "FeatureStages"]
 
-#: Fold points: ``name -> (arguments, what the hook returns)``, in the order a step meets them.
+#: Fold points: ``name -> (arguments, what the hook returns)``; the value folded comes last.
 FOLDS = {
     "control": ("u (N, 2)", "u: the control (21) with the feature's term added (the push)"),
     "feedforward": ("co, x (N, 20), t, u (N, 2)", "u with the feature's feed-forward added"),
@@ -50,7 +50,7 @@ PROVIDERS = {
 #: Host hooks: ``name -> (arguments, when)``.
 HOST = {
     "before_step": ("k, x (N, 20), target (6,), co", "before outer step k's first evaluation"),
-    "before_substep": ("x (N, 20), target (6,)", "explicit: before each later sub-step's"),
+    "before_substep": ("x (N, 20), target (6,)", "explicit: before each later sub-step"),
     "slots_changed": ("cos (M,), sin (M,)", "the followers' slots R_i were reassigned"),
     "raw_fields": ("", "at the end: the feature's RawRun fields, batch-first"),
 }
