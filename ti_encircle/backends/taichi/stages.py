@@ -140,7 +140,7 @@ def func_leader_feedforward(src: ti.template(), params: ti.template(), leader_of
     the leader's control (21) without its switching term, ``u^_0 = e^_a0 - (k3_0 e^_a0 + k2_0 e^_v0
     + k1_0 e^_p0) / r``, from the follower's estimates ``e^_p0 = (p^ - phi_p) - l (cos theta0,
     sin theta0)``, ``e^_v0 = v^ - phi_v``, ``e^_a0 = a^ - phi_a``, turned to its slot. The same
-    operations as :func:`ti_encircle.backends.numpy.leader_feedforward.leader_feedforward`."""
+    operations as :func:`ti_encircle.features.leader_feedforward.numpy.leader_feedforward`."""
     u0 = ti.Vector.zero(ti.f64, 2)
     for c in ti.static(range(2)):
         ep = (ti.cast(src[b, i, PSI + c], ti.f64) - ti.cast(src[b, i, PHI + c], ti.f64)) - leader_offset[b, c]
