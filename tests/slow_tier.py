@@ -72,5 +72,5 @@ SLOW_TESTS: dict[str, str] = {
     "tests/test_sweep.py::test_whole_section_axis_values_get_short_labels": "test_sweep.py's other tests",
     "tests/test_memory.py::test_estimate_within_2x_of_the_measured_peak[random_geometric 3000 r=0.4, validate]": "its other cases",
     "tests/test_animation.py::test_many_agents_and_collision_markers": "test_animate_a_run_writes_the_expected_frames",
-    "tests/test_collisions_push.py::test_push_kernel_equals_the_full_instance": "test_the_grid_skin_and_the_lists_change_no_number",
+    "tests/test_collisions_push.py::test_proximity_per_step_instance_equals_the_fused_loop": "test_the_grid_skin_and_the_lists_change_no_number and tests/test_conformance.py (proximity, both launches)",
 }
