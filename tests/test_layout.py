@@ -151,10 +151,8 @@ def test_the_walk_sees_imports_inside_functions():
     assert "ti_encircle.plots.result_figures" in _graph()["ti_encircle.results.single"]
 
 
-#: The one cycle left, each member named: ``ScenarioConfig.with_changes`` (config/schema.py) calls
-#: ``load_config`` (config/loading.py), which validates into ``ScenarioConfig``. It goes when the
-#: schema's rewrite (issue #25) moves ``with_changes`` beside ``load_config``.
-KNOWN_CYCLES = [["ti_encircle.config.loading", "ti_encircle.config.schema"]]
+#: No cycle is left (imports inside functions counted).
+KNOWN_CYCLES: list = []
 
 
 def test_no_import_cycle():

@@ -37,7 +37,7 @@ _HOMES = {
     "LeaderConfig": ".scenario", "LeaderObserverConfig": ".scenario", "ModelSection": ".scenario",
     "ObserverInitError": ".scenario", "ObserversConfig": ".scenario", "TargetConfig": ".scenario",
     "TargetObserverConfig": ".scenario", "TopologyConfig": ".scenario",
-    "ScenarioConfig": ".schema",
+    "ScenarioConfig": ".loading",
     "translate_errors": ".wording",
 }
 

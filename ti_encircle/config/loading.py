@@ -15,10 +15,46 @@ from ..errors import ConfigError
 from ..core.messages import show
 from .checks import cross_checks, memory_check
 from .safe_yaml import check_structure, load_yaml_text, read_yaml_file
-from .schema import ScenarioConfig
+from .schema import ScenarioSections
 from .wording import models_in, translate_errors, yaml_path
 
 __all__ = ["read_yaml", "load_config", "validate_config", "parse_overrides"]
+
+
+
+class ScenarioConfig(ScenarioSections):
+    """A whole scenario. Build it with :func:`load_config`, which also runs the cross checks;
+    :meth:`replace` makes a changed copy, checked again the same way."""
+
+    def replace(self, overrides=(), **sections) -> "ScenarioConfig":
+        """A copy with some values changed, validated again as a whole (every check and the
+        memory estimate, as :func:`~ti_encircle.config.load_config`).
+
+        Parameters
+        ----------
+        overrides : mapping or sequence of str
+            ``{"integration.dt": 1e-3}`` or ``["integration.dt=1e-3"]``.
+        **sections
+            Whole sections, ``replace(integration={...})`` (merged into the overrides).
+
+        Returns
+        -------
+        ScenarioConfig
+
+        Raises
+        ------
+        ConfigError
+            With every problem of the changed configuration.
+        """
+        from collections.abc import Mapping
+
+        items = dict(overrides) if isinstance(overrides, Mapping) else None
+        if items is None:
+            new = load_config({**self.to_dict(), **sections}, list(overrides))
+        else:
+            new = load_config({**self.to_dict(), **sections}, items)
+        new._source = self._source
+        return new
 
 
 def read_yaml(path: str | os.PathLike) -> Any:

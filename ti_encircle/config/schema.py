@@ -1,4 +1,5 @@
-"""The whole scenario: :class:`ScenarioConfig`, its sections put together."""
+"""The whole scenario's sections put together: :data:`ScenarioSections` (the loaded scenario,
+:class:`ti_encircle.config.loading.ScenarioConfig`, adds ``replace``)."""
 
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ from .run import EnsembleConfig, IntegrationConfig, LimitsConfig, MetricsConfig,
 from .scenario import (ControllerConfig, FollowersConfig, LeaderConfig, ModelSection,
                        ObserversConfig, TargetConfig, TopologyConfig)
 
-__all__ = ["ScenarioConfig"]
+__all__ = ["ScenarioSections"]
 
 
 class _Scenario(StrictModel):
@@ -57,38 +58,6 @@ class _Scenario(StrictModel):
         """Where the configuration was read from (file path or ``"<dict>"``)."""
         return self._source
 
-    def replace(self, overrides=(), **sections) -> "_Scenario":
-        """A copy with some values changed, validated again as a whole (every check and the
-        memory estimate, as :func:`~ti_encircle.config.load_config`).
-
-        Parameters
-        ----------
-        overrides : mapping or sequence of str
-            ``{"integration.dt": 1e-3}`` or ``["integration.dt=1e-3"]``.
-        **sections
-            Whole sections, ``replace(integration={...})`` (merged into the overrides).
-
-        Returns
-        -------
-        ScenarioConfig
-
-        Raises
-        ------
-        ConfigError
-            With every problem of the changed configuration.
-        """
-        from collections.abc import Mapping
-
-        from .loading import load_config
-
-        items = dict(overrides) if isinstance(overrides, Mapping) else None
-        if items is None:
-            new = load_config({**self.to_dict(), **sections}, list(overrides))
-        else:
-            new = load_config({**self.to_dict(), **sections}, items)
-        new._source = self._source
-        return new
-
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON-able dict, topology params resolved (the values the graph is built with, see
         :meth:`TopologyConfig.resolved_params`); ``load_config`` accepts it back.
@@ -109,11 +78,10 @@ class _Scenario(StrictModel):
         return out
 
 
-#: A whole scenario. Build it with :func:`load_config`, which also runs the cross checks. Its
-#: sections are those of :class:`_Scenario` and, optional (absent: off), every top-level section a
-#: registered feature owns (:func:`ti_encircle.features.registry.sections`).
-ScenarioConfig = create_model(
+#: The sections of a scenario: those of :class:`_Scenario` and, optional (absent: off), every
+#: top-level section a registered feature owns (:func:`ti_encircle.features.registry.sections`).
+#: :class:`ti_encircle.config.loading.ScenarioConfig` adds ``replace`` (a changed copy, loaded again).
+ScenarioSections = create_model(
     "ScenarioConfig", __base__=_Scenario, __module__=__name__,
     **{name: (Optional[model], None) for name, model in sections().items()})
-ScenarioConfig.__doc__ = ("A whole scenario (its sections and the registered features'). Build it "
-                          "with :func:`load_config`, which also runs the cross checks.")
+ScenarioSections.__doc__ = "The sections of a scenario (its own and the registered features')."

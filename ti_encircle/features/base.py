@@ -39,7 +39,7 @@ class Feature:
         Features that must be active with it (dropout needs communication).
     sections : dict of str to type
         New top-level configuration sections the feature owns (section name -> pydantic model):
-        the registry adds them to :class:`~ti_encircle.config.schema.ScenarioConfig`, optional,
+        the registry adds them to :class:`~ti_encircle.config.ScenarioConfig`, optional,
         absent meaning off. Sections older than the registry stay written in the schema.
     schemes, launches : tuple of str
         What the feature runs with; a run asking for anything else is refused with
