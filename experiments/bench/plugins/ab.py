@@ -58,9 +58,10 @@ def case(name):
     if name == "ens1024":
         return problem(P, PLAIN + ["integration.t_final=1", "integration.record_interval=1000"],
                        members=1024), "fused_loop"
-    if name.startswith("implicit"):  # implicit, implicit:proximity
+    if name.startswith("implicit"):  # implicit, implicit:proximity, implicit10:proximity (10 s)
         extra = FEATURES[name.split(":")[1]] if ":" in name else []
-        return problem(P, ["integration.scheme=implicit", "integration.t_final=1",
+        t_final = 10 if name.startswith("implicit10") else 1
+        return problem(P, ["integration.scheme=implicit", f"integration.t_final={t_final}",
                            "output.observer_components=false"] + extra), "fused_loop"
     if name.startswith("ring"):  # ring1000, ring100000, ring100000ps
         m = int(name[4:].rstrip("ps"))
