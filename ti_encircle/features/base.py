@@ -56,6 +56,8 @@ class Feature:
     """
 
     name: ClassVar[str] = ""
+    #: the feature's YAML path, as messages name it (default: its first section, else its name)
+    path: ClassVar[str] = ""
     requires: ClassVar[tuple[str, ...]] = ()
     sections: ClassVar[dict[str, type]] = {}
     schemes: ClassVar[tuple[str, ...]] = SCHEMES
@@ -72,10 +74,12 @@ class Feature:
         Parameters
         ----------
         cfg : ScenarioConfig
-        problem : Problem
+        problem : Problem or None
             The problem built so far (its core fields; ``problem.features`` is not yet set).
+            The features older than the registry read their spec from it (:meth:`spec_of`),
+            which is the default here; a feature that reads its own section overrides this.
         """
-        return None
+        return None if problem is None else cls.spec_of(problem)
 
     @classmethod
     def in_config(cls, cfg) -> bool:
@@ -107,8 +111,8 @@ class Feature:
 
     @classmethod
     def describe(cls) -> str:
-        """How messages name the feature (its YAML path by default)."""
-        return next(iter(cls.sections), cls.name)
+        """How messages name the feature: :attr:`path`."""
+        return cls.path or next(iter(cls.sections), cls.name)
 
     @classmethod
     def prefers_launch(cls, problem) -> str | None:

@@ -13,22 +13,15 @@ class Communication(Feature):
     (docs/communication.md)."""
 
     name = "communication"
+    path = "communication"
     schemes = ("explicit",)
     taichi = "ti_encircle.features.communication.hooks"
     numpy = "ti_encircle.features.communication.numpy_stage"
 
     @classmethod
-    def describe(cls) -> str:
-        return "communication"
-
-    @classmethod
     def in_config(cls, cfg) -> bool:
         comm = cfg.communication
         return comm is not None and not comm.is_perfect()
-
-    @classmethod
-    def spec(cls, cfg, problem):
-        return cls.spec_of(problem)
 
     @classmethod
     def spec_of(cls, problem):

@@ -13,21 +13,14 @@ class Dropout(Feature):
     reassignment between chunks (:mod:`ti_encircle.features.communication.hooks`)."""
 
     name = "dropout"
+    path = "communication.dropout"
     requires = ("communication",)
     schemes = ("explicit",)
-
-    @classmethod
-    def describe(cls) -> str:
-        return "communication.dropout"
 
     @classmethod
     def in_config(cls, cfg) -> bool:
         comm = cfg.communication
         return comm is not None and not comm.is_perfect() and comm.dropout is not None
-
-    @classmethod
-    def spec(cls, cfg, problem):
-        return cls.spec_of(problem)
 
     @classmethod
     def spec_of(cls, problem):

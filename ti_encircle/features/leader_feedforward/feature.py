@@ -12,22 +12,15 @@ class LeaderFeedforward(Feature):
     (21) (docs/model.md, "Leader feed-forward")."""
 
     name = "leader_feedforward"
+    path = "controller.leader_feedforward"
     # a few lines of (21): the per-step instance keeps the optimisation on
     cfg_optimization = {"fused_loop": False, "per_step": True}
     taichi = "ti_encircle.features.leader_feedforward.hooks"
     numpy = "ti_encircle.features.leader_feedforward.numpy"
 
     @classmethod
-    def describe(cls) -> str:
-        return "controller.leader_feedforward"
-
-    @classmethod
     def in_config(cls, cfg) -> bool:
         return bool(getattr(cfg.controller, "leader_feedforward", False))
-
-    @classmethod
-    def spec(cls, cfg, problem):
-        return cls.spec_of(problem)
 
     @classmethod
     def spec_of(cls, problem):

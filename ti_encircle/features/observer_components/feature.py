@@ -11,22 +11,15 @@ class ObserverComponents(Feature):
     """Records (9) phi - x_T and (16) hat - x_0 per level and axis at every recorded step."""
 
     name = "observer_components"
+    path = "output.observer_components"
     # a short record hook: the instance keeps Taichi's optimisation on (as the plain kernels)
     cfg_optimization = {"fused_loop": True, "per_step": True}
     taichi = "ti_encircle.features.observer_components.hooks"
     numpy = "ti_encircle.features.observer_components.numpy"
 
     @classmethod
-    def describe(cls) -> str:
-        return "output.observer_components"
-
-    @classmethod
     def in_config(cls, cfg) -> bool:
         return bool(getattr(cfg.output, "observer_components", False))
-
-    @classmethod
-    def spec(cls, cfg, problem):
-        return cls.spec_of(problem)
 
     @classmethod
     def spec_of(cls, problem):

@@ -18,6 +18,7 @@ class Proximity(Feature):
     (docs/collisions.md)."""
 
     name = "proximity"
+    path = "vehicle/safety"
     # the fused kernels hold the whole grid (its compile with the optimisation took minutes); the
     # per-step kernel holds only the push, the grid running in its own parallel passes
     cfg_optimization = {"fused_loop": False, "per_step": True}
@@ -25,16 +26,8 @@ class Proximity(Feature):
     numpy = "ti_encircle.features.proximity.numpy"
 
     @classmethod
-    def describe(cls) -> str:
-        return "vehicle/safety"
-
-    @classmethod
     def in_config(cls, cfg) -> bool:
         return cfg.vehicle is not None or cfg.safety is not None
-
-    @classmethod
-    def spec(cls, cfg, problem):
-        return cls.spec_of(problem)
 
     @classmethod
     def spec_of(cls, problem):

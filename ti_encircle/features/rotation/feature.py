@@ -12,20 +12,13 @@ class Rotation(Feature):
     feed-forward in (21) (docs/maneuver.md)."""
 
     name = "rotation"
+    path = "controller.omega"
     taichi = "ti_encircle.features.rotation.hooks"
     numpy = "ti_encircle.features.rotation.numpy"
 
     @classmethod
-    def describe(cls) -> str:
-        return "controller.omega"
-
-    @classmethod
     def in_config(cls, cfg) -> bool:
         return float(getattr(cfg.controller, "omega", 0.0)) != 0.0
-
-    @classmethod
-    def spec(cls, cfg, problem):
-        return cls.spec_of(problem)
 
     @classmethod
     def spec_of(cls, problem):

@@ -12,21 +12,14 @@ class Switching(Feature):
     by the communication stage's host hook."""
 
     name = "switching"
+    path = "communication.switching"
     requires = ("communication",)
     schemes = ("explicit",)
-
-    @classmethod
-    def describe(cls) -> str:
-        return "communication.switching"
 
     @classmethod
     def in_config(cls, cfg) -> bool:
         comm = cfg.communication
         return comm is not None and comm.switching is not None
-
-    @classmethod
-    def spec(cls, cfg, problem):
-        return cls.spec_of(problem)
 
     @classmethod
     def spec_of(cls, problem):

@@ -11,20 +11,13 @@ class TargetInput(Feature):
     """The target's input u_T(t), its exact step over each (sub-)step (docs/maneuver.md)."""
 
     name = "target_input"
+    path = "target.input"
     taichi = "ti_encircle.features.target_input.hooks"
     numpy = "ti_encircle.features.target_input.numpy"
 
     @classmethod
-    def describe(cls) -> str:
-        return "target.input"
-
-    @classmethod
     def in_config(cls, cfg) -> bool:
         return cfg.target.input is not None
-
-    @classmethod
-    def spec(cls, cfg, problem):
-        return cls.spec_of(problem)
 
     @classmethod
     def spec_of(cls, problem):
