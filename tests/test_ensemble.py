@@ -105,3 +105,19 @@ def test_implicit_members_equal_their_own_runs(solver):
             np.testing.assert_array_equal(batch[key][b], alone[key], err_msg=f"{key}, member {b}")
         for key in ("newton_total", "cg_total", "omega_final", "omega_cuts", "sweeps_total"):
             assert st[key][b] == alone["stats"][key], (key, b)
+
+
+def test_settling_against_error_is_drawn_when_no_member_settles(tmp_path):
+    """An ensemble whose leader observers settle in no member (0.6 s) still writes every figure:
+    the settling-against-error figure leaves out what did not settle and says so (it used to fail
+    on an all-NaN log axis, and the all-or-nothing save then wrote nothing)."""
+    from ti_encircle import simulate
+
+    res = simulate("configs/paper.yaml", ["integration.t_final=0.6",
+                                          "ensemble={size: 3, seed: 1, perturb: {observer_error: "
+                                          "[0.01, 1.0]}}"])
+    figs = res.plot()
+    title = figs["ensemble_settling_vs_error"].axes[0].get_title()
+    assert "none settled: leader observer" in title
+    res.save(tmp_path / "run")
+    assert (tmp_path / "run" / "ensemble_settling_vs_error.png").is_file()

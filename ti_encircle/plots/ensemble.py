@@ -90,17 +90,30 @@ def _figures(res) -> dict:
         err = res.problem.extra["observer_error"]
         fig = Figure(figsize=(7, 4), layout="constrained")
         ax = fig.add_subplot()
+        shown = []  # the members drawn: settled, at a time a log axis can hold (> 0)
         for which, bound, colour in (("target_observer", res.t1_max, "C0"),
                                      ("leader_observer", res.t2_max, "C1")):
             st = np.array([np.nan if v is None else v for v in res.member_settling(which)])
-            ax.scatter(err, st, s=6, c=colour, label=which.replace("_", " "))
+            ok = np.isfinite(st) & (st > 0.0)
+            if ok.any():
+                ax.scatter(np.asarray(err)[ok], st[ok], s=6, c=colour,
+                           label=f"{which.replace('_', ' ')} ({int(ok.sum())}/{res.size})")
+            shown.append(int(ok.sum()))
             if held[bound]:
                 ax.axhline(bound, c=colour, ls="--", lw=1, label=f"bound {bound:.3g} s")
         ax.set_xscale("log")
-        ax.set_yscale("log")
+        if any(shown) or ax.get_lines():
+            ax.set_yscale("log")
+        if not any(shown):  # say so, rather than an empty log axis (which cannot be drawn)
+            ax.text(0.5, 0.5, "no member's observers settled within the horizon",
+                    transform=ax.transAxes, ha="center", va="center", fontsize=9)
         ax.set_xlabel("initial observer error (m)")
         ax.set_ylabel("settling time (s)")
-        ax.set_title(f"settling time against initial observer error, {res.size} members", fontsize=9)
-        ax.legend(fontsize=8)
+        unsettled = [w.replace("_", " ") for w, n in zip(("target_observer", "leader_observer"), shown)
+                     if n == 0]
+        ax.set_title(f"settling time against initial observer error, {res.size} members"
+                     + (f"; none settled: {', '.join(unsettled)}" if unsettled else ""), fontsize=9)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=8)
         figs["ensemble_settling_vs_error"] = fig
     return figs
