@@ -247,14 +247,14 @@ class Engine:
             for st in buf.stages:  # a feature acting between steps cuts the chunk there
                 k_end = st.chunk_end(k, k_end)
             if _any([st.before_chunk(k, buf, buf.stats[:, K.STATS.parity]) for st in buf.stages]):
-                scheme.refresh(buf)  # a host hook replaced an array (e.g. a switching graph)
+                buf.refresh()  # a host hook replaced an array (e.g. a switching graph)
                 args = scheme.fused_args(buf)
             buf.ctrl[K.CTRL.k_start] = k
             buf.ctrl[K.CTRL.k_end] = k_end
             kernel(*args)
             k = k_end
             if _any([st.after_chunk(buf) for st in buf.stages]):  # e.g. neighbour lists grown
-                scheme.refresh(buf)
+                buf.refresh()
                 args = scheme.fused_args(buf)
             if progress is not None:
                 progress(min(k, pb.n_steps))
@@ -303,7 +303,7 @@ class Engine:
             final = k == pb.n_steps
             # the features before step k (proximity, the links of step k, a new graph ...)
             if _any([st.before_step(k, buf, [cur] * pb.batch, *bufs[cur]) for st in stages]):
-                scheme.refresh(buf)
+                buf.refresh()
             scale = pb.dt * buf.scal[K.SCAL.row_sum] / pb.substep_limit  # a switching graph's own
             launch(0 if final else n_guess, 1)
             # one launch steps every member with one h: the stiffest member sets the sub-steps

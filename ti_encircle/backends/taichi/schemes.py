@@ -30,10 +30,12 @@ class RunBuffers:
     and stored in ``dtype`` (``integration.precision``). ``work`` holds the Newton-CG work
     vectors where the scheme uses them (else a (1, 1, N_WORK) placeholder). ``stages`` are the
     Taichi stages of the run's active features (registry order), built for ``launch``;
-    ``features`` the active features themselves (:func:`~ti_encircle.features.registry.active`)."""
+    ``features`` the active features themselves (:func:`~ti_encircle.features.registry.active`);
+    ``kind`` the kernel they feed (:func:`.pipeline.kernel_for`: ``launch`` for the explicit
+    scheme, ``"implicit"``), whose root pack (:meth:`packs`) holds their arrays."""
 
     def __init__(self, pb: Problem, dtype=np.float64, newton: bool = False,
-                 launch: str = "fused_loop"):
+                 launch: str = "fused_loop", kind: str | None = None):
         b, n, m, r = pb.batch, pb.n_agents, pb.n_followers, len(pb.record_steps)
         # both halves of the double buffer in one array (the fused explicit kernel picks a half
         # at run time, .double_buffer); state_a, state_b are the halves (contiguous views)
@@ -90,16 +92,21 @@ class RunBuffers:
         self.key = tuple(type(st) for st in self.stages)  # the kernel instance's key
         for st in self.stages:
             st.prepare(self)
-        self.root = None  # the filled root pack (:meth:`refresh`)
+        self.kind = kind or launch
+        self._root = None  # the filled root pack: made at the first launch (:meth:`packs`)
+        self._filled = False
 
-    def refresh(self, kind: str) -> None:
-        """(Re)fill the root pack of the features' arrays for a kernel of ``kind`` (after a host
-        hook replaced an array)."""
-        self.root = fill_root(kind, self.stages, self.launch)
+    def refresh(self) -> None:
+        """(Re)fill the root pack of the features' arrays: once a run, and again where a host
+        hook replaced an array. Needs Taichi initialised (the engine's first launch)."""
+        self._root = fill_root(self.kind, self.stages, self.launch)
+        self._filled = True
 
     def packs(self) -> tuple:
         """The kernels' trailing argument: the root pack, or nothing without one."""
-        return () if self.root is None else (self.root,)
+        if not self._filled:
+            self.refresh()
+        return () if self._root is None else (self._root,)
 
     def args(self, src, dst, tsrc, tdst) -> tuple:
         """Core kernel arguments, in the order every kernel takes them (the fused explicit
@@ -158,17 +165,11 @@ class ExplicitScheme:
 
     def fused_kernel(self, buf: RunBuffers):
         """The fused kernel of the run's feature set (:func:`.pipeline.kernel_for`)."""
-        buf.refresh("fused_loop")
         return kernel_for("fused_loop", buf.key, "fused_loop")
 
     def step_kernel(self, buf: RunBuffers):
         """The per-step kernel of the run's feature set."""
-        buf.refresh("per_step")
         return kernel_for("per_step", buf.key, "per_step")
-
-    def refresh(self, buf: RunBuffers) -> None:
-        """Refill the features' packs after a host hook replaced an array."""
-        buf.refresh(buf.launch)
 
     def fused_args(self, buf: RunBuffers) -> tuple:
         return buf.pair_args() + buf.packs()
@@ -207,14 +208,10 @@ class ImplicitScheme:
 
     def buffers(self, pb: Problem, dtype, launch: str) -> RunBuffers:
         newton = pb.implicit_solver == "newton_cg" and pb.n_followers > 1
-        return RunBuffers(pb, dtype, newton=newton, launch=launch)
+        return RunBuffers(pb, dtype, newton=newton, launch=launch, kind="implicit")
 
     def fused_kernel(self, buf: RunBuffers):
-        buf.refresh("implicit")
         return kernel_for("implicit", buf.key, "fused_loop")
-
-    def refresh(self, buf: RunBuffers) -> None:
-        buf.refresh("implicit")
 
     def fused_args(self, buf: RunBuffers) -> tuple:
         return (buf.args(buf.state_a, buf.state_b, buf.target_a, buf.target_b) + (buf.work,)

@@ -42,7 +42,6 @@ class ProximityBuffers:
 
     def __init__(self, pb):
         spec = pb.proximity
-        self.on = True
         self.avoid = bool(spec.avoid)
         self.freeze = bool(self.avoid and spec.hold_integral)
         self.prm = pack_params(pb.n_agents, **spec.kwargs())
