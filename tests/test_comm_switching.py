@@ -192,10 +192,9 @@ def test_switching_with_the_implicit_scheme_is_refused(tmp_path, capsys):
         validate_config(_raw(sw, scheme="implicit"))
     assert any(e.startswith("communication.switching:") and "explicit scheme only" in e
                for e in exc.value.errors)
-    with pytest.raises(ConfigError) as exc:  # auto resolved to implicit
-        _problem(_raw(sw, scheme="auto"))
-    assert exc.value.errors[0].startswith("communication.switching: switching graphs run with "
-                                          "the explicit scheme only")
+    # auto never resolves to a scheme a section refuses (issue 27): not implicit here
+    pb = _problem(_raw(sw, scheme="auto"))
+    assert pb.scheme != "implicit"
     path = tmp_path / "bad.yaml"
     path.write_text(yaml.safe_dump(_raw({"switching": {"kind": "proximity", "radius": 2.0,
                                                        "every": -3}})))

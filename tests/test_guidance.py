@@ -47,4 +47,5 @@ def test_validate_on_an_experiment_validates_its_cases(capsys, tmp_path):
 def test_validate_says_which_scheme_auto_picks(configs_dir, capsys):
     assert main(["validate", str(configs_dir / "paper.yaml")]) == 0
     out = capsys.readouterr().out
-    assert "scheme: implicit (auto: explicit Euler's estimated chattering band" in out
+    assert ("scheme: continuous-time limit (implicit, dt = 0.001 s) (auto: explicit Euler's "
+            "estimated chattering band") in out

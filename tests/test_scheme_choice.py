@@ -92,5 +92,8 @@ def test_summary_says_which_scheme_and_why(configs_dir, capsys):
     assert s["scheme"] == "explicit" and s["scheme_choice"]["requested"] == "explicit"
     assert len(s["warnings"]) == 1
     text = format_summary(s)
-    assert "scheme: explicit (requested" in text and "WARNING: explicit Euler's estimated" in text
+    assert "scheme: explicit Euler, dt = 0.0001 s (requested" in text
+    assert "explicit scheme (explicit Euler) on taichi" in text
+    assert "WARNING: explicit Euler's estimated" in text
+    assert s["scheme_choice"]["meaning"] == "explicit Euler"
     json.dumps(s, allow_nan=False)

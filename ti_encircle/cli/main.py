@@ -42,6 +42,13 @@ def _bound_lines(summary: dict, key: str) -> list[str]:
     return [f"    {name} {note}"] if note else []
 
 
+def _scheme_words(summary: dict, integ: dict) -> str:
+    """``implicit scheme (continuous-time limit)``: the scheme and what it is (issue 27)."""
+    scheme = summary.get("scheme", integ["scheme"])
+    meaning = (summary.get("scheme_choice") or {}).get("meaning")
+    return f"{scheme} scheme" + (f" ({meaning})" if meaning else "")
+
+
 def format_summary(summary: dict, out_dir: Path | None = None, files=()) -> str:
     """The short human summary ``ti-encircle run`` prints at the end of a run."""
     cfg = summary["config"]
@@ -54,7 +61,7 @@ def format_summary(summary: dict, out_dir: Path | None = None, files=()) -> str:
         f"{summary['n_followers']} followers + leader, topology {summary['topology']['kind']} "
         f"({summary['topology']['n_edges']} edges, pinned {summary['topology']['pinned'][:8]}"
         f"{'...' if len(summary['topology']['pinned']) > 8 else ''}), "
-        f"{summary.get('scheme', integ['scheme'])} scheme on {summary['backend']}, dt = {integ['dt']:g} s, "
+        f"{_scheme_words(summary, integ)} on {summary['backend']}, dt = {integ['dt']:g} s, "
         f"{summary['n_steps']} steps to t = {summary['final_time']:g} s",
         f"  lambda_min(H) = {summary['lambda_min_H']:.4g}, lambda_max(H) = {summary['lambda_max_H']:.4g}",
         f"  target observer (9) settled (< {summary['settle_tol']:g}) at {_fmt_time(st['target_observer'], dwell)}"
@@ -78,7 +85,8 @@ def format_summary(summary: dict, out_dir: Path | None = None, files=()) -> str:
     ]
     choice = summary.get("scheme_choice")
     if choice is not None:
-        lines.insert(1, f"  scheme: {choice['scheme']} ({choice['reason']})")
+        label = choice.get("label", choice["scheme"])  # summaries before issue 27 have none
+        lines.insert(1, f"  scheme: {label} ({choice['reason']})")
     imp = summary.get("implicit")
     if imp:
         lines.insert(-1, f"  implicit observer solve: {imp['sweeps_mean']:.1f} sweeps per step on average, "
@@ -185,19 +193,17 @@ def _cmd_validate(args) -> int:
     cfg = load_config(args.config, list(args.set or []))
     topo = build_topology(cfg)
     t1, t2 = fixed_time_bounds(cfg, topo)
+    from ..problem.scheme_choice import choose_scheme
+
+    # the scheme run resolves, refused here with run's words where a section refuses it (issue 27)
+    choice = choose_scheme(cfg, topo)
     print(
         f"{args.config}: valid. {cfg.followers.count} followers, topology {topo.kind} "
         f"({topo.n_edges} edges, {len(topo.pinned)} pinned), lambda_min(H) = {topo.lambda_min_h:.4g}, "
         f"T1max = {t1:.4g} s, T2max = {t2:.4g} s, "
         f"{int(round(cfg.integration.t_final / cfg.integration.dt))} steps of {cfg.integration.dt:g} s"
     )
-    from ..problem.scheme_choice import choose_scheme
-
-    choice = choose_scheme(cfg, topo)
-    from ..features.communication.spec import comm_spec
-
-    comm_spec(cfg, choice.scheme)  # a section the resolved scheme refuses: the error run gives
-    print(f"  scheme: {choice.scheme} ({choice.reason})")
+    print(f"  scheme: {choice.label} ({choice.reason})")
     from ..core.gains import observer_gains
 
     kappa_a = float(observer_gains(cfg)["kappa"][2].min())  # issue 28: T2max's input margin

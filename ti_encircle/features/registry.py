@@ -27,7 +27,8 @@ from .switching.feature import Switching
 from .target_input.feature import TargetInput
 
 __all__ = ["FEATURES", "by_name", "specs", "active", "active_specs", "config_features",
-           "instance_name", "cfg_optimization", "prefer_launch", "refusals", "sections",
+           "instance_name", "cfg_optimization", "prefer_launch", "refusals", "config_refusals",
+           "sections",
            "summary_order", "report_order", "figure_names", "config_warnings"]
 
 #: Every feature, in hook order.
@@ -120,6 +121,18 @@ def refusals(problem_or_specs, scheme: str, launch: str | None = None) -> list[s
         if msg is not None and msg not in out:
             out.append(msg)
     return out
+
+
+def config_refusals(cfg, scheme: str) -> list[str]:
+    """What the features a configuration turns on refuse with ``scheme``, one message each.
+
+    The same words as :func:`refusals` on the built problem (a refusal depends on the scheme, not
+    on the spec's numbers): ``validate`` and ``integration.scheme: auto`` ask before anything is
+    built, so that ``auto`` never resolves to a scheme a section refuses and ``validate`` refuses
+    exactly what ``run`` would.
+    """
+    on = {f.name: None for f in FEATURES if f.in_config(cfg)}
+    return refusals(on, scheme) if on else []
 
 
 def sections() -> dict[str, type]:

@@ -78,7 +78,7 @@ class RunView:
             target, agents, who = res.target, res.agents, ""
         m = agents.shape[1] - 1
         # the scheme that ran (``auto`` resolved), as the summary says
-        scheme = getattr(res, "scheme", None) or integ.scheme
+        scheme = getattr(res, "scheme_label", None) or integ.scheme
         title = f"{who}{m} followers, {res.topology.kind}, {scheme}"
         return cls(np.asarray(res.t), np.asarray(target), np.asarray(agents), float(c.l), float(c.theta0), title)
 

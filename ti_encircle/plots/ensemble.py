@@ -47,6 +47,9 @@ def _figures(res) -> dict:
     held = {v: ((getattr(res, "summary", None) or {}).get("bounds") or {}).get(k, {}).get("applies", True)
             for k, v in (("T1_max", res.t1_max), ("T2_max", res.t2_max))}
     fig = Figure(figsize=(8, 6.5), layout="constrained")
+    label = getattr(res, "scheme_label", None)
+    if label:
+        fig.suptitle(label, fontsize="small")  # what the scheme is (issue 27)
     for k, (arr, name, bound) in enumerate(((res.target_obs_error, "target observer (9)", res.t1_max),
                                             (res.leader_obs_error, "leader observer (16)", res.t2_max))):
         ax = fig.add_subplot(2, 1, k + 1)

@@ -21,14 +21,15 @@ def run_figures(res, snapshots=None, density: bool = False, columns: int = 2) ->
     omega = float(getattr(c, "omega", 0.0))
     theta_end = c.theta0 + omega * float(res.t[-1]) if omega != 0.0 else c.theta0  # the ring drawn at t_final
     (t1, t1_note), (t2, t2_note) = drawn_bound(res, "T1_max"), drawn_bound(res, "T2_max")
+    scheme = f"\n{res.scheme_label}"  # what the scheme is (issue 27)
     return {
         "trajectories": plotting.plot_trajectories(res.target, res.agents, c.l, theta_end,
                                                    columns=columns),
         "target_observer_errors": plotting.plot_observer_errors(
-            res.t, res.target_obs_error, "Target observer (9): error norm per follower" + t1_note,
+            res.t, res.target_obs_error, "Target observer (9): error norm per follower" + t1_note + scheme,
             tol=tol, bound=t1, columns=columns, components=res.target_obs_components),
         "leader_observer_errors": plotting.plot_observer_errors(
-            res.t, res.leader_obs_error, "Leader observer (16): error norm per follower" + t2_note,
+            res.t, res.leader_obs_error, "Leader observer (16): error norm per follower" + t2_note + scheme,
             tol=tol, bound=t2, columns=columns, components=res.leader_obs_components),
         "formation_errors": plotting.plot_formation_errors(
             res.t, f["distance_error"], f["slot_angle_error"], columns=columns),

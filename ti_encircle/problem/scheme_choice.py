@@ -8,9 +8,12 @@ with its accuracy)::
     band ~ C_BAND * dt * g_eff * sqrt(mean_i sum_j |H_ij|) / lambda_min(H)
 
 ``g_eff = sqrt(mean_i g_i * max_i g_i)`` for the sign gain g of a level (beta of (9), kappa of
-(16)), the largest over the three levels. :func:`choose_scheme` resolves ``auto``: explicit only
-where the estimate is below ``settle_tol / BAND_MARGIN``, otherwise implicit; an explicitly
-requested explicit run above that gets a warning. Pure NumPy; no Taichi.
+(16)), the largest over the three levels. :func:`choose_scheme` resolves ``auto`` and never to a
+scheme a section of the configuration refuses: with imperfect links the sampled exchange (where
+the engine has it); else explicit only where the estimate is below ``settle_tol / BAND_MARGIN``,
+otherwise the implicit scheme (the continuous-time limit). An explicit run above that gets a
+warning whose advice names only schemes the sections accept and a dt only where it is practical.
+:func:`scheme_label` is how every output names the scheme. Pure NumPy; no Taichi.
 """
 
 from __future__ import annotations
@@ -20,8 +23,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["C_BAND", "BAND_MARGIN", "SchemeChoice", "chattering_band", "choose_scheme",
-           "solver_warnings"]
+__all__ = ["C_BAND", "BAND_MARGIN", "SCHEME_MEANING", "SchemeChoice", "chattering_band",
+           "choose_scheme", "scheme_label", "solver_warnings"]
 
 #: Constant of the band estimate, fitted to explicit runs (docs/model.md, "Choosing the scheme").
 C_BAND = 0.9
@@ -37,9 +40,9 @@ class SchemeChoice:
     Attributes
     ----------
     requested : str
-        ``integration.scheme`` as configured: ``auto``, ``explicit`` or ``implicit``.
+        ``integration.scheme`` as configured: ``auto``, ``explicit``, ``implicit``, ...
     scheme : str
-        ``explicit`` or ``implicit``.
+        The scheme that runs (never one a section of the configuration refuses).
     reason : str
         One sentence.
     band : dict
@@ -54,8 +57,17 @@ class SchemeChoice:
     band: dict
     warnings: list = field(default_factory=list)
 
+    #: ``scheme_label`` of the run (set by :func:`choose_scheme`)
+    label: str = ""
+
+    @property
+    def meaning(self) -> str:
+        """What the scheme is: ``explicit Euler``, ``continuous-time limit``, ``sampled exchange``."""
+        return SCHEME_MEANING.get(self.scheme, self.scheme)
+
     def to_dict(self) -> dict:
-        return {"requested": self.requested, "scheme": self.scheme, "reason": self.reason,
+        return {"requested": self.requested, "scheme": self.scheme, "meaning": self.meaning,
+                "label": self.label or scheme_label(self.scheme), "reason": self.reason,
                 "explicit_band_estimate": dict(self.band), "band_margin": BAND_MARGIN}
 
 
@@ -114,12 +126,87 @@ def choose_scheme(cfg, topology) -> SchemeChoice:
     from ..core.gains import observer_gains
 
     choice = _choose(cfg, topology)
+    choice.label = scheme_label(choice.scheme, cfg)
     choice.warnings = list(choice.warnings) + maneuver_warnings(cfg, observer_gains(cfg))
     choice.warnings += f32_warnings(cfg)  # issue 18: where float32 storage decides the result
     return choice
 
 
+#: What each scheme is, as every output names it (summary, summary.json, figures, docs/model.md).
+SCHEME_MEANING = {
+    "explicit": "explicit Euler",
+    "implicit": "continuous-time limit",
+    "sampled": "sampled exchange",
+}
+#: Printed advice names a smaller dt only up to this many times the configured steps.
+DT_ADVICE_MAX_FACTOR = 100.0
+
+
+def scheme_label(scheme: str, cfg=None) -> str:
+    """How outputs name a scheme: ``explicit Euler, dt = 0.001 s``, ``continuous-time limit
+    (implicit, dt = 0.001 s)``, ``sampled exchange at T_s = 0.01 s``.
+
+    The implicit scheme solves the sign inclusion of (9), (16) coupled over the whole graph at
+    every step: information crosses the graph within one step, which no exchange of messages can
+    do, so its results are the protocol's continuous-time limit, not a sampled swarm
+    (docs/model.md, "What each scheme is").
+    """
+    meaning = SCHEME_MEANING.get(scheme, scheme)
+    dt = None if cfg is None else float(cfg.integration.dt)
+    if scheme == "sampled":
+        comm = None if cfg is None else getattr(cfg, "communication", None)
+        period = getattr(comm, "period", None) if comm is not None else None
+        ts = dt if period is None else float(period)
+        return meaning if ts is None else f"{meaning} at T_s = {ts:g} s"
+    at = "" if dt is None else f"dt = {dt:g} s"
+    if scheme == "implicit":
+        return f"{meaning} (implicit{', ' + at if at else ''})"
+    return f"{meaning}{', ' + at if at else ''}"
+
+
+def _refusing(cfg, scheme: str) -> list[str]:
+    from ..features.registry import config_refusals
+
+    return config_refusals(cfg, scheme)
+
+
+def _auto_order(cfg, band_ok: bool) -> list[str]:
+    """The schemes ``auto`` tries, best first: with imperfect links the sampled exchange (what a
+    swarm of vehicles does with them); else explicit Euler where its band is well below the
+    tolerance, the continuous-time limit where it is not."""
+    from ..features.base import SCHEMES
+
+    comm = getattr(cfg, "communication", None)
+    linked = comm is not None and not comm.is_perfect()
+    order = (["sampled"] if linked else []) + (["explicit", "implicit"] if band_ok
+                                                else ["implicit", "sampled", "explicit"])
+    return [s for i, s in enumerate(order) if s in SCHEMES and s not in order[:i]]
+
+
+def _band_warning(text: str, worst: float, tol: float, limit: float, dt: float, cfg,
+                  scheme: str) -> str:
+    """The warning of an explicit run whose band is not well below ``tol``; it recommends only
+    schemes the configuration's sections accept, and a dt only where it is practical."""
+    from ..features.base import SCHEMES
+
+    fixes = [f"integration.scheme: {s}" for s in ("implicit", "sampled")
+             if s in SCHEMES and s != scheme and not _refusing(cfg, s)]
+    dt_ok = dt * limit / worst
+    factor = dt / dt_ok
+    if factor <= DT_ADVICE_MAX_FACTOR:
+        fixes.append(f"integration.dt <= {dt_ok:.1g} ({factor:.2g}x the steps)")
+    advice = ("; use " + ", or ".join(fixes)) if fixes else ""
+    if factor > DT_ADVICE_MAX_FACTOR:
+        advice += (f"{';' if not fixes else ','} a dt small enough ({dt_ok:.1g} s, {factor:.2g}x "
+                   "the steps) is not practical")
+    return (f"{text}, {'above' if worst >= tol else 'within 10x of'} metrics.settle_tol = "
+            f"{tol:g}: the settling times and final observer errors may be the integrator's "
+            f"band, not the observers{advice}")
+
+
 def _choose(cfg, topology) -> SchemeChoice:
+    from ..errors import ConfigError
+
     requested = str(cfg.integration.scheme)
     tol = float(cfg.metrics.settle_tol)
     band = chattering_band(cfg, topology)
@@ -127,25 +214,33 @@ def _choose(cfg, topology) -> SchemeChoice:
     limit = tol / BAND_MARGIN
     dt = float(cfg.integration.dt)
     text = f"explicit Euler's estimated chattering band at dt = {dt:g} s is {worst:.2g}"
-    if requested == "implicit":
-        return SchemeChoice(requested, "implicit", "requested (integration.scheme: implicit)", band)
-    if requested == "explicit":
-        warnings = []
-        if worst >= limit:
-            dt_ok = dt * limit / worst
-            warnings.append(
-                f"{text}, {'above' if worst >= tol else 'within 10x of'} metrics.settle_tol = "
-                f"{tol:g}: the settling times and final observer errors may be the integrator's "
-                f"band, not the observers; use integration.scheme: implicit (or auto), or "
-                f"integration.dt <= {dt_ok:.1g}")
-        return SchemeChoice(requested, "explicit", "requested (integration.scheme: explicit)",
-                            band, warnings)
-    if worst < limit:
-        return SchemeChoice(requested, "explicit",
-                            f"auto: {text}, below settle_tol / {BAND_MARGIN:g} = {limit:.2g}", band)
-    return SchemeChoice(requested, "implicit",
-                        f"auto: {text}, not below settle_tol / {BAND_MARGIN:g} = {limit:.2g}; the "
-                        "implicit scheme has no band", band)
+    if requested != "auto":
+        refused = _refusing(cfg, requested)
+        if refused:
+            raise ConfigError(refused)
+        warnings = ([_band_warning(text, worst, tol, limit, dt, cfg, requested)]
+                    if requested == "explicit" and worst >= limit else [])
+        return SchemeChoice(requested, requested,
+                            f"requested (integration.scheme: {requested})", band, warnings)
+    band_ok = worst < limit
+    order = _auto_order(cfg, band_ok)
+    refused = {s: _refusing(cfg, s) for s in order}
+    allowed = [s for s in order if not refused[s]]
+    if not allowed:
+        raise ConfigError([m for s in order for m in refused[s]])
+    scheme = allowed[0]
+    skipped = [s for s in order[:order.index(scheme)]]
+    rel = "below" if band_ok else "not below"
+    why = {"explicit": f"{text}, {rel} settle_tol / {BAND_MARGIN:g} = {limit:.2g}",
+           "implicit": f"{text}, {rel} settle_tol / {BAND_MARGIN:g} = {limit:.2g}; the "
+                       "implicit scheme has no band",
+           "sampled": "the communication section's links are imperfect: each agent exchanges "
+                      "messages once per communication.period"}[scheme]
+    if skipped:
+        why += "; not " + ", not ".join(skipped) + " (refused by a section of the configuration)"
+    warnings = ([_band_warning(text, worst, tol, limit, dt, cfg, scheme)]
+                if scheme == "explicit" and not band_ok else [])
+    return SchemeChoice(requested, scheme, f"auto: {why}", band, warnings)
 
 
 def solver_warnings(stats, implicit_tol: float, max_sweeps: int) -> list[str]:

@@ -99,6 +99,15 @@ class EnsembleResult:
         """The scheme the members used, ``explicit`` or ``implicit`` (``auto`` resolved)."""
         return self.scheme_choice.scheme if self.scheme_choice is not None else self.config.integration.scheme
 
+    @property
+    def scheme_label(self) -> str:
+        """What the scheme is, as figures' titles name it: ``explicit Euler, dt = 0.001 s``,
+        ``continuous-time limit (implicit, dt = 0.001 s)``, ``sampled exchange at T_s = ...``."""
+        from ..problem.scheme_choice import scheme_label
+
+        label = self.scheme_choice.label if self.scheme_choice is not None else ""
+        return label or scheme_label(self.scheme, self.config)
+
     def __repr__(self) -> str:
         st = self.summary["settling_time"]
         med = {k: (f"{v['q50']:.4g} s" if "q50" in v else "none") for k, v in st.items()}

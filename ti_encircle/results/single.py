@@ -172,6 +172,15 @@ class SimulationResult:
         return self.scheme_choice.scheme if self.scheme_choice is not None else self.config.integration.scheme
 
     @property
+    def scheme_label(self) -> str:
+        """What the scheme is, as figures' titles name it: ``explicit Euler, dt = 0.001 s``,
+        ``continuous-time limit (implicit, dt = 0.001 s)``, ``sampled exchange at T_s = ...``."""
+        from ..problem.scheme_choice import scheme_label
+
+        label = self.scheme_choice.label if self.scheme_choice is not None else ""
+        return label or scheme_label(self.scheme, self.config)
+
+    @property
     def warnings(self) -> list[str]:
         """Warnings about the run's numerics (an explicit run near its chattering band, implicit
         steps stopped at ``implicit_max_sweeps``) and the features' (:meth:`Feature.config_warnings

@@ -197,9 +197,11 @@ def _check_summary(summary: dict, cfg, spath: Path) -> int:
                for v in dict(summary.get("wall_time", {})).values()):
         raise ResultsFormatError(f"{spath}: field wall_time holds a value that is not a number")
     sc = summary.get("scheme_choice")
-    if isinstance(sc, dict) and sc.get("scheme") not in ("explicit", "implicit"):
+    from ..features.base import SCHEMES
+
+    if isinstance(sc, dict) and sc.get("scheme") not in SCHEMES:
         raise ResultsFormatError(f"{spath}: field scheme_choice.scheme is {show(sc.get('scheme'), 30)}, "
-                                 "not explicit or implicit")
+                                 f"not one of {', '.join(SCHEMES)}")
     return steps
 
 
@@ -264,7 +266,7 @@ def _scheme_choice(summary: dict, spath: Path):
     if not isinstance(warns, list):
         raise ResultsFormatError(f"{spath}: field warnings is {type(warns).__name__}, not a list")
     return SchemeChoice(str(sc.get("requested")), str(sc.get("scheme")), str(sc.get("reason")),
-                        dict(band), [str(w) for w in warns])
+                        dict(band), [str(w) for w in warns], label=str(sc.get("label") or ""))
 
 
 def read_run(run_dir: str | os.PathLike, make):
