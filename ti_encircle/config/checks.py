@@ -62,6 +62,24 @@ def _check_followers(f: FollowersConfig) -> list[str]:
         if ini.distribution != "uniform_box" and "box" in given:
             errs.append(f"followers.init.box: only used by distribution uniform_box (distribution "
                         f"is {ini.distribution}); remove it or use radius and center")
+        # values, not keys given: to_dict writes the defaults back
+        grid_keys = {k for k in ("spacing", "jitter") if getattr(ini, k) is not None} | (
+            {"hole"} if ini.hole > 0 else set())
+        if ini.distribution == "jittered_grid":
+            if ini.spacing is None:
+                errs.append("followers.init.spacing: distribution jittered_grid needs the grid's "
+                            "pitch in m, e.g. spacing: 0.6 (no two followers closer than "
+                            "spacing - 2 jitter)")
+            elif ini.jitter is not None and not 2.0 * ini.jitter < ini.spacing:
+                errs.append(f"followers.init.jitter: {ini.jitter:g} m is not below half the "
+                            f"spacing ({ini.spacing:g} m): neighbouring followers could start "
+                            "together; give jitter < spacing / 2")
+            if "radius" in given:
+                errs.append("followers.init.radius: not used by distribution jittered_grid (its "
+                            "size follows from count and spacing); remove it")
+        elif grid_keys:
+            errs.append(f"followers.init.{sorted(grid_keys)[0]}: only used by distribution "
+                        f"jittered_grid (distribution is {ini.distribution}); remove it")
     return errs
 
 
@@ -175,10 +193,14 @@ def _check_precision_arch(g: IntegrationConfig) -> list[str]:
     return errs
 
 
-def _check_ensemble(e: EnsembleConfig | None) -> list[str]:
+def _check_ensemble(e: EnsembleConfig | None, f: FollowersConfig | None = None) -> list[str]:
     if e is None:
         return []
     errs = []
+    if e.perturb.follower_layout and f is not None and f.init is None:
+        errs.append("ensemble.perturb.follower_layout: each member redraws followers.init, and "
+                    "this scenario lists followers.p0; give followers.init (e.g. {distribution: "
+                    "jittered_grid, spacing: 0.6, seed: 1}) or use perturb.follower_offset")
     oe = e.perturb.observer_error
     if oe is not None and (len(oe) != 2 or oe[0] > oe[1]):
         errs.append(f"ensemble.perturb.observer_error: give [lo, hi] with 0 < lo <= hi (m), got {oe}")
@@ -276,7 +298,7 @@ def cross_checks(sec: dict[str, Any], build: bool = True) -> list[str]:
                         f" = {sec['integration'].t_final:g} s, so nothing could count as settled; "
                         "use a shorter dwell (or auto: 10 % of t_final)")
         errs += _check_precision_arch(sec["integration"])
-    errs += _check_ensemble(sec.get("ensemble"))
+    errs += _check_ensemble(sec.get("ensemble"), sec.get("followers"))
     if sec.get("target") is not None:
         errs += knot_errors(sec["target"])  # target.input.piecewise (docs/maneuver.md)
     if sec.get("communication") is not None and "integration" in sec and f is not None:

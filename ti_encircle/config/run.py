@@ -60,6 +60,9 @@ class EnsemblePerturb(StrictModel):
 
     observer_error: Optional[list[PosFloat]] = None  # [lo, hi] m: magnitude drawn log-uniformly
     follower_offset: Optional[Annotated[Num, Field(ge=0)]] = None  # m: uniform disk around p0
+    # each member draws the layout followers.init with seed init.seed + b (member b): a member
+    # equals the single run with that seed (a collision-free layout stays collision-free)
+    follower_layout: bool = False
 
 
 class EnsembleConfig(StrictModel):

@@ -52,13 +52,23 @@ class LeaderConfig(StrictModel):
 
 
 class FollowerInit(StrictModel):
-    """Seeded random initial follower positions."""
+    """Seeded random initial follower positions.
 
-    distribution: Literal["uniform_box", "uniform_disk", "normal"]
+    ``jittered_grid`` (a collision-free start, issue 26): the cells of a square grid of pitch
+    ``spacing`` (m) centred on ``center``, just large enough for the followers once the cells
+    within ``hole`` (m) of the centre are left out (room for the target), taken in a seeded random
+    order, each moved by a uniform jitter of at most ``jitter`` (m, default spacing / 4) per axis:
+    no two followers start closer than ``spacing - 2 jitter``.
+    """
+
+    distribution: Literal["uniform_box", "uniform_disk", "normal", "jittered_grid"]
     box: Box = [[-5.0, 5.0], [-5.0, 5.0]]
     radius: PosFloat = 5.0
     center: Vec2 = [0.0, 0.0]
     seed: NonNegInt = 0
+    spacing: Optional[PosFloat] = None  # jittered_grid: the grid's pitch, m
+    jitter: Optional[NonNegFloat] = None  # jittered_grid: at most this per axis, m
+    hole: NonNegFloat = 0.0  # jittered_grid: no cell within this of the centre, m
 
 
 class FollowersConfig(StrictModel):

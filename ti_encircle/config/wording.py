@@ -64,7 +64,7 @@ _MISSING_HINT = {
     "followers.count": "give the number of followers M",
     "topology": f"give the topology section with kind (one of {', '.join(KINDS)})",
     "topology.kind": f"give one of {', '.join(KINDS)}",
-    "followers.init.distribution": "give uniform_box, uniform_disk or normal",
+    "followers.init.distribution": "give uniform_box, uniform_disk, normal or jittered_grid",
 }
 
 

@@ -6,7 +6,10 @@
   ``E_b`` (drawn log-uniformly in [lo, hi] m, once per member) in a uniformly drawn direction,
   per follower, level and observer; this replaces ``observers.init``;
 - ``follower_offset``: every follower's initial position moves by a vector drawn uniformly in a
-  disk of radius R (m), per member.
+  disk of radius R (m), per member;
+- ``follower_layout: true``: member b's followers start from the layout ``followers.init`` drawn
+  with seed ``init.seed + b``, so that member b is the single run with that seed (a
+  ``jittered_grid`` start stays collision-free in every member).
 """
 
 from __future__ import annotations
@@ -16,7 +19,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from .build import PHI, PSI, Problem
+from .build import PHI, PSI, Problem, layout_positions
 
 
 def batch_problem(problem: Problem, ensemble, members: range | None = None) -> Problem:
@@ -58,6 +61,10 @@ def batch_problem(problem: Problem, ensemble, members: range | None = None) -> P
         state0[:, 1:, PHI:PSI] = target0[:, None, :] + offs[:, :, 0].reshape(b, m, 6)
         state0[:, 1:, PSI:PSI + 6] = state0[:, :1, 0:6] + offs[:, :, 1].reshape(b, m, 6)
         extra["observer_error"] = mag
+    if "follower_layout" in extra:
+        init, count = extra.pop("follower_layout")
+        for k, member in enumerate(sel):
+            state0[k, 1:, 0:2] = layout_positions(init, count, int(init.seed) + member)
     if pert.follower_offset:
         rad = pert.follower_offset * np.sqrt(rng.uniform(size=(size, m))[sel.start:sel.stop])
         ang = rng.uniform(0.0, 2 * math.pi, size=(size, m))[sel.start:sel.stop]

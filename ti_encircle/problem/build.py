@@ -163,22 +163,49 @@ class Problem:
         return self.n_steps * self.dt
 
 
-def follower_positions(cfg) -> np.ndarray:
-    """Initial follower positions, (M, 2) m: the explicit list or the seeded random layout."""
+def follower_positions(cfg, seed: int | None = None) -> np.ndarray:
+    """Initial follower positions, (M, 2) m: the explicit list or the seeded random layout.
+
+    ``seed``: draw the layout ``followers.init`` with this seed instead of its own (an ensemble's
+    ``perturb.follower_layout``: member b draws with ``init.seed + b``)."""
     f = cfg.followers
     if f.p0 is not None:
         return np.asarray(f.p0, dtype=np.float64).reshape(f.count, 2)
-    init = f.init
-    rng = np.random.default_rng(init.seed)
+    return layout_positions(f.init, f.count, f.init.seed if seed is None else seed)
+
+
+def layout_positions(init, count: int, seed: int) -> np.ndarray:
+    """``count`` positions, (count, 2) m, of the layout ``init`` (a ``followers.init``) drawn
+    with ``seed``."""
+    rng = np.random.default_rng(seed)
     center = np.asarray(init.center, dtype=np.float64)
     if init.distribution == "uniform_box":
         box = np.asarray(init.box, dtype=np.float64)
-        return rng.uniform(box[:, 0], box[:, 1], size=(f.count, 2))
+        return rng.uniform(box[:, 0], box[:, 1], size=(count, 2))
     if init.distribution == "uniform_disk":
-        rad = init.radius * np.sqrt(rng.uniform(size=f.count))
-        ang = rng.uniform(0.0, 2 * math.pi, size=f.count)
+        rad = init.radius * np.sqrt(rng.uniform(size=count))
+        ang = rng.uniform(0.0, 2 * math.pi, size=count)
         return center + np.column_stack([rad * np.cos(ang), rad * np.sin(ang)])
-    return center + rng.normal(scale=init.radius, size=(f.count, 2))
+    if init.distribution == "jittered_grid":
+        return center + _jittered_grid(init, count, rng)
+    return center + rng.normal(scale=init.radius, size=(count, 2))
+
+
+def _jittered_grid(init, count: int, rng) -> np.ndarray:
+    """Offsets from the centre, (count, 2) m: the cells of the smallest square grid of pitch
+    ``spacing`` with ``count`` cells outside the ``hole``, in a random order, jittered."""
+    h = float(init.spacing)
+    jitter = 0.25 * h if init.jitter is None else float(init.jitter)
+    side = max(1, math.ceil(math.sqrt(count)))
+    while True:
+        ax = (np.arange(side) - 0.5 * (side - 1)) * h
+        cells = np.stack(np.meshgrid(ax, ax, indexing="ij"), axis=-1).reshape(-1, 2)
+        cells = cells[np.hypot(cells[:, 0], cells[:, 1]) >= float(init.hole)]
+        if len(cells) >= count:
+            break
+        side += 1
+    pick = cells[rng.permutation(len(cells))[:count]]
+    return pick + rng.uniform(-jitter, jitter, size=(count, 2))
 
 
 def _per_follower_vec(value, m: int) -> np.ndarray:
@@ -287,6 +314,9 @@ def build_problem(cfg, topology, scheme: str | None = None) -> Problem:
         leader_feedforward=bool(getattr(ctl, "leader_feedforward", False)),
     )
     pb.features = specs(cfg, pb)
+    ens = getattr(cfg, "ensemble", None)
+    if ens is not None and ens.perturb.follower_layout:  # each member draws its own layout
+        pb.extra["follower_layout"] = (cfg.followers.init, m)
     return pb
 
 
