@@ -31,13 +31,9 @@ _TI_STATE: dict = {"initialised": False, "compiled": set(), "arch_request": None
 
 #: Agent-steps per launch of the fused kernel (about 0.2 s of work on one core).
 FUSED_CHUNK_AGENT_STEPS = 10_000_000
-#: With one member, swarms of at least this many agents use one parallel launch per step. Chosen
-#: when the per-step kernel still ran on one core. Measured since on the idle 2-core machine
-#: (experiments/bench/README.md, "Performance"): at 10^4 followers the fused loop is faster
-#: (2.2 against 2.9 ms/step: a per-step launch costs about 0.75 ms of Taichi argument handling),
-#: at 10^5 per-step launches are (17.2 against 26.1 ms/step, two cores against one); left here,
-#: since the fused loop leaves the second core to other jobs on a shared machine.
-PER_STEP_MIN_AGENTS = 200_000
+#: ``integration.launch: auto``: one swarm from this many agents on takes per-step launches
+#: (the rule and its measurement: :mod:`ti_encircle.problem.launch_choice`).
+from ...problem.launch_choice import PER_STEP_MIN_AGENTS  # noqa: E402
 
 
 #: ``integration.arch`` values and the Taichi archs they try, in order (``auto``: a GPU if there is
@@ -119,23 +115,16 @@ def _f32_stores_quiet():
 
 
 def choose_launch(problem: Problem, launch: str = "auto") -> str:
-    """``"fused_loop"`` or ``"per_step"`` for a problem (``launch="auto"`` picks by size).
+    """``"fused_loop"`` or ``"per_step"`` for a problem (``launch="auto"``: the rule of
+    :func:`ti_encircle.problem.launch_choice.choose_launch`, which the time estimate shares)."""
+    from ...problem.launch_choice import choose_launch as rule
 
-    Ensembles and swarms below :data:`PER_STEP_MIN_AGENTS` agents run many steps per launch; one
-    huge swarm runs one launch per step, parallel over agents.
-    """
     scheme = SCHEMES[problem.scheme]
-    if launch in ("fused_loop", "per_step") and launch not in scheme.launches:
-        raise ConfigError([f"integration.launch: '{launch}' is available for the explicit scheme only; "
-                           f"use 'auto' or 'fused_loop' with integration.scheme = {scheme.name}"])
-    if len(scheme.launches) == 1:
-        return scheme.launches[0]
-    if launch != "auto":
-        return launch
-    if problem.batch == 1 and problem.n_agents >= PER_STEP_MIN_AGENTS:
-        return "per_step"
-    preferred = registry.prefer_launch(problem)  # e.g. proximity alone, from 5e4 agents
-    return preferred if preferred in scheme.launches else "fused_loop"
+    try:
+        return rule(scheme.name, launch, problem.n_agents, problem.batch, scheme.launches,
+                    registry.prefer_launch(problem))  # e.g. proximity alone, from 5e4 agents
+    except ValueError as exc:
+        raise ConfigError([str(exc)]) from None
 
 
 #: ``integration.precision``: the NumPy dtype of the stored state.
@@ -267,11 +256,16 @@ class Engine:
         """One parallel launch per (sub-)step, the host choosing sub-steps; returns the buffers.
         The kernel records step ``ctrl[CTRL.k_start]`` on a step's first pass, where
         ``func_record_index`` says."""
+        from .relaunch import Relaunch
+
         ctrl, stats = buf.ctrl, buf.stats
         kernel_step = scheme.step_kernel(buf)
         bufs = [(buf.state_a, buf.target_a), (buf.state_b, buf.target_b)]
         cur = 0
         stages = buf.stages
+        # the step kernel's arguments bound once per half of the double buffer (relaunch.py); a
+        # host hook that replaces an array (a new graph, grown lists) rebinds them
+        bound: dict = {}
 
         def launch(sub_n: int, first: int, sub: int = 0) -> None:
             (src, tsrc), (dst, tdst) = bufs[cur], bufs[1 - cur]
@@ -283,7 +277,9 @@ class Engine:
             stats[:, K.STATS.rho] = stats[:, K.STATS.max_et2] = stats[:, K.STATS.max_el2] = 0.0
             stats[:, K.STATS.bad] = 0.0
             buf.scal[K.SCAL.time] = step_time(int(ctrl[K.CTRL.k_start]), pb.dt, sub, sub_n)
-            kernel_step(*scheme.step_args(buf, src, dst, tsrc, tdst))
+            if cur not in bound:
+                bound[cur] = Relaunch(kernel_step, scheme.step_args(buf, src, dst, tsrc, tdst))
+            bound[cur]()
 
         def fail(code: float, k: int, sub: int = 0, rho: float = 0.0) -> None:
             stats[:, K.STATS.fail] = code
@@ -304,6 +300,7 @@ class Engine:
             # the features before step k (proximity, the links of step k, a new graph ...)
             if _any([st.before_step(k, buf, [cur] * pb.batch, *bufs[cur]) for st in stages]):
                 buf.refresh()
+                bound.clear()
             scale = pb.dt * buf.scal[K.SCAL.row_sum] / pb.substep_limit  # a switching graph's own
             launch(0 if final else n_guess, 1)
             # one launch steps every member with one h: the stiffest member sets the sub-steps
