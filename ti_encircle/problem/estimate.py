@@ -48,9 +48,10 @@ __all__ = ["TimeEstimate", "estimate_time", "estimate_sweep", "run_features", "k
            "n_records", "format_duration", "PROXIMITY_PER_STEP_MIN_AGENTS"]
 
 
-#: Mirrors of the engine's launch choice (:func:`ti_encircle.backends.taichi.engine.choose_launch`), kept here so
-#: that an estimate imports no Taichi; ``tests/test_estimate.py`` checks they agree.
-PER_STEP_MIN_AGENTS = 200_000
+from .launch_choice import PER_STEP_MIN_AGENTS  # noqa: E402 - the engine's rule, shared
+
+#: Mirror of the engine's fused chunk, kept here so that an estimate imports no Taichi;
+#: ``tests/test_estimate.py`` checks they agree.
 FUSED_CHUNK_AGENT_STEPS = 10_000_000
 
 _FEATURES = ("proximity", "avoidance", "maneuver", "noise", "delay", "loss", "dropout",
@@ -176,17 +177,16 @@ def run_features(cfg) -> list[str]:
 
 
 def choose_launch(scheme: str, launch: str, n_agents: int, batch: int, features: Sequence[str]) -> str:
-    """The launch the engine takes (:func:`ti_encircle.backends.taichi.engine.choose_launch`, from the config)."""
-    if scheme != "explicit":
-        return "fused_loop"
-    if launch in ("fused_loop", "per_step"):
-        return launch
-    if batch == 1 and n_agents >= PER_STEP_MIN_AGENTS:
-        return "per_step"
-    if (features and set(features) == {"proximity"} | ({"avoidance"} & set(features))
-            and batch == 1 and n_agents >= PROXIMITY_PER_STEP_MIN_AGENTS):
-        return "per_step"
-    return "fused_loop"
+    """The launch the engine takes (:func:`ti_encircle.problem.launch_choice.choose_launch`, the
+    features' preference read from the config: proximity alone, from 5e4 agents)."""
+    from .launch_choice import SCHEME_LAUNCHES, choose_launch as rule
+
+    prox = (features and set(features) == {"proximity"} | ({"avoidance"} & set(features))
+            and batch == 1 and n_agents >= PROXIMITY_PER_STEP_MIN_AGENTS)
+    try:
+        return rule(scheme, launch, n_agents, batch, preferred="per_step" if prox else None)
+    except ValueError:  # refused where the run starts; estimated as the scheme's default
+        return SCHEME_LAUNCHES.get(scheme, ("fused_loop",))[0]
 
 
 def kernel_instances(scheme: str, launch: str, precision: str, features: Sequence[str]) -> list[str]:

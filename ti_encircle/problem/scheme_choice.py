@@ -165,9 +165,13 @@ def scheme_label(scheme: str, cfg=None) -> str:
 
 
 def _refusing(cfg, scheme: str) -> list[str]:
+    """What the configuration refuses with ``scheme``: its features' refusals and a launch the
+    scheme lacks (the engine's words, :func:`ti_encircle.problem.launch_choice.launch_error`)."""
     from ..features.registry import config_refusals
+    from .launch_choice import launch_error
 
-    return config_refusals(cfg, scheme)
+    launch = launch_error(str(getattr(cfg.integration, "launch", "auto")), scheme)
+    return config_refusals(cfg, scheme) + ([launch] if launch else [])
 
 
 def _auto_order(cfg, band_ok: bool) -> list[str]:

@@ -15,6 +15,7 @@ import numpy as np
 
 from ...features import registry
 from ...problem.build import NEWTON_AFTER, NEWTON_MAX, Problem
+from ...problem.launch_choice import SCHEME_LAUNCHES
 from ..contract import NewtonStats, SolverStats, StepStats
 from . import layout as L
 from .cfg_setting import cfg_optimization
@@ -154,7 +155,7 @@ class ExplicitScheme:
     name = "explicit"
     #: What :func:`ti_encircle.backends.taichi.compile_notice.compile_notice` names while it compiles.
     notice = "explicit"
-    launches = ("fused_loop", "per_step")
+    launches = SCHEME_LAUNCHES["explicit"]
     precisions = ("f64", "f32")
     #: The failure message's advice on a non-finite state.
     remedy = ("The explicit scheme became unstable; use a smaller integration.dt or "
@@ -202,7 +203,7 @@ class ImplicitScheme:
 
     name = "implicit"
     notice = "implicit"
-    launches = ("fused_loop",)
+    launches = SCHEME_LAUNCHES["implicit"]
     precisions = ("f64",)
     remedy = ExplicitScheme.remedy  # the engine's message names the explicit scheme (unchanged)
 

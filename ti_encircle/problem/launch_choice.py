@@ -1,0 +1,72 @@
+"""Which launch an explicit run takes (``integration.launch``): one rule for the engine and the
+time estimate.
+
+``fused_loop`` runs many steps inside one kernel launch, its parallel loop over ensemble members
+(both cores from 2 members on, one core for one swarm); ``per_step`` launches a kernel per
+(sub-)step, parallel over blocks of agents (every core for one swarm, at the price of a launch
+per pass: about 50-150 us with the arguments bound once, :mod:`ti_encircle.backends.taichi.
+relaunch`). ``auto`` takes the per-step launch for one swarm from :data:`PER_STEP_MIN_AGENTS`
+agents on, measured on a quiet 2-core machine (experiments/bench/launch/), and where every
+active feature that changes a step's cost prefers it (proximity, from 5e4 agents); otherwise the
+fused loop. Pure Python; no Taichi.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+__all__ = ["PER_STEP_MIN_AGENTS", "LAUNCHES", "SCHEME_LAUNCHES", "choose_launch", "launch_error"]
+
+#: ``integration.launch: auto`` runs one swarm (no ensemble) with per-step launches from this
+#: many agents on (experiments/bench/launch/README.md has the measurement).
+PER_STEP_MIN_AGENTS = 200_000
+#: Every launch, in the order ``auto`` considers them.
+LAUNCHES = ("fused_loop", "per_step")
+#: The launches each scheme has, its default first (the backends' scheme classes read these).
+SCHEME_LAUNCHES = {"explicit": LAUNCHES, "implicit": ("fused_loop",)}
+
+
+def launch_error(launch: str, scheme: str, launches: Sequence[str] | None = None) -> str | None:
+    """The refusal of ``integration.launch`` for a scheme that lacks it (None: it has it);
+    ``launches`` defaults to the scheme's own (:data:`SCHEME_LAUNCHES`)."""
+    launches = SCHEME_LAUNCHES.get(scheme, LAUNCHES) if launches is None else launches
+    if launch in LAUNCHES and launch not in launches:
+        return (f"integration.launch: '{launch}' is not available for the {scheme} scheme (it "
+                f"runs {' or '.join(launches)}); use 'auto' or '{launches[0]}'")
+    return None
+
+
+def choose_launch(scheme: str, launch: str, n_agents: int, batch: int,
+                  launches: Sequence[str] | None = None, preferred: str | None = None) -> str:
+    """``"fused_loop"`` or ``"per_step"``.
+
+    Parameters
+    ----------
+    scheme : str
+        The resolved scheme.
+    launch : {"auto", "fused_loop", "per_step"}
+        ``integration.launch``.
+    n_agents, batch : int
+        N (leader included) and the ensemble's size B.
+    launches : sequence of str, optional
+        The launches the scheme has (the first is its default); by default
+        :data:`SCHEME_LAUNCHES`.
+    preferred : str, optional
+        The launch the active features prefer (``registry.prefer_launch``), if any.
+
+    Raises
+    ------
+    ValueError
+        ``launch`` is one the scheme does not have (:func:`launch_error` says it).
+    """
+    launches = SCHEME_LAUNCHES.get(scheme, LAUNCHES) if launches is None else tuple(launches)
+    err = launch_error(launch, scheme, launches)
+    if err is not None:
+        raise ValueError(err)
+    if len(launches) == 1:
+        return launches[0]
+    if launch != "auto":
+        return launch
+    if batch == 1 and n_agents >= PER_STEP_MIN_AGENTS and "per_step" in launches:
+        return "per_step"
+    return preferred if preferred in launches else launches[0]
