@@ -98,8 +98,15 @@ def test_safety_checks():
     s = sections_of(_cfg(safety={"radius": 0.5, "gain": 1.0},
                          controller={"l": {"slot_spacing": 0.4}}))
     errs, warns = check_collision_config(s, 5, r=5.6956, sigma_min=1.0)
-    assert errs == [] and len(warns) == 1
-    assert warns[0].startswith("safety.radius: 0.5 m exceeds the gap between neighbouring slots")
+    # (and l = 5 x 0.4 / 2 pi = 0.318 m puts every slot inside the target's safety disk: issue 26)
+    assert errs == [] and len(warns) == 2
+    assert warns[0].startswith("controller.l: the slots lie l = 0.3183 m from the target, inside "
+                               "its safety disk (safety.radius + vehicle.radius = 0.5 + 0.1 = 0.6 m")
+    assert warns[1].startswith("safety.radius: 0.5 m exceeds the gap between neighbouring slots")
+    # without the target as an obstacle, the disk does not matter
+    s = sections_of(_cfg(safety={"radius": 0.5, "gain": 1.0, "avoid_target": False},
+                         controller={"l": {"slot_spacing": 0.4}}))
+    assert len(check_collision_config(s, 5, r=5.6956, sigma_min=1.0)[1]) == 1
 
 
 @pytest.mark.parametrize("data, message", [

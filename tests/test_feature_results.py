@@ -71,10 +71,11 @@ def test_the_run_files_hold_every_features_figure():
     from ti_encircle.results.run_output import run_files
 
     files = run_files()
-    for n in ("slot_angles", "target_observer_components", "leader_observer_components"):
+    for n in ("slot_angles", "target_observer_components", "leader_observer_components",
+              "collisions_over_time"):
         assert f"{n}.png" in files
     assert registry.figure_names() == ("target_observer_components", "leader_observer_components",
-                                       "slot_angles")
+                                       "collisions_over_time", "slot_angles")
 
 
 def test_a_features_hooks_without_anything_to_report_are_empty():

@@ -165,6 +165,13 @@ class RawRun:
     target_obs_components, leader_obs_components : ndarray, shape (B, R, M, 3, 2), or None
         With ``output.observer_components``: per follower, level (p, v, a) and axis (x, y),
         phi - x_T of observer (9) and hat - x_0 of observer (16), m (m/s, m/s^2); else None.
+    min_distance, colliding_pairs : ndarray, shape (B, R), or None
+        With proximity measured (``vehicle`` or ``safety``): per record, the closest pair's
+        distance (m; inf where no pair is within the search radius) and the number of pairs
+        closer than two vehicle radii (int64); else None.
+    slot_of : ndarray of int64, shape (B, N), or None
+        With ``controller.slots: {assign: bearing}``: the slot index of every agent (agent i's
+        slot at theta0 + 2 pi slot_of[i] / N; the leader's 0); None where agent i holds slot i.
     """
 
     t: np.ndarray
@@ -186,6 +193,11 @@ class RawRun:
     switching: np.ndarray | None = None
     target_obs_components: np.ndarray | None = None
     leader_obs_components: np.ndarray | None = None
+    #: with proximity measured: (B, R) the closest pair's distance, m, and the colliding pairs
+    min_distance: np.ndarray | None = None
+    colliding_pairs: np.ndarray | None = None
+    #: with ``controller.slots: {assign: bearing}``: (B, N) the slot index of every agent
+    slot_of: np.ndarray | None = None
 
     #: The recorded arrays with a batch axis, in the order of :class:`RawRun`
     #: (:mod:`ti_encircle.results.fields`).

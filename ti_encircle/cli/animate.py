@@ -23,8 +23,10 @@ def add_animate_arguments(p) -> None:
     p.add_argument("--every", type=int, metavar="K",
                    help=f"show every K-th recorded sample (default: at most about {DEFAULT_FRAMES} frames)")
     p.add_argument("--member", type=int, metavar="B", help="the ensemble member to show (default 0)")
-    p.add_argument("--collision-radius", type=float, default=0.0, metavar="R",
-                   help="circle agents closer than R m to another (default 0: off)")
+    p.add_argument("--collision-radius", type=float, default=None, metavar="R",
+                   help="circle agents closer than R m to another (default: the run's own "
+                        "contact distance, 2 x vehicle.radius, where it has a vehicle or safety "
+                        "section, else off; 0: off)")
     p.add_argument("--dpi", type=int, default=80, help="pixels per inch of the 6 in wide frames (default 80)")
 
 
@@ -41,7 +43,8 @@ def run_animate_cli(args) -> int:
     check_output_file(out, "--out")
     if args.dpi < 10 or args.dpi > 600:
         raise AnimationError(f"--dpi {args.dpi}: choose between 10 and 600")
-    if not (math.isfinite(args.collision_radius) and args.collision_radius >= 0):
+    if args.collision_radius is not None and not (math.isfinite(args.collision_radius)
+                                                  and args.collision_radius >= 0):
         raise AnimationError(f"--collision-radius {args.collision_radius}: must be >= 0 m")
     res = load(run_dir)
     view = RunView.of(res, args.member)

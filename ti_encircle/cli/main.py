@@ -208,7 +208,9 @@ def _cmd_validate(args) -> int:
 
     est = check_time(cfg, topo, choice.scheme, startup=True, output=True)  # exit 2 above the limit
     print(f"  {est.line()}; {est.n_records:,} records (ti-encircle run, with its files)")
-    for w in list(choice.warnings) + config_warnings(cfg):
+    from ..problem.start_check import validate_start_warnings
+
+    for w in list(choice.warnings) + config_warnings(cfg) + validate_start_warnings(cfg):
         print(f"  WARNING: {w}")
     return 0
 

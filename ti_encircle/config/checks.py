@@ -285,4 +285,16 @@ def cross_checks(sec: dict[str, Any], build: bool = True) -> list[str]:
         g = sec["integration"]
         errs += check_communication(sec["communication"], dt=g.dt, t_final=g.t_final,
                                     n_followers=f.count, scheme=g.scheme, build=build)
+    errs += _check_slots(sec.get("controller"), sec.get("communication"))
     return errs
+
+
+def _check_slots(ctl, comm) -> list[str]:
+    """``controller.slots: {assign: bearing}`` with a dropout: refused (the dropout's slots and its
+    reassignment go by index)."""
+    slots = getattr(ctl, "slots", None)
+    if slots is None or slots.assign != "bearing" or getattr(comm, "dropout", None) is None:
+        return []
+    return ["controller.slots.assign: bearing cannot be combined with communication.dropout (a "
+            "dropout keeps or reassigns the slots by follower index); use assign: index with a "
+            "dropout, or remove communication.dropout"]

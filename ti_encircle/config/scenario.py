@@ -25,7 +25,7 @@ __all__ = ["ModelSection", "TargetConfig", "LeaderConfig", "FollowerInit", "Foll
            "NoParams", "GridParams", "ErdosRenyiParams", "WattsStrogatzParams",
            "BarabasiAlbertParams", "RandomGeometricParams", "PARAMS", "params_model",
            "params_errors", "TopologyConfig", "TargetObserverConfig", "LeaderObserverConfig",
-           "ObserverInitError", "ObserversConfig", "ControllerConfig"]
+           "ObserverInitError", "ObserversConfig", "SlotsConfig", "ControllerConfig"]
 
 
 class ModelSection(StrictModel):
@@ -208,6 +208,15 @@ class ObserversConfig(StrictModel):
                        "'zero' or {error: E, seed: S, shared: false}") = "zero"
 
 
+class SlotsConfig(StrictModel):
+    """``controller.slots``: which follower takes which slot of the ring (docs/collisions.md,
+    "Slot assignment"). ``index``: follower i takes slot i (the paper); ``bearing``: the followers
+    take the slots in the order of their bearing about the target at t = 0, from the leader's slot
+    (:mod:`ti_encircle.problem.slots`)."""
+
+    assign: Literal["index", "bearing"] = "index"
+
+
 class ControllerConfig(StrictModel):
     """Sliding-mode controller (18)-(21): radius l, leader angle theta0, gains k1..k3, sigma.
 
@@ -232,3 +241,5 @@ class ControllerConfig(StrictModel):
     #: term as the follower computes it from its two observers (docs/maneuver.md, section 3.3); off:
     #: the paper's (21), bit-identical
     leader_feedforward: bool = False
+    #: issue 26: ``{assign: index | bearing}``; absent: index (follower i takes slot i)
+    slots: Optional[SlotsConfig] = None

@@ -208,6 +208,13 @@ class Feature:
         return []
 
     @classmethod
+    def result_warnings(cls, result) -> list[str]:
+        """Warnings a run gives because of the feature where its start is known (a single run or
+        an ensemble, each member from its own start: the proximity's feasibility of the start);
+        listed in ``summary.json``'s ``warnings`` after :meth:`config_warnings`; [] by default."""
+        return []
+
+    @classmethod
     def flying(cls, result, at_end: bool = False):
         """The agents still part of the formation, where the feature removes some (dropout).
 

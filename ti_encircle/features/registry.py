@@ -28,7 +28,8 @@ from .target_input.feature import TargetInput
 
 __all__ = ["FEATURES", "by_name", "specs", "active", "active_specs", "config_features",
            "instance_name", "cfg_optimization", "prefer_launch", "refusals", "sections",
-           "summary_order", "report_order", "figure_names", "config_warnings"]
+           "summary_order", "report_order", "figure_names", "config_warnings",
+           "result_warnings"]
 
 #: Every feature, in hook order.
 FEATURES: tuple[type[Feature], ...] = (
@@ -159,6 +160,12 @@ def config_warnings(cfg) -> list[str]:
     """The warnings every feature gives for a configuration (:meth:`Feature.config_warnings`),
     in hook order."""
     return [w for f in FEATURES for w in f.config_warnings(cfg)]
+
+
+def result_warnings(result) -> list[str]:
+    """The warnings every feature gives for a run's result (:meth:`Feature.result_warnings`: a
+    single run or an ensemble), in hook order."""
+    return [w for f in FEATURES for w in f.result_warnings(result)]
 
 
 def figure_names() -> tuple[str, ...]:

@@ -11,8 +11,9 @@ the desired ring of radius ``l`` about the target and, up to :data:`MAX_SLOTS` a
 ``p_T + l (cos theta_i, sin theta_i)``, ``theta_i = theta0 + 2 pi i / N`` ((18)-(19), erratum 5)
 with the formation's current rotation, trails of the last ``trail`` seconds for the leader and up
 to :data:`MAX_TRAILS` followers, and the time stamp. With ``collision_radius`` R > 0, agents
-closer than R to another are circled in red and counted (the control law has no collision
-avoidance, so this marks what a physical swarm would have to avoid). Frames are the recorded
+closer than R to another are circled in red and counted (what a physical swarm would have to
+avoid). By default R is the run's own contact distance, two vehicle radii (``2 vehicle.radius``),
+where the run measures proximity (a ``vehicle`` or ``safety`` section), else 0 (off). Frames are the recorded
 samples ``0, K, 2K, ...`` and the last one (:func:`frame_indices`).
 """
 
@@ -49,7 +50,8 @@ class RunView:
     """The arrays one animation needs, of a single run or of one ensemble member.
 
     ``t`` (R,) s; ``target`` (R, 6); ``agents`` (R, N, 6) (agent 0 the leader); ``l`` (m) and
-    ``theta0`` (rad) of the controller; ``title`` a one-line description.
+    ``theta0`` (rad) of the controller; ``title`` a one-line description; ``contact`` the run's
+    contact distance ``2 vehicle.radius`` (m) where it measures proximity, else 0.
     """
 
     t: np.ndarray
@@ -58,6 +60,12 @@ class RunView:
     l: float
     theta0: float
     title: str
+    contact: float = 0.0
+
+    def radius(self, collision_radius: float | None) -> float:
+        """The circling radius of an animation: ``collision_radius`` where given (0: off), else
+        the run's own contact distance (:attr:`contact`)."""
+        return self.contact if collision_radius is None else float(collision_radius)
 
     @classmethod
     def of(cls, res, member: int | None = None) -> "RunView":
@@ -80,7 +88,12 @@ class RunView:
         # the scheme that ran (``auto`` resolved), as the summary says
         scheme = getattr(res, "scheme", None) or integ.scheme
         title = f"{who}{m} followers, {res.topology.kind}, {scheme}"
-        return cls(np.asarray(res.t), np.asarray(target), np.asarray(agents), float(c.l), float(c.theta0), title)
+        from ..features.proximity.config import proximity_spec
+
+        spec = proximity_spec(res.config)  # the run's own vehicles: 2 vehicle.radius
+        contact = 0.0 if spec is None else float(spec.collision_distance)
+        return cls(np.asarray(res.t), np.asarray(target), np.asarray(agents), float(c.l),
+                   float(c.theta0), title, contact)
 
 
 def default_every(n_samples: int, frames: int = DEFAULT_FRAMES) -> int:
@@ -101,7 +114,8 @@ def frame_indices(n_samples: int, every: int) -> np.ndarray:
 class _Frames:
     """The figure and artists of an animation; :meth:`draw` sets them to one sample."""
 
-    def __init__(self, view: RunView, trail: float, collision_radius: float, size=None, dpi=80):
+    def __init__(self, view: RunView, trail: float, collision_radius: float | None, size=None,
+                 dpi=80):
         from matplotlib import colormaps
         from matplotlib.collections import LineCollection
         from matplotlib.colors import Normalize
@@ -112,7 +126,7 @@ class _Frames:
 
         self.v = view
         self.trail = float(trail)
-        self.radius = float(collision_radius)
+        self.radius = view.radius(collision_radius)
         n = view.agents.shape[1]
         m = n - 1
         pos = view.agents[:, :, :2]
@@ -239,7 +253,8 @@ def _canvas(fig):
     return FigureCanvasAgg(fig)
 
 
-def render_frames(view: RunView, every: int, trail: float = 3.0, collision_radius: float = 0.0,
+def render_frames(view: RunView, every: int, trail: float = 3.0,
+                  collision_radius: float | None = None,
                   dpi: int = 80):
     """Yield the rendered frames, (H, W, 3) uint8 arrays, one per :func:`frame_indices` entry."""
     fr = _Frames(view, trail, collision_radius, dpi=dpi)
@@ -271,7 +286,8 @@ def check_options(out: Path, fps: float, every: int | None, trail: float) -> str
 
 
 def write_animation(view: RunView, out: str | os.PathLike, fps: float = 20.0, every: int | None = None,
-                    trail: float = 3.0, collision_radius: float = 0.0, dpi: int = 80) -> Path:
+                    trail: float = 3.0, collision_radius: float | None = None,
+                    dpi: int = 80) -> Path:
     """Write the animation of ``view`` to ``out`` (``.gif`` through Pillow, ``.mp4`` through ffmpeg).
 
     Parameters
@@ -285,8 +301,9 @@ def write_animation(view: RunView, out: str | os.PathLike, fps: float = 20.0, ev
         Show every K-th recorded sample (default: at most about :data:`DEFAULT_FRAMES` frames).
     trail : float
         Seconds of trail behind the leader, the target and up to :data:`MAX_TRAILS` followers (0: none).
-    collision_radius : float
-        Circle agents closer than this to another (m); 0: off.
+    collision_radius : float, optional
+        Circle agents closer than this to another (m); 0: off; default the run's own contact
+        distance, ``2 vehicle.radius`` where it measures proximity (else off).
     dpi : int
         Pixels per inch of the frames (6 in wide, as tall as the area the agents cover needs).
 
@@ -394,7 +411,8 @@ class HTMLAnimation:
 
 
 def html_animation(res, member: int | None = None, fps: float = 10.0, every: int | None = None,
-                   trail: float = 3.0, collision_radius: float = 0.0, frames: int = 100) -> HTMLAnimation:
+                   trail: float = 3.0, collision_radius: float | None = None,
+                   frames: int = 100) -> HTMLAnimation:
     """The animation of a result (or one ensemble member) as an HTML5/JS player for notebooks.
 
     ``every`` defaults to at most about ``frames`` frames (the player embeds every frame as a PNG).

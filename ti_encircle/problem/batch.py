@@ -16,7 +16,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from .build import PHI, PSI, Problem
+from .build import PHI, PSI, Problem, apply_slots
 
 
 def batch_problem(problem: Problem, ensemble, members: range | None = None) -> Problem:
@@ -37,7 +37,8 @@ def batch_problem(problem: Problem, ensemble, members: range | None = None) -> P
     Problem
         ``batch = ensemble.size`` (``len(members)``); ``state0`` (B, N, 20), ``params``
         (B, N, 18), ``leader_offset`` (B, 2), ``target0`` (B, 6); ``extra["observer_error"]``
-        (B,) the drawn magnitudes (m) when observer errors are perturbed.
+        (B,) the drawn magnitudes (m) when observer errors are perturbed; with ``controller.slots:
+        {assign: bearing}`` each member's slots from its own start (``slot_of`` (B, N)).
     """
     size = int(ensemble.size)
     sel = range(size) if members is None else members
@@ -63,7 +64,7 @@ def batch_problem(problem: Problem, ensemble, members: range | None = None) -> P
         ang = rng.uniform(0.0, 2 * math.pi, size=(size, m))[sel.start:sel.stop]
         state0[:, 1:, 0] += rad * np.cos(ang)
         state0[:, 1:, 1] += rad * np.sin(ang)
-    return replace(
+    out = replace(
         problem, batch=b, state0=state0, target0=target0,
         params=np.repeat(problem.params, b, axis=0),
         leader_offset=np.repeat(problem.leader_offset, b, axis=0), extra=extra,
@@ -72,3 +73,5 @@ def batch_problem(problem: Problem, ensemble, members: range | None = None) -> P
         features={name: (spec.for_members(sel.start) if hasattr(spec, "for_members") else spec)
                   for name, spec in problem.features.items()},
     )
+    apply_slots(out)  # controller.slots: bearing, from each member's own start
+    return out

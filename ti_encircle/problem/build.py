@@ -147,6 +147,12 @@ class Problem:
     observer_components: bool = False
     #: ``controller.leader_feedforward``: the followers' (21) adds ``R_i u_0^`` (issue 28)
     leader_feedforward: bool = False
+    #: ``controller.slots.assign``: ``index`` (follower i takes slot i, the paper) or ``bearing``
+    #: (:mod:`ti_encircle.problem.slots`)
+    slot_assign: str = "index"
+    #: with ``bearing``: (B, N) int64, agent i's slot in member b (``params`` holds its rotation);
+    #: None: agent i holds slot i
+    slot_of: object = None
     #: ``{name: spec}`` of the registered features the configuration turns on
     #: (:func:`ti_encircle.features.registry.specs`); the features older than the registry also
     #: keep the fields above, which they read (:meth:`~ti_encircle.features.base.Feature.spec_of`)
@@ -286,8 +292,25 @@ def build_problem(cfg, topology, scheme: str | None = None) -> Problem:
         observer_components=bool(getattr(cfg.output, "observer_components", False)),
         leader_feedforward=bool(getattr(ctl, "leader_feedforward", False)),
     )
+    slots = getattr(ctl, "slots", None)
+    pb.slot_assign = "index" if slots is None else str(slots.assign)
+    apply_slots(pb)
     pb.features = specs(cfg, pb)
     return pb
+
+
+def apply_slots(pb: Problem) -> None:
+    """Give every member its slots, in place: with ``slot_assign == "bearing"`` the bearing order
+    of the member's own start (:func:`ti_encircle.problem.slots.bearing_slots`) in
+    ``pb.slot_of`` and its rotations of (19) in ``params[:, :, COS]``, ``params[:, :, SIN]``;
+    ``index`` leaves the problem as it is (follower i takes slot i)."""
+    if pb.slot_assign != "bearing":
+        return
+    from .slots import bearing_slots, slot_rotation
+
+    pb.slot_of = bearing_slots(pb.state0, pb.target0, pb.theta0)
+    pb.params = pb.params.copy()
+    pb.params[:, :, COS], pb.params[:, :, SIN] = slot_rotation(pb.slot_of, pb.n_agents)
 
 
 def _proximity_spec(cfg):

@@ -26,7 +26,7 @@ import numpy as np
 from . import metrics
 from ..problem.bound_checks import bound_checks, bound_text
 from ..features.base import REPORT_PLACES
-from ..features.registry import config_features, report_order, summary_order
+from ..features.registry import config_features, report_order, result_warnings, summary_order
 from ..problem.build import Problem
 from ..problem.scheme_choice import solver_warnings
 from .fields import package_versions
@@ -74,6 +74,13 @@ class EnsembleResult:
     #: ``output.observer_components``: (B, R, M, 3, 2) each, as :class:`SimulationResult`'s; else None
     target_obs_components: np.ndarray | None = None
     leader_obs_components: np.ndarray | None = None
+    #: with proximity measured: (B, R) the closest pair's distance per sample, m (inf: none
+    #: within the search radius), and the pairs closer than two vehicle radii; else None
+    min_distance: np.ndarray | None = None
+    colliding_pairs: np.ndarray | None = None
+    #: with ``controller.slots: {assign: bearing}``: (B, N) every agent's slot index; None: agent
+    #: i holds slot i
+    slot_of: np.ndarray | None = None
 
     @property
     def size(self) -> int:
@@ -91,7 +98,13 @@ class EnsembleResult:
         """:func:`.metrics.final_metrics` of every member."""
         c = self.config.controller
         omega, t_end = float(getattr(c, "omega", 0.0)), float(self.t[-1])  # rotating slots
-        return [metrics.final_metrics(self.target[b], self.agents[b], c.l, c.theta0, omega, t_end)
+        offs = [None] * self.size
+        if self.slot_of is not None:  # controller.slots: bearing, each member's own slots
+            from ..problem.slots import slot_offsets
+
+            offs = [slot_offsets(self.slot_of[b], self.agents.shape[2]) for b in range(self.size)]
+        return [metrics.final_metrics(self.target[b], self.agents[b], c.l, c.theta0, omega, t_end,
+                                      offsets=offs[b])
                 for b in range(self.size)]
 
     @property
@@ -123,6 +136,11 @@ class EnsembleResult:
         members = [{"settling_time": {"target_observer": a, "leader_observer": b},
                     "final": f, "peak_abs_u": float(self.stats["peak_abs_u"][i])}
                    for i, (a, b, f) in enumerate(zip(st_t, st_l, fin))]
+        if self.slot_of is not None:  # controller.slots: bearing, each member's own (issue 26)
+            from ..problem.slots import slots_summary
+
+            for i, m in enumerate(members):
+                m["slots"] = slots_summary(self.slot_of[i])
         if "observer_error" in self.problem.extra:
             for i, e in enumerate(self.problem.extra["observer_error"]):
                 members[i]["initial_observer_error"] = float(e)
@@ -151,7 +169,8 @@ class EnsembleResult:
             **({"scheme": self.scheme_choice.scheme, "scheme_choice": self.scheme_choice.to_dict(),
                 "warnings": list(self.scheme_choice.warnings) + solver_warnings(  # issue 28
                     self.stats, float(self.config.integration.implicit_tol),
-                    int(self.config.integration.implicit_max_sweeps))}
+                    int(self.config.integration.implicit_max_sweeps))
+                + result_warnings(self)}  # the members' starts (issue 26)
                if self.scheme_choice is not None else {}),
             "settling_time": {"target_observer": _stats_summary(st_t), "leader_observer": _stats_summary(st_l)},
             "fraction_converged": float(np.mean(converged)),

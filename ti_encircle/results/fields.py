@@ -20,9 +20,17 @@ SINGLE_ARRAYS = ("t", "target", "agents", "u", "s", "target_obs_error", "leader_
 ENSEMBLE_ARRAYS = SINGLE_ARRAYS[:-1]
 #: The arrays a backend returns with a batch axis (:class:`~ti_encircle.backends.contract.RawRun`).
 BATCH_ARRAYS = SINGLE_ARRAYS[1:]
-#: Arrays a run holds only with ``output.observer_components`` (None otherwise); a file without
-#: them loads as a run without them (the format number is unchanged).
-OPTIONAL_ARRAYS = ("target_obs_components", "leader_obs_components")
+#: Arrays a run holds only when asked (None otherwise); a file without them loads as a run without
+#: them (the format number is unchanged): ``output.observer_components``; with proximity measured
+#: (``vehicle`` or ``safety``) ``min_distance`` (R,) m, the closest pair at each sample (inf: none
+#: within the search radius), and ``colliding_pairs`` (R,), the pairs closer than two vehicle
+#: radii (docs/collisions.md, "Collisions over time"); with ``controller.slots: {assign:
+#: bearing}`` ``slot_of`` (N,), the slot index of every agent (docs/collisions.md, "Slot
+#: assignment").
+OPTIONAL_ARRAYS = ("target_obs_components", "leader_obs_components", "min_distance",
+                   "colliding_pairs", "slot_of")
+#: The arrays of :data:`OPTIONAL_ARRAYS` that hold integers (int64 in the file).
+INTEGER_ARRAYS = ("colliding_pairs", "slot_of")
 #: The figures every run draws (the features add theirs:
 #: :func:`ti_encircle.features.registry.figure_names`).
 FIGURE_NAMES = ("trajectories", "target_observer_errors", "leader_observer_errors", "formation_errors")

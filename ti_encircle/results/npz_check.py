@@ -22,6 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .fields import INTEGER_ARRAYS
+
 __all__ = ["expected_shapes", "read_checked_npz", "read_bounded_npz", "check_finite_records", "HEADER_SLACK",
            "MAX_STATS_ENTRY"]
 
@@ -51,7 +53,8 @@ def expected_shapes(m: int, batch: int | None, n_samples: int) -> dict[str, tupl
     one = {"t": (r,), "target": (r, 6), "agents": (r, n, 6), "u": (r, n, 2), "s": (r, n, 2),
            "target_obs_error": (r, m), "leader_obs_error": (r, m), "final_state": (n, 20),
            "final_target": (6,), "target_obs_components": (r, m, 3, 2),
-           "leader_obs_components": (r, m, 3, 2)}
+           "leader_obs_components": (r, m, 3, 2), "min_distance": (r,), "colliding_pairs": (r,),
+           "slot_of": (n,)}
     if batch is None:
         return one
     out = {k: (batch, *v) for k, v in one.items() if k not in ("t", "final_target")}
@@ -151,7 +154,10 @@ def read_checked_npz(path: str | Path, m: int, batch: int | None, samples: tuple
                 limit = MAX_STATS_ENTRY
             else:
                 want_shape = shapes[key]
-                if dtype.kind != "f" or dtype.itemsize not in (4, 8):
+                if key in INTEGER_ARRAYS:
+                    if dtype.kind != "i" or dtype.itemsize != 8:
+                        raise _fail(path, f"entry {key!r}: dtype {dtype}, expected int64")
+                elif dtype.kind != "f" or dtype.itemsize not in (4, 8):
                     raise _fail(path, f"entry {key!r}: dtype {dtype}, expected float64")
                 if tuple(shape) != want_shape:
                     raise _fail(path, f"entry {key!r}: shape {tuple(shape)}, but the saved config "

@@ -12,7 +12,7 @@ import numpy as np
 from ..errors import ResultsFormatError
 from . import metrics
 from ..problem.bound_checks import bound_checks
-from ..features.registry import config_features, config_warnings, summary_order
+from ..features.registry import config_features, config_warnings, result_warnings, summary_order
 from ..backends.contract import RawRun, SolverStats
 from .fields import OPTIONAL_ARRAYS, package_versions
 from .settling import diagnose_unsettled, formation_settling, settling_from_last_exceed
@@ -68,6 +68,13 @@ class SimulationResult:
     #: phi - x_T of observer (9) and hat - x_0 of observer (16); None when not recorded
     target_obs_components: np.ndarray | None = None
     leader_obs_components: np.ndarray | None = None
+    #: with proximity measured: (R,) the closest pair's distance per sample, m (inf: none
+    #: within the search radius), and the pairs closer than two vehicle radii; else None
+    min_distance: np.ndarray | None = None
+    colliding_pairs: np.ndarray | None = None
+    #: with ``controller.slots: {assign: bearing}``: (N,) every agent's slot index; None: agent
+    #: i holds slot i
+    slot_of: np.ndarray | None = None
 
     @classmethod
     def from_raw(cls, raw: RawRun, member: int = 0, **fields) -> SimulationResult:
@@ -133,7 +140,8 @@ class SimulationResult:
         slots."""
         c = self.config.controller
         omega = getattr(c, "omega", 0.0)
-        f = metrics.formation_errors(self.target, self.agents, c.l, c.theta0, omega, self.t)
+        f = metrics.formation_errors(self.target, self.agents, c.l, c.theta0, omega, self.t,
+                                     self._slot_offsets())
         flying = self._flying()
         if flying is None:
             return f
@@ -183,7 +191,8 @@ class SimulationResult:
         integ = self.config.integration
         numerics += solver_warnings(self.stats, float(integ.implicit_tol),  # issue 28
                                     int(integ.implicit_max_sweeps))
-        return numerics + config_warnings(self.config) + self._close_approach_warning()
+        return (numerics + config_warnings(self.config) + result_warnings(self)
+                + self._close_approach_warning())
 
     def _close_approach_warning(self) -> list[str]:
         """A close approach in a run that measured no proximity (no ``vehicle`` section): two
@@ -262,6 +271,7 @@ class SimulationResult:
             **self._implicit_summary(),
             **({"controller_l": float(self.config.controller.l)}  # controller.l was a slot spacing
                if self.config.controller.slot_spacing is not None else {}),
+            **self._slots_summary(),  # controller.slots: bearing (issue 26)
             # the features' entries (collisions: issue #11, communication: issue 13)
             **{k: v for f in summary_order() for k, v in (f.summary(self) or {}).items()},
             "n_steps": int(self.n_steps),
@@ -278,11 +288,30 @@ class SimulationResult:
         args = (c.l, c.theta0, getattr(c, "omega", 0.0), float(self.t[-1]))
         flying = self._flying(at_end=True)
         if flying is None or flying[0].all():
-            return metrics.final_metrics(self.target, self.agents, *args)
+            return metrics.final_metrics(self.target, self.agents, *args,
+                                         offsets=self._slot_offsets())
         active, offsets = flying
         fin = metrics.final_metrics(self.target, self.agents[:, active], *args, offsets=offsets[active])
         fin["dropped_followers"] = [int(i) for i in np.flatnonzero(~active)]
         return fin
+
+    def _slots_summary(self) -> dict:
+        """``{"slots": ...}`` (:func:`ti_encircle.problem.slots.slots_summary`) under
+        ``controller.slots: {assign: bearing}``; else empty."""
+        if self.slot_of is None:
+            return {}
+        from ..problem.slots import slots_summary
+
+        return {"slots": slots_summary(self.slot_of)}
+
+    def _slot_offsets(self):
+        """Every agent's slot relative to the leader's, rad, (N,), under ``controller.slots:
+        {assign: bearing}`` (:attr:`slot_of`); None: agent i's slot is slot i."""
+        if self.slot_of is None:
+            return None
+        from ..problem.slots import slot_offsets
+
+        return slot_offsets(self.slot_of, self.n_agents)
 
     def _flying(self, at_end: bool = False):
         """The agents still part of the formation (:meth:`ti_encircle.features.base.Feature.flying`,

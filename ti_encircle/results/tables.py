@@ -19,10 +19,16 @@ target_obs_x, ..._ay      m, m/s,  ``target_obs_components`` (followers only): p
                           m/s^2    observer (9) per level and axis
 leader_obs_x, ..._ay      m, m/s,  ``leader_obs_components`` (followers only): hat - x_0 of
                           m/s^2    observer (16) per level and axis
+min_distance              m        ``min_distance`` (agent :data:`SWARM_AGENT`): the closest
+                                   pair at the sample (inf: none within the search radius)
+colliding_pairs           --       ``colliding_pairs`` (agent :data:`SWARM_AGENT`): pairs
+                                   closer than two vehicle radii
 ========================= ======== =========================================================
 
-The last two rows (:data:`COMPONENT_QUANTITIES`) exist only for runs recorded with
-``output.observer_components: true``.
+The observer components (:data:`COMPONENT_QUANTITIES`) exist only for runs recorded with
+``output.observer_components: true``, the last two rows (:data:`COLLISION_QUANTITIES`) only for
+runs that measure proximity (a ``vehicle`` or ``safety`` section; docs/collisions.md,
+"Collisions over time").
 """
 
 from __future__ import annotations
@@ -31,10 +37,16 @@ import json
 
 import numpy as np
 
-__all__ = ["QUANTITIES", "COMPONENT_QUANTITIES", "TARGET_AGENT", "to_dataframe", "to_xarray"]
+__all__ = ["QUANTITIES", "COMPONENT_QUANTITIES", "COLLISION_QUANTITIES", "TARGET_AGENT",
+           "SWARM_AGENT", "to_dataframe", "to_xarray"]
 
 #: The agent index the target's rows carry in :func:`to_dataframe`.
 TARGET_AGENT = -1
+#: The agent index of the rows of a quantity of the whole swarm (:data:`COLLISION_QUANTITIES`).
+SWARM_AGENT = -2
+#: The collisions over time (runs that measure proximity): the closest pair's distance (m) and the
+#: pairs closer than two vehicle radii, per sample.
+COLLISION_QUANTITIES = ("min_distance", "colliding_pairs")
 
 _STATE = ("x", "y", "vx", "vy", "ax", "ay")
 
@@ -56,6 +68,7 @@ def _components(res, obs: str):
 def available_quantities(res) -> tuple[str, ...]:
     """The quantities of ``res``: :data:`QUANTITIES`, and :data:`COMPONENT_QUANTITIES` where recorded."""
     have = [q for q in COMPONENT_QUANTITIES if _components(res, q.split("_", 1)[0]) is not None]
+    have += [q for q in COLLISION_QUANTITIES if getattr(res, q, None) is not None]
     return QUANTITIES + tuple(have)
 
 
@@ -92,6 +105,12 @@ def _series(res, quantity: str) -> tuple[np.ndarray, np.ndarray]:
             raise ValueError(f"{quantity}: the run did not record the observers' components; "
                              "rerun with output.observer_components: true")
         return comp[:, :, _STATE.index(col)], all_agents[1:]
+    if quantity in COLLISION_QUANTITIES:
+        arr = getattr(res, quantity, None)
+        if arr is None:
+            raise ValueError(f"{quantity}: the run did not measure proximity; rerun with a vehicle "
+                             "section (vehicle: {radius: 0.1}) or a safety section")
+        return np.asarray(arr, dtype=np.float64)[:, None], np.array([SWARM_AGENT])
     raise ValueError(f"unknown quantity {quantity!r}; choose from {', '.join(QUANTITIES)}")
 
 
@@ -102,22 +121,24 @@ def to_dataframe(res, quantities=None):
     ----------
     res : SimulationResult
     quantities : sequence of str, optional
-        A subset of :data:`QUANTITIES` and (runs with ``output.observer_components``)
-        :data:`COMPONENT_QUANTITIES`; default all the run has. A run of R samples and N agents has about
+        A subset of :data:`QUANTITIES`, (runs with ``output.observer_components``)
+        :data:`COMPONENT_QUANTITIES` and (runs measuring proximity) :data:`COLLISION_QUANTITIES`;
+        default all the run has. A run of R samples and N agents has about
         ``R * N * len(quantities)`` rows: choose a few for large swarms.
 
     Returns
     -------
     pandas.DataFrame
         Columns ``t`` (s, float), ``agent`` (int; 0 the leader, 1..M the followers,
-        :data:`TARGET_AGENT` = -1 the target), ``quantity`` (categorical, in the order of
+        :data:`TARGET_AGENT` = -1 the target, :data:`SWARM_AGENT` = -2 a quantity of the whole
+        swarm), ``quantity`` (categorical, in the order of
         :data:`QUANTITIES`) and ``value`` (float, in the unit of the module table). Rows are
         ordered by quantity, then time, then agent.
     """
     pd = need_extra("pandas")
     known = available_quantities(res)
     qs = list(known if quantities is None else quantities)
-    bad = [q for q in qs if q not in QUANTITIES + COMPONENT_QUANTITIES]
+    bad = [q for q in qs if q not in QUANTITIES + COMPONENT_QUANTITIES + COLLISION_QUANTITIES]
     if bad:
         raise ValueError(f"unknown quantities {bad}; choose from {', '.join(known)}")
     t = np.asarray(res.t, dtype=np.float64)
@@ -155,7 +176,8 @@ def to_xarray(res):
         ``leader_obs_error`` (time, agent; NaN for the leader, which has no observers);
         ``distance_error``, ``slot_angle_error`` (time, agent); where recorded
         (``output.observer_components``), ``target_obs_components``, ``leader_obs_components``
-        (time, agent, component; NaN for the leader). ``attrs``: ``config`` (the
+        (time, agent, component; NaN for the leader); where proximity is measured,
+        ``min_distance`` (m), ``colliding_pairs`` (time). ``attrs``: ``config`` (the
         resolved configuration as JSON text, since netCDF attributes hold no nested mappings),
         ``scheme``, ``backend``, ``dt``, ``n_followers``, ``topology``, ``T1_max``, ``T2_max``,
         and the settling times (NaN where never settled).
@@ -189,6 +211,10 @@ def to_xarray(res):
             "settling_time_leader_observer": np.nan if st["leader_observer"] is None else st["leader_observer"],
         },
     )
+    for q, unit in zip(COLLISION_QUANTITIES, ("m", "1")):  # runs measuring proximity
+        if getattr(res, q, None) is not None:
+            ds[q] = (("time",), np.asarray(getattr(res, q)))
+            ds[q].attrs["units"] = unit
     for obs in ("target", "leader"):
         comp = _components(res, obs)
         if comp is not None:

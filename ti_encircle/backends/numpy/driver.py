@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+import numpy as np
+
 from ...problem.build import Problem
 from ..contract import RawRun
 
@@ -21,8 +23,12 @@ def run_reference_raw(problem: Problem, progress: Callable[[int], None] | None =
     from . import explicit, implicit
 
     if scheme == "implicit":
-        return implicit.run_implicit(problem, progress=progress, solver=solver)
-    return explicit.run_explicit(problem, progress=progress)
+        raw = implicit.run_implicit(problem, progress=progress, solver=solver)
+    else:
+        raw = explicit.run_explicit(problem, progress=progress)
+    if getattr(problem, "slot_of", None) is not None:  # controller.slots: bearing
+        raw = raw.replace(slot_of=np.asarray(problem.slot_of, dtype=np.int64))
+    return raw
 
 
 def run_reference(problem: Problem, progress: Callable[[int], None] | None = None,

@@ -436,4 +436,5 @@ def _raw_run(pb: Problem, scheme, buf: RunBuffers, final: list[int]) -> RawRun:
         stats=buf.step_stats(),
         solver=scheme.solver_stats(buf),
         **buf.raw_fields(),  # the features' (collisions, links, switching, records)
+        slot_of=None if pb.slot_of is None else np.asarray(pb.slot_of, dtype=np.int64),
     )

@@ -178,7 +178,8 @@ def check_collision_config(sections: CollisionSections, n_agents: int, *, r: flo
     errors : list of str
         ``safety.radius`` not above two vehicle radii (the push would begin only at contact).
     warnings : list of str
-        Slots closer than two vehicle radii; slots closer than d_s (neighbours on their slots still
+        Slots closer than two vehicle radii and slots inside the target's safety disk
+        (:mod:`.feasibility`); slots closer than d_s (neighbours on their slots still
         repel); every sigma_i above r times the repulsion's bound (the sliding mode then cancels
         the repulsion on the sliding surface: docs/collisions.md).
     """
@@ -187,15 +188,10 @@ def check_collision_config(sections: CollisionSections, n_agents: int, *, r: flo
     rho = float(sections.vehicle.radius)
     l_m = ring_radius(sections.l, n_agents)
     gap = slot_gap(l_m, n_agents)
-    if gap < 2.0 * rho:
-        need = 2.0 * rho * math.pi / n_agents / math.sin(math.pi / n_agents)
-        warns.append(
-            f"controller.l: neighbouring slots are {number(gap)} m apart (l = {number(l_m)} m, "
-            f"N = {n_agents} agents on the ring), closer than two vehicle radii (2 x "
-            f"vehicle.radius = {number(2.0 * rho)} m): the vehicles cannot all hold their slots "
-            f"without touching; use controller.l: {{slot_spacing: {number(4.0 * rho)}}} "
-            f"(l = {number(n_agents * 4.0 * rho / (2.0 * math.pi))} m), or at least "
-            f"{{slot_spacing: {number(need)}}}")
+    from .feasibility import ring_warnings, slot_gap_warnings  # docs/collisions.md, issue 26
+
+    warns += slot_gap_warnings(l_m, n_agents, rho, gap)
+    warns += ring_warnings(l_m, n_agents, rho, sections.safety)
     s = sections.safety
     if s is not None:
         if s.radius <= 2.0 * rho:

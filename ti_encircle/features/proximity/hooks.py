@@ -7,9 +7,11 @@ and the flag only: there the grid runs in its own parallel passes, before each p
 (host hooks). Importing this module compiles nothing.
 """
 
+import numpy as np
+
 from .taichi import ProximityBuffers, func_copy_positions, func_member_proximity
 from ...backends.taichi.layout import f64_1, f64_2, f64_3, ti
-from .grid import i32_2
+from .grid import OUT, i32_2
 from ...backends.taichi.stage import TaichiStage
 
 __all__ = ["Stage"]
@@ -58,12 +60,23 @@ def func_proximity_integral_rate(pk: ti.template(), b, i, rate):
     return rate
 
 
+@ti.func
+def func_proximity_record(pk: ti.template(), src: ti.template(), tsrc: ti.template(), b, j, i):
+    """Record j of the collisions over time (docs/collisions.md, "Collisions over time"): the
+    closest pair's distance (m; inf where no pair is within the search radius) and the pairs
+    closer than two vehicle radii of the state at t_k, which ``px_out[b]`` holds at the first
+    (sub-)step of step k; written once, by follower 1."""
+    if i == 1:
+        pk.px_rec[b, j, 0] = pk.px_out[b, OUT.min_d]
+        pk.px_rec[b, j, 1] = pk.px_out[b, OUT.n_coll]
+
+
 class Stage(TaichiStage):
     name = "proximity"
     _FUSED = dict(px_prm=f64_1, px_bucket=i32_2, px_counts=i32_2, px_start=i32_2,
                   px_order=i32_2, px_lists=i32_2, px_acc=f64_3, px_out=f64_2, px_pos=f64_3,
-                  px_tgt=f64_2, px_avoid=ti.f64)
-    _PER_STEP = dict(px_acc=f64_3, px_avoid=ti.f64)
+                  px_tgt=f64_2, px_avoid=ti.f64, px_rec=f64_3)
+    _PER_STEP = dict(px_acc=f64_3, px_avoid=ti.f64, px_out=f64_2, px_rec=f64_3)
 
     @classmethod
     def members(cls, launch: str) -> dict:
@@ -73,14 +86,16 @@ class Stage(TaichiStage):
         super().__init__(pb, buf, launch)
         self.prox = ProximityBuffers(pb)
         self.prox.reset_stats(buf.stats)
+        #: (B, R, 2): per record, the closest pair's distance (m) and the colliding pairs
+        self.rec = np.full((pb.batch, len(pb.record_steps), 2), np.nan)
 
     def values(self) -> dict:
         p = self.prox
         avoid = p.avoid_flag()
         if self.launch == "per_step":
-            return dict(px_acc=p.ws["acc"], px_avoid=avoid)
-        names = [m for m in self._FUSED if m != "px_avoid"]
-        return dict(zip(names, p.args()), px_avoid=avoid)
+            return dict(px_acc=p.ws["acc"], px_avoid=avoid, px_out=p.ws["out"], px_rec=self.rec)
+        names = [m for m in self._FUSED if m not in ("px_avoid", "px_rec")]
+        return dict(zip(names, p.args()), px_avoid=avoid, px_rec=self.rec)
 
     # -- host hooks ------------------------------------------------------------------------------
     def after_chunk(self, buf) -> bool:
@@ -95,7 +110,9 @@ class Stage(TaichiStage):
             self.prox.per_step(src, tsrc, buf.stats, 0, merge=False)
 
     def raw_fields(self, buf) -> dict:
-        return {"collisions": self.prox.collision_stats(buf.stats)}
+        return {"collisions": self.prox.collision_stats(buf.stats),
+                "min_distance": self.rec[:, :, 0].copy(),
+                "colliding_pairs": self.rec[:, :, 1].astype(np.int64)}
 
     # device hooks: module-level ti.funcs (Taichi takes a ti.func defined in a class body
     # for a method)
@@ -103,3 +120,4 @@ class Stage(TaichiStage):
     implicit_step_start = func_proximity_implicit_step_start
     control = func_proximity_control
     integral_rate = func_proximity_integral_rate
+    record = func_proximity_record

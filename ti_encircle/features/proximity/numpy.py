@@ -42,6 +42,8 @@ class ProximityTracker:
         self.steps = 0
         self.max_pairs = 0
         self.first_step = -1
+        #: the last measured outer step's closest distance (m) and colliding pairs
+        self.last = (math.inf, 0)
 
     def _query(self, x: np.ndarray, target: np.ndarray) -> dict:
         return proximity_reference(x[None, :, :4], target[None, :4], **self._kw)  # p, v
@@ -56,6 +58,7 @@ class ProximityTracker:
             self.pair = (int(res["pair"][0, 0]), int(res["pair"][0, 1]))
             self.min_step = int(k)
         nc = int(res["n_collisions"][0])
+        self.last = (d, nc)
         if nc > 0:
             self.steps += 1
             self.max_pairs = max(self.max_pairs, nc)
@@ -89,6 +92,8 @@ class Stage:
 
     def __init__(self, problem):
         self.tracker = ProximityTracker(problem.proximity)
+        #: (R, 2): per record, the closest pair's distance (m) and the colliding pairs
+        self.rec = np.full((len(problem.record_steps), 2), np.nan)
         #: the push (N, 2), m/s^2, of the state being evaluated; None without avoidance
         self.push = None
 
@@ -111,7 +116,15 @@ class Stage:
             return w
         return np.where(np.any(self.push != 0.0, axis=1)[:, None], 0.0, w)
 
+    def record(self, ri: int, x: np.ndarray, ref: np.ndarray) -> None:
+        """Record ``ri`` of the collisions over time: the closest distance (m) and the colliding
+        pairs of the outer step just measured (the recorded state)."""
+        self.rec[ri] = self.tracker.last
+
     def raw_fields(self) -> dict:
-        """``collisions``: the run's :class:`~ti_encircle.backends.contract.CollisionStats`."""
+        """``collisions``: the run's :class:`~ti_encircle.backends.contract.CollisionStats`;
+        ``min_distance`` (1, R) m and ``colliding_pairs`` (1, R) per record."""
         one = lambda v: np.asarray(v)[None]  # noqa: E731  the batch axis B = 1
-        return {"collisions": CollisionStats(**{k: one(v) for k, v in self.tracker.stats().items()})}
+        return {"collisions": CollisionStats(**{k: one(v) for k, v in self.tracker.stats().items()}),
+                "min_distance": self.rec[None, :, 0].copy(),
+                "colliding_pairs": self.rec[None, :, 1].astype(np.int64)}

@@ -1,0 +1,42 @@
+"""The feasibility of a scenario's start before it runs (``validate``; docs/collisions.md,
+"Feasibility checks"): :func:`.features.proximity.feasibility.start_warnings` of the start the
+configuration gives (the leader, the followers' ``p0`` or seeded layout, the target), with the
+slots it assigns (``controller.slots``). A run checks its own start again (each ensemble member
+its own, :meth:`ti_encircle.features.proximity.feature.Proximity.result_warnings`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..features.proximity.config import proximity_spec
+from ..features.proximity.feasibility import start_warnings
+from .build import follower_positions
+from .slots import slot_order
+
+__all__ = ["start_positions", "validate_start_warnings"]
+
+
+def start_positions(cfg) -> tuple[np.ndarray, np.ndarray]:
+    """The agents' positions at t = 0, (N, 2) m (row 0 the leader), and the target's, (2,) m."""
+    pos = np.vstack([np.asarray(cfg.leader.p0, dtype=np.float64)[None, :2],
+                     follower_positions(cfg)])
+    return pos, np.asarray(cfg.target.p0, dtype=np.float64)[:2]
+
+
+def validate_start_warnings(cfg) -> list[str]:
+    """The start's warnings (pairs in contact at t = 0, the braking margin) where the scenario
+    measures proximity (a ``vehicle`` or ``safety`` section), else []. An ensemble whose members'
+    starts are perturbed (``ensemble.perturb.follower_offset``) is checked at its unperturbed
+    start here, and each member at its own by the run."""
+    spec = proximity_spec(cfg)
+    if spec is None:
+        return []
+    pos, target = start_positions(cfg)
+    slots = getattr(cfg.controller, "slots", None)
+    slot_of = (slot_order(pos, target, float(cfg.controller.theta0))
+               if slots is not None and slots.assign == "bearing" else None)
+    ens = getattr(cfg, "ensemble", None)
+    perturbed = ens is not None and bool(getattr(ens.perturb, "follower_offset", 0.0))
+    where = " (unperturbed; the run checks each member's own)" if perturbed else ""
+    return start_warnings(cfg, spec, pos, target, slot_of, where=where)
