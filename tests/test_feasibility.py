@@ -87,7 +87,9 @@ def test_validate_prints_the_starts_contacts_and_the_braking_margin(capsys):
     out = capsys.readouterr().out
     assert ("WARNING: followers.p0: the start has 2 pairs already closer than two vehicle radii "
             "(0.2 m; closest 0.05 m)") in out
-    assert "WARNING: safety.radius: the braking margin d_s - 2 x vehicle.radius = 0.05 m" in out
+    # the braking margin is a note: a worst case (a head-on pair at the peak speed)
+    assert "note: safety.radius: the braking margin d_s - 2 x vehicle.radius = 0.05 m" in out
+    assert "WARNING: safety.radius: the braking margin" not in out
     # without the sections nothing is measured, nothing is said
     assert main(["validate", PAPER] + [a for s in SHORT + [CLOSE] for a in ("--set", s)]) == 0
     assert "pairs already closer" not in capsys.readouterr().out
@@ -99,6 +101,15 @@ def test_a_run_keeps_its_starts_feasibility_in_the_summary():
     assert fea["start_pairs_in_contact"] == 2 and fea["start_closest"] == pytest.approx(0.05)
     assert fea["recorded_peak_speed"] > 0 and fea["peak_speed_bound"] > 0
     assert "braking_margin" not in fea  # no avoidance, no braking
+    res = simulate(PAPER, SHORT + [CLOSE, "vehicle={radius: 0.1}", "integration.backend=numpy",
+                                   "safety={radius: 0.25, gain: 2}"])
+    fea = res.summary["feasibility"]
+    assert fea["braking_margin"] == pytest.approx(0.05)
+    assert fea["braking_speed"] == max(fea["peak_speed_bound"], fea["recorded_peak_speed"])
+    assert fea["braking_distance"] == pytest.approx(
+        braking_distance(fea["braking_speed"], 2.0, 5.6956))
+    assert fea["braking_notes"][0].startswith("safety.radius: the braking margin")
+    assert not any("braking margin" in w for w in res.summary["warnings"])
     assert any(w.startswith("followers.p0: the start has 2 pairs") for w in res.summary["warnings"])
     assert res.summary["collisions"]["first_time"] == 0.0  # what the warning says
 

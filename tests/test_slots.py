@@ -53,7 +53,12 @@ def test_slot_order_sorts_by_bearing_from_the_leaders_slot():
 
 def test_slots_summary_gives_the_permutation_both_ways():
     out = slots_summary([0, 3, 1, 2])
-    assert out == {"assign": "bearing", "slot_of": [0, 3, 1, 2], "agent_in_slot": [0, 2, 3, 1]}
+    assert out == {"assign": "bearing", "array": "timeseries.npz: slot_of",
+                   "slot_of": [0, 3, 1, 2], "agent_in_slot": [0, 2, 3, 1]}
+    from ti_encircle.problem.slots import SUMMARY_MAX_AGENTS
+
+    big = slots_summary(np.arange(SUMMARY_MAX_AGENTS + 1))
+    assert big == {"assign": "bearing", "array": "timeseries.npz: slot_of"}
 
 
 def test_index_and_absent_are_bit_identical_and_bearing_rotates_the_slots():

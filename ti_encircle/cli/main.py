@@ -208,10 +208,12 @@ def _cmd_validate(args) -> int:
 
     est = check_time(cfg, topo, choice.scheme, startup=True, output=True)  # exit 2 above the limit
     print(f"  {est.line()}; {est.n_records:,} records (ti-encircle run, with its files)")
-    from ..problem.start_check import validate_start_warnings
+    from ..problem.start_check import validate_start_notes, validate_start_warnings
 
     for w in list(choice.warnings) + config_warnings(cfg) + validate_start_warnings(cfg):
         print(f"  WARNING: {w}")
+    for w in validate_start_notes(cfg):  # a worst case collision-free runs exceed (issue 26)
+        print(f"  note: {w}")
     return 0
 
 

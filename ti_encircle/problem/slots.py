@@ -23,6 +23,8 @@ __all__ = ["ASSIGNMENTS", "slot_order", "bearing_slots", "slot_rotation", "slot_
 
 #: The values of ``controller.slots.assign``.
 ASSIGNMENTS = ("index", "bearing")
+#: ``summary.json`` lists the permutation up to this many agents (beyond: ``timeseries.npz``).
+SUMMARY_MAX_AGENTS = 10_000
 
 
 def slot_order(positions, target, theta0: float) -> np.ndarray:
@@ -99,12 +101,15 @@ def slots_summary(slot_of) -> dict:
     Returns
     -------
     dict
-        ``assign`` (``"bearing"``); ``slot_of`` (N,): agent i's slot k, at the angle
-        ``theta0 + 2 pi k / N`` about the target; ``agent_in_slot`` (N,): the agent holding slot k
-        (the inverse permutation).
+        ``assign`` (``"bearing"``); ``array`` (``"timeseries.npz: slot_of"``, where the whole
+        permutation always is); up to :data:`SUMMARY_MAX_AGENTS` agents also ``slot_of`` (N,):
+        agent i's slot k, at the angle ``theta0 + 2 pi k / N`` about the target, and
+        ``agent_in_slot`` (N,): the agent holding slot k (the inverse permutation).
     """
     s = np.asarray(slot_of, dtype=np.int64)
+    out = {"assign": "bearing", "array": "timeseries.npz: slot_of"}
+    if s.size > SUMMARY_MAX_AGENTS:
+        return out
     inv = np.empty_like(s)
     inv[s] = np.arange(s.size)
-    return {"assign": "bearing", "slot_of": [int(v) for v in s],
-            "agent_in_slot": [int(v) for v in inv]}
+    return {**out, "slot_of": [int(v) for v in s], "agent_in_slot": [int(v) for v in inv]}

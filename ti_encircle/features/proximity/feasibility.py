@@ -10,9 +10,11 @@ Each check returns warnings in the house form ``"yaml.path: what, where; what to
   target (``l <= 2 rho``).
 * :func:`start_warnings` (where the start is known: ``validate`` builds it from the
   configuration, a run reads its own first record, each ensemble member its own): pairs already
-  closer than two vehicle radii at t = 0, counted (a k-d tree: cheap at 10^6 agents), and, with
-  avoidance, the braking margin ``d_s - 2 rho`` against the distance a head-on pair at the run's
-  peak-speed bound needs to stop (:func:`peak_speed_bound`, :func:`braking_distance`).
+  closer than two vehicle radii at t = 0, counted (a k-d tree: cheap at 10^6 agents).
+* :func:`braking_notes` (a note, ``validate`` prints it and ``summary.json``'s ``feasibility``
+  keeps it): with avoidance, the braking margin ``d_s - 2 rho`` against the distance a head-on
+  pair at the run's peak-speed bound needs to stop (:func:`peak_speed_bound`,
+  :func:`braking_distance`).
 
 Units: m, m/s, m/s^2, s. Nothing here imports the problem or the backends (the configuration
 reads this module).
@@ -27,7 +29,8 @@ import numpy as np
 from ...core.messages import number
 
 __all__ = ["slot_gap_warnings", "ring_warnings", "start_contacts", "decay_gain",
-           "peak_speed_bound", "braking_distance", "start_warnings", "start_report"]
+           "peak_speed_bound", "braking_distance", "start_warnings", "braking_notes",
+           "start_report"]
 
 #: :func:`start_contacts` lists the pairs in contact up to this many (to find the closest), and
 #: queries every agent's nearest neighbour beyond.
@@ -227,8 +230,9 @@ def start_report(cfg, spec, positions, target, slot_of=None,
         ``start_pairs_in_contact`` (int), ``start_closest`` (m, None: none in contact),
         ``peak_speed_bound`` (m/s), ``max_start_to_slot`` (m), for a run
         ``recorded_peak_speed`` (m/s), and with ``safety`` ``braking_margin`` (``d_s - 2 rho``,
-        m), ``braking_speed`` (m/s: the bound, or the recorded peak where larger) and
-        ``braking_distance`` (m, :func:`braking_distance` at ``braking_speed``).
+        m), ``braking_speed`` (m/s: the bound, or the recorded peak where larger),
+        ``braking_distance`` (m, :func:`braking_distance` at ``braking_speed``) and
+        ``braking_notes`` (:func:`braking_notes`: [] where the margin holds).
     """
     if spec is None:
         return None
@@ -246,15 +250,15 @@ def start_report(cfg, spec, positions, target, slot_of=None,
         out["braking_margin"] = spec.safety_radius - spec.collision_distance
         out["braking_speed"] = v
         out["braking_distance"] = braking_distance(v, spec.max_accel, float(cfg.model.r))
+        out["braking_notes"] = braking_notes(cfg, spec, out)
     return out
 
 
 def start_warnings(cfg, spec, positions, target, slot_of=None, where: str = "",
                    report: dict | None = None) -> list[str]:
     """The warnings of a start (:func:`start_report`, or its ``report`` where computed): pairs
-    already in contact at t = 0, and with ``safety`` a braking margin below the braking distance
-    at the peak-speed bound. ``where`` names the start in the message (e.g.
-    ``" of ensemble member 3"``)."""
+    already in contact at t = 0. ``where`` names the start in the message (e.g.
+    ``" of member 3"``)."""
     rep = report if report is not None else start_report(cfg, spec, positions, target, slot_of)
     if rep is None:
         return []
@@ -269,6 +273,22 @@ def start_warnings(cfg, spec, positions, target, slot_of=None, where: str = "",
             f"start (a box or disk sized to the swarm, e.g. ti_encircle.scenarios.crowded_start, "
             f"or every pair at least {number(2 * spec_rho)} m apart) or use a smaller "
             f"vehicle.radius")
+    return out
+
+
+def braking_notes(cfg, spec, report: dict | None, where: str = "") -> list[str]:
+    """The note of a braking margin below the braking distance (:func:`start_report`'s
+    ``braking_*``), where the run avoids (``safety``); [] otherwise.
+
+    A note, not a warning: the distance is a head-on pair's at the run's peak speed, a worst case
+    that collision-free runs exceed (``configs/avoidance.yaml``: margin 0.3 m against 2.06 m at
+    3.8 m/s, and no collision in 60 s: its peak speed is reached while the swarm moves in
+    formation, with small closing speeds; docs/collisions.md)."""
+    rep = report
+    if rep is None or spec is None:
+        return []
+    spec_rho = 0.5 * float(spec.collision_distance)
+    out = []
     if "braking_margin" in rep and rep["braking_distance"] > rep["braking_margin"]:
         margin, need, v_bar = rep["braking_margin"], rep["braking_distance"], rep["braking_speed"]
         a_max, r = float(cfg.safety.cap), float(cfg.model.r)
@@ -285,6 +305,7 @@ def start_warnings(cfg, spec, positions, target, slot_of=None, where: str = "",
             f"shorter than the {number(need)} m a head-on pair{where} at {number(v_bar)} m/s "
             f"needs to stop at safety.max_accel = {number(a_max)} m/s^2 (v^2 / a_max + 2 v / r; "
             f"v the {speed}, docs/collisions.md): the push cannot stop "
-            f"such a pair before contact; use safety.radius >= "
+            f"such a pair before contact, where one occurs; for a margin that can, use "
+            f"safety.radius >= "
             f"{number(need + 2 * spec_rho)} m, {fix}or start the agents nearer their slots{hint}")
     return out
