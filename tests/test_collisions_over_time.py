@@ -99,6 +99,12 @@ def test_an_ensemble_member_equals_its_single_run():
     for b in range(2):
         np.testing.assert_array_equal(ens.min_distance[b], single.min_distance)
         np.testing.assert_array_equal(ens.colliding_pairs[b], single.colliding_pairs)
+    pytest.importorskip("pandas")
+    df = ens.to_dataframe()
+    assert len(df) == 2 * 2 * len(ens.t)
+    sel = df[(df.quantity == "colliding_pairs") & (df.member == 1)]
+    np.testing.assert_array_equal(sel.value.to_numpy(), ens.colliding_pairs[1])
+    np.testing.assert_array_equal(sel.t.to_numpy(), ens.t)
 
 
 def test_without_a_vehicle_nothing_is_recorded_and_files_round_trip(reference, tmp_path):

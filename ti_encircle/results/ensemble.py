@@ -120,6 +120,13 @@ class EnsembleResult:
                 f"t={self.t[-1]:g} s; median settling: target observer {med['target_observer']}, "
                 f"leader observer {med['leader_observer']}; converged {self.summary['fraction_converged']:.0%}>")
 
+    def to_dataframe(self, quantities=None):
+        """Long-form table of the members' swarm quantities (t, member, quantity, value); see
+        :func:`.tables.ensemble_dataframe`."""
+        from .tables import ensemble_dataframe
+
+        return ensemble_dataframe(self, quantities)
+
     def animate(self, member: int = 0, **kwargs):
         """An HTML5/JS animation of one member; see :func:`ti_encircle.plots.animation.html_animation`."""
         from ..plots.animation import html_animation

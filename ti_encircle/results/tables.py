@@ -38,7 +38,7 @@ import json
 import numpy as np
 
 __all__ = ["QUANTITIES", "COMPONENT_QUANTITIES", "COLLISION_QUANTITIES", "TARGET_AGENT",
-           "SWARM_AGENT", "to_dataframe", "to_xarray"]
+           "SWARM_AGENT", "to_dataframe", "ensemble_dataframe", "to_xarray"]
 
 #: The agent index the target's rows carry in :func:`to_dataframe`.
 TARGET_AGENT = -1
@@ -157,6 +157,46 @@ def to_dataframe(res, quantities=None):
         "agent": np.concatenate(cols["agent"]).astype(np.int64),
         "quantity": pd.Categorical.from_codes(np.concatenate(cols["quantity"]), categories=qs),
         "value": np.concatenate(cols["value"]),
+    })
+
+
+def ensemble_dataframe(ens, quantities=None):
+    """An ensemble's quantities of the whole swarm in long form: one row per (sample, member,
+    quantity).
+
+    Parameters
+    ----------
+    ens : EnsembleResult
+    quantities : sequence of str, optional
+        A subset of :data:`COLLISION_QUANTITIES` (members that measure proximity); default all
+        the ensemble recorded.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns ``t`` (s), ``member`` (int, 0..B-1), ``quantity`` (categorical) and ``value``
+        (float; ``min_distance`` in m, inf where no pair was within the search radius). Rows are
+        ordered by quantity, then time, then member.
+    """
+    pd = need_extra("pandas")
+    have = [q for q in COLLISION_QUANTITIES if getattr(ens, q, None) is not None]
+    qs = list(have if quantities is None else quantities)
+    bad = [q for q in qs if q not in have]
+    if bad:
+        raise ValueError(f"quantities {bad}: the ensemble recorded {have or 'none of '}"
+                         f"{'' if have else list(COLLISION_QUANTITIES)} (the collisions over time "
+                         "need a vehicle or safety section)")
+    t = np.asarray(ens.t, dtype=np.float64)
+    b = ens.agents.shape[0]
+    if not qs:
+        return pd.DataFrame({"t": [], "member": [], "quantity": [], "value": []})
+    vals = [np.asarray(getattr(ens, q), dtype=np.float64).T.reshape(-1) for q in qs]  # (R, B)
+    return pd.DataFrame({
+        "t": np.tile(np.repeat(t, b), len(qs)),
+        "member": np.tile(np.arange(b, dtype=np.int64), len(t) * len(qs)),
+        "quantity": pd.Categorical.from_codes(np.repeat(np.arange(len(qs), dtype=np.int16),
+                                                        len(t) * b), categories=qs),
+        "value": np.concatenate(vals),
     })
 
 
