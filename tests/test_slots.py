@@ -154,3 +154,19 @@ def test_an_ensemble_member_with_bearing_equals_its_single_run():
     np.testing.assert_array_equal(ens.u[b], single.u)
     assert ens.summary["members"][b]["slots"] == single.summary["slots"]
     assert ens.summary["members"][b]["final"] == single.summary["final"]
+
+
+def test_the_turning_rings_figure_draws_each_agent_against_its_own_slot():
+    from ti_encircle.features.rotation.figures import plot_slot_angles
+
+    res = simulate(PAPER, SHORT + [BEARING, "controller.omega=0.15", "integration.backend=numpy",
+                                   "followers.p0=[[3.0, -1.0], [-2.0, 2.5], [1.0, 3.0], "
+                                   "[-1.5, -2.5]]"])
+    fig = plot_slot_angles(res.t, res.target, res.agents, res.config.controller.theta0, 0.15,
+                           slot_of=res.slot_of)
+    lines = fig.axes[0].get_lines()
+    for i in range(5):
+        want = np.degrees(res.config.controller.theta0 + 2 * math.pi * res.slot_of[i] / 5
+                          + 0.15 * res.t)
+        np.testing.assert_allclose(lines[2 * i + 1].get_ydata(), want, rtol=1e-12)
+    assert "slot_angles" in res.plot()

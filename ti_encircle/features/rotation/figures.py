@@ -17,7 +17,7 @@ __all__ = ["plot_slot_angles", "rotation_figures"]
 
 @styled
 def plot_slot_angles(t, target, agents, theta0: float, omega: float, max_lines: int = 10,
-                     columns: int = 2) -> Figure:
+                     columns: int = 2, slot_of=None) -> Figure:
     """Agents' angles about the target (solid) and their slots (dashed) against time, deg.
 
     The measured angle ``atan2(p_i - p_T)`` is unwrapped along time and shifted by whole turns
@@ -37,6 +37,8 @@ def plot_slot_angles(t, target, agents, theta0: float, omega: float, max_lines: 
     max_lines : int
         At most this many agents are drawn (the leader and followers chosen evenly).
     columns : {1, 2}
+    slot_of : array_like of int, shape (N,), optional
+        Agent i's slot (``controller.slots: {assign: bearing}``); default slot i.
 
     Returns
     -------
@@ -50,6 +52,8 @@ def plot_slot_angles(t, target, agents, theta0: float, omega: float, max_lines: 
     rel = agents[:, :, 0:2] - target[:, None, 0:2]
     ang = np.unwrap(np.arctan2(rel[..., 1], rel[..., 0]), axis=0)
     slots = slot_angles_at(theta0, n, omega, t)  # (T, N)
+    if slot_of is not None:  # agent i against its own slot
+        slots = slots[:, np.asarray(slot_of, dtype=np.int64)]
     ang += 2 * np.pi * np.round((slots[-1] - ang[-1]) / (2 * np.pi))
     rows = np.unique(np.linspace(0, n - 1, min(n, max_lines)).round().astype(int))
     fig = Figure(figsize=figsize(columns, 0.6), layout="constrained")
@@ -76,4 +80,5 @@ def rotation_figures(res, name: str = "slot_angles", columns: int = 2) -> dict:
     if omega == 0.0:
         return {}
     return {name: partial(plot_slot_angles, res.t, res.target, res.agents,
-                          res.config.controller.theta0, omega, columns=columns)}
+                          res.config.controller.theta0, omega, columns=columns,
+                          slot_of=getattr(res, "slot_of", None))}
