@@ -34,16 +34,17 @@ def _start(cfg):
     slot_of = (slot_order(pos, target, float(cfg.controller.theta0))
                if slots is not None and slots.assign == "bearing" else None)
     ens = getattr(cfg, "ensemble", None)
-    perturbed = ens is not None and bool(getattr(ens.perturb, "follower_offset", 0.0))
+    perturbed = ens is not None and (bool(getattr(ens.perturb, "follower_offset", 0.0))
+                                     or bool(getattr(ens.perturb, "follower_layout", False)))
     where = " (unperturbed; the run checks each member's own)" if perturbed else ""
     return spec, start_report(cfg, spec, pos, target, slot_of), where
 
 
 def validate_start_warnings(cfg) -> list[str]:
     """The start's warnings (pairs in contact at t = 0) where the scenario measures proximity (a
-    ``vehicle`` or ``safety`` section), else []. An ensemble whose members' starts are perturbed
-    (``ensemble.perturb.follower_offset``) is checked at its unperturbed start here, and each
-    member at its own by the run."""
+    ``vehicle`` or ``safety`` section), else []. An ensemble whose members' starts differ
+    (``ensemble.perturb.follower_offset`` or ``follower_layout``) is checked at its unperturbed
+    start here, and each member at its own by the run."""
     got = _start(cfg)
     if got is None:
         return []
