@@ -265,14 +265,15 @@ def start_warnings(cfg, spec, positions, target, slot_of=None, where: str = "",
     spec_rho = 0.5 * float(spec.collision_distance)
     path = "followers.p0" if cfg.followers.p0 is not None else "followers.init"
     out = []
-    if rep["start_pairs_in_contact"]:
+    count = rep["start_pairs_in_contact"]
+    if count:
         out.append(
-            f"{path}: the start{where} has {rep['start_pairs_in_contact']} pairs already closer "
-            f"than two vehicle radii ({number(2 * spec_rho)} m; closest {number(rep['start_closest'])}"
-            f" m), so the run counts collisions from t = 0 whatever the control does; spread the "
-            f"start (a box or disk sized to the swarm, e.g. ti_encircle.scenarios.crowded_start, "
-            f"or every pair at least {number(2 * spec_rho)} m apart) or use a smaller "
-            f"vehicle.radius")
+            f"{path}: the start{where} has {count} {'pair' if count == 1 else 'pairs'} already "
+            f"closer than two vehicle radii ({number(2 * spec_rho)} m; closest "
+            f"{number(rep['start_closest'])} m), so the run counts collisions from t = 0 whatever "
+            f"the control does; spread the start (a box or disk sized to the swarm, every pair "
+            f"at least {number(2 * spec_rho)} m apart, as ti_encircle.config.scenarios."
+            f"crowded_start lays it out) or use a smaller vehicle.radius")
     return out
 
 
