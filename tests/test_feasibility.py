@@ -92,7 +92,7 @@ def test_validate_prints_the_starts_contacts_and_the_braking_margin(capsys):
     assert "WARNING: safety.radius: the braking margin" not in out
     # without the sections nothing is measured, nothing is said
     assert main(["validate", PAPER] + [a for s in SHORT + [CLOSE] for a in ("--set", s)]) == 0
-    assert "pairs already closer" not in capsys.readouterr().out
+    assert "already closer than two vehicle radii" not in capsys.readouterr().out
 
 
 def test_a_run_keeps_its_starts_feasibility_in_the_summary():
@@ -127,7 +127,7 @@ def test_each_ensemble_member_is_checked_at_its_own_start():
         assert got.pop("recorded_peak_speed") > 0 and got == rep
         counts.append(rep["start_pairs_in_contact"])
     assert any(c > 0 for c in counts)
-    warned = [w for w in ens.summary["warnings"] if "pairs already closer" in w]
+    warned = [w for w in ens.summary["warnings"] if "already closer than two vehicle radii" in w]
     assert len(warned) == min(3, sum(c > 0 for c in counts))
     for w in warned:
         assert " of member " in w
