@@ -271,9 +271,9 @@ def start_warnings(cfg, spec, positions, target, slot_of=None, where: str = "",
             f"{path}: the start{where} has {count} {'pair' if count == 1 else 'pairs'} already "
             f"closer than two vehicle radii ({number(2 * spec_rho)} m; closest "
             f"{number(rep['start_closest'])} m), so the run counts collisions from t = 0 whatever "
-            f"the control does; spread the start (a box or disk sized to the swarm, every pair "
-            f"at least {number(2 * spec_rho)} m apart, as ti_encircle.config.scenarios."
-            f"crowded_start lays it out) or use a smaller vehicle.radius")
+            f"the control does; start collision-free, e.g. followers.init: {{distribution: "
+            f"jittered_grid, spacing: {number(4 * spec_rho)}}} (no two followers closer than "
+            f"spacing - 2 jitter), or use a smaller vehicle.radius")
     return out
 
 
