@@ -85,6 +85,28 @@ def test_numba_peer_ensemble_matches_the_engine_batch():
         np.testing.assert_array_equal(peer[key], eng["stats"][key], err_msg=key)
 
 
+def test_numba_peer_on_the_bench_ring_is_the_engines_step_with_any_thread_count():
+    # the bench's ring case (floor(sqrt(M)) pinned, dt = 1e-4), the parallel pass over blocks
+    numba = pytest.importorskip("numba")
+    from ti_encircle.bench.peer import ring_problem
+    from ti_encircle.bench.peer_numba import PARALLEL_MIN_AGENTS, run_peer
+
+    pb = ring_problem(1000, 1001 * 30)
+    assert pb.n_agents >= PARALLEL_MIN_AGENTS and pb.n_steps == 30
+    eng = Engine().run(pb)
+    peer = run_peer(pb)
+    np.testing.assert_array_equal(peer["final_state"][0], eng["final_state"])
+    for key in STATS:
+        assert peer[key][0] == eng["stats"][key], key
+    threads = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)  # other blocks, one thread: the maxima are exact, no order
+        one = run_peer(pb)
+    finally:
+        numba.set_num_threads(threads)
+    np.testing.assert_array_equal(one["final_state"], peer["final_state"])
+
+
 def test_numba_peer_reports_failure():
     pytest.importorskip("numba")
     from ti_encircle.bench.peer_numba import run_peer

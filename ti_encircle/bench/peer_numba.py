@@ -63,26 +63,26 @@ N_RESULT = 8
 _OPT = {"error_model": "numpy", "fastmath": False, "cache": True}
 
 
-@njit(inline="always", **_OPT)
+@njit(**_OPT)
 def _sgn(x):
     """sign(x), sign(0) = 0, without a branch (the sign of a chattering z is unpredictable)."""
     return (1.0 if x > 0.0 else 0.0) - (1.0 if x < 0.0 else 0.0)
 
 
-@njit(inline="always", **_OPT)
+@njit(**_OPT)
 def _observer(o, drift, z, g_sig, g_sgn, h):
     """One observer column of (9) or (16) over h: ``o + h (drift - g_sig sig^2(z) - g_sgn
     sign(z))`` with ``sig^2(z) = z |z|``."""
     return o + h * (drift - g_sig * z * abs(z) - g_sgn * _sgn(z))
 
 
-@njit(inline="always", **_OPT)
+@njit(**_OPT)
 def _norm2(dx, dy):
     """dx^2 + dy^2 (a squared observer error of one level)."""
     return dx * dx + dy * dy
 
 
-@njit(inline="always", **_OPT)
+@njit(**_OPT)
 def _coordinate(p, v, a, integral, ep, ev, ea, k1, k2, k3, sigma, r, h):
     """One coordinate of an agent: sliding surface (20), control (21), explicit Euler of (1),
     (3), (4) and of the surface's integral. Returns (p', v', a', integral', |u|)."""
@@ -91,6 +91,8 @@ def _coordinate(p, v, a, integral, ep, ev, ea, k1, k2, k3, sigma, r, h):
     return p + h * v, v + h * a, a + h * (-r * a + r * u), integral + h * w, abs(u)
 
 
+# inlined into the loop over a block (Numba does not inline it on its own, and a call per agent
+# ran at about twice the time); the small helpers above are left to LLVM, which inlines them
 @njit(inline="always", **_OPT)
 def _follower(src, dst, tsrc, ld, params, indptr, indices, a0, r, ra, h, i, first):
     """One explicit Euler (sub-)step of follower i (1..M) from ``src`` to ``dst``; ``ld`` is the
