@@ -20,7 +20,7 @@ engine, and no step code: it is written here from the paper's equations and docs
 ``tests/test_peer_precision.py``). The loop over a block of followers (:func:`_followers`, the
 one copy of the step's code, which every path calls) is compiled with ``parallel=True`` although
 it has no ``prange``: it starts no thread, but Numba's parallel pipeline compiles it into
-faster code (measured on this project's 2-core machine, 1 thread: about 0.55-0.65x the time per
+faster code (measured on this project's 2-core machine, 1 thread: about 0.55-0.75x the time per
 agent-step of the same loop compiled without it, the results bit-identical).
 
 The same per-step diagnostics as the engine: the last steps at which the squared target- and
