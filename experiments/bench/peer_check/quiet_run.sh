@@ -8,6 +8,7 @@ D=experiments/bench/peer_check
 PY=${PYTHON:-python}
 {
 echo "start $(date -u +%FT%H:%M:%S) load $(cut -d' ' -f1-3 /proc/loadavg)"
+"$PY" "$D/threshold.py"
 "$PY" "$D/compare.py" --with-engine --repeat 3 --out "$D/quiet"
 # the bench's own table, the same scenarios: 200 steps of each ring, 1 s of 1,024 paper members
 for m in 1000 100000 1000000; do
