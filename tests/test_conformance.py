@@ -39,6 +39,9 @@ CASES = {
     "switching": (["communication={switching: {kind: schedule, dwell: 0.05, graphs: "
                    "[{kind: ring}, {kind: path}]}}"], None),
     "proximity": (["vehicle={radius: 0.1}", "safety={radius: 0.3, gain: 2.0}"], None),
+    # the box binds (|u| reaches 2 m/s^2) and every pair is sensed (the rows, slack here)
+    "cbf": (["vehicle={radius: 0.1}",
+             "safety={method: cbf, radius: 0.3, max_accel: 0.5, sensing_radius: 8.0}"], None),
     "target_input": (["target.input={sinusoid: {amplitude: [0.1, 0.05], omega: 1.0}}"], None),
     "rotation": (["controller.omega=0.15"], ["controller.omega=0"]),
     "leader_feedforward": (["controller.leader_feedforward=true"],

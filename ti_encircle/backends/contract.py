@@ -184,6 +184,10 @@ class RawRun:
     #: switching graphs (issue 13): per member its graph record, (B,) str
     #: (:meth:`ti_encircle.features.switching.spec.GraphLog.to_json`); None without switching
     switching: np.ndarray | None = None
+    #: the safety filter (``safety.method: cbf``): per member the evaluations whose programme was
+    #: infeasible (relaxed) and the largest relaxation of a row, m/s^2, (B, 2) float64; None
+    #: without it
+    safety_filter: np.ndarray | None = None
     target_obs_components: np.ndarray | None = None
     leader_obs_components: np.ndarray | None = None
 
@@ -217,6 +221,9 @@ class RawRun:
             out["links_delivered"], out["links_sent"] = self.links
         if self.switching is not None:
             out["switching_log"] = self.switching
+        if self.safety_filter is not None:
+            out["cbf_infeasible_steps"] = self.safety_filter[:, 0].astype(np.int64)
+            out["cbf_max_relaxation"] = self.safety_filter[:, 1].astype(np.float64)
         if member is None:
             return out
         return {k: _member(v, member) for k, v in out.items()}

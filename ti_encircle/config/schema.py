@@ -7,7 +7,8 @@ from typing import Any, Optional
 
 from pydantic import Field, PrivateAttr, create_model, model_validator
 
-from ..features.proximity.config import SafetyConfig, VehicleConfig, resolve_ring
+from ..features.proximity.cbf_config import SafetyField
+from ..features.proximity.config import VehicleConfig, resolve_ring
 from ..features.communication.config import CommunicationConfig
 from ..features.registry import sections
 from .fields import StrictModel
@@ -34,7 +35,7 @@ class _Scenario(StrictModel):
     ensemble: Optional[EnsembleConfig] = None
     limits: Optional[LimitsConfig] = None
     vehicle: Optional[VehicleConfig] = None  # docs/collisions.md; absent: 0.1 m, not measured
-    safety: Optional[SafetyConfig] = None  # absent: no avoidance
+    safety: Optional[SafetyField] = None  # absent: no avoidance; method: potential or cbf
     communication: Optional[CommunicationConfig] = None  # absent: the perfect graph (issue 13)
     _source: Optional[str] = PrivateAttr(default=None)
 

@@ -28,13 +28,16 @@ def models_in(tp) -> list[type[BaseModel]]:
     return [m for a in typing.get_args(tp) for m in models_in(a)]
 
 
-def _model_at(root: type[BaseModel], keys: Sequence[str]) -> type[BaseModel] | None:
+def _model_at(root: type[BaseModel], keys: Sequence[str],
+              tags: Sequence[str] = ()) -> type[BaseModel] | None:
     cls = root
     for k in keys:
         nxt = [m for m in models_in(cls.model_fields[k].annotation)] if k in cls.model_fields else []
         if not nxt:
             return None
-        cls = nxt[0]
+        # a union of models tagged by the model's name (``safety``: "~CbfSafetyConfig")
+        named = [m for m in nxt if "~" + m.__name__ in tags]
+        cls = named[0] if named else nxt[0]
     return cls
 
 
@@ -76,7 +79,7 @@ def _message(err: dict, root: type[BaseModel], prefix: str) -> str:
     vec2 = bool({"p0", "v0", "a0", "center", "constant", "amplitude", "phase", "u"} & set(keys[-1:])) and (
         typ == "list_type" or 2 in (ctx.get("min_length"), ctx.get("max_length")))
     if typ == "extra_forbidden":
-        cls = _model_at(root, keys[:-1])
+        cls = _model_at(root, keys[:-1], [x for x in loc if str(x).startswith("~")])
         msg = f"unknown key (valid keys: {_valid_keys(cls)})"
         close = difflib.get_close_matches(keys[-1], list(cls.model_fields) if cls else [], n=1)
         return f"{path}: {msg}" + (f"; did you mean {close[0]!r}?" if close else "")

@@ -21,6 +21,7 @@ from .disturbance.feature import Disturbance
 from .dropout.feature import Dropout
 from .leader_feedforward.feature import LeaderFeedforward
 from .observer_components.feature import ObserverComponents
+from .proximity.cbf_feature import SafetyFilter
 from .proximity.feature import Proximity
 from .rotation.feature import Rotation
 from .switching.feature import Switching
@@ -37,6 +38,7 @@ FEATURES: tuple[type[Feature], ...] = (
     Dropout,
     Switching,
     Proximity,
+    SafetyFilter,
     TargetInput,
     Rotation,
     LeaderFeedforward,

@@ -50,7 +50,8 @@ def evaluate(x: np.ndarray, target: np.ndarray, co: Coefficients, t: float = 0.0
     The features act through their NumPy stages (``co.features``, :mod:`.stage`) at the points
     ``residuals`` (e.g. what imperfect links delivered), ``observer_step`` (another observer),
     ``leader_errors`` (e.g. against a rotating slot), ``control_law`` (another law), ``control``
-    (e.g. the avoidance push), ``feedforward``, ``plant_input`` (e.g. a disturbance) and
+    (e.g. the avoidance push), ``feedforward``, ``filter_input`` (the safety filter),
+    ``plant_input`` (e.g. a disturbance) and
     ``integral_rate`` (e.g. held while pushed), in that order.
 
     Parameters
@@ -100,6 +101,7 @@ def evaluate(x: np.ndarray, target: np.ndarray, co: Coefficients, t: float = 0.0
         u, s, w = law(co, x, e)
     u = fs.fold("control", u)
     u = fs.fold("feedforward", co, x, t, u)
+    u = fs.fold("filter_input", x, target, t, u)  # e.g. the safety filter (method: cbf)
     # Integrate: (1), (3), (4) (the plant receives u through the features' plant_input) and
     # dI = w; target (2).
     agent_dynamics(x, co.plant_input(t, u), co.r, dx)

@@ -29,6 +29,8 @@ __all__ = ["FOLDS", "PROVIDERS", "HOST", "FeatureStages"]
 FOLDS = {
     "control": ("u (N, 2)", "u: the control (21) with the feature's term added (the push)"),
     "feedforward": ("co, x (N, 20), t, u (N, 2)", "u with the feature's feed-forward added"),
+    "filter_input": ("x (N, 20), target (6,), t, u (N, 2)",
+                     "u after a safety filter (after the feed-forward; explicit scheme)"),
     "integral_rate": ("w (N, 2)", "the rate of the integral of (20) (held where pushed)"),
     "plant_input": ("t, u (N, 2)", "u as the plant (1) receives it (the recorded u unchanged)"),
     "target_step": ("target (6,), t, h, euler (6,)", "the target at t + h (replaces Euler)"),

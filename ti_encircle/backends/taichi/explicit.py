@@ -82,7 +82,8 @@ def func_advance_agent(src: ti.template(), dst: ti.template(), target: ti.templa
     Stages in the paper's order: observers (9), (16) (followers only; a feature may provide
     ``observer_step`` instead), errors (18) (leader, hook ``leader_errors``) or (19) (followers),
     sliding surface (20) and control (21) (a feature may provide ``control_law`` instead; hooks
-    ``feedforward``, ``control``), the integral's rate (hook ``integral_rate``), dynamics (1),
+    ``feedforward``, ``control``, then ``filter_input`` on the whole 2-vector u), the integral's
+    rate (hook ``integral_rate``), dynamics (1),
     (3), (4) (hook ``plant_input``). Every derivative is taken from ``src``; t is the (sub-)step's
     time, s. Returns (u, s, total) with u, s the 2-vectors of (21), (20) at ``src`` and total
     the sum of every value written (non-finite if any of them is).
@@ -109,25 +110,28 @@ def func_advance_agent(src: ti.template(), dst: ti.template(), target: ti.templa
     ff = ti.Vector.zero(ti.f64, 2)  # the feed-forward terms of (21): rotation, R_i u^_0
     for S in ti.static(fs.feedforward):
         ff = ff + S.feedforward(pack_of(fp, S), src, params, leader_offset, r, b, i, t)
+    w = ti.Vector.zero(ti.f64, 2)  # the integral's rate and value, per axis
+    integral = ti.Vector.zero(ti.f64, 2)
     for c in ti.static(range(2)):
-        w = 0.0
-        integral = 0.0
         if ti.static(not fs.has_control_law):
-            u[c], s[c], w, integral = func_law(src, params, b, i, e, c, r, sigma)
+            u[c], s[c], w[c], integral[c] = func_law(src, params, b, i, e, c, r, sigma)
         else:
-            u[c], s[c], w, integral = fs.control_law.control_law(
+            u[c], s[c], w[c], integral[c] = fs.control_law.control_law(
                 pack_of(fp, fs.control_law), src, params, b, i, e, c, r, sigma)
         for S in ti.static(fs.control):
             u[c] = S.control(pack_of(fp, S), b, i, c, u[c])  # e.g. + the push
         if ti.static(fs.has_feedforward):
             u[c] = u[c] + ff[c]
-        rate = w  # the integral's rate: w unless a feature holds it
+    for S in ti.static(fs.filter_input):  # the whole 2-vector u (the safety filter)
+        u = S.filter_input(pack_of(fp, S), fp, src, target, b, i, t, u)
+    for c in ti.static(range(2)):
+        rate = w[c]  # the integral's rate: w unless a feature holds it
         for S in ti.static(fs.integral_rate):
             rate = S.integral_rate(pack_of(fp, S), b, i, rate)
         u_plant = u[c]  # what the plant (1) receives: (21), or (21) disturbed
         for S in ti.static(fs.plant_input):
             u_plant = S.plant_input(pack_of(fp, S), b, i, c, t, u_plant)
-        total += func_agent_dynamics(src, dst, b, i, c, u_plant, integral + h * rate, r, h)
+        total += func_agent_dynamics(src, dst, b, i, c, u_plant, integral[c] + h * rate, r, h)
     return u, s, total
 
 

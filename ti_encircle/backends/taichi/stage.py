@@ -30,6 +30,8 @@ FOLDS = {
     "record": "nothing: writes the feature's records of follower i at record j",
     "feedforward": "a 2-vector added to (21)'s feed-forward sum of agent i, m/s^2",
     "control": "u_c: coordinate c of agent i's control (21), m/s^2",
+    "filter_input": "the 2-vector u of agent i after (21), its feed-forward terms and a safety "
+                    "filter (the whole input: the filter needs both axes)",
     "integral_rate": "the rate of the integral of (20) for agent i, coordinate c",
     "plant_input": "u_c as the plant (1) receives it (the control (21) recorded is unchanged)",
     "target_step": "nothing: may overwrite the target's step (2) in tdst",

@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Annotated, Any, Optional, Union
+from typing import Annotated, Any, Literal, Optional, Union
 
 from pydantic import Discriminator, Tag
 
@@ -55,6 +55,7 @@ class SafetyConfig(StrictModel):
     integral of the sliding surface (20) is held while the agent is pushed (default true).
     """
 
+    method: Optional[Literal["potential"]] = None  # absent: potential (``cbf``: .cbf_config)
     radius: PosFloat
     gain: PosFloat
     damping: NonNegFloat = 0.0
@@ -157,7 +158,10 @@ def interaction_radius(vehicle: VehicleConfig, safety: Optional[SafetyConfig]) -
     """The grid's search radius, m: max(2 vehicle.radius, safety.radius) (the cell size, up to
     :data:`.grid.CELL_MARGIN`)."""
     r = 2.0 * float(vehicle.radius)
-    return max(r, float(safety.radius)) if safety is not None else r
+    if safety is None:
+        return r
+    # the safety filter (method: cbf) senses its neighbours within its sensing radius
+    return max(r, float(safety.radius), float(getattr(safety, "sense", 0.0)))
 
 
 def check_collision_config(sections: CollisionSections, n_agents: int, *, r: float,
@@ -211,7 +215,8 @@ def check_collision_config(sections: CollisionSections, n_agents: int, *, r: flo
                 f"still repel each other, so the formation is never reached exactly (the sliding "
                 f"mode and the repulsion fight there); use safety.radius <= {number(gap)} or "
                 f"controller.l: {{slot_spacing: {number(1.05 * s.radius)}}} or more")
-        if sigma_min > r * s.cap:
+        errs.extend(getattr(s, "own_errors", list)())  # the safety filter's (method: cbf)
+        if sigma_min > r * s.cap and getattr(s, "method", None) != "cbf":
             warns.append(
                 f"controller.sigma: {number(sigma_min)} exceeds r x the repulsion's bound "
                 f"({number(r)} x {number(s.cap)} = {number(r * s.cap)}): once an agent is on its "
@@ -270,6 +275,9 @@ def proximity_spec(cfg) -> Optional[ProximitySpec]:
                 collision_distance=2.0 * float(vehicle.radius))
     if s is None:
         return ProximitySpec(**base)
+    if getattr(s, "method", None) == "cbf":  # the filter (.cbf_config): the grid, no push
+        return ProximitySpec(**base, safety_radius=float(s.radius), max_accel=s.cap,
+                             include_target=bool(s.avoid_target), avoid=True)
     return ProximitySpec(**base, safety_radius=float(s.radius), gain=float(s.gain),
                          max_accel=s.cap, include_target=bool(s.avoid_target), avoid=True,
                          damping=float(s.damping), hold_integral=bool(s.hold_integral))

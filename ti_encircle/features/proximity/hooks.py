@@ -63,7 +63,8 @@ class Stage(TaichiStage):
     _FUSED = dict(px_prm=f64_1, px_bucket=i32_2, px_counts=i32_2, px_start=i32_2,
                   px_order=i32_2, px_lists=i32_2, px_acc=f64_3, px_out=f64_2, px_pos=f64_3,
                   px_tgt=f64_2, px_avoid=ti.f64)
-    _PER_STEP = dict(px_acc=f64_3, px_avoid=ti.f64)
+    # the lists and their validity also serve the safety filter's neighbours (.cbf_hooks)
+    _PER_STEP = dict(px_acc=f64_3, px_avoid=ti.f64, px_lists=i32_2, px_out=f64_2)
 
     @classmethod
     def members(cls, launch: str) -> dict:
@@ -78,7 +79,8 @@ class Stage(TaichiStage):
         p = self.prox
         avoid = p.avoid_flag()
         if self.launch == "per_step":
-            return dict(px_acc=p.ws["acc"], px_avoid=avoid)
+            return dict(px_acc=p.ws["acc"], px_avoid=avoid, px_lists=p.ws["lists"],
+                        px_out=p.ws["out"])
         names = [m for m in self._FUSED if m != "px_avoid"]
         return dict(zip(names, p.args()), px_avoid=avoid)
 

@@ -59,7 +59,18 @@ def collision_summary(stats: Mapping, cfg, dt: float) -> dict | None:
         "collision_distance": float(spec.collision_distance),
         "avoidance": bool(spec.avoid),
         "sampled_every_step": True,
+        **_filter_block(stats),
     }
+
+
+def _filter_block(stats: Mapping) -> dict:
+    """``filter`` of ``collisions`` with the safety filter (``safety.method: cbf``): its
+    ``infeasible_steps`` (evaluations, one per (sub-)step, whose programme had to be relaxed)
+    and ``max_relaxation`` (m/s^2); empty without it."""
+    if "cbf_infeasible_steps" not in stats:
+        return {}
+    return {"filter": {"method": "cbf", "infeasible_steps": int(stats["cbf_infeasible_steps"]),
+                       "max_relaxation": float(stats["cbf_max_relaxation"])}}
 
 
 def collision_line(summary: Mapping) -> str | None:
@@ -80,7 +91,10 @@ def collision_line(summary: Mapping) -> str | None:
                 f"{c['max_pairs']} pairs at once")
     else:
         coll = f"no collision (< {c['collision_distance']:g} m) at any step"
-    return (f"  collisions{' (avoidance on)' if c['avoidance'] else ''}: {coll}; {closest}")
+    f = c.get("filter")
+    filt = (f"; safety filter infeasible at {f['infeasible_steps']} steps (largest relaxation "
+            f"{f['max_relaxation']:.3g} m/s^2)") if f else ""
+    return (f"  collisions{' (avoidance on)' if c['avoidance'] else ''}: {coll}; {closest}{filt}")
 
 
 def member_collisions(stats: Mapping, cfg, dt: float, member: int) -> dict | None:
@@ -88,8 +102,8 @@ def member_collisions(stats: Mapping, cfg, dt: float, member: int) -> dict | Non
     statistics; None where proximity was not measured."""
     if "collision_min_distance" not in stats:
         return None
-    return collision_summary({k: v[member] for k, v in stats.items() if k.startswith("collision_")},
-                             cfg, dt)
+    return collision_summary({k: v[member] for k, v in stats.items()
+                              if k.startswith(("collision_", "cbf_"))}, cfg, dt)
 
 
 def ensemble_collisions(stats: Mapping, cfg, dt: float) -> tuple[list, dict] | None:
@@ -130,4 +144,9 @@ def ensemble_collisions(stats: Mapping, cfg, dt: float) -> tuple[list, dict] | N
         "collision_distance": members[0]["collision_distance"] if members else None,
         "avoidance": members[0]["avoidance"] if members else False,
     }
+    if members and "filter" in members[0]:  # the safety filter: its infeasible steps
+        inf = [m["filter"]["infeasible_steps"] for m in members]
+        agg["filter"] = {"method": "cbf", "infeasible_steps_max": int(max(inf)),
+                         "infeasible_steps_mean": float(sum(inf) / size),
+                         "max_relaxation": max(m["filter"]["max_relaxation"] for m in members)}
     return members, agg

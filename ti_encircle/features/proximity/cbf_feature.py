@@ -1,0 +1,42 @@
+"""``safety: {method: cbf, ...}``: the barrier-function safety filter (docs/collisions.md)."""
+
+from __future__ import annotations
+
+from ..base import Feature
+
+__all__ = ["SafetyFilter"]
+
+
+class SafetyFilter(Feature):
+    """Each agent's input (21) replaced by the closest one that keeps every sensed pair (and the
+    target) outside ``safety.radius`` by a third-order barrier, within the input box
+    ``safety.max_accel`` (:mod:`.cbf`). Needs the proximity grid (its neighbour lists) and the
+    explicit scheme."""
+
+    name = "cbf"
+    path = "safety.method: cbf"
+    requires = ("proximity",)
+    schemes = ("explicit",)
+    taichi = "ti_encircle.features.proximity.cbf_hooks"
+    numpy = "ti_encircle.features.proximity.numpy_cbf"
+
+    @classmethod
+    def spec(cls, cfg, problem):
+        from .cbf_config import cbf_spec
+
+        return cbf_spec(cfg)
+
+    @classmethod
+    def refusal(cls, spec, scheme, launch):
+        if scheme != "explicit":
+            return (f"safety.method: cbf runs with the explicit scheme only (integration.scheme "
+                    f"is {scheme}): the implicit step solves the sign term of (21) with the input "
+                    f"inside its projection, where the filter's programme does not fit; set "
+                    f"integration.scheme: explicit, or use safety.method: potential")
+        return None
+
+    @classmethod
+    def config_warnings(cls, cfg):
+        from .cbf_config import cbf_warnings
+
+        return cbf_warnings(cfg)  # the leader observer's gain margin (16)
