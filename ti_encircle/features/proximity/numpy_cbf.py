@@ -6,11 +6,12 @@ by Leibniz's rule on the relative position's Taylor coefficients (not the writte
 the polynomial's coefficients by :func:`numpy.poly`, and the programme by its KKT conditions
 (an active set of at most two rows whose multipliers are non-negative and whose point is
 feasible), not by the closest feasible candidate; an infeasible one's relaxation by a linear
-programme (SciPy's HiGHS), not by bisection.
+programme (SciPy's HiGHS, its vertex polished exactly), not by bisection.
 """
 
 from __future__ import annotations
 
+from itertools import combinations
 from math import comb
 
 import numpy as np
@@ -86,11 +87,27 @@ def solve_kkt(a: np.ndarray, c: np.ndarray, u0: np.ndarray):
 
 
 def least_relaxation(a: np.ndarray, c: np.ndarray, amax: float) -> float:
-    """The least delta >= 0 with a u >= c - delta feasible for some |u_x|, |u_y| <= amax, m/s^2
-    (the linear programme min delta over (u, delta), SciPy's HiGHS)."""
+    """The least delta >= 0 with a u >= c - delta feasible for some |u_x|, |u_y| <= amax, m/s^2.
+
+    The linear programme min delta over (u, delta) (SciPy's HiGHS, accurate to its tolerance,
+    about 1e-7), then polished: the vertex of three of its nearly active constraints (rows, with
+    delta, or box sides) that is feasible with the least delta, solved exactly."""
     res = linprog([0.0, 0.0, 1.0], A_ub=-np.column_stack([a, np.ones(len(c))]), b_ub=-c,
                   bounds=[(-amax, amax), (-amax, amax), (0.0, None)], method="highs")
-    return float(res.x[2])
+    x = res.x
+    ba, bc = box_rows(amax)
+    g = np.vstack([np.column_stack([a, np.ones(len(c))]), np.column_stack([ba, np.zeros(4)])])
+    rhs = np.concatenate([c, bc])
+    near = np.flatnonzero(np.abs(g @ x - rhs) <= 1e-6 * (1.0 + np.abs(rhs)))
+    best = float(x[2])
+    for trio in combinations(near, 3):
+        m = g[list(trio)]
+        if abs(np.linalg.det(m)) <= 1e-12:
+            continue
+        y = np.linalg.solve(m, rhs[list(trio)])
+        if y[2] >= 0.0 and np.all(g @ y >= rhs - TOL * (1.0 + np.abs(rhs))) and y[2] <= best:
+            best = float(y[2])
+    return best
 
 
 class Stage:
@@ -146,8 +163,11 @@ class Stage:
                 inf_any = True
                 delta = least_relaxation(a, c, sp.max_accel)
                 self.max_relaxation = max(self.max_relaxation, delta)
-                shift = delta + TOL * (1.0 + np.abs(c).max())
-                sol = solve_kkt(np.vstack([a, ba]), np.concatenate([c - shift, bc]), u[i])
+                for eps in (1e-12, 1e-9, 1e-6):  # the vertex itself may miss by rounding
+                    shift = delta * (1.0 + eps) + 1e-300
+                    sol = solve_kkt(np.vstack([a, ba]), np.concatenate([c - shift, bc]), u[i])
+                    if sol is not None:
+                        break
             out[i] = sol
         self.infeasible += int(inf_any)
         self.du = out - u
