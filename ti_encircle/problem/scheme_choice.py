@@ -140,6 +140,14 @@ def _choose(cfg, topology) -> SchemeChoice:
                 f"integration.dt <= {dt_ok:.1g}")
         return SchemeChoice(requested, "explicit", "requested (integration.scheme: explicit)",
                             band, warnings)
+    if getattr(getattr(cfg, "safety", None), "method", None) == "cbf":  # issue #26
+        return SchemeChoice(requested, "explicit",
+                            f"auto: safety.method: cbf runs with the explicit scheme only; {text} "
+                            f"(settle_tol / {BAND_MARGIN:g} = {limit:.2g})", band,
+                            [f"{text}, not below settle_tol / {BAND_MARGIN:g} = {limit:.2g}: the "
+                             f"settling times may be the integrator's band (safety.method: cbf "
+                             f"needs the explicit scheme); use integration.dt <= "
+                             f"{dt * limit / worst:.1g}"] if worst >= limit else [])
     if worst < limit:
         return SchemeChoice(requested, "explicit",
                             f"auto: {text}, below settle_tol / {BAND_MARGIN:g} = {limit:.2g}", band)

@@ -27,6 +27,7 @@ from ...core.messages import number
 from .config import SafetyConfig
 
 __all__ = ["CbfSafetyConfig", "SafetyField", "CbfSpec", "PRM", "cbf_spec", "cbf_warnings",
+           "scheme_refusal",
            "is_cbf", "sensing_radius", "DEFAULT_RATES", "DEFAULT_NEIGHBOURS"]
 
 #: gamma_1, gamma_2, gamma_3 of the three linear class-K functions of the barrier, 1/s.
@@ -68,6 +69,11 @@ class CbfSafetyConfig(StrictModel):
     def sense(self) -> float:
         """The sensing radius, m (:func:`sensing_radius`)."""
         return sensing_radius(self)
+
+    def scheme_errors(self, scheme: str) -> list[str]:
+        """The refusal of a scheme the filter does not run with (:func:`scheme_refusal`)."""
+        msg = scheme_refusal(scheme)
+        return [] if msg is None else [msg]
 
     def own_errors(self) -> list[str]:
         """The section's own cross-check errors (:func:`cbf_errors`)."""
@@ -160,6 +166,17 @@ def cbf_spec(cfg) -> Optional[CbfSpec]:
                    sensing_radius=sensing_radius(s), rates=tuple(float(g) for g in s.rates),
                    max_neighbours=int(s.max_neighbours), include_target=bool(s.avoid_target),
                    hold_integral=bool(s.hold_integral), r=float(cfg.model.r))
+
+
+def scheme_refusal(scheme: str) -> Optional[str]:
+    """Why the filter does not run with ``scheme`` (None: it does; ``auto`` resolves to
+    explicit for it, :mod:`ti_encircle.problem.scheme_choice`)."""
+    if scheme in ("explicit", "auto"):
+        return None
+    return (f"safety.method: cbf runs with the explicit scheme only (integration.scheme is "
+            f"{scheme}): the implicit step solves the sign term of (21) with the input inside its "
+            f"projection, where the filter's programme does not fit; set integration.scheme: "
+            f"explicit (or auto), or use safety.method: potential")
 
 
 def cbf_errors(safety: CbfSafetyConfig) -> list[str]:

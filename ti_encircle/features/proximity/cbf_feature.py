@@ -28,12 +28,9 @@ class SafetyFilter(Feature):
 
     @classmethod
     def refusal(cls, spec, scheme, launch):
-        if scheme != "explicit":
-            return (f"safety.method: cbf runs with the explicit scheme only (integration.scheme "
-                    f"is {scheme}): the implicit step solves the sign term of (21) with the input "
-                    f"inside its projection, where the filter's programme does not fit; set "
-                    f"integration.scheme: explicit, or use safety.method: potential")
-        return None
+        from .cbf_config import scheme_refusal
+
+        return scheme_refusal(scheme)
 
     @classmethod
     def config_warnings(cls, cfg):

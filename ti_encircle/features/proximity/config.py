@@ -140,8 +140,13 @@ def collision_errors(sec: Mapping, n_agents: int) -> list[str]:
     sections = CollisionSections(vehicle=sec.get("vehicle") or VehicleConfig(),
                                  safety=sec.get("safety"), l=ctl.l)
     model = sec.get("model")
-    return check_collision_config(sections, n_agents, r=float(model.r) if model else 5.6956,
+    errs = check_collision_config(sections, n_agents, r=float(model.r) if model else 5.6956,
                                   sigma_min=0.0)[0]
+    integ = sec.get("integration")
+    refuse = getattr(sections.safety, "scheme_errors", None)  # the safety filter's (method: cbf)
+    if refuse is not None and integ is not None:
+        errs += refuse(str(integ.scheme))
+    return errs
 
 
 def slot_gap(l_m: float, n_agents: int) -> float:
