@@ -98,16 +98,30 @@ def _crowd(t_final, cbf=True, backend="taichi", launch="auto", count=12, record=
     return load_config(raw)
 
 
+@pytest.fixture(scope="module")
+def crowd_reference():
+    """The NumPy reference's and the unfiltered Taichi run's first 0.4 s of a crowd of 8."""
+    return (simulate(_crowd(0.4, backend="numpy", count=8)),
+            simulate(_crowd(0.4, cbf=False, count=8)))
+
+
 @pytest.mark.parametrize("launch", ["fused_loop", "per_step"])
-def test_taichi_equals_numpy_on_a_crowded_cbf_run(launch):
-    ti = simulate(_crowd(1.0, launch=launch))
-    ref = simulate(_crowd(1.0, backend="numpy"))
-    nominal = simulate(_crowd(1.0, cbf=False))
+def test_taichi_equals_numpy_on_a_crowded_cbf_run(launch, crowd_reference):
+    ref, nominal = crowd_reference
+    ti = simulate(_crowd(0.4, launch=launch, count=8))
     assert np.abs(ti.u - nominal.u).max() > 1e-2  # the filter acted
-    # measured: 1e-16 m through 0.5 s, 5.6e-16 at 1 s (docs/collisions.md)
+    # measured: 1.4e-17 m through 0.5 s, 2.5e-16 through 1.75 s (docs/collisions.md)
     np.testing.assert_allclose(ti.agents, ref.agents, rtol=0, atol=1e-12)
     np.testing.assert_allclose(ti.u, ref.u, rtol=0, atol=1e-10)
     assert ti.stats["cbf_infeasible_steps"] == ref.stats["cbf_infeasible_steps"]
+
+
+@pytest.mark.slow
+def test_taichi_equals_numpy_until_the_first_relaxation():
+    ti = simulate(_crowd(1.5))
+    ref = simulate(_crowd(1.5, backend="numpy"))
+    assert ti.stats["cbf_infeasible_steps"] == ref.stats["cbf_infeasible_steps"] == 0
+    np.testing.assert_allclose(ti.agents, ref.agents, rtol=0, atol=1e-12)  # measured 1.4e-16
 
 
 def _head_on(cbf: bool):
