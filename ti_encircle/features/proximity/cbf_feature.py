@@ -17,6 +17,8 @@ class SafetyFilter(Feature):
     path = "safety.method: cbf"
     requires = ("proximity",)
     schemes = ("explicit",)
+    # the per-step instance (proximity + cbf) with Taichi's CFG optimisation, as proximity's
+    cfg_optimization = {"fused_loop": False, "per_step": True}
     taichi = "ti_encircle.features.proximity.cbf_hooks"
     numpy = "ti_encircle.features.proximity.numpy_cbf"
 
