@@ -184,6 +184,9 @@ class RawRun:
     #: switching graphs (issue 13): per member its graph record, (B,) str
     #: (:meth:`ti_encircle.features.switching.spec.GraphLog.to_json`); None without switching
     switching: np.ndarray | None = None
+    #: the sampled scheme (docs/sampled.md): messages sent (send events of the agents) over the
+    #: steps 0 .. n_steps - 1, (B,) int64; None for the other schemes
+    messages: np.ndarray | None = None
     target_obs_components: np.ndarray | None = None
     leader_obs_components: np.ndarray | None = None
 
@@ -217,6 +220,8 @@ class RawRun:
             out["links_delivered"], out["links_sent"] = self.links
         if self.switching is not None:
             out["switching_log"] = self.switching
+        if self.messages is not None:
+            out["messages_sent"] = self.messages
         if member is None:
             return out
         return {k: _member(v, member) for k, v in out.items()}

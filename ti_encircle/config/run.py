@@ -19,8 +19,10 @@ class IntegrationConfig(StrictModel):
     t_final: PosFloat = 30.0
     record_interval: PosInt = 100
     # auto: explicit Euler only where its estimated chattering band is well below
-    # metrics.settle_tol, else implicit (ti_encircle.problem.scheme_choice; docs/model.md)
-    scheme: Literal["auto", "explicit", "implicit"] = "auto"
+    # metrics.settle_tol, else implicit (ti_encircle.problem.scheme_choice; docs/model.md);
+    # sampled: per-agent implicit steps on messages exchanged every communication.period
+    # (docs/sampled.md)
+    scheme: Literal["auto", "explicit", "implicit", "sampled"] = "auto"
     backend: Literal["taichi", "numpy"] = "taichi"
     substep_limit: Annotated[Num, Field(gt=0, le=2)] = 0.5
     max_substeps: PosInt = 100000

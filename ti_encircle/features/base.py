@@ -21,7 +21,7 @@ from typing import Any, ClassVar
 __all__ = ["Feature", "SCHEMES", "LAUNCHES", "REPORT_PLACES"]
 
 #: The schemes and launches a feature may support (``integration.scheme``, ``.launch``).
-SCHEMES = ("explicit", "implicit")
+SCHEMES = ("explicit", "implicit", "sampled")
 LAUNCHES = ("fused_loop", "per_step")
 #: Where a feature's lines may go in the printed summary (:attr:`Feature.report_place`).
 REPORT_PLACES = ("conditions", "outcomes")
@@ -65,6 +65,9 @@ class Feature:
     cfg_optimization: ClassVar[dict[str, bool]] = {"fused_loop": False, "per_step": False}
     taichi: ClassVar[str | None] = None
     numpy: ClassVar[str | None] = None
+    #: the sampled scheme's message exchange does the feature's work itself, so that its stages
+    #: stay out of that scheme's step (the links: docs/sampled.md)
+    sampled_exchange: ClassVar[bool] = False
 
     # -- the problem ---------------------------------------------------------------------------
     @classmethod

@@ -67,6 +67,14 @@ def active(problem) -> tuple[type[Feature], ...]:
     return tuple(f for f in FEATURES if f.spec_of(problem) is not None)
 
 
+def staged(problem) -> tuple[type[Feature], ...]:
+    """The active features whose stages run in the problem's step: :func:`active` less, with
+    ``integration.scheme: sampled``, those whose work its message exchange does itself
+    (:attr:`Feature.sampled_exchange`: the links; docs/sampled.md)."""
+    sampled = getattr(problem, "scheme", None) == "sampled"
+    return tuple(f for f in active(problem) if not (sampled and f.sampled_exchange))
+
+
 def active_specs(problem) -> dict:
     """``{name: spec}`` of the features a built problem runs with."""
     return {f.name: f.spec_of(problem) for f in active(problem)}

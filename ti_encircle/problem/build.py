@@ -30,6 +30,7 @@ import numpy as np
 
 from ..core.gains import LEVELS, observer_gains, per_agent, sor_omega
 from ..features.communication.spec import comm_spec
+from .sampling import sampled_spec
 from .scheme_choice import choose_scheme
 
 STATE_WIDTH = 20
@@ -75,7 +76,7 @@ class Problem:
         Sub-step rule: ``n_k = max(1, ceil(dt * rho / substep_limit))``, at most ``max_substeps``.
     settle_tol : float
         Observer settling tolerance, m (and m/s, m/s^2).
-    scheme : {"explicit", "implicit"}
+    scheme : {"explicit", "implicit", "sampled"}
         The discrete scheme (docs/model.md, "The discrete schemes").
     implicit_tol, implicit_max_sweeps : float, int
         Implicit scheme: the observer solve stops when no state changes by more than
@@ -143,6 +144,9 @@ class Problem:
     omega: float = 0.0
     #: imperfect communication (:class:`ti_encircle.features.communication.spec.CommSpec`); None: the perfect graph
     comm: object = None
+    #: the sampled scheme's exchange (:class:`ti_encircle.problem.sampling.SampledSpec`); None:
+    #: another scheme
+    sampled: object = None
     #: ``output.observer_components``: also record the observers' per-level, per-axis errors.
     observer_components: bool = False
     #: ``controller.leader_feedforward``: the followers' (21) adds ``R_i u_0^`` (issue 28)
@@ -192,7 +196,7 @@ def build_problem(cfg, topology, scheme: str | None = None) -> Problem:
     ----------
     cfg : ScenarioConfig
     topology : Topology
-    scheme : {"explicit", "implicit"}, optional
+    scheme : {"explicit", "implicit", "sampled"}, optional
         The scheme resolved by :func:`ti_encircle.problem.scheme_choice.choose_scheme`; by default
         ``integration.scheme``, with ``auto`` resolved here.
 
@@ -283,6 +287,7 @@ def build_problem(cfg, topology, scheme: str | None = None) -> Problem:
         input_knots=np.array(enc.knots, dtype=np.float64).reshape(-1, 3),
         omega=float(getattr(ctl, "omega", 0.0)),
         comm=comm_spec(cfg, str(scheme)),
+        sampled=sampled_spec(cfg, str(scheme)),
         observer_components=bool(getattr(cfg.output, "observer_components", False)),
         leader_feedforward=bool(getattr(ctl, "leader_feedforward", False)),
     )

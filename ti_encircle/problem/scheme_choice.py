@@ -129,6 +129,8 @@ def _choose(cfg, topology) -> SchemeChoice:
     text = f"explicit Euler's estimated chattering band at dt = {dt:g} s is {worst:.2g}"
     if requested == "implicit":
         return SchemeChoice(requested, "implicit", "requested (integration.scheme: implicit)", band)
+    if requested == "sampled":
+        return SchemeChoice(requested, "sampled", "requested (integration.scheme: sampled)", band)
     if requested == "explicit":
         warnings = []
         if worst >= limit:

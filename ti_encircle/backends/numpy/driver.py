@@ -16,10 +16,14 @@ def run_reference_raw(problem: Problem, progress: Callable[[int], None] | None =
                       solver: str = "coloured") -> RawRun:
     """Run ``problem.scheme`` (batch 1) with NumPy/SciPy; see :func:`run_reference`."""
     scheme = getattr(problem, "scheme", "explicit")
-    if scheme not in ("explicit", "implicit"):
-        raise ValueError(f"unknown scheme {scheme!r}: use 'explicit' or 'implicit'")
+    if scheme not in ("explicit", "implicit", "sampled"):
+        raise ValueError(f"unknown scheme {scheme!r}: use 'explicit', 'implicit' or 'sampled'")
     from . import explicit, implicit
 
+    if scheme == "sampled":
+        from .sampled import run_sampled
+
+        return run_sampled(problem, progress=progress)
     if scheme == "implicit":
         return implicit.run_implicit(problem, progress=progress, solver=solver)
     return explicit.run_explicit(problem, progress=progress)

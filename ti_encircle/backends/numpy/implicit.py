@@ -168,7 +168,7 @@ def implicit_step(x: np.ndarray, target: np.ndarray, co: Coefficients, solver: O
 # Driver
 # --------------------------------------------------------------------------------------------
 def run_implicit(problem: Problem, progress: Callable[[int], None] | None = None,
-                 solver: str = "coloured") -> RawRun:
+                 solver: str = "coloured", exchange=None) -> RawRun:
     """Run the implicit scheme on a single (B = 1) problem; see ``run_reference`` (:mod:`.driver`).
 
     The output has the layout of the explicit run. The recorded ``u`` is the input of steps 3
@@ -181,6 +181,10 @@ def run_implicit(problem: Problem, progress: Callable[[int], None] | None = None
     problem : Problem
     progress : callable, optional
     solver : {"jacobi", "coloured"}
+    exchange : class, optional
+        The sampled scheme (:mod:`.sampled`): built as ``exchange(problem, co)``, it replaces
+        the global observer solve by each follower's solve with held values and joins the
+        run's stages; the run then has no solver statistics.
 
     Returns
     -------
@@ -199,8 +203,14 @@ def run_implicit(problem: Problem, progress: Callable[[int], None] | None = None
     if x.shape[1] != STATE_WIDTH:
         raise ValueError(f"state0 has {x.shape[1]} columns, expected {STATE_WIDTH}")
     n_steps, dt, tol = int(problem.n_steps), float(problem.dt), float(problem.settle_tol)
-    osolver = ObserverSolver(problem.indptr, problem.indices, co.a0, co.gain_sig2, co.gain_sign,
-                             dt, solver, problem.implicit_tol, problem.implicit_max_sweeps)
+    scheme = "implicit" if exchange is None else "sampled"
+    if exchange is None:
+        osolver = ObserverSolver(problem.indptr, problem.indices, co.a0, co.gain_sig2,
+                                 co.gain_sign, dt, solver, problem.implicit_tol,
+                                 problem.implicit_max_sweeps)
+    else:
+        osolver = exchange(problem, co)
+        co.features = type(co.features)(co.features.stages + [osolver])
     record_steps = np.asarray(problem.record_steps, dtype=np.int64)
     n_rec = len(record_steps)
     rec = {
@@ -220,7 +230,7 @@ def run_implicit(problem: Problem, progress: Callable[[int], None] | None = None
     next_rec = rec_list[0] if rec_list else -1
 
     fs = co.features
-    check_finite(x, target, 0, dt, 0, 0, scheme="implicit")
+    check_finite(x, target, 0, dt, 0, 0, scheme=scheme)
     with np.errstate(over="ignore", invalid="ignore"):  # overflow is reported by check_finite
         for k in range(n_steps + 1):
             fs.each("before_step", k, x, target, co)  # e.g. proximity's measure
@@ -250,7 +260,7 @@ def run_implicit(problem: Problem, progress: Callable[[int], None] | None = None
                 unconverged += 1
                 unconverged_change = max(unconverged_change, float(info["change"]))
             x, target = x_new, target_new
-            check_finite(x, target, k, dt, 1, 1, scheme="implicit")
+            check_finite(x, target, k, dt, 1, 1, scheme=scheme)
             if progress is not None and (k + 1) % PROGRESS_EVERY == 0 and k + 1 < n_steps:
                 progress(k + 1)
     finish_records(ri, record_steps, n_steps, progress)
@@ -260,7 +270,7 @@ def run_implicit(problem: Problem, progress: Callable[[int], None] | None = None
         "peak_abs_u": float(peak_u),
         "substeps_total": int(n_steps),
         "substeps_max": int(min(1, n_steps)),
-    }, {
+    }, None if exchange is not None else {
         "sweeps_total": int(sweeps_total),
         "sweeps_max": int(sweeps_max),
         "unconverged_steps": int(unconverged),

@@ -72,9 +72,10 @@ class FeatureStages:
 
     @classmethod
     def of(cls, problem) -> FeatureStages:
-        """The stages of the features a (batch 1) problem runs with (:func:`registry.active
-        <ti_encircle.features.registry.active>`) that have a NumPy stage, each built from it."""
-        return cls([f.numpy_stage()(problem) for f in registry.active(problem) if f.numpy])
+        """The stages of the features a (batch 1) problem runs with in its step
+        (:func:`registry.staged <ti_encircle.features.registry.staged>`) that have a NumPy
+        stage, each built from it."""
+        return cls([f.numpy_stage()(problem) for f in registry.staged(problem) if f.numpy])
 
     def __init__(self, stages):
         self.stages = list(stages)

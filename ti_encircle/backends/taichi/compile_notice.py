@@ -21,6 +21,7 @@ NOTICE_AFTER_S = 2.5
 _WHAT = {
     "explicit": "the explicit scheme's kernels",
     "implicit": "the implicit scheme's kernels",
+    "sampled": "the sampled scheme's kernels",
 }
 
 

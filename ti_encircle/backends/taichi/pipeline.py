@@ -32,7 +32,7 @@ __all__ = ["kernel_for", "feature_set", "root_pack_type", "fill_root", "MAX_KERN
 #: Taichi's limit on a CPU kernel's argument elements (every pack and member counts).
 MAX_KERNEL_ARGS = 64
 #: The core arguments of each kernel kind (for the argument count).
-_CORE_ARGS = {"fused_loop": 16, "per_step": 18, "implicit": 19}
+_CORE_ARGS = {"fused_loop": 16, "per_step": 18, "implicit": 19, "sampled": 28}
 
 
 @functools.cache
@@ -74,16 +74,20 @@ def fill_root(kind: str, stages: list, launch: str):
 
 @functools.cache
 def kernel_for(kind: str, stages: tuple, launch: str):
-    """The kernel of ``kind`` ("fused_loop", "per_step" explicit, or "implicit") for the Taichi
+    """The kernel of ``kind`` ("fused_loop", "per_step" explicit, "implicit" or "sampled") for the Taichi
     stage classes ``stages``: built once per process, compiled by Taichi at its first launch (and
     then found in the offline cache). Its arguments: the core arrays (``RunBuffers.core_args``),
     then the root pack where :func:`root_pack_type` gives one."""
     fs = feature_set(stages, launch)
-    if kind == "implicit" and (fs.has_observer_step or fs.has_control_law):
+    if kind in ("implicit", "sampled") and (fs.has_observer_step or fs.has_control_law):
         raise ValueError(f"{(fs.observer_step or fs.control_law).name} replaces the observers or "
                          "the control law of the explicit scheme only (its feature must say "
                          "schemes = ('explicit',))")
     root = root_pack_type(stages, launch, kind)
+    if kind == "sampled":
+        from .sampled import build_sampled_kernel
+
+        return build_sampled_kernel(fs, root)
     return _BUILDERS[kind](fs, root)
 
 

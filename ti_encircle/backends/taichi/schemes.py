@@ -87,7 +87,7 @@ class RunBuffers:
         self.rec_terr = np.zeros((b, r, max(m, 1)))
         self.rec_lerr = np.zeros((b, r, max(m, 1)))
         self.launch = launch
-        self.features = registry.active(pb)
+        self.features = registry.staged(pb)
         self.stages = [f.taichi_stage()(pb, self, launch) for f in self.features if f.taichi]
         self.key = tuple(type(st) for st in self.stages)  # the kernel instance's key
         for st in self.stages:
@@ -242,5 +242,88 @@ class ImplicitScheme:
         )
 
 
+class SampledBuffers(RunBuffers):
+    """:class:`RunBuffers` plus the sampled scheme's exchange (docs/sampled.md): ``held``
+    (B, E, 12) what each link's receiver holds (E = nnz + M slots, :mod:`ti_encircle.features.
+    communication.links`), the ring (B, L, N, 12) of the messages in flight (L = D // P + 1)
+    with ``ring_sent`` (B, L, N) who sent them, ``last`` (B, N, 12) what each agent last sent,
+    ``ge`` (B, E) Gilbert-Elliott states, ``drop`` (B, N) first silent steps, ``members`` (B,)
+    stream member numbers, ``sctrl``/``sscal`` by name (:data:`.sampled.SCTRL`, ``SSCAL``) and
+    ``counts`` (B, 3) (:data:`.sampled.SCOUNT`)."""
+
+    def __init__(self, pb: Problem, dtype=np.float64, launch: str = "fused_loop"):
+        from .sampled import SCOUNT, SCTRL, SSCAL
+
+        super().__init__(pb, dtype, launch=launch, kind="sampled")
+        b, n, m = pb.batch, pb.n_agents, pb.n_followers
+        spec, comm = pb.sampled, pb.comm
+        e = int(pb.indptr[-1]) + m
+        delay = 0 if comm is None else int(comm.delay_steps)
+        depth = delay // int(spec.period_steps) + 1
+        self.held = np.zeros((b, max(e, 1), 12))
+        self.ring = np.zeros((b, depth, n, 12))
+        self.ring_sent = np.zeros((b, depth, n))
+        self.last = np.zeros((b, n, 12))
+        self.ge = np.zeros((b, max(e, 1)))
+        self.members = np.arange(b, dtype=np.int64) if comm is None else comm.members(b)
+        from ...features.dropout.spec import NEVER
+
+        self.drop = np.full((b, n), NEVER, np.int64) if comm is None else \
+            np.ascontiguousarray(comm.drop_steps(b, n), dtype=np.int64)
+        loss = (0.0,) * 5 if comm is None else comm.loss
+        model = 0 if comm is None else int(comm.loss_model)
+        self.sctrl = SCTRL.pack(period=int(spec.period_steps), trigger=int(spec.trigger_kind),
+                                delay=delay, depth=depth,
+                                noisy=0 if comm is None else int(comm.noisy), loss_model=model,
+                                noise_seed=0 if comm is None else int(comm.noise_seed),
+                                loss_seed=0 if comm is None else int(comm.loss_seed))
+        std = np.zeros(3) if comm is None else comm.noise_std
+        self.sscal = SSCAL.pack(constant=spec.constant, decaying=spec.decaying, rate=spec.rate,
+                                std_p=std[0], std_v=std[1], std_a=std[2], p=loss[0],
+                                p_gb=loss[1], p_bg=loss[2], loss_good=loss[3], loss_bad=loss[4],
+                                pi_bad=loss[1] / (loss[1] + loss[2]) if model == 2 else 0.0)
+        self.counts = SCOUNT.zeros(b)
+        self.has_links = comm is not None
+
+    def sampled_args(self) -> tuple:
+        """The exchange's kernel arguments, after the core ones."""
+        return (self.held, self.ring, self.ring_sent, self.last, self.ge, self.drop,
+                self.members, self.sctrl, self.sscal, self.counts)
+
+    def raw_fields(self) -> dict:
+        """The features' fields plus ``messages`` and, with a ``communication`` section,
+        ``links`` (delivered, carried)."""
+        from .sampled import SCOUNT
+
+        out = super().raw_fields()
+        c = self.counts
+        out["messages"] = c[:, SCOUNT.messages].astype(np.int64)
+        if self.has_links:
+            out["links"] = (c[:, SCOUNT.delivered].astype(np.int64),
+                            c[:, SCOUNT.carried].astype(np.int64))
+        return out
+
+
+class SampledScheme(ImplicitScheme):
+    """Per-agent implicit steps on exchanged messages (:mod:`.sampled`): the fused launch,
+    float64, no solver statistics (each follower's solve is closed form)."""
+
+    name = "sampled"
+    notice = "sampled"
+
+    def buffers(self, pb: Problem, dtype, launch: str) -> RunBuffers:
+        return SampledBuffers(pb, dtype, launch=launch)
+
+    def fused_kernel(self, buf: RunBuffers):
+        return kernel_for("sampled", buf.key, "fused_loop")
+
+    def fused_args(self, buf: RunBuffers) -> tuple:
+        return (buf.args(buf.state_a, buf.state_b, buf.target_a, buf.target_b)
+                + buf.sampled_args() + buf.packs())
+
+    def solver_stats(self, buf: RunBuffers) -> SolverStats | None:
+        return None
+
+
 #: ``problem.scheme`` -> its scheme object.
-SCHEMES = {"explicit": ExplicitScheme(), "implicit": ImplicitScheme()}
+SCHEMES = {"explicit": ExplicitScheme(), "implicit": ImplicitScheme(), "sampled": SampledScheme()}

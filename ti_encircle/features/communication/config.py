@@ -17,6 +17,11 @@ found, as ``"communication.path: what was wrong; what to do"`` strings in one
                                             # or {kind: schedule, graphs: [topology, ...], dwell:}
       dropout: [{follower: 3, t: 2.5}]      # or {rate: 0.01, seed: 1} (1/s per follower);
                                             # or {events: [...], reassign: true}
+      period: 0.01                          # s, integration.scheme: sampled only: messages
+                                            # every T_s (a whole number of steps; default dt)
+      trigger: {kind: threshold, constant: 0.01, decaying: 0.5, rate: 1.0}
+                                            # sampled only: send when the estimate moved more
+                                            # than constant + decaying exp(-rate t) (docs/sampled.md)
 
 An absent section, or one whose imperfections are all zero (:meth:`CommunicationConfig.is_perfect`),
 is today's perfect graph: the engine must then take exactly today's code path (bit-identical
@@ -41,7 +46,8 @@ from ...config.wording import translate_errors
 __all__ = ["NoiseLevels", "NoiseConfig", "BernoulliLoss", "GilbertElliottLoss",
            "ProximitySwitching", "ScheduleSwitching", "DropoutEventConfig", "DropoutEvents",
            "DropoutRandom", "CommunicationConfig", "check_communication",
-           "validate_communication", "not_wired", "WIRED", "SEED_MAX", "STEP_LIMIT"]
+           "validate_communication", "not_wired", "WIRED", "SEED_MAX", "STEP_LIMIT",
+           "ThresholdTrigger"]
 
 SEED_MAX = 2**32 - 1
 #: Most steps a run with imperfect communication may take: the streams' step word is 32 bits.
@@ -176,14 +182,32 @@ Dropout = tagged_union({"list": list[DropoutEventConfig], "events": DropoutEvent
                  "a list of {follower:, t:}, {events: [...], reassign:} or {rate:, seed:, reassign:}")
 
 
+class ThresholdTrigger(StrictModel):
+    """Event-triggered exchange (integration.scheme: sampled, docs/sampled.md): at an exchange
+    instant t an agent sends only if ``max |estimate - last sent| > constant + decaying
+    exp(-rate t)`` over its 12 broadcast values (m, m/s, m/s^2 alike)."""
+
+    kind: Literal["threshold"]
+    constant: NonNegFloat = 0.0
+    decaying: NonNegFloat = 0.0
+    rate: NonNegFloat = 0.0  # 1/s
+
+    def threshold(self, t: float) -> float:
+        """The threshold at time ``t`` (s)."""
+        return self.constant + self.decaying * math.exp(-self.rate * t)
+
+
 class CommunicationConfig(StrictModel):
-    """The whole section; every part optional (absent = perfect)."""
+    """The whole section; every part optional (absent = perfect). ``period`` and ``trigger``
+    belong to ``integration.scheme: sampled`` (docs/sampled.md)."""
 
     noise: Optional[NoiseConfig] = None
     delay: NonNegFloat = 0.0
     loss: Optional[Loss] = None  # type: ignore[valid-type]
     switching: Optional[Switching] = None  # type: ignore[valid-type]
     dropout: Optional[Dropout] = None  # type: ignore[valid-type]
+    period: Optional[PosFloat] = None  # s; sampled scheme: the exchange period T_s (default dt)
+    trigger: Optional[ThresholdTrigger] = None
 
     def dropout_events(self) -> list[DropoutEventConfig]:
         """The explicit events ([] for none or the random form)."""
@@ -267,6 +291,7 @@ def check_communication(comm: CommunicationConfig, *, dt: float, t_final: float,
         ``"path: message"`` for every problem (empty when all is well).
     """
     errs = []
+    errs += _sampled_errors(comm, dt, t_final, prefix, scheme)
     steps = t_final / dt
     if not comm.is_perfect() and steps > STEP_LIMIT:
         errs.append(f"{prefix}: t_final/dt = {steps:.4g} steps is past the {STEP_LIMIT} steps the "
@@ -308,6 +333,33 @@ def check_communication(comm: CommunicationConfig, *, dt: float, t_final: float,
     if scheme is not None:
         errs += not_wired(comm, prefix, scheme)
     return errs
+
+
+def _sampled_errors(comm: CommunicationConfig, dt: float, t_final: float, prefix: str,
+                    scheme: str | None) -> list[str]:
+    """``period`` and ``trigger``: whole steps, shorter than the run, the sampled scheme only
+    (``auto`` is checked once resolved: :func:`ti_encircle.problem.sampling.sampled_spec`)."""
+    errs = []
+    if comm.period is not None:
+        msg = _whole_steps(f"{prefix}.period", "period", comm.period, dt)
+        if msg:
+            errs.append(msg)
+        elif comm.period > t_final:
+            errs.append(f"{prefix}.period: {comm.period:g} s is longer than integration.t_final = "
+                        f"{t_final:g} s: only the first exchange would happen; give a shorter "
+                        "period")
+    if scheme not in (None, "auto", "sampled"):
+        for part in ("period", "trigger"):
+            if getattr(comm, part) is not None:
+                errs.append(sampled_only(f"{prefix}.{part}", scheme))
+    return errs
+
+
+def sampled_only(path: str, scheme: str) -> str:
+    """The message for a sampled-only part of the section under another scheme."""
+    return (f"{path}: sets the message exchange of integration.scheme: sampled (docs/sampled.md);"
+            f" this run resolved integration.scheme to {scheme}, whose agents read their "
+            "neighbours at every step; set integration.scheme: sampled, or remove it")
 
 
 def _schedule_graph_errors(sw: ScheduleSwitching, n_followers: int, where: str,

@@ -14,7 +14,8 @@ class Communication(Feature):
 
     name = "communication"
     path = "communication"
-    schemes = ("explicit",)
+    schemes = ("explicit", "sampled")
+    sampled_exchange = True  # the sampled scheme's messages carry noise, loss, delay, dropout
     taichi = "ti_encircle.features.communication.hooks"
     numpy = "ti_encircle.features.communication.numpy_stage"
 
@@ -29,10 +30,10 @@ class Communication(Feature):
 
     @classmethod
     def refusal(cls, spec, scheme, launch):
-        if scheme != "explicit":
+        if scheme not in cls.schemes:
             return ("communication: noise, delay, packet loss and dropout run with the explicit "
-                    f"scheme only (this run resolved integration.scheme to {scheme}); set "
-                    "integration.scheme: explicit, or remove the section")
+                    f"and sampled schemes only (this run resolved integration.scheme to {scheme});"
+                    " set integration.scheme: sampled (or explicit), or remove the section")
         return None
 
     # -- the results (features/base.py): summary.json's ``communication``, its printed lines ----

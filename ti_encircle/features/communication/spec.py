@@ -101,11 +101,15 @@ def comm_spec(cfg, scheme: str) -> CommSpec | None:
         raise ConfigError([f"communication.switching: switching graphs run with the explicit "
                            f"scheme only (this run resolved integration.scheme to {scheme}); set "
                            "integration.scheme: explicit, or remove communication.switching"])
-    if scheme != "explicit":
+    if scheme == "sampled" and comm.reassign:
+        raise ConfigError(["communication.dropout.reassign: the reassigned slots run with the "
+                           "explicit scheme only (this run resolved integration.scheme to "
+                           "sampled); set integration.scheme: explicit, or reassign: false"])
+    if scheme not in ("explicit", "sampled"):
         raise ConfigError(["communication: noise, delay, packet loss and dropout run with the explicit "
-                           "scheme "
+                           "and sampled schemes "
                            f"only (this run resolved integration.scheme to {scheme}); set "
-                           "integration.scheme: explicit, or remove the section"])
+                           "integration.scheme: sampled (or explicit), or remove the section"])
     std = comm.noise.levels() if comm.noise is not None else np.zeros(3)
     loss = comm.loss
     model, params, lseed = LOSS_NONE, (0.0,) * 5, 0

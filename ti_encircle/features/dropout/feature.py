@@ -15,7 +15,7 @@ class Dropout(Feature):
     name = "dropout"
     path = "communication.dropout"
     requires = ("communication",)
-    schemes = ("explicit",)
+    schemes = ("explicit", "sampled")  # reassign: explicit only (spec.comm_spec)
 
     @classmethod
     def in_config(cls, cfg) -> bool:

@@ -14,7 +14,7 @@ class Switching(Feature):
     name = "switching"
     path = "communication.switching"
     requires = ("communication",)
-    schemes = ("explicit",)
+    schemes = ("explicit",)  # not the implicit nor the sampled scheme (docs/sampled.md)
 
     @classmethod
     def in_config(cls, cfg) -> bool:

@@ -1,0 +1,230 @@
+"""The NumPy reference's sampled scheme (``integration.scheme = "sampled"``, docs/sampled.md).
+
+Every agent steps its own observers (9), (16) and controller (20)-(21) with its own sign terms
+treated implicitly, as in the implicit scheme (:mod:`.implicit`, whose step this module reuses),
+but the observer inclusion of follower i is solved with its neighbours' values **held**: what it
+last received over each of its links, not the neighbours' current values. The inclusion then
+decouples per follower and has the closed form of :func:`~.inclusion.local_inclusion_solve`
+(``c_i = sum_e w_e held_e``, ``d_i = sum_e w_e`` over its live links), O(N) a step.
+
+The exchange (:class:`SampledExchange`), per outer step k:
+
+1. the target and the leader step first (they depend on no follower: steps 1-3 of
+   :func:`.implicit.implicit_step`);
+2. at an exchange instant (k mod P = 0, P = T_s / dt) every agent whose trigger fires
+   (always, without ``communication.trigger``) sends its message: a follower its 12 observer
+   values at k, the leader ``ref+ = (x_T, x_0)`` at k+1 (after its step, as the implicit scheme
+   orders it); a silent (dropped) agent sends nothing;
+3. the message an agent sent at instant e arrives at k = e + D (``communication.delay``,
+   D steps) over each of its live links, drawn lost or delivered (``communication.loss``, step
+   word e) and noisy (``communication.noise``, step word e); a delivered one replaces what the
+   receiver held over that link (the hold rule); before the first arrival a link holds the
+   sender's value at t = 0;
+4. each follower solves its inclusion against what it holds.
+
+Written independently of the Taichi kernel (:mod:`ti_encircle.backends.taichi.sampled`); both
+draw on the streams of :mod:`ti_encircle.core.streams`. Units: m, m/s, m/s^2, s.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import scipy.sparse as sp
+
+from ...core.streams import CH_GE_INITIAL, CH_GE_TRANSITION, CH_LOSS, link_noise, uniform_pair
+from ...problem.build import INTEGRAL, PHI, Problem
+from ..contract import RawRun
+from .inclusion import local_inclusion_solve
+
+__all__ = ["SampledExchange", "run_sampled"]
+
+#: ``dropout.NEVER`` without dropout: no agent ever falls silent.
+_NEVER = np.iinfo(np.int64).max
+
+
+def _message(x: np.ndarray, ref_new: np.ndarray) -> np.ndarray:
+    """(N, 12) what every agent would send at this step: follower observers at k, the leader's
+    ``ref+`` (x_T, x_0) at k+1."""
+    msg = np.array(x[:, PHI:INTEGRAL], dtype=np.float64)
+    msg[0] = ref_new
+    return msg
+
+
+class SampledExchange:
+    """The messages of one (B = 1) sampled run, and each follower's local observer solve.
+
+    It stands in the implicit step for the global observer solver (:meth:`solve`, with the
+    interface of :class:`.observer_solve.ObserverSolver`) and is one more NumPy stage of the
+    run (``before_step``, ``observer_metrics``, ``raw_fields``: :mod:`.stage`).
+
+    Parameters
+    ----------
+    problem : Problem
+        ``problem.sampled`` set (:class:`~ti_encircle.problem.sampling.SampledSpec`);
+        ``problem.comm`` the imperfections, or None (perfect messages).
+    co : Coefficients
+        The observer gains.
+    """
+
+    def __init__(self, problem: Problem, co):
+        from ...features.communication.links import link_endpoints
+
+        sp_ = problem.sampled
+        self.period = int(sp_.period_steps)
+        self.spec = sp_
+        self.comm = problem.comm
+        self.dt = float(problem.dt)
+        self.n_steps = int(problem.n_steps)
+        m = problem.n_followers
+        recv, send = link_endpoints(problem.indptr, problem.indices)
+        nnz = len(problem.indices)
+        a0 = np.asarray(problem.a0, np.float64)
+        weight = np.concatenate([np.ones(nnz), a0])
+        live = weight > 0
+        self.recv, self.send, self.weight = recv[live], send[live], weight[live]
+        self.rows = sp.csr_matrix((self.weight, (self.recv - 1, np.arange(len(self.recv)))),
+                                  shape=(m, len(self.recv)))
+        self.h_g1 = problem.dt * np.asarray(co.gain_sig2)
+        self.h_g2 = problem.dt * np.asarray(co.gain_sign)
+        c = self.comm
+        self.delay = 0 if c is None else int(c.delay_steps)
+        self.depth = self.delay // self.period + 1
+        self.member = 0 if c is None else int(c.members(1)[0])
+        n = m + 1
+        self.drop = np.full(n, _NEVER, np.int64) if c is None or c.dropout is None else \
+            np.asarray(c.drop_steps(1, n)[0], np.int64)
+        self.ring = np.zeros((self.depth, n, 12))
+        self.ring_sent = np.zeros((self.depth, n), bool)
+        self.last = None  # (N, 12) what each agent last sent
+        self.held = None  # (E, 12) what each link's receiver holds
+        self.ge = None
+        self.k = 0
+        self.x = None
+        self.messages = 0
+        self.delivered = 0
+        self.carried = 0
+
+    # -- the stage's hooks ---------------------------------------------------------------------
+    def before_step(self, k: int, x: np.ndarray, target: np.ndarray, co) -> None:
+        """Outer step k from the state ``x`` (N, 20): the followers' messages of step k."""
+        self.k, self.x = k, x
+        if self.held is None:  # before anything arrives: the senders' values at t = 0
+            from .stages import reference_state
+
+            start = _message(x, reference_state(target, x[0]))
+            self.held = start[self.send].copy()
+            self.last = start.copy()
+
+    def observer_metrics(self, k: int, terr: np.ndarray, lerr: np.ndarray) -> None:
+        """A dropped follower leaves the observer metrics (its errors zeroed in place)."""
+        gone = self.drop[1:] <= k
+        terr[gone] = 0.0
+        lerr[gone] = 0.0
+
+    def raw_fields(self) -> dict:
+        """``messages``: the send events over steps 0 .. n_steps - 1, (1,); ``links``: the
+        (delivered, carried) packets, (1,) each, with a ``communication`` section."""
+        out = {"messages": np.array([self.messages], np.int64)}
+        if self.comm is not None:
+            out["links"] = (np.array([self.delivered], np.int64),
+                            np.array([self.carried], np.int64))
+        return out
+
+    # -- the exchange ----------------------------------------------------------------------------
+    def _send(self, k: int, msg: np.ndarray) -> None:
+        """Step 2: the messages of instant k into the ring (the trigger decides who sends)."""
+        alive = k < self.drop
+        thr = self.spec.threshold(k * self.dt)
+        moved = np.max(np.abs(msg - self.last), axis=1)
+        send = alive & ((moved > thr) | (k == 0)) if thr >= 0 else alive
+        slot = (k // self.period) % self.depth
+        self.ring[slot] = msg
+        self.ring_sent[slot] = send
+        self.last[send] = msg[send]
+        if k < self.n_steps:
+            self.messages += int(np.count_nonzero(send))
+
+    def _arrive(self, k: int) -> None:
+        """Step 3: the messages sent at e = k - D arrive over the links alive at k."""
+        e = k - self.delay
+        if e < 0 or e % self.period:
+            return
+        slot = (e // self.period) % self.depth
+        alive = (k < self.drop[self.recv]) & (k < self.drop[self.send])
+        carry = self.ring_sent[slot][self.send] & alive
+        c = self.comm
+        lost = np.zeros(len(self.recv), bool)
+        if c is not None and c.loss_model == 1:
+            u = uniform_pair(c.loss_seed, self.member, e, self.recv, self.send, CH_LOSS)[..., 0]
+            lost = u < c.loss[0]
+        elif c is not None and c.loss_model == 2:
+            lost = self._ge_lost(e, carry)
+        got = carry & ~lost
+        value = self.ring[slot][self.send]
+        if c is not None and c.noisy:
+            value = value + link_noise(c.noise_seed, self.member, e, self.recv, self.send,
+                                       c.noise_std)
+        self.held[got] = value[got]
+        if k < self.n_steps:
+            self.carried += int(np.count_nonzero(carry))
+            self.delivered += int(np.count_nonzero(got))
+
+    def _ge_lost(self, e: int, carry: np.ndarray) -> np.ndarray:
+        """Gilbert-Elliott loss of the packets ``carry`` of instant e; the chain of a link moves
+        once per packet it carries (stationary start, step word 0)."""
+        from ...features.communication.links import ge_stationary_bad
+
+        c = self.comm
+        _, p_gb, p_bg, loss_good, loss_bad = c.loss
+        if self.ge is None:
+            u0 = uniform_pair(c.loss_seed, self.member, 0, self.recv, self.send,
+                              CH_GE_INITIAL)[..., 0]
+            self.ge = u0 < ge_stationary_bad(p_gb, p_bg)
+        u = uniform_pair(c.loss_seed, self.member, e, self.recv, self.send, CH_LOSS)[..., 0]
+        mv = uniform_pair(c.loss_seed, self.member, e, self.recv, self.send,
+                          CH_GE_TRANSITION)[..., 0]
+        bad = self.ge
+        lost = carry & (u < np.where(bad, loss_bad, loss_good))
+        self.ge = np.where(carry, np.where(bad, mv >= p_bg, mv < p_gb), bad)
+        return lost
+
+    def solve(self, w: np.ndarray, ref_new: np.ndarray):
+        """Steps 2-4: exchange, then every follower's inclusion with what it holds.
+
+        Parameters
+        ----------
+        w : ndarray, shape (M, 12)
+            ``o + h drift(o)`` of the followers.
+        ref_new : ndarray, shape (12,)
+            The leader's message of this step, ``(x_T, x_0)`` at k+1.
+
+        Returns
+        -------
+        o, sweeps, change, converged
+            As :meth:`.observer_solve.ObserverSolver.solve` (0, 0.0, True: closed form).
+        """
+        k = self.k
+        if k % self.period == 0:
+            self._send(k, _message(self.x, ref_new))
+        self._arrive(k)
+        alive = (k < self.drop[self.recv]) & (k < self.drop[self.send])
+        rows = self.rows[:, np.flatnonzero(alive)]
+        c = rows @ self.held[alive]  # sum_e w_e held_e
+        d = np.asarray(rows.sum(axis=1)).reshape(-1, 1)  # H_ii of the remaining graph
+        talks = d[:, 0] > 0
+        o = np.array(w, dtype=np.float64)  # no link left: z = 0, dead reckoning
+        if np.any(talks):
+            o[talks], _ = local_inclusion_solve(w[talks], c[talks], d[talks], self.h_g1[talks],
+                                                self.h_g2[talks])
+        return o, 0, 0.0, True
+
+
+def run_sampled(problem: Problem, progress: Callable[[int], None] | None = None) -> RawRun:
+    """Run the sampled scheme on a single (B = 1) problem; the output as ``run_reference``'s,
+    with ``messages`` (and, with a ``communication`` section, ``links``) and no solver
+    statistics."""
+    from .implicit import run_implicit
+
+    return run_implicit(problem, progress=progress, exchange=SampledExchange)

@@ -1,0 +1,375 @@
+"""Taichi kernel of the sampled scheme (``integration.scheme = "sampled"``, docs/sampled.md).
+
+The implicit scheme's step (:mod:`.implicit`) with its global observer solve replaced by each
+follower's closed-form solve against what it **holds**: the messages it last received from its
+neighbours (and, pinned, from the leader), exchanged every ``communication.period`` (P steps),
+optionally only when an agent's trigger fires, and carried by links with noise, loss, delay and
+dropout. Per member and outer step k: the target and the leader step (as the implicit scheme:
+they depend on no follower); at an exchange instant every agent whose trigger fires writes its
+message (a follower its observers at k, the leader ``ref+`` at k+1) into the ring; the
+messages sent at ``e = k - D`` arrive over the live links (loss and noise drawn with step word
+e, :mod:`.streams`) and replace what the receivers hold; then each follower solves its inclusion
+(:func:`.observer_solve.func_local_root`) and its sliding mode (:func:`.implicit.func_implicit_smc`).
+O(N + E) a step. The NumPy reference is :mod:`ti_encircle.backends.numpy.sampled`, written
+independently. The fused launch: parallel over members, each member's steps and agents serial.
+"""
+
+import taichi as ti
+
+from ...core.columns import Columns
+from ...core.streams import CH_GE_INITIAL, CH_GE_TRANSITION, CH_LOSS
+from ...problem.build import BETA, COS, PHI, PSI, SIN, STATE_WIDTH
+from .implicit import func_implicit_smc
+from .layout import CTRL, FAIL_NONFINITE, OVERFLOW, SCAL, STATS, f64_1, f64_2, f64_3, f64_4, i32_1, i64_1
+from .observer_solve import func_local_root
+from .stage import pack_of
+from .stages import (
+    func_follower_errors,
+    func_leader_errors,
+    func_observer_drift,
+    func_observer_errors,
+    func_record_index,
+    func_reference_state,
+    func_target_dynamics,
+)
+from .streams import func_link_noise, func_uniform_pair
+
+__all__ = ["SCTRL", "SSCAL", "SCOUNT", "build_sampled_kernel"]
+
+#: The exchange's integers (an int64 array) and floats (float64), by name.
+SCTRL = Columns("sampled control", ("period", "trigger", "delay", "depth", "noisy",
+                                     "loss_model", "noise_seed", "loss_seed"), dtype="int64")
+SSCAL = Columns("sampled scalars", ("constant", "decaying", "rate", "std_p", "std_v", "std_a",
+                                    "p", "p_gb", "p_bg", "loss_good", "loss_bad", "pi_bad"))
+#: Per member: messages sent, packets carried, packets delivered (steps 0 .. n_steps - 1).
+SCOUNT = Columns("sampled counts", ("messages", "carried", "delivered"))
+i64_2 = ti.types.ndarray(dtype=ti.i64, ndim=2)
+
+
+@ti.func
+def func_message(src: ti.template(), tsrc: ti.template(), dst: ti.template(), tdst: ti.template(),
+                 b, i, c):
+    """Column c of agent i's message: a follower's observer at k (``src``), the leader's
+    ``ref+`` (10) at k+1 (``tdst``, ``dst``)."""
+    v = 0.0
+    if i == 0:
+        v = func_reference_state(tdst, dst, b, c)
+    else:
+        v = src[b, i, PHI + c]
+    return v
+
+
+@ti.func
+def func_exchange(src: ti.template(), dst: ti.template(), tsrc: ti.template(),
+                  tdst: ti.template(), indptr: ti.template(), indices: ti.template(),
+                  a0: ti.template(), held: ti.template(), ring: ti.template(),
+                  ring_sent: ti.template(), last: ti.template(), ge: ti.template(),
+                  drop: ti.template(), members: ti.template(), sctrl: ti.template(),
+                  sscal: ti.template(), counts: ti.template(), b, k, t, count):
+    """Steps 2-3 of the module docstring for member b at step k (``count``: add to ``counts``)."""
+    n = src.shape[1]
+    nnz = indptr[n - 1]
+    period = ti.cast(sctrl[SCTRL.period], ti.i32)
+    depth = ti.cast(sctrl[SCTRL.depth], ti.i32)
+    mem = members[b]
+    if k == 0:  # before anything arrives: the senders' values at t = 0; GE chains stationary
+        for i in range(1, n):
+            for q in range(indptr[i - 1], indptr[i] + 1):
+                e = q
+                j = 0
+                if q < indptr[i]:
+                    j = indices[q] + 1
+                else:
+                    e = nnz + i - 1
+                for c in range(12):
+                    v = 0.0
+                    if j == 0:
+                        v = func_reference_state(tsrc, src, b, c)
+                    else:
+                        v = src[b, j, PHI + c]
+                    held[b, e, c] = v
+                if sctrl[SCTRL.loss_model] == 2:
+                    u0 = func_uniform_pair(sctrl[SCTRL.loss_seed], mem, 0, i, j, CH_GE_INITIAL)
+                    ge[b, e] = ti.select(u0[0] < sscal[SSCAL.pi_bad], 1.0, 0.0)
+        for i in range(n):
+            for c in range(12):
+                v = 0.0
+                if i == 0:
+                    v = func_reference_state(tsrc, src, b, c)
+                else:
+                    v = src[b, i, PHI + c]
+                last[b, i, c] = v
+    if k % period == 0:  # an exchange instant: who sends, into the ring
+        slot = (k // period) % depth
+        thr = -1.0
+        if sctrl[SCTRL.trigger] == 1:
+            thr = sscal[SSCAL.constant] + sscal[SSCAL.decaying] * ti.exp(-sscal[SSCAL.rate] * t)
+        for i in range(n):
+            moved = 0.0
+            for c in range(12):
+                v = func_message(src, tsrc, dst, tdst, b, i, c)
+                ring[b, slot, i, c] = v
+                moved = ti.max(moved, ti.abs(v - last[b, i, c]))
+            send = 0
+            if k < drop[b, i] and (thr < 0.0 or k == 0 or moved > thr):
+                send = 1
+            ring_sent[b, slot, i] = ti.cast(send, ti.f64)
+            if send == 1:
+                for c in range(12):
+                    last[b, i, c] = ring[b, slot, i, c]
+                if count == 1:
+                    counts[b, SCOUNT.messages] += 1.0
+    e_k = k - ti.cast(sctrl[SCTRL.delay], ti.i32)
+    if e_k >= 0 and e_k % period == 0:  # the messages of instant e_k arrive
+        slot = (e_k // period) % depth
+        for i in range(1, n):
+            for q in range(indptr[i - 1], indptr[i] + 1):
+                e = q
+                j = 0
+                live = 1
+                if q < indptr[i]:
+                    j = indices[q] + 1
+                else:
+                    e = nnz + i - 1
+                    live = ti.select(a0[i - 1] > 0.0, 1, 0)
+                if live == 1 and k < drop[b, i] and k < drop[b, j] and ring_sent[b, slot, j] > 0.5:
+                    lost = 0
+                    u = func_uniform_pair(sctrl[SCTRL.loss_seed], mem, e_k, i, j, CH_LOSS)
+                    if sctrl[SCTRL.loss_model] == 1:
+                        lost = ti.select(u[0] < sscal[SSCAL.p], 1, 0)
+                    elif sctrl[SCTRL.loss_model] == 2:
+                        mv = func_uniform_pair(sctrl[SCTRL.loss_seed], mem, e_k, i, j,
+                                               CH_GE_TRANSITION)
+                        if ge[b, e] > 0.5:
+                            lost = ti.select(u[0] < sscal[SSCAL.loss_bad], 1, 0)
+                            ge[b, e] = ti.select(mv[0] >= sscal[SSCAL.p_bg], 1.0, 0.0)
+                        else:
+                            lost = ti.select(u[0] < sscal[SSCAL.loss_good], 1, 0)
+                            ge[b, e] = ti.select(mv[0] < sscal[SSCAL.p_gb], 1.0, 0.0)
+                    if lost == 0:
+                        nz = ti.Vector.zero(ti.f64, 12)
+                        if sctrl[SCTRL.noisy] == 1:
+                            nz = func_link_noise(sctrl[SCTRL.noise_seed], mem, e_k, i, j,
+                                                 sscal[SSCAL.std_p], sscal[SSCAL.std_v],
+                                                 sscal[SSCAL.std_a])
+                        for c in ti.static(range(12)):
+                            held[b, e, c] = ring[b, slot, j, c] + nz[c]
+                    if count == 1:
+                        counts[b, SCOUNT.carried] += 1.0
+                        counts[b, SCOUNT.delivered] += ti.cast(1 - lost, ti.f64)
+
+
+@ti.func
+def func_follower_solve(src: ti.template(), dst: ti.template(), params: ti.template(),
+                        indptr: ti.template(), indices: ti.template(), a0: ti.template(),
+                        scal: ti.template(), held: ti.template(), drop: ti.template(), b, i, k,
+                        h):
+    """Step 4: follower i's observer inclusion (9), (16) with what it holds, into ``dst``:
+    ``c_i = sum_e w_e held_e``, ``d_i = sum_e w_e`` over its live links (both ends talking at
+    k), the closed-form root of :func:`.observer_solve.func_local_root`, ``o = (z + c_i) / d_i``;
+    with no link left, z = 0 and the drift alone. Returns the sum of the values written."""
+    nnz = indptr[src.shape[1] - 1]
+    cc = ti.Vector.zero(ti.f64, 12)
+    d = 0.0
+    if k < drop[b, i]:
+        for q in range(indptr[i - 1], indptr[i] + 1):
+            e = q
+            wgt = 1.0
+            j = 0
+            if q < indptr[i]:
+                j = indices[q] + 1
+            else:
+                e = nnz + i - 1
+                wgt = a0[i - 1]
+            if wgt > 0.0 and k < drop[b, j]:
+                d += wgt
+                for c in ti.static(range(12)):
+                    cc[c] += wgt * held[b, e, c]
+    total = 0.0
+    r = scal[SCAL.r]
+    for c in range(12):
+        w = src[b, i, PHI + c] + h * func_observer_drift(src, r, scal[SCAL.r_sign], b, i, c)
+        o = w
+        if d > 0.0:
+            g1 = params[b, i, 6 * (c // 6) + (c % 6) // 2]
+            g2 = params[b, i, 6 * (c // 6) + BETA + (c % 6) // 2]
+            z = func_local_root(w - cc[c] / d, d, h, g1, g2)
+            o = (z + cc[c]) / d
+        dst[b, i, PHI + c] = o
+        total += o
+    return total
+
+
+@ti.func
+def func_pass_sampled(src: ti.template(), dst: ti.template(), tsrc: ti.template(),
+                      tdst: ti.template(), params: ti.template(), leader_offset: ti.template(),
+                      indptr: ti.template(), indices: ti.template(), a0: ti.template(),
+                      scal: ti.template(), rec_target: ti.template(), rec_agents: ti.template(),
+                      rec_u: ti.template(), rec_s: ti.template(), rec_terr: ti.template(),
+                      rec_lerr: ti.template(), held: ti.template(), ring: ti.template(),
+                      ring_sent: ti.template(), last: ti.template(), ge: ti.template(),
+                      drop: ti.template(), members: ti.template(), sctrl: ti.template(),
+                      sscal: ti.template(), counts: ti.template(), b, h, j, k, final, t,
+                      fs: ti.template(), fp: ti.template()):
+    """One sampled step of member b (module docstring); returns (et2, el2, umax, bad) as the
+    implicit pass. The features' hooks act as in the implicit step (:mod:`.implicit`)."""
+    n = src.shape[1]
+    et2 = 0.0
+    el2 = 0.0
+    umax = 0.0
+    total = 0.0
+    if j >= 0:
+        for c in ti.static(range(6)):
+            rec_target[b, j, c] = tsrc[b, c]
+        for i in range(n):
+            for c in ti.static(range(6)):
+                rec_agents[b, j, i, c] = src[b, i, c]
+    # 1. target (2), explicit
+    total += func_target_dynamics(tsrc, tdst, scal[SCAL.r], b, h)
+    for S in ti.static(fs.target_step):
+        S.target_step(pack_of(fp, S), tsrc, tdst, scal[SCAL.r], b, h, t)
+    # 2. leader: errors (18) at k, implicit SMC against the target's new acceleration
+    e = ti.Vector.zero(ti.f64, 6)
+    off0 = ti.Vector([tdst[b, 4], tdst[b, 5]])
+    ff = ti.Vector.zero(ti.f64, 2)
+    if ti.static(fs.has_leader_implicit):
+        e, off0, ff = fs.leader_implicit.leader_implicit(
+            pack_of(fp, fs.leader_implicit), src, tsrc, tdst, params, leader_offset, scal[SCAL.r],
+            b, t, h)
+    else:
+        e = func_leader_errors(src, tsrc, leader_offset, b)
+    u, s, tot = func_implicit_smc(src, dst, params, scal, b, 0, e, off0, h,
+                                  ti.static(fs.has_leader_implicit), ff, t, fs, fp)
+    total += tot
+    umax = ti.max(umax, ti.max(ti.abs(u[0]), ti.abs(u[1])))
+    if j >= 0:
+        for c in ti.static(range(2)):
+            rec_u[b, j, 0, c] = u[c]
+            rec_s[b, j, 0, c] = s[c]
+    # 2-3. the exchange: messages of instant k, arrivals of instant k - D
+    func_exchange(src, dst, tsrc, tdst, indptr, indices, a0, held, ring, ring_sent, last, ge,
+                  drop, members, sctrl, sscal, counts, b, k, t, 1 - final)
+    # 4. every follower: its observers against what it holds, then its SMC (19)-(21)
+    for i in range(1, n):
+        total += func_follower_solve(src, dst, params, indptr, indices, a0, scal, held, drop, b,
+                                     i, k, h)
+        e_i = func_follower_errors(src, params, b, i)
+        co = params[b, i, COS]
+        si = params[b, i, SIN]
+        off = ti.Vector.zero(ti.f64, 2)  # phi_a+ + R (a_hat+ - phi_a+)
+        dx = dst[b, i, PSI + 4] - dst[b, i, PHI + 4]
+        dy = dst[b, i, PSI + 5] - dst[b, i, PHI + 5]
+        off[0] = dst[b, i, PHI + 4] + (co * dx - si * dy)
+        off[1] = dst[b, i, PHI + 5] + (si * dx + co * dy)
+        ff_i = ti.Vector.zero(ti.f64, 2)
+        for S in ti.static(fs.feedforward):
+            ff_i = ff_i + S.feedforward(pack_of(fp, S), src, params, leader_offset, scal[SCAL.r],
+                                        b, i, t)
+        u_i, s_i, tot_i = func_implicit_smc(src, dst, params, scal, b, i, e_i, off, h,
+                                            ti.static(fs.has_feedforward), ff_i, t, fs, fp)
+        total += tot_i
+        umax = ti.max(umax, ti.max(ti.abs(u_i[0]), ti.abs(u_i[1])))
+        et_i, el_i = func_observer_errors(src, tsrc, b, i)
+        if k >= drop[b, i]:  # a dropped follower leaves the observer metrics
+            et_i = 0.0
+            el_i = 0.0
+        et2 = ti.max(et2, et_i)
+        el2 = ti.max(el2, el_i)
+        if j >= 0:
+            for c in ti.static(range(2)):
+                rec_u[b, j, i, c] = u_i[c]
+                rec_s[b, j, i, c] = s_i[c]
+            rec_terr[b, j, i - 1] = ti.sqrt(et_i)
+            rec_lerr[b, j, i - 1] = ti.sqrt(el_i)
+            for S in ti.static(fs.record):
+                S.record(pack_of(fp, S), src, tsrc, b, j, i)
+    bad = ti.select(ti.abs(total) <= OVERFLOW, 0, 1)
+    return et2, el2, umax, bad
+
+
+@ti.func
+def func_sampled_steps(state_a: ti.template(), state_b: ti.template(), target_a: ti.template(),
+                       target_b: ti.template(), params: ti.template(),
+                       leader_offset: ti.template(), indptr: ti.template(),
+                       indices: ti.template(), a0: ti.template(), scal: ti.template(),
+                       ctrl: ti.template(), stats: ti.template(), rec_target: ti.template(),
+                       rec_agents: ti.template(), rec_u: ti.template(), rec_s: ti.template(),
+                       rec_terr: ti.template(), rec_lerr: ti.template(), held: ti.template(),
+                       ring: ti.template(), ring_sent: ti.template(), last: ti.template(),
+                       ge: ti.template(), drop: ti.template(), members: ti.template(),
+                       sctrl: ti.template(), sscal: ti.template(), counts: ti.template(),
+                       fs: ti.template(), fp: ti.template()):
+    """The sampled scheme over outer steps ``ctrl[CTRL.k_start] <= k < ctrl[CTRL.k_end]``:
+    parallel over members b, serial in time, the buffers swapped as the implicit kernel's. Step
+    ``k = n_steps`` is computed for the u it records, and not taken."""
+    dt = scal[SCAL.dt]
+    tol2 = scal[SCAL.tol] * scal[SCAL.tol]
+    n_steps = ctrl[CTRL.n_steps]
+    rec_interval = ctrl[CTRL.rec_interval]
+    for b in range(state_a.shape[0]):
+        for k in range(ti.cast(ctrl[CTRL.k_start], ti.i32), ti.cast(ctrl[CTRL.k_end], ti.i32)):
+            if stats[b, STATS.fail] == 0.0:
+                j = func_record_index(k, n_steps, rec_interval)
+                final = ti.select(k == n_steps, 1, 0)
+                t = ti.cast(k, ti.f64) * dt
+                for S in ti.static(fs.implicit_step_start):
+                    S.implicit_step_start(pack_of(fp, S), state_a, target_a, stats, b, k)
+                et2, el2, umax, bad = func_pass_sampled(
+                    state_a, state_b, target_a, target_b, params, leader_offset, indptr,
+                    indices, a0, scal, rec_target, rec_agents, rec_u, rec_s, rec_terr, rec_lerr,
+                    held, ring, ring_sent, last, ge, drop, members, sctrl, sscal, counts, b, dt,
+                    j, k, final, t, fs, fp)
+                stats[b, STATS.peak_u] = ti.max(stats[b, STATS.peak_u], umax)
+                if et2 > tol2:
+                    stats[b, STATS.last_t] = ti.cast(k, ti.f64)
+                if el2 > tol2:
+                    stats[b, STATS.last_l] = ti.cast(k, ti.f64)
+                if final == 1:
+                    pass
+                elif bad != 0:
+                    stats[b, STATS.fail] = FAIL_NONFINITE
+                    stats[b, STATS.fail_step] = ti.cast(k, ti.f64)
+                else:
+                    stats[b, STATS.sub_total] += 1.0
+                    stats[b, STATS.sub_max] = 1.0
+                    for i in range(state_a.shape[1]):
+                        for c in ti.static(range(STATE_WIDTH)):
+                            tmp = state_a[b, i, c]
+                            state_a[b, i, c] = state_b[b, i, c]
+                            state_b[b, i, c] = tmp
+                    for c in ti.static(range(6)):
+                        tmp = target_a[b, c]
+                        target_a[b, c] = target_b[b, c]
+                        target_b[b, c] = tmp
+
+
+def build_sampled_kernel(fs, root):
+    """The fused sampled kernel of the feature set ``fs`` (root pack type ``root`` or None)."""
+    if root is None:
+        @ti.kernel
+        def kernel_run_fused_sampled(
+                state_a: f64_3, state_b: f64_3, target_a: f64_2, target_b: f64_2, params: f64_3,
+                leader_offset: f64_2, indptr: i32_1, indices: i32_1, a0: f64_1, scal: f64_1,
+                ctrl: i64_1, stats: f64_2, rec_target: f64_3, rec_agents: f64_4, rec_u: f64_4,
+                rec_s: f64_4, rec_terr: f64_3, rec_lerr: f64_3, held: f64_3, ring: f64_4,
+                ring_sent: f64_3, last: f64_3, ge: f64_2, drop: i64_2, members: i64_1,
+                sctrl: i64_1, sscal: f64_1, counts: f64_2):
+            func_sampled_steps(state_a, state_b, target_a, target_b, params, leader_offset,
+                               indptr, indices, a0, scal, ctrl, stats, rec_target, rec_agents,
+                               rec_u, rec_s, rec_terr, rec_lerr, held, ring, ring_sent, last, ge,
+                               drop, members, sctrl, sscal, counts, fs, scal)
+        return kernel_run_fused_sampled
+
+    @ti.kernel
+    def kernel_run_fused_sampled_features(
+            state_a: f64_3, state_b: f64_3, target_a: f64_2, target_b: f64_2, params: f64_3,
+            leader_offset: f64_2, indptr: i32_1, indices: i32_1, a0: f64_1, scal: f64_1,
+            ctrl: i64_1, stats: f64_2, rec_target: f64_3, rec_agents: f64_4, rec_u: f64_4,
+            rec_s: f64_4, rec_terr: f64_3, rec_lerr: f64_3, held: f64_3, ring: f64_4,
+            ring_sent: f64_3, last: f64_3, ge: f64_2, drop: i64_2, members: i64_1,
+            sctrl: i64_1, sscal: f64_1, counts: f64_2, fp: root):
+        func_sampled_steps(state_a, state_b, target_a, target_b, params, leader_offset, indptr,
+                           indices, a0, scal, ctrl, stats, rec_target, rec_agents, rec_u, rec_s,
+                           rec_terr, rec_lerr, held, ring, ring_sent, last, ge, drop, members,
+                           sctrl, sscal, counts, fs, fp)
+    return kernel_run_fused_sampled_features
