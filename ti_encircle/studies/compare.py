@@ -271,7 +271,7 @@ ROW_METRICS = ("n_followers", "topology.n_edges", "topology.max_degree", "topolo
                "final.slot_angle_error_max_deg", "min_inter_agent_distance", "peak_abs_u",
                "wall_time.compile_s", "wall_time.run_s",
                "communication.delivered_fraction",  # issue 13 (empty without the section)
-               "communication.assumption_2_1_held",
+               "communication.assumption_2_1_held", "exchange.messages_per_agent_per_second",
                "bounds.T1_max.applies", "bounds.T2_max.applies",  # issue 28: hypotheses checked
                "bounds.T1_max.reason", "bounds.T2_max.reason") + COLLISION_METRICS
 _ROW_DEFAULTS = {"wall_time.compile_s": 0.0, "wall_time.run_s": 0.0}

@@ -38,26 +38,26 @@ class Communication(Feature):
 
     # -- the results (features/base.py): summary.json's ``communication``, its printed lines ----
     # A perfect section is off (the plain kernel runs) yet still reported, as perfect.
+    # A sampled run also reports its message exchange (``exchange``, with or without the section).
     @classmethod
     def summary(cls, result):
+        from .exchange_report import exchange_summary
         from .report import communication_summary
 
-        return communication_summary(result.config, result.stats) or None
+        return {**communication_summary(result.config, result.stats),
+                **exchange_summary(result.config, result.stats)} or None
 
     @classmethod
     def ensemble_summary(cls, result):
-        from .report import communication_summary
-
-        return communication_summary(result.config, result.stats) or None
+        return cls.summary(result)
 
     @classmethod
     def report_lines(cls, summary):
+        from .exchange_report import exchange_lines
         from .report import summary_lines
 
-        return summary_lines(summary)
+        return summary_lines(summary) + exchange_lines(summary)
 
     @classmethod
     def ensemble_report_lines(cls, summary):
-        from .report import summary_lines
-
-        return summary_lines(summary)
+        return cls.report_lines(summary)
