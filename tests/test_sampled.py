@@ -106,3 +106,17 @@ def test_the_new_keys_are_checked_with_their_paths(extra, expect):
     with pytest.raises(ConfigError) as err:
         simulate(load_config(PAPER, SHORT + extra))
     assert expect in str(err.value)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("feature", ["disturbance", "leader_feedforward", "observer_components",
+                                     "proximity", "rotation", "target_input"])
+def test_every_feature_that_says_sampled_runs_it_taichi_equal_to_numpy(feature):
+    """The conformance matrix's sampled cell (a fresh kernel instance each: slow tier)."""
+    from test_conformance import CASES
+
+    cfg = SHORT + CASES[feature][0]
+    a = simulate(load_config(PAPER, cfg))
+    b = simulate(load_config(PAPER, cfg + ["integration.backend=numpy"]))
+    for k, v in _arrays(a).items():
+        np.testing.assert_allclose(v, _arrays(b)[k], rtol=0, atol=1e-9, err_msg=k)
