@@ -109,14 +109,28 @@ def test_the_new_keys_are_checked_with_their_paths(extra, expect):
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("launch", ["fused_loop", "per_step"])
 @pytest.mark.parametrize("feature", ["disturbance", "leader_feedforward", "observer_components",
                                      "proximity", "rotation", "target_input"])
-def test_every_feature_that_says_sampled_runs_it_taichi_equal_to_numpy(feature):
-    """The conformance matrix's sampled cell (a fresh kernel instance each: slow tier)."""
+def test_every_feature_that_says_sampled_runs_it_taichi_equal_to_numpy(feature, launch):
+    """The conformance matrix's sampled cells (a fresh kernel instance each: slow tier)."""
     from test_conformance import CASES
 
-    cfg = SHORT + CASES[feature][0]
+    cfg = SHORT + CASES[feature][0] + [f"integration.launch={launch}"]
     a = simulate(load_config(PAPER, cfg))
     b = simulate(load_config(PAPER, cfg + ["integration.backend=numpy"]))
     for k, v in _arrays(a).items():
         np.testing.assert_allclose(v, _arrays(b)[k], rtol=0, atol=1e-9, err_msg=k)
+
+
+@pytest.mark.slow
+def test_the_per_step_launch_equals_the_fused_one():
+    """Three parallel launches a step (ensembles too) give the fused kernel's run, counts
+    included (a fresh compile of the per-step kernels, about 10 s: slow tier)."""
+    cfg = SHORT + [IMPERFECT[1], "ensemble={size: 2, seed: 1}"]
+    a = simulate(load_config(PAPER, cfg + ["integration.launch=per_step"]))
+    b = simulate(load_config(PAPER, cfg + ["integration.launch=fused_loop"]))
+    for k, v in _arrays(a).items():
+        np.testing.assert_array_equal(v, _arrays(b)[k], err_msg=k)
+    for k in ("messages_sent", "links_delivered", "links_sent", "last_exceed_target"):
+        np.testing.assert_array_equal(a.stats[k], b.stats[k], err_msg=k)

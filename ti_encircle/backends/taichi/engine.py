@@ -226,6 +226,8 @@ class Engine:
         buf = scheme.buffers(problem, PRECISIONS[self.precision], launch)
         if launch == "fused_loop":
             final = self._run_fused(problem, scheme, buf, progress)
+        elif hasattr(scheme, "run_per_step"):  # a scheme with its own per-step loop (sampled)
+            final = scheme.run_per_step(self, problem, buf, progress)
         else:
             final = self._run_per_step(problem, scheme, buf, progress)
         _raise_on_failure(problem, scheme, buf, final)

@@ -84,6 +84,10 @@ def kernel_for(kind: str, stages: tuple, launch: str):
                          "the control law of the explicit scheme only (its feature must say "
                          "schemes = ('explicit',))")
     root = root_pack_type(stages, launch, kind)
+    if kind == "sampled" and launch == "per_step":
+        from .sampled_step import build_sampled_step_kernels
+
+        return build_sampled_step_kernels(fs, root)
     if kind == "sampled":
         from .sampled import build_sampled_kernel
 

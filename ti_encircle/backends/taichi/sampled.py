@@ -60,103 +60,145 @@ def func_message(src: ti.template(), tsrc: ti.template(), dst: ti.template(), td
 
 
 @ti.func
+def func_slot(indptr: ti.template(), indices: ti.template(), a0: ti.template(), i, q):
+    """Link slot of follower i's q-th incoming link (``indptr[i-1] <= q <= indptr[i]``, the
+    last its leader link): (slot e, sender j, weight w; w = 0: not a live link)."""
+    e = q
+    j = 0
+    wgt = 1.0
+    if q < indptr[i]:
+        j = indices[q] + 1
+    else:
+        e = indptr[indptr.shape[0] - 1] + i - 1
+        wgt = a0[i - 1]
+    return e, j, wgt
+
+
+@ti.func
+def func_init_agent(src: ti.template(), tsrc: ti.template(), last: ti.template(), b, i):
+    """Before step 0: agent i has last sent its exact value at t = 0."""
+    for c in range(12):
+        v = 0.0
+        if i == 0:
+            v = func_reference_state(tsrc, src, b, c)
+        else:
+            v = src[b, i, PHI + c]
+        last[b, i, c] = v
+
+
+@ti.func
+def func_init_links(src: ti.template(), tsrc: ti.template(), indptr: ti.template(),
+                    indices: ti.template(), a0: ti.template(), held: ti.template(),
+                    ge: ti.template(), members: ti.template(), sctrl: ti.template(),
+                    sscal: ti.template(), b, i):
+    """Before step 0: follower i's links hold the senders' values at t = 0; their
+    Gilbert-Elliott chains start in the stationary law (step word 0)."""
+    for q in range(indptr[i - 1], indptr[i] + 1):
+        e, j, wgt = func_slot(indptr, indices, a0, i, q)
+        for c in range(12):
+            v = 0.0
+            if j == 0:
+                v = func_reference_state(tsrc, src, b, c)
+            else:
+                v = src[b, j, PHI + c]
+            held[b, e, c] = v
+        if sctrl[SCTRL.loss_model] == 2:
+            u0 = func_uniform_pair(sctrl[SCTRL.loss_seed], members[b], 0, i, j, CH_GE_INITIAL)
+            ge[b, e] = ti.select(u0[0] < sscal[SSCAL.pi_bad], 1.0, 0.0)
+
+
+@ti.func
+def func_send(src: ti.template(), dst: ti.template(), tsrc: ti.template(), tdst: ti.template(),
+              ring: ti.template(), ring_sent: ti.template(), last: ti.template(),
+              drop: ti.template(), sctrl: ti.template(), sscal: ti.template(),
+              counts: ti.template(), b, i, k, t, count):
+    """Step 2 for agent i at step k: at an exchange instant its message into the ring, and
+    whether it sends (the trigger; a silent agent never does). ``count``: add to ``counts``."""
+    period = ti.cast(sctrl[SCTRL.period], ti.i32)
+    if k % period == 0:
+        slot = (k // period) % ti.cast(sctrl[SCTRL.depth], ti.i32)
+        thr = -1.0
+        if sctrl[SCTRL.trigger] == 1:
+            thr = sscal[SSCAL.constant] + sscal[SSCAL.decaying] * ti.exp(-sscal[SSCAL.rate] * t)
+        moved = 0.0
+        for c in range(12):
+            v = func_message(src, tsrc, dst, tdst, b, i, c)
+            ring[b, slot, i, c] = v
+            moved = ti.max(moved, ti.abs(v - last[b, i, c]))
+        send = 0
+        if k < drop[b, i] and (thr < 0.0 or k == 0 or moved > thr):
+            send = 1
+        ring_sent[b, slot, i] = ti.cast(send, ti.f64)
+        if send == 1:
+            for c in range(12):
+                last[b, i, c] = ring[b, slot, i, c]
+            if count == 1:
+                counts[b, SCOUNT.messages] += 1.0
+
+
+@ti.func
+def func_arrive(indptr: ti.template(), indices: ti.template(), a0: ti.template(),
+                held: ti.template(), ring: ti.template(), ring_sent: ti.template(),
+                ge: ti.template(), drop: ti.template(), members: ti.template(),
+                sctrl: ti.template(), sscal: ti.template(), counts: ti.template(), b, i, k,
+                count):
+    """Step 3 for follower i at step k: the messages of instant ``e = k - D`` arrive over its
+    live links (loss, then noise, with step word e); a delivered one replaces what it holds."""
+    period = ti.cast(sctrl[SCTRL.period], ti.i32)
+    e_k = k - ti.cast(sctrl[SCTRL.delay], ti.i32)
+    if e_k >= 0 and e_k % period == 0:
+        slot = (e_k // period) % ti.cast(sctrl[SCTRL.depth], ti.i32)
+        mem = members[b]
+        for q in range(indptr[i - 1], indptr[i] + 1):
+            e, j, wgt = func_slot(indptr, indices, a0, i, q)
+            if wgt > 0.0 and k < drop[b, i] and k < drop[b, j] and ring_sent[b, slot, j] > 0.5:
+                lost = 0
+                u = func_uniform_pair(sctrl[SCTRL.loss_seed], mem, e_k, i, j, CH_LOSS)
+                if sctrl[SCTRL.loss_model] == 1:
+                    lost = ti.select(u[0] < sscal[SSCAL.p], 1, 0)
+                elif sctrl[SCTRL.loss_model] == 2:
+                    mv = func_uniform_pair(sctrl[SCTRL.loss_seed], mem, e_k, i, j,
+                                           CH_GE_TRANSITION)
+                    if ge[b, e] > 0.5:
+                        lost = ti.select(u[0] < sscal[SSCAL.loss_bad], 1, 0)
+                        ge[b, e] = ti.select(mv[0] >= sscal[SSCAL.p_bg], 1.0, 0.0)
+                    else:
+                        lost = ti.select(u[0] < sscal[SSCAL.loss_good], 1, 0)
+                        ge[b, e] = ti.select(mv[0] < sscal[SSCAL.p_gb], 1.0, 0.0)
+                if lost == 0:
+                    nz = ti.Vector.zero(ti.f64, 12)
+                    if sctrl[SCTRL.noisy] == 1:
+                        nz = func_link_noise(sctrl[SCTRL.noise_seed], mem, e_k, i, j,
+                                             sscal[SSCAL.std_p], sscal[SSCAL.std_v],
+                                             sscal[SSCAL.std_a])
+                    for c in ti.static(range(12)):
+                        held[b, e, c] = ring[b, slot, j, c] + nz[c]
+                if count == 1:
+                    counts[b, SCOUNT.carried] += 1.0
+                    counts[b, SCOUNT.delivered] += ti.cast(1 - lost, ti.f64)
+
+
+@ti.func
 def func_exchange(src: ti.template(), dst: ti.template(), tsrc: ti.template(),
                   tdst: ti.template(), indptr: ti.template(), indices: ti.template(),
                   a0: ti.template(), held: ti.template(), ring: ti.template(),
                   ring_sent: ti.template(), last: ti.template(), ge: ti.template(),
                   drop: ti.template(), members: ti.template(), sctrl: ti.template(),
                   sscal: ti.template(), counts: ti.template(), b, k, t, count):
-    """Steps 2-3 of the module docstring for member b at step k (``count``: add to ``counts``)."""
+    """Steps 2-3 of the module docstring for member b at step k, agent after agent (the fused
+    launch; the per-step launch runs the same pieces in parallel, :mod:`.sampled_step`)."""
     n = src.shape[1]
-    nnz = indptr[n - 1]
-    period = ti.cast(sctrl[SCTRL.period], ti.i32)
-    depth = ti.cast(sctrl[SCTRL.depth], ti.i32)
-    mem = members[b]
-    if k == 0:  # before anything arrives: the senders' values at t = 0; GE chains stationary
+    if k == 0:
         for i in range(1, n):
-            for q in range(indptr[i - 1], indptr[i] + 1):
-                e = q
-                j = 0
-                if q < indptr[i]:
-                    j = indices[q] + 1
-                else:
-                    e = nnz + i - 1
-                for c in range(12):
-                    v = 0.0
-                    if j == 0:
-                        v = func_reference_state(tsrc, src, b, c)
-                    else:
-                        v = src[b, j, PHI + c]
-                    held[b, e, c] = v
-                if sctrl[SCTRL.loss_model] == 2:
-                    u0 = func_uniform_pair(sctrl[SCTRL.loss_seed], mem, 0, i, j, CH_GE_INITIAL)
-                    ge[b, e] = ti.select(u0[0] < sscal[SSCAL.pi_bad], 1.0, 0.0)
+            func_init_links(src, tsrc, indptr, indices, a0, held, ge, members, sctrl, sscal, b, i)
         for i in range(n):
-            for c in range(12):
-                v = 0.0
-                if i == 0:
-                    v = func_reference_state(tsrc, src, b, c)
-                else:
-                    v = src[b, i, PHI + c]
-                last[b, i, c] = v
-    if k % period == 0:  # an exchange instant: who sends, into the ring
-        slot = (k // period) % depth
-        thr = -1.0
-        if sctrl[SCTRL.trigger] == 1:
-            thr = sscal[SSCAL.constant] + sscal[SSCAL.decaying] * ti.exp(-sscal[SSCAL.rate] * t)
-        for i in range(n):
-            moved = 0.0
-            for c in range(12):
-                v = func_message(src, tsrc, dst, tdst, b, i, c)
-                ring[b, slot, i, c] = v
-                moved = ti.max(moved, ti.abs(v - last[b, i, c]))
-            send = 0
-            if k < drop[b, i] and (thr < 0.0 or k == 0 or moved > thr):
-                send = 1
-            ring_sent[b, slot, i] = ti.cast(send, ti.f64)
-            if send == 1:
-                for c in range(12):
-                    last[b, i, c] = ring[b, slot, i, c]
-                if count == 1:
-                    counts[b, SCOUNT.messages] += 1.0
-    e_k = k - ti.cast(sctrl[SCTRL.delay], ti.i32)
-    if e_k >= 0 and e_k % period == 0:  # the messages of instant e_k arrive
-        slot = (e_k // period) % depth
-        for i in range(1, n):
-            for q in range(indptr[i - 1], indptr[i] + 1):
-                e = q
-                j = 0
-                live = 1
-                if q < indptr[i]:
-                    j = indices[q] + 1
-                else:
-                    e = nnz + i - 1
-                    live = ti.select(a0[i - 1] > 0.0, 1, 0)
-                if live == 1 and k < drop[b, i] and k < drop[b, j] and ring_sent[b, slot, j] > 0.5:
-                    lost = 0
-                    u = func_uniform_pair(sctrl[SCTRL.loss_seed], mem, e_k, i, j, CH_LOSS)
-                    if sctrl[SCTRL.loss_model] == 1:
-                        lost = ti.select(u[0] < sscal[SSCAL.p], 1, 0)
-                    elif sctrl[SCTRL.loss_model] == 2:
-                        mv = func_uniform_pair(sctrl[SCTRL.loss_seed], mem, e_k, i, j,
-                                               CH_GE_TRANSITION)
-                        if ge[b, e] > 0.5:
-                            lost = ti.select(u[0] < sscal[SSCAL.loss_bad], 1, 0)
-                            ge[b, e] = ti.select(mv[0] >= sscal[SSCAL.p_bg], 1.0, 0.0)
-                        else:
-                            lost = ti.select(u[0] < sscal[SSCAL.loss_good], 1, 0)
-                            ge[b, e] = ti.select(mv[0] < sscal[SSCAL.p_gb], 1.0, 0.0)
-                    if lost == 0:
-                        nz = ti.Vector.zero(ti.f64, 12)
-                        if sctrl[SCTRL.noisy] == 1:
-                            nz = func_link_noise(sctrl[SCTRL.noise_seed], mem, e_k, i, j,
-                                                 sscal[SSCAL.std_p], sscal[SSCAL.std_v],
-                                                 sscal[SSCAL.std_a])
-                        for c in ti.static(range(12)):
-                            held[b, e, c] = ring[b, slot, j, c] + nz[c]
-                    if count == 1:
-                        counts[b, SCOUNT.carried] += 1.0
-                        counts[b, SCOUNT.delivered] += ti.cast(1 - lost, ti.f64)
+            func_init_agent(src, tsrc, last, b, i)
+    for i in range(n):
+        func_send(src, dst, tsrc, tdst, ring, ring_sent, last, drop, sctrl, sscal, counts, b, i,
+                  k, t, count)
+    for i in range(1, n):
+        func_arrive(indptr, indices, a0, held, ring, ring_sent, ge, drop, members, sctrl, sscal,
+                    counts, b, i, k, count)
 
 
 @ti.func
@@ -168,19 +210,11 @@ def func_follower_solve(src: ti.template(), dst: ti.template(), params: ti.templ
     ``c_i = sum_e w_e held_e``, ``d_i = sum_e w_e`` over its live links (both ends talking at
     k), the closed-form root of :func:`.observer_solve.func_local_root`, ``o = (z + c_i) / d_i``;
     with no link left, z = 0 and the drift alone. Returns the sum of the values written."""
-    nnz = indptr[src.shape[1] - 1]
     cc = ti.Vector.zero(ti.f64, 12)
     d = 0.0
     if k < drop[b, i]:
         for q in range(indptr[i - 1], indptr[i] + 1):
-            e = q
-            wgt = 1.0
-            j = 0
-            if q < indptr[i]:
-                j = indices[q] + 1
-            else:
-                e = nnz + i - 1
-                wgt = a0[i - 1]
+            e, j, wgt = func_slot(indptr, indices, a0, i, q)
             if wgt > 0.0 and k < drop[b, j]:
                 d += wgt
                 for c in ti.static(range(12)):
@@ -201,34 +235,22 @@ def func_follower_solve(src: ti.template(), dst: ti.template(), params: ti.templ
 
 
 @ti.func
-def func_pass_sampled(src: ti.template(), dst: ti.template(), tsrc: ti.template(),
-                      tdst: ti.template(), params: ti.template(), leader_offset: ti.template(),
-                      indptr: ti.template(), indices: ti.template(), a0: ti.template(),
-                      scal: ti.template(), rec_target: ti.template(), rec_agents: ti.template(),
-                      rec_u: ti.template(), rec_s: ti.template(), rec_terr: ti.template(),
-                      rec_lerr: ti.template(), held: ti.template(), ring: ti.template(),
-                      ring_sent: ti.template(), last: ti.template(), ge: ti.template(),
-                      drop: ti.template(), members: ti.template(), sctrl: ti.template(),
-                      sscal: ti.template(), counts: ti.template(), b, h, j, k, final, t,
-                      fs: ti.template(), fp: ti.template()):
-    """One sampled step of member b (module docstring); returns (et2, el2, umax, bad) as the
-    implicit pass. The features' hooks act as in the implicit step (:mod:`.implicit`)."""
-    n = src.shape[1]
-    et2 = 0.0
-    el2 = 0.0
-    umax = 0.0
+def func_leader_step(src: ti.template(), dst: ti.template(), tsrc: ti.template(),
+                     tdst: ti.template(), params: ti.template(), leader_offset: ti.template(),
+                     scal: ti.template(), rec_target: ti.template(), rec_agents: ti.template(),
+                     rec_u: ti.template(), rec_s: ti.template(), b, h, j, t, fs: ti.template(),
+                     fp: ti.template()):
+    """Step 1 for member b: the records of the target and the leader at index j (j >= 0), the
+    target (2) and the leader's implicit SMC (18), (21), as the implicit scheme. Returns
+    (|u_0|_inf, total)."""
     total = 0.0
     if j >= 0:
         for c in ti.static(range(6)):
             rec_target[b, j, c] = tsrc[b, c]
-        for i in range(n):
-            for c in ti.static(range(6)):
-                rec_agents[b, j, i, c] = src[b, i, c]
-    # 1. target (2), explicit
+            rec_agents[b, j, 0, c] = src[b, 0, c]
     total += func_target_dynamics(tsrc, tdst, scal[SCAL.r], b, h)
     for S in ti.static(fs.target_step):
         S.target_step(pack_of(fp, S), tsrc, tdst, scal[SCAL.r], b, h, t)
-    # 2. leader: errors (18) at k, implicit SMC against the target's new acceleration
     e = ti.Vector.zero(ti.f64, 6)
     off0 = ti.Vector([tdst[b, 4], tdst[b, 5]])
     ff = ti.Vector.zero(ti.f64, 2)
@@ -241,48 +263,87 @@ def func_pass_sampled(src: ti.template(), dst: ti.template(), tsrc: ti.template(
     u, s, tot = func_implicit_smc(src, dst, params, scal, b, 0, e, off0, h,
                                   ti.static(fs.has_leader_implicit), ff, t, fs, fp)
     total += tot
-    umax = ti.max(umax, ti.max(ti.abs(u[0]), ti.abs(u[1])))
     if j >= 0:
         for c in ti.static(range(2)):
             rec_u[b, j, 0, c] = u[c]
             rec_s[b, j, 0, c] = s[c]
-    # 2-3. the exchange: messages of instant k, arrivals of instant k - D
+    return ti.max(ti.abs(u[0]), ti.abs(u[1])), total
+
+
+@ti.func
+def func_follower_step(src: ti.template(), dst: ti.template(), tsrc: ti.template(),
+                       params: ti.template(), leader_offset: ti.template(),
+                       indptr: ti.template(), indices: ti.template(), a0: ti.template(),
+                       scal: ti.template(), rec_agents: ti.template(), rec_u: ti.template(),
+                       rec_s: ti.template(), rec_terr: ti.template(), rec_lerr: ti.template(),
+                       held: ti.template(), drop: ti.template(), b, i, h, j, k, t,
+                       fs: ti.template(), fp: ti.template()):
+    """Step 4 for follower i: its observers against what it holds, then its SMC (19)-(21)
+    against the new observers; its records at index j. Returns (et2, el2, |u_i|_inf, total),
+    the observer errors 0 once it has dropped out."""
+    total = 0.0
+    if j >= 0:
+        for c in ti.static(range(6)):
+            rec_agents[b, j, i, c] = src[b, i, c]
+    total += func_follower_solve(src, dst, params, indptr, indices, a0, scal, held, drop, b, i,
+                                 k, h)
+    e_i = func_follower_errors(src, params, b, i)
+    co = params[b, i, COS]
+    si = params[b, i, SIN]
+    off = ti.Vector.zero(ti.f64, 2)  # phi_a+ + R (a_hat+ - phi_a+)
+    dx = dst[b, i, PSI + 4] - dst[b, i, PHI + 4]
+    dy = dst[b, i, PSI + 5] - dst[b, i, PHI + 5]
+    off[0] = dst[b, i, PHI + 4] + (co * dx - si * dy)
+    off[1] = dst[b, i, PHI + 5] + (si * dx + co * dy)
+    ff_i = ti.Vector.zero(ti.f64, 2)
+    for S in ti.static(fs.feedforward):
+        ff_i = ff_i + S.feedforward(pack_of(fp, S), src, params, leader_offset, scal[SCAL.r], b,
+                                    i, t)
+    u_i, s_i, tot_i = func_implicit_smc(src, dst, params, scal, b, i, e_i, off, h,
+                                        ti.static(fs.has_feedforward), ff_i, t, fs, fp)
+    total += tot_i
+    et_i, el_i = func_observer_errors(src, tsrc, b, i)
+    if k >= drop[b, i]:  # a dropped follower leaves the observer metrics
+        et_i = 0.0
+        el_i = 0.0
+    if j >= 0:
+        for c in ti.static(range(2)):
+            rec_u[b, j, i, c] = u_i[c]
+            rec_s[b, j, i, c] = s_i[c]
+        rec_terr[b, j, i - 1] = ti.sqrt(et_i)
+        rec_lerr[b, j, i - 1] = ti.sqrt(el_i)
+        for S in ti.static(fs.record):
+            S.record(pack_of(fp, S), src, tsrc, b, j, i)
+    return et_i, el_i, ti.max(ti.abs(u_i[0]), ti.abs(u_i[1])), total
+
+
+@ti.func
+def func_pass_sampled(src: ti.template(), dst: ti.template(), tsrc: ti.template(),
+                      tdst: ti.template(), params: ti.template(), leader_offset: ti.template(),
+                      indptr: ti.template(), indices: ti.template(), a0: ti.template(),
+                      scal: ti.template(), rec_target: ti.template(), rec_agents: ti.template(),
+                      rec_u: ti.template(), rec_s: ti.template(), rec_terr: ti.template(),
+                      rec_lerr: ti.template(), held: ti.template(), ring: ti.template(),
+                      ring_sent: ti.template(), last: ti.template(), ge: ti.template(),
+                      drop: ti.template(), members: ti.template(), sctrl: ti.template(),
+                      sscal: ti.template(), counts: ti.template(), b, h, j, k, final, t,
+                      fs: ti.template(), fp: ti.template()):
+    """One sampled step of member b (module docstring), agent after agent; returns (et2, el2,
+    umax, bad) as the implicit pass. The features' hooks act as in the implicit step."""
+    et2 = 0.0
+    el2 = 0.0
+    umax, total = func_leader_step(src, dst, tsrc, tdst, params, leader_offset, scal, rec_target,
+                                   rec_agents, rec_u, rec_s, b, h, j, t, fs, fp)
     func_exchange(src, dst, tsrc, tdst, indptr, indices, a0, held, ring, ring_sent, last, ge,
                   drop, members, sctrl, sscal, counts, b, k, t, 1 - final)
-    # 4. every follower: its observers against what it holds, then its SMC (19)-(21)
-    for i in range(1, n):
-        total += func_follower_solve(src, dst, params, indptr, indices, a0, scal, held, drop, b,
-                                     i, k, h)
-        e_i = func_follower_errors(src, params, b, i)
-        co = params[b, i, COS]
-        si = params[b, i, SIN]
-        off = ti.Vector.zero(ti.f64, 2)  # phi_a+ + R (a_hat+ - phi_a+)
-        dx = dst[b, i, PSI + 4] - dst[b, i, PHI + 4]
-        dy = dst[b, i, PSI + 5] - dst[b, i, PHI + 5]
-        off[0] = dst[b, i, PHI + 4] + (co * dx - si * dy)
-        off[1] = dst[b, i, PHI + 5] + (si * dx + co * dy)
-        ff_i = ti.Vector.zero(ti.f64, 2)
-        for S in ti.static(fs.feedforward):
-            ff_i = ff_i + S.feedforward(pack_of(fp, S), src, params, leader_offset, scal[SCAL.r],
-                                        b, i, t)
-        u_i, s_i, tot_i = func_implicit_smc(src, dst, params, scal, b, i, e_i, off, h,
-                                            ti.static(fs.has_feedforward), ff_i, t, fs, fp)
-        total += tot_i
-        umax = ti.max(umax, ti.max(ti.abs(u_i[0]), ti.abs(u_i[1])))
-        et_i, el_i = func_observer_errors(src, tsrc, b, i)
-        if k >= drop[b, i]:  # a dropped follower leaves the observer metrics
-            et_i = 0.0
-            el_i = 0.0
+    for i in range(1, src.shape[1]):
+        et_i, el_i, u_i, tot_i = func_follower_step(
+            src, dst, tsrc, params, leader_offset, indptr, indices, a0, scal, rec_agents, rec_u,
+            rec_s, rec_terr, rec_lerr, held, drop, b, i, h, j, k, t, fs, fp)
         et2 = ti.max(et2, et_i)
         el2 = ti.max(el2, el_i)
-        if j >= 0:
-            for c in ti.static(range(2)):
-                rec_u[b, j, i, c] = u_i[c]
-                rec_s[b, j, i, c] = s_i[c]
-            rec_terr[b, j, i - 1] = ti.sqrt(et_i)
-            rec_lerr[b, j, i - 1] = ti.sqrt(el_i)
-            for S in ti.static(fs.record):
-                S.record(pack_of(fp, S), src, tsrc, b, j, i)
+        umax = ti.max(umax, u_i)
+        total += tot_i
     bad = ti.select(ti.abs(total) <= OVERFLOW, 0, 1)
     return et2, el2, umax, bad
 
