@@ -197,6 +197,9 @@ def _cmd_validate(args) -> int:
     from ..features.communication.spec import comm_spec
 
     comm_spec(cfg, choice.scheme)  # a section the resolved scheme refuses: the error run gives
+    from ..problem.sampling import sampled_spec
+
+    sampled_spec(cfg, choice.scheme)  # communication.period / trigger under another scheme
     print(f"  scheme: {choice.scheme} ({choice.reason})")
     from ..core.gains import observer_gains
 
