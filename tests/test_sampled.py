@@ -89,6 +89,8 @@ def test_an_ensemble_member_equals_its_single_run():
     for k in ("agents", "u"):
         np.testing.assert_array_equal(np.asarray(getattr(ens, k))[0], _arrays(single)[k])
     assert int(ens.stats["messages_sent"][0]) == single.stats["messages_sent"]
+    rate = ens.summary["exchange"]["messages_per_agent_per_second"]
+    assert rate["min"] <= single.summary["exchange"]["messages_per_agent_per_second"] <= rate["max"]
 
 
 @pytest.mark.parametrize("extra,expect", [

@@ -197,9 +197,9 @@ def _check_summary(summary: dict, cfg, spath: Path) -> int:
                for v in dict(summary.get("wall_time", {})).values()):
         raise ResultsFormatError(f"{spath}: field wall_time holds a value that is not a number")
     sc = summary.get("scheme_choice")
-    if isinstance(sc, dict) and sc.get("scheme") not in ("explicit", "implicit"):
+    if isinstance(sc, dict) and sc.get("scheme") not in ("explicit", "implicit", "sampled"):
         raise ResultsFormatError(f"{spath}: field scheme_choice.scheme is {show(sc.get('scheme'), 30)}, "
-                                 "not explicit or implicit")
+                                 "not explicit, implicit or sampled")
     return steps
 
 

@@ -11,8 +11,8 @@ share. The features' NumPy stages live in their folders, ``ti_encircle/features/
 
 import importlib as _importlib
 
-_SUBMODULES = ("driver", "explicit", "implicit", "observer_newton", "observer_solve", "stage",
-               "stages")
+_SUBMODULES = ("driver", "explicit", "implicit", "observer_newton", "observer_solve", "sampled",
+               "stage", "stages")
 
 
 def __getattr__(name: str):

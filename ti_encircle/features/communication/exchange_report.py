@@ -63,8 +63,8 @@ def exchange_lines(summary: dict) -> list[str]:
         f"{r['mean']:.4g} (members {r['min']:.4g} .. {r['max']:.4g})")
     trig = x["trigger"]
     how = "periodic" if trig is None else (
-        f"event-triggered, threshold {trig['constant']:g} + {trig['decaying']:g} "
-        f"exp(-{trig['rate']:g} t)")
+        f"event-triggered, threshold {trig['constant']:g}" + (
+            f" + {trig['decaying']:g} exp(-{trig['rate']:g} t)" if trig["decaying"] else ""))
     return [f"  exchange: T_s = {x['period_s']:g} s ({x['period_steps']} steps), {how}; "
             f"{got} messages per agent per second (periodic: "
             f"{x['periodic_messages_per_agent_per_second']:.4g})"]
