@@ -238,6 +238,8 @@ def estimate_memory(n_followers: float, kind: str, params=None, edges=None, *, n
         parts["communication"] = b * float(comm_per_member)
     if proximity:  # issue #11: the spatial grid, one per member
         parts["proximity"] = grid_bytes(n, b)
+    if scheme == "sampled":  # what each link holds and each agent last sent, a ring slot
+        parts["sampled"] = b * ((2.0 * n_edges + m) * 13.0 + n * 25.0) * 8.0  # (docs/sampled.md)
     dense = n_edges > 10 * m
     keys = {"graph": "topology.kind" if dense and kind == "complete" else
             "topology.params" if dense and params else "followers.count",
@@ -245,6 +247,7 @@ def estimate_memory(n_followers: float, kind: str, params=None, edges=None, *, n
             "records": "ensemble.size" if b > 1 and records / b < 2**30 else
             "integration.record_interval",
             "process": "followers.count", "communication": "communication.delay",
+            "sampled": "followers.count",
             "proximity": "followers.count"}
     return MemoryEstimate(sum(parts.values()), parts, n_edges, n_rec, int(b), keys)
 
