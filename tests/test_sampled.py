@@ -46,6 +46,17 @@ def test_one_pinned_follower_sampled_with_ts_dt_is_the_implicit_scheme():
     assert a.stats["messages_sent"] == 2 * 1000  # leader and follower, every step
 
 
+@pytest.mark.slow
+def test_one_pinned_follower_sampled_is_the_implicit_scheme_on_taichi_too():
+    """The same on the engine (the implicit kernel's fresh compile: slow tier)."""
+    one = ["followers.count=1", "followers.p0=[[4.0, 1.0]]", "topology={kind: ring, pinned: [1]}",
+           "integration.t_final=1"]
+    a = simulate(load_config(PAPER, SHORT + one))
+    b = simulate(load_config(PAPER, SHORT + one + ["integration.scheme=implicit"]))
+    for k, v in _arrays(a).items():
+        np.testing.assert_allclose(v, _arrays(b)[k], rtol=0, atol=1e-12, err_msg=k)
+
+
 def test_the_steady_error_grows_with_the_period_within_the_derived_band():
     errs = []
     for steps in (1, 5, 20):
