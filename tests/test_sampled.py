@@ -5,9 +5,9 @@
 * on the paper's ring the steady observer error grows with T_s, within the derived band
   ``T_s |v_T| d_max / lambda_min(H)``;
 * Taichi equals the NumPy reference with noise, loss (Bernoulli and Gilbert-Elliott), delay,
-  dropout and the threshold trigger on the same streams, and an ensemble member equals its
-  single run;
-* the new keys are checked with their YAML paths; switching graphs are refused.
+  dropout, a schedule of switching graphs and the threshold trigger on the same streams, and an
+  ensemble member equals its single run;
+* the new keys are checked with their YAML paths; proximity switching is refused.
 """
 
 from __future__ import annotations
@@ -23,6 +23,10 @@ PAPER = "configs/paper.yaml"
 SHORT = ["integration.t_final=0.3", "integration.dt=0.001", "output.observer_components=false",
          "integration.scheme=sampled"]
 KEYS = ("agents", "u", "target", "target_obs_error", "leader_obs_error")
+SCHEDULE = ("communication={switching: {kind: schedule, dwell: 0.05, graphs: [{kind: ring}, "
+            "{kind: path}, {kind: complete}]}, loss: {model: gilbert_elliott, p_gb: 0.1, "
+            "p_bg: 0.3, seed: 2}, period: 0.003, delay: 0.002, noise: {std: 0.001}, "
+            "dropout: [{follower: 3, t: 0.12}]}")
 IMPERFECT = [
     "communication={period: 0.01, trigger: {kind: threshold, constant: 0.01, decaying: 0.2, "
     "rate: 3.0}, noise: {std: 0.001, seed: 3}, delay: 0.002, loss: {model: bernoulli, p: 0.2, "
@@ -85,6 +89,25 @@ def test_taichi_equals_numpy_on_imperfect_messages(case):
     assert ti_res.summary["exchange"]["messages"] == ti_res.stats["messages_sent"]
 
 
+def test_switching_graphs_taichi_equals_numpy_and_a_constant_schedule_is_the_fixed_graph():
+    """A schedule of ring, path and complete graphs with every imperfection: both backends alike,
+    the same graph record; a schedule that repeats the topology's graph changes nothing."""
+    ti_res = simulate(load_config(PAPER, SHORT + [SCHEDULE]))
+    np_res = simulate(load_config(PAPER, SHORT + [SCHEDULE, "integration.backend=numpy"]))
+    for k, a in _arrays(ti_res).items():
+        np.testing.assert_allclose(a, _arrays(np_res)[k], rtol=0, atol=1e-9, err_msg=k)
+    for k in ("messages_sent", "links_delivered", "links_sent"):
+        assert ti_res.stats[k] == np_res.stats[k], k
+    sw = ti_res.summary["communication"]["switching"]
+    assert sw == np_res.summary["communication"]["switching"]
+    assert sw["graph_changes"] == 6
+    same = simulate(load_config(PAPER, SHORT + [
+        "communication={switching: {kind: schedule, dwell: 0.05, graphs: [{kind: ring}]}}"]))
+    fixed = _arrays(simulate(load_config(PAPER, SHORT)))
+    for k, a in _arrays(same).items():
+        np.testing.assert_array_equal(a, fixed[k], err_msg=k)
+
+
 def test_the_trigger_sends_fewer_messages_than_periodic_exchange():
     periodic = simulate(load_config(PAPER, SHORT + ["communication={period: 0.002}"]))
     trig = simulate(load_config(PAPER, SHORT + [
@@ -111,7 +134,7 @@ def test_an_ensemble_member_equals_its_single_run():
     (["integration.scheme=implicit", "communication={trigger: {kind: threshold}}"],
      "communication.trigger: sets the message exchange"),
     (["communication={switching: {kind: proximity, radius: 3.0}}"],
-     "communication.switching: switching graphs run with the explicit scheme only"),
+     "communication.switching: kind proximity runs with the explicit scheme only"),
     (["communication={dropout: {events: [{follower: 2, t: 0.1}], reassign: true}}"],
      "communication.dropout.reassign"),
 ])
@@ -140,7 +163,7 @@ def test_every_feature_that_says_sampled_runs_it_taichi_equal_to_numpy(feature, 
 def test_the_per_step_launch_equals_the_fused_one():
     """Three parallel launches a step (ensembles too) give the fused kernel's run, counts
     included (a fresh compile of the per-step kernels, about 10 s: slow tier)."""
-    cfg = SHORT + [IMPERFECT[1], "ensemble={size: 2, seed: 1}"]
+    cfg = SHORT + [SCHEDULE, "ensemble={size: 2, seed: 1}"]
     a = simulate(load_config(PAPER, cfg + ["integration.launch=per_step"]))
     b = simulate(load_config(PAPER, cfg + ["integration.launch=fused_loop"]))
     for k, v in _arrays(a).items():

@@ -14,7 +14,8 @@ import numpy as np
 
 from ..errors import ConfigError
 
-__all__ = ["TRIGGER_NONE", "TRIGGER_THRESHOLD", "SampledSpec", "sampled_spec"]
+__all__ = ["TRIGGER_NONE", "TRIGGER_THRESHOLD", "SampledSpec", "sampled_spec",
+           "MAX_SCHEDULE_GRAPHS", "schedule_links", "schedule_log"]
 
 #: ``SampledSpec.trigger_kind`` codes (also the Taichi kernel's).
 TRIGGER_NONE, TRIGGER_THRESHOLD = 0, 1
@@ -82,3 +83,60 @@ def sampled_spec(cfg, scheme: str) -> SampledSpec | None:
     return SampledSpec(period_steps=max(1, period), trigger_kind=TRIGGER_THRESHOLD,
                        constant=float(trig.constant), decaying=float(trig.decaying),
                        rate=float(trig.rate))
+
+
+#: The most graphs of a schedule the sampled scheme takes (one bit each of an int64 mask).
+MAX_SCHEDULE_GRAPHS = 62
+
+
+def schedule_links(problem):
+    """The follower links of a sampled run: its CSR and, per CSR entry, which graphs hold it.
+
+    Without switching: the problem's CSR, every entry in graph 0 of 1. With
+    ``communication.switching: {kind: schedule}``: the CSR of the **union** of the schedule's
+    graphs (rows sorted), each entry's bit g set where graph g holds it; graph
+    ``(k // period) mod G`` is active at step k (docs/sampled.md, "Switching graphs").
+
+    Returns
+    -------
+    indptr, indices : ndarray of int32, shapes (M + 1,), (nnz,)
+    mask : ndarray of int64, shape (nnz,)
+    period, n_graphs : int
+        Steps a graph stays active (``n_steps + 1`` without switching) and G.
+    """
+    sw = None if problem.comm is None else problem.comm.switching
+    if sw is None:
+        nnz = len(problem.indices)
+        return (np.asarray(problem.indptr, np.int32), np.asarray(problem.indices, np.int32),
+                np.ones(nnz, np.int64), int(problem.n_steps) + 1, 1)
+    m = int(problem.n_followers)
+    keys, bits = [], []
+    for g, e in enumerate(sw.graphs):
+        e = np.asarray(e, np.int64).reshape(-1, 2) - 1
+        keys.append(np.concatenate([e[:, 0] * m + e[:, 1], e[:, 1] * m + e[:, 0]]))
+        bits.append(np.full(2 * len(e), 1 << g, np.int64))
+    key = np.concatenate(keys) if keys else np.zeros(0, np.int64)
+    bit = np.concatenate(bits) if bits else np.zeros(0, np.int64)
+    uniq, inv = np.unique(key, return_inverse=True)
+    mask = np.zeros(len(uniq), np.int64)
+    np.bitwise_or.at(mask, inv, bit)
+    rows, cols = uniq // m, uniq % m
+    indptr = np.zeros(m + 1, np.int64)
+    np.cumsum(np.bincount(rows, minlength=m), out=indptr[1:])
+    return indptr.astype(np.int32), cols.astype(np.int32), mask, int(sw.period), len(sw.graphs)
+
+
+def schedule_log(problem, batch: int, drop_steps=None):
+    """The graph record (``RawRun.switching``, (B,) str) of a sampled run with a schedule: its
+    graphs do not depend on the state, so the record is replayed from the schedule (every
+    switch step ``0, period, ...`` up to ``n_steps``, as the explicit scheme's). None without
+    switching."""
+    sw = None if problem.comm is None else problem.comm.switching
+    if sw is None:
+        return None
+    from ..features.switching.spec import GraphLogs
+
+    log = GraphLogs(sw, problem.record_steps, problem.n_steps, batch, drop_steps)
+    for k in range(0, int(problem.n_steps) + 1, int(sw.period)):
+        log.switch(k, [sw.graphs[(k // sw.period) % len(sw.graphs)]] * batch)
+    return log.finish()

@@ -77,13 +77,19 @@ class SampledExchange:
         self.comm = problem.comm
         self.dt = float(problem.dt)
         self.n_steps = int(problem.n_steps)
+        from ...problem.sampling import schedule_links
+
         m = problem.n_followers
-        recv, send = link_endpoints(problem.indptr, problem.indices)
-        nnz = len(problem.indices)
+        indptr, indices, mask, self.graph_period, self.n_graphs = schedule_links(problem)
+        recv, send = link_endpoints(indptr, indices)
+        nnz = len(indices)
         a0 = np.asarray(problem.a0, np.float64)
         weight = np.concatenate([np.ones(nnz), a0])
         live = weight > 0
         self.recv, self.send, self.weight = recv[live], send[live], weight[live]
+        # which schedule graphs hold each link (the leader's links: all of them)
+        self.mask = np.concatenate([mask, np.full(m, -1, np.int64)])[live]
+        self.problem = problem
         self.rows = sp.csr_matrix((self.weight, (self.recv - 1, np.arange(len(self.recv)))),
                                   shape=(m, len(self.recv)))
         self.h_g1 = problem.dt * np.asarray(co.gain_sig2)
@@ -106,6 +112,12 @@ class SampledExchange:
         self.delivered = 0
         self.carried = 0
 
+    def _alive(self, k: int) -> np.ndarray:
+        """(E,) bool: the links of step k's graph whose two ends still talk."""
+        g = (k // self.graph_period) % self.n_graphs
+        on = ((self.mask >> g) & 1).astype(bool)
+        return on & (k < self.drop[self.recv]) & (k < self.drop[self.send])
+
     # -- the stage's hooks ---------------------------------------------------------------------
     def before_step(self, k: int, x: np.ndarray, target: np.ndarray, co) -> None:
         """Outer step k from the state ``x`` (N, 20): the followers' messages of step k."""
@@ -125,11 +137,16 @@ class SampledExchange:
 
     def raw_fields(self) -> dict:
         """``messages``: the send events over steps 0 .. n_steps - 1, (1,); ``links``: the
-        (delivered, carried) packets, (1,) each, with a ``communication`` section."""
+        (delivered, carried) packets, (1,) each, with a ``communication`` section; ``switching``:
+        the schedule's graph record, (1,) str (None without switching)."""
+        from ...problem.sampling import schedule_log
+
         out = {"messages": np.array([self.messages], np.int64)}
         if self.comm is not None:
             out["links"] = (np.array([self.delivered], np.int64),
                             np.array([self.carried], np.int64))
+            drop = None if self.comm.dropout is None else self.drop[None]
+            out["switching"] = schedule_log(self.problem, 1, drop)
         return out
 
     # -- the exchange ----------------------------------------------------------------------------
@@ -152,7 +169,7 @@ class SampledExchange:
         if e < 0 or e % self.period:
             return
         slot = (e // self.period) % self.depth
-        alive = (k < self.drop[self.recv]) & (k < self.drop[self.send])
+        alive = self._alive(k)
         carry = self.ring_sent[slot][self.send] & alive
         c = self.comm
         lost = np.zeros(len(self.recv), bool)
@@ -209,7 +226,7 @@ class SampledExchange:
         if k % self.period == 0:
             self._send(k, _message(self.x, ref_new))
         self._arrive(k)
-        alive = (k < self.drop[self.recv]) & (k < self.drop[self.send])
+        alive = self._alive(k)
         rows = self.rows[:, np.flatnonzero(alive)]
         c = rows @ self.held[alive]  # sum_e w_e held_e
         d = np.asarray(rows.sum(axis=1)).reshape(-1, 1)  # H_ii of the remaining graph

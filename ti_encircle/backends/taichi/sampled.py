@@ -38,7 +38,8 @@ __all__ = ["SCTRL", "SSCAL", "SCOUNT", "build_sampled_kernel"]
 
 #: The exchange's integers (an int64 array) and floats (float64), by name.
 SCTRL = Columns("sampled control", ("period", "trigger", "delay", "depth", "noisy",
-                                     "loss_model", "noise_seed", "loss_seed"), dtype="int64")
+                                     "loss_model", "noise_seed", "loss_seed", "graph_period",
+                                     "n_graphs"), dtype="int64")
 SSCAL = Columns("sampled scalars", ("constant", "decaying", "rate", "std_p", "std_v", "std_a",
                                     "p", "p_gb", "p_bg", "loss_good", "loss_bad", "pi_bad"))
 #: Per member: messages sent, packets carried, packets delivered (steps 0 .. n_steps - 1).
@@ -60,14 +61,20 @@ def func_message(src: ti.template(), tsrc: ti.template(), dst: ti.template(), td
 
 
 @ti.func
-def func_slot(indptr: ti.template(), indices: ti.template(), a0: ti.template(), i, q):
+def func_slot(indptr: ti.template(), indices: ti.template(), a0: ti.template(),
+              gmask: ti.template(), sctrl: ti.template(), i, q, k):
     """Link slot of follower i's q-th incoming link (``indptr[i-1] <= q <= indptr[i]``, the
-    last its leader link): (slot e, sender j, weight w; w = 0: not a live link)."""
+    last its leader link): (slot e, sender j, weight w; w = 0: not a link of step k's graph,
+    :func:`ti_encircle.problem.sampling.schedule_links`)."""
     e = q
     j = 0
     wgt = 1.0
     if q < indptr[i]:
         j = indices[q] + 1
+        g = (k // ti.cast(sctrl[SCTRL.graph_period], ti.i32)) % ti.cast(sctrl[SCTRL.n_graphs],
+                                                                       ti.i32)
+        if (gmask[q] >> ti.cast(g, ti.i64)) & 1 == 0:
+            wgt = 0.0
     else:
         e = indptr[indptr.shape[0] - 1] + i - 1
         wgt = a0[i - 1]
@@ -90,11 +97,11 @@ def func_init_agent(src: ti.template(), tsrc: ti.template(), last: ti.template()
 def func_init_links(src: ti.template(), tsrc: ti.template(), indptr: ti.template(),
                     indices: ti.template(), a0: ti.template(), held: ti.template(),
                     ge: ti.template(), members: ti.template(), sctrl: ti.template(),
-                    sscal: ti.template(), b, i):
+                    sscal: ti.template(), gmask: ti.template(), b, i):
     """Before step 0: follower i's links hold the senders' values at t = 0; their
     Gilbert-Elliott chains start in the stationary law (step word 0)."""
     for q in range(indptr[i - 1], indptr[i] + 1):
-        e, j, wgt = func_slot(indptr, indices, a0, i, q)
+        e, j, wgt = func_slot(indptr, indices, a0, gmask, sctrl, i, q, 0)
         for c in range(12):
             v = 0.0
             if j == 0:
@@ -140,8 +147,8 @@ def func_send(src: ti.template(), dst: ti.template(), tsrc: ti.template(), tdst:
 def func_arrive(indptr: ti.template(), indices: ti.template(), a0: ti.template(),
                 held: ti.template(), ring: ti.template(), ring_sent: ti.template(),
                 ge: ti.template(), drop: ti.template(), members: ti.template(),
-                sctrl: ti.template(), sscal: ti.template(), counts: ti.template(), b, i, k,
-                count):
+                sctrl: ti.template(), sscal: ti.template(), counts: ti.template(),
+                gmask: ti.template(), b, i, k, count):
     """Step 3 for follower i at step k: the messages of instant ``e = k - D`` arrive over its
     live links (loss, then noise, with step word e); a delivered one replaces what it holds."""
     period = ti.cast(sctrl[SCTRL.period], ti.i32)
@@ -150,7 +157,7 @@ def func_arrive(indptr: ti.template(), indices: ti.template(), a0: ti.template()
         slot = (e_k // period) % ti.cast(sctrl[SCTRL.depth], ti.i32)
         mem = members[b]
         for q in range(indptr[i - 1], indptr[i] + 1):
-            e, j, wgt = func_slot(indptr, indices, a0, i, q)
+            e, j, wgt = func_slot(indptr, indices, a0, gmask, sctrl, i, q, k)
             if wgt > 0.0 and k < drop[b, i] and k < drop[b, j] and ring_sent[b, slot, j] > 0.5:
                 lost = 0
                 u = func_uniform_pair(sctrl[SCTRL.loss_seed], mem, e_k, i, j, CH_LOSS)
@@ -184,13 +191,15 @@ def func_exchange(src: ti.template(), dst: ti.template(), tsrc: ti.template(),
                   a0: ti.template(), held: ti.template(), ring: ti.template(),
                   ring_sent: ti.template(), last: ti.template(), ge: ti.template(),
                   drop: ti.template(), members: ti.template(), sctrl: ti.template(),
-                  sscal: ti.template(), counts: ti.template(), b, k, t, count):
+                  sscal: ti.template(), counts: ti.template(), gmask: ti.template(), b, k, t,
+                  count):
     """Steps 2-3 of the module docstring for member b at step k, agent after agent (the fused
     launch; the per-step launch runs the same pieces in parallel, :mod:`.sampled_step`)."""
     n = src.shape[1]
     if k == 0:
         for i in range(1, n):
-            func_init_links(src, tsrc, indptr, indices, a0, held, ge, members, sctrl, sscal, b, i)
+            func_init_links(src, tsrc, indptr, indices, a0, held, ge, members, sctrl, sscal,
+                            gmask, b, i)
         for i in range(n):
             func_init_agent(src, tsrc, last, b, i)
     for i in range(n):
@@ -198,14 +207,14 @@ def func_exchange(src: ti.template(), dst: ti.template(), tsrc: ti.template(),
                   k, t, count)
     for i in range(1, n):
         func_arrive(indptr, indices, a0, held, ring, ring_sent, ge, drop, members, sctrl, sscal,
-                    counts, b, i, k, count)
+                    counts, gmask, b, i, k, count)
 
 
 @ti.func
 def func_follower_solve(src: ti.template(), dst: ti.template(), params: ti.template(),
                         indptr: ti.template(), indices: ti.template(), a0: ti.template(),
-                        scal: ti.template(), held: ti.template(), drop: ti.template(), b, i, k,
-                        h):
+                        scal: ti.template(), held: ti.template(), drop: ti.template(),
+                        sctrl: ti.template(), gmask: ti.template(), b, i, k, h):
     """Step 4: follower i's observer inclusion (9), (16) with what it holds, into ``dst``:
     ``c_i = sum_e w_e held_e``, ``d_i = sum_e w_e`` over its live links (both ends talking at
     k), the closed-form root of :func:`.observer_solve.func_local_root`, ``o = (z + c_i) / d_i``;
@@ -214,7 +223,7 @@ def func_follower_solve(src: ti.template(), dst: ti.template(), params: ti.templ
     d = 0.0
     if k < drop[b, i]:
         for q in range(indptr[i - 1], indptr[i] + 1):
-            e, j, wgt = func_slot(indptr, indices, a0, i, q)
+            e, j, wgt = func_slot(indptr, indices, a0, gmask, sctrl, i, q, k)
             if wgt > 0.0 and k < drop[b, j]:
                 d += wgt
                 for c in ti.static(range(12)):
@@ -276,8 +285,9 @@ def func_follower_step(src: ti.template(), dst: ti.template(), tsrc: ti.template
                        indptr: ti.template(), indices: ti.template(), a0: ti.template(),
                        scal: ti.template(), rec_agents: ti.template(), rec_u: ti.template(),
                        rec_s: ti.template(), rec_terr: ti.template(), rec_lerr: ti.template(),
-                       held: ti.template(), drop: ti.template(), b, i, h, j, k, t,
-                       fs: ti.template(), fp: ti.template()):
+                       held: ti.template(), drop: ti.template(), sctrl: ti.template(),
+                       gmask: ti.template(), b, i, h, j, k, t, fs: ti.template(),
+                       fp: ti.template()):
     """Step 4 for follower i: its observers against what it holds, then its SMC (19)-(21)
     against the new observers; its records at index j. Returns (et2, el2, |u_i|_inf, total),
     the observer errors 0 once it has dropped out."""
@@ -285,8 +295,8 @@ def func_follower_step(src: ti.template(), dst: ti.template(), tsrc: ti.template
     if j >= 0:
         for c in ti.static(range(6)):
             rec_agents[b, j, i, c] = src[b, i, c]
-    total += func_follower_solve(src, dst, params, indptr, indices, a0, scal, held, drop, b, i,
-                                 k, h)
+    total += func_follower_solve(src, dst, params, indptr, indices, a0, scal, held, drop, sctrl,
+                                 gmask, b, i, k, h)
     e_i = func_follower_errors(src, params, b, i)
     co = params[b, i, COS]
     si = params[b, i, SIN]
@@ -326,8 +336,8 @@ def func_pass_sampled(src: ti.template(), dst: ti.template(), tsrc: ti.template(
                       rec_lerr: ti.template(), held: ti.template(), ring: ti.template(),
                       ring_sent: ti.template(), last: ti.template(), ge: ti.template(),
                       drop: ti.template(), members: ti.template(), sctrl: ti.template(),
-                      sscal: ti.template(), counts: ti.template(), b, h, j, k, final, t,
-                      fs: ti.template(), fp: ti.template()):
+                      sscal: ti.template(), counts: ti.template(), gmask: ti.template(), b, h,
+                      j, k, final, t, fs: ti.template(), fp: ti.template()):
     """One sampled step of member b (module docstring), agent after agent; returns (et2, el2,
     umax, bad) as the implicit pass. The features' hooks act as in the implicit step."""
     et2 = 0.0
@@ -335,11 +345,11 @@ def func_pass_sampled(src: ti.template(), dst: ti.template(), tsrc: ti.template(
     umax, total = func_leader_step(src, dst, tsrc, tdst, params, leader_offset, scal, rec_target,
                                    rec_agents, rec_u, rec_s, b, h, j, t, fs, fp)
     func_exchange(src, dst, tsrc, tdst, indptr, indices, a0, held, ring, ring_sent, last, ge,
-                  drop, members, sctrl, sscal, counts, b, k, t, 1 - final)
+                  drop, members, sctrl, sscal, counts, gmask, b, k, t, 1 - final)
     for i in range(1, src.shape[1]):
         et_i, el_i, u_i, tot_i = func_follower_step(
             src, dst, tsrc, params, leader_offset, indptr, indices, a0, scal, rec_agents, rec_u,
-            rec_s, rec_terr, rec_lerr, held, drop, b, i, h, j, k, t, fs, fp)
+            rec_s, rec_terr, rec_lerr, held, drop, sctrl, gmask, b, i, h, j, k, t, fs, fp)
         et2 = ti.max(et2, et_i)
         el2 = ti.max(el2, el_i)
         umax = ti.max(umax, u_i)
@@ -359,7 +369,7 @@ def func_sampled_steps(state_a: ti.template(), state_b: ti.template(), target_a:
                        ring: ti.template(), ring_sent: ti.template(), last: ti.template(),
                        ge: ti.template(), drop: ti.template(), members: ti.template(),
                        sctrl: ti.template(), sscal: ti.template(), counts: ti.template(),
-                       fs: ti.template(), fp: ti.template()):
+                       gmask: ti.template(), fs: ti.template(), fp: ti.template()):
     """The sampled scheme over outer steps ``ctrl[CTRL.k_start] <= k < ctrl[CTRL.k_end]``:
     parallel over members b, serial in time, the buffers swapped as the implicit kernel's. Step
     ``k = n_steps`` is computed for the u it records, and not taken."""
@@ -378,8 +388,8 @@ def func_sampled_steps(state_a: ti.template(), state_b: ti.template(), target_a:
                 et2, el2, umax, bad = func_pass_sampled(
                     state_a, state_b, target_a, target_b, params, leader_offset, indptr,
                     indices, a0, scal, rec_target, rec_agents, rec_u, rec_s, rec_terr, rec_lerr,
-                    held, ring, ring_sent, last, ge, drop, members, sctrl, sscal, counts, b, dt,
-                    j, k, final, t, fs, fp)
+                    held, ring, ring_sent, last, ge, drop, members, sctrl, sscal, counts, gmask,
+                    b, dt, j, k, final, t, fs, fp)
                 stats[b, STATS.peak_u] = ti.max(stats[b, STATS.peak_u], umax)
                 if et2 > tol2:
                     stats[b, STATS.last_t] = ti.cast(k, ti.f64)
@@ -414,11 +424,11 @@ def build_sampled_kernel(fs, root):
                 ctrl: i64_1, stats: f64_2, rec_target: f64_3, rec_agents: f64_4, rec_u: f64_4,
                 rec_s: f64_4, rec_terr: f64_3, rec_lerr: f64_3, held: f64_3, ring: f64_4,
                 ring_sent: f64_3, last: f64_3, ge: f64_2, drop: i64_2, members: i64_1,
-                sctrl: i64_1, sscal: f64_1, counts: f64_2):
+                sctrl: i64_1, sscal: f64_1, counts: f64_2, gmask: i64_1):
             func_sampled_steps(state_a, state_b, target_a, target_b, params, leader_offset,
                                indptr, indices, a0, scal, ctrl, stats, rec_target, rec_agents,
                                rec_u, rec_s, rec_terr, rec_lerr, held, ring, ring_sent, last, ge,
-                               drop, members, sctrl, sscal, counts, fs, scal)
+                               drop, members, sctrl, sscal, counts, gmask, fs, scal)
         return kernel_run_fused_sampled
 
     @ti.kernel
@@ -428,9 +438,9 @@ def build_sampled_kernel(fs, root):
             ctrl: i64_1, stats: f64_2, rec_target: f64_3, rec_agents: f64_4, rec_u: f64_4,
             rec_s: f64_4, rec_terr: f64_3, rec_lerr: f64_3, held: f64_3, ring: f64_4,
             ring_sent: f64_3, last: f64_3, ge: f64_2, drop: i64_2, members: i64_1,
-            sctrl: i64_1, sscal: f64_1, counts: f64_2, fp: root):
+            sctrl: i64_1, sscal: f64_1, counts: f64_2, gmask: i64_1, fp: root):
         func_sampled_steps(state_a, state_b, target_a, target_b, params, leader_offset, indptr,
                            indices, a0, scal, ctrl, stats, rec_target, rec_agents, rec_u, rec_s,
                            rec_terr, rec_lerr, held, ring, ring_sent, last, ge, drop, members,
-                           sctrl, sscal, counts, fs, fp)
+                           sctrl, sscal, counts, gmask, fs, fp)
     return kernel_run_fused_sampled_features

@@ -63,7 +63,8 @@ def build_sampled_step_kernels(fs, root):
             indptr: i32_1, indices: i32_1, a0: f64_1, scal: f64_1, ctrl: i64_1, stats: f64_2,
             rec_agents: f64_4, rec_u: f64_4, rec_s: f64_4, rec_terr: f64_3, rec_lerr: f64_3,
             held: f64_3, ring: f64_4, ring_sent: f64_3, ge: f64_2, drop: i64_2,
-            members: i64_1, sctrl: i64_1, sscal: f64_1, counts: f64_2, fp: pack):
+            members: i64_1, sctrl: i64_1, sscal: f64_1, counts: f64_2, gmask: i64_1,
+            fp: pack):
         k = ti.cast(ctrl[CTRL.k_start], ti.i32)
         count = ti.select(k < ctrl[CTRL.n_steps], 1, 0)
         j = func_record_index(k, ctrl[CTRL.n_steps], ctrl[CTRL.rec_interval])
@@ -72,13 +73,13 @@ def build_sampled_step_kernels(fs, root):
             i = q + 1
             if k == 0:
                 func_init_links(src, tsrc, indptr, indices, a0, held, ge, members, sctrl, sscal,
-                                b, i)
+                                gmask, b, i)
             func_arrive(indptr, indices, a0, held, ring, ring_sent, ge, drop, members, sctrl,
-                        sscal, counts, b, i, k, count)
+                        sscal, counts, gmask, b, i, k, count)
             et_i, el_i, u_i, total = func_follower_step(
                 src, dst, tsrc, params, leader_offset, indptr, indices, a0, scal, rec_agents,
-                rec_u, rec_s, rec_terr, rec_lerr, held, drop, b, i, scal[SCAL.dt], j, k, t, fs,
-                fp)
+                rec_u, rec_s, rec_terr, rec_lerr, held, drop, sctrl, gmask, b, i, scal[SCAL.dt],
+                j, k, t, fs, fp)
             ti.atomic_max(stats[b, STATS.max_et2], et_i)
             ti.atomic_max(stats[b, STATS.max_el2], el_i)
             ti.atomic_max(stats[b, STATS.peak_u], u_i)

@@ -257,7 +257,10 @@ class SampledBuffers(RunBuffers):
         super().__init__(pb, dtype, launch=launch, kind="sampled")
         b, n, m = pb.batch, pb.n_agents, pb.n_followers
         spec, comm = pb.sampled, pb.comm
-        e = int(pb.indptr[-1]) + m
+        from ...problem.sampling import schedule_links, schedule_log
+
+        indptr, indices, mask, gp, ng = schedule_links(pb)  # a schedule: its graphs' union
+        e = len(indices) + m
         delay = 0 if comm is None else int(comm.delay_steps)
         depth = delay // int(spec.period_steps) + 1
         self.held = np.zeros((b, max(e, 1), 12))
@@ -276,7 +279,8 @@ class SampledBuffers(RunBuffers):
                                 delay=delay, depth=depth,
                                 noisy=0 if comm is None else int(comm.noisy), loss_model=model,
                                 noise_seed=0 if comm is None else int(comm.noise_seed),
-                                loss_seed=0 if comm is None else int(comm.loss_seed))
+                                loss_seed=0 if comm is None else int(comm.loss_seed),
+                                graph_period=gp, n_graphs=ng)
         std = np.zeros(3) if comm is None else comm.noise_std
         self.sscal = SSCAL.pack(constant=spec.constant, decaying=spec.decaying, rate=spec.rate,
                                 std_p=std[0], std_v=std[1], std_a=std[2], p=loss[0],
@@ -284,11 +288,16 @@ class SampledBuffers(RunBuffers):
                                 pi_bad=loss[1] / (loss[1] + loss[2]) if model == 2 else 0.0)
         self.counts = SCOUNT.zeros(b)
         self.has_links = comm is not None
+        self.indptr = np.ascontiguousarray(indptr, dtype=np.int32)
+        self.indices = np.ascontiguousarray(indices if len(indices) else np.zeros(1), np.int32)
+        self.gmask = np.ascontiguousarray(mask if len(mask) else np.zeros(1), np.int64)
+        drop = None if comm is None or comm.dropout is None else self.drop
+        self.switching = schedule_log(pb, b, drop)
 
     def sampled_args(self) -> tuple:
         """The exchange's kernel arguments, after the core ones."""
         return (self.held, self.ring, self.ring_sent, self.last, self.ge, self.drop,
-                self.members, self.sctrl, self.sscal, self.counts)
+                self.members, self.sctrl, self.sscal, self.counts, self.gmask)
 
     def raw_fields(self) -> dict:
         """The features' fields plus ``messages`` and, with a ``communication`` section,
@@ -301,6 +310,7 @@ class SampledBuffers(RunBuffers):
         if self.has_links:
             out["links"] = (c[:, SCOUNT.delivered].astype(np.int64),
                             c[:, SCOUNT.carried].astype(np.int64))
+            out["switching"] = self.switching
         return out
 
 
@@ -351,7 +361,7 @@ class SampledScheme(ImplicitScheme):
             follow(src, dst, tsrc, buf.params, buf.leader_offset, buf.indptr, buf.indices,
                    buf.a0, buf.scal, ctrl, st, buf.rec_agents, buf.rec_u, buf.rec_s,
                    buf.rec_terr, buf.rec_lerr, buf.held, buf.ring, buf.ring_sent, buf.ge,
-                   buf.drop, buf.members, buf.sctrl, buf.sscal, buf.counts, *packs)
+                   buf.drop, buf.members, buf.sctrl, buf.sscal, buf.counts, buf.gmask, *packs)
 
         done = []
         engine.compile_s = engine._compile(f"sampled-step-{engine.precision}", self, buf,

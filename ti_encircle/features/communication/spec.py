@@ -97,7 +97,19 @@ def comm_spec(cfg, scheme: str) -> CommSpec | None:
     comm = getattr(cfg, "communication", None)
     if comm is None or comm.is_perfect():
         return None
-    if scheme != "explicit" and comm.switching is not None:
+    sw = comm.switching
+    if scheme == "sampled" and sw is not None and sw.kind == "schedule":
+        from ...problem.sampling import MAX_SCHEDULE_GRAPHS
+
+        if len(sw.graphs) > MAX_SCHEDULE_GRAPHS:
+            raise ConfigError([f"communication.switching.graphs: {len(sw.graphs)} graphs; the "
+                               f"sampled scheme takes at most {MAX_SCHEDULE_GRAPHS} (repeat "
+                               "fewer graphs, or set integration.scheme: explicit)"])
+    elif scheme == "sampled" and sw is not None:
+        raise ConfigError(["communication.switching: kind proximity runs with the explicit scheme "
+                           "only (this run resolved integration.scheme to sampled, which takes "
+                           "kind: schedule); set integration.scheme: explicit, or use a schedule"])
+    elif scheme != "explicit" and comm.switching is not None:
         raise ConfigError([f"communication.switching: switching graphs run with the explicit "
                            f"scheme only (this run resolved integration.scheme to {scheme}); set "
                            "integration.scheme: explicit, or remove communication.switching"])
