@@ -159,7 +159,11 @@ def _check_integration(g: IntegrationConfig) -> list[str]:
 def _check_precision_arch(g: IntegrationConfig) -> list[str]:
     """``integration.precision`` and ``integration.arch`` against the scheme and backend."""
     errs = []
-    if g.precision == "f32" and g.scheme in ("implicit", "auto", "sampled"):
+    if g.precision == "f32" and g.scheme == "sampled":
+        errs.append("integration.precision: f32 is available for the explicit scheme only (the "
+                    "sampled scheme's kernels are float64); use precision f64, or set "
+                    "integration.scheme: explicit")
+    elif g.precision == "f32" and g.scheme in ("implicit", "auto"):
         picked = " (scheme auto may pick it)" if g.scheme == "auto" else ""
         errs.append("integration.precision: f32 is available for the explicit scheme only (the "
                     f"implicit solve{picked} stops at changes below implicit_tol = "
