@@ -108,6 +108,20 @@ def test_switching_graphs_taichi_equals_numpy_and_a_constant_schedule_is_the_fix
         np.testing.assert_array_equal(a, fixed[k], err_msg=k)
 
 
+def test_reassigned_slots_taichi_equals_numpy():
+    """Dropout with ``reassign``: the remaining followers take the new slots from the dropout's
+    step on, alike in both backends (and not the run that keeps the slots)."""
+    ra = ("communication={period: 0.002, noise: {std: 0.001}, dropout: {events: [{follower: 2, "
+          "t: 0.1}, {follower: 4, t: 0.2}], reassign: true}}")
+    ti_res = simulate(load_config(PAPER, SHORT + [ra]))
+    np_res = simulate(load_config(PAPER, SHORT + [ra, "integration.backend=numpy"]))
+    for k, a in _arrays(ti_res).items():
+        np.testing.assert_allclose(a, _arrays(np_res)[k], rtol=0, atol=1e-9, err_msg=k)
+    kept = simulate(load_config(PAPER, SHORT + [ra.replace("reassign: true", "reassign: false")]))
+    assert np.max(np.abs(np.asarray(kept.agents) - np.asarray(ti_res.agents))) > 1e-3
+    assert ti_res.summary["communication"]["dropout"]["slots"] == "reassigned evenly"
+
+
 def test_the_trigger_sends_fewer_messages_than_periodic_exchange():
     periodic = simulate(load_config(PAPER, SHORT + ["communication={period: 0.002}"]))
     trig = simulate(load_config(PAPER, SHORT + [
@@ -135,8 +149,6 @@ def test_an_ensemble_member_equals_its_single_run():
      "communication.trigger: sets the message exchange"),
     (["communication={switching: {kind: proximity, radius: 3.0}}"],
      "communication.switching: kind proximity runs with the explicit scheme only"),
-    (["communication={dropout: {events: [{follower: 2, t: 0.1}], reassign: true}}"],
-     "communication.dropout.reassign"),
 ])
 def test_the_new_keys_are_checked_with_their_paths(extra, expect):
     with pytest.raises(ConfigError) as err:

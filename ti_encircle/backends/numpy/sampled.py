@@ -101,6 +101,9 @@ class SampledExchange:
         n = m + 1
         self.drop = np.full(n, _NEVER, np.int64) if c is None or c.dropout is None else \
             np.asarray(c.drop_steps(1, n)[0], np.int64)
+        # dropout with reassign: the (step, cos, sin) slot changes still to apply
+        self.slots = [] if c is None or c.dropout is None else \
+            list(c.dropout.slot_changes(self.member))
         self.ring = np.zeros((self.depth, n, 12))
         self.ring_sent = np.zeros((self.depth, n), bool)
         self.last = None  # (N, 12) what each agent last sent
@@ -120,7 +123,11 @@ class SampledExchange:
 
     # -- the stage's hooks ---------------------------------------------------------------------
     def before_step(self, k: int, x: np.ndarray, target: np.ndarray, co) -> None:
-        """Outer step k from the state ``x`` (N, 20): the followers' messages of step k."""
+        """Outer step k from the state ``x`` (N, 20): the slots of a reassigning dropout into
+        ``co`` (from the step of the dropout on), the followers' messages of step k."""
+        while self.slots and self.slots[0][0] <= k:
+            _, cs, sn = self.slots.pop(0)
+            co.set_slots(cs[1:], sn[1:])
         self.k, self.x = k, x
         if self.held is None:  # before anything arrives: the senders' values at t = 0
             from .stages import reference_state

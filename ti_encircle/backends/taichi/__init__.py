@@ -18,7 +18,7 @@ from .taichi_frontend import install_class_check as _install_class_check
 _install_class_check()  # a lighter check at each decoration: seconds off importing the kernels
 
 _SUBMODULES = ("explicit", "implicit", "layout", "observer_solve", "pipeline", "sampled",
-               "sampled_step", "schemes", "stage", "stages", "streams")
+               "sampled_runs", "sampled_step", "schemes", "stage", "stages", "streams")
 
 
 def __getattr__(name: str):

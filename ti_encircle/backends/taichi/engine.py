@@ -224,10 +224,11 @@ class Engine:
             raise ConfigError([f"integration.precision: {self.precision} is available for the explicit scheme only"])
         launch = choose_launch(problem, self.launch)
         buf = scheme.buffers(problem, PRECISIONS[self.precision], launch)
-        if launch == "fused_loop":
+        if hasattr(scheme, "run_per_step"):  # a scheme with its own loops (sampled)
+            run = scheme.run_fused if launch == "fused_loop" else scheme.run_per_step
+            final = run(self, problem, buf, progress)
+        elif launch == "fused_loop":
             final = self._run_fused(problem, scheme, buf, progress)
-        elif hasattr(scheme, "run_per_step"):  # a scheme with its own per-step loop (sampled)
-            final = scheme.run_per_step(self, problem, buf, progress)
         else:
             final = self._run_per_step(problem, scheme, buf, progress)
         _raise_on_failure(problem, scheme, buf, final)

@@ -293,6 +293,25 @@ class SampledBuffers(RunBuffers):
         self.gmask = np.ascontiguousarray(mask if len(mask) else np.zeros(1), np.int64)
         drop = None if comm is None or comm.dropout is None else self.drop
         self.switching = schedule_log(pb, b, drop)
+        # dropout with reassign: per member its (step, cos, sin) slot changes still to apply
+        self.slots = [[] for _ in range(b)] if drop is None else \
+            [list(comm.dropout.slot_changes(int(mem))) for mem in self.members]
+        if any(self.slots):  # the run's own params (the problem's stay as they were)
+            self.params = np.array(self.params, dtype=np.float64)
+
+    def chunk_end(self, k: int, k_end: int) -> int:
+        """``k_end`` cut at the next slot change after step k (the fused launch stops there)."""
+        return min([k_end] + [c[0] for ch in self.slots for c in ch if c[0] > k])
+
+    def apply_slots(self, k: int) -> None:
+        """Write into ``params`` the slots of every change at a step <= k not yet applied."""
+        from ...problem.build import COS, SIN
+
+        for b, changes in enumerate(self.slots):
+            while changes and changes[0][0] <= k:
+                _, co, si = changes.pop(0)
+                self.params[b, :, COS] = co
+                self.params[b, :, SIN] = si
 
     def sampled_args(self) -> tuple:
         """The exchange's kernel arguments, after the core ones."""
@@ -335,60 +354,17 @@ class SampledScheme(ImplicitScheme):
     def solver_stats(self, buf: RunBuffers) -> SolverStats | None:
         return None
 
+    def run_fused(self, engine, pb: Problem, buf: RunBuffers, progress) -> list[int]:
+        """The fused launch (:func:`.sampled_runs.run_fused`)."""
+        from .sampled_runs import run_fused
+
+        return run_fused(engine, self, pb, buf, progress)
+
     def run_per_step(self, engine, pb: Problem, buf: RunBuffers, progress) -> list[int]:
-        """The per-step launch (:mod:`.sampled_step`): three parallel launches a step, the host
-        swapping the buffers; the features' host hooks ``before_step`` before each step.
-        Returns, per member, the buffer that holds its state (as the engine's launches)."""
-        import time
+        """The per-step launch (:func:`.sampled_runs.run_per_step`)."""
+        from .sampled_runs import run_per_step
 
-        lead, send, follow = kernel_for("sampled", buf.key, "per_step")
-        st, ctrl = buf.stats, buf.ctrl
-        bufs = [(buf.state_a, buf.target_a), (buf.state_b, buf.target_b)]
-        cur = 0
-        tol2 = pb.settle_tol ** 2
-
-        def step(k: int) -> None:
-            (src, tsrc), (dst, tdst) = bufs[cur], bufs[1 - cur]
-            if any([s_.before_step(k, buf, [cur] * pb.batch, src, tsrc) for s_ in buf.stages]):
-                buf.refresh()
-            packs = buf.packs() or (buf.scal,)
-            ctrl[L.CTRL.k_start] = k
-            st[:, L.STATS.max_et2] = st[:, L.STATS.max_el2] = st[:, L.STATS.bad] = 0.0
-            lead(src, dst, tsrc, tdst, buf.params, buf.leader_offset, buf.scal, ctrl, st,
-                 buf.rec_target, buf.rec_agents, buf.rec_u, buf.rec_s, *packs)
-            send(src, dst, tsrc, tdst, buf.scal, ctrl, buf.ring, buf.ring_sent, buf.last,
-                 buf.drop, buf.sctrl, buf.sscal, buf.counts)
-            follow(src, dst, tsrc, buf.params, buf.leader_offset, buf.indptr, buf.indices,
-                   buf.a0, buf.scal, ctrl, st, buf.rec_agents, buf.rec_u, buf.rec_s,
-                   buf.rec_terr, buf.rec_lerr, buf.held, buf.ring, buf.ring_sent, buf.ge,
-                   buf.drop, buf.members, buf.sctrl, buf.sscal, buf.counts, buf.gmask, *packs)
-
-        done = []
-        engine.compile_s = engine._compile(f"sampled-step-{engine.precision}", self, buf,
-                                           lambda: (step(0), done.append(0)))
-        t0 = last = time.perf_counter()
-        for k in range(pb.n_steps + 1):
-            if not (k == 0 and done):
-                step(k)
-            st[st[:, L.STATS.max_et2] > tol2, L.STATS.last_t] = k
-            st[st[:, L.STATS.max_el2] > tol2, L.STATS.last_l] = k
-            if k == pb.n_steps:
-                break  # computed for the u it records, not taken
-            bad = st[:, L.STATS.bad] != 0.0
-            if np.any(bad):
-                st[bad, L.STATS.fail] = L.FAIL_NONFINITE
-                st[bad, L.STATS.fail_step] = k
-                break
-            st[:, L.STATS.sub_total] += 1.0
-            st[:, L.STATS.sub_max] = 1.0
-            cur = 1 - cur
-            if progress is not None and time.perf_counter() - last > 0.25:
-                progress(k + 1)
-                last = time.perf_counter()
-        if progress is not None:
-            progress(pb.n_steps)
-        engine.run_s = time.perf_counter() - t0
-        return [cur] * pb.batch
+        return run_per_step(engine, self, pb, buf, progress)
 
 
 #: ``problem.scheme`` -> its scheme object.

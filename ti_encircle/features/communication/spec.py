@@ -113,10 +113,6 @@ def comm_spec(cfg, scheme: str) -> CommSpec | None:
         raise ConfigError([f"communication.switching: switching graphs run with the explicit "
                            f"scheme only (this run resolved integration.scheme to {scheme}); set "
                            "integration.scheme: explicit, or remove communication.switching"])
-    if scheme == "sampled" and comm.reassign:
-        raise ConfigError(["communication.dropout.reassign: the reassigned slots run with the "
-                           "explicit scheme only (this run resolved integration.scheme to "
-                           "sampled); set integration.scheme: explicit, or reassign: false"])
     if scheme not in ("explicit", "sampled"):
         raise ConfigError(["communication: noise, delay, packet loss and dropout run with the explicit "
                            "and sampled schemes "

@@ -15,7 +15,7 @@ class Dropout(Feature):
     name = "dropout"
     path = "communication.dropout"
     requires = ("communication",)
-    schemes = ("explicit", "sampled")  # reassign: explicit only (spec.comm_spec)
+    schemes = ("explicit", "sampled")
 
     @classmethod
     def in_config(cls, cfg) -> bool:
