@@ -195,6 +195,9 @@ class RawRun:
     #: infeasible (relaxed) and the largest relaxation of a row, m/s^2, (B, 2) float64; None
     #: without it
     safety_filter: np.ndarray | None = None
+    #: the sampled scheme (docs/sampled.md): messages sent (send events of the agents) over the
+    #: steps 0 .. n_steps - 1, (B,) int64; None for the other schemes
+    messages: np.ndarray | None = None
     target_obs_components: np.ndarray | None = None
     leader_obs_components: np.ndarray | None = None
     #: with proximity measured: (B, R) the closest pair's distance, m, and the colliding pairs
@@ -236,6 +239,8 @@ class RawRun:
         if self.safety_filter is not None:
             out["cbf_infeasible_steps"] = self.safety_filter[:, 0].astype(np.int64)
             out["cbf_max_relaxation"] = self.safety_filter[:, 1].astype(np.float64)
+        if self.messages is not None:
+            out["messages_sent"] = self.messages
         if member is None:
             return out
         return {k: _member(v, member) for k, v in out.items()}

@@ -170,8 +170,16 @@ def _refusing(cfg, scheme: str) -> list[str]:
     from ..features.registry import config_refusals
     from .launch_choice import launch_error
 
+    from ..errors import ConfigError
+    from .sampling import sampled_spec
+
     launch = launch_error(str(getattr(cfg.integration, "launch", "auto")), scheme)
-    return config_refusals(cfg, scheme) + ([launch] if launch else [])
+    try:  # communication.period / trigger under another scheme
+        sampled_spec(cfg, scheme)
+        exchange = []
+    except ConfigError as exc:
+        exchange = list(exc.errors)
+    return config_refusals(cfg, scheme) + ([launch] if launch else []) + exchange
 
 
 def _auto_order(cfg, band_ok: bool) -> list[str]:
@@ -181,7 +189,8 @@ def _auto_order(cfg, band_ok: bool) -> list[str]:
     from ..features.base import SCHEMES
 
     comm = getattr(cfg, "communication", None)
-    linked = comm is not None and not comm.is_perfect()
+    linked = comm is not None and (not comm.is_perfect() or comm.period is not None
+                                   or comm.trigger is not None)
     order = (["sampled"] if linked else []) + (["explicit", "implicit"] if band_ok
                                                 else ["implicit", "sampled", "explicit"])
     return [s for i, s in enumerate(order) if s in SCHEMES and s not in order[:i]]
@@ -238,8 +247,9 @@ def _choose(cfg, topology) -> SchemeChoice:
     why = {"explicit": f"{text}, {rel} settle_tol / {BAND_MARGIN:g} = {limit:.2g}",
            "implicit": f"{text}, {rel} settle_tol / {BAND_MARGIN:g} = {limit:.2g}; the "
                        "implicit scheme has no band",
-           "sampled": "the communication section's links are imperfect: each agent exchanges "
-                      "messages once per communication.period"}[scheme]
+           "sampled": "the communication section sets how agents exchange messages (imperfect "
+                      "links, a period or a trigger): each agent exchanges them once per "
+                      "communication.period"}[scheme]
     if skipped:
         why += "; not " + ", not ".join(skipped) + " (refused by a section of the configuration)"
     warnings = ([_band_warning(text, worst, tol, limit, dt, cfg, scheme)]
