@@ -113,6 +113,14 @@ class Feature:
         return None
 
     @classmethod
+    def config_refusal(cls, cfg, scheme: str) -> str | None:
+        """Why the feature, as a configuration sets it, cannot run with ``scheme`` (None: it
+        can): :meth:`refusal` from the configuration alone (``validate`` and ``integration.
+        scheme: auto``, before a problem is built). A feature whose refusal reads its spec says
+        how to read it from the configuration here."""
+        return cls.refusal(None, scheme, None)
+
+    @classmethod
     def describe(cls) -> str:
         """How messages name the feature: :attr:`path`."""
         return cls.path or next(iter(cls.sections), cls.name)

@@ -136,13 +136,18 @@ def refusals(problem_or_specs, scheme: str, launch: str | None = None) -> list[s
 def config_refusals(cfg, scheme: str) -> list[str]:
     """What the features a configuration turns on refuse with ``scheme``, one message each.
 
-    The same words as :func:`refusals` on the built problem (a refusal depends on the scheme, not
-    on the spec's numbers): ``validate`` and ``integration.scheme: auto`` ask before anything is
-    built, so that ``auto`` never resolves to a scheme a section refuses and ``validate`` refuses
-    exactly what ``run`` would.
+    The same words as :func:`refusals` on the built problem, from the configuration alone
+    (:meth:`Feature.config_refusal`): ``validate`` and ``integration.scheme: auto`` ask before
+    anything is built, so that ``auto`` never resolves to a scheme a section refuses and
+    ``validate`` refuses exactly what ``run`` would.
     """
-    on = {f.name: None for f in FEATURES if f.in_config(cfg)}
-    return refusals(on, scheme) if on else []
+    on = [f for f in FEATURES if f.in_config(cfg)]
+    out = []
+    for f in sorted(on, key=lambda f: not f.requires):  # the more specific message first
+        msg = f.config_refusal(cfg, scheme)
+        if msg is not None and msg not in out:
+            out.append(msg)
+    return out
 
 
 def sections() -> dict[str, type]:

@@ -23,7 +23,7 @@ PER_STEP_MIN_AGENTS = 200_000
 #: Every launch, in the order ``auto`` considers them.
 LAUNCHES = ("fused_loop", "per_step")
 #: The launches each scheme has, its default first (the backends' scheme classes read these).
-SCHEME_LAUNCHES = {"explicit": LAUNCHES, "implicit": ("fused_loop",)}
+SCHEME_LAUNCHES = {"explicit": LAUNCHES, "implicit": ("fused_loop",), "sampled": LAUNCHES}
 
 
 def launch_error(launch: str, scheme: str, launches: Sequence[str] | None = None) -> str | None:

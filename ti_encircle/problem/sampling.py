@@ -85,8 +85,9 @@ def sampled_spec(cfg, scheme: str) -> SampledSpec | None:
                        rate=float(trig.rate))
 
 
-#: The most graphs of a schedule the sampled scheme takes (one bit each of an int64 mask).
-MAX_SCHEDULE_GRAPHS = 62
+#: The most graphs of a schedule the sampled scheme takes (one bit each of an int64 mask),
+#: defined with the switching feature that refuses more.
+from ..features.switching.feature import MAX_SCHEDULE_GRAPHS  # noqa: E402
 
 
 def schedule_links(problem):

@@ -340,7 +340,7 @@ class SampledScheme(ImplicitScheme):
 
     name = "sampled"
     notice = "sampled"
-    launches = ("fused_loop", "per_step")
+    launches = SCHEME_LAUNCHES["sampled"]
 
     def buffers(self, pb: Problem, dtype, launch: str) -> RunBuffers:
         return SampledBuffers(pb, dtype, launch=launch)

@@ -99,7 +99,7 @@ def comm_spec(cfg, scheme: str) -> CommSpec | None:
         return None
     sw = comm.switching
     if scheme == "sampled" and sw is not None and sw.kind == "schedule":
-        from ...problem.sampling import MAX_SCHEDULE_GRAPHS
+        from ..switching.feature import MAX_SCHEDULE_GRAPHS
 
         if len(sw.graphs) > MAX_SCHEDULE_GRAPHS:
             raise ConfigError([f"communication.switching.graphs: {len(sw.graphs)} graphs; the "

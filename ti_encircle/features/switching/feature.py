@@ -4,7 +4,11 @@ from __future__ import annotations
 
 from ..base import Feature
 
-__all__ = ["Switching"]
+__all__ = ["Switching", "MAX_SCHEDULE_GRAPHS"]
+
+#: The most graphs of a schedule the sampled scheme takes (one bit each of an int64 mask of the
+#: links, ``problem/sampling.py``).
+MAX_SCHEDULE_GRAPHS = 62
 
 
 class Switching(Feature):
@@ -25,6 +29,16 @@ class Switching(Feature):
     @classmethod
     def spec_of(cls, problem):
         return None if problem.comm is None else problem.comm.switching
+
+    @classmethod
+    def config_refusal(cls, cfg, scheme):
+        sw = cfg.communication.switching
+        if scheme == "sampled" and getattr(sw, "kind", None) == "schedule":
+            if len(sw.graphs) > MAX_SCHEDULE_GRAPHS:
+                return (f"communication.switching.graphs: {len(sw.graphs)} graphs; the sampled "
+                        f"scheme takes at most {MAX_SCHEDULE_GRAPHS} (repeat fewer graphs, or "
+                        "set integration.scheme: explicit)")
+        return cls.refusal(sw, scheme, None)
 
     @classmethod
     def refusal(cls, spec, scheme, launch):
