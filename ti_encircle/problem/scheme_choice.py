@@ -202,8 +202,9 @@ def _band_warning(text: str, worst: float, tol: float, limit: float, dt: float, 
     schemes the configuration's sections accept, and a dt only where it is practical."""
     from ..features.base import SCHEMES
 
+    # the first accepted of the schemes without explicit Euler's band (not both: one answer)
     fixes = [f"integration.scheme: {s}" for s in ("implicit", "sampled")
-             if s in SCHEMES and s != scheme and not _refusing(cfg, s)]
+             if s in SCHEMES and s != scheme and not _refusing(cfg, s)][:1]
     dt_ok = dt * limit / worst
     factor = dt / dt_ok
     if factor <= DT_ADVICE_MAX_FACTOR:
