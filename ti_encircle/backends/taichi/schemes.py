@@ -18,6 +18,7 @@ from ...problem.build import NEWTON_AFTER, NEWTON_MAX, Problem
 from ..contract import NewtonStats, SolverStats, StepStats
 from . import layout as L
 from .cfg_setting import cfg_optimization
+from .implicit_agents import AgentsImplicit, uses_agents
 from .observer_solve import N_WORK
 from .pipeline import fill_root, kernel_for
 
@@ -211,6 +212,10 @@ class ImplicitScheme:
         return RunBuffers(pb, dtype, newton=newton, launch=launch, kind="implicit")
 
     def fused_kernel(self, buf: RunBuffers):
+        """The member-parallel kernel of the run's feature set, or, for a large swarm
+        (:func:`.implicit_agents.uses_agents`), the agents-parallel steps, called alike."""
+        if uses_agents(buf):
+            return AgentsImplicit(buf)
         return kernel_for("implicit", buf.key, "fused_loop")
 
     def fused_args(self, buf: RunBuffers) -> tuple:
@@ -218,7 +223,8 @@ class ImplicitScheme:
                 + buf.packs())
 
     def variant(self, buf: RunBuffers) -> str:
-        return registry.instance_name(buf.key)
+        """The kernel instance's name; "-agents" where the steps run parallel over agents."""
+        return registry.instance_name(buf.key) + ("-agents" if uses_agents(buf) else "")
 
     def compile_settings(self, buf: RunBuffers):
         from .implicit import compile_settings
