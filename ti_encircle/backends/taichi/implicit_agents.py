@@ -25,7 +25,7 @@ from ...problem.build import BETA, COS, NEWTON_MAX, PHI, PSI, SIN, STATE_WIDTH
 from .implicit import func_implicit_smc
 from .layout import CTRL, FAIL_NONFINITE, OVERFLOW, SCAL, STATS, f64_1, f64_2, f64_3, f64_4, i64_1
 from .observer_agents import (A_ACT, BLOCK, N_PART, S_CGMAX, S_CHANGE, S_IT, S_NBACK, S_NCG,
-                              SC_WIDTH, func_block, kernel_cg_iterations, kernel_cg_start,
+                              S_OMEGA, SC_WIDTH, func_block, kernel_cg_iterations, kernel_cg_start,
                               kernel_damping, kernel_linearise)
 from .observer_solve import MAX_HALVINGS
 from .pipeline import feature_set
@@ -40,6 +40,8 @@ AGENTS_MIN_FOLLOWERS = 2000
 H_TOTAL, H_UMAX, H_TAKE = 91, 92, 93
 #: The kernels' (empty) feature set: the features' hooks are the member-parallel kernel's.
 PLAIN = feature_set((), "fused_loop")
+#: Relaxation of the block SSOR preconditioner (:func:`.observer_agents.func_block_ssor`).
+SSOR_OMEGA = 1.8
 
 
 def uses_agents(buf) -> bool:
@@ -230,6 +232,7 @@ class AgentsImplicit:
         self.part = np.zeros((n_blocks, N_PART))
         self.sc = np.zeros(SC_WIDTH)
         self.sc[S_CGMAX] = float(buf.ctrl[CTRL.cg_max])
+        self.sc[S_OMEGA] = SSOR_OMEGA
 
     def __call__(self, *_args) -> None:
         buf = self.buf
@@ -250,7 +253,7 @@ class AgentsImplicit:
         src, dst, tsrc, tdst = buf.state_a, buf.state_b, buf.target_a, buf.target_b
         solve = (src, dst, tdst, buf.params, buf.indptr, buf.indices, buf.a0, buf.scal, buf.work,
                  part, sc, b, go)
-        cg = (dst, buf.indptr, buf.indices, buf.a0, buf.scal, buf.work, part, sc, b, go)
+        cg = (dst, buf.indptr, buf.indices, buf.a0, buf.work, part, sc, b, go)
         kernel_head(src, dst, tsrc, tdst, buf.params, buf.leader_offset, buf.scal, buf.ctrl,
                        buf.rec_target, buf.rec_agents, buf.rec_u, buf.rec_s, sc, b, k, go)
         kernel_warm(src, dst, tdst, buf.params, buf.scal, buf.ctrl, buf.rec_agents, part, sc, b,
@@ -266,7 +269,7 @@ class AgentsImplicit:
                 change = float(sc[S_CHANGE])
                 if go == 0 or change <= tol or newton >= NEWTON_MAX or sweeps >= max_sweeps:
                     break
-                kernel_cg_start(dst, buf.indptr, buf.indices, buf.a0, buf.work, part, sc, b, go)
+                kernel_cg_start(dst, buf.indptr, buf.indices, buf.a0, buf.scal, buf.work, part, sc, b, go)
                 while sc[S_NCG] > 0.0 and sc[S_IT] < sc[S_CGMAX]:
                     kernel_cg_iterations(*cg)
                 iterations += int(sc[S_IT])
@@ -276,7 +279,7 @@ class AgentsImplicit:
                     if sc[S_NBACK] == 0.0:
                         break
         if go == 0:
-            kernel_cg_start(dst, buf.indptr, buf.indices, buf.a0, buf.work, part, sc, b, go)
+            kernel_cg_start(dst, buf.indptr, buf.indices, buf.a0, buf.scal, buf.work, part, sc, b, go)
             kernel_cg_iterations(*cg)
             kernel_damping(*solve)
         elif k < int(buf.ctrl[CTRL.n_steps]):

@@ -44,12 +44,15 @@ CG_PER_LAUNCH = 4
 #: Offsets of the per-column entries in ``sc``: active column, needs a Newton step (the
 #: damping's columns), CG still running, r.z, alpha or beta, fixed-point residual before the
 #: step, line-search columns.
-A_ACT, A_RUN, A_CG, A_RZ, A_COEF, A_M0, A_BACK = 0, 12, 24, 36, 48, 60, 72
+A_ACT, A_RUN, A_CG, A_RZ, A_COEF, A_M0, A_BACK, A_TOL = 0, 12, 24, 36, 48, 60, 72, 96
 #: Counters in ``sc``: columns needing a step, CG columns running, CG iterations, line-search
 #: columns left, largest fixed-point residual over the active columns, CG cap, whether the
 #: current CG iteration runs.
-S_NRUN, S_NCG, S_IT, S_NBACK, S_CHANGE, S_CGMAX, S_LIVE = 84, 85, 86, 87, 88, 89, 90
-SC_WIDTH = 96
+S_NRUN, S_NCG, S_IT, S_NBACK, S_CHANGE, S_CGMAX, S_LIVE, S_OMEGA = 84, 85, 86, 87, 88, 89, 90, 94
+SC_WIDTH = 108
+#: Inexact Newton: CG stops a column once its scaled residual is below min(FORCING, m0) m0 (m0
+#: its fixed-point residual before the step), and never needs less than a tenth of ``tol``.
+FORCING = 0.1
 N_PART = 24
 
 
@@ -98,11 +101,15 @@ def func_fixed_point_residual(src: ti.template(), dst: ti.template(), tdst: ti.t
 
 @ti.func
 def func_block_ssor(work: ti.template(), indptr: ti.template(), indices: ti.template(),
-                    a0: ti.template(), b, lo, hi, cols):
-    """``work[z] = M^-1 work[r]`` on block lo..hi-1 for the columns ``cols``: one symmetric
-    Gauss-Seidel pass of A = H + D restricted to the block (forward, then backward
-    substitution, neighbours outside the block dropped). Returns the block's r.z per column."""
-    for i in range(lo, hi):  # (Δ + L) u = r
+                    a0: ti.template(), sc: ti.template(), b, lo, hi, cols):
+    """``work[z] = M^-1 work[r]`` on block lo..hi-1 for the columns ``cols``: the SSOR
+    preconditioner of A = H + D restricted to the block, ``M = (Δ + ω L) Δ^-1 (Δ + ω U) /
+    (ω (2 - ω))`` (Δ = diag A, L and U its strict lower and upper parts within the block,
+    ω = ``sc[S_OMEGA]``), by a forward and a backward substitution. Returns the block's r.z per
+    column."""
+    omega = sc[S_OMEGA]
+    scale = omega * (2.0 - omega)
+    for i in range(lo, hi):  # (Δ + ω L) u = ω (2 - ω) r
         acc = ti.Vector.zero(ti.f64, 12)
         for e in range(indptr[i - 1], indptr[i]):
             j = indices[e] + 1
@@ -112,9 +119,10 @@ def func_block_ssor(work: ti.template(), indptr: ti.template(), indices: ti.temp
         dg = func_diag(indptr, a0, i)
         for c in ti.static(range(12)):
             if cols[c] == 1:
-                work[b, i, W_Z + c] = (work[b, i, W_R + c] + acc[c]) / (dg + work[b, i, W_D + c])
+                work[b, i, W_Z + c] = ((scale * work[b, i, W_R + c] + omega * acc[c])
+                                       / (dg + work[b, i, W_D + c]))
     rz = ti.Vector.zero(ti.f64, 12)
-    for k in range(hi - lo):  # (Δ + U) z = Δ u
+    for k in range(hi - lo):  # (Δ + ω U) z = Δ u
         i = hi - 1 - k
         acc = ti.Vector.zero(ti.f64, 12)
         for e in range(indptr[i - 1], indptr[i]):
@@ -125,7 +133,7 @@ def func_block_ssor(work: ti.template(), indptr: ti.template(), indices: ti.temp
         dg = func_diag(indptr, a0, i)
         for c in ti.static(range(12)):
             if cols[c] == 1:
-                z = work[b, i, W_Z + c] + acc[c] / (dg + work[b, i, W_D + c])
+                z = work[b, i, W_Z + c] + omega * acc[c] / (dg + work[b, i, W_D + c])
                 work[b, i, W_Z + c] = z
                 rz[c] += work[b, i, W_R + c] * z
     return rz
@@ -192,20 +200,22 @@ def kernel_linearise(src: f64_3, dst: f64_3, tdst: f64_2, params: f64_3, indptr:
 
 
 @ti.kernel
-def kernel_cg_start(dst: f64_3, indptr: i32_1, indices: i32_1, a0: f64_1, work: f64_3,
-                    part: f64_2, sc: f64_1, b: ti.i32, go: ti.i32):
-    """Start CG on the columns that need a step (``sc[A_RUN]``): z = M^-1 r, p = z, r.z; the
-    line search's columns ``sc[A_BACK]`` = those columns; no iteration yet."""
+def kernel_cg_start(dst: f64_3, indptr: i32_1, indices: i32_1, a0: f64_1, scal: f64_1,
+                    work: f64_3, part: f64_2, sc: f64_1, b: ti.i32, go: ti.i32):
+    """Start CG on the columns that need a step (``sc[A_RUN]``): z = M^-1 r and r.z, p = A p = 0
+    and beta = 0 (so that the first iteration's p is z); each column's CG tolerance; the line
+    search's columns ``sc[A_BACK]`` = those columns; no iteration yet."""
     n = dst.shape[1]
     n_blocks = go * ((n - 2 + BLOCK) // BLOCK)
     ti.loop_config(block_dim=1)
     for blk in range(n_blocks):
         lo, hi = func_block(n, blk)
         run = func_flags(sc, A_RUN)
-        rz = func_block_ssor(work, indptr, indices, a0, b, lo, hi, run)
+        rz = func_block_ssor(work, indptr, indices, a0, sc, b, lo, hi, run)
         for i in range(lo, hi):
             for c in ti.static(range(12)):
-                work[b, i, W_P + c] = work[b, i, W_Z + c]
+                work[b, i, W_P + c] = 0.0
+                work[b, i, W_AP + c] = 0.0
         for c in ti.static(range(12)):
             part[blk, c] = rz[c]
     ti.loop_config(serialize=True)
@@ -215,19 +225,25 @@ def kernel_cg_start(dst: f64_3, indptr: i32_1, indices: i32_1, a0: f64_1, work: 
             for blk in range(n_blocks):
                 s += part[blk, c]
             sc[A_RZ + c] = s
+            sc[A_COEF + c] = 0.0
             sc[A_CG + c] = sc[A_RUN + c]
             sc[A_BACK + c] = sc[A_RUN + c]
+            m0 = sc[A_M0 + c]  # inexact Newton: CG to a forcing term min(FORCING, m0) of m0
+            sc[A_TOL + c] = ti.max(0.1 * scal[SCAL.implicit_tol], ti.min(FORCING, m0) * m0)
         sc[S_NCG] = sc[S_NRUN]
         sc[S_IT] = 0.0
 
 
 @ti.func
 def func_cg_iteration(dst: ti.template(), indptr: ti.template(), indices: ti.template(),
-                      a0: ti.template(), scal: ti.template(), work: ti.template(),
-                      part: ti.template(), sc: ti.template(), b, go):
-    """One CG iteration of the running columns, as four parallel loops over blocks with the
-    scalar steps between them (the member-parallel :func:`.observer_solve.func_cg`, step for
-    step). Runs only while a column runs and fewer than ``sc[S_CGMAX]`` iterations were taken."""
+                      a0: ti.template(), work: ti.template(), part: ti.template(),
+                      sc: ti.template(), b, go):
+    """One CG iteration of the running columns (those of :func:`.observer_solve.func_cg`, step
+    for step, but for A p), as two parallel loops over blocks with the scalar steps after each:
+    (1) ``p = z + beta p`` and ``A p = A z + beta A p`` (the neighbours' z are final) and the
+    blocks' p.A p; (2) ``o += alpha p``, ``r -= alpha A p``, the blocks' largest scaled residual,
+    then ``z = M^-1 r`` and r.z within the block. Runs only while a column runs and fewer than
+    ``sc[S_CGMAX]`` iterations were taken."""
     n = dst.shape[1]
     n_blocks = (n - 2 + BLOCK) // BLOCK
     ti.loop_config(serialize=True)
@@ -237,17 +253,20 @@ def func_cg_iteration(dst: ti.template(), indptr: ti.template(), indices: ti.tem
             live = 1.0
         sc[S_LIVE] = live
     ti.loop_config(block_dim=1)
-    for blk in range(ti.cast(sc[S_LIVE], ti.i32) * n_blocks * go):  # A p and p.A p
+    for blk in range(ti.cast(sc[S_LIVE], ti.i32) * n_blocks * go):  # p, A p and p.A p
         lo, hi = func_block(n, blk)
         run = func_flags(sc, A_CG)
         pap = ti.Vector.zero(ti.f64, 12)
         for i in range(lo, hi):
-            acc, _deg = func_neighbour_column_sums(dst, indptr, indices, b, i, W_P, work)
+            acc, _deg = func_neighbour_column_sums(dst, indptr, indices, b, i, W_Z, work)
             d = func_diag(indptr, a0, i)
             for c in ti.static(range(12)):
                 if run[c] == 1:
-                    p = work[b, i, W_P + c]
-                    ap = (d + work[b, i, W_D + c]) * p - acc[c]
+                    beta = sc[A_COEF + c]
+                    z = work[b, i, W_Z + c]
+                    p = z + beta * work[b, i, W_P + c]
+                    ap = (d + work[b, i, W_D + c]) * z - acc[c] + beta * work[b, i, W_AP + c]
+                    work[b, i, W_P + c] = p
                     work[b, i, W_AP + c] = ap
                     pap[c] += p * ap
         for c in ti.static(range(12)):
@@ -264,7 +283,7 @@ def func_cg_iteration(dst: ti.template(), indptr: ti.template(), indices: ti.tem
                 else:
                     sc[A_CG + c] = 0.0
     ti.loop_config(block_dim=1)
-    for blk in range(ti.cast(sc[S_LIVE], ti.i32) * n_blocks * go):  # o += alpha p, r -= alpha A p
+    for blk in range(ti.cast(sc[S_LIVE], ti.i32) * n_blocks * go):  # o, r, then z = M^-1 r
         lo, hi = func_block(n, blk)
         run = func_flags(sc, A_CG)
         zmax = ti.Vector.zero(ti.f64, 12)
@@ -277,39 +296,22 @@ def func_cg_iteration(dst: ti.template(), indptr: ti.template(), indices: ti.tem
                     res = work[b, i, W_R + c] - alpha * work[b, i, W_AP + c]
                     work[b, i, W_R + c] = res
                     zmax[c] = ti.max(zmax[c], ti.abs(res / (d + work[b, i, W_D + c])))
+        rz = func_block_ssor(work, indptr, indices, a0, sc, b, lo, hi, run)
         for c in ti.static(range(12)):
             part[blk, c] = zmax[c]
+            part[blk, 12 + c] = rz[c]
     ti.loop_config(serialize=True)
-    for _ in range(ti.cast(sc[S_LIVE], ti.i32) * go):  # stop the columns below tol
-        tol = 0.1 * scal[SCAL.implicit_tol]
+    for _ in range(ti.cast(sc[S_LIVE], ti.i32) * go):  # stop below tolerance, else beta
         n_cg = 0.0
         for c in range(12):
             if sc[A_CG + c] == 1.0:
                 zmax = 0.0
-                for blk in range(n_blocks):
-                    zmax = ti.max(zmax, part[blk, c])
-                if zmax <= tol:
-                    sc[A_CG + c] = 0.0
-                else:
-                    n_cg += 1.0
-        sc[S_NCG] = n_cg
-    ti.loop_config(block_dim=1)
-    for blk in range(ti.cast(sc[S_LIVE], ti.i32) * n_blocks * go):  # z = M^-1 r and r.z
-        lo, hi = func_block(n, blk)
-        run = func_flags(sc, A_CG)
-        rz = func_block_ssor(work, indptr, indices, a0, b, lo, hi, run)
-        for c in ti.static(range(12)):
-            part[blk, c] = rz[c]
-    ti.loop_config(serialize=True)
-    for _ in range(ti.cast(sc[S_LIVE], ti.i32) * go):  # beta = r.z (new) / r.z
-        n_cg = 0.0
-        for c in range(12):
-            if sc[A_CG + c] == 1.0:
                 rz_new = 0.0
-                for blk in range(n_blocks):
-                    rz_new += part[blk, c]
+                for blk in range(n_blocks):  # in block order: the same sum whatever the threads
+                    zmax = ti.max(zmax, part[blk, c])
+                    rz_new += part[blk, 12 + c]
                 rz = sc[A_RZ + c]
-                if rz <= 0.0:
+                if zmax <= sc[A_TOL + c] or rz <= 0.0:
                     sc[A_CG + c] = 0.0
                 else:
                     sc[A_COEF + c] = rz_new / rz
@@ -317,23 +319,15 @@ def func_cg_iteration(dst: ti.template(), indptr: ti.template(), indices: ti.tem
                     n_cg += 1.0
         sc[S_NCG] = n_cg
         sc[S_IT] += 1.0
-    ti.loop_config(block_dim=1)
-    for blk in range(ti.cast(sc[S_LIVE], ti.i32) * n_blocks * go):  # p = z + beta p
-        lo, hi = func_block(n, blk)
-        run = func_flags(sc, A_CG)
-        for i in range(lo, hi):
-            for c in ti.static(range(12)):
-                if run[c] == 1:
-                    work[b, i, W_P + c] = work[b, i, W_Z + c] + sc[A_COEF + c] * work[b, i, W_P + c]
 
 
 @ti.kernel
-def kernel_cg_iterations(dst: f64_3, indptr: i32_1, indices: i32_1, a0: f64_1, scal: f64_1,
-                         work: f64_3, part: f64_2, sc: f64_1, b: ti.i32, go: ti.i32):
+def kernel_cg_iterations(dst: f64_3, indptr: i32_1, indices: i32_1, a0: f64_1, work: f64_3,
+                         part: f64_2, sc: f64_1, b: ti.i32, go: ti.i32):
     """:data:`CG_PER_LAUNCH` iterations of :func:`func_cg_iteration` (fewer where every column
     stopped: ``sc[S_NCG]``; ``sc[S_IT]`` counts them)."""
     for _k in ti.static(range(CG_PER_LAUNCH)):
-        func_cg_iteration(dst, indptr, indices, a0, scal, work, part, sc, b, go)
+        func_cg_iteration(dst, indptr, indices, a0, work, part, sc, b, go)
 
 
 @ti.kernel
