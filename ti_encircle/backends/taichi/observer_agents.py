@@ -70,6 +70,29 @@ def func_diag(indptr: ti.template(), a0: ti.template(), i):
 
 
 @ti.func
+def func_neighbour_sums(work: ti.template(), indptr: ti.template(), indices: ti.template(), b, i,
+                        base: ti.template()):
+    """Sums over follower i's neighbours j of ``work[b, j, base + c]``, c = 0..11 (the column loop
+    unrolled: the hot loop of the CG's matrix-vector product)."""
+    acc = ti.Vector.zero(ti.f64, 12)
+    for e in range(indptr[i - 1], indptr[i]):
+        j = indices[e] + 1
+        for c in ti.static(range(12)):
+            acc[c] += work[b, j, base + c]
+    return acc
+
+
+@ti.func
+def func_values(sc: ti.template(), base):
+    """The 12 entries ``sc[base + c]`` as a vector (loaded once a block: the arrays may alias,
+    so a load inside the agents' loop would be repeated for every agent)."""
+    v = ti.Vector.zero(ti.f64, 12)
+    for c in ti.static(range(12)):
+        v[c] = sc[base + c]
+    return v
+
+
+@ti.func
 def func_flags(sc: ti.template(), base):
     """The 12 column flags ``sc[base + c] == 1`` as an int vector."""
     f = ti.Vector([0 for _ in ti.static(range(12))])
@@ -256,13 +279,14 @@ def func_cg_iteration(dst: ti.template(), indptr: ti.template(), indices: ti.tem
     for blk in range(ti.cast(sc[S_LIVE], ti.i32) * n_blocks * go):  # p, A p and p.A p
         lo, hi = func_block(n, blk)
         run = func_flags(sc, A_CG)
+        coef = func_values(sc, A_COEF)
         pap = ti.Vector.zero(ti.f64, 12)
         for i in range(lo, hi):
-            acc, _deg = func_neighbour_column_sums(dst, indptr, indices, b, i, W_Z, work)
+            acc = func_neighbour_sums(work, indptr, indices, b, i, W_Z)
             d = func_diag(indptr, a0, i)
             for c in ti.static(range(12)):
                 if run[c] == 1:
-                    beta = sc[A_COEF + c]
+                    beta = coef[c]
                     z = work[b, i, W_Z + c]
                     p = z + beta * work[b, i, W_P + c]
                     ap = (d + work[b, i, W_D + c]) * z - acc[c] + beta * work[b, i, W_AP + c]
@@ -286,12 +310,13 @@ def func_cg_iteration(dst: ti.template(), indptr: ti.template(), indices: ti.tem
     for blk in range(ti.cast(sc[S_LIVE], ti.i32) * n_blocks * go):  # o, r, then z = M^-1 r
         lo, hi = func_block(n, blk)
         run = func_flags(sc, A_CG)
+        coef = func_values(sc, A_COEF)
         zmax = ti.Vector.zero(ti.f64, 12)
         for i in range(lo, hi):
             d = func_diag(indptr, a0, i)
             for c in ti.static(range(12)):
                 if run[c] == 1:
-                    alpha = sc[A_COEF + c]
+                    alpha = coef[c]
                     dst[b, i, PHI + c] += alpha * work[b, i, W_P + c]
                     res = work[b, i, W_R + c] - alpha * work[b, i, W_AP + c]
                     work[b, i, W_R + c] = res
