@@ -10,9 +10,9 @@ The case of the issue: the bench's ring (``ti_encircle.bench.engine.bench_config
 uniform in a box, floor(sqrt(M)) pinned evenly, gains 1, observers started at 0) at dt = 1e-3,
 the first ``--steps`` steps (3) from that start. For each size and thread count (a fresh process
 each: Taichi's thread count is fixed at its initialisation), in interleaved rounds: the explicit
-scheme (default launch), the implicit scheme parallel over agents (the default from
-``AGENTS_MIN_FOLLOWERS`` followers) and, with ``--members``, the member-parallel kernel (the
-threshold raised above M, as before this change). Reported per run: ms per step (median of
+scheme (default launch), the implicit scheme parallel over agents (forced at every size; the
+default takes it from ``AGENTS_MIN_FOLLOWERS`` followers) and, with ``--members``, the
+member-parallel kernel (forced, as before this change: the threshold for choosing between them). Reported per run: ms per step (median of
 ``--repeat``), CG iterations, Newton steps and residual evaluations per step, the process's CPU
 over wall time.
 """
@@ -42,15 +42,16 @@ def worker(m: int, steps: int, repeat: int, members: bool) -> dict:
         cfg = load_config(raw)
         return build_problem(cfg, build_topology(cfg))
 
-    low = implicit_agents.AGENTS_MIN_FOLLOWERS
-    runs = {"explicit": ("explicit", low), "implicit, over agents": ("implicit", low)}
+    # the agents-parallel steps forced at every size (the default takes them from
+    # AGENTS_MIN_FOLLOWERS), the member kernel forced (as before this change)
+    runs = {"explicit": ("explicit", 2), "implicit, over agents": ("implicit", 2)}
     if members:
         runs["implicit, over members (before)"] = ("implicit", 10 ** 9)
     eng = Engine()
     pbs = {name: problem(m, scheme) for name, (scheme, _) in runs.items()}
     for name, (scheme, thr) in runs.items():  # compile or load from the offline cache
-        implicit_agents.AGENTS_MIN_FOLLOWERS = min(thr, 100) if thr == low else thr
-        eng.run_raw(short_problem(problem(200, scheme), 2))
+        implicit_agents.AGENTS_MIN_FOLLOWERS = thr
+        eng.run_raw(short_problem(problem(300, scheme), 2))
     logs = {name: [] for name in runs}
     solver = {}
     for _ in range(repeat):
@@ -96,8 +97,11 @@ def main():
         return
     from ti_encircle.bench.engine import machine_info
 
+    from ti_encircle.backends.taichi.implicit_agents import AGENTS_MIN_FOLLOWERS
+
     report = {"machine": machine_info(), "load_1min_start": os.getloadavg()[0],
-              "steps": args.steps, "repeat": args.repeat, "sizes": {}}
+              "steps": args.steps, "repeat": args.repeat,
+              "agents_min_followers": AGENTS_MIN_FOLLOWERS, "sizes": {}}
     for m in [int(float(s)) for s in args.sizes.split(",")]:
         report["sizes"][str(m)] = {}
         for threads in [int(t) for t in args.threads.split(",")]:
