@@ -24,11 +24,9 @@ import taichi as ti
 from ...problem.build import BETA, COS, NEWTON_MAX, PHI, PSI, SIN, STATE_WIDTH
 from .implicit import func_implicit_smc
 from .layout import CTRL, FAIL_NONFINITE, OVERFLOW, SCAL, STATS, f64_1, f64_2, f64_3, f64_4, i64_1
-from .observer_agents import (A_ACT, A_CG, A_RUN, BLOCK, N_PART, S_CGMAX, S_CHANGE, S_IT, S_NBACK, S_LIVE, S_NCG,
+from .observer_agents import (A_ACT, BLOCK, N_PART, S_CGMAX, S_CHANGE, S_IT, S_NBACK, S_NCG,
                               S_OMEGA, SC_WIDTH, func_block, kernel_cg_iterations, kernel_cg_start,
                               kernel_damping, kernel_linearise)
-from .observer_multigrid import (S_MGSCALE, build_hierarchy, kernel_cg_finish, kernel_cg_half,
-                                 kernel_mg_apply, kernel_mg_setup)
 from .observer_solve import MAX_HALVINGS
 from .pipeline import feature_set
 from .stages import (func_follower_errors, func_leader_errors, func_observer_drift,
@@ -42,10 +40,6 @@ AGENTS_MIN_FOLLOWERS = 2000
 H_TOTAL, H_UMAX, H_TAKE = 91, 92, 93
 #: The kernels' (empty) feature set: the features' hooks are the member-parallel kernel's.
 PLAIN = feature_set((), "fused_loop")
-#: The CG's preconditioner: "multigrid" (:mod:`.observer_multigrid`) or "block_ssor".
-PRECONDITIONER = "multigrid"
-#: Scale of the multigrid's coarse correction.
-MG_SCALE = 1.0
 #: Relaxation of the block SSOR preconditioner (:func:`.observer_agents.func_block_ssor`).
 SSOR_OMEGA = 1.8
 
@@ -239,10 +233,6 @@ class AgentsImplicit:
         self.sc = np.zeros(SC_WIDTH)
         self.sc[S_CGMAX] = float(buf.ctrl[CTRL.cg_max])
         self.sc[S_OMEGA] = SSOR_OMEGA
-        self.mg = None  # the multigrid hierarchy, built once per run (one topology)
-        if PRECONDITIONER == "multigrid":
-            self.mg = build_hierarchy(buf.indptr, buf.indices, buf.a0)
-        self.sc[S_MGSCALE] = MG_SCALE
 
     def __call__(self, *_args) -> None:
         buf = self.buf
@@ -257,41 +247,13 @@ class AgentsImplicit:
                     break
                 self._step(b, k)
 
-    def _cg(self, b: int, go: int) -> None:
-        """Preconditioned CG on the Newton system of member b, from ``dst`` (its iterations in
-        ``sc[S_IT]``)."""
-        buf, sc, part = self.buf, self.sc, self.part
-        dst = buf.state_b
-        cg = (dst, buf.indptr, buf.indices, buf.a0, buf.work, part, sc, b, go)
-        start = (dst, buf.indptr, buf.indices, buf.a0, buf.scal, buf.work, part, sc, b, go)
-        if self.mg is None:
-            kernel_cg_start(*start, False)
-            while go and sc[S_NCG] > 0.0 and sc[S_IT] < sc[S_CGMAX]:
-                kernel_cg_iterations(*cg)
-            if not go:
-                kernel_cg_iterations(*cg)
-            return
-        mg = self.mg
-        apply = (dst, buf.work, part, sc, mg["mgv"], mg["mgc"], mg["mgp"], mg["mgi"], mg["mgw"],
-                 mg["lvl"], b, go)
-        sc[A_CG:A_CG + 12] = sc[A_RUN:A_RUN + 12]
-        sc[S_LIVE] = 1.0
-        kernel_mg_setup(buf.work, mg["mgv"], mg["lvl"], b, go)
-        kernel_mg_apply(*apply)
-        kernel_cg_start(*start, True)
-        while True:
-            kernel_cg_half(*cg)
-            kernel_mg_apply(*apply)
-            kernel_cg_finish(dst, part, sc, go)
-            if not (go and sc[S_NCG] > 0.0 and sc[S_IT] < sc[S_CGMAX]):
-                break
-
     def _step(self, b: int, k: int, go: int = 1) -> None:
         """Step k of member b (state in ``state_a``, computed into ``state_b``, then swapped)."""
         buf, sc, part = self.buf, self.sc, self.part
         src, dst, tsrc, tdst = buf.state_a, buf.state_b, buf.target_a, buf.target_b
         solve = (src, dst, tdst, buf.params, buf.indptr, buf.indices, buf.a0, buf.scal, buf.work,
                  part, sc, b, go)
+        cg = (dst, buf.indptr, buf.indices, buf.a0, buf.work, part, sc, b, go)
         kernel_head(src, dst, tsrc, tdst, buf.params, buf.leader_offset, buf.scal, buf.ctrl,
                        buf.rec_target, buf.rec_agents, buf.rec_u, buf.rec_s, sc, b, k, go)
         kernel_warm(src, dst, tdst, buf.params, buf.scal, buf.ctrl, buf.rec_agents, part, sc, b,
@@ -307,7 +269,9 @@ class AgentsImplicit:
                 change = float(sc[S_CHANGE])
                 if go == 0 or change <= tol or newton >= NEWTON_MAX or sweeps >= max_sweeps:
                     break
-                self._cg(b, go)
+                kernel_cg_start(dst, buf.indptr, buf.indices, buf.a0, buf.scal, buf.work, part, sc, b, go)
+                while sc[S_NCG] > 0.0 and sc[S_IT] < sc[S_CGMAX]:
+                    kernel_cg_iterations(*cg)
                 iterations += int(sc[S_IT])
                 newton += 1
                 for _ in range(MAX_HALVINGS):  # the line search on the fixed-point residual
@@ -315,7 +279,8 @@ class AgentsImplicit:
                     if sc[S_NBACK] == 0.0:
                         break
         if go == 0:
-            self._cg(b, go)
+            kernel_cg_start(dst, buf.indptr, buf.indices, buf.a0, buf.scal, buf.work, part, sc, b, go)
+            kernel_cg_iterations(*cg)
             kernel_damping(*solve)
         elif k < int(buf.ctrl[CTRL.n_steps]):
             st = buf.stats[b]

@@ -224,8 +224,7 @@ def kernel_linearise(src: f64_3, dst: f64_3, tdst: f64_2, params: f64_3, indptr:
 
 @ti.kernel
 def kernel_cg_start(dst: f64_3, indptr: i32_1, indices: i32_1, a0: f64_1, scal: f64_1,
-                    work: f64_3, part: f64_2, sc: f64_1, b: ti.i32, go: ti.i32,
-                    external: ti.template()):
+                    work: f64_3, part: f64_2, sc: f64_1, b: ti.i32, go: ti.i32):
     """Start CG on the columns that need a step (``sc[A_RUN]``): z = M^-1 r and r.z, p = A p = 0
     and beta = 0 (so that the first iteration's p is z); each column's CG tolerance; the line
     search's columns ``sc[A_BACK]`` = those columns; no iteration yet."""
@@ -234,21 +233,20 @@ def kernel_cg_start(dst: f64_3, indptr: i32_1, indices: i32_1, a0: f64_1, scal: 
     ti.loop_config(block_dim=1)
     for blk in range(n_blocks):
         lo, hi = func_block(n, blk)
-        if ti.static(not external):  # else z and the blocks' r.z are there already
-            run = func_flags(sc, A_RUN)
-            rz = func_block_ssor(work, indptr, indices, a0, sc, b, lo, hi, run)
-            for c in ti.static(range(12)):
-                part[blk, 12 + c] = rz[c]
+        run = func_flags(sc, A_RUN)
+        rz = func_block_ssor(work, indptr, indices, a0, sc, b, lo, hi, run)
         for i in range(lo, hi):
             for c in ti.static(range(12)):
                 work[b, i, W_P + c] = 0.0
                 work[b, i, W_AP + c] = 0.0
+        for c in ti.static(range(12)):
+            part[blk, c] = rz[c]
     ti.loop_config(serialize=True)
     for _ in range(go):
         for c in range(12):
             s = 0.0
             for blk in range(n_blocks):
-                s += part[blk, 12 + c]
+                s += part[blk, c]
             sc[A_RZ + c] = s
             sc[A_COEF + c] = 0.0
             sc[A_CG + c] = sc[A_RUN + c]
@@ -262,7 +260,7 @@ def kernel_cg_start(dst: f64_3, indptr: i32_1, indices: i32_1, a0: f64_1, scal: 
 @ti.func
 def func_cg_iteration(dst: ti.template(), indptr: ti.template(), indices: ti.template(),
                       a0: ti.template(), work: ti.template(), part: ti.template(),
-                      sc: ti.template(), b, go, external: ti.template()):
+                      sc: ti.template(), b, go):
     """One CG iteration of the running columns (those of :func:`.observer_solve.func_cg`, step
     for step, but for A p), as two parallel loops over blocks with the scalar steps after each:
     (1) ``p = z + beta p`` and ``A p = A z + beta A p`` (the neighbours' z are final) and the
@@ -323,22 +321,10 @@ def func_cg_iteration(dst: ti.template(), indptr: ti.template(), indices: ti.tem
                     res = work[b, i, W_R + c] - alpha * work[b, i, W_AP + c]
                     work[b, i, W_R + c] = res
                     zmax[c] = ti.max(zmax[c], ti.abs(res / (d + work[b, i, W_D + c])))
+        rz = func_block_ssor(work, indptr, indices, a0, sc, b, lo, hi, run)
         for c in ti.static(range(12)):
             part[blk, c] = zmax[c]
-        if ti.static(not external):  # else the caller applies its preconditioner, then finishes
-            rz = func_block_ssor(work, indptr, indices, a0, sc, b, lo, hi, run)
-            for c in ti.static(range(12)):
-                part[blk, 12 + c] = rz[c]
-    if ti.static(not external):
-        func_cg_finish(dst, part, sc, go)
-
-
-@ti.func
-def func_cg_finish(dst: ti.template(), part: ti.template(), sc: ti.template(), go):
-    """The scalar step closing a CG iteration: a column whose largest scaled residual
-    (``part[:, c]``) is below its tolerance stops, the others take ``beta = r.z (new) / r.z``
-    (r.z summed from ``part[:, 12 + c]``)."""
-    n_blocks = (dst.shape[1] - 2 + BLOCK) // BLOCK
+            part[blk, 12 + c] = rz[c]
     ti.loop_config(serialize=True)
     for _ in range(ti.cast(sc[S_LIVE], ti.i32) * go):  # stop below tolerance, else beta
         n_cg = 0.0
@@ -366,7 +352,7 @@ def kernel_cg_iterations(dst: f64_3, indptr: i32_1, indices: i32_1, a0: f64_1, w
     """:data:`CG_PER_LAUNCH` iterations of :func:`func_cg_iteration` (fewer where every column
     stopped: ``sc[S_NCG]``; ``sc[S_IT]`` counts them)."""
     for _k in ti.static(range(CG_PER_LAUNCH)):
-        func_cg_iteration(dst, indptr, indices, a0, work, part, sc, b, go, False)
+        func_cg_iteration(dst, indptr, indices, a0, work, part, sc, b, go)
 
 
 @ti.kernel
