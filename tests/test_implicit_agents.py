@@ -98,7 +98,7 @@ def test_each_member_equals_its_own_run(over_agents):
 
 
 def test_the_rule_that_picks_the_agents_steps(monkeypatch):
-    assert implicit_agents.AGENTS_MIN_FOLLOWERS == 2000  # the default (docs/model.md)
+    assert implicit_agents.AGENTS_MIN_FOLLOWERS == 3000  # the default (docs/model.md)
     monkeypatch.setattr(implicit_agents, "AGENTS_MIN_FOLLOWERS", 30)
     scheme = SCHEMES["implicit"]
 

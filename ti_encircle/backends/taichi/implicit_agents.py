@@ -34,7 +34,7 @@ from .stages import (func_follower_errors, func_leader_errors, func_observer_dri
                      func_target_dynamics)
 
 #: Followers from which a run without features solved by Newton-CG takes :class:`AgentsImplicit`.
-AGENTS_MIN_FOLLOWERS = 2000
+AGENTS_MIN_FOLLOWERS = 3000
 #: ``sc`` entries of the step: the head's sum of the new state and largest |u|, whether the step
 #: is taken.
 H_TOTAL, H_UMAX, H_TAKE = 91, 92, 93
