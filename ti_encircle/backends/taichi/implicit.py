@@ -269,6 +269,39 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
 
 
 @ti.func
+def func_take_step(state_a: ti.template(), state_b: ti.template(), target_a: ti.template(),
+                   target_b: ti.template(), stats: ti.template(), b, k, final, tol2, et2, el2,
+                   umax, bad):
+    """The end of an implicit (or sampled) step k of member b: its statistics (peak |u|, the
+    last steps above the settling tolerance, a non-finite failure) and, unless it failed or is
+    the final evaluation, the step taken: the buffers' contents swapped, so that ``state_b``
+    keeps step k for the next warm start (cheap beside the sweeps; one call site of the pass
+    instead of two halves the compile time)."""
+    stats[b, STATS.peak_u] = ti.max(stats[b, STATS.peak_u], umax)
+    if et2 > tol2:
+        stats[b, STATS.last_t] = ti.cast(k, ti.f64)
+    if el2 > tol2:
+        stats[b, STATS.last_l] = ti.cast(k, ti.f64)
+    if final == 1:
+        pass
+    elif bad != 0:
+        stats[b, STATS.fail] = FAIL_NONFINITE
+        stats[b, STATS.fail_step] = ti.cast(k, ti.f64)
+    else:
+        stats[b, STATS.sub_total] += 1.0
+        stats[b, STATS.sub_max] = 1.0
+        for i in range(state_a.shape[1]):
+            for c in ti.static(range(STATE_WIDTH)):
+                tmp = state_a[b, i, c]
+                state_a[b, i, c] = state_b[b, i, c]
+                state_b[b, i, c] = tmp
+        for c in ti.static(range(6)):
+            tmp = target_a[b, c]
+            target_a[b, c] = target_b[b, c]
+            target_b[b, c] = tmp
+
+
+@ti.func
 def func_implicit_steps(state_a: ti.template(), state_b: ti.template(), target_a: ti.template(),
                         target_b: ti.template(), params: ti.template(),
                         leader_offset: ti.template(), indptr: ti.template(),
@@ -303,28 +336,5 @@ def func_implicit_steps(state_a: ti.template(), state_b: ti.template(), target_a
                     indices, a0, scal, ctrl, stats, work, rec_target, rec_agents, rec_u, rec_s,
                     rec_terr, rec_lerr, b, h, j, final, ti.select(k > 0, 1, 0),
                     ti.cast(k, ti.f64) * dt, fs, fp)
-                stats[b, STATS.peak_u] = ti.max(stats[b, STATS.peak_u], umax)
-                if et2 > tol2:
-                    stats[b, STATS.last_t] = ti.cast(k, ti.f64)
-                if el2 > tol2:
-                    stats[b, STATS.last_l] = ti.cast(k, ti.f64)
-                if final == 1:
-                    pass
-                elif bad != 0:
-                    stats[b, STATS.fail] = FAIL_NONFINITE
-                    stats[b, STATS.fail_step] = ti.cast(k, ti.f64)
-                else:
-                    stats[b, STATS.sub_total] += 1.0
-                    stats[b, STATS.sub_max] = 1.0
-                    # take the step: swap the buffers' contents, so that state_b keeps step k
-                    # for the next warm start (cheap beside the sweeps; one call site of the
-                    # pass instead of two halves the compile time)
-                    for i in range(state_a.shape[1]):
-                        for c in ti.static(range(STATE_WIDTH)):
-                            tmp = state_a[b, i, c]
-                            state_a[b, i, c] = state_b[b, i, c]
-                            state_b[b, i, c] = tmp
-                    for c in ti.static(range(6)):
-                        tmp = target_a[b, c]
-                        target_a[b, c] = target_b[b, c]
-                        target_b[b, c] = tmp
+                func_take_step(state_a, state_b, target_a, target_b, stats, b, k, final, tol2,
+                               et2, el2, umax, bad)

@@ -18,9 +18,9 @@ import taichi as ti
 
 from ...core.columns import Columns
 from ...core.streams import CH_GE_INITIAL, CH_GE_TRANSITION, CH_LOSS
-from ...problem.build import BETA, COS, PHI, PSI, SIN, STATE_WIDTH
-from .implicit import func_implicit_smc
-from .layout import CTRL, FAIL_NONFINITE, OVERFLOW, SCAL, STATS, f64_1, f64_2, f64_3, f64_4, i32_1, i64_1
+from ...problem.build import BETA, COS, PHI, PSI, SIN
+from .implicit import func_implicit_smc, func_take_step
+from .layout import CTRL, OVERFLOW, SCAL, STATS, f64_1, f64_2, f64_3, f64_4, i32_1, i64_1
 from .observer_solve import func_local_root
 from .stage import pack_of
 from .stages import (
@@ -390,28 +390,8 @@ def func_sampled_steps(state_a: ti.template(), state_b: ti.template(), target_a:
                     indices, a0, scal, rec_target, rec_agents, rec_u, rec_s, rec_terr, rec_lerr,
                     held, ring, ring_sent, last, ge, drop, members, sctrl, sscal, counts, gmask,
                     b, dt, j, k, final, t, fs, fp)
-                stats[b, STATS.peak_u] = ti.max(stats[b, STATS.peak_u], umax)
-                if et2 > tol2:
-                    stats[b, STATS.last_t] = ti.cast(k, ti.f64)
-                if el2 > tol2:
-                    stats[b, STATS.last_l] = ti.cast(k, ti.f64)
-                if final == 1:
-                    pass
-                elif bad != 0:
-                    stats[b, STATS.fail] = FAIL_NONFINITE
-                    stats[b, STATS.fail_step] = ti.cast(k, ti.f64)
-                else:
-                    stats[b, STATS.sub_total] += 1.0
-                    stats[b, STATS.sub_max] = 1.0
-                    for i in range(state_a.shape[1]):
-                        for c in ti.static(range(STATE_WIDTH)):
-                            tmp = state_a[b, i, c]
-                            state_a[b, i, c] = state_b[b, i, c]
-                            state_b[b, i, c] = tmp
-                    for c in ti.static(range(6)):
-                        tmp = target_a[b, c]
-                        target_a[b, c] = target_b[b, c]
-                        target_b[b, c] = tmp
+                func_take_step(state_a, state_b, target_a, target_b, stats, b, k, final, tol2,
+                               et2, el2, umax, bad)
 
 
 def build_sampled_kernel(fs, root):
