@@ -17,7 +17,35 @@ from matplotlib.figure import Figure
 
 
 def _rows(folder: Path) -> list[dict]:
-    return [json.loads(line) for line in (folder / "rows.jsonl").read_text().splitlines()]
+    rows = [json.loads(line) for line in (folder / "rows.jsonl").read_text().splitlines()]
+    gains = {}
+    for r in rows:  # the steady error the derivation predicts: T_s |v_T| max_i (H^-1 D 1)_i
+        key = (r["m"], r["graph"])
+        if key not in gains:
+            gains[key] = _gain(*key)
+        r["gain_exact"] = gains[key]
+        r["predicted_target"] = (None if r["period_ms"] is None else
+                                 r["period_ms"] * 1e-3 * SPEED * gains[key])
+    return rows
+
+
+#: |v_T| of run_study.py's scenario, m/s.
+SPEED = math.hypot(0.5, 0.2)
+
+
+def _gain(m: int, graph: str) -> float:
+    """max_i (H^-1 D 1)_i of the case's graph: D = diag(d_i), d_i = degree + a_i0 (docs/sampled.md,
+    "The steady error of sampled exchange")."""
+    import numpy as np
+    from scipy.sparse.linalg import spsolve
+
+    from run_study import scenario
+    from ti_encircle.config import load_config
+    from ti_encircle.topology import build_topology
+
+    topo = build_topology(load_config(scenario(m, graph, "implicit", None, False, 1.0, 1)))
+    d = np.diff(topo.indptr) + np.asarray(topo.a0)
+    return float(np.max(np.abs(spsolve(topo.H.tocsc(), d))))
 
 
 def _msgs(r):
@@ -41,7 +69,10 @@ def steady_figure(rows, out: Path) -> None:
         ts = [r["period_ms"] for r in per]
         ax.plot(ts, [r["steady_target_error"]["q50"] for r in per], "o-", label="periodic, median member")
         ax.plot(ts, [r["steady_target_error"]["max"] for r in per], "v:", c="C0", label="periodic, worst member")
-        ax.plot(ts, [r["bound_target"] for r in per], "k--", lw=1, label=r"bound $T_s |v_T| d_{max} / \lambda_{min}(H)$")
+        ax.plot(ts, [r["predicted_target"] for r in per], "k-", lw=1,
+                label=r"predicted $T_s |v_T| \max_i (H^{-1} D 1)_i$")
+        ax.plot(ts, [r["bound_target"] for r in per], "k--", lw=0.8, alpha=0.6,
+                label=r"estimate $T_s |v_T| d_{max} / \lambda_{min}(H)$")
         if trig:
             ax.plot([r["period_ms"] for r in trig], [r["steady_target_error"]["q50"] for r in trig],
                     "s", c="C3", label="event-triggered, median")
@@ -113,9 +144,9 @@ def settling_figure(rows, out: Path) -> None:
 
 
 def table(rows) -> str:
-    lines = ["| M | graph | scheme | trigger | steady error, median / worst (m) | bound (m) | "
+    lines = ["| M | graph | scheme | trigger | steady error, median / worst (m) | predicted (m) | estimate (m) | "
              "within 0.1 m: target / leader, median (s) | settled < 0.01 (fraction) | msgs/agent/s | wall (s) |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in sorted(rows, key=lambda r: (r["m"], r["graph"], r["scheme"] != "implicit",
                                          r["trigger"], r["period_ms"] or 0)):
         w = r["settling_within"]["0.1"]
@@ -124,6 +155,7 @@ def table(rows) -> str:
         lines.append(
             f"| {r['m']} | {r['graph']} | {r['scheme_label']} | {'yes' if r['trigger'] else ''} | "
             f"{r['steady_target_error']['q50']:.3g} / {r['steady_target_error']['max']:.3g} | "
+            f"{'' if r['predicted_target'] is None else format(r['predicted_target'], '.3g')} | "
             f"{'' if r['bound_target'] is None else format(r['bound_target'], '.3g')} | "
             f"{f(w['target'])} / {f(w['leader'])} | {r['settling_within']['0.01']['target'].get('fraction', 0):.2f} / "
             f"{r['settling_within']['0.01']['leader'].get('fraction', 0):.2f} | "
