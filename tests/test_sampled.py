@@ -73,6 +73,14 @@ def test_the_steady_error_grows_with_the_period_within_the_derived_band():
         lam = res.summary["lambda_min_H"]
         band = steps * 1e-3 * np.hypot(0.5, 0.2) * 3.0 / lam  # T_s |v_T| d_max / lambda_min(H)
         assert 0.5 * band < errs[-1] <= band, (steps, errs[-1], band)
+        # the derivation's prediction T_s |v_T| max_i (H^-1 D 1)_i (docs/sampled.md): 0.0070,
+        # 0.035 and 0.140 m here, measured 0.0065, 0.034 and 0.139
+        from scipy.sparse.linalg import spsolve
+
+        topo = res.topology
+        gain = np.max(spsolve(topo.H.tocsc(), np.diff(topo.indptr) + np.asarray(topo.a0)))
+        predicted = steps * 1e-3 * np.hypot(0.5, 0.2) * gain
+        assert errs[-1] == pytest.approx(predicted, rel=0.1), (steps, errs[-1], predicted)
     assert errs[0] < errs[1] < errs[2]
 
 
