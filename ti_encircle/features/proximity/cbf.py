@@ -23,8 +23,9 @@ The programme is solved exactly by enumerating the active sets of a 2-D problem:
 projection onto each row's line, each pair of rows' intersection; the feasible candidate closest
 to u_nom is the optimum (strictly convex objective). Infeasible (neighbours pressing from
 opposite sides, or more than the box can give): every row's c is lowered by the least common
-shift delta that makes the programme feasible within the box (bisection with a fixed count,
-:data:`NBIS`), and that programme is solved: the input stays in the box and every constraint is
+shift delta that makes the programme feasible within the box (the least of max_k (c_k - n_k.u)
+over the box, found exactly at the vertices of its pieces, :func:`func_least_shift`), and that
+programme is solved: the input stays in the box and every constraint is
 violated by at most delta (counted: ``infeasible``; the largest delta kept). Importing this
 module compiles nothing.
 """
@@ -41,8 +42,6 @@ ROW = 4
 #: ``cbf_cnt[b]``: the last time with an infeasible programme and the count of such
 #: evaluations, then the largest relaxation delta (m/s^2) and a word unused.
 CNT = (0, 1, 2, 3)
-#: Halvings of the relaxation's bracket (its width ends at 2^-40 of the first).
-NBIS = 40
 #: Relative tolerance of a row's feasibility test.
 FEAS_TOL = 1e-9
 
@@ -163,6 +162,57 @@ def func_solve(rows: ti.template(), b, i, nb, amax, shift, u0x, u0y):
 
 
 @ti.func
+def func_delta(rows: ti.template(), b, i, nb, ux, uy):
+    """max_k (c_k - n_k . u) over agent i's first ``nb`` kept rows at u, m/s^2."""
+    m = -ti.math.inf
+    for k in range(nb):
+        m = ti.max(m, rows[b, i, ROW * k + 2] - (rows[b, i, ROW * k] * ux
+                                                + rows[b, i, ROW * k + 1] * uy))
+    return m
+
+
+@ti.func
+def func_least_shift(rows: ti.template(), b, i, nb, amax):
+    """The least common shift delta = min over the box of max_k (c_k - n_k . u), m/s^2: the
+    convex, piecewise linear max is least at a vertex of its pieces in the box, a box corner,
+    a point of a box side where two rows' pieces cross, or a point where three cross; each is
+    tried (O(nb^3) candidates)."""
+    best = ti.math.inf
+    for s in range(4):  # the corners
+        best = ti.min(best, func_delta(rows, b, i, nb, ti.select(s % 2 == 0, amax, -amax),
+                                       ti.select(s < 2, amax, -amax)))
+    for k in range(nb):
+        for l in range(k + 1, nb):
+            ex = rows[b, i, ROW * k] - rows[b, i, ROW * l]  # (n_k - n_l) . u = c_k - c_l
+            ey = rows[b, i, ROW * k + 1] - rows[b, i, ROW * l + 1]
+            f = rows[b, i, ROW * k + 2] - rows[b, i, ROW * l + 2]
+            for s in range(4):  # the sides u_x = +-a, u_y = +-a
+                side = ti.select(s % 2 == 0, amax, -amax)
+                ux = side
+                uy = side
+                ok = 0
+                if s < 2 and ti.abs(ey) > 1e-12:
+                    uy = (f - ex * side) / ey
+                    ok = 1
+                elif s >= 2 and ti.abs(ex) > 1e-12:
+                    ux = (f - ey * side) / ex
+                    ok = 1
+                if ok == 1 and ti.abs(ux) <= amax and ti.abs(uy) <= amax:
+                    best = ti.min(best, func_delta(rows, b, i, nb, ux, uy))
+            for m in range(l + 1, nb):
+                gx = rows[b, i, ROW * k] - rows[b, i, ROW * m]
+                gy = rows[b, i, ROW * k + 1] - rows[b, i, ROW * m + 1]
+                e = rows[b, i, ROW * k + 2] - rows[b, i, ROW * m + 2]
+                det = ex * gy - ey * gx
+                if ti.abs(det) > 1e-12:
+                    ux = (f * gy - ey * e) / det
+                    uy = (ex * e - f * gx) / det
+                    if ti.abs(ux) <= amax and ti.abs(uy) <= amax:
+                        best = ti.min(best, func_delta(rows, b, i, nb, ux, uy))
+    return ti.max(best, 0.0)
+
+
+@ti.func
 def func_cbf_filter(prm: ti.template(), rows: ti.template(), du: ti.template(),
                     cnt: ti.template(), lists: ti.template(), out: ti.template(),
                     src: ti.template(), tsrc: ti.template(), b, i, t, u):
@@ -214,43 +264,19 @@ def func_cbf_filter(prm: ti.template(), rows: ti.template(), du: ti.template(),
                 count = func_keep(rows, b, i, base, count, kmax, nx, ny, c, d2)
     nb = base + count
     amax = prm[PRM.amax]
-    found = 0
-    fx = u[0]
-    fy = u[1]
-    # 0: the programme itself; infeasible: every row relaxed by the least shift delta that makes
-    # it feasible with the box, found by bisection from delta_1 (feasible at u_nom clipped to the
-    # box), NBIS halvings; one call site of the solver
-    cx = ti.min(ti.max(u[0], -amax), amax)
-    cy = ti.min(ti.max(u[1], -amax), amax)
-    lo = 0.0
-    hi = 0.0
-    for k in range(nb):
-        ax, ay, c = func_row(rows, b, i, k, nb, amax, 0.0)
-        hi = ti.max(hi, (c - (ax * cx + ay * cy)) * (1.0 + 1e-12) + 1e-300)
-    done = 0
-    for it in range(NBIS + 2):
-        if done == 0:
-            shift = 0.0
-            if it == 1:
-                shift = hi
-            elif it > 1:
-                shift = 0.5 * (lo + hi)
-            f, ux, uy = func_solve(rows, b, i, nb, amax, shift, u[0], u[1])
-            if it == 0:
-                if f == 1:
-                    done = 1
-                    fx = ux
-                    fy = uy
-                elif ti.atomic_max(cnt[b, CNT[0]], t) < t:  # once per evaluation
-                    ti.atomic_add(cnt[b, CNT[1]], 1.0)
-            elif f == 1:
-                hi = shift
-                fx = ux
-                fy = uy
-            else:
-                lo = shift
-    if done == 0:
-        ti.atomic_max(cnt[b, CNT[2]], hi)  # the largest relaxation, m/s^2
+    # the programme itself; infeasible: every row relaxed by the least common shift delta that
+    # makes it feasible within the box (:func:`func_least_shift`), with a margin for rounding
+    found, fx, fy = func_solve(rows, b, i, nb, amax, 0.0, u[0], u[1])
+    if found == 0:
+        if ti.atomic_max(cnt[b, CNT[0]], t) < t:  # once per evaluation
+            ti.atomic_add(cnt[b, CNT[1]], 1.0)
+        delta = func_least_shift(rows, b, i, nb, amax)
+        ti.atomic_max(cnt[b, CNT[2]], delta)  # the largest relaxation, m/s^2
+        eps = 1e-12
+        while found == 0 and eps < 1e-3:  # the vertex itself may miss by rounding
+            found, fx, fy = func_solve(rows, b, i, nb, amax, delta * (1.0 + eps) + 1e-300,
+                                       u[0], u[1])
+            eps *= 1000.0
     du[b, i, 0] = fx - u[0]
     du[b, i, 1] = fy - u[1]
     return ti.Vector([fx, fy])
