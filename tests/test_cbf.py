@@ -2,7 +2,8 @@
 
 * the per-agent programme: the NumPy reference's KKT solver against SciPy's SLSQP;
 * the configuration: its errors and the leader observer's gain margin from ``validate``;
-* Taichi equals the NumPy reference on a crowded cbf run over its first second (both launches);
+* Taichi equals the NumPy reference on a crowded cbf run over its first 0.4 s (both launches, and
+  with the leader's priority), and (slow) over 2.5 s, through its relaxed steps;
 * a head-on pair and a crowded start that collide without the filter keep every pair farther
   apart than two vehicle radii with it.
 """
@@ -93,7 +94,8 @@ def test_validate_checks_the_leader_observers_gain_margin(capsys):
 
 
 def _crowd(t_final, cbf=True, backend="taichi", launch="auto", count=12, record=10):
-    raw = crowded_start(count, 0.4, t_final, "explicit", dict(CBF) if cbf else None)
+    section = dict(cbf) if isinstance(cbf, dict) else (dict(CBF) if cbf else None)
+    raw = crowded_start(count, 0.4, t_final, "explicit", section)
     raw["integration"].update(backend=backend, launch=launch, record_interval=record)
     return load_config(raw)
 
@@ -116,12 +118,28 @@ def test_taichi_equals_numpy_on_a_crowded_cbf_run(launch, crowd_reference):
     assert ti.stats["cbf_infeasible_steps"] == ref.stats["cbf_infeasible_steps"]
 
 
+def test_leader_priority_leaves_the_leader_unfiltered_and_taichi_equals_numpy(crowd_reference):
+    section = dict(CBF, leader_priority=True)
+    ti = simulate(_crowd(0.4, cbf=section, count=8))
+    ref = simulate(_crowd(0.4, cbf=section, backend="numpy", count=8))
+    assert np.abs(ti.u[:, 1:] - crowd_reference[1].u[:, 1:]).max() > 1e-2  # followers filtered
+    np.testing.assert_allclose(ti.agents, ref.agents, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(ti.u, ref.u, rtol=0, atol=1e-10)
+    assert ti.stats["cbf_infeasible_steps"] == ref.stats["cbf_infeasible_steps"]
+    # the leader's input is (21) itself: its row of du is never changed
+    assert "observers.leader.kappa" not in " ".join(ti.summary.get("warnings", []))
+
+
 @pytest.mark.slow
-def test_taichi_equals_numpy_until_the_first_relaxation():
-    ti = simulate(_crowd(1.5))
-    ref = simulate(_crowd(1.5, backend="numpy"))
-    assert ti.stats["cbf_infeasible_steps"] == ref.stats["cbf_infeasible_steps"] == 0
-    np.testing.assert_allclose(ti.agents, ref.agents, rtol=0, atol=1e-12)  # measured 1.4e-16
+def test_taichi_equals_numpy_through_the_relaxed_steps():
+    # the least shift found exactly on both sides (vertices against a linear programme)
+    ti = simulate(_crowd(2.5))
+    ref = simulate(_crowd(2.5, backend="numpy"))
+    assert ti.stats["cbf_infeasible_steps"] == ref.stats["cbf_infeasible_steps"] > 0
+    np.testing.assert_allclose(ti.stats["cbf_max_relaxation"], ref.stats["cbf_max_relaxation"],
+                               rtol=1e-12)
+    np.testing.assert_allclose(ti.agents, ref.agents, rtol=0, atol=1e-12)  # measured 9.7e-15
+    np.testing.assert_allclose(ti.u, ref.u, rtol=0, atol=1e-11)  # measured 1.3e-13
 
 
 def _head_on(cbf: bool):

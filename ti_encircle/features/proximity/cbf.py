@@ -70,6 +70,16 @@ def func_barrier_row(dpx, dpy, dvx, dvy, dax, day, prm: ti.template(), share, i,
 
 
 @ti.func
+def func_share(prm: ti.template(), i, j):
+    """Agent i's share of the pair (i, j)'s constraint: 1/2, or all of it where j is the leader
+    (row 0) with ``safety.leader_priority`` (the leader is then not filtered)."""
+    share = 0.5
+    if j == 0 and prm[PRM.lead] > 0.0:
+        share = 1.0
+    return share
+
+
+@ti.func
 def func_keep(rows: ti.template(), b, i, base, count, kmax, nx, ny, c, d2):
     """Insert a row into agent i's kept agent rows (from row ``base``), sorted by d^2 (a tie
     keeps the earlier, smaller index); at most ``kmax`` kept. Returns the new count."""
@@ -260,13 +270,17 @@ def func_cbf_filter(prm: ti.template(), rows: ti.template(), du: ti.template(),
                 nx, ny, c = func_barrier_row(
                     dpx, dpy, p[2] - ti.cast(src[b, j, 2], ti.f64),
                     p[3] - ti.cast(src[b, j, 3], ti.f64), p[4] - ti.cast(src[b, j, 4], ti.f64),
-                    p[5] - ti.cast(src[b, j, 5], ti.f64), prm, 0.5, i, j)
+                    p[5] - ti.cast(src[b, j, 5], ti.f64), prm, func_share(prm, i, j), i, j)
                 count = func_keep(rows, b, i, base, count, kmax, nx, ny, c, d2)
     nb = base + count
     amax = prm[PRM.amax]
     # the programme itself; infeasible: every row relaxed by the least common shift delta that
     # makes it feasible within the box (:func:`func_least_shift`), with a margin for rounding
     found, fx, fy = func_solve(rows, b, i, nb, amax, 0.0, u[0], u[1])
+    if i == 0 and prm[PRM.lead] > 0.0:  # the leader's priority: its input (21) unfiltered
+        found = 1
+        fx = u[0]
+        fy = u[1]
     if found == 0:
         if ti.atomic_max(cnt[b, CNT[0]], t) < t:  # once per evaluation
             ti.atomic_add(cnt[b, CNT[1]], 1.0)

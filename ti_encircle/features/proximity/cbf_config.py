@@ -47,7 +47,8 @@ class CbfSafetyConfig(StrictModel):
     gamma_3], 1/s: the barrier's three class-K rates (the roots of its characteristic polynomial); ``max_neighbours``: constraints
     kept per agent (the nearest); ``avoid_target``: the target is an obstacle (full
     responsibility); ``hold_integral``: the integral of (20) is held while the filter changes an
-    agent's input.
+    agent's input; ``leader_priority``: the leader's input (21) is not filtered and each follower
+    takes all of its pair with the leader (observer (16) then sees the paper's leader input).
     """
 
     method: Literal["cbf"]
@@ -59,6 +60,7 @@ class CbfSafetyConfig(StrictModel):
     max_neighbours: PosInt = Field(default=DEFAULT_NEIGHBOURS, le=32)
     avoid_target: bool = True
     hold_integral: bool = True
+    leader_priority: bool = False
 
     @property
     def cap(self) -> float:
@@ -107,7 +109,7 @@ def sensing_radius(safety: CbfSafetyConfig) -> float:
 
 #: The kernels' parameter array (float64) by name: ``cbf_prm[PRM.amax]``.
 PRM = Columns("cbf", ("radius", "amax", "sense2", "c0", "c1", "c2", "kmax", "target", "hold",
-                      "r"))
+                      "r", "lead"))
 
 
 @dataclass(frozen=True)
@@ -130,6 +132,8 @@ class CbfSpec:
         Whether the target is an obstacle.
     hold_integral : bool
         Whether the integral of (20) is held while the filter changes u_i.
+    leader_priority : bool
+        Whether the leader (row 0) is unfiltered, its followers taking all of each pair.
     r : float
         The actuator constant of (1), 1/s.
     """
@@ -142,6 +146,7 @@ class CbfSpec:
     include_target: bool
     hold_integral: bool
     r: float
+    leader_priority: bool = False
 
     def coefficients(self) -> tuple:
         """(c0, c1, c2) of (s + gamma_1)(s + gamma_2)(s + gamma_3) = s^3 + c2 s^2 + c1 s + c0."""
@@ -154,7 +159,8 @@ class CbfSpec:
         return PRM.pack(radius=self.radius, amax=self.max_accel,
                         sense2=self.sensing_radius ** 2, c0=c0, c1=c1, c2=c2,
                         kmax=self.max_neighbours, target=1.0 if self.include_target else 0.0,
-                        hold=1.0 if self.hold_integral else 0.0, r=self.r)
+                        hold=1.0 if self.hold_integral else 0.0, r=self.r,
+                        lead=1.0 if self.leader_priority else 0.0)
 
 
 def cbf_spec(cfg) -> Optional[CbfSpec]:
@@ -165,7 +171,8 @@ def cbf_spec(cfg) -> Optional[CbfSpec]:
     return CbfSpec(radius=float(s.radius), max_accel=float(s.max_accel),
                    sensing_radius=sensing_radius(s), rates=tuple(float(g) for g in s.rates),
                    max_neighbours=int(s.max_neighbours), include_target=bool(s.avoid_target),
-                   hold_integral=bool(s.hold_integral), r=float(cfg.model.r))
+                   hold_integral=bool(s.hold_integral), r=float(cfg.model.r),
+                   leader_priority=bool(s.leader_priority))
 
 
 def scheme_refusal(scheme: str) -> Optional[str]:
@@ -199,8 +206,8 @@ def cbf_warnings(cfg) -> list[str]:
     replaces the nominal input, which it never exceeds). Steps where the box is relaxed
     (infeasible, counted) are outside this bound."""
     s = getattr(cfg, "safety", None)
-    if not is_cbf(s) or cfg.followers.count < 1:
-        return []
+    if not is_cbf(s) or cfg.followers.count < 1 or s.leader_priority:
+        return []  # with leader_priority the leader's input is (21) itself
     from ...core.gains import observer_gains
 
     kappa = observer_gains(cfg)["kappa"]

@@ -143,7 +143,8 @@ class Stage:
         d2 = [(p[i, 0] - p[j, 0]) ** 2 + (p[i, 1] - p[j, 1]) ** 2 for j in near]
         keep = sorted((dd, j) for dd, j in zip(d2, near) if dd < r2)[:sp.max_neighbours]
         rows += [barrier_row(p[i, 0:2] - p[j, 0:2], p[i, 2:4] - p[j, 2:4], p[i, 4:6] - p[j, 4:6],
-                             sp.r, sp.radius, self.coef, 0.5) for _, j in keep]
+                             sp.r, sp.radius, self.coef,
+                             1.0 if (j == 0 and sp.leader_priority) else 0.5) for _, j in keep]
         if not rows:
             return np.zeros((0, 2)), np.zeros(0)
         return np.array([a for a, _ in rows]), np.array([c for _, c in rows])
@@ -157,6 +158,9 @@ class Stage:
         inf_any = False
         ba, bc = box_rows(sp.max_accel)
         for i in range(x.shape[0]):
+            if i == 0 and sp.leader_priority:  # the leader's input (21) as it is
+                out[i] = u[i]
+                continue
             a, c = self._rows(x, target, i, tree)
             sol = solve_kkt(np.vstack([a, ba]), np.concatenate([c, bc]), u[i])
             if sol is None:  # every row relaxed by the least shift feasible within the box
