@@ -7,7 +7,7 @@ none / potential / cbf x index / bearing, ensembles of seeds.
 Every member starts from its own collision-free layout (``followers.init: {distribution:
 jittered_grid, spacing: 0.6, jitter: 0.1, hole: 1.0}``, seed 1 + member through
 ``ensemble.perturb.follower_layout``: no two followers closer than 0.4 m = 4 radii at t = 0), the
-leader 1.5 m outside the grid, the target at its centre moving at (0.5, 0.2) m/s, slots 0.4 m
+leader 1.5 m outside the grid on its slot's side, the target at its centre moving at (0.5, 0.2) m/s, slots 0.4 m
 apart (``controller.l: {slot_spacing: 0.4}``), ``vehicle.radius`` 0.1 m. Every follower is pinned
 on a ring (lambda_min(H) = 1, so the observers settle within seconds and the study is about the
 approach, not the consensus), uniform observer gains of 1, the paper's k1..k3 and sigma = 1,
@@ -44,6 +44,7 @@ SAFETY = {
     "cbf": {"method": "cbf", "radius": 0.25, "max_accel": 5.0},
 }
 SLOTS = ("index", "bearing")
+THETA0 = math.pi / 5  # the leader's slot angle, rad (controller.theta0)
 
 
 def scenario(m: int, safety: str, slots: str, seeds: int, t_final: float) -> dict:
@@ -51,13 +52,15 @@ def scenario(m: int, safety: str, slots: str, seeds: int, t_final: float) -> dic
     raw = {
         "model": {"r": 5.6956},
         "target": {"p0": [0.0, 0.0], "v0": [0.5, 0.2]},
-        "leader": {"p0": [-(half + 1.5), 0.0]},
+        # the leader 1.5 m outside the grid on its own slot's side (theta0): a leader that must
+        # cross the crowd to its slot drags it into a jam (docs/collisions.md, "Safety filter")
+        "leader": {"p0": [(half + 1.5) * math.cos(THETA0), (half + 1.5) * math.sin(THETA0)]},
         "followers": {"count": m, "init": {"distribution": "jittered_grid", "spacing": 0.6,
                                            "jitter": 0.1, "hole": 1.0, "seed": 1}},
         "topology": {"kind": "ring", "pinned": {"first": m}},
         "observers": {"target": {"alpha": 1.0, "beta": 1.0},
                       "leader": {"gamma": 1.0, "kappa": 1.0}, "init": "zero"},
-        "controller": {"l": {"slot_spacing": 0.4}, "theta0": 0.6283185307179586, "k1": 2.0,
+        "controller": {"l": {"slot_spacing": 0.4}, "theta0": THETA0, "k1": 2.0,
                        "k2": 3.0, "k3": 5.0, "sigma": 1.0, "slots": {"assign": slots}},
         "vehicle": {"radius": 0.1},
         "integration": {"scheme": "explicit", "dt": 1e-3, "t_final": t_final,
