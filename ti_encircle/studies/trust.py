@@ -48,15 +48,17 @@ TIMESERIES_KEY, TIMESERIES_DIGEST = "timeseries", "timeseries_sha256"
 #: Row entries that are strings.
 STRING_KEYS = ("case_key", "status", "error", "backend", "scheme", "topology.kind",
                "summary.topology.kind", "implicit.solver", "scheme_choice.requested",
-               "scheme_choice.scheme", "scheme_choice.reason", "unsettled", "timeseries",
+               "scheme_choice.scheme", "scheme_choice.reason", "scheme_choice.meaning",
+               "scheme_choice.label", "unsettled", "timeseries",
                "timeseries_sha256",
                # issue 28: whether each bound applies, and why (ti_encircle.problem.bound_checks)
                "bounds.T1_max.reason", "bounds.T1_max.input", "bounds.T2_max.reason",
                "bounds.T2_max.input")
 
 
-#: Row entries under these prefixes may be strings (the communication report names its models).
-STRING_PREFIXES = ("communication.",)
+#: Row entries under these prefixes may be strings (the communication report names its models;
+#: the exchange its trigger, the slots their rule, the collisions the filter's method).
+STRING_PREFIXES = ("communication.", "exchange.", "slots.", "collisions.", "feasibility.")
 
 
 def file_digest(path: Path) -> str:
