@@ -56,7 +56,8 @@ def test_the_animation_title_names_the_scheme_that_ran(paper_runs):
 
     res = paper_runs("paper.yaml", "integration.t_final=0.5")
     assert res.config.integration.scheme == "auto"
-    assert RunView.of(res).title.endswith(", " + res.scheme) and res.scheme in ("explicit", "implicit")
+    # the title says what the scheme is (issue 27): "continuous-time limit (implicit, dt = ...)"
+    assert RunView.of(res).title.endswith(", " + res.scheme_label) and res.scheme in res.scheme_label
 
 
 def test_a_close_approach_is_flagged_without_a_vehicle_section(paper_runs):
@@ -76,4 +77,4 @@ def test_validate_refuses_what_run_refuses(configs_dir, capsys):
     assert main(["validate", *argv]) == 2
     said = capsys.readouterr().err
     assert main(["run", *argv, "--out", "/nonexistent-never-written", "--quiet"]) == 2
-    assert "explicit scheme" in said and said.split("error: ")[1] == capsys.readouterr().err.split("error: ")[1]
+    assert "explicit and sampled schemes" in said and said.split("error: ")[1] == capsys.readouterr().err.split("error: ")[1]

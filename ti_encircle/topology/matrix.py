@@ -23,7 +23,8 @@ from .families import (adjacency_matrix, cached_edges, disconnected_message, gra
                        normalise_edges)
 from .pinning import resolve_pinned
 
-__all__ = ["DENSE_EIG_MAX", "DIAMETER_MAX", "arpack_start_vector", "Topology", "topology_from_edges", "build_topology"]
+__all__ = ["DENSE_EIG_MAX", "DIAMETER_MAX", "arpack_start_vector", "Topology", "topology_from_edges", "build_topology",
+           "link_endpoints"]
 
 DENSE_EIG_MAX = 2000  # dense eigvalsh up to this many followers, sparse eigsh above
 DIAMETER_MAX = 5000  # diameter is computed (BFS from every node) up to this many followers
@@ -265,3 +266,26 @@ def build_topology(cfg) -> Topology:
     params = top.resolved_params(m)
     e, pos = cached_edges(top.kind, m, params, top.edges)
     return topology_from_edges(m, e, top.pinned, kind=top.kind, params=params, positions=pos)
+
+
+def link_endpoints(indptr, indices) -> tuple[np.ndarray, np.ndarray]:
+    """(receiver, sender) agent numbers of the ``E = nnz + M`` link slots of a graph.
+
+    Parameters
+    ----------
+    indptr : array_like
+        (M + 1,) CSR row pointers of the follower graph (row q = follower q + 1).
+    indices : array_like
+        (nnz,) CSR column indices, 0-based follower indices.
+
+    Returns
+    -------
+    receiver, sender : numpy.ndarray
+        (E,) int64 each; the last M slots are the leader's links (sender 0).
+    """
+    indptr = np.asarray(indptr, dtype=np.int64)
+    m = len(indptr) - 1
+    rows = np.repeat(np.arange(1, m + 1, dtype=np.int64), np.diff(indptr))
+    recv = np.concatenate([rows, np.arange(1, m + 1, dtype=np.int64)])
+    send = np.concatenate([np.asarray(indices, dtype=np.int64) + 1, np.zeros(m, np.int64)])
+    return recv, send

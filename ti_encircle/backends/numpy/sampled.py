@@ -69,7 +69,7 @@ class SampledExchange:
     """
 
     def __init__(self, problem: Problem, co):
-        from ...features.communication.links import link_endpoints
+        from ...topology.matrix import link_endpoints
 
         sp_ = problem.sampled
         self.period = int(sp_.period_steps)
@@ -198,14 +198,12 @@ class SampledExchange:
     def _ge_lost(self, e: int, carry: np.ndarray) -> np.ndarray:
         """Gilbert-Elliott loss of the packets ``carry`` of instant e; the chain of a link moves
         once per packet it carries (stationary start, step word 0)."""
-        from ...features.communication.links import ge_stationary_bad
-
         c = self.comm
         _, p_gb, p_bg, loss_good, loss_bad = c.loss
         if self.ge is None:
             u0 = uniform_pair(c.loss_seed, self.member, 0, self.recv, self.send,
                               CH_GE_INITIAL)[..., 0]
-            self.ge = u0 < ge_stationary_bad(p_gb, p_bg)
+            self.ge = u0 < p_gb / (p_gb + p_bg)  # the chain's stationary law: P(bad)
         u = uniform_pair(c.loss_seed, self.member, e, self.recv, self.send, CH_LOSS)[..., 0]
         mv = uniform_pair(c.loss_seed, self.member, e, self.recv, self.send,
                           CH_GE_TRANSITION)[..., 0]

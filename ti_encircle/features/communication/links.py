@@ -44,6 +44,8 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
+from ...topology.matrix import link_endpoints  # noqa: F401 - re-exported: the slots' ends
+
 from ...core.streams import CH_DROPOUT, uniform_pair
 
 __all__ = [
@@ -61,29 +63,6 @@ GOOD, BAD = 0, 1
 
 
 # ----------------------------------------------------------------------------- links
-def link_endpoints(indptr, indices) -> tuple[np.ndarray, np.ndarray]:
-    """(receiver, sender) agent numbers of the ``E = nnz + M`` link slots of a graph.
-
-    Parameters
-    ----------
-    indptr : array_like
-        (M + 1,) CSR row pointers of the follower graph (row q = follower q + 1).
-    indices : array_like
-        (nnz,) CSR column indices, 0-based follower indices.
-
-    Returns
-    -------
-    receiver, sender : numpy.ndarray
-        (E,) int64 each; the last M slots are the leader's links (sender 0).
-    """
-    indptr = np.asarray(indptr, dtype=np.int64)
-    m = len(indptr) - 1
-    rows = np.repeat(np.arange(1, m + 1, dtype=np.int64), np.diff(indptr))
-    recv = np.concatenate([rows, np.arange(1, m + 1, dtype=np.int64)])
-    send = np.concatenate([np.asarray(indices, dtype=np.int64) + 1, np.zeros(m, np.int64)])
-    return recv, send
-
-
 
 def ge_stationary_bad(p_gb: float, p_bg: float) -> float:
     """Stationary probability of the bad state of a Gilbert-Elliott chain, p_gb / (p_gb + p_bg)."""
