@@ -271,12 +271,15 @@ def func_pass_implicit(src: ti.template(), dst: ti.template(), tsrc: ti.template
 @ti.func
 def func_take_step(state_a: ti.template(), state_b: ti.template(), target_a: ti.template(),
                    target_b: ti.template(), stats: ti.template(), b, k, final, tol2, et2, el2,
-                   umax, bad):
+                   umax, bad, keep: ti.template()):
     """The end of an implicit (or sampled) step k of member b: its statistics (peak |u|, the
     last steps above the settling tolerance, a non-finite failure) and, unless it failed or is
     the final evaluation, the step taken: the buffers' contents swapped, so that ``state_b``
     keeps step k for the next warm start (cheap beside the sweeps; one call site of the pass
-    instead of two halves the compile time)."""
+    instead of two halves the compile time). With ``keep`` False (compile time: the sampled
+    scheme, which starts nothing from ``state_b``) step k+1 is copied into ``state_a`` instead,
+    half the memory traffic; ``state_b`` then holds k+1 too, and a step writes every entry it
+    reads back, so the runs are the same."""
     stats[b, STATS.peak_u] = ti.max(stats[b, STATS.peak_u], umax)
     if et2 > tol2:
         stats[b, STATS.last_t] = ti.cast(k, ti.f64)
@@ -294,11 +297,13 @@ def func_take_step(state_a: ti.template(), state_b: ti.template(), target_a: ti.
             for c in ti.static(range(STATE_WIDTH)):
                 tmp = state_a[b, i, c]
                 state_a[b, i, c] = state_b[b, i, c]
-                state_b[b, i, c] = tmp
+                if ti.static(keep):
+                    state_b[b, i, c] = tmp
         for c in ti.static(range(6)):
             tmp = target_a[b, c]
             target_a[b, c] = target_b[b, c]
-            target_b[b, c] = tmp
+            if ti.static(keep):
+                target_b[b, c] = tmp
 
 
 @ti.func
@@ -337,4 +342,4 @@ def func_implicit_steps(state_a: ti.template(), state_b: ti.template(), target_a
                     rec_terr, rec_lerr, b, h, j, final, ti.select(k > 0, 1, 0),
                     ti.cast(k, ti.f64) * dt, fs, fp)
                 func_take_step(state_a, state_b, target_a, target_b, stats, b, k, final, tol2,
-                               et2, el2, umax, bad)
+                               et2, el2, umax, bad, True)

@@ -71,14 +71,25 @@ def func_slot(indptr: ti.template(), indices: ti.template(), a0: ti.template(),
     wgt = 1.0
     if q < indptr[i]:
         j = indices[q] + 1
-        g = (k // ti.cast(sctrl[SCTRL.graph_period], ti.i32)) % ti.cast(sctrl[SCTRL.n_graphs],
-                                                                       ti.i32)
-        if (gmask[q] >> ti.cast(g, ti.i64)) & 1 == 0:
-            wgt = 0.0
+        if sctrl[SCTRL.n_graphs] > 1:  # one graph: every entry is in it
+            g = (k // ti.cast(sctrl[SCTRL.graph_period], ti.i32)) % ti.cast(
+                sctrl[SCTRL.n_graphs], ti.i32)
+            if (gmask[q] >> ti.cast(g, ti.i64)) & 1 == 0:
+                wgt = 0.0
     else:
         e = indptr[indptr.shape[0] - 1] + i - 1
         wgt = a0[i - 1]
     return e, j, wgt
+
+
+@ti.func
+def func_perfect(sctrl: ti.template()):
+    """Whether every link is perfect (no noise, loss or delay, one graph): then what a link
+    holds is always its sender's last message, ``held[b, e] == last[b, j]`` (both take the
+    ring's message of the exchange where j sent; a dropout only stops links that are no longer
+    read), so the followers read ``last`` and nothing is copied into ``held``."""
+    return (sctrl[SCTRL.noisy] == 0 and sctrl[SCTRL.loss_model] == 0
+            and sctrl[SCTRL.delay] == 0 and sctrl[SCTRL.n_graphs] == 1)
 
 
 @ti.func
@@ -160,7 +171,9 @@ def func_arrive(indptr: ti.template(), indices: ti.template(), a0: ti.template()
             e, j, wgt = func_slot(indptr, indices, a0, gmask, sctrl, i, q, k)
             if wgt > 0.0 and k < drop[b, i] and k < drop[b, j] and ring_sent[b, slot, j] > 0.5:
                 lost = 0
-                u = func_uniform_pair(sctrl[SCTRL.loss_seed], mem, e_k, i, j, CH_LOSS)
+                u = ti.Vector.zero(ti.f64, 2)
+                if sctrl[SCTRL.loss_model] != 0:  # no loss: no draw
+                    u = func_uniform_pair(sctrl[SCTRL.loss_seed], mem, e_k, i, j, CH_LOSS)
                 if sctrl[SCTRL.loss_model] == 1:
                     lost = ti.select(u[0] < sscal[SSCAL.p], 1, 0)
                 elif sctrl[SCTRL.loss_model] == 2:
@@ -172,7 +185,7 @@ def func_arrive(indptr: ti.template(), indices: ti.template(), a0: ti.template()
                     else:
                         lost = ti.select(u[0] < sscal[SSCAL.loss_good], 1, 0)
                         ge[b, e] = ti.select(mv[0] < sscal[SSCAL.p_gb], 1.0, 0.0)
-                if lost == 0:
+                if lost == 0 and not func_perfect(sctrl):  # perfect: ``last`` is read instead
                     nz = ti.Vector.zero(ti.f64, 12)
                     if sctrl[SCTRL.noisy] == 1:
                         nz = func_link_noise(sctrl[SCTRL.noise_seed], mem, e_k, i, j,
@@ -213,21 +226,27 @@ def func_exchange(src: ti.template(), dst: ti.template(), tsrc: ti.template(),
 @ti.func
 def func_follower_solve(src: ti.template(), dst: ti.template(), params: ti.template(),
                         indptr: ti.template(), indices: ti.template(), a0: ti.template(),
-                        scal: ti.template(), held: ti.template(), drop: ti.template(),
-                        sctrl: ti.template(), gmask: ti.template(), b, i, k, h):
+                        scal: ti.template(), held: ti.template(), last: ti.template(),
+                        drop: ti.template(), sctrl: ti.template(), gmask: ti.template(), b, i, k,
+                        h):
     """Step 4: follower i's observer inclusion (9), (16) with what it holds, into ``dst``:
     ``c_i = sum_e w_e held_e``, ``d_i = sum_e w_e`` over its live links (both ends talking at
     k), the closed-form root of :func:`.observer_solve.func_local_root`, ``o = (z + c_i) / d_i``;
     with no link left, z = 0 and the drift alone. Returns the sum of the values written."""
     cc = ti.Vector.zero(ti.f64, 12)
     d = 0.0
+    perfect = func_perfect(sctrl)
     if k < drop[b, i]:
         for q in range(indptr[i - 1], indptr[i] + 1):
             e, j, wgt = func_slot(indptr, indices, a0, gmask, sctrl, i, q, k)
             if wgt > 0.0 and k < drop[b, j]:
                 d += wgt
-                for c in ti.static(range(12)):
-                    cc[c] += wgt * held[b, e, c]
+                if perfect:
+                    for c in ti.static(range(12)):
+                        cc[c] += wgt * last[b, j, c]
+                else:
+                    for c in ti.static(range(12)):
+                        cc[c] += wgt * held[b, e, c]
     total = 0.0
     r = scal[SCAL.r]
     for c in range(12):
@@ -285,9 +304,9 @@ def func_follower_step(src: ti.template(), dst: ti.template(), tsrc: ti.template
                        indptr: ti.template(), indices: ti.template(), a0: ti.template(),
                        scal: ti.template(), rec_agents: ti.template(), rec_u: ti.template(),
                        rec_s: ti.template(), rec_terr: ti.template(), rec_lerr: ti.template(),
-                       held: ti.template(), drop: ti.template(), sctrl: ti.template(),
-                       gmask: ti.template(), b, i, h, j, k, t, fs: ti.template(),
-                       fp: ti.template()):
+                       held: ti.template(), last: ti.template(), drop: ti.template(),
+                       sctrl: ti.template(), gmask: ti.template(), b, i, h, j, k, t,
+                       fs: ti.template(), fp: ti.template()):
     """Step 4 for follower i: its observers against what it holds, then its SMC (19)-(21)
     against the new observers; its records at index j. Returns (et2, el2, |u_i|_inf, total),
     the observer errors 0 once it has dropped out."""
@@ -295,8 +314,8 @@ def func_follower_step(src: ti.template(), dst: ti.template(), tsrc: ti.template
     if j >= 0:
         for c in ti.static(range(6)):
             rec_agents[b, j, i, c] = src[b, i, c]
-    total += func_follower_solve(src, dst, params, indptr, indices, a0, scal, held, drop, sctrl,
-                                 gmask, b, i, k, h)
+    total += func_follower_solve(src, dst, params, indptr, indices, a0, scal, held, last, drop,
+                                 sctrl, gmask, b, i, k, h)
     e_i = func_follower_errors(src, params, b, i)
     co = params[b, i, COS]
     si = params[b, i, SIN]
@@ -349,7 +368,8 @@ def func_pass_sampled(src: ti.template(), dst: ti.template(), tsrc: ti.template(
     for i in range(1, src.shape[1]):
         et_i, el_i, u_i, tot_i = func_follower_step(
             src, dst, tsrc, params, leader_offset, indptr, indices, a0, scal, rec_agents, rec_u,
-            rec_s, rec_terr, rec_lerr, held, drop, sctrl, gmask, b, i, h, j, k, t, fs, fp)
+            rec_s, rec_terr, rec_lerr, held, last, drop, sctrl, gmask, b, i, h, j, k, t, fs,
+            fp)
         et2 = ti.max(et2, et_i)
         el2 = ti.max(el2, el_i)
         umax = ti.max(umax, u_i)
@@ -391,7 +411,7 @@ def func_sampled_steps(state_a: ti.template(), state_b: ti.template(), target_a:
                     held, ring, ring_sent, last, ge, drop, members, sctrl, sscal, counts, gmask,
                     b, dt, j, k, final, t, fs, fp)
                 func_take_step(state_a, state_b, target_a, target_b, stats, b, k, final, tol2,
-                               et2, el2, umax, bad)
+                               et2, el2, umax, bad, False)
 
 
 def build_sampled_kernel(fs, root):

@@ -81,7 +81,7 @@ def run_per_step(engine, scheme, pb, buf, progress) -> list[int]:
              buf.drop, buf.sctrl, buf.sscal, buf.counts)
         follow(src, dst, tsrc, buf.params, buf.leader_offset, buf.indptr, buf.indices,
                buf.a0, buf.scal, ctrl, st, buf.rec_agents, buf.rec_u, buf.rec_s,
-               buf.rec_terr, buf.rec_lerr, buf.held, buf.ring, buf.ring_sent, buf.ge,
+               buf.rec_terr, buf.rec_lerr, buf.held, buf.ring, buf.ring_sent, buf.last, buf.ge,
                buf.drop, buf.members, buf.sctrl, buf.sscal, buf.counts, buf.gmask, *packs)
 
     done = []

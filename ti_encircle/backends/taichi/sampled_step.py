@@ -62,7 +62,7 @@ def build_sampled_step_kernels(fs, root):
             src: f64_3, dst: f64_3, tsrc: f64_2, params: f64_3, leader_offset: f64_2,
             indptr: i32_1, indices: i32_1, a0: f64_1, scal: f64_1, ctrl: i64_1, stats: f64_2,
             rec_agents: f64_4, rec_u: f64_4, rec_s: f64_4, rec_terr: f64_3, rec_lerr: f64_3,
-            held: f64_3, ring: f64_4, ring_sent: f64_3, ge: f64_2, drop: i64_2,
+            held: f64_3, ring: f64_4, ring_sent: f64_3, last: f64_3, ge: f64_2, drop: i64_2,
             members: i64_1, sctrl: i64_1, sscal: f64_1, counts: f64_2, gmask: i64_1,
             fp: pack):
         k = ti.cast(ctrl[CTRL.k_start], ti.i32)
@@ -78,7 +78,8 @@ def build_sampled_step_kernels(fs, root):
                         sscal, counts, gmask, b, i, k, count)
             et_i, el_i, u_i, total = func_follower_step(
                 src, dst, tsrc, params, leader_offset, indptr, indices, a0, scal, rec_agents,
-                rec_u, rec_s, rec_terr, rec_lerr, held, drop, sctrl, gmask, b, i, scal[SCAL.dt],
+                rec_u, rec_s, rec_terr, rec_lerr, held, last, drop, sctrl, gmask, b, i,
+                scal[SCAL.dt],
                 j, k, t, fs, fp)
             ti.atomic_max(stats[b, STATS.max_et2], et_i)
             ti.atomic_max(stats[b, STATS.max_el2], el_i)

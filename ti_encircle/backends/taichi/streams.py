@@ -79,12 +79,13 @@ def func_link_noise(seed, member, step, receiver, sender, std_p, std_v, std_a):
     """
     out = ti.Vector.zero(ti.f64, 12)
     for blk in ti.static(range(N_NOISE_BLOCKS)):
-        g = func_normal_pair(seed, member, step, receiver, sender, CH_NOISE + blk)
         s = std_p
         if ti.static(blk % 3 == 1):
             s = std_v
         elif ti.static(blk % 3 == 2):
             s = std_a
-        out[2 * blk] = s * g[0]
-        out[2 * blk + 1] = s * g[1]
+        if s != 0.0:  # a level without noise draws nothing (0 g is a zero: the same sums)
+            g = func_normal_pair(seed, member, step, receiver, sender, CH_NOISE + blk)
+            out[2 * blk] = s * g[0]
+            out[2 * blk + 1] = s * g[1]
     return out

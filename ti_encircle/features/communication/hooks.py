@@ -20,7 +20,7 @@ def func_communication_residuals(pk: ti.template(), src: ti.template(), tsrc: ti
                                  a0: ti.template(), b, i):
     """The neighbour sums of (9), (16) from what follower i received."""
     return C.func_comm_residuals(src, tsrc, indptr, indices, a0, pk.cm_held, pk.cm_noise,
-                                 pk.cm_deliv, b, i)
+                                 pk.cm_deliv, pk.cm_ctrl, pk.cm_count, pk.cm_ring, b, i)
 
 
 @ti.func

@@ -22,8 +22,10 @@ __all__ = ["CommBuffers", "kernel_comm_step"]
 class CommBuffers:
     """Per-link arrays of one run: ``held``, ``noise`` (B, E, 12) float64; ``deliv`` (B, E) int32,
     1 where the link gives the sender's live value plus the step's noise (delivered, undelayed),
-    0 where it gives ``held``; ``ge`` (B, E) int32 Gilbert-Elliott states; ``ccount`` (B, 3)
-    packets delivered / sent and the member's row sum bound; ``members`` (B,) int64 stream member
+    0 where it gives ``held``, :data:`.taichi.RING` where it gives the delay ring's packet plus
+    the noise (``held`` is written only with loss, ``noise`` only with noise); ``ge`` (B, E)
+    int32 Gilbert-Elliott states; ``ccount`` (B, 4) packets delivered / sent, the member's row
+    sum bound and the ring slot of the step's delayed packets; ``members`` (B,) int64 stream member
     numbers; ``ring`` (B, L, N, 12) the delay ring (L = D + 1); ``cctrl``, ``cscal`` and ``ccount``
     by name (:data:`.taichi.LINK_CTRL`, ``LINK_SCAL``, ``LINK_COUNT``); E = nnz + M link slots."""
 

@@ -66,6 +66,10 @@ DEAD = 2
 #: that has just (re)appeared: it starts as at k = 0 (held = the sent value, a fresh
 #: stationary Gilbert-Elliott state drawn at step k). ``.switching``, docs/communication.md.
 OFF, FRESH = 3, 4
+#: ``deliv`` of a delayed link that loses nothing (no ``loss`` section): the packet is the
+#: sender's broadcast in the delay ring, ``ring[b, r, j]`` with r = ``ccount[b,
+#: LINK_COUNT.ring_read]``, plus the step's noise; nothing is copied into ``held``.
+RING = 5
 #: ``cscal`` (float64), by name: ``noise_std`` (3 words: sigma of p, v, a); the Bernoulli ``p``;
 #: the Gilbert-Elliott ``p_gb``, ``p_bg``, ``loss_good``, ``loss_bad`` (as
 #: ``communication.loss`` names them) and ``pi_bad``, its stationary probability of the bad state.
@@ -74,8 +78,8 @@ LINK_SCAL = Columns("communication scalars", (("noise_std", 3), "p", "p_gb", "p_
 #: ``ccount`` (B, LINK_COUNT.width) float64: packets ``delivered`` and ``sent`` over the steps
 #: 0 .. n_steps - 1, and ``row_sum``, the member's row sum bound max_i (2 d_i + a_i0) of the
 #: sub-step rule (its own graph under switching; ``scal[SCAL.row_sum]`` otherwise), read by the
-#: fused kernel.
-LINK_COUNT = Columns("communication counts", ("delivered", "sent", "row_sum"))
+#: fused kernel, and ``ring_read``, the delay ring's slot of the step's packets (:data:`RING`).
+LINK_COUNT = Columns("communication counts", ("delivered", "sent", "row_sum", "ring_read"))
 
 i32_2 = ti.types.ndarray(dtype=ti.i32, ndim=2)
 
@@ -131,6 +135,7 @@ def func_comm_step(src: ti.template(), tsrc: ti.template(), indptr: ti.template(
     n_deliv = 0.0
     delay = cctrl[LINK_CTRL.delay_steps]
     depth = cctrl[LINK_CTRL.depth]
+    noisy = cctrl[LINK_CTRL.noisy]
     if delay > 0:
         for w in range(ti.cast(ti.select(k == 0, depth, 1), ti.i32)):
             slot = ti.select(k == 0, w, func_ring_write_slot(k, depth))
@@ -139,6 +144,8 @@ def func_comm_step(src: ti.template(), tsrc: ti.template(), indptr: ti.template(
                 if q == 0:
                     ring[b, slot, 0, c] = func_sent_value(src, tsrc, b, 0, c)
     read = func_ring_read_slot(k, ti.max(depth, 1))
+    if delay > 0 and q == 0:  # where this step's delayed packets are (deliv = RING)
+        ccount[b, LINK_COUNT.ring_read] = ti.cast(read, ti.f64)
     nag = src.shape[1]
     i_gone = 0
     if cctrl[LINK_CTRL.dropout] == 1:  # dropout: follower i is silent from its drop step on
@@ -163,7 +170,7 @@ def func_comm_step(src: ti.template(), tsrc: ti.template(), indptr: ti.template(
             pass
         elif s < stop or a0[q] > 0.0:
             nz = ti.Vector.zero(ti.f64, 12)
-            if cctrl[LINK_CTRL.noisy] == 1:
+            if noisy == 1:
                 nz = func_link_noise(cctrl[LINK_CTRL.noise_seed], mem, k, i, j,
                                      cscal[LINK_SCAL.noise_std], cscal[LINK_SCAL.noise_std + 1],
                                      cscal[LINK_SCAL.noise_std + 2])
@@ -181,16 +188,21 @@ def func_comm_step(src: ti.template(), tsrc: ti.template(), indptr: ti.template(
                                         cscal[LINK_SCAL.p_gb], cscal[LINK_SCAL.p_bg],
                                         cscal[LINK_SCAL.loss_good], cscal[LINK_SCAL.loss_bad])
                 ge[b, e] = st
-            for c in ti.static(range(12)):
-                v = func_sent_value(src, tsrc, b, j, c)
-                if delay > 0 and k > 0:
-                    v = ring[b, read, j, c]
-                noise[b, e, c] = nz[c]
-                if fresh == 1:
-                    held[b, e, c] = v
-                if lost == 0:
-                    held[b, e, c] = v + nz[c]
-            deliv[b, e] = ti.select(delay > 0, 0, 1 - lost)
+            if noisy == 1:  # without noise ``noise`` stays all zero (never written)
+                for c in ti.static(range(12)):
+                    noise[b, e, c] = nz[c]
+            if model != 0:  # only a later loss reads ``held``: copy the packet where one can
+                for c in ti.static(range(12)):
+                    v = func_sent_value(src, tsrc, b, j, c)
+                    if delay > 0 and k > 0:
+                        v = ring[b, read, j, c]
+                    if fresh == 1:
+                        held[b, e, c] = v
+                    if lost == 0:
+                        held[b, e, c] = v + nz[c]
+                deliv[b, e] = ti.select(delay > 0, 0, 1 - lost)
+            else:  # nothing is ever lost: the live value, or the ring's slot ``read`` (delay)
+                deliv[b, e] = ti.select(delay > 0, RING, 1)
             n_sent += 1.0
             n_deliv += ti.cast(1 - lost, ti.f64)
     if count == 1:
@@ -199,34 +211,61 @@ def func_comm_step(src: ti.template(), tsrc: ti.template(), indptr: ti.template(
 
 
 @ti.func
+def func_received(state: ti.template(), target: ti.template(), held: ti.template(),
+                  noise: ti.template(), ring: ti.template(), how, noisy, rd, b, e, j):
+    """What link slot e (sender j) gives its receiver, a 12-vector, by its ``deliv`` code
+    ``how``: the sender's live broadcast plus the step's noise (1), the delay ring's slot
+    ``rd`` plus the noise (:data:`RING`), or the held value (0). Without noise (``noisy`` = 0)
+    nothing is added: the zero noise would only change the sign of a zero, which the sums of
+    :func:`func_comm_residuals` (started at +0) never keep."""
+    got = ti.Vector.zero(ti.f64, 12)
+    if how == 0:
+        for c in ti.static(range(12)):
+            got[c] = held[b, e, c]
+    else:
+        if how == 1:
+            for c in ti.static(range(12)):
+                got[c] = func_sent_value(state, target, b, j, c)
+        else:
+            for c in ti.static(range(12)):
+                got[c] = ring[b, rd, j, c]
+        if noisy == 1:
+            for c in ti.static(range(12)):
+                got[c] = got[c] + noise[b, e, c]
+    return got
+
+
+@ti.func
 def func_comm_residuals(state: ti.template(), target: ti.template(), indptr: ti.template(),
                         indices: ti.template(), a0: ti.template(), held: ti.template(),
-                        noise: ti.template(), deliv: ti.template(), b, i):
+                        noise: ti.template(), deliv: ti.template(), cctrl: ti.template(),
+                        ccount: ti.template(), ring: ti.template(), b, i):
     """The neighbour sums of (9) and (16) for follower i with what it received, a 12-vector:
     ``z_i = sum_j a_ij (o_i - o~_ij) + a_i0 (o_i - r~_i)``, the received value o~ the sender's
-    live broadcast plus the noise of the step where the packet was delivered, the held value
+    live broadcast plus the noise of the step where the packet was delivered, the delayed
+    broadcast (read from the ring) plus the noise where a delay loses nothing, the held value
     where it was lost (docs/communication.md, "Explicit scheme"). Same summation order as
     :func:`ti_encircle.backends.taichi.stages.func_observer_residuals`."""
     q = i - 1
     nnz = indptr[indptr.shape[0] - 1]
+    noisy = cctrl[LINK_CTRL.noisy]
+    rd = ti.cast(ccount[b, LINK_COUNT.ring_read], ti.i32)
     z = ti.Vector.zero(ti.f64, 12)
     for e in range(indptr[q], indptr[q + 1]):
         j = indices[e] + 1
-        if deliv[b, e] < DEAD:  # dropout, switching: a removed (DEAD, OFF) link adds nothing
+        how = deliv[b, e]
+        if how < DEAD or how == RING:  # dropout, switching: a removed (DEAD, OFF) link adds nothing
+            got = func_received(state, target, held, noise, ring, how, noisy, rd, b, e, j)
             for c in ti.static(range(12)):
-                got = held[b, e, c]
-                if deliv[b, e] == 1:
-                    got = state[b, j, 6 + c] + noise[b, e, c]
-                z[c] += state[b, i, 6 + c] - got
+                z[c] += state[b, i, 6 + c] - got[c]
     pin = a0[q]
     if pin > 0.0:
         e = nnz + q
-        if deliv[b, e] != DEAD:
+        how = deliv[b, e]
+        if how != DEAD:
+            got = func_received(state, target, held, noise, ring, how, noisy, rd, b, e, 0)
             for c in ti.static(range(12)):
-                got = held[b, e, c]
-                if deliv[b, e] == 1:
-                    got = func_sent_value(state, target, b, 0, c) + noise[b, e, c]
-                z[c] += pin * (state[b, i, 6 + c] - got)
+                z[c] += pin * (state[b, i, 6 + c] - got[c])
     return z
 
 
