@@ -2,7 +2,8 @@
 
 Issue 27 items 1 and 5. Every variant of one case is built in one process and timed interleaved
 (round r times each variant once, in turn), so that a change of the machine's load hits every
-variant alike; the median over rounds is reported, with the load average before and after.
+variant alike; the median over rounds is reported, with the load average before and after, and
+the median over rounds of each round's ratio to the base (``ratio_of_rounds``).
 
     python experiments/bench/comm_cost/run.py comm 100          # perfect, noise, loss, delay
     python experiments/bench/comm_cost/run.py sampled 10000     # explicit and sampled, T_s = dt
@@ -68,7 +69,10 @@ def main() -> None:
     row = {"what": a.what, "M": a.m, "steps": steps, "rounds": a.rounds, "launch": a.launch,
            "tag": a.tag, "load_1min": [load0[0], load1[0]],
            "us_per_step": {k: round(v, 2) for k, v in med.items()},
-           "ratio": {k: round(v / med[base], 2) for k, v in med.items()}}
+           "ratio": {k: round(v / med[base], 2) for k, v in med.items()},
+           # per round, each variant against the base timed just before it: robust to load
+           "ratio_of_rounds": {k: round(statistics.median(x / y for x, y in zip(v, us[base])), 2)
+                               for k, v in us.items()}}
     print(json.dumps(row))
     sys.stdout.flush()
 

@@ -139,7 +139,7 @@ def func_send(src: ti.template(), dst: ti.template(), tsrc: ti.template(), tdst:
         if sctrl[SCTRL.trigger] == 1:
             thr = sscal[SSCAL.constant] + sscal[SSCAL.decaying] * ti.exp(-sscal[SSCAL.rate] * t)
         moved = 0.0
-        for c in range(12):
+        for c in ti.static(range(12)):
             v = func_message(src, tsrc, dst, tdst, b, i, c)
             ring[b, slot, i, c] = v
             moved = ti.max(moved, ti.abs(v - last[b, i, c]))
@@ -148,7 +148,7 @@ def func_send(src: ti.template(), dst: ti.template(), tsrc: ti.template(), tdst:
             send = 1
         ring_sent[b, slot, i] = ti.cast(send, ti.f64)
         if send == 1:
-            for c in range(12):
+            for c in ti.static(range(12)):
                 last[b, i, c] = ring[b, slot, i, c]
             if count == 1:
                 counts[b, SCOUNT.messages] += 1.0
@@ -249,7 +249,7 @@ def func_follower_solve(src: ti.template(), dst: ti.template(), params: ti.templ
                         cc[c] += wgt * held[b, e, c]
     total = 0.0
     r = scal[SCAL.r]
-    for c in range(12):
+    for c in ti.static(range(12)):
         w = src[b, i, PHI + c] + h * func_observer_drift(src, r, scal[SCAL.r_sign], b, i, c)
         o = w
         if d > 0.0:
