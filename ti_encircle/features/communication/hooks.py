@@ -39,11 +39,19 @@ def func_communication_row_sum(pk: ti.template(), b):
 def func_communication_step_start(pk: ti.template(), state: ti.template(), target: ti.template(),
                                   indptr: ti.template(), indices: ti.template(),
                                   a0: ti.template(), b, k, count):
-    """The links of step k, from the state at its start, for every receiving follower."""
+    """The links of step k, from the state at its start, for every receiving follower; the
+    member's packets counted once a step (whole numbers: the same sums as per follower)."""
+    sent = 0.0
+    got = 0.0
     for q in range(state.shape[1] - 1):
-        C.func_comm_step(state, target, indptr, indices, a0, pk.cm_ctrl, pk.cm_scal,
-                         pk.cm_members, pk.cm_held, pk.cm_noise, pk.cm_deliv, pk.cm_ge,
-                         pk.cm_count, b, q, k, count, pk.cm_ring)
+        n_s, n_d = C.func_comm_step(state, target, indptr, indices, a0, pk.cm_ctrl, pk.cm_scal,
+                                    pk.cm_members, pk.cm_held, pk.cm_noise, pk.cm_deliv,
+                                    pk.cm_ge, pk.cm_count, b, q, k, pk.cm_ring)
+        sent += n_s
+        got += n_d
+    if count == 1:
+        pk.cm_count[b, C.LINK_COUNT.delivered] += got
+        pk.cm_count[b, C.LINK_COUNT.sent] += sent
 
 
 class Stage(TaichiStage):

@@ -104,7 +104,7 @@ def func_comm_step(src: ti.template(), tsrc: ti.template(), indptr: ti.template(
                    indices: ti.template(), a0: ti.template(), cctrl: ti.template(),
                    cscal: ti.template(), members: ti.template(), held: ti.template(),
                    noise: ti.template(), deliv: ti.template(), ge: ti.template(),
-                   ccount: ti.template(), b, q, k, count, ring: ti.template()):
+                   ccount: ti.template(), b, q, k, ring: ti.template()):
     """Steps 1-4 of docs/communication.md ("How this plugs into the step") for the links into
     follower i = q + 1 at outer step k, from the state ``src`` at the start of the step.
 
@@ -119,11 +119,10 @@ def func_comm_step(src: ti.template(), tsrc: ti.template(), indptr: ti.template(
     step k into ``noise[b, e]`` (:func:`ti_encircle.backends.taichi.streams.func_link_noise`), the loss draw (Bernoulli or
     Gilbert-Elliott, whose state ``ge[b, e]`` starts in the stationary law at k = 0), and the hold
     rule: ``held[b, e] = sent + noise`` where delivered (``deliv[b, e] = 1``), unchanged where lost.
-    At k = 0 ``held`` first takes the sent value. With ``count`` the packets are counted in
-    ``ccount[b]``. With dropout (``cctrl[LINK_CTRL.dropout]``) a link whose receiver or sender
+    At k = 0 ``held`` first takes the sent value. Returns the packets (sent, delivered) of
+    these links, whole numbers the caller adds to ``ccount[b]`` where the step counts. With dropout (``cctrl[LINK_CTRL.dropout]``) a link whose receiver or sender
     is silent at step k is gone: ``deliv[b, e] = DEAD``, no draw, not counted. With switching a link the host
-    marked ``OFF`` is skipped likewise, and one marked ``FRESH`` starts as at k = 0. Returns
-    nothing.
+    marked ``OFF`` is skipped likewise, and one marked ``FRESH`` starts as at k = 0.
     """
     i = q + 1
     nnz = indptr[indptr.shape[0] - 1]
@@ -205,9 +204,7 @@ def func_comm_step(src: ti.template(), tsrc: ti.template(), indptr: ti.template(
                 deliv[b, e] = ti.select(delay > 0, RING, 1)
             n_sent += 1.0
             n_deliv += ti.cast(1 - lost, ti.f64)
-    if count == 1:
-        ti.atomic_add(ccount[b, LINK_COUNT.delivered], n_deliv)  # whole numbers: exact in any order
-        ti.atomic_add(ccount[b, LINK_COUNT.sent], n_sent)
+    return n_sent, n_deliv
 
 
 @ti.func
