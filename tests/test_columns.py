@@ -91,7 +91,9 @@ def test_maneuver_array_by_name():
 def test_communication_columns_keep_their_words():
     from ti_encircle.features.communication.taichi import LINK_COUNT, LINK_CTRL, LINK_SCAL
 
-    assert LINK_CTRL.dtype == np.int64 and LINK_CTRL.width == LINK_CTRL.drop_steps == 8
-    assert (LINK_CTRL.on, LINK_CTRL.loss_seed, LINK_CTRL.dropout) == (0, 4, 7)
+    assert LINK_CTRL.dtype == np.int64 and LINK_CTRL.width == LINK_CTRL.drop_steps == 9
+    assert (LINK_CTRL.on, LINK_CTRL.loss_seed, LINK_CTRL.dropout,
+            LINK_CTRL.switching) == (0, 4, 7, 8)
     assert (LINK_SCAL.noise_std, LINK_SCAL.p, LINK_SCAL.loss_bad, LINK_SCAL.pi_bad) == (0, 3, 7, 8)
-    assert (LINK_COUNT.delivered, LINK_COUNT.sent, LINK_COUNT.row_sum) == (0, 1, 2)
+    assert (LINK_COUNT.delivered, LINK_COUNT.sent, LINK_COUNT.row_sum,
+            LINK_COUNT.ring_read) == (0, 1, 2, 3)

@@ -56,6 +56,7 @@ class CommBuffers:
                 on=1, noisy=int(spec.noisy), loss_model=spec.loss_model,
                 noise_seed=spec.noise_seed, loss_seed=spec.loss_seed,
                 delay_steps=spec.delay_steps, depth=depth, dropout=int(drop),
+                switching=int(spec.switching is not None),
                 drop_steps=spec.drop_steps(b, pb.n_agents) if drop else ())
             self.cscal = C.LINK_SCAL.pack(
                 noise_std=spec.noise_std, p=p, p_gb=p_gb, p_bg=p_bg, loss_good=lg, loss_bad=lb,

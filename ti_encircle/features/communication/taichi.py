@@ -52,11 +52,13 @@ def func_ring_read_slot(k, depth):
 # ----------------------------------------------------------------------------- the step's links
 #: ``cctrl`` (int64), by name: ``on`` (1: imperfect links), ``noisy``, ``loss_model``, the
 #: ``noise_seed`` and ``loss_seed``, ``delay_steps`` (the delay D in steps), ``depth`` (the
-#: ring's depth L, 0 without delay) and ``dropout`` (1: on), as :class:`~.spec.CommSpec` names
+#: ring's depth L, 0 without delay), ``dropout`` and ``switching`` (1: on), as
+#: :class:`~.spec.CommSpec` names
 #: them. With dropout the (B, N) first silent steps of every agent follow, from
 #: ``cctrl[LINK_CTRL.drop_steps]`` on (``b N + i``; :meth:`.spec.CommSpec.drop_steps`).
 LINK_CTRL = Columns("communication control", ("on", "noisy", "loss_model", "noise_seed",
-                                              "loss_seed", "delay_steps", "depth", "dropout"),
+                                              "loss_seed", "delay_steps", "depth", "dropout",
+                                              "switching"),
                     dtype=np.int64, tail="drop_steps")
 #: ``deliv`` of a link that is gone (its receiver or sender dropped out); the leader slot
 #: ``nnz + q`` of a dropped follower q + 1 always holds it (:func:`func_comm_gone`).
@@ -120,9 +122,12 @@ def func_comm_step(src: ti.template(), tsrc: ti.template(), indptr: ti.template(
     Gilbert-Elliott, whose state ``ge[b, e]`` starts in the stationary law at k = 0), and the hold
     rule: ``held[b, e] = sent + noise`` where delivered (``deliv[b, e] = 1``), unchanged where lost.
     At k = 0 ``held`` first takes the sent value. Returns the packets (sent, delivered) of
-    these links, whole numbers the caller adds to ``ccount[b]`` where the step counts. With dropout (``cctrl[LINK_CTRL.dropout]``) a link whose receiver or sender
+    these links, whole numbers the caller adds to ``ccount[b]`` where the step counts. With
+    dropout (``cctrl[LINK_CTRL.dropout]``) a link whose receiver or sender
     is silent at step k is gone: ``deliv[b, e] = DEAD``, no draw, not counted. With switching a link the host
-    marked ``OFF`` is skipped likewise, and one marked ``FRESH`` starts as at k = 0.
+    marked ``OFF`` is skipped likewise, and one marked ``FRESH`` starts as at k = 0. With
+    nothing drawn, lost, gone or switched (no noise, loss, dropout or switching), the links of
+    a step k > 0 keep the ``deliv`` of step 0 and are only counted.
     """
     i = q + 1
     nnz = indptr[indptr.shape[0] - 1]
@@ -149,61 +154,67 @@ def func_comm_step(src: ti.template(), tsrc: ti.template(), indptr: ti.template(
     i_gone = 0
     if cctrl[LINK_CTRL.dropout] == 1:  # dropout: follower i is silent from its drop step on
         i_gone = ti.select(k >= cctrl[LINK_CTRL.drop_steps + b * nag + i], 1, 0)
-    for s in range(start, stop + 1):
-        e = s
-        j = 0
-        if s < stop:
-            j = indices[s] + 1
-        else:
-            e = nnz + q
-        gone = i_gone
-        if cctrl[LINK_CTRL.dropout] == 1:
-            if j > 0:
-                if k >= cctrl[LINK_CTRL.drop_steps + b * nag + j]:
-                    gone = 1
-        was = deliv[b, e]
-        fresh = ti.select((k == 0) | (was == FRESH), 1, 0)  # switching: a link that (re)appears
-        if gone == 1:  # the link is removed from H (and the pin, for the leader slot)
-            deliv[b, e] = DEAD
-        elif was == OFF:  # switching: not in the member's graph now
-            pass
-        elif s < stop or a0[q] > 0.0:
-            nz = ti.Vector.zero(ti.f64, 12)
-            if noisy == 1:
-                nz = func_link_noise(cctrl[LINK_CTRL.noise_seed], mem, k, i, j,
-                                     cscal[LINK_SCAL.noise_std], cscal[LINK_SCAL.noise_std + 1],
-                                     cscal[LINK_SCAL.noise_std + 2])
-            lost = 0
-            if model == 1:
-                lost = ti.select(func_bernoulli_lost(cctrl[LINK_CTRL.loss_seed], mem, k, i, j,
-                                                     cscal[LINK_SCAL.p]), 1, 0)
-            elif model == 2:
-                st = ge[b, e]
-                if fresh == 1:  # k = 0, or a link switched on at step k
-                    u0 = func_uniform_pair(cctrl[LINK_CTRL.loss_seed], mem, k, i, j,
-                                           CH_GE_INITIAL)[0]
-                    st = ti.select(u0 < cscal[LINK_SCAL.pi_bad], 1, 0)
-                lost, st = func_ge_step(st, cctrl[LINK_CTRL.loss_seed], mem, k, i, j,
-                                        cscal[LINK_SCAL.p_gb], cscal[LINK_SCAL.p_bg],
-                                        cscal[LINK_SCAL.loss_good], cscal[LINK_SCAL.loss_bad])
-                ge[b, e] = st
-            if noisy == 1:  # without noise ``noise`` stays all zero (never written)
-                for c in ti.static(range(12)):
-                    noise[b, e, c] = nz[c]
-            if model != 0:  # only a later loss reads ``held``: copy the packet where one can
-                for c in ti.static(range(12)):
-                    v = func_sent_value(src, tsrc, b, j, c)
-                    if delay > 0 and k > 0:
-                        v = ring[b, read, j, c]
-                    if fresh == 1:
-                        held[b, e, c] = v
-                    if lost == 0:
-                        held[b, e, c] = v + nz[c]
-                deliv[b, e] = ti.select(delay > 0, 0, 1 - lost)
-            else:  # nothing is ever lost: the live value, or the ring's slot ``read`` (delay)
-                deliv[b, e] = ti.select(delay > 0, RING, 1)
-            n_sent += 1.0
-            n_deliv += ti.cast(1 - lost, ti.f64)
+    if k > 0 and noisy == 0 and model == 0 and cctrl[LINK_CTRL.dropout] == 0 \
+            and cctrl[LINK_CTRL.switching] == 0:
+        # nothing drawn, lost, gone or switched: every link keeps the ``deliv`` of step 0
+        n_sent = ti.cast(stop - start + ti.select(a0[q] > 0.0, 1, 0), ti.f64)
+        n_deliv = n_sent
+    else:
+        for s in range(start, stop + 1):
+            e = s
+            j = 0
+            if s < stop:
+                j = indices[s] + 1
+            else:
+                e = nnz + q
+            gone = i_gone
+            if cctrl[LINK_CTRL.dropout] == 1:
+                if j > 0:
+                    if k >= cctrl[LINK_CTRL.drop_steps + b * nag + j]:
+                        gone = 1
+            was = deliv[b, e]
+            fresh = ti.select((k == 0) | (was == FRESH), 1, 0)  # switching: a link that (re)appears
+            if gone == 1:  # the link is removed from H (and the pin, for the leader slot)
+                deliv[b, e] = DEAD
+            elif was == OFF:  # switching: not in the member's graph now
+                pass
+            elif s < stop or a0[q] > 0.0:
+                nz = ti.Vector.zero(ti.f64, 12)
+                if noisy == 1:
+                    nz = func_link_noise(cctrl[LINK_CTRL.noise_seed], mem, k, i, j,
+                                         cscal[LINK_SCAL.noise_std], cscal[LINK_SCAL.noise_std + 1],
+                                         cscal[LINK_SCAL.noise_std + 2])
+                lost = 0
+                if model == 1:
+                    lost = ti.select(func_bernoulli_lost(cctrl[LINK_CTRL.loss_seed], mem, k, i, j,
+                                                         cscal[LINK_SCAL.p]), 1, 0)
+                elif model == 2:
+                    st = ge[b, e]
+                    if fresh == 1:  # k = 0, or a link switched on at step k
+                        u0 = func_uniform_pair(cctrl[LINK_CTRL.loss_seed], mem, k, i, j,
+                                               CH_GE_INITIAL)[0]
+                        st = ti.select(u0 < cscal[LINK_SCAL.pi_bad], 1, 0)
+                    lost, st = func_ge_step(st, cctrl[LINK_CTRL.loss_seed], mem, k, i, j,
+                                            cscal[LINK_SCAL.p_gb], cscal[LINK_SCAL.p_bg],
+                                            cscal[LINK_SCAL.loss_good], cscal[LINK_SCAL.loss_bad])
+                    ge[b, e] = st
+                if noisy == 1:  # without noise ``noise`` stays all zero (never written)
+                    for c in ti.static(range(12)):
+                        noise[b, e, c] = nz[c]
+                if model != 0:  # only a later loss reads ``held``: copy the packet where one can
+                    for c in ti.static(range(12)):
+                        v = func_sent_value(src, tsrc, b, j, c)
+                        if delay > 0 and k > 0:
+                            v = ring[b, read, j, c]
+                        if fresh == 1:
+                            held[b, e, c] = v
+                        if lost == 0:
+                            held[b, e, c] = v + nz[c]
+                    deliv[b, e] = ti.select(delay > 0, 0, 1 - lost)
+                else:  # nothing is ever lost: the live value, or the ring's slot ``read`` (delay)
+                    deliv[b, e] = ti.select(delay > 0, RING, 1)
+                n_sent += 1.0
+                n_deliv += ti.cast(1 - lost, ti.f64)
     return n_sent, n_deliv
 
 
