@@ -22,8 +22,10 @@ __all__ = ["CommBuffers", "kernel_comm_step"]
 class CommBuffers:
     """Per-link arrays of one run: ``held``, ``noise`` (B, E, 12) float64; ``deliv`` (B, E) int32,
     1 where the link gives the sender's live value plus the step's noise (delivered, undelayed),
-    0 where it gives ``held``; ``ge`` (B, E) int32 Gilbert-Elliott states; ``ccount`` (B, 3)
-    packets delivered / sent and the member's row sum bound; ``members`` (B,) int64 stream member
+    0 where it gives ``held``, :data:`.taichi.RING` where it gives the delay ring's packet plus
+    the noise (``held`` is written only with loss, ``noise`` only with noise); ``ge`` (B, E)
+    int32 Gilbert-Elliott states; ``ccount`` (B, 4) packets delivered / sent, the member's row
+    sum bound and the ring slot of the step's delayed packets; ``members`` (B,) int64 stream member
     numbers; ``ring`` (B, L, N, 12) the delay ring (L = D + 1); ``cctrl``, ``cscal`` and ``ccount``
     by name (:data:`.taichi.LINK_CTRL`, ``LINK_SCAL``, ``LINK_COUNT``); E = nnz + M link slots."""
 
@@ -54,6 +56,7 @@ class CommBuffers:
                 on=1, noisy=int(spec.noisy), loss_model=spec.loss_model,
                 noise_seed=spec.noise_seed, loss_seed=spec.loss_seed,
                 delay_steps=spec.delay_steps, depth=depth, dropout=int(drop),
+                switching=int(spec.switching is not None),
                 drop_steps=spec.drop_steps(b, pb.n_agents) if drop else ())
             self.cscal = C.LINK_SCAL.pack(
                 noise_std=spec.noise_std, p=p, p_gb=p_gb, p_bg=p_bg, loss_good=lg, loss_bad=lb,
@@ -127,5 +130,8 @@ def kernel_comm_step(src: state_3, tsrc: state_2, indptr: i32_1, indices: i32_1,
     count = ti.select(k < ctrl[CTRL.n_steps], 1, 0)
     for b, q in ti.ndrange(src.shape[0], src.shape[1] - 1):  # the outermost loop: parallel
         if cctrl[C.LINK_CTRL.on] == 1:
-            C.func_comm_step(src, tsrc, indptr, indices, a0, cctrl, cscal, members, held, noise,
-                             deliv, ge, ccount, b, q, k, count, ring)
+            n_s, n_d = C.func_comm_step(src, tsrc, indptr, indices, a0, cctrl, cscal, members,
+                                        held, noise, deliv, ge, ccount, b, q, k, ring)
+            if count == 1:  # whole numbers: exact in any order
+                ti.atomic_add(ccount[b, C.LINK_COUNT.delivered], n_d)
+                ti.atomic_add(ccount[b, C.LINK_COUNT.sent], n_s)

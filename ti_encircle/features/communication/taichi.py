@@ -52,11 +52,13 @@ def func_ring_read_slot(k, depth):
 # ----------------------------------------------------------------------------- the step's links
 #: ``cctrl`` (int64), by name: ``on`` (1: imperfect links), ``noisy``, ``loss_model``, the
 #: ``noise_seed`` and ``loss_seed``, ``delay_steps`` (the delay D in steps), ``depth`` (the
-#: ring's depth L, 0 without delay) and ``dropout`` (1: on), as :class:`~.spec.CommSpec` names
+#: ring's depth L, 0 without delay), ``dropout`` and ``switching`` (1: on), as
+#: :class:`~.spec.CommSpec` names
 #: them. With dropout the (B, N) first silent steps of every agent follow, from
 #: ``cctrl[LINK_CTRL.drop_steps]`` on (``b N + i``; :meth:`.spec.CommSpec.drop_steps`).
 LINK_CTRL = Columns("communication control", ("on", "noisy", "loss_model", "noise_seed",
-                                              "loss_seed", "delay_steps", "depth", "dropout"),
+                                              "loss_seed", "delay_steps", "depth", "dropout",
+                                              "switching"),
                     dtype=np.int64, tail="drop_steps")
 #: ``deliv`` of a link that is gone (its receiver or sender dropped out); the leader slot
 #: ``nnz + q`` of a dropped follower q + 1 always holds it (:func:`func_comm_gone`).
@@ -66,6 +68,10 @@ DEAD = 2
 #: that has just (re)appeared: it starts as at k = 0 (held = the sent value, a fresh
 #: stationary Gilbert-Elliott state drawn at step k). ``.switching``, docs/communication.md.
 OFF, FRESH = 3, 4
+#: ``deliv`` of a delayed link that loses nothing (no ``loss`` section): the packet is the
+#: sender's broadcast in the delay ring, ``ring[b, r, j]`` with r = ``ccount[b,
+#: LINK_COUNT.ring_read]``, plus the step's noise; nothing is copied into ``held``.
+RING = 5
 #: ``cscal`` (float64), by name: ``noise_std`` (3 words: sigma of p, v, a); the Bernoulli ``p``;
 #: the Gilbert-Elliott ``p_gb``, ``p_bg``, ``loss_good``, ``loss_bad`` (as
 #: ``communication.loss`` names them) and ``pi_bad``, its stationary probability of the bad state.
@@ -74,8 +80,8 @@ LINK_SCAL = Columns("communication scalars", (("noise_std", 3), "p", "p_gb", "p_
 #: ``ccount`` (B, LINK_COUNT.width) float64: packets ``delivered`` and ``sent`` over the steps
 #: 0 .. n_steps - 1, and ``row_sum``, the member's row sum bound max_i (2 d_i + a_i0) of the
 #: sub-step rule (its own graph under switching; ``scal[SCAL.row_sum]`` otherwise), read by the
-#: fused kernel.
-LINK_COUNT = Columns("communication counts", ("delivered", "sent", "row_sum"))
+#: fused kernel, and ``ring_read``, the delay ring's slot of the step's packets (:data:`RING`).
+LINK_COUNT = Columns("communication counts", ("delivered", "sent", "row_sum", "ring_read"))
 
 i32_2 = ti.types.ndarray(dtype=ti.i32, ndim=2)
 
@@ -100,7 +106,7 @@ def func_comm_step(src: ti.template(), tsrc: ti.template(), indptr: ti.template(
                    indices: ti.template(), a0: ti.template(), cctrl: ti.template(),
                    cscal: ti.template(), members: ti.template(), held: ti.template(),
                    noise: ti.template(), deliv: ti.template(), ge: ti.template(),
-                   ccount: ti.template(), b, q, k, count, ring: ti.template()):
+                   ccount: ti.template(), b, q, k, ring: ti.template()):
     """Steps 1-4 of docs/communication.md ("How this plugs into the step") for the links into
     follower i = q + 1 at outer step k, from the state ``src`` at the start of the step.
 
@@ -115,11 +121,13 @@ def func_comm_step(src: ti.template(), tsrc: ti.template(), indptr: ti.template(
     step k into ``noise[b, e]`` (:func:`ti_encircle.backends.taichi.streams.func_link_noise`), the loss draw (Bernoulli or
     Gilbert-Elliott, whose state ``ge[b, e]`` starts in the stationary law at k = 0), and the hold
     rule: ``held[b, e] = sent + noise`` where delivered (``deliv[b, e] = 1``), unchanged where lost.
-    At k = 0 ``held`` first takes the sent value. With ``count`` the packets are counted in
-    ``ccount[b]``. With dropout (``cctrl[LINK_CTRL.dropout]``) a link whose receiver or sender
+    At k = 0 ``held`` first takes the sent value. Returns the packets (sent, delivered) of
+    these links, whole numbers the caller adds to ``ccount[b]`` where the step counts. With
+    dropout (``cctrl[LINK_CTRL.dropout]``) a link whose receiver or sender
     is silent at step k is gone: ``deliv[b, e] = DEAD``, no draw, not counted. With switching a link the host
-    marked ``OFF`` is skipped likewise, and one marked ``FRESH`` starts as at k = 0. Returns
-    nothing.
+    marked ``OFF`` is skipped likewise, and one marked ``FRESH`` starts as at k = 0. With
+    nothing drawn, lost, gone or switched (no noise, loss, dropout or switching), the links of
+    a step k > 0 keep the ``deliv`` of step 0 and are only counted.
     """
     i = q + 1
     nnz = indptr[indptr.shape[0] - 1]
@@ -131,6 +139,7 @@ def func_comm_step(src: ti.template(), tsrc: ti.template(), indptr: ti.template(
     n_deliv = 0.0
     delay = cctrl[LINK_CTRL.delay_steps]
     depth = cctrl[LINK_CTRL.depth]
+    noisy = cctrl[LINK_CTRL.noisy]
     if delay > 0:
         for w in range(ti.cast(ti.select(k == 0, depth, 1), ti.i32)):
             slot = ti.select(k == 0, w, func_ring_write_slot(k, depth))
@@ -139,94 +148,132 @@ def func_comm_step(src: ti.template(), tsrc: ti.template(), indptr: ti.template(
                 if q == 0:
                     ring[b, slot, 0, c] = func_sent_value(src, tsrc, b, 0, c)
     read = func_ring_read_slot(k, ti.max(depth, 1))
+    if delay > 0 and q == 0:  # where this step's delayed packets are (deliv = RING)
+        ccount[b, LINK_COUNT.ring_read] = ti.cast(read, ti.f64)
     nag = src.shape[1]
     i_gone = 0
     if cctrl[LINK_CTRL.dropout] == 1:  # dropout: follower i is silent from its drop step on
         i_gone = ti.select(k >= cctrl[LINK_CTRL.drop_steps + b * nag + i], 1, 0)
-    for s in range(start, stop + 1):
-        e = s
-        j = 0
-        if s < stop:
-            j = indices[s] + 1
-        else:
-            e = nnz + q
-        gone = i_gone
-        if cctrl[LINK_CTRL.dropout] == 1:
-            if j > 0:
-                if k >= cctrl[LINK_CTRL.drop_steps + b * nag + j]:
-                    gone = 1
-        was = deliv[b, e]
-        fresh = ti.select((k == 0) | (was == FRESH), 1, 0)  # switching: a link that (re)appears
-        if gone == 1:  # the link is removed from H (and the pin, for the leader slot)
-            deliv[b, e] = DEAD
-        elif was == OFF:  # switching: not in the member's graph now
-            pass
-        elif s < stop or a0[q] > 0.0:
-            nz = ti.Vector.zero(ti.f64, 12)
-            if cctrl[LINK_CTRL.noisy] == 1:
-                nz = func_link_noise(cctrl[LINK_CTRL.noise_seed], mem, k, i, j,
-                                     cscal[LINK_SCAL.noise_std], cscal[LINK_SCAL.noise_std + 1],
-                                     cscal[LINK_SCAL.noise_std + 2])
-            lost = 0
-            if model == 1:
-                lost = ti.select(func_bernoulli_lost(cctrl[LINK_CTRL.loss_seed], mem, k, i, j,
-                                                     cscal[LINK_SCAL.p]), 1, 0)
-            elif model == 2:
-                st = ge[b, e]
-                if fresh == 1:  # k = 0, or a link switched on at step k
-                    u0 = func_uniform_pair(cctrl[LINK_CTRL.loss_seed], mem, k, i, j,
-                                           CH_GE_INITIAL)[0]
-                    st = ti.select(u0 < cscal[LINK_SCAL.pi_bad], 1, 0)
-                lost, st = func_ge_step(st, cctrl[LINK_CTRL.loss_seed], mem, k, i, j,
-                                        cscal[LINK_SCAL.p_gb], cscal[LINK_SCAL.p_bg],
-                                        cscal[LINK_SCAL.loss_good], cscal[LINK_SCAL.loss_bad])
-                ge[b, e] = st
+    if k > 0 and noisy == 0 and model == 0 and cctrl[LINK_CTRL.dropout] == 0 \
+            and cctrl[LINK_CTRL.switching] == 0:
+        # nothing drawn, lost, gone or switched: every link keeps the ``deliv`` of step 0
+        n_sent = ti.cast(stop - start + ti.select(a0[q] > 0.0, 1, 0), ti.f64)
+        n_deliv = n_sent
+    else:
+        for s in range(start, stop + 1):
+            e = s
+            j = 0
+            if s < stop:
+                j = indices[s] + 1
+            else:
+                e = nnz + q
+            gone = i_gone
+            if cctrl[LINK_CTRL.dropout] == 1:
+                if j > 0:
+                    if k >= cctrl[LINK_CTRL.drop_steps + b * nag + j]:
+                        gone = 1
+            was = deliv[b, e]
+            fresh = ti.select((k == 0) | (was == FRESH), 1, 0)  # switching: a link that (re)appears
+            if gone == 1:  # the link is removed from H (and the pin, for the leader slot)
+                deliv[b, e] = DEAD
+            elif was == OFF:  # switching: not in the member's graph now
+                pass
+            elif s < stop or a0[q] > 0.0:
+                nz = ti.Vector.zero(ti.f64, 12)
+                if noisy == 1:
+                    nz = func_link_noise(cctrl[LINK_CTRL.noise_seed], mem, k, i, j,
+                                         cscal[LINK_SCAL.noise_std], cscal[LINK_SCAL.noise_std + 1],
+                                         cscal[LINK_SCAL.noise_std + 2])
+                lost = 0
+                if model == 1:
+                    lost = ti.select(func_bernoulli_lost(cctrl[LINK_CTRL.loss_seed], mem, k, i, j,
+                                                         cscal[LINK_SCAL.p]), 1, 0)
+                elif model == 2:
+                    st = ge[b, e]
+                    if fresh == 1:  # k = 0, or a link switched on at step k
+                        u0 = func_uniform_pair(cctrl[LINK_CTRL.loss_seed], mem, k, i, j,
+                                               CH_GE_INITIAL)[0]
+                        st = ti.select(u0 < cscal[LINK_SCAL.pi_bad], 1, 0)
+                    lost, st = func_ge_step(st, cctrl[LINK_CTRL.loss_seed], mem, k, i, j,
+                                            cscal[LINK_SCAL.p_gb], cscal[LINK_SCAL.p_bg],
+                                            cscal[LINK_SCAL.loss_good], cscal[LINK_SCAL.loss_bad])
+                    ge[b, e] = st
+                if noisy == 1:  # without noise ``noise`` stays all zero (never written)
+                    for c in ti.static(range(12)):
+                        noise[b, e, c] = nz[c]
+                if model != 0:  # only a later loss reads ``held``: copy the packet where one can
+                    for c in ti.static(range(12)):
+                        v = func_sent_value(src, tsrc, b, j, c)
+                        if delay > 0 and k > 0:
+                            v = ring[b, read, j, c]
+                        if fresh == 1:
+                            held[b, e, c] = v
+                        if lost == 0:
+                            held[b, e, c] = v + nz[c]
+                    deliv[b, e] = ti.select(delay > 0, 0, 1 - lost)
+                else:  # nothing is ever lost: the live value, or the ring's slot ``read`` (delay)
+                    deliv[b, e] = ti.select(delay > 0, RING, 1)
+                n_sent += 1.0
+                n_deliv += ti.cast(1 - lost, ti.f64)
+    return n_sent, n_deliv
+
+
+@ti.func
+def func_received(state: ti.template(), target: ti.template(), held: ti.template(),
+                  noise: ti.template(), ring: ti.template(), how, noisy, rd, b, e, j):
+    """What link slot e (sender j) gives its receiver, a 12-vector, by its ``deliv`` code
+    ``how``: the sender's live broadcast plus the step's noise (1), the delay ring's slot
+    ``rd`` plus the noise (:data:`RING`), or the held value (0). Without noise (``noisy`` = 0)
+    nothing is added: the zero noise would only change the sign of a zero, which the sums of
+    :func:`func_comm_residuals` (started at +0) never keep."""
+    got = ti.Vector.zero(ti.f64, 12)
+    if how == 0:
+        for c in ti.static(range(12)):
+            got[c] = held[b, e, c]
+    else:
+        if how == 1:
             for c in ti.static(range(12)):
-                v = func_sent_value(src, tsrc, b, j, c)
-                if delay > 0 and k > 0:
-                    v = ring[b, read, j, c]
-                noise[b, e, c] = nz[c]
-                if fresh == 1:
-                    held[b, e, c] = v
-                if lost == 0:
-                    held[b, e, c] = v + nz[c]
-            deliv[b, e] = ti.select(delay > 0, 0, 1 - lost)
-            n_sent += 1.0
-            n_deliv += ti.cast(1 - lost, ti.f64)
-    if count == 1:
-        ti.atomic_add(ccount[b, LINK_COUNT.delivered], n_deliv)  # whole numbers: exact in any order
-        ti.atomic_add(ccount[b, LINK_COUNT.sent], n_sent)
+                got[c] = func_sent_value(state, target, b, j, c)
+        else:
+            for c in ti.static(range(12)):
+                got[c] = ring[b, rd, j, c]
+        if noisy == 1:
+            for c in ti.static(range(12)):
+                got[c] = got[c] + noise[b, e, c]
+    return got
 
 
 @ti.func
 def func_comm_residuals(state: ti.template(), target: ti.template(), indptr: ti.template(),
                         indices: ti.template(), a0: ti.template(), held: ti.template(),
-                        noise: ti.template(), deliv: ti.template(), b, i):
+                        noise: ti.template(), deliv: ti.template(), cctrl: ti.template(),
+                        ccount: ti.template(), ring: ti.template(), b, i):
     """The neighbour sums of (9) and (16) for follower i with what it received, a 12-vector:
     ``z_i = sum_j a_ij (o_i - o~_ij) + a_i0 (o_i - r~_i)``, the received value o~ the sender's
-    live broadcast plus the noise of the step where the packet was delivered, the held value
+    live broadcast plus the noise of the step where the packet was delivered, the delayed
+    broadcast (read from the ring) plus the noise where a delay loses nothing, the held value
     where it was lost (docs/communication.md, "Explicit scheme"). Same summation order as
     :func:`ti_encircle.backends.taichi.stages.func_observer_residuals`."""
     q = i - 1
     nnz = indptr[indptr.shape[0] - 1]
+    noisy = cctrl[LINK_CTRL.noisy]
+    rd = ti.cast(ccount[b, LINK_COUNT.ring_read], ti.i32)
     z = ti.Vector.zero(ti.f64, 12)
     for e in range(indptr[q], indptr[q + 1]):
         j = indices[e] + 1
-        if deliv[b, e] < DEAD:  # dropout, switching: a removed (DEAD, OFF) link adds nothing
+        how = deliv[b, e]
+        if how < DEAD or how == RING:  # dropout, switching: a removed (DEAD, OFF) link adds nothing
+            got = func_received(state, target, held, noise, ring, how, noisy, rd, b, e, j)
             for c in ti.static(range(12)):
-                got = held[b, e, c]
-                if deliv[b, e] == 1:
-                    got = state[b, j, 6 + c] + noise[b, e, c]
-                z[c] += state[b, i, 6 + c] - got
+                z[c] += state[b, i, 6 + c] - got[c]
     pin = a0[q]
     if pin > 0.0:
         e = nnz + q
-        if deliv[b, e] != DEAD:
+        how = deliv[b, e]
+        if how != DEAD:
+            got = func_received(state, target, held, noise, ring, how, noisy, rd, b, e, 0)
             for c in ti.static(range(12)):
-                got = held[b, e, c]
-                if deliv[b, e] == 1:
-                    got = func_sent_value(state, target, b, 0, c) + noise[b, e, c]
-                z[c] += pin * (state[b, i, 6 + c] - got)
+                z[c] += pin * (state[b, i, 6 + c] - got[c])
     return z
 
 
