@@ -107,7 +107,9 @@ def crowd_reference():
             simulate(_crowd(0.4, cbf=False, count=8)))
 
 
-@pytest.mark.parametrize("launch", ["fused_loop", "per_step"])
+# the per-step launch's instance compiles in about 50 s: slow tier (tests/test_conformance.py
+# runs the filter in both launches in the fast tier)
+@pytest.mark.parametrize("launch", ["fused_loop", pytest.param("per_step", marks=pytest.mark.slow)])
 def test_taichi_equals_numpy_on_a_crowded_cbf_run(launch, crowd_reference):
     ref, nominal = crowd_reference
     ti = simulate(_crowd(0.4, launch=launch, count=8))

@@ -56,6 +56,8 @@ def three_runs(raw):
     return agents, members, simulate(raw)
 
 
+@pytest.mark.slow  # fresh compiles of both kernels: 90 s on the loaded machine; the fast tier's
+# agents-path case is test_each_member_equals_its_own_run
 def test_agents_agree_with_the_numpy_reference_and_the_member_kernel():
     """A ring of 24 pinned once (one block), 1 s."""
     _agree(*three_runs(hard_ring(24, 1.0)))

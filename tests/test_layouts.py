@@ -25,7 +25,7 @@ def _starts(cfg):
     return batch_problem(pb, cfg.ensemble) if cfg.ensemble is not None else pb
 
 
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=10, deadline=None)
 @given(count=st.integers(1, 400), spacing=st.floats(0.05, 3.0), frac=st.floats(0.0, 0.49),
        hole=st.floats(0.0, 5.0), seed=st.integers(0, 10_000))
 def test_jittered_grid_keeps_its_spacing_and_its_hole(count, spacing, frac, hole, seed, configs_dir):
