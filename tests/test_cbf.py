@@ -107,9 +107,10 @@ def crowd_reference():
             simulate(_crowd(0.4, cbf=False, count=8)))
 
 
-# the per-step launch's instance compiles in about 50 s: slow tier (tests/test_conformance.py
-# runs the filter in both launches in the fast tier)
-@pytest.mark.parametrize("launch", ["fused_loop", pytest.param("per_step", marks=pytest.mark.slow)])
+# slow tier: the crowd's reference and the per-step instance take about a minute to build
+# (tests/test_conformance.py runs the filter against NumPy in both launches in the fast tier)
+@pytest.mark.slow
+@pytest.mark.parametrize("launch", ["fused_loop", "per_step"])
 def test_taichi_equals_numpy_on_a_crowded_cbf_run(launch, crowd_reference):
     ref, nominal = crowd_reference
     ti = simulate(_crowd(0.4, launch=launch, count=8))
@@ -120,6 +121,7 @@ def test_taichi_equals_numpy_on_a_crowded_cbf_run(launch, crowd_reference):
     assert ti.stats["cbf_infeasible_steps"] == ref.stats["cbf_infeasible_steps"]
 
 
+@pytest.mark.slow  # the crowd's reference (see above)
 def test_leader_priority_leaves_the_leader_unfiltered_and_taichi_equals_numpy(crowd_reference):
     section = dict(CBF, leader_priority=True)
     ti = simulate(_crowd(0.4, cbf=section, count=8))

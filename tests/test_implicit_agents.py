@@ -82,6 +82,7 @@ def _agree(agents, members, ref):
         assert np.max(np.abs(agents.u - other.u)) < 1e-6
 
 
+@pytest.mark.slow  # compiles the agents path's kernels (the fast tier checks its rule)
 def test_each_member_equals_its_own_run(over_agents):
     raw = hard_ring(40, 0.3)
     raw["ensemble"] = {"size": 3, "seed": 3, "perturb": {"observer_error": [0.1, 50.0]}}
