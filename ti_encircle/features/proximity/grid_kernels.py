@@ -52,11 +52,11 @@ def kernel_pairs_within(pos: pos_3, prm: f64_1, bucket: i32_2, counts: i32_2, st
         yi = ti.cast(pos[b, i, 1], ti.f64)
         cx, cy = func_cell(pos, b, i, prm)
         buckets = ti.Vector([0] * 9, dt=ti.i32)
-        for k in ti.static(range(9)):
+        for k in range(9):  # run-time loops, not unrolled: compile time
             buckets[k] = func_hash(cx + (k % 3 - 1), cy + (k // 3 - 1), prm)
-        for k in ti.static(range(9)):
+        for k in range(9):
             seen = 0
-            for m in ti.static(range(k)):
+            for m in range(k):
                 if buckets[m] == buckets[k]:
                     seen = 1
             if seen == 0:

@@ -128,15 +128,16 @@ def func_cell_ranges(prm: ti.template(), start: ti.template(), ref: ti.template(
     buckets = ti.Vector([0] * 9, dt=ti.i32)
     lo = ti.Vector([0] * 9, dt=ti.i32)
     hi = ti.Vector([0] * 9, dt=ti.i32)
-    for k in ti.static(range(9)):
-        buckets[k] = func_hash(cx + (k % 3 - 1), cy + (k // 3 - 1), prm)
+    for k in range(9):  # run-time loops, not unrolled: compile time (the same order)
+        bk = func_hash(cx + (k % 3 - 1), cy + (k // 3 - 1), prm)
+        buckets[k] = bk
         seen = 0
-        for m in ti.static(range(k)):
-            if buckets[m] == buckets[k]:
+        for m in range(k):
+            if buckets[m] == bk:
                 seen = 1
         if seen == 0:
-            lo[k] = start[b, buckets[k]]
-            hi[k] = start[b, buckets[k] + 1]
+            lo[k] = start[b, bk]
+            hi[k] = start[b, bk + 1]
     return lo, hi
 
 
@@ -150,7 +151,7 @@ def func_scan_cells(pos: ti.template(), target: ti.template(), prm: ti.template(
     vxi, vyi = func_velocity(pos, b, i, prm[PRM.damping])
     lo, hi = func_cell_ranges(prm, start, ref, b, ref[b, i, SPOS.ref_x], ref[b, i, SPOS.ref_y])
     head = ti.Vector([0] * 9, dt=ti.i32)  # the agent at lo (n: the bucket is used up)
-    for k in ti.static(range(9)):
+    for k in range(9):
         head[k] = n
         if lo[k] < hi[k]:
             head[k] = order[b, lo[k]]
@@ -161,11 +162,11 @@ def func_scan_cells(pos: ti.template(), target: ti.template(), prm: ti.template(
     ay = 0.0
     while True:
         j = n
-        for k in ti.static(range(9)):
+        for k in range(9):
             j = ti.min(j, head[k])
         if j == n:
             break
-        for k in ti.static(range(9)):
+        for k in range(9):
             if head[k] == j:  # one bucket holds j (the ranges are distinct)
                 lo[k] += 1
                 head[k] = n
@@ -192,7 +193,7 @@ def func_list_agent(pos: ti.template(), prm: ti.template(), start: ti.template()
     xi, yi = func_xy(pos, b, r)
     lo, hi = func_cell_ranges(prm, start, ref, b, xi, yi)
     count = 0
-    for k in ti.static(range(9)):
+    for k in range(9):
         for s in range(lo[k], hi[k]):
             j = order[b, s]
             if j != i:
