@@ -18,8 +18,9 @@ from collections.abc import Sequence
 __all__ = ["PER_STEP_MIN_AGENTS", "LAUNCHES", "SCHEME_LAUNCHES", "choose_launch", "launch_error"]
 
 #: ``integration.launch: auto`` runs one swarm (no ensemble) with per-step launches from this
-#: many agents on (experiments/bench/launch/README.md has the measurement).
-PER_STEP_MIN_AGENTS = 200_000
+#: many agents on: the crossover measured on a quiet 2-core machine, between 10^4 (fused 0.92x
+#: the per-step time) and 1.5 x 10^4 followers (1.08x); experiments/bench/launch/README.md.
+PER_STEP_MIN_AGENTS = 15_000
 #: Every launch, in the order ``auto`` considers them.
 LAUNCHES = ("fused_loop", "per_step")
 #: The launches each scheme has, its default first (the backends' scheme classes read these).
