@@ -23,6 +23,7 @@ import taichi as ti
 from ...problem.build import BETA, PHI, SIGMA
 from .layout import CTRL, FAIL_NONFINITE, FAIL_SUBSTEPS, OVERFLOW, SCAL, STATS
 from .double_buffer import Half
+from .member_tasks import func_member_range, func_member_tasks
 from .stage import pack_of
 from .stages import (
     func_agent_dynamics,
@@ -245,79 +246,82 @@ def func_fused_steps(state: ti.template(), target: ti.template(), params: ti.tem
     rec_interval = ctrl[CTRL.rec_interval]
     max_sub = ti.cast(ctrl[CTRL.max_sub], ti.f64)
     n = state.shape[2]
-    ti.loop_config(block_dim=1)  # one member per task (see engine.ensure_taichi)
-    for b in range(state.shape[1]):
-        par = ti.cast(stats[b, STATS.parity], ti.i32)
-        n_sub = ti.cast(stats[b, STATS.n_guess], ti.i64)
-        rho_b = rho_scale
-        if ti.static(fs.has_row_sum):  # the row sum bound of the member's own graph
-            rho_b = dt * fs.row_sum.row_sum(pack_of(fp, fs.row_sum), b) / scal[SCAL.limit]
-        for k in range(ti.cast(ctrl[CTRL.k_start], ti.i32), ti.cast(ctrl[CTRL.k_end], ti.i32)):
-            if stats[b, STATS.fail] == 0.0:
-                j = func_record_index(k, n_steps, rec_interval)
-                final = k == n_steps
-                for S in ti.static(fs.step_start):  # e.g. the links of step k
-                    S.step_start(pack_of(fp, S), Half(state, par), Half(target, par), indptr,
-                                 indices, a0, b, k, ti.select(final, 0, 1))
-                sub = ti.cast(0, ti.i64)
-                measured = 0
-                while sub < n_sub:
-                    first = ti.select(sub == 0, 1, 0)
-                    for S in ti.static(fs.substep_start):  # e.g. proximity and the push
-                        measured = S.substep_start(pack_of(fp, S), Half(state, par),
-                                                   Half(target, par), stats, b, k, first,
-                                                   measured)
-                    h = dt / ti.cast(n_sub, ti.f64)
-                    t = ti.cast(k, ti.f64) * dt + ti.cast(sub, ti.f64) * h  # the step's time
-                    if final:
-                        h = 0.0
-                    rho = 0.0
-                    et2 = 0.0
-                    el2 = 0.0
-                    umax = 0.0
-                    bad = 0
-                    p_src = par
-                    p_dst = 1 - par
-                    rho, et2, el2, umax, bad = func_pass_range(
-                        Half(state, p_src), Half(state, p_dst), Half(target, p_src),
-                        Half(target, p_dst), params, leader_offset, indptr, indices, a0, scal,
-                        rec_target, rec_agents, rec_u, rec_s, rec_terr, rec_lerr, b, h, first, j,
-                        0, n, t, fs, fp)
-                    stats[b, STATS.peak_u] = ti.max(stats[b, STATS.peak_u], umax)
-                    redo = 0
-                    if first == 1:
-                        if et2 > tol2:
-                            stats[b, STATS.last_t] = ti.cast(k, ti.f64)
-                        if el2 > tol2:
-                            stats[b, STATS.last_l] = ti.cast(k, ti.f64)
-                        if not final:
-                            n_f = ti.max(1.0, ti.ceil(rho * rho_b))
-                            if not n_f <= max_sub:  # also catches a NaN rho
-                                stats[b, STATS.fail] = FAIL_SUBSTEPS
+    n_mem = state.shape[1]
+    ti.loop_config(block_dim=1)  # one task of contiguous members an item (.member_tasks)
+    for task in range(func_member_tasks(n_mem)):
+        lo, hi = func_member_range(n_mem, task)
+        for b in range(lo, hi):
+            par = ti.cast(stats[b, STATS.parity], ti.i32)
+            n_sub = ti.cast(stats[b, STATS.n_guess], ti.i64)
+            rho_b = rho_scale
+            if ti.static(fs.has_row_sum):  # the row sum bound of the member's own graph
+                rho_b = dt * fs.row_sum.row_sum(pack_of(fp, fs.row_sum), b) / scal[SCAL.limit]
+            for k in range(ti.cast(ctrl[CTRL.k_start], ti.i32), ti.cast(ctrl[CTRL.k_end], ti.i32)):
+                if stats[b, STATS.fail] == 0.0:
+                    j = func_record_index(k, n_steps, rec_interval)
+                    final = k == n_steps
+                    for S in ti.static(fs.step_start):  # e.g. the links of step k
+                        S.step_start(pack_of(fp, S), Half(state, par), Half(target, par), indptr,
+                                     indices, a0, b, k, ti.select(final, 0, 1))
+                    sub = ti.cast(0, ti.i64)
+                    measured = 0
+                    while sub < n_sub:
+                        first = ti.select(sub == 0, 1, 0)
+                        for S in ti.static(fs.substep_start):  # e.g. proximity and the push
+                            measured = S.substep_start(pack_of(fp, S), Half(state, par),
+                                                       Half(target, par), stats, b, k, first,
+                                                       measured)
+                        h = dt / ti.cast(n_sub, ti.f64)
+                        t = ti.cast(k, ti.f64) * dt + ti.cast(sub, ti.f64) * h  # the step's time
+                        if final:
+                            h = 0.0
+                        rho = 0.0
+                        et2 = 0.0
+                        el2 = 0.0
+                        umax = 0.0
+                        bad = 0
+                        p_src = par
+                        p_dst = 1 - par
+                        rho, et2, el2, umax, bad = func_pass_range(
+                            Half(state, p_src), Half(state, p_dst), Half(target, p_src),
+                            Half(target, p_dst), params, leader_offset, indptr, indices, a0, scal,
+                            rec_target, rec_agents, rec_u, rec_s, rec_terr, rec_lerr, b, h,
+                            first, j, 0, n, t, fs, fp)
+                        stats[b, STATS.peak_u] = ti.max(stats[b, STATS.peak_u], umax)
+                        redo = 0
+                        if first == 1:
+                            if et2 > tol2:
+                                stats[b, STATS.last_t] = ti.cast(k, ti.f64)
+                            if el2 > tol2:
+                                stats[b, STATS.last_l] = ti.cast(k, ti.f64)
+                            if not final:
+                                n_f = ti.max(1.0, ti.ceil(rho * rho_b))
+                                if not n_f <= max_sub:  # also catches a NaN rho
+                                    stats[b, STATS.fail] = FAIL_SUBSTEPS
+                                    stats[b, STATS.fail_step] = ti.cast(k, ti.f64)
+                                    stats[b, STATS.fail_rho] = rho * scal[SCAL.row_sum]
+                                    redo = 2
+                                elif ti.cast(n_f, ti.i64) != n_sub:
+                                    n_sub = ti.cast(n_f, ti.i64)
+                                    redo = 1
+                                else:
+                                    stats[b, STATS.sub_total] += n_f
+                                    stats[b, STATS.sub_max] = ti.max(stats[b, STATS.sub_max], n_f)
+                        if redo == 2:
+                            sub = n_sub  # leave the step
+                        elif redo == 0:
+                            if bad != 0:
+                                stats[b, STATS.fail] = FAIL_NONFINITE
                                 stats[b, STATS.fail_step] = ti.cast(k, ti.f64)
-                                stats[b, STATS.fail_rho] = rho * scal[SCAL.row_sum]
-                                redo = 2
-                            elif ti.cast(n_f, ti.i64) != n_sub:
-                                n_sub = ti.cast(n_f, ti.i64)
-                                redo = 1
+                                stats[b, STATS.fail_sub] = ti.cast(sub, ti.f64)
+                                sub = n_sub  # the bad values stay in the buffer not selected by par
+                            elif final:
+                                sub = n_sub
                             else:
-                                stats[b, STATS.sub_total] += n_f
-                                stats[b, STATS.sub_max] = ti.max(stats[b, STATS.sub_max], n_f)
-                    if redo == 2:
-                        sub = n_sub  # leave the step
-                    elif redo == 0:
-                        if bad != 0:
-                            stats[b, STATS.fail] = FAIL_NONFINITE
-                            stats[b, STATS.fail_step] = ti.cast(k, ti.f64)
-                            stats[b, STATS.fail_sub] = ti.cast(sub, ti.f64)
-                            sub = n_sub  # the bad values stay in the buffer not selected by par
-                        elif final:
-                            sub = n_sub
-                        else:
-                            par = 1 - par
-                            sub += 1
-        stats[b, STATS.parity] = ti.cast(par, ti.f64)
-        stats[b, STATS.n_guess] = ti.cast(n_sub, ti.f64)
+                                par = 1 - par
+                                sub += 1
+            stats[b, STATS.parity] = ti.cast(par, ti.f64)
+            stats[b, STATS.n_guess] = ti.cast(n_sub, ti.f64)
 
 
 @ti.func

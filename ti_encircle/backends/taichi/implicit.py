@@ -15,6 +15,7 @@ from ...problem.build import BETA, COS, PHI, PSI, SIGMA, SIN, STATE_WIDTH
 from .layout import CTRL, FAIL_NONFINITE, OVERFLOW, SCAL, STATS
 from .cfg_setting import cfg_optimization
 from .observer_solve import func_newton_cg, func_observer_sweep
+from .member_tasks import func_member_range, func_member_tasks
 from .stage import pack_of
 from .stages import (
     func_agent_dynamics,
@@ -328,18 +329,25 @@ def func_implicit_steps(state_a: ti.template(), state_b: ti.template(), target_a
     tol2 = scal[SCAL.tol] * scal[SCAL.tol]
     n_steps = ctrl[CTRL.n_steps]
     rec_interval = ctrl[CTRL.rec_interval]
-    for b in range(state_a.shape[0]):
-        for k in range(ti.cast(ctrl[CTRL.k_start], ti.i32), ti.cast(ctrl[CTRL.k_end], ti.i32)):
-            if stats[b, STATS.fail] == 0.0:
-                j = func_record_index(k, n_steps, rec_interval)
-                final = ti.select(k == n_steps, 1, 0)
-                h = dt  # also for k = n_steps: that step is computed for its u, not taken
-                for S in ti.static(fs.implicit_step_start):
-                    S.implicit_step_start(pack_of(fp, S), state_a, target_a, stats, b, k)
-                et2, el2, umax, bad = func_pass_implicit(
-                    state_a, state_b, target_a, target_b, params, leader_offset, indptr,
-                    indices, a0, scal, ctrl, stats, work, rec_target, rec_agents, rec_u, rec_s,
-                    rec_terr, rec_lerr, b, h, j, final, ti.select(k > 0, 1, 0),
-                    ti.cast(k, ti.f64) * dt, fs, fp)
-                func_take_step(state_a, state_b, target_a, target_b, stats, b, k, final, tol2,
-                               et2, el2, umax, bad, True)
+    n_mem = state_a.shape[0]
+    k0 = ti.cast(ctrl[CTRL.k_start], ti.i32)
+    k1 = ti.cast(ctrl[CTRL.k_end], ti.i32)
+    ti.loop_config(block_dim=1)  # one task of contiguous members an item (.member_tasks)
+    for task in range(func_member_tasks(n_mem)):
+        lo, hi = func_member_range(n_mem, task)
+        for b in range(lo, hi):
+            for k in range(k0, k1):
+                if stats[b, STATS.fail] == 0.0:
+                    j = func_record_index(k, n_steps, rec_interval)
+                    final = ti.select(k == n_steps, 1, 0)
+                    h = dt  # also for k = n_steps: that step is computed for its u, not taken
+                    for S in ti.static(fs.implicit_step_start):
+                        S.implicit_step_start(pack_of(fp, S), state_a, target_a, stats, b, k)
+                    et2, el2, umax, bad = func_pass_implicit(
+                        state_a, state_b, target_a, target_b, params, leader_offset, indptr,
+                        indices, a0, scal, ctrl, stats, work, rec_target, rec_agents, rec_u, rec_s,
+                        rec_terr, rec_lerr, b, h, j, final, ti.select(k > 0, 1, 0),
+                        ti.cast(k, ti.f64) * dt, fs, fp)
+                    func_take_step(state_a, state_b, target_a, target_b, stats, b, k, final, tol2,
+                                   et2, el2, umax, bad, True)
+

@@ -89,7 +89,7 @@ def kernel_for(kind: str, stages: tuple, launch: str):
 
         return build_sampled_step_kernels(fs, root)
     if kind == "sampled":
-        from .sampled import build_sampled_kernel
+        from .sampled_kernel import build_sampled_kernel
 
         return build_sampled_kernel(fs, root)
     return _BUILDERS[kind](fs, root)

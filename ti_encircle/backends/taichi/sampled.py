@@ -11,7 +11,7 @@ messages sent at ``e = k - D`` arrive over the live links (loss and noise drawn 
 e, :mod:`.streams`) and replace what the receivers hold; then each follower solves its inclusion
 (:func:`.observer_solve.func_local_root`) and its sliding mode (:func:`.implicit.func_implicit_smc`).
 O(N + E) a step. The NumPy reference is :mod:`ti_encircle.backends.numpy.sampled`, written
-independently. The fused launch: parallel over members, each member's steps and agents serial.
+independently. The fused launch's kernel is in :mod:`.sampled_kernel`.
 """
 
 import taichi as ti
@@ -19,8 +19,8 @@ import taichi as ti
 from ...core.columns import Columns
 from ...core.streams import CH_GE_INITIAL, CH_GE_TRANSITION, CH_LOSS
 from ...problem.build import BETA, COS, PHI, PSI, SIN
-from .implicit import func_implicit_smc, func_take_step
-from .layout import CTRL, OVERFLOW, SCAL, STATS, f64_1, f64_2, f64_3, f64_4, i32_1, i64_1
+from .implicit import func_implicit_smc
+from .layout import OVERFLOW, SCAL
 from .observer_solve import func_local_root
 from .stage import pack_of
 from .stages import (
@@ -28,13 +28,12 @@ from .stages import (
     func_leader_errors,
     func_observer_drift,
     func_observer_errors,
-    func_record_index,
     func_reference_state,
     func_target_dynamics,
 )
 from .streams import func_link_noise, func_uniform_pair
 
-__all__ = ["SCTRL", "SSCAL", "SCOUNT", "build_sampled_kernel"]
+__all__ = ["SCTRL", "SSCAL", "SCOUNT", "func_pass_sampled"]
 
 #: The exchange's integers (an int64 array) and floats (float64), by name.
 SCTRL = Columns("sampled control", ("period", "trigger", "delay", "depth", "noisy",
@@ -376,71 +375,3 @@ def func_pass_sampled(src: ti.template(), dst: ti.template(), tsrc: ti.template(
         total += tot_i
     bad = ti.select(ti.abs(total) <= OVERFLOW, 0, 1)
     return et2, el2, umax, bad
-
-
-@ti.func
-def func_sampled_steps(state_a: ti.template(), state_b: ti.template(), target_a: ti.template(),
-                       target_b: ti.template(), params: ti.template(),
-                       leader_offset: ti.template(), indptr: ti.template(),
-                       indices: ti.template(), a0: ti.template(), scal: ti.template(),
-                       ctrl: ti.template(), stats: ti.template(), rec_target: ti.template(),
-                       rec_agents: ti.template(), rec_u: ti.template(), rec_s: ti.template(),
-                       rec_terr: ti.template(), rec_lerr: ti.template(), held: ti.template(),
-                       ring: ti.template(), ring_sent: ti.template(), last: ti.template(),
-                       ge: ti.template(), drop: ti.template(), members: ti.template(),
-                       sctrl: ti.template(), sscal: ti.template(), counts: ti.template(),
-                       gmask: ti.template(), fs: ti.template(), fp: ti.template()):
-    """The sampled scheme over outer steps ``ctrl[CTRL.k_start] <= k < ctrl[CTRL.k_end]``:
-    parallel over members b, serial in time, the buffers swapped as the implicit kernel's. Step
-    ``k = n_steps`` is computed for the u it records, and not taken."""
-    dt = scal[SCAL.dt]
-    tol2 = scal[SCAL.tol] * scal[SCAL.tol]
-    n_steps = ctrl[CTRL.n_steps]
-    rec_interval = ctrl[CTRL.rec_interval]
-    for b in range(state_a.shape[0]):
-        for k in range(ti.cast(ctrl[CTRL.k_start], ti.i32), ti.cast(ctrl[CTRL.k_end], ti.i32)):
-            if stats[b, STATS.fail] == 0.0:
-                j = func_record_index(k, n_steps, rec_interval)
-                final = ti.select(k == n_steps, 1, 0)
-                t = ti.cast(k, ti.f64) * dt
-                for S in ti.static(fs.implicit_step_start):
-                    S.implicit_step_start(pack_of(fp, S), state_a, target_a, stats, b, k)
-                et2, el2, umax, bad = func_pass_sampled(
-                    state_a, state_b, target_a, target_b, params, leader_offset, indptr,
-                    indices, a0, scal, rec_target, rec_agents, rec_u, rec_s, rec_terr, rec_lerr,
-                    held, ring, ring_sent, last, ge, drop, members, sctrl, sscal, counts, gmask,
-                    b, dt, j, k, final, t, fs, fp)
-                func_take_step(state_a, state_b, target_a, target_b, stats, b, k, final, tol2,
-                               et2, el2, umax, bad, False)
-
-
-def build_sampled_kernel(fs, root):
-    """The fused sampled kernel of the feature set ``fs`` (root pack type ``root`` or None)."""
-    if root is None:
-        @ti.kernel
-        def kernel_run_fused_sampled(
-                state_a: f64_3, state_b: f64_3, target_a: f64_2, target_b: f64_2, params: f64_3,
-                leader_offset: f64_2, indptr: i32_1, indices: i32_1, a0: f64_1, scal: f64_1,
-                ctrl: i64_1, stats: f64_2, rec_target: f64_3, rec_agents: f64_4, rec_u: f64_4,
-                rec_s: f64_4, rec_terr: f64_3, rec_lerr: f64_3, held: f64_3, ring: f64_4,
-                ring_sent: f64_3, last: f64_3, ge: f64_2, drop: i64_2, members: i64_1,
-                sctrl: i64_1, sscal: f64_1, counts: f64_2, gmask: i64_1):
-            func_sampled_steps(state_a, state_b, target_a, target_b, params, leader_offset,
-                               indptr, indices, a0, scal, ctrl, stats, rec_target, rec_agents,
-                               rec_u, rec_s, rec_terr, rec_lerr, held, ring, ring_sent, last, ge,
-                               drop, members, sctrl, sscal, counts, gmask, fs, scal)
-        return kernel_run_fused_sampled
-
-    @ti.kernel
-    def kernel_run_fused_sampled_features(
-            state_a: f64_3, state_b: f64_3, target_a: f64_2, target_b: f64_2, params: f64_3,
-            leader_offset: f64_2, indptr: i32_1, indices: i32_1, a0: f64_1, scal: f64_1,
-            ctrl: i64_1, stats: f64_2, rec_target: f64_3, rec_agents: f64_4, rec_u: f64_4,
-            rec_s: f64_4, rec_terr: f64_3, rec_lerr: f64_3, held: f64_3, ring: f64_4,
-            ring_sent: f64_3, last: f64_3, ge: f64_2, drop: i64_2, members: i64_1,
-            sctrl: i64_1, sscal: f64_1, counts: f64_2, gmask: i64_1, fp: root):
-        func_sampled_steps(state_a, state_b, target_a, target_b, params, leader_offset, indptr,
-                           indices, a0, scal, ctrl, stats, rec_target, rec_agents, rec_u, rec_s,
-                           rec_terr, rec_lerr, held, ring, ring_sent, last, ge, drop, members,
-                           sctrl, sscal, counts, gmask, fs, fp)
-    return kernel_run_fused_sampled_features
