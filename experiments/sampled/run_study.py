@@ -9,7 +9,7 @@ member's observers start at its own offset from the truth) of ``ti_encircle.conf
 random_swarm(M, graph)`` (uniform gains of 1, followers in a box that grows with sqrt(M)) with
 every tenth follower pinned, dt = 1 ms, t_final = 20 s. Schemes: ``sampled`` at T_s = 1, 4, 16
 and 64 ms (periodic; the event-triggered rule {constant: 0.01, decaying: 0.5, rate: 1} at 4 and
-16 ms), and the continuous-time limit (``implicit``) at M = 100. Per case: the settling times of
+16 ms), and the continuous-time limit (``implicit``) at M = 100 and 1,000. Per case: the settling times of
 both observers (median and 5-95 % over the members, the settled fraction), the steady error
 (the largest target-observer error over the followers and the last quarter of the horizon, per
 member: median and max over members) beside the bound T_s |v_T| d_max / lambda_min(H) of
@@ -53,8 +53,7 @@ def cases(quick: bool):
     sizes = ((100, GRAPHS), (1000, ("ring",))) if not quick else ((30, ("ring", "grid")),)
     for m, graphs in sizes:
         for g in graphs:
-            if m <= 100:
-                yield dict(m=m, graph=g, scheme="implicit", period_ms=None, trigger=False)
+            yield dict(m=m, graph=g, scheme="implicit", period_ms=None, trigger=False)
             for p in PERIODS_MS if m <= 100 else (1, 16, 64):
                 yield dict(m=m, graph=g, scheme="sampled", period_ms=p, trigger=False)
             for p in TRIGGERED_MS if m <= 100 else (16,):
