@@ -7,7 +7,8 @@
 * Taichi equals the NumPy reference with noise, loss (Bernoulli and Gilbert-Elliott), delay,
   dropout, a schedule of switching graphs and the threshold trigger on the same streams, and an
   ensemble member equals its single run;
-* the new keys are checked with their YAML paths; proximity switching is refused.
+* the new keys are checked with their YAML paths (switching by proximity runs too:
+  tests/test_sampled_proximity.py).
 """
 
 from __future__ import annotations
@@ -155,8 +156,6 @@ def test_an_ensemble_member_equals_its_single_run():
      "communication.period: sets the message exchange of integration.scheme: sampled"),
     (["integration.scheme=implicit", "communication={trigger: {kind: threshold}}"],
      "communication.trigger: sets the message exchange"),
-    (["communication={switching: {kind: proximity, radius: 3.0}}"],
-     "communication.switching: kind proximity runs with the explicit scheme only"),
 ])
 def test_the_new_keys_are_checked_with_their_paths(extra, expect):
     with pytest.raises(ConfigError) as err:

@@ -57,6 +57,9 @@ def test_validate_and_run_agree(scheme, section, configs_dir, tmp_path, capsys):
     r = capsys.readouterr()
     assert v_rc == r_rc, (v_out, v_err, r.out, r.err)
     assert "Traceback" not in v_err + r.err
+    if section not in ("absent", "perfect") and scheme in ("auto", "sampled"):  # all sampled,
+        assert v_rc == 0, v_err  # switching by proximity included (docs/sampled.md)
+        assert json.loads((out / "summary.json").read_text())["scheme"] == "sampled"
     if v_rc == 0:
         summary = json.loads((out / "summary.json").read_text())
         label = SCHEME_LINE.search(v_out).group(1)

@@ -93,7 +93,8 @@ from ..features.switching.feature import MAX_SCHEDULE_GRAPHS  # noqa: E402
 def schedule_links(problem):
     """The follower links of a sampled run: its CSR and, per CSR entry, which graphs hold it.
 
-    Without switching: the problem's CSR, every entry in graph 0 of 1. With
+    Without switching, and with switching by proximity (whose graphs the backends rebuild
+    from the positions, docs/sampled.md): the problem's CSR, every entry in graph 0 of 1. With
     ``communication.switching: {kind: schedule}``: the CSR of the **union** of the schedule's
     graphs (rows sorted), each entry's bit g set where graph g holds it; graph
     ``(k // period) mod G`` is active at step k (docs/sampled.md, "Switching graphs").
@@ -103,13 +104,15 @@ def schedule_links(problem):
     indptr, indices : ndarray of int32, shapes (M + 1,), (nnz,)
     mask : ndarray of int64, shape (nnz,)
     period, n_graphs : int
-        Steps a graph stays active (``n_steps + 1`` without switching) and G.
+        Steps a graph stays active (``n_steps + 1`` without switching, ``every`` with switching
+        by proximity) and G.
     """
     sw = None if problem.comm is None else problem.comm.switching
-    if sw is None:
+    if sw is None or sw.kind == "proximity":
         nnz = len(problem.indices)
         return (np.asarray(problem.indptr, np.int32), np.asarray(problem.indices, np.int32),
-                np.ones(nnz, np.int64), int(problem.n_steps) + 1, 1)
+                np.ones(nnz, np.int64),
+                int(problem.n_steps) + 1 if sw is None else int(sw.period), 1)
     m = int(problem.n_followers)
     keys, bits = [], []
     for g, e in enumerate(sw.graphs):
@@ -131,9 +134,10 @@ def schedule_log(problem, batch: int, drop_steps=None):
     """The graph record (``RawRun.switching``, (B,) str) of a sampled run with a schedule: its
     graphs do not depend on the state, so the record is replayed from the schedule (every
     switch step ``0, period, ...`` up to ``n_steps``, as the explicit scheme's). None without
-    switching."""
+    switching and with switching by proximity (whose record the backends keep as they rebuild
+    its graphs)."""
     sw = None if problem.comm is None else problem.comm.switching
-    if sw is None:
+    if sw is None or sw.kind == "proximity":
         return None
     from ..features.switching.spec import GraphLogs
 

@@ -22,6 +22,12 @@ The exchange (:class:`SampledExchange`), per outer step k:
    sender's value at t = 0;
 4. each follower solves its inclusion against what it holds.
 
+With switching by proximity (``communication.switching: {kind: proximity}``) the follower links
+are rebuilt at every switch step from the positions at its start (:meth:`SampledExchange._rewire`):
+a link that stays keeps what it holds, one that appears holds nothing (it adds nothing to the
+sums until a message is delivered over it; its Gilbert-Elliott chain starts in the stationary law
+with the step word of the switch step), one that vanishes is forgotten.
+
 Written independently of the Taichi kernel (:mod:`ti_encircle.backends.taichi.sampled`); both
 draw on the streams of :mod:`ti_encircle.core.streams`. Units: m, m/s, m/s^2, s.
 """
@@ -90,8 +96,12 @@ class SampledExchange:
         # which schedule graphs hold each link (the leader's links: all of them)
         self.mask = np.concatenate([mask, np.full(m, -1, np.int64)])[live]
         self.problem = problem
+        self.m, self.a0 = m, a0
         self.rows = sp.csr_matrix((self.weight, (self.recv - 1, np.arange(len(self.recv)))),
                                   shape=(m, len(self.recv)))
+        sw = None if problem.comm is None else problem.comm.switching
+        self.prox = sw if sw is not None and sw.kind == "proximity" else None
+        self.has = None  # proximity: (E,) bool, the link holds a message
         self.h_g1 = problem.dt * np.asarray(co.gain_sig2)
         self.h_g2 = problem.dt * np.asarray(co.gain_sign)
         c = self.comm
@@ -129,6 +139,8 @@ class SampledExchange:
             _, cs, sn = self.slots.pop(0)
             co.set_slots(cs[1:], sn[1:])
         self.k, self.x = k, x
+        if self.prox is not None and k % self.prox.period == 0:
+            self._rewire(k, x)
         if self.held is None:  # before anything arrives: the senders' values at t = 0
             from .stages import reference_state
 
@@ -153,8 +165,56 @@ class SampledExchange:
             out["links"] = (np.array([self.delivered], np.int64),
                             np.array([self.carried], np.int64))
             drop = None if self.comm.dropout is None else self.drop[None]
-            out["switching"] = schedule_log(self.problem, 1, drop)
+            out["switching"] = schedule_log(self.problem, 1, drop) if self.prox is None else \
+                self.log.finish()
         return out
+
+    def _rewire(self, k: int, x: np.ndarray) -> None:
+        """Switching by proximity at switch step k: the follower links of the pairs closer than
+        R_c at the start of step k (this member's own graph, from the dense distances), the
+        pinned followers' leader links kept; links that stay keep what they hold and their
+        Gilbert-Elliott states, new ones hold nothing."""
+        from ...features.switching.numpy import dense_proximity_edges
+        from ...features.switching.spec import GraphLogs
+
+        edges = dense_proximity_edges(x[1:, 0:2], self.prox.radius)
+        if k == 0:
+            drop = None if self.comm.dropout is None else self.drop[None]
+            self.log = GraphLogs(self.prox, self.problem.record_steps, self.n_steps, 1, drop)
+        self.log.switch(k, [edges])
+        r = np.concatenate([edges[:, 0], edges[:, 1]])
+        s = np.concatenate([edges[:, 1], edges[:, 0]])
+        pins = np.flatnonzero(self.a0 > 0) + 1
+        recv = np.concatenate([r, pins])
+        send = np.concatenate([s, np.zeros(len(pins), np.int64)])
+        weight = np.concatenate([np.ones(len(r)), self.a0[pins - 1]])
+        c = self.comm
+        if k == 0:
+            self.has = np.ones(len(recv), bool)
+            ge = None
+            if c.loss_model == 2:
+                u0 = uniform_pair(c.loss_seed, self.member, 0, recv, send, CH_GE_INITIAL)[..., 0]
+                ge = u0 < c.loss[1] / (c.loss[1] + c.loss[2])
+        else:
+            old = {(int(a), int(b)): n for n, (a, b) in enumerate(zip(self.recv, self.send))}
+            idx = np.array([old.get((int(a), int(b)), -1) for a, b in zip(recv, send)], np.int64)
+            kept = idx >= 0
+            held = np.zeros((len(recv), 12))
+            held[kept] = self.held[idx[kept]]
+            self.held = held
+            has = np.zeros(len(recv), bool)
+            has[kept] = self.has[idx[kept]]
+            self.has = has
+            ge = None
+            if c.loss_model == 2:
+                u0 = uniform_pair(c.loss_seed, self.member, k, recv, send, CH_GE_INITIAL)[..., 0]
+                ge = u0 < c.loss[1] / (c.loss[1] + c.loss[2])
+                ge[kept] = self.ge[idx[kept]]
+        self.ge = ge
+        self.recv, self.send, self.weight = recv, send, weight
+        self.mask = np.full(len(recv), -1, np.int64)
+        self.rows = sp.csr_matrix((weight, (recv - 1, np.arange(len(recv)))),
+                                  shape=(self.m, len(recv)))
 
     # -- the exchange ----------------------------------------------------------------------------
     def _send(self, k: int, msg: np.ndarray) -> None:
@@ -191,6 +251,8 @@ class SampledExchange:
             value = value + link_noise(c.noise_seed, self.member, e, self.recv, self.send,
                                        c.noise_std)
         self.held[got] = value[got]
+        if self.has is not None:
+            self.has[got] = True
         if k < self.n_steps:
             self.carried += int(np.count_nonzero(carry))
             self.delivered += int(np.count_nonzero(got))
@@ -232,6 +294,8 @@ class SampledExchange:
             self._send(k, _message(self.x, ref_new))
         self._arrive(k)
         alive = self._alive(k)
+        if self.has is not None:  # proximity: a new link adds nothing until it holds a message
+            alive = alive & self.has
         rows = self.rows[:, np.flatnonzero(alive)]
         c = rows @ self.held[alive]  # sum_e w_e held_e
         d = np.asarray(rows.sum(axis=1)).reshape(-1, 1)  # H_ii of the remaining graph

@@ -32,7 +32,7 @@ __all__ = ["kernel_for", "feature_set", "root_pack_type", "fill_root", "MAX_KERN
 #: Taichi's limit on a CPU kernel's argument elements (every pack and member counts).
 MAX_KERNEL_ARGS = 64
 #: The core arguments of each kernel kind (for the argument count).
-_CORE_ARGS = {"fused_loop": 16, "per_step": 18, "implicit": 19, "sampled": 29}
+_CORE_ARGS = {"fused_loop": 16, "per_step": 18, "implicit": 19, "sampled": 30}
 
 
 @functools.cache

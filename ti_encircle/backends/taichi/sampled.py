@@ -4,7 +4,7 @@ The implicit scheme's step (:mod:`.implicit`) with its global observer solve rep
 follower's closed-form solve against what it **holds**: the messages it last received from its
 neighbours (and, pinned, from the leader), exchanged every ``communication.period`` (P steps),
 optionally only when an agent's trigger fires, and carried by links with noise, loss, delay and
-dropout. Per member and outer step k: the target and the leader step (as the implicit scheme:
+dropout (the links: :mod:`.sampled_links`). Per member and outer step k: the target and the leader step (as the implicit scheme:
 they depend on no follower); at an exchange instant every agent whose trigger fires writes its
 message (a follower its observers at k, the leader ``ref+`` at k+1) into the ring; the
 messages sent at ``e = k - D`` arrive over the live links (loss and noise drawn with step word
@@ -16,12 +16,12 @@ independently. The fused launch: parallel over members, each member's steps and 
 
 import taichi as ti
 
-from ...core.columns import Columns
-from ...core.streams import CH_GE_INITIAL, CH_GE_TRANSITION, CH_LOSS
 from ...problem.build import BETA, COS, PHI, PSI, SIN
 from .implicit import func_implicit_smc, func_take_step
 from .layout import CTRL, OVERFLOW, SCAL, STATS, f64_1, f64_2, f64_3, f64_4, i32_1, i64_1
 from .observer_solve import func_local_root
+from .sampled_links import (SCOUNT, SCTRL, SSCAL, func_arrive, func_holds, func_init_links,
+                            func_perfect, func_slot)
 from .stage import pack_of
 from .stages import (
     func_follower_errors,
@@ -32,18 +32,9 @@ from .stages import (
     func_reference_state,
     func_target_dynamics,
 )
-from .streams import func_link_noise, func_uniform_pair
 
 __all__ = ["SCTRL", "SSCAL", "SCOUNT", "build_sampled_kernel"]
 
-#: The exchange's integers (an int64 array) and floats (float64), by name.
-SCTRL = Columns("sampled control", ("period", "trigger", "delay", "depth", "noisy",
-                                     "loss_model", "noise_seed", "loss_seed", "graph_period",
-                                     "n_graphs"), dtype="int64")
-SSCAL = Columns("sampled scalars", ("constant", "decaying", "rate", "std_p", "std_v", "std_a",
-                                    "p", "p_gb", "p_bg", "loss_good", "loss_bad", "pi_bad"))
-#: Per member: messages sent, packets carried, packets delivered (steps 0 .. n_steps - 1).
-SCOUNT = Columns("sampled counts", ("messages", "carried", "delivered"))
 i64_2 = ti.types.ndarray(dtype=ti.i64, ndim=2)
 
 
@@ -61,38 +52,6 @@ def func_message(src: ti.template(), tsrc: ti.template(), dst: ti.template(), td
 
 
 @ti.func
-def func_slot(indptr: ti.template(), indices: ti.template(), a0: ti.template(),
-              gmask: ti.template(), sctrl: ti.template(), i, q, k):
-    """Link slot of follower i's q-th incoming link (``indptr[i-1] <= q <= indptr[i]``, the
-    last its leader link): (slot e, sender j, weight w; w = 0: not a link of step k's graph,
-    :func:`ti_encircle.problem.sampling.schedule_links`)."""
-    e = q
-    j = 0
-    wgt = 1.0
-    if q < indptr[i]:
-        j = indices[q] + 1
-        if sctrl[SCTRL.n_graphs] > 1:  # one graph: every entry is in it
-            g = (k // ti.cast(sctrl[SCTRL.graph_period], ti.i32)) % ti.cast(
-                sctrl[SCTRL.n_graphs], ti.i32)
-            if (gmask[q] >> ti.cast(g, ti.i64)) & 1 == 0:
-                wgt = 0.0
-    else:
-        e = indptr[indptr.shape[0] - 1] + i - 1
-        wgt = a0[i - 1]
-    return e, j, wgt
-
-
-@ti.func
-def func_perfect(sctrl: ti.template()):
-    """Whether every link is perfect (no noise, loss or delay, one graph): then what a link
-    holds is always its sender's last message, ``held[b, e] == last[b, j]`` (both take the
-    ring's message of the exchange where j sent; a dropout only stops links that are no longer
-    read), so the followers read ``last`` and nothing is copied into ``held``."""
-    return (sctrl[SCTRL.noisy] == 0 and sctrl[SCTRL.loss_model] == 0
-            and sctrl[SCTRL.delay] == 0 and sctrl[SCTRL.n_graphs] == 1)
-
-
-@ti.func
 def func_init_agent(src: ti.template(), tsrc: ti.template(), last: ti.template(), b, i):
     """Before step 0: agent i has last sent its exact value at t = 0."""
     for c in range(12):
@@ -102,27 +61,6 @@ def func_init_agent(src: ti.template(), tsrc: ti.template(), last: ti.template()
         else:
             v = src[b, i, PHI + c]
         last[b, i, c] = v
-
-
-@ti.func
-def func_init_links(src: ti.template(), tsrc: ti.template(), indptr: ti.template(),
-                    indices: ti.template(), a0: ti.template(), held: ti.template(),
-                    ge: ti.template(), members: ti.template(), sctrl: ti.template(),
-                    sscal: ti.template(), gmask: ti.template(), b, i):
-    """Before step 0: follower i's links hold the senders' values at t = 0; their
-    Gilbert-Elliott chains start in the stationary law (step word 0)."""
-    for q in range(indptr[i - 1], indptr[i] + 1):
-        e, j, wgt = func_slot(indptr, indices, a0, gmask, sctrl, i, q, 0)
-        for c in range(12):
-            v = 0.0
-            if j == 0:
-                v = func_reference_state(tsrc, src, b, c)
-            else:
-                v = src[b, j, PHI + c]
-            held[b, e, c] = v
-        if sctrl[SCTRL.loss_model] == 2:
-            u0 = func_uniform_pair(sctrl[SCTRL.loss_seed], members[b], 0, i, j, CH_GE_INITIAL)
-            ge[b, e] = ti.select(u0[0] < sscal[SSCAL.pi_bad], 1.0, 0.0)
 
 
 @ti.func
@@ -155,64 +93,20 @@ def func_send(src: ti.template(), dst: ti.template(), tsrc: ti.template(), tdst:
 
 
 @ti.func
-def func_arrive(indptr: ti.template(), indices: ti.template(), a0: ti.template(),
-                held: ti.template(), ring: ti.template(), ring_sent: ti.template(),
-                ge: ti.template(), drop: ti.template(), members: ti.template(),
-                sctrl: ti.template(), sscal: ti.template(), counts: ti.template(),
-                gmask: ti.template(), b, i, k, count):
-    """Step 3 for follower i at step k: the messages of instant ``e = k - D`` arrive over its
-    live links (loss, then noise, with step word e); a delivered one replaces what it holds."""
-    period = ti.cast(sctrl[SCTRL.period], ti.i32)
-    e_k = k - ti.cast(sctrl[SCTRL.delay], ti.i32)
-    if e_k >= 0 and e_k % period == 0:
-        slot = (e_k // period) % ti.cast(sctrl[SCTRL.depth], ti.i32)
-        mem = members[b]
-        for q in range(indptr[i - 1], indptr[i] + 1):
-            e, j, wgt = func_slot(indptr, indices, a0, gmask, sctrl, i, q, k)
-            if wgt > 0.0 and k < drop[b, i] and k < drop[b, j] and ring_sent[b, slot, j] > 0.5:
-                lost = 0
-                u = ti.Vector.zero(ti.f64, 2)
-                if sctrl[SCTRL.loss_model] != 0:  # no loss: no draw
-                    u = func_uniform_pair(sctrl[SCTRL.loss_seed], mem, e_k, i, j, CH_LOSS)
-                if sctrl[SCTRL.loss_model] == 1:
-                    lost = ti.select(u[0] < sscal[SSCAL.p], 1, 0)
-                elif sctrl[SCTRL.loss_model] == 2:
-                    mv = func_uniform_pair(sctrl[SCTRL.loss_seed], mem, e_k, i, j,
-                                           CH_GE_TRANSITION)
-                    if ge[b, e] > 0.5:
-                        lost = ti.select(u[0] < sscal[SSCAL.loss_bad], 1, 0)
-                        ge[b, e] = ti.select(mv[0] >= sscal[SSCAL.p_bg], 1.0, 0.0)
-                    else:
-                        lost = ti.select(u[0] < sscal[SSCAL.loss_good], 1, 0)
-                        ge[b, e] = ti.select(mv[0] < sscal[SSCAL.p_gb], 1.0, 0.0)
-                if lost == 0 and not func_perfect(sctrl):  # perfect: ``last`` is read instead
-                    nz = ti.Vector.zero(ti.f64, 12)
-                    if sctrl[SCTRL.noisy] == 1:
-                        nz = func_link_noise(sctrl[SCTRL.noise_seed], mem, e_k, i, j,
-                                             sscal[SSCAL.std_p], sscal[SSCAL.std_v],
-                                             sscal[SSCAL.std_a])
-                    for c in ti.static(range(12)):
-                        held[b, e, c] = ring[b, slot, j, c] + nz[c]
-                if count == 1:
-                    counts[b, SCOUNT.carried] += 1.0
-                    counts[b, SCOUNT.delivered] += ti.cast(1 - lost, ti.f64)
-
-
-@ti.func
 def func_exchange(src: ti.template(), dst: ti.template(), tsrc: ti.template(),
                   tdst: ti.template(), indptr: ti.template(), indices: ti.template(),
                   a0: ti.template(), held: ti.template(), ring: ti.template(),
                   ring_sent: ti.template(), last: ti.template(), ge: ti.template(),
                   drop: ti.template(), members: ti.template(), sctrl: ti.template(),
-                  sscal: ti.template(), counts: ti.template(), gmask: ti.template(), b, k, t,
-                  count):
+                  sscal: ti.template(), counts: ti.template(), gmask: ti.template(),
+                  lstate: ti.template(), b, k, t, count):
     """Steps 2-3 of the module docstring for member b at step k, agent after agent (the fused
     launch; the per-step launch runs the same pieces in parallel, :mod:`.sampled_step`)."""
     n = src.shape[1]
     if k == 0:
         for i in range(1, n):
             func_init_links(src, tsrc, indptr, indices, a0, held, ge, members, sctrl, sscal,
-                            gmask, b, i)
+                            gmask, lstate, b, i)
         for i in range(n):
             func_init_agent(src, tsrc, last, b, i)
     for i in range(n):
@@ -220,15 +114,15 @@ def func_exchange(src: ti.template(), dst: ti.template(), tsrc: ti.template(),
                   k, t, count)
     for i in range(1, n):
         func_arrive(indptr, indices, a0, held, ring, ring_sent, ge, drop, members, sctrl, sscal,
-                    counts, gmask, b, i, k, count)
+                    counts, gmask, lstate, b, i, k, count)
 
 
 @ti.func
 def func_follower_solve(src: ti.template(), dst: ti.template(), params: ti.template(),
                         indptr: ti.template(), indices: ti.template(), a0: ti.template(),
                         scal: ti.template(), held: ti.template(), last: ti.template(),
-                        drop: ti.template(), sctrl: ti.template(), gmask: ti.template(), b, i, k,
-                        h):
+                        drop: ti.template(), sctrl: ti.template(), gmask: ti.template(),
+                        lstate: ti.template(), b, i, k, h):
     """Step 4: follower i's observer inclusion (9), (16) with what it holds, into ``dst``:
     ``c_i = sum_e w_e held_e``, ``d_i = sum_e w_e`` over its live links (both ends talking at
     k), the closed-form root of :func:`.observer_solve.func_local_root`, ``o = (z + c_i) / d_i``;
@@ -238,8 +132,8 @@ def func_follower_solve(src: ti.template(), dst: ti.template(), params: ti.templ
     perfect = func_perfect(sctrl)
     if k < drop[b, i]:
         for q in range(indptr[i - 1], indptr[i] + 1):
-            e, j, wgt = func_slot(indptr, indices, a0, gmask, sctrl, i, q, k)
-            if wgt > 0.0 and k < drop[b, j]:
+            e, j, wgt = func_slot(indptr, indices, a0, gmask, sctrl, lstate, b, i, q, k)
+            if wgt > 0.0 and k < drop[b, j] and func_holds(sctrl, lstate, b, e):
                 d += wgt
                 if perfect:
                     for c in ti.static(range(12)):
@@ -305,8 +199,8 @@ def func_follower_step(src: ti.template(), dst: ti.template(), tsrc: ti.template
                        scal: ti.template(), rec_agents: ti.template(), rec_u: ti.template(),
                        rec_s: ti.template(), rec_terr: ti.template(), rec_lerr: ti.template(),
                        held: ti.template(), last: ti.template(), drop: ti.template(),
-                       sctrl: ti.template(), gmask: ti.template(), b, i, h, j, k, t,
-                       fs: ti.template(), fp: ti.template()):
+                       sctrl: ti.template(), gmask: ti.template(), lstate: ti.template(), b, i,
+                       h, j, k, t, fs: ti.template(), fp: ti.template()):
     """Step 4 for follower i: its observers against what it holds, then its SMC (19)-(21)
     against the new observers; its records at index j. Returns (et2, el2, |u_i|_inf, total),
     the observer errors 0 once it has dropped out."""
@@ -315,7 +209,7 @@ def func_follower_step(src: ti.template(), dst: ti.template(), tsrc: ti.template
         for c in ti.static(range(6)):
             rec_agents[b, j, i, c] = src[b, i, c]
     total += func_follower_solve(src, dst, params, indptr, indices, a0, scal, held, last, drop,
-                                 sctrl, gmask, b, i, k, h)
+                                 sctrl, gmask, lstate, b, i, k, h)
     e_i = func_follower_errors(src, params, b, i)
     co = params[b, i, COS]
     si = params[b, i, SIN]
@@ -355,8 +249,9 @@ def func_pass_sampled(src: ti.template(), dst: ti.template(), tsrc: ti.template(
                       rec_lerr: ti.template(), held: ti.template(), ring: ti.template(),
                       ring_sent: ti.template(), last: ti.template(), ge: ti.template(),
                       drop: ti.template(), members: ti.template(), sctrl: ti.template(),
-                      sscal: ti.template(), counts: ti.template(), gmask: ti.template(), b, h,
-                      j, k, final, t, fs: ti.template(), fp: ti.template()):
+                      sscal: ti.template(), counts: ti.template(), gmask: ti.template(),
+                      lstate: ti.template(), b, h, j, k, final, t, fs: ti.template(),
+                      fp: ti.template()):
     """One sampled step of member b (module docstring), agent after agent; returns (et2, el2,
     umax, bad) as the implicit pass. The features' hooks act as in the implicit step."""
     et2 = 0.0
@@ -364,12 +259,12 @@ def func_pass_sampled(src: ti.template(), dst: ti.template(), tsrc: ti.template(
     umax, total = func_leader_step(src, dst, tsrc, tdst, params, leader_offset, scal, rec_target,
                                    rec_agents, rec_u, rec_s, b, h, j, t, fs, fp)
     func_exchange(src, dst, tsrc, tdst, indptr, indices, a0, held, ring, ring_sent, last, ge,
-                  drop, members, sctrl, sscal, counts, gmask, b, k, t, 1 - final)
+                  drop, members, sctrl, sscal, counts, gmask, lstate, b, k, t, 1 - final)
     for i in range(1, src.shape[1]):
         et_i, el_i, u_i, tot_i = func_follower_step(
             src, dst, tsrc, params, leader_offset, indptr, indices, a0, scal, rec_agents, rec_u,
-            rec_s, rec_terr, rec_lerr, held, last, drop, sctrl, gmask, b, i, h, j, k, t, fs,
-            fp)
+            rec_s, rec_terr, rec_lerr, held, last, drop, sctrl, gmask, lstate, b, i, h, j, k, t,
+            fs, fp)
         et2 = ti.max(et2, et_i)
         el2 = ti.max(el2, el_i)
         umax = ti.max(umax, u_i)
@@ -389,7 +284,8 @@ def func_sampled_steps(state_a: ti.template(), state_b: ti.template(), target_a:
                        ring: ti.template(), ring_sent: ti.template(), last: ti.template(),
                        ge: ti.template(), drop: ti.template(), members: ti.template(),
                        sctrl: ti.template(), sscal: ti.template(), counts: ti.template(),
-                       gmask: ti.template(), fs: ti.template(), fp: ti.template()):
+                       gmask: ti.template(), lstate: ti.template(), fs: ti.template(),
+                       fp: ti.template()):
     """The sampled scheme over outer steps ``ctrl[CTRL.k_start] <= k < ctrl[CTRL.k_end]``:
     parallel over members b, serial in time, the buffers swapped as the implicit kernel's. Step
     ``k = n_steps`` is computed for the u it records, and not taken."""
@@ -409,7 +305,7 @@ def func_sampled_steps(state_a: ti.template(), state_b: ti.template(), target_a:
                     state_a, state_b, target_a, target_b, params, leader_offset, indptr,
                     indices, a0, scal, rec_target, rec_agents, rec_u, rec_s, rec_terr, rec_lerr,
                     held, ring, ring_sent, last, ge, drop, members, sctrl, sscal, counts, gmask,
-                    b, dt, j, k, final, t, fs, fp)
+                    lstate, b, dt, j, k, final, t, fs, fp)
                 func_take_step(state_a, state_b, target_a, target_b, stats, b, k, final, tol2,
                                et2, el2, umax, bad, False)
 
@@ -424,11 +320,11 @@ def build_sampled_kernel(fs, root):
                 ctrl: i64_1, stats: f64_2, rec_target: f64_3, rec_agents: f64_4, rec_u: f64_4,
                 rec_s: f64_4, rec_terr: f64_3, rec_lerr: f64_3, held: f64_3, ring: f64_4,
                 ring_sent: f64_3, last: f64_3, ge: f64_2, drop: i64_2, members: i64_1,
-                sctrl: i64_1, sscal: f64_1, counts: f64_2, gmask: i64_1):
+                sctrl: i64_1, sscal: f64_1, counts: f64_2, gmask: i64_1, lstate: f64_2):
             func_sampled_steps(state_a, state_b, target_a, target_b, params, leader_offset,
                                indptr, indices, a0, scal, ctrl, stats, rec_target, rec_agents,
                                rec_u, rec_s, rec_terr, rec_lerr, held, ring, ring_sent, last, ge,
-                               drop, members, sctrl, sscal, counts, gmask, fs, scal)
+                               drop, members, sctrl, sscal, counts, gmask, lstate, fs, scal)
         return kernel_run_fused_sampled
 
     @ti.kernel
@@ -438,9 +334,9 @@ def build_sampled_kernel(fs, root):
             ctrl: i64_1, stats: f64_2, rec_target: f64_3, rec_agents: f64_4, rec_u: f64_4,
             rec_s: f64_4, rec_terr: f64_3, rec_lerr: f64_3, held: f64_3, ring: f64_4,
             ring_sent: f64_3, last: f64_3, ge: f64_2, drop: i64_2, members: i64_1,
-            sctrl: i64_1, sscal: f64_1, counts: f64_2, gmask: i64_1, fp: root):
+            sctrl: i64_1, sscal: f64_1, counts: f64_2, gmask: i64_1, lstate: f64_2, fp: root):
         func_sampled_steps(state_a, state_b, target_a, target_b, params, leader_offset, indptr,
                            indices, a0, scal, ctrl, stats, rec_target, rec_agents, rec_u, rec_s,
                            rec_terr, rec_lerr, held, ring, ring_sent, last, ge, drop, members,
-                           sctrl, sscal, counts, gmask, fs, fp)
+                           sctrl, sscal, counts, gmask, lstate, fs, fp)
     return kernel_run_fused_sampled_features

@@ -2,8 +2,9 @@
 chunks of steps (:mod:`.sampled`), and three parallel launches a step (:mod:`.sampled_step`).
 
 Both are the engine's loops (:mod:`.engine`) with what the sampled exchange adds between steps:
-the slots of a reassigning dropout (``SampledBuffers.apply_slots``; the fused launch cuts its
-chunk at each change, ``SampledBuffers.chunk_end``). The features' host hooks run as in the
+the slots of a reassigning dropout (``SampledBuffers.apply_slots``) and the proximity graphs
+(``SampledBuffers.apply_graph``, :mod:`.sampled_graph`; the fused launch cuts its chunk at each
+change and switch step, ``SampledBuffers.chunk_end``). The features' host hooks run as in the
 engine's loops.
 """
 
@@ -38,7 +39,9 @@ def run_fused(engine, scheme, pb, buf, progress) -> list[int]:
         for st in buf.stages:
             k_end = st.chunk_end(k, k_end)
         buf.apply_slots(k)
-        if any([st.before_chunk(k, buf, buf.stats[:, L.STATS.parity]) for st in buf.stages]):
+        graph = buf.apply_graph(k, [int(p) for p in buf.stats[:, L.STATS.parity]])
+        if any([st.before_chunk(k, buf, buf.stats[:, L.STATS.parity]) for st in buf.stages]) \
+                or graph:
             buf.refresh()
             args = scheme.fused_args(buf)
         buf.ctrl[L.CTRL.k_start] = k
@@ -70,7 +73,9 @@ def run_per_step(engine, scheme, pb, buf, progress) -> list[int]:
     def step(k: int) -> None:
         (src, tsrc), (dst, tdst) = bufs[cur], bufs[1 - cur]
         buf.apply_slots(k)
-        if any([s_.before_step(k, buf, [cur] * pb.batch, src, tsrc) for s_ in buf.stages]):
+        graph = buf.apply_graph(k, [cur] * pb.batch)
+        if any([s_.before_step(k, buf, [cur] * pb.batch, src, tsrc) for s_ in buf.stages]) \
+                or graph:
             buf.refresh()
         packs = buf.packs() or (buf.scal,)
         ctrl[L.CTRL.k_start] = k
@@ -82,7 +87,8 @@ def run_per_step(engine, scheme, pb, buf, progress) -> list[int]:
         follow(src, dst, tsrc, buf.params, buf.leader_offset, buf.indptr, buf.indices,
                buf.a0, buf.scal, ctrl, st, buf.rec_agents, buf.rec_u, buf.rec_s,
                buf.rec_terr, buf.rec_lerr, buf.held, buf.ring, buf.ring_sent, buf.last, buf.ge,
-               buf.drop, buf.members, buf.sctrl, buf.sscal, buf.counts, buf.gmask, *packs)
+               buf.drop, buf.members, buf.sctrl, buf.sscal, buf.counts, buf.gmask, buf.lstate,
+               *packs)
 
     done = []
     engine.compile_s = engine._compile(f"sampled-step-{engine.precision}", scheme, buf,

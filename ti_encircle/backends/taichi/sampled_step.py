@@ -5,7 +5,7 @@ The pieces are those of the fused kernel (:mod:`.sampled`), run in parallel wher
 independent: the target and the leader (one task per member: :func:`.sampled.func_leader_step`);
 every agent's message (one task per (member, agent): :func:`.sampled.func_send`); every
 follower's arrivals, observer solve and sliding mode (one task per (member, follower):
-:func:`.sampled.func_arrive`, :func:`.sampled.func_follower_step`, which read only ``src``, the
+:func:`.sampled_links.func_arrive`, :func:`.sampled.func_follower_step`, which read only ``src``, the
 ring and the follower's own links, and write only its own row and links). The maxima of a step
 are merged by atomic max and the counts by atomic adds of 1.0 (exact, so order-independent): a
 run equals the fused launch's to rounding and its counts exactly. The host swaps ``src`` and
@@ -15,8 +15,8 @@ run equals the fused launch's to rounding and its counts exactly. The host swaps
 import taichi as ti
 
 from .layout import CTRL, OVERFLOW, SCAL, STATS, f64_1, f64_2, f64_3, f64_4, i32_1, i64_1
-from .sampled import (func_arrive, func_follower_step, func_init_agent, func_init_links,
-                      func_leader_step, func_send, i64_2)
+from .sampled import func_follower_step, func_init_agent, func_leader_step, func_send, i64_2
+from .sampled_links import func_arrive, func_init_links
 from .stages import func_record_index
 
 __all__ = ["build_sampled_step_kernels"]
@@ -64,7 +64,7 @@ def build_sampled_step_kernels(fs, root):
             rec_agents: f64_4, rec_u: f64_4, rec_s: f64_4, rec_terr: f64_3, rec_lerr: f64_3,
             held: f64_3, ring: f64_4, ring_sent: f64_3, last: f64_3, ge: f64_2, drop: i64_2,
             members: i64_1, sctrl: i64_1, sscal: f64_1, counts: f64_2, gmask: i64_1,
-            fp: pack):
+            lstate: f64_2, fp: pack):
         k = ti.cast(ctrl[CTRL.k_start], ti.i32)
         count = ti.select(k < ctrl[CTRL.n_steps], 1, 0)
         j = func_record_index(k, ctrl[CTRL.n_steps], ctrl[CTRL.rec_interval])
@@ -73,14 +73,13 @@ def build_sampled_step_kernels(fs, root):
             i = q + 1
             if k == 0:
                 func_init_links(src, tsrc, indptr, indices, a0, held, ge, members, sctrl, sscal,
-                                gmask, b, i)
+                                gmask, lstate, b, i)
             func_arrive(indptr, indices, a0, held, ring, ring_sent, ge, drop, members, sctrl,
-                        sscal, counts, gmask, b, i, k, count)
+                        sscal, counts, gmask, lstate, b, i, k, count)
             et_i, el_i, u_i, total = func_follower_step(
                 src, dst, tsrc, params, leader_offset, indptr, indices, a0, scal, rec_agents,
-                rec_u, rec_s, rec_terr, rec_lerr, held, last, drop, sctrl, gmask, b, i,
-                scal[SCAL.dt],
-                j, k, t, fs, fp)
+                rec_u, rec_s, rec_terr, rec_lerr, held, last, drop, sctrl, gmask, lstate, b, i,
+                scal[SCAL.dt], j, k, t, fs, fp)
             ti.atomic_max(stats[b, STATS.max_et2], et_i)
             ti.atomic_max(stats[b, STATS.max_el2], el_i)
             ti.atomic_max(stats[b, STATS.peak_u], u_i)

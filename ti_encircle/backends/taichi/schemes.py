@@ -256,7 +256,9 @@ class SampledBuffers(RunBuffers):
     with ``ring_sent`` (B, L, N) who sent them, ``last`` (B, N, 12) what each agent last sent,
     ``ge`` (B, E) Gilbert-Elliott states, ``drop`` (B, N) first silent steps, ``members`` (B,)
     stream member numbers, ``sctrl``/``sscal`` by name (:data:`.sampled.SCTRL`, ``SSCAL``) and
-    ``counts`` (B, 3) (:data:`.sampled.SCOUNT`)."""
+    ``counts`` (B, 3) (:data:`.sampled.SCOUNT`); with switching by proximity ``lstate`` (B, E)
+    what each link is to each member and ``proximity`` the host's graphs
+    (:class:`.sampled_graph.SampledProximity`; else a (1, 1) ``lstate`` and None)."""
 
     def __init__(self, pb: Problem, dtype=np.float64, launch: str = "fused_loop"):
         from .sampled import SCOUNT, SCTRL, SSCAL
@@ -287,7 +289,9 @@ class SampledBuffers(RunBuffers):
                                 noisy=0 if comm is None else int(comm.noisy), loss_model=model,
                                 noise_seed=0 if comm is None else int(comm.noise_seed),
                                 loss_seed=0 if comm is None else int(comm.loss_seed),
-                                graph_period=gp, n_graphs=ng)
+                                graph_period=gp, n_graphs=ng,
+                                proximity=int(getattr(comm.switching if comm else None, "kind",
+                                                      "") == "proximity"))
         std = np.zeros(3) if comm is None else comm.noise_std
         self.sscal = SSCAL.pack(constant=spec.constant, decaying=spec.decaying, rate=spec.rate,
                                 std_p=std[0], std_v=std[1], std_a=std[2], p=loss[0],
@@ -300,6 +304,13 @@ class SampledBuffers(RunBuffers):
         self.gmask = np.ascontiguousarray(mask if len(mask) else np.zeros(1), np.int64)
         drop = None if comm is None or comm.dropout is None else self.drop
         self.switching = schedule_log(pb, b, drop)
+        self.lstate = np.zeros((1, 1))
+        self.proximity = None
+        if self.sctrl[SCTRL.proximity]:  # the graphs of step 0 (docs/sampled.md)
+            from .sampled_graph import SampledProximity
+
+            self.proximity = SampledProximity(pb, drop)
+            self.proximity.start(self)
         # dropout with reassign: per member its (step, cos, sin) slot changes still to apply
         self.slots = [[] for _ in range(b)] if drop is None else \
             [list(comm.dropout.slot_changes(int(mem))) for mem in self.members]
@@ -307,8 +318,16 @@ class SampledBuffers(RunBuffers):
             self.params = np.array(self.params, dtype=np.float64)
 
     def chunk_end(self, k: int, k_end: int) -> int:
-        """``k_end`` cut at the next slot change after step k (the fused launch stops there)."""
+        """``k_end`` cut at the next slot change after step k, and at the next switch step of
+        a proximity graph (the fused launch stops there)."""
+        if self.proximity is not None:
+            k_end = self.proximity.chunk_end(k, k_end)
         return min([k_end] + [c[0] for ch in self.slots for c in ch if c[0] > k])
+
+    def apply_graph(self, k: int, which) -> bool:
+        """Switching by proximity: the members' graphs of switch step k (``which[b]``: the half
+        of ``state`` holding member b's state); True where the link arrays were replaced."""
+        return self.proximity is not None and self.proximity.apply(k, self, which)
 
     def apply_slots(self, k: int) -> None:
         """Write into ``params`` the slots of every change at a step <= k not yet applied."""
@@ -323,7 +342,7 @@ class SampledBuffers(RunBuffers):
     def sampled_args(self) -> tuple:
         """The exchange's kernel arguments, after the core ones."""
         return (self.held, self.ring, self.ring_sent, self.last, self.ge, self.drop,
-                self.members, self.sctrl, self.sscal, self.counts, self.gmask)
+                self.members, self.sctrl, self.sscal, self.counts, self.gmask, self.lstate)
 
     def raw_fields(self) -> dict:
         """The features' fields plus ``messages`` and, with a ``communication`` section,
@@ -336,7 +355,8 @@ class SampledBuffers(RunBuffers):
         if self.has_links:
             out["links"] = (c[:, SCOUNT.delivered].astype(np.int64),
                             c[:, SCOUNT.carried].astype(np.int64))
-            out["switching"] = self.switching
+            out["switching"] = self.switching if self.proximity is None else \
+                self.proximity.logs_json()
         return out
 
 

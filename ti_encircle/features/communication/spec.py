@@ -105,11 +105,7 @@ def comm_spec(cfg, scheme: str) -> CommSpec | None:
             raise ConfigError([f"communication.switching.graphs: {len(sw.graphs)} graphs; the "
                                f"sampled scheme takes at most {MAX_SCHEDULE_GRAPHS} (repeat "
                                "fewer graphs, or set integration.scheme: explicit)"])
-    elif scheme == "sampled" and sw is not None:
-        raise ConfigError(["communication.switching: kind proximity runs with the explicit scheme "
-                           "only (this run resolved integration.scheme to sampled, which takes "
-                           "kind: schedule); set integration.scheme: explicit, or use a schedule"])
-    elif scheme != "explicit" and comm.switching is not None:
+    elif scheme not in ("explicit", "sampled") and comm.switching is not None:
         raise ConfigError([f"communication.switching: switching graphs run with the explicit "
                            f"scheme only (this run resolved integration.scheme to {scheme}); set "
                            "integration.scheme: explicit, or remove communication.switching"])

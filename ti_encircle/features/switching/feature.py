@@ -18,7 +18,7 @@ class Switching(Feature):
     name = "switching"
     path = "communication.switching"
     requires = ("communication",)
-    schemes = ("explicit", "sampled")  # sampled: kind schedule only (docs/sampled.md)
+    schemes = ("explicit", "sampled")  # both kinds (docs/sampled.md)
     sampled_exchange = True
 
     @classmethod
@@ -42,10 +42,6 @@ class Switching(Feature):
 
     @classmethod
     def refusal(cls, spec, scheme, launch):
-        if scheme == "sampled" and getattr(spec, "kind", "schedule") == "proximity":
-            return ("communication.switching: kind proximity runs with the explicit scheme only "
-                    "(this run resolved integration.scheme to sampled, which takes kind: "
-                    "schedule); set integration.scheme: explicit, or use a schedule")
         if scheme not in cls.schemes:
             return ("communication.switching: switching graphs run with the explicit scheme only "
                     f"(this run resolved integration.scheme to {scheme}); set integration.scheme: "
