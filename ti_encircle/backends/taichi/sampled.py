@@ -3,13 +3,14 @@
 The implicit scheme's step (:mod:`.implicit`) with its global observer solve replaced by each
 follower's closed-form solve against what it **holds**: the messages it last received from its
 neighbours (and, pinned, from the leader), exchanged every ``communication.period`` (P steps),
-optionally only when an agent's trigger fires, and carried by links with noise, loss, delay and
-dropout (the links: :mod:`.sampled_links`). Per member and outer step k: the target and the leader step (as the implicit scheme:
-they depend on no follower); at an exchange instant every agent whose trigger fires writes its
-message (a follower its observers at k, the leader ``ref+`` at k+1) into the ring; the
-messages sent at ``e = k - D`` arrive over the live links (loss and noise drawn with step word
-e, :mod:`.streams`) and replace what the receivers hold; then each follower solves its inclusion
-(:func:`.observer_solve.func_local_root`) and its sliding mode (:func:`.implicit.func_implicit_smc`).
+optionally only when an agent's trigger fires, and carried by links with noise, loss, delay,
+dropout and switching graphs (the links: :mod:`.sampled_links`). Per member and outer step k:
+the target and the leader step (as the implicit scheme: they depend on no follower); at an
+exchange instant every agent whose trigger fires writes its message (a follower its observers
+at k, the leader ``ref+`` at k+1) into the ring; the messages sent at ``e = k - D`` arrive over
+the live links (loss and noise drawn with step word e, :mod:`.streams`) and replace what the
+receivers hold; then each follower solves its inclusion (:func:`.observer_solve.func_local_root`)
+and its sliding mode (:func:`.implicit.func_implicit_smc`).
 O(N + E) a step. The NumPy reference is :mod:`ti_encircle.backends.numpy.sampled`, written
 independently. The fused launch: parallel over members, each member's steps and agents serial.
 """

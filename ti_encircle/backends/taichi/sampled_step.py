@@ -5,11 +5,12 @@ The pieces are those of the fused kernel (:mod:`.sampled`), run in parallel wher
 independent: the target and the leader (one task per member: :func:`.sampled.func_leader_step`);
 every agent's message (one task per (member, agent): :func:`.sampled.func_send`); every
 follower's arrivals, observer solve and sliding mode (one task per (member, follower):
-:func:`.sampled_links.func_arrive`, :func:`.sampled.func_follower_step`, which read only ``src``, the
-ring and the follower's own links, and write only its own row and links). The maxima of a step
-are merged by atomic max and the counts by atomic adds of 1.0 (exact, so order-independent): a
-run equals the fused launch's to rounding and its counts exactly. The host swaps ``src`` and
-``dst`` between steps (:meth:`ti_encircle.backends.taichi.schemes.SampledScheme.run_per_step`).
+:func:`.sampled_links.func_arrive`, :func:`.sampled.func_follower_step`, which read only
+``src``, the ring and the follower's own links, and write only its own row and links). The
+maxima of a step are merged by atomic max and the counts by atomic adds of 1.0 (exact, so
+order-independent): a run equals the fused launch's to rounding and its counts exactly. The
+host swaps ``src`` and ``dst`` between steps
+(:meth:`ti_encircle.backends.taichi.schemes.SampledScheme.run_per_step`).
 """
 
 import taichi as ti
