@@ -28,7 +28,8 @@ def func_sampled_steps(state_a: ti.template(), state_b: ti.template(), target_a:
                        ring: ti.template(), ring_sent: ti.template(), last: ti.template(),
                        ge: ti.template(), drop: ti.template(), members: ti.template(),
                        sctrl: ti.template(), sscal: ti.template(), counts: ti.template(),
-                       gmask: ti.template(), fs: ti.template(), fp: ti.template()):
+                       gmask: ti.template(), lstate: ti.template(), fs: ti.template(),
+                       fp: ti.template()):
     """The sampled scheme over outer steps ``ctrl[CTRL.k_start] <= k < ctrl[CTRL.k_end]``:
     parallel over members b, serial in time, the buffers swapped as the implicit kernel's. Step
     ``k = n_steps`` is computed for the u it records, and not taken."""
@@ -54,7 +55,7 @@ def func_sampled_steps(state_a: ti.template(), state_b: ti.template(), target_a:
                         state_a, state_b, target_a, target_b, params, leader_offset, indptr,
                         indices, a0, scal, rec_target, rec_agents, rec_u, rec_s, rec_terr, rec_lerr,
                         held, ring, ring_sent, last, ge, drop, members, sctrl, sscal, counts, gmask,
-                        b, dt, j, k, final, t, fs, fp)
+                        lstate, b, dt, j, k, final, t, fs, fp)
                     func_take_step(state_a, state_b, target_a, target_b, stats, b, k, final, tol2,
                                    et2, el2, umax, bad, False)
 
@@ -69,11 +70,11 @@ def build_sampled_kernel(fs, root):
                 ctrl: i64_1, stats: f64_2, rec_target: f64_3, rec_agents: f64_4, rec_u: f64_4,
                 rec_s: f64_4, rec_terr: f64_3, rec_lerr: f64_3, held: f64_3, ring: f64_4,
                 ring_sent: f64_3, last: f64_3, ge: f64_2, drop: i64_2, members: i64_1,
-                sctrl: i64_1, sscal: f64_1, counts: f64_2, gmask: i64_1):
+                sctrl: i64_1, sscal: f64_1, counts: f64_2, gmask: i64_1, lstate: f64_2):
             func_sampled_steps(state_a, state_b, target_a, target_b, params, leader_offset,
                                indptr, indices, a0, scal, ctrl, stats, rec_target, rec_agents,
                                rec_u, rec_s, rec_terr, rec_lerr, held, ring, ring_sent, last, ge,
-                               drop, members, sctrl, sscal, counts, gmask, fs, scal)
+                               drop, members, sctrl, sscal, counts, gmask, lstate, fs, scal)
         return kernel_run_fused_sampled
 
     @ti.kernel
@@ -83,9 +84,9 @@ def build_sampled_kernel(fs, root):
             ctrl: i64_1, stats: f64_2, rec_target: f64_3, rec_agents: f64_4, rec_u: f64_4,
             rec_s: f64_4, rec_terr: f64_3, rec_lerr: f64_3, held: f64_3, ring: f64_4,
             ring_sent: f64_3, last: f64_3, ge: f64_2, drop: i64_2, members: i64_1,
-            sctrl: i64_1, sscal: f64_1, counts: f64_2, gmask: i64_1, fp: root):
+            sctrl: i64_1, sscal: f64_1, counts: f64_2, gmask: i64_1, lstate: f64_2, fp: root):
         func_sampled_steps(state_a, state_b, target_a, target_b, params, leader_offset, indptr,
                            indices, a0, scal, ctrl, stats, rec_target, rec_agents, rec_u, rec_s,
                            rec_terr, rec_lerr, held, ring, ring_sent, last, ge, drop, members,
-                           sctrl, sscal, counts, gmask, fs, fp)
+                           sctrl, sscal, counts, gmask, lstate, fs, fp)
     return kernel_run_fused_sampled_features
