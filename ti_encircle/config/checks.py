@@ -13,9 +13,10 @@ from pydantic import ValidationError
 from ..core.messages import number
 from ..core.theory import hurwitz_reason
 from ..topology import cached_edges, check_pinned, connectivity_error, resolve_params
-from ..features.proximity.config import collision_errors
+from ..features.proximity.config import collision_errors, measures_proximity
 from .fields import GainLevels
 from ..features.target_input.config import knot_errors
+from ..features.linear_law.config import law_errors
 from .run import EnsembleConfig, IntegrationConfig
 from .scenario import ControllerConfig, FollowersConfig, TopologyConfig, params_errors
 
@@ -226,7 +227,7 @@ def memory_check(sec: dict[str, Any]) -> str | None:
                           scheme=g.scheme, solver=g.implicit_solver,
                           observer_components=getattr(sec.get("output"), "observer_components", False),
                           comm_per_member=_comm_bytes(sec, f, t, g),  # issue 13
-                          proximity=sec.get("vehicle") is not None or sec.get("safety") is not None)
+                          proximity=measures_proximity(sec.get("vehicle"), sec.get("safety")))
     msg = memory_error(est, lim.max_memory if lim is not None else None)
     if msg and where and msg.startswith("topology."):
         msg = where + msg[len("topology"):]
@@ -291,6 +292,7 @@ def cross_checks(sec: dict[str, Any], build: bool = True) -> list[str]:
                 errs += _gain_errors(path, g, m)
         if "controller" in sec:
             errs += _check_controller(sec["controller"], m + 1)
+            errs += law_errors(sec["controller"], sec.get("model"))  # issue 30
             errs += collision_errors(sec, m + 1)  # vehicle, safety, controller.l (issue #11)
         if "topology" in sec:
             errs += _check_topology(sec["topology"], m, build)

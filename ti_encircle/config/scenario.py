@@ -17,6 +17,7 @@ from ..errors import ConfigError
 from ..topology import KINDS, resolve_params
 from .fields import (AgentNum, AgentPos, Box, FollowerVec, Gain, Int, Num, NonNegFloat, NonNegInt,
                      Pinned, PosFloat, PosInt, StrictModel, Vec2, is_map, tagged_union, tagger)
+from ..features.linear_law.config import Law, LinearLawConfig
 from ..features.proximity.config import RingRadius
 from ..features.target_input.config import TargetInput
 from .wording import translate_errors
@@ -253,3 +254,8 @@ class ControllerConfig(StrictModel):
     leader_feedforward: bool = False
     #: issue 26: ``{assign: index | bearing}``; absent: index (follower i takes slot i)
     slots: Optional[SlotsConfig] = None
+    #: issue 30: which law runs (docs/laws.md): ``song2022`` (the paper's (9), (16), (20)-(21),
+    #: the default: bit-identical) or ``linear`` (linear consensus observers and a PD law, its
+    #: gains in ``linear``)
+    law: Law = "song2022"
+    linear: Optional[LinearLawConfig] = None

@@ -20,10 +20,12 @@ from .communication.feature import Communication
 from .disturbance.feature import Disturbance
 from .dropout.feature import Dropout
 from .leader_feedforward.feature import LeaderFeedforward
+from .linear_law.feature import LinearLaw
 from .observer_components.feature import ObserverComponents
 from .proximity.cbf_feature import SafetyFilter
 from .proximity.feature import Proximity
 from .rotation.feature import Rotation
+from .saturation.feature import Saturation
 from .switching.feature import Switching
 from .target_input.feature import TargetInput
 
@@ -44,6 +46,8 @@ FEATURES: tuple[type[Feature], ...] = (
     Rotation,
     LeaderFeedforward,
     Disturbance,
+    LinearLaw,
+    Saturation,
 )
 
 

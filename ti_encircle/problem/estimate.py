@@ -42,6 +42,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 from ..features import registry
+from ..features.proximity.config import proximity_enabled
 from ..features.proximity.feature import PROXIMITY_PER_STEP_MIN_AGENTS
 
 __all__ = ["TimeEstimate", "estimate_time", "estimate_sweep", "run_features", "kernel_instances",
@@ -155,7 +156,7 @@ def run_features(cfg) -> list[str]:
     ``noise``, ``delay``, ``loss``, ``dropout``, ``switching``: the ``communication`` section's.
     """
     out = []
-    if cfg.vehicle is not None or cfg.safety is not None:
+    if proximity_enabled(cfg):
         out.append("proximity")
     if cfg.safety is not None:
         out.append("avoidance")

@@ -33,7 +33,7 @@ from ...config.fields import NonNegFloat, PosFloat, StrictModel
 __all__ = ["VehicleConfig", "SafetyConfig", "SlotSpacing", "RingRadius", "CollisionSections",
            "ring_radius", "slot_gap", "interaction_radius", "check_collision_config", "resolve_ring",
            "collision_errors", "ProximitySpec", "proximity_spec",
-           "sections_of", "collision_warnings", "proximity_enabled", "DEFAULT_RADIUS"]
+           "sections_of", "collision_warnings", "proximity_enabled", "measures_proximity", "DEFAULT_RADIUS"]
 
 #: ``vehicle.radius`` where the scenario has no ``vehicle`` section, m.
 DEFAULT_RADIUS = 0.1
@@ -43,6 +43,10 @@ class VehicleConfig(StrictModel):
     """``vehicle``: the size of every agent (and of the target, where it is an obstacle)."""
 
     radius: PosFloat = DEFAULT_RADIUS  # m: a small quadrotor
+    #: u_max, m/s^2: the input the plant (1) gets is saturated in norm, |u_i| <= u_max, for
+    #: every law (features/saturation, docs/laws.md); absent: no saturation. A section that sets
+    #: only this key does not measure proximity (:func:`measures_proximity`).
+    max_accel: Optional[PosFloat] = None
 
 
 class SafetyConfig(StrictModel):
@@ -293,10 +297,20 @@ def sections_of(cfg) -> CollisionSections:
                              safety=cfg.safety, l=cfg.controller.l)
 
 
+def measures_proximity(vehicle, safety) -> bool:
+    """Whether ``vehicle`` and ``safety`` (validated sections or None) ask for proximity to be
+    measured: a ``safety`` section, or a ``vehicle`` section that sets anything but
+    ``max_accel`` (the saturation alone measures nothing; ``vehicle: {}`` still measures)."""
+    if safety is not None:
+        return True
+    return vehicle is not None and set(vehicle.model_fields_set) != {"max_accel"}
+
+
 def proximity_enabled(cfg) -> bool:
-    """Whether a run measures proximity every step: the scenario has a ``vehicle`` or a
-    ``safety`` section (docs/collisions.md, "When proximity is measured")."""
-    return cfg.vehicle is not None or cfg.safety is not None
+    """Whether a run measures proximity every step: the scenario has a ``safety`` section or a
+    ``vehicle`` section beyond ``max_accel`` (docs/collisions.md, "When proximity is
+    measured"; :func:`measures_proximity`)."""
+    return measures_proximity(cfg.vehicle, cfg.safety)
 
 
 def collision_warnings(cfg) -> list[str]:

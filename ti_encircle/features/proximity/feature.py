@@ -29,7 +29,9 @@ class Proximity(Feature):
 
     @classmethod
     def in_config(cls, cfg) -> bool:
-        return cfg.vehicle is not None or cfg.safety is not None
+        from .config import proximity_enabled
+
+        return proximity_enabled(cfg)
 
     @classmethod
     def spec_of(cls, problem):

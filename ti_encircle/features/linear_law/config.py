@@ -1,0 +1,68 @@
+"""``controller.law`` and ``controller.linear``: which encirclement law runs (docs/laws.md).
+
+``song2022`` (the default) is the paper's: the finite-time observers (9), (16) and the integral
+sliding-mode law (20)-(21). ``linear`` is the plain baseline every nonlinear law should beat:
+the same observers with their ``sig^2`` and ``sign`` terms replaced by one linear gain on the
+same neighbour sums, and a PD law on the same errors (18)-(19):
+
+* observers: ``d phi_l = drift_l - k_T z_l`` (9) and ``d hat_l = drift_l - k_L z_l`` (16), for
+  the levels l = p, v, a, with z the neighbour sums of (9), (16) and the drifts of the paper;
+* control: ``u_i = -(k_p e_p + k_d e_v + k_a e_a)``, the errors of (18) (leader) or (19)
+  (followers); no integral, no switching term.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from ...config.fields import NonNegFloat, PosFloat, StrictModel
+
+__all__ = ["LAWS", "Law", "LinearLawConfig", "law_errors"]
+
+#: ``controller.law``: the laws this build runs (docs/laws.md has each one's equations).
+LAWS = ("song2022", "linear")
+Law = Literal["song2022", "linear"]
+
+
+class LinearLawConfig(StrictModel):
+    """``controller.linear: {observer_gain, leader_observer_gain, kp, kd, ka}``: the gains of the
+    linear baseline (``controller.law: linear``).
+
+    Attributes
+    ----------
+    observer_gain : float
+        k_T, 1/s: the target observer's linear gain (in place of alpha sig^2 + beta sign of (9)).
+    leader_observer_gain : float
+        k_L, 1/s: the leader observer's (in place of gamma sig^2 + kappa sign of (16)).
+    kp, kd, ka : float
+        The PD law's gains on e_p (1/s^2), e_v (1/s) and e_a (dimensionless):
+        ``u = -(kp e_p + kd e_v + ka e_a)``, m/s^2. With the plant (1) the error dynamics of an
+        exactly informed agent have the characteristic polynomial
+        ``s^3 + r (1 + ka) s^2 + r kd s + r kp`` (Hurwitz iff every coefficient is positive and
+        ``(1 + ka) kd r > kp``). The defaults settle the paper's scenario (its formation in about 15 s, explicit
+        scheme at dt = 1e-3 s).
+    """
+
+    observer_gain: PosFloat = 5.0
+    leader_observer_gain: PosFloat = 5.0
+    kp: PosFloat = 1.0
+    kd: PosFloat = 2.0
+    ka: NonNegFloat = 1.0
+
+
+def law_errors(controller, model) -> list[str]:
+    """The cross-checks of ``controller.law`` and ``controller.linear`` (validated sections;
+    ``model`` the ``model`` section or None for its default r): gains given for a law that does
+    not run, and a PD law whose error dynamics are not Hurwitz."""
+    if controller.law != "linear":
+        if controller.linear is not None:
+            return [f"controller.linear: the gains of the linear law, but controller.law is "
+                    f"{controller.law}; set controller.law: linear, or remove controller.linear"]
+        return []
+    g = controller.linear if controller.linear is not None else LinearLawConfig()
+    r = float(model.r) if model is not None else 5.6956
+    if not r * (1.0 + g.ka) * g.kd > g.kp:
+        return [f"controller.linear: s^3 + r (1 + ka) s^2 + r kd s + r kp is not Hurwitz (r (1 + "
+                f"ka) kd = {r * (1.0 + g.ka) * g.kd:g} is not above kp = {g.kp:g}): raise kd or "
+                "ka, or lower kp"]
+    return []

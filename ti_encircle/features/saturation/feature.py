@@ -1,0 +1,35 @@
+"""``vehicle.max_accel``: actuator saturation, ``|u_i| <= u_max`` (docs/laws.md, "Saturation")."""
+
+from __future__ import annotations
+
+from ..base import Feature
+from .spec import spec_from_config
+
+__all__ = ["Saturation"]
+
+
+class Saturation(Feature):
+    """Every agent's input, after the law (21) (or the law ``controller.law`` names), its
+    feed-forward terms and a safety filter, scaled back onto the disk ``|u| <= u_max`` (by
+    norm: a quadrotor's tilt bounds the norm of its horizontal acceleration); the integral of
+    (20) is held while an agent is saturated (anti-windup). The explicit scheme only (the
+    implicit step solves (21) itself)."""
+
+    name = "saturation"
+    path = "vehicle.max_accel"
+    schemes = ("explicit",)
+    cfg_optimization = {"fused_loop": False, "per_step": True}
+    taichi = "ti_encircle.features.saturation.hooks"
+    numpy = "ti_encircle.features.saturation.numpy"
+
+    @classmethod
+    def spec(cls, cfg, problem):
+        return spec_from_config(getattr(cfg, "vehicle", None))
+
+    @classmethod
+    def refusal(cls, spec, scheme, launch):
+        if scheme not in cls.schemes:
+            return (f"vehicle.max_accel (saturation) runs with the explicit scheme only "
+                    f"(integration.scheme is {scheme}); set integration.scheme: explicit (or "
+                    "auto), or remove vehicle.max_accel")
+        return None
