@@ -33,6 +33,19 @@ def _dropped_note(final: dict) -> str:
     return f" (agents still flying; follower{'s' if len(gone) > 1 else ''} {shown} dropped out, not counted)"
 
 
+def _control_lines(summary: dict) -> list[str]:
+    """The ``control`` block's line (issue 30; summaries before it have none)."""
+    c = summary.get("control")
+    if c is None:
+        return []
+    sat = (f", saturated {c['time_saturated_s']:.3g} s at most (|u| <= {c['max_accel']:g})"
+           if c.get("max_accel") is not None else "")
+    return [f"  control: peak |u| {c['peak_u_norm']:.4g} m/s^2, total variation max "
+            f"{c['tv_u_max']:.4g} / mean {c['tv_u_mean']:.4g} m/s^2 (samples every "
+            f"{c['sample_interval_s']:.3g} s){sat}; success "
+            f"{'yes' if c['success'] else 'no'} (formation settled)"]
+
+
 def _bound_lines(summary: dict, key: str) -> list[str]:
     """``    T2max (17) does not apply: ...`` (or ``applies (...)``) under a bound's line (issue 28)."""
     from ..problem.bound_checks import bound_text
@@ -81,6 +94,7 @@ def format_summary(summary: dict, out_dir: Path | None = None, files=()) -> str:
         f"(agents {summary['min_inter_agent_distance_at']['agents']} at t = "
         f"{summary['min_inter_agent_distance_at']['t']:.3g} s), peak |u| = {summary['peak_abs_u']:.4g}, "
         f"sub-steps max {summary['substeps']['max']}",
+        *_control_lines(summary),
         f"  wall time: compile {wt.get('compile_s', 0):.2f} s, run {wt.get('run_s', 0):.3f} s",
     ]
     choice = summary.get("scheme_choice")

@@ -90,9 +90,13 @@ def chattering_band(cfg, topology) -> dict[str, float]:
     dict
         ``target_observer`` (gains beta of (9)) and ``leader_observer`` (kappa of (16)): the
         estimated largest observer error (max over followers and levels) explicit Euler settles
-        to at ``integration.dt``, once the observers have converged.
+        to at ``integration.dt``, once the observers have converged; 0 for both with
+        ``controller.law: linear`` (its observers have no sign term: no band, docs/laws.md).
     """
     from ..core.gains import observer_gains
+
+    if getattr(cfg.controller, "law", "song2022") == "linear":
+        return {"target_observer": 0.0, "leader_observer": 0.0}
 
     g = observer_gains(cfg)
     dt = float(cfg.integration.dt)

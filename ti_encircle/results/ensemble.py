@@ -30,7 +30,8 @@ from ..features.registry import config_features, report_order, result_warnings, 
 from ..problem.build import Problem
 from ..problem.scheme_choice import solver_warnings
 from .fields import package_versions
-from .settling import settling_from_last_exceed
+from .control_metrics import control_metrics, max_accel
+from .settling import formation_settling, settling_from_last_exceed
 
 #: Quantiles of the settling times reported in the summary.
 QUANTILES = (0.05, 0.5, 0.95)
@@ -107,6 +108,22 @@ class EnsembleResult:
                                       offsets=offs[b])
                 for b in range(self.size)]
 
+    def member_control(self, b: int) -> dict:
+        """:func:`.control_metrics.control_metrics` of member b (its formation's settling time
+        against its own slots: the ``control`` block of its summary)."""
+        c, mt = self.config.controller, self.config.metrics
+        offs = None
+        if self.slot_of is not None:
+            from ..problem.slots import slot_offsets
+
+            offs = slot_offsets(self.slot_of[b], self.agents.shape[2])
+        f = metrics.formation_errors(self.target[b], self.agents[b], c.l, c.theta0,
+                                     float(getattr(c, "omega", 0.0)), self.t, offs)
+        settled = formation_settling(self.t, f, mt.formation_distance_tol,
+                                     mt.formation_angle_tol_deg,
+                                     mt.dwell(self.problem.n_steps * self.problem.dt))
+        return control_metrics(self.t, self.u[b], max_accel(self.config), settled)
+
     @property
     def scheme(self) -> str:
         """The scheme the members used, ``explicit`` or ``implicit`` (``auto`` resolved)."""
@@ -150,7 +167,8 @@ class EnsembleResult:
         st_l = self.member_settling("leader_observer")
         dist = [f["distance_error_max"] for f in fin]
         members = [{"settling_time": {"target_observer": a, "leader_observer": b},
-                    "final": f, "peak_abs_u": float(self.stats["peak_abs_u"][i])}
+                    "final": f, "peak_abs_u": float(self.stats["peak_abs_u"][i]),
+                    "control": self.member_control(i)}  # issue 30
                    for i, (a, b, f) in enumerate(zip(st_t, st_l, fin))]
         if self.slot_of is not None:  # controller.slots: bearing, each member's own (issue 26)
             from ..problem.slots import slots_summary

@@ -5,7 +5,8 @@ Every topology (and seed) runs the same scenario -- the base configuration with
 of ``--pinned`` -- through :func:`ti_encircle.simulate`. The rows hold the graph (edges, largest
 degree, diameter, λmin(H), λmax(H)), the printed bounds T1max (11) and T2max (17), the measured
 settling times of the target observer (9) and the leader observer (16), the final distance and
-slot errors, the closest approach of two agents, the peak |u| and the wall time.
+slot errors, the closest approach of two agents, the peak |u|, the input's ``control`` metrics
+(issue 30: total variation, time saturated, success) and the wall time.
 
 The table is sorted by the settling time of the leader observer (the slowest stage; "never" last),
 then by the target observer's, then by λmin(H), largest first. With ``--seeds K`` every topology
@@ -16,9 +17,7 @@ with ``--set`` applied, 0 by default); each cell is then the median with the spr
 
 Nothing is written until every run has succeeded: then ``compare.csv`` (one row per run),
 ``compare.json`` (the setup, the sorted table with median/min/max and every run) and two figures
-(``compare_observer_errors.png``, ``compare_settling.png``), each written atomically.
-
-The metrics carry the names of a sweep's rows (:mod:`ti_encircle.studies.rows`:
+(``compare_observer_errors.png``, ``compare_settling.png``), each written atomically. The metrics carry the names of a sweep's rows (:mod:`ti_encircle.studies.rows`:
 ``settling_time.leader_observer``, ``final.distance_error_max``, ``topology.n_edges``,
 ``wall_time.run_s``, ...) in the CSV, the JSON and the table. The runs are validated and run by the
 study core (:mod:`ti_encircle.studies`; ``on_failure="abort"``); the options are parsed in
@@ -42,6 +41,7 @@ from ..config.scenarios import COMPARE_CHANGES, compare_base
 from .cases import case_key, problem_lines, validate_cases
 from .compare_table import METRICS, aggregate, format_table  # noqa: F401
 from ..features.proximity.report import COLLISION_METRICS
+from ..results.control_metrics import CONTROL_METRICS
 from .rows import metric_row
 from .tabulate import csv_text as _csv, fmt_time
 from ..cli.compare import (DEFAULT_TOPOLOGIES, VALID_KINDS, TopologySpec, add_compare_arguments,
@@ -273,7 +273,7 @@ ROW_METRICS = ("n_followers", "topology.n_edges", "topology.max_degree", "topolo
                "communication.delivered_fraction",  # issue 13 (empty without the section)
                "communication.assumption_2_1_held", "exchange.messages_per_agent_per_second",
                "bounds.T1_max.applies", "bounds.T2_max.applies",  # issue 28: hypotheses checked
-               "bounds.T1_max.reason", "bounds.T2_max.reason") + COLLISION_METRICS
+               "bounds.T1_max.reason", "bounds.T2_max.reason") + COLLISION_METRICS + CONTROL_METRICS
 _ROW_DEFAULTS = {"wall_time.compile_s": 0.0, "wall_time.run_s": 0.0}
 
 
