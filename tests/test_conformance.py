@@ -48,6 +48,10 @@ CASES = {
                            ["controller.leader_feedforward=false"]),
     "disturbance": (["disturbance={kind: random, bound: 0.3, seed: 5, period: 0.05}"],
                     ["disturbance={kind: constant, bound: 0.0}"]),
+    # issue 30: the linear baseline (its neutral value: the paper's law), the saturation (binds
+    # from t = 0: the paper's |u| starts near 2 m/s^2)
+    "linear_law": (["controller.law=linear"], ["controller.law=song2022"]),
+    "saturation": (["vehicle={max_accel: 0.5}"], None),
 }
 CELLS = [("explicit", "fused_loop"), ("explicit", "per_step"), ("implicit", "auto")]
 KEYS = ("agents", "u", "target", "target_obs_error", "leader_obs_error")

@@ -18,7 +18,10 @@ class Saturation(Feature):
     name = "saturation"
     path = "vehicle.max_accel"
     schemes = ("explicit",)
-    cfg_optimization = {"fused_loop": False, "per_step": True}
+    # never with Taichi's CFG optimisation: with it, Taichi 1.7.4 compiled the per-step instance
+    # so that the plant got the unsaturated input while the recorded u was the saturated one
+    # (measured against the NumPy reference, tests/test_laws.py)
+    cfg_optimization = {"fused_loop": False, "per_step": False}
     taichi = "ti_encircle.features.saturation.hooks"
     numpy = "ti_encircle.features.saturation.numpy"
 
