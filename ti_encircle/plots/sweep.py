@@ -42,6 +42,8 @@ AXIS_LABELS = {
     "observers.init.seed": "seed of the initial observer errors",
     "safety": "collision avoidance",
     "vehicle.radius": "vehicle radius (m)",
+    "vehicle.max_accel": "input bound u_max (m/s^2)",
+    "controller.law": "encirclement law",
 }
 
 
