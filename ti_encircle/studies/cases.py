@@ -30,7 +30,9 @@ def canonical(obj) -> bytes:
 
 #: Configuration keys added after studies were recorded, left out of :func:`case_key` at their
 #: default so that those studies' keys (and their resumes) are unchanged: (section, key, default).
-NEW_DEFAULTS = (("controller", "leader_feedforward", False),)  # issue 28
+NEW_DEFAULTS = (("controller", "leader_feedforward", False),  # issue 28
+                ("controller", "law", "song2022"), ("controller", "linear", None),  # issue 30
+                ("vehicle", "max_accel", None))
 
 
 def case_key(cfg) -> str:
@@ -44,8 +46,9 @@ def case_key(cfg) -> str:
     d.pop("output", None)
     d.pop("limits", None)
     for section, key, default in NEW_DEFAULTS:  # keys of the studies recorded before them
-        if d.get(section, {}).get(key, default) == default:
-            d.get(section, {}).pop(key, None)
+        sec = d.get(section) or {}
+        if sec.get(key, default) == default:
+            sec.pop(key, None)
     return hashlib.sha256(canonical(d)).hexdigest()[:16]
 
 
