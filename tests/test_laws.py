@@ -132,3 +132,21 @@ def test_validate_and_run_refuse_the_implicit_scheme_alike(over, capsys):
     err = capsys.readouterr().err
     assert str(run_err.value).splitlines()[-1].strip(" -") in err
     assert "explicit scheme only" in err
+
+
+def test_control_metrics_in_chunks_equal_the_whole(monkeypatch):
+    from ti_encircle.results import control_metrics as cm
+
+    rng = np.random.default_rng(4)
+    t = np.cumsum(rng.uniform(0.01, 0.02, 37))
+    u = rng.normal(size=(37, 3, 2))
+    whole = control_metrics(t, u, 1.2, None)
+    norm = np.hypot(u[..., 0], u[..., 1])
+    tv = np.hypot(*np.moveaxis(np.diff(u, axis=0), -1, 0)).sum(axis=0)
+    sat = ((norm[:-1] >= 1.2 * (1 - 1e-9)) * np.diff(t)[:, None]).sum(axis=0)
+    assert whole["tv_u_max"] == pytest.approx(tv.max()) and whole["peak_u_norm"] == norm.max()
+    assert whole["time_saturated_s"] == pytest.approx(sat.max())
+    monkeypatch.setattr(cm, "CHUNK_VALUES", 7)  # chunks of 2 samples
+    chunked = cm.control_metrics(t, u, 1.2, None)
+    for k in ("tv_u_max", "tv_u_mean", "time_saturated_s", "peak_u_norm"):
+        assert chunked[k] == pytest.approx(whole[k], rel=1e-12), k

@@ -25,6 +25,8 @@ CONTROL_METRICS = ("control.peak_u_norm", "control.tv_u_max", "control.tv_u_mean
 #: A sample counts as saturated where ``|u_i| >= u_max (1 - SATURATED_RTOL)`` (the scaling onto
 #: the disk rounds to within a few ulps of u_max).
 SATURATED_RTOL = 1e-9
+#: Values of u (samples x agents) a chunk of :func:`control_metrics` reads at once.
+CHUNK_VALUES = 1 << 20
 
 
 def control_metrics(t, u, u_max: float | None, formation_settling: float | None) -> dict:
@@ -54,23 +56,26 @@ def control_metrics(t, u, u_max: float | None, formation_settling: float | None)
     """
     t = np.asarray(t, dtype=np.float64)
     u = np.asarray(u, dtype=np.float64)
-    norm = np.hypot(u[..., 0], u[..., 1])  # (R, N)
-    if u.shape[0] > 1:
-        du = np.diff(u, axis=0)
-        tv = np.hypot(du[..., 0], du[..., 1]).sum(axis=0)  # (N,)
-        interval = float(np.median(np.diff(t)))
-    else:
-        tv = np.zeros(u.shape[1])
-        interval = 0.0
-    sat = 0.0
-    if u_max is not None and u.shape[0] > 1:
-        held = norm[:-1] >= float(u_max) * (1.0 - SATURATED_RTOL)  # (R - 1, N)
-        sat = float(np.max((held * np.diff(t)[:, None]).sum(axis=0), initial=0.0))
+    n_rec, n = u.shape[0], u.shape[1]
+    peak, tv, sat = 0.0, np.zeros(n), np.zeros(n)
+    dt = np.diff(t)
+    rows = max(2, CHUNK_VALUES // max(1, n))  # samples per chunk: bounded temporaries
+    for k0 in range(0, max(1, n_rec - 1), rows - 1):  # chunks overlap by one sample
+        c = u[k0:k0 + rows]
+        norm = np.hypot(c[..., 0], c[..., 1])  # (rows, N)
+        peak = max(peak, float(np.max(norm, initial=0.0)))
+        if c.shape[0] > 1:
+            du = np.diff(c, axis=0)
+            tv += np.hypot(du[..., 0], du[..., 1]).sum(axis=0)
+            if u_max is not None:
+                held = norm[:-1] >= float(u_max) * (1.0 - SATURATED_RTOL)
+                sat += (held * dt[k0:k0 + c.shape[0] - 1, None]).sum(axis=0)
+    interval = float(np.median(dt)) if n_rec > 1 else 0.0
     return {
-        "peak_u_norm": float(np.max(norm, initial=0.0)),
+        "peak_u_norm": peak,
         "tv_u_max": float(np.max(tv, initial=0.0)),
         "tv_u_mean": float(np.mean(tv)) if tv.size else 0.0,
-        "time_saturated_s": sat,
+        "time_saturated_s": float(np.max(sat, initial=0.0)),
         "max_accel": None if u_max is None else float(u_max),
         "sample_interval_s": interval,
         "success": formation_settling is not None,
