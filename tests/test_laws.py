@@ -150,3 +150,14 @@ def test_control_metrics_in_chunks_equal_the_whole(monkeypatch):
     chunked = cm.control_metrics(t, u, 1.2, None)
     for k in ("tv_u_max", "tv_u_mean", "time_saturated_s", "peak_u_norm"):
         assert chunked[k] == pytest.approx(whole[k], rel=1e-12), k
+
+
+def test_an_ensemble_member_has_the_single_runs_control_block():
+    over = SHORT + RING + BOTH
+    single = simulate(load_config(PAPER, over))
+    ens = simulate(load_config(PAPER, over + ["ensemble={size: 2, seed: 1}"]))
+    np.testing.assert_array_equal(np.asarray(ens.u)[0], single.u)
+    assert ens.summary["members"][0]["control"] == single.summary["control"]
+    agg = ens.summary["control"]
+    assert agg["success_fraction"] == 0.0  # 0.2 s: nothing settles
+    assert agg["tv_u_max"]["max"] >= single.summary["control"]["tv_u_max"]

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["SATURATED_RTOL", "CONTROL_METRICS", "control_metrics", "max_accel"]
+__all__ = ["SATURATED_RTOL", "CONTROL_METRICS", "control_metrics", "aggregate_control", "max_accel"]
 
 #: The ``control`` block's entries in every study's rows (``ti-encircle compare``'s CSV and JSON;
 #: ``sweep`` keeps every entry of the summary).
@@ -86,3 +86,16 @@ def max_accel(cfg) -> float | None:
     """``vehicle.max_accel`` of a validated configuration, m/s^2 (None: no saturation)."""
     u_max = getattr(getattr(cfg, "vehicle", None), "max_accel", None)
     return None if u_max is None else float(u_max)
+
+
+def aggregate_control(blocks: list[dict]) -> dict:
+    """An ensemble's ``control`` block from its members' (:func:`control_metrics`):
+    ``success_fraction``, and ``mean``, ``min``, ``q50``, ``max`` over the members of
+    ``peak_u_norm``, ``tv_u_max`` and ``time_saturated_s``."""
+    out: dict = {"success_fraction": float(np.mean([b["success"] for b in blocks])) if blocks
+                 else 0.0}
+    for k in ("peak_u_norm", "tv_u_max", "time_saturated_s"):
+        v = np.array([b[k] for b in blocks], dtype=np.float64)
+        out[k] = ({"mean": float(v.mean()), "min": float(v.min()), "q50": float(np.median(v)),
+                   "max": float(v.max())} if v.size else {})
+    return out

@@ -30,7 +30,7 @@ from ..features.registry import config_features, report_order, result_warnings, 
 from ..problem.build import Problem
 from ..problem.scheme_choice import solver_warnings
 from .fields import package_versions
-from .control_metrics import control_metrics, max_accel
+from .control_metrics import aggregate_control, control_metrics, max_accel
 from .settling import formation_settling, settling_from_last_exceed
 
 #: Quantiles of the settling times reported in the summary.
@@ -208,6 +208,8 @@ class EnsembleResult:
                if self.scheme_choice is not None else {}),
             "settling_time": {"target_observer": _stats_summary(st_t), "leader_observer": _stats_summary(st_l)},
             "fraction_converged": float(np.mean(converged)),
+            # issue 30: the members' control blocks, aggregated (each member's is in members)
+            "control": aggregate_control([m["control"] for m in members]),
             "worst_final_distance_error": float(max(dist)),
             "worst_member": int(np.argmax(dist)),
             "members": members,
