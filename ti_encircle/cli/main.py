@@ -40,10 +40,10 @@ def _control_lines(summary: dict) -> list[str]:
         return []
     sat = (f", saturated {c['time_saturated_s']:.3g} s at most (|u| <= {c['max_accel']:g})"
            if c.get("max_accel") is not None else "")
-    return [f"  control: peak |u| {c['peak_u_norm']:.4g} m/s^2, total variation max "
-            f"{c['tv_u_max']:.4g} / mean {c['tv_u_mean']:.4g} m/s^2 (samples every "
-            f"{c['sample_interval_s']:.3g} s){sat}; success "
-            f"{'yes' if c['success'] else 'no'} (formation settled)"]
+    ok = "yes (the formation settled)" if c["success"] else "no (the formation did not settle)"
+    return [f"  control ({c.get('law', 'song2022')} law): peak norm |u| {c['peak_u_norm']:.4g} "
+            f"m/s^2, total variation max {c['tv_u_max']:.4g} / mean {c['tv_u_mean']:.4g} m/s^2 "
+            f"(over the samples, every {c['sample_interval_s']:.3g} s){sat}; success {ok}"]
 
 
 def _bound_lines(summary: dict, key: str) -> list[str]:

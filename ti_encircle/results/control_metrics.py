@@ -15,11 +15,12 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["SATURATED_RTOL", "CONTROL_METRICS", "control_metrics", "aggregate_control", "max_accel"]
+__all__ = ["SATURATED_RTOL", "CONTROL_METRICS", "control_metrics", "aggregate_control", "max_accel",
+           "law_of"]
 
 #: The ``control`` block's entries in every study's rows (``ti-encircle compare``'s CSV and JSON;
 #: ``sweep`` keeps every entry of the summary).
-CONTROL_METRICS = ("control.peak_u_norm", "control.tv_u_max", "control.tv_u_mean",
+CONTROL_METRICS = ("control.law", "control.peak_u_norm", "control.tv_u_max", "control.tv_u_mean",
                    "control.time_saturated_s", "control.success")
 
 #: A sample counts as saturated where ``|u_i| >= u_max (1 - SATURATED_RTOL)`` (the scaling onto
@@ -29,7 +30,8 @@ SATURATED_RTOL = 1e-9
 CHUNK_VALUES = 1 << 20
 
 
-def control_metrics(t, u, u_max: float | None, formation_settling: float | None) -> dict:
+def control_metrics(t, u, u_max: float | None, formation_settling: float | None,
+                    law: str = "song2022") -> dict:
     """The ``control`` block of a run's (or one member's) ``summary.json``.
 
     Parameters
@@ -42,11 +44,13 @@ def control_metrics(t, u, u_max: float | None, formation_settling: float | None)
         ``vehicle.max_accel``, m/s^2 (None: no saturation, never saturated).
     formation_settling : float or None
         The formation's settling time, s (None: not settled within the horizon).
+    law : str
+        ``controller.law``, recorded in the block (docs/laws.md).
 
     Returns
     -------
     dict
-        ``peak_u_norm`` (max over samples and agents of ``|u_i|``, m/s^2);
+        ``law``; ``peak_u_norm`` (max over samples and agents of ``|u_i|``, m/s^2);
         ``tv_u_max``, ``tv_u_mean`` (per agent ``sum_k |u_i(t_k) - u_i(t_{k-1})|``, m/s^2, the
         largest and the mean over agents); ``time_saturated_s`` (per agent the time of the
         samples at the bound, each counting until the next sample, s, the largest over agents;
@@ -72,6 +76,7 @@ def control_metrics(t, u, u_max: float | None, formation_settling: float | None)
                 sat += (held * dt[k0:k0 + c.shape[0] - 1, None]).sum(axis=0)
     interval = float(np.median(dt)) if n_rec > 1 else 0.0
     return {
+        "law": str(law),
         "peak_u_norm": peak,
         "tv_u_max": float(np.max(tv, initial=0.0)),
         "tv_u_mean": float(np.mean(tv)) if tv.size else 0.0,
@@ -88,11 +93,17 @@ def max_accel(cfg) -> float | None:
     return None if u_max is None else float(u_max)
 
 
+def law_of(cfg) -> str:
+    """``controller.law`` of a validated configuration (``song2022`` before the key existed)."""
+    return str(getattr(cfg.controller, "law", "song2022"))
+
+
 def aggregate_control(blocks: list[dict]) -> dict:
-    """An ensemble's ``control`` block from its members' (:func:`control_metrics`):
+    """An ensemble's ``control`` block from its members' (:func:`control_metrics`): ``law``,
     ``success_fraction``, and ``mean``, ``min``, ``q50``, ``max`` over the members of
     ``peak_u_norm``, ``tv_u_max`` and ``time_saturated_s``."""
-    out: dict = {"success_fraction": float(np.mean([b["success"] for b in blocks])) if blocks
+    out: dict = {"law": blocks[0]["law"] if blocks else "song2022",
+                 "success_fraction": float(np.mean([b["success"] for b in blocks])) if blocks
                  else 0.0}
     for k in ("peak_u_norm", "tv_u_max", "time_saturated_s"):
         v = np.array([b[k] for b in blocks], dtype=np.float64)

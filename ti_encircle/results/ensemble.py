@@ -30,7 +30,7 @@ from ..features.registry import config_features, report_order, result_warnings, 
 from ..problem.build import Problem
 from ..problem.scheme_choice import solver_warnings
 from .fields import package_versions
-from .control_metrics import aggregate_control, control_metrics, max_accel
+from .control_metrics import aggregate_control, control_metrics, law_of, max_accel
 from .settling import formation_settling, settling_from_last_exceed
 
 #: Quantiles of the settling times reported in the summary.
@@ -122,7 +122,8 @@ class EnsembleResult:
         settled = formation_settling(self.t, f, mt.formation_distance_tol,
                                      mt.formation_angle_tol_deg,
                                      mt.dwell(self.problem.n_steps * self.problem.dt))
-        return control_metrics(self.t, self.u[b], max_accel(self.config), settled)
+        return control_metrics(self.t, self.u[b], max_accel(self.config), settled,
+                               law_of(self.config))
 
     @property
     def scheme(self) -> str:

@@ -15,7 +15,7 @@ from ..problem.bound_checks import bound_checks
 from ..features.registry import config_features, config_warnings, result_warnings, summary_order
 from ..backends.contract import RawRun, SolverStats
 from .fields import OPTIONAL_ARRAYS, package_versions
-from .control_metrics import control_metrics, max_accel
+from .control_metrics import control_metrics, law_of, max_accel
 from .settling import diagnose_unsettled, formation_settling, settling_from_last_exceed
 
 
@@ -279,7 +279,7 @@ class SimulationResult:
             "peak_abs_u": float(self.stats["peak_abs_u"]),
             # issue 30: peak |u|, total variation, time saturated, success (results/control_metrics)
             "control": control_metrics(self.t, self.u, max_accel(self.config),
-                                       self.settling_time["formation"]),
+                                       self.settling_time["formation"], law_of(self.config)),
             "substeps": {"total": int(self.stats["substeps_total"]), "max": int(self.stats["substeps_max"])},
             **self._implicit_summary(),
             **({"controller_l": float(self.config.controller.l)}  # controller.l was a slot spacing
