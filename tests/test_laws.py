@@ -114,6 +114,8 @@ def test_control_metrics_measure_what_they_say():
     (["controller.law=linear", "controller.linear={gain: 1}"], "controller.linear.gain"),
     (["controller.law=linear", "controller.linear={kp: 100}"], "controller.linear"),
     (["controller.linear={kp: 1}"], "controller.linear"),
+    (["controller.law=linear", "controller.leader_feedforward=true"],
+     "controller.leader_feedforward"),
 ])
 def test_bad_values_are_refused_by_path(over, where):
     with pytest.raises(ConfigError) as err:

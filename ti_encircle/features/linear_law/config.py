@@ -53,12 +53,17 @@ class LinearLawConfig(StrictModel):
 def law_errors(controller, model) -> list[str]:
     """The cross-checks of ``controller.law`` and ``controller.linear`` (validated sections;
     ``model`` the ``model`` section or None for its default r): gains given for a law that does
-    not run, and a PD law whose error dynamics are not Hurwitz."""
+    not run, the leader feed-forward (it estimates the leader's (21)) with the linear law, and a
+    PD law whose error dynamics are not Hurwitz."""
     if controller.law != "linear":
         if controller.linear is not None:
             return [f"controller.linear: the gains of the linear law, but controller.law is "
                     f"{controller.law}; set controller.law: linear, or remove controller.linear"]
         return []
+    if getattr(controller, "leader_feedforward", False):
+        return ["controller.leader_feedforward: the feed-forward R_i u^_0 estimates the leader's "
+                "control (21), which the linear law does not run; set controller."
+                "leader_feedforward: false, or controller.law: song2022"]
     g = controller.linear if controller.linear is not None else LinearLawConfig()
     r = float(model.r) if model is not None else 5.6956
     if not r * (1.0 + g.ka) * g.kd > g.kp:
