@@ -163,3 +163,18 @@ def test_an_ensemble_member_has_the_single_runs_control_block():
     agg = ens.summary["control"]
     assert agg["success_fraction"] == 0.0  # 0.2 s: nothing settles
     assert agg["tv_u_max"]["max"] >= single.summary["control"]["tv_u_max"]
+
+
+def test_the_sub_step_rule_reads_the_linear_observers_stiffness():
+    # k dt lambda_max(H) = 600 x 1e-3 x 4.34 > 2: explicit Euler diverges in one step of dt; the
+    # rule takes ceil(dt k max_i sum_j |H_ij| / limit) = ceil(1e-3 x 600 x 5 / 0.5) = 6 sub-steps
+    over = SHORT + ["controller.law=linear", "controller.linear={observer_gain: 600, "
+                    "leader_observer_gain: 600}"]
+    ti_res = simulate(load_config(PAPER, over))
+    np_res = simulate(load_config(PAPER, over + ["integration.backend=numpy"]))
+    assert ti_res.summary["substeps"]["max"] == np_res.summary["substeps"]["max"] == 6
+    assert ti_res.summary["substeps"]["total"] == np_res.summary["substeps"]["total"]
+    a, b = _arrays(ti_res), _arrays(np_res)
+    for k in KEYS:
+        np.testing.assert_allclose(a[k], b[k], rtol=0, atol=1e-9, err_msg=k)
+    assert np.isfinite(a["target_obs_error"]).all() and a["target_obs_error"][-1].max() < 1e-6

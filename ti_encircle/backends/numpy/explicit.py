@@ -180,7 +180,10 @@ def run_explicit(problem: Problem, progress: Callable[[int], None] | None = None
                 next_rec = rec_list[ri] if ri < n_rec else -1
             if k == n_steps:
                 break
-            n = substeps(observer_stiffness(z, co.gain2, co.row_abs_sum_max), k, problem)
+            stiffness = fs.provider("observer_stiffness")  # another observer's (the linear law)
+            rho = observer_stiffness(z, co.gain2, co.row_abs_sum_max) if stiffness is None \
+                else stiffness(co, z)
+            n = substeps(rho, k, problem)
             sub_total += n
             sub_max = max(sub_max, n)
             h = dt / n

@@ -42,6 +42,8 @@ PROVIDERS = {
     "residuals": ("x (N, 20), target (6,)", "the neighbour sums z (M, 12) of (9), (16)"),
     "observer_step": ("co, x (N, 20), z (M, 12)",
                       "the observers' right-hand side (M, 12) of (9), (16) (explicit scheme)"),
+    "observer_stiffness": ("co, z (M, 12)",
+                           "rho of the explicit sub-step rule, 1/s (the row sum included)"),
     "control_law": ("co, x (N, 20), e (N, 6)",
                     "(u, s, w) (N, 2) each: the control (21), the surface (20) and the integral's "
                     "rate (explicit scheme)"),

@@ -144,7 +144,8 @@ def func_agent(src: ti.template(), dst: ti.template(), tsrc: ti.template(), tdst
                b, i, h, first, j, t, fs: ti.template(), fp: ti.template()):
     """Everything one (sub-)step does for agent ``i`` (the leader also advances the target).
 
-    Neighbour sums (9), (16) (hook ``residuals``) -> stiffness -> (first sub-step of a step)
+    Neighbour sums (9), (16) (hook ``residuals``) -> stiffness (hook ``observer_stiffness``) ->
+    (first sub-step of a step)
     observer errors (hook ``observer_metrics``) and the records at index ``j`` (if ``j >= 0``;
     hook ``record``) -> :func:`func_advance_agent` -> the target (2) (hook ``target_step``).
     Returns (rho_i, et2_i, el2_i, |u_i|_inf, bad_i) with bad_i = 1 if a written value is
@@ -160,7 +161,11 @@ def func_agent(src: ti.template(), dst: ti.template(), tsrc: ti.template(), tdst
         else:
             z = fs.residuals.residuals(pack_of(fp, fs.residuals), src, tsrc, indptr, indices, a0,
                                        b, i)
-        rho = func_observer_stiffness(params, b, i, z)
+        if ti.static(not fs.has_observer_stiffness):
+            rho = func_observer_stiffness(params, b, i, z)
+        else:  # another observer's stiffness (the linear law's gains)
+            rho = fs.observer_stiffness.observer_stiffness(pack_of(fp, fs.observer_stiffness),
+                                                           params, b, i, z)
         if first == 1:
             et2, el2 = func_observer_errors(src, tsrc, b, i)
             for S in ti.static(fs.observer_metrics):

@@ -43,6 +43,7 @@ PROVIDERS = {
     "leader_errors": "the leader's errors (18), a 6-vector",
     "leader_implicit": "(errors (18), e_a+ offset, feed-forward) of the implicit leader step",
     "observer_step": "the observers (9), (16) of follower i over a (sub)step (explicit scheme)",
+    "observer_stiffness": "rho of follower i in the explicit sub-step rule (with observer_step)",
     "control_law": "(u_c, s_c, w_c, I_c): the surface (20) and control (21) (explicit scheme)",
 }
 

@@ -1,6 +1,7 @@
 """The linear baseline's Taichi stage (``controller.law: linear``, docs/laws.md): the providers
-``observer_step`` (linear consensus observers in place of (9), (16)) and ``control_law`` (a PD
-law in place of (20)-(21)). Its pack: ``lin_prm``, the gains by name (:data:`.spec.PRM`).
+``observer_step`` (linear consensus observers in place of (9), (16)) with its
+``observer_stiffness`` (for the sub-step rule) and ``control_law`` (a PD law in place of
+(20)-(21)). Its pack: ``lin_prm``, the gains by name (:data:`.spec.PRM`).
 Importing this module compiles nothing.
 """
 
@@ -48,6 +49,14 @@ def func_linear_control_law(pk: ti.template(), src: ti.template(), params: ti.te
     return u_c, e[4 + c] + integral, 0.0, integral
 
 
+@ti.func
+def func_linear_observer_stiffness(pk: ti.template(), params: ti.template(), b, i, z):
+    """rho of follower i in the explicit sub-step rule, 1/s: the linear observers' rate is
+    ``-k z``, so their stiffness is ``max(k_T, k_L)`` (the engine multiplies it by the row-sum
+    bound of H), whatever z."""
+    return ti.max(pk.lin_prm[PRM.k_target], pk.lin_prm[PRM.k_leader])
+
+
 class Stage(TaichiStage):
     name = "linear_law"
 
@@ -63,4 +72,5 @@ class Stage(TaichiStage):
         return dict(lin_prm=self.prm)
 
     observer_step = func_linear_observer_step
+    observer_stiffness = func_linear_observer_stiffness
     control_law = func_linear_control_law

@@ -1,5 +1,6 @@
 """The linear baseline's NumPy stage (``controller.law: linear``, docs/laws.md), written
-independently of the Taichi side: the providers ``observer_step`` and ``control_law``."""
+independently of the Taichi side: the providers ``observer_step``, ``observer_stiffness`` and
+``control_law``."""
 
 from __future__ import annotations
 
@@ -24,6 +25,11 @@ class Stage:
         """The linear observers' right-hand side (M, 12): ``drift - k z``, the drift of (9),
         (16) unchanged, z their neighbour sums (M, 12)."""
         return observer_drift(x[1:, PHI:INTEGRAL], co.drift_coef) - self.k * z
+
+    def observer_stiffness(self, co, z: np.ndarray) -> float:
+        """rho of the explicit sub-step rule, 1/s: ``max_i sum_j |H_ij| max(k_T, k_L)`` (the
+        linear observers' rate is ``-k z``); 0 without followers."""
+        return 0.0 if z.size == 0 else co.row_abs_sum_max * float(np.max(self.k))
 
     def control_law(self, co, x: np.ndarray, e: np.ndarray):
         """(u, s, w), (N, 2) each: the PD law ``u = -(kp e_p + kd e_v + ka e_a)`` (m/s^2) on the
