@@ -60,20 +60,38 @@ def test_uniforms_lie_strictly_inside_the_unit_interval():
     assert u.min() > 0 and u.max() < 1
     k = u / 2.0**-52 - 0.5  # (k + 1/2) 2^-52 with k a 52-bit integer
     assert np.array_equal(k, np.round(k)) and k.max() < 2**52
+    u = cs.uniform_quad(*_counters(100_000))
+    assert u.min() > 0 and u.max() < 1
+    w = u / 2.0**-32 - 0.5  # (w + 1/2) 2^-32 with w an output word
+    assert np.array_equal(w, cs.philox4x32(*_counters(100_000)[[2, 3, 4, 5, 0, 1]]))
+
+
+def test_ppnd16_is_the_normal_quantile():
+    """AS 241 against SciPy's ndtri over both branches, at their seam and at the extreme 32-bit
+    uniforms: relative error within a few ulp (Wichura: about 1e-16)."""
+    from scipy.special import ndtri
+
+    u = np.concatenate([cs.uniform_quad(*_counters(50_000)).ravel(),
+                        [0.5 * 2.0**-32, 1 - 0.5 * 2.0**-32, 0.075, 0.925, 0.5,
+                         np.nextafter(0.075, 0), np.nextafter(0.925, 1)]])
+    g, ref = cs.ppnd16(u), ndtri(u)
+    assert np.all(np.abs(g - ref) <= 8 * np.finfo(float).eps * np.maximum(1.0, np.abs(ref)))
+    assert np.array_equal(cs.ppnd16(1 - u[:-7]), -cs.ppnd16(u[:-7]))  # odd about 1/2
+    assert abs(cs.ppnd16(0.5 * 2.0**-32) + 6.338) < 1e-3  # the largest |g| of a 32-bit uniform
 
 
 # ----------------------------------------------------------------------------- Taichi = NumPy
 def _taichi_draws(c: np.ndarray, chunks: int = 1) -> np.ndarray:
-    """(n, 16): uniforms (2), normals (2), link noise (12) from the ti.funcs, in ``chunks``
-    launches over consecutive slices."""
+    """(n, 34): uniforms (2 of 52 bits, 4 of 32), normals (4), link noise (12), summed noise
+    (12) from the ti.funcs, in ``chunks`` launches over consecutive slices."""
     from ti_encircle.backends.taichi.engine import ensure_taichi
 
     ensure_taichi("cpu")
     kernel = _kernel()
-    out = np.zeros((c.shape[1], 16))
+    out = np.zeros((c.shape[1], 34))
     for part in np.array_split(np.arange(c.shape[1]), chunks):
         cc = np.ascontiguousarray(c[:, part].T)
-        o = np.zeros((len(part), 16))
+        o = np.zeros((len(part), 34))
         kernel(cc, o, 0.1, 0.02, 0.003)
         out[part] = o
     return out
@@ -92,35 +110,43 @@ def _kernel():
               sp: ti.f64, sv: ti.f64, sa: ti.f64):
         for i in range(c.shape[0]):
             u = cs.func_uniform_pair(c[i, 0], c[i, 1], c[i, 2], c[i, 3], c[i, 4], c[i, 5])
-            g = cs.func_normal_pair(c[i, 0], c[i, 1], c[i, 2], c[i, 3], c[i, 4], c[i, 5])
+            v = cs.func_uniform_quad(c[i, 0], c[i, 1], c[i, 2], c[i, 3], c[i, 4], c[i, 5])
+            g = cs.func_normal_quad(c[i, 0], c[i, 1], c[i, 2], c[i, 3], c[i, 4], c[i, 5])
             n = cs.func_link_noise(c[i, 0], c[i, 1], c[i, 2], c[i, 3], c[i, 4], sp, sv, sa)
+            r = cs.func_receiver_noise(c[i, 0], c[i, 1], c[i, 2], c[i, 3], sp, sv, sa)
             out[i, 0] = u[0]
             out[i, 1] = u[1]
-            out[i, 2] = g[0]
-            out[i, 3] = g[1]
+            for j in ti.static(range(4)):
+                out[i, 2 + j] = v[j]
+                out[i, 6 + j] = g[j]
             for j in ti.static(range(12)):
-                out[i, 4 + j] = n[j]
+                out[i, 10 + j] = n[j]
+                out[i, 22 + j] = r[j]
 
     _KERNEL.append(draws)
     return draws
 
 
 def _numpy_draws(c: np.ndarray) -> np.ndarray:
-    return np.concatenate([cs.uniform_pair(*c), cs.normal_pair(*c),
-                           cs.link_noise(*c[:5], [0.1, 0.02, 0.003])], axis=1)
+    std = [0.1, 0.02, 0.003]
+    return np.concatenate([cs.uniform_pair(*c), cs.uniform_quad(*c), cs.normal_quad(*c),
+                           cs.link_noise(*c[:5], std), cs.receiver_noise(*c[:4], std)], axis=1)
 
 
 def test_taichi_and_numpy_draw_the_same_numbers():
     c = _counters(200_000)
     ti_out, np_out = _taichi_draws(c), _numpy_draws(c)
     # uniforms: bit for bit (every operation exact in float64)
-    assert np.array_equal(ti_out[:, :2], np_out[:, :2])
-    # Gaussians: to rounding of log/cos/sin (a few ulp of the result's scale)
-    g_err = np.abs(ti_out[:, 2:] - np_out[:, 2:])
-    scale = np.maximum(np.abs(np_out[:, 2:]), np.array([1.0] * 2 + [0.1, 0.1, 0.02, 0.02,
-                                                                     0.003, 0.003] * 2))
+    assert np.array_equal(ti_out[:, :6], np_out[:, :6])
+    # Gaussians: to rounding of log/sqrt in the tails (a few ulp of the result's scale)
+    g_err = np.abs(ti_out[:, 6:] - np_out[:, 6:])
+    scale = np.maximum(np.abs(np_out[:, 6:]), np.array([1.0] * 4 + [0.1, 0.1, 0.02, 0.02,
+                                                                     0.003, 0.003] * 4))
     assert np.all(g_err <= 16 * np.finfo(float).eps * scale)
-    assert np.mean(ti_out[:, 2:4] == np_out[:, 2:4]) > 0.9  # most are equal to the bit
+    # the central branch (|u - 1/2| <= 0.425) is the same operations in the same order: equal
+    central = np.abs(np_out[:, 2:6] - 0.5) <= 0.425
+    assert np.array_equal(ti_out[:, 6:10][central], np_out[:, 6:10][central])
+    assert np.mean(ti_out[:, 6:10] == np_out[:, 6:10]) > 0.9  # most are equal to the bit
 
 
 def test_draws_do_not_depend_on_how_they_are_launched():
@@ -171,16 +197,20 @@ def test_uniforms_are_uniform():
 
 
 def test_gaussians_are_standard_normal():
-    g = cs.normal_pair(11, 2, np.arange(N), 5, 0, cs.CH_NOISE).ravel()
+    quad = cs.normal_quad(11, 2, np.arange(N), 5, 0, cs.CH_NOISE)
+    g = quad.ravel()
     n = g.size
     assert abs(g.mean()) < Z / np.sqrt(n)
     assert abs(g.var() - 1) < Z * np.sqrt(2 / n)
     assert abs(stats.skew(g)) < Z * np.sqrt(6 / n)
     assert abs(stats.kurtosis(g)) < Z * np.sqrt(24 / n)
     assert stats.kstest(g, "norm").pvalue > 0.001
-    # the two members of a Box-Muller pair are uncorrelated
-    pair = cs.normal_pair(11, 2, np.arange(N), 5, 0, cs.CH_NOISE)
-    assert abs(np.corrcoef(pair[:, 0], pair[:, 1])[0, 1]) < Z / np.sqrt(N)
+    # the tails: P(|g| > 3) within its binomial bounds
+    p3 = 2 * stats.norm.sf(3.0)
+    assert abs(np.mean(np.abs(g) > 3.0) - p3) < Z * np.sqrt(p3 * (1 - p3) / n)
+    # the four Gaussians of one block are uncorrelated
+    c = np.corrcoef(quad.T)
+    assert np.max(np.abs(c - np.eye(4))) < Z / np.sqrt(N)
 
 
 @pytest.mark.parametrize("word", ["step", "receiver", "sender", "channel", "member", "seed"])
@@ -210,11 +240,12 @@ def test_streams_are_reproducible():
 
 
 def test_seeds_members_and_links_draw_different_streams():
-    ref = cs.normal_pair(1, 0, np.arange(N), 3, 4, cs.CH_NOISE).ravel()
-    for other in (cs.normal_pair(2, 0, np.arange(N), 3, 4, cs.CH_NOISE),  # seed
-                  cs.normal_pair(1, 1, np.arange(N), 3, 4, cs.CH_NOISE),  # member
-                  cs.normal_pair(1, 0, np.arange(N), 4, 3, cs.CH_NOISE),  # the reverse link
-                  cs.normal_pair(1, 0, np.arange(N), 3, 4, cs.CH_NOISE + 1)):  # channel
+    ref = cs.normal_quad(1, 0, np.arange(N), 3, 4, cs.CH_NOISE).ravel()
+    for other in (cs.normal_quad(2, 0, np.arange(N), 3, 4, cs.CH_NOISE),  # seed
+                  cs.normal_quad(1, 1, np.arange(N), 3, 4, cs.CH_NOISE),  # member
+                  cs.normal_quad(1, 0, np.arange(N), 4, 3, cs.CH_NOISE),  # the reverse link
+                  cs.normal_quad(1, 0, np.arange(N), 3, 4, cs.CH_NOISE + 1),  # channel
+                  cs.normal_quad(1, 0, np.arange(N), 3, 0, cs.CH_NOISE_SUM)):  # summed noise
         o = other.ravel()
         assert np.mean(o == ref) == 0.0
         assert abs(np.corrcoef(o, ref)[0, 1]) < Z / np.sqrt(ref.size)
@@ -228,7 +259,11 @@ def test_link_noise_has_the_standard_deviation_of_its_level():
     assert np.all(np.abs(g.std(axis=0) / want - 1) < Z * np.sqrt(1 / (2 * n)))
     c = np.corrcoef(g.T)
     assert np.max(np.abs(c - np.eye(12))) < Z / np.sqrt(n) * 1.5  # 66 pairs: a looser bound
-    assert np.array_equal(cs.link_noise(3, 0, 0, 9, 1, [0, 0, 0]), np.zeros(12))
+    assert np.all(cs.link_noise(3, 0, 0, 9, 1, [0, 0, 0]) == 0.0)
+    # the summed noise per unit weight: the same law, its own stream
+    r = cs.receiver_noise(3, 0, np.arange(N // 4), 9, std)
+    assert np.all(np.abs(r.std(axis=0) / want - 1) < Z * np.sqrt(1 / (2 * n)))
+    assert np.max(np.abs(np.corrcoef(r.T) - np.eye(12))) < Z / np.sqrt(n) * 1.5
 
 
 def test_taichi_philox_reproduces_the_known_answers():

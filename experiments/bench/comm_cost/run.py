@@ -3,7 +3,8 @@
 Issue 27 items 1 and 5. Every variant of one case is built in one process and timed interleaved
 (round r times each variant once, in turn), so that a change of the machine's load hits every
 variant alike; the median over rounds is reported, with the load average before and after, and
-the median over rounds of each round's ratio to the base (``ratio_of_rounds``).
+the median over rounds of each round's ratio to the base (``ratio_of_rounds``), and the ratio of
+the median CPU times of the process (``cpu_ratio``; one member runs on one thread).
 
     python experiments/bench/comm_cost/run.py comm 100          # perfect, noise, loss, delay
     python experiments/bench/comm_cost/run.py sampled 10000     # explicit and sampled, T_s = dt
@@ -58,21 +59,26 @@ def main() -> None:
         eng.run_raw(short_problem(pb, 2))
     load0 = os.getloadavg()
     us = {k: [] for k in pbs}
+    cpu = {k: [] for k in pbs}  # the process's CPU time: less sensitive to a shared machine
     for _ in range(a.rounds):
         for k, pb in pbs.items():
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             eng.run_raw(pb)
             us[k].append((time.perf_counter() - t0) / pb.n_steps * 1e6)
+            cpu[k].append((time.process_time() - c0) / pb.n_steps * 1e6)
     load1 = os.getloadavg()
     base = "perfect" if a.what == "comm" else "explicit"
     med = {k: statistics.median(v) for k, v in us.items()}
+    cmed = {k: statistics.median(v) for k, v in cpu.items()}
     row = {"what": a.what, "M": a.m, "steps": steps, "rounds": a.rounds, "launch": a.launch,
            "tag": a.tag, "load_1min": [load0[0], load1[0]],
            "us_per_step": {k: round(v, 2) for k, v in med.items()},
            "ratio": {k: round(v / med[base], 2) for k, v in med.items()},
            # per round, each variant against the base timed just before it: robust to load
            "ratio_of_rounds": {k: round(statistics.median(x / y for x, y in zip(v, us[base])), 2)
-                               for k, v in us.items()}}
+                               for k, v in us.items()},
+           "cpu_us_per_step": {k: round(v, 2) for k, v in cmed.items()},
+           "cpu_ratio": {k: round(v / cmed[base], 2) for k, v in cmed.items()}}
     print(json.dumps(row))
     sys.stdout.flush()
 

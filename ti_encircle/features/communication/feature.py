@@ -15,6 +15,7 @@ class Communication(Feature):
     name = "communication"
     path = "communication"
     schemes = ("explicit", "sampled")
+    cfg_optimization = {"fused_loop": True, "per_step": True}
     sampled_exchange = True  # the sampled scheme's messages carry noise, loss, delay, dropout
     taichi = "ti_encircle.features.communication.hooks"
     numpy = "ti_encircle.features.communication.numpy_stage"

@@ -20,7 +20,8 @@ def func_communication_residuals(pk: ti.template(), src: ti.template(), tsrc: ti
                                  a0: ti.template(), b, i):
     """The neighbour sums of (9), (16) from what follower i received."""
     return C.func_comm_residuals(src, tsrc, indptr, indices, a0, pk.cm_held, pk.cm_noise,
-                                 pk.cm_deliv, pk.cm_ctrl, pk.cm_count, pk.cm_ring, b, i)
+                                 pk.cm_deliv, pk.cm_ctrl, pk.cm_scal, pk.cm_members, pk.cm_count,
+                                 pk.cm_ring, b, i)
 
 
 @ti.func
@@ -40,15 +41,22 @@ def func_communication_step_start(pk: ti.template(), state: ti.template(), targe
                                   indptr: ti.template(), indices: ti.template(),
                                   a0: ti.template(), b, k, count):
     """The links of step k, from the state at its start, for every receiving follower; the
-    member's packets counted once a step (whole numbers: the same sums as per follower)."""
+    member's packets counted once a step (whole numbers: the same sums as per follower). Where
+    nothing changes per link (:func:`.taichi.func_comm_fast`) there is no pass over the
+    followers: the step word is set and the member's live links counted."""
     sent = 0.0
     got = 0.0
-    for q in range(state.shape[1] - 1):
-        n_s, n_d = C.func_comm_step(state, target, indptr, indices, a0, pk.cm_ctrl, pk.cm_scal,
-                                    pk.cm_members, pk.cm_held, pk.cm_noise, pk.cm_deliv,
-                                    pk.cm_ge, pk.cm_count, b, q, k, pk.cm_ring)
-        sent += n_s
-        got += n_d
+    if C.func_comm_fast(pk.cm_ctrl, k) == 1:
+        pk.cm_count[b, C.LINK_COUNT.step] = ti.cast(k, ti.f64)
+        sent = pk.cm_count[b, C.LINK_COUNT.links]
+        got = sent
+    else:
+        for q in range(state.shape[1] - 1):
+            n_s, n_d = C.func_comm_step(state, target, indptr, indices, a0, pk.cm_ctrl,
+                                        pk.cm_scal, pk.cm_members, pk.cm_held, pk.cm_noise,
+                                        pk.cm_deliv, pk.cm_ge, pk.cm_count, b, q, k, pk.cm_ring)
+            sent += n_s
+            got += n_d
     if count == 1:
         pk.cm_count[b, C.LINK_COUNT.delivered] += got
         pk.cm_count[b, C.LINK_COUNT.sent] += sent

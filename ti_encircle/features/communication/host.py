@@ -41,6 +41,9 @@ class CommBuffers:
         self.ge = np.zeros((nb, e), dtype=np.int32)
         self.ccount = C.LINK_COUNT.zeros(b)
         C.LINK_COUNT.view(self.ccount).row_sum = pb.row_abs_sum_max
+        # the live links while none drops out or switches: the CSR entries and the pins
+        C.LINK_COUNT.view(self.ccount).links = float(int(pb.indptr[-1])
+                                                     + np.count_nonzero(np.asarray(pb.a0) > 0))
         drop = spec is not None and spec.dropout is not None
         self._slots: list = []  # with reassign: per member, its (step, cos, sin) still to apply
         self.members = np.arange(b, dtype=np.int64)

@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...core.streams import CH_GE_INITIAL, CH_GE_TRANSITION, CH_LOSS, link_noise, uniform_pair
+from ...core.streams import (CH_GE_INITIAL, CH_GE_TRANSITION, CH_LOSS, link_noise,
+                             receiver_noise, uniform_pair)
 from .links import BAD, ge_stationary_bad
 
 __all__ = ["broadcast", "bernoulli_lost", "ge_initial_state", "ge_step", "hold", "ring_init",
@@ -222,6 +223,7 @@ class ReferenceLinks:
         self.weight = weight
         self.held = None
         self.noise = np.zeros((len(self.slot), 12))
+        self.summed = np.zeros((m, 12))  # noise without loss: sum_j a_ij n_ij per receiver
         self.lost = np.zeros(len(self.slot), bool)
         self.ge = None
         self.delivered = 0
@@ -306,7 +308,9 @@ class ReferenceLinks:
                                  CH_GE_INITIAL)[..., 0]
                 self.ge[f] = (u < ge_stationary_bad(*sp_.loss[1:3])).astype(np.int8)
             self._fresh = None
-        if sp_.noisy:
+        if sp_.noisy and sp_.loss_model == 0:  # only the sums are used: one draw a receiver
+            self.summed = self._summed_noise(k)
+        elif sp_.noisy:
             self.noise = link_noise(sp_.noise_seed, self.member, k, self.recv, self.send,
                                     sp_.noise_std)
         if sp_.loss_model == 1:
@@ -323,15 +327,34 @@ class ReferenceLinks:
             self.delivered += int(np.count_nonzero(~self.lost & self.alive))
             self.sent += int(np.count_nonzero(self.alive))
 
+    def _summed_noise(self, k: int) -> np.ndarray:
+        """(M, 12) ``sum_j a_ij n_ij`` over each follower's live links at step k, drawn as one
+        Gaussian per column (:func:`receiver_noise` times ``sqrt(sum_j a_ij^2)``: the count of
+        live neighbour links plus the live pin's a_i0^2, as the kernels add them)."""
+        live = self.alive
+        nbr = live & (self.send > 0)
+        pin = live & (self.send == 0)
+        w2 = np.bincount(self.recv[nbr] - 1, minlength=self.m).astype(np.float64)
+        a = np.zeros(self.m)
+        a[self.recv[pin] - 1] = self.weight[pin] * self.weight[pin]
+        g = receiver_noise(self.spec.noise_seed, self.member, k, np.arange(1, self.m + 1),
+                           self.spec.noise_std)
+        return g * np.sqrt(w2 + a)[:, None]
+
     def residuals(self, x: np.ndarray, target: np.ndarray) -> np.ndarray:
         """(M, 12) neighbour sums of (9), (16) with the received values: the live broadcast plus
-        the step's noise over a delivered link, the held value over a lost one."""
+        the step's noise over a delivered link, the held value over a lost one; without a loss
+        model the links' noise enters as their summed noise (:meth:`_summed_noise`)."""
         a = np.flatnonzero(self.alive) if self.drop is not None else slice(None)
         if self.delay > 0:  # every link gives its packet, D steps old, fixed over the step
-            return self.rows @ (x[self.recv[a], 6:18] - self.held[a])
-        live = broadcast(x[None], target[None])[0][self.send[a]] + self.noise[a]
-        got = np.where(self.lost[a, None], self.held[a], live)
-        return self.rows @ (x[self.recv[a], 6:18] - got)
+            z = self.rows @ (x[self.recv[a], 6:18] - self.held[a])
+        else:
+            live = broadcast(x[None], target[None])[0][self.send[a]] + self.noise[a]
+            got = np.where(self.lost[a, None], self.held[a], live)
+            z = self.rows @ (x[self.recv[a], 6:18] - got)
+        if self.spec.noisy and self.spec.loss_model == 0:
+            z = z - self.summed
+        return z
 
     def drop_errors(self, k: int, terr: np.ndarray, lerr: np.ndarray) -> None:
         """Zero, in place, the (M,) observer errors of the followers silent at step k: a

@@ -9,9 +9,10 @@ import numpy as np
 import taichi as ti
 
 from ...core.columns import Columns
+from ...backends.taichi.stages import func_observer_residuals
 from ...core.streams import CH_GE_INITIAL, CH_GE_TRANSITION, CH_LOSS
 from .links import BAD
-from ...backends.taichi.streams import func_link_noise, func_uniform_pair
+from ...backends.taichi.streams import func_link_noise, func_receiver_noise, func_uniform_pair
 
 
 @ti.func
@@ -80,8 +81,12 @@ LINK_SCAL = Columns("communication scalars", (("noise_std", 3), "p", "p_gb", "p_
 #: ``ccount`` (B, LINK_COUNT.width) float64: packets ``delivered`` and ``sent`` over the steps
 #: 0 .. n_steps - 1, and ``row_sum``, the member's row sum bound max_i (2 d_i + a_i0) of the
 #: sub-step rule (its own graph under switching; ``scal[SCAL.row_sum]`` otherwise), read by the
-#: fused kernel, and ``ring_read``, the delay ring's slot of the step's packets (:data:`RING`).
-LINK_COUNT = Columns("communication counts", ("delivered", "sent", "row_sum", "ring_read"))
+#: fused kernel, ``ring_read``, the delay ring's slot of the step's packets (:data:`RING`),
+#: ``step``, the outer step k of the links in force (the summed noise's step word, read by
+#: :func:`func_comm_residuals`), and ``links``, the member's live links while none drops out or
+#: switches (``nnz`` plus the pinned followers: the packets of a step of :func:`func_comm_fast`).
+LINK_COUNT = Columns("communication counts", ("delivered", "sent", "row_sum", "ring_read",
+                                              "step", "links"))
 
 i32_2 = ti.types.ndarray(dtype=ti.i32, ndim=2)
 
@@ -117,8 +122,10 @@ def func_comm_step(src: ti.template(), tsrc: ti.template(), indptr: ti.template(
     writes; at k = 0 the step-0 broadcast, read from ``src``). A delayed link then always gives
     the held value (``deliv[b, e] = 0``): the packet, fixed over the step's sub-steps.
 
-    Per link slot e (its CSR entries, then the leader's slot nnz + q where a_i0 > 0): the noise of
-    step k into ``noise[b, e]`` (:func:`ti_encircle.backends.taichi.streams.func_link_noise`), the loss draw (Bernoulli or
+    Per link slot e (its CSR entries, then the leader's slot nnz + q where a_i0 > 0): with a
+    loss model the noise of step k into ``noise[b, e]``
+    (:func:`ti_encircle.backends.taichi.streams.func_link_noise`; without one the noise is the
+    receiver's summed noise, drawn in :func:`func_comm_residuals`), the loss draw (Bernoulli or
     Gilbert-Elliott, whose state ``ge[b, e]`` starts in the stationary law at k = 0), and the hold
     rule: ``held[b, e] = sent + noise`` where delivered (``deliv[b, e] = 1``), unchanged where lost.
     At k = 0 ``held`` first takes the sent value. Returns the packets (sent, delivered) of
@@ -154,9 +161,10 @@ def func_comm_step(src: ti.template(), tsrc: ti.template(), indptr: ti.template(
     i_gone = 0
     if cctrl[LINK_CTRL.dropout] == 1:  # dropout: follower i is silent from its drop step on
         i_gone = ti.select(k >= cctrl[LINK_CTRL.drop_steps + b * nag + i], 1, 0)
-    if k > 0 and noisy == 0 and model == 0 and cctrl[LINK_CTRL.dropout] == 0 \
+    link_noise = ti.select((noisy == 1) & (model != 0), 1, 0)  # noise per link (with loss)
+    if k > 0 and model == 0 and cctrl[LINK_CTRL.dropout] == 0 \
             and cctrl[LINK_CTRL.switching] == 0:
-        # nothing drawn, lost, gone or switched: every link keeps the ``deliv`` of step 0
+        # nothing drawn per link, lost, gone or switched: every link keeps the ``deliv`` of step 0
         n_sent = ti.cast(stop - start + ti.select(a0[q] > 0.0, 1, 0), ti.f64)
         n_deliv = n_sent
     else:
@@ -180,7 +188,7 @@ def func_comm_step(src: ti.template(), tsrc: ti.template(), indptr: ti.template(
                 pass
             elif s < stop or a0[q] > 0.0:
                 nz = ti.Vector.zero(ti.f64, 12)
-                if noisy == 1:
+                if link_noise == 1:
                     nz = func_link_noise(cctrl[LINK_CTRL.noise_seed], mem, k, i, j,
                                          cscal[LINK_SCAL.noise_std], cscal[LINK_SCAL.noise_std + 1],
                                          cscal[LINK_SCAL.noise_std + 2])
@@ -198,24 +206,51 @@ def func_comm_step(src: ti.template(), tsrc: ti.template(), indptr: ti.template(
                                             cscal[LINK_SCAL.p_gb], cscal[LINK_SCAL.p_bg],
                                             cscal[LINK_SCAL.loss_good], cscal[LINK_SCAL.loss_bad])
                     ge[b, e] = st
-                if noisy == 1:  # without noise ``noise`` stays all zero (never written)
+                if link_noise == 1:  # otherwise ``noise`` holds no link's noise
                     for c in ti.static(range(12)):
                         noise[b, e, c] = nz[c]
                 if model != 0:  # only a later loss reads ``held``: copy the packet where one can
-                    for c in ti.static(range(12)):
-                        v = func_sent_value(src, tsrc, b, j, c)
+                    if fresh == 1 or lost == 0:  # one branch a link, not one a column
+                        v = ti.Vector.zero(ti.f64, 12)
                         if delay > 0 and k > 0:
-                            v = ring[b, read, j, c]
-                        if fresh == 1:
-                            held[b, e, c] = v
+                            for c in ti.static(range(12)):
+                                v[c] = ring[b, read, j, c]
+                        elif j == 0:
+                            for c in ti.static(range(12)):
+                                v[c] = func_sent_value(src, tsrc, b, 0, c)
+                        else:
+                            for c in ti.static(range(12)):
+                                v[c] = src[b, j, 6 + c]
                         if lost == 0:
-                            held[b, e, c] = v + nz[c]
+                            for c in ti.static(range(12)):
+                                held[b, e, c] = v[c] + nz[c]
+                        else:  # k = 0 or a link switched on, lost: it holds the value sent
+                            for c in ti.static(range(12)):
+                                held[b, e, c] = v[c]
                     deliv[b, e] = ti.select(delay > 0, 0, 1 - lost)
                 else:  # nothing is ever lost: the live value, or the ring's slot ``read`` (delay)
                     deliv[b, e] = ti.select(delay > 0, RING, 1)
                 n_sent += 1.0
                 n_deliv += ti.cast(1 - lost, ti.f64)
+    if q == 0:  # the step word of the summed noise (drawn where it is used)
+        ccount[b, LINK_COUNT.step] = ti.cast(k, ti.f64)
     return n_sent, n_deliv
+
+
+@ti.func
+def func_comm_live(cctrl: ti.template()):
+    """1 where every link gives its sender's live broadcast at every step: no loss, delay,
+    dropout or switching (noise, if any, is the summed noise of :func:`func_comm_residuals`)."""
+    return ti.select((cctrl[LINK_CTRL.loss_model] == 0) & (cctrl[LINK_CTRL.delay_steps] == 0)
+                     & (cctrl[LINK_CTRL.dropout] == 0) & (cctrl[LINK_CTRL.switching] == 0), 1, 0)
+
+
+@ti.func
+def func_comm_fast(cctrl: ti.template(), k):
+    """1 where the links of step k need no pass over the followers: k > 0, no loss, delay,
+    dropout or switching (every link keeps the ``deliv`` of step 0, and noise, if any, is
+    drawn as the summed noise inside :func:`func_comm_residuals`)."""
+    return ti.select((k > 0) & (func_comm_live(cctrl) == 1), 1, 0)
 
 
 @ti.func
@@ -247,33 +282,56 @@ def func_received(state: ti.template(), target: ti.template(), held: ti.template
 def func_comm_residuals(state: ti.template(), target: ti.template(), indptr: ti.template(),
                         indices: ti.template(), a0: ti.template(), held: ti.template(),
                         noise: ti.template(), deliv: ti.template(), cctrl: ti.template(),
-                        ccount: ti.template(), ring: ti.template(), b, i):
+                        cscal: ti.template(), members: ti.template(), ccount: ti.template(),
+                        ring: ti.template(), b, i):
     """The neighbour sums of (9) and (16) for follower i with what it received, a 12-vector:
     ``z_i = sum_j a_ij (o_i - o~_ij) + a_i0 (o_i - r~_i)``, the received value o~ the sender's
     live broadcast plus the noise of the step where the packet was delivered, the delayed
     broadcast (read from the ring) plus the noise where a delay loses nothing, the held value
     where it was lost (docs/communication.md, "Explicit scheme"). Same summation order as
-    :func:`ti_encircle.backends.taichi.stages.func_observer_residuals`."""
+    :func:`ti_encircle.backends.taichi.stages.func_observer_residuals`, which gives the sums
+    where every link delivers the live value (:func:`func_comm_live`). Noise without a loss
+    model enters as ``z_i -= sqrt(sum_j a_ij^2) g_i``, g_i the receiver's summed noise of the
+    step ``ccount[b, LINK_COUNT.step]`` (:func:`ti_encircle.backends.taichi.streams.
+    func_receiver_noise`; docs/communication.md, "Random streams"), the sum over i's live links."""
     q = i - 1
     nnz = indptr[indptr.shape[0] - 1]
-    noisy = cctrl[LINK_CTRL.noisy]
+    summed = ti.select((cctrl[LINK_CTRL.noisy] == 1) & (cctrl[LINK_CTRL.loss_model] == 0), 1, 0)
+    noisy = cctrl[LINK_CTRL.noisy] - summed  # 1: each link's own noise (with loss)
     rd = ti.cast(ccount[b, LINK_COUNT.ring_read], ti.i32)
     z = ti.Vector.zero(ti.f64, 12)
-    for e in range(indptr[q], indptr[q + 1]):
-        j = indices[e] + 1
-        how = deliv[b, e]
-        if how < DEAD or how == RING:  # dropout, switching: a removed (DEAD, OFF) link adds nothing
-            got = func_received(state, target, held, noise, ring, how, noisy, rd, b, e, j)
-            for c in ti.static(range(12)):
-                z[c] += state[b, i, 6 + c] - got[c]
+    w2 = 0.0  # sum of a_ij^2 over i's live links: the summed noise's variance per unit sigma^2
     pin = a0[q]
-    if pin > 0.0:
-        e = nnz + q
-        how = deliv[b, e]
-        if how != DEAD:
-            got = func_received(state, target, held, noise, ring, how, noisy, rd, b, e, 0)
-            for c in ti.static(range(12)):
-                z[c] += pin * (state[b, i, 6 + c] - got[c])
+    if func_comm_live(cctrl) == 1:  # every link gives the live value: the perfect sums
+        z = func_observer_residuals(state, target, indptr, indices, a0, b, i)
+        w2 = ti.cast(indptr[q + 1] - indptr[q], ti.f64)
+        if pin > 0.0:
+            w2 += pin * pin
+    else:
+        for e in range(indptr[q], indptr[q + 1]):
+            j = indices[e] + 1
+            how = deliv[b, e]
+            if how < DEAD or how == RING:  # dropout, switching: a removed (DEAD, OFF) link adds nothing
+                got = func_received(state, target, held, noise, ring, how, noisy, rd, b, e, j)
+                for c in ti.static(range(12)):
+                    z[c] += state[b, i, 6 + c] - got[c]
+                w2 += 1.0
+        if pin > 0.0:
+            e = nnz + q
+            how = deliv[b, e]
+            if how != DEAD:
+                got = func_received(state, target, held, noise, ring, how, noisy, rd, b, e, 0)
+                for c in ti.static(range(12)):
+                    z[c] += pin * (state[b, i, 6 + c] - got[c])
+                w2 += pin * pin
+    if summed == 1:  # noise without loss: z -= sum_j a_ij n_ij, drawn as one Gaussian a column
+        g = func_receiver_noise(cctrl[LINK_CTRL.noise_seed], members[b],
+                                ti.cast(ccount[b, LINK_COUNT.step], ti.i64), i,
+                                cscal[LINK_SCAL.noise_std], cscal[LINK_SCAL.noise_std + 1],
+                                cscal[LINK_SCAL.noise_std + 2])
+        scale = ti.sqrt(w2)
+        for c in ti.static(range(12)):
+            z[c] -= g[c] * scale
     return z
 
 
