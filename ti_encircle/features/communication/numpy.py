@@ -309,7 +309,7 @@ class ReferenceLinks:
                 self.ge[f] = (u < ge_stationary_bad(*sp_.loss[1:3])).astype(np.int8)
             self._fresh = None
         if sp_.noisy and sp_.loss_model == 0:  # only the sums are used: one draw a receiver
-            self.summed = self._summed_noise(k)
+            self.summed = self.summed_noise(k)
         elif sp_.noisy:
             self.noise = link_noise(sp_.noise_seed, self.member, k, self.recv, self.send,
                                     sp_.noise_std)
@@ -327,7 +327,7 @@ class ReferenceLinks:
             self.delivered += int(np.count_nonzero(~self.lost & self.alive))
             self.sent += int(np.count_nonzero(self.alive))
 
-    def _summed_noise(self, k: int) -> np.ndarray:
+    def summed_noise(self, k: int) -> np.ndarray:
         """(M, 12) ``sum_j a_ij n_ij`` over each follower's live links at step k, drawn as one
         Gaussian per column (:func:`receiver_noise` times ``sqrt(sum_j a_ij^2)``: the count of
         live neighbour links plus the live pin's a_i0^2, as the kernels add them)."""
@@ -344,7 +344,7 @@ class ReferenceLinks:
     def residuals(self, x: np.ndarray, target: np.ndarray) -> np.ndarray:
         """(M, 12) neighbour sums of (9), (16) with the received values: the live broadcast plus
         the step's noise over a delivered link, the held value over a lost one; without a loss
-        model the links' noise enters as their summed noise (:meth:`_summed_noise`)."""
+        model the links' noise enters as their summed noise (:meth:`summed_noise`)."""
         a = np.flatnonzero(self.alive) if self.drop is not None else slice(None)
         if self.delay > 0:  # every link gives its packet, D steps old, fixed over the step
             z = self.rows @ (x[self.recv[a], 6:18] - self.held[a])
