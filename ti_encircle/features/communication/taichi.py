@@ -267,8 +267,12 @@ def func_received(state: ti.template(), target: ti.template(), held: ti.template
             got[c] = held[b, e, c]
     else:
         if how == 1:
-            for c in ti.static(range(12)):
-                got[c] = func_sent_value(state, target, b, j, c)
+            if j == 0:  # one branch a link, not one a column
+                for c in ti.static(range(12)):
+                    got[c] = func_sent_value(state, target, b, 0, c)
+            else:
+                for c in ti.static(range(12)):
+                    got[c] = state[b, j, 6 + c]
         else:
             for c in ti.static(range(12)):
                 got[c] = ring[b, rd, j, c]
