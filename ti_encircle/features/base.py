@@ -62,6 +62,8 @@ class Feature:
     sections: ClassVar[dict[str, type]] = {}
     schemes: ClassVar[tuple[str, ...]] = SCHEMES
     launches: ClassVar[tuple[str, ...]] = LAUNCHES
+    #: The other way out that the default :meth:`refusal` names.
+    remedy: ClassVar[str] = "remove the section"
     cfg_optimization: ClassVar[dict[str, bool]] = {"fused_loop": False, "per_step": False}
     taichi: ClassVar[str | None] = None
     numpy: ClassVar[str | None] = None
@@ -106,7 +108,7 @@ class Feature:
         if scheme not in cls.schemes:
             return (f"{cls.describe()} runs with the {' or '.join(cls.schemes)} scheme only "
                     f"(integration.scheme is {scheme}); set integration.scheme: "
-                    f"{cls.schemes[0]}, or remove the section")
+                    f"{cls.schemes[0]}, or {cls.remedy}")
         if launch is not None and launch not in cls.launches:
             return (f"{cls.describe()} runs with the {' or '.join(cls.launches)} launch only "
                     f"(integration.launch is {launch}); set integration.launch: auto")

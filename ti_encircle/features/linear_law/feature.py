@@ -17,17 +17,10 @@ class LinearLaw(Feature):
     path = "controller.law: linear"
     schemes = ("explicit",)
     cfg_optimization = {"fused_loop": False, "per_step": True}
+    remedy = "set controller.law: song2022"
     taichi = "ti_encircle.features.linear_law.hooks"
     numpy = "ti_encircle.features.linear_law.numpy"
 
     @classmethod
     def spec(cls, cfg, problem):
         return spec_from_config(getattr(cfg, "controller", None))
-
-    @classmethod
-    def refusal(cls, spec, scheme, launch):
-        if scheme not in cls.schemes:
-            return (f"controller.law: linear runs with the explicit scheme only (integration."
-                    f"scheme is {scheme}); set integration.scheme: explicit (or auto), or "
-                    "controller.law: song2022")
-        return None

@@ -22,17 +22,10 @@ class Saturation(Feature):
     # so that the plant got the unsaturated input while the recorded u was the saturated one
     # (measured against the NumPy reference, tests/test_laws.py)
     cfg_optimization = {"fused_loop": False, "per_step": False}
+    remedy = "remove vehicle.max_accel"
     taichi = "ti_encircle.features.saturation.hooks"
     numpy = "ti_encircle.features.saturation.numpy"
 
     @classmethod
     def spec(cls, cfg, problem):
         return spec_from_config(getattr(cfg, "vehicle", None))
-
-    @classmethod
-    def refusal(cls, spec, scheme, launch):
-        if scheme not in cls.schemes:
-            return (f"vehicle.max_accel (saturation) runs with the explicit scheme only "
-                    f"(integration.scheme is {scheme}); set integration.scheme: explicit (or "
-                    "auto), or remove vehicle.max_accel")
-        return None
