@@ -15,7 +15,8 @@ import numpy as np
 from ..errors import ConfigError
 
 __all__ = ["TRIGGER_NONE", "TRIGGER_THRESHOLD", "SampledSpec", "sampled_spec",
-           "MAX_SCHEDULE_GRAPHS", "schedule_links", "schedule_log"]
+           "MAX_SCHEDULE_GRAPHS", "schedule_links", "schedule_log", "proximity_log",
+           "proximity_pairs"]
 
 #: ``SampledSpec.trigger_kind`` codes (also the Taichi kernel's).
 TRIGGER_NONE, TRIGGER_THRESHOLD = 0, 1
@@ -145,3 +146,23 @@ def schedule_log(problem, batch: int, drop_steps=None):
     for k in range(0, int(problem.n_steps) + 1, int(sw.period)):
         log.switch(k, [sw.graphs[(k // sw.period) % len(sw.graphs)]] * batch)
     return log.finish()
+
+
+def proximity_log(problem, batch: int, drop_steps=None):
+    """An empty graph record for a sampled run that switches by proximity: the backend calls
+    its ``switch(k, edges)`` as it rebuilds each member's graph and ``finish()`` at the end
+    (the record of :func:`schedule_log`, kept as the run goes)."""
+    from ..features.switching.spec import GraphLogs
+
+    return GraphLogs(problem.comm.switching, problem.record_steps, problem.n_steps, batch,
+                     drop_steps)
+
+
+def proximity_pairs(positions, radius: float):
+    """(E, 2) follower pairs (numbers 1..M, i < j) closer than ``radius`` (m), from the dense
+    distances of ``positions`` (M, 2) m: the graph a sampled run that switches by proximity
+    takes in the reference."""
+    from ..features.switching.numpy import dense_proximity_edges
+
+    return dense_proximity_edges(positions, radius)
+

@@ -58,7 +58,7 @@ STRING_KEYS = ("case_key", "status", "error", "backend", "scheme", "topology.kin
 
 #: Row entries under these prefixes may be strings (the communication report names its models;
 #: the exchange its trigger, the slots their rule, the collisions the filter's method).
-STRING_PREFIXES = ("communication.", "exchange.", "slots.", "collisions.", "feasibility.")
+STRING_PREFIXES = ("communication.", "exchange.", "slots.", "collisions.", "feasibility.", "control.")
 
 
 def file_digest(path: Path) -> str:

@@ -174,13 +174,12 @@ class SampledExchange:
         R_c at the start of step k (this member's own graph, from the dense distances), the
         pinned followers' leader links kept; links that stay keep what they hold and their
         Gilbert-Elliott states, new ones hold nothing."""
-        from ...features.switching.numpy import dense_proximity_edges
-        from ...features.switching.spec import GraphLogs
+        from ...problem.sampling import proximity_log, proximity_pairs
 
-        edges = dense_proximity_edges(x[1:, 0:2], self.prox.radius)
+        edges = proximity_pairs(x[1:, 0:2], self.prox.radius)
         if k == 0:
             drop = None if self.comm.dropout is None else self.drop[None]
-            self.log = GraphLogs(self.prox, self.problem.record_steps, self.n_steps, 1, drop)
+            self.log = proximity_log(self.problem, 1, drop)
         self.log.switch(k, [edges])
         r = np.concatenate([edges[:, 0], edges[:, 1]])
         s = np.concatenate([edges[:, 1], edges[:, 0]])
