@@ -55,6 +55,12 @@ from .launch_choice import PER_STEP_MIN_AGENTS  # noqa: E402 - the engine's rule
 #: ``tests/test_estimate.py`` checks they agree.
 FUSED_CHUNK_AGENT_STEPS = 10_000_000
 
+#: A sampled step over an explicit one of the same swarm and launch, measured side by side:
+#: 2.75x at 10^4 followers (fused loop) and 2.25x at 10^5 (per-step launches)
+#: (experiments/bench/comm_cost/README.md). The calibration times explicit steps; a sampled
+#: run is priced as those times this factor.
+SAMPLED_PER_EXPLICIT = 2.5
+
 _FEATURES = ("proximity", "avoidance", "maneuver", "noise", "delay", "loss", "dropout",
              "switching")
 
@@ -224,7 +230,7 @@ def estimate_time(cfg, topology=None, scheme: str | None = None, *, startup: boo
         The built graph: its edge count, and ``integration.scheme: auto`` resolved with it. Without
         it the edges are estimated from ``topology.kind`` (:func:`ti_encircle.problem.memory.estimate_edges`)
         and ``auto`` is planned as ``implicit`` (the dearer), unless ``scheme`` says.
-    scheme : {"explicit", "implicit"}, optional
+    scheme : {"explicit", "implicit", "sampled"}, optional
         The resolved scheme (:func:`ti_encircle.problem.scheme_choice.choose_scheme`).
     startup : bool
         Count the interpreter, imports and ``ti.init`` (a command-line run).
@@ -289,6 +295,8 @@ def estimate_time(cfg, topology=None, scheme: str | None = None, *, startup: boo
         per_step = c["per_step_step_s"] + b * (n * c["per_step_agent_step_s"] + nnz * c["per_step_nnz_step_s"])
     else:
         per_step = c["explicit_step_s"] + b * (n * c["explicit_agent_step_s"] + nnz * c["explicit_nnz_step_s"])
+    if scheme == "sampled":  # each follower's closed-form solve and the exchange
+        per_step *= SAMPLED_PER_EXPLICIT
     if features and scheme == "explicit" and launch == "fused_loop":
         per_step += b * n * c["full_agent_step_s"]  # the full instance, features compiled in
     for f in features:
