@@ -82,6 +82,7 @@ def test_load_results_refuses_a_folder_that_is_not_a_sweep(tmp_path):
         studies.load_results(tmp_path)
 
 
+@pytest.mark.slow  # every figure of a run in two vector formats (tests/test_plotting.py keeps one figure's)
 def test_run_writes_pdf_and_svg_and_bad_formats_exit_2(tmp_path, capsys):
     out = tmp_path / "run"
     assert main(["run", str(PAPER), "--out", str(out), "--quiet", "--format", "pdf,svg",
