@@ -14,10 +14,12 @@ import types
 
 from ti_encircle.features.communication import numpy as _np_comm
 from ti_encircle.features.communication import taichi as _ti_comm
+from ti_encircle.features.communication import taichi_loss as _ti_loss
 from ti_encircle.features.communication import links as _links
 
 #: The link rules of the three modules under one name.
-cl = types.SimpleNamespace(**{**vars(_links), **vars(_np_comm), **vars(_ti_comm)})
+cl = types.SimpleNamespace(**{**vars(_links), **vars(_np_comm), **vars(_ti_comm),
+                              **vars(_ti_loss)})
 from ti_encircle.topology import topology_from_edges
 
 Z = 3.29  # 99.9 % two-sided
@@ -123,7 +125,7 @@ def test_taichi_loss_rules_match_numpy():
             s = state[e]
             for k in range(steps):
                 bern[k, e] = ti.select(cl.func_bernoulli_lost(3, 1, k, recv[e], send[e], 0.3), 1, 0)
-                lost = cl.func_bernoulli_lost(3, 1, k, recv[e], send[e], ti.select(s == 1, 0.8, 0.02))
+                lost = cl.func_ge_lost(3, 1, k, recv[e], send[e], ti.select(s == 1, 0.8, 0.02))
                 s = cl.func_ge_next(s, 3, 1, k, recv[e], send[e], 0.05, 0.25)
                 ge[k, e] = ti.select(lost, 1, 0)
             state[e] = s

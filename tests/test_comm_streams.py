@@ -144,10 +144,10 @@ def test_taichi_and_numpy_draw_the_same_numbers():
     g_err = np.abs(ti_out[:, 6:] - np_out[:, 6:])
     scale = np.maximum(np.abs(np_out[:, 6:]), np.array([0.1, 0.1, 0.02, 0.02, 0.003, 0.003] * 4))
     assert np.all(g_err <= 16 * np.finfo(float).eps * scale)
-    from ti_encircle.core.ziggurat import ZIG_RATIO, zig_point
+    from ti_encircle.core.ziggurat import ZIG_RATIO, zig_word_point
 
-    w = np.concatenate([cs.philox4x32(c[2], c[3], c[4], b, c[0], c[1]) for b in range(4)], 1)
-    u, layer, _ = zig_point(w[:, :12], w[:, 12 + np.arange(12) // 4] >> (8 * (np.arange(12) % 4)))
+    w = np.concatenate([cs.philox4x32(c[2], c[3], c[4], b, c[0], c[1]) for b in range(3)], 1)
+    u, layer, _ = zig_word_point(w)
     fast = np.abs(u) < ZIG_RATIO[layer]  # the link noise's fast-path draws
     assert 0.98 < fast.mean() < 0.99
     assert np.array_equal(ti_out[:, 6:18][fast], np_out[:, 6:18][fast])

@@ -24,16 +24,17 @@ and JAX; it passes BigCrush. :func:`philox4x32` is NumPy, vectorised over any br
 its arguments; :func:`func_philox4x32` is the same rounds as a Taichi ``ti.func`` on u32/u64
 arithmetic (32x32 -> 64 bit products), which Taichi 1.7 compiles on the CPU (and GPU) backends.
 
-**Uniforms** come in two widths. The 52-bit pair (:func:`uniform_pair`, the loss and dropout
-draws) takes 26 bits of each of two output words: ``u = (k + 1/2) 2^-52`` with
-``k = (w0 >> 6) 2^26 + (w1 >> 6)`` in [0, 2^52). The 32-bit quad (:func:`uniform_quad`) takes
-one word each: ``u = (w + 1/2) 2^-32``, four uniforms a block; the noise's ziggurat takes its
-uniforms in (-1, 1) as ``2 u - 1`` of these words (exact). Both lie strictly inside
+**Uniforms** come in two widths. The 52-bit pair (:func:`uniform_pair`, the Gilbert-Elliott,
+dropout and sampled-exchange loss draws) takes 26 bits of each of two output words:
+``u = (k + 1/2) 2^-52`` with ``k = (w0 >> 6) 2^26 + (w1 >> 6)`` in [0, 2^52). The 32-bit quad
+(:func:`uniform_quad`, the explicit scheme's Bernoulli loss, four steps a block) takes one word
+each: ``u = (w + 1/2) 2^-32``, four uniforms a block; the noise's ziggurat takes its uniforms in
+(-1, 1) from the high 24 bits of a word. Both lie strictly inside
 (0, 1), symmetric about 1/2, and every operation is exact in float64 (the scale is a power of
 two), so **the NumPy and Taichi uniforms are equal bit for bit**.
 
 **Gaussians** are exact standard normal draws by the ziggurat method from 32-bit words
-(:mod:`ti_encircle.core.ziggurat`: 12 from four blocks, about 98.5 % of them by one table look-up,
+(:mod:`ti_encircle.core.ziggurat`: 12 from three blocks, about 98.5 % of them by one table look-up,
 one comparison and one multiplication, the rest by a slow path that takes more blocks). The fast
 path agrees between NumPy and Taichi to the bit, the slow path (``exp``, ``log`` of each side's
 maths library) to rounding.
@@ -47,11 +48,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from .ziggurat import ZIG_RATIO, ZIG_RETRY, zig_point, zig_slow
+from .ziggurat import ZIG_RATIO, ZIG_RETRY, zig_slow, zig_word_point
 
 __all__ = [
     "PHILOX_M0", "PHILOX_M1", "PHILOX_W0", "PHILOX_W1", "PHILOX_ROUNDS", "CH_NOISE",
-    "N_NOISE_BLOCKS", "CH_LOSS", "CH_GE_TRANSITION", "CH_GE_INITIAL", "CH_DROPOUT", "WORD_MAX",
+    "N_NOISE_BLOCKS", "CH_BERNOULLI", "CH_LOSS", "CH_GE_TRANSITION", "CH_GE_INITIAL", "CH_DROPOUT", "WORD_MAX",
     "UNIFORM_SCALE", "UNIFORM32_SCALE", "CH_NOISE_SUM", "philox4x32", "uniform_pair",
     "uniform_quad", "normals12", "link_noise", "receiver_noise",
 ]
@@ -66,14 +67,18 @@ WORD_MAX = 2**32 - 1
 # --- channels (ctr[3]): one block of 4 words = 2 52-bit uniforms, or 4 32-bit uniforms, per
 # channel ------------------------------------------------------------------------------------------
 #: Noise on the 12 broadcast columns of one link (see comm_links.BROADCAST_COLUMNS): channel
-#: CH_NOISE + b gives the ziggurat uniforms of columns 4 b .. 4 b + 3, b = 0..2, and CH_NOISE + 3
-#: their layers (:func:`normals12`; the slow path's channels start at ``ziggurat.ZIG_RETRY``).
+#: CH_NOISE + b gives the ziggurat words of columns 4 b .. 4 b + 3, b = 0..2 (:func:`normals12`;
+#: the slow path's channels start at ``ziggurat.ZIG_RETRY``).
 CH_NOISE = 0
 N_NOISE_BLOCKS = 3
 #: The summed noise of a receiver's links (no loss: :func:`receiver_noise`), with sender word 0:
-#: channels CH_NOISE_SUM .. CH_NOISE_SUM + 3, as CH_NOISE's.
+#: channels CH_NOISE_SUM .. CH_NOISE_SUM + 2, as CH_NOISE's.
 CH_NOISE_SUM = 12
-#: Packet loss: uniform 0 decides whether the packet of this step is lost.
+#: Bernoulli packet loss of the explicit scheme: the block of step word k // 4 gives the 32-bit
+#: uniforms of steps 4 (k // 4) .. 4 (k // 4) + 3, word k mod 4 that of step k.
+CH_BERNOULLI = 4
+#: Packet loss (the Gilbert-Elliott chain's, and the sampled scheme's messages): uniform 0
+#: decides whether the packet of this step is lost.
 CH_LOSS = 8
 #: Gilbert-Elliott chain: uniform 0 decides the transition after this step.
 CH_GE_TRANSITION = 9
@@ -173,7 +178,7 @@ def normals12(seed, member, step, receiver, sender, channel0) -> np.ndarray:
     seed, member, step, receiver, sender : int or array_like of int
         Broadcast to a common shape S.
     channel0 : int
-        The first of the four channels ``channel0 .. channel0 + 3`` (the slow path's blocks:
+        The first of the three channels ``channel0 .. channel0 + 2`` (the slow path's blocks:
         channels ``ZIG_RETRY + 32 a + channel0 + c``).
 
     Returns
@@ -185,10 +190,9 @@ def normals12(seed, member, step, receiver, sender, channel0) -> np.ndarray:
     words = np.broadcast_arrays(*(np.asarray(v, dtype=np.int64) for v in
                                   (seed, member, step, receiver, sender)))
     sd, mb, st, rc, sn = words
-    blocks = [philox4x32(st, rc, sn, channel0 + b, sd, mb) for b in range(N_NOISE_BLOCKS + 1)]
-    w_u = np.concatenate(blocks[:N_NOISE_BLOCKS], axis=-1)  # (*S, 12)
-    shifts = np.uint32(8) * (np.arange(12, dtype=np.uint32) % np.uint32(4))
-    u, layer, x = zig_point(w_u, blocks[N_NOISE_BLOCKS][..., np.arange(12) // 4] >> shifts)
+    w = np.concatenate([philox4x32(st, rc, sn, channel0 + b, sd, mb)
+                        for b in range(N_NOISE_BLOCKS)], axis=-1)  # (*S, 12)
+    u, layer, x = zig_word_point(w)
     slow = ~(np.abs(u) < ZIG_RATIO[layer])
     if slow.any():
         sd, mb, st, rc, sn = (np.broadcast_to(v[..., None], x.shape)[slow] for v in words)

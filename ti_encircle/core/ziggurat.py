@@ -12,8 +12,10 @@ The density ``f(x) = exp(-x^2 / 2)`` is covered by ``ZIG_LAYERS`` = 256 layers o
 ``ZIG_V`` (the bottom one a rectangle up to ``ZIG_R`` plus the tail beyond it), with right edges
 ``ZIG_X[0] = V / f(R) > ZIG_X[1] = R > ... > ZIG_X[256] = 0``. One draw:
 
-1. a point: ``u = (w + 1/2) 2^-31 - 1`` in (-1, 1) from one 32-bit word w, and a layer
-   ``i`` in 0 .. 255 from 8 other bits; ``x = u ZIG_X[i]``;
+1. a point: a layer ``i`` in 0 .. 255 from the low 8 bits of a 32-bit word w and
+   ``u = (m + 1/2) 2^-23 - 1`` in (-1, 1) from its high 24 bits m (the first point; the slow
+   path's new points take ``u = (w + 1/2) 2^-31 - 1`` of a whole word and the layer from another
+   word); ``x = u ZIG_X[i]``;
 2. if ``|u| < ZIG_X[i + 1] / ZIG_X[i]`` the point lies in the layer's rectangle under the curve:
    the draw is x (the fast path);
 3. otherwise, in layer 0, a draw from the tail beyond R (Marsaglia's method: ``xt = -ln(v1) / R``,
@@ -22,9 +24,11 @@ The density ``f(x) = exp(-x^2 / 2)`` is covered by ``ZIG_LAYERS`` = 256 layers o
    curve, ``f1 + v1 (f0 - f1) < 1`` with ``f0 = exp(-(X_i^2 - x^2) / 2)`` and
    ``f1 = exp(-(X_{i+1}^2 - x^2) / 2)``; if it is rejected a new point is drawn (step 1).
 
-Counter words (:mod:`ti_encircle.core.streams`): the 12 Gaussians of one counter take four
-Philox blocks, channels ``ch0 + b`` (b = 0..2: the uniforms of Gaussians 4b .. 4b + 3) and
-``ch0 + 3`` (bytes 0..3 of its words 0..2: the layers of Gaussians 0..11). A draw that leaves the
+Counter words (:mod:`ti_encircle.core.streams`): the 12 Gaussians of one counter take three
+Philox blocks, channels ``ch0 + b`` (b = 0..2: the words of Gaussians 4b .. 4b + 3, each word
+its draw's layer and uniform, as NumPy's single-precision ziggurat splits a word). Until
+2026-12-24 a fourth block gave the layers and the uniforms had 32 bits; a quarter of the noise's
+Philox work for 8 bits of a uniform that is then scaled by a layer's width. A draw that leaves the
 fast path takes attempt a = 0, 1, ... the block of channel ``ZIG_RETRY + 32 a + ch0 + c`` (c its
 column): its words 2 and 3 are the attempt's v1, v2, and for a >= 1 its words 0 and 1 the new
 point (u, layer). The tail keeps its sign and loops on the next attempts' (v1, v2). A draw that
@@ -44,7 +48,7 @@ import math
 import numpy as np
 
 __all__ = ["ZIG_LAYERS", "ZIG_R", "ZIG_V", "ZIG_X", "ZIG_RATIO", "ZIG_RETRY", "ZIG_MAX_ATTEMPTS",
-           "UNIFORM31_SCALE", "zig_point", "zig_slow"]
+           "UNIFORM31_SCALE", "UNIFORM23_SCALE", "zig_point", "zig_word_point", "zig_slow"]
 
 #: Number of layers, the start of the tail and the area of one layer (Marsaglia and Tsang 2000,
 #: the 256-layer constants; ``f`` not normalised).
@@ -59,6 +63,8 @@ ZIG_RETRY = 256
 ZIG_MAX_ATTEMPTS = 64
 #: ``u = (w + 1/2) 2^-31 - 1``: a 32-bit word to a uniform in (-1, 1), exact in float64.
 UNIFORM31_SCALE = 2.0**-31
+#: ``u = (m + 1/2) 2^-23 - 1``: the 24 high bits m of a word to a uniform in (-1, 1).
+UNIFORM23_SCALE = 2.0**-23
 
 
 def _tables() -> tuple[np.ndarray, np.ndarray]:
@@ -80,6 +86,15 @@ def zig_point(w_u, w_layer) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A ziggurat point from its two words: (u in (-1, 1), layer 0..255, x = u X[layer])."""
     u = (np.asarray(w_u, dtype=np.float64) + 0.5) * UNIFORM31_SCALE - 1.0
     layer = (np.asarray(w_layer, dtype=np.uint32) & np.uint32(0xFF)).astype(np.int64)
+    return u, layer, u * ZIG_X[layer]
+
+
+def zig_word_point(w) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A first point from one 32-bit word: its low 8 bits the layer, its high 24 bits m the
+    uniform ``u = (m + 1/2) 2^-23 - 1`` in (-1, 1); ``x = u ZIG_X[layer]``."""
+    w = np.asarray(w, dtype=np.uint32)
+    u = ((w >> np.uint32(8)).astype(np.float64) + 0.5) * UNIFORM23_SCALE - 1.0
+    layer = (w & np.uint32(0xFF)).astype(np.int64)
     return u, layer, u * ZIG_X[layer]
 
 

@@ -14,8 +14,8 @@ import taichi as ti
 
 from ...core.streams import (CH_NOISE, CH_NOISE_SUM, N_NOISE_BLOCKS, PHILOX_M0, PHILOX_M1,
                              PHILOX_ROUNDS, PHILOX_W0, PHILOX_W1, UNIFORM32_SCALE, UNIFORM_SCALE)
-from ...core.ziggurat import (UNIFORM31_SCALE, ZIG_LAYERS, ZIG_MAX_ATTEMPTS, ZIG_R, ZIG_RATIO,
-                              ZIG_RETRY, ZIG_X)
+from ...core.ziggurat import (UNIFORM23_SCALE, UNIFORM31_SCALE, ZIG_LAYERS, ZIG_MAX_ATTEMPTS,
+                              ZIG_R, ZIG_RATIO, ZIG_RETRY, ZIG_X)
 
 __all__ = ["func_philox4x32", "func_uniform_pair", "func_uniform_quad", "func_normals12",
            "func_link_noise", "func_receiver_noise", "install_tables"]
@@ -110,6 +110,15 @@ def func_zig_point(wu, wl, tab: ti.template()):
 
 
 @ti.func
+def func_zig_word_point(w, tab: ti.template()):
+    """A ziggurat point from one 32-bit word: its low 8 bits the layer, its high 24 the uniform
+    (:func:`ti_encircle.core.ziggurat.zig_word_point`: the first point of a draw)."""
+    u = (ti.cast(w >> ti.u32(8), ti.f64) + ti.f64(0.5)) * ti.f64(UNIFORM23_SCALE) - ti.f64(1.0)
+    lay = ti.cast(w & ti.u32(0xFF), ti.i32)
+    return u, lay, u * tab[0, lay]
+
+
+@ti.func
 def func_zig_slow(x0, u0, lay0, seed, member, step, receiver, sender, ch):
     """The slow path of one draw (:func:`ti_encircle.core.ziggurat.zig_slow`): attempt a takes
     the block of channel ``ZIG_RETRY + 32 a + ch`` (ch = channel0 + its column)."""
@@ -158,12 +167,11 @@ def func_normals12(seed, member, step, receiver, sender, channel0):
     g = ti.Vector.zero(ti.f64, 12)
     us = ti.Vector.zero(ti.f64, 12)
     lays = ti.Vector.zero(ti.i32, 12)
-    wl = func_philox4x32(step, receiver, sender, channel0 + N_NOISE_BLOCKS, seed, member)
     slow = 0
     for blk in ti.static(range(N_NOISE_BLOCKS)):
         w = func_philox4x32(step, receiver, sender, channel0 + blk, seed, member)
         for c in ti.static(range(4)):
-            u, lay, x = func_zig_point(w[c], wl[blk] >> ti.u32(8 * c), tab)
+            u, lay, x = func_zig_word_point(w[c], tab)
             g[4 * blk + c] = x
             us[4 * blk + c] = u
             lays[4 * blk + c] = lay

@@ -15,10 +15,10 @@ class Communication(Feature):
     name = "communication"
     path = "communication"
     schemes = ("explicit", "sampled")
-    # the fused instance without Taichi's CFG optimisation: with it, its fresh compile doubled
-    # (21 -> 42 s of CPU) for 0.4-0.9x off the links' cost ratios in the fused loop
-    # (experiments/bench/comm_cost/README.md); per-step launches keep it (12.3 -> 13.3 s)
-    cfg_optimization = {"fused_loop": False, "per_step": True}
+    # both instances with Taichi's CFG optimisation, as the perfect-link kernel: the fused one
+    # then compiles fresh in about 27 s (9 s without), once a machine, and its steps are
+    # 0.15-0.25 of a perfect step cheaper (experiments/bench/comm_cost/README.md, fourth pass)
+    cfg_optimization = {"fused_loop": True, "per_step": True}
     sampled_exchange = True  # the sampled scheme's messages carry noise, loss, delay, dropout
     taichi = "ti_encircle.features.communication.hooks"
     numpy = "ti_encircle.features.communication.numpy_stage"

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...core.streams import (CH_GE_INITIAL, CH_GE_TRANSITION, CH_LOSS, link_noise,
-                             receiver_noise, uniform_pair)
+from ...core.streams import (CH_BERNOULLI, CH_GE_INITIAL, CH_GE_TRANSITION, CH_LOSS,
+                             link_noise, receiver_noise, uniform_pair, uniform_quad)
 from .links import BAD, ge_stationary_bad
 
 __all__ = ["broadcast", "bernoulli_lost", "ge_initial_state", "ge_step", "hold", "ring_init",
@@ -38,11 +38,15 @@ def broadcast(state: np.ndarray, target: np.ndarray) -> np.ndarray:
 def bernoulli_lost(seed, member, step, receiver, sender, p: float) -> np.ndarray:
     """Whether the packet of each link at ``step`` is lost, independently with probability p.
 
-    Lost iff ``u < p`` with u uniform 0 of channel ``CH_LOSS``: p = 0 never loses (u > 0) and
-    p = 1 always does (u < 1). Arguments broadcast as in :func:`comm_streams.uniform_pair`.
-    Returns a bool array of the broadcast shape.
+    Lost iff ``u < p`` with u the 32-bit uniform of the step: word ``step mod 4`` of the block of
+    step word ``step // 4``, channel ``CH_BERNOULLI`` (one block serves four steps of a link).
+    p = 0 never loses (u > 0) and p = 1 always does (u < 1). Arguments broadcast as in
+    :func:`comm_streams.uniform_pair`. Returns a bool array of the broadcast shape.
     """
-    return uniform_pair(seed, member, step, receiver, sender, CH_LOSS)[..., 0] < p
+    step = np.asarray(step, dtype=np.int64)
+    u = uniform_quad(seed, member, step // 4, receiver, sender, CH_BERNOULLI)
+    word = np.broadcast_to(step % 4, u.shape[:-1])
+    return np.take_along_axis(u, word[..., None], axis=-1)[..., 0] < p
 
 
 

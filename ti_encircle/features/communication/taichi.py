@@ -1,5 +1,5 @@
-"""Taichi device helpers of imperfect communication (issue 13): loss draws, the links of a step,
-the received neighbour sums, the delay ring's slots, dropout.
+"""Taichi device helpers of imperfect communication (issue 13): the links of a step, the received
+neighbour sums, the delay ring's slots, dropout (the loss rules are in :mod:`.taichi_loss`).
 
 Per link and step, the rules of :mod:`.numpy` (written separately) on the
 streams of :mod:`ti_encircle.backends.taichi.streams`. Link slots and layouts are those of :mod:`.links`.
@@ -10,27 +10,11 @@ import taichi as ti
 
 from ...core.columns import Columns
 from ...backends.taichi.stages import func_observer_residuals
-from ...core.streams import CH_GE_INITIAL, CH_GE_TRANSITION, CH_LOSS
+from ...core.streams import CH_BERNOULLI, CH_GE_INITIAL, CH_GE_TRANSITION, CH_LOSS
 from .links import BAD
-from ...backends.taichi.streams import func_link_noise, func_receiver_noise, func_uniform_pair
-
-
-@ti.func
-def func_bernoulli_lost(seed, member, step, receiver, sender, p):
-    """Taichi :func:`bernoulli_lost` for one link: True iff its packet of ``step`` is lost."""
-    u = func_uniform_pair(seed, member, step, receiver, sender, CH_LOSS)
-    return u[0] < p
-
-
-@ti.func
-def func_ge_next(st, seed, member, step, receiver, sender, p_gb, p_bg):
-    """The Gilbert-Elliott state after ``step`` from state ``st``, Taichi :func:`ge_step` (its
-    transition; its loss is :func:`func_bernoulli_lost` with the state's loss probability)."""
-    u = func_uniform_pair(seed, member, step, receiver, sender, CH_GE_TRANSITION)[0]
-    new = ti.select(u < p_gb, 1, 0)
-    if st == BAD:
-        new = ti.select(u >= p_bg, 1, 0)
-    return new
+from .taichi_loss import func_bernoulli_bits, func_ge_move
+from ...backends.taichi.streams import (func_link_noise, func_philox4x32, func_receiver_noise,
+                                        func_u52)
 
 
 @ti.func
@@ -69,7 +53,9 @@ OFF, FRESH = 3, 4
 #: LINK_COUNT.ring_read]``, plus the step's noise; nothing is copied into ``held``.
 RING = 5
 #: ``ge`` bit 1 (bit 0 is the Gilbert-Elliott state): the link's packet of the next step is
-#: lost, drawn one step ahead by :func:`func_comm_step`.
+#: lost, drawn one step ahead by :func:`func_comm_step`. With Bernoulli loss ``ge`` holds instead
+#: the four outcomes of the block of step k + 1 (bits 1 .. 4, :func:`func_bernoulli_bits`),
+#: drawn when step k + 1 opens a block (k + 1 divisible by 4) or the link is fresh.
 LOST_NEXT = 2
 #: ``cscal`` (float64), by name: ``noise_std`` (3 words: sigma of p, v, a); the Bernoulli ``p``;
 #: the Gilbert-Elliott ``p_gb``, ``p_bg``, ``loss_good``, ``loss_bad`` (as
@@ -176,10 +162,10 @@ def func_comm_step(src: ti.template(), tsrc: ti.template(), indptr: ti.template(
     if delay > 0:
         for w in range(ti.cast(ti.select(k == 0, depth, 1), ti.i32)):
             slot = ti.select(k == 0, w, func_ring_write_slot(k, depth))
-            for c in ti.static(range(12)):
-                ring[b, slot, i, c] = func_sent_value(src, tsrc, b, i, c)
-                if q == 0:
-                    ring[b, slot, 0, c] = func_sent_value(src, tsrc, b, 0, c)
+            for a in range(ti.select(q == 0, 2, 1)):  # follower i, then (q = 0) the leader
+                ag = ti.select(a == 0, i, 0)
+                for c in ti.static(range(12)):
+                    ring[b, slot, ag, c] = func_sent_value(src, tsrc, b, ag, c)
     read = func_ring_read_slot(k, ti.max(depth, 1))
     if delay > 0 and q == 0:  # where this step's delayed packets are (deliv = RING)
         ccount[b, LINK_COUNT.ring_read] = ti.cast(read, ti.f64)
@@ -221,19 +207,59 @@ def func_comm_step(src: ti.template(), tsrc: ti.template(), indptr: ti.template(
                     # copied into ``held`` only where the next one is lost (the same draws)
                     word = ge[b, e]
                     st = word & 1
-                    if model == 2 and fresh == 1:  # the stationary law at k = 0 or a switch-on
-                        u0 = func_uniform_pair(loss_seed, mem, k, i, j, CH_GE_INITIAL)[0]
-                        st = ti.select(u0 < fctl[4], 1, 0)
                     lost = (word >> 1) & 1
-                    if fresh == 1:
-                        lost = ti.select(func_bernoulli_lost(loss_seed, mem, k, i, j, ti.select(
-                            st == BAD, p_bad, p_good)), 1, 0)
+                    if model == 1:  # the step's bit of its block
+                        lost = (word >> (1 + k % 4)) & 1
+                    bern = word
                     st_next = 0
+                    lost_next = 0
+                    # the link's draws of this step, as bits d of ``want`` taken in turn (one
+                    # call site): 0 the stationary Gilbert-Elliott state (a fresh link), 1 the
+                    # loss of step k (a fresh link), 2 the chain's transition, 3 the next loss;
+                    # Bernoulli: 1 and 3 draw the blocks of four steps (k, k + 1 opening one)
+                    want = 8 | ti.select(fresh == 1, 2, 0)
                     if model == 2:
-                        st_next = func_ge_next(st, loss_seed, mem, k, i, j, p_gb, p_bg)
-                    lost_next = ti.select(func_bernoulli_lost(loss_seed, mem, k + 1, i, j, ti.select(
-                        st_next == BAD, p_bad, p_good)), 1, 0)
-                    ge[b, e] = st_next | (lost_next * LOST_NEXT)
+                        want |= 4 | ti.select(fresh == 1, 1, 0)
+                    elif (k + 1) % 4 != 0:
+                        want &= 2
+                    while want != 0:
+                        d = 3
+                        if want & 1 != 0:
+                            d = 0
+                        elif want & 2 != 0:
+                            d = 1
+                        elif want & 4 != 0:
+                            d = 2
+                        want &= want - 1
+                        ch = CH_LOSS
+                        stp = k + ti.select(d == 3, 1, 0)
+                        if model == 1:
+                            ch = CH_BERNOULLI
+                            stp = stp // 4
+                        elif d == 0:
+                            ch = CH_GE_INITIAL
+                        elif d == 2:
+                            ch = CH_GE_TRANSITION
+                        w = func_philox4x32(stp, i, j, ch, loss_seed, mem)
+                        u = func_u52(w[0], w[1])
+                        if model == 1:
+                            bern = func_bernoulli_bits(w, p_good)
+                            if d == 1:
+                                lost = (bern >> (1 + k % 4)) & 1
+                        elif d == 0:
+                            st = ti.select(u < fctl[4], 1, 0)
+                        elif d == 1:
+                            lost = ti.select(u < ti.select(st == BAD, p_bad, p_good), 1, 0)
+                        elif d == 2:
+                            st_next = func_ge_move(st, u, p_gb, p_bg)
+                        else:
+                            lost_next = ti.select(u < ti.select(st_next == BAD, p_bad, p_good),
+                                                  1, 0)
+                    if model == 1:  # the bits of the block of step k + 1
+                        lost_next = (bern >> (1 + (k + 1) % 4)) & 1
+                        ge[b, e] = bern
+                    else:
+                        ge[b, e] = st_next | (lost_next * LOST_NEXT)
                     need = ti.select(lost == 0, lost_next, fresh)  # held is read at step k + 1
                     if delay > 0:  # a delayed link reads held at this step (deliv 0)
                         need = ti.select(lost == 0, 1, fresh)
@@ -248,12 +274,11 @@ def func_comm_step(src: ti.template(), tsrc: ti.template(), indptr: ti.template(
                         else:
                             for c in ti.static(range(12)):
                                 v[c] = src[b, j, 6 + c]
-                        if lost == 0:
+                        if lost == 0:  # lost (k = 0 or a link switched on): it holds the value sent
                             for c in ti.static(range(12)):
-                                held[b, e, c] = v[c] + nz[c]
-                        else:  # k = 0 or a link switched on, lost: it holds the value sent
-                            for c in ti.static(range(12)):
-                                held[b, e, c] = v[c]
+                                v[c] = v[c] + nz[c]
+                        for c in ti.static(range(12)):
+                            held[b, e, c] = v[c]
                     deliv[b, e] = ti.select(delay > 0, 0, 1 - lost)
                 else:  # nothing is ever lost: the live value, or the ring's slot ``read`` (delay)
                     deliv[b, e] = ti.select(delay > 0, RING, 1)
@@ -339,22 +364,25 @@ def func_comm_residuals(state: ti.template(), target: ti.template(), indptr: ti.
         if pin > 0.0:
             w2 += pin * pin
     else:
-        for e in range(indptr[q], indptr[q + 1]):
-            j = indices[e] + 1
+        stop = indptr[q + 1]
+        for s in range(indptr[q], stop + ti.select(pin > 0.0, 1, 0)):  # the CSR entries, the pin
+            e = s
+            j = 0
+            if s < stop:
+                j = indices[s] + 1
+            else:
+                e = nnz + q
             how = deliv[b, e]
             if how < DEAD or how == RING:  # dropout, switching: a removed (DEAD, OFF) link adds nothing
                 got = func_received(state, target, held, noise, ring, how, noisy, rd, b, e, j)
-                for c in ti.static(range(12)):
-                    z[c] += state[b, i, 6 + c] - got[c]
-                w2 += 1.0
-        if pin > 0.0:
-            e = nnz + q
-            how = deliv[b, e]
-            if how != DEAD:
-                got = func_received(state, target, held, noise, ring, how, noisy, rd, b, e, 0)
-                for c in ti.static(range(12)):
-                    z[c] += pin * (state[b, i, 6 + c] - got[c])
-                w2 += pin * pin
+                if s < stop:
+                    for c in ti.static(range(12)):
+                        z[c] += state[b, i, 6 + c] - got[c]
+                    w2 += 1.0
+                else:
+                    for c in ti.static(range(12)):
+                        z[c] += pin * (state[b, i, 6 + c] - got[c])
+                    w2 += pin * pin
     if summed == 1:  # noise without loss: z -= sum_j a_ij n_ij, drawn as one Gaussian a column
         g = func_receiver_noise(cctrl[LINK_CTRL.noise_seed], members[b],
                                 ti.cast(ccount[b, LINK_COUNT.step], ti.i64), i,
