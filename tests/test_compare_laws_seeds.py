@@ -77,6 +77,18 @@ def test_a_random_graph_and_the_observers_start_are_redrawn():
     assert [r.config.observers.init.seed for r in runs] == [7, 8]
 
 
+def test_the_fleet_of_a_mismatch_in_r_is_redrawn_per_seed():
+    from ti_encircle.features.plant_mismatch.spec import spec_from_config
+
+    runs, _, meta = cls.build_law_seed_runs(
+        None, ["song2022"], 2, sets=["integration.t_final=0.2",
+                                     "vehicle={r: {distribution: uniform, spread: 0.2, seed: 3}}"])
+    assert meta["redrawn"]["vehicle.r.seed"] == 3
+    assert [r.config.vehicle.r.seed for r in runs] == [3, 4]
+    r0, r1 = (spec_from_config(r.config).array() for r in runs)
+    assert r0.shape == r1.shape and not (r0 == r1).any()  # another fleet
+
+
 @pytest.mark.parametrize("k", ["0", "-3", "10001"])
 def test_bad_k_exits_2_and_writes_nothing(tmp_path, capsys, k):
     out = tmp_path / "c"

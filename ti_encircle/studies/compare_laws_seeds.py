@@ -82,7 +82,8 @@ class LawSeedsResult:
 
 
 def _redraw_seeds(cfg) -> dict[str, int]:
-    """The seeds member s offsets (``compare --seeds``'s): graph, start, observers' start."""
+    """The seeds member s offsets (``compare --seeds``'s): graph, start, observers' start, and
+    the draw of every agent's true r (``vehicle.r``: member s flies another fleet)."""
     from ..topology import RANDOM_KINDS
 
     out = {}
@@ -92,6 +93,9 @@ def _redraw_seeds(cfg) -> dict[str, int]:
         out["followers.init.seed"] = int(cfg.followers.init.seed)
     if not isinstance(cfg.observers.init, str):
         out["observers.init.seed"] = int(cfg.observers.init.seed)
+    plant_r = getattr(cfg.vehicle, "r", None) if cfg.vehicle is not None else None
+    if plant_r is not None:
+        out["vehicle.r.seed"] = int(plant_r.seed)
     return out
 
 
