@@ -274,7 +274,7 @@ def func_comm_step(src: ti.template(), tsrc: ti.template(), indptr: ti.template(
                         else:
                             for c in ti.static(range(12)):
                                 v[c] = src[b, j, 6 + c]
-                        if lost == 0:  # lost (k = 0 or a link switched on): it holds the value sent
+                        if lost == 0:  # delivered: with its noise (lost: as sent)
                             for c in ti.static(range(12)):
                                 v[c] = v[c] + nz[c]
                         for c in ti.static(range(12)):
