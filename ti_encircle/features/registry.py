@@ -28,6 +28,7 @@ from .proximity.cbf_feature import SafetyFilter
 from .proximity.feature import Proximity
 from .rotation.feature import Rotation
 from .saturation.feature import Saturation
+from .state_noise.feature import StateNoise
 from .switching.feature import Switching
 from .target_input.feature import TargetInput
 
@@ -52,6 +53,7 @@ FEATURES: tuple[type[Feature], ...] = (
     ArandaLaw,
     Saturation,
     PlantMismatch,
+    StateNoise,
 )
 
 

@@ -49,7 +49,8 @@ def evaluate(x: np.ndarray, target: np.ndarray, co: Coefficients, t: float = 0.0
 
     The features act through their NumPy stages (``co.features``, :mod:`.stage`) at the points
     ``residuals`` (e.g. what imperfect links delivered), ``observer_step`` (another observer),
-    ``leader_errors`` (e.g. against a rotating slot), ``control_law`` (another law), ``control``
+    ``leader_errors`` (e.g. against a rotating slot), ``own_noise`` (each agent's measurement
+    of its own state: the errors and the law's reads), ``control_law`` (another law), ``control``
     (e.g. the avoidance push), ``feedforward``, ``filter_input`` (the safety filter),
     ``plant_input`` (e.g. a disturbance) and
     ``integral_rate`` (e.g. held while pushed), in that order.
@@ -93,12 +94,19 @@ def evaluate(x: np.ndarray, target: np.ndarray, co: Coefficients, t: float = 0.0
     leader_errors = fs.provider("leader_errors")
     if leader_errors is not None:
         e[0] = leader_errors(x, target, t)
+    x_law = x  # the state as the laws read it: each agent's own p, v, a measured
+    own_noise = fs.provider("own_noise")
+    if own_noise is not None:  # vehicle.state_noise: x_i + n_i; (18), (19) shift by n_i
+        n_own = own_noise()
+        e = e + n_own
+        x_law = x.copy()
+        x_law[:, 0:6] = x[:, 0:6] + n_own
     law = fs.provider("control_law")
     if law is None:
         s, w = sliding_surface(e, x[:, INTEGRAL : INTEGRAL + 2], co.k1, co.k2, co.k3)
         u = control_law(e, w, s, co.r, co.sigma_over_r)
     else:  # another law in place of (20)-(21)
-        u, s, w = law(co, x, e)
+        u, s, w = law(co, x_law, e)
     u = fs.fold("control", u)
     u = fs.fold("feedforward", co, x, t, u)
     u = fs.fold("filter_input", x, target, t, u)  # e.g. the safety filter (method: cbf)

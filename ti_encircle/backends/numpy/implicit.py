@@ -111,7 +111,8 @@ def implicit_step(x: np.ndarray, target: np.ndarray, co: Coefficients, solver: O
     """
     r = co.r
     fs = co.features
-    fs.refuse(("observer_step", "observer_stiffness", "control_law", "plant_r"), "implicit")  # solved below
+    fs.refuse(("observer_step", "observer_stiffness", "control_law", "plant_r", "own_noise"),
+              "implicit")  # solved below
     # 1. Target (2), explicit (or a feature's step of it, e.g. with input, exactly).
     target_new = fs.fold("target_step", target, t, h, target + h * target_dynamics(target, r))
     # 2. Errors (18), (19), surface (20) and the nominal input at step k.

@@ -46,7 +46,9 @@ PROVIDERS = {
                            "rho of the explicit sub-step rule, 1/s (the row sum included)"),
     "control_law": ("co, x (N, 20), e (N, 6)",
                     "(u, s, w) (N, 2) each: the control (21), the surface (20) and the integral's "
-                    "rate (explicit scheme)"),
+                    "rate (explicit scheme; x's columns 0..5 as each agent measures them)"),
+    "own_noise": ("", "n (N, 6): what each agent's measurement of its own (p, v, a) adds; its "
+                      "errors (18)/(19) and its law's own-state reads see x + n (explicit scheme)"),
     "plant_r": ("", "every agent's true r in the plant (1), (N, 1) (explicit scheme)"),
     "leader_errors": ("x (N, 20), target (6,), t", "the leader's errors (18), (6,)"),
     "leader_implicit": ("a_nom0 (2,), target_new (6,), integral_new0 (2,), t, h",

@@ -81,8 +81,9 @@ def func_advance_agent(src: ti.template(), dst: ti.template(), target: ti.templa
     """One explicit Euler (sub-)step of agent ``i``, reading ``src`` and writing ``dst``.
 
     Stages in the paper's order: observers (9), (16) (followers only; a feature may provide
-    ``observer_step`` instead), errors (18) (leader, hook ``leader_errors``) or (19) (followers),
-    sliding surface (20) and control (21) (a feature may provide ``control_law`` instead; hooks
+    ``observer_step`` instead), errors (18) (leader, hook ``leader_errors``) or (19) (followers)
+    and the own state ``x_own`` the law reads, both measured where a feature provides
+    ``own_noise``, sliding surface (20) and control (21) (a feature may provide ``control_law`` instead; hooks
     ``feedforward``, ``control``, then ``filter_input`` on the whole 2-vector u), the integral's
     rate (hook ``integral_rate``), dynamics (1),
     (3), (4) (hook ``plant_input``). Every derivative is taken from ``src``; t is the (sub-)step's
@@ -105,6 +106,13 @@ def func_advance_agent(src: ti.template(), dst: ti.template(), target: ti.templa
         else:
             total += fs.observer_step.observer_step(pack_of(fp, fs.observer_step), src, dst,
                                                     params, scal, b, i, z, h)
+    x_own = ti.Vector.zero(ti.f64, 6)  # agent i's own (p, v, a) as its law reads it
+    for c in ti.static(range(6)):
+        x_own[c] = ti.cast(src[b, i, c], ti.f64)
+    if ti.static(fs.has_own_noise):  # measured: x_i + n_i (vehicle.state_noise)
+        n_own = fs.own_noise.own_noise(pack_of(fp, fs.own_noise), b, i)
+        e = e + n_own  # (18), (19) are x_i less what the agent does not measure itself
+        x_own = x_own + n_own
     sigma = params[b, i, SIGMA]
     u = ti.Vector.zero(ti.f64, 2)
     s = ti.Vector.zero(ti.f64, 2)
@@ -118,7 +126,7 @@ def func_advance_agent(src: ti.template(), dst: ti.template(), target: ti.templa
             u[c], s[c], w[c], integral[c] = func_law(src, params, b, i, e, c, r, sigma)
         else:
             u[c], s[c], w[c], integral[c] = fs.control_law.control_law(
-                pack_of(fp, fs.control_law), src, params, b, i, e, c, r, sigma)
+                pack_of(fp, fs.control_law), src, params, b, i, e, c, r, sigma, x_own)
         for S in ti.static(fs.control):
             u[c] = S.control(pack_of(fp, S), b, i, c, u[c])  # e.g. + the push
         if ti.static(fs.has_feedforward):

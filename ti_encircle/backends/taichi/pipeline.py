@@ -80,10 +80,11 @@ def kernel_for(kind: str, stages: tuple, launch: str):
     then the root pack where :func:`root_pack_type` gives one."""
     fs = feature_set(stages, launch)
     if kind in ("implicit", "sampled") and (fs.has_observer_step or fs.has_control_law
-                                            or fs.has_plant_r):
-        raise ValueError(f"{(fs.observer_step or fs.control_law or fs.plant_r).name} replaces "
-                         "the observers, the control law or the plant's r of the explicit scheme "
-                         "only (its feature must say schemes = ('explicit',))")
+                                            or fs.has_plant_r or fs.has_own_noise):
+        owner = fs.observer_step or fs.control_law or fs.plant_r or fs.own_noise
+        raise ValueError(f"{owner.name} replaces the observers, the control law, the plant's r "
+                         "or the own-state measurement of the explicit scheme only (its feature "
+                         "must say schemes = ('explicit',))")
     root = root_pack_type(stages, launch, kind)
     if kind == "sampled" and launch == "per_step":
         from .sampled_step import build_sampled_step_kernels

@@ -47,6 +47,9 @@ PROVIDERS = {
     "control_law": "(u_c, s_c, w_c, I_c): the surface (20) and control (21) (explicit scheme)",
     "plant_r": "agent i's true r in its plant (1); the law and observers keep the nominal "
                "(explicit scheme)",
+    "own_noise": "n_i, the 6-vector (p, v, a; x, y) agent i's measurement of its own state adds: "
+                 "its errors (18)/(19) and a law's own-state reads see x_i + n_i, the plant the "
+                 "true x_i (explicit scheme)",
 }
 
 

@@ -71,13 +71,15 @@ def kernel_pattern_sums(state: state_3, target: state_2, ar_d: f64_2, ar_prm: f6
 
 @ti.func
 def func_aranda_control_law(pk: ti.template(), src: ti.template(), params: ti.template(), b, i,
-                            e, c: ti.template(), r, sigma):
+                            e, c: ti.template(), r, sigma, x_own):
     """Coordinate c of agent i's input, m/s^2: the velocity of (17),
     ``v*_c = Kc (q_N - q_i + s R(alpha) c_iN)_c`` with ``s R(alpha) c = (M(P, P-perp) (c + tan(
     Delta alpha) A c)) / c_s`` (M = [[P, -P-perp], [P-perp, P]]: s_o R(alpha_o) of (9), (11);
     the tan term is Controller 2's), tracked through the actuator of (1):
     ``u_c = a_c + (ka / r) (kv (v*_c - v_c) - a_c)``. Returns (u_c, s_c, w_c, I_c) as the core's
-    law does: the integral of (20) unused (rate 0), s_c = e_a + I_c."""
+    law does: the integral of (20) unused (rate 0), s_c = e_a + I_c. ``x_own``: agent i's own
+    (p, v, a; x, y) as it measures them (the true state unless ``vehicle.state_noise``); the sums
+    (8) are of the true positions."""
     p = pk.ar_pp[b, 0]
     pp = pk.ar_pp[b, 1]
     tan_da = pk.ar_prm[PRM.tan_da]
@@ -90,9 +92,9 @@ def func_aranda_control_law(pk: ti.template(), src: ti.template(), params: ti.te
     sr = (p * ex - pp * ey) / cs
     if ti.static(c == 1):
         sr = (pp * ex + p * ey) / cs
-    q = ti.cast(src[b, i, c], ti.f64)
-    v = ti.cast(src[b, i, 2 + c], ti.f64)
-    a = ti.cast(src[b, i, 4 + c], ti.f64)
+    q = x_own[c]  # the agent's own p, v, a as it reads them (measured: vehicle.state_noise)
+    v = x_own[2 + c]
+    a = x_own[4 + c]
     v_star = pk.ar_prm[PRM.kc] * (pk.ar_pp[b, 2 + c] - q + sr)
     u_c = a + (pk.ar_prm[PRM.ka] / r) * (pk.ar_prm[PRM.kv] * (v_star - v) - a)
     integral = src[b, i, INTEGRAL + c]

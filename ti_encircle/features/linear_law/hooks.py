@@ -38,11 +38,12 @@ def func_linear_observer_step(pk: ti.template(), src: ti.template(), dst: ti.tem
 
 @ti.func
 def func_linear_control_law(pk: ti.template(), src: ti.template(), params: ti.template(), b, i,
-                            e, c: ti.template(), r, sigma):
+                            e, c: ti.template(), r, sigma, x_own):
     """Coordinate c of agent i's PD law ``u_c = -(kp e_p + kd e_v + ka e_a)`` on the errors (18)
     or (19), m/s^2. Returns (u_c, s_c, w_c, I_c) as the core's law does: the integral of (20)
     is not used (its rate 0, so it keeps its initial value) and s_c = e_a + I_c is what
-    the records show as the surface."""
+    the records show as the surface. ``x_own`` (agent i's own measured state) is not read: the
+    errors carry the measurement."""
     u_c = -(pk.lin_prm[PRM.kp] * e[c] + pk.lin_prm[PRM.kd] * e[2 + c]
             + pk.lin_prm[PRM.ka] * e[4 + c])
     integral = src[b, i, INTEGRAL + c]

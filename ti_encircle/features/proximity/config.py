@@ -30,6 +30,7 @@ from pydantic import Discriminator, Tag
 from ...core.messages import number
 from ...config.fields import NonNegFloat, PosFloat, StrictModel
 from ..plant_mismatch.config import PlantRConfig
+from ..state_noise.config import StateNoiseConfig
 
 __all__ = ["VehicleConfig", "SafetyConfig", "SlotSpacing", "RingRadius", "CollisionSections",
            "ring_radius", "slot_gap", "interaction_radius", "check_collision_config", "resolve_ring",
@@ -51,6 +52,10 @@ class VehicleConfig(StrictModel):
     #: each agent's true r around model.r (features/plant_mismatch, docs/laws.md, "Mismatch in
     #: r"); absent: every plant runs with model.r. Like max_accel, it measures no proximity.
     r: Optional[PlantRConfig] = None
+    #: each agent measures its own p, v, a with Gaussian noise and its law acts on the
+    #: measurement (features/state_noise, docs/laws.md, "Noise on the own state"); absent: the
+    #: laws read the true state. Like max_accel, it measures no proximity.
+    state_noise: Optional[StateNoiseConfig] = None
 
 
 class SafetyConfig(StrictModel):
@@ -304,14 +309,14 @@ def sections_of(cfg) -> CollisionSections:
 def measures_proximity(vehicle, safety) -> bool:
     """Whether ``vehicle`` and ``safety`` (validated sections or None) ask for proximity to be
     measured: a ``safety`` section, or a ``vehicle`` section that sets anything but
-    ``max_accel`` and ``r`` (the saturation and the mismatch in r alone measure nothing;
-    ``vehicle: {}`` still measures)."""
+    ``max_accel``, ``r`` and ``state_noise`` (the saturation, the mismatch in r and the
+    own-state noise alone measure nothing; ``vehicle: {}`` still measures)."""
     if safety is not None:
         return True
     if vehicle is None:
         return False
     given = set(vehicle.model_fields_set)
-    return not given or bool(given - {"max_accel", "r"})
+    return not given or bool(given - {"max_accel", "r", "state_noise"})
 
 
 def proximity_enabled(cfg) -> bool:
