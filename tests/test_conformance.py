@@ -58,6 +58,8 @@ CASES = {
     # every agent's plant with its own r (30 % around the nominal); spread 0 is the nominal
     "plant_mismatch": (["vehicle={r: {distribution: uniform, spread: 0.3, seed: 1}}"],
                        ["vehicle={r: {distribution: normal, spread: 0, seed: 1}}"]),
+    # every agent's law on a noisy measurement of its own p, v, a (an all-zero std is refused)
+    "state_noise": (["vehicle={state_noise: {std: {p: 0.01, v: 0.02, a: 0.05}, seed: 3}}"], None),
 }
 CELLS = [("explicit", "fused_loop"), ("explicit", "per_step"), ("implicit", "auto")]
 KEYS = ("agents", "u", "target", "target_obs_error", "leader_obs_error")
