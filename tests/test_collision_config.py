@@ -111,7 +111,7 @@ def test_safety_checks():
 
 @pytest.mark.parametrize("data, message", [
     ({"vehicle": {"radius": 0}}, "vehicle.radius: must be > 0, got 0"),
-    ({"vehicle": {"radus": 0.1}}, "vehicle.radus: unknown key (valid keys: radius, max_accel, r); did you mean "
+    ({"vehicle": {"radus": 0.1}}, "vehicle.radus: unknown key (valid keys: radius, max_accel, r, state_noise); did you mean "
                                   "'radius'?"),
     ({"safety": {"radius": 0.4}}, "safety.gain: required key is missing"),
     ({"safety": {"radius": 0.4, "gain": 1, "max_accel": -1}},
