@@ -22,6 +22,8 @@ from ti_encircle.config import load_config
 from ti_encircle.errors import ConfigError
 from ti_encircle.features.state_noise.numpy import state_noise
 from ti_encircle.features.state_noise.spec import StateNoiseSpec, spec_from_config
+from ti_encircle.problem.build import build_problem
+from ti_encircle.topology import build_topology
 
 PAPER = "configs/paper.yaml"
 KEYS = ("agents", "u", "target", "target_obs_error", "leader_obs_error")
@@ -70,9 +72,6 @@ def test_the_leaders_law_sees_its_state_plus_the_streams_draw(backend):
             "controller.law=linear", f"integration.backend={backend}"] + NOISE
     res = simulate(load_config(PAPER, over))
     cfg = res.config
-    from ti_encircle.problem.build import build_problem
-    from ti_encircle.topology import build_topology
-
     pb = build_problem(cfg, build_topology(cfg))
     g = pb.features["linear_law"]
     agents, target, u = (np.asarray(getattr(res, k)) for k in ("agents", "target", "u"))
