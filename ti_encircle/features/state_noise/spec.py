@@ -13,8 +13,10 @@ __all__ = ["StateNoiseSpec", "CH_STATE_NOISE", "PRM", "spec_from_config"]
 
 #: The first of the three stream channels of the draws (word ctr[3] of
 #: :mod:`ti_encircle.core.streams`: ``normals12`` takes CH_STATE_NOISE .. CH_STATE_NOISE + 2; the
-#: communication channels are 0-2, 4, 8-14, the disturbance's 16). Its ziggurat slow path takes
-#: the channels ``ZIG_RETRY + 32 a + 24 + c``, c = 0..11 (docs/laws.md, "Noise on the own state").
+#: communication channels are 0-2, 4, 8-14, the disturbance's 16). Of its 12 Gaussians 0..5 are
+#: used, whose ziggurat slow path takes the channels ``ZIG_RETRY + 32 a + 24 + c``, c = 0..5:
+#: offsets 24..29 of an attempt's 32, which the link noise (0..11) and the summed receiver
+#: noise (12..23) leave free (docs/laws.md, "Noise on the own state").
 CH_STATE_NOISE = 24
 #: The kernels' parameter array (float64), by name: ``sn_prm[PRM.std_p]`` in a kernel.
 PRM = Columns("state_noise", ("seed", "std_p", "std_v", "std_a"))
