@@ -86,6 +86,9 @@ CH_GE_TRANSITION = 9
 CH_GE_INITIAL = 10
 #: Random follower failure: uniform 0 of (step 0, receiver i, sender 0) gives follower i's time.
 CH_DROPOUT = 11
+# Taken by features elsewhere: 16 the disturbance (features/disturbance/spec.py), 24..26 the
+# noise on each agent's own state (features/state_noise/spec.py); 256 and up the ziggurat's slow
+# path (core/ziggurat.py).
 
 _MASK32 = np.uint64(0xFFFFFFFF)
 UNIFORM_SCALE = 2.0**-52
