@@ -39,11 +39,12 @@ from pydantic import Field, ValidationError, field_serializer, model_validator
 
 from ...errors import ConfigError
 from ...config.fields import (Int, NonNegFloat, PosFloat, PosInt, StrictModel, is_list, is_map,
-                              is_num, tagged_union, tagger)
+                              tagged_union, tagger)
+from ...config.noise import NoiseStd, noise_levels
 from ...config.scenario import TopologyConfig
 from ...config.wording import translate_errors
 
-__all__ = ["NoiseLevels", "NoiseConfig", "BernoulliLoss", "GilbertElliottLoss",
+__all__ = ["NoiseConfig", "BernoulliLoss", "GilbertElliottLoss",
            "ProximitySwitching", "ScheduleSwitching", "DropoutEventConfig", "DropoutEvents",
            "DropoutRandom", "CommunicationConfig", "check_communication",
            "validate_communication", "not_wired", "WIRED", "SEED_MAX", "STEP_LIMIT",
@@ -56,29 +57,15 @@ Seed = Annotated[Int, Field(ge=0, le=SEED_MAX)]
 Prob = Annotated[NonNegFloat, Field(le=1)]
 
 
-class NoiseLevels(StrictModel):
-    """One noise standard deviation per level: p (m), v (m/s), a (m/s^2)."""
-
-    p: NonNegFloat
-    v: NonNegFloat
-    a: NonNegFloat
-
-
-Std = tagged_union({"scalar": NonNegFloat, "levels": NoiseLevels},
-             tagger(scalar=is_num, levels=is_map),
-             "a number >= 0 (m, m/s and m/s^2 alike) or {p:, v:, a:}")
-
-
 class NoiseConfig(StrictModel):
     """Additive Gaussian noise on every received value, drawn per step, link and channel."""
 
-    std: Std
+    std: NoiseStd
     seed: Seed = 0
 
     def levels(self) -> np.ndarray:
         """(3,) float64 standard deviations of the p, v, a levels."""
-        s = self.std
-        return np.array([s.p, s.v, s.a] if isinstance(s, NoiseLevels) else [s] * 3, np.float64)
+        return noise_levels(self.std)
 
 
 class BernoulliLoss(StrictModel):

@@ -16,32 +16,18 @@ from typing import Annotated, Optional
 import numpy as np
 from pydantic import Field, model_validator
 
-from ...config.fields import Int, NonNegFloat, StrictModel, is_map, is_num, tagged_union, tagger
+from ...config.fields import Int, StrictModel
+from ...config.noise import NoiseStd, noise_levels
 
-__all__ = ["StateNoiseConfig", "StateNoiseLevels"]
+__all__ = ["StateNoiseConfig"]
 
 #: Largest seed: the streams' key words are 32 bits (as ``communication``'s seeds).
 SEED_MAX = 2**32 - 1
 
 
-class StateNoiseLevels(StrictModel):
-    """One standard deviation per level: p (m), v (m/s), a (m/s^2). The form of
-    ``communication.noise.std`` (written again here: the communication section's module
-    imports the scenario's, which imports the ``vehicle`` section's)."""
-
-    p: NonNegFloat
-    v: NonNegFloat
-    a: NonNegFloat
-
-
-Std = tagged_union({"scalar": NonNegFloat, "levels": StateNoiseLevels},
-                   tagger(scalar=is_num, levels=is_map),
-                   "a number >= 0 (m, m/s and m/s^2 alike) or {p:, v:, a:}")
-
-
 class StateNoiseConfig(StrictModel):
     """``vehicle.state_noise``: the own-state measurement noise, in the form of
-    ``communication.noise`` (the same ``std`` type).
+    ``communication.noise`` (the same ``std`` type, :mod:`ti_encircle.config.noise`).
 
     Attributes
     ----------
@@ -53,7 +39,7 @@ class StateNoiseConfig(StrictModel):
         Key word 0 of the draws (the ensemble member is word 1), 0 .. 2^32 - 1.
     """
 
-    std: Optional[Std] = None
+    std: Optional[NoiseStd] = None
     seed: Annotated[Int, Field(ge=0, le=SEED_MAX)] = 0
 
     @model_validator(mode="after")
@@ -67,7 +53,4 @@ class StateNoiseConfig(StrictModel):
 
     def levels(self) -> np.ndarray:
         """(3,) float64 standard deviations of the p, v, a levels (m, m/s, m/s^2)."""
-        s = self.std
-        if s is None:
-            return np.zeros(3)
-        return np.array([s.p, s.v, s.a] if isinstance(s, StateNoiseLevels) else [s] * 3, np.float64)
+        return noise_levels(self.std)
