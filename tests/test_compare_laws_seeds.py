@@ -77,7 +77,7 @@ def test_a_random_graph_and_the_observers_start_are_redrawn():
     assert [r.config.observers.init.seed for r in runs] == [7, 8]
 
 
-def test_the_fleet_of_a_mismatch_in_r_is_redrawn_per_seed():
+def test_the_fleet_of_a_mismatch_in_r_and_the_own_state_noise_are_redrawn_per_seed():
     from ti_encircle.features.plant_mismatch.spec import spec_from_config
 
     runs, _, meta = cls.build_law_seed_runs(
@@ -87,6 +87,10 @@ def test_the_fleet_of_a_mismatch_in_r_is_redrawn_per_seed():
     assert [r.config.vehicle.r.seed for r in runs] == [3, 4]
     r0, r1 = (spec_from_config(r.config).array() for r in runs)
     assert r0.shape == r1.shape and not (r0 == r1).any()  # another fleet
+    runs, _, meta = cls.build_law_seed_runs(
+        None, ["linear"], 2, sets=["integration.t_final=0.2",
+                                   "vehicle={state_noise: {std: 0.01, seed: 5}}"])
+    assert [r.config.vehicle.state_noise.seed for r in runs] == [5, 6]
 
 
 @pytest.mark.parametrize("k", ["0", "-3", "10001"])

@@ -82,8 +82,9 @@ class LawSeedsResult:
 
 
 def _redraw_seeds(cfg) -> dict[str, int]:
-    """The seeds member s offsets (``compare --seeds``'s): graph, start, observers' start, and
-    the draw of every agent's true r (``vehicle.r``: member s flies another fleet)."""
+    """The seeds member s offsets (``compare --seeds``'s): graph, start, observers' start, the
+    draw of every agent's true r (``vehicle.r``: member s flies another fleet) and the noise on
+    the own state (``vehicle.state_noise``)."""
     from ..topology import RANDOM_KINDS
 
     out = {}
@@ -93,9 +94,10 @@ def _redraw_seeds(cfg) -> dict[str, int]:
         out["followers.init.seed"] = int(cfg.followers.init.seed)
     if not isinstance(cfg.observers.init, str):
         out["observers.init.seed"] = int(cfg.observers.init.seed)
-    plant_r = getattr(cfg.vehicle, "r", None) if cfg.vehicle is not None else None
-    if plant_r is not None:
-        out["vehicle.r.seed"] = int(plant_r.seed)
+    for key in ("r", "state_noise"):  # another fleet, another noise on the own state
+        sec = getattr(cfg.vehicle, key, None) if cfg.vehicle is not None else None
+        if sec is not None:
+            out[f"vehicle.{key}.seed"] = int(sec.seed)
     return out
 
 
