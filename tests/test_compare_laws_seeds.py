@@ -77,7 +77,7 @@ def test_a_random_graph_and_the_observers_start_are_redrawn():
     assert [r.config.observers.init.seed for r in runs] == [7, 8]
 
 
-def test_the_fleet_of_a_mismatch_in_r_and_the_own_state_noise_are_redrawn_per_seed():
+def test_every_seeded_draw_is_redrawn_per_seed():
     from ti_encircle.features.plant_mismatch.spec import spec_from_config
 
     runs, _, meta = cls.build_law_seed_runs(
@@ -91,6 +91,14 @@ def test_the_fleet_of_a_mismatch_in_r_and_the_own_state_noise_are_redrawn_per_se
         None, ["linear"], 2, sets=["integration.t_final=0.2",
                                    "vehicle={state_noise: {std: 0.01, seed: 5}}"])
     assert [r.config.vehicle.state_noise.seed for r in runs] == [5, 6]
+    _, _, meta = cls.build_law_seed_runs(
+        None, ["song2022"], 2, sets=["integration.t_final=0.2", "integration.scheme=explicit",
+                                     "disturbance={kind: random, bound: 0.1, seed: 2}",
+                                     "communication={noise: {std: 0.01, seed: 4}, loss: "
+                                     "{model: bernoulli, p: 0.1, seed: 6}}"])
+    assert {k: meta["redrawn"][k] for k in ("disturbance.seed", "communication.noise.seed",
+                                            "communication.loss.seed")} == {
+        "disturbance.seed": 2, "communication.noise.seed": 4, "communication.loss.seed": 6}
 
 
 @pytest.mark.parametrize("k", ["0", "-3", "10001"])

@@ -83,8 +83,9 @@ class LawSeedsResult:
 
 def _redraw_seeds(cfg) -> dict[str, int]:
     """The seeds member s offsets (``compare --seeds``'s): graph, start, observers' start, the
-    draw of every agent's true r (``vehicle.r``: member s flies another fleet) and the noise on
-    the own state (``vehicle.state_noise``)."""
+    draw of every agent's true r (``vehicle.r``: member s flies another fleet), the noise on the
+    own state (``vehicle.state_noise``), a random disturbance, and the links' noise, losses and
+    random failures (``communication``): every seeded draw of the configuration."""
     from ..topology import RANDOM_KINDS
 
     out = {}
@@ -98,6 +99,14 @@ def _redraw_seeds(cfg) -> dict[str, int]:
         sec = getattr(cfg.vehicle, key, None) if cfg.vehicle is not None else None
         if sec is not None:
             out[f"vehicle.{key}.seed"] = int(sec.seed)
+    dist = getattr(cfg, "disturbance", None)
+    if dist is not None and dist.kind == "random":  # another disturbance
+        out["disturbance.seed"] = int(dist.seed)
+    comm = getattr(cfg, "communication", None)
+    for key in ("noise", "loss", "dropout"):  # other link noise, losses, failure times
+        sec = getattr(comm, key, None) if comm is not None else None
+        if sec is not None and hasattr(sec, "seed"):
+            out[f"communication.{key}.seed"] = int(sec.seed)
     return out
 
 
