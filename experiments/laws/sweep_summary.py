@@ -33,7 +33,8 @@ class Sweep:
 SWEEPS = {"mismatch": ("spread", "spread of r_i = r (1 + spread x_i), x_i ~ U[-1, 1]",
                        "mismatch.png"),
           "noise": ("std", "std of the own-state noise (m, m/s, m/s^2 alike)", "noise.png")}
-POINTS = (("m4", "M = 4, ring (paper)"), ("m100_ring", "M = 100, ring"))
+POINTS = (("m4", "M = 4, ring (paper)"), ("m100_ring", "M = 100, ring"),
+          ("m100_ws", "M = 100, Watts-Strogatz k=4 p=0.1"))
 METRICS = (("settling_time.leader_observer", "settle(16) s", ".3g"),
            ("settling_time.formation", "settle(f) s", ".3g"),
            ("final.distance_error_max", "dist err m", ".2g"),
