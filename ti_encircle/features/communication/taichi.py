@@ -91,6 +91,19 @@ def func_sent_value(src: ti.template(), tsrc: ti.template(), b, j, c: ti.templat
 
 
 @ti.func
+def func_link_slot(indices: ti.template(), s, stop, nnz, q):
+    """Link slot e and sender j of entry s of follower q + 1's walk over its links: the CSR
+    entries (s < stop: e = s, j = indices[s] + 1), then its leader slot (e = nnz + q, j = 0)."""
+    e = s
+    j = 0
+    if s < stop:
+        j = indices[s] + 1
+    else:
+        e = nnz + q
+    return e, j
+
+
+@ti.func
 def func_link_controls(cctrl: ti.template(), cscal: ti.template(), members: ti.template(),
                        indptr: ti.template(), b):
     """The controls of member b's links, read once a step (:func:`func_comm_step` takes them as
@@ -180,12 +193,7 @@ def func_comm_step(src: ti.template(), tsrc: ti.template(), indptr: ti.template(
         n_deliv = n_sent
     else:
         for s in range(start, stop + 1):  # the CSR entries, then the leader's slot
-            e = s
-            j = 0
-            if s < stop:
-                j = indices[s] + 1
-            else:
-                e = nnz + q
+            e, j = func_link_slot(indices, s, stop, nnz, q)
             gone = i_gone
             if dropout == 1 and j > 0:
                 if k >= cctrl[LINK_CTRL.drop_steps + b * nag + j]:
@@ -366,12 +374,7 @@ def func_comm_residuals(state: ti.template(), target: ti.template(), indptr: ti.
     else:
         stop = indptr[q + 1]
         for s in range(indptr[q], stop + ti.select(pin > 0.0, 1, 0)):  # the CSR entries, the pin
-            e = s
-            j = 0
-            if s < stop:
-                j = indices[s] + 1
-            else:
-                e = nnz + q
+            e, j = func_link_slot(indices, s, stop, nnz, q)
             how = deliv[b, e]
             if how < DEAD or how == RING:  # dropout, switching: a removed (DEAD, OFF) link adds nothing
                 got = func_received(state, target, held, noise, ring, how, noisy, rd, b, e, j)
