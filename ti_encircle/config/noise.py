@@ -1,13 +1,21 @@
 """The form of a noise's standard deviation, shared by ``communication.noise.std`` and
-``vehicle.state_noise.std``: one number (m, m/s and m/s^2 alike) or one per level."""
+``vehicle.state_noise.std``: one number (m, m/s and m/s^2 alike) or one per level; and the seed
+of a counter-based stream (a Philox key word, :mod:`ti_encircle.core.streams`)."""
 
 from __future__ import annotations
 
+from typing import Annotated
+
 import numpy as np
+from pydantic import Field
 
-from .fields import NonNegFloat, StrictModel, is_map, is_num, tagged_union, tagger
+from ..core.streams import WORD_MAX
+from .fields import Int, NonNegFloat, StrictModel, is_map, is_num, tagged_union, tagger
 
-__all__ = ["NoiseLevels", "NoiseStd", "noise_levels"]
+__all__ = ["NoiseLevels", "NoiseStd", "noise_levels", "StreamSeed"]
+
+#: A stream's seed: key word 0 of its draws, 0 .. 2^32 - 1 (the ensemble member is word 1).
+StreamSeed = Annotated[Int, Field(ge=0, le=WORD_MAX)]
 
 
 class NoiseLevels(StrictModel):

@@ -38,9 +38,10 @@ import numpy as np
 from pydantic import Field, ValidationError, field_serializer, model_validator
 
 from ...errors import ConfigError
-from ...config.fields import (Int, NonNegFloat, PosFloat, PosInt, StrictModel, is_list, is_map,
+from ...config.fields import (NonNegFloat, PosFloat, PosInt, StrictModel, is_list, is_map,
                               tagged_union, tagger)
-from ...config.noise import NoiseStd, noise_levels
+from ...config.noise import NoiseStd, StreamSeed, noise_levels
+from ...core.streams import WORD_MAX
 from ...config.scenario import TopologyConfig
 from ...config.wording import translate_errors
 
@@ -50,10 +51,10 @@ __all__ = ["NoiseConfig", "BernoulliLoss", "GilbertElliottLoss",
            "validate_communication", "not_wired", "WIRED", "SEED_MAX", "STEP_LIMIT",
            "ThresholdTrigger"]
 
-SEED_MAX = 2**32 - 1
+SEED_MAX = WORD_MAX  # the largest seed (a stream key word)
 #: Most steps a run with imperfect communication may take: the streams' step word is 32 bits.
 STEP_LIMIT = 2**32 - 1
-Seed = Annotated[Int, Field(ge=0, le=SEED_MAX)]
+Seed = StreamSeed
 Prob = Annotated[NonNegFloat, Field(le=1)]
 
 

@@ -11,18 +11,16 @@ x~_i; the plant (1), the observers (9), (16), the recorded states and every metr
 
 from __future__ import annotations
 
-from typing import Annotated, Optional
+from typing import Optional
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import model_validator
 
-from ...config.fields import Int, StrictModel
-from ...config.noise import NoiseStd, noise_levels
+from ...config.fields import StrictModel
+from ...config.noise import NoiseStd, StreamSeed, noise_levels
 
 __all__ = ["StateNoiseConfig"]
 
-#: Largest seed: the streams' key words are 32 bits (as ``communication``'s seeds).
-SEED_MAX = 2**32 - 1
 
 
 class StateNoiseConfig(StrictModel):
@@ -40,7 +38,7 @@ class StateNoiseConfig(StrictModel):
     """
 
     std: Optional[NoiseStd] = None
-    seed: Annotated[Int, Field(ge=0, le=SEED_MAX)] = 0
+    seed: StreamSeed = 0
 
     @model_validator(mode="after")
     def _draws_something(self):
